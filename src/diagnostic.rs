@@ -1,0 +1,204 @@
+//! Diagnostics as data. The library never prints them; the binary (and the tests)
+//! render them through miette, which this type implements.
+
+use std::fmt;
+use std::sync::Arc;
+
+use miette::{LabeledSpan, NamedSource, SourceSpan};
+
+use crate::source::{floor_char_boundary, FileId, Sources, Span};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Severity {
+    Error,
+    Warning,
+}
+
+#[derive(Clone, Debug)]
+pub struct Label {
+    pub span: Span,
+    pub text: String,
+    pub primary: bool,
+}
+
+/// One finding about a program, with everything needed to show it.
+#[derive(Clone, Debug)]
+pub struct Diagnostic {
+    pub severity: Severity,
+    /// Stable machine-readable name, e.g. `stm::unknown-name`.
+    pub code: &'static str,
+    pub message: String,
+    pub labels: Vec<Label>,
+    pub help: Option<String>,
+    /// Filled in by [`Diagnostics::attach`]: the file of the first label, for rendering.
+    source: Option<Arc<NamedSource<Arc<String>>>>,
+    /// Labels that live in other files than the first become related diagnostics.
+    related: Vec<Diagnostic>,
+}
+
+impl Diagnostic {
+    pub fn error(code: &'static str, message: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Error,
+            code,
+            message: message.into(),
+            labels: Vec::new(),
+            help: None,
+            source: None,
+            related: Vec::new(),
+        }
+    }
+
+    pub fn warning(code: &'static str, message: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Warning,
+            ..Diagnostic::error(code, message)
+        }
+    }
+
+    /// The main place of the problem.
+    pub fn label(mut self, span: Span, text: impl Into<String>) -> Diagnostic {
+        self.labels.push(Label {
+            span,
+            text: text.into(),
+            primary: self.labels.is_empty(),
+        });
+        self
+    }
+
+    /// A second place that explains the first (the earlier definition, the other lens).
+    pub fn secondary(mut self, span: Span, text: impl Into<String>) -> Diagnostic {
+        self.labels.push(Label {
+            span,
+            text: text.into(),
+            primary: false,
+        });
+        self
+    }
+
+    pub fn help(mut self, help: impl Into<String>) -> Diagnostic {
+        self.help = Some(help.into());
+        self
+    }
+
+    pub fn is_error(&self) -> bool {
+        self.severity == Severity::Error
+    }
+
+    /// The span of the first label, if any.
+    pub fn primary_span(&self) -> Option<Span> {
+        self.labels.first().map(|l| l.span)
+    }
+
+    /// Attach source text so that miette can render; labels in other files than the
+    /// first label's become related diagnostics.
+    pub fn attach(mut self, sources: &Sources) -> Diagnostic {
+        let Some(first) = self.labels.first().map(|l| l.span.file) else {
+            return self;
+        };
+        let (here, elsewhere): (Vec<Label>, Vec<Label>) =
+            self.labels.drain(..).partition(|l| l.span.file == first);
+        self.labels = here;
+        self.source = Some(named_source(sources, first));
+        for label in elsewhere {
+            let mut d = Diagnostic::warning(self.code, label.text.clone());
+            d.severity = self.severity;
+            d.message = format!("see {}", label.text);
+            d.labels.push(Label {
+                primary: true,
+                ..label
+            });
+            self.related.push(d.attach(sources));
+        }
+        self
+    }
+}
+
+fn named_source(sources: &Sources, id: FileId) -> Arc<NamedSource<Arc<String>>> {
+    let file = sources.get(id);
+    Arc::new(NamedSource::new(file.name.clone(), file.text.clone()))
+}
+
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Diagnostic {}
+
+impl miette::Diagnostic for Diagnostic {
+    fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
+        Some(Box::new(self.code))
+    }
+
+    fn severity(&self) -> Option<miette::Severity> {
+        Some(match self.severity {
+            Severity::Error => miette::Severity::Error,
+            Severity::Warning => miette::Severity::Warning,
+        })
+    }
+
+    fn help<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
+        self.help
+            .as_ref()
+            .map(|h| Box::new(h) as Box<dyn fmt::Display>)
+    }
+
+    fn source_code(&self) -> Option<&dyn miette::SourceCode> {
+        self.source
+            .as_ref()
+            .map(|s| s.as_ref() as &dyn miette::SourceCode)
+    }
+
+    fn labels(&self) -> Option<Box<dyn Iterator<Item = LabeledSpan> + '_>> {
+        let source = self.source.as_ref()?;
+        let text = source.inner();
+        Some(Box::new(self.labels.iter().map(move |l| {
+            // Clamp to char boundaries so a span never splits a UTF-8 sequence.
+            let lo = floor_char_boundary(text, l.span.lo as usize);
+            let hi = floor_char_boundary(text, (l.span.hi as usize).max(lo));
+            let span = SourceSpan::new(lo.into(), hi - lo);
+            let text = (!l.text.is_empty()).then(|| l.text.clone());
+            if l.primary {
+                LabeledSpan::new_primary_with_span(text, span)
+            } else {
+                LabeledSpan::new_with_span(text, span)
+            }
+        })))
+    }
+
+    fn related<'a>(&'a self) -> Option<Box<dyn Iterator<Item = &'a dyn miette::Diagnostic> + 'a>> {
+        if self.related.is_empty() {
+            return None;
+        }
+        Some(Box::new(
+            self.related.iter().map(|d| d as &dyn miette::Diagnostic),
+        ))
+    }
+}
+
+/// The diagnostics of one run, in the order found.
+#[derive(Debug, Default)]
+pub struct Diagnostics {
+    pub list: Vec<Diagnostic>,
+}
+
+impl Diagnostics {
+    pub fn push(&mut self, d: Diagnostic) {
+        self.list.push(d);
+    }
+
+    pub fn has_errors(&self) -> bool {
+        self.list.iter().any(Diagnostic::is_error)
+    }
+
+    pub fn error_count(&self) -> usize {
+        self.list.iter().filter(|d| d.is_error()).count()
+    }
+
+    /// Attach sources to every diagnostic, ready for rendering.
+    pub fn attach(self, sources: &Sources) -> Vec<Diagnostic> {
+        self.list.into_iter().map(|d| d.attach(sources)).collect()
+    }
+}

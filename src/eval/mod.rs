@@ -1,0 +1,3 @@
+//! Numeric evaluation of metrics.
+
+pub mod deflection;

@@ -1,0 +1,327 @@
+//! The syntax tree: what was written, with a byte span on every node.
+
+use crate::source::Span;
+use crate::units::Unit;
+
+#[derive(Clone, Debug)]
+pub struct Ident {
+    pub name: String,
+    pub span: Span,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BinOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Eq,
+    Ne,
+}
+
+impl BinOp {
+    pub fn symbol(self) -> &'static str {
+        match self {
+            BinOp::Add => "+",
+            BinOp::Sub => "-",
+            BinOp::Mul => "*",
+            BinOp::Div => "/",
+            BinOp::Pow => "^",
+            BinOp::Lt => "<",
+            BinOp::Le => "<=",
+            BinOp::Gt => ">",
+            BinOp::Ge => ">=",
+            BinOp::Eq => "==",
+            BinOp::Ne => "!=",
+        }
+    }
+
+    pub fn is_comparison(self) -> bool {
+        matches!(
+            self,
+            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne
+        )
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Expr {
+    pub kind: ExprKind,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum ExprKind {
+    /// A literal, with its unit if written (`1.2 mm`). The text is kept for diagnostics.
+    Number { value: f64, unit: Option<(Unit, Span)> },
+    Var(Ident),
+    Call { name: Ident, args: Vec<Expr> },
+    Neg(Box<Expr>),
+    Binary { op: BinOp, lhs: Box<Expr>, rhs: Box<Expr> },
+}
+
+/// `(x, y) UNIT`, or `virtual (u, v)` for a region's virtual coordinates.
+#[derive(Clone, Debug)]
+pub struct Point {
+    pub x: Expr,
+    pub y: Expr,
+    pub unit: Option<(Unit, Span)>,
+    pub is_virtual: bool,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct Module {
+    pub items: Vec<Item>,
+}
+
+#[derive(Clone, Debug)]
+pub enum Item {
+    Use(Use),
+    Let(Let),
+    Metric(MetricDef),
+    Behaviour(BehaviourDef),
+    Field(FieldDef),
+}
+
+#[derive(Clone, Debug)]
+pub struct Use {
+    pub target: UseTarget,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum UseTarget {
+    /// `use lenses`: a library module, searched for.
+    Module(Ident),
+    /// `use "path.stm"`: relative to the using file.
+    Path { path: String, span: Span },
+}
+
+#[derive(Clone, Debug)]
+pub struct Let {
+    pub name: Ident,
+    pub value: Expr,
+    pub span: Span,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MetricKind {
+    Index,
+    Intensity,
+}
+
+#[derive(Clone, Debug)]
+pub struct Param {
+    pub name: Ident,
+    pub ty: Option<Ident>,
+}
+
+#[derive(Clone, Debug)]
+pub struct MetricDef {
+    pub name: Ident,
+    pub params: Vec<Param>,
+    pub kind: MetricKind,
+    pub body: Expr,
+    pub footprint: Option<Expr>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum PatternItem {
+    Word(Ident),
+    Slot { name: Ident, ty: Ident },
+}
+
+#[derive(Clone, Debug)]
+pub struct BehaviourDef {
+    pub name: Ident,
+    pub pattern: Vec<PatternItem>,
+    /// The metric it stands for, with arguments in terms of the slots.
+    pub target: Ident,
+    pub args: Vec<Expr>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct FieldDef {
+    pub name: Ident,
+    pub stmts: Vec<FieldStmt>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub struct Quantity {
+    pub value: f64,
+    pub unit: Option<(Unit, Span)>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum Origin {
+    Center,
+    BottomLeft,
+    TopLeft,
+    Point(Point),
+}
+
+#[derive(Clone, Debug)]
+pub struct KeyValue {
+    pub key: Ident,
+    pub value: Expr,
+}
+
+#[derive(Clone, Debug)]
+pub enum White {
+    Max,
+    Percentile(Expr),
+    Value(Expr),
+}
+
+#[derive(Clone, Debug)]
+pub enum FieldStmt {
+    Frame { w: Quantity, h: Quantity, span: Span },
+    Pixel { size: Expr, span: Span },
+    Origin { origin: Origin, span: Span },
+    Robot { opts: Vec<KeyValue>, span: Span },
+    Background { value: Expr, span: Span },
+    Projector { opts: Vec<KeyValue>, white: Option<(White, Span)>, span: Span },
+    Place(Placement),
+    Region(RegionDef),
+    Verify(VerifyDef),
+}
+
+#[derive(Clone, Debug)]
+pub enum PhraseItem {
+    Word(Ident),
+    Arg(PhraseArg),
+}
+
+#[derive(Clone, Debug)]
+pub enum PhraseArg {
+    Expr(Expr),
+    Point(Point),
+}
+
+impl PhraseArg {
+    pub fn span(&self) -> Span {
+        match self {
+            PhraseArg::Expr(e) => e.span,
+            PhraseArg::Point(p) => p.span,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub enum Phrase {
+    /// `turn 90 deg in lens`
+    Words(Vec<PhraseItem>),
+    /// `kim(90 deg)`: a metric placed directly.
+    Call { name: Ident, args: Vec<Expr> },
+}
+
+#[derive(Clone, Debug)]
+pub enum PlaceOpt {
+    At(Point),
+    Radius(Expr),
+    Scale(Expr),
+    Rotate(Expr),
+    Compose,
+}
+
+#[derive(Clone, Debug)]
+pub struct Placement {
+    /// `lens NAME:` placements are lenses; the others fill the frame or region.
+    pub lens: Option<Ident>,
+    pub phrase: Phrase,
+    pub phrase_span: Span,
+    pub opts: Vec<(PlaceOpt, Span)>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum MapSpec {
+    Disk,
+    Strip(Vec<(u64, Span)>),
+    Rectangle(Vec<(u64, Span)>),
+}
+
+#[derive(Clone, Debug)]
+pub enum RegionStmt {
+    Boundary { points: Vec<Point>, unit: Option<(Unit, Span)>, span: Span },
+    Map { spec: MapSpec, span: Span },
+    Place(Placement),
+}
+
+#[derive(Clone, Debug)]
+pub struct RegionDef {
+    pub name: Ident,
+    pub stmts: Vec<RegionStmt>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum Layout {
+    At(Point),
+    Line(Point, Point),
+    Grid { nx: (u64, Span), ny: (u64, Span), from: Point, to: Point },
+}
+
+#[derive(Clone, Debug)]
+pub enum RobotClause {
+    Heading(Expr),
+    Spread(Expr),
+    For(Expr),
+}
+
+#[derive(Clone, Debug)]
+pub struct RobotSet {
+    pub count: Option<(u64, Span)>,
+    pub layout: Layout,
+    pub clauses: Vec<(RobotClause, Span)>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum Quantifier {
+    All,
+    None,
+    AtLeast(Expr),
+}
+
+#[derive(Clone, Debug)]
+pub enum Expectation {
+    Arrive { within: Option<Expr>, of: Option<Point> },
+    NoWallContact,
+    Turned { angle: Expr, tol: Expr },
+    Returns { tol: Expr },
+    Period { period: Expr, tol: Expr },
+    LeavesFrame,
+    LeavesBy(Ident),
+}
+
+#[derive(Clone, Debug)]
+pub struct Expect {
+    pub quantifier: Option<(Quantifier, Span)>,
+    pub what: Expectation,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum VerifyStmt {
+    Robots(RobotSet),
+    Model { name: Ident, span: Span },
+    Expect(Expect),
+}
+
+#[derive(Clone, Debug)]
+pub struct VerifyDef {
+    pub name: Option<Ident>,
+    pub stmts: Vec<VerifyStmt>,
+    pub span: Span,
+}

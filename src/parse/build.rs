@@ -1,0 +1,679 @@
+//! From pest pairs to the syntax tree.
+
+use pest::iterators::Pair;
+use pest::pratt_parser::{Assoc, Op, PrattParser};
+
+use super::ast::*;
+use super::{span_of, Rule};
+use crate::diagnostic::Diagnostic;
+use crate::source::{FileId, Span};
+use crate::units::Unit;
+
+/// Deepest expression tree we accept (long operator chains nest on one side).
+const MAX_EXPR_DEPTH: usize = 256;
+
+pub(crate) struct Builder<'d> {
+    file: FileId,
+    base: usize,
+    diags: &'d mut Vec<Diagnostic>,
+}
+
+/// Precedence, lowest first: comparisons, `+ -`, `* /`, unary minus, `^` (right).
+static PRATT: std::sync::LazyLock<PrattParser<Rule>> = std::sync::LazyLock::new(|| {
+    PrattParser::new()
+        .op(Op::infix(Rule::lt, Assoc::Left)
+            | Op::infix(Rule::le, Assoc::Left)
+            | Op::infix(Rule::gt, Assoc::Left)
+            | Op::infix(Rule::ge, Assoc::Left)
+            | Op::infix(Rule::eq, Assoc::Left)
+            | Op::infix(Rule::ne, Assoc::Left))
+        .op(Op::infix(Rule::add, Assoc::Left) | Op::infix(Rule::sub, Assoc::Left))
+        .op(Op::infix(Rule::mul, Assoc::Left) | Op::infix(Rule::div, Assoc::Left))
+        .op(Op::prefix(Rule::neg))
+        .op(Op::infix(Rule::pow, Assoc::Right))
+});
+
+type P<'i> = Pair<'i, Rule>;
+
+impl<'d> Builder<'d> {
+    pub fn new(file: FileId, base: usize, diags: &'d mut Vec<Diagnostic>) -> Builder<'d> {
+        Builder { file, base, diags }
+    }
+
+    fn span(&self, p: &P) -> Span {
+        span_of(self.file, self.base, p.as_span())
+    }
+
+    fn ident(&self, p: P) -> Ident {
+        Ident {
+            name: p.as_str().to_string(),
+            span: self.span(&p),
+        }
+    }
+
+    pub fn item(&mut self, top: P) -> Option<Item> {
+        let p = top.into_inner().filter(not_kw).next()?;
+        let span = self.span(&p);
+        Some(match p.as_rule() {
+            Rule::use_stmt => {
+                let t = p.into_inner().filter(not_kw).next()?;
+                let target = match t.as_rule() {
+                    Rule::string => {
+                        let inner = t.clone().into_inner().filter(not_kw).next()?;
+                        UseTarget::Path {
+                            path: inner.as_str().to_string(),
+                            span: self.span(&t),
+                        }
+                    }
+                    _ => UseTarget::Module(self.ident(t)),
+                };
+                Item::Use(Use { target, span })
+            }
+            Rule::let_stmt => {
+                let mut it = p.into_inner().filter(not_kw);
+                let name = self.ident(it.next()?);
+                let value = self.expr(it.next()?);
+                Item::Let(Let { name, value, span })
+            }
+            Rule::metric_def => Item::Metric(self.metric(p, span)?),
+            Rule::behaviour_def => Item::Behaviour(self.behaviour(p, span)?),
+            Rule::field_def => Item::Field(self.field(p, span)?),
+            _ => return None,
+        })
+    }
+
+    fn metric(&mut self, p: P, span: Span) -> Option<MetricDef> {
+        let mut it = p.into_inner().filter(not_kw).peekable();
+        let name = self.ident(it.next()?);
+        let mut params = Vec::new();
+        if it.peek().map(|p| p.as_rule()) == Some(Rule::params) {
+            for param in it.next()?.into_inner().filter(not_kw) {
+                let mut pi = param.into_inner().filter(not_kw);
+                let name = self.ident(pi.next()?);
+                let ty = pi.next().map(|t| self.ident(t));
+                params.push(Param { name, ty });
+            }
+        }
+        let kind = match it.next()?.as_str() {
+            "index" => MetricKind::Index,
+            _ => MetricKind::Intensity,
+        };
+        let body = self.expr(it.next()?);
+        let footprint = it
+            .next()
+            .and_then(|f| f.into_inner().filter(not_kw).next())
+            .map(|e| self.expr(e));
+        Some(MetricDef {
+            name,
+            params,
+            kind,
+            body,
+            footprint,
+            span,
+        })
+    }
+
+    fn behaviour(&mut self, p: P, span: Span) -> Option<BehaviourDef> {
+        let mut it = p.into_inner().filter(not_kw);
+        let name = self.ident(it.next()?);
+        let mut pattern = Vec::new();
+        let mut target = None;
+        for q in it {
+            match q.as_rule() {
+                Rule::pattern_word => pattern.push(PatternItem::Word(self.ident(q))),
+                Rule::slot => {
+                    let mut si = q.into_inner().filter(not_kw);
+                    let name = self.ident(si.next()?);
+                    let ty = self.ident(si.next()?);
+                    pattern.push(PatternItem::Slot { name, ty });
+                }
+                Rule::target => target = q.into_inner().filter(not_kw).next(),
+                _ => {}
+            }
+        }
+        let t = target?;
+        let (target, args) = match t.as_rule() {
+            Rule::call => self.call_parts(t)?,
+            _ => (self.ident(t.into_inner().filter(not_kw).next()?), Vec::new()),
+        };
+        Some(BehaviourDef {
+            name,
+            pattern,
+            target,
+            args,
+            span,
+        })
+    }
+
+    fn call_parts(&mut self, p: P) -> Option<(Ident, Vec<Expr>)> {
+        let mut it = p.into_inner().filter(not_kw);
+        let name = self.ident(it.next()?);
+        let args = it.map(|a| self.expr(a)).collect();
+        Some((name, args))
+    }
+
+    fn field(&mut self, p: P, span: Span) -> Option<FieldDef> {
+        let mut it = p.into_inner().filter(not_kw);
+        let name = self.ident(it.next()?);
+        let mut stmts = Vec::new();
+        for s in it {
+            if let Some(st) = self.field_stmt(s) {
+                stmts.push(st);
+            }
+        }
+        Some(FieldDef { name, stmts, span })
+    }
+
+    fn quantity(&mut self, p: P) -> Quantity {
+        let span = self.span(&p);
+        let mut it = p.into_inner().filter(not_kw);
+        let value = it.next().map_or(0.0, |n| parse_number(n.as_str()));
+        let unit = it.next().map(|u| (unit_of(u.as_str()), self.span(&u)));
+        Quantity { value, unit, span }
+    }
+
+    fn key_values<'i>(&mut self, opts: impl Iterator<Item = P<'i>>) -> Vec<KeyValue> {
+        let mut out = Vec::new();
+        for o in opts {
+            let mut oi = o.into_inner().filter(not_kw);
+            let (Some(k), Some(v)) = (oi.next(), oi.next()) else {
+                continue;
+            };
+            out.push(KeyValue {
+                key: self.ident(k),
+                value: self.expr(v),
+            });
+        }
+        out
+    }
+
+    fn field_stmt(&mut self, p: P) -> Option<FieldStmt> {
+        let span = self.span(&p);
+        Some(match p.as_rule() {
+            Rule::frame_stmt => {
+                let mut it = p.into_inner().filter(not_kw);
+                let w = self.quantity(it.next()?);
+                let h = self.quantity(it.next()?);
+                FieldStmt::Frame { w, h, span }
+            }
+            Rule::pixel_stmt => FieldStmt::Pixel {
+                size: self.expr(p.into_inner().filter(not_kw).next()?),
+                span,
+            },
+            Rule::origin_stmt => {
+                let o = p.into_inner().filter(not_kw).next()?;
+                let origin = match o.as_rule() {
+                    Rule::point => Origin::Point(self.point(o)?),
+                    _ => match o.as_str() {
+                        "bottom left" => Origin::BottomLeft,
+                        "top left" => Origin::TopLeft,
+                        _ => Origin::Center,
+                    },
+                };
+                FieldStmt::Origin { origin, span }
+            }
+            Rule::robot_stmt => FieldStmt::Robot {
+                opts: self.key_values(p.into_inner().filter(not_kw)),
+                span,
+            },
+            Rule::background_stmt => FieldStmt::Background {
+                value: self.expr(p.into_inner().filter(not_kw).next()?),
+                span,
+            },
+            Rule::projector_stmt => {
+                let mut opts = Vec::new();
+                let mut white = None;
+                for o in p.into_inner().filter(not_kw) {
+                    let mut oi = o.into_inner().filter(not_kw);
+                    let first = oi.next()?;
+                    if first.as_rule() == Rule::white_opt {
+                        let wspan = self.span(&first);
+                        let w = first.into_inner().filter(not_kw).next()?;
+                        let value = match w.as_rule() {
+                            Rule::white_max => White::Max,
+                            Rule::white_percentile => {
+                                White::Percentile(self.expr(w.into_inner().filter(not_kw).next()?))
+                            }
+                            _ => White::Value(self.expr(w)),
+                        };
+                        white = Some((value, wspan));
+                    } else {
+                        let key = self.ident(first);
+                        let value = self.expr(oi.next()?);
+                        opts.push(KeyValue { key, value });
+                    }
+                }
+                FieldStmt::Projector { opts, white, span }
+            }
+            Rule::lens_stmt | Rule::place_stmt => FieldStmt::Place(self.placement(p)?),
+            Rule::region_def => FieldStmt::Region(self.region(p, span)?),
+            Rule::verify_def => FieldStmt::Verify(self.verify(p, span)?),
+            _ => return None,
+        })
+    }
+
+    fn placement(&mut self, p: P) -> Option<Placement> {
+        let span = self.span(&p);
+        let is_lens = p.as_rule() == Rule::lens_stmt;
+        let mut it = p.into_inner().filter(not_kw).peekable();
+        let lens = if is_lens {
+            Some(self.ident(it.next()?))
+        } else {
+            None
+        };
+        let ph = it.next()?;
+        let phrase_span = self.span(&ph);
+        let mut inner = ph.into_inner().filter(not_kw).peekable();
+        let phrase = if inner.peek().map(|f| f.as_rule()) == Some(Rule::call) {
+            let (name, args) = self.call_parts(inner.next()?)?;
+            Phrase::Call { name, args }
+        } else {
+            let mut items = Vec::new();
+            for q in inner {
+                match q.as_rule() {
+                    Rule::phrase_word => items.push(PhraseItem::Word(self.ident(q))),
+                    Rule::phrase_arg => {
+                        let a = q.into_inner().filter(not_kw).next()?;
+                        let arg = match a.as_rule() {
+                            Rule::point => PhraseArg::Point(self.point(a)?),
+                            _ => PhraseArg::Expr(self.expr_primary(a)),
+                        };
+                        items.push(PhraseItem::Arg(arg));
+                    }
+                    _ => {}
+                }
+            }
+            Phrase::Words(items)
+        };
+        let mut opts = Vec::new();
+        for o in it {
+            let ospan = self.span(&o);
+            let opt = match o.as_rule() {
+                Rule::at_opt => PlaceOpt::At(self.point(o.into_inner().filter(not_kw).next()?)?),
+                Rule::radius_opt => PlaceOpt::Radius(self.expr(o.into_inner().filter(not_kw).next()?)),
+                Rule::scale_opt => PlaceOpt::Scale(self.expr(o.into_inner().filter(not_kw).next()?)),
+                Rule::rotate_opt => PlaceOpt::Rotate(self.expr(o.into_inner().filter(not_kw).next()?)),
+                Rule::compose_opt => PlaceOpt::Compose,
+                _ => continue,
+            };
+            opts.push((opt, ospan));
+        }
+        Some(Placement {
+            lens,
+            phrase,
+            phrase_span,
+            opts,
+            span,
+        })
+    }
+
+    fn region(&mut self, p: P, span: Span) -> Option<RegionDef> {
+        let mut it = p.into_inner().filter(not_kw);
+        let name = self.ident(it.next()?);
+        let mut stmts = Vec::new();
+        for s in it {
+            let sspan = self.span(&s);
+            match s.as_rule() {
+                Rule::boundary_stmt => {
+                    let mut points = Vec::new();
+                    let mut unit = None;
+                    for q in s.into_inner().filter(not_kw) {
+                        match q.as_rule() {
+                            Rule::point => points.extend(self.point(q)),
+                            Rule::unit => unit = Some((unit_of(q.as_str()), self.span(&q))),
+                            _ => {}
+                        }
+                    }
+                    stmts.push(RegionStmt::Boundary {
+                        points,
+                        unit,
+                        span: sspan,
+                    });
+                }
+                Rule::map_stmt => {
+                    let m = s.into_inner().filter(not_kw).next()?;
+                    let indices = |b: &Self, m: P| -> Vec<(u64, Span)> {
+                        m.into_inner().filter(not_kw)
+                            .flat_map(|l| l.into_inner().filter(not_kw))
+                            .map(|v| (v.as_str().parse().unwrap_or(u64::MAX), b.span(&v)))
+                            .collect()
+                    };
+                    let spec = match m.as_rule() {
+                        Rule::map_strip => MapSpec::Strip(indices(self, m)),
+                        Rule::map_rectangle => MapSpec::Rectangle(indices(self, m)),
+                        _ => MapSpec::Disk,
+                    };
+                    stmts.push(RegionStmt::Map { spec, span: sspan });
+                }
+                Rule::lens_stmt | Rule::place_stmt => {
+                    stmts.push(RegionStmt::Place(self.placement(s)?));
+                }
+                _ => {}
+            }
+        }
+        Some(RegionDef { name, stmts, span })
+    }
+
+    fn count(&self, p: &P) -> (u64, Span) {
+        (p.as_str().parse().unwrap_or(u64::MAX), self.span(p))
+    }
+
+    fn verify(&mut self, p: P, span: Span) -> Option<VerifyDef> {
+        let mut name = None;
+        let mut stmts = Vec::new();
+        for s in p.into_inner().filter(not_kw) {
+            let sspan = self.span(&s);
+            match s.as_rule() {
+                Rule::ident => name = Some(self.ident(s)),
+                Rule::robot_one | Rule::robots_stmt => {
+                    let many = s.as_rule() == Rule::robots_stmt;
+                    let mut it = s.into_inner().filter(not_kw);
+                    let count = if many {
+                        Some(self.count(&it.next()?))
+                    } else {
+                        None
+                    };
+                    let l = it.next()?;
+                    let layout = match l.as_rule() {
+                        Rule::layout_line => {
+                            let mut li = l.into_inner().filter(not_kw);
+                            Layout::Line(self.point(li.next()?)?, self.point(li.next()?)?)
+                        }
+                        Rule::layout_grid => {
+                            let mut li = l.into_inner().filter(not_kw);
+                            let nx = self.count(&li.next()?);
+                            let ny = self.count(&li.next()?);
+                            let from = self.point(li.next()?)?;
+                            let to = self.point(li.next()?)?;
+                            Layout::Grid { nx, ny, from, to }
+                        }
+                        _ => Layout::At(self.point(l.into_inner().filter(not_kw).next()?)?),
+                    };
+                    let mut clauses = Vec::new();
+                    for c in it {
+                        let cspan = self.span(&c);
+                        let rule = c.as_rule();
+                        let e = self.expr(c.into_inner().filter(not_kw).next()?);
+                        let clause = match rule {
+                            Rule::heading_opt => RobotClause::Heading(e),
+                            Rule::spread_opt => RobotClause::Spread(e),
+                            _ => RobotClause::For(e),
+                        };
+                        clauses.push((clause, cspan));
+                    }
+                    stmts.push(VerifyStmt::Robots(RobotSet {
+                        count,
+                        layout,
+                        clauses,
+                        span: sspan,
+                    }));
+                }
+                Rule::model_stmt => {
+                    let name = self.ident(s.into_inner().filter(not_kw).next()?);
+                    stmts.push(VerifyStmt::Model { name, span: sspan });
+                }
+                Rule::expect_stmt => {
+                    let mut it = s.into_inner().filter(not_kw).peekable();
+                    let quantifier = if it.peek().map(|q| q.as_rule()) == Some(Rule::quantifier) {
+                        let q = it.next()?;
+                        let qspan = self.span(&q);
+                        let inner = q.into_inner().filter(not_kw).next()?;
+                        let quant = match inner.as_rule() {
+                            Rule::q_all => Quantifier::All,
+                            Rule::q_none => Quantifier::None,
+                            _ => Quantifier::AtLeast(self.expr(inner.into_inner().filter(not_kw).next()?)),
+                        };
+                        Some((quant, qspan))
+                    } else {
+                        None
+                    };
+                    let e = it.next()?;
+                    let rule = e.as_rule();
+                    let mut ei = e.into_inner().filter(not_kw);
+                    let what = match rule {
+                        Rule::e_arrive => {
+                            let mut within = None;
+                            let mut of = None;
+                            for a in ei {
+                                match a.as_rule() {
+                                    Rule::point => of = self.point(a),
+                                    _ => within = Some(self.expr(a)),
+                                }
+                            }
+                            Expectation::Arrive { within, of }
+                        }
+                        Rule::e_no_wall => Expectation::NoWallContact,
+                        Rule::e_turned => Expectation::Turned {
+                            angle: self.expr(ei.next()?),
+                            tol: self.expr(ei.next()?),
+                        },
+                        Rule::e_returns => Expectation::Returns {
+                            tol: self.expr(ei.next()?),
+                        },
+                        Rule::e_period => Expectation::Period {
+                            period: self.expr(ei.next()?),
+                            tol: self.expr(ei.next()?),
+                        },
+                        _ => {
+                            let l = ei.next()?;
+                            if l.as_rule() == Rule::leaves_frame {
+                                Expectation::LeavesFrame
+                            } else {
+                                Expectation::LeavesBy(self.ident(l.into_inner().filter(not_kw).next()?))
+                            }
+                        }
+                    };
+                    stmts.push(VerifyStmt::Expect(Expect {
+                        quantifier,
+                        what,
+                        span: sspan,
+                    }));
+                }
+                _ => {}
+            }
+        }
+        Some(VerifyDef { name, stmts, span })
+    }
+
+    fn point(&mut self, p: P) -> Option<Point> {
+        let span = self.span(&p);
+        let mut is_virtual = false;
+        let mut coords = Vec::new();
+        let mut unit = None;
+        for q in p.into_inner().filter(not_kw) {
+            match q.as_rule() {
+                Rule::virtual_kw => is_virtual = true,
+                Rule::expr => coords.push(self.expr(q)),
+                Rule::unit => unit = Some((unit_of(q.as_str()), self.span(&q))),
+                _ => {}
+            }
+        }
+        let y = coords.pop()?;
+        let x = coords.pop()?;
+        Some(Point {
+            x,
+            y,
+            unit,
+            is_virtual,
+            span,
+        })
+    }
+
+    /// An `expr` pair, through the Pratt parser.
+    pub fn expr(&mut self, p: P) -> Expr {
+        let span = self.span(&p);
+        let (e, depth) = self.pratt_expr(p);
+        if depth > MAX_EXPR_DEPTH {
+            self.diags.push(
+                Diagnostic::error("stm::too-deep", "expression is too deeply nested")
+                    .label(span, format!("more than {MAX_EXPR_DEPTH} operations nest here"))
+                    .help("split it into `let` definitions"),
+            );
+            return Expr {
+                kind: ExprKind::Number {
+                    value: 0.0,
+                    unit: None,
+                },
+                span,
+            };
+        }
+        e
+    }
+
+    fn pratt_expr(&mut self, p: P) -> (Expr, usize) {
+        let file = self.file;
+        let base = self.base;
+        PRATT
+            .map_primary(|q| self.expr_primary_depth(q))
+            .map_prefix(move |op, (rhs, d): (Expr, usize)| {
+                let span = span_of(file, base, op.as_span()).to(rhs.span);
+                (
+                    Expr {
+                        kind: ExprKind::Neg(Box::new(rhs)),
+                        span,
+                    },
+                    d + 1,
+                )
+            })
+            .map_infix(|(lhs, dl): (Expr, usize), op, (rhs, dr): (Expr, usize)| {
+                let op = match op.as_rule() {
+                    Rule::add => BinOp::Add,
+                    Rule::sub => BinOp::Sub,
+                    Rule::mul => BinOp::Mul,
+                    Rule::div => BinOp::Div,
+                    Rule::pow => BinOp::Pow,
+                    Rule::lt => BinOp::Lt,
+                    Rule::le => BinOp::Le,
+                    Rule::gt => BinOp::Gt,
+                    Rule::ge => BinOp::Ge,
+                    Rule::eq => BinOp::Eq,
+                    _ => BinOp::Ne,
+                };
+                let span = lhs.span.to(rhs.span);
+                let depth = dl.max(dr) + 1;
+                if depth > MAX_EXPR_DEPTH {
+                    // Keep the tree shallow; `expr` reports the problem once.
+                    return (lhs, depth);
+                }
+                (
+                    Expr {
+                        kind: ExprKind::Binary {
+                            op,
+                            lhs: Box::new(lhs),
+                            rhs: Box::new(rhs),
+                        },
+                        span,
+                    },
+                    depth,
+                )
+            })
+            .parse(p.into_inner().filter(not_kw))
+    }
+
+    /// A primary (call, quantity, var, paren) outside of the Pratt loop.
+    pub fn expr_primary(&mut self, p: P) -> Expr {
+        let (e, depth) = self.expr_primary_depth(p);
+        if depth > MAX_EXPR_DEPTH {
+            return Expr {
+                kind: ExprKind::Number {
+                    value: 0.0,
+                    unit: None,
+                },
+                span: e.span,
+            };
+        }
+        e
+    }
+
+    fn expr_primary_depth(&mut self, p: P) -> (Expr, usize) {
+        let span = self.span(&p);
+        match p.as_rule() {
+            Rule::quantity => {
+                let q = self.quantity(p);
+                (
+                    Expr {
+                        kind: ExprKind::Number {
+                            value: q.value,
+                            unit: q.unit,
+                        },
+                        span,
+                    },
+                    1,
+                )
+            }
+            Rule::var => {
+                let id = p.into_inner().filter(not_kw).next().map(|i| self.ident(i));
+                let id = id.unwrap_or(Ident {
+                    name: String::new(),
+                    span,
+                });
+                (
+                    Expr {
+                        kind: ExprKind::Var(id),
+                        span,
+                    },
+                    1,
+                )
+            }
+            Rule::call => {
+                let mut it = p.into_inner().filter(not_kw);
+                let name = it.next().map(|n| self.ident(n)).unwrap_or(Ident {
+                    name: String::new(),
+                    span,
+                });
+                let mut depth = 1;
+                let mut args = Vec::new();
+                for a in it {
+                    let (e, d) = self.pratt_expr(a);
+                    depth = depth.max(d + 1);
+                    args.push(e);
+                }
+                (
+                    Expr {
+                        kind: ExprKind::Call { name, args },
+                        span,
+                    },
+                    depth,
+                )
+            }
+            Rule::paren => match p.into_inner().filter(not_kw).next() {
+                Some(inner) => {
+                    let (mut e, d) = self.pratt_expr(inner);
+                    e.span = span;
+                    (e, d)
+                }
+                None => (zero(span), 1),
+            },
+            Rule::expr => self.pratt_expr(p),
+            _ => (zero(span), 1),
+        }
+    }
+}
+
+fn zero(span: Span) -> Expr {
+    Expr {
+        kind: ExprKind::Number {
+            value: 0.0,
+            unit: None,
+        },
+        span,
+    }
+}
+
+/// Literal text to f64. Overflow gives infinity, which resolve reports with the span.
+fn parse_number(text: &str) -> f64 {
+    text.parse().unwrap_or(f64::NAN)
+}
+
+fn unit_of(text: &str) -> Unit {
+    Unit::parse(text).unwrap_or(Unit::Um)
+}
+
+/// Keyword pairs (`kw_*`) carry no information the builder needs.
+fn not_kw(p: &P) -> bool {
+    !is_keyword(p.as_rule())
+}
+
+fn is_keyword(r: Rule) -> bool {
+    format!("{r:?}").starts_with("kw_")
+}

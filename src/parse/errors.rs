@@ -1,0 +1,154 @@
+//! pest errors to diagnostics a person can act on.
+
+use pest::error::{Error, ErrorVariant, InputLocation};
+
+use super::Rule;
+use crate::diagnostic::Diagnostic;
+use crate::source::{floor_char_boundary, FileId, Span};
+
+pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule>) -> Diagnostic {
+    let at = base
+        + match e.location {
+            InputLocation::Pos(p) => p,
+            InputLocation::Span((p, _)) => p,
+        };
+    let at = floor_char_boundary(text, at.min(text.len()));
+    let (found, len) = found_token(&text[at..]);
+    let mut wanted: Vec<String> = Vec::new();
+    if let ErrorVariant::ParsingError { positives, .. } = &e.variant {
+        for r in positives {
+            if let Some(d) = describe(*r) {
+                if !wanted.iter().any(|w| w == d) {
+                    wanted.push(d.to_string());
+                }
+            }
+        }
+    }
+    if let Some(attempts) = e.parse_attempts() {
+        for t in attempts.expected_tokens() {
+            let s = format!("`{t}`");
+            let keep = matches!(t.to_string().as_str(), "}" | ")" | "(" | "{" | "," | ":" | "=" | "x");
+            if keep && !wanted.contains(&s) {
+                wanted.push(s);
+            }
+        }
+    }
+    let expected = match wanted.len() {
+        0 => "something else".to_string(),
+        1 => wanted[0].clone(),
+        n => format!("{} or {}", wanted[..n - 1].join(", "), wanted[n - 1]),
+    };
+    let span = Span::new(file, at, at + len);
+    Diagnostic::error("stm::syntax", format!("expected {expected}, found {found}"))
+        .label(span, format!("expected {expected}"))
+        .help(help_for(&found))
+}
+
+/// The token at the error, for "found ...", and its length in bytes.
+fn found_token(rest: &str) -> (String, usize) {
+    let Some(c) = rest.chars().next() else {
+        return ("the end of the file".into(), 0);
+    };
+    if c.is_alphanumeric() || c == '_' || c == '.' {
+        let len = rest
+            .char_indices()
+            .find(|&(_, ch)| !(ch.is_alphanumeric() || ch == '_' || ch == '.'))
+            .map_or(rest.len(), |(i, _)| i);
+        let word = &rest[..len];
+        let shown: String = word.chars().take(40).collect();
+        let ell = if shown.len() < word.len() { "…" } else { "" };
+        return (format!("`{shown}{ell}`"), len);
+    }
+    if c == '\n' {
+        return ("the end of the line".into(), 1);
+    }
+    (format!("`{c}`"), c.len_utf8())
+}
+
+fn help_for(found: &str) -> String {
+    match found {
+        "the end of the file" => "the program stops in the middle of a statement".into(),
+        _ => "see docs/language.md for the statements and their order".into(),
+    }
+}
+
+/// What a grammar rule is called in messages; `None` hides helper rules.
+fn describe(r: Rule) -> Option<&'static str> {
+    Some(match r {
+        Rule::top_item => "`use`, `let`, `metric`, `behaviour` or `field`",
+        Rule::use_stmt => "`use`",
+        Rule::let_stmt => "`let`",
+        Rule::metric_def => "`metric`",
+        Rule::behaviour_def => "`behaviour`",
+        Rule::field_def => "`field`",
+        Rule::ident | Rule::var | Rule::callee => "a name",
+        Rule::word | Rule::phrase_word | Rule::pattern_word => "a word",
+        Rule::expr | Rule::paren | Rule::call | Rule::neg => "an expression",
+        Rule::quantity | Rule::number => "a number",
+        Rule::integer | Rule::vertex_index => "a whole number",
+        Rule::unit => "a unit",
+        Rule::point => "a point `(x, y)`",
+        Rule::string => "a quoted path",
+        Rule::params => "`(`",
+        Rule::param | Rule::slot => "a parameter",
+        Rule::metric_kind => "`index` or `intensity`",
+        Rule::footprint => "`within`",
+        Rule::target => "a metric",
+        Rule::infix
+        | Rule::add
+        | Rule::sub
+        | Rule::mul
+        | Rule::div
+        | Rule::pow
+        | Rule::lt
+        | Rule::le
+        | Rule::gt
+        | Rule::ge
+        | Rule::eq
+        | Rule::ne => "an operator",
+        Rule::frame_stmt
+        | Rule::pixel_stmt
+        | Rule::origin_stmt
+        | Rule::robot_stmt
+        | Rule::background_stmt
+        | Rule::projector_stmt
+        | Rule::lens_stmt
+        | Rule::region_def
+        | Rule::verify_def
+        | Rule::place_stmt
+        | Rule::phrase => "a field statement",
+        Rule::origin_named => "`center`, `bottom left` or `top left`",
+        Rule::robot_opt | Rule::robot_key => "`width`, `speed`, `min turn radius` or `saturation`",
+        Rule::projector_opt | Rule::projector_key | Rule::white_opt => {
+            "`gamma`, `floor` or `white`"
+        }
+        Rule::phrase_arg => "an argument",
+        Rule::at_opt => "`at`",
+        Rule::radius_opt => "`radius`",
+        Rule::scale_opt => "`scale`",
+        Rule::rotate_opt => "`rotate`",
+        Rule::compose_opt => "`compose`",
+        Rule::boundary_stmt | Rule::map_stmt => "a region statement",
+        Rule::map_disk | Rule::map_strip | Rule::map_rectangle => {
+            "`disk`, `strip ends I, J` or `rectangle corners I, J, K, L`"
+        }
+        Rule::index_list => "vertex numbers",
+        Rule::robot_one | Rule::robots_stmt | Rule::model_stmt | Rule::expect_stmt => {
+            "a verify statement"
+        }
+        Rule::layout_at | Rule::layout_line | Rule::layout_grid => "`at`, `from` or `grid`",
+        Rule::heading_opt => "`heading`",
+        Rule::spread_opt => "`spread`",
+        Rule::for_opt => "`for`",
+        Rule::model_name => "`geodesic` or `finite`",
+        Rule::quantifier | Rule::q_all | Rule::q_none | Rule::q_at_least => "`all`, `none` or `at least`",
+        Rule::e_arrive
+        | Rule::e_no_wall
+        | Rule::e_turned
+        | Rule::e_returns
+        | Rule::e_period
+        | Rule::e_leaves => "an expectation",
+        Rule::leaves_frame | Rule::leaves_by => "`frame` or `by NAME`",
+        _ => return None,
+    })
+}
