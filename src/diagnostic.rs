@@ -12,6 +12,8 @@ use crate::source::{floor_char_boundary, FileId, Sources, Span};
 pub enum Severity {
     Error,
     Warning,
+    /// Only for notes that point into another file.
+    Advice,
 }
 
 #[derive(Clone, Debug)]
@@ -101,9 +103,8 @@ impl Diagnostic {
         self.labels = here;
         self.source = Some(named_source(sources, first));
         for label in elsewhere {
-            let mut d = Diagnostic::warning(self.code, label.text.clone());
-            d.severity = self.severity;
-            d.message = format!("see {}", label.text);
+            let mut d = Diagnostic::error("", label.text.clone());
+            d.severity = Severity::Advice;
             d.labels.push(Label {
                 primary: true,
                 ..label
@@ -129,13 +130,14 @@ impl std::error::Error for Diagnostic {}
 
 impl miette::Diagnostic for Diagnostic {
     fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
-        Some(Box::new(self.code))
+        (!self.code.is_empty()).then(|| Box::new(self.code) as Box<dyn fmt::Display>)
     }
 
     fn severity(&self) -> Option<miette::Severity> {
         Some(match self.severity {
             Severity::Error => miette::Severity::Error,
             Severity::Warning => miette::Severity::Warning,
+            Severity::Advice => miette::Severity::Advice,
         })
     }
 

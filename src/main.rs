@@ -73,7 +73,11 @@ fn check(files: &[PathBuf], verbose: bool) -> ExitCode {
             worst = worst.max(1);
         } else if verbose {
             let n = out.program.fields.len();
-            println!("ok: {} ({n} field{})", path.display(), if n == 1 { "" } else { "s" });
+            println!(
+                "ok: {} ({n} field{})",
+                path.display(),
+                if n == 1 { "" } else { "s" }
+            );
         }
     }
     ExitCode::from(worst)
@@ -81,7 +85,11 @@ fn check(files: &[PathBuf], verbose: bool) -> ExitCode {
 
 fn render(diags: Vec<Diagnostic>, sources: &Sources) {
     let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
-    let theme = if colour { GraphicalTheme::unicode() } else { GraphicalTheme::unicode_nocolor() };
+    let theme = if colour {
+        GraphicalTheme::unicode()
+    } else {
+        GraphicalTheme::unicode_nocolor()
+    };
     let handler = GraphicalReportHandler::new_themed(theme);
     for d in diags {
         let d = d.attach(sources);

@@ -130,7 +130,7 @@ impl Dim {
         self.length == other.length && self.time == other.time
     }
 
-    pub fn mul(self, other: Dim) -> Dim {
+    pub fn times(self, other: Dim) -> Dim {
         Dim {
             length: self.length.saturating_add(other.length),
             time: self.time.saturating_add(other.time),
@@ -138,7 +138,7 @@ impl Dim {
         }
     }
 
-    pub fn div(self, other: Dim) -> Dim {
+    pub fn over(self, other: Dim) -> Dim {
         Dim {
             length: self.length.saturating_sub(other.length),
             time: self.time.saturating_sub(other.time),

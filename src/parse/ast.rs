@@ -58,11 +58,21 @@ pub struct Expr {
 #[derive(Clone, Debug)]
 pub enum ExprKind {
     /// A literal, with its unit if written (`1.2 mm`). The text is kept for diagnostics.
-    Number { value: f64, unit: Option<(Unit, Span)> },
+    Number {
+        value: f64,
+        unit: Option<(Unit, Span)>,
+    },
     Var(Ident),
-    Call { name: Ident, args: Vec<Expr> },
+    Call {
+        name: Ident,
+        args: Vec<Expr>,
+    },
     Neg(Box<Expr>),
-    Binary { op: BinOp, lhs: Box<Expr>, rhs: Box<Expr> },
+    Binary {
+        op: BinOp,
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
 }
 
 /// `(x, y) UNIT`, or `virtual (u, v)` for a region's virtual coordinates.
@@ -185,12 +195,32 @@ pub enum White {
 
 #[derive(Clone, Debug)]
 pub enum FieldStmt {
-    Frame { w: Quantity, h: Quantity, span: Span },
-    Pixel { size: Expr, span: Span },
-    Origin { origin: Origin, span: Span },
-    Robot { opts: Vec<KeyValue>, span: Span },
-    Background { value: Expr, span: Span },
-    Projector { opts: Vec<KeyValue>, white: Option<(White, Span)>, span: Span },
+    Frame {
+        w: Quantity,
+        h: Quantity,
+        span: Span,
+    },
+    Pixel {
+        size: Expr,
+        span: Span,
+    },
+    Origin {
+        origin: Origin,
+        span: Span,
+    },
+    Robot {
+        opts: Vec<KeyValue>,
+        span: Span,
+    },
+    Background {
+        value: Expr,
+        span: Span,
+    },
+    Projector {
+        opts: Vec<KeyValue>,
+        white: Option<(White, Span)>,
+        span: Span,
+    },
     Place(Placement),
     Region(RegionDef),
     Verify(VerifyDef),
@@ -253,8 +283,15 @@ pub enum MapSpec {
 
 #[derive(Clone, Debug)]
 pub enum RegionStmt {
-    Boundary { points: Vec<Point>, unit: Option<(Unit, Span)>, span: Span },
-    Map { spec: MapSpec, span: Span },
+    Boundary {
+        points: Vec<Point>,
+        unit: Option<(Unit, Span)>,
+        span: Span,
+    },
+    Map {
+        spec: MapSpec,
+        span: Span,
+    },
     Place(Placement),
 }
 
@@ -269,7 +306,12 @@ pub struct RegionDef {
 pub enum Layout {
     At(Point),
     Line(Point, Point),
-    Grid { nx: (u64, Span), ny: (u64, Span), from: Point, to: Point },
+    Grid {
+        nx: (u64, Span),
+        ny: (u64, Span),
+        from: Point,
+        to: Point,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -296,11 +338,22 @@ pub enum Quantifier {
 
 #[derive(Clone, Debug)]
 pub enum Expectation {
-    Arrive { within: Option<Expr>, of: Option<Point> },
+    Arrive {
+        within: Option<Expr>,
+        of: Option<Point>,
+    },
     NoWallContact,
-    Turned { angle: Expr, tol: Expr },
-    Returns { tol: Expr },
-    Period { period: Expr, tol: Expr },
+    Turned {
+        angle: Expr,
+        tol: Expr,
+    },
+    Returns {
+        tol: Expr,
+    },
+    Period {
+        period: Expr,
+        tol: Expr,
+    },
     LeavesFrame,
     LeavesBy(Ident),
 }

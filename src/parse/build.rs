@@ -40,8 +40,15 @@ impl<'d> Builder<'d> {
         Builder { file, base, diags }
     }
 
+    /// The pair's span without the whitespace pest skips after an optional part.
     fn span(&self, p: &P) -> Span {
-        span_of(self.file, self.base, p.as_span())
+        let s = p.as_span();
+        let trimmed = p.as_str().trim_end().len();
+        Span::new(
+            self.file,
+            self.base + s.start(),
+            self.base + s.start() + trimmed,
+        )
     }
 
     fn ident(&self, p: P) -> Ident {
@@ -52,14 +59,14 @@ impl<'d> Builder<'d> {
     }
 
     pub fn item(&mut self, top: P) -> Option<Item> {
-        let p = top.into_inner().filter(not_kw).next()?;
+        let p = children(top).next()?;
         let span = self.span(&p);
         Some(match p.as_rule() {
             Rule::use_stmt => {
-                let t = p.into_inner().filter(not_kw).next()?;
+                let t = children(p).next()?;
                 let target = match t.as_rule() {
                     Rule::string => {
-                        let inner = t.clone().into_inner().filter(not_kw).next()?;
+                        let inner = children(t.clone()).next()?;
                         UseTarget::Path {
                             path: inner.as_str().to_string(),
                             span: self.span(&t),
@@ -70,7 +77,7 @@ impl<'d> Builder<'d> {
                 Item::Use(Use { target, span })
             }
             Rule::let_stmt => {
-                let mut it = p.into_inner().filter(not_kw);
+                let mut it = children(p);
                 let name = self.ident(it.next()?);
                 let value = self.expr(it.next()?);
                 Item::Let(Let { name, value, span })
@@ -83,12 +90,12 @@ impl<'d> Builder<'d> {
     }
 
     fn metric(&mut self, p: P, span: Span) -> Option<MetricDef> {
-        let mut it = p.into_inner().filter(not_kw).peekable();
+        let mut it = children(p).peekable();
         let name = self.ident(it.next()?);
         let mut params = Vec::new();
         if it.peek().map(|p| p.as_rule()) == Some(Rule::params) {
-            for param in it.next()?.into_inner().filter(not_kw) {
-                let mut pi = param.into_inner().filter(not_kw);
+            for param in children(it.next()?) {
+                let mut pi = children(param);
                 let name = self.ident(pi.next()?);
                 let ty = pi.next().map(|t| self.ident(t));
                 params.push(Param { name, ty });
@@ -101,7 +108,7 @@ impl<'d> Builder<'d> {
         let body = self.expr(it.next()?);
         let footprint = it
             .next()
-            .and_then(|f| f.into_inner().filter(not_kw).next())
+            .and_then(|f| children(f).next())
             .map(|e| self.expr(e));
         Some(MetricDef {
             name,
@@ -114,7 +121,7 @@ impl<'d> Builder<'d> {
     }
 
     fn behaviour(&mut self, p: P, span: Span) -> Option<BehaviourDef> {
-        let mut it = p.into_inner().filter(not_kw);
+        let mut it = children(p);
         let name = self.ident(it.next()?);
         let mut pattern = Vec::new();
         let mut target = None;
@@ -122,19 +129,19 @@ impl<'d> Builder<'d> {
             match q.as_rule() {
                 Rule::pattern_word => pattern.push(PatternItem::Word(self.ident(q))),
                 Rule::slot => {
-                    let mut si = q.into_inner().filter(not_kw);
+                    let mut si = children(q);
                     let name = self.ident(si.next()?);
                     let ty = self.ident(si.next()?);
                     pattern.push(PatternItem::Slot { name, ty });
                 }
-                Rule::target => target = q.into_inner().filter(not_kw).next(),
+                Rule::target => target = children(q).next(),
                 _ => {}
             }
         }
         let t = target?;
         let (target, args) = match t.as_rule() {
             Rule::call => self.call_parts(t)?,
-            _ => (self.ident(t.into_inner().filter(not_kw).next()?), Vec::new()),
+            _ => (self.ident(children(t).next()?), Vec::new()),
         };
         Some(BehaviourDef {
             name,
@@ -146,14 +153,14 @@ impl<'d> Builder<'d> {
     }
 
     fn call_parts(&mut self, p: P) -> Option<(Ident, Vec<Expr>)> {
-        let mut it = p.into_inner().filter(not_kw);
+        let mut it = children(p);
         let name = self.ident(it.next()?);
         let args = it.map(|a| self.expr(a)).collect();
         Some((name, args))
     }
 
     fn field(&mut self, p: P, span: Span) -> Option<FieldDef> {
-        let mut it = p.into_inner().filter(not_kw);
+        let mut it = children(p);
         let name = self.ident(it.next()?);
         let mut stmts = Vec::new();
         for s in it {
@@ -166,7 +173,7 @@ impl<'d> Builder<'d> {
 
     fn quantity(&mut self, p: P) -> Quantity {
         let span = self.span(&p);
-        let mut it = p.into_inner().filter(not_kw);
+        let mut it = children(p);
         let value = it.next().map_or(0.0, |n| parse_number(n.as_str()));
         let unit = it.next().map(|u| (unit_of(u.as_str()), self.span(&u)));
         Quantity { value, unit, span }
@@ -175,7 +182,7 @@ impl<'d> Builder<'d> {
     fn key_values<'i>(&mut self, opts: impl Iterator<Item = P<'i>>) -> Vec<KeyValue> {
         let mut out = Vec::new();
         for o in opts {
-            let mut oi = o.into_inner().filter(not_kw);
+            let mut oi = children(o);
             let (Some(k), Some(v)) = (oi.next(), oi.next()) else {
                 continue;
             };
@@ -191,17 +198,17 @@ impl<'d> Builder<'d> {
         let span = self.span(&p);
         Some(match p.as_rule() {
             Rule::frame_stmt => {
-                let mut it = p.into_inner().filter(not_kw);
+                let mut it = children(p);
                 let w = self.quantity(it.next()?);
                 let h = self.quantity(it.next()?);
                 FieldStmt::Frame { w, h, span }
             }
             Rule::pixel_stmt => FieldStmt::Pixel {
-                size: self.expr(p.into_inner().filter(not_kw).next()?),
+                size: self.expr(children(p).next()?),
                 span,
             },
             Rule::origin_stmt => {
-                let o = p.into_inner().filter(not_kw).next()?;
+                let o = children(p).next()?;
                 let origin = match o.as_rule() {
                     Rule::point => Origin::Point(self.point(o)?),
                     _ => match o.as_str() {
@@ -213,26 +220,26 @@ impl<'d> Builder<'d> {
                 FieldStmt::Origin { origin, span }
             }
             Rule::robot_stmt => FieldStmt::Robot {
-                opts: self.key_values(p.into_inner().filter(not_kw)),
+                opts: self.key_values(children(p)),
                 span,
             },
             Rule::background_stmt => FieldStmt::Background {
-                value: self.expr(p.into_inner().filter(not_kw).next()?),
+                value: self.expr(children(p).next()?),
                 span,
             },
             Rule::projector_stmt => {
                 let mut opts = Vec::new();
                 let mut white = None;
-                for o in p.into_inner().filter(not_kw) {
-                    let mut oi = o.into_inner().filter(not_kw);
+                for o in children(p) {
+                    let mut oi = children(o);
                     let first = oi.next()?;
                     if first.as_rule() == Rule::white_opt {
                         let wspan = self.span(&first);
-                        let w = first.into_inner().filter(not_kw).next()?;
+                        let w = children(first).next()?;
                         let value = match w.as_rule() {
                             Rule::white_max => White::Max,
                             Rule::white_percentile => {
-                                White::Percentile(self.expr(w.into_inner().filter(not_kw).next()?))
+                                White::Percentile(self.expr(children(w).next()?))
                             }
                             _ => White::Value(self.expr(w)),
                         };
@@ -255,7 +262,7 @@ impl<'d> Builder<'d> {
     fn placement(&mut self, p: P) -> Option<Placement> {
         let span = self.span(&p);
         let is_lens = p.as_rule() == Rule::lens_stmt;
-        let mut it = p.into_inner().filter(not_kw).peekable();
+        let mut it = children(p).peekable();
         let lens = if is_lens {
             Some(self.ident(it.next()?))
         } else {
@@ -263,7 +270,7 @@ impl<'d> Builder<'d> {
         };
         let ph = it.next()?;
         let phrase_span = self.span(&ph);
-        let mut inner = ph.into_inner().filter(not_kw).peekable();
+        let mut inner = children(ph).peekable();
         let phrase = if inner.peek().map(|f| f.as_rule()) == Some(Rule::call) {
             let (name, args) = self.call_parts(inner.next()?)?;
             Phrase::Call { name, args }
@@ -273,7 +280,7 @@ impl<'d> Builder<'d> {
                 match q.as_rule() {
                     Rule::phrase_word => items.push(PhraseItem::Word(self.ident(q))),
                     Rule::phrase_arg => {
-                        let a = q.into_inner().filter(not_kw).next()?;
+                        let a = children(q).next()?;
                         let arg = match a.as_rule() {
                             Rule::point => PhraseArg::Point(self.point(a)?),
                             _ => PhraseArg::Expr(self.expr_primary(a)),
@@ -289,10 +296,10 @@ impl<'d> Builder<'d> {
         for o in it {
             let ospan = self.span(&o);
             let opt = match o.as_rule() {
-                Rule::at_opt => PlaceOpt::At(self.point(o.into_inner().filter(not_kw).next()?)?),
-                Rule::radius_opt => PlaceOpt::Radius(self.expr(o.into_inner().filter(not_kw).next()?)),
-                Rule::scale_opt => PlaceOpt::Scale(self.expr(o.into_inner().filter(not_kw).next()?)),
-                Rule::rotate_opt => PlaceOpt::Rotate(self.expr(o.into_inner().filter(not_kw).next()?)),
+                Rule::at_opt => PlaceOpt::At(self.point(children(o).next()?)?),
+                Rule::radius_opt => PlaceOpt::Radius(self.expr(children(o).next()?)),
+                Rule::scale_opt => PlaceOpt::Scale(self.expr(children(o).next()?)),
+                Rule::rotate_opt => PlaceOpt::Rotate(self.expr(children(o).next()?)),
                 Rule::compose_opt => PlaceOpt::Compose,
                 _ => continue,
             };
@@ -308,7 +315,7 @@ impl<'d> Builder<'d> {
     }
 
     fn region(&mut self, p: P, span: Span) -> Option<RegionDef> {
-        let mut it = p.into_inner().filter(not_kw);
+        let mut it = children(p);
         let name = self.ident(it.next()?);
         let mut stmts = Vec::new();
         for s in it {
@@ -317,7 +324,7 @@ impl<'d> Builder<'d> {
                 Rule::boundary_stmt => {
                     let mut points = Vec::new();
                     let mut unit = None;
-                    for q in s.into_inner().filter(not_kw) {
+                    for q in children(s) {
                         match q.as_rule() {
                             Rule::point => points.extend(self.point(q)),
                             Rule::unit => unit = Some((unit_of(q.as_str()), self.span(&q))),
@@ -331,10 +338,10 @@ impl<'d> Builder<'d> {
                     });
                 }
                 Rule::map_stmt => {
-                    let m = s.into_inner().filter(not_kw).next()?;
+                    let m = children(s).next()?;
                     let indices = |b: &Self, m: P| -> Vec<(u64, Span)> {
-                        m.into_inner().filter(not_kw)
-                            .flat_map(|l| l.into_inner().filter(not_kw))
+                        children(m)
+                            .flat_map(|l| children(l))
                             .map(|v| (v.as_str().parse().unwrap_or(u64::MAX), b.span(&v)))
                             .collect()
                     };
@@ -361,13 +368,13 @@ impl<'d> Builder<'d> {
     fn verify(&mut self, p: P, span: Span) -> Option<VerifyDef> {
         let mut name = None;
         let mut stmts = Vec::new();
-        for s in p.into_inner().filter(not_kw) {
+        for s in children(p) {
             let sspan = self.span(&s);
             match s.as_rule() {
                 Rule::ident => name = Some(self.ident(s)),
                 Rule::robot_one | Rule::robots_stmt => {
                     let many = s.as_rule() == Rule::robots_stmt;
-                    let mut it = s.into_inner().filter(not_kw);
+                    let mut it = children(s);
                     let count = if many {
                         Some(self.count(&it.next()?))
                     } else {
@@ -376,24 +383,24 @@ impl<'d> Builder<'d> {
                     let l = it.next()?;
                     let layout = match l.as_rule() {
                         Rule::layout_line => {
-                            let mut li = l.into_inner().filter(not_kw);
+                            let mut li = children(l);
                             Layout::Line(self.point(li.next()?)?, self.point(li.next()?)?)
                         }
                         Rule::layout_grid => {
-                            let mut li = l.into_inner().filter(not_kw);
+                            let mut li = children(l);
                             let nx = self.count(&li.next()?);
                             let ny = self.count(&li.next()?);
                             let from = self.point(li.next()?)?;
                             let to = self.point(li.next()?)?;
                             Layout::Grid { nx, ny, from, to }
                         }
-                        _ => Layout::At(self.point(l.into_inner().filter(not_kw).next()?)?),
+                        _ => Layout::At(self.point(children(l).next()?)?),
                     };
                     let mut clauses = Vec::new();
                     for c in it {
                         let cspan = self.span(&c);
                         let rule = c.as_rule();
-                        let e = self.expr(c.into_inner().filter(not_kw).next()?);
+                        let e = self.expr(children(c).next()?);
                         let clause = match rule {
                             Rule::heading_opt => RobotClause::Heading(e),
                             Rule::spread_opt => RobotClause::Spread(e),
@@ -409,19 +416,19 @@ impl<'d> Builder<'d> {
                     }));
                 }
                 Rule::model_stmt => {
-                    let name = self.ident(s.into_inner().filter(not_kw).next()?);
+                    let name = self.ident(children(s).next()?);
                     stmts.push(VerifyStmt::Model { name, span: sspan });
                 }
                 Rule::expect_stmt => {
-                    let mut it = s.into_inner().filter(not_kw).peekable();
+                    let mut it = children(s).peekable();
                     let quantifier = if it.peek().map(|q| q.as_rule()) == Some(Rule::quantifier) {
                         let q = it.next()?;
                         let qspan = self.span(&q);
-                        let inner = q.into_inner().filter(not_kw).next()?;
+                        let inner = children(q).next()?;
                         let quant = match inner.as_rule() {
                             Rule::q_all => Quantifier::All,
                             Rule::q_none => Quantifier::None,
-                            _ => Quantifier::AtLeast(self.expr(inner.into_inner().filter(not_kw).next()?)),
+                            _ => Quantifier::AtLeast(self.expr(children(inner).next()?)),
                         };
                         Some((quant, qspan))
                     } else {
@@ -429,7 +436,7 @@ impl<'d> Builder<'d> {
                     };
                     let e = it.next()?;
                     let rule = e.as_rule();
-                    let mut ei = e.into_inner().filter(not_kw);
+                    let mut ei = children(e);
                     let what = match rule {
                         Rule::e_arrive => {
                             let mut within = None;
@@ -459,7 +466,7 @@ impl<'d> Builder<'d> {
                             if l.as_rule() == Rule::leaves_frame {
                                 Expectation::LeavesFrame
                             } else {
-                                Expectation::LeavesBy(self.ident(l.into_inner().filter(not_kw).next()?))
+                                Expectation::LeavesBy(self.ident(children(l).next()?))
                             }
                         }
                     };
@@ -480,7 +487,7 @@ impl<'d> Builder<'d> {
         let mut is_virtual = false;
         let mut coords = Vec::new();
         let mut unit = None;
-        for q in p.into_inner().filter(not_kw) {
+        for q in children(p) {
             match q.as_rule() {
                 Rule::virtual_kw => is_virtual = true,
                 Rule::expr => coords.push(self.expr(q)),
@@ -506,7 +513,10 @@ impl<'d> Builder<'d> {
         if depth > MAX_EXPR_DEPTH {
             self.diags.push(
                 Diagnostic::error("stm::too-deep", "expression is too deeply nested")
-                    .label(span, format!("more than {MAX_EXPR_DEPTH} operations nest here"))
+                    .label(
+                        span,
+                        format!("more than {MAX_EXPR_DEPTH} operations nest here"),
+                    )
                     .help("split it into `let` definitions"),
             );
             return Expr {
@@ -567,7 +577,7 @@ impl<'d> Builder<'d> {
                     depth,
                 )
             })
-            .parse(p.into_inner().filter(not_kw))
+            .parse(children(p))
     }
 
     /// A primary (call, quantity, var, paren) outside of the Pratt loop.
@@ -602,7 +612,7 @@ impl<'d> Builder<'d> {
                 )
             }
             Rule::var => {
-                let id = p.into_inner().filter(not_kw).next().map(|i| self.ident(i));
+                let id = children(p).next().map(|i| self.ident(i));
                 let id = id.unwrap_or(Ident {
                     name: String::new(),
                     span,
@@ -616,7 +626,7 @@ impl<'d> Builder<'d> {
                 )
             }
             Rule::call => {
-                let mut it = p.into_inner().filter(not_kw);
+                let mut it = children(p);
                 let name = it.next().map(|n| self.ident(n)).unwrap_or(Ident {
                     name: String::new(),
                     span,
@@ -636,7 +646,7 @@ impl<'d> Builder<'d> {
                     depth,
                 )
             }
-            Rule::paren => match p.into_inner().filter(not_kw).next() {
+            Rule::paren => match children(p).next() {
                 Some(inner) => {
                     let (mut e, d) = self.pratt_expr(inner);
                     e.span = span;
@@ -669,9 +679,9 @@ fn unit_of(text: &str) -> Unit {
     Unit::parse(text).unwrap_or(Unit::Um)
 }
 
-/// Keyword pairs (`kw_*`) carry no information the builder needs.
-fn not_kw(p: &P) -> bool {
-    !is_keyword(p.as_rule())
+/// The children of a pair, without keyword pairs (`kw_*`): they carry nothing the builder needs.
+fn children(p: P<'_>) -> impl Iterator<Item = P<'_>> {
+    p.into_inner().filter(|q| !is_keyword(q.as_rule()))
 }
 
 fn is_keyword(r: Rule) -> bool {

@@ -17,9 +17,14 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
     let mut wanted: Vec<String> = Vec::new();
     if let ErrorVariant::ParsingError { positives, .. } = &e.variant {
         for r in positives {
-            if let Some(d) = describe(*r) {
-                if !wanted.iter().any(|w| w == d) {
-                    wanted.push(d.to_string());
+            let name = format!("{r:?}");
+            let d = match name.strip_prefix("kw_") {
+                Some(k) => Some(format!("`{k}`")),
+                None => describe(*r).map(str::to_string),
+            };
+            if let Some(d) = d {
+                if !wanted.contains(&d) {
+                    wanted.push(d);
                 }
             }
         }
@@ -27,20 +32,34 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
     if let Some(attempts) = e.parse_attempts() {
         for t in attempts.expected_tokens() {
             let s = format!("`{t}`");
-            let keep = matches!(t.to_string().as_str(), "}" | ")" | "(" | "{" | "," | ":" | "=" | "x");
+            let keep = matches!(
+                t.to_string().as_str(),
+                "}" | ")" | "(" | "{" | "," | ":" | "=" | "x"
+            );
             if keep && !wanted.contains(&s) {
                 wanted.push(s);
             }
         }
     }
+    // Keywords first: they are what people type next.
+    wanted.sort_by_key(|w| !w.starts_with('`'));
+    const SHOWN: usize = 8;
     let expected = match wanted.len() {
         0 => "something else".to_string(),
         1 => wanted[0].clone(),
+        n if n > SHOWN => format!("{}, …", wanted[..SHOWN].join(", ")),
         n => format!("{} or {}", wanted[..n - 1].join(", "), wanted[n - 1]),
     };
     let span = Span::new(file, at, at + len);
     Diagnostic::error("stm::syntax", format!("expected {expected}, found {found}"))
-        .label(span, format!("expected {expected}"))
+        .label(
+            span,
+            if wanted.len() > 3 {
+                format!("unexpected {found}")
+            } else {
+                format!("expected {expected}")
+            },
+        )
         .help(help_for(&found))
 }
 
@@ -141,7 +160,9 @@ fn describe(r: Rule) -> Option<&'static str> {
         Rule::spread_opt => "`spread`",
         Rule::for_opt => "`for`",
         Rule::model_name => "`geodesic` or `finite`",
-        Rule::quantifier | Rule::q_all | Rule::q_none | Rule::q_at_least => "`all`, `none` or `at least`",
+        Rule::quantifier | Rule::q_all | Rule::q_none | Rule::q_at_least => {
+            "`all`/`none`/`at least`"
+        }
         Rule::e_arrive
         | Rule::e_no_wall
         | Rule::e_turned

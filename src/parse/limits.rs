@@ -33,7 +33,10 @@ pub fn prescan(file: FileId, text: &str) -> Vec<Diagnostic> {
                 if stack.len() > MAX_NESTING {
                     out.push(
                         Diagnostic::error("stm::too-deep", "brackets nest too deeply")
-                            .label(Span::new(file, i, i + 1), format!("more than {MAX_NESTING} levels open here"))
+                            .label(
+                                Span::new(file, i, i + 1),
+                                format!("more than {MAX_NESTING} levels open here"),
+                            )
                             .help("split the expression into `let` definitions"),
                     );
                     return out;
@@ -52,7 +55,10 @@ pub fn prescan(file: FileId, text: &str) -> Vec<Diagnostic> {
                 if minus_run > MAX_NESTING {
                     out.push(
                         Diagnostic::error("stm::too-deep", "too many minus signs in a row")
-                            .label(Span::new(file, i, i + 1), format!("more than {MAX_NESTING} in a row"))
+                            .label(
+                                Span::new(file, i, i + 1),
+                                format!("more than {MAX_NESTING} in a row"),
+                            )
                             .help("`--x` is `x`: remove them in pairs"),
                     );
                     return out;
@@ -70,11 +76,18 @@ pub fn prescan(file: FileId, text: &str) -> Vec<Diagnostic> {
         i += 1;
     }
     if let Some(&(open, at)) = stack.last() {
-        let (name, close) = if open == b'(' { ("`(`", ")") } else { ("`{`", "}") };
+        let (name, close) = if open == b'(' {
+            ("`(`", ")")
+        } else {
+            ("`{`", "}")
+        };
         out.push(
             Diagnostic::error("stm::unclosed", format!("unclosed {name}"))
                 .label(Span::new(file, at, at + 1), "opened here")
-                .secondary(Span::new(file, text.len(), text.len()), "the file ends here")
+                .secondary(
+                    Span::new(file, text.len(), text.len()),
+                    "the file ends here",
+                )
                 .help(format!("add the missing `{close}`")),
         );
     }

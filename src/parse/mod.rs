@@ -42,7 +42,9 @@ pub fn parse(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {
             Err(e) => {
                 let d = errors::syntax_error(file, text, pos, &e);
                 // An unclosed delimiter already explains an error at the end of the file.
-                let at_end = d.primary_span().is_some_and(|s| s.lo as usize >= text.len());
+                let at_end = d
+                    .primary_span()
+                    .is_some_and(|s| s.lo as usize >= text.len());
                 if !(unclosed && at_end) {
                     diags.push(d);
                 }
@@ -83,8 +85,10 @@ fn skip_trivia(text: &str, mut pos: usize) -> usize {
 
 /// The next line at or after `from` that starts (in column 0) with an item keyword.
 fn resync(text: &str, from: usize) -> Option<usize> {
+    let bytes = text.as_bytes();
     let mut i = from.min(text.len());
-    while let Some(nl) = text[i..].find('\n') {
+    // Newlines are always char boundaries, so slicing after one is safe.
+    while let Some(nl) = bytes[i..].iter().position(|&b| b == b'\n') {
         i += nl + 1;
         let rest = &text[i..];
         for kw in ITEM_KEYWORDS {

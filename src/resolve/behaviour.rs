@@ -5,12 +5,17 @@ use super::expr::{Env, Lowering, Want};
 use super::suggest::did_you_mean;
 use super::{arity_error, Def, Resolver};
 use crate::diagnostic::Diagnostic;
-use crate::parse::ast::{Phrase, PhraseArg, PhraseItem, PatternItem, Placement};
+use crate::parse::ast::{PatternItem, Phrase, PhraseArg, PhraseItem, Placement};
 use crate::units::Dim;
 
 impl Resolver<'_> {
     /// The metric and argument values a placement stands for.
-    pub(super) fn resolve_phrase(&mut self, m: usize, p: &Placement, pixel_um: Option<f64>) -> Option<(usize, Vec<f64>)> {
+    pub(super) fn resolve_phrase(
+        &mut self,
+        m: usize,
+        p: &Placement,
+        pixel_um: Option<f64>,
+    ) -> Option<(usize, Vec<f64>)> {
         let lets = self.lets(m);
         let env = Env {
             lets: &lets,
@@ -23,15 +28,24 @@ impl Resolver<'_> {
                 let metric = self.metric_in_scope(m, name)?;
                 let params = self.program.metrics[metric].params.clone();
                 if params.len() != args.len() {
-                    self.diags.push(arity_error(&self.program.metrics[metric], args.len(), p.phrase_span));
+                    self.diags.push(arity_error(
+                        &self.program.metrics[metric],
+                        args.len(),
+                        p.phrase_span,
+                    ));
                     return None;
                 }
-                let mut low = Lowering { diags: &mut self.diags };
+                let mut low = Lowering {
+                    diags: &mut self.diags,
+                };
                 let mut values = Vec::new();
                 for (a, (pname, pdim)) in args.iter().zip(&params) {
                     values.push(low.constant(&env, a, want_of(*pdim), &format!("`{pname}`")));
                 }
-                values.into_iter().collect::<Option<Vec<f64>>>().map(|v| (metric, v))
+                values
+                    .into_iter()
+                    .collect::<Option<Vec<f64>>>()
+                    .map(|v| (metric, v))
             }
             Phrase::Words(items) => {
                 let PhraseItem::Word(head) = &items[0] else {
@@ -42,7 +56,11 @@ impl Resolver<'_> {
                     Some((Def::Metric(i), _)) if items.len() == 1 => {
                         let i = *i;
                         if !self.program.metrics[i].params.is_empty() {
-                            self.diags.push(arity_error(&self.program.metrics[i], 0, p.phrase_span));
+                            self.diags.push(arity_error(
+                                &self.program.metrics[i],
+                                0,
+                                p.phrase_span,
+                            ));
                             return None;
                         }
                         return Some((i, Vec::new()));
@@ -54,11 +72,16 @@ impl Resolver<'_> {
                             .filter(|(_, (d, _))| matches!(d, Def::Behaviours(_)))
                             .map(|(n, _)| n.clone())
                             .collect();
-                        let mut d = Diagnostic::error("stm::unknown-name", format!("unknown behaviour `{}`", head.name))
-                            .label(head.span, "no behaviour of this name");
+                        let mut d = Diagnostic::error(
+                            "stm::unknown-name",
+                            format!("unknown behaviour `{}`", head.name),
+                        )
+                        .label(head.span, "no behaviour of this name");
                         d = match did_you_mean(&head.name, names.iter().map(String::as_str)) {
                             Some(h) => d.help(h),
-                            None if names.is_empty() => d.help("no behaviours are defined: did you forget `use lenses`?"),
+                            None if names.is_empty() => {
+                                d.help("no behaviours are defined: did you forget `use lenses`?")
+                            }
                             None => {
                                 let mut n = names.clone();
                                 n.sort();
@@ -70,18 +93,27 @@ impl Resolver<'_> {
                     }
                 };
                 let rest = &items[1..];
-                let Some(&b) = list.iter().find(|&&b| matches(&self.behaviours[b].def.pattern, rest)) else {
-                    let forms: Vec<String> = list.iter().map(|&b| form(&self.behaviours[b])).collect();
+                let Some(&b) = list
+                    .iter()
+                    .find(|&&b| matches(&self.behaviours[b].def.pattern, rest))
+                else {
+                    let forms: Vec<String> =
+                        list.iter().map(|&b| form(&self.behaviours[b])).collect();
                     self.diags.push(
-                        Diagnostic::error("stm::behaviour", format!("these words do not match any form of `{}`", head.name))
-                            .label(p.phrase_span, "no matching form")
-                            .secondary(self.behaviours[list[0]].def.name.span, "defined here")
-                            .help(format!("write {}", forms.join(" or "))),
+                        Diagnostic::error(
+                            "stm::behaviour",
+                            format!("these words do not match any form of `{}`", head.name),
+                        )
+                        .label(p.phrase_span, "no matching form")
+                        .secondary(self.behaviours[list[0]].def.name.span, "defined here")
+                        .help(format!("write {}", forms.join(" or "))),
                     );
                     return None;
                 };
                 let slots = self.behaviours[b].slots.clone();
-                let mut low = Lowering { diags: &mut self.diags };
+                let mut low = Lowering {
+                    diags: &mut self.diags,
+                };
                 let mut values = Vec::new();
                 let args = rest.iter().filter_map(|i| match i {
                     PhraseItem::Arg(a) => Some(a),
@@ -89,7 +121,9 @@ impl Resolver<'_> {
                 });
                 for (a, (sname, _, want)) in args.zip(&slots) {
                     match a {
-                        PhraseArg::Expr(e) => values.push(low.constant(&env, e, *want, &format!("`{sname}`"))),
+                        PhraseArg::Expr(e) => {
+                            values.push(low.constant(&env, e, *want, &format!("`{sname}`")))
+                        }
                         PhraseArg::Point(pt) => {
                             low.diags.push(
                                 Diagnostic::error("stm::type", format!("`{sname}` is not a point"))
@@ -103,12 +137,27 @@ impl Resolver<'_> {
                 let values: Vec<f64> = values.into_iter().collect::<Option<_>>()?;
                 let beh = &self.behaviours[b];
                 let metric = beh.metric;
-                let out: Vec<f64> = beh.args.iter().map(|c| c.eval(&[0.0; 4], &values)).collect();
+                let out: Vec<f64> = beh
+                    .args
+                    .iter()
+                    .map(|c| c.eval(&[0.0; 4], &values))
+                    .collect();
                 if let Some(bad) = out.iter().position(|v| !v.is_finite()) {
                     self.diags.push(
-                        Diagnostic::error("stm::not-finite", "the behaviour gives its metric a value that is not finite")
-                            .label(p.phrase_span, format!("argument {} of `{}` is {}", bad + 1, self.program.metrics[metric].name, out[bad]))
-                            .secondary(beh.def.span, "defined here"),
+                        Diagnostic::error(
+                            "stm::not-finite",
+                            "the behaviour gives its metric a value that is not finite",
+                        )
+                        .label(
+                            p.phrase_span,
+                            format!(
+                                "argument {} of `{}` is {}",
+                                bad + 1,
+                                self.program.metrics[metric].name,
+                                out[bad]
+                            ),
+                        )
+                        .secondary(beh.def.span, "defined here"),
                     );
                     return None;
                 }

@@ -124,8 +124,9 @@ impl Lowering<'_> {
                 if let Some(&(_, v)) = CONSTANTS.iter().find(|(n, _)| *n == id.name) {
                     return Some((Code::Const(v), Ty::num(Dim::NONE)));
                 }
-                let mut d = Diagnostic::error("stm::unknown-name", format!("unknown name `{}`", id.name))
-                    .label(id.span, "not defined here");
+                let mut d =
+                    Diagnostic::error("stm::unknown-name", format!("unknown name `{}`", id.name))
+                        .label(id.span, "not defined here");
                 let is_local = LOCALS.iter().any(|(n, _)| *n == id.name);
                 if is_local && !env.locals {
                     d = d.help(format!(
@@ -141,7 +142,10 @@ impl Lowering<'_> {
                     }
                     if let Some(h) = did_you_mean(&id.name, names) {
                         d = d.help(h);
-                    } else if matches!(id.name.to_ascii_lowercase().as_str(), "nan" | "inf" | "infinity") {
+                    } else if matches!(
+                        id.name.to_ascii_lowercase().as_str(),
+                        "nan" | "inf" | "infinity"
+                    ) {
                         d = d.help("numbers must be finite");
                     }
                 }
@@ -167,8 +171,8 @@ impl Lowering<'_> {
                             ..lt.dim
                         })
                     }
-                    BinOp::Mul => Ty::num(lt.dim.mul(rt.dim)),
-                    BinOp::Div => Ty::num(lt.dim.div(rt.dim)),
+                    BinOp::Mul => Ty::num(lt.dim.times(rt.dim)),
+                    BinOp::Div => Ty::num(lt.dim.over(rt.dim)),
                     BinOp::Pow => Ty::num(self.pow_dim(lt, &rc, rt, lhs, rhs)?),
                     _ => {
                         self.same_dim(lt, rt, lhs, rhs, op.symbol())?;
@@ -182,13 +186,20 @@ impl Lowering<'_> {
             }
             ExprKind::Call { name, args } => {
                 let Some(f) = Builtin::lookup(&name.name) else {
-                    let mut d = Diagnostic::error("stm::unknown-name", format!("unknown function `{}`", name.name))
-                        .label(name.span, "no such function");
+                    let mut d = Diagnostic::error(
+                        "stm::unknown-name",
+                        format!("unknown function `{}`", name.name),
+                    )
+                    .label(name.span, "no such function");
                     d = match did_you_mean(&name.name, Builtin::ALL.iter().map(|(n, _)| *n)) {
                         Some(h) => d.help(h),
                         None => d.help(format!(
                             "the functions are {}",
-                            Builtin::ALL.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                            Builtin::ALL
+                                .iter()
+                                .map(|(n, _)| *n)
+                                .collect::<Vec<_>>()
+                                .join(", ")
                         )),
                     };
                     self.diags.push(d);
@@ -199,9 +210,21 @@ impl Lowering<'_> {
                     self.diags.push(
                         Diagnostic::error(
                             "stm::arity",
-                            format!("`{}` takes {} argument{s}, but {} were given", f.name(), f.arity(), args.len()),
+                            format!(
+                                "`{}` takes {} argument{s}, but {} were given",
+                                f.name(),
+                                f.arity(),
+                                args.len()
+                            ),
                         )
-                        .label(e.span, format!("{} argument{} here", args.len(), if args.len() == 1 { "" } else { "s" })),
+                        .label(
+                            e.span,
+                            format!(
+                                "{} argument{} here",
+                                args.len(),
+                                if args.len() == 1 { "" } else { "s" }
+                            ),
+                        ),
                     );
                     return None;
                 }
@@ -248,7 +271,11 @@ impl Lowering<'_> {
         self.diags.push(
             Diagnostic::error(
                 "stm::unit",
-                format!("cannot combine {} and {} with `{op}`", a.dim.describe(), b.dim.describe()),
+                format!(
+                    "cannot combine {} and {} with `{op}`",
+                    a.dim.describe(),
+                    b.dim.describe()
+                ),
             )
             .label(ea.span, a.dim.describe())
             .secondary(eb.span, b.dim.describe()),
@@ -261,8 +288,11 @@ impl Lowering<'_> {
             return Some(());
         }
         self.diags.push(
-            Diagnostic::error("stm::unit", format!("{what} needs a plain number, found {}", t.dim.describe()))
-                .label(e.span, t.dim.describe()),
+            Diagnostic::error(
+                "stm::unit",
+                format!("{what} needs a plain number, found {}", t.dim.describe()),
+            )
+            .label(e.span, t.dim.describe()),
         );
         None
     }
@@ -276,9 +306,15 @@ impl Lowering<'_> {
             Code::Const(n) if n.fract() == 0.0 && n.abs() <= 8.0 => Some(base.dim.powi(*n as i8)),
             _ => {
                 self.diags.push(
-                    Diagnostic::error("stm::unit", format!("cannot raise {} to a non-integer power", base.dim.describe()))
-                        .label(eb.span, base.dim.describe())
-                        .secondary(ee.span, "exponent"),
+                    Diagnostic::error(
+                        "stm::unit",
+                        format!(
+                            "cannot raise {} to a non-integer power",
+                            base.dim.describe()
+                        ),
+                    )
+                    .label(eb.span, base.dim.describe())
+                    .secondary(ee.span, "exponent"),
                 );
                 None
             }
@@ -292,8 +328,11 @@ impl Lowering<'_> {
                 let d = tys[0].dim;
                 if d.length % 2 != 0 || d.time % 2 != 0 {
                     self.diags.push(
-                        Diagnostic::error("stm::unit", format!("cannot take the square root of {}", d.describe()))
-                            .label(args[0].span, d.describe()),
+                        Diagnostic::error(
+                            "stm::unit",
+                            format!("cannot take the square root of {}", d.describe()),
+                        )
+                        .label(args[0].span, d.describe()),
                     );
                     return None;
                 }
@@ -303,7 +342,12 @@ impl Lowering<'_> {
                     angle: false,
                 })
             }
-            Builtin::Exp | Builtin::Ln | Builtin::Acosh | Builtin::Sin | Builtin::Cos | Builtin::Tan => {
+            Builtin::Exp
+            | Builtin::Ln
+            | Builtin::Acosh
+            | Builtin::Sin
+            | Builtin::Cos
+            | Builtin::Tan => {
                 self.dimensionless(tys[0], &args[0], &what)?;
                 Some(Dim::NONE)
             }
@@ -356,7 +400,14 @@ impl Lowering<'_> {
     }
 
     /// Check that a value of type `ty` can stand where `want` is needed.
-    pub fn check_kind(&mut self, value: f64, ty: Ty, e: &Expr, want: Want, what: &str) -> Option<()> {
+    pub fn check_kind(
+        &mut self,
+        value: f64,
+        ty: Ty,
+        e: &Expr,
+        want: Want,
+        what: &str,
+    ) -> Option<()> {
         let need = want.dim();
         let ok = match want {
             Want::Number => ty.dim.is_dimensionless() && !ty.dim.angle,
@@ -371,14 +422,21 @@ impl Lowering<'_> {
         let (msg, help) = if ty.dim == Dim::NONE && want != Want::Number {
             (
                 format!("{what} needs a unit"),
-                format!("write it with a unit, e.g. `{value} {}`", need.example_unit()),
+                format!(
+                    "write it with a unit, e.g. `{value} {}`",
+                    need.example_unit()
+                ),
             )
         } else {
             (
                 format!("{what} must be {}, found {found}", need.describe()),
                 match want {
                     Want::Number => "remove the unit".to_string(),
-                    _ => format!("use a unit of {}, e.g. `{}`", need.describe(), need.example_unit()),
+                    _ => format!(
+                        "use a unit of {}, e.g. `{}`",
+                        need.describe(),
+                        need.example_unit()
+                    ),
                 },
             )
         };

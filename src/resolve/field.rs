@@ -38,7 +38,10 @@ impl Cx<'_> {
 
 impl Resolver<'_> {
     fn text_of(&self, span: Span) -> String {
-        self.sources.text(span.file)[span.range()].split_whitespace().collect::<Vec<_>>().join(" ")
+        self.sources.text(span.file)[span.range()]
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ")
     }
 
     fn once(&mut self, seen: &mut HashMap<&'static str, Span>, what: &'static str, span: Span) {
@@ -56,9 +59,12 @@ impl Resolver<'_> {
         if let Some(prev) = self.program.fields.iter().find(|g| g.name == f.name.name) {
             let prev = prev.span;
             self.diags.push(
-                Diagnostic::error("stm::duplicate", format!("field `{}` is defined twice", f.name.name))
-                    .label(f.name.span, "second definition")
-                    .secondary(prev, "first defined here"),
+                Diagnostic::error(
+                    "stm::duplicate",
+                    format!("field `{}` is defined twice", f.name.name),
+                )
+                .label(f.name.span, "second definition")
+                .secondary(prev, "first defined here"),
             );
         }
         let lets = self.lets(m);
@@ -72,12 +78,15 @@ impl Resolver<'_> {
         for s in &f.stmts {
             if let FieldStmt::Pixel { size, span } = s {
                 self.once(&mut seen, "pixel", *span);
-                let mut low = Lowering { diags: &mut self.diags };
+                let mut low = Lowering {
+                    diags: &mut self.diags,
+                };
                 if let Some(p) = low.constant(&cx.env(), size, Want::Length, "the pixel size") {
                     if p > 0.0 {
                         pixel = p;
                     } else {
-                        self.diags.push(positive(size.span, "the pixel size", p, "um"));
+                        self.diags
+                            .push(positive(size.span, "the pixel size", p, "um"));
                     }
                 }
             }
@@ -113,7 +122,9 @@ impl Resolver<'_> {
                 FieldStmt::Pixel { .. } => {}
                 FieldStmt::Frame { w, h, span } => {
                     self.once(&mut seen, "frame", *span);
-                    if let (Some(w), Some(h)) = (self.frame_side(w, pixel), self.frame_side(h, pixel)) {
+                    if let (Some(w), Some(h)) =
+                        (self.frame_side(w, pixel), self.frame_side(h, pixel))
+                    {
                         field.width_px = w;
                         field.height_px = h;
                     }
@@ -128,12 +139,20 @@ impl Resolver<'_> {
                 }
                 FieldStmt::Background { value, span } => {
                     self.once(&mut seen, "background", *span);
-                    let mut low = Lowering { diags: &mut self.diags };
-                    if let Some(b) = low.constant(&cx.env(), value, Want::Number, "the background") {
+                    let mut low = Lowering {
+                        diags: &mut self.diags,
+                    };
+                    if let Some(b) = low.constant(&cx.env(), value, Want::Number, "the background")
+                    {
                         if b > 0.0 {
                             field.background = b;
                         } else {
-                            self.diags.push(positive(value.span, "the background intensity", b, ""));
+                            self.diags.push(positive(
+                                value.span,
+                                "the background intensity",
+                                b,
+                                "",
+                            ));
                         }
                     }
                 }
@@ -150,9 +169,12 @@ impl Resolver<'_> {
                     if let Some(prev) = field.regions.iter().find(|g| g.name == r.name.name) {
                         let prev = prev.span;
                         self.diags.push(
-                            Diagnostic::error("stm::duplicate", format!("region `{}` is defined twice", r.name.name))
-                                .label(r.name.span, "second definition")
-                                .secondary(prev, "first defined here"),
+                            Diagnostic::error(
+                                "stm::duplicate",
+                                format!("region `{}` is defined twice", r.name.name),
+                            )
+                            .label(r.name.span, "second definition")
+                            .secondary(prev, "first defined here"),
                         );
                     }
                     if let Some(reg) = self.region(m, &cx, r, &mut lens_names) {
@@ -162,12 +184,17 @@ impl Resolver<'_> {
                 FieldStmt::Verify(_) => {}
             }
         }
-        let (w, h) = (field.width_px as f64 * pixel, field.height_px as f64 * pixel);
+        let (w, h) = (
+            field.width_px as f64 * pixel,
+            field.height_px as f64 * pixel,
+        );
         let (ox, oy) = match &origin {
             None | Some(ast::Origin::Center) => (w / 2.0, h / 2.0),
             Some(ast::Origin::BottomLeft) => (0.0, 0.0),
             Some(ast::Origin::TopLeft) => (0.0, h),
-            Some(ast::Origin::Point(p)) => self.point(&cx, p, "the origin").unwrap_or((w / 2.0, h / 2.0)),
+            Some(ast::Origin::Point(p)) => self
+                .point(&cx, p, "the origin")
+                .unwrap_or((w / 2.0, h / 2.0)),
         };
         field.extent_um = [-ox, w - ox, -oy, h - oy];
         for s in &f.stmts {
@@ -183,40 +210,52 @@ impl Resolver<'_> {
     fn frame_side(&mut self, q: &ast::Quantity, pixel: f64) -> Option<u32> {
         let px = match q.unit {
             None | Some((Unit::Px, _)) => q.value,
-            Some((u, _)) if u.dim() == Dim::LENGTH => q.value * u.factor(Some(pixel)).unwrap_or(1.0) / pixel,
+            Some((u, _)) if u.dim() == Dim::LENGTH => {
+                q.value * u.factor(Some(pixel)).unwrap_or(1.0) / pixel
+            }
             Some((u, uspan_)) => {
                 self.diags.push(
-                    Diagnostic::error("stm::unit", format!("a frame side is a pixel count or a length, not {}", u.dim().describe()))
-                        .label(uspan_, format!("`{u}`"))
-                        .help("write e.g. `frame 1280 x 800 px`"),
+                    Diagnostic::error(
+                        "stm::unit",
+                        format!(
+                            "a frame side is a pixel count or a length, not {}",
+                            u.dim().describe()
+                        ),
+                    )
+                    .label(uspan_, format!("`{u}`"))
+                    .help("write e.g. `frame 1280 x 800 px`"),
                 );
                 return None;
             }
         };
         if !px.is_finite() || px < 1.0 {
             self.diags.push(
-                Diagnostic::error("stm::range", "the frame must be at least 1 pixel wide and high")
-                    .label(q.span, format!("{px} px"))
-                    .help("the paper's projector shows `frame 1280 x 800 px`"),
+                Diagnostic::error(
+                    "stm::range",
+                    "the frame must be at least 1 pixel wide and high",
+                )
+                .label(q.span, format!("{px} px"))
+                .help("the paper's projector shows `frame 1280 x 800 px`"),
             );
             return None;
         }
         if px > MAX_FRAME_PX {
             self.diags.push(
-                Diagnostic::error("stm::range", format!("the frame is larger than {MAX_FRAME_PX} pixels on a side"))
-                    .label(q.span, format!("{px} px"))
-                    .help("use a larger pixel size, or split the design into several fields"),
+                Diagnostic::error(
+                    "stm::range",
+                    format!("the frame is larger than {MAX_FRAME_PX} pixels on a side"),
+                )
+                .label(q.span, format!("{px} px"))
+                .help("use a larger pixel size, or split the design into several fields"),
             );
             return None;
         }
-        if q.unit.is_none() || matches!(q.unit, Some((Unit::Px, _))) {
-            if px.fract() != 0.0 {
-                self.diags.push(
-                    Diagnostic::error("stm::range", "a pixel count must be a whole number")
-                        .label(q.span, format!("{px}")),
-                );
-                return None;
-            }
+        if (q.unit.is_none() || matches!(q.unit, Some((Unit::Px, _)))) && px.fract() != 0.0 {
+            self.diags.push(
+                Diagnostic::error("stm::range", "a pixel count must be a whole number")
+                    .label(q.span, format!("{px}")),
+            );
+            return None;
         }
         Some(px.round() as u32)
     }
@@ -237,12 +276,15 @@ impl Resolver<'_> {
                 "min turn radius" => (Want::Length, "the minimum turn radius"),
                 _ => (Want::Number, "the motor saturation"),
             };
-            let mut low = Lowering { diags: &mut self.diags };
+            let mut low = Lowering {
+                diags: &mut self.diags,
+            };
             let Some(v) = low.constant(&cx.env(), &kv.value, want, what) else {
                 continue;
             };
             if v <= 0.0 {
-                self.diags.push(positive(kv.value.span, what, v, want.dim().example_unit()));
+                self.diags
+                    .push(positive(kv.value.span, what, v, want.dim().example_unit()));
                 continue;
             }
             match key {
@@ -254,13 +296,30 @@ impl Resolver<'_> {
         }
     }
 
-    fn projector(&mut self, cx: &Cx, opts: &[ast::KeyValue], white: &Option<(ast::White, Span)>, out: &mut Projector) {
+    fn projector(
+        &mut self,
+        cx: &Cx,
+        opts: &[ast::KeyValue],
+        white: &Option<(ast::White, Span)>,
+        out: &mut Projector,
+    ) {
         let mut seen = HashMap::new();
         for kv in opts {
-            let key: &'static str = if kv.key.name == "gamma" { "gamma" } else { "floor" };
+            let key: &'static str = if kv.key.name == "gamma" {
+                "gamma"
+            } else {
+                "floor"
+            };
             self.once(&mut seen, key, kv.key.span.to(kv.value.span));
-            let mut low = Lowering { diags: &mut self.diags };
-            let Some(v) = low.constant(&cx.env(), &kv.value, Want::Number, &format!("the projector {key}")) else {
+            let mut low = Lowering {
+                diags: &mut self.diags,
+            };
+            let Some(v) = low.constant(
+                &cx.env(),
+                &kv.value,
+                Want::Number,
+                &format!("the projector {key}"),
+            ) else {
                 continue;
             };
             match key {
@@ -272,36 +331,51 @@ impl Resolver<'_> {
                 ),
                 _ if (0.0..1.0).contains(&v) => out.floor = v,
                 _ => self.diags.push(
-                    Diagnostic::error("stm::range", "the projector floor must lie in 0 … 1 (excluding 1)")
-                        .label(kv.value.span, format!("{v}"))
-                        .help("the floor is the darkest level as a fraction of white, e.g. `floor 0.02`"),
+                    Diagnostic::error(
+                        "stm::range",
+                        "the projector floor must lie in 0 … 1 (excluding 1)",
+                    )
+                    .label(kv.value.span, format!("{v}"))
+                    .help(
+                        "the floor is the darkest level as a fraction of white, e.g. `floor 0.02`",
+                    ),
                 ),
             }
         }
         if let Some((w, span)) = white {
-            let mut low = Lowering { diags: &mut self.diags };
+            let mut low = Lowering {
+                diags: &mut self.diags,
+            };
             out.white = match w {
                 ast::White::Max => White::Max,
-                ast::White::Percentile(e) => match low.constant(&cx.env(), e, Want::Number, "the white percentile") {
-                    Some(p) if p > 0.0 && p <= 1.0 => White::Percentile(p),
-                    Some(p) => {
-                        self.diags.push(
-                            Diagnostic::error("stm::range", "the white percentile must lie in (0, 100] %")
+                ast::White::Percentile(e) => {
+                    match low.constant(&cx.env(), e, Want::Number, "the white percentile") {
+                        Some(p) if p > 0.0 && p <= 1.0 => White::Percentile(p),
+                        Some(p) => {
+                            self.diags.push(
+                                Diagnostic::error(
+                                    "stm::range",
+                                    "the white percentile must lie in (0, 100] %",
+                                )
                                 .label(*span, format!("{}", p * 100.0))
                                 .help("write e.g. `white percentile 99.5 %`"),
-                        );
-                        White::Max
+                            );
+                            White::Max
+                        }
+                        None => White::Max,
                     }
-                    None => White::Max,
-                },
-                ast::White::Value(e) => match low.constant(&cx.env(), e, Want::Number, "the white intensity") {
-                    Some(v) if v > 0.0 => White::Value(v),
-                    Some(v) => {
-                        self.diags.push(positive(e.span, "the white intensity", v, ""));
-                        White::Max
+                }
+                ast::White::Value(e) => {
+                    match low.constant(&cx.env(), e, Want::Number, "the white intensity") {
+                        Some(v) if v > 0.0 => White::Value(v),
+                        Some(v) => {
+                            self.diags
+                                .push(positive(e.span, "the white intensity", v, ""));
+                            White::Max
+                        }
+                        None => White::Max,
                     }
-                    None => White::Max,
-                },
+                }
             };
         }
     }
@@ -310,9 +384,12 @@ impl Resolver<'_> {
     fn point(&mut self, cx: &Cx, p: &ast::Point, what: &str) -> Option<(f64, f64)> {
         if p.is_virtual {
             self.diags.push(
-                Diagnostic::error("stm::type", format!("{what} is in the frame, not a virtual point"))
-                    .label(p.span, "virtual point")
-                    .help("`virtual (u, v)` is only for placements inside a region"),
+                Diagnostic::error(
+                    "stm::type",
+                    format!("{what} is in the frame, not a virtual point"),
+                )
+                .label(p.span, "virtual point")
+                .help("`virtual (u, v)` is only for placements inside a region"),
             );
             return None;
         }
@@ -320,7 +397,9 @@ impl Resolver<'_> {
     }
 
     fn coords(&mut self, cx: &Cx, p: &ast::Point, want: Want, what: &str) -> Option<(f64, f64)> {
-        let mut low = Lowering { diags: &mut self.diags };
+        let mut low = Lowering {
+            diags: &mut self.diags,
+        };
         let env = cx.env();
         let get = |e: &ast::Expr, low: &mut Lowering| -> Option<f64> {
             let (code, ty) = low.lower(&env, e)?;
@@ -329,17 +408,27 @@ impl Resolver<'_> {
                 Some((u, uspan)) => {
                     if !ty.dim.is_dimensionless() || ty.dim.angle {
                         low.diags.push(
-                            Diagnostic::error("stm::unit", format!("the unit of {what} is given twice"))
-                                .label(e.span, ty.dim.describe())
-                                .secondary(uspan, "a unit for both coordinates")
-                                .help("write the unit once after the point, or on each coordinate"),
+                            Diagnostic::error(
+                                "stm::unit",
+                                format!("the unit of {what} is given twice"),
+                            )
+                            .label(e.span, ty.dim.describe())
+                            .secondary(uspan, "a unit for both coordinates")
+                            .help("write the unit once after the point, or on each coordinate"),
                         );
                         return None;
                     }
                     if u.dim() != want.dim() {
                         low.diags.push(
-                            Diagnostic::error("stm::unit", format!("{what} needs {}, found {}", want.dim().describe(), u.dim().describe()))
-                                .label(uspan, format!("`{u}`")),
+                            Diagnostic::error(
+                                "stm::unit",
+                                format!(
+                                    "{what} needs {}, found {}",
+                                    want.dim().describe(),
+                                    u.dim().describe()
+                                ),
+                            )
+                            .label(uspan, format!("`{u}`")),
                         );
                         return None;
                     }
@@ -376,10 +465,13 @@ impl Resolver<'_> {
         if let Some(name) = &p.lens {
             if let Some(prev) = lens_names.insert(name.name.clone(), name.span) {
                 self.diags.push(
-                    Diagnostic::error("stm::duplicate", format!("lens `{}` is placed twice", name.name))
-                        .label(name.span, "second lens of this name")
-                        .secondary(prev, "first placed here")
-                        .help("give each lens its own name"),
+                    Diagnostic::error(
+                        "stm::duplicate",
+                        format!("lens `{}` is placed twice", name.name),
+                    )
+                    .label(name.span, "second lens of this name")
+                    .secondary(prev, "first placed here")
+                    .help("give each lens its own name"),
                 );
             }
         }
@@ -389,7 +481,11 @@ impl Resolver<'_> {
         let mut size = None;
         let mut rotation = 0.0;
         let mut compose = false;
-        let size_want = if in_region { Want::Number } else { Want::Length };
+        let size_want = if in_region {
+            Want::Number
+        } else {
+            Want::Length
+        };
         for (opt, span) in &p.opts {
             let key = match opt {
                 PlaceOpt::At(_) => "at",
@@ -403,7 +499,8 @@ impl Resolver<'_> {
                 PlaceOpt::At(pt) => {
                     at = if pt.is_virtual {
                         if in_region {
-                            self.coords(cx, pt, Want::Number, "a virtual point").map(|c| (c, true))
+                            self.coords(cx, pt, Want::Number, "a virtual point")
+                                .map(|c| (c, true))
                         } else {
                             self.point(cx, pt, "the centre").map(|c| (c, false))
                         }
@@ -418,20 +515,33 @@ impl Resolver<'_> {
                         } else {
                             ("a lens has a radius, not a scale", "write `radius`")
                         };
-                        self.diags.push(Diagnostic::error("stm::placement", msg).label(*span, "here").help(help));
+                        self.diags.push(
+                            Diagnostic::error("stm::placement", msg)
+                                .label(*span, "here")
+                                .help(help),
+                        );
                         continue;
                     }
-                    let mut low = Lowering { diags: &mut self.diags };
+                    let mut low = Lowering {
+                        diags: &mut self.diags,
+                    };
                     if let Some(v) = low.constant(&cx.env(), e, size_want, &format!("the {key}")) {
                         if v > 0.0 {
                             size = Some(v);
                         } else {
-                            self.diags.push(positive(e.span, &format!("the {key}"), v, size_want.dim().example_unit()));
+                            self.diags.push(positive(
+                                e.span,
+                                &format!("the {key}"),
+                                v,
+                                size_want.dim().example_unit(),
+                            ));
                         }
                     }
                 }
                 PlaceOpt::Rotate(e) => {
-                    let mut low = Lowering { diags: &mut self.diags };
+                    let mut low = Lowering {
+                        diags: &mut self.diags,
+                    };
                     if let Some(v) = low.constant(&cx.env(), e, Want::Angle, "the rotation") {
                         rotation = v;
                     }
@@ -439,7 +549,8 @@ impl Resolver<'_> {
                 PlaceOpt::Compose => compose = true,
             }
         }
-        if !seen.contains_key("at") {
+        // An unknown behaviour says enough; do not also ask where it goes.
+        if resolved.is_some() && !seen.contains_key("at") {
             self.diags.push(
                 Diagnostic::error("stm::placement", "a placement needs a centre")
                     .label(p.phrase_span, "placed where?")
@@ -455,10 +566,13 @@ impl Resolver<'_> {
             (false, _) => {
                 let span = met.span;
                 self.diags.push(
-                    Diagnostic::error("stm::placement", format!("`{}` has a rim, so it is placed as a lens", met.name))
-                        .label(p.phrase_span, "placed as a whole-field behaviour")
-                        .secondary(span, "its footprint is declared here")
-                        .help("write `lens NAME: …` with a `radius`"),
+                    Diagnostic::error(
+                        "stm::placement",
+                        format!("`{}` has a rim, so it is placed as a lens", met.name),
+                    )
+                    .label(p.phrase_span, "placed as a whole-field behaviour")
+                    .secondary(span, "its footprint is declared here")
+                    .help("write `lens NAME: …` with a `radius`"),
                 );
                 return None;
             }
@@ -488,7 +602,13 @@ impl Resolver<'_> {
         })
     }
 
-    fn region(&mut self, m: usize, cx: &Cx, r: &ast::RegionDef, lens_names: &mut HashMap<String, Span>) -> Option<Region> {
+    fn region(
+        &mut self,
+        m: usize,
+        cx: &Cx,
+        r: &ast::RegionDef,
+        lens_names: &mut HashMap<String, Span>,
+    ) -> Option<Region> {
         let mut seen = HashMap::new();
         let mut polygon = None;
         let mut map = None;
@@ -502,7 +622,12 @@ impl Resolver<'_> {
                     let mut ok = true;
                     // `(0,0) (6,0) (6,3) mm`: the unit after the last point is for all of them.
                     let unit = unit.or(points.last().and_then(|p| p.unit));
-                    if unit.is_none() && points.iter().all(|p| p.unit.is_none() && !has_unit(&p.x) && !has_unit(&p.y)) && !points.is_empty() {
+                    if unit.is_none()
+                        && points
+                            .iter()
+                            .all(|p| p.unit.is_none() && !has_unit(&p.x) && !has_unit(&p.y))
+                        && !points.is_empty()
+                    {
                         self.diags.push(
                             Diagnostic::error("stm::unit", "the polygon's vertices have no unit")
                                 .label(*span, "no unit")
@@ -518,13 +643,16 @@ impl Resolver<'_> {
                             if outer == inner {
                                 // the last point's own unit, serving as the polygon's
                             } else {
-                            self.diags.push(
-                                Diagnostic::error("stm::unit", "the unit of a vertex is given twice")
+                                self.diags.push(
+                                    Diagnostic::error(
+                                        "stm::unit",
+                                        "the unit of a vertex is given twice",
+                                    )
                                     .label(inner, "on the vertex")
                                     .secondary(outer, "for the whole polygon"),
-                            );
-                            ok = false;
-                            continue;
+                                );
+                                ok = false;
+                                continue;
                             }
                         }
                         match self.point(cx, &p, "a vertex") {
@@ -561,9 +689,12 @@ impl Resolver<'_> {
         let Some((polygon, vertex_spans, _)) = polygon else {
             if !seen.contains_key("boundary") {
                 self.diags.push(
-                    Diagnostic::error("stm::polygon", format!("region `{}` has no boundary", r.name.name))
-                        .label(r.name.span, "no `boundary polygon`")
-                        .help("add `boundary polygon (x0, y0) (x1, y1) (x2, y2) mm`"),
+                    Diagnostic::error(
+                        "stm::polygon",
+                        format!("region `{}` has no boundary", r.name.name),
+                    )
+                    .label(r.name.span, "no `boundary polygon`")
+                    .help("add `boundary polygon (x0, y0) (x1, y1) (x2, y2) mm`"),
                 );
             }
             return None;
@@ -577,7 +708,13 @@ impl Resolver<'_> {
                 MapKind::Strip { ends: (v[0], v[1]) }
             }
             Some((ast::MapSpec::Rectangle(ix), span)) => {
-                let v = self.vertex_indices(&ix, 4, n, span, "a rectangle map needs 4 corner vertices")?;
+                let v = self.vertex_indices(
+                    &ix,
+                    4,
+                    n,
+                    span,
+                    "a rectangle map needs 4 corner vertices",
+                )?;
                 MapKind::Rectangle {
                     corners: [v[0], v[1], v[2], v[3]],
                 }
@@ -593,7 +730,14 @@ impl Resolver<'_> {
         })
     }
 
-    fn vertex_indices(&mut self, ix: &[(u64, Span)], want: usize, n: usize, span: Span, msg: &str) -> Option<Vec<usize>> {
+    fn vertex_indices(
+        &mut self,
+        ix: &[(u64, Span)],
+        want: usize,
+        n: usize,
+        span: Span,
+        msg: &str,
+    ) -> Option<Vec<usize>> {
         if ix.len() != want {
             self.diags.push(
                 Diagnostic::error("stm::map", format!("{msg}, found {}", ix.len()))
@@ -608,7 +752,10 @@ impl Resolver<'_> {
                 self.diags.push(
                     Diagnostic::error("stm::map", format!("the polygon has no vertex {v}"))
                         .label(s, "out of range")
-                        .help(format!("vertices are numbered from 0 to {} in the order written", n - 1)),
+                        .help(format!(
+                            "vertices are numbered from 0 to {} in the order written",
+                            n - 1
+                        )),
                 );
                 ok = false;
             } else if let Some(&(_, prev)) = ix[..i].iter().find(|(w, _)| *w == v) {
@@ -638,7 +785,11 @@ impl Resolver<'_> {
             match s {
                 VerifyStmt::Model { name, span } => {
                     self.once(&mut seen, "model", *span);
-                    out.model = if name.name == "geodesic" { Model::Geodesic } else { Model::Finite };
+                    out.model = if name.name == "geodesic" {
+                        Model::Geodesic
+                    } else {
+                        Model::Finite
+                    };
                 }
                 VerifyStmt::Robots(r) => {
                     if let Some(g) = self.robots(cx, r) {
@@ -666,13 +817,20 @@ impl Resolver<'_> {
         let count = match r.count {
             None => 1,
             Some((0, s)) => {
-                self.diags.push(Diagnostic::error("stm::range", "zero robots").label(s, "0").help("start at least one robot"));
+                self.diags.push(
+                    Diagnostic::error("stm::range", "zero robots")
+                        .label(s, "0")
+                        .help("start at least one robot"),
+                );
                 return None;
             }
             Some((n, s)) if n > MAX_ROBOTS => {
                 self.diags.push(
-                    Diagnostic::error("stm::range", format!("more than {MAX_ROBOTS} robots in one statement"))
-                        .label(s, "too many"),
+                    Diagnostic::error(
+                        "stm::range",
+                        format!("more than {MAX_ROBOTS} robots in one statement"),
+                    )
+                    .label(s, "too many"),
                 );
                 return None;
             }
@@ -685,15 +843,26 @@ impl Resolver<'_> {
             match c {
                 ast::RobotClause::Heading(e) => {
                     self.once(&mut seen, "heading", *span);
-                    heading = Lowering { diags: &mut self.diags }.constant(&env, e, Want::Angle, "the heading");
+                    heading = Lowering {
+                        diags: &mut self.diags,
+                    }
+                    .constant(&env, e, Want::Angle, "the heading");
                 }
                 ast::RobotClause::Spread(e) => {
                     self.once(&mut seen, "spread", *span);
-                    spread = Lowering { diags: &mut self.diags }.constant(&env, e, Want::Angle, "the spread").unwrap_or(0.0);
+                    spread = Lowering {
+                        diags: &mut self.diags,
+                    }
+                    .constant(&env, e, Want::Angle, "the spread")
+                    .unwrap_or(0.0);
                 }
                 ast::RobotClause::For(e) => {
                     self.once(&mut seen, "for", *span);
-                    duration = match (Lowering { diags: &mut self.diags }).constant(&env, e, Want::Time, "the duration") {
+                    duration = match (Lowering {
+                        diags: &mut self.diags,
+                    })
+                    .constant(&env, e, Want::Time, "the duration")
+                    {
                         Some(t) if t > 0.0 => Some(t),
                         Some(t) => {
                             self.diags.push(positive(e.span, "the duration", t, "s"));
@@ -712,7 +881,11 @@ impl Resolver<'_> {
                 let (a, b) = (a?, b?);
                 (0..count)
                     .map(|i| {
-                        let t = if count == 1 { 0.5 } else { i as f64 / (count - 1) as f64 };
+                        let t = if count == 1 {
+                            0.5
+                        } else {
+                            i as f64 / (count - 1) as f64
+                        };
                         (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1))
                     })
                     .collect()
@@ -723,16 +896,32 @@ impl Resolver<'_> {
                 let (a, b) = (a?, b?);
                 if nx.0 == 0 || ny.0 == 0 || nx.0.saturating_mul(ny.0) != count as u64 {
                     self.diags.push(
-                        Diagnostic::error("stm::range", format!("a {} x {} grid holds {} robots, not {count}", nx.0, ny.0, nx.0.saturating_mul(ny.0)))
-                            .label(nx.1.to(ny.1), "grid size")
-                            .secondary(r.count.map_or(r.span, |c| c.1), "robot count"),
+                        Diagnostic::error(
+                            "stm::range",
+                            format!(
+                                "a {} x {} grid holds {} robots, not {count}",
+                                nx.0,
+                                ny.0,
+                                nx.0.saturating_mul(ny.0)
+                            ),
+                        )
+                        .label(nx.1.to(ny.1), "grid size")
+                        .secondary(r.count.map_or(r.span, |c| c.1), "robot count"),
                     );
                     return None;
                 }
                 let (nx, ny) = (nx.0 as usize, ny.0 as usize);
-                let lerp = |a: f64, b: f64, i: usize, n: usize| if n == 1 { 0.5 * (a + b) } else { a + (b - a) * i as f64 / (n - 1) as f64 };
+                let lerp = |a: f64, b: f64, i: usize, n: usize| {
+                    if n == 1 {
+                        0.5 * (a + b)
+                    } else {
+                        a + (b - a) * i as f64 / (n - 1) as f64
+                    }
+                };
                 (0..ny)
-                    .flat_map(|j| (0..nx).map(move |i| (lerp(a.0, b.0, i, nx), lerp(a.1, b.1, j, ny))))
+                    .flat_map(|j| {
+                        (0..nx).map(move |i| (lerp(a.0, b.0, i, nx), lerp(a.1, b.1, j, ny)))
+                    })
                     .collect()
             }
         };
@@ -741,7 +930,11 @@ impl Resolver<'_> {
             .iter()
             .enumerate()
             .map(|(i, &(x, y))| {
-                let t = if count == 1 { 0.0 } else { i as f64 / (count - 1) as f64 - 0.5 };
+                let t = if count == 1 {
+                    0.0
+                } else {
+                    i as f64 / (count - 1) as f64 - 0.5
+                };
                 Pose {
                     x,
                     y,
@@ -762,18 +955,29 @@ impl Resolver<'_> {
             None | Some((ast::Quantifier::All, _)) => Quantifier::All,
             Some((ast::Quantifier::None, _)) => Quantifier::None,
             Some((ast::Quantifier::AtLeast(x), span)) => {
-                let mut low = Lowering { diags: &mut self.diags };
+                let mut low = Lowering {
+                    diags: &mut self.diags,
+                };
                 let (code, ty) = low.lower(&env, x)?;
                 let Code::Const(v) = code else { return None };
-                let percent = matches!(&x.kind, ast::ExprKind::Number { unit: Some((Unit::Percent, _)), .. });
+                let percent = matches!(
+                    &x.kind,
+                    ast::ExprKind::Number {
+                        unit: Some((Unit::Percent, _)),
+                        ..
+                    }
+                );
                 if !ty.dim.is_dimensionless() || ty.dim.angle {
                     low.check_kind(v, ty, x, Want::Number, "a count")?;
                 }
                 if percent {
                     if !(0.0..=1.0).contains(&v) {
                         self.diags.push(
-                            Diagnostic::error("stm::range", "a fraction of robots lies in 0 … 100 %")
-                                .label(*span, format!("{} %", v * 100.0)),
+                            Diagnostic::error(
+                                "stm::range",
+                                "a fraction of robots lies in 0 … 100 %",
+                            )
+                            .label(*span, format!("{} %", v * 100.0)),
                         );
                         return None;
                     }
@@ -782,15 +986,20 @@ impl Resolver<'_> {
                     Quantifier::AtLeastCount(v as u64)
                 } else {
                     self.diags.push(
-                        Diagnostic::error("stm::range", "`at least` takes a whole number of robots or a percentage")
-                            .label(x.span, format!("{v}"))
-                            .help("write `at least 3` or `at least 80 %`"),
+                        Diagnostic::error(
+                            "stm::range",
+                            "`at least` takes a whole number of robots or a percentage",
+                        )
+                        .label(x.span, format!("{v}"))
+                        .help("write `at least 3` or `at least 80 %`"),
                     );
                     return None;
                 }
             }
         };
-        let mut low = Lowering { diags: &mut self.diags };
+        let mut low = Lowering {
+            diags: &mut self.diags,
+        };
         let kind = match &e.what {
             ast::Expectation::Arrive { within, of } => {
                 let within_um = match within {
@@ -818,16 +1027,27 @@ impl Resolver<'_> {
             ast::Expectation::Period { period, tol } => {
                 let p = low.constant(&env, period, Want::Time, "the period");
                 let t = low.constant(&env, tol, Want::Time, "the tolerance");
-                ExpectKind::Period { period_s: p?, tol_s: t? }
+                ExpectKind::Period {
+                    period_s: p?,
+                    tol_s: t?,
+                }
             }
             ast::Expectation::LeavesFrame => ExpectKind::LeavesFrame,
             ast::Expectation::LeavesBy(id) => {
-                const EDGES: [(&str, Edge); 4] = [("left", Edge::Left), ("right", Edge::Right), ("top", Edge::Top), ("bottom", Edge::Bottom)];
+                const EDGES: [(&str, Edge); 4] = [
+                    ("left", Edge::Left),
+                    ("right", Edge::Right),
+                    ("top", Edge::Top),
+                    ("bottom", Edge::Bottom),
+                ];
                 match EDGES.iter().find(|(n, _)| *n == id.name) {
                     Some(&(_, edge)) => ExpectKind::LeavesBy(edge),
                     None => {
-                        let mut d = Diagnostic::error("stm::unknown-name", format!("unknown edge `{}`", id.name))
-                            .label(id.span, "not an edge of the frame");
+                        let mut d = Diagnostic::error(
+                            "stm::unknown-name",
+                            format!("unknown edge `{}`", id.name),
+                        )
+                        .label(id.span, "not an edge of the frame");
                         d = match did_you_mean(&id.name, EDGES.iter().map(|(n, _)| *n)) {
                             Some(h) => d.help(h),
                             None => d.help("the edges are left, right, top and bottom"),
@@ -859,7 +1079,14 @@ impl Resolver<'_> {
             _ => {
                 self.diags.push(
                     Diagnostic::error("stm::verify", "`arrive` needs a target")
-                        .label(span, if whole.is_empty() { "no whole-field behaviour such as `rally at` to arrive at" } else { "several whole-field behaviours: which one?" })
+                        .label(
+                            span,
+                            if whole.is_empty() {
+                                "no whole-field behaviour such as `rally at` to arrive at"
+                            } else {
+                                "several whole-field behaviours: which one?"
+                            },
+                        )
                         .help("write `arrive within 100 um of (x, y) mm`"),
                 );
                 None
@@ -869,7 +1096,11 @@ impl Resolver<'_> {
 }
 
 fn positive(span: Span, what: &str, v: f64, unit: &str) -> Diagnostic {
-    let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
     Diagnostic::error("stm::range", format!("{what} must be positive"))
         .label(span, format!("this is {v}{unit}"))
 }

@@ -34,15 +34,31 @@ impl Output {
 }
 
 /// Read a root file from disk and resolve it. `Err` only when the file cannot be read.
-pub fn resolve_path(sources: &mut Sources, path: &Path, search: &SearchPath) -> Result<Output, String> {
+pub fn resolve_path(
+    sources: &mut Sources,
+    path: &Path,
+    search: &SearchPath,
+) -> Result<Output, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let name = path.display().to_string();
-    let dir = path.parent().map(|d| if d.as_os_str().is_empty() { Path::new(".") } else { d });
+    let dir = path.parent().map(|d| {
+        if d.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            d
+        }
+    });
     Ok(resolve_bytes(sources, &name, dir, bytes, search))
 }
 
 /// Resolve a root file given as bytes (non-UTF-8 is a diagnostic, not a failure).
-pub fn resolve_bytes(sources: &mut Sources, name: &str, dir: Option<&Path>, bytes: Vec<u8>, search: &SearchPath) -> Output {
+pub fn resolve_bytes(
+    sources: &mut Sources,
+    name: &str,
+    dir: Option<&Path>,
+    bytes: Vec<u8>,
+    search: &SearchPath,
+) -> Output {
     match String::from_utf8(bytes) {
         Ok(text) => {
             let file = sources.add(name, dir, text);
@@ -54,7 +70,10 @@ pub fn resolve_bytes(sources: &mut Sources, name: &str, dir: Option<&Path>, byte
             let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
             let file = sources.add(name, dir, text);
             let d = Diagnostic::error("stm::encoding", "the file is not valid UTF-8")
-                .label(Span::new(file, at, at + 3.min(bad.max(1) * 3)), format!("invalid byte{} here", if bad == 1 { "" } else { "s" }))
+                .label(
+                    Span::new(file, at, at + 3.min(bad.max(1) * 3)),
+                    format!("invalid byte{} here", if bad == 1 { "" } else { "s" }),
+                )
                 .help("save the program as UTF-8 text");
             Output {
                 program: Program::default(),
@@ -157,26 +176,33 @@ impl Resolver<'_> {
         let dir = self.sources.get(file).dir.clone();
         for u in uses {
             let found = match &u.target {
-                UseTarget::Module(name) => modules::find_module(&name.name, dir.as_deref(), self.search).map_err(|tried| {
-                    let mut d = Diagnostic::error("stm::unknown-module", format!("cannot find module `{}`", name.name))
+                UseTarget::Module(name) => {
+                    modules::find_module(&name.name, dir.as_deref(), self.search).map_err(|tried| {
+                        let mut d = Diagnostic::error(
+                            "stm::unknown-module",
+                            format!("cannot find module `{}`", name.name),
+                        )
                         .label(name.span, "no such module");
-                    let bundled: Vec<&str> = modules::BUNDLED.iter().map(|(n, _)| *n).collect();
-                    d = match suggest::did_you_mean(&name.name, bundled.iter().copied()) {
-                        Some(h) => d.help(h),
-                        None => d.help(format!(
-                            "looked in the bundled library ({}){}{}",
-                            bundled.join(", "),
-                            if tried.is_empty() { "" } else { " and in " },
-                            tried.join(", ")
-                        )),
-                    };
-                    d
-                }),
-                UseTarget::Path { path, span } => modules::find_path(path, dir.as_deref()).map_err(|p| {
-                    Diagnostic::error("stm::unknown-module", format!("cannot find `{path}`"))
-                        .label(*span, format!("no file at {p}"))
-                        .help("paths are relative to the file that uses them")
-                }),
+                        let bundled: Vec<&str> = modules::BUNDLED.iter().map(|(n, _)| *n).collect();
+                        d = match suggest::did_you_mean(&name.name, bundled.iter().copied()) {
+                            Some(h) => d.help(h),
+                            None => d.help(format!(
+                                "looked in the bundled library ({}){}{}",
+                                bundled.join(", "),
+                                if tried.is_empty() { "" } else { " and in " },
+                                tried.join(", ")
+                            )),
+                        };
+                        d
+                    })
+                }
+                UseTarget::Path { path, span } => {
+                    modules::find_path(path, dir.as_deref()).map_err(|p| {
+                        Diagnostic::error("stm::unknown-module", format!("cannot find `{path}`"))
+                            .label(*span, format!("no file at {p}"))
+                            .help("paths are relative to the file that uses them")
+                    })
+                }
             };
             let found = match found {
                 Ok(f) => f,
@@ -250,10 +276,13 @@ impl Resolver<'_> {
                 if let Some((_, prev)) = scope.get(&name) {
                     if *prev != span {
                         self.diags.push(
-                            Diagnostic::error("stm::duplicate", format!("two used modules both define `{name}`"))
-                                .label(use_span, format!("this `use` brings a second `{name}`"))
-                                .secondary(span, "defined here")
-                                .secondary(*prev, "and here"),
+                            Diagnostic::error(
+                                "stm::duplicate",
+                                format!("two used modules both define `{name}`"),
+                            )
+                            .label(use_span, format!("this `use` brings a second `{name}`"))
+                            .secondary(span, "defined here")
+                            .secondary(*prev, "and here"),
                         );
                     }
                     continue;
@@ -295,10 +324,20 @@ impl Resolver<'_> {
             if !both_behaviours {
                 let here = module.own.contains_key(&name.name);
                 self.diags.push(
-                    Diagnostic::error("stm::duplicate", format!("`{}` is defined twice", name.name))
-                        .label(name.span, "second definition")
-                        .secondary(*prev, if here { "first defined here" } else { "defined in a used module" })
-                        .help("rename one of them"),
+                    Diagnostic::error(
+                        "stm::duplicate",
+                        format!("`{}` is defined twice", name.name),
+                    )
+                    .label(name.span, "second definition")
+                    .secondary(
+                        *prev,
+                        if here {
+                            "first defined here"
+                        } else {
+                            "defined in a used module"
+                        },
+                    )
+                    .help("rename one of them"),
                 );
                 return false;
             }
@@ -313,9 +352,12 @@ impl Resolver<'_> {
         let span = module.scope.get(&name.name).map_or(name.span, |(_, s)| *s);
         module.scope.insert(name.name.clone(), (def.clone(), span));
         let own = match (module.own.get(&name.name), def) {
-            (Some((Def::Behaviours(old), _)), Def::Behaviours(new)) => {
-                Def::Behaviours(old.iter().chain(new.iter().filter(|b| !old.contains(b))).copied().collect())
-            }
+            (Some((Def::Behaviours(old), _)), Def::Behaviours(new)) => Def::Behaviours(
+                old.iter()
+                    .chain(new.iter().filter(|b| !old.contains(b)))
+                    .copied()
+                    .collect(),
+            ),
             (_, d) => d,
         };
         module.own.insert(name.name.clone(), (own, span));
@@ -341,7 +383,9 @@ impl Resolver<'_> {
             params: &[],
             pixel_um: None,
         };
-        let mut low = Lowering { diags: &mut self.diags };
+        let mut low = Lowering {
+            diags: &mut self.diags,
+        };
         let Some((code, ty)) = low.lower(&env, &l.value) else {
             return;
         };
@@ -349,8 +393,11 @@ impl Resolver<'_> {
             program::Code::Const(v) if v.is_finite() && !ty.boolean => v,
             _ => {
                 self.diags.push(
-                    Diagnostic::error("stm::not-finite", format!("`{}` is not a finite number", l.name.name))
-                        .label(l.value.span, "this value"),
+                    Diagnostic::error(
+                        "stm::not-finite",
+                        format!("`{}` is not a finite number", l.name.name),
+                    )
+                    .label(l.value.span, "this value"),
                 );
                 return;
             }
@@ -362,11 +409,17 @@ impl Resolver<'_> {
         let mut params = Vec::new();
         let mut ok = true;
         for p in &d.params {
-            if let Some((_, prev)) = params.iter().find(|(n, _): &&(String, Span)| *n == p.name.name) {
+            if let Some((_, prev)) = params
+                .iter()
+                .find(|(n, _): &&(String, Span)| *n == p.name.name)
+            {
                 self.diags.push(
-                    Diagnostic::error("stm::duplicate", format!("parameter `{}` is declared twice", p.name.name))
-                        .label(p.name.span, "second")
-                        .secondary(*prev, "first"),
+                    Diagnostic::error(
+                        "stm::duplicate",
+                        format!("parameter `{}` is declared twice", p.name.name),
+                    )
+                    .label(p.name.span, "second")
+                    .secondary(*prev, "first"),
                 );
                 ok = false;
             }
@@ -380,8 +433,11 @@ impl Resolver<'_> {
                     "number" => Dim::NONE,
                     "angle" => Dim::ANGLE,
                     other => {
-                        let mut diag = Diagnostic::error("stm::type", format!("metric parameters are numbers or angles, not `{other}`"))
-                            .label(t.span, "unknown parameter type");
+                        let mut diag = Diagnostic::error(
+                            "stm::type",
+                            format!("metric parameters are numbers or angles, not `{other}`"),
+                        )
+                        .label(t.span, "unknown parameter type");
                         diag = match suggest::did_you_mean(other, ["number", "angle"]) {
                             Some(h) => diag.help(h),
                             None => diag.help("lens coordinates are in units of the radius, so lengths are plain numbers"),
@@ -401,11 +457,17 @@ impl Resolver<'_> {
             params: &typed,
             pixel_um: None,
         };
-        let mut low = Lowering { diags: &mut self.diags };
+        let mut low = Lowering {
+            diags: &mut self.diags,
+        };
         let body = low.lower(&env, &d.body);
         if let Some((_, ty)) = &body {
             if ty.boolean || !ty.dim.is_dimensionless() {
-                let what = if ty.boolean { "a comparison".to_string() } else { ty.dim.describe() };
+                let what = if ty.boolean {
+                    "a comparison".to_string()
+                } else {
+                    ty.dim.describe()
+                };
                 low.diags.push(
                     Diagnostic::error("stm::unit", format!("a metric's {} must be a plain number, found {what}", kind_word(d.kind)))
                         .label(d.body.span, what)
@@ -452,11 +514,16 @@ impl Resolver<'_> {
                     .filter(|(_, (d, _))| matches!(d, Def::Metric(_)))
                     .map(|(n, _)| n.clone())
                     .collect();
-                let mut d = Diagnostic::error("stm::unknown-name", format!("unknown metric `{}`", name.name))
-                    .label(name.span, "not defined");
+                let mut d = Diagnostic::error(
+                    "stm::unknown-name",
+                    format!("unknown metric `{}`", name.name),
+                )
+                .label(name.span, "not defined");
                 d = match suggest::did_you_mean(&name.name, names.iter().map(String::as_str)) {
                     Some(h) => d.help(h),
-                    None if names.is_empty() => d.help("no metrics are defined: did you forget `use lenses`?"),
+                    None if names.is_empty() => {
+                        d.help("no metrics are defined: did you forget `use lenses`?")
+                    }
                     None => d.help("define it with `metric NAME = index EXPR`"),
                 };
                 self.diags.push(d);
@@ -473,11 +540,16 @@ impl Resolver<'_> {
                 match Want::from_type_name(&ty.name) {
                     Some(w) => slots.push((name.name.clone(), w.dim(), w)),
                     None => {
-                        let mut d = Diagnostic::error("stm::type", format!("unknown slot type `{}`", ty.name))
-                            .label(ty.span, "not a type");
+                        let mut d = Diagnostic::error(
+                            "stm::type",
+                            format!("unknown slot type `{}`", ty.name),
+                        )
+                        .label(ty.span, "not a type");
                         d = match suggest::did_you_mean(&ty.name, Want::TYPE_NAMES) {
                             Some(h) => d.help(h),
-                            None => d.help(format!("the types are {}", Want::TYPE_NAMES.join(", "))),
+                            None => {
+                                d.help(format!("the types are {}", Want::TYPE_NAMES.join(", ")))
+                            }
                         };
                         self.diags.push(d);
                         ok = false;
@@ -501,19 +573,32 @@ impl Resolver<'_> {
         };
         let want_params = self.program.metrics[metric].params.clone();
         if want_params.len() != b.args.len() {
-            self.diags.push(arity_error(&self.program.metrics[metric], b.args.len(), b.target.span));
+            self.diags.push(arity_error(
+                &self.program.metrics[metric],
+                b.args.len(),
+                b.target.span,
+            ));
             return;
         }
-        let mut low = Lowering { diags: &mut self.diags };
+        let mut low = Lowering {
+            diags: &mut self.diags,
+        };
         let mut args = Vec::new();
         for (a, (pname, pdim)) in b.args.iter().zip(&want_params) {
             let Some((code, ty)) = low.lower(&env, a) else {
                 ok = false;
                 continue;
             };
-            let want = if pdim.angle { Want::Angle } else { Want::Number };
+            let want = if pdim.angle {
+                Want::Angle
+            } else {
+                Want::Number
+            };
             // Parameters are only known at placement; check the kind with a nonzero probe.
-            if low.check_kind(1.0, ty, a, want, &format!("parameter `{pname}`")).is_none() {
+            if low
+                .check_kind(1.0, ty, a, want, &format!("parameter `{pname}`"))
+                .is_none()
+            {
                 ok = false;
             }
             args.push(code);
@@ -525,12 +610,21 @@ impl Resolver<'_> {
         // Two behaviours with the same words and slots cannot be told apart.
         let shape = pattern_shape(&b.pattern);
         if let Some((Def::Behaviours(existing), _)) = self.modules[m].scope.get(&b.name.name) {
-            if let Some(&other) = existing.iter().find(|&&o| pattern_shape(&self.behaviours[o].def.pattern) == shape) {
+            if let Some(&other) = existing
+                .iter()
+                .find(|&&o| pattern_shape(&self.behaviours[o].def.pattern) == shape)
+            {
                 let prev = self.behaviours[other].def.name.span;
                 self.diags.push(
-                    Diagnostic::error("stm::duplicate", format!("behaviour `{}` is defined twice with the same words", b.name.name))
-                        .label(b.name.span, "second definition")
-                        .secondary(prev, "first defined here"),
+                    Diagnostic::error(
+                        "stm::duplicate",
+                        format!(
+                            "behaviour `{}` is defined twice with the same words",
+                            b.name.name
+                        ),
+                    )
+                    .label(b.name.span, "second definition")
+                    .secondary(prev, "first defined here"),
                 );
                 return;
             }
@@ -574,7 +668,10 @@ pub(crate) fn arity_error(metric: &Metric, given: usize, span: Span) -> Diagnost
         ),
     )
     .label(span, format!("{given} given here"))
-    .secondary(metric.span, format!("`{}({})` defined here", metric.name, names.join(", ")))
+    .secondary(
+        metric.span,
+        format!("`{}({})` defined here", metric.name, names.join(", ")),
+    )
 }
 
 /// `within r < C` is a disk, `within abs(y) < C` a channel; nothing else is a footprint.
@@ -584,11 +681,18 @@ fn footprint(low: &mut Lowering, env: &Env, f: &ast::Expr) -> Option<Footprint> 
         low.diags.push(
             Diagnostic::error("stm::footprint", "a footprint is `r < R` or `abs(y) < H`")
                 .label(f.span, "not a footprint")
-                .help("write `within r < 1` for a disk lens, or `within abs(y) < 0.5` for a channel"),
+                .help(
+                    "write `within r < 1` for a disk lens, or `within abs(y) < 0.5` for a channel",
+                ),
         );
         None
     };
-    let ExprKind::Binary { op: BinOp::Lt | BinOp::Le, lhs, rhs } = &f.kind else {
+    let ExprKind::Binary {
+        op: BinOp::Lt | BinOp::Le,
+        lhs,
+        rhs,
+    } = &f.kind
+    else {
         return bad(low);
     };
     let no_params = Env {
@@ -599,7 +703,11 @@ fn footprint(low: &mut Lowering, env: &Env, f: &ast::Expr) -> Option<Footprint> 
     };
     let shape = match &lhs.kind {
         ExprKind::Var(v) if v.name == "r" => Footprint::Disk(0.0),
-        ExprKind::Call { name, args } if name.name == "abs" && args.len() == 1 && matches!(&args[0].kind, ExprKind::Var(v) if v.name == "y") => {
+        ExprKind::Call { name, args }
+            if name.name == "abs"
+                && args.len() == 1
+                && matches!(&args[0].kind, ExprKind::Var(v) if v.name == "y") =>
+        {
             Footprint::Band(0.0)
         }
         _ => return bad(low),

@@ -31,7 +31,11 @@ pub struct Found {
 }
 
 /// Look up `use NAME` from a file in `from_dir`.
-pub fn find_module(name: &str, from_dir: Option<&Path>, search: &SearchPath) -> Result<Found, Vec<String>> {
+pub fn find_module(
+    name: &str,
+    from_dir: Option<&Path>,
+    search: &SearchPath,
+) -> Result<Found, Vec<String>> {
     if let Some((_, text)) = BUNDLED.iter().find(|(n, _)| *n == name) {
         return Ok(Found {
             key: format!("<lib>/{name}"),
@@ -42,7 +46,10 @@ pub fn find_module(name: &str, from_dir: Option<&Path>, search: &SearchPath) -> 
     }
     let file = format!("{name}.stm");
     let mut tried = Vec::new();
-    for dir in from_dir.into_iter().chain(search.dirs.iter().map(PathBuf::as_path)) {
+    for dir in from_dir
+        .into_iter()
+        .chain(search.dirs.iter().map(PathBuf::as_path))
+    {
         let p = dir.join(&file);
         if p.is_file() {
             return Ok(read(&p));

@@ -53,11 +53,17 @@ impl Builtin {
     ];
 
     pub fn lookup(name: &str) -> Option<Builtin> {
-        Builtin::ALL.iter().find(|(n, _)| *n == name).map(|&(_, b)| b)
+        Builtin::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|&(_, b)| b)
     }
 
     pub fn name(self) -> &'static str {
-        Builtin::ALL.iter().find(|(_, b)| *b == self).map_or("?", |(n, _)| n)
+        Builtin::ALL
+            .iter()
+            .find(|(_, b)| *b == self)
+            .map_or("?", |(n, _)| n)
     }
 
     pub fn arity(self) -> usize {

@@ -1,0 +1,112 @@
+//! The built binary as users run it: exit codes, stderr, quiet stdout.
+
+use std::process::Command;
+
+fn stmc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_stmc"))
+        .args(args)
+        .env_remove("STM_PATH")
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run stmc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn clean_check_is_silent_and_succeeds() {
+    let (code, out, err) = stmc(&["check", "examples/rally.stm", "examples/maze.stm"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.is_empty(), "stdout should be empty: {out}");
+    assert!(err.is_empty(), "stderr should be empty: {err}");
+}
+
+#[test]
+fn verbose_check_reports_on_stdout() {
+    let (code, out, _) = stmc(&["check", "-v", "examples/turn180.stm"]);
+    assert_eq!(code, 0);
+    assert_eq!(out.trim(), "ok: examples/turn180.stm (1 field)");
+}
+
+#[test]
+fn program_errors_exit_1_with_diagnostics_on_stderr() {
+    let (code, out, err) = stmc(&["check", "tests/ui/unknown_behaviour.stm"]);
+    assert_eq!(code, 1);
+    assert!(out.is_empty());
+    assert!(err.contains("unknown behaviour `ralley`"), "{err}");
+    assert!(err.contains("did you mean `rally`?"), "{err}");
+    assert!(err.contains("tests/ui/unknown_behaviour.stm:3:3"), "{err}");
+    assert!(err.contains("has 1 error"), "{err}");
+}
+
+#[test]
+fn missing_file_is_an_io_error_exit_2() {
+    let (code, _, err) = stmc(&["check", "no/such/file.stm"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("cannot read no/such/file.stm"), "{err}");
+}
+
+#[test]
+fn worst_status_wins_over_several_files() {
+    let (code, _, _) = stmc(&[
+        "check",
+        "examples/rally.stm",
+        "tests/ui/zero_pixel.stm",
+        "nope.stm",
+    ]);
+    assert_eq!(code, 2);
+    let (code, _, _) = stmc(&["check", "examples/rally.stm", "tests/ui/zero_pixel.stm"]);
+    assert_eq!(code, 1);
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let (code, _, err) = stmc(&["chekc", "examples/rally.stm"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unrecognized subcommand"), "{err}");
+    let (code, _, _) = stmc(&["check"]);
+    assert_eq!(code, 2);
+}
+
+#[test]
+fn help_and_version() {
+    let (code, out, _) = stmc(&["--help"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("Examples:") && out.contains("stmc check examples/rally.stm"),
+        "{out}"
+    );
+    let (code, out, _) = stmc(&["--version"]);
+    assert_eq!(code, 0);
+    assert!(out.starts_with("stmc "), "{out}");
+}
+
+#[test]
+fn stm_path_is_searched_for_modules() {
+    let dir = std::env::temp_dir().join(format!("stmc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("mods")).unwrap();
+    std::fs::write(dir.join("mods/mine.stm"), "metric flat = index 1\n").unwrap();
+    std::fs::write(
+        dir.join("prog.stm"),
+        "use mine\nfield f {\n  flat at (0, 0)\n}\n",
+    )
+    .unwrap();
+    let prog = dir.join("prog.stm");
+    let (code, _, err) = stmc(&["check", prog.to_str().unwrap()]);
+    assert_eq!(code, 1, "without STM_PATH the module is missing: {err}");
+    let out = Command::new(env!("CARGO_BIN_EXE_stmc"))
+        .args(["check", prog.to_str().unwrap()])
+        .env("STM_PATH", dir.join("mods"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,28 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use std::path::Path;
+
+use miette::{GraphicalReportHandler, GraphicalTheme};
+use stmc::diagnostic::Diagnostic;
+use stmc::resolve::{self, Output, SearchPath};
+use stmc::source::Sources;
+
+/// Resolve a file as the CLI does (without `STM_PATH`).
+pub fn resolve(path: &Path) -> (Output, Sources) {
+    let mut sources = Sources::new();
+    let out = resolve::resolve_path(&mut sources, path, &SearchPath::default()).expect("readable");
+    (out, sources)
+}
+
+/// Render diagnostics as the terminal shows them, without colour, 80 columns wide.
+pub fn render(diags: &[Diagnostic], sources: &Sources) -> String {
+    let handler =
+        GraphicalReportHandler::new_themed(GraphicalTheme::unicode_nocolor()).with_width(80);
+    let mut out = String::new();
+    for d in diags {
+        let d = d.clone().attach(sources);
+        handler.render_report(&mut out, &d).expect("render");
+    }
+    out
+}
