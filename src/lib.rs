@@ -4,9 +4,15 @@
 //! emit → verify → report. Every stage returns diagnostics as data
 //! ([`diagnostic::Diagnostic`]); only the binary renders them.
 
+pub mod build;
+pub mod check;
 pub mod diagnostic;
+pub mod emit;
 pub mod eval;
 pub mod parse;
+pub mod place;
+pub mod report;
 pub mod resolve;
 pub mod source;
 pub mod units;
+pub mod verify;

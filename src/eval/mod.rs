@@ -1,3 +1,9 @@
-//! Numeric evaluation of metrics.
+//! Numeric evaluation of metrics: compiled tapes, on plain numbers for images and
+//! on dual numbers for exact gradients.
 
 pub mod deflection;
+pub mod scalar;
+pub mod tape;
+
+pub use scalar::{Dual, Scalar};
+pub use tape::Tape;

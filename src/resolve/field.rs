@@ -105,6 +105,7 @@ impl Resolver<'_> {
                 saturation: None,
             },
             background: 1.0,
+            background_span: None,
             projector: Projector {
                 gamma: 1.0,
                 floor: 0.0,
@@ -139,6 +140,7 @@ impl Resolver<'_> {
                 }
                 FieldStmt::Background { value, span } => {
                     self.once(&mut seen, "background", *span);
+                    field.background_span = Some(*span);
                     let mut low = Lowering {
                         diags: &mut self.diags,
                     };

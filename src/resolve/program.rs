@@ -306,6 +306,8 @@ pub struct Field {
     pub extent_um: [f64; 4],
     pub robot: RobotSpec,
     pub background: f64,
+    /// The `background` statement, if written.
+    pub background_span: Option<Span>,
     pub projector: Projector,
     pub placements: Vec<Placed>,
     pub regions: Vec<Region>,

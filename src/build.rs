@@ -1,0 +1,123 @@
+//! One `field` through the back half of the pipeline: place → check → emit → report.
+//! Everything is computed in memory first; files are written only when it all worked.
+
+use std::path::{Path, PathBuf};
+
+use crate::check::adjacency::{self, Joint};
+use crate::diagnostic::Diagnostic;
+use crate::emit::{png, Calibration, Images, Raster};
+use crate::place::FieldModel;
+use crate::report::Report;
+use crate::resolve::program::{Field, Program};
+
+/// A built field, ready to write.
+pub struct Built {
+    pub name: String,
+    pub model: FieldModel,
+    pub raster: Raster,
+    pub images: Images,
+    pub joints: Vec<Joint>,
+    pub report: Report,
+    /// Warnings worth showing with the program's text.
+    pub warnings: Vec<Diagnostic>,
+}
+
+/// Build one field. `Err` holds the errors that stop it (e.g. a rim mismatch).
+pub fn build_field(program: &Program, field: &Field) -> Result<Built, Vec<Diagnostic>> {
+    let model = FieldModel::new(program, field);
+    let (joints, errors) = adjacency::check(field, &model);
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    let raster = Raster::sample(field, |p| model.intensity(p));
+    let cal = Calibration::for_raster(&field.projector, &raster);
+    let images = Images::new(&raster, cal);
+    let warnings = image_warnings(field, &images);
+    let report = Report::new(
+        field,
+        images.stats.clone(),
+        joints.clone(),
+        warnings.iter().map(|d| d.message.clone()).collect(),
+    );
+    Ok(Built {
+        name: field.name.clone(),
+        model,
+        raster,
+        images,
+        joints,
+        report,
+        warnings,
+    })
+}
+
+fn percent(f: f64) -> String {
+    format!("{:.2} %", f * 100.0)
+}
+
+/// What the projector cannot show, as warnings on the field.
+fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
+    let s = &img.stats;
+    let mut out = Vec::new();
+    if s.invalid_fraction > 0.0 {
+        out.push(
+            Diagnostic::warning("stm::invalid-index", format!("the index is not positive over {} of the frame", percent(s.invalid_fraction)))
+                .label(field.span, "shown black there")
+                .help("a metric's index must stay positive wherever it applies: shrink its scale or limit it with `within`"),
+        );
+    }
+    if s.clipped_fraction > 0.0 {
+        out.push(
+            Diagnostic::warning(
+                "stm::clipped",
+                format!(
+                    "{} of the frame is brighter than white and clips",
+                    percent(s.clipped_fraction)
+                ),
+            )
+            .label(field.span, format!("white is intensity {}", s.white))
+            .help("robots there move slower and turn less than the design says"),
+        );
+    }
+    if s.below_floor_fraction > 0.0 {
+        out.push(
+            Diagnostic::warning("stm::below-floor", format!("{} of the frame is darker than the projector floor", percent(s.below_floor_fraction)))
+                .label(field.span, format!("floor {} of white", field.projector.floor))
+                .help("the projector shows these pixels at its floor; the design needs more contrast than it has"),
+        );
+    }
+    if s.dark_fraction > 0.0 {
+        out.push(
+            Diagnostic::warning("stm::too-dark", format!("{} of the frame is lit but dimmer than one 8-bit gray level", percent(s.dark_fraction)))
+                .label(field.span, "gray 0 there")
+                .help("robots stall where the image is black; the design needs more than 8 bits of contrast"),
+        );
+    }
+    out
+}
+
+impl Built {
+    /// Output paths, in the order written.
+    pub fn paths(&self, dir: &Path) -> [PathBuf; 3] {
+        [
+            dir.join(format!("{}.png", self.name)),
+            dir.join(format!("{}.16.png", self.name)),
+            dir.join(format!("{}.report.json", self.name)),
+        ]
+    }
+
+    /// Encode everything, then write each file atomically.
+    pub fn write(&self, dir: &Path) -> std::io::Result<[PathBuf; 3]> {
+        let (w, h) = (self.raster.width, self.raster.height);
+        let files = [
+            png::encode_gray8(w, h, &self.images.gray8),
+            png::encode_gray16(w, h, &self.images.gray16),
+            self.report.to_json().into_bytes(),
+        ];
+        std::fs::create_dir_all(dir)?;
+        let paths = self.paths(dir);
+        for (p, bytes) in paths.iter().zip(&files) {
+            png::write_atomic(p, bytes)?;
+        }
+        Ok(paths)
+    }
+}

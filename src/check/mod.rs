@@ -1,0 +1,3 @@
+//! Stage 4, check: what a placed field must satisfy before it is worth emitting.
+
+pub mod adjacency;

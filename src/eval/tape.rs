@@ -1,0 +1,193 @@
+//! A metric body compiled to a flat stack program, with its parameters bound.
+//! Walking a tape is several times faster than walking the expression tree.
+
+use super::scalar::Scalar;
+use crate::parse::ast::BinOp;
+use crate::resolve::program::{Builtin, Code, Local};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Op {
+    Const(f64),
+    Local(Local),
+    Neg,
+    Bin(BinOp),
+    PowI(i32),
+    Call(Builtin),
+}
+
+/// Deepest stack a tape may use without touching the heap.
+const STACK: usize = 32;
+
+#[derive(Clone, Debug)]
+pub struct Tape {
+    ops: Vec<Op>,
+    depth: usize,
+}
+
+impl Tape {
+    /// Compile `code` with parameter values bound (constants are folded).
+    pub fn compile(code: &Code, params: &[f64]) -> Tape {
+        let mut ops = Vec::new();
+        emit(&bind(code, params), &mut ops);
+        let mut depth = 0usize;
+        let mut max = 0usize;
+        for op in &ops {
+            match op {
+                Op::Const(_) | Op::Local(_) => depth += 1,
+                Op::Neg | Op::PowI(_) => {}
+                Op::Bin(_) => depth -= 1,
+                Op::Call(f) => depth -= f.arity() - 1,
+            }
+            max = max.max(depth);
+        }
+        Tape { ops, depth: max }
+    }
+
+    /// The value at lens-local coordinates `[r, x, y, phi]`.
+    pub fn eval<S: Scalar + Default>(&self, locals: &[S; 4]) -> S {
+        if self.depth <= STACK {
+            let mut stack = [S::default(); STACK];
+            self.run(locals, &mut stack)
+        } else {
+            let mut stack = vec![S::default(); self.depth];
+            self.run(locals, &mut stack)
+        }
+    }
+
+    /// Whether the tape reads a lens-local coordinate (so callers can skip `atan2`).
+    pub fn uses(&self, l: Local) -> bool {
+        self.ops.contains(&Op::Local(l))
+    }
+
+    /// True when the body does not depend on the point (a uniform metric).
+    pub fn constant_value(&self) -> Option<f64> {
+        match self.ops.as_slice() {
+            [Op::Const(v)] => Some(*v),
+            _ => None,
+        }
+    }
+
+    fn run<S: Scalar>(&self, locals: &[S; 4], stack: &mut [S]) -> S {
+        let mut top = 0usize;
+        for op in &self.ops {
+            match *op {
+                Op::Const(v) => {
+                    stack[top] = S::constant(v);
+                    top += 1;
+                }
+                Op::Local(l) => {
+                    stack[top] = locals[l as usize];
+                    top += 1;
+                }
+                Op::Neg => stack[top - 1] = -stack[top - 1],
+                Op::PowI(n) => stack[top - 1] = stack[top - 1].powi(n),
+                Op::Bin(op) => {
+                    top -= 1;
+                    let (a, b) = (stack[top - 1], stack[top]);
+                    stack[top - 1] = binary(op, a, b);
+                }
+                Op::Call(f) => {
+                    let n = f.arity();
+                    top -= n - 1;
+                    let args = &stack[top - 1..top - 1 + n];
+                    stack[top - 1] = call(f, args);
+                }
+            }
+        }
+        stack[0]
+    }
+}
+
+fn binary<S: Scalar>(op: BinOp, a: S, b: S) -> S {
+    let truth = |c: bool| S::constant(f64::from(u8::from(c)));
+    match op {
+        BinOp::Add => a + b,
+        BinOp::Sub => a - b,
+        BinOp::Mul => a * b,
+        BinOp::Div => a / b,
+        BinOp::Pow => a.powf(b),
+        BinOp::Lt => truth(a.value() < b.value()),
+        BinOp::Le => truth(a.value() <= b.value()),
+        BinOp::Gt => truth(a.value() > b.value()),
+        BinOp::Ge => truth(a.value() >= b.value()),
+        BinOp::Eq => truth(a.value() == b.value()),
+        BinOp::Ne => truth(a.value() != b.value()),
+    }
+}
+
+fn call<S: Scalar>(f: Builtin, a: &[S]) -> S {
+    match f {
+        Builtin::Sqrt => a[0].sqrt(),
+        Builtin::Exp => a[0].exp(),
+        Builtin::Ln => a[0].ln(),
+        Builtin::Pow => a[0].powf(a[1]),
+        Builtin::Sin => a[0].sin(),
+        Builtin::Cos => a[0].cos(),
+        Builtin::Tan => a[0].tan(),
+        Builtin::Atan2 => a[0].atan2(a[1]),
+        Builtin::Acosh => a[0].acosh(),
+        Builtin::Abs => a[0].abs(),
+        Builtin::Min => S::select(a[0].value() <= a[1].value(), a[0], a[1]),
+        Builtin::Max => S::select(a[0].value() >= a[1].value(), a[0], a[1]),
+        Builtin::Clamp => {
+            let lo = S::select(a[0].value() >= a[1].value(), a[0], a[1]);
+            S::select(lo.value() <= a[2].value(), lo, a[2])
+        }
+        Builtin::Deflection => S::deflection(a[0], a[1]),
+    }
+}
+
+/// Substitute parameters and fold what became constant.
+fn bind(code: &Code, params: &[f64]) -> Code {
+    let folded = |c: Code| -> Code {
+        if c.uses_locals() {
+            c
+        } else {
+            Code::Const(c.eval(&[0.0; 4], &[]))
+        }
+    };
+    match code {
+        Code::Param(i) => Code::Const(params.get(*i as usize).copied().unwrap_or(f64::NAN)),
+        Code::Const(_) | Code::Local(_) => code.clone(),
+        Code::Neg(a) => folded(Code::Neg(Box::new(bind(a, params)))),
+        Code::Bin(op, a, b) => folded(Code::Bin(
+            *op,
+            Box::new(bind(a, params)),
+            Box::new(bind(b, params)),
+        )),
+        Code::Call(f, args) => folded(Code::Call(
+            *f,
+            args.iter().map(|a| bind(a, params)).collect(),
+        )),
+    }
+}
+
+fn emit(code: &Code, ops: &mut Vec<Op>) {
+    match code {
+        Code::Const(v) => ops.push(Op::Const(*v)),
+        Code::Local(l) => ops.push(Op::Local(*l)),
+        Code::Param(_) => ops.push(Op::Const(f64::NAN)),
+        Code::Neg(a) => {
+            emit(a, ops);
+            ops.push(Op::Neg);
+        }
+        // Small integer powers (`r^2`) are exact and fast as repeated products.
+        Code::Bin(BinOp::Pow, a, b) if matches!(**b, Code::Const(e) if e.fract() == 0.0 && e.abs() <= 64.0) =>
+        {
+            let Code::Const(e) = **b else { unreachable!() };
+            emit(a, ops);
+            ops.push(Op::PowI(e as i32));
+        }
+        Code::Bin(op, a, b) => {
+            emit(a, ops);
+            emit(b, ops);
+            ops.push(Op::Bin(*op));
+        }
+        Code::Call(f, args) => {
+            for a in args {
+                emit(a, ops);
+            }
+            ops.push(Op::Call(*f));
+        }
+    }
+}

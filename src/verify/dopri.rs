@@ -1,0 +1,655 @@
+//! Dormand–Prince 5(4) with FSAL, dense output and event location.
+//!
+//! The tableau is Dormand & Prince (1980); the continuous extension is the
+//! 4th-order one of Hairer–Nørsett–Wanner (vol. I, II.6, "contd5"), stored per
+//! accepted step as five coefficient vectors so that sampling costs O(N).
+//! Local extrapolation: the 5th-order solution is propagated, the embedded
+//! 4th-order one only estimates the error. Integration runs forward only
+//! (`t_end >= t0`).
+
+use super::controller::PiController;
+use super::events::{brent, crossed, Event, EventHit};
+
+// Nodes.
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+// Coupling coefficients.
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+// 5th-order weights = last row (FSAL: stage 7 is f at the new point).
+const B1: f64 = 35.0 / 384.0;
+const B3: f64 = 500.0 / 1113.0;
+const B4: f64 = 125.0 / 192.0;
+const B5: f64 = -2187.0 / 6784.0;
+const B6: f64 = 11.0 / 84.0;
+// Error weights b5 - b4.
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+// Dense output (Hairer's contd5 coefficients).
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+/// Integrator settings. `Default` gives rtol 1e-8, atol 1e-10.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub rtol: f64,
+    pub atol: f64,
+    /// First step; `None` selects it (Hairer's algorithm, one extra evaluation).
+    pub h0: Option<f64>,
+    pub max_step: f64,
+    /// Attempted steps (accepted + rejected) before giving up.
+    pub max_steps: usize,
+    pub safety: f64,
+    pub facmin: f64,
+    pub facmax: f64,
+    /// PI controller gain on the previous error; 0 gives a plain I controller.
+    pub beta: f64,
+    /// Controller off: every step has this size (last one shortened) and is
+    /// accepted regardless of the error estimate. For convergence tests.
+    pub fixed_step: Option<f64>,
+    /// Keep the dense output of every step (needed by `Solution::sample`).
+    /// Events are located either way.
+    pub dense: bool,
+    /// Event roots are refined to `event_tol * max(|t|, h)` in t.
+    pub event_tol: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            rtol: 1e-8,
+            atol: 1e-10,
+            h0: None,
+            max_step: f64::INFINITY,
+            max_steps: 100_000,
+            safety: 0.9,
+            facmin: 0.2,
+            facmax: 10.0,
+            beta: 0.04,
+            fixed_step: None,
+            dense: true,
+            event_tol: 1e-12,
+        }
+    }
+}
+
+/// Why the integration stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// Reached `t_end`.
+    Finished,
+    /// A terminal event fired (index into the event slice).
+    Terminated(usize),
+    MaxSteps,
+    /// The step size fell below the resolution of t (singularity, NaN field).
+    StepTooSmall,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Right-hand-side evaluations.
+    pub nfev: usize,
+    pub naccept: usize,
+    pub nreject: usize,
+}
+
+/// Dense output on one accepted step `[t0, t0 + h]`.
+#[derive(Clone, Copy, Debug)]
+pub struct Segment<const N: usize> {
+    pub t0: f64,
+    pub h: f64,
+    c: [[f64; N]; 5],
+}
+
+impl<const N: usize> Segment<N> {
+    /// Interpolated state at `t` (4th order; exact at both ends up to rounding).
+    pub fn eval(&self, t: f64) -> [f64; N] {
+        let s = (t - self.t0) / self.h;
+        let s1 = 1.0 - s;
+        let c = &self.c;
+        std::array::from_fn(|i| {
+            c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * (c[3][i] + s1 * c[4][i])))
+        })
+    }
+}
+
+/// Result of one integration.
+#[derive(Clone, Debug)]
+pub struct Solution<const N: usize> {
+    /// Accepted step times, starting with `t0`, ending at `t_end` or at a terminal root.
+    pub t: Vec<f64>,
+    pub y: Vec<[f64; N]>,
+    /// Dense output per accepted step (empty unless `Options::dense`).
+    pub segments: Vec<Segment<N>>,
+    /// Every event crossing, in time order (non-terminal ones too).
+    pub events: Vec<EventHit<N>>,
+    pub status: Status,
+    pub stats: Stats,
+}
+
+impl<const N: usize> Solution<N> {
+    pub fn t_last(&self) -> f64 {
+        *self.t.last().unwrap()
+    }
+
+    pub fn y_last(&self) -> [f64; N] {
+        *self.y.last().unwrap()
+    }
+
+    /// State at time `t` from the dense output; `t` is clamped to the solved
+    /// interval. Panics if the solution was computed with `dense: false`.
+    pub fn sample(&self, t: f64) -> [f64; N] {
+        let t = t.clamp(self.t[0], self.t_last());
+        if self.segments.is_empty() {
+            assert!(self.t.len() == 1, "Solution::sample needs Options::dense");
+            return self.y[0];
+        }
+        let i = self
+            .segments
+            .partition_point(|s| s.t0 + s.h < t)
+            .min(self.segments.len() - 1);
+        self.segments[i].eval(t)
+    }
+}
+
+/// Scaled RMS norm used by error control and step selection.
+fn rms<const N: usize>(v: &[f64; N], sc: &[f64; N]) -> f64 {
+    let s: f64 = v.iter().zip(sc).map(|(a, b)| (a / b) * (a / b)).sum();
+    (s / N.max(1) as f64).sqrt()
+}
+
+/// Hairer's starting step: make an explicit Euler step's error about 1% of
+/// the tolerance, then refine with the second-derivative estimate.
+#[allow(clippy::too_many_arguments)]
+fn initial_step<const N: usize, F: FnMut(f64, &[f64; N]) -> [f64; N]>(
+    f: &mut F,
+    t0: f64,
+    y0: &[f64; N],
+    f0: &[f64; N],
+    opts: &Options,
+    span: f64,
+    nfev: &mut usize,
+) -> f64 {
+    let sc: [f64; N] = std::array::from_fn(|i| opts.atol + opts.rtol * y0[i].abs());
+    let d0 = rms(y0, &sc);
+    let d1 = rms(f0, &sc);
+    let mut h0 = if d0 < 1e-10 || d1 < 1e-10 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
+    h0 = h0.min(opts.max_step).min(span);
+    let y1: [f64; N] = std::array::from_fn(|i| y0[i] + h0 * f0[i]);
+    let f1 = f(t0 + h0, &y1);
+    *nfev += 1;
+    let df: [f64; N] = std::array::from_fn(|i| f1[i] - f0[i]);
+    let d2 = rms(&df, &sc) / h0;
+    let dm = d1.max(d2);
+    let h1 = if dm <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / dm).powf(0.2)
+    };
+    (100.0 * h0).min(h1).min(opts.max_step).min(span)
+}
+
+/// Integrate `y' = f(t, y)` from `(t0, y0)` to `t_end`, locating `events`.
+pub fn integrate<const N: usize, F>(
+    mut f: F,
+    t0: f64,
+    y0: [f64; N],
+    t_end: f64,
+    opts: &Options,
+    events: &mut [Event<'_, N>],
+) -> Solution<N>
+where
+    F: FnMut(f64, &[f64; N]) -> [f64; N],
+{
+    assert!(t_end >= t0, "integrate runs forward only");
+    let mut sol = Solution {
+        t: vec![t0],
+        y: vec![y0],
+        segments: Vec::new(),
+        events: Vec::new(),
+        status: Status::Finished,
+        stats: Stats::default(),
+    };
+    if t_end == t0 {
+        return sol;
+    }
+    let mut nfev = 0;
+    let mut k1 = f(t0, &y0);
+    nfev += 1;
+    let mut g_prev: Vec<f64> = events.iter_mut().map(|e| e.eval(t0, &y0)).collect();
+    let mut h = match (opts.fixed_step, opts.h0) {
+        (Some(h), _) | (None, Some(h)) => h,
+        (None, None) => initial_step(&mut f, t0, &y0, &k1, opts, t_end - t0, &mut nfev),
+    };
+    let mut ctl = PiController::new(opts.safety, opts.facmin, opts.facmax, opts.beta);
+    let (mut t, mut y) = (t0, y0);
+    let mut hits: Vec<EventHit<N>> = Vec::new();
+
+    loop {
+        if t >= t_end {
+            sol.status = Status::Finished;
+            break;
+        }
+        if sol.stats.naccept + sol.stats.nreject >= opts.max_steps {
+            sol.status = Status::MaxSteps;
+            break;
+        }
+        h = h.min(opts.max_step);
+        // Stretch by up to 1% rather than leave a sliver of a last step.
+        let last = t + 1.01 * h >= t_end;
+        if last {
+            h = t_end - t;
+        }
+        if h <= 4.0 * f64::EPSILON * t.abs().max(1e-300) || !h.is_finite() {
+            sol.status = Status::StepTooSmall;
+            break;
+        }
+
+        let y2: [f64; N] = std::array::from_fn(|i| y[i] + h * (A21 * k1[i]));
+        let k2 = f(t + C2 * h, &y2);
+        let y3: [f64; N] = std::array::from_fn(|i| y[i] + h * (A31 * k1[i] + A32 * k2[i]));
+        let k3 = f(t + C3 * h, &y3);
+        let y4: [f64; N] =
+            std::array::from_fn(|i| y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]));
+        let k4 = f(t + C4 * h, &y4);
+        let y5: [f64; N] = std::array::from_fn(|i| {
+            y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
+        });
+        let k5 = f(t + C5 * h, &y5);
+        let y6: [f64; N] = std::array::from_fn(|i| {
+            y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
+        });
+        let t_new = if last { t_end } else { t + h };
+        let k6 = f(t_new, &y6);
+        let y_new: [f64; N] = std::array::from_fn(|i| {
+            y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
+        });
+        let k7 = f(t_new, &y_new);
+        nfev += 6;
+
+        let err_vec: [f64; N] = std::array::from_fn(|i| {
+            h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
+        });
+        let sc: [f64; N] =
+            std::array::from_fn(|i| opts.atol + opts.rtol * y[i].abs().max(y_new[i].abs()));
+        let mut err = rms(&err_vec, &sc);
+        if y_new.iter().chain(k7.iter()).any(|v| !v.is_finite()) {
+            err = f64::NAN;
+        }
+
+        let accept = match opts.fixed_step {
+            Some(_) => true,
+            None => err <= 1.0,
+        };
+        if !accept {
+            sol.stats.nreject += 1;
+            h *= ctl.reject(err);
+            continue;
+        }
+        sol.stats.naccept += 1;
+
+        let seg = Segment {
+            t0: t,
+            h,
+            c: {
+                let mut c = [[0.0; N]; 5];
+                for i in 0..N {
+                    let dy = y_new[i] - y[i];
+                    let bspl = h * k1[i] - dy;
+                    c[0][i] = y[i];
+                    c[1][i] = dy;
+                    c[2][i] = bspl;
+                    c[3][i] = dy - h * k7[i] - bspl;
+                    c[4][i] = h
+                        * (D1 * k1[i]
+                            + D3 * k3[i]
+                            + D4 * k4[i]
+                            + D5 * k5[i]
+                            + D6 * k6[i]
+                            + D7 * k7[i]);
+                }
+                c
+            },
+        };
+
+        // Events: sign change between the ends of the step, root on the interpolant.
+        hits.clear();
+        let tol = opts.event_tol * t_new.abs().max(h);
+        for (idx, ev) in events.iter_mut().enumerate() {
+            let g1 = ev.eval(t_new, &y_new);
+            let (mut ta, mut ga) = (t, g_prev[idx]);
+            g_prev[idx] = g1;
+            let m = ev.samples + 1;
+            for j in 1..=m {
+                let (tb, gb) = if j == m {
+                    (t_new, g1)
+                } else {
+                    let tb = t + h * j as f64 / m as f64;
+                    (tb, ev.eval(tb, &seg.eval(tb)))
+                };
+                if crossed(ev.direction, ga, gb) {
+                    let tr = brent(|s| ev.eval(s, &seg.eval(s)), ta, tb, ga, gb, tol);
+                    hits.push(EventHit {
+                        index: idx,
+                        t: tr,
+                        y: if tr == t_new { y_new } else { seg.eval(tr) },
+                    });
+                    if ev.terminal {
+                        break;
+                    }
+                }
+                (ta, ga) = (tb, gb);
+            }
+        }
+        let mut stop = None;
+        if !hits.is_empty() {
+            hits.sort_by(|a, b| a.t.total_cmp(&b.t));
+            for hit in &hits {
+                sol.events.push(*hit);
+                if events[hit.index].terminal {
+                    stop = Some(*hit);
+                    break;
+                }
+            }
+        }
+        if opts.dense {
+            sol.segments.push(seg);
+        }
+        if let Some(hit) = stop {
+            sol.t.push(hit.t);
+            sol.y.push(hit.y);
+            sol.status = Status::Terminated(hit.index);
+            break;
+        }
+        sol.t.push(t_new);
+        sol.y.push(y_new);
+        t = t_new;
+        y = y_new;
+        k1 = k7;
+        if opts.fixed_step.is_none() {
+            h *= ctl.accept(err);
+        }
+    }
+    sol.stats.nfev = nfev;
+    sol
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::events::Direction;
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn osc(_t: f64, y: &[f64; 2]) -> [f64; 2] {
+        [y[1], -y[0]]
+    }
+
+    fn slope(xs: &[f64], ys: &[f64]) -> f64 {
+        // least-squares slope of log y against log x
+        let lx: Vec<f64> = xs.iter().map(|x| x.ln()).collect();
+        let ly: Vec<f64> = ys.iter().map(|y| y.ln()).collect();
+        let n = lx.len() as f64;
+        let mx = lx.iter().sum::<f64>() / n;
+        let my = ly.iter().sum::<f64>() / n;
+        let num: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+        let den: f64 = lx.iter().map(|x| (x - mx) * (x - mx)).sum();
+        num / den
+    }
+
+    #[test]
+    fn fixed_step_global_error_is_fifth_order() {
+        let hs = [0.2, 0.1, 0.05, 0.025];
+        let errs: Vec<f64> = hs
+            .iter()
+            .map(|&h| {
+                let o = Options {
+                    fixed_step: Some(h),
+                    ..Default::default()
+                };
+                let s = integrate(osc, 0.0, [1.0, 0.0], 10.0, &o, &mut []);
+                assert_eq!(s.stats.naccept, (10.0 / h).round() as usize);
+                let y = s.y_last();
+                ((y[0] - 10f64.cos()).powi(2) + (y[1] + 10f64.sin()).powi(2)).sqrt()
+            })
+            .collect();
+        let p = slope(&hs, &errs);
+        eprintln!("fixed-step order {p:.3}, errors {errs:?}");
+        assert!((4.8..5.2).contains(&p), "order {p}, errors {errs:?}");
+    }
+
+    #[test]
+    fn dense_output_is_fourth_order_locally() {
+        // Interpolation error at step midpoints of one step from the exact
+        // start value: local error O(h^5) for a 4th-order interpolant (a cubic
+        // Hermite, i.e. wrong D coefficients, would give O(h^4)).
+        let hs = [0.4, 0.2, 0.1, 0.05];
+        let errs: Vec<f64> = hs
+            .iter()
+            .map(|&h| {
+                let o = Options {
+                    fixed_step: Some(h),
+                    ..Default::default()
+                };
+                let s = integrate(osc, 0.0, [1.0, 0.0], h, &o, &mut []);
+                let tm = 0.37 * h;
+                let y = s.sample(tm);
+                ((y[0] - tm.cos()).powi(2) + (y[1] + tm.sin()).powi(2)).sqrt()
+            })
+            .collect();
+        let p = slope(&hs, &errs);
+        eprintln!("dense local order {p:.3}, errors {errs:?}");
+        assert!((4.7..5.5).contains(&p), "local order {p}, errors {errs:?}");
+    }
+
+    #[test]
+    fn adaptive_error_follows_tolerance() {
+        // y' = -y and the oscillator: global error within a modest factor of
+        // the tolerance, and shrinking proportionally with it.
+        let tols = [1e-4, 1e-6, 1e-8, 1e-10];
+        let mut errs = Vec::new();
+        for &tol in &tols {
+            let o = Options {
+                rtol: tol,
+                atol: tol,
+                ..Default::default()
+            };
+            let s = integrate(|_, y: &[f64; 1]| [-y[0]], 0.0, [1.0], 5.0, &o, &mut []);
+            let e1 = (s.y_last()[0] - (-5f64).exp()).abs();
+            let s = integrate(osc, 0.0, [1.0, 0.0], 20.0, &o, &mut []);
+            let y = s.y_last();
+            let e2 = (y[0] - 20f64.cos()).abs().max((y[1] + 20f64.sin()).abs());
+            assert!(e1 < 10.0 * tol && e2 < 100.0 * tol, "tol {tol}: {e1} {e2}");
+            errs.push(e2);
+        }
+        let p = slope(&tols, &errs);
+        eprintln!("error vs tol slope {p:.3}, errors {errs:?}");
+        assert!(
+            (0.7..1.2).contains(&p),
+            "tolerance proportionality {p} {errs:?}"
+        );
+    }
+
+    #[test]
+    fn kepler_orbit_closes() {
+        // Eccentricity 0.6, period 2 pi: after one period back at the start.
+        let e: f64 = 0.6;
+        let y0 = [1.0 - e, 0.0, 0.0, ((1.0 + e) / (1.0 - e)).sqrt()];
+        let f = |_t: f64, y: &[f64; 4]| {
+            let r3 = (y[0] * y[0] + y[1] * y[1]).powf(1.5);
+            [y[2], y[3], -y[0] / r3, -y[1] / r3]
+        };
+        let mut prev = f64::INFINITY;
+        for tol in [1e-6, 1e-8, 1e-10, 1e-12] {
+            let o = Options {
+                rtol: tol,
+                atol: tol * 1e-2,
+                ..Default::default()
+            };
+            let s = integrate(f, 0.0, y0, 2.0 * PI, &o, &mut []);
+            let y = s.y_last();
+            let err = (0..4).map(|i| (y[i] - y0[i]).abs()).fold(0.0, f64::max);
+            assert!(err < 2000.0 * tol, "tol {tol}: {err}");
+            assert!(err < prev);
+            prev = err;
+            // the dense output agrees with the steps it interpolates
+            for w in s.t.windows(2) {
+                let tm = w[1];
+                let ys = s.sample(tm);
+                let i = s.t.iter().position(|&x| x == tm).unwrap();
+                assert!((0..4).all(|k| (ys[k] - s.y[i][k]).abs() < 1e-12));
+            }
+        }
+    }
+
+    #[test]
+    fn events_located_on_interpolant() {
+        // y = cos t crosses zero at pi/2 + j pi: falling at even j, rising at odd.
+        let o = Options {
+            rtol: 1e-12,
+            atol: 1e-12,
+            ..Default::default()
+        };
+        let mut evs = [
+            Event::new(|_, y: &[f64; 2]| y[0], Direction::Any, false),
+            Event::new(|_, y: &[f64; 2]| y[0], Direction::Rising, false),
+        ];
+        let s = integrate(osc, 0.0, [1.0, 0.0], 20.0, &o, &mut evs);
+        let any: Vec<f64> = s
+            .events
+            .iter()
+            .filter(|h| h.index == 0)
+            .map(|h| h.t)
+            .collect();
+        let rising: Vec<f64> = s
+            .events
+            .iter()
+            .filter(|h| h.index == 1)
+            .map(|h| h.t)
+            .collect();
+        assert_eq!(any.len(), 6);
+        assert_eq!(rising.len(), 3);
+        for (j, t) in any.iter().enumerate() {
+            let exact = PI / 2.0 + j as f64 * PI;
+            assert!((t - exact).abs() < 1e-10, "{t} vs {exact}");
+        }
+        for (j, t) in rising.iter().enumerate() {
+            let exact = 1.5 * PI + 2.0 * j as f64 * PI;
+            assert!((t - exact).abs() < 1e-10, "{t} vs {exact}");
+        }
+        assert_eq!(s.status, Status::Finished);
+    }
+
+    #[test]
+    fn terminal_event_stops_at_root() {
+        // Falling body thrown up: z = v0 t - g t^2/2 (+ z0); lands at the root.
+        let (z0, v0, g) = (2.0, 3.0, 9.81);
+        let f = |_t: f64, y: &[f64; 2]| [y[1], -g];
+        let mut evs = [Event::new(|_, y: &[f64; 2]| y[0], Direction::Falling, true)];
+        let o = Options {
+            max_step: 0.05,
+            ..Default::default()
+        };
+        let s = integrate(f, 0.0, [z0, v0], 100.0, &o, &mut evs);
+        let exact = (v0 + (v0 * v0 + 2.0 * g * z0).sqrt()) / g;
+        assert_eq!(s.status, Status::Terminated(0));
+        assert!((s.t_last() - exact).abs() < 1e-10 * exact);
+        assert!(s.y_last()[0].abs() < 1e-9);
+        assert!((s.y_last()[1] - (v0 - g * exact)).abs() < 1e-9);
+        assert_eq!(s.sample(1e9)[0], s.y_last()[0]);
+
+        // and a transcendental one: x' = 1, event sin(x) - 0.5 (falling at 5 pi/6)
+        let mut evs = [Event::new(
+            |_, y: &[f64; 1]| y[0].sin() - 0.5,
+            Direction::Falling,
+            true,
+        )];
+        let s = integrate(
+            |_, _: &[f64; 1]| [1.0],
+            1.0,
+            [1.0],
+            10.0,
+            &Options::default(),
+            &mut evs,
+        );
+        assert!(
+            (s.t_last() - (5.0 * PI / 6.0)).abs() < 1e-11,
+            "{}",
+            s.t_last()
+        );
+    }
+
+    #[test]
+    fn interior_samples_catch_a_dip_within_one_step() {
+        // x' = 1 over one step [0, 10]; g = (x - 5)^2 - 1/4 dips below 0 on [4.5, 5.5].
+        let o = Options {
+            fixed_step: Some(10.0),
+            ..Default::default()
+        };
+        let g = |_: f64, y: &[f64; 1]| (y[0] - 5.0).powi(2) - 0.25;
+        let mut evs = [Event::new(g, Direction::Falling, true)];
+        let s = integrate(|_, _: &[f64; 1]| [1.0], 0.0, [0.0], 10.0, &o, &mut evs);
+        assert_eq!(s.status, Status::Finished);
+        let mut evs = [Event::new(g, Direction::Falling, true).with_samples(9)];
+        let s = integrate(|_, _: &[f64; 1]| [1.0], 0.0, [0.0], 10.0, &o, &mut evs);
+        assert_eq!(s.status, Status::Terminated(0));
+        assert!((s.t_last() - 4.5).abs() < 1e-11);
+    }
+
+    #[test]
+    fn step_limits_and_failures() {
+        let o = Options {
+            max_step: 0.01,
+            ..Default::default()
+        };
+        let s = integrate(osc, 0.0, [1.0, 0.0], 1.0, &o, &mut []);
+        assert!(s.t.windows(2).all(|w| w[1] - w[0] <= 0.01 + 1e-15));
+        let o = Options {
+            max_steps: 10,
+            max_step: 0.01,
+            ..Default::default()
+        };
+        assert_eq!(
+            integrate(osc, 0.0, [1.0, 0.0], 1.0, &o, &mut []).status,
+            Status::MaxSteps
+        );
+        // blow-up y' = y^2 from 1: singular at t = 1
+        let s = integrate(
+            |_, y: &[f64; 1]| [y[0] * y[0]],
+            0.0,
+            [1.0],
+            2.0,
+            &Options::default(),
+            &mut [],
+        );
+        assert!(matches!(s.status, Status::StepTooSmall | Status::MaxSteps));
+        // (the numerical blow-up time drifts with the tolerance)
+        assert!(s.t_last() < 1.0 + 1e-6);
+    }
+}

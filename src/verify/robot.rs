@@ -1,0 +1,176 @@
+//! Robot models: the right-hand sides `d(x, y, theta)/dt`.
+//!
+//! Both models use the state `[x, y, theta]` (µm, µm, rad). For the geodesic
+//! limit this replaces the unit heading `chi = (cos th, sin th)`: with
+//! `dchi/dt = theta' chi_perp`, the law `dchi/dt = -k [grad I - (grad I . chi) chi]`
+//! is exactly `theta' = -k grad I . chi_perp`. Three states instead of four,
+//! `|chi| = 1` cannot drift, the heading comes out unwrapped (total turned
+//! angle for free), and both models share the simulation and event code.
+//! (3D will need `chi` itself; that is a different model.)
+
+use super::field::Field;
+
+/// Which way robots turn. Only `AwayFromLight` reproduces the theory (rays in
+/// `n = 1/I`); `TowardLight` exists for the test that shows the other sign
+/// makes robots flee a rally point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TurnSign {
+    #[default]
+    AwayFromLight,
+    TowardLight,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    /// Two motors at `p +- half_width * (-sin th, cos th)` (left = CCW side = `+`).
+    FiniteWidth { half_width: f64 },
+    /// `half_width -> 0`: null geodesics of `ds^2 = I^2 dt^2 - dx^2`.
+    Geodesic,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Model {
+    pub kind: Kind,
+    /// Speed calibration, µm/s per unit intensity.
+    pub k: f64,
+    /// Minimum turning radius (µm): `|theta'| <= speed / rho_min`.
+    pub rho_min: Option<f64>,
+    /// Motor saturation: each motor sees `min(I, i_sat)`.
+    pub i_sat: Option<f64>,
+    pub turn_sign: TurnSign,
+}
+
+impl Model {
+    pub fn finite(k: f64, half_width: f64) -> Self {
+        Model {
+            kind: Kind::FiniteWidth { half_width },
+            k,
+            rho_min: None,
+            i_sat: None,
+            turn_sign: TurnSign::AwayFromLight,
+        }
+    }
+
+    pub fn geodesic(k: f64) -> Self {
+        Model {
+            kind: Kind::Geodesic,
+            ..Model::finite(k, 0.0)
+        }
+    }
+
+    pub fn with_rho_min(mut self, rho_min: f64) -> Self {
+        self.rho_min = Some(rho_min);
+        self
+    }
+
+    pub fn with_saturation(mut self, i_sat: f64) -> Self {
+        self.i_sat = Some(i_sat);
+        self
+    }
+
+    pub fn with_turn_sign(mut self, s: TurnSign) -> Self {
+        self.turn_sign = s;
+        self
+    }
+
+    /// Half the motor separation; 0 for the geodesic (point) robot.
+    pub fn half_width(&self) -> f64 {
+        match self.kind {
+            Kind::FiniteWidth { half_width } => half_width,
+            Kind::Geodesic => 0.0,
+        }
+    }
+
+    fn sat(&self, i: f64) -> f64 {
+        self.i_sat.map_or(i, |s| i.min(s))
+    }
+
+    /// `(speed, theta')` before the turning-radius clamp.
+    fn speed_turn<F: Field + ?Sized>(&self, field: &F, s: &[f64; 3]) -> (f64, f64) {
+        let (sin, cos) = s[2].sin_cos();
+        let perp = [-sin, cos];
+        let (v, w) = match self.kind {
+            Kind::FiniteWidth { half_width: d } => {
+                let il = self.sat(field.intensity([s[0] + d * perp[0], s[1] + d * perp[1]]));
+                let ir = self.sat(field.intensity([s[0] - d * perp[0], s[1] - d * perp[1]]));
+                (self.k * 0.5 * (il + ir), self.k * (ir - il) / (2.0 * d))
+            }
+            Kind::Geodesic => {
+                let (i, g) = field.intensity_grad([s[0], s[1]]);
+                match self.i_sat {
+                    // Saturated motor: no gradient seen.
+                    Some(sat) if i > sat => (self.k * sat, 0.0),
+                    _ => (self.k * i, -self.k * (g[0] * perp[0] + g[1] * perp[1])),
+                }
+            }
+        };
+        let w = match self.turn_sign {
+            TurnSign::AwayFromLight => w,
+            TurnSign::TowardLight => -w,
+        };
+        (v, w)
+    }
+
+    /// Right-hand side `[x', y', theta']`.
+    pub fn rhs<F: Field + ?Sized>(&self, field: &F, s: &[f64; 3]) -> [f64; 3] {
+        let (v, mut w) = self.speed_turn(field, s);
+        if let Some(rho) = self.rho_min {
+            let wmax = v.abs() / rho;
+            w = w.clamp(-wmax, wmax);
+        }
+        let (sin, cos) = s[2].sin_cos();
+        [v * cos, v * sin, w]
+    }
+
+    /// Forward speed `k (IL + IR)/2` (finite) or `k I` (geodesic), µm/s.
+    pub fn speed<F: Field + ?Sized>(&self, field: &F, s: &[f64; 3]) -> f64 {
+        match self.kind {
+            Kind::Geodesic => self.k * self.sat(field.intensity([s[0], s[1]])),
+            Kind::FiniteWidth { .. } => self.speed_turn(field, s).0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::fixtures::{LinearRamp, Uniform};
+    use super::*;
+
+    #[test]
+    fn turns_away_from_light() {
+        // Brighter to the north (+y), heading east: the left (CCW, north)
+        // motor sees more light, so the robot turns right (clockwise).
+        let f = LinearRamp {
+            i0: 1.0,
+            g: [0.0, 0.1],
+        };
+        for m in [Model::finite(2.0, 0.5), Model::geodesic(2.0)] {
+            let d = m.rhs(&f, &[0.0, 0.0, 0.0]);
+            assert!((d[0] - 2.0).abs() < 1e-12 && d[1].abs() < 1e-12);
+            assert!((d[2] + 0.2).abs() < 1e-12, "{m:?}: {}", d[2]);
+            let w = m
+                .with_turn_sign(TurnSign::TowardLight)
+                .rhs(&f, &[0.0, 0.0, 0.0])[2];
+            assert!((w - 0.2).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn turning_radius_and_saturation() {
+        let f = LinearRamp {
+            i0: 1.0,
+            g: [0.0, 0.1],
+        };
+        for m in [Model::finite(2.0, 0.5), Model::geodesic(2.0)] {
+            let d = m.with_rho_min(20.0).rhs(&f, &[0.0, 0.0, 0.0]);
+            // speed 2, so |theta'| <= 0.1 (unclamped 0.2)
+            assert!((d[2] + 0.1).abs() < 1e-12);
+            let d = m.with_saturation(0.8).rhs(&f, &[0.0, 3.0, 0.0]);
+            assert!((d[0] - 1.6).abs() < 1e-12 && d[2] == 0.0, "{d:?}");
+            assert!((m.with_saturation(0.8).speed(&f, &[0.0, 3.0, 0.0]) - 1.6).abs() < 1e-12);
+        }
+        let d =
+            Model::finite(3.0, 1.0).rhs(&Uniform(2.0), &[1.0, 1.0, std::f64::consts::FRAC_PI_2]);
+        assert!(d[0].abs() < 1e-12 && (d[1] - 6.0).abs() < 1e-12 && d[2] == 0.0);
+    }
+}

@@ -1,0 +1,407 @@
+//! Run one robot through a field: integrator + events -> outcome.
+//!
+//! The integrated state is `[x, y, theta, s]`: the model's three plus the
+//! path length `s' = speed`, a quadrature the integrator's error control
+//! covers at no extra field evaluations (chord sums would be O(h^2) short on
+//! curved paths).
+
+use super::dopri::{self, Solution, Status};
+use super::events::{Direction, Event};
+use super::field::Field;
+use super::robot::Model;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    pub x: f64,
+    pub y: f64,
+    /// rad, CCW from +x; unwrapped in results
+    pub heading: f64,
+}
+
+/// Axis-aligned box `[x0, x1] x [y0, y1]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frame {
+    pub x0: f64,
+    pub x1: f64,
+    pub y0: f64,
+    pub y1: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    pub p: [f64; 2],
+    /// Arrived when the robot's centre is within this distance.
+    pub radius: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct SimOptions {
+    pub t_max: f64,
+    pub target: Option<Target>,
+    pub frame: Option<Frame>,
+    /// Stalled when the speed falls below this (µm/s); `None`: never.
+    pub stall_speed: Option<f64>,
+    /// Record every accepted step in `Trajectory::path`.
+    pub record_path: bool,
+    pub ode: dopri::Options,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            t_max: 100.0,
+            target: None,
+            frame: None,
+            stall_speed: Some(1e-6),
+            record_path: true,
+            ode: dopri::Options {
+                // Only events need the interpolant; they are located either way.
+                dense: false,
+                ..Default::default()
+            },
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    Arrived,
+    /// The field's clearance fell to the robot's half-width (0 for the
+    /// geodesic model): the body, not only the centre, touches the wall.
+    Wall,
+    LeftFrame,
+    Stalled,
+    Timeout,
+    /// The integrator gave up (step limit, or step size underflow at a singularity).
+    Failed(Status),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathPoint {
+    pub t: f64,
+    pub x: f64,
+    pub y: f64,
+    pub heading: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Trajectory {
+    pub outcome: Outcome,
+    pub t_end: f64,
+    pub end: Pose,
+    /// Unwrapped heading change `theta(t_end) - theta(0)`, rad (signed, CCW +).
+    pub turned: f64,
+    pub path_length: f64,
+    /// Minimum of `field.clearance` of the centre over the accepted steps and
+    /// the end point (between steps it is not resolved); `None` without walls.
+    pub min_clearance: Option<f64>,
+    pub path: Vec<PathPoint>,
+    /// Right-hand-side evaluations (each is 1 gradient or 2 intensity lookups).
+    pub nfev: usize,
+    pub steps: usize,
+    /// The integrator's solution (state `[x, y, theta, s]`) when
+    /// `opts.ode.dense` is set, for sampling the path at arbitrary times.
+    pub solution: Option<Solution<4>>,
+}
+
+impl Trajectory {
+    /// Pose at time `t` (clamped to `[0, t_end]`) from the dense output;
+    /// `None` unless simulated with `opts.ode.dense = true`.
+    pub fn sample(&self, t: f64) -> Option<Pose> {
+        let s = self.solution.as_ref()?;
+        let y = s.sample(t);
+        Some(Pose {
+            x: y[0],
+            y: y[1],
+            heading: y[2],
+        })
+    }
+}
+
+/// Interior interpolant checks per step for the geometric events (target,
+/// wall, frame), which a robot can graze within one step. With long steps in
+/// uniform light this is not a guarantee: bound `ode.max_step` for one.
+pub const EVENT_SAMPLES: usize = 4;
+
+pub fn simulate<F: Field + ?Sized>(
+    field: &F,
+    model: &Model,
+    start: Pose,
+    opts: &SimOptions,
+) -> Trajectory {
+    let p0 = [start.x, start.y];
+    let y0 = [start.x, start.y, start.heading, 0.0];
+    let has_walls = field.clearance(p0).is_some();
+    type G<'a> = Box<dyn Fn(f64, &[f64; 4]) -> f64 + 'a>;
+    // Enabled terminal events, in priority order for a start already on them.
+    let mut checks: Vec<(Outcome, G, usize)> = Vec::with_capacity(4);
+    if has_walls {
+        let margin = model.half_width();
+        checks.push((
+            Outcome::Wall,
+            Box::new(move |_, y| {
+                field
+                    .clearance([y[0], y[1]])
+                    .map_or(f64::INFINITY, |c| c - margin)
+            }),
+            EVENT_SAMPLES,
+        ));
+    }
+    if let Some(b) = opts.frame {
+        checks.push((
+            Outcome::LeftFrame,
+            Box::new(move |_, y| {
+                (y[0] - b.x0)
+                    .min(b.x1 - y[0])
+                    .min(y[1] - b.y0)
+                    .min(b.y1 - y[1])
+            }),
+            EVENT_SAMPLES,
+        ));
+    }
+    if let Some(t) = opts.target {
+        checks.push((
+            Outcome::Arrived,
+            Box::new(move |_, y| (y[0] - t.p[0]).hypot(y[1] - t.p[1]) - t.radius),
+            EVENT_SAMPLES,
+        ));
+    }
+    if let Some(v) = opts.stall_speed {
+        // speed is smooth and the step control follows it: no interior samples
+        checks.push((
+            Outcome::Stalled,
+            Box::new(move |_, y| model.speed(field, &[y[0], y[1], y[2]]) - v),
+            0,
+        ));
+    }
+    let immediate = checks.iter().find(|c| (c.1)(0.0, &y0) <= 0.0).map(|c| c.0);
+
+    let (sol_t, sol_y, outcome, nfev, steps, solution) = if let Some(o) = immediate {
+        (vec![0.0], vec![y0], o, 0, 0, None)
+    } else {
+        let outcomes: Vec<Outcome> = checks.iter().map(|c| c.0).collect();
+        let mut events: Vec<Event<4>> = checks
+            .into_iter()
+            .map(|(_, g, m)| Event::new(g, Direction::Falling, true).with_samples(m))
+            .collect();
+        let rhs = |_t: f64, y: &[f64; 4]| {
+            let d = model.rhs(field, &[y[0], y[1], y[2]]);
+            [d[0], d[1], d[2], d[0].hypot(d[1])]
+        };
+        let mut sol = dopri::integrate(rhs, 0.0, y0, opts.t_max, &opts.ode, &mut events);
+        let outcome = match sol.status {
+            Status::Finished => Outcome::Timeout,
+            Status::Terminated(i) => outcomes[i],
+            s => Outcome::Failed(s),
+        };
+        let (nfev, steps) = (sol.stats.nfev, sol.stats.naccept);
+        let (t, y) = (std::mem::take(&mut sol.t), std::mem::take(&mut sol.y));
+        let solution = opts.ode.dense.then(|| Solution {
+            t: t.clone(),
+            y: y.clone(),
+            ..sol
+        });
+        (t, y, outcome, nfev, steps, solution)
+    };
+
+    let last = *sol_y.last().unwrap();
+    let min_clearance = if has_walls {
+        sol_y
+            .iter()
+            .filter_map(|y| field.clearance([y[0], y[1]]))
+            .reduce(f64::min)
+    } else {
+        None
+    };
+    let path = if opts.record_path {
+        sol_t
+            .iter()
+            .zip(&sol_y)
+            .map(|(&t, y)| PathPoint {
+                t,
+                x: y[0],
+                y: y[1],
+                heading: y[2],
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    Trajectory {
+        outcome,
+        t_end: *sol_t.last().unwrap(),
+        end: Pose {
+            x: last[0],
+            y: last[1],
+            heading: last[2],
+        },
+        turned: last[2] - start.heading,
+        path_length: last[3],
+        min_clearance,
+        path,
+        nfev,
+        steps,
+        solution,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::fixtures::{Boxed, LinearRamp, Uniform};
+    use super::*;
+
+    fn opts(t_max: f64) -> SimOptions {
+        SimOptions {
+            t_max,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn straight_line_outcomes() {
+        let m = Model::geodesic(2.0);
+        let east = Pose {
+            x: 0.0,
+            y: 0.0,
+            heading: 0.0,
+        };
+        // Timeout: uniform I = 1.5 -> speed 3, length 3 t
+        let tr = simulate(&Uniform(1.5), &m, east, &opts(10.0));
+        assert_eq!(tr.outcome, Outcome::Timeout);
+        assert!((tr.end.x - 30.0).abs() < 1e-9 && (tr.path_length - 30.0).abs() < 1e-9);
+        assert_eq!(tr.turned, 0.0);
+        assert!(tr.path.len() >= 2 && tr.nfev > 0);
+        assert!(tr.sample(1.0).is_none());
+        let mut o = opts(10.0);
+        o.ode.dense = true;
+        let tr = simulate(&Uniform(1.5), &m, east, &o);
+        let q = tr.sample(1.0).unwrap();
+        assert!((q.x - 3.0).abs() < 1e-9 && q.y == 0.0);
+        assert!((tr.sample(99.0).unwrap().x - 30.0).abs() < 1e-9);
+
+        // LeftFrame at x1 = 12 -> t = 4
+        let mut o = opts(10.0);
+        o.frame = Some(Frame {
+            x0: -1.0,
+            x1: 12.0,
+            y0: -1.0,
+            y1: 1.0,
+        });
+        let tr = simulate(&Uniform(1.5), &m, east, &o);
+        assert_eq!(tr.outcome, Outcome::LeftFrame);
+        assert!((tr.t_end - 4.0).abs() < 1e-11 && (tr.end.x - 12.0).abs() < 1e-10);
+
+        // Arrived within 0.5 of (9, 0) -> x = 8.5, t = 8.5/3
+        // (uniform light allows arbitrarily long steps: bound them to be sure
+        // the robot cannot jump over the target disk)
+        let mut o = opts(10.0);
+        o.ode.max_step = 0.1;
+        o.target = Some(Target {
+            p: [9.0, 0.0],
+            radius: 0.5,
+        });
+        let tr = simulate(&Uniform(1.5), &m, east, &o);
+        assert_eq!(tr.outcome, Outcome::Arrived);
+        assert!((tr.t_end - 8.5 / 3.0).abs() < 1e-11);
+
+        // Wall at x = 7: geodesic robot stops at clearance 0, finite one at its half-width
+        let boxed = Boxed {
+            inner: Uniform(1.5),
+            walls: [-10.0, 7.0, -10.0, 10.0],
+        };
+        let tr = simulate(&boxed, &m, east, &opts(10.0));
+        assert_eq!(tr.outcome, Outcome::Wall);
+        assert!((tr.t_end - 7.0 / 3.0).abs() < 1e-11 && tr.min_clearance.unwrap().abs() < 1e-10);
+        let tr = simulate(&boxed, &Model::finite(2.0, 0.5), east, &opts(10.0));
+        assert_eq!(tr.outcome, Outcome::Wall);
+        assert!((tr.t_end - 6.5 / 3.0).abs() < 1e-11, "{}", tr.t_end);
+        assert!((tr.min_clearance.unwrap() - 0.5).abs() < 1e-10);
+
+        // Immediate: starts outside the frame
+        let mut o = opts(10.0);
+        o.frame = Some(Frame {
+            x0: 1.0,
+            x1: 12.0,
+            y0: -1.0,
+            y1: 1.0,
+        });
+        let tr = simulate(&Uniform(1.5), &m, east, &o);
+        assert_eq!(
+            (tr.outcome, tr.t_end, tr.nfev),
+            (Outcome::LeftFrame, 0.0, 0)
+        );
+    }
+
+    #[test]
+    fn stalls_on_a_dimming_ramp() {
+        // I = 1 - x/L heading +x: x' = k (1 - x/L), speed k e^{-k t / L},
+        // below v at t = (L/k) ln(k / v).
+        let (k, l, v) = (2.0, 10.0, 1e-3);
+        let f = LinearRamp {
+            i0: 1.0,
+            g: [-1.0 / l, 0.0],
+        };
+        let mut o = opts(1e3);
+        o.ode.rtol = 1e-12;
+        o.ode.atol = 1e-14;
+        o.stall_speed = Some(v);
+        for m in [Model::geodesic(k), Model::finite(k, 0.3)] {
+            let tr = simulate(
+                &f,
+                &m,
+                Pose {
+                    x: 0.0,
+                    y: 0.0,
+                    heading: 0.0,
+                },
+                &o,
+            );
+            assert_eq!(tr.outcome, Outcome::Stalled);
+            let exact = l / k * (k / v).ln();
+            assert!(
+                (tr.t_end - exact).abs() < 1e-7 * exact,
+                "{} vs {exact}",
+                tr.t_end
+            );
+            assert!((tr.path_length - tr.end.x).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn minimum_turning_radius_is_respected() {
+        // A steep side gradient would turn the robot on a tight circle.
+        let f = LinearRamp {
+            i0: 10.0,
+            g: [0.0, 1.0],
+        };
+        let rho = 30.0;
+        let m = Model::geodesic(1.0).with_rho_min(rho);
+        let tr = simulate(
+            &f,
+            &m,
+            Pose {
+                x: 0.0,
+                y: 0.0,
+                heading: 0.0,
+            },
+            &opts(2.0),
+        );
+        assert_eq!(tr.outcome, Outcome::Timeout);
+        // clamped the whole way: |turned| = path_length / rho exactly
+        assert!(
+            (tr.turned.abs() - tr.path_length / rho).abs() < 1e-8,
+            "{tr:?}"
+        );
+        let free = simulate(
+            &f,
+            &Model::geodesic(1.0),
+            Pose {
+                x: 0.0,
+                y: 0.0,
+                heading: 0.0,
+            },
+            &opts(2.0),
+        );
+        assert!(free.turned.abs() > 2.0 * tr.turned.abs());
+    }
+}

@@ -1,0 +1,344 @@
+//! Fields and images: profiles read back from the 16-bit image match the lens
+//! formulas, gradients are exact, adjacency is enforced, outputs are deterministic.
+
+mod common;
+
+use stmc::build::{build_field, Built};
+use stmc::emit::png;
+use stmc::resolve::{self, SearchPath};
+use stmc::source::Sources;
+
+/// Compile a program given as text and build its first field.
+fn build(src: &str) -> Built {
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "test.stm",
+        None,
+        src.as_bytes().to_vec(),
+        &SearchPath::default(),
+    );
+    assert!(
+        !out.has_errors(),
+        "{}",
+        common::render(&out.diagnostics, &sources)
+    );
+    let field = &out.program.fields[0];
+    match build_field(&out.program, field) {
+        Ok(b) => b,
+        Err(e) => panic!("{}", common::render(&e, &sources)),
+    }
+}
+
+/// Decode the emitted 16-bit PNG back to gray levels.
+fn decode16(b: &Built) -> Vec<u16> {
+    let bytes = png::encode_gray16(b.raster.width, b.raster.height, &b.images.gray16);
+    image::load_from_memory(&bytes)
+        .unwrap()
+        .to_luma16()
+        .into_raw()
+}
+
+/// Index read back from the 16-bit image at pixel (i, j), with its quantisation bound.
+fn index_from_image(b: &Built, g16: &[u16], i: usize, j: usize, background: f64) -> (f64, f64) {
+    let g = f64::from(g16[j * b.raster.width + i]);
+    let cal = b.images.calibration;
+    let intensity = cal.intensity(g, 65535.0);
+    let n = background / intensity;
+    // Half a gray step in intensity, as a bound on n (dn = n dI / I), plus rounding slack.
+    let di = 0.5 * cal.white / 65535.0;
+    (n, n * di / intensity * 1.0001 + 1e-12)
+}
+
+/// Independent closed forms of the library's metrics (PHYSICS.md section 4).
+fn eaton_closed(r: f64) -> f64 {
+    (2.0 / r - 1.0).sqrt()
+}
+
+struct Case {
+    name: &'static str,
+    placement: &'static str,
+    /// Index at lens-local (x, y) in units of the radius.
+    n: fn(f64, f64) -> f64,
+    lens: bool,
+}
+
+fn cases() -> Vec<Case> {
+    vec![
+        Case {
+            name: "fisheye",
+            placement: "orbit at (0, 0) scale 1 mm",
+            n: |x, y| 2.0 / (1.0 + x * x + y * y),
+            lens: false,
+        },
+        Case {
+            name: "grin",
+            placement: "oscillate with gradient 0.5 at (0, 0) scale 1 mm",
+            n: |_, y| 1.0 - 0.5 * y * y / 2.0,
+            lens: false,
+        },
+        Case {
+            name: "proportional",
+            placement: "rally at (0, 0) scale 1 mm",
+            n: |x, y| 1.0 / (x * x + y * y).sqrt(),
+            lens: false,
+        },
+        Case {
+            name: "kim",
+            placement: "lens l: turn 90 deg in kim lens at (0, 0) radius 1 mm",
+            n: |x, y| {
+                let r = (x * x + y * y).sqrt();
+                if r >= 1.0 {
+                    1.0
+                } else {
+                    (2.0 / r - 1.0).powf(
+                        0.5 * std::f64::consts::PI
+                            / (0.5 * std::f64::consts::PI + std::f64::consts::PI),
+                    )
+                }
+            },
+            lens: true,
+        },
+        Case {
+            name: "retroreflector",
+            placement: "lens l: retroreflect in lens at (0, 0) radius 1 mm",
+            n: |x, y| {
+                let r = (x * x + y * y).sqrt();
+                if r >= 1.0 {
+                    1.0
+                } else {
+                    eaton_closed(r)
+                }
+            },
+            lens: true,
+        },
+        Case {
+            name: "eaton 180",
+            placement: "lens l: turn 180 deg in lens at (0, 0) radius 1 mm",
+            n: |x, y| {
+                let r = (x * x + y * y).sqrt();
+                if r >= 1.0 {
+                    1.0
+                } else {
+                    eaton_closed(r)
+                }
+            },
+            lens: true,
+        },
+        Case {
+            name: "eaton 90",
+            placement: "lens l: turn 90 deg in lens at (0, 0) radius 1 mm",
+            n: |x, y| {
+                // n^4 r = 2 n - r n^4 ... solve r = 2 n / (1 + n^4) for n >= 1 by bisection.
+                let r = (x * x + y * y).sqrt();
+                if r >= 1.0 {
+                    return 1.0;
+                }
+                let (mut lo, mut hi) = (1.0f64, 1e6f64);
+                for _ in 0..200 {
+                    let mid = 0.5 * (lo + hi);
+                    if 2.0 * mid / (1.0 + mid.powi(4)) > r {
+                        lo = mid
+                    } else {
+                        hi = mid
+                    }
+                }
+                0.5 * (lo + hi)
+            },
+            lens: true,
+        },
+        Case {
+            name: "luneburg",
+            placement: "lens l: focus in lens at (0, 0) radius 1 mm",
+            n: |x, y| {
+                let r2 = x * x + y * y;
+                if r2 >= 1.0 {
+                    1.0
+                } else {
+                    (2.0 - r2).sqrt()
+                }
+            },
+            lens: true,
+        },
+    ]
+}
+
+#[test]
+fn profiles_read_back_from_16_bit_images_match_the_formulas() {
+    for c in cases() {
+        // Pixel 10 um, 300 x 300 px: the frame spans +-1.5 mm, centred on the origin.
+        let src = format!(
+            "use lenses\nfield f {{\n frame 300 x 300 px\n pixel 10 um\n {}\n}}\n",
+            c.placement
+        );
+        let b = build(&src);
+        let g16 = decode16(&b);
+        let mut checked = 0;
+        for j in (0..300).step_by(7) {
+            for i in (0..300).step_by(3) {
+                let x = (-1500.0 + (i as f64 + 0.5) * 10.0) / 1000.0;
+                let y = (1500.0 - (j as f64 + 0.5) * 10.0) / 1000.0;
+                let want = (c.n)(x, y);
+                // Stay off the rim, where a pixel centre may sit on either side of r = 1.
+                let r = (x * x + y * y).sqrt();
+                if c.lens && (r - 1.0).abs() < 0.02 {
+                    continue;
+                }
+                let (got, tol) = index_from_image(&b, &g16, i, j, 1.0);
+                assert!(
+                    (got - want).abs() <= tol,
+                    "{}: at ({x}, {y}) n = {got}, formula {want}, tolerance {tol}",
+                    c.name
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 3000, "{}: {checked}", c.name);
+    }
+}
+
+#[test]
+fn gradients_are_exact_on_every_library_metric() {
+    for c in cases() {
+        let src = format!(
+            "use lenses\nfield f {{\n frame 100 x 100 px\n pixel 30 um\n {}\n}}\n",
+            c.placement
+        );
+        let b = build(&src);
+        let mut checked = 0;
+        for k in 0..400 {
+            // Points spread over the lens, away from its centre and rim.
+            let a = k as f64 * 2.399963;
+            let rho = 0.05 + 0.9 * ((k as f64 + 0.5) / 400.0);
+            let p = [1000.0 * rho * a.cos(), 1000.0 * rho * a.sin()];
+            if c.name == "grin" && (p[1] / 1000.0).abs() > 1.5 {
+                continue;
+            }
+            let (i0, g) = b.model.intensity_grad(p);
+            assert!((i0 - b.model.intensity(p)).abs() <= 1e-14 * i0.abs().max(1.0));
+            for axis in 0..2 {
+                let h = 1e-3; // µm; the fields vary on mm scales
+                let mut a = p;
+                let mut z = p;
+                a[axis] += h;
+                z[axis] -= h;
+                let fd = (b.model.intensity(a) - b.model.intensity(z)) / (2.0 * h);
+                let scale = g[0].abs().max(g[1].abs()).max(1e-6);
+                assert!(
+                    (g[axis] - fd).abs() <= 1e-7 * scale,
+                    "{}: at {p:?} d/d{axis} = {}, central difference {fd}",
+                    c.name,
+                    g[axis]
+                );
+            }
+            checked += 1;
+        }
+        assert!(checked > 300);
+    }
+}
+
+#[test]
+fn joined_lenses_of_turn180_meet_seamlessly() {
+    let src = std::fs::read_to_string("examples/turn180.stm").unwrap();
+    let b = build(&src);
+    assert_eq!(b.joints.len(), 3, "{:?}", b.joints);
+    let pair = b
+        .joints
+        .iter()
+        .find(|j| j.a == "a" && j.b == "b")
+        .expect("a touches b");
+    assert!(pair.max_mismatch <= 1e-12, "{pair:?}");
+    for j in &b.joints {
+        assert!(j.max_mismatch <= 1e-12, "{j:?}");
+    }
+}
+
+#[test]
+fn adjacency_failures_have_diagnostics() {
+    insta::glob!("build_ui/*.stm", |path| {
+        let rel = path
+            .strip_prefix(env!("CARGO_MANIFEST_DIR"))
+            .unwrap_or(path);
+        let (out, sources) = common::resolve(rel);
+        assert!(
+            !out.has_errors(),
+            "{}",
+            common::render(&out.diagnostics, &sources)
+        );
+        let errors = build_field(&out.program, &out.program.fields[0])
+            .err()
+            .expect("the build must fail");
+        insta::assert_snapshot!(common::render(&errors, &sources));
+    });
+}
+
+/// FNV-1a over the decoded pixels: a change of one gray level shows.
+fn hash(data: impl IntoIterator<Item = u8>) -> u64 {
+    data.into_iter().fold(0xcbf29ce484222325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100000001b3)
+    })
+}
+
+#[test]
+fn example_images_are_snapshots() {
+    insta::glob!(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/examples"),
+        "*.stm",
+        |path| {
+            let rel = path
+                .strip_prefix(env!("CARGO_MANIFEST_DIR"))
+                .unwrap_or(path);
+            let (out, _) = common::resolve(rel);
+            let mut text = String::new();
+            for field in &out.program.fields {
+                let b = build_field(&out.program, field)
+                    .unwrap_or_else(|_| panic!("{} builds", rel.display()));
+                let g8 = png::encode_gray8(b.raster.width, b.raster.height, &b.images.gray8);
+                let g16 = png::encode_gray16(b.raster.width, b.raster.height, &b.images.gray16);
+                let d8 = image::load_from_memory(&g8).unwrap().to_luma8().into_raw();
+                let d16 = image::load_from_memory(&g16)
+                    .unwrap()
+                    .to_luma16()
+                    .into_raw();
+                let mut hist = [0usize; 8];
+                for g in &d8 {
+                    hist[(*g / 32) as usize] += 1;
+                }
+                text += &format!(
+                "field {}\n8-bit pixels fnv1a {:016x}\n16-bit pixels fnv1a {:016x}\nhistogram by 32 levels {:?}\n{}",
+                field.name,
+                hash(d8.iter().copied()),
+                hash(d16.iter().flat_map(|v| v.to_le_bytes())),
+                hist,
+                b.report.to_json()
+            );
+            }
+            insta::assert_snapshot!(text);
+        }
+    );
+}
+
+#[test]
+fn building_twice_gives_identical_bytes() {
+    let dir = std::env::temp_dir().join(format!("stmc-determinism-{}", std::process::id()));
+    let src = std::fs::read_to_string("examples/eaton_vs_kim.stm").unwrap();
+    let first = build(&src).write(&dir.join("1")).unwrap();
+    let second = build(&src).write(&dir.join("2")).unwrap();
+    for (a, b) in first.iter().zip(&second) {
+        assert_eq!(
+            std::fs::read(a).unwrap(),
+            std::fs::read(b).unwrap(),
+            "{}",
+            a.display()
+        );
+    }
+    // No temporary files are left behind.
+    for d in ["1", "2"] {
+        let names: Vec<_> = std::fs::read_dir(dir.join(d))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 3, "{names:?}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
