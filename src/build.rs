@@ -7,8 +7,9 @@ use crate::check::adjacency::{self, Joint};
 use crate::diagnostic::Diagnostic;
 use crate::emit::{png, Calibration, Images, Raster};
 use crate::place::FieldModel;
-use crate::report::Report;
+use crate::report::{markdown, Report};
 use crate::resolve::program::{Field, Program};
+use crate::verify::{self, Verification};
 
 /// A built field, ready to write.
 pub struct Built {
@@ -17,13 +18,19 @@ pub struct Built {
     pub raster: Raster,
     pub images: Images,
     pub joints: Vec<Joint>,
+    pub verification: Verification,
     pub report: Report,
     /// Warnings worth showing with the program's text.
     pub warnings: Vec<Diagnostic>,
 }
 
 /// Build one field. `Err` holds the errors that stop it (e.g. a rim mismatch).
-pub fn build_field(program: &Program, field: &Field) -> Result<Built, Vec<Diagnostic>> {
+/// `tick` is called once per simulated robot.
+pub fn build_field(
+    program: &Program,
+    field: &Field,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Built, Vec<Diagnostic>> {
     let model = FieldModel::new(program, field);
     let (joints, errors) = adjacency::check(field, &model);
     if !errors.is_empty() {
@@ -33,10 +40,20 @@ pub fn build_field(program: &Program, field: &Field) -> Result<Built, Vec<Diagno
     let cal = Calibration::for_raster(&field.projector, &raster);
     let images = Images::new(&raster, cal);
     let warnings = image_warnings(field, &images);
+    let verification = verify::verify(
+        program,
+        field,
+        &model,
+        &images.gray8,
+        &images.calibration,
+        tick,
+    );
     let report = Report::new(
         field,
         images.stats.clone(),
+        Vec::new(),
         joints.clone(),
+        &verification,
         warnings.iter().map(|d| d.message.clone()).collect(),
     );
     Ok(Built {
@@ -45,6 +62,7 @@ pub fn build_field(program: &Program, field: &Field) -> Result<Built, Vec<Diagno
         raster,
         images,
         joints,
+        verification,
         report,
         warnings,
     })
@@ -97,22 +115,26 @@ fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
 
 impl Built {
     /// Output paths, in the order written.
-    pub fn paths(&self, dir: &Path) -> [PathBuf; 3] {
+    pub fn paths(&self, dir: &Path) -> [PathBuf; 5] {
+        ["png", "16.png", "report.json", "report.md", "paths.png"]
+            .map(|ext| dir.join(format!("{}.{ext}", self.name)))
+    }
+
+    /// All outputs, encoded, in the order of [`Built::paths`].
+    pub fn encode(&self, field: &Field) -> [Vec<u8>; 5] {
+        let (w, h) = (self.raster.width, self.raster.height);
         [
-            dir.join(format!("{}.png", self.name)),
-            dir.join(format!("{}.16.png", self.name)),
-            dir.join(format!("{}.report.json", self.name)),
+            png::encode_gray8(w, h, &self.images.gray8),
+            png::encode_gray16(w, h, &self.images.gray16),
+            self.report.to_json().into_bytes(),
+            markdown::render(&self.report).into_bytes(),
+            crate::emit::paths::picture(field, &self.images.gray8, &self.verification.robots),
         ]
     }
 
     /// Encode everything, then write each file atomically.
-    pub fn write(&self, dir: &Path) -> std::io::Result<[PathBuf; 3]> {
-        let (w, h) = (self.raster.width, self.raster.height);
-        let files = [
-            png::encode_gray8(w, h, &self.images.gray8),
-            png::encode_gray16(w, h, &self.images.gray16),
-            self.report.to_json().into_bytes(),
-        ];
+    pub fn write(&self, field: &Field, dir: &Path) -> std::io::Result<[PathBuf; 5]> {
+        let files = self.encode(field);
         std::fs::create_dir_all(dir)?;
         let paths = self.paths(dir);
         for (p, bytes) in paths.iter().zip(&files) {

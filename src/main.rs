@@ -17,6 +17,7 @@ Examples:
   stmc check examples/*.stm              check several
   stmc build examples/turn180.stm        write out/turn180.png, .16.png, .report.json
   stmc build -o images examples/*.stm    build several into images/
+  stmc test examples/                    simulate and judge every `expect`
   STM_PATH=~/stm stmc check design.stm   also look for `use`d modules in ~/stm";
 
 #[derive(Parser)]
@@ -38,7 +39,8 @@ enum Command {
         #[arg(short, long)]
         verbose: bool,
     },
-    /// Build each field: projector image (8-bit), analysis image (16-bit), report.
+    /// Build each field: projector image (8-bit), analysis image (16-bit), report
+    /// (JSON and Markdown) and a picture of the simulated robots' paths.
     #[command(after_help = EXAMPLES)]
     Build {
         /// Programs to build (.stm files)
@@ -47,6 +49,17 @@ enum Command {
         /// Folder for the outputs (created if missing)
         #[arg(short, long, default_value = "out")]
         out: PathBuf,
+    },
+    /// Build each program and judge every `expect`: one line each, then `N passed, M failed`.
+    /// Exits 1 if any expectation fails (for CI).
+    #[command(after_help = EXAMPLES)]
+    Test {
+        /// Programs or folders of programs (default: the current folder)
+        #[arg(default_value = ".")]
+        paths: Vec<PathBuf>,
+        /// Also write each field's outputs to this folder
+        #[arg(short, long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -62,6 +75,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Check { files, verbose } => check(&files, verbose),
         Command::Build { files, out } => build(&files, &out),
+        Command::Test { paths, out } => test(&paths, out.as_deref()),
     }
 }
 
@@ -88,14 +102,37 @@ fn resolve_one(
     Ok((out, sources))
 }
 
-fn build(files: &[PathBuf], dir: &std::path::Path) -> ExitCode {
+/// A progress bar on stderr while simulating, only when a person is watching.
+fn progress(total: usize, name: &str) -> Option<indicatif::ProgressBar> {
+    if total < 50 || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(total as u64);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{msg:>16} [{bar:40}] {pos}/{len} robots ({eta})")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(name.to_string());
+    Some(bar)
+}
+
+/// Build every field of every file; write outputs to `dir` if given.
+/// Calls `each` with each built field. Returns the worst exit status.
+fn build_all(
+    files: &[PathBuf],
+    dir: Option<&std::path::Path>,
+    mut each: impl FnMut(&std::path::Path, &stmc::resolve::program::Field, &stmc::build::Built),
+) -> (u8, usize) {
     let search = SearchPath::from_env();
     let mut worst = 0u8;
+    let mut broken = 0usize;
     for path in files {
         let (out, sources) = match resolve_one(path, &search) {
             Ok(r) => r,
             Err(code) => {
                 worst = worst.max(code);
+                broken += 1;
                 continue;
             }
         };
@@ -106,7 +143,17 @@ fn build(files: &[PathBuf], dir: &std::path::Path) -> ExitCode {
             );
         }
         for field in &out.program.fields {
-            let built = match stmc::build::build_field(&out.program, field) {
+            let bar = progress(stmc::verify::robot_count(field), &field.name);
+            let tick = || {
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+            };
+            let built = stmc::build::build_field(&out.program, field, &tick);
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
+            let built = match built {
                 Ok(b) => b,
                 Err(errors) => {
                     let n = errors.len();
@@ -117,37 +164,110 @@ fn build(files: &[PathBuf], dir: &std::path::Path) -> ExitCode {
                         if n == 1 { "" } else { "s" }
                     );
                     worst = worst.max(1);
+                    broken += 1;
                     continue;
                 }
             };
             render(built.warnings.clone(), &sources);
-            match built.write(dir) {
-                Ok(paths) => {
-                    let s = &built.images.stats;
-                    println!(
-                        "{}: {} x {} px, intensity {:.4}..{:.4}, {} gray levels, {:.2} % clipped -> {}",
-                        field.name,
-                        field.width_px,
-                        field.height_px,
-                        s.min,
-                        s.max,
-                        s.gray_levels_used,
-                        s.clipped_fraction * 100.0,
-                        paths[0].display()
-                    );
-                }
-                Err(e) => {
+            if let Some(dir) = dir {
+                if let Err(e) = built.write(field, dir) {
                     eprintln!(
                         "error: cannot write the outputs of `{}` to {}: {e}",
                         field.name,
                         dir.display()
                     );
                     worst = 2;
+                    continue;
                 }
+            }
+            each(path, field, &built);
+        }
+    }
+    (worst, broken)
+}
+
+fn build(files: &[PathBuf], dir: &std::path::Path) -> ExitCode {
+    let (worst, _) = build_all(files, Some(dir), |_, field, built| {
+        let s = &built.images.stats;
+        let v = &built.verification;
+        let held = v.expectations.iter().filter(|e| e.passed).count();
+        println!(
+            "{}: {} x {} px, intensity {:.4}..{:.4}, {} gray levels, {:.2} % clipped; {} robots, {held}/{} expectations hold -> {}",
+            field.name,
+            field.width_px,
+            field.height_px,
+            s.min,
+            s.max,
+            s.gray_levels_used,
+            s.clipped_fraction * 100.0,
+            v.robots.len(),
+            v.expectations.len(),
+            dir.join(format!("{}.png", field.name)).display()
+        );
+    });
+    ExitCode::from(worst)
+}
+
+/// `.stm` files under the given paths (folders are searched recursively), sorted.
+fn programs(paths: &[PathBuf]) -> Vec<PathBuf> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            let hidden = p
+                .file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with('.') || n == "target");
+            if p.is_dir() && !hidden {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "stm") {
+                out.push(p);
             }
         }
     }
-    ExitCode::from(worst)
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut found = Vec::new();
+            walk(p, &mut found);
+            found.sort();
+            out.extend(found);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    out
+}
+
+fn test(paths: &[PathBuf], dir: Option<&std::path::Path>) -> ExitCode {
+    let files = programs(paths);
+    let (mut passed, mut failed) = (0usize, 0usize);
+    let (worst, broken) = build_all(&files, dir, |path, field, built| {
+        for e in &built.verification.expectations {
+            let mark = if e.passed { "PASS" } else { "FAIL" };
+            println!(
+                "{mark} {}: {}: {} ({})",
+                path.display(),
+                field.name,
+                e.text,
+                e.detail
+            );
+            if e.passed {
+                passed += 1;
+            } else {
+                failed += 1;
+            }
+        }
+    });
+    // A program or field that does not build is a failure too.
+    failed += broken;
+    println!("{passed} passed, {failed} failed");
+    if files.is_empty() {
+        eprintln!("error: no .stm programs found");
+        return ExitCode::from(2);
+    }
+    ExitCode::from(if worst == 2 { 2 } else { u8::from(failed > 0) })
 }
 
 fn check(files: &[PathBuf], verbose: bool) -> ExitCode {

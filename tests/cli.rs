@@ -110,3 +110,67 @@ fn stm_path_is_searched_for_modules() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn build_writes_every_output_and_summarises_on_stdout() {
+    let dir = std::env::temp_dir().join(format!("stmc-build-{}", std::process::id()));
+    let (code, out, err) = stmc(&["build", "-o", dir.to_str().unwrap(), "examples/turn180.stm"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("turn180: 1280 x 800 px"), "{out}");
+    assert!(out.contains("1/1 expectations hold"), "{out}");
+    for ext in ["png", "16.png", "report.json", "report.md", "paths.png"] {
+        assert!(
+            dir.join(format!("turn180.{ext}")).is_file(),
+            "missing turn180.{ext}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn build_with_an_adjacency_error_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("stmc-build-fail-{}", std::process::id()));
+    let (code, _, err) = stmc(&[
+        "build",
+        "-o",
+        dir.to_str().unwrap(),
+        "tests/build_ui/rim_not_one.stm",
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("does not meet the background"), "{err}");
+    assert!(!dir.join("f.png").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn test_command_prints_each_expectation_and_a_total() {
+    let (code, out, err) = stmc(&["test", "examples/turn90.stm", "examples/turn180.stm"]);
+    assert_eq!(code, 0, "{out}{err}");
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 3, "{out}");
+    assert!(
+        lines[0].starts_with(
+            "PASS examples/turn90.stm: turn90: expect all turned -90 deg within 1 deg"
+        ),
+        "{out}"
+    );
+    assert_eq!(lines[2], "2 passed, 0 failed");
+}
+
+#[test]
+fn test_command_fails_on_a_false_expectation() {
+    let dir = std::env::temp_dir().join(format!("stmc-test-fail-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let prog = dir.join("wrong.stm");
+    let src = std::fs::read_to_string("examples/turn90.stm")
+        .unwrap()
+        .replace("turned -90 deg", "turned 90 deg");
+    std::fs::write(&prog, src).unwrap();
+    let (code, out, _) = stmc(&["test", dir.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}");
+    assert!(
+        out.contains("FAIL") && out.ends_with("0 passed, 1 failed\n"),
+        "{out}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -24,7 +24,7 @@ fn build(src: &str) -> Built {
         common::render(&out.diagnostics, &sources)
     );
     let field = &out.program.fields[0];
-    match build_field(&out.program, field) {
+    match build_field(&out.program, field, &|| {}) {
         Ok(b) => b,
         Err(e) => panic!("{}", common::render(&e, &sources)),
     }
@@ -265,7 +265,7 @@ fn adjacency_failures_have_diagnostics() {
             "{}",
             common::render(&out.diagnostics, &sources)
         );
-        let errors = build_field(&out.program, &out.program.fields[0])
+        let errors = build_field(&out.program, &out.program.fields[0], &|| {})
             .err()
             .expect("the build must fail");
         insta::assert_snapshot!(common::render(&errors, &sources));
@@ -291,7 +291,7 @@ fn example_images_are_snapshots() {
             let (out, _) = common::resolve(rel);
             let mut text = String::new();
             for field in &out.program.fields {
-                let b = build_field(&out.program, field)
+                let b = build_field(&out.program, field, &|| {})
                     .unwrap_or_else(|_| panic!("{} builds", rel.display()));
                 let g8 = png::encode_gray8(b.raster.width, b.raster.height, &b.images.gray8);
                 let g16 = png::encode_gray16(b.raster.width, b.raster.height, &b.images.gray16);
@@ -304,13 +304,20 @@ fn example_images_are_snapshots() {
                 for g in &d8 {
                     hist[(*g / 32) as usize] += 1;
                 }
+                let files = b.encode(field);
+                let paths = image::load_from_memory(&files[4])
+                    .unwrap()
+                    .to_rgb8()
+                    .into_raw();
                 text += &format!(
-                "field {}\n8-bit pixels fnv1a {:016x}\n16-bit pixels fnv1a {:016x}\nhistogram by 32 levels {:?}\n{}",
+                "field {}\n8-bit pixels fnv1a {:016x}\n16-bit pixels fnv1a {:016x}\npaths picture pixels fnv1a {:016x}\nhistogram by 32 levels {:?}\n{}\n{}",
                 field.name,
                 hash(d8.iter().copied()),
                 hash(d16.iter().flat_map(|v| v.to_le_bytes())),
+                hash(paths),
                 hist,
-                b.report.to_json()
+                b.report.to_json(),
+                String::from_utf8_lossy(&files[3])
             );
             }
             insta::assert_snapshot!(text);
@@ -322,8 +329,10 @@ fn example_images_are_snapshots() {
 fn building_twice_gives_identical_bytes() {
     let dir = std::env::temp_dir().join(format!("stmc-determinism-{}", std::process::id()));
     let src = std::fs::read_to_string("examples/eaton_vs_kim.stm").unwrap();
-    let first = build(&src).write(&dir.join("1")).unwrap();
-    let second = build(&src).write(&dir.join("2")).unwrap();
+    let program = common::compile(&src);
+    let field = &program.fields[0];
+    let first = build(&src).write(field, &dir.join("1")).unwrap();
+    let second = build(&src).write(field, &dir.join("2")).unwrap();
     for (a, b) in first.iter().zip(&second) {
         assert_eq!(
             std::fs::read(a).unwrap(),
@@ -338,7 +347,7 @@ fn building_twice_gives_identical_bytes() {
             .unwrap()
             .map(|e| e.unwrap().file_name())
             .collect();
-        assert_eq!(names.len(), 3, "{names:?}");
+        assert_eq!(names.len(), 5, "{names:?}");
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -2,6 +2,7 @@
 //! written as 8-bit and 16-bit PNGs. Files are written atomically.
 
 pub mod calibrate;
+pub mod paths;
 pub mod png;
 pub mod raster;
 

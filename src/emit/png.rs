@@ -45,3 +45,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     }
     result
 }
+
+pub fn encode_rgb8(width: usize, height: usize, data: &[u8]) -> Vec<u8> {
+    let img: ImageBuffer<image::Rgb<u8>, &[u8]> =
+        ImageBuffer::from_raw(width as u32, height as u32, data).expect("buffer matches size");
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, ImageFormat::Png)
+        .expect("PNG encoding into memory");
+    out.into_inner()
+}

@@ -1,11 +1,74 @@
-//! Stage 7, report: what a build found, as `NAME.report.json`.
-//! Sections grow with the stages; the names here stay.
+//! Stage 7, report: what a build found, as `NAME.report.json` and, for people,
+//! `NAME.report.md`. Section names stay stable; sections may grow.
+
+pub mod markdown;
 
 use serde::Serialize;
 
 use crate::check::adjacency::Joint;
 use crate::emit::IntensityStats;
 use crate::resolve::program::Field;
+use crate::verify::run::outcome_name;
+use crate::verify::simulate::{Pose, Trajectory};
+use crate::verify::{ExpectResult, Law, On, Verification};
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PoseReport {
+    pub x_um: f64,
+    pub y_um: f64,
+    pub heading_deg: f64,
+}
+
+impl PoseReport {
+    fn new(p: Pose) -> PoseReport {
+        PoseReport {
+            x_um: p.x,
+            y_um: p.y,
+            heading_deg: p.heading.to_degrees(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RobotEntry {
+    pub id: usize,
+    pub start: PoseReport,
+    pub outcome: &'static str,
+    pub t_end_s: f64,
+    pub end: PoseReport,
+    pub turned_deg: f64,
+    pub path_um: f64,
+    pub min_wall_clearance_um: Option<f64>,
+    pub on: &'static str,
+    /// The outcome on the field and on the image differ.
+    pub differs: bool,
+}
+
+impl RobotEntry {
+    fn new(id: usize, start: Pose, t: &Trajectory, on: On, differs: bool) -> RobotEntry {
+        RobotEntry {
+            id,
+            start: PoseReport::new(start),
+            outcome: outcome_name(t.outcome),
+            t_end_s: t.t_end,
+            end: PoseReport::new(t.end),
+            turned_deg: t.turned.to_degrees(),
+            path_um: t.path_length,
+            min_wall_clearance_um: t.min_clearance,
+            on: on.name(),
+            differs,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct MapReport {
+    pub region: String,
+    pub kind: String,
+    pub vertices: usize,
+    pub accuracy: f64,
+    pub solve_ms: f64,
+}
 
 #[derive(Clone, Debug, Serialize)]
 pub struct FrameReport {
@@ -39,7 +102,11 @@ pub struct Report {
     pub robot: RobotReport,
     pub projector: ProjectorReport,
     pub intensity: IntensityStats,
+    pub maps: Vec<MapReport>,
     pub adjacency: Vec<Joint>,
+    pub robots: Vec<RobotEntry>,
+    pub expectations: Vec<ExpectResult>,
+    pub laws: Vec<Law>,
     pub warnings: Vec<String>,
 }
 
@@ -47,9 +114,17 @@ impl Report {
     pub fn new(
         field: &Field,
         intensity: IntensityStats,
+        maps: Vec<MapReport>,
         adjacency: Vec<Joint>,
+        v: &Verification,
         warnings: Vec<String>,
     ) -> Report {
+        let mut robots = Vec::new();
+        for r in &v.robots {
+            let differs = r.field.outcome != r.image.outcome;
+            robots.push(RobotEntry::new(r.id, r.start, &r.field, On::Field, differs));
+            robots.push(RobotEntry::new(r.id, r.start, &r.image, On::Image, differs));
+        }
         Report {
             field: field.name.clone(),
             frame: FrameReport {
@@ -69,7 +144,11 @@ impl Report {
                 floor: field.projector.floor,
             },
             intensity,
+            maps,
             adjacency,
+            robots,
+            expectations: v.expectations.clone(),
+            laws: v.laws.clone(),
             warnings,
         }
     }

@@ -14,3 +14,13 @@ pub trait Field: Sync {
         None
     }
 }
+
+impl Field for crate::place::FieldModel {
+    fn intensity(&self, p: [f64; 2]) -> f64 {
+        crate::place::FieldModel::intensity(self, p)
+    }
+
+    fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        crate::place::FieldModel::intensity_grad(self, p)
+    }
+}

@@ -6,8 +6,13 @@
 pub mod controller;
 pub mod dopri;
 pub mod events;
+pub mod expect;
 pub mod field;
+pub mod image_field;
+pub mod laws;
+pub mod measure;
 pub mod robot;
+pub mod run;
 pub mod simulate;
 
 #[cfg(test)]
@@ -16,3 +21,50 @@ mod fixtures;
 mod lens_ray;
 #[cfg(test)]
 mod physics_tests;
+
+use crate::emit::Calibration;
+use crate::place::FieldModel;
+use crate::resolve::program::{Field as FieldDef, Program};
+pub use expect::ExpectResult;
+pub use laws::Law;
+pub use run::{On, RobotRun};
+
+/// Everything verification found for one field.
+#[derive(Clone, Debug, Default)]
+pub struct Verification {
+    pub robots: Vec<RobotRun>,
+    pub expectations: Vec<ExpectResult>,
+    pub laws: Vec<Law>,
+}
+
+/// Run every verify block of a field on the analytic field and on its 8-bit image.
+pub fn verify(
+    program: &Program,
+    field: &FieldDef,
+    model: &FieldModel,
+    gray8: &[u8],
+    cal: &Calibration,
+    tick: &(dyn Fn() + Sync),
+) -> Verification {
+    let image = image_field::ImageField::new(field, gray8, cal);
+    let mut out = Verification::default();
+    for v in &field.verifies {
+        let runs = run::run_block(field, model, &image, cal, v, out.robots.len(), tick);
+        out.expectations
+            .extend(v.expects.iter().map(|e| expect::judge(e, &runs, field)));
+        out.laws
+            .extend(laws::laws(program, field, model, cal, &runs));
+        out.robots.extend(runs);
+    }
+    out
+}
+
+/// How many robots a field's verify blocks start (for a progress bar).
+pub fn robot_count(field: &FieldDef) -> usize {
+    field
+        .verifies
+        .iter()
+        .flat_map(|v| &v.groups)
+        .map(|g| g.starts.len())
+        .sum()
+}

@@ -26,3 +26,23 @@ pub fn render(diags: &[Diagnostic], sources: &Sources) -> String {
     }
     out
 }
+
+/// Compile a program given as text; panics with the rendered diagnostics on errors.
+pub fn compile(src: &str) -> stmc::resolve::program::Program {
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "test.stm",
+        None,
+        src.as_bytes().to_vec(),
+        &SearchPath::default(),
+    );
+    assert!(!out.has_errors(), "{}", render(&out.diagnostics, &sources));
+    out.program
+}
+
+/// The analytic field of a program's first field.
+pub fn field_model(src: &str) -> stmc::place::FieldModel {
+    let p = compile(src);
+    stmc::place::FieldModel::new(&p, &p.fields[0])
+}

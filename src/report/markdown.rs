@@ -1,0 +1,139 @@
+//! `NAME.report.md`: the report for people, short enough to read in CI logs.
+
+use std::fmt::Write;
+
+use super::Report;
+
+/// Rows of the robots table shown before eliding.
+const ROBOT_ROWS: usize = 40;
+
+fn num(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
+        format!("{}", (v * 1e4).round() / 1e4)
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+pub fn render(r: &Report) -> String {
+    let mut s = String::new();
+    let f = &r.frame;
+    let _ = writeln!(s, "# Field `{}`\n", r.field);
+    let _ = writeln!(
+        s,
+        "{} × {} px of {} µm ({} × {} mm). Robots {} µm wide, {} µm/s at white.\n",
+        f.width_px,
+        f.height_px,
+        f.pixel_um,
+        num((f.extent_um[1] - f.extent_um[0]) / 1000.0),
+        num((f.extent_um[3] - f.extent_um[2]) / 1000.0),
+        r.robot.width_um,
+        r.robot.speed_um_per_s
+    );
+    let i = &r.intensity;
+    let _ = writeln!(
+        s,
+        "Intensity {} … {} (white = {}), {} gray levels, {:.2} % clipped, {:.2} % below the floor.\n",
+        num(i.min),
+        num(i.max),
+        num(i.white),
+        i.gray_levels_used,
+        i.clipped_fraction * 100.0,
+        i.below_floor_fraction * 100.0
+    );
+    if !r.expectations.is_empty() {
+        let passed = r.expectations.iter().filter(|e| e.passed).count();
+        let _ = writeln!(
+            s,
+            "## Expectations: {passed} of {} hold\n",
+            r.expectations.len()
+        );
+        let _ = writeln!(s, "| | expectation | detail |\n|---|---|---|");
+        for e in &r.expectations {
+            let _ = writeln!(
+                s,
+                "| {} | `{}` | {} |",
+                if e.passed { "pass" } else { "**FAIL**" },
+                e.text,
+                e.detail
+            );
+        }
+        s.push('\n');
+    }
+    if !r.laws.is_empty() {
+        let _ = writeln!(s, "## Laws\n\n| law | robot | predicted | simulated | rel. error |\n|---|---|---|---|---|");
+        for l in &r.laws {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {:.1e} |",
+                l.law,
+                l.robot,
+                num(l.predicted),
+                num(l.simulated),
+                l.rel_err
+            );
+        }
+        s.push('\n');
+    }
+    if !r.robots.is_empty() {
+        let _ = writeln!(s, "## Robots\n\n| id | start x, y (µm), heading (°) | on | outcome | t (s) | turned (°) | path (µm) |\n|---|---|---|---|---|---|---|");
+        for e in r.robots.iter().take(2 * ROBOT_ROWS) {
+            let _ = writeln!(
+                s,
+                "| {} | {}, {}, {} | {} | {}{} | {} | {} | {} |",
+                e.id,
+                num(e.start.x_um),
+                num(e.start.y_um),
+                num(e.start.heading_deg),
+                e.on,
+                e.outcome,
+                if e.differs { " (differs)" } else { "" },
+                num(e.t_end_s),
+                num(e.turned_deg),
+                num(e.path_um)
+            );
+        }
+        if r.robots.len() > 2 * ROBOT_ROWS {
+            let _ = writeln!(
+                s,
+                "\n… and {} more robots in the JSON report.",
+                (r.robots.len() - 2 * ROBOT_ROWS) / 2
+            );
+        }
+        s.push('\n');
+    }
+    if !r.maps.is_empty() {
+        let _ = writeln!(s, "## Maps\n\n| region | kind | vertices | accuracy | solve (ms) |\n|---|---|---|---|---|");
+        for m in &r.maps {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.1e} | {} |",
+                m.region,
+                m.kind,
+                m.vertices,
+                m.accuracy,
+                num(m.solve_ms)
+            );
+        }
+        s.push('\n');
+    }
+    if !r.adjacency.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Joints\n\n| a | b | largest mismatch |\n|---|---|---|"
+        );
+        for j in &r.adjacency {
+            let _ = writeln!(s, "| {} | {} | {:.1e} |", j.a, j.b, j.max_mismatch);
+        }
+        s.push('\n');
+    }
+    if !r.warnings.is_empty() {
+        let _ = writeln!(s, "## Warnings\n");
+        for w in &r.warnings {
+            let _ = writeln!(s, "- {w}");
+        }
+        s.push('\n');
+    }
+    s.push_str("Paths picture: green arrived, red touched a wall, blue left the frame, orange stalled, purple still going at the time limit; a dot marks each start, a square each end; faint lines are the same robots on the 8-bit image.\n");
+    s
+}

@@ -1,0 +1,136 @@
+//! Judging `expect` clauses against the simulated robots of their block. An
+//! expectation holds only if it holds on the analytic field and on the image.
+
+use serde::Serialize;
+
+use super::measure;
+use super::run::{On, RobotRun};
+use super::simulate::{Outcome, Trajectory};
+use crate::resolve::program::{Edge, Expect, ExpectKind, Field as FieldDef, Quantifier};
+use crate::source::Span;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ExpectResult {
+    pub text: String,
+    pub passed: bool,
+    pub detail: String,
+    #[serde(skip)]
+    pub span: Option<Span>,
+}
+
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+/// Whether one robot satisfies the clause, and what was measured (for the detail).
+fn holds(
+    kind: &ExpectKind,
+    run: &RobotRun,
+    t: &Trajectory,
+    field: &FieldDef,
+) -> (bool, Option<f64>) {
+    match *kind {
+        ExpectKind::Arrive { within_um, target } => {
+            let d = if t.outcome == Outcome::Arrived {
+                within_um.min(measure::closest(t, target))
+            } else {
+                measure::closest(t, target)
+            };
+            (d <= within_um * (1.0 + 1e-9), Some(d))
+        }
+        ExpectKind::NoWallContact => (t.outcome != Outcome::Wall, t.min_clearance),
+        ExpectKind::Turned { angle, tol } => {
+            ((t.turned - angle).abs() <= tol, Some(t.turned * DEG))
+        }
+        ExpectKind::Returns { tol_um } => {
+            let d = measure::return_distance(
+                t,
+                run.start,
+                (10.0 * tol_um).max(2.0 * field.robot.width_um),
+            );
+            (d.is_some_and(|d| d <= tol_um), d)
+        }
+        ExpectKind::Period { period_s, tol_s } => {
+            let p = measure::period(t);
+            (p.is_some_and(|p| (p - period_s).abs() <= tol_s), p)
+        }
+        ExpectKind::LeavesFrame => (t.outcome == Outcome::LeftFrame, None),
+        ExpectKind::LeavesBy(edge) => (
+            t.outcome == Outcome::LeftFrame && exit_edge(t, field) == edge,
+            None,
+        ),
+    }
+}
+
+/// The frame edge nearest to where the robot stopped.
+pub fn exit_edge(t: &Trajectory, field: &FieldDef) -> Edge {
+    let [x0, x1, y0, y1] = field.extent_um;
+    let (x, y) = (t.end.x, t.end.y);
+    [
+        (x - x0, Edge::Left),
+        (x1 - x, Edge::Right),
+        (y1 - y, Edge::Top),
+        (y - y0, Edge::Bottom),
+    ]
+    .into_iter()
+    .min_by(|a, b| a.0.total_cmp(&b.0))
+    .map_or(Edge::Left, |e| e.1)
+}
+
+fn quantified(q: Quantifier, passed: usize, total: usize) -> bool {
+    match q {
+        Quantifier::All => passed == total,
+        Quantifier::None => passed == 0,
+        Quantifier::AtLeastCount(n) => passed as u64 >= n,
+        Quantifier::AtLeastFraction(f) => passed as f64 >= f * total as f64 - 1e-9,
+    }
+}
+
+fn unit_of(kind: &ExpectKind) -> &'static str {
+    match kind {
+        ExpectKind::Turned { .. } => "deg",
+        ExpectKind::Period { .. } => "s",
+        _ => "um",
+    }
+}
+
+pub fn judge(e: &Expect, runs: &[RobotRun], field: &FieldDef) -> ExpectResult {
+    let mut passed = true;
+    let mut parts = Vec::new();
+    for on in [On::Field, On::Image] {
+        let results: Vec<(bool, Option<f64>)> = runs
+            .iter()
+            .map(|r| holds(&e.kind, r, r.on(on), field))
+            .collect();
+        let ok = results.iter().filter(|r| r.0).count();
+        let here = quantified(e.quantifier, ok, runs.len());
+        passed &= here;
+        let values: Vec<f64> = results
+            .iter()
+            .filter_map(|r| r.1)
+            .filter(|v| v.is_finite())
+            .collect();
+        let range = match (
+            values.iter().copied().reduce(f64::min),
+            values.iter().copied().reduce(f64::max),
+        ) {
+            (Some(a), Some(_)) if matches!(e.kind, ExpectKind::NoWallContact) => {
+                format!(", min clearance {a:.1} um")
+            }
+            (Some(a), Some(b)) if (a - b).abs() < 1e-9 * a.abs().max(1.0) => {
+                format!(", measured {a:.3} {}", unit_of(&e.kind))
+            }
+            (Some(a), Some(b)) => format!(", measured {a:.3} … {b:.3} {}", unit_of(&e.kind)),
+            _ => String::new(),
+        };
+        parts.push(format!(
+            "{ok}/{} robots on the {}{range}",
+            runs.len(),
+            on.name()
+        ));
+    }
+    ExpectResult {
+        text: e.text.clone(),
+        passed,
+        detail: parts.join("; "),
+        span: Some(e.span),
+    }
+}

@@ -1,0 +1,64 @@
+//! The field as a robot on the projector sees it: the emitted 8-bit image, turned
+//! back into intensity by the projector calibration and interpolated bilinearly
+//! between pixel centres.
+
+use super::field::Field;
+use crate::emit::Calibration;
+use crate::resolve::program::Field as FieldDef;
+
+pub struct ImageField {
+    width: usize,
+    height: usize,
+    x0: f64,
+    y1: f64,
+    pixel: f64,
+    /// Intensity of each pixel, row-major from the top.
+    values: Vec<f64>,
+}
+
+impl ImageField {
+    pub fn new(field: &FieldDef, gray8: &[u8], cal: &Calibration) -> ImageField {
+        let lut: Vec<f64> = (0..256)
+            .map(|g| cal.intensity(f64::from(g), 255.0))
+            .collect();
+        ImageField {
+            width: field.width_px as usize,
+            height: field.height_px as usize,
+            x0: field.extent_um[0],
+            y1: field.extent_um[3],
+            pixel: field.pixel_um,
+            values: gray8.iter().map(|&g| lut[g as usize]).collect(),
+        }
+    }
+
+    /// The four neighbouring pixel centres and the position between them.
+    fn cell(&self, p: [f64; 2]) -> ([f64; 4], f64, f64) {
+        let fx = ((p[0] - self.x0) / self.pixel - 0.5).clamp(0.0, (self.width - 1) as f64);
+        let fy = ((self.y1 - p[1]) / self.pixel - 0.5).clamp(0.0, (self.height - 1) as f64);
+        let i = (fx.floor() as usize).min(self.width.saturating_sub(2));
+        let j = (fy.floor() as usize).min(self.height.saturating_sub(2));
+        let (i1, j1) = ((i + 1).min(self.width - 1), (j + 1).min(self.height - 1));
+        let v = |i: usize, j: usize| self.values[j * self.width + i];
+        (
+            [v(i, j), v(i1, j), v(i, j1), v(i1, j1)],
+            fx - i as f64,
+            fy - j as f64,
+        )
+    }
+}
+
+impl Field for ImageField {
+    fn intensity(&self, p: [f64; 2]) -> f64 {
+        let ([a, b, c, d], tx, ty) = self.cell(p);
+        (a * (1.0 - tx) + b * tx) * (1.0 - ty) + (c * (1.0 - tx) + d * tx) * ty
+    }
+
+    fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        let ([a, b, c, d], tx, ty) = self.cell(p);
+        let v = (a * (1.0 - tx) + b * tx) * (1.0 - ty) + (c * (1.0 - tx) + d * tx) * ty;
+        let dx = ((b - a) * (1.0 - ty) + (d - c) * ty) / self.pixel;
+        // Rows count downward, physical y upward.
+        let dy = -((c - a) * (1.0 - tx) + (d - b) * tx) / self.pixel;
+        (v, [dx, dy])
+    }
+}
