@@ -1,0 +1,150 @@
+//! 1000 robots through two joined 90 deg lenses (turn180), on the analytic field
+//! and on its 8-bit image (target: under 0.5 s on 2 cores for the analytic field).
+//! Writes `target/bench/robots.json` for `bench/compare_scipy.py`, which runs the
+//! same robots, image and tolerance in scipy's `solve_ivp`.
+//!
+//! `cargo bench --bench robots [-- ROBOTS RTOL]`
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use stmc::build::build_field;
+use stmc::resolve::program::Model as ModelKind;
+use stmc::resolve::{self, SearchPath};
+use stmc::source::Sources;
+use stmc::verify::field::Field;
+use stmc::verify::image_field::ImageField;
+use stmc::verify::run::robot_model;
+use stmc::verify::simulate::{simulate, Frame, Pose, SimOptions, Trajectory};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn run_all(
+    field: &(dyn Field + Sync),
+    robot: &stmc::verify::robot::Model,
+    starts: &[Pose],
+    o: &SimOptions,
+) -> Vec<Trajectory> {
+    starts
+        .par_iter()
+        .map(|&s| simulate(field, robot, s, o))
+        .collect()
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let n: usize = args.first().and_then(|a| a.parse().ok()).unwrap_or(1000);
+    let rtol: f64 = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(1e-6);
+    let src =
+        std::fs::read_to_string("examples/turn180.stm").expect("run from the repository root");
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "turn180.stm",
+        None,
+        src.into_bytes(),
+        &SearchPath::default(),
+    );
+    let program = out.program;
+    let field = &program.fields[0];
+    let built = build_field(&program, field, &|| {}).expect("turn180 builds");
+    let cal = built.images.calibration;
+    let image = ImageField::new(field, &built.images.gray8, &cal);
+    let robot = robot_model(field, &cal, ModelKind::Finite);
+
+    // Robots enter the left lens heading north, west of its centre: b = 0.1 … 0.9 R.
+    let starts: Vec<Pose> = (0..n)
+        .map(|i| {
+            let b = 0.1 + 0.8 * i as f64 / (n.max(2) - 1) as f64;
+            Pose {
+                x: -1500.0 - b * 1500.0,
+                y: -1900.0,
+                heading: std::f64::consts::FRAC_PI_2,
+            }
+        })
+        .collect();
+    let [x0, x1, y0, y1] = field.extent_um;
+    let mut o = SimOptions {
+        t_max: 1200.0,
+        frame: Some(Frame { x0, x1, y0, y1 }),
+        record_path: false,
+        ..SimOptions::default()
+    };
+    o.ode.rtol = rtol;
+    o.ode.atol = rtol;
+    o.ode.max_step = 0.25 * 1500.0 / field.robot.speed_um_per_s;
+
+    let time = |f: &(dyn Field + Sync)| {
+        let mut times = Vec::new();
+        let mut last = Vec::new();
+        for _ in 0..5 {
+            let t = Instant::now();
+            last = run_all(f, &robot, &starts, &o);
+            times.push(t.elapsed().as_secs_f64());
+        }
+        (median(times), last)
+    };
+    let (t_field, on_field) = time(&built.model);
+    let (t_image, on_image) = time(&image);
+    // A tight reference on the image, for the accuracy comparison.
+    let mut tight = o.clone();
+    tight.ode.rtol = 1e-11;
+    tight.ode.atol = 1e-11;
+    let reference = run_all(&image, &robot, &starts, &tight);
+    // Median and worst end-point distance from the reference.
+    let err = |runs: &[Trajectory]| {
+        let e: Vec<f64> = runs
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a.end.x - b.end.x).hypot(a.end.y - b.end.y))
+            .collect();
+        let worst = e.iter().copied().fold(0.0, f64::max);
+        (median(e), worst)
+    };
+    let threads = rayon::current_num_threads();
+    let turned: Vec<f64> = on_field.iter().map(|t| t.turned.to_degrees()).collect();
+    println!("stmc: {n} robots through turn180, finite-width model, rtol = atol = {rtol:e}, {threads} threads");
+    println!(
+        "  analytic field: {:.3} s ({:.1} us per robot), turned {:.2} … {:.2} deg",
+        t_field,
+        1e6 * t_field / n as f64,
+        turned.iter().copied().fold(f64::INFINITY, f64::min),
+        turned.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    );
+    let (med, worst) = err(&on_image);
+    println!("  8-bit image:    {:.3} s ({:.1} us per robot), end-point error vs rtol 1e-11: median {med:.3e} um, worst {worst:.3e} um", t_image, 1e6 * t_image / n as f64);
+
+    let json = serde_json::json!({
+        "image_png": "target/bench/turn180.png",
+        "image_raw": "target/bench/turn180.gray",
+        "width_px": field.width_px, "height_px": field.height_px, "pixel_um": field.pixel_um,
+        "extent_um": field.extent_um,
+        "white": cal.white, "gamma": cal.gamma, "floor": cal.floor,
+        "k": robot.k, "half_width_um": field.robot.width_um / 2.0,
+        "t_max": o.t_max, "rtol": rtol, "atol": rtol,
+        "threads": threads,
+        "starts": starts.iter().map(|s| [s.x, s.y, s.heading]).collect::<Vec<_>>(),
+        "stmc_image_seconds": t_image,
+        "stmc_field_seconds": t_field,
+        "stmc_image_end": on_image.iter().map(|t| [t.end.x, t.end.y, t.end.heading, t.t_end]).collect::<Vec<_>>(),
+        "reference_end": reference.iter().map(|t| [t.end.x, t.end.y, t.end.heading, t.t_end]).collect::<Vec<_>>(),
+    });
+    std::fs::create_dir_all("target/bench").expect("target/bench");
+    std::fs::write(
+        "target/bench/turn180.png",
+        stmc::emit::png::encode_gray8(built.raster.width, built.raster.height, &built.images.gray8),
+    )
+    .expect("image");
+    std::fs::write("target/bench/turn180.gray", &built.images.gray8).expect("raw image");
+    std::fs::write(
+        "target/bench/robots.json",
+        serde_json::to_string(&json).expect("json"),
+    )
+    .expect("json file");
+}
