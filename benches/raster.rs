@@ -1,6 +1,6 @@
 //! Rasterise a 1280 x 800 frame holding four lenses and a rally field (target: < 50 ms).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use stmc::emit::Raster;
 use stmc::place::FieldModel;
 use stmc::resolve::{self, SearchPath};
@@ -30,7 +30,7 @@ fn raster(c: &mut Criterion) {
     );
     assert!(!out.has_errors());
     let field = &out.program.fields[0];
-    let model = FieldModel::new(&out.program, field);
+    let model = FieldModel::new(&out.program, field).expect("bench field builds");
     c.bench_function("raster 1280x800, 4 lenses + rally", |b| {
         b.iter(|| Raster::sample(field, |p| model.intensity(p)))
     });

@@ -15,7 +15,7 @@ use stmc::source::Sources;
 use stmc::verify::field::Field;
 use stmc::verify::image_field::ImageField;
 use stmc::verify::run::robot_model;
-use stmc::verify::simulate::{simulate, Frame, Pose, SimOptions, Trajectory};
+use stmc::verify::simulate::{Frame, Pose, SimOptions, Trajectory, simulate};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -109,7 +109,9 @@ fn main() {
     };
     let threads = rayon::current_num_threads();
     let turned: Vec<f64> = on_field.iter().map(|t| t.turned.to_degrees()).collect();
-    println!("stmc: {n} robots through turn180, finite-width model, rtol = atol = {rtol:e}, {threads} threads");
+    println!(
+        "stmc: {n} robots through turn180, finite-width model, rtol = atol = {rtol:e}, {threads} threads"
+    );
     println!(
         "  analytic field: {:.3} s ({:.1} us per robot), turned {:.2} … {:.2} deg",
         t_field,
@@ -118,7 +120,11 @@ fn main() {
         turned.iter().copied().fold(f64::NEG_INFINITY, f64::max)
     );
     let (med, worst) = err(&on_image);
-    println!("  8-bit image:    {:.3} s ({:.1} us per robot), end-point error vs rtol 1e-11: median {med:.3e} um, worst {worst:.3e} um", t_image, 1e6 * t_image / n as f64);
+    println!(
+        "  8-bit image:    {:.3} s ({:.1} us per robot), end-point error vs rtol 1e-11: median {med:.3e} um, worst {worst:.3e} um",
+        t_image,
+        1e6 * t_image / n as f64
+    );
 
     let json = serde_json::json!({
         "image_png": "target/bench/turn180.png",

@@ -5,9 +5,9 @@ use std::path::{Path, PathBuf};
 
 use crate::check::adjacency::{self, Joint};
 use crate::diagnostic::Diagnostic;
-use crate::emit::{png, Calibration, Images, Raster};
+use crate::emit::{Calibration, Images, Raster, png};
 use crate::place::FieldModel;
-use crate::report::{markdown, Report};
+use crate::report::{Report, markdown};
 use crate::resolve::program::{Field, Program};
 use crate::verify::{self, Verification};
 
@@ -16,6 +16,8 @@ pub struct Built {
     pub name: String,
     pub model: FieldModel,
     pub raster: Raster,
+    /// Each region's virtual coordinates per pixel (`None` outside it).
+    pub virtual_coords: Vec<Vec<Option<num_complex::Complex64>>>,
     pub images: Images,
     pub joints: Vec<Joint>,
     pub verification: Verification,
@@ -31,13 +33,31 @@ pub fn build_field(
     field: &Field,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
-    let model = FieldModel::new(program, field);
+    let mut model = FieldModel::new(program, field)?;
     let (joints, errors) = adjacency::check(field, &model);
     if !errors.is_empty() {
         return Err(errors);
     }
-    let raster = Raster::sample(field, |p| model.intensity(p));
-    let cal = Calibration::for_raster(&field.projector, &raster);
+    let (mut raster, inside, virtual_coords) = crate::emit::raster::sample_model(field, &model);
+    let cal = Calibration::for_raster(
+        &field.projector,
+        &Raster {
+            values: raster
+                .values
+                .iter()
+                .zip(&inside)
+                .map(|(&v, &i)| if i { v } else { f64::NAN })
+                .collect(),
+            ..raster.clone()
+        },
+    );
+    // Outside every region the projector shows white: walls that robots turn away from.
+    for (v, &i) in raster.values.iter_mut().zip(&inside) {
+        if !i {
+            *v = cal.white;
+        }
+    }
+    model.outside = cal.white;
     let images = Images::new(&raster, cal);
     let warnings = image_warnings(field, &images);
     let verification = verify::verify(
@@ -51,7 +71,7 @@ pub fn build_field(
     let report = Report::new(
         field,
         images.stats.clone(),
-        Vec::new(),
+        model.regions.iter().map(map_report).collect(),
         joints.clone(),
         &verification,
         warnings.iter().map(|d| d.message.clone()).collect(),
@@ -60,12 +80,32 @@ pub fn build_field(
         name: field.name.clone(),
         model,
         raster,
+        virtual_coords,
         images,
         joints,
         verification,
         report,
         warnings,
     })
+}
+
+fn map_report(r: &crate::place::RegionModel) -> crate::report::MapReport {
+    let a = r.map.accuracy();
+    crate::report::MapReport {
+        region: r.name.clone(),
+        kind: match r.map.kind() {
+            crate::place::sc::MapKind::Disk => "disk".into(),
+            crate::place::sc::MapKind::Strip { .. } => "strip".into(),
+            crate::place::sc::MapKind::Rectangle { .. } => "rectangle".into(),
+        },
+        vertices: r.polygon.len(),
+        side_residual: a.side_residual,
+        boundary_error: a.boundary_error,
+        accuracy: a.side_residual.max(a.boundary_error),
+        min_prevertex_spacing: a.min_spacing,
+        derivative_span: a.derivative_span,
+        solve_ms: a.solve_seconds * 1e3,
+    }
 }
 
 fn percent(f: f64) -> String {

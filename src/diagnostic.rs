@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use miette::{LabeledSpan, NamedSource, SourceSpan};
 
-use crate::source::{floor_char_boundary, FileId, Sources, Span};
+use crate::source::{FileId, Sources, Span, floor_char_boundary};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Severity {

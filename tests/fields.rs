@@ -3,7 +3,7 @@
 
 mod common;
 
-use stmc::build::{build_field, Built};
+use stmc::build::{Built, build_field};
 use stmc::emit::png;
 use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
@@ -104,11 +104,7 @@ fn cases() -> Vec<Case> {
             placement: "lens l: retroreflect in lens at (0, 0) radius 1 mm",
             n: |x, y| {
                 let r = (x * x + y * y).sqrt();
-                if r >= 1.0 {
-                    1.0
-                } else {
-                    eaton_closed(r)
-                }
+                if r >= 1.0 { 1.0 } else { eaton_closed(r) }
             },
             lens: true,
         },
@@ -117,11 +113,7 @@ fn cases() -> Vec<Case> {
             placement: "lens l: turn 180 deg in lens at (0, 0) radius 1 mm",
             n: |x, y| {
                 let r = (x * x + y * y).sqrt();
-                if r >= 1.0 {
-                    1.0
-                } else {
-                    eaton_closed(r)
-                }
+                if r >= 1.0 { 1.0 } else { eaton_closed(r) }
             },
             lens: true,
         },
@@ -152,11 +144,7 @@ fn cases() -> Vec<Case> {
             placement: "lens l: focus in lens at (0, 0) radius 1 mm",
             n: |x, y| {
                 let r2 = x * x + y * y;
-                if r2 >= 1.0 {
-                    1.0
-                } else {
-                    (2.0 - r2).sqrt()
-                }
+                if r2 >= 1.0 { 1.0 } else { (2.0 - r2).sqrt() }
             },
             lens: true,
         },
@@ -310,15 +298,15 @@ fn example_images_are_snapshots() {
                     .to_rgb8()
                     .into_raw();
                 text += &format!(
-                "field {}\n8-bit pixels fnv1a {:016x}\n16-bit pixels fnv1a {:016x}\npaths picture pixels fnv1a {:016x}\nhistogram by 32 levels {:?}\n{}\n{}",
-                field.name,
-                hash(d8.iter().copied()),
-                hash(d16.iter().flat_map(|v| v.to_le_bytes())),
-                hash(paths),
-                hist,
-                b.report.to_json(),
-                String::from_utf8_lossy(&files[3])
-            );
+                    "field {}\n8-bit pixels fnv1a {:016x}\n16-bit pixels fnv1a {:016x}\npaths picture pixels fnv1a {:016x}\nhistogram by 32 levels {:?}\n{}\n{}",
+                    field.name,
+                    hash(d8.iter().copied()),
+                    hash(d16.iter().flat_map(|v| v.to_le_bytes())),
+                    hash(paths),
+                    hist,
+                    b.report.to_json(),
+                    String::from_utf8_lossy(&files[3])
+                );
             }
             insta::assert_snapshot!(text);
         }

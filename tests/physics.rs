@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 
 use stmc::place::FieldModel;
 use stmc::verify::robot::{Model, TurnSign};
-use stmc::verify::simulate::{simulate, Frame, Outcome, Pose, SimOptions, Target, Trajectory};
+use stmc::verify::simulate::{Frame, Outcome, Pose, SimOptions, Target, Trajectory, simulate};
 
 const DEG: f64 = PI / 180.0;
 

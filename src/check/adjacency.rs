@@ -49,11 +49,7 @@ pub fn check(field: &Field, model: &FieldModel) -> (Vec<Joint>, Vec<Diagnostic>)
                     (mismatch(n, 1.0), n)
                 })
                 .fold((0.0f64, 1.0f64), |acc, m| {
-                    if m.0 > acc.0 || m.0.is_nan() {
-                        m
-                    } else {
-                        acc
-                    }
+                    if m.0 > acc.0 || m.0.is_nan() { m } else { acc }
                 }),
             Footprint::Band(c) => [c, -c]
                 .iter()
@@ -68,11 +64,7 @@ pub fn check(field: &Field, model: &FieldModel) -> (Vec<Joint>, Vec<Diagnostic>)
                     (mismatch(n, 1.0), n)
                 })
                 .fold((0.0f64, 1.0f64), |acc, m| {
-                    if m.0 > acc.0 || m.0.is_nan() {
-                        m
-                    } else {
-                        acc
-                    }
+                    if m.0 > acc.0 || m.0.is_nan() { m } else { acc }
                 }),
             Footprint::Whole => continue,
         };

@@ -3,8 +3,8 @@
 
 use super::png::encode_rgb8;
 use crate::resolve::program::Field;
-use crate::verify::simulate::{Outcome, Trajectory};
 use crate::verify::RobotRun;
+use crate::verify::simulate::{Outcome, Trajectory};
 
 /// Outcome colours: arrived green, wall red, left the frame blue, stalled orange,
 /// timed out (still going, e.g. an orbit) purple, integrator failure black.

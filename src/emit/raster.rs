@@ -36,3 +36,60 @@ impl Raster {
         }
     }
 }
+
+/// Rows per parallel task when inverting a map over the frame (continuation runs
+/// along rows and down from the row above, so tasks are bands of rows).
+const BAND: usize = 16;
+
+/// The field sampled at pixel centres, through region maps when there are any.
+/// Returns the raster, which pixels lie inside a region, and each region's
+/// virtual coordinates per pixel (for `--emit map`).
+pub fn sample_model(
+    field: &Field,
+    model: &crate::place::FieldModel,
+) -> (Raster, Vec<bool>, Vec<Vec<Option<num_complex::Complex64>>>) {
+    if model.regions.is_empty() {
+        let r = Raster::sample(field, |p| model.intensity(p));
+        let n = r.values.len();
+        return (r, vec![true; n], Vec::new());
+    }
+    let (w, h) = (field.width_px as usize, field.height_px as usize);
+    let grid = crate::place::sc::Grid {
+        x0: field.extent_um[0],
+        y1: field.extent_um[3],
+        pixel: field.pixel_um,
+        width: w,
+        height: h,
+    };
+    let mut values = vec![0.0; w * h];
+    let mut inside = vec![false; w * h];
+    let mut maps = Vec::new();
+    for region in &model.regions {
+        let bands: Vec<usize> = (0..h).step_by(BAND).collect();
+        let ws: Vec<Option<num_complex::Complex64>> = bands
+            .par_iter()
+            .map(|&j0| region.map.inverse_grid_rows(&grid, j0..(j0 + BAND).min(h)))
+            .collect::<Vec<_>>()
+            .concat();
+        values
+            .par_iter_mut()
+            .zip(inside.par_iter_mut())
+            .zip(ws.par_iter())
+            .for_each(|((v, ins), wz)| {
+                if let Some(wz) = wz {
+                    *v = region.intensity_at(*wz);
+                    *ins = true;
+                }
+            });
+        maps.push(ws);
+    }
+    (
+        Raster {
+            width: w,
+            height: h,
+            values,
+        },
+        inside,
+        maps,
+    )
+}

@@ -53,11 +53,7 @@ pub trait Scalar:
     fn deflection(theta: Self, r: Self) -> Self;
     /// `a` where the condition holds on values, else `b` (min, max, clamp, comparisons).
     fn select(cond: bool, a: Self, b: Self) -> Self {
-        if cond {
-            a
-        } else {
-            b
-        }
+        if cond { a } else { b }
     }
 }
 
@@ -221,11 +217,7 @@ impl Scalar for Dual {
         self.chain(self.v.acosh(), 1.0 / (self.v * self.v - 1.0).sqrt())
     }
     fn abs(self) -> Dual {
-        if self.v < 0.0 {
-            -self
-        } else {
-            self
-        }
+        if self.v < 0.0 { -self } else { self }
     }
     fn deflection(theta: Dual, r: Dual) -> Dual {
         let s = super::deflection::deflection(theta.v, r.v);

@@ -4,7 +4,7 @@ use pest::iterators::Pair;
 use pest::pratt_parser::{Assoc, Op, PrattParser};
 
 use super::ast::*;
-use super::{span_of, Rule};
+use super::{Rule, span_of};
 use crate::diagnostic::Diagnostic;
 use crate::source::{FileId, Span};
 use crate::units::Unit;
@@ -43,7 +43,7 @@ impl<'d> Builder<'d> {
     /// The pair's span without the whitespace pest skips after an optional part.
     fn span(&self, p: &P) -> Span {
         let s = p.as_span();
-        let trimmed = p.as_str().trim_end().len();
+        let trimmed = trim_trailing(p.as_str()).len();
         Span::new(
             self.file,
             self.base + s.start(),
@@ -686,4 +686,21 @@ fn children(p: P<'_>) -> impl Iterator<Item = P<'_>> {
 
 fn is_keyword(r: Rule) -> bool {
     format!("{r:?}").starts_with("kw_")
+}
+
+/// A pair's text without the whitespace and comments pest skipped after its last token.
+fn trim_trailing(text: &str) -> &str {
+    let mut t = text.trim_end();
+    loop {
+        let line_start = t.rfind('\n').map_or(0, |i| i + 1);
+        // A `#` after the last newline, outside a quoted path, starts a comment.
+        let last = &t[line_start..];
+        let cut = last
+            .find('#')
+            .filter(|&i| last[..i].matches('"').count() % 2 == 0);
+        match cut {
+            Some(i) if line_start + i > 0 => t = t[..line_start + i].trim_end(),
+            _ => return t,
+        }
+    }
 }

@@ -4,7 +4,7 @@ use pest::error::{Error, ErrorVariant, InputLocation};
 
 use super::Rule;
 use crate::diagnostic::Diagnostic;
-use crate::source::{floor_char_boundary, FileId, Span};
+use crate::source::{FileId, Span, floor_char_boundary};
 
 pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule>) -> Diagnostic {
     let at = base

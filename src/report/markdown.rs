@@ -61,7 +61,10 @@ pub fn render(r: &Report) -> String {
         s.push('\n');
     }
     if !r.laws.is_empty() {
-        let _ = writeln!(s, "## Laws\n\n| law | robot | predicted | simulated | rel. error |\n|---|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "## Laws\n\n| law | robot | predicted | simulated | rel. error |\n|---|---|---|---|---|"
+        );
         for l in &r.laws {
             let _ = writeln!(
                 s,
@@ -76,7 +79,10 @@ pub fn render(r: &Report) -> String {
         s.push('\n');
     }
     if !r.robots.is_empty() {
-        let _ = writeln!(s, "## Robots\n\n| id | start x, y (µm), heading (°) | on | outcome | t (s) | turned (°) | path (µm) |\n|---|---|---|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "## Robots\n\n| id | start x, y (µm), heading (°) | on | outcome | t (s) | turned (°) | path (µm) |\n|---|---|---|---|---|---|---|"
+        );
         for e in r.robots.iter().take(2 * ROBOT_ROWS) {
             let _ = writeln!(
                 s,
@@ -103,7 +109,10 @@ pub fn render(r: &Report) -> String {
         s.push('\n');
     }
     if !r.maps.is_empty() {
-        let _ = writeln!(s, "## Maps\n\n| region | kind | vertices | accuracy | solve (ms) |\n|---|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "## Maps\n\n| region | kind | vertices | accuracy | solve (ms) |\n|---|---|---|---|---|"
+        );
         for m in &r.maps {
             let _ = writeln!(
                 s,

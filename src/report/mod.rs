@@ -66,7 +66,17 @@ pub struct MapReport {
     pub region: String,
     pub kind: String,
     pub vertices: usize,
+    /// The worse of the two below.
     pub accuracy: f64,
+    /// Largest relative error of an integrated side length.
+    pub side_residual: f64,
+    /// Largest distance of the mapped virtual boundary from the polygon, relative to its diameter.
+    pub boundary_error: f64,
+    pub min_prevertex_spacing: f64,
+    /// max |f'| / min |f'| along the boundary.
+    pub derivative_span: f64,
+    /// Time to solve the parameter problem. Varies run to run.
+    #[serde(skip)]
     pub solve_ms: f64,
 }
 

@@ -3,7 +3,7 @@
 
 use super::expr::{Env, Lowering, Want};
 use super::suggest::did_you_mean;
-use super::{arity_error, Def, Resolver};
+use super::{Def, Resolver, arity_error};
 use crate::diagnostic::Diagnostic;
 use crate::parse::ast::{PatternItem, Phrase, PhraseArg, PhraseItem, Placement};
 use crate::units::Dim;
@@ -168,11 +168,7 @@ impl Resolver<'_> {
 }
 
 fn want_of(d: Dim) -> Want {
-    if d.angle {
-        Want::Angle
-    } else {
-        Want::Number
-    }
+    if d.angle { Want::Angle } else { Want::Number }
 }
 
 fn matches(pattern: &[PatternItem], items: &[PhraseItem]) -> bool {

@@ -2,10 +2,10 @@
 
 use std::collections::HashMap;
 
+use super::Resolver;
 use super::expr::{Env, Lowering, Want};
 use super::program::*;
 use super::suggest::did_you_mean;
-use super::Resolver;
 use crate::diagnostic::Diagnostic;
 use crate::parse::ast::{self, FieldStmt, PlaceOpt, RegionStmt, VerifyStmt};
 use crate::source::Span;
@@ -184,6 +184,24 @@ impl Resolver<'_> {
                     }
                 }
                 FieldStmt::Verify(_) => {}
+            }
+        }
+        if !field.regions.is_empty() {
+            // Outside its regions a field is white (walls); frame placements would not show.
+            for p in &field.placements {
+                self.diags.push(
+                    Diagnostic::error(
+                        "stm::placement",
+                        "a field with regions places its behaviours inside them",
+                    )
+                    .label(p.span, "outside every region")
+                    .secondary(field.regions[0].span, "a region of this field")
+                    .help("move this placement into a `region { … }` block"),
+                );
+            }
+            // Convex corners make |f'| unbounded: by default, clip the brightest 1 %.
+            if !white_given(f) {
+                field.projector.white = White::Percentile(0.99);
             }
         }
         let (w, h) = (
@@ -513,7 +531,10 @@ impl Resolver<'_> {
                 PlaceOpt::Radius(e) | PlaceOpt::Scale(e) => {
                     if (key == "radius") != p.lens.is_some() {
                         let (msg, help) = if key == "radius" {
-                            ("only a lens has a radius", "write `scale` for a whole-field behaviour, or place it with `lens NAME:`")
+                            (
+                                "only a lens has a radius",
+                                "write `scale` for a whole-field behaviour, or place it with `lens NAME:`",
+                            )
                         } else {
                             ("a lens has a radius, not a scale", "write `radius`")
                         };
@@ -727,6 +748,7 @@ impl Resolver<'_> {
             polygon,
             vertex_spans,
             map,
+            map_span: seen.get("map").copied(),
             placements,
             span: r.name.span,
         })
@@ -1115,4 +1137,11 @@ fn has_unit(e: &ast::Expr) -> bool {
         ast::ExprKind::Call { args, .. } => args.iter().any(has_unit),
         ast::ExprKind::Var(_) => true,
     }
+}
+
+/// Whether a field's `projector` statement chooses `white`.
+fn white_given(f: &ast::FieldDef) -> bool {
+    f.stmts
+        .iter()
+        .any(|s| matches!(s, FieldStmt::Projector { white: Some(_), .. }))
 }

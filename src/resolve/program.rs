@@ -203,6 +203,8 @@ pub struct Region {
     pub polygon: Vec<[f64; 2]>,
     pub vertex_spans: Vec<Span>,
     pub map: MapKind,
+    /// The `map to …` statement, if written.
+    pub map_span: Option<Span>,
     pub placements: Vec<Placed>,
     pub span: Span,
 }

@@ -8,7 +8,7 @@
 //! (`t_end >= t0`).
 
 use super::controller::PiController;
-use super::events::{brent, crossed, Event, EventHit};
+use super::events::{Event, EventHit, brent, crossed};
 
 // Nodes.
 const C2: f64 = 1.0 / 5.0;

@@ -23,4 +23,8 @@ impl Field for crate::place::FieldModel {
     fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
         crate::place::FieldModel::intensity_grad(self, p)
     }
+
+    fn clearance(&self, p: [f64; 2]) -> Option<f64> {
+        crate::place::FieldModel::clearance(self, p)
+    }
 }

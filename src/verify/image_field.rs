@@ -14,10 +14,13 @@ pub struct ImageField {
     pixel: f64,
     /// Intensity of each pixel, row-major from the top.
     values: Vec<f64>,
+    /// Region boundaries: walls, as on the analytic field.
+    walls: Vec<Vec<[f64; 2]>>,
 }
 
 impl ImageField {
     pub fn new(field: &FieldDef, gray8: &[u8], cal: &Calibration) -> ImageField {
+        let walls = field.regions.iter().map(|r| r.polygon.clone()).collect();
         let lut: Vec<f64> = (0..256)
             .map(|g| cal.intensity(f64::from(g), 255.0))
             .collect();
@@ -28,6 +31,7 @@ impl ImageField {
             y1: field.extent_um[3],
             pixel: field.pixel_um,
             values: gray8.iter().map(|&g| lut[g as usize]).collect(),
+            walls,
         }
     }
 
@@ -60,5 +64,12 @@ impl Field for ImageField {
         // Rows count downward, physical y upward.
         let dy = -((c - a) * (1.0 - tx) + (d - b) * tx) / self.pixel;
         (v, [dx, dy])
+    }
+
+    fn clearance(&self, p: [f64; 2]) -> Option<f64> {
+        self.walls
+            .iter()
+            .map(|w| crate::place::region::signed_distance(w, p))
+            .reduce(f64::max)
     }
 }

@@ -7,7 +7,7 @@
 
 use super::fixtures::RadialLens;
 use super::robot::Model;
-use super::simulate::{simulate, Frame, Outcome, Pose, SimOptions, Trajectory};
+use super::simulate::{Frame, Outcome, Pose, SimOptions, Trajectory, simulate};
 
 /// Deflection angle (rad, counter-clockwise positive) of a ray entering along
 /// +x at height `b` (impact parameter, units of the lens radius), with the

@@ -4,7 +4,7 @@ use super::dopri::{self, integrate};
 use super::events::{Direction, Event};
 use super::fixtures::{Fisheye, GaussianBump, Grin, Rally};
 use super::robot::{Model, TurnSign};
-use super::simulate::{simulate, Frame, Outcome, Pose, SimOptions, Target};
+use super::simulate::{Frame, Outcome, Pose, SimOptions, Target, simulate};
 use std::f64::consts::PI;
 
 fn tight(t_max: f64, rtol: f64) -> SimOptions {

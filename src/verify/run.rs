@@ -5,7 +5,7 @@ use rayon::prelude::*;
 use super::field::Field;
 use super::image_field::ImageField;
 use super::robot::Model;
-use super::simulate::{simulate, Frame, Outcome, Pose, SimOptions, Target, Trajectory};
+use super::simulate::{Frame, Outcome, Pose, SimOptions, Target, Trajectory, simulate};
 use crate::emit::Calibration;
 use crate::place::FieldModel;
 use crate::resolve::program::{self as prog, ExpectKind, Field as FieldDef};
@@ -109,6 +109,14 @@ fn feature_length(field: &FieldDef) -> f64 {
             prog::Footprint::Whole => p.size,
         };
         l = l.min(reach);
+    }
+    // A step must not cross a corridor: the shortest side of each region bounds it.
+    for r in &field.regions {
+        let n = r.polygon.len();
+        for k in 0..n {
+            let (a, b) = (r.polygon[k], r.polygon[(k + 1) % n]);
+            l = l.min((a[0] - b[0]).hypot(a[1] - b[1]));
+        }
     }
     l.max(field.pixel_um)
 }

@@ -44,5 +44,5 @@ pub fn compile(src: &str) -> stmc::resolve::program::Program {
 /// The analytic field of a program's first field.
 pub fn field_model(src: &str) -> stmc::place::FieldModel {
     let p = compile(src);
-    stmc::place::FieldModel::new(&p, &p.fields[0])
+    stmc::place::FieldModel::new(&p, &p.fields[0]).expect("field builds")
 }

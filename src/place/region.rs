@@ -1,0 +1,258 @@
+//! A region: a polygon mapped conformally from a simple virtual domain, with its
+//! behaviours placed in that domain. The field shows
+//! `I_phys(z) = I_virt(w(z)) |f'(w(z))|`, `w = f^{-1}(z)`, so robots' paths inside
+//! are the virtual paths carried through the map, at the same times.
+
+use std::cell::RefCell;
+
+use num_complex::Complex64 as C;
+
+use super::layer::Layer;
+use super::sc::{MapKind as ScKind, ScError, ScMap};
+use crate::diagnostic::Diagnostic;
+use crate::eval::{Dual, Scalar};
+use crate::resolve::program::{MapKind, Metric, Placed, Region};
+use crate::source::Span;
+
+/// Tolerance of the parameter problem.
+pub const MAP_TOL: f64 = 1e-10;
+
+#[derive(Clone, Debug)]
+pub struct RegionModel {
+    pub name: String,
+    pub map: ScMap,
+    /// Behaviours in virtual coordinates.
+    pub layers: Vec<Layer>,
+    pub background: f64,
+    pub polygon: Vec<[f64; 2]>,
+    pub span: Span,
+    /// Identity for the per-thread inverse cache.
+    id: usize,
+}
+
+thread_local! {
+    /// The last virtual point found per region: the next lookup of a robot or a
+    /// pixel is close by, so one or two Newton steps from here find it.
+    static LAST_W: RefCell<Vec<(usize, C)>> = const { RefCell::new(Vec::new()) };
+}
+
+fn kind_of(m: MapKind) -> ScKind {
+    match m {
+        MapKind::Disk => ScKind::Disk,
+        MapKind::Strip { ends } => ScKind::Strip { ends },
+        MapKind::Rectangle { corners } => ScKind::Rectangle { corners },
+    }
+}
+
+pub fn kind_name(m: MapKind) -> &'static str {
+    match m {
+        MapKind::Disk => "disk",
+        MapKind::Strip { .. } => "strip",
+        MapKind::Rectangle { .. } => "rectangle",
+    }
+}
+
+impl RegionModel {
+    /// Solve the region's map and place its behaviours in the virtual domain.
+    pub fn new(
+        region: &Region,
+        metrics: &[Metric],
+        background: f64,
+        id: usize,
+    ) -> Result<RegionModel, Vec<Diagnostic>> {
+        let verts: Vec<C> = region.polygon.iter().map(|p| C::new(p[0], p[1])).collect();
+        let map = ScMap::new(&verts, kind_of(region.map), MAP_TOL)
+            .map_err(|e| vec![map_error(region, &e)])?;
+        let mut errors = Vec::new();
+        let mut layers = Vec::new();
+        for p in &region.placements {
+            let mut placed: Placed = p.clone();
+            if !p.centre_is_virtual {
+                let z = C::new(p.centre[0], p.centre[1]);
+                match map.inverse(z) {
+                    Ok(w) => placed.centre = [w.re, w.im],
+                    Err(_) => {
+                        errors.push(
+                            Diagnostic::error("stm::outside", format!("`{}` is placed outside region `{}`", p.text, region.name))
+                                .label(p.span, "its centre is not inside the polygon")
+                                .secondary(region.span, "the region")
+                                .help("behaviours of a region live inside it; give a point inside the boundary, or `virtual (u, v)`"),
+                        );
+                        continue;
+                    }
+                }
+            }
+            layers.push(Layer::new(&metrics[p.metric], &placed));
+        }
+        if !errors.is_empty() {
+            return Err(errors);
+        }
+        Ok(RegionModel {
+            name: region.name.clone(),
+            map,
+            layers,
+            background,
+            polygon: region.polygon.clone(),
+            span: region.span,
+            id,
+        })
+    }
+
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        self.map.contains(C::new(p[0], p[1]))
+    }
+
+    /// Distance to the boundary, positive inside.
+    pub fn clearance(&self, p: [f64; 2]) -> f64 {
+        let d = signed_distance(&self.polygon, p);
+        if d.is_nan() { -1.0 } else { d }
+    }
+
+    /// `w(z)`, by Newton from this thread's last point when it is close.
+    pub fn to_virtual(&self, p: [f64; 2]) -> Option<C> {
+        let z = C::new(p[0], p[1]);
+        let guess = LAST_W.with(|c| {
+            c.borrow()
+                .iter()
+                .find(|(id, _)| *id == self.id)
+                .map(|&(_, w)| w)
+        });
+        let w = guess
+            .and_then(|g| self.map.inverse_near(z, g))
+            .or_else(|| self.map.inverse(z).ok())?;
+        LAST_W.with(|c| {
+            let mut c = c.borrow_mut();
+            match c.iter_mut().find(|(id, _)| *id == self.id) {
+                Some(e) => e.1 = w,
+                None => c.push((self.id, w)),
+            }
+        });
+        Some(w)
+    }
+
+    /// The virtual field at `w`, `background / (n₁ n₂ …)`.
+    pub fn virtual_intensity<S: Scalar + Default>(&self, w: [S; 2]) -> S {
+        let mut n = S::constant(1.0);
+        for l in &self.layers {
+            if let Some(f) = l.index(w) {
+                n = n * f;
+            }
+        }
+        S::constant(self.background) / n
+    }
+
+    /// Physical intensity at a point whose virtual image is `w`.
+    pub fn intensity_at(&self, w: C) -> f64 {
+        self.virtual_intensity([w.re, w.im]) * self.map.derivative(w).norm()
+    }
+
+    /// Physical intensity and its gradient at `p` (inside), through `w(z)`.
+    pub fn intensity_grad_at(&self, w: C) -> (f64, [f64; 2]) {
+        let iv = self.virtual_intensity([Dual::new(w.re, [1.0, 0.0]), Dual::new(w.im, [0.0, 1.0])]);
+        let fp = self.map.derivative(w);
+        // f'' by a central difference of the cheap product formula for f'.
+        let h = 1e-6 * (1.0 + w.norm());
+        let fpp = (self.map.derivative(w + h) - self.map.derivative(w - h)) / (2.0 * h);
+        let m = fp.norm();
+        // dw/dz = 1/f' = a + ib: d/dx = a d/du + b d/dv, d/dy = -b d/du + a d/dv.
+        let dwdz = 1.0 / fp;
+        let (a, b) = (dwdz.re, dwdz.im);
+        let (iu, ivv) = (iv.d[0], iv.d[1]);
+        let grad_iv = [a * iu + b * ivv, -b * iu + a * ivv];
+        // |f'(w(z))|: grad ln|f'| = (Re q, -Im q) with q = f'' / f'^2 (Cauchy–Riemann).
+        let q = fpp / (fp * fp);
+        let grad_m = [m * q.re, -m * q.im];
+        (
+            iv.v * m,
+            [
+                grad_iv[0] * m + iv.v * grad_m[0],
+                grad_iv[1] * m + iv.v * grad_m[1],
+            ],
+        )
+    }
+}
+
+/// Signed distance from a point to a polygon's boundary: positive inside.
+pub fn signed_distance(poly: &[[f64; 2]], p: [f64; 2]) -> f64 {
+    let n = poly.len();
+    let mut inside = false;
+    let mut d2 = f64::INFINITY;
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+            if p[0] < x {
+                inside = !inside;
+            }
+        }
+        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+        let t = (((p[0] - a[0]) * ex + (p[1] - a[1]) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
+        let (dx, dy) = (p[0] - a[0] - t * ex, p[1] - a[1] - t * ey);
+        d2 = d2.min(dx * dx + dy * dy);
+    }
+    if inside { d2.sqrt() } else { -d2.sqrt() }
+}
+
+/// An SC failure as a diagnostic on the region.
+fn map_error(region: &Region, e: &ScError) -> Diagnostic {
+    use super::sc::PolygonError as P;
+    let vspan = |i: usize| region.vertex_spans.get(i).copied().unwrap_or(region.span);
+    let map_span = region.map_span.unwrap_or(region.span);
+    match e {
+        ScError::Polygon(pe) => {
+            let d = Diagnostic::error("stm::polygon", format!("region `{}`: {pe}", region.name));
+            match *pe {
+                P::RepeatedVertex { i, j } => d.label(vspan(j), format!("vertex {j}")).secondary(vspan(i), format!("vertex {i}, the same point")).help("remove one of them"),
+                P::CollinearAt { i } => d.label(vspan(i), "on the straight line between its neighbours").help("remove this vertex: it is not a corner"),
+                P::Degenerate { i } => d.label(vspan(i), "the boundary turns back on itself here").help("a polygon's sides must not fold back"),
+                P::SelfIntersection { edge_a, edge_b } => {
+                    let n = region.polygon.len();
+                    d.label(vspan(edge_a).to(vspan((edge_a + 1) % n)), format!("side {edge_a} (vertices {edge_a} to {})", (edge_a + 1) % n))
+                        .secondary(vspan(edge_b).to(vspan((edge_b + 1) % n)), format!("crosses side {edge_b}"))
+                        .help("the boundary must not cross itself; list the vertices in order around the region")
+                }
+                P::NonFinite { i } => d.label(vspan(i), "not finite"),
+                P::TooFewVertices { .. } => d.label(region.span, "too few vertices"),
+                P::BadEnds { .. } | P::BadCorners { .. } => d.label(map_span, "here").help("strip ends must not be neighbours; rectangle corners go in the order of the vertex list"),
+            }
+        }
+        ScError::Crowding {
+            min_spacing,
+            derivative_span,
+            suggestion,
+        } => {
+            let help = match suggestion {
+                Some(ScKind::Strip { ends }) => format!(
+                    "this region is long and thin: map it to a strip, e.g. `map to strip ends {}, {}`",
+                    ends.0, ends.1
+                ),
+                Some(ScKind::Rectangle { corners }) => format!(
+                    "map it to a rectangle, e.g. `map to rectangle corners {}, {}, {}, {}`",
+                    corners[0], corners[1], corners[2], corners[3]
+                ),
+                _ => "map elongated regions to a strip (`map to strip ends I, J`) or a rectangle"
+                    .to_string(),
+            };
+            Diagnostic::error("stm::crowding", format!("region `{}` cannot be mapped accurately to a {}", region.name, kind_name(region.map)))
+                .label(map_span, format!("prevertices crowd to {min_spacing:.1e} apart and |f'| spans {derivative_span:.1e}"))
+                .help(help)
+        }
+        ScError::NotConverged {
+            residual,
+            iterations,
+        } => Diagnostic::error(
+            "stm::map",
+            format!("the map of region `{}` did not converge", region.name),
+        )
+        .label(
+            map_span,
+            format!("residual {residual:.1e} after {iterations} iterations"),
+        )
+        .help("simplify the polygon, or choose other ends or corners"),
+        ScError::Outside => Diagnostic::error(
+            "stm::map",
+            format!("the map of region `{}` failed", region.name),
+        )
+        .label(region.span, "here"),
+    }
+}

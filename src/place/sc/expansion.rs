@@ -1,0 +1,584 @@
+//! Fast evaluation of f and f' by precomputed local power series, found
+//! through a quadtree over the virtual domain.
+//!
+//! Around prevertex k: f = z_k + v^alpha_k sum a_m v^m, v = phi (w - w_k),
+//! phi rotating the domain into Re v >= 0. Around a regular point c:
+//! f = f(c) + sum a_m (w-c)^(m+1). Strip ends: series in sigma = e^(-+pi w).
+//! Each series is the exponential of the summed log-series of the factors of
+//! F', so it converges out to the nearest singularity; it is used within
+//! 1/RATIO of that radius.
+
+use num_complex::Complex64 as C;
+use std::f64::consts::{FRAC_PI_2, LN_2, PI};
+
+use super::integrand::{Integrand, Shape, Side, cln, log_sinh_side, nrm};
+use super::map::ScMap;
+use super::rectangle::own_branch;
+
+const TERMS: usize = 26;
+const RATIO: f64 = 3.5;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    Prevertex { alpha: f64, phi: C },
+    Regular,
+    EndPlus { alpha: f64, x0: f64 },
+    EndMinus { alpha: f64, x0: f64 },
+}
+
+#[derive(Debug, Clone)]
+struct Series {
+    kind: Kind,
+    c: C,
+    z0: C,
+    /// f coefficients.
+    a: Vec<C>,
+    /// f' coefficients.
+    e: Vec<C>,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum QNode {
+    Leaf(u32),
+    Empty,
+    Split(u32),
+}
+
+#[derive(Debug, Clone)]
+pub struct Evaluator {
+    series: Vec<Series>,
+    nodes: Vec<QNode>,
+    /// Roots: boxes of side `root_size` starting at `origin`, along x.
+    origin: C,
+    root_size: f64,
+    roots: usize,
+    /// Strip: end series indices and where they take over.
+    ends: Option<(usize, usize, f64, f64)>,
+}
+
+/// Taylor coefficients of log(p(x)) for p(0) = 1.
+fn log_series(p: &[C], out: &mut [C]) {
+    out[0] = C::new(0.0, 0.0);
+    for m in 1..p.len() {
+        let mut s = p[m];
+        for i in 1..m {
+            s -= out[i] * p[m - i] * (i as f64 / m as f64);
+        }
+        out[m] = s;
+    }
+}
+
+/// Taylor coefficients of exp(l(x)).
+fn exp_series(l: &[C], out: &mut [C]) {
+    out[0] = l[0].exp();
+    for m in 1..l.len() {
+        let mut s = C::new(0.0, 0.0);
+        for i in 1..=m {
+            s += l[i] * out[m - i] * i as f64;
+        }
+        out[m] = s / m as f64;
+    }
+}
+
+struct Builder<'a> {
+    ig: &'a Integrand,
+    logc: C,
+    /// log(sinh x / x) series in x.
+    lsinhc: Vec<C>,
+    p: Vec<C>,
+    q: Vec<C>,
+}
+
+impl Builder<'_> {
+    /// Log-series (in tau = w - c) of log(C F'(w)) without the own factor k.
+    fn log_series_at(&mut self, c: C, own: Option<usize>) -> Vec<C> {
+        let ig = self.ig;
+        let n = ig.n();
+        let mut l = vec![C::new(0.0, 0.0); TERMS];
+        l[0] = self.logc;
+        match ig.shape {
+            Shape::Disk => {
+                for j in 0..n {
+                    if Some(j) == own {
+                        continue;
+                    }
+                    let d = match own {
+                        Some(k) => ig.d(j, k),
+                        None => ig.w[j] - c,
+                    };
+                    // log(1 - c/w_j) - sum (tau/d)^m / m
+                    l[0] += ig.beta[j] * (d * ig.w[j].conj()).ln();
+                    let r = d.inv();
+                    let mut pw = C::new(1.0, 0.0);
+                    for (m, lm) in l.iter_mut().enumerate().skip(1) {
+                        pw *= r;
+                        *lm -= ig.beta[j] * pw / m as f64;
+                    }
+                }
+            }
+            Shape::Strip { .. } => {
+                let a = ig.a();
+                l[0] += a * c;
+                l[1] += a;
+                for j in 0..n {
+                    if Some(j) == own {
+                        continue;
+                    }
+                    let d = match own {
+                        Some(k) => -ig.d(j, k),
+                        None => c - ig.w[j],
+                    };
+                    let side = if ig.top[j] { Side::Top } else { Side::Bottom };
+                    self.add_sinh(&mut l, d, side, ig.beta[j]);
+                }
+                if let Some(k) = own {
+                    // log sinh(pi tau/2) = ln(pi/2) + ln tau + log(sinh x / x).
+                    let branch = if ig.top[k] { -FRAC_PI_2 } else { FRAC_PI_2 };
+                    l[0] += ig.beta[k] * C::new((PI / 2.0).ln(), branch);
+                    let mut s = 1.0;
+                    for m in 1..TERMS {
+                        s *= FRAC_PI_2;
+                        l[m] += ig.beta[k] * self.lsinhc[m] * s;
+                    }
+                }
+            }
+            Shape::Rect { .. } => {
+                l[0] += ig.lin * c;
+                l[1] += ig.lin;
+                for j in 0..n {
+                    if Some(j) == own {
+                        continue;
+                    }
+                    let d = match own {
+                        Some(k) => -ig.d(j, k),
+                        None => c - ig.w[j],
+                    };
+                    self.add_sinh(&mut l, d, ig.side[j], ig.beta[j]);
+                }
+                let ni = ig.images.len();
+                for (i, im) in ig.images.iter().enumerate() {
+                    let d = match own {
+                        Some(k) => ig.img_dif[k * ni + i],
+                        None => c - im.p,
+                    };
+                    self.add_sinh(&mut l, d, im.side, ig.beta[im.owner]);
+                }
+                if let Some(k) = own {
+                    let th = own_branch(ig, k);
+                    l[0] += ig.beta[k] * C::new((PI / 2.0).ln(), th);
+                    let mut s = 1.0;
+                    for m in 1..TERMS {
+                        s *= FRAC_PI_2;
+                        l[m] += ig.beta[k] * self.lsinhc[m] * s;
+                    }
+                }
+            }
+        }
+        l
+    }
+
+    /// Add b * log sinh(pi (d + tau)/2) as a series in tau.
+    fn add_sinh(&mut self, l: &mut [C], d: C, side: Side, b: f64) {
+        let big_a = d * FRAC_PI_2;
+        let (ls, coth) = log_sinh_side(big_a, side);
+        l[0] += b * ls;
+        if big_a.re.abs() > 20.0 {
+            l[1] += b * coth * FRAC_PI_2;
+            return;
+        }
+        if big_a.re.abs() >= 3.0 {
+            // log sinh(A + B) = +-(A + B) - ln 2 + log(1 - q e^(-+2B)) + const,
+            // q = e^(-+2A): the tail is -sum_k q^k e^(-+2kB) / k, whose B^m
+            // coefficient is -sum_k q^k (-+2k)^m / (k m!); term k is below
+            // (|q| e^2)^k, so K terms reach 1e-17.
+            let sg = big_a.re.signum();
+            let q = (big_a * (-2.0 * sg)).exp();
+            l[1] += b * sg * FRAC_PI_2;
+            let kk = (39.0 / (2.0 * big_a.re.abs() - 2.0)).ceil() as usize;
+            let mut qk = C::new(1.0, 0.0);
+            for k in 1..=kk {
+                qk *= q;
+                // (-+ 2k (pi/2))^m / m! = (-+ pi k)^m / m!
+                let x = -sg * PI * k as f64;
+                let mut t = -b / k as f64;
+                for (m, lm) in l.iter_mut().enumerate().skip(1) {
+                    t *= x / m as f64;
+                    *lm += qk * t;
+                }
+            }
+            return;
+        }
+        // log(cosh B + coth(A) sinh B), B = pi tau / 2.
+        let mut fact = 1.0;
+        for m in 0..TERMS {
+            if m > 0 {
+                fact *= m as f64;
+            }
+            self.p[m] = if m % 2 == 0 {
+                C::new(1.0 / fact, 0.0)
+            } else {
+                coth / fact
+            };
+        }
+        log_series(&self.p, &mut self.q);
+        let mut s = 1.0;
+        for m in 1..TERMS {
+            s *= FRAC_PI_2;
+            l[m] += b * self.q[m] * s;
+        }
+    }
+
+    fn prevertex(&mut self, k: usize, z: C) -> Series {
+        let ig = self.ig;
+        let phi = match ig.shape {
+            Shape::Disk => -ig.w[k].conj(),
+            Shape::Strip { .. } => {
+                if ig.top[k] {
+                    C::new(0.0, 1.0)
+                } else {
+                    C::new(0.0, -1.0)
+                }
+            }
+            Shape::Rect { .. } => ig.phi[k],
+        };
+        let mut l = self.log_series_at(ig.w[k], Some(k));
+        let pinv = phi.inv();
+        let mut s = C::new(1.0, 0.0);
+        for lm in l.iter_mut().skip(1) {
+            s *= pinv;
+            *lm *= s;
+        }
+        let mut e = vec![C::new(0.0, 0.0); TERMS];
+        exp_series(&l, &mut e);
+        let alpha = ig.beta[k] + 1.0;
+        let a = e
+            .iter()
+            .enumerate()
+            .map(|(m, em)| em * pinv / (m as f64 + alpha))
+            .collect();
+        Series {
+            kind: Kind::Prevertex { alpha, phi },
+            c: ig.w[k],
+            z0: z,
+            a,
+            e,
+        }
+    }
+
+    fn regular(&mut self, c: C, z: C) -> Series {
+        let l = self.log_series_at(c, None);
+        let mut e = vec![C::new(0.0, 0.0); TERMS];
+        exp_series(&l, &mut e);
+        let a = e
+            .iter()
+            .enumerate()
+            .map(|(m, em)| em / (m as f64 + 1.0))
+            .collect();
+        Series {
+            kind: Kind::Regular,
+            c,
+            z0: z,
+            a,
+            e,
+        }
+    }
+
+    fn end(&mut self, plus: bool, z: C) -> Series {
+        let ig = self.ig;
+        let (am, ap) = match ig.shape {
+            Shape::Strip {
+                alpha_minus,
+                alpha_plus,
+            } => (alpha_minus, alpha_plus),
+            _ => unreachable!(),
+        };
+        let x0 = if plus { ig.right } else { ig.left };
+        let mut l = vec![C::new(0.0, 0.0); TERMS];
+        l[0] = self.logc
+            + if plus {
+                C::new(-PI * ap * x0, 0.0)
+            } else {
+                C::new(PI * am * x0, 0.0)
+            };
+        for j in 0..ig.n() {
+            let wj = ig.w[j];
+            let b = ig.beta[j];
+            let q = if plus {
+                l[0] -= b * (wj * FRAC_PI_2 + LN_2);
+                (-(C::new(x0, 0.0) - wj) * PI).exp()
+            } else {
+                let br = if ig.top[j] { -PI } else { PI };
+                l[0] += b * (wj * FRAC_PI_2 - LN_2 + C::new(0.0, br));
+                ((C::new(x0, 0.0) - wj) * PI).exp()
+            };
+            let mut pw = C::new(1.0, 0.0);
+            for (m, lm) in l.iter_mut().enumerate().skip(1) {
+                pw *= q;
+                *lm -= b * pw / m as f64;
+            }
+        }
+        let mut e = vec![C::new(0.0, 0.0); TERMS];
+        exp_series(&l, &mut e);
+        let alpha = if plus { ap } else { am };
+        let sgn = if plus { -1.0 / PI } else { 1.0 / PI };
+        let a = e
+            .iter()
+            .enumerate()
+            .map(|(m, em)| em * sgn / (m as f64 + alpha))
+            .collect();
+        Series {
+            kind: if plus {
+                Kind::EndPlus { alpha, x0 }
+            } else {
+                Kind::EndMinus { alpha, x0 }
+            },
+            c: C::new(x0, 0.5),
+            z0: z,
+            a,
+            e,
+        }
+    }
+}
+
+impl Series {
+    #[inline]
+    fn eval(&self, w: C) -> (C, C) {
+        match self.kind {
+            Kind::Prevertex { alpha, phi } => {
+                let v = (w - self.c) * phi;
+                let (sf, sd) = horner2(&self.a, &self.e, v);
+                if v == C::new(0.0, 0.0) {
+                    return (
+                        self.z0,
+                        if (alpha - 1.0).abs() < 1e-14 {
+                            self.e[0]
+                        } else if alpha < 1.0 {
+                            C::new(f64::INFINITY, 0.0)
+                        } else {
+                            C::new(0.0, 0.0)
+                        },
+                    );
+                }
+                let lv = cln(v);
+                let pa = (lv * alpha).exp();
+                (self.z0 + pa * sf, pa / v * sd)
+            }
+            Kind::Regular => {
+                let t = w - self.c;
+                let (sf, sd) = horner2(&self.a, &self.e, t);
+                (self.z0 + t * sf, sd)
+            }
+            Kind::EndPlus { alpha, x0 } | Kind::EndMinus { alpha, x0 } => {
+                let s = if matches!(self.kind, Kind::EndPlus { .. }) {
+                    -PI
+                } else {
+                    PI
+                };
+                let arg = (w - x0) * s;
+                let sigma = arg.exp();
+                let pa = (arg * alpha).exp();
+                let (sf, sd) = horner2(&self.a, &self.e, sigma);
+                (self.z0 + pa * sf, pa * sd)
+            }
+        }
+    }
+}
+
+#[inline]
+fn horner2(a: &[C], e: &[C], x: C) -> (C, C) {
+    let mut sa = a[a.len() - 1];
+    let mut se = e[e.len() - 1];
+    for m in (0..a.len() - 1).rev() {
+        sa = sa * x + a[m];
+        se = se * x + e[m];
+    }
+    (sa, se)
+}
+
+/// Distance from c to the nearest singularity of F' (prevertices and, for
+/// the strip, their images at +-2i).
+fn singular_distance(ig: &Integrand, c: C) -> f64 {
+    let mut r = f64::INFINITY;
+    for (j, wj) in ig.w.iter().enumerate() {
+        r = r.min(nrm(c - wj));
+        if let Shape::Strip { .. } = ig.shape {
+            let img = if ig.top[j] {
+                wj - C::new(0.0, 2.0)
+            } else {
+                wj + C::new(0.0, 2.0)
+            };
+            r = r.min(nrm(c - img));
+        }
+    }
+    if let Shape::Rect { .. } = ig.shape {
+        for im in &ig.images {
+            r = r.min(nrm(c - im.p));
+        }
+        // 2i-periodic images of the sides' singularities lie on Im = -1, 2 or beyond.
+        r = r.min((2.0 - c.im).min(1.0 + c.im));
+    }
+    r
+}
+
+impl Evaluator {
+    pub fn build(map: &ScMap) -> Evaluator {
+        let ig = &map.ig;
+        let mut p = vec![C::new(0.0, 0.0); TERMS];
+        let mut q = vec![C::new(0.0, 0.0); TERMS];
+        // sinh x / x = sum x^(2m) / (2m+1)!
+        let mut fact = 1.0;
+        for (m, pm) in p.iter_mut().enumerate() {
+            fact *= (m + 1) as f64;
+            *pm = if m % 2 == 0 {
+                C::new(1.0 / fact, 0.0)
+            } else {
+                C::new(0.0, 0.0)
+            };
+        }
+        log_series(&p, &mut q);
+        let mut b = Builder {
+            ig,
+            logc: map.logc,
+            lsinhc: q.clone(),
+            p,
+            q,
+        };
+        let mut series: Vec<Series> = (0..ig.n()).map(|k| b.prevertex(k, map.z_pv[k])).collect();
+        let radius: Vec<f64> = (0..ig.n())
+            .map(|k| {
+                let mut r = f64::INFINITY;
+                for j in 0..ig.n() {
+                    if j != k {
+                        r = r.min(nrm(ig.d(k, j)));
+                    }
+                }
+                if !matches!(ig.shape, Shape::Disk) {
+                    r = r.min(ig.rho[k]);
+                }
+                if let Shape::Strip { .. } = ig.shape {
+                    r = r.min(2.0);
+                }
+                r / RATIO
+            })
+            .collect();
+        let (origin, root_size, roots, ends) = match ig.shape {
+            Shape::Disk => (C::new(-1.0, -1.0), 2.0, 1, None),
+            Shape::Strip { .. } => {
+                let lo = ig.left + 2.0 - 0.5;
+                let hi = ig.right - 2.0 + 0.5;
+                let roots = (hi - lo).ceil().max(1.0) as usize;
+                let ip = series.len();
+                series.push(b.end(true, map.z_ends[1]));
+                series.push(b.end(false, map.z_ends[0]));
+                (
+                    C::new(lo, 0.0),
+                    1.0,
+                    roots,
+                    Some((ip, ip + 1, lo, lo + roots as f64)),
+                )
+            }
+            Shape::Rect { len } => (C::new(0.0, 0.0), 1.0, len.ceil().max(1.0) as usize, None),
+        };
+        let mut ev = Evaluator {
+            series,
+            nodes: Vec::new(),
+            origin,
+            root_size,
+            roots,
+            ends,
+        };
+        ev.nodes = vec![QNode::Empty; roots];
+        // Each box carries a nearby point with known image (its parent's
+        // centre); a leaf's (or split box's) centre image is integrated from
+        // there along a short segment, far cheaper than a path from a
+        // prevertex.
+        let mut stack: Vec<(usize, C, f64, usize, C, C)> = (0..roots)
+            .map(|i| {
+                let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
+                let c = map.clamp_virtual(bc);
+                (i, bc, 0.5 * root_size, 0, c, map.forward_quadrature(c))
+            })
+            .collect();
+        let mut nodes = Vec::new();
+        let mut integrate = |a: C, za: C, c: C| -> C {
+            nodes.clear();
+            ig.nodes_segment(a, c, &mut nodes);
+            za + ig.sum(&nodes, map.logc)
+        };
+        let disk = matches!(ig.shape, Shape::Disk);
+        while let Some((idx, bc, h, depth, ca, za)) = stack.pop() {
+            let hd = h * std::f64::consts::SQRT_2;
+            if disk && bc.norm() - hd > 1.0 {
+                ev.nodes[idx] = QNode::Empty;
+                continue;
+            }
+            if let Shape::Rect { len } = ig.shape
+                && bc.re - h > len
+            {
+                ev.nodes[idx] = QNode::Empty;
+                continue;
+            }
+            if let Some(k) = (0..ig.n()).find(|&k| nrm(bc - ig.w[k]) + hd <= radius[k]) {
+                ev.nodes[idx] = QNode::Leaf(k as u32);
+                continue;
+            }
+            let c = map.clamp_virtual(bc);
+            if nrm(bc - c) + hd <= singular_distance(ig, c) / RATIO || depth > 48 {
+                // The parent's centre lies within this series' accurate
+                // disk (|ca - c| <= half-diagonal; clamping is 1-Lipschitz).
+                let mut ser = b.regular(c, C::new(0.0, 0.0));
+                ser.z0 = za - ser.eval(ca).0;
+                ev.series.push(ser);
+                ev.nodes[idx] = QNode::Leaf((ev.series.len() - 1) as u32);
+                continue;
+            }
+            let zc = integrate(ca, za, c);
+            let first = ev.nodes.len();
+            ev.nodes[idx] = QNode::Split(first as u32);
+            for q in 0..4 {
+                let dx = if q & 1 == 1 { 0.5 * h } else { -0.5 * h };
+                let dy = if q & 2 == 2 { 0.5 * h } else { -0.5 * h };
+                ev.nodes.push(QNode::Empty);
+                stack.push((first + q, bc + C::new(dx, dy), 0.5 * h, depth + 1, c, zc));
+            }
+        }
+        ev
+    }
+
+    /// (f(w), f'(w)), or None outside the covered region.
+    #[inline]
+    pub fn eval(&self, w: C) -> Option<(C, C)> {
+        if let Some((ip, im, lo, hi)) = self.ends {
+            if w.re >= hi {
+                return Some(self.series[ip].eval(w));
+            }
+            if w.re <= lo {
+                return Some(self.series[im].eval(w));
+            }
+        }
+        let rel = (w - self.origin) / self.root_size;
+        if rel.im < 0.0 || rel.im > 1.0 || rel.re < 0.0 {
+            return None;
+        }
+        let i = rel.re as usize;
+        if i >= self.roots {
+            return None;
+        }
+        let mut node = self.nodes[i];
+        let mut bc = self.origin + C::new(self.root_size * (i as f64 + 0.5), 0.5 * self.root_size);
+        let mut h = 0.5 * self.root_size;
+        loop {
+            match node {
+                QNode::Leaf(s) => return Some(self.series[s as usize].eval(w)),
+                QNode::Empty => return None,
+                QNode::Split(first) => {
+                    let qx = usize::from(w.re >= bc.re);
+                    let qy = usize::from(w.im >= bc.im);
+                    h *= 0.5;
+                    bc += C::new(if qx == 1 { h } else { -h }, if qy == 1 { h } else { -h });
+                    node = self.nodes[first as usize + qx + 2 * qy];
+                }
+            }
+        }
+    }
+}

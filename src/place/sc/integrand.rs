@@ -1,0 +1,611 @@
+//! The SC integrand F' (f' = C F') for the disk and the strip, and compound
+//! Gauss–Jacobi quadrature of it between prevertices.
+
+use num_complex::Complex64 as C;
+use std::f64::consts::{FRAC_PI_2, LN_2, PI};
+
+use super::quadrature::Rule;
+
+const RHO_SAFETY: f64 = 1.0;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// F'(t) = prod (1 - t/w_j)^beta_j, w_j on the unit circle.
+    Disk,
+    /// F'(t) = exp(a t) prod sinh(pi (t - w_j)/2)^beta_j, w_j on Im = 0 or 1,
+    /// a = (pi/2)(alpha_minus - alpha_plus) for the end vertices' angles.
+    Strip { alpha_minus: f64, alpha_plus: f64 },
+    /// Rectangle 0 < Re t < len, 0 < Im t < 1: F'(t) = exp(lin t) prod over
+    /// the prevertices and their reflection images p of
+    /// sinh(pi (t - p)/2)^beta_owner (see `rectangle.rs`).
+    Rect { len: f64 },
+}
+
+/// Which boundary line of the strip / rectangle a singular point p lies
+/// on; it fixes the branch of log sinh(pi (t - p)/2) that is continuous in
+/// the domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Im p = 0.
+    Bottom,
+    /// Im p = 1.
+    Top,
+    /// Re p <= 0 (not on Im = 0 or 1).
+    Left,
+    /// Re p >= len.
+    Right,
+}
+
+/// A reflection image of prevertex `owner` (rectangle maps).
+#[derive(Debug, Clone, Copy)]
+pub struct Image {
+    pub p: C,
+    pub owner: usize,
+    pub side: Side,
+}
+
+/// Where a quadrature node lies: t = w_base + off (accurate offsets near
+/// crowded prevertices), or absolute when base is None.
+#[derive(Debug, Clone, Copy)]
+pub struct Node {
+    pub t: C,
+    pub base: Option<usize>,
+    pub off: C,
+    pub weight: C,
+}
+
+#[derive(Debug, Clone)]
+pub struct Integrand {
+    pub shape: Shape,
+    pub w: Vec<C>,
+    pub beta: Vec<f64>,
+    /// Strip: prevertex on Im w = 1.
+    pub top: Vec<bool>,
+    /// dif[b * n + j] = w_b - w_j, computed from spacings (not by subtraction).
+    pub dif: Vec<C>,
+    /// Distance from each prevertex to the nearest other singularity.
+    pub rho: Vec<f64>,
+    rules: Vec<Rule>,
+    legendre: Rule,
+    /// Strip: rules for the ends (-inf, +inf) in the variable sigma = exp(-pi |t|).
+    end_rules: Vec<Rule>,
+    /// Strip: the ends' tails start at Re t = left and Re t = right.
+    pub left: f64,
+    pub right: f64,
+    /// Rectangle: branch family of each prevertex's own factor.
+    pub side: Vec<Side>,
+    /// Rectangle: rotation taking the domain near prevertex k into Re v >= 0.
+    pub phi: Vec<C>,
+    /// Rectangle: reflection images near the domain.
+    pub images: Vec<Image>,
+    /// img_dif[b * images.len() + i] = w_b - p_i.
+    pub img_dif: Vec<C>,
+    /// Rectangle: exp(lin t) collects the far images (exactly linear there).
+    pub lin: f64,
+    /// Bernstein ellipse of the piece rule: 1/a^2, 1/b^2, and 2/b (a
+    /// parallel line of singularities at distance d allows pieces 2d/b).
+    ell_ia2: f64,
+    ell_ib2: f64,
+    ell_par: f64,
+}
+
+/// log sinh(u) on the branch continuous in the strip for a prevertex on the
+/// bottom (arg in [0, pi]) or top (arg in [-pi, 0]) side; also coth(u).
+#[inline]
+pub fn log_sinh(u: C, top: bool) -> (C, C) {
+    let branch = if top { -PI } else { PI };
+    if u.re >= 0.0 {
+        if u.re > 20.0 {
+            return (u - LN_2, C::new(1.0, 0.0));
+        }
+        let em = expm1(-2.0 * u); // e^{-2u} - 1
+        let one_minus = -em;
+        let coth = (2.0 + em) / one_minus;
+        (u - LN_2 + cln(one_minus), coth)
+    } else {
+        if u.re < -20.0 {
+            return (-u - LN_2 + C::new(0.0, branch), C::new(-1.0, 0.0));
+        }
+        let em = expm1(2.0 * u);
+        let one_minus = -em;
+        let coth = -(2.0 + em) / one_minus;
+        (-u - LN_2 + cln(one_minus) + C::new(0.0, branch), coth)
+    }
+}
+
+/// log sinh(u) on the branch continuous in the rectangle for a singular
+/// point on the given side; also coth(u).
+#[inline]
+pub fn log_sinh_side(u: C, side: Side) -> (C, C) {
+    match side {
+        Side::Bottom => log_sinh(u, false),
+        Side::Top => log_sinh(u, true),
+        Side::Left => {
+            // Re u >= 0 throughout the domain.
+            if u.re > 20.0 {
+                return (u - LN_2, C::new(1.0, 0.0));
+            }
+            let em = expm1(-2.0 * u);
+            let one_minus = -em;
+            (u - LN_2 + cln(one_minus), (2.0 + em) / one_minus)
+        }
+        Side::Right => {
+            // Re u <= 0 throughout the domain (constant branch dropped).
+            if u.re < -20.0 {
+                return (-u - LN_2, C::new(-1.0, 0.0));
+            }
+            let em = expm1(2.0 * u);
+            let one_minus = -em;
+            (-u - LN_2 + cln(one_minus), -(2.0 + em) / one_minus)
+        }
+    }
+}
+
+/// e^z - 1 without cancellation for small z (one sincos, of im z / 2:
+/// cos y - 1 = -2 sin^2(y/2), sin y = 2 sin(y/2) cos(y/2)).
+#[inline]
+pub fn expm1(z: C) -> C {
+    let (sh, ch) = (0.5 * z.im).sin_cos();
+    let ex = z.re.exp_m1();
+    let cm1 = -2.0 * sh * sh;
+    C::new(ex * (1.0 + cm1) + cm1, (ex + 1.0) * 2.0 * sh * ch)
+}
+
+/// |z| without hypot (no overflow or underflow in our ranges).
+#[inline]
+pub fn nrm(z: C) -> f64 {
+    z.norm_sqr().sqrt()
+}
+
+/// Principal complex logarithm without hypot (|z| is neither huge nor
+/// tiny here).
+#[inline]
+pub fn cln(z: C) -> C {
+    C::new(0.5 * z.norm_sqr().ln(), z.im.atan2(z.re))
+}
+
+impl Integrand {
+    pub fn new(shape: Shape, beta: Vec<f64>, top: Vec<bool>, nq: usize) -> Integrand {
+        let n = beta.len();
+        let rules = beta.iter().map(|&b| Rule::jacobi(nq, 0.0, b)).collect();
+        let end_rules = match shape {
+            Shape::Strip {
+                alpha_minus,
+                alpha_plus,
+            } => vec![
+                Rule::jacobi(nq, 0.0, alpha_minus - 1.0),
+                Rule::jacobi(nq, 0.0, alpha_plus - 1.0),
+            ],
+            Shape::Disk | Shape::Rect { .. } => vec![],
+        };
+        // Ellipse parameter for an error ~ 10^-(nq+2) per Legendre piece.
+        let rho_t = 10f64.powf((nq as f64 + 2.0) / (2.0 * nq as f64)) * RHO_SAFETY;
+        let (ea, eb) = (0.5 * (rho_t + 1.0 / rho_t), 0.5 * (rho_t - 1.0 / rho_t));
+        Integrand {
+            shape,
+            w: vec![C::new(0.0, 0.0); n],
+            beta,
+            top,
+            dif: vec![C::new(0.0, 0.0); n * n],
+            rho: vec![0.0; n],
+            rules,
+            legendre: Rule::jacobi(nq, 0.0, 0.0),
+            end_rules,
+            left: 0.0,
+            right: 0.0,
+            side: Vec::new(),
+            phi: Vec::new(),
+            images: Vec::new(),
+            img_dif: Vec::new(),
+            lin: 0.0,
+            ell_ia2: 1.0 / (ea * ea),
+            ell_ib2: 1.0 / (eb * eb),
+            ell_par: 2.0 / eb,
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.w.len()
+    }
+
+    pub fn a(&self) -> f64 {
+        match self.shape {
+            Shape::Disk => 0.0,
+            Shape::Strip {
+                alpha_minus,
+                alpha_plus,
+            } => FRAC_PI_2 * (alpha_minus - alpha_plus),
+            Shape::Rect { .. } => self.lin,
+        }
+    }
+
+    #[inline]
+    pub fn d(&self, b: usize, j: usize) -> C {
+        self.dif[b * self.w.len() + j]
+    }
+
+    /// Install prevertices; `dif` must hold accurate differences.
+    pub fn set_prevertices(&mut self, w: Vec<C>, dif: Vec<C>) {
+        let n = w.len();
+        self.w = w;
+        self.dif = dif;
+        for k in 0..n {
+            let mut r = f64::INFINITY;
+            for j in 0..n {
+                if j != k {
+                    r = r.min(nrm(self.dif[k * n + j]));
+                }
+            }
+            if let Shape::Strip { .. } = self.shape {
+                r = r.min(2.0);
+            }
+            self.rho[k] = r;
+        }
+        if n > 0 {
+            let (lo, hi) = self
+                .w
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), w| {
+                    (lo.min(w.re), hi.max(w.re))
+                });
+            self.left = lo - 2.0;
+            self.right = hi + 2.0;
+        }
+    }
+
+    /// u_j = t - w_j.
+    #[inline]
+    fn u(&self, base: Option<usize>, t: C, off: C, j: usize) -> C {
+        match base {
+            Some(b) => self.dif[b * self.w.len() + j] + off,
+            None => t - self.w[j],
+        }
+    }
+
+    /// log F'(t).
+    pub fn log_fp(&self, base: Option<usize>, t: C, off: C) -> C {
+        let mut s = C::new(self.a() * t.re, self.a() * t.im);
+        match self.shape {
+            Shape::Disk => {
+                for j in 0..self.w.len() {
+                    let u = self.u(base, t, off, j);
+                    s += self.beta[j] * cln(-u * self.w[j].conj());
+                }
+            }
+            Shape::Strip { .. } => {
+                for j in 0..self.w.len() {
+                    let u = self.u(base, t, off, j);
+                    s += self.beta[j] * log_sinh(u * FRAC_PI_2, self.top[j]).0;
+                }
+            }
+            Shape::Rect { .. } => {
+                for j in 0..self.w.len() {
+                    let u = self.u(base, t, off, j);
+                    s += self.beta[j] * log_sinh_side(u * FRAC_PI_2, self.side[j]).0;
+                }
+                let ni = self.images.len();
+                for (i, im) in self.images.iter().enumerate() {
+                    let u = match base {
+                        Some(b) => self.img_dif[b * ni + i] + off,
+                        None => t - im.p,
+                    };
+                    s += self.beta[im.owner] * log_sinh_side(u * FRAC_PI_2, im.side).0;
+                }
+            }
+        }
+        s
+    }
+
+    /// log F'(t) and G_j = d/dt log(factor j) (without beta_j).
+    pub fn log_fp_g(&self, base: Option<usize>, t: C, off: C, g: &mut [C]) -> C {
+        let mut s = C::new(self.a() * t.re, self.a() * t.im);
+        match self.shape {
+            Shape::Disk => {
+                for j in 0..self.w.len() {
+                    let u = self.u(base, t, off, j);
+                    s += self.beta[j] * cln(-u * self.w[j].conj());
+                    g[j] = u.inv();
+                }
+            }
+            Shape::Strip { .. } => {
+                for j in 0..self.w.len() {
+                    let u = self.u(base, t, off, j);
+                    let (l, coth) = log_sinh(u * FRAC_PI_2, self.top[j]);
+                    s += self.beta[j] * l;
+                    g[j] = coth * FRAC_PI_2;
+                }
+            }
+            Shape::Rect { .. } => unreachable!("rectangle maps are solved via the strip"),
+        }
+        s
+    }
+
+    /// Longest Legendre piece [0, l] (rotated frame) keeping the singularity
+    /// p outside the Bernstein ellipse of parameter `rho_t` (error ~
+    /// rho_t^(-2 nq) per piece): ((2p/l - 1).re / a)^2 + ((2p/l).im / b)^2 >= 1,
+    /// a quadratic in 1/l.
+    #[inline]
+    fn ellipse_limit(&self, p: C) -> f64 {
+        let (ia2, ib2) = (self.ell_ia2, self.ell_ib2);
+        let qa = 4.0 * (p.re * p.re * ia2 + p.im * p.im * ib2);
+        let qb = 4.0 * p.re * ia2;
+        let qc = ia2 - 1.0;
+        let u = (qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
+        1.0 / u
+    }
+
+    /// Lower bound on the distance from t to the nearest singularity.
+    fn image_bound(&self, t: C) -> f64 {
+        match self.shape {
+            Shape::Disk => f64::INFINITY,
+            Shape::Strip { .. } | Shape::Rect { .. } => (2.0 - t.im).min(1.0 + t.im),
+        }
+    }
+
+    /// Nodes for the integral from prevertex b to w_b + target (the end must
+    /// not be a prevertex). First a Jacobi piece, then Legendre pieces no
+    /// longer than the distance to any singularity behind, half of any ahead.
+    pub fn nodes_from(&self, b: usize, target: C, sign: f64, out: &mut Vec<Node>) {
+        let len = target.norm();
+        if len == 0.0 {
+            return;
+        }
+        let dir = target / len;
+        let wb = self.w[b];
+        let h1 = len.min(0.5 * self.rho[b]);
+        let rule = &self.rules[b];
+        let hh = dir * h1;
+        for i in 0..rule.x.len() {
+            let off = hh * (0.5 * (1.0 + rule.x[i]));
+            out.push(Node {
+                t: wb + off,
+                base: Some(b),
+                off,
+                weight: hh * (sign * rule.scaled[i]),
+            });
+        }
+        let mut s = h1;
+        let mut pieces = 0;
+        while s < len * (1.0 - 1e-14) && pieces < 400 {
+            pieces += 1;
+            let pos_off = dir * s;
+            let pos = wb + pos_off;
+            // Lines Im = -1 and Im = 2 carry the nearest 2i-images.
+            let ib = self.image_bound(pos);
+            let line = if dir.im.abs() < 1e-12 {
+                ib * self.ell_par
+            } else {
+                0.5 * ib
+            };
+            let mut ell = (len - s).min(line);
+            let n = self.w.len();
+            for j in 0..n {
+                // p = w_j - pos in the rotated frame.
+                let p = -(self.dif[b * n + j] + pos_off) * dir.conj();
+                ell = ell.min(self.ellipse_limit(p));
+            }
+            let ni = self.images.len();
+            for i in 0..ni {
+                let p = -(self.img_dif[b * ni + i] + pos_off) * dir.conj();
+                ell = ell.min(self.ellipse_limit(p));
+            }
+            let hh = dir * ell;
+            let leg = &self.legendre;
+            for i in 0..leg.x.len() {
+                let off = pos_off + hh * (0.5 * (1.0 + leg.x[i]));
+                out.push(Node {
+                    t: wb + off,
+                    base: Some(b),
+                    off,
+                    weight: hh * (sign * 0.5 * leg.w[i]),
+                });
+            }
+            s += ell;
+        }
+    }
+
+    /// Nodes for the integral along the straight segment a -> b (neither end
+    /// a prevertex; the segment inside the domain): compound Legendre with
+    /// the piece rule of `nodes_from`, in absolute coordinates.
+    pub fn nodes_segment(&self, a: C, b: C, out: &mut Vec<Node>) {
+        let d = b - a;
+        let len = nrm(d);
+        if len == 0.0 {
+            return;
+        }
+        let dir = d / len;
+        let mut s = 0.0;
+        let mut pieces = 0;
+        while s < len * (1.0 - 1e-14) && pieces < 400 {
+            pieces += 1;
+            let pos = a + dir * s;
+            let ib = self.image_bound(pos);
+            let line = if dir.im.abs() < 1e-12 {
+                ib * self.ell_par
+            } else {
+                0.5 * ib
+            };
+            let mut ell = (len - s).min(line);
+            for wj in &self.w {
+                ell = ell.min(self.ellipse_limit((wj - pos) * dir.conj()));
+            }
+            for im in &self.images {
+                ell = ell.min(self.ellipse_limit((im.p - pos) * dir.conj()));
+            }
+            let hh = dir * ell;
+            let leg = &self.legendre;
+            for i in 0..leg.x.len() {
+                out.push(Node {
+                    t: pos + hh * (0.5 * (1.0 + leg.x[i])),
+                    base: None,
+                    off: C::new(0.0, 0.0),
+                    weight: hh * (0.5 * leg.w[i]),
+                });
+            }
+            s += ell;
+        }
+    }
+
+    /// Nodes for the integral from prevertex k1 to prevertex k2 (split at the midpoint).
+    pub fn nodes_between(&self, k1: usize, k2: usize, out: &mut Vec<Node>) {
+        let d = self.d(k2, k1);
+        self.nodes_from(k1, d * 0.5, 1.0, out);
+        self.nodes_from(k2, -d * 0.5, -1.0, out);
+    }
+
+    /// Strip: nodes for the integral from prevertex k to the end (+inf if
+    /// `plus`) along its side.
+    pub fn nodes_to_end(&self, k: usize, plus: bool, out: &mut Vec<Node>) {
+        let wk = self.w[k];
+        let im = if self.top[k] { 1.0 } else { 0.0 };
+        let x0 = if plus { self.right } else { self.left };
+        self.nodes_from(k, C::new(x0 - wk.re, 0.0), 1.0, out);
+        let rule = &self.end_rules[usize::from(plus)];
+        for i in 0..rule.x.len() {
+            let sigma = 0.5 * (1.0 + rule.x[i]);
+            let dx = -sigma.ln() / PI;
+            let (t, sign) = if plus {
+                (C::new(x0 + dx, im), 1.0)
+            } else {
+                (C::new(x0 - dx, im), -1.0)
+            };
+            out.push(Node {
+                t,
+                base: None,
+                off: C::new(0.0, 0.0),
+                weight: C::new(sign * rule.scaled[i] / (PI * sigma), 0.0),
+            });
+        }
+    }
+
+    pub fn sum(&self, nodes: &[Node], logc: C) -> C {
+        nodes
+            .iter()
+            .map(|nd| nd.weight * (self.log_fp(nd.base, nd.t, nd.off) + logc).exp())
+            .sum()
+    }
+
+    /// The prevertex nearest to w (Euclidean).
+    pub fn nearest(&self, w: C) -> usize {
+        let mut best = 0;
+        let mut bd = f64::INFINITY;
+        for (j, wj) in self.w.iter().enumerate() {
+            let d = (w - wj).norm_sqr();
+            if d < bd {
+                bd = d;
+                best = j;
+            }
+        }
+        best
+    }
+
+    /// C * integral from prevertex b to w.
+    pub fn integral_from(&self, b: usize, w: C, logc: C, buf: &mut Vec<Node>) -> C {
+        buf.clear();
+        self.nodes_from(b, w - self.w[b], 1.0, buf);
+        self.sum(buf, logc)
+    }
+
+    /// f'(w) = C F'(w) by the product formula.
+    pub fn fprime(&self, w: C, logc: C) -> C {
+        (self.log_fp(None, w, C::new(0.0, 0.0)) + logc).exp()
+    }
+}
+
+/// Which prevertices an integral's end points are.
+#[derive(Debug, Clone, Copy)]
+pub enum Ends {
+    /// From prevertex k1 to prevertex k2.
+    Between(usize, usize),
+    /// From prevertex b to a point that does not move with the prevertices
+    /// (a strip end, or the disk's centre).
+    One(usize),
+}
+
+impl Integrand {
+    /// I = integral of F' over the nodes, and d[j] = dI/dw_j (complex
+    /// derivative in the prevertex w_j). End-point derivatives use the
+    /// moving-interval formula and the translation (strip) or rotation (disk)
+    /// invariance.
+    pub fn integral_derivs(&self, nodes: &[Node], ends: Ends, g: &mut Vec<C>, d: &mut [C]) -> C {
+        let n = self.n();
+        g.resize(n, C::new(0.0, 0.0));
+        d.iter_mut().for_each(|v| *v = C::new(0.0, 0.0));
+        let disk = matches!(self.shape, Shape::Disk);
+        let a = self.a();
+        let (e1, e2) = match ends {
+            Ends::Between(k1, k2) => (k1, k2),
+            Ends::One(b) => (b, usize::MAX),
+        };
+        let mut total = C::new(0.0, 0.0);
+        let mut bsum = C::new(0.0, 0.0);
+        for nd in nodes {
+            let lf = self.log_fp_g(nd.base, nd.t, nd.off, g);
+            let fv = nd.weight * lf.exp();
+            total += fv;
+            for j in 0..n {
+                if j == e1 || j == e2 {
+                    continue;
+                }
+                let e = if disk {
+                    -self.beta[j] * g[j] * nd.t * self.w[j].conj()
+                } else {
+                    -self.beta[j] * g[j]
+                };
+                d[j] += fv * e;
+            }
+            if let Ends::Between(k1, k2) = ends {
+                // t - w_k1 and w_k2 - t from accurate offsets.
+                let (tk1, k2t) = match nd.base {
+                    Some(b) if b == k1 => (nd.off, self.d(k2, k1) - nd.off),
+                    Some(b) if b == k2 => (self.d(k2, k1) + nd.off, -nd.off),
+                    _ => (nd.t - self.w[k1], self.w[k2] - nd.t),
+                };
+                let mut s_other = C::new(0.0, 0.0);
+                for j in 0..n {
+                    if j != k1 {
+                        s_other += self.beta[j] * g[j];
+                    }
+                }
+                let bk = if disk {
+                    -1.0 - self.beta[k1] * self.w[k2] * self.w[k1].conj() + k2t * s_other
+                } else {
+                    -1.0 + k2t * (a + s_other) - tk1 * self.beta[k1] * g[k1]
+                };
+                bsum += fv * bk;
+            }
+        }
+        match ends {
+            Ends::Between(k1, k2) => {
+                d[k1] = bsum / self.d(k2, k1);
+                if disk {
+                    let mut s = C::new(0.0, 0.0);
+                    for j in 0..n {
+                        if j != k2 {
+                            s += self.w[j] * d[j];
+                        }
+                    }
+                    d[k2] = (total - s) / self.w[k2];
+                } else {
+                    let s: C = (0..n).filter(|&j| j != k2).map(|j| d[j]).sum();
+                    d[k2] = a * total - s;
+                }
+            }
+            Ends::One(b) => {
+                if disk {
+                    let mut s = C::new(0.0, 0.0);
+                    for j in 0..n {
+                        if j != b {
+                            s += self.w[j] * d[j];
+                        }
+                    }
+                    d[b] = (total - s) / self.w[b];
+                } else {
+                    let s: C = (0..n).filter(|&j| j != b).map(|j| d[j]).sum();
+                    d[b] = a * total - s;
+                }
+            }
+        }
+        total
+    }
+}

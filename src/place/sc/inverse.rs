@@ -1,0 +1,157 @@
+//! Inverse map: Newton, with an ODE along a straight physical path for a
+//! start, and continuation over pixel grids.
+
+use num_complex::Complex64 as C;
+
+use super::error::ScError;
+use super::integrand::nrm;
+use super::map::ScMap;
+
+/// A W x H grid of pixel centres: pixel (i, j) is at
+/// (x0 + (i + 0.5) p, y1 - (j + 0.5) p) (row 0 at the top, y up).
+#[derive(Debug, Clone, Copy)]
+pub struct Grid {
+    pub x0: f64,
+    pub y1: f64,
+    pub pixel: f64,
+    pub width: usize,
+    pub height: usize,
+}
+
+impl Grid {
+    pub fn centre(&self, i: usize, j: usize) -> C {
+        C::new(
+            self.x0 + (i as f64 + 0.5) * self.pixel,
+            self.y1 - (j as f64 + 0.5) * self.pixel,
+        )
+    }
+}
+
+impl ScMap {
+    fn inverse_tol(&self) -> f64 {
+        (self.tol * 1e-2).max(1e-13) * self.polygon.diameter
+    }
+
+    /// Newton from a guess; None if it does not converge.
+    pub fn inverse_near(&self, z: C, w_guess: C) -> Option<C> {
+        let tol = self.inverse_tol();
+        let mut w = self.clamp_virtual(w_guess);
+        for _ in 0..30 {
+            let (f, d) = self.forward_with_derivative(w);
+            let r = z - f;
+            if nrm(r) <= tol {
+                return Some(w);
+            }
+            if !d.is_finite() || nrm(d) == 0.0 {
+                return None;
+            }
+            let mut step = r / d;
+            // Keep steps local: the series are local and Newton overshoots near corners.
+            let lim = 0.25 * self.step_scale(w);
+            if nrm(step) > lim {
+                step *= lim / nrm(step);
+            }
+            w = self.clamp_virtual(w + step);
+        }
+        let (f, _) = self.forward_with_derivative(w);
+        (nrm(z - f) <= 100.0 * tol).then_some(w)
+    }
+
+    /// A length scale in w below which the map is nearly linear at w.
+    fn step_scale(&self, w: C) -> f64 {
+        let mut r = f64::INFINITY;
+        for wj in &self.ig.w {
+            r = r.min(nrm(w - wj));
+        }
+        r.max(1e-3 * r.min(1.0)).clamp(1e-12, 1.0)
+    }
+
+    /// Inverse of a lone point: integrate dw/ds = (z - z_a)/f'(w) from a
+    /// known point whose straight path to z stays inside, then Newton.
+    pub fn inverse(&self, z: C) -> Result<C, ScError> {
+        if !self.polygon.contains(z) {
+            return Err(ScError::Outside);
+        }
+        let mut order: Vec<usize> = (0..self.anchors.len()).collect();
+        order.sort_by(|&a, &b| {
+            (self.anchors[a].1 - z)
+                .norm()
+                .total_cmp(&(self.anchors[b].1 - z).norm())
+        });
+        let mut tried = 0;
+        for &ai in &order {
+            let (wa, za) = self.anchors[ai];
+            if !self.polygon.segment_inside(za, z) {
+                continue;
+            }
+            tried += 1;
+            let dz = z - za;
+            let mut w = wa;
+            let steps = 24;
+            let h = 1.0 / steps as f64;
+            let rhs = |w: C| dz / self.derivative(self.clamp_virtual(w));
+            for _ in 0..steps {
+                let k1 = rhs(w);
+                let k2 = rhs(w + k1 * (0.5 * h));
+                let k3 = rhs(w + k2 * (0.5 * h));
+                let k4 = rhs(w + k3 * h);
+                w += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+                w = self.clamp_virtual(w);
+            }
+            if let Some(w) = self.inverse_near(z, w) {
+                return Ok(w);
+            }
+            if tried >= 6 {
+                break;
+            }
+        }
+        Err(ScError::NotConverged {
+            residual: f64::NAN,
+            iterations: tried,
+        })
+    }
+
+    /// Inverse over a pixel grid (row-major), None outside the polygon.
+    /// Same as `inverse_grid_rows(grid, 0..grid.height)`.
+    pub fn inverse_grid(&self, grid: &Grid) -> Vec<Option<C>> {
+        self.inverse_grid_rows(grid, 0..grid.height)
+    }
+
+    /// Inverse over the band of rows `rows` of a pixel grid (row-major,
+    /// `rows.len() * grid.width` entries). Bands are independent of each
+    /// other (no shared state, `ScMap` is `Sync`), so callers may compute
+    /// them on separate threads and concatenate. Within a band each pixel
+    /// starts Newton from its left neighbour, else the pixel above (in the
+    /// band), else the lone-point inverse.
+    pub fn inverse_grid_rows(&self, grid: &Grid, rows: std::ops::Range<usize>) -> Vec<Option<C>> {
+        let w = grid.width;
+        let (j0, j1) = (rows.start, rows.end.min(grid.height));
+        let mut out: Vec<Option<C>> = vec![None; w * j1.saturating_sub(j0)];
+        let mut cross = Vec::new();
+        for j in j0..j1 {
+            let r = j - j0;
+            let y = grid.centre(0, j).im;
+            self.polygon.row_crossings(y, &mut cross);
+            let mut ci = 0;
+            let mut prev: Option<C> = None;
+            for i in 0..w {
+                let z = grid.centre(i, j);
+                while ci < cross.len() && cross[ci] < z.re {
+                    ci += 1;
+                    prev = None;
+                }
+                if ci % 2 == 0 {
+                    continue;
+                }
+                let above = if r > 0 { out[(r - 1) * w + i] } else { None };
+                let wz = prev
+                    .and_then(|g| self.inverse_near(z, g))
+                    .or_else(|| above.and_then(|g| self.inverse_near(z, g)))
+                    .or_else(|| self.inverse(z).ok());
+                out[r * w + i] = wz;
+                prev = wz;
+            }
+        }
+        out
+    }
+}

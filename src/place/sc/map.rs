@@ -1,0 +1,537 @@
+//! The public map type.
+
+use num_complex::Complex64 as C;
+use std::time::Instant;
+
+use super::disk::solve_disk;
+use super::error::{PolygonError, ScError};
+use super::expansion::Evaluator;
+use super::integrand::{Integrand, Node, Shape};
+use super::polygon::{Polygon, validate_polygon};
+use super::strip::{Layout, side_nodes, solve_strip};
+
+/// Which virtual domain (see the crate docs for the normalisations).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapKind {
+    Disk,
+    /// User vertex `ends.0` at Re w = -inf, `ends.1` at Re w = +inf.
+    Strip {
+        ends: (usize, usize),
+    },
+    /// User vertices in cyclic order (see crate docs).
+    Rectangle {
+        corners: [usize; 4],
+    },
+}
+
+/// How well the map reproduces the polygon.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Accuracy {
+    /// Max over sides of |integrated length - true length| / true length.
+    pub side_residual: f64,
+    /// Max distance of mapped virtual-boundary points from the polygon's
+    /// boundary, relative to the polygon's diameter.
+    pub boundary_error: f64,
+    pub solve_seconds: f64,
+    pub iterations: usize,
+    /// Smallest prevertex spacing (relative to 2 pi for the disk).
+    pub min_spacing: f64,
+    /// max |f'| / min |f'| over mid-gap boundary points.
+    pub derivative_span: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct ScMap {
+    pub(super) kind: MapKind,
+    pub(super) polygon: Polygon,
+    pub(super) ig: Integrand,
+    pub(super) logc: C,
+    /// Polygon vertex of each prevertex.
+    pub(super) z_pv: Vec<C>,
+    /// Strip: images of the ends (-inf, +inf).
+    pub(super) z_ends: [C; 2],
+    pub(super) strip_layout: Option<(usize, usize)>,
+    pub(super) eval: Option<Evaluator>,
+    pub(super) accuracy: Accuracy,
+    pub(super) tol: f64,
+    /// Known interior points (w, z) used to start the inverse map.
+    pub(super) anchors: Vec<(C, C)>,
+}
+
+impl ScMap {
+    /// Solve the parameter problem to `tol`.
+    pub fn new(vertices: &[C], kind: MapKind, tol: f64) -> Result<ScMap, ScError> {
+        let start = Instant::now();
+        let poly = validate_polygon(vertices)?;
+        let n = poly.len();
+        let tol = tol.clamp(1e-14, 1e-3);
+        let mut map = match kind {
+            MapKind::Disk => {
+                let d = solve_disk(&poly, tol).map_err(|e| match e {
+                    ScError::Crowding {
+                        min_spacing,
+                        derivative_span,
+                        ..
+                    } => ScError::Crowding {
+                        min_spacing,
+                        derivative_span,
+                        suggestion: Some(suggest_strip(&poly)),
+                    },
+                    e => e,
+                })?;
+                let z_pv = poly.vertices.clone();
+                ScMap {
+                    kind,
+                    polygon: poly.clone(),
+                    ig: d.integrand,
+                    logc: d.logc,
+                    z_pv,
+                    z_ends: [C::new(0.0, 0.0); 2],
+                    strip_layout: None,
+                    eval: None,
+                    accuracy: Accuracy {
+                        side_residual: 0.0,
+                        boundary_error: 0.0,
+                        solve_seconds: 0.0,
+                        iterations: d.report.iterations,
+                        min_spacing: 0.0,
+                        derivative_span: 0.0,
+                    },
+                    tol,
+                    anchors: Vec::new(),
+                }
+            }
+            MapKind::Strip { ends } => {
+                if ends.0 >= n || ends.1 >= n {
+                    return Err(PolygonError::BadEnds {
+                        ends,
+                        reason: "index out of range",
+                    }
+                    .into());
+                }
+                if ends.0 == ends.1 {
+                    return Err(PolygonError::BadEnds {
+                        ends,
+                        reason: "the two ends are the same vertex",
+                    }
+                    .into());
+                }
+                if (ends.0 + 1) % n == ends.1 || (ends.1 + 1) % n == ends.0 {
+                    return Err(PolygonError::BadEnds {
+                        ends,
+                        reason: "the ends are adjacent; each side of the strip needs a vertex",
+                    }
+                    .into());
+                }
+                let (em, ep) = (poly.internal_index(ends.0), poly.internal_index(ends.1));
+                let s = solve_strip(&poly, em, ep, tol)?;
+                let z_pv = s.pv_vertex.iter().map(|&v| poly.vertices[v]).collect();
+                ScMap {
+                    kind,
+                    z_ends: [poly.vertices[em], poly.vertices[ep]],
+                    polygon: poly.clone(),
+                    ig: s.integrand,
+                    logc: s.logc,
+                    z_pv,
+                    strip_layout: Some((em, ep)),
+                    eval: None,
+                    accuracy: Accuracy {
+                        side_residual: 0.0,
+                        boundary_error: 0.0,
+                        solve_seconds: 0.0,
+                        iterations: s.report.iterations,
+                        min_spacing: 0.0,
+                        derivative_span: 0.0,
+                    },
+                    tol,
+                    anchors: Vec::new(),
+                }
+            }
+            MapKind::Rectangle { corners } => {
+                super::rectangle::check_corners(&poly, corners)?;
+                let ic = super::rectangle::internal_corners(&poly, corners);
+                let r = super::rectangle::solve_rect(&poly, ic, tol)?;
+                ScMap {
+                    kind,
+                    z_pv: poly.vertices.clone(),
+                    polygon: poly.clone(),
+                    ig: r.integrand,
+                    logc: r.logc,
+                    z_ends: [C::new(0.0, 0.0); 2],
+                    strip_layout: None,
+                    eval: None,
+                    accuracy: Accuracy {
+                        side_residual: 0.0,
+                        boundary_error: 0.0,
+                        solve_seconds: 0.0,
+                        iterations: r.report.iterations,
+                        min_spacing: 0.0,
+                        derivative_span: 0.0,
+                    },
+                    tol,
+                    anchors: Vec::new(),
+                }
+            }
+        };
+        map.accuracy.solve_seconds = start.elapsed().as_secs_f64();
+        map.check_crowding()?;
+        map.eval = Some(Evaluator::build(&map));
+        map.build_anchors();
+        map.measure_accuracy();
+        if map.accuracy.side_residual > 10.0 * tol.max(1e-12)
+            || map.accuracy.boundary_error > 10.0 * tol.max(1e-12)
+        {
+            return Err(ScError::NotConverged {
+                residual: map.accuracy.side_residual.max(map.accuracy.boundary_error),
+                iterations: map.accuracy.iterations,
+            });
+        }
+        Ok(map)
+    }
+
+    /// A strip map with known prevertices (no parameter problem), with its
+    /// evaluator: `pv` are the polygon vertices of the two prevertices and
+    /// the ends are vertices 0 and 2 (used for the rectangle's own strip map).
+    pub(super) fn strip_from_parts(
+        polygon: Polygon,
+        ig: Integrand,
+        logc: C,
+        pv: [usize; 2],
+        tol: f64,
+    ) -> ScMap {
+        let mut m = ScMap {
+            kind: MapKind::Strip { ends: (0, 2) },
+            z_pv: pv.iter().map(|&v| polygon.vertices[v]).collect(),
+            z_ends: [polygon.vertices[0], polygon.vertices[2]],
+            polygon,
+            ig,
+            logc,
+            strip_layout: Some((0, 2)),
+            eval: None,
+            accuracy: Accuracy {
+                side_residual: 0.0,
+                boundary_error: 0.0,
+                solve_seconds: 0.0,
+                iterations: 0,
+                min_spacing: 0.0,
+                derivative_span: 0.0,
+            },
+            tol,
+            anchors: Vec::new(),
+        };
+        m.eval = Some(Evaluator::build(&m));
+        m
+    }
+
+    /// Rectangle maps: the virtual rectangle's length L (corners 0, L, L+i, i).
+    pub fn rectangle_length(&self) -> Option<f64> {
+        match self.ig.shape {
+            Shape::Rect { len } => Some(len),
+            _ => None,
+        }
+    }
+
+    pub fn kind(&self) -> MapKind {
+        self.kind
+    }
+
+    pub fn polygon(&self) -> &Polygon {
+        &self.polygon
+    }
+
+    /// Prevertices in the internal (CCW) order; see `prevertex_of`.
+    pub fn prevertices(&self) -> &[C] {
+        &self.ig.w
+    }
+
+    /// Prevertex of user vertex u (None for a strip end, which is at infinity).
+    pub fn prevertex_of(&self, u: usize) -> Option<C> {
+        let k = self.polygon.internal_index(u);
+        self.z_pv
+            .iter()
+            .position(|z| *z == self.polygon.vertices[k])
+            .map(|i| self.ig.w[i])
+    }
+
+    pub fn accuracy(&self) -> Accuracy {
+        self.accuracy
+    }
+
+    /// Point in the (closed) polygon.
+    pub fn contains(&self, z: C) -> bool {
+        self.polygon.contains(z)
+    }
+
+    /// Point in the closed virtual domain.
+    pub fn virtual_contains(&self, w: C) -> bool {
+        match self.ig.shape {
+            Shape::Disk => w.norm() <= 1.0 + 1e-14,
+            Shape::Strip { .. } => w.im >= -1e-14 && w.im <= 1.0 + 1e-14,
+            Shape::Rect { len } => {
+                w.im >= -1e-14 && w.im <= 1.0 + 1e-14 && w.re >= -1e-14 && w.re <= len + 1e-14
+            }
+        }
+    }
+
+    pub(super) fn clamp_virtual(&self, w: C) -> C {
+        match self.ig.shape {
+            Shape::Disk => {
+                let r = w.norm();
+                if r > 1.0 { w / r } else { w }
+            }
+            Shape::Strip { .. } => C::new(w.re, w.im.clamp(0.0, 1.0)),
+            Shape::Rect { len } => C::new(w.re.clamp(0.0, len), w.im.clamp(0.0, 1.0)),
+        }
+    }
+
+    /// Forward map by quadrature from the nearest prevertex (reference path).
+    pub fn forward_quadrature(&self, w: C) -> C {
+        let b = self.ig.nearest(w);
+        let mut buf = Vec::new();
+        self.z_pv[b] + self.ig.integral_from(b, w, self.logc, &mut buf)
+    }
+
+    /// Virtual -> physical.
+    pub fn forward(&self, w: C) -> C {
+        match &self.eval {
+            Some(e) => e
+                .eval(w)
+                .map(|(z, _)| z)
+                .unwrap_or_else(|| self.forward_quadrature(w)),
+            None => self.forward_quadrature(w),
+        }
+    }
+
+    /// f'(w).
+    pub fn derivative(&self, w: C) -> C {
+        match &self.eval {
+            Some(e) => e
+                .eval(w)
+                .map(|(_, d)| d)
+                .unwrap_or_else(|| self.ig.fprime(w, self.logc)),
+            None => self.ig.fprime(w, self.logc),
+        }
+    }
+
+    /// f and f' together.
+    pub fn forward_with_derivative(&self, w: C) -> (C, C) {
+        match self.eval.as_ref().and_then(|e| e.eval(w)) {
+            Some(v) => v,
+            None => (self.forward_quadrature(w), self.ig.fprime(w, self.logc)),
+        }
+    }
+
+    /// Side integrals C * I_k for every internal side k.
+    fn side_integrals(&self) -> Vec<C> {
+        let n = self.polygon.len();
+        let mut nodes: Vec<Node> = Vec::new();
+        let mut out = vec![C::new(0.0, 0.0); n];
+        match self.strip_layout {
+            None => {
+                for (k, o) in out.iter_mut().enumerate() {
+                    nodes.clear();
+                    self.ig.nodes_between(k, (k + 1) % n, &mut nodes);
+                    *o = self.ig.sum(&nodes, self.logc);
+                }
+            }
+            Some((em, ep)) => {
+                let lay = Layout::new(n, em, ep);
+                for i in 0..n {
+                    side_nodes(&self.ig, &lay, i, &mut nodes);
+                    out[lay.ord[i]] = self.ig.sum(&nodes, self.logc);
+                }
+            }
+        }
+        out
+    }
+
+    /// Points on the virtual boundary, between consecutive prevertices.
+    pub(super) fn boundary_samples(&self, per_gap: usize) -> Vec<C> {
+        let mut pts = Vec::new();
+        match self.ig.shape {
+            Shape::Disk => {
+                let n = self.ig.n();
+                let mut th: Vec<f64> = self.ig.w.iter().map(|w| w.im.atan2(w.re)).collect();
+                for t in th.iter_mut() {
+                    if *t < 0.0 {
+                        *t += std::f64::consts::TAU;
+                    }
+                }
+                for k in 0..n {
+                    let a = th[k];
+                    let mut b = if k + 1 < n {
+                        th[k + 1]
+                    } else {
+                        std::f64::consts::TAU
+                    };
+                    if b < a {
+                        b += std::f64::consts::TAU;
+                    }
+                    for i in 1..per_gap {
+                        let s = i as f64 / per_gap as f64;
+                        pts.push(C::from_polar(1.0, a + s * (b - a)));
+                    }
+                }
+            }
+            Shape::Rect { .. } => {
+                let n = self.ig.n();
+                for k in 0..n {
+                    let (a, b) = (self.ig.w[k], self.ig.w[(k + 1) % n]);
+                    for i in 1..per_gap {
+                        pts.push(a + (b - a) * (i as f64 / per_gap as f64));
+                    }
+                }
+            }
+            Shape::Strip { .. } => {
+                for im in [0.0, 1.0] {
+                    let mut xs: Vec<f64> = self
+                        .ig
+                        .w
+                        .iter()
+                        .filter(|w| w.im == im)
+                        .map(|w| w.re)
+                        .collect();
+                    xs.sort_by(f64::total_cmp);
+                    xs.insert(0, self.ig.left - 1.0);
+                    xs.push(self.ig.right + 1.0);
+                    for p in xs.windows(2) {
+                        for i in 1..per_gap {
+                            let s = i as f64 / per_gap as f64;
+                            pts.push(C::new(p[0] + s * (p[1] - p[0]), im));
+                        }
+                    }
+                }
+            }
+        }
+        pts
+    }
+
+    fn check_crowding(&self) -> Result<(), ScError> {
+        let n = self.ig.n();
+        let mut min_sp = f64::INFINITY;
+        for i in 0..n {
+            for j in 0..n {
+                let same_side = !matches!(self.ig.shape, Shape::Strip { .. })
+                    || self.ig.w[i].im == self.ig.w[j].im;
+                if i != j && same_side {
+                    min_sp = min_sp.min(self.ig.d(i, j).norm());
+                }
+            }
+        }
+        let samples = self.boundary_samples(2);
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for w in samples {
+            let d = self.ig.fprime(w, self.logc).norm();
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+        let span = hi / lo;
+        let crowded = match self.ig.shape {
+            Shape::Disk => min_sp < 1e-14 * std::f64::consts::TAU || span > 1e12,
+            Shape::Strip { .. } | Shape::Rect { .. } => span > 1e12,
+        };
+        if crowded || !span.is_finite() {
+            return Err(ScError::Crowding {
+                min_spacing: min_sp,
+                derivative_span: span,
+                suggestion: Some(suggest_strip(&self.polygon)),
+            });
+        }
+        Ok(())
+    }
+
+    fn measure_accuracy(&mut self) {
+        let ints = self.side_integrals();
+        let mut side = 0.0f64;
+        for (k, i) in ints.iter().enumerate() {
+            let l = self.polygon.side_length(k);
+            side = side.max((i.norm() - l).abs() / l);
+        }
+        let mut be = 0.0f64;
+        for w in self.boundary_samples(8) {
+            let z = self.forward(w);
+            be = be.max(self.polygon.boundary_distance(z));
+        }
+        let n = self.ig.n();
+        let mut min_sp = f64::INFINITY;
+        for i in 0..n {
+            for j in 0..i {
+                if !matches!(self.ig.shape, Shape::Strip { .. })
+                    || self.ig.w[i].im == self.ig.w[j].im
+                {
+                    min_sp = min_sp.min(self.ig.d(i, j).norm());
+                }
+            }
+        }
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for w in self.boundary_samples(2) {
+            let d = self.derivative(w).norm();
+            lo = lo.min(d);
+            hi = hi.max(d);
+        }
+        self.accuracy.side_residual = side;
+        self.accuracy.boundary_error = be / self.polygon.diameter;
+        self.accuracy.min_spacing = match self.ig.shape {
+            Shape::Disk => min_sp / std::f64::consts::TAU,
+            Shape::Strip { .. } | Shape::Rect { .. } => min_sp,
+        };
+        self.accuracy.derivative_span = hi / lo;
+    }
+
+    /// Interior sample points with known images, to start inverse maps.
+    fn build_anchors(&mut self) {
+        let mut anchors = Vec::new();
+        match self.ig.shape {
+            Shape::Disk => {
+                for r in [0.0, 0.3, 0.55, 0.75, 0.88, 0.95] {
+                    let m = if r == 0.0 { 1 } else { (40.0 * r) as usize + 8 };
+                    for i in 0..m {
+                        let w = C::from_polar(r, std::f64::consts::TAU * i as f64 / m as f64);
+                        anchors.push(w);
+                    }
+                }
+            }
+            Shape::Rect { len } => {
+                let m = (len * 6.0).ceil() as usize + 1;
+                for i in 0..=m {
+                    let x = len * (0.02 + 0.96 * i as f64 / m as f64);
+                    for y in [0.02, 0.1, 0.3, 0.5, 0.7, 0.9, 0.98] {
+                        anchors.push(C::new(x, y));
+                    }
+                }
+            }
+            Shape::Strip { .. } => {
+                let (a, b) = (self.ig.left - 1.0, self.ig.right + 1.0);
+                let m = ((b - a) * 6.0).ceil() as usize + 1;
+                for i in 0..=m {
+                    let x = a + (b - a) * i as f64 / m as f64;
+                    for y in [0.1, 0.3, 0.5, 0.7, 0.9] {
+                        anchors.push(C::new(x, y));
+                    }
+                }
+            }
+        }
+        self.anchors = anchors.into_iter().map(|w| (w, self.forward(w))).collect();
+    }
+}
+
+/// For a crowded disk map: a strip between the two vertices farthest apart
+/// (non-adjacent).
+fn suggest_strip(poly: &Polygon) -> MapKind {
+    let n = poly.len();
+    let mut best = (0, 2, 0.0);
+    for i in 0..n {
+        for j in i + 2..n {
+            if i == 0 && j == n - 1 {
+                continue;
+            }
+            let d = (poly.vertices[i] - poly.vertices[j]).norm();
+            if d > best.2 {
+                best = (i, j, d);
+            }
+        }
+    }
+    MapKind::Strip {
+        ends: (poly.user_index(best.0), poly.user_index(best.1)),
+    }
+}

@@ -1,0 +1,173 @@
+//! Levenberg–Marquardt for small dense square (or over-determined) systems.
+
+use super::error::ScError;
+
+#[derive(Debug, Clone)]
+pub struct SolveReport {
+    pub x: Vec<f64>,
+    /// Max-norm of the residual at x.
+    pub residual: f64,
+    pub iterations: usize,
+    pub converged: bool,
+}
+
+/// Residual and Jacobian (row-major m x n) at x; Err aborts the solve.
+pub trait System {
+    fn eval(&mut self, x: &[f64], r: &mut [f64], jac: &mut [f64]) -> Result<(), ScError>;
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// Cholesky solve of the SPD system a x = b (a is n x n, overwritten).
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[i * n + k] * b[k];
+        }
+        b[i] = s / a[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= a[k * n + i] * b[k];
+        }
+        b[i] = s / a[i * n + i];
+    }
+    true
+}
+
+/// Minimise |r(x)|^2 from x0 until max|r| < tol. Steps are capped at
+/// `max_step` in every component (the unknowns are logarithms).
+pub fn levenberg_marquardt(
+    sys: &mut dyn System,
+    x0: Vec<f64>,
+    m: usize,
+    tol: f64,
+    max_iter: usize,
+    max_step: f64,
+) -> Result<SolveReport, ScError> {
+    let n = x0.len();
+    let mut x = x0;
+    let mut r = vec![0.0; m];
+    let mut jac = vec![0.0; m * n];
+    sys.eval(&x, &mut r, &mut jac)?;
+    let mut cost: f64 = r.iter().map(|v| v * v).sum();
+    let mut lambda = 0.0;
+    let mut nu = 2.0;
+    let (mut xn, mut rn, mut jn) = (vec![0.0; n], vec![0.0; m], vec![0.0; m * n]);
+    let mut a = vec![0.0; n * n];
+    let mut g = vec![0.0; n];
+    let mut iter = 0;
+    while iter < max_iter {
+        if max_abs(&r) < tol {
+            return Ok(SolveReport {
+                x,
+                residual: max_abs(&r),
+                iterations: iter,
+                converged: true,
+            });
+        }
+        iter += 1;
+        // Normal equations.
+        for i in 0..n {
+            let mut s = 0.0;
+            for k in 0..m {
+                s += jac[k * n + i] * r[k];
+            }
+            g[i] = s;
+            for j in 0..=i {
+                let mut s = 0.0;
+                for k in 0..m {
+                    s += jac[k * n + i] * jac[k * n + j];
+                }
+                a[i * n + j] = s;
+                a[j * n + i] = s;
+            }
+        }
+        let diag: Vec<f64> = (0..n).map(|i| a[i * n + i].max(1e-300)).collect();
+        let mut accepted = false;
+        for _ in 0..30 {
+            let mut aa = a.clone();
+            for i in 0..n {
+                aa[i * n + i] += lambda * diag[i] + 1e-15 * diag[i];
+            }
+            let mut step: Vec<f64> = g.iter().map(|v| -v).collect();
+            if !cholesky_solve(&mut aa, &mut step, n) {
+                lambda = (lambda * 10.0).max(1e-8);
+                continue;
+            }
+            let smax = max_abs(&step);
+            if smax > max_step {
+                let s = max_step / smax;
+                step.iter_mut().for_each(|v| *v *= s);
+            }
+            // Predicted reduction of the linear model.
+            let mut pred = 0.0;
+            for k in 0..m {
+                let mut jd = 0.0;
+                for i in 0..n {
+                    jd += jac[k * n + i] * step[i];
+                }
+                pred += r[k] * r[k] - (r[k] + jd) * (r[k] + jd);
+            }
+            for i in 0..n {
+                xn[i] = x[i] + step[i];
+            }
+            let ok = sys.eval(&xn, &mut rn, &mut jn);
+            if let Err(e @ ScError::Crowding { .. }) = ok {
+                return Err(e);
+            }
+            let cn: f64 = rn.iter().map(|v| v * v).sum();
+            if ok.is_ok() && cn.is_finite() && cn < cost {
+                let rho = if pred > 0.0 { (cost - cn) / pred } else { 0.0 };
+                std::mem::swap(&mut x, &mut xn);
+                std::mem::swap(&mut r, &mut rn);
+                std::mem::swap(&mut jac, &mut jn);
+                cost = cn;
+                lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                if rho > 0.75 {
+                    lambda = 0.0;
+                }
+                if lambda < 1e-12 {
+                    lambda = 0.0;
+                }
+                nu = 2.0;
+                accepted = true;
+                break;
+            }
+            lambda = if lambda == 0.0 { 1e-8 } else { lambda * nu };
+            nu *= 2.0;
+        }
+        if !accepted {
+            break;
+        }
+    }
+    let res = max_abs(&r);
+    Ok(SolveReport {
+        x,
+        residual: res,
+        iterations: iter,
+        converged: res < tol,
+    })
+}
