@@ -34,7 +34,8 @@ pub fn build_field(
     tick: &(dyn Fn() + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
     let mut model = FieldModel::new(program, field)?;
-    let (joints, errors) = adjacency::check(field, &model);
+    let (joints, mut errors) = adjacency::check(field, &model);
+    errors.extend(crate::check::regions::check(field, &model));
     if !errors.is_empty() {
         return Err(errors);
     }
@@ -181,5 +182,24 @@ impl Built {
             png::write_atomic(p, bytes)?;
         }
         Ok(paths)
+    }
+
+    /// `--emit map`: each region's virtual coordinates per pixel, as
+    /// `NAME.REGION.map.f32`: little-endian float32 pairs `(u, v)` for each pixel,
+    /// row-major from the top-left like the images, NaN outside the region.
+    pub fn write_maps(&self, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+        let mut out = Vec::new();
+        for (r, ws) in self.model.regions.iter().zip(&self.virtual_coords) {
+            let mut bytes = Vec::with_capacity(ws.len() * 8);
+            for w in ws {
+                let (u, v) = w.map_or((f32::NAN, f32::NAN), |w| (w.re as f32, w.im as f32));
+                bytes.extend_from_slice(&u.to_le_bytes());
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+            let path = dir.join(format!("{}.{}.map.f32", self.name, r.name));
+            png::write_atomic(&path, &bytes)?;
+            out.push(path);
+        }
+        Ok(out)
     }
 }

@@ -27,6 +27,11 @@ struct Cli {
     command: Command,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Emit {
+    Map,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Parse and check programs: names, units, behaviours, fields. Writes nothing.
@@ -49,6 +54,10 @@ enum Command {
         /// Folder for the outputs (created if missing)
         #[arg(short, long, default_value = "out")]
         out: PathBuf,
+        /// Extra outputs: `map` writes each region's virtual coordinates per pixel
+        /// (NAME.REGION.map.f32, float32 (u, v) pairs, NaN outside)
+        #[arg(long, value_enum)]
+        emit: Vec<Emit>,
     },
     /// Build each program and judge every `expect`: one line each, then `N passed, M failed`.
     /// Exits 1 if any expectation fails (for CI).
@@ -74,7 +83,7 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Check { files, verbose } => check(&files, verbose),
-        Command::Build { files, out } => build(&files, &out),
+        Command::Build { files, out, emit } => build(&files, &out, emit.contains(&Emit::Map)),
         Command::Test { paths, out } => test(&paths, out.as_deref()),
     }
 }
@@ -186,8 +195,15 @@ fn build_all(
     (worst, broken)
 }
 
-fn build(files: &[PathBuf], dir: &std::path::Path) -> ExitCode {
+fn build(files: &[PathBuf], dir: &std::path::Path, maps: bool) -> ExitCode {
+    let mut map_error = false;
     let (worst, _) = build_all(files, Some(dir), |_, field, built| {
+        if maps {
+            if let Err(e) = built.write_maps(dir) {
+                eprintln!("error: cannot write the maps of `{}`: {e}", field.name);
+                map_error = true;
+            }
+        }
         let s = &built.images.stats;
         let v = &built.verification;
         let held = v.expectations.iter().filter(|e| e.passed).count();
@@ -205,7 +221,7 @@ fn build(files: &[PathBuf], dir: &std::path::Path) -> ExitCode {
             dir.join(format!("{}.png", field.name)).display()
         );
     });
-    ExitCode::from(worst)
+    ExitCode::from(if map_error { 2 } else { worst })
 }
 
 /// `.stm` files under the given paths (folders are searched recursively), sorted.

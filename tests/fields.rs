@@ -242,7 +242,7 @@ fn joined_lenses_of_turn180_meet_seamlessly() {
 }
 
 #[test]
-fn adjacency_failures_have_diagnostics() {
+fn build_failures_have_diagnostics() {
     insta::glob!("build_ui/*.stm", |path| {
         let rel = path
             .strip_prefix(env!("CARGO_MANIFEST_DIR"))

@@ -1,3 +1,4 @@
 //! Stage 4, check: what a placed field must satisfy before it is worth emitting.
 
 pub mod adjacency;
+pub mod regions;

@@ -28,3 +28,21 @@ impl Field for crate::place::FieldModel {
         crate::place::FieldModel::clearance(self, p)
     }
 }
+
+/// A region's virtual domain as a field of its own: the behaviour before the map.
+/// Used to check conformal invariance (a physical path mapped back is a virtual path).
+pub struct Virtual<'a>(pub &'a crate::place::RegionModel);
+
+impl Field for Virtual<'_> {
+    fn intensity(&self, w: [f64; 2]) -> f64 {
+        self.0.virtual_intensity(w)
+    }
+
+    fn intensity_grad(&self, w: [f64; 2]) -> (f64, [f64; 2]) {
+        use crate::eval::Dual;
+        let i = self
+            .0
+            .virtual_intensity([Dual::new(w[0], [1.0, 0.0]), Dual::new(w[1], [0.0, 1.0])]);
+        (i.v, i.d)
+    }
+}

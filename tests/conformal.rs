@@ -1,0 +1,105 @@
+//! Conformal invariance, the decisive test of a map, its derivative and the
+//! composition: a robot simulated in the physical region, its path mapped into the
+//! virtual domain, is the robot simulated directly there, at the same times.
+
+mod common;
+
+use stmc::place::sc::Complex64 as C;
+use stmc::verify::field::Virtual;
+use stmc::verify::robot::Model;
+use stmc::verify::simulate::{Pose, SimOptions, simulate};
+
+fn check(src: &str, starts: &[(f64, f64, f64)], t_max: f64, tol: f64) {
+    let model = common::field_model(src);
+    let region = &model.regions[0];
+    let robot = Model::geodesic(10.0);
+    let mut o = SimOptions {
+        t_max,
+        ..SimOptions::default()
+    };
+    o.ode.rtol = 1e-12;
+    o.ode.atol = 1e-12;
+    o.ode.dense = true;
+    o.stall_speed = None;
+    for &(x, y, heading_deg) in starts {
+        let heading = heading_deg.to_radians();
+        let phys = simulate(&model, &robot, Pose { x, y, heading }, &o);
+        let w0 = region.map.inverse(C::new(x, y)).expect("start inside");
+        // dz = f'(w) dw: directions turn by arg f'.
+        let vheading = heading - region.map.derivative(w0).arg();
+        let virt = simulate(
+            &Virtual(region),
+            &robot,
+            Pose {
+                x: w0.re,
+                y: w0.im,
+                heading: vheading,
+            },
+            &o,
+        );
+        let t_end = phys.t_end.min(virt.t_end);
+        assert!(
+            t_end > 0.5 * t_max,
+            "a robot stopped early: {:?} / {:?}",
+            phys.outcome,
+            virt.outcome
+        );
+        let mut worst = 0.0f64;
+        for k in 0..=200 {
+            let t = t_end * k as f64 / 200.0;
+            let p = phys.sample(t).unwrap();
+            let q = virt.sample(t).unwrap();
+            let w = region.map.inverse(C::new(p.x, p.y)).unwrap();
+            worst = worst.max((w - C::new(q.x, q.y)).norm());
+        }
+        assert!(
+            worst < tol,
+            "start ({x}, {y}, {heading_deg}): mapped physical path is {worst:e} from the virtual one"
+        );
+    }
+}
+
+#[test]
+fn rally_in_an_l_shaped_corridor_strip_map() {
+    let src = "use lenses
+field f {
+  frame 800 x 500 px
+  pixel 10 um
+  region l {
+    boundary polygon (0, 0) (6, 0) (6, 3) (5, 3) (5, 1) (0, 1) mm
+    map to strip ends 0, 3
+    rally at (5.5 mm, 2.5 mm)
+  }
+}";
+    // Virtual units are strip widths: agreement to 1e-6 of one.
+    check(
+        src,
+        &[
+            (1000.0, 500.0, 0.0),
+            (2500.0, 300.0, 10.0),
+            (4000.0, 700.0, -20.0),
+        ],
+        0.3,
+        1e-6,
+    );
+}
+
+#[test]
+fn turning_lens_in_a_junction_disk_map() {
+    let src = "use lenses
+field f {
+  frame 300 x 260 px
+  pixel 5 um
+  region j {
+    boundary polygon (-0.3, -1) (0.3, -1) (0.3, 0) (0.9, 0) (0.9, 0.6) (-0.9, 0.6) (-0.9, 0) (-0.3, 0) mm
+    map to disk
+    lens sort: turn 90 deg in lens at virtual (0, 0) radius 0.6
+  }
+}";
+    check(
+        src,
+        &[(0.0, -500.0, 70.0), (50.0, -500.0, 100.0)],
+        0.1,
+        1e-6,
+    );
+}
