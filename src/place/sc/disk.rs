@@ -230,9 +230,7 @@ pub fn solve_disk(poly: &Polygon, tol: f64) -> Result<DiskData, ScError> {
             iterations: report.iterations,
         });
     }
-    let mut r = vec![0.0; np];
-    let mut jac = vec![0.0; np * np];
-    prob.eval(&report.x, &mut r, &mut jac)?;
+    // The solver's last evaluation was at report.x: its integrals stand.
     let (za, zb) = poly.side(prob.sides[prob.reference]);
     let logc = ((zb - za) / prob.ints[prob.reference]).ln();
     Ok(DiskData {

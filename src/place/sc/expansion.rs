@@ -477,7 +477,13 @@ impl Evaluator {
                     Some((ip, ip + 1, lo, lo + roots as f64)),
                 )
             }
-            Shape::Rect { len } => (C::new(0.0, 0.0), 1.0, len.ceil().max(1.0) as usize, None),
+            // Unit roots; the last one may reach a hair beyond (eval clamps).
+            Shape::Rect { len } => (
+                C::new(0.0, 0.0),
+                1.0,
+                (len - 1e-9).ceil().max(1.0) as usize,
+                None,
+            ),
         };
         let mut ev = Evaluator {
             series,
@@ -496,7 +502,7 @@ impl Evaluator {
             .map(|i| {
                 let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
                 let c = map.clamp_virtual(bc);
-                (i, bc, 0.5 * root_size, 0, c, map.forward_quadrature(c))
+                (i, bc, 0.5 * root_size, 0, c, map.fwd_q(c))
             })
             .collect();
         let mut nodes = Vec::new();
@@ -560,9 +566,12 @@ impl Evaluator {
         if rel.im < 0.0 || rel.im > 1.0 || rel.re < 0.0 {
             return None;
         }
-        let i = rel.re as usize;
+        let mut i = rel.re as usize;
         if i >= self.roots {
-            return None;
+            if rel.re > self.roots as f64 + 1e-9 {
+                return None;
+            }
+            i = self.roots - 1;
         }
         let mut node = self.nodes[i];
         let mut bc = self.origin + C::new(self.root_size * (i as f64 + 0.5), 0.5 * self.root_size);

@@ -34,10 +34,21 @@ impl ScMap {
 
     /// Newton from a guess; None if it does not converge.
     pub fn inverse_near(&self, z: C, w_guess: C) -> Option<C> {
+        self.inv_near(z, self.iw(w_guess)).map(|w| self.uw(w))
+    }
+
+    /// Inverse of a lone point: integrate dw/ds = (z - z_a)/f'(w) from a
+    /// known point whose straight path to z stays inside, then Newton.
+    pub fn inverse(&self, z: C) -> Result<C, ScError> {
+        self.inv(z).map(|w| self.uw(w))
+    }
+
+    /// Newton from a guess (internal coordinates).
+    fn inv_near(&self, z: C, w_guess: C) -> Option<C> {
         let tol = self.inverse_tol();
         let mut w = self.clamp_virtual(w_guess);
         for _ in 0..30 {
-            let (f, d) = self.forward_with_derivative(w);
+            let (f, d) = self.fwd_der(w);
             let r = z - f;
             if nrm(r) <= tol {
                 return Some(w);
@@ -53,7 +64,7 @@ impl ScMap {
             }
             w = self.clamp_virtual(w + step);
         }
-        let (f, _) = self.forward_with_derivative(w);
+        let (f, _) = self.fwd_der(w);
         (nrm(z - f) <= 100.0 * tol).then_some(w)
     }
 
@@ -66,9 +77,8 @@ impl ScMap {
         r.max(1e-3 * r.min(1.0)).clamp(1e-12, 1.0)
     }
 
-    /// Inverse of a lone point: integrate dw/ds = (z - z_a)/f'(w) from a
-    /// known point whose straight path to z stays inside, then Newton.
-    pub fn inverse(&self, z: C) -> Result<C, ScError> {
+    /// Lone-point inverse (internal coordinates).
+    fn inv(&self, z: C) -> Result<C, ScError> {
         if !self.polygon.contains(z) {
             return Err(ScError::Outside);
         }
@@ -89,7 +99,7 @@ impl ScMap {
             let mut w = wa;
             let steps = 24;
             let h = 1.0 / steps as f64;
-            let rhs = |w: C| dz / self.derivative(self.clamp_virtual(w));
+            let rhs = |w: C| dz / self.der(self.clamp_virtual(w));
             for _ in 0..steps {
                 let k1 = rhs(w);
                 let k2 = rhs(w + k1 * (0.5 * h));
@@ -98,7 +108,7 @@ impl ScMap {
                 w += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
                 w = self.clamp_virtual(w);
             }
-            if let Some(w) = self.inverse_near(z, w) {
+            if let Some(w) = self.inv_near(z, w) {
                 return Ok(w);
             }
             if tried >= 6 {
@@ -145,11 +155,16 @@ impl ScMap {
                 }
                 let above = if r > 0 { out[(r - 1) * w + i] } else { None };
                 let wz = prev
-                    .and_then(|g| self.inverse_near(z, g))
-                    .or_else(|| above.and_then(|g| self.inverse_near(z, g)))
-                    .or_else(|| self.inverse(z).ok());
+                    .and_then(|g| self.inv_near(z, g))
+                    .or_else(|| above.and_then(|g| self.inv_near(z, g)))
+                    .or_else(|| self.inv(z).ok());
                 out[r * w + i] = wz;
                 prev = wz;
+            }
+        }
+        if self.to_int.is_some() {
+            for v in out.iter_mut().flatten() {
+                *v = self.uw(*v);
             }
         }
         out

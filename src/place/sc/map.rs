@@ -56,6 +56,11 @@ pub struct ScMap {
     pub(super) tol: f64,
     /// Known interior points (w, z) used to start the inverse map.
     pub(super) anchors: Vec<(C, C)>,
+    /// Rectangle maps with L < 1 work in a rotated rectangle: internal
+    /// w = a w_user + b.
+    pub(super) to_int: Option<(C, C)>,
+    /// Prevertices in user coordinates.
+    pub(super) pv_user: Vec<C>,
 }
 
 impl ScMap {
@@ -99,6 +104,8 @@ impl ScMap {
                     },
                     tol,
                     anchors: Vec::new(),
+                    to_int: None,
+                    pv_user: Vec::new(),
                 }
             }
             MapKind::Strip { ends } => {
@@ -145,6 +152,8 @@ impl ScMap {
                     },
                     tol,
                     anchors: Vec::new(),
+                    to_int: None,
+                    pv_user: Vec::new(),
                 }
             }
             MapKind::Rectangle { corners } => {
@@ -170,9 +179,12 @@ impl ScMap {
                     },
                     tol,
                     anchors: Vec::new(),
+                    to_int: r.to_int,
+                    pv_user: Vec::new(),
                 }
             }
         };
+        map.pv_user = map.ig.w.iter().map(|&w| map.uw(w)).collect();
         map.accuracy.solve_seconds = start.elapsed().as_secs_f64();
         map.check_crowding()?;
         map.eval = Some(Evaluator::build(&map));
@@ -218,7 +230,10 @@ impl ScMap {
             },
             tol,
             anchors: Vec::new(),
+            to_int: None,
+            pv_user: Vec::new(),
         };
+        m.pv_user = m.ig.w.clone();
         m.eval = Some(Evaluator::build(&m));
         m
     }
@@ -226,6 +241,7 @@ impl ScMap {
     /// Rectangle maps: the virtual rectangle's length L (corners 0, L, L+i, i).
     pub fn rectangle_length(&self) -> Option<f64> {
         match self.ig.shape {
+            Shape::Rect { len } if self.to_int.is_some() => Some(1.0 / len),
             Shape::Rect { len } => Some(len),
             _ => None,
         }
@@ -241,7 +257,7 @@ impl ScMap {
 
     /// Prevertices in the internal (CCW) order; see `prevertex_of`.
     pub fn prevertices(&self) -> &[C] {
-        &self.ig.w
+        &self.pv_user
     }
 
     /// Prevertex of user vertex u (None for a strip end, which is at infinity).
@@ -250,7 +266,7 @@ impl ScMap {
         self.z_pv
             .iter()
             .position(|z| *z == self.polygon.vertices[k])
-            .map(|i| self.ig.w[i])
+            .map(|i| self.pv_user[i])
     }
 
     pub fn accuracy(&self) -> Accuracy {
@@ -262,8 +278,32 @@ impl ScMap {
         self.polygon.contains(z)
     }
 
+    /// User virtual coordinate -> internal (rotated rectangles only). A
+    /// user prevertex maps to the stored internal one exactly: one rounding
+    /// there would move f by ~sqrt(1e-16) at a convex corner.
+    #[inline]
+    pub(super) fn iw(&self, w: C) -> C {
+        match self.to_int {
+            Some((a, b)) => match self.pv_user.iter().position(|&p| p == w) {
+                Some(k) => self.ig.w[k],
+                None => a * w + b,
+            },
+            None => w,
+        }
+    }
+
+    /// Internal virtual coordinate -> user.
+    #[inline]
+    pub(super) fn uw(&self, w: C) -> C {
+        match self.to_int {
+            Some((a, b)) => (w - b) / a,
+            None => w,
+        }
+    }
+
     /// Point in the closed virtual domain.
     pub fn virtual_contains(&self, w: C) -> bool {
+        let w = self.iw(w);
         match self.ig.shape {
             Shape::Disk => w.norm() <= 1.0 + 1e-14,
             Shape::Strip { .. } => w.im >= -1e-14 && w.im <= 1.0 + 1e-14,
@@ -284,40 +324,64 @@ impl ScMap {
         }
     }
 
-    /// Forward map by quadrature from the nearest prevertex (reference path).
-    pub fn forward_quadrature(&self, w: C) -> C {
+    /// Forward map by quadrature from the nearest prevertex (internal w).
+    pub(super) fn fwd_q(&self, w: C) -> C {
         let b = self.ig.nearest(w);
         let mut buf = Vec::new();
         self.z_pv[b] + self.ig.integral_from(b, w, self.logc, &mut buf)
     }
 
+    /// f and f' at internal w (f' with respect to internal w).
+    #[inline]
+    pub(super) fn fwd_der(&self, w: C) -> (C, C) {
+        match self.eval.as_ref().and_then(|e| e.eval(w)) {
+            Some(v) => v,
+            None => (self.fwd_q(w), self.ig.fprime(w, self.logc)),
+        }
+    }
+
+    #[inline]
+    pub(super) fn fwd(&self, w: C) -> C {
+        match self.eval.as_ref().and_then(|e| e.eval(w)) {
+            Some((z, _)) => z,
+            None => self.fwd_q(w),
+        }
+    }
+
+    #[inline]
+    pub(super) fn der(&self, w: C) -> C {
+        match self.eval.as_ref().and_then(|e| e.eval(w)) {
+            Some((_, d)) => d,
+            None => self.ig.fprime(w, self.logc),
+        }
+    }
+
+    /// Forward map by quadrature from the nearest prevertex (reference path).
+    pub fn forward_quadrature(&self, w: C) -> C {
+        self.fwd_q(self.iw(w))
+    }
+
     /// Virtual -> physical.
     pub fn forward(&self, w: C) -> C {
-        match &self.eval {
-            Some(e) => e
-                .eval(w)
-                .map(|(z, _)| z)
-                .unwrap_or_else(|| self.forward_quadrature(w)),
-            None => self.forward_quadrature(w),
-        }
+        self.fwd(self.iw(w))
     }
 
     /// f'(w).
     pub fn derivative(&self, w: C) -> C {
-        match &self.eval {
-            Some(e) => e
-                .eval(w)
-                .map(|(_, d)| d)
-                .unwrap_or_else(|| self.ig.fprime(w, self.logc)),
-            None => self.ig.fprime(w, self.logc),
+        match self.to_int {
+            Some((a, _)) => self.der(self.iw(w)) * a,
+            None => self.der(w),
         }
     }
 
     /// f and f' together.
     pub fn forward_with_derivative(&self, w: C) -> (C, C) {
-        match self.eval.as_ref().and_then(|e| e.eval(w)) {
-            Some(v) => v,
-            None => (self.forward_quadrature(w), self.ig.fprime(w, self.logc)),
+        match self.to_int {
+            Some((a, _)) => {
+                let (z, d) = self.fwd_der(self.iw(w));
+                (z, d * a)
+            }
+            None => self.fwd_der(w),
         }
     }
 
@@ -449,7 +513,7 @@ impl ScMap {
         }
         let mut be = 0.0f64;
         for w in self.boundary_samples(8) {
-            let z = self.forward(w);
+            let z = self.fwd(w);
             be = be.max(self.polygon.boundary_distance(z));
         }
         let n = self.ig.n();
@@ -465,7 +529,7 @@ impl ScMap {
         }
         let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
         for w in self.boundary_samples(2) {
-            let d = self.derivative(w).norm();
+            let d = self.der(w).norm();
             lo = lo.min(d);
             hi = hi.max(d);
         }
@@ -511,7 +575,7 @@ impl ScMap {
                 }
             }
         }
-        self.anchors = anchors.into_iter().map(|w| (w, self.forward(w))).collect();
+        self.anchors = anchors.into_iter().map(|w| (w, self.fwd(w))).collect();
     }
 }
 

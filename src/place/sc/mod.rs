@@ -17,7 +17,10 @@
 //!   `corners[1]` and `corners[3]` trade places: 0, i, L + i, L. Vertices
 //!   between corners[0] and corners[1] lie on Im w = 0, and so on round the
 //!   rectangle. Solved through the strip map with ends corners[0] and
-//!   corners[2] (see `rectangle.rs`).
+//!   corners[2] (see `rectangle.rs`). When L < 1 the map works internally
+//!   in the rotated rectangle of length 1/L; this is invisible in the API
+//!   (all w are in the user's rectangle) except for one rounding (~1e-16)
+//!   in w on the way in.
 //!
 //! Vertices may be given in either winding; they are stored counter-clockwise
 //! (user vertex 0 stays internal vertex 0) and user indices are translated.

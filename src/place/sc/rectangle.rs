@@ -80,6 +80,8 @@ pub struct RectData {
     pub integrand: Integrand,
     pub logc: C,
     pub report: SolveReport,
+    /// Internal coordinates a u + b of the user's rectangle, when rotated.
+    pub to_int: Option<(C, C)>,
 }
 
 /// Install rectangle prevertices u (internal vertex order), their sides and
@@ -259,6 +261,37 @@ pub fn solve_rect(poly: &Polygon, ic: [usize; 4], tol: f64) -> Result<RectData, 
             }
         })
         .collect();
+    // A rectangle with L < 1 would need ~1/L reflection images per
+    // prevertex: work in the rotated rectangle u' = -i (u - L) / L of length
+    // 1/L instead (user corners 1, 2, 3, 0 at 0, 1/L, 1/L + i, i).
+    let (len, to_int) = if len < 1.0 {
+        let a = C::new(0.0, -1.0 / len);
+        let b = C::new(0.0, 1.0);
+        let l2 = 1.0 / len;
+        for v in 0..n {
+            let t = a * u[v] + b;
+            (u[v], side[v]) = match side[v] {
+                _ if corner[v] => {
+                    let c = ic.iter().position(|&x| x == v).unwrap();
+                    let cp = [
+                        C::new(0.0, 1.0),
+                        C::new(0.0, 0.0),
+                        C::new(l2, 0.0),
+                        C::new(l2, 1.0),
+                    ];
+                    let cs = [Side::Top, Side::Bottom, Side::Bottom, Side::Top];
+                    (cp[c], cs[c])
+                }
+                Side::Bottom => (C::new(0.0, t.im.clamp(0.0, 1.0)), Side::Left),
+                Side::Right => (C::new(t.re.clamp(0.0, l2), 0.0), Side::Bottom),
+                Side::Top => (C::new(l2, t.im.clamp(0.0, 1.0)), Side::Right),
+                Side::Left => (C::new(t.re.clamp(0.0, l2), 1.0), Side::Top),
+            };
+        }
+        (l2, Some((a, b)))
+    } else {
+        (len, None)
+    };
     let mut ig = Integrand::new(Shape::Rect { len }, gamma, vec![false; n], nq);
     set_rect(&mut ig, u, &corner, side, len);
     // The constant from the longest side.
@@ -274,6 +307,7 @@ pub fn solve_rect(poly: &Polygon, ic: [usize; 4], tol: f64) -> Result<RectData, 
         integrand: ig,
         logc,
         report: s.report,
+        to_int,
     })
 }
 

@@ -57,8 +57,14 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
     true
 }
 
-/// Minimise |r(x)|^2 from x0 until max|r| < tol. Steps are capped at
-/// `max_step` in every component (the unknowns are logarithms).
+/// First damping after a rejected (shortened) Gauss-Newton step, relative
+/// to the normal matrix's diagonal.
+const LAMBDA0: f64 = 1e-4;
+
+/// Minimise |r(x)|^2 from x0 until max|r| < tol. On convergence the last
+/// call of `sys.eval` was at the returned x (callers may reuse its state).
+/// Steps are capped at `max_step` in every component (the unknowns are
+/// logarithms).
 pub fn levenberg_marquardt(
     sys: &mut dyn System,
     x0: Vec<f64>,
@@ -107,6 +113,10 @@ pub fn levenberg_marquardt(
         }
         let diag: Vec<f64> = (0..n).map(|i| a[i * n + i].max(1e-300)).collect();
         let mut accepted = false;
+        // A rejected Gauss-Newton step is first shortened (the residuals are
+        // exponentially sensitive, so overshoot along a good direction is
+        // the common failure), then damped.
+        let mut shrink = 1.0;
         for _ in 0..30 {
             let mut aa = a.clone();
             for i in 0..n {
@@ -118,10 +128,13 @@ pub fn levenberg_marquardt(
                 continue;
             }
             let smax = max_abs(&step);
-            if smax > max_step {
-                let s = max_step / smax;
-                step.iter_mut().for_each(|v| *v *= s);
-            }
+            let s = shrink
+                * if smax > max_step {
+                    max_step / smax
+                } else {
+                    1.0
+                };
+            step.iter_mut().for_each(|v| *v *= s);
             // Predicted reduction of the linear model.
             let mut pred = 0.0;
             for k in 0..m {
@@ -156,8 +169,13 @@ pub fn levenberg_marquardt(
                 accepted = true;
                 break;
             }
-            lambda = if lambda == 0.0 { 1e-8 } else { lambda * nu };
-            nu *= 2.0;
+            if lambda == 0.0 && shrink > 0.3 {
+                shrink *= 0.5;
+            } else {
+                shrink = 1.0;
+                lambda = if lambda == 0.0 { LAMBDA0 } else { lambda * nu };
+                nu *= 2.0;
+            }
         }
         if !accepted {
             break;

@@ -252,7 +252,7 @@ fn project(z: C, pts: &[C], s: &[f64]) -> (f64, f64) {
 /// averaged with that of the nearest opposite point (so a bend's outer and
 /// inner walls get the same conformal length, as in a corridor of even
 /// width).
-fn initial_guess(poly: &Polygon, lay: &Layout) -> Vec<f64> {
+fn initial_guess(poly: &Polygon, lay: &Layout, corridor: bool) -> Vec<f64> {
     let n = lay.n;
     let v = |i: usize| poly.vertices[lay.ord[i % n]];
     let mut sbot = vec![0.0; lay.p + 1];
@@ -270,20 +270,33 @@ fn initial_guess(poly: &Polygon, lay: &Layout) -> Vec<f64> {
     let bot_pts: Vec<C> = (0..=lay.p).map(v).collect();
     let top_pts: Vec<C> = (lay.p..=n).map(v).collect();
     let top_s: Vec<f64> = (lay.p..=n).map(|i| stop[i]).collect();
-    let weight = |d: f64| 0.5 * ((2.2 * width - d) / (0.6 * width)).clamp(0.0, 1.0);
+    let weight = |d: f64| {
+        if corridor {
+            0.5 * ((2.2 * width - d) / (0.6 * width)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    };
+    // Only where the opposite point is about level (within 2 widths).
+    let blend = |own: f64, opp: f64, wgt: f64| {
+        let w = if (opp - own).abs() * total > 2.0 {
+            0.0
+        } else {
+            wgt
+        };
+        total * ((1.0 - w) * own + w * opp)
+    };
     let xb: Vec<f64> = (1..lay.p)
         .map(|i| {
             let (d, st) = project(v(i), &top_pts, &top_s);
-            let wgt = weight(d);
-            total * ((1.0 - wgt) * sbot[i] / lb + wgt * st / lt)
+            blend(sbot[i] / lb, st / lt, weight(d))
         })
         .collect();
     let xt: Vec<f64> = (lay.p + 1..n)
         .rev()
         .map(|i| {
             let (d, sb) = project(v(i), &bot_pts, &sbot);
-            let wgt = weight(d);
-            total * ((1.0 - wgt) * stop[i] / lt + wgt * sb / lb)
+            blend(stop[i] / lt, sb / lb, weight(d))
         })
         .collect();
     let mut y = Vec::new();
@@ -312,7 +325,7 @@ pub fn solve_strip(
                 .total_cmp(&poly.side_length(lay.ord[sides[b]]))
         })
         .unwrap_or(0);
-    let y0 = initial_guess(poly, &lay);
+    let y0 = initial_guess(poly, &lay, true);
     let np = n - 3;
     let nq = ((-tol.log10()).ceil() as usize).max(4) + 1;
     let ns = sides.len();
@@ -329,7 +342,21 @@ pub fn solve_strip(
     };
     let max_iter = 100 * n;
     // Coarse solve with few nodes, then polish with the full rule.
-    let coarse = levenberg_marquardt(&mut prob, y0, np, 1e-5, max_iter, 3.0)?;
+    // The corridor-aware guess first, with a short budget; the plain
+    // arc-length guess if that stalls.
+    // A Gauss-Newton regime should be reached within ~10 iterations.
+    let mut coarse = levenberg_marquardt(&mut prob, y0, np, 1e-5, 10, 3.0)?;
+    if !coarse.converged && coarse.residual < 1e-2 {
+        let it = coarse.iterations;
+        coarse = levenberg_marquardt(&mut prob, coarse.x, np, 1e-5, max_iter, 3.0)?;
+        coarse.iterations += it;
+    }
+    if !coarse.converged {
+        let y1 = initial_guess(poly, &prob.lay, false);
+        let it = coarse.iterations;
+        coarse = levenberg_marquardt(&mut prob, y1, np, 1e-5, max_iter, 3.0)?;
+        coarse.iterations += it;
+    }
     prob.ig = strip_integrand(poly, &prob.lay, nq);
     let mut report = levenberg_marquardt(&mut prob, coarse.x, np, tol * 0.1, max_iter, 3.0)?;
     report.iterations += coarse.iterations;
@@ -340,9 +367,7 @@ pub fn solve_strip(
         });
     }
     // Final prevertices and the constant from the reference side.
-    let mut r = vec![0.0; np];
-    let mut jac = vec![0.0; np * np];
-    prob.eval(&report.x, &mut r, &mut jac)?;
+    // The solver's last evaluation was at report.x: its integrals stand.
     let side = prob.sides[prob.reference];
     let (za, zb) = poly.side(prob.lay.ord[side]);
     let logc = ((zb - za) / prob.ints[prob.reference]).ln();
