@@ -2,42 +2,16 @@
 //! < 20 ms), forward evaluation (target < 2 µs per point) and the inverse of a whole
 //! 1280 x 800 frame by continuation (target < 1 s on 2 cores).
 
+#[path = "../tests/common/serpentine.rs"]
+mod serpentine;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use rayon::prelude::*;
 use stmc::place::sc::{Complex64 as C, Grid, MapKind, ScMap};
 
-/// A serpentine corridor of width 1 mm: `legs` horizontal runs of `run` mm joined by
-/// 2 mm risers, as a polygon of 2 legs + 2 vertices with its strip ends.
+/// The 40-vertex serpentine in mm, with its strip ends.
 fn maze(legs: usize, run: f64) -> (Vec<C>, (usize, usize)) {
-    let mut centre = vec![C::new(0.0, 0.0)];
-    let mut dir = 1.0;
-    for s in 0..2 * legs - 1 {
-        let last = *centre.last().unwrap();
-        if s % 2 == 0 {
-            centre.push(last + C::new(dir * run, 0.0));
-            dir = -dir;
-        } else {
-            centre.push(last + C::new(0.0, 2.0));
-        }
-    }
-    let k = centre.len() - 1;
-    let dirs: Vec<C> = (0..k)
-        .map(|i| (centre[i + 1] - centre[i]) / (centre[i + 1] - centre[i]).norm())
-        .collect();
-    let wall = |side: f64| -> Vec<C> {
-        let mut v = vec![centre[0] + dirs[0] * C::new(0.0, side * 0.5)];
-        for i in 1..k {
-            v.push(centre[i] + (dirs[i - 1] + dirs[i]) * C::new(0.0, side * 0.5));
-        }
-        v.push(centre[k] + dirs[k - 1] * C::new(0.0, side * 0.5));
-        v
-    };
-    let right = wall(-1.0);
-    let mut left = wall(1.0);
-    left.reverse();
-    let nr = right.len();
-    let mut poly = right;
-    poly.extend(left);
+    let (poly, nr) = serpentine::serpentine(2 * legs - 1, run);
     (poly.into_iter().map(|z| z * 1000.0).collect(), (0, nr))
 }
 

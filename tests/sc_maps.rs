@@ -1,41 +1,16 @@
 //! The Schwarz–Christoffel maps against closed forms, round trips and hard polygons.
+#[path = "common/serpentine.rs"]
+mod serpentine;
+
 use stmc::place::sc::{Complex64 as C, MapKind, PolygonError, ScError, ScMap};
 
 fn c(x: f64, y: f64) -> C {
     C::new(x, y)
 }
 
-/// Serpentine corridor of width 1 (same generator as examples/bench.rs).
+/// The serpentine corridor with its strip ends (start corner, far-end corner).
 fn maze(segments: usize, run: f64) -> (Vec<C>, (usize, usize)) {
-    let mut pts = vec![c(0.0, 0.0)];
-    let mut dir = 1.0;
-    for s in 0..segments {
-        let last = *pts.last().unwrap();
-        if s % 2 == 0 {
-            pts.push(last + c(dir * run, 0.0));
-            dir = -dir;
-        } else {
-            pts.push(last + c(0.0, 2.0));
-        }
-    }
-    let k = pts.len() - 1;
-    let dirs: Vec<C> = (0..k)
-        .map(|i| (pts[i + 1] - pts[i]) / (pts[i + 1] - pts[i]).norm())
-        .collect();
-    let wall = |side: f64| -> Vec<C> {
-        let mut v = vec![pts[0] + dirs[0] * c(0.0, side * 0.5)];
-        for i in 1..k {
-            v.push(pts[i] + (dirs[i - 1] + dirs[i]) * c(0.0, side * 0.5));
-        }
-        v.push(pts[k] + dirs[k - 1] * c(0.0, side * 0.5));
-        v
-    };
-    let right = wall(-1.0);
-    let mut left = wall(1.0);
-    left.reverse();
-    let nr = right.len();
-    let mut poly = right;
-    poly.extend(left);
+    let (poly, nr) = serpentine::serpentine(segments, run);
     (poly, (0, nr))
 }
 

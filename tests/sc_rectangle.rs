@@ -1,5 +1,8 @@
 //! The rectangle map: similarities, L-shapes, moduli, and composition with strips.
 //! Rectangle maps: virtual rectangle 0, L, L+i, i.
+#[path = "common/serpentine.rs"]
+mod serpentine;
+
 use stmc::place::sc::{Complex64 as C, Grid, MapKind, ScMap};
 
 fn c(x: f64, y: f64) -> C {
@@ -17,38 +20,9 @@ fn lshape() -> Vec<C> {
     ]
 }
 
-/// Serpentine corridor of width 1 (as in examples/bench.rs); returns the
-/// polygon and its four corridor-end corners in CCW order.
+/// The serpentine corridor and its four corridor-end corners in CCW order.
 fn maze(segments: usize, run: f64) -> (Vec<C>, [usize; 4]) {
-    let mut pts = vec![c(0.0, 0.0)];
-    let mut dir = 1.0;
-    for s in 0..segments {
-        let last = *pts.last().unwrap();
-        if s % 2 == 0 {
-            pts.push(last + c(dir * run, 0.0));
-            dir = -dir;
-        } else {
-            pts.push(last + c(0.0, 2.0));
-        }
-    }
-    let k = pts.len() - 1;
-    let dirs: Vec<C> = (0..k)
-        .map(|i| (pts[i + 1] - pts[i]) / (pts[i + 1] - pts[i]).norm())
-        .collect();
-    let wall = |side: f64| -> Vec<C> {
-        let mut v = vec![pts[0] + dirs[0] * c(0.0, side * 0.5)];
-        for i in 1..k {
-            v.push(pts[i] + (dirs[i - 1] + dirs[i]) * c(0.0, side * 0.5));
-        }
-        v.push(pts[k] + dirs[k - 1] * c(0.0, side * 0.5));
-        v
-    };
-    let right = wall(-1.0);
-    let mut left = wall(1.0);
-    left.reverse();
-    let nr = right.len();
-    let mut poly = right;
-    poly.extend(left);
+    let (poly, nr) = serpentine::serpentine(segments, run);
     let n = poly.len();
     (poly, [0, nr - 1, nr, n - 1])
 }

@@ -98,7 +98,8 @@ impl Tape {
     }
 }
 
-fn binary<S: Scalar>(op: BinOp, a: S, b: S) -> S {
+/// One operator on numbers (shared with constant folding in `resolve`).
+pub(crate) fn binary<S: Scalar>(op: BinOp, a: S, b: S) -> S {
     let truth = |c: bool| S::constant(f64::from(u8::from(c)));
     match op {
         BinOp::Add => a + b,
@@ -115,7 +116,8 @@ fn binary<S: Scalar>(op: BinOp, a: S, b: S) -> S {
     }
 }
 
-fn call<S: Scalar>(f: Builtin, a: &[S]) -> S {
+/// One builtin on numbers (shared with constant folding in `resolve`).
+pub(crate) fn call<S: Scalar>(f: Builtin, a: &[S]) -> S {
     match f {
         Builtin::Sqrt => a[0].sqrt(),
         Builtin::Exp => a[0].exp(),

@@ -76,22 +76,7 @@ impl Builtin {
 
     /// Value of the function on plain numbers.
     pub fn apply(self, a: &[f64]) -> f64 {
-        match self {
-            Builtin::Sqrt => a[0].sqrt(),
-            Builtin::Exp => a[0].exp(),
-            Builtin::Ln => a[0].ln(),
-            Builtin::Pow => a[0].powf(a[1]),
-            Builtin::Sin => a[0].sin(),
-            Builtin::Cos => a[0].cos(),
-            Builtin::Tan => a[0].tan(),
-            Builtin::Atan2 => a[0].atan2(a[1]),
-            Builtin::Acosh => a[0].acosh(),
-            Builtin::Abs => a[0].abs(),
-            Builtin::Min => a[0].min(a[1]),
-            Builtin::Max => a[0].max(a[1]),
-            Builtin::Clamp => a[0].max(a[1]).min(a[2]),
-            Builtin::Deflection => crate::eval::deflection::deflection(a[0], a[1]).n,
-        }
+        crate::eval::tape::call(self, a)
     }
 }
 
@@ -116,20 +101,7 @@ impl Code {
             Code::Param(i) => params.get(*i as usize).copied().unwrap_or(f64::NAN),
             Code::Neg(a) => -a.eval(locals, params),
             Code::Bin(op, a, b) => {
-                let (a, b) = (a.eval(locals, params), b.eval(locals, params));
-                match op {
-                    BinOp::Add => a + b,
-                    BinOp::Sub => a - b,
-                    BinOp::Mul => a * b,
-                    BinOp::Div => a / b,
-                    BinOp::Pow => a.powf(b),
-                    BinOp::Lt => f64::from(u8::from(a < b)),
-                    BinOp::Le => f64::from(u8::from(a <= b)),
-                    BinOp::Gt => f64::from(u8::from(a > b)),
-                    BinOp::Ge => f64::from(u8::from(a >= b)),
-                    BinOp::Eq => f64::from(u8::from(a == b)),
-                    BinOp::Ne => f64::from(u8::from(a != b)),
-                }
+                crate::eval::tape::binary(*op, a.eval(locals, params), b.eval(locals, params))
             }
             Code::Call(f, args) => {
                 let vals: Vec<f64> = args.iter().map(|a| a.eval(locals, params)).collect();
