@@ -267,6 +267,36 @@ fn hash(data: impl IntoIterator<Item = u8>) -> u64 {
     })
 }
 
+/// Reports are deterministic but for the maps' solve times: redact those.
+fn redact_timings(text: &str) -> String {
+    let mut in_maps = false;
+    let mut out = String::new();
+    for line in text.lines() {
+        if line.starts_with("## ") {
+            in_maps = line == "## Maps";
+        }
+        let l = if let Some(i) = line.find("\"solve_ms\": ") {
+            format!(
+                "{}\"solve_ms\": \"[ms]\"{}",
+                &line[..i],
+                if line.ends_with(',') { "," } else { "" }
+            )
+        } else if in_maps && line.starts_with("| ") && !line.starts_with("| region") {
+            let cut = line
+                .trim_end_matches('|')
+                .trim_end()
+                .rfind('|')
+                .unwrap_or(0);
+            format!("{}| [ms] |", &line[..cut])
+        } else {
+            line.to_string()
+        };
+        out += &l;
+        out.push('\n');
+    }
+    out
+}
+
 #[test]
 fn example_images_are_snapshots() {
     insta::glob!(
@@ -308,7 +338,7 @@ fn example_images_are_snapshots() {
                     String::from_utf8_lossy(&files[3])
                 );
             }
-            insta::assert_snapshot!(text);
+            insta::assert_snapshot!(redact_timings(&text));
         }
     );
 }
@@ -338,4 +368,43 @@ fn building_twice_gives_identical_bytes() {
         assert_eq!(names.len(), 5, "{names:?}");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn robots_leave_a_region_through_its_open_side() {
+    let src = "field f {
+  frame 300 x 200 px
+  pixel 10 um
+  origin bottom left
+  region box {
+    boundary polygon (0.5, 0.5) (2.5, 0.5) (2.5, 1.5) (0.5, 1.5) mm
+    exit east: side 1
+  }
+  verify out {
+    robot at (1 mm, 1 mm) heading 0 deg for 2000 s
+    expect leaves by east
+  }
+  verify wall {
+    robot at (1 mm, 1 mm) heading 180 deg for 2000 s
+    expect none leaves by east
+    expect no wall contact
+  }
+}";
+    let b = build(src);
+    let e = &b.verification.expectations;
+    assert!(e[0].passed, "{e:?}");
+    assert!(e[1].passed, "{e:?}");
+    assert!(
+        !e[2].passed,
+        "the robot heading west must touch the west wall: {e:?}"
+    );
+    let out = &b.verification.robots[0];
+    assert_eq!(stmc::verify::run::outcome_name(out.field.outcome), "exited");
+    assert!(
+        (out.field.end.x - 2500.0).abs() < 1e-3 && (out.field.end.y - 1000.0).abs() < 1e-3,
+        "{:?}",
+        out.field.end
+    );
+    let west = &b.verification.robots[1];
+    assert_eq!(stmc::verify::run::outcome_name(west.field.outcome), "wall");
 }

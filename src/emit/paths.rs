@@ -6,13 +6,13 @@ use crate::resolve::program::Field;
 use crate::verify::RobotRun;
 use crate::verify::simulate::{Outcome, Trajectory};
 
-/// Outcome colours: arrived green, wall red, left the frame blue, stalled orange,
+/// Outcome colours: arrived green, wall red, left the frame or a region blue, stalled orange,
 /// timed out (still going, e.g. an orbit) purple, integrator failure black.
 pub fn colour(o: Outcome) -> [u8; 3] {
     match o {
         Outcome::Arrived => [0, 158, 115],
         Outcome::Wall => [213, 40, 40],
-        Outcome::LeftFrame => [0, 114, 178],
+        Outcome::LeftFrame | Outcome::Exited => [0, 114, 178],
         Outcome::Stalled => [230, 159, 0],
         Outcome::Timeout => [150, 60, 170],
         Outcome::Failed(_) => [0, 0, 0],

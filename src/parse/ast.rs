@@ -283,6 +283,12 @@ pub enum MapSpec {
 
 #[derive(Clone, Debug)]
 pub enum RegionStmt {
+    /// `exit NAME: side I`: the side from vertex I to I + 1 is open.
+    Exit {
+        name: Ident,
+        side: (u64, Span),
+        span: Span,
+    },
     Boundary {
         points: Vec<Point>,
         unit: Option<(Unit, Span)>,

@@ -352,6 +352,16 @@ impl<'d> Builder<'d> {
                     };
                     stmts.push(RegionStmt::Map { spec, span: sspan });
                 }
+                Rule::exit_stmt => {
+                    let mut it = children(s);
+                    let name = self.ident(it.next()?);
+                    let side = self.count(&it.next()?);
+                    stmts.push(RegionStmt::Exit {
+                        name,
+                        side,
+                        span: sspan,
+                    });
+                }
                 Rule::lens_stmt | Rule::place_stmt => {
                     stmts.push(RegionStmt::Place(self.placement(s)?));
                 }

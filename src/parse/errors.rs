@@ -147,7 +147,7 @@ fn describe(r: Rule) -> Option<&'static str> {
         Rule::scale_opt => "`scale`",
         Rule::rotate_opt => "`rotate`",
         Rule::compose_opt => "`compose`",
-        Rule::boundary_stmt | Rule::map_stmt => "a region statement",
+        Rule::boundary_stmt | Rule::map_stmt | Rule::exit_stmt => "a region statement",
         Rule::map_disk | Rule::map_strip | Rule::map_rectangle => {
             "`disk`, `strip ends I, J` or `rectangle corners I, J, K, L`"
         }

@@ -97,8 +97,21 @@ impl FieldModel {
         }
     }
 
-    /// Distance to the nearest wall, positive inside a region; `None` without regions.
+    /// Distance to the nearest wall, positive inside a region (or beyond one of its
+    /// exits); `None` without regions.
     pub fn clearance(&self, p: [f64; 2]) -> Option<f64> {
         self.regions.iter().map(|r| r.clearance(p)).reduce(f64::max)
+    }
+
+    /// Distance to the boundary including exits, positive inside; `None` unless a
+    /// region has an exit.
+    pub fn inside(&self, p: [f64; 2]) -> Option<f64> {
+        if self.regions.iter().all(|r| r.exits.is_empty()) {
+            return None;
+        }
+        self.regions
+            .iter()
+            .map(|r| region::signed_distance(&r.polygon, p))
+            .reduce(f64::max)
     }
 }

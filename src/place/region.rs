@@ -25,6 +25,8 @@ pub struct RegionModel {
     pub layers: Vec<Layer>,
     pub background: f64,
     pub polygon: Vec<[f64; 2]>,
+    /// Open sides: (name, side index from vertex i to i + 1).
+    pub exits: Vec<(String, usize)>,
     pub span: Span,
     /// Identity for the per-thread inverse cache.
     id: usize,
@@ -93,6 +95,11 @@ impl RegionModel {
             layers,
             background,
             polygon: region.polygon.clone(),
+            exits: region
+                .exits
+                .iter()
+                .map(|x| (x.name.clone(), x.side))
+                .collect(),
             span: region.span,
             id,
         })
@@ -102,10 +109,10 @@ impl RegionModel {
         self.map.contains(C::new(p[0], p[1]))
     }
 
-    /// Distance to the boundary, positive inside.
+    /// Distance to the nearest wall (sides that are not exits), positive inside.
     pub fn clearance(&self, p: [f64; 2]) -> f64 {
-        let d = signed_distance(&self.polygon, p);
-        if d.is_nan() { -1.0 } else { d }
+        let sides: Vec<usize> = self.exits.iter().map(|e| e.1).collect();
+        wall_clearance(&self.polygon, &sides, p)
     }
 
     /// `w(z)`, by Newton from this thread's last point when it is close.
@@ -170,6 +177,46 @@ impl RegionModel {
             ],
         )
     }
+}
+
+/// Distance to the walls of a polygon whose sides `exits` are open: positive inside,
+/// and beyond an exit (where the nearest side is open), negative outside a wall.
+pub fn wall_clearance(poly: &[[f64; 2]], exits: &[usize], p: [f64; 2]) -> f64 {
+    if exits.is_empty() {
+        return signed_distance(poly, p);
+    }
+    let n = poly.len();
+    let (mut wall, mut open) = (f64::INFINITY, f64::INFINITY);
+    for k in 0..n {
+        let d = segment_distance(poly[k], poly[(k + 1) % n], p);
+        if exits.contains(&k) {
+            open = open.min(d);
+        } else {
+            wall = wall.min(d);
+        }
+    }
+    if signed_distance(poly, p) >= 0.0 || open < wall {
+        wall
+    } else {
+        -wall
+    }
+}
+
+fn segment_distance(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
+    let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+    let t = (((p[0] - a[0]) * ex + (p[1] - a[1]) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
+    (p[0] - a[0] - t * ex).hypot(p[1] - a[1] - t * ey)
+}
+
+/// The exit (index into `exits`) nearest to a point, for where a robot left.
+pub fn nearest_exit(poly: &[[f64; 2]], exits: &[(String, usize)], p: [f64; 2]) -> Option<usize> {
+    let n = poly.len();
+    exits
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (i, segment_distance(poly[e.1], poly[(e.1 + 1) % n], p)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
 }
 
 /// Signed distance from a point to a polygon's boundary: positive inside.

@@ -75,8 +75,8 @@ pub struct MapReport {
     pub min_prevertex_spacing: f64,
     /// max |f'| / min |f'| along the boundary.
     pub derivative_span: f64,
-    /// Time to solve the parameter problem. Varies run to run.
-    #[serde(skip)]
+    /// Time to solve the parameter problem: the one value of a report that varies
+    /// from run to run (redact it when snapshotting reports).
     pub solve_ms: f64,
 }
 

@@ -636,6 +636,7 @@ impl Resolver<'_> {
         let mut polygon = None;
         let mut map = None;
         let mut placements = Vec::new();
+        let mut exit_stmts = Vec::new();
         for s in &r.stmts {
             match s {
                 RegionStmt::Boundary { points, unit, span } => {
@@ -707,6 +708,9 @@ impl Resolver<'_> {
                         placements.push(pl);
                     }
                 }
+                RegionStmt::Exit { name, side, span } => {
+                    exit_stmts.push((name.clone(), *side, *span))
+                }
             }
         }
         let Some((polygon, vertex_spans, _)) = polygon else {
@@ -749,6 +753,7 @@ impl Resolver<'_> {
             vertex_spans,
             map,
             map_span: seen.get("map").copied(),
+            exits: self.exits(&exit_stmts, n),
             placements,
             span: r.name.span,
         })
@@ -1058,23 +1063,41 @@ impl Resolver<'_> {
             }
             ast::Expectation::LeavesFrame => ExpectKind::LeavesFrame,
             ast::Expectation::LeavesBy(id) => {
-                const EDGES: [(&str, Edge); 4] = [
-                    ("left", Edge::Left),
-                    ("right", Edge::Right),
-                    ("top", Edge::Top),
-                    ("bottom", Edge::Bottom),
-                ];
-                match EDGES.iter().find(|(n, _)| *n == id.name) {
-                    Some(&(_, edge)) => ExpectKind::LeavesBy(edge),
+                let exits: Vec<(String, Exit)> = field
+                    .regions
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(ri, r)| {
+                        r.exits.iter().enumerate().map(move |(xi, x)| {
+                            (
+                                x.name.clone(),
+                                Exit::Region {
+                                    region: ri,
+                                    exit: xi,
+                                },
+                            )
+                        })
+                    })
+                    .chain(EDGES.iter().map(|&(n, e)| (n.to_string(), Exit::Edge(e))))
+                    .collect();
+                match exits.iter().find(|(n, _)| *n == id.name) {
+                    Some((_, exit)) => ExpectKind::LeavesBy(exit.clone()),
                     None => {
                         let mut d = Diagnostic::error(
                             "stm::unknown-name",
-                            format!("unknown edge `{}`", id.name),
+                            format!("unknown exit `{}`", id.name),
                         )
-                        .label(id.span, "not an edge of the frame");
-                        d = match did_you_mean(&id.name, EDGES.iter().map(|(n, _)| *n)) {
+                        .label(id.span, "not an edge of the frame nor an exit of a region");
+                        d = match did_you_mean(&id.name, exits.iter().map(|(n, _)| n.as_str())) {
                             Some(h) => d.help(h),
-                            None => d.help("the edges are left, right, top and bottom"),
+                            None => d.help(format!(
+                                "the exits here are {}",
+                                exits
+                                    .iter()
+                                    .map(|(n, _)| format!("`{n}`"))
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            )),
                         };
                         self.diags.push(d);
                         return None;
@@ -1116,6 +1139,67 @@ impl Resolver<'_> {
                 None
             }
         }
+    }
+}
+
+/// The frame's edges, as `leaves by` names them.
+const EDGES: [(&str, Edge); 4] = [
+    ("left", Edge::Left),
+    ("right", Edge::Right),
+    ("top", Edge::Top),
+    ("bottom", Edge::Bottom),
+];
+
+impl Resolver<'_> {
+    /// A region's `exit NAME: side I` statements, checked against its `n` vertices.
+    fn exits(&mut self, stmts: &[(ast::Ident, (u64, Span), Span)], n: usize) -> Vec<RegionExit> {
+        let mut out: Vec<RegionExit> = Vec::new();
+        for (name, (side, sspan), span) in stmts {
+            if *side >= n as u64 {
+                self.diags.push(
+                    Diagnostic::error("stm::map", format!("the polygon has no side {side}"))
+                        .label(*sspan, "out of range")
+                        .help(format!(
+                            "side I runs from vertex I to vertex I + 1; here I is 0 to {}",
+                            n - 1
+                        )),
+                );
+                continue;
+            }
+            if EDGES.iter().any(|(e, _)| *e == name.name) {
+                self.diags.push(
+                    Diagnostic::error(
+                        "stm::duplicate",
+                        format!("exit `{}` has the name of a frame edge", name.name),
+                    )
+                    .label(name.span, "`leaves by` could not tell them apart")
+                    .help("choose another name"),
+                );
+                continue;
+            }
+            if let Some(prev) = out
+                .iter()
+                .find(|x| x.name == name.name || x.side == *side as usize)
+            {
+                let what = if prev.name == name.name {
+                    "name"
+                } else {
+                    "side"
+                };
+                self.diags.push(
+                    Diagnostic::error("stm::duplicate", format!("two exits with the same {what}"))
+                        .label(*span, "second")
+                        .secondary(prev.span, "first"),
+                );
+                continue;
+            }
+            out.push(RegionExit {
+                name: name.name.clone(),
+                side: *side as usize,
+                span: *span,
+            });
+        }
+        out
     }
 }
 

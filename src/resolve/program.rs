@@ -169,6 +169,15 @@ pub enum MapKind {
     Rectangle { corners: [usize; 4] },
 }
 
+/// An open side of a region's polygon.
+#[derive(Clone, Debug)]
+pub struct RegionExit {
+    pub name: String,
+    /// The side from vertex `side` to `side + 1`.
+    pub side: usize,
+    pub span: Span,
+}
+
 #[derive(Clone, Debug)]
 pub struct Region {
     pub name: String,
@@ -177,6 +186,7 @@ pub struct Region {
     pub map: MapKind,
     /// The `map to …` statement, if written.
     pub map_span: Option<Span>,
+    pub exits: Vec<RegionExit>,
     pub placements: Vec<Placed>,
     pub span: Span,
 }
@@ -250,7 +260,14 @@ pub enum ExpectKind {
     Returns { tol_um: f64 },
     Period { period_s: f64, tol_s: f64 },
     LeavesFrame,
-    LeavesBy(Edge),
+    LeavesBy(Exit),
+}
+
+/// Where a robot may leave: an edge of the frame or a region's open side.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Exit {
+    Edge(Edge),
+    Region { region: usize, exit: usize },
 }
 
 #[derive(Clone, Debug)]

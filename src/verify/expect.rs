@@ -6,7 +6,7 @@ use serde::Serialize;
 use super::measure;
 use super::run::{On, RobotRun};
 use super::simulate::{Outcome, Trajectory};
-use crate::resolve::program::{Edge, Expect, ExpectKind, Field as FieldDef, Quantifier};
+use crate::resolve::program::{Edge, Exit, Expect, ExpectKind, Field as FieldDef, Quantifier};
 use crate::source::Span;
 
 #[derive(Clone, Debug, Serialize)]
@@ -53,10 +53,18 @@ fn holds(
             (p.is_some_and(|p| (p - period_s).abs() <= tol_s), p)
         }
         ExpectKind::LeavesFrame => (t.outcome == Outcome::LeftFrame, None),
-        ExpectKind::LeavesBy(edge) => (
+        ExpectKind::LeavesBy(Exit::Edge(edge)) => (
             t.outcome == Outcome::LeftFrame && exit_edge(t, field) == edge,
             None,
         ),
+        ExpectKind::LeavesBy(Exit::Region { region, exit }) => {
+            let r = &field.regions[region];
+            let exits: Vec<(String, usize)> =
+                r.exits.iter().map(|x| (x.name.clone(), x.side)).collect();
+            let through =
+                crate::place::region::nearest_exit(&r.polygon, &exits, [t.end.x, t.end.y]);
+            (t.outcome == Outcome::Exited && through == Some(exit), None)
+        }
     }
 }
 

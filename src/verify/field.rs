@@ -13,6 +13,12 @@ pub trait Field: Sync {
     fn clearance(&self, _p: [f64; 2]) -> Option<f64> {
         None
     }
+    /// Distance from `p` to the boundary of its region including open sides (exits),
+    /// positive inside; `None` if no region has an exit. A robot whose centre
+    /// crosses zero here, but not a wall, has left through an exit.
+    fn inside(&self, _p: [f64; 2]) -> Option<f64> {
+        None
+    }
 }
 
 impl Field for crate::place::FieldModel {
@@ -26,6 +32,10 @@ impl Field for crate::place::FieldModel {
 
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
         crate::place::FieldModel::clearance(self, p)
+    }
+
+    fn inside(&self, p: [f64; 2]) -> Option<f64> {
+        crate::place::FieldModel::inside(self, p)
     }
 }
 

@@ -14,13 +14,17 @@ pub struct ImageField {
     pixel: f64,
     /// Intensity of each pixel, row-major from the top.
     values: Vec<f64>,
-    /// Region boundaries: walls, as on the analytic field.
-    walls: Vec<Vec<[f64; 2]>>,
+    /// Region boundaries and their open sides, as on the analytic field.
+    walls: Vec<(Vec<[f64; 2]>, Vec<usize>)>,
 }
 
 impl ImageField {
     pub fn new(field: &FieldDef, gray8: &[u8], cal: &Calibration) -> ImageField {
-        let walls = field.regions.iter().map(|r| r.polygon.clone()).collect();
+        let walls = field
+            .regions
+            .iter()
+            .map(|r| (r.polygon.clone(), r.exits.iter().map(|x| x.side).collect()))
+            .collect();
         let lut: Vec<f64> = (0..256)
             .map(|g| cal.intensity(f64::from(g), 255.0))
             .collect();
@@ -69,7 +73,17 @@ impl Field for ImageField {
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
         self.walls
             .iter()
-            .map(|w| crate::place::region::signed_distance(w, p))
+            .map(|(w, x)| crate::place::region::wall_clearance(w, x, p))
+            .reduce(f64::max)
+    }
+
+    fn inside(&self, p: [f64; 2]) -> Option<f64> {
+        if self.walls.iter().all(|(_, x)| x.is_empty()) {
+            return None;
+        }
+        self.walls
+            .iter()
+            .map(|(w, _)| crate::place::region::signed_distance(w, p))
             .reduce(f64::max)
     }
 }

@@ -171,6 +171,7 @@ pub fn outcome_name(o: Outcome) -> &'static str {
         Outcome::Arrived => "arrived",
         Outcome::Wall => "wall",
         Outcome::LeftFrame => "left_frame",
+        Outcome::Exited => "exited",
         Outcome::Stalled => "stalled",
         Outcome::Timeout => "timeout",
         Outcome::Failed(_) => "failed",

@@ -70,6 +70,8 @@ pub enum Outcome {
     /// geodesic model): the body, not only the centre, touches the wall.
     Wall,
     LeftFrame,
+    /// Crossed an open side (`exit`) of its region.
+    Exited,
     Stalled,
     Timeout,
     /// The integrator gave up (step limit, or step size underflow at a singularity).
@@ -156,6 +158,13 @@ pub fn simulate<F: Field + ?Sized>(
                     .min(y[1] - b.y0)
                     .min(b.y1 - y[1])
             }),
+            EVENT_SAMPLES,
+        ));
+    }
+    if field.inside(p0).is_some() {
+        checks.push((
+            Outcome::Exited,
+            Box::new(move |_, y| field.inside([y[0], y[1]]).unwrap_or(f64::INFINITY)),
             EVENT_SAMPLES,
         ));
     }
