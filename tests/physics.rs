@@ -288,3 +288,81 @@ fn bouguer_invariant_is_conserved_in_the_fisheye() {
         );
     }
 }
+
+/// Largest curvature and speed along a trajectory, from its dense output.
+fn curvature_and_speed(t: &Trajectory) -> (f64, f64) {
+    let n = 4000;
+    let dt = t.t_end / n as f64;
+    let (mut kmax, mut vmax) = (0.0f64, 0.0f64);
+    let mut prev = t.sample(0.0).unwrap();
+    for i in 1..=n {
+        let q = t.sample(dt * i as f64).unwrap();
+        let ds = (q.x - prev.x).hypot(q.y - prev.y);
+        if ds > 1e-9 {
+            kmax = kmax.max((q.heading - prev.heading).abs() / ds);
+            vmax = vmax.max(ds / dt);
+        }
+        prev = q;
+    }
+    (kmax, vmax)
+}
+
+#[test]
+fn robots_never_turn_tighter_than_their_minimum_radius_nor_beyond_saturation() {
+    // A program's `robot` options reach the model.
+    let program = common::compile(
+        "use lenses\nfield f {\n frame 400 x 400 px\n pixel 10 um\n robot width 20 um, speed 20 um/s, min turn radius 700 um, saturation 0.9\n lens l: turn 90 deg in lens at (0, 0) radius 1 mm\n}\n",
+    );
+    let spec = &program.fields[0].robot;
+    assert_eq!(spec.min_turn_radius_um, Some(700.0));
+    assert_eq!(spec.saturation, Some(0.9));
+    let field = FieldModel::new(&program, &program.fields[0]).unwrap();
+    let k = 10.0;
+    let start = Pose {
+        x: -1500.0,
+        y: 300.0,
+        heading: 0.0,
+    };
+    let mut o = opts(1e4, 1e-9);
+    o.frame = Some(Frame {
+        x0: -1600.0,
+        x1: 1600.0,
+        y0: -1600.0,
+        y1: 1600.0,
+    });
+    let free = run(&field, &Model::finite(k, 10.0), start, &o);
+    let (k_free, v_free) = curvature_and_speed(&free);
+    assert!(
+        (free.turned.abs() - 90.0 * DEG).abs() < 0.5 * DEG,
+        "free robot turned {}",
+        free.turned / DEG
+    );
+    // A radius the free robot would violate: the limit must bind and hold.
+    let rho = 2.0 / k_free;
+    let limited = run(&field, &Model::finite(k, 10.0).with_rho_min(rho), start, &o);
+    let (k_lim, _) = curvature_and_speed(&limited);
+    assert!(k_lim <= (1.0 + 1e-3) / rho, "curvature {k_lim} > 1/{rho}");
+    assert!(
+        k_lim >= 0.95 / rho,
+        "the limit never bound: {k_lim} vs 1/{rho}"
+    );
+    assert!(
+        limited.turned.abs() < free.turned.abs() - 1.0 * DEG,
+        "limited robot turned {} deg",
+        limited.turned / DEG
+    );
+    // Saturated motors: never faster than k * i_sat, though the free robot is.
+    let i_sat = 0.5;
+    let saturated = run(
+        &field,
+        &Model::finite(k, 10.0).with_saturation(i_sat),
+        start,
+        &o,
+    );
+    let (_, v_sat) = curvature_and_speed(&saturated);
+    assert!(v_free > k * i_sat * 1.5, "free speed {v_free}");
+    assert!(
+        v_sat <= k * i_sat * (1.0 + 1e-3),
+        "speed {v_sat} above saturation"
+    );
+}
