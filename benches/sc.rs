@@ -21,12 +21,20 @@ fn sc(c: &mut Criterion) {
     let kind = MapKind::Strip { ends };
     let map = ScMap::new(&poly, kind, 1e-10).expect("maze maps");
     let a = map.accuracy();
+    // The parameter problem alone, as each map reports it, over 20 solves.
+    let mut solves: Vec<f64> = (0..20)
+        .map(|_| {
+            ScMap::new(&poly, kind, 1e-10)
+                .expect("maze maps")
+                .accuracy()
+                .solve_seconds
+                * 1e3
+        })
+        .collect();
+    solves.sort_by(f64::total_cmp);
     println!(
-        "40-vertex maze strip map: side residual {:.1e}, boundary error {:.1e}, parameter problem {:.2} ms in {} iterations",
-        a.side_residual,
-        a.boundary_error,
-        a.solve_seconds * 1e3,
-        a.iterations
+        "40-vertex maze strip map: side residual {:.1e}, boundary error {:.1e}, {} iterations; parameter problem median {:.2} ms (min {:.2}, max {:.2}) over 20 solves",
+        a.side_residual, a.boundary_error, a.iterations, solves[10], solves[0], solves[19]
     );
     c.bench_function(
         "strip map of a 40-vertex maze to 1e-10 (whole ScMap::new)",
