@@ -322,6 +322,17 @@ fn example_images_are_snapshots() {
                 for g in &d8 {
                     hist[(*g / 32) as usize] += 1;
                 }
+                // The examples state the paper's claims: every one must hold.
+                for e in &b.verification.expectations {
+                    assert!(
+                        e.passed,
+                        "{}: field {}: `{}` fails: {}",
+                        rel.display(),
+                        field.name,
+                        e.text,
+                        e.detail
+                    );
+                }
                 let files = b.encode(field);
                 let paths = image::load_from_memory(&files[4])
                     .unwrap()

@@ -366,6 +366,8 @@ pub enum Expectation {
 
 #[derive(Clone, Debug)]
 pub struct Expect {
+    /// `on field` / `on image`: judge on one of them only.
+    pub on: Option<(String, Span)>,
     pub quantifier: Option<(Quantifier, Span)>,
     pub what: Expectation,
     pub span: Span,

@@ -431,6 +431,14 @@ impl<'d> Builder<'d> {
                 }
                 Rule::expect_stmt => {
                     let mut it = children(s).peekable();
+                    let on = if it.peek().map(|q| q.as_rule()) == Some(Rule::on_clause) {
+                        let q = it.next()?;
+                        let qspan = self.span(&q);
+                        let t = children(q).next()?;
+                        Some((t.as_str().to_string(), qspan))
+                    } else {
+                        None
+                    };
                     let quantifier = if it.peek().map(|q| q.as_rule()) == Some(Rule::quantifier) {
                         let q = it.next()?;
                         let qspan = self.span(&q);
@@ -481,6 +489,7 @@ impl<'d> Builder<'d> {
                         }
                     };
                     stmts.push(VerifyStmt::Expect(Expect {
+                        on,
                         quantifier,
                         what,
                         span: sspan,

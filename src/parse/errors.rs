@@ -170,6 +170,7 @@ fn describe(r: Rule) -> Option<&'static str> {
         | Rule::e_period
         | Rule::e_leaves => "an expectation",
         Rule::leaves_frame | Rule::leaves_by => "`frame` or `by NAME`",
+        Rule::on_clause | Rule::on_target => "`on field` or `on image`",
         _ => return None,
     })
 }

@@ -1106,6 +1106,11 @@ impl Resolver<'_> {
             }
         };
         Some(Expect {
+            on: match e.on.as_ref().map(|(t, _)| t.as_str()) {
+                Some("field") => Judged::Field,
+                Some("image") => Judged::Image,
+                _ => Judged::Both,
+            },
             text: self.text_of(e.span),
             quantifier,
             kind,

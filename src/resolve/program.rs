@@ -236,6 +236,13 @@ pub enum Model {
     Geodesic,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Judged {
+    Both,
+    Field,
+    Image,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Quantifier {
     All,
@@ -273,6 +280,8 @@ pub enum Exit {
 #[derive(Clone, Debug)]
 pub struct Expect {
     pub text: String,
+    /// Judge on the analytic field only, the image only, or (default) both.
+    pub on: Judged,
     pub quantifier: Quantifier,
     pub kind: ExpectKind,
     pub span: Span,

@@ -6,7 +6,9 @@ use serde::Serialize;
 use super::measure;
 use super::run::{On, RobotRun};
 use super::simulate::{Outcome, Trajectory};
-use crate::resolve::program::{Edge, Exit, Expect, ExpectKind, Field as FieldDef, Quantifier};
+use crate::resolve::program::{
+    Edge, Exit, Expect, ExpectKind, Field as FieldDef, Judged, Quantifier,
+};
 use crate::source::Span;
 
 #[derive(Clone, Debug, Serialize)]
@@ -110,7 +112,14 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &FieldDef) -> ExpectResult {
             .collect();
         let ok = results.iter().filter(|r| r.0).count();
         let here = quantified(e.quantifier, ok, runs.len());
-        passed &= here;
+        let judged = match e.on {
+            Judged::Both => true,
+            Judged::Field => on == On::Field,
+            Judged::Image => on == On::Image,
+        };
+        if judged {
+            passed &= here;
+        }
         let values: Vec<f64> = results
             .iter()
             .filter_map(|r| r.1)
@@ -129,8 +138,9 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &FieldDef) -> ExpectResult {
             (Some(a), Some(b)) => format!(", measured {a:.3} … {b:.3} {}", unit_of(&e.kind)),
             _ => String::new(),
         };
+        let note = if judged { "" } else { " (not judged)" };
         parts.push(format!(
-            "{ok}/{} robots on the {}{range}",
+            "{ok}/{} robots on the {}{range}{note}",
             runs.len(),
             on.name()
         ));
