@@ -25,11 +25,14 @@ def main():
     ap.add_argument("--robots", type=int, default=1000, help="robots stmc simulates")
     ap.add_argument("--python-robots", type=int, default=100,
                     help="of those, how many scipy simulates (evenly spread); all of them with --python-robots 0")
-    ap.add_argument("--rtol", type=float, default=1e-6)
+    ap.add_argument("--rtol", type=float, default=1e-6, help="scipy's rtol = atol")
+    ap.add_argument("--stmc-rtol", type=float, default=None,
+                    help="stmc's rtol = atol (default: the same); tighten it to compare at equal accuracy")
     ap.add_argument("--no-build", action="store_true", help="reuse target/bench/robots.json")
     a = ap.parse_args()
     if not a.no_build:
-        subprocess.run(["cargo", "bench", "--bench", "robots", "--", str(a.robots), repr(a.rtol)], check=True)
+        stmc_rtol = a.rtol if a.stmc_rtol is None else a.stmc_rtol
+        subprocess.run(["cargo", "bench", "--bench", "robots", "--", str(a.robots), repr(stmc_rtol)], check=True)
     with open("target/bench/robots.json") as f:
         d = json.load(f)
 
@@ -71,7 +74,7 @@ def main():
     t0 = time.perf_counter()
     ends = []
     for i in pick:
-        sol = solve_ivp(rhs, (0.0, d["t_max"]), starts[i], method="RK45", rtol=d["rtol"], atol=d["atol"],
+        sol = solve_ivp(rhs, (0.0, d["t_max"]), starts[i], method="RK45", rtol=a.rtol, atol=a.rtol,
                         events=leave, max_step=max_step)
         ends.append(sol.y[:, -1])
     t_py = time.perf_counter() - t0
@@ -86,7 +89,7 @@ def main():
     per_stmc = d["stmc_image_seconds"] / n
     threads = d["threads"]
     print()
-    print(f"turn180, {n} robots, 8-bit image, finite-width model, rtol = atol = {d['rtol']:g}")
+    print(f"turn180, {n} robots, 8-bit image, finite-width model; scipy rtol = atol = {a.rtol:g}, stmc {d['rtol']:g}")
     print(f"  scipy solve_ivp RK45 + Python bilinear: {m} robots in {t_py:.2f} s = {1e3 * per_py:.2f} ms per robot"
           f" (1 thread); end-point error vs stmc at rtol 1e-11: {err_py}")
     print(f"  stmc (Dormand-Prince, Rust):            {n} robots in {d['stmc_image_seconds']:.3f} s = {1e3 * per_stmc:.3f} ms per robot"
