@@ -136,7 +136,7 @@ fn describe(r: Rule) -> Option<&'static str> {
         | Rule::verify_def
         | Rule::place_stmt
         | Rule::phrase => "a field statement",
-        Rule::origin_named => "`center`, `bottom left` or `top left`",
+        Rule::origin_named => "`center`/`bottom left`/`top left`",
         Rule::robot_opt | Rule::robot_key => "`width`, `speed`, `min turn radius` or `saturation`",
         Rule::projector_opt | Rule::projector_key | Rule::white_opt => {
             "`gamma`, `floor` or `white`"

@@ -27,36 +27,101 @@ pub fn parse(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {
     }
     let unclosed = !diags.is_empty();
     pest::set_error_detail(true);
-    let mut pos = skip_trivia(text, 0);
-    while pos < text.len() {
-        match StmParser::parse(Rule::top_item, &text[pos..]) {
-            Ok(mut pairs) => {
-                let pair = pairs.next().expect("top_item produces one pair");
-                let end = pos + pair.as_span().end();
-                let mut b = build::Builder::new(file, pos, &mut diags);
-                if let Some(item) = b.item(pair) {
-                    items.push(item);
+    // Lines with syntax errors inside a block are blanked here (same length, so
+    // spans stay valid) and the item is parsed again: one run reports the errors
+    // of several statements of one field.
+    let mut buf = text.to_string();
+    let mut pos = skip_trivia(&buf, 0);
+    while pos < buf.len() {
+        let mut last_err = None;
+        let mut retries = 0;
+        loop {
+            match StmParser::parse(Rule::top_item, &buf[pos..]) {
+                Ok(mut pairs) => {
+                    let pair = pairs.next().expect("top_item produces one pair");
+                    let end = pos + pair.as_span().end();
+                    let mut b = build::Builder::new(file, pos, &mut diags);
+                    if let Some(item) = b.item(pair) {
+                        items.push(item);
+                    }
+                    pos = skip_trivia(&buf, end);
+                    break;
                 }
-                pos = skip_trivia(text, end);
-            }
-            Err(e) => {
-                let d = errors::syntax_error(file, text, pos, &e);
-                // An unclosed delimiter already explains an error at the end of the file.
-                let at_end = d
-                    .primary_span()
-                    .is_some_and(|s| s.lo as usize >= text.len());
-                if !(unclosed && at_end) {
-                    diags.push(d);
-                }
-                let err_at = d_pos(&e) + pos;
-                match resync(text, err_at.max(pos + 1)) {
-                    Some(next) => pos = next,
-                    None => break,
+                Err(e) => {
+                    let err_at = d_pos(&e) + pos;
+                    let d = errors::syntax_error(file, &buf, pos, &e);
+                    // An unclosed delimiter already explains an error at the end of the file.
+                    let at_end = d.primary_span().is_some_and(|s| s.lo as usize >= buf.len());
+                    if !(unclosed && at_end) {
+                        diags.push(d);
+                    }
+                    let progressed = last_err.is_none_or(|l| err_at > l);
+                    last_err = Some(err_at);
+                    if progressed && retries < MAX_RETRIES && blank_statement(&mut buf, pos, err_at)
+                    {
+                        retries += 1;
+                        continue;
+                    }
+                    match resync(&buf, err_at.max(pos + 1)) {
+                        Some(next) => pos = next,
+                        None => pos = buf.len(),
+                    }
+                    break;
                 }
             }
         }
     }
     (ast::Module { items }, diags)
+}
+
+/// Syntax errors recovered from within one item.
+const MAX_RETRIES: usize = 16;
+
+/// Blank the statement line an error at `err_at` belongs to, if it lies inside a
+/// block of the item starting at `item`: the error's line, or the line before it
+/// when the error is at the start of a line (the statement there was left
+/// incomplete). Lines that open or close blocks are never blanked.
+fn blank_statement(buf: &mut String, item: usize, err_at: usize) -> bool {
+    let bytes = buf.as_bytes();
+    let err_at = err_at.min(bytes.len());
+    let depth = bytes[item..err_at].iter().fold(0i32, |d, &b| match b {
+        b'{' => d + 1,
+        b'}' => d - 1,
+        _ => d,
+    });
+    if depth <= 0 || err_at >= bytes.len() {
+        return false;
+    }
+    let line_start = |i: usize| {
+        bytes[..i]
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |p| p + 1)
+    };
+    let line_end = |i: usize| {
+        bytes[i..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(bytes.len(), |p| i + p)
+    };
+    let mut start = line_start(err_at);
+    let at_line_start = bytes[start..err_at].iter().all(|b| b.is_ascii_whitespace());
+    if at_line_start && start > item {
+        // The previous non-blank line.
+        let mut prev = line_start(start - 1);
+        while prev > item && bytes[prev..start].iter().all(|b| b.is_ascii_whitespace()) {
+            prev = line_start(prev - 1);
+        }
+        start = prev;
+    }
+    let end = line_end(start);
+    if start <= item || bytes[start..end].iter().any(|&b| b == b'{' || b == b'}') {
+        return false;
+    }
+    // Spaces for every byte keep the text valid UTF-8 and every offset in place.
+    let blank = " ".repeat(end - start);
+    buf.replace_range(start..end, &blank);
+    true
 }
 
 fn d_pos(e: &pest::error::Error<Rule>) -> usize {
