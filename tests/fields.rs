@@ -244,9 +244,7 @@ fn joined_lenses_of_turn180_meet_seamlessly() {
 #[test]
 fn build_failures_have_diagnostics() {
     insta::glob!("build_ui/*.stm", |path| {
-        let rel = path
-            .strip_prefix(env!("CARGO_MANIFEST_DIR"))
-            .unwrap_or(path);
+        let rel = common::relative(path);
         let (out, sources) = common::resolve(rel);
         assert!(
             !out.has_errors(),
@@ -303,9 +301,7 @@ fn example_images_are_snapshots() {
         concat!(env!("CARGO_MANIFEST_DIR"), "/examples"),
         "*.stm",
         |path| {
-            let rel = path
-                .strip_prefix(env!("CARGO_MANIFEST_DIR"))
-                .unwrap_or(path);
+            let rel = common::relative(path);
             let (out, _) = common::resolve(rel);
             let mut text = String::new();
             for field in &out.program.fields {

@@ -7,9 +7,7 @@ use std::path::Path;
 #[test]
 fn bad_programs_have_diagnostics() {
     insta::glob!("ui/*.stm", |path| {
-        let rel = path
-            .strip_prefix(env!("CARGO_MANIFEST_DIR"))
-            .unwrap_or(path);
+        let rel = common::relative(path);
         let (out, sources) = common::resolve(rel);
         let errors = out.diagnostics.iter().filter(|d| d.is_error()).count();
         assert!(errors > 0, "{} should have errors", rel.display());
@@ -35,9 +33,7 @@ fn examples_and_library_check_clean() {
         concat!(env!("CARGO_MANIFEST_DIR"), "/examples"),
         "*.stm",
         |path| {
-            let rel = path
-                .strip_prefix(env!("CARGO_MANIFEST_DIR"))
-                .unwrap_or(path);
+            let rel = common::relative(path);
             let (out, sources) = common::resolve(rel);
             let text = common::render(&out.diagnostics, &sources);
             assert!(!out.has_errors(), "{}:\n{text}", rel.display());

@@ -46,3 +46,9 @@ pub fn field_model(src: &str) -> stmc::place::FieldModel {
     let p = compile(src);
     stmc::place::FieldModel::new(&p, &p.fields[0]).expect("field builds")
 }
+
+/// A path from `insta::glob!`, relative to the package root (as users write it).
+pub fn relative(path: &Path) -> &Path {
+    path.strip_prefix(env!("CARGO_MANIFEST_DIR"))
+        .unwrap_or(path)
+}
