@@ -174,3 +174,32 @@ fn test_command_fails_on_a_false_expectation() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn emit_map_writes_virtual_coordinates_per_pixel() {
+    let dir = std::env::temp_dir().join(format!("stmc-map-{}", std::process::id()));
+    let (code, _, err) = stmc(&[
+        "build",
+        "--emit",
+        "map",
+        "-o",
+        dir.to_str().unwrap(),
+        "examples/sorter.stm",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let bytes = std::fs::read(dir.join("sorter.junction.map.f32")).expect("map file");
+    assert_eq!(bytes.len(), 300 * 260 * 2 * 4);
+    let f: Vec<f32> = bytes
+        .chunks(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    let inside: Vec<(f32, f32)> = f
+        .chunks(2)
+        .filter(|w| !w[0].is_nan())
+        .map(|w| (w[0], w[1]))
+        .collect();
+    assert!(inside.len() > 10_000, "{} pixels inside", inside.len());
+    // The junction maps to the unit disk.
+    assert!(inside.iter().all(|&(u, v)| u * u + v * v < 1.0 + 1e-6));
+    std::fs::remove_dir_all(&dir).ok();
+}
