@@ -108,6 +108,18 @@ fn main() {
         (median(e), worst)
     };
     let threads = rayon::current_num_threads();
+    let per_robot = |runs: &[Trajectory]| {
+        let n = runs.len().max(1) as f64;
+        (
+            runs.iter().map(|t| t.steps).sum::<usize>() as f64 / n,
+            runs.iter().map(|t| t.nfev).sum::<usize>() as f64 / n,
+        )
+    };
+    let (sf, ef) = per_robot(&on_field);
+    let (si, ei) = per_robot(&on_image);
+    println!(
+        "  steps per robot: {sf:.0} on the field ({ef:.0} evaluations), {si:.0} on the image ({ei:.0} evaluations)"
+    );
     let turned: Vec<f64> = on_field.iter().map(|t| t.turned.to_degrees()).collect();
     println!(
         "stmc: {n} robots through turn180, finite-width model, rtol = atol = {rtol:e}, {threads} threads"
