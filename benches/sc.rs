@@ -2,8 +2,8 @@
 //! < 20 ms), forward evaluation (target < 2 µs per point) and the inverse of a whole
 //! 1280 x 800 frame by continuation (target < 1 s on 2 cores).
 
-#[path = "../tests/common/serpentine.rs"]
-mod serpentine;
+#[path = "../tests/common/polygons.rs"]
+mod polygons;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rayon::prelude::*;
@@ -11,7 +11,7 @@ use stmc::place::sc::{Complex64 as C, Grid, MapKind, ScMap};
 
 /// The 40-vertex serpentine in mm, with its strip ends.
 fn maze(legs: usize, run: f64) -> (Vec<C>, (usize, usize)) {
-    let (poly, nr) = serpentine::serpentine(2 * legs - 1, run);
+    let (poly, nr) = polygons::serpentine(2 * legs - 1, run);
     (poly.into_iter().map(|z| z * 1000.0).collect(), (0, nr))
 }
 

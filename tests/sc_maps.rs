@@ -1,6 +1,6 @@
 //! The Schwarz–Christoffel maps against closed forms, round trips and hard polygons.
-#[path = "common/serpentine.rs"]
-mod serpentine;
+#[path = "common/polygons.rs"]
+mod polygons;
 
 use stmc::place::sc::{Complex64 as C, MapKind, PolygonError, ScError, ScMap};
 
@@ -10,7 +10,7 @@ fn c(x: f64, y: f64) -> C {
 
 /// The serpentine corridor with its strip ends (start corner, far-end corner).
 fn maze(segments: usize, run: f64) -> (Vec<C>, (usize, usize)) {
-    let (poly, nr) = serpentine::serpentine(segments, run);
+    let (poly, nr) = polygons::serpentine(segments, run);
     (poly, (0, nr))
 }
 
@@ -199,20 +199,9 @@ fn fd_error(map: &ScMap, ws: &[C], dist: impl Fn(C) -> f64, floor: f64) -> f64 {
     worst
 }
 
-fn lshape() -> Vec<C> {
-    vec![
-        c(0.0, 0.0),
-        c(2.0, 0.0),
-        c(2.0, 1.0),
-        c(1.0, 1.0),
-        c(1.0, 2.0),
-        c(0.0, 2.0),
-    ]
-}
-
 #[test]
 fn disk_derivative_matches_differences_and_inverse_fills_the_disk() {
-    let l = lshape();
+    let l = polygons::lshape();
     let map = ScMap::new(&l, MapKind::Disk, 1e-12).unwrap();
     let mut ws = Vec::new();
     for i in 0..=16 {

@@ -1,7 +1,7 @@
 //! The rectangle map: similarities, L-shapes, moduli, and composition with strips.
 //! Rectangle maps: virtual rectangle 0, L, L+i, i.
-#[path = "common/serpentine.rs"]
-mod serpentine;
+#[path = "common/polygons.rs"]
+mod polygons;
 
 use stmc::place::sc::{Complex64 as C, Grid, MapKind, ScMap};
 
@@ -9,20 +9,9 @@ fn c(x: f64, y: f64) -> C {
     C::new(x, y)
 }
 
-fn lshape() -> Vec<C> {
-    vec![
-        c(0.0, 0.0),
-        c(2.0, 0.0),
-        c(2.0, 1.0),
-        c(1.0, 1.0),
-        c(1.0, 2.0),
-        c(0.0, 2.0),
-    ]
-}
-
 /// The serpentine corridor and its four corridor-end corners in CCW order.
 fn maze(segments: usize, run: f64) -> (Vec<C>, [usize; 4]) {
-    let (poly, nr) = serpentine::serpentine(segments, run);
+    let (poly, nr) = polygons::serpentine(segments, run);
     let n = poly.len();
     (poly, [0, nr - 1, nr, n - 1])
 }
@@ -155,7 +144,7 @@ fn rectangle_polygon_maps_to_itself_by_a_similarity() {
 #[test]
 fn lshape_rectangle_maps_for_all_corner_choices() {
     // Every side of the rectangle carries a vertex in some of these.
-    let l = lshape();
+    let l = polygons::lshape();
     for corners in [[0, 1, 2, 4], [0, 1, 3, 5], [1, 2, 4, 5], [0, 2, 3, 4]] {
         let map = ScMap::new(&l, MapKind::Rectangle { corners }, 1e-12).unwrap();
         let a = map.accuracy();
@@ -170,7 +159,7 @@ fn lshape_rectangle_symmetric_corners_give_a_square() {
     // y = x swaps the roles of the rectangle's sides, so L = 1 and the
     // reflex corner's prevertex is L + i.
     let map = ScMap::new(
-        &lshape(),
+        &polygons::lshape(),
         MapKind::Rectangle {
             corners: [0, 1, 3, 5],
         },
@@ -201,7 +190,7 @@ fn rectangle_map_composed_with_its_strip_map_is_the_polygons_strip_map() {
     // rectangle 0, L, L+i, i itself (its own parameter problem, solved by
     // ScMap), the prevertex gaps of corners 1 and 3 must agree, and
     // f(h(w - a)) = g(w) with a = g's prevertex of corner 1.
-    let l = lshape();
+    let l = polygons::lshape();
     for corners in [[0, 1, 2, 4], [1, 2, 4, 5]] {
         let f = ScMap::new(&l, MapKind::Rectangle { corners }, 1e-12).unwrap();
         let len = f.rectangle_length().unwrap();

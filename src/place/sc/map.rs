@@ -40,6 +40,20 @@ pub struct Accuracy {
     pub derivative_span: f64,
 }
 
+impl Accuracy {
+    /// After the solve, before the accuracy check fills in the measurements.
+    fn pending(iterations: usize) -> Accuracy {
+        Accuracy {
+            side_residual: 0.0,
+            boundary_error: 0.0,
+            solve_seconds: 0.0,
+            iterations,
+            min_spacing: 0.0,
+            derivative_span: 0.0,
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct ScMap {
     pub(super) kind: MapKind,
@@ -94,14 +108,7 @@ impl ScMap {
                     z_ends: [C::new(0.0, 0.0); 2],
                     strip_layout: None,
                     eval: None,
-                    accuracy: Accuracy {
-                        side_residual: 0.0,
-                        boundary_error: 0.0,
-                        solve_seconds: 0.0,
-                        iterations: d.report.iterations,
-                        min_spacing: 0.0,
-                        derivative_span: 0.0,
-                    },
+                    accuracy: Accuracy::pending(d.report.iterations),
                     tol,
                     anchors: Vec::new(),
                     to_int: None,
@@ -142,14 +149,7 @@ impl ScMap {
                     z_pv,
                     strip_layout: Some((em, ep)),
                     eval: None,
-                    accuracy: Accuracy {
-                        side_residual: 0.0,
-                        boundary_error: 0.0,
-                        solve_seconds: 0.0,
-                        iterations: s.report.iterations,
-                        min_spacing: 0.0,
-                        derivative_span: 0.0,
-                    },
+                    accuracy: Accuracy::pending(s.report.iterations),
                     tol,
                     anchors: Vec::new(),
                     to_int: None,
@@ -169,14 +169,7 @@ impl ScMap {
                     z_ends: [C::new(0.0, 0.0); 2],
                     strip_layout: None,
                     eval: None,
-                    accuracy: Accuracy {
-                        side_residual: 0.0,
-                        boundary_error: 0.0,
-                        solve_seconds: 0.0,
-                        iterations: r.report.iterations,
-                        min_spacing: 0.0,
-                        derivative_span: 0.0,
-                    },
+                    accuracy: Accuracy::pending(r.report.iterations),
                     tol,
                     anchors: Vec::new(),
                     to_int: r.to_int,

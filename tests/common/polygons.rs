@@ -1,4 +1,4 @@
-//! The serpentine test corridor shared by the SC tests and the SC benchmark.
+//! Test polygons shared by the SC tests and the SC benchmark.
 
 use stmc::place::sc::Complex64 as C;
 
@@ -37,4 +37,20 @@ pub fn serpentine(segments: usize, run: f64) -> (Vec<C>, usize) {
     let mut poly = right;
     poly.extend(left);
     (poly, nr)
+}
+
+/// The L-shape of side 2 with a unit notch, counter-clockwise from the origin.
+#[allow(dead_code)]
+pub fn lshape() -> Vec<C> {
+    [
+        (0.0, 0.0),
+        (2.0, 0.0),
+        (2.0, 1.0),
+        (1.0, 1.0),
+        (1.0, 2.0),
+        (0.0, 2.0),
+    ]
+    .iter()
+    .map(|&(x, y)| C::new(x, y))
+    .collect()
 }
