@@ -12,9 +12,9 @@ use stmc::build::build_field;
 use stmc::resolve::program::Model as ModelKind;
 use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
-use stmc::verify::field::Field;
 use stmc::verify::image_field::ImageField;
 use stmc::verify::run::robot_model;
+use stmc::verify::scene::Scene;
 use stmc::verify::simulate::{Frame, Pose, SimOptions, Trajectory, simulate};
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -23,7 +23,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn run_all(
-    field: &(dyn Field + Sync),
+    field: &(dyn Scene + Sync),
     robot: &stmc::verify::robot::Model,
     starts: &[Pose],
     o: &SimOptions,
@@ -80,7 +80,7 @@ fn main() {
     o.ode.atol = rtol;
     o.ode.max_step = 0.25 * 1500.0 / field.robot.speed_um_per_s;
 
-    let time = |f: &(dyn Field + Sync)| {
+    let time = |f: &(dyn Scene + Sync)| {
         let mut times = Vec::new();
         let mut last = Vec::new();
         for _ in 0..5 {
@@ -156,7 +156,11 @@ fn main() {
     std::fs::create_dir_all("target/bench").expect("target/bench");
     std::fs::write(
         "target/bench/turn180.png",
-        stmc::emit::png::encode_gray8(built.raster.width, built.raster.height, &built.images.gray8),
+        stmc::png::encode(
+            built.raster.width,
+            built.raster.height,
+            stmc::png::Pixels::Gray8(&built.images.gray8),
+        ),
     )
     .expect("image");
     std::fs::write("target/bench/turn180.gray", &built.images.gray8).expect("raw image");

@@ -58,6 +58,9 @@ enum Command {
         /// (NAME.REGION.map.f32, float32 (u, v) pairs, NaN outside)
         #[arg(long, value_enum)]
         emit: Vec<Emit>,
+        /// Print the time each stage took to stderr (reports never hold timings)
+        #[arg(long)]
+        timings: bool,
     },
     /// Build each program and judge every `expect`: one line each, then `N passed, M failed`.
     /// Exits 1 if any expectation fails (for CI).
@@ -69,6 +72,9 @@ enum Command {
         /// Also write each field's outputs to this folder
         #[arg(short, long)]
         out: Option<PathBuf>,
+        /// Print the time each stage took to stderr
+        #[arg(long)]
+        timings: bool,
     },
 }
 
@@ -83,8 +89,17 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Check { files, verbose } => check(&files, verbose),
-        Command::Build { files, out, emit } => build(&files, &out, emit.contains(&Emit::Map)),
-        Command::Test { paths, out } => test(&paths, out.as_deref()),
+        Command::Build {
+            files,
+            out,
+            emit,
+            timings,
+        } => build(&files, &out, emit.contains(&Emit::Map), timings),
+        Command::Test {
+            paths,
+            out,
+            timings,
+        } => test(&paths, out.as_deref(), timings),
     }
 }
 
@@ -131,6 +146,7 @@ fn progress(total: usize, name: &str) -> Option<indicatif::ProgressBar> {
 fn build_all(
     files: &[PathBuf],
     dir: Option<&std::path::Path>,
+    timings: bool,
     mut each: impl FnMut(&std::path::Path, &stmc::resolve::program::Field, &stmc::build::Built),
 ) -> (u8, usize) {
     let search = SearchPath::from_env();
@@ -178,16 +194,19 @@ fn build_all(
                 }
             };
             render(built.warnings.clone(), &sources);
-            if let Some(dir) = dir {
-                if let Err(e) = built.write(field, dir) {
-                    eprintln!(
-                        "error: cannot write the outputs of `{}` to {}: {e}",
-                        field.name,
-                        dir.display()
-                    );
-                    worst = 2;
-                    continue;
-                }
+            if timings {
+                eprintln!("{}", built.timings.line(&field.name));
+            }
+            if let Some(dir) = dir
+                && let Err(e) = built.write(field, dir)
+            {
+                eprintln!(
+                    "error: cannot write the outputs of `{}` to {}: {e}",
+                    field.name,
+                    dir.display()
+                );
+                worst = 2;
+                continue;
             }
             each(path, field, &built);
         }
@@ -195,14 +214,12 @@ fn build_all(
     (worst, broken)
 }
 
-fn build(files: &[PathBuf], dir: &std::path::Path, maps: bool) -> ExitCode {
+fn build(files: &[PathBuf], dir: &std::path::Path, maps: bool, timings: bool) -> ExitCode {
     let mut map_error = false;
-    let (worst, _) = build_all(files, Some(dir), |_, field, built| {
-        if maps {
-            if let Err(e) = built.write_maps(dir) {
-                eprintln!("error: cannot write the maps of `{}`: {e}", field.name);
-                map_error = true;
-            }
+    let (worst, _) = build_all(files, Some(dir), timings, |_, field, built| {
+        if maps && let Err(e) = built.write_maps(dir) {
+            eprintln!("error: cannot write the maps of `{}`: {e}", field.name);
+            map_error = true;
         }
         let s = &built.images.stats;
         let v = &built.verification;
@@ -256,10 +273,10 @@ fn programs(paths: &[PathBuf]) -> Vec<PathBuf> {
     out
 }
 
-fn test(paths: &[PathBuf], dir: Option<&std::path::Path>) -> ExitCode {
+fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool) -> ExitCode {
     let files = programs(paths);
     let (mut passed, mut failed) = (0usize, 0usize);
-    let (worst, broken) = build_all(&files, dir, |path, field, built| {
+    let (worst, broken) = build_all(&files, dir, timings, |path, field, built| {
         for e in &built.verification.expectations {
             let mark = if e.passed { "PASS" } else { "FAIL" };
             println!(

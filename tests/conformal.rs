@@ -4,9 +4,9 @@
 
 mod common;
 
-use stmc::place::sc::Complex64 as C;
-use stmc::verify::field::Virtual;
+use sc::Complex64 as C;
 use stmc::verify::robot::Model;
+use stmc::verify::scene::Virtual;
 use stmc::verify::simulate::{Pose, SimOptions, simulate};
 
 fn check(src: &str, starts: &[(f64, f64, f64)], t_max: f64, tol: f64) {

@@ -4,7 +4,7 @@
 mod common;
 
 use stmc::build::{Built, build_field};
-use stmc::emit::png;
+use stmc::png::{self, Pixels};
 use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
 
@@ -32,7 +32,11 @@ fn build(src: &str) -> Built {
 
 /// Decode the emitted 16-bit PNG back to gray levels.
 fn decode16(b: &Built) -> Vec<u16> {
-    let bytes = png::encode_gray16(b.raster.width, b.raster.height, &b.images.gray16);
+    let bytes = png::encode(
+        b.raster.width,
+        b.raster.height,
+        Pixels::Gray16(&b.images.gray16),
+    );
     image::load_from_memory(&bytes)
         .unwrap()
         .to_luma16()
@@ -265,36 +269,6 @@ fn hash(data: impl IntoIterator<Item = u8>) -> u64 {
     })
 }
 
-/// Reports are deterministic but for the maps' solve times: redact those.
-fn redact_timings(text: &str) -> String {
-    let mut in_maps = false;
-    let mut out = String::new();
-    for line in text.lines() {
-        if line.starts_with("## ") {
-            in_maps = line == "## Maps";
-        }
-        let l = if let Some(i) = line.find("\"solve_ms\": ") {
-            format!(
-                "{}\"solve_ms\": \"[ms]\"{}",
-                &line[..i],
-                if line.ends_with(',') { "," } else { "" }
-            )
-        } else if in_maps && line.starts_with("| ") && !line.starts_with("| region") {
-            let cut = line
-                .trim_end_matches('|')
-                .trim_end()
-                .rfind('|')
-                .unwrap_or(0);
-            format!("{}| [ms] |", &line[..cut])
-        } else {
-            line.to_string()
-        };
-        out += &l;
-        out.push('\n');
-    }
-    out
-}
-
 #[test]
 fn example_images_are_snapshots() {
     insta::glob!(
@@ -307,8 +281,16 @@ fn example_images_are_snapshots() {
             for field in &out.program.fields {
                 let b = build_field(&out.program, field, &|| {})
                     .unwrap_or_else(|_| panic!("{} builds", rel.display()));
-                let g8 = png::encode_gray8(b.raster.width, b.raster.height, &b.images.gray8);
-                let g16 = png::encode_gray16(b.raster.width, b.raster.height, &b.images.gray16);
+                let g8 = png::encode(
+                    b.raster.width,
+                    b.raster.height,
+                    Pixels::Gray8(&b.images.gray8),
+                );
+                let g16 = png::encode(
+                    b.raster.width,
+                    b.raster.height,
+                    Pixels::Gray16(&b.images.gray16),
+                );
                 let d8 = image::load_from_memory(&g8).unwrap().to_luma8().into_raw();
                 let d16 = image::load_from_memory(&g16)
                     .unwrap()
@@ -345,7 +327,7 @@ fn example_images_are_snapshots() {
                     String::from_utf8_lossy(&files[3])
                 );
             }
-            insta::assert_snapshot!(redact_timings(&text));
+            insta::assert_snapshot!(&text);
         }
     );
 }

@@ -30,20 +30,17 @@ pub fn check(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
             }
         }
         for e in &v.expects {
-            if let ExpectKind::Arrive { target, .. } = e.kind {
-                if !inside(target) {
-                    out.push(
-                        Diagnostic::error("stm::outside", "the target lies outside every region")
-                            .label(
-                                e.span,
-                                format!(
-                                    "({:.1}, {:.1}) um cannot be reached",
-                                    target[0], target[1]
-                                ),
-                            )
-                            .help("give a target inside a region's boundary"),
-                    );
-                }
+            if let ExpectKind::Arrive { target, .. } = e.kind
+                && !inside(target)
+            {
+                out.push(
+                    Diagnostic::error("stm::outside", "the target lies outside every region")
+                        .label(
+                            e.span,
+                            format!("({:.1}, {:.1}) um cannot be reached", target[0], target[1]),
+                        )
+                        .help("give a target inside a region's boundary"),
+                );
             }
         }
     }

@@ -1,65 +1,35 @@
-//! From intensities to projector gray levels.
-//!
-//! Policy: intensity `white` shows as gray 255 (the brightest pixel by default;
-//! scaling `I` only rescales time, so this is free). The projector gives light
-//! `floor + (1 - floor) (g / 255)^gamma` of white, so a pixel of relative intensity
-//! `q = I / white` gets `g = 255 ((q - floor) / (1 - floor))^(1 / gamma)`, rounded.
-//! Brighter than white clips to 255, dimmer than the floor to 0. Pixels where the
-//! index is not positive (or not a number) have no meaningful intensity: they are
-//! shown black and counted as invalid.
+//! From intensities to projector gray levels: choosing white, quantising, and
+//! what the images cover. The transfer curve itself is `projector::Calibration`.
 
 use serde::Serialize;
 
 use super::Raster;
+use crate::projector::Calibration;
 use crate::resolve::program::{Projector, White};
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Calibration {
-    pub white: f64,
-    pub gamma: f64,
-    pub floor: f64,
-}
-
-impl Calibration {
-    /// Choose white for a raster by the projector's policy.
-    pub fn for_raster(p: &Projector, r: &Raster) -> Calibration {
-        let mut valid: Vec<f64> = r
-            .values
-            .iter()
-            .copied()
-            .filter(|v| v.is_finite() && *v > 0.0)
-            .collect();
-        let white = match p.white {
-            White::Value(v) => v,
-            White::Max => valid.iter().copied().fold(0.0, f64::max),
-            White::Percentile(q) => {
-                valid.sort_by(f64::total_cmp);
-                valid
-                    .get(((valid.len().max(1) - 1) as f64 * q).round() as usize)
-                    .copied()
-                    .unwrap_or(0.0)
-            }
-        };
-        Calibration {
-            white: if white > 0.0 { white } else { 1.0 },
-            gamma: p.gamma,
-            floor: p.floor,
+/// Choose white for a raster by the projector's policy.
+pub fn calibrate(p: &Projector, r: &Raster) -> Calibration {
+    let mut valid: Vec<f64> = r
+        .values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    let white = match p.white {
+        White::Value(v) => v,
+        White::Max => valid.iter().copied().fold(0.0, f64::max),
+        White::Percentile(q) => {
+            valid.sort_by(f64::total_cmp);
+            valid
+                .get(((valid.len().max(1) - 1) as f64 * q).round() as usize)
+                .copied()
+                .unwrap_or(0.0)
         }
-    }
-
-    /// Gray level in `0..=max` for an intensity (`max` 255 or 65535).
-    pub fn gray(&self, i: f64, max: f64) -> f64 {
-        if i.is_nan() || i < 0.0 {
-            return 0.0;
-        }
-        let q = (i / self.white).min(1.0);
-        let lin = ((q - self.floor) / (1.0 - self.floor)).max(0.0);
-        (max * lin.powf(1.0 / self.gamma)).round()
-    }
-
-    /// The intensity a robot sees on a pixel of gray level `g` out of `max`.
-    pub fn intensity(&self, g: f64, max: f64) -> f64 {
-        self.white * (self.floor + (1.0 - self.floor) * (g / max).powf(self.gamma))
+    };
+    Calibration {
+        white: if white > 0.0 { white } else { 1.0 },
+        gamma: p.gamma,
+        floor: p.floor,
     }
 }
 

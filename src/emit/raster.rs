@@ -12,21 +12,16 @@ pub struct Raster {
     pub values: Vec<f64>,
 }
 
-/// Physical centre of pixel (i, j): `(x0 + (i + 0.5) p, y1 - (j + 0.5) p)`.
-pub fn pixel_centre(field: &Field, i: usize, j: usize) -> [f64; 2] {
-    let [x0, _, _, y1] = field.extent_um;
-    let p = field.pixel_um;
-    [x0 + (i as f64 + 0.5) * p, y1 - (j as f64 + 0.5) * p]
-}
-
 impl Raster {
     /// Sample `f` at every pixel centre of the field's frame, rows in parallel.
     pub fn sample(field: &Field, f: impl Fn([f64; 2]) -> f64 + Sync) -> Raster {
         let (w, h) = (field.width_px as usize, field.height_px as usize);
+        let grid = field.pixel_grid();
         let mut values = vec![0.0; w * h];
         values.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
             for (i, v) in row.iter_mut().enumerate() {
-                *v = f(pixel_centre(field, i, j));
+                let c = grid.centre(i, j);
+                *v = f([c.re, c.im]);
             }
         });
         Raster {
@@ -54,13 +49,7 @@ pub fn sample_model(
         return (r, vec![true; n], Vec::new());
     }
     let (w, h) = (field.width_px as usize, field.height_px as usize);
-    let grid = crate::place::sc::Grid {
-        x0: field.extent_um[0],
-        y1: field.extent_um[3],
-        pixel: field.pixel_um,
-        width: w,
-        height: h,
-    };
+    let grid = field.pixel_grid();
     let mut values = vec![0.0; w * h];
     let mut inside = vec![false; w * h];
     let mut maps = Vec::new();

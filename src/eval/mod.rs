@@ -2,6 +2,8 @@
 //! on dual numbers for exact gradients.
 
 pub mod deflection;
+pub mod fold;
+pub mod ops;
 pub mod scalar;
 pub mod tape;
 

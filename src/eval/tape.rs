@@ -1,9 +1,10 @@
 //! A metric body compiled to a flat stack program, with its parameters bound.
 //! Walking a tape is several times faster than walking the expression tree.
 
+use super::fold::bind;
+use super::ops::{binary, call};
 use super::scalar::Scalar;
-use crate::parse::ast::BinOp;
-use crate::resolve::program::{Builtin, Code, Local};
+use crate::ir::{BinOp, Builtin, Code, Local};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Op {
@@ -95,72 +96,6 @@ impl Tape {
             }
         }
         stack[0]
-    }
-}
-
-/// One operator on numbers (shared with constant folding in `resolve`).
-pub(crate) fn binary<S: Scalar>(op: BinOp, a: S, b: S) -> S {
-    let truth = |c: bool| S::constant(f64::from(u8::from(c)));
-    match op {
-        BinOp::Add => a + b,
-        BinOp::Sub => a - b,
-        BinOp::Mul => a * b,
-        BinOp::Div => a / b,
-        BinOp::Pow => a.powf(b),
-        BinOp::Lt => truth(a.value() < b.value()),
-        BinOp::Le => truth(a.value() <= b.value()),
-        BinOp::Gt => truth(a.value() > b.value()),
-        BinOp::Ge => truth(a.value() >= b.value()),
-        BinOp::Eq => truth(a.value() == b.value()),
-        BinOp::Ne => truth(a.value() != b.value()),
-    }
-}
-
-/// One builtin on numbers (shared with constant folding in `resolve`).
-pub(crate) fn call<S: Scalar>(f: Builtin, a: &[S]) -> S {
-    match f {
-        Builtin::Sqrt => a[0].sqrt(),
-        Builtin::Exp => a[0].exp(),
-        Builtin::Ln => a[0].ln(),
-        Builtin::Pow => a[0].powf(a[1]),
-        Builtin::Sin => a[0].sin(),
-        Builtin::Cos => a[0].cos(),
-        Builtin::Tan => a[0].tan(),
-        Builtin::Atan2 => a[0].atan2(a[1]),
-        Builtin::Acosh => a[0].acosh(),
-        Builtin::Abs => a[0].abs(),
-        Builtin::Min => S::select(a[0].value() <= a[1].value(), a[0], a[1]),
-        Builtin::Max => S::select(a[0].value() >= a[1].value(), a[0], a[1]),
-        Builtin::Clamp => {
-            let lo = S::select(a[0].value() >= a[1].value(), a[0], a[1]);
-            S::select(lo.value() <= a[2].value(), lo, a[2])
-        }
-        Builtin::Deflection => S::deflection(a[0], a[1]),
-    }
-}
-
-/// Substitute parameters and fold what became constant.
-fn bind(code: &Code, params: &[f64]) -> Code {
-    let folded = |c: Code| -> Code {
-        if c.uses_locals() {
-            c
-        } else {
-            Code::Const(c.eval(&[0.0; 4], &[]))
-        }
-    };
-    match code {
-        Code::Param(i) => Code::Const(params.get(*i as usize).copied().unwrap_or(f64::NAN)),
-        Code::Const(_) | Code::Local(_) => code.clone(),
-        Code::Neg(a) => folded(Code::Neg(Box::new(bind(a, params)))),
-        Code::Bin(op, a, b) => folded(Code::Bin(
-            *op,
-            Box::new(bind(a, params)),
-            Box::new(bind(b, params)),
-        )),
-        Code::Call(f, args) => folded(Code::Call(
-            *f,
-            args.iter().map(|a| bind(a, params)).collect(),
-        )),
     }
 }
 

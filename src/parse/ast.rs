@@ -1,5 +1,6 @@
 //! The syntax tree: what was written, with a byte span on every node.
 
+pub use crate::ir::{BinOp, MetricKind};
 use crate::source::Span;
 use crate::units::Unit;
 
@@ -7,46 +8,6 @@ use crate::units::Unit;
 pub struct Ident {
     pub name: String,
     pub span: Span,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BinOp {
-    Add,
-    Sub,
-    Mul,
-    Div,
-    Pow,
-    Lt,
-    Le,
-    Gt,
-    Ge,
-    Eq,
-    Ne,
-}
-
-impl BinOp {
-    pub fn symbol(self) -> &'static str {
-        match self {
-            BinOp::Add => "+",
-            BinOp::Sub => "-",
-            BinOp::Mul => "*",
-            BinOp::Div => "/",
-            BinOp::Pow => "^",
-            BinOp::Lt => "<",
-            BinOp::Le => "<=",
-            BinOp::Gt => ">",
-            BinOp::Ge => ">=",
-            BinOp::Eq => "==",
-            BinOp::Ne => "!=",
-        }
-    }
-
-    pub fn is_comparison(self) -> bool {
-        matches!(
-            self,
-            BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne
-        )
-    }
 }
 
 #[derive(Clone, Debug)]
@@ -96,7 +57,7 @@ pub enum Item {
     Let(Let),
     Metric(MetricDef),
     Behaviour(BehaviourDef),
-    Field(FieldDef),
+    Field(FieldDecl),
 }
 
 #[derive(Clone, Debug)]
@@ -118,12 +79,6 @@ pub struct Let {
     pub name: Ident,
     pub value: Expr,
     pub span: Span,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MetricKind {
-    Index,
-    Intensity,
 }
 
 #[derive(Clone, Debug)]
@@ -159,7 +114,7 @@ pub struct BehaviourDef {
 }
 
 #[derive(Clone, Debug)]
-pub struct FieldDef {
+pub struct FieldDecl {
     pub name: Ident,
     pub stmts: Vec<FieldStmt>,
     pub span: Span,

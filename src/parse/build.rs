@@ -159,7 +159,7 @@ impl<'d> Builder<'d> {
         Some((name, args))
     }
 
-    fn field(&mut self, p: P, span: Span) -> Option<FieldDef> {
+    fn field(&mut self, p: P, span: Span) -> Option<FieldDecl> {
         let mut it = children(p);
         let name = self.ident(it.next()?);
         let mut stmts = Vec::new();
@@ -168,7 +168,7 @@ impl<'d> Builder<'d> {
                 stmts.push(st);
             }
         }
-        Some(FieldDef { name, stmts, span })
+        Some(FieldDecl { name, stmts, span })
     }
 
     fn quantity(&mut self, p: P) -> Quantity {
@@ -716,7 +716,7 @@ fn trim_trailing(text: &str) -> &str {
         let last = &t[line_start..];
         let cut = last
             .find('#')
-            .filter(|&i| last[..i].matches('"').count() % 2 == 0);
+            .filter(|&i| last[..i].matches('"').count().is_multiple_of(2));
         match cut {
             Some(i) if line_start + i > 0 => t = t[..line_start + i].trim_end(),
             _ => return t,

@@ -22,10 +22,10 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
                 Some(k) => Some(format!("`{k}`")),
                 None => describe(*r).map(str::to_string),
             };
-            if let Some(d) = d {
-                if !wanted.contains(&d) {
-                    wanted.push(d);
-                }
+            if let Some(d) = d
+                && !wanted.contains(&d)
+            {
+                wanted.push(d);
             }
         }
     }

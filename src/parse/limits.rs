@@ -44,10 +44,10 @@ pub fn prescan(file: FileId, text: &str) -> Vec<Diagnostic> {
             }
             b')' | b'}' => {
                 let want = if b == b')' { b'(' } else { b'{' };
-                if let Some(&(open, _)) = stack.last() {
-                    if open == want {
-                        stack.pop();
-                    }
+                if let Some(&(open, _)) = stack.last()
+                    && open == want
+                {
+                    stack.pop();
                 }
             }
             b'-' => {

@@ -157,10 +157,10 @@ fn resync(text: &str, from: usize) -> Option<usize> {
         i += nl + 1;
         let rest = &text[i..];
         for kw in ITEM_KEYWORDS {
-            if let Some(after) = rest.strip_prefix(kw) {
-                if !after.starts_with(|c: char| c.is_ascii_alphanumeric() || c == '_') {
-                    return Some(i);
-                }
+            if let Some(after) = rest.strip_prefix(kw)
+                && !after.starts_with(|c: char| c.is_ascii_alphanumeric() || c == '_')
+            {
+                return Some(i);
             }
         }
     }

@@ -1,7 +1,7 @@
 //! One placed metric: its compiled body and the map from frame to lens coordinates.
 
 use crate::eval::{Scalar, Tape};
-use crate::parse::ast::MetricKind;
+use crate::ir::MetricKind;
 use crate::resolve::program::{Footprint, Local, Metric, Placed};
 use crate::source::Span;
 

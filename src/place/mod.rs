@@ -8,10 +8,11 @@
 
 mod layer;
 pub mod region;
-pub mod sc;
 
 pub use layer::Layer;
 pub use region::RegionModel;
+
+use num_complex::Complex64 as C;
 
 use crate::diagnostic::Diagnostic;
 use crate::eval::{Dual, Scalar};
@@ -38,10 +39,8 @@ impl FieldModel {
             .collect();
         let mut regions = Vec::new();
         let mut errors = Vec::new();
-        for (i, r) in field.regions.iter().enumerate() {
-            // Ids are unique per model so per-thread inverse caches never mix regions.
-            let id = (std::ptr::from_ref(r) as usize).wrapping_add(i);
-            match RegionModel::new(r, &program.metrics, field.background, id) {
+        for r in &field.regions {
+            match RegionModel::new(r, &program.metrics, field.background) {
                 Ok(m) => regions.push(m),
                 Err(e) => errors.extend(e),
             }
@@ -75,26 +74,45 @@ impl FieldModel {
 
     /// The intensity robots see, `background / n` (or through a region's map).
     pub fn intensity(&self, p: [f64; 2]) -> f64 {
-        if self.regions.is_empty() {
-            return self.background / self.index(p);
-        }
-        match self.region_at(p).map(|r| (r, r.to_virtual(p))) {
-            Some((r, Some(w))) => r.intensity_at(w),
-            _ => self.outside,
-        }
+        self.intensity_near(p, &mut Hints::default())
     }
 
     /// Intensity and its exact gradient (through a map: `f''` by a tiny difference).
     pub fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        self.intensity_grad_near(p, &mut Hints::default())
+    }
+
+    /// `intensity`, starting each region's inverse map from `hints` and updating them.
+    pub fn intensity_near(&self, p: [f64; 2], hints: &mut Hints) -> f64 {
+        if self.regions.is_empty() {
+            return self.background / self.index(p);
+        }
+        match self.virtual_point(p, hints) {
+            Some((r, w)) => r.intensity_at(w),
+            None => self.outside,
+        }
+    }
+
+    /// `intensity_grad`, starting each region's inverse map from `hints`.
+    pub fn intensity_grad_near(&self, p: [f64; 2], hints: &mut Hints) -> (f64, [f64; 2]) {
         if self.regions.is_empty() {
             let n = self.index([Dual::new(p[0], [1.0, 0.0]), Dual::new(p[1], [0.0, 1.0])]);
             let i = Dual::constant(self.background) / n;
             return (i.v, i.d);
         }
-        match self.region_at(p).map(|r| (r, r.to_virtual(p))) {
-            Some((r, Some(w))) => r.intensity_grad_at(w),
-            _ => (self.outside, [0.0; 2]),
+        match self.virtual_point(p, hints) {
+            Some((r, w)) => r.intensity_grad_at(w),
+            None => (self.outside, [0.0; 2]),
         }
+    }
+
+    /// The region containing `p` and `w(p)` in it.
+    fn virtual_point(&self, p: [f64; 2], hints: &mut Hints) -> Option<(&RegionModel, C)> {
+        let k = self.regions.iter().position(|r| r.contains(p))?;
+        let r = &self.regions[k];
+        let w = r.to_virtual(p, hints.get(k))?;
+        hints.set(k, w);
+        Some((r, w))
     }
 
     /// Distance to the nearest wall, positive inside a region (or beyond one of its
@@ -111,7 +129,26 @@ impl FieldModel {
         }
         self.regions
             .iter()
-            .map(|r| region::signed_distance(&r.polygon, p))
+            .map(|r| crate::geometry::signed_distance(&r.polygon, p))
             .reduce(f64::max)
+    }
+}
+
+/// The last virtual point found in each region along one path (one robot's): the
+/// next lookup is close by, so one or two Newton steps from it find the new one.
+/// Owned by the caller, so results never depend on other robots or threads.
+#[derive(Clone, Debug, Default)]
+pub struct Hints(Vec<Option<C>>);
+
+impl Hints {
+    fn get(&self, region: usize) -> Option<C> {
+        self.0.get(region).copied().flatten()
+    }
+
+    fn set(&mut self, region: usize, w: C) {
+        if self.0.len() <= region {
+            self.0.resize(region + 1, None);
+        }
+        self.0[region] = Some(w);
     }
 }

@@ -3,16 +3,14 @@
 //! `I_phys(z) = I_virt(w(z)) |f'(w(z))|`, `w = f^{-1}(z)`, so robots' paths inside
 //! are the virtual paths carried through the map, at the same times.
 
-use std::cell::RefCell;
-
 use num_complex::Complex64 as C;
 
 use super::layer::Layer;
-use super::sc::{MapKind as ScKind, ScError, ScMap};
 use crate::diagnostic::Diagnostic;
 use crate::eval::{Dual, Scalar};
 use crate::resolve::program::{MapKind, Metric, Placed, Region};
 use crate::source::Span;
+use sc::{ScError, ScMap};
 
 /// Tolerance of the parameter problem.
 pub const MAP_TOL: f64 = 1e-10;
@@ -28,30 +26,6 @@ pub struct RegionModel {
     /// Open sides: (name, side index from vertex i to i + 1).
     pub exits: Vec<(String, usize)>,
     pub span: Span,
-    /// Identity for the per-thread inverse cache.
-    id: usize,
-}
-
-thread_local! {
-    /// The last virtual point found per region: the next lookup of a robot or a
-    /// pixel is close by, so one or two Newton steps from here find it.
-    static LAST_W: RefCell<Vec<(usize, C)>> = const { RefCell::new(Vec::new()) };
-}
-
-fn kind_of(m: MapKind) -> ScKind {
-    match m {
-        MapKind::Disk => ScKind::Disk,
-        MapKind::Strip { ends } => ScKind::Strip { ends },
-        MapKind::Rectangle { corners } => ScKind::Rectangle { corners },
-    }
-}
-
-pub fn kind_name(m: MapKind) -> &'static str {
-    match m {
-        MapKind::Disk => "disk",
-        MapKind::Strip { .. } => "strip",
-        MapKind::Rectangle { .. } => "rectangle",
-    }
 }
 
 impl RegionModel {
@@ -60,11 +34,10 @@ impl RegionModel {
         region: &Region,
         metrics: &[Metric],
         background: f64,
-        id: usize,
     ) -> Result<RegionModel, Vec<Diagnostic>> {
         let verts: Vec<C> = region.polygon.iter().map(|p| C::new(p[0], p[1])).collect();
-        let map = ScMap::new(&verts, kind_of(region.map), MAP_TOL)
-            .map_err(|e| vec![map_error(region, &e)])?;
+        let map =
+            ScMap::new(&verts, region.map, MAP_TOL).map_err(|e| vec![map_error(region, &e)])?;
         let mut errors = Vec::new();
         let mut layers = Vec::new();
         for p in &region.placements {
@@ -101,7 +74,6 @@ impl RegionModel {
                 .map(|x| (x.name.clone(), x.side))
                 .collect(),
             span: region.span,
-            id,
         })
     }
 
@@ -112,29 +84,17 @@ impl RegionModel {
     /// Distance to the nearest wall (sides that are not exits), positive inside.
     pub fn clearance(&self, p: [f64; 2]) -> f64 {
         let sides: Vec<usize> = self.exits.iter().map(|e| e.1).collect();
-        wall_clearance(&self.polygon, &sides, p)
+        crate::geometry::wall_clearance(&self.polygon, &sides, p)
     }
 
-    /// `w(z)`, by Newton from this thread's last point when it is close.
-    pub fn to_virtual(&self, p: [f64; 2]) -> Option<C> {
+    /// `w(z)`: by Newton from `guess` when one is given and converges, else from scratch.
+    /// Callers that follow a path carry their own last `w` (one per robot), so a
+    /// result never depends on what another computation did before it.
+    pub fn to_virtual(&self, p: [f64; 2], guess: Option<C>) -> Option<C> {
         let z = C::new(p[0], p[1]);
-        let guess = LAST_W.with(|c| {
-            c.borrow()
-                .iter()
-                .find(|(id, _)| *id == self.id)
-                .map(|&(_, w)| w)
-        });
-        let w = guess
+        guess
             .and_then(|g| self.map.inverse_near(z, g))
-            .or_else(|| self.map.inverse(z).ok())?;
-        LAST_W.with(|c| {
-            let mut c = c.borrow_mut();
-            match c.iter_mut().find(|(id, _)| *id == self.id) {
-                Some(e) => e.1 = w,
-                None => c.push((self.id, w)),
-            }
-        });
-        Some(w)
+            .or_else(|| self.map.inverse(z).ok())
     }
 
     /// The virtual field at `w`, `background / (n₁ n₂ …)`.
@@ -179,70 +139,9 @@ impl RegionModel {
     }
 }
 
-/// Distance to the walls of a polygon whose sides `exits` are open: positive inside,
-/// and beyond an exit (where the nearest side is open), negative outside a wall.
-pub fn wall_clearance(poly: &[[f64; 2]], exits: &[usize], p: [f64; 2]) -> f64 {
-    if exits.is_empty() {
-        return signed_distance(poly, p);
-    }
-    let n = poly.len();
-    let (mut wall, mut open) = (f64::INFINITY, f64::INFINITY);
-    for k in 0..n {
-        let d = segment_distance(poly[k], poly[(k + 1) % n], p);
-        if exits.contains(&k) {
-            open = open.min(d);
-        } else {
-            wall = wall.min(d);
-        }
-    }
-    if signed_distance(poly, p) >= 0.0 || open < wall {
-        wall
-    } else {
-        -wall
-    }
-}
-
-fn segment_distance(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
-    let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-    let t = (((p[0] - a[0]) * ex + (p[1] - a[1]) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
-    (p[0] - a[0] - t * ex).hypot(p[1] - a[1] - t * ey)
-}
-
-/// The exit (index into `exits`) nearest to a point, for where a robot left.
-pub fn nearest_exit(poly: &[[f64; 2]], exits: &[(String, usize)], p: [f64; 2]) -> Option<usize> {
-    let n = poly.len();
-    exits
-        .iter()
-        .enumerate()
-        .map(|(i, e)| (i, segment_distance(poly[e.1], poly[(e.1 + 1) % n], p)))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(i, _)| i)
-}
-
-/// Signed distance from a point to a polygon's boundary: positive inside.
-pub fn signed_distance(poly: &[[f64; 2]], p: [f64; 2]) -> f64 {
-    let n = poly.len();
-    let mut inside = false;
-    let mut d2 = f64::INFINITY;
-    for k in 0..n {
-        let (a, b) = (poly[k], poly[(k + 1) % n]);
-        if (a[1] > p[1]) != (b[1] > p[1]) {
-            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
-            if p[0] < x {
-                inside = !inside;
-            }
-        }
-        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-        let t = (((p[0] - a[0]) * ex + (p[1] - a[1]) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
-        let (dx, dy) = (p[0] - a[0] - t * ex, p[1] - a[1] - t * ey);
-        d2 = d2.min(dx * dx + dy * dy);
-    }
-    if inside { d2.sqrt() } else { -d2.sqrt() }
-}
-
 /// An SC failure as a diagnostic on the region.
 fn map_error(region: &Region, e: &ScError) -> Diagnostic {
-    use super::sc::PolygonError as P;
+    use sc::PolygonError as P;
     let vspan = |i: usize| region.vertex_spans.get(i).copied().unwrap_or(region.span);
     let map_span = region.map_span.unwrap_or(region.span);
     match e {
@@ -269,18 +168,18 @@ fn map_error(region: &Region, e: &ScError) -> Diagnostic {
             suggestion,
         } => {
             let help = match suggestion {
-                Some(ScKind::Strip { ends }) => format!(
+                Some(MapKind::Strip { ends }) => format!(
                     "this region is long and thin: map it to a strip, e.g. `map to strip ends {}, {}`",
                     ends.0, ends.1
                 ),
-                Some(ScKind::Rectangle { corners }) => format!(
+                Some(MapKind::Rectangle { corners }) => format!(
                     "map it to a rectangle, e.g. `map to rectangle corners {}, {}, {}, {}`",
                     corners[0], corners[1], corners[2], corners[3]
                 ),
                 _ => "map elongated regions to a strip (`map to strip ends I, J`) or a rectangle"
                     .to_string(),
             };
-            Diagnostic::error("stm::crowding", format!("region `{}` cannot be mapped accurately to a {}", region.name, kind_name(region.map)))
+            Diagnostic::error("stm::crowding", format!("region `{}` cannot be mapped accurately to a {}", region.name, region.map.name()))
                 .label(map_span, format!("prevertices crowd to {min_spacing:.1e} apart and |f'| spans {derivative_span:.1e}"))
                 .help(help)
         }

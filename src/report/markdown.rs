@@ -111,17 +111,13 @@ pub fn render(r: &Report) -> String {
     if !r.maps.is_empty() {
         let _ = writeln!(
             s,
-            "## Maps\n\n| region | kind | vertices | accuracy | solve (ms) |\n|---|---|---|---|---|"
+            "## Maps\n\n| region | kind | vertices | accuracy | derivative span |\n|---|---|---|---|---|"
         );
         for m in &r.maps {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {:.1e} | {} |",
-                m.region,
-                m.kind,
-                m.vertices,
-                m.accuracy,
-                num(m.solve_ms)
+                "| {} | {} | {} | {:.1e} | {:.1e} |",
+                m.region, m.kind, m.vertices, m.accuracy, m.derivative_span
             );
         }
         s.push('\n');

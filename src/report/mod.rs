@@ -2,6 +2,7 @@
 //! `NAME.report.md`. Section names stay stable; sections may grow.
 
 pub mod markdown;
+pub mod paths;
 
 use serde::Serialize;
 
@@ -75,9 +76,6 @@ pub struct MapReport {
     pub min_prevertex_spacing: f64,
     /// max |f'| / min |f'| along the boundary.
     pub derivative_span: f64,
-    /// Time to solve the parameter problem: the one value of a report that varies
-    /// from run to run (redact it when snapshotting reports).
-    pub solve_ms: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]

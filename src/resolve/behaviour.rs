@@ -140,7 +140,7 @@ impl Resolver<'_> {
                 let out: Vec<f64> = beh
                     .args
                     .iter()
-                    .map(|c| c.eval(&[0.0; 4], &values))
+                    .map(|c| crate::eval::fold::value(c, &[0.0; 4], &values))
                     .collect();
                 if let Some(bad) = out.iter().position(|v| !v.is_finite()) {
                     self.diags.push(

@@ -2,10 +2,12 @@
 
 use std::collections::HashMap;
 
-use super::program::{Builtin, Code, Local};
 use super::suggest::did_you_mean;
 use crate::diagnostic::Diagnostic;
-use crate::parse::ast::{BinOp, Expr, ExprKind};
+use crate::eval::fold::fold;
+use crate::ir::BinOp;
+use crate::ir::{Builtin, Code, Local};
+use crate::parse::ast::{Expr, ExprKind};
 use crate::units::Dim;
 
 /// The type of an expression: its dimension, and whether it is a comparison.
@@ -110,10 +112,10 @@ impl Lowering<'_> {
                 Some((Code::Const(value * f), Ty::num(unit.dim())))
             }
             ExprKind::Var(id) => {
-                if env.locals {
-                    if let Some(&(_, l)) = LOCALS.iter().find(|(n, _)| *n == id.name) {
-                        return Some((Code::Local(l), Ty::num(Dim::NONE)));
-                    }
+                if env.locals
+                    && let Some(&(_, l)) = LOCALS.iter().find(|(n, _)| *n == id.name)
+                {
+                    return Some((Code::Local(l), Ty::num(Dim::NONE)));
                 }
                 if let Some(i) = env.params.iter().position(|(n, _)| *n == id.name) {
                     return Some((Code::Param(i as u16), Ty::num(env.params[i].1)));
@@ -446,20 +448,5 @@ impl Lowering<'_> {
                 .help(help),
         );
         None
-    }
-}
-
-/// Fold operations on constants (keeps metric bodies small and constants exact).
-fn fold(c: Code) -> Code {
-    let all_const = match &c {
-        Code::Neg(a) => matches!(**a, Code::Const(_)),
-        Code::Bin(_, a, b) => matches!(**a, Code::Const(_)) && matches!(**b, Code::Const(_)),
-        Code::Call(_, args) => args.iter().all(|a| matches!(a, Code::Const(_))),
-        _ => false,
-    };
-    if all_const {
-        Code::Const(c.eval(&[0.0; 4], &[]))
-    } else {
-        c
     }
 }

@@ -55,7 +55,7 @@ impl Resolver<'_> {
         }
     }
 
-    pub(super) fn resolve_field(&mut self, m: usize, f: &ast::FieldDef) {
+    pub(super) fn resolve_field(&mut self, m: usize, f: &ast::FieldDecl) {
         if let Some(prev) = self.program.fields.iter().find(|g| g.name == f.name.name) {
             let prev = prev.span;
             self.diags.push(
@@ -218,10 +218,10 @@ impl Resolver<'_> {
         };
         field.extent_um = [-ox, w - ox, -oy, h - oy];
         for s in &f.stmts {
-            if let FieldStmt::Verify(v) = s {
-                if let Some(v) = self.verify(&cx, v, &field) {
-                    field.verifies.push(v);
-                }
+            if let FieldStmt::Verify(v) = s
+                && let Some(v) = self.verify(&cx, v, &field)
+            {
+                field.verifies.push(v);
             }
         }
         self.program.fields.push(field);
@@ -482,18 +482,18 @@ impl Resolver<'_> {
         in_region: bool,
         lens_names: &mut HashMap<String, Span>,
     ) -> Option<Placed> {
-        if let Some(name) = &p.lens {
-            if let Some(prev) = lens_names.insert(name.name.clone(), name.span) {
-                self.diags.push(
-                    Diagnostic::error(
-                        "stm::duplicate",
-                        format!("lens `{}` is placed twice", name.name),
-                    )
-                    .label(name.span, "second lens of this name")
-                    .secondary(prev, "first placed here")
-                    .help("give each lens its own name"),
-                );
-            }
+        if let Some(name) = &p.lens
+            && let Some(prev) = lens_names.insert(name.name.clone(), name.span)
+        {
+            self.diags.push(
+                Diagnostic::error(
+                    "stm::duplicate",
+                    format!("lens `{}` is placed twice", name.name),
+                )
+                .label(name.span, "second lens of this name")
+                .secondary(prev, "first placed here")
+                .help("give each lens its own name"),
+            );
         }
         let resolved = self.resolve_phrase(m, p, cx.pixel_um);
         let mut seen = HashMap::new();
@@ -1229,7 +1229,7 @@ fn has_unit(e: &ast::Expr) -> bool {
 }
 
 /// Whether a field's `projector` statement chooses `white`.
-fn white_given(f: &ast::FieldDef) -> bool {
+fn white_given(f: &ast::FieldDecl) -> bool {
     f.stmts
         .iter()
         .any(|s| matches!(s, FieldStmt::Projector { white: Some(_), .. }))

@@ -461,20 +461,28 @@ impl Resolver<'_> {
             diags: &mut self.diags,
         };
         let body = low.lower(&env, &d.body);
-        if let Some((_, ty)) = &body {
-            if ty.boolean || !ty.dim.is_dimensionless() {
-                let what = if ty.boolean {
-                    "a comparison".to_string()
-                } else {
-                    ty.dim.describe()
-                };
-                low.diags.push(
-                    Diagnostic::error("stm::unit", format!("a metric's {} must be a plain number, found {what}", kind_word(d.kind)))
-                        .label(d.body.span, what)
-                        .help("lens coordinates r, x, y are in units of the radius: no units inside a metric"),
-                );
-                ok = false;
-            }
+        if let Some((_, ty)) = &body
+            && (ty.boolean || !ty.dim.is_dimensionless())
+        {
+            let what = if ty.boolean {
+                "a comparison".to_string()
+            } else {
+                ty.dim.describe()
+            };
+            low.diags.push(
+                Diagnostic::error(
+                    "stm::unit",
+                    format!(
+                        "a metric's {} must be a plain number, found {what}",
+                        kind_word(d.kind)
+                    ),
+                )
+                .label(d.body.span, what)
+                .help(
+                    "lens coordinates r, x, y are in units of the radius: no units inside a metric",
+                ),
+            );
+            ok = false;
         }
         let footprint = match &d.footprint {
             None => Some(Footprint::Whole),
@@ -609,25 +617,24 @@ impl Resolver<'_> {
         let idx = self.behaviours.len();
         // Two behaviours with the same words and slots cannot be told apart.
         let shape = pattern_shape(&b.pattern);
-        if let Some((Def::Behaviours(existing), _)) = self.modules[m].scope.get(&b.name.name) {
-            if let Some(&other) = existing
+        if let Some((Def::Behaviours(existing), _)) = self.modules[m].scope.get(&b.name.name)
+            && let Some(&other) = existing
                 .iter()
                 .find(|&&o| pattern_shape(&self.behaviours[o].def.pattern) == shape)
-            {
-                let prev = self.behaviours[other].def.name.span;
-                self.diags.push(
-                    Diagnostic::error(
-                        "stm::duplicate",
-                        format!(
-                            "behaviour `{}` is defined twice with the same words",
-                            b.name.name
-                        ),
-                    )
-                    .label(b.name.span, "second definition")
-                    .secondary(prev, "first defined here"),
-                );
-                return;
-            }
+        {
+            let prev = self.behaviours[other].def.name.span;
+            self.diags.push(
+                Diagnostic::error(
+                    "stm::duplicate",
+                    format!(
+                        "behaviour `{}` is defined twice with the same words",
+                        b.name.name
+                    ),
+                )
+                .label(b.name.span, "second definition")
+                .secondary(prev, "first defined here"),
+            );
+            return;
         }
         self.behaviours.push(Behaviour {
             def: b.clone(),
@@ -639,10 +646,10 @@ impl Resolver<'_> {
     }
 }
 
-fn kind_word(k: ast::MetricKind) -> &'static str {
+fn kind_word(k: crate::ir::MetricKind) -> &'static str {
     match k {
-        ast::MetricKind::Index => "index",
-        ast::MetricKind::Intensity => "intensity",
+        crate::ir::MetricKind::Index => "index",
+        crate::ir::MetricKind::Intensity => "intensity",
     }
 }
 
@@ -676,7 +683,8 @@ pub(crate) fn arity_error(metric: &Metric, given: usize, span: Span) -> Diagnost
 
 /// `within r < C` is a disk, `within abs(y) < C` a channel; nothing else is a footprint.
 fn footprint(low: &mut Lowering, env: &Env, f: &ast::Expr) -> Option<Footprint> {
-    use ast::{BinOp, ExprKind};
+    use crate::ir::BinOp;
+    use ast::ExprKind;
     let bad = |low: &mut Lowering| {
         low.diags.push(
             Diagnostic::error("stm::footprint", "a footprint is `r < R` or `abs(y) < H`")

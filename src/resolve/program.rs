@@ -1,125 +1,11 @@
 //! The resolved program: names bound, units converted (µm, rad, s), behaviours
 //! turned into metrics with argument values. Later stages read only this.
 
-use crate::parse::ast::{BinOp, MetricKind};
+pub use crate::geometry::Pose;
+pub use crate::ir::{Builtin, Code, Local, MetricKind};
 use crate::source::Span;
 use crate::units::Dim;
-
-/// Lens-local coordinates a metric body may use, in units of the lens radius (scale).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Local {
-    R,
-    X,
-    Y,
-    Phi,
-}
-
-/// Mathematical functions the core knows. Optics lives in `lib/*.stm`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Builtin {
-    Sqrt,
-    Exp,
-    Ln,
-    Pow,
-    Sin,
-    Cos,
-    Tan,
-    Atan2,
-    Acosh,
-    Abs,
-    Min,
-    Max,
-    Clamp,
-    /// The exact constant-deflection lens index `deflection(theta, r)`.
-    Deflection,
-}
-
-impl Builtin {
-    pub const ALL: [(&'static str, Builtin); 14] = [
-        ("sqrt", Builtin::Sqrt),
-        ("exp", Builtin::Exp),
-        ("ln", Builtin::Ln),
-        ("pow", Builtin::Pow),
-        ("sin", Builtin::Sin),
-        ("cos", Builtin::Cos),
-        ("tan", Builtin::Tan),
-        ("atan2", Builtin::Atan2),
-        ("acosh", Builtin::Acosh),
-        ("abs", Builtin::Abs),
-        ("min", Builtin::Min),
-        ("max", Builtin::Max),
-        ("clamp", Builtin::Clamp),
-        ("deflection", Builtin::Deflection),
-    ];
-
-    pub fn lookup(name: &str) -> Option<Builtin> {
-        Builtin::ALL
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|&(_, b)| b)
-    }
-
-    pub fn name(self) -> &'static str {
-        Builtin::ALL
-            .iter()
-            .find(|(_, b)| *b == self)
-            .map_or("?", |(n, _)| n)
-    }
-
-    pub fn arity(self) -> usize {
-        match self {
-            Builtin::Pow | Builtin::Atan2 | Builtin::Min | Builtin::Max | Builtin::Deflection => 2,
-            Builtin::Clamp => 3,
-            _ => 1,
-        }
-    }
-
-    /// Value of the function on plain numbers.
-    pub fn apply(self, a: &[f64]) -> f64 {
-        crate::eval::tape::call(self, a)
-    }
-}
-
-/// A typed, resolved expression. `Param(i)` is the i-th metric parameter (or
-/// behaviour slot, while a behaviour's arguments are being evaluated).
-#[derive(Clone, Debug, PartialEq)]
-pub enum Code {
-    Const(f64),
-    Local(Local),
-    Param(u16),
-    Neg(Box<Code>),
-    Bin(BinOp, Box<Code>, Box<Code>),
-    Call(Builtin, Vec<Code>),
-}
-
-impl Code {
-    /// Evaluate on plain numbers (locals as `[r, x, y, phi]`).
-    pub fn eval(&self, locals: &[f64; 4], params: &[f64]) -> f64 {
-        match self {
-            Code::Const(v) => *v,
-            Code::Local(l) => locals[*l as usize],
-            Code::Param(i) => params.get(*i as usize).copied().unwrap_or(f64::NAN),
-            Code::Neg(a) => -a.eval(locals, params),
-            Code::Bin(op, a, b) => {
-                crate::eval::tape::binary(*op, a.eval(locals, params), b.eval(locals, params))
-            }
-            Code::Call(f, args) => {
-                let vals: Vec<f64> = args.iter().map(|a| a.eval(locals, params)).collect();
-                f.apply(&vals)
-            }
-        }
-    }
-
-    pub fn uses_locals(&self) -> bool {
-        match self {
-            Code::Local(_) => true,
-            Code::Const(_) | Code::Param(_) => false,
-            Code::Neg(a) => a.uses_locals(),
-            Code::Bin(_, a, b) => a.uses_locals() || b.uses_locals(),
-            Code::Call(_, args) => args.iter().any(Code::uses_locals),
-        }
-    }
-}
+pub use sc::MapKind;
 
 /// Where a metric differs from the background.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -160,13 +46,6 @@ pub struct Placed {
     pub compose: bool,
     pub footprint: Footprint,
     pub span: Span,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MapKind {
-    Disk,
-    Strip { ends: (usize, usize) },
-    Rectangle { corners: [usize; 4] },
 }
 
 /// An open side of a region's polygon.
@@ -214,13 +93,6 @@ pub struct Projector {
     pub gamma: f64,
     pub floor: f64,
     pub white: White,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Pose {
-    pub x: f64,
-    pub y: f64,
-    pub heading: f64,
 }
 
 #[derive(Clone, Debug)]
@@ -320,4 +192,17 @@ pub struct Field {
 pub struct Program {
     pub metrics: Vec<Metric>,
     pub fields: Vec<Field>,
+}
+
+impl Field {
+    /// The frame's pixel grid: the one mapping between pixels and µm.
+    pub fn pixel_grid(&self) -> sc::Grid {
+        sc::Grid {
+            x0: self.extent_um[0],
+            y1: self.extent_um[3],
+            pixel: self.pixel_um,
+            width: self.width_px as usize,
+            height: self.height_px as usize,
+        }
+    }
 }

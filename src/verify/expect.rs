@@ -6,9 +6,7 @@ use serde::Serialize;
 use super::measure;
 use super::run::{On, RobotRun};
 use super::simulate::{Outcome, Trajectory};
-use crate::resolve::program::{
-    Edge, Exit, Expect, ExpectKind, Field as FieldDef, Judged, Quantifier,
-};
+use crate::resolve::program::{Edge, Exit, Expect, ExpectKind, Field, Judged, Quantifier};
 use crate::source::Span;
 
 #[derive(Clone, Debug, Serialize)]
@@ -23,12 +21,7 @@ pub struct ExpectResult {
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 
 /// Whether one robot satisfies the clause, and what was measured (for the detail).
-fn holds(
-    kind: &ExpectKind,
-    run: &RobotRun,
-    t: &Trajectory,
-    field: &FieldDef,
-) -> (bool, Option<f64>) {
+fn holds(kind: &ExpectKind, run: &RobotRun, t: &Trajectory, field: &Field) -> (bool, Option<f64>) {
     match *kind {
         ExpectKind::Arrive { within_um, target } => {
             let d = if t.outcome == Outcome::Arrived {
@@ -61,17 +54,15 @@ fn holds(
         ),
         ExpectKind::LeavesBy(Exit::Region { region, exit }) => {
             let r = &field.regions[region];
-            let exits: Vec<(String, usize)> =
-                r.exits.iter().map(|x| (x.name.clone(), x.side)).collect();
-            let through =
-                crate::place::region::nearest_exit(&r.polygon, &exits, [t.end.x, t.end.y]);
+            let sides: Vec<usize> = r.exits.iter().map(|x| x.side).collect();
+            let through = crate::geometry::nearest_exit(&r.polygon, &sides, [t.end.x, t.end.y]);
             (t.outcome == Outcome::Exited && through == Some(exit), None)
         }
     }
 }
 
 /// The frame edge nearest to where the robot stopped.
-pub fn exit_edge(t: &Trajectory, field: &FieldDef) -> Edge {
+pub fn exit_edge(t: &Trajectory, field: &Field) -> Edge {
     let [x0, x1, y0, y1] = field.extent_um;
     let (x, y) = (t.end.x, t.end.y);
     [
@@ -102,7 +93,7 @@ fn unit_of(kind: &ExpectKind) -> &'static str {
     }
 }
 
-pub fn judge(e: &Expect, runs: &[RobotRun], field: &FieldDef) -> ExpectResult {
+pub fn judge(e: &Expect, runs: &[RobotRun], field: &Field) -> ExpectResult {
     let mut passed = true;
     let mut parts = Vec::new();
     for on in [On::Field, On::Image] {

@@ -1,12 +1,12 @@
 //! Analytic fields for the integrator's own tests (the product's metrics live in lib/*.stm).
 
-use super::field::Field;
+use super::scene::Scene;
 
 /// Constant intensity.
 #[derive(Clone, Copy, Debug)]
 pub struct Uniform(pub f64);
 
-impl Field for Uniform {
+impl Scene for Uniform {
     fn intensity(&self, _p: [f64; 2]) -> f64 {
         self.0
     }
@@ -22,7 +22,7 @@ pub struct LinearRamp {
     pub g: [f64; 2],
 }
 
-impl Field for LinearRamp {
+impl Scene for LinearRamp {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         self.i0 + self.g[0] * p[0] + self.g[1] * p[1]
     }
@@ -38,7 +38,7 @@ pub struct Rally {
     pub gain: f64,
 }
 
-impl Field for Rally {
+impl Scene for Rally {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         self.gain * (p[0] - self.target[0]).hypot(p[1] - self.target[1])
     }
@@ -67,7 +67,7 @@ impl Fisheye {
     }
 }
 
-impl Field for Fisheye {
+impl Scene for Fisheye {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         let (dx, dy) = (p[0] - self.center[0], p[1] - self.center[1]);
         let r2 = (dx * dx + dy * dy) / (self.radius * self.radius);
@@ -90,7 +90,7 @@ pub struct Grin {
     pub i0: f64,
 }
 
-impl Field for Grin {
+impl Scene for Grin {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         let s = (p[1] - self.axis_y) / self.radius;
         self.i0 / (1.0 - 0.5 * self.a * s * s)
@@ -113,7 +113,7 @@ pub struct GaussianBump {
     pub i0: f64,
 }
 
-impl Field for GaussianBump {
+impl Scene for GaussianBump {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         self.intensity_grad(p).0
     }
@@ -159,7 +159,7 @@ impl<P: Fn(f64) -> (f64, f64) + Sync> RadialLens<P> {
     }
 }
 
-impl<P: Fn(f64) -> (f64, f64) + Sync> Field for RadialLens<P> {
+impl<P: Fn(f64) -> (f64, f64) + Sync> Scene for RadialLens<P> {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         self.inside(p).map_or(self.i0, |v| v.0)
     }
@@ -188,7 +188,7 @@ pub struct LensArray<P> {
     pub i0: f64,
 }
 
-impl<P: Fn(f64) -> (f64, f64) + Sync> Field for LensArray<P> {
+impl<P: Fn(f64) -> (f64, f64) + Sync> Scene for LensArray<P> {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         self.intensity_grad(p).0
     }
@@ -208,7 +208,7 @@ pub struct Boxed<F> {
     pub walls: [f64; 4],
 }
 
-impl<F: Field> Field for Boxed<F> {
+impl<F: Scene> Scene for Boxed<F> {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         self.inner.intensity(p)
     }
@@ -226,7 +226,7 @@ mod tests {
     use super::*;
 
     /// Central-difference check of every analytic gradient.
-    fn check_grad(f: &dyn Field, pts: &[[f64; 2]], scale: f64) {
+    fn check_grad(f: &dyn Scene, pts: &[[f64; 2]], scale: f64) {
         for &p in pts {
             let (v, g) = f.intensity_grad(p);
             assert!((v - f.intensity(p)).abs() <= 1e-14 * v.abs().max(1.0));

@@ -2,16 +2,14 @@
 //! back into intensity by the projector calibration and interpolated bilinearly
 //! between pixel centres.
 
-use super::field::Field;
-use crate::emit::Calibration;
-use crate::resolve::program::Field as FieldDef;
+use super::scene::Scene;
+use crate::projector::Calibration;
+use crate::resolve::program::Field;
 
 pub struct ImageField {
+    grid: sc::Grid,
     width: usize,
     height: usize,
-    x0: f64,
-    y1: f64,
-    pixel: f64,
     /// Intensity of each pixel, row-major from the top.
     values: Vec<f64>,
     /// Region boundaries and their open sides, as on the analytic field.
@@ -19,7 +17,7 @@ pub struct ImageField {
 }
 
 impl ImageField {
-    pub fn new(field: &FieldDef, gray8: &[u8], cal: &Calibration) -> ImageField {
+    pub fn new(field: &Field, gray8: &[u8], cal: &Calibration) -> ImageField {
         let walls = field
             .regions
             .iter()
@@ -29,11 +27,9 @@ impl ImageField {
             .map(|g| cal.intensity(f64::from(g), 255.0))
             .collect();
         ImageField {
+            grid: field.pixel_grid(),
             width: field.width_px as usize,
             height: field.height_px as usize,
-            x0: field.extent_um[0],
-            y1: field.extent_um[3],
-            pixel: field.pixel_um,
             values: gray8.iter().map(|&g| lut[g as usize]).collect(),
             walls,
         }
@@ -41,8 +37,9 @@ impl ImageField {
 
     /// The four neighbouring pixel centres and the position between them.
     fn cell(&self, p: [f64; 2]) -> ([f64; 4], f64, f64) {
-        let fx = ((p[0] - self.x0) / self.pixel - 0.5).clamp(0.0, (self.width - 1) as f64);
-        let fy = ((self.y1 - p[1]) / self.pixel - 0.5).clamp(0.0, (self.height - 1) as f64);
+        let (fx, fy) = self.grid.locate(sc::Complex64::new(p[0], p[1]));
+        let fx = fx.clamp(0.0, (self.width - 1) as f64);
+        let fy = fy.clamp(0.0, (self.height - 1) as f64);
         let i = (fx.floor() as usize).min(self.width.saturating_sub(2));
         let j = (fy.floor() as usize).min(self.height.saturating_sub(2));
         let (i1, j1) = ((i + 1).min(self.width - 1), (j + 1).min(self.height - 1));
@@ -55,7 +52,7 @@ impl ImageField {
     }
 }
 
-impl Field for ImageField {
+impl Scene for ImageField {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         let ([a, b, c, d], tx, ty) = self.cell(p);
         (a * (1.0 - tx) + b * tx) * (1.0 - ty) + (c * (1.0 - tx) + d * tx) * ty
@@ -64,16 +61,16 @@ impl Field for ImageField {
     fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
         let ([a, b, c, d], tx, ty) = self.cell(p);
         let v = (a * (1.0 - tx) + b * tx) * (1.0 - ty) + (c * (1.0 - tx) + d * tx) * ty;
-        let dx = ((b - a) * (1.0 - ty) + (d - c) * ty) / self.pixel;
+        let dx = ((b - a) * (1.0 - ty) + (d - c) * ty) / self.grid.pixel;
         // Rows count downward, physical y upward.
-        let dy = -((c - a) * (1.0 - tx) + (d - b) * tx) / self.pixel;
+        let dy = -((c - a) * (1.0 - tx) + (d - b) * tx) / self.grid.pixel;
         (v, [dx, dy])
     }
 
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
         self.walls
             .iter()
-            .map(|(w, x)| crate::place::region::wall_clearance(w, x, p))
+            .map(|(w, x)| crate::geometry::wall_clearance(w, x, p))
             .reduce(f64::max)
     }
 
@@ -83,7 +80,7 @@ impl Field for ImageField {
         }
         self.walls
             .iter()
-            .map(|(w, _)| crate::place::region::signed_distance(w, p))
+            .map(|(w, _)| crate::geometry::signed_distance(w, p))
             .reduce(f64::max)
     }
 }

@@ -7,9 +7,9 @@ use serde::Serialize;
 use super::measure;
 use super::run::RobotRun;
 use super::simulate::Outcome;
-use crate::emit::Calibration;
 use crate::place::FieldModel;
-use crate::resolve::program::{Field as FieldDef, Footprint, Program};
+use crate::projector::Calibration;
+use crate::resolve::program::{Field, Footprint, Program};
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Law {
@@ -38,7 +38,7 @@ fn bouguer(model: &FieldModel, c: [f64; 2], x: f64, y: f64, heading: f64) -> f64
 
 pub fn laws(
     program: &Program,
-    field: &FieldDef,
+    field: &Field,
     model: &FieldModel,
     cal: &Calibration,
     runs: &[RobotRun],

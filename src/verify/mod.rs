@@ -3,16 +3,13 @@
 //! The integrator (Dormand–Prince 5(4), dense output, events) and the robot models
 //! are written here: no crate offers events on the dense interpolant.
 
-pub mod controller;
-pub mod dopri;
-pub mod events;
 pub mod expect;
-pub mod field;
 pub mod image_field;
 pub mod laws;
 pub mod measure;
 pub mod robot;
 pub mod run;
+pub mod scene;
 pub mod simulate;
 
 #[cfg(test)]
@@ -22,9 +19,9 @@ mod lens_ray;
 #[cfg(test)]
 mod physics_tests;
 
-use crate::emit::Calibration;
 use crate::place::FieldModel;
-use crate::resolve::program::{Field as FieldDef, Program};
+use crate::projector::Calibration;
+use crate::resolve::program::{Field, Program};
 pub use expect::ExpectResult;
 pub use laws::Law;
 pub use run::{On, RobotRun};
@@ -40,7 +37,7 @@ pub struct Verification {
 /// Run every verify block of a field on the analytic field and on its 8-bit image.
 pub fn verify(
     program: &Program,
-    field: &FieldDef,
+    field: &Field,
     model: &FieldModel,
     gray8: &[u8],
     cal: &Calibration,
@@ -60,7 +57,7 @@ pub fn verify(
 }
 
 /// How many robots a field's verify blocks start (for a progress bar).
-pub fn robot_count(field: &FieldDef) -> usize {
+pub fn robot_count(field: &Field) -> usize {
     field
         .verifies
         .iter()

@@ -1,10 +1,10 @@
 //! Exact laws of PHYSICS.md sections 1, 2 and 4, checked on the simulator.
 
-use super::dopri::{self, integrate};
-use super::events::{Direction, Event};
 use super::fixtures::{Fisheye, GaussianBump, Grin, Rally};
 use super::robot::{Model, TurnSign};
 use super::simulate::{Frame, Outcome, Pose, SimOptions, Target, simulate};
+use ode::dopri::{self, integrate};
+use ode::events::{Direction, Event};
 use std::f64::consts::PI;
 
 fn tight(t_max: f64, rtol: f64) -> SimOptions {

@@ -8,7 +8,7 @@
 //! angle for free), and both models share the simulation and event code.
 //! (3D will need `chi` itself; that is a different model.)
 
-use super::field::Field;
+use super::scene::Scene;
 
 /// Which way robots turn. Only `AwayFromLight` reproduces the theory (rays in
 /// `n = 1/I`); `TowardLight` exists for the test that shows the other sign
@@ -86,7 +86,7 @@ impl Model {
     }
 
     /// `(speed, theta')` before the turning-radius clamp.
-    fn speed_turn<F: Field + ?Sized>(&self, field: &F, s: &[f64; 3]) -> (f64, f64) {
+    fn speed_turn<F: Scene + ?Sized>(&self, field: &F, s: &[f64; 3]) -> (f64, f64) {
         let (sin, cos) = s[2].sin_cos();
         let perp = [-sin, cos];
         let (v, w) = match self.kind {
@@ -112,7 +112,7 @@ impl Model {
     }
 
     /// Right-hand side `[x', y', theta']`.
-    pub fn rhs<F: Field + ?Sized>(&self, field: &F, s: &[f64; 3]) -> [f64; 3] {
+    pub fn rhs<F: Scene + ?Sized>(&self, field: &F, s: &[f64; 3]) -> [f64; 3] {
         let (v, mut w) = self.speed_turn(field, s);
         if let Some(rho) = self.rho_min {
             let wmax = v.abs() / rho;
@@ -123,7 +123,7 @@ impl Model {
     }
 
     /// Forward speed `k (IL + IR)/2` (finite) or `k I` (geodesic), µm/s.
-    pub fn speed<F: Field + ?Sized>(&self, field: &F, s: &[f64; 3]) -> f64 {
+    pub fn speed<F: Scene + ?Sized>(&self, field: &F, s: &[f64; 3]) -> f64 {
         match self.kind {
             Kind::Geodesic => self.k * self.sat(field.intensity([s[0], s[1]])),
             Kind::FiniteWidth { .. } => self.speed_turn(field, s).0,

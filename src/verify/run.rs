@@ -2,13 +2,13 @@
 
 use rayon::prelude::*;
 
-use super::field::Field;
 use super::image_field::ImageField;
 use super::robot::Model;
+use super::scene::{Scene, Tracked};
 use super::simulate::{Frame, Outcome, Pose, SimOptions, Target, Trajectory, simulate};
-use crate::emit::Calibration;
 use crate::place::FieldModel;
-use crate::resolve::program::{self as prog, ExpectKind, Field as FieldDef};
+use crate::projector::Calibration;
+use crate::resolve::program::{self as prog, ExpectKind, Field};
 
 /// Which field a robot ran on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -46,7 +46,7 @@ impl RobotRun {
 }
 
 /// The robot model for a field: speed `k I` with `k` = speed at white / white.
-pub fn robot_model(field: &FieldDef, cal: &Calibration, model: prog::Model) -> Model {
+pub fn robot_model(field: &Field, cal: &Calibration, model: prog::Model) -> Model {
     let k = field.robot.speed_um_per_s / cal.white;
     let mut m = match model {
         prog::Model::Finite => Model::finite(k, field.robot.width_um / 2.0),
@@ -62,7 +62,7 @@ pub fn robot_model(field: &FieldDef, cal: &Calibration, model: prog::Model) -> M
 }
 
 /// Integration settings shared by every robot of a block.
-pub fn options(field: &FieldDef, v: &prog::Verify, duration: f64) -> SimOptions {
+pub fn options(field: &Field, v: &prog::Verify, duration: f64) -> SimOptions {
     let [x0, x1, y0, y1] = field.extent_um;
     let target = v.expects.iter().find_map(|e| match e.kind {
         ExpectKind::Arrive { within_um, target } => Some(Target {
@@ -99,7 +99,7 @@ pub fn options(field: &FieldDef, v: &prog::Verify, duration: f64) -> SimOptions 
 }
 
 /// The smallest length on which the field can change: lens radii, scales, the frame.
-fn feature_length(field: &FieldDef) -> f64 {
+fn feature_length(field: &Field) -> f64 {
     let [x0, x1, y0, y1] = field.extent_um;
     let mut l = (x1 - x0).min(y1 - y0);
     for p in &field.placements {
@@ -123,7 +123,7 @@ fn feature_length(field: &FieldDef) -> f64 {
 
 /// Run one verify block; `tick` is called once per finished robot (for progress).
 pub fn run_block(
-    field: &FieldDef,
+    field: &Field,
     model: &FieldModel,
     image: &ImageField,
     cal: &Calibration,
@@ -135,25 +135,14 @@ pub fn run_block(
     let jobs: Vec<(Pose, f64)> = v
         .groups
         .iter()
-        .flat_map(|g| {
-            g.starts.iter().map(move |s| {
-                (
-                    Pose {
-                        x: s.x,
-                        y: s.y,
-                        heading: s.heading,
-                    },
-                    g.duration_s,
-                )
-            })
-        })
+        .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
         .collect();
     jobs.par_iter()
         .enumerate()
         .map(|(i, &(start, duration))| {
             let opts = options(field, v, duration);
-            let on_field = simulate(model as &dyn Field, &robot, start, &opts);
-            let on_image = simulate(image as &dyn Field, &robot, start, &opts);
+            let on_field = simulate(&Tracked::new(model), &robot, start, &opts);
+            let on_image = simulate(image as &dyn Scene, &robot, start, &opts);
             tick();
             RobotRun {
                 id: first_id + i,

@@ -5,18 +5,12 @@
 //! covers at no extra field evaluations (chord sums would be O(h^2) short on
 //! curved paths).
 
-use super::dopri::{self, Solution, Status};
-use super::events::{Direction, Event};
-use super::field::Field;
 use super::robot::Model;
+use super::scene::Scene;
+use ode::dopri::{self, Solution, Status};
+use ode::events::{Direction, Event};
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Pose {
-    pub x: f64,
-    pub y: f64,
-    /// rad, CCW from +x; unwrapped in results
-    pub heading: f64,
-}
+pub use crate::geometry::Pose;
 
 /// Axis-aligned box `[x0, x1] x [y0, y1]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -125,7 +119,7 @@ impl Trajectory {
 /// uniform light this is not a guarantee: bound `ode.max_step` for one.
 pub const EVENT_SAMPLES: usize = 4;
 
-pub fn simulate<F: Field + ?Sized>(
+pub fn simulate<F: Scene + ?Sized>(
     field: &F,
     model: &Model,
     start: Pose,

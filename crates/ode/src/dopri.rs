@@ -403,8 +403,8 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::super::events::Direction;
     use super::*;
+    use crate::events::Direction;
     use std::f64::consts::PI;
 
     fn osc(_t: f64, y: &[f64; 2]) -> [f64; 2] {

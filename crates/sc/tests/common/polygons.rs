@@ -1,6 +1,6 @@
 //! Test polygons shared by the SC tests and the SC benchmark.
 
-use stmc::place::sc::Complex64 as C;
+use sc::Complex64 as C;
 
 /// A serpentine corridor of width 1: `segments` straight pieces alternating
 /// horizontal (length `run`) and vertical (length 2). Returns the counter-clockwise

@@ -1,7 +1,7 @@
 //! The picture people look at: robot paths over a dimmed copy of the field, coloured
 //! by outcome, each start marked with a dot and each end with a square.
 
-use super::png::encode_rgb8;
+use crate::png::{Pixels, encode};
 use crate::resolve::program::Field;
 use crate::verify::RobotRun;
 use crate::verify::simulate::{Outcome, Trajectory};
@@ -70,20 +70,11 @@ impl Canvas {
     }
 }
 
-/// Pixel coordinates (continuous) of a physical point.
-fn to_px(field: &Field, x: f64, y: f64) -> (f64, f64) {
-    let [x0, _, _, y1] = field.extent_um;
-    (
-        (x - x0) / field.pixel_um - 0.5,
-        (y1 - y) / field.pixel_um - 0.5,
-    )
-}
-
 fn draw(canvas: &mut Canvas, field: &Field, t: &Trajectory, r: f64, alpha: f64) {
     let c = colour(t.outcome);
     let pts: Vec<(f64, f64)> = crate::verify::measure::samples(t, 4)
         .iter()
-        .map(|p| to_px(field, p.x, p.y))
+        .map(|p| field.pixel_grid().locate(sc::Complex64::new(p.x, p.y)))
         .collect();
     for w in pts.windows(2) {
         canvas.line(w[0], w[1], r, c, alpha);
@@ -111,12 +102,16 @@ pub fn picture(field: &Field, gray8: &[u8], runs: &[RobotRun]) -> Vec<u8> {
     }
     for run in runs {
         let c = colour(run.field.outcome);
-        let (sx, sy) = to_px(field, run.start.x, run.start.y);
+        let (sx, sy) = field
+            .pixel_grid()
+            .locate(sc::Complex64::new(run.start.x, run.start.y));
         canvas.disk(sx, sy, 4.0 * scale, [20, 20, 20], 1.0);
         canvas.disk(sx, sy, 2.5 * scale, c, 1.0);
-        let (ex, ey) = to_px(field, run.field.end.x, run.field.end.y);
+        let (ex, ey) = field
+            .pixel_grid()
+            .locate(sc::Complex64::new(run.field.end.x, run.field.end.y));
         canvas.square(ex, ey, (3.0 * scale) as i64, [20, 20, 20]);
         canvas.square(ex, ey, (2.0 * scale) as i64, c);
     }
-    encode_rgb8(w, h, &canvas.rgb)
+    encode(w, h, Pixels::Rgb8(&canvas.rgb))
 }

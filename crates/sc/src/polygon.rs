@@ -51,21 +51,7 @@ impl Polygon {
 
     /// Point-in-polygon by crossing number (boundary points count as inside).
     pub fn contains(&self, z: C) -> bool {
-        let n = self.len();
-        let mut inside = false;
-        for k in 0..n {
-            let (a, b) = self.side(k);
-            if segment_distance(z, a, b) <= 1e-14 * self.diameter {
-                return true;
-            }
-            if (a.im > z.im) != (b.im > z.im) {
-                let x = a.re + (z.im - a.im) * (b.re - a.re) / (b.im - a.im);
-                if x > z.re {
-                    inside = !inside;
-                }
-            }
-        }
-        inside
+        self.boundary_distance(z) <= 1e-14 * self.diameter || crossing_inside(&self.vertices, z)
     }
 
     /// Distance from z to the boundary.
@@ -99,6 +85,24 @@ impl Polygon {
     }
 }
 
+/// Point-in-polygon by the crossing number, for any closed vertex list (either
+/// winding; points on the boundary may fall either way).
+pub fn crossing_inside(vertices: &[C], z: C) -> bool {
+    let n = vertices.len();
+    let mut inside = false;
+    for k in 0..n {
+        let (a, b) = (vertices[k], vertices[(k + 1) % n]);
+        if (a.im > z.im) != (b.im > z.im) {
+            let x = a.re + (z.im - a.im) * (b.re - a.re) / (b.im - a.im);
+            if x > z.re {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+/// Distance from z to the segment a–b.
 pub fn segment_distance(z: C, a: C, b: C) -> f64 {
     let d = b - a;
     let t = ((z - a) * d.conj()).re / d.norm_sqr();

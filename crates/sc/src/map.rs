@@ -24,6 +24,17 @@ pub enum MapKind {
     },
 }
 
+impl MapKind {
+    /// The virtual domain's name: `disk`, `strip` or `rectangle`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MapKind::Disk => "disk",
+            MapKind::Strip { .. } => "strip",
+            MapKind::Rectangle { .. } => "rectangle",
+        }
+    }
+}
+
 /// How well the map reproduces the polygon.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Accuracy {

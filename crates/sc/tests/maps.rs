@@ -2,7 +2,7 @@
 #[path = "common/polygons.rs"]
 mod polygons;
 
-use stmc::place::sc::{Complex64 as C, MapKind, PolygonError, ScError, ScMap};
+use sc::{Complex64 as C, MapKind, PolygonError, ScError, ScMap};
 
 fn c(x: f64, y: f64) -> C {
     C::new(x, y)
@@ -298,7 +298,7 @@ fn inverse_grid_bands_are_independent() {
     // Rows split into bands computed on two threads agree with the whole grid.
     let (poly, ends) = maze(5, 4.0);
     let map = ScMap::new(&poly, MapKind::Strip { ends }, 1e-10).unwrap();
-    let grid = stmc::place::sc::Grid {
+    let grid = sc::Grid {
         x0: -0.7,
         y1: 5.6,
         pixel: 0.05,

@@ -25,6 +25,15 @@ impl Grid {
             self.y1 - (j as f64 + 0.5) * self.pixel,
         )
     }
+
+    /// Continuous pixel coordinates `(i, j)` of a point: the inverse of `centre`,
+    /// so pixel centres fall on whole numbers.
+    pub fn locate(&self, z: C) -> (f64, f64) {
+        (
+            (z.re - self.x0) / self.pixel - 0.5,
+            (self.y1 - z.im) / self.pixel - 0.5,
+        )
+    }
 }
 
 impl ScMap {

@@ -7,7 +7,7 @@ mod polygons;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rayon::prelude::*;
-use stmc::place::sc::{Complex64 as C, Grid, MapKind, ScMap};
+use sc::{Complex64 as C, Grid, MapKind, ScMap};
 
 /// The 40-vertex serpentine in mm, with its strip ends.
 fn maze(legs: usize, run: f64) -> (Vec<C>, (usize, usize)) {

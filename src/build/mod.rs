@@ -1,12 +1,16 @@
 //! One `field` through the back half of the pipeline: place → check → emit → report.
 //! Everything is computed in memory first; files are written only when it all worked.
 
+mod files;
+
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use crate::check::adjacency::{self, Joint};
 use crate::diagnostic::Diagnostic;
-use crate::emit::{Calibration, Images, Raster, png};
+use crate::emit::{Images, Raster, calibrate};
 use crate::place::FieldModel;
+use crate::png::{Pixels, encode};
 use crate::report::{Report, markdown};
 use crate::resolve::program::{Field, Program};
 use crate::verify::{self, Verification};
@@ -24,6 +28,43 @@ pub struct Built {
     pub report: Report,
     /// Warnings worth showing with the program's text.
     pub warnings: Vec<Diagnostic>,
+    /// Wall-clock time per stage: never part of a report, which must be the same
+    /// bytes on every run (`--timings` prints these).
+    pub timings: Timings,
+}
+
+/// Seconds spent in each stage of one field's build.
+#[derive(Clone, Debug, Default)]
+pub struct Timings {
+    /// Composing the field, including each region's parameter problem.
+    pub place: f64,
+    /// Each region's parameter problem, by name.
+    pub maps: Vec<(String, f64)>,
+    pub check: f64,
+    /// Sampling pixel centres and quantising.
+    pub emit: f64,
+    pub verify: f64,
+}
+
+impl Timings {
+    /// One line for stderr.
+    pub fn line(&self, field: &str) -> String {
+        let ms = |s: f64| format!("{:.1} ms", s * 1e3);
+        let mut out = format!("timings {field}: place {} (", ms(self.place));
+        let maps: Vec<String> = self
+            .maps
+            .iter()
+            .map(|(n, s)| format!("map {n} {}", ms(*s)))
+            .collect();
+        out.push_str(&maps.join(", "));
+        out.push_str(&format!(
+            "), check {}, emit {}, verify {}",
+            ms(self.check),
+            ms(self.emit),
+            ms(self.verify)
+        ));
+        out.replace(" ()", "")
+    }
 }
 
 /// Build one field. `Err` holds the errors that stop it (e.g. a rim mismatch).
@@ -33,14 +74,25 @@ pub fn build_field(
     field: &Field,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
+    let mut timings = Timings::default();
+    let clock = Instant::now();
     let mut model = FieldModel::new(program, field)?;
+    timings.place = clock.elapsed().as_secs_f64();
+    timings.maps = model
+        .regions
+        .iter()
+        .map(|r| (r.name.clone(), r.map.accuracy().solve_seconds))
+        .collect();
+    let clock = Instant::now();
     let (joints, mut errors) = adjacency::check(field, &model);
     errors.extend(crate::check::regions::check(field, &model));
+    timings.check = clock.elapsed().as_secs_f64();
     if !errors.is_empty() {
         return Err(errors);
     }
+    let clock = Instant::now();
     let (mut raster, inside, virtual_coords) = crate::emit::raster::sample_model(field, &model);
-    let cal = Calibration::for_raster(
+    let cal = calibrate(
         &field.projector,
         &Raster {
             values: raster
@@ -61,6 +113,8 @@ pub fn build_field(
     model.outside = cal.white;
     let images = Images::new(&raster, cal);
     let warnings = image_warnings(field, &images);
+    timings.emit = clock.elapsed().as_secs_f64();
+    let clock = Instant::now();
     let verification = verify::verify(
         program,
         field,
@@ -69,6 +123,7 @@ pub fn build_field(
         &images.calibration,
         tick,
     );
+    timings.verify = clock.elapsed().as_secs_f64();
     let report = Report::new(
         field,
         images.stats.clone(),
@@ -87,6 +142,7 @@ pub fn build_field(
         verification,
         report,
         warnings,
+        timings,
     })
 }
 
@@ -94,18 +150,13 @@ fn map_report(r: &crate::place::RegionModel) -> crate::report::MapReport {
     let a = r.map.accuracy();
     crate::report::MapReport {
         region: r.name.clone(),
-        kind: match r.map.kind() {
-            crate::place::sc::MapKind::Disk => "disk".into(),
-            crate::place::sc::MapKind::Strip { .. } => "strip".into(),
-            crate::place::sc::MapKind::Rectangle { .. } => "rectangle".into(),
-        },
+        kind: r.map.kind().name().into(),
         vertices: r.polygon.len(),
         side_residual: a.side_residual,
         boundary_error: a.boundary_error,
         accuracy: a.side_residual.max(a.boundary_error),
         min_prevertex_spacing: a.min_spacing,
         derivative_span: a.derivative_span,
-        solve_ms: a.solve_seconds * 1e3,
     }
 }
 
@@ -165,11 +216,11 @@ impl Built {
     pub fn encode(&self, field: &Field) -> [Vec<u8>; 5] {
         let (w, h) = (self.raster.width, self.raster.height);
         [
-            png::encode_gray8(w, h, &self.images.gray8),
-            png::encode_gray16(w, h, &self.images.gray16),
+            encode(w, h, Pixels::Gray8(&self.images.gray8)),
+            encode(w, h, Pixels::Gray16(&self.images.gray16)),
             self.report.to_json().into_bytes(),
             markdown::render(&self.report).into_bytes(),
-            crate::emit::paths::picture(field, &self.images.gray8, &self.verification.robots),
+            crate::report::paths::picture(field, &self.images.gray8, &self.verification.robots),
         ]
     }
 
@@ -179,7 +230,7 @@ impl Built {
         std::fs::create_dir_all(dir)?;
         let paths = self.paths(dir);
         for (p, bytes) in paths.iter().zip(&files) {
-            png::write_atomic(p, bytes)?;
+            files::write_atomic(p, bytes)?;
         }
         Ok(paths)
     }
@@ -197,7 +248,7 @@ impl Built {
                 bytes.extend_from_slice(&v.to_le_bytes());
             }
             let path = dir.join(format!("{}.{}.map.f32", self.name, r.name));
-            png::write_atomic(&path, &bytes)?;
+            files::write_atomic(&path, &bytes)?;
             out.push(path);
         }
         Ok(out)

@@ -44,4 +44,4 @@ pub use error::{PolygonError, ScError};
 pub use inverse::Grid;
 pub use map::{Accuracy, MapKind, ScMap};
 pub use num_complex::Complex64;
-pub use polygon::{Polygon, validate_polygon};
+pub use polygon::{Polygon, crossing_inside, segment_distance, validate_polygon};

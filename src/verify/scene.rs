@@ -3,8 +3,12 @@
 //! Lengths in µm. Intensity is dimensionless (projector units); a robot's
 //! speed is `k * I`. Index `n = I_background / I`.
 
-/// A static intensity field.
-pub trait Field: Sync {
+use std::cell::RefCell;
+
+use crate::place::{FieldModel, Hints, RegionModel};
+
+/// A static intensity field, as one robot senses it.
+pub trait Scene {
     fn intensity(&self, p: [f64; 2]) -> f64;
     /// Value and exact gradient.
     fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]);
@@ -21,29 +25,64 @@ pub trait Field: Sync {
     }
 }
 
-impl Field for crate::place::FieldModel {
+impl Scene for FieldModel {
     fn intensity(&self, p: [f64; 2]) -> f64 {
-        crate::place::FieldModel::intensity(self, p)
+        FieldModel::intensity(self, p)
     }
 
     fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
-        crate::place::FieldModel::intensity_grad(self, p)
+        FieldModel::intensity_grad(self, p)
     }
 
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
-        crate::place::FieldModel::clearance(self, p)
+        FieldModel::clearance(self, p)
     }
 
     fn inside(&self, p: [f64; 2]) -> Option<f64> {
-        crate::place::FieldModel::inside(self, p)
+        FieldModel::inside(self, p)
+    }
+}
+
+/// One robot's view of the analytic field: it carries its own starting points for
+/// the regions' inverse maps, so a robot's path is the same whatever ran before it.
+pub struct Tracked<'a> {
+    model: &'a FieldModel,
+    hints: RefCell<Hints>,
+}
+
+impl<'a> Tracked<'a> {
+    pub fn new(model: &'a FieldModel) -> Tracked<'a> {
+        Tracked {
+            model,
+            hints: RefCell::new(Hints::default()),
+        }
+    }
+}
+
+impl Scene for Tracked<'_> {
+    fn intensity(&self, p: [f64; 2]) -> f64 {
+        self.model.intensity_near(p, &mut self.hints.borrow_mut())
+    }
+
+    fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        self.model
+            .intensity_grad_near(p, &mut self.hints.borrow_mut())
+    }
+
+    fn clearance(&self, p: [f64; 2]) -> Option<f64> {
+        self.model.clearance(p)
+    }
+
+    fn inside(&self, p: [f64; 2]) -> Option<f64> {
+        self.model.inside(p)
     }
 }
 
 /// A region's virtual domain as a field of its own: the behaviour before the map.
 /// Used to check conformal invariance (a physical path mapped back is a virtual path).
-pub struct Virtual<'a>(pub &'a crate::place::RegionModel);
+pub struct Virtual<'a>(pub &'a RegionModel);
 
-impl Field for Virtual<'_> {
+impl Scene for Virtual<'_> {
     fn intensity(&self, w: [f64; 2]) -> f64 {
         self.0.virtual_intensity(w)
     }

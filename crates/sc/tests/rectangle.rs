@@ -3,7 +3,7 @@
 #[path = "common/polygons.rs"]
 mod polygons;
 
-use stmc::place::sc::{Complex64 as C, Grid, MapKind, ScMap};
+use sc::{Complex64 as C, Grid, MapKind, ScMap};
 
 fn c(x: f64, y: f64) -> C {
     C::new(x, y)

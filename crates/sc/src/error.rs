@@ -1,0 +1,71 @@
+//! Errors of the Schwarz–Christoffel maps.
+
+use std::fmt;
+
+use thiserror::Error;
+
+use super::map::MapKind;
+
+/// Why a polygon cannot be mapped.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PolygonError {
+    #[error("a polygon needs at least 3 vertices, got {n}")]
+    TooFewVertices { n: usize },
+    #[error("vertex {i} is not finite")]
+    NonFinite { i: usize },
+    #[error("vertices {i} and {j} coincide")]
+    RepeatedVertex { i: usize, j: usize },
+    /// Interior angle 0 or 2 pi (a spike).
+    #[error("vertex {i} has interior angle 0 or 360 degrees (a spike); the polygon is degenerate")]
+    Degenerate { i: usize },
+    /// Interior angle 180 degrees: the vertex is redundant.
+    #[error("vertex {i} has interior angle 180 degrees; remove this vertex")]
+    CollinearAt { i: usize },
+    #[error("edges {edge_a} and {edge_b} intersect; the polygon must be simple")]
+    SelfIntersection { edge_a: usize, edge_b: usize },
+    #[error("strip ends ({}, {}): {reason}", ends.0, ends.1)]
+    BadEnds {
+        ends: (usize, usize),
+        reason: &'static str,
+    },
+    #[error("rectangle corners {corners:?}: {reason}")]
+    BadCorners {
+        corners: [usize; 4],
+        reason: &'static str,
+    },
+}
+
+/// Why a map could not be built or evaluated.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ScError {
+    #[error("invalid polygon: {0}")]
+    Polygon(#[from] PolygonError),
+    /// Prevertices too close to tell apart in double precision, or |f'| spans
+    /// too many orders of magnitude; `suggestion` is a map type that avoids it.
+    #[error(
+        "severe crowding: prevertex spacing {min_spacing:.3e}, |f'| spans {derivative_span:.3e}; the map would be inaccurate{}",
+        Suggestion(suggestion)
+    )]
+    Crowding {
+        min_spacing: f64,
+        derivative_span: f64,
+        suggestion: Option<MapKind>,
+    },
+    #[error("parameter problem not solved: residual {residual:.3e} after {iterations} iterations")]
+    NotConverged { residual: f64, iterations: usize },
+    /// The point is outside the polygon.
+    #[error("point lies outside the polygon")]
+    Outside,
+}
+
+/// Formats the optional "use … instead" tail of a crowding message.
+struct Suggestion<'a>(&'a Option<MapKind>);
+
+impl fmt::Display for Suggestion<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Some(s) => write!(f, "; use {s:?} instead"),
+            None => Ok(()),
+        }
+    }
+}

@@ -1,0 +1,37 @@
+//! Resolved expressions: what a metric body or a folded constant is after
+//! names are bound and units converted. `eval` runs them.
+
+use super::{BinOp, Builtin};
+
+/// Lens-local coordinates a metric body may use, in units of the lens radius (scale).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Local {
+    R,
+    X,
+    Y,
+    Phi,
+}
+
+/// A typed, resolved expression. `Param(i)` is the i-th metric parameter (or
+/// behaviour slot, while a behaviour's arguments are being evaluated).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Code {
+    Const(f64),
+    Local(Local),
+    Param(u16),
+    Neg(Box<Code>),
+    Bin(BinOp, Box<Code>, Box<Code>),
+    Call(Builtin, Vec<Code>),
+}
+
+impl Code {
+    pub fn uses_locals(&self) -> bool {
+        match self {
+            Code::Local(_) => true,
+            Code::Const(_) | Code::Param(_) => false,
+            Code::Neg(a) => a.uses_locals(),
+            Code::Bin(_, a, b) => a.uses_locals() || b.uses_locals(),
+            Code::Call(_, args) => args.iter().any(Code::uses_locals),
+        }
+    }
+}
