@@ -18,8 +18,6 @@ pub struct ExpectResult {
     pub span: Option<Span>,
 }
 
-const DEG: f64 = 180.0 / std::f64::consts::PI;
-
 /// Whether one robot satisfies the clause, and what was measured (for the detail).
 fn holds(kind: &ExpectKind, run: &RobotRun, t: &Trajectory, field: &Field) -> (bool, Option<f64>) {
     match *kind {
@@ -33,7 +31,7 @@ fn holds(kind: &ExpectKind, run: &RobotRun, t: &Trajectory, field: &Field) -> (b
         }
         ExpectKind::NoWallContact => (t.outcome != Outcome::Wall, t.min_clearance),
         ExpectKind::Turned { angle, tol } => {
-            ((t.turned - angle).abs() <= tol, Some(t.turned * DEG))
+            ((t.turned - angle).abs() <= tol, Some(t.turned.to_degrees()))
         }
         ExpectKind::Returns { tol_um } => {
             let d = measure::return_distance(
