@@ -25,6 +25,17 @@ pub enum Code {
 }
 
 impl Code {
+    /// Whether the expression reads this lens-local coordinate.
+    pub fn uses_local(&self, l: Local) -> bool {
+        match self {
+            Code::Local(m) => *m == l,
+            Code::Const(_) | Code::Param(_) => false,
+            Code::Neg(a) => a.uses_local(l),
+            Code::Bin(_, a, b) => a.uses_local(l) || b.uses_local(l),
+            Code::Call(_, args) => args.iter().any(|a| a.uses_local(l)),
+        }
+    }
+
     pub fn uses_locals(&self) -> bool {
         match self {
             Code::Local(_) => true,

@@ -56,6 +56,7 @@ pub enum Item {
     Use(Use),
     Let(Let),
     Metric(MetricDef),
+    Law(LawDef),
     Behaviour(BehaviourDef),
     Field(FieldDecl),
 }
@@ -95,6 +96,29 @@ pub struct MetricDef {
     pub body: Expr,
     pub footprint: Option<Expr>,
     pub span: Span,
+}
+
+/// `law METRIC: …`: what a metric's robots must do, checked in every report.
+#[derive(Clone, Debug)]
+pub struct LawDef {
+    pub metric: Ident,
+    pub kind: LawKind,
+    /// The law's text after the colon, for the laws table.
+    pub text: String,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum LawKind {
+    /// `returns after T`: back at the start pose after `T R / k`.
+    Returns(Expr),
+    /// `period T`: oscillates with period `T R / k`.
+    Period(Expr),
+    /// `turns A`: a lens of the metric turns every robot that crosses it by `A`.
+    Turns(Expr),
+    /// `converges`: robots converge on the centre as `r0 exp(-k t cos a0 / R)`,
+    /// arriving iff they start heading within 90 degrees of it.
+    Converges,
 }
 
 #[derive(Clone, Debug)]

@@ -83,6 +83,7 @@ impl<'d> Builder<'d> {
                 Item::Let(Let { name, value, span })
             }
             Rule::metric_def => Item::Metric(self.metric(p, span)?),
+            Rule::law_def => Item::Law(self.law(p, span)?),
             Rule::behaviour_def => Item::Behaviour(self.behaviour(p, span)?),
             Rule::field_def => Item::Field(self.field(p, span)?),
             _ => return None,
@@ -116,6 +117,30 @@ impl<'d> Builder<'d> {
             kind,
             body,
             footprint,
+            span,
+        })
+    }
+
+    fn law(&mut self, p: P, span: Span) -> Option<LawDef> {
+        let mut it = children(p);
+        let metric = self.ident(it.next()?);
+        let k = children(it.next()?).next()?;
+        let text = k.as_str().split_whitespace().collect::<Vec<_>>().join(" ");
+        let kind = match k.as_rule() {
+            Rule::law_converges => LawKind::Converges,
+            rule => {
+                let e = self.expr(children(k).last()?);
+                match rule {
+                    Rule::law_returns => LawKind::Returns(e),
+                    Rule::law_period => LawKind::Period(e),
+                    _ => LawKind::Turns(e),
+                }
+            }
+        };
+        Some(LawDef {
+            metric,
+            kind,
+            text,
             span,
         })
     }

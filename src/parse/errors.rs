@@ -94,7 +94,9 @@ fn help_for(found: &str) -> String {
 /// What a grammar rule is called in messages; `None` hides helper rules.
 fn describe(r: Rule) -> Option<&'static str> {
     Some(match r {
-        Rule::top_item => "`use`, `let`, `metric`, `behaviour` or `field`",
+        Rule::top_item => "`use`, `let`, `metric`, `law`, `behaviour` or `field`",
+        Rule::law_def => "`law`",
+        Rule::law_body => "`:`",
         Rule::use_stmt => "`use`",
         Rule::let_stmt => "`let`",
         Rule::metric_def => "`metric`",

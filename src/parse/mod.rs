@@ -16,7 +16,7 @@ use crate::source::{FileId, Span};
 pub(crate) struct StmParser;
 
 /// Words that may start a top-level item: where the parser resumes after an error.
-const ITEM_KEYWORDS: [&str; 5] = ["use", "let", "metric", "behaviour", "field"];
+const ITEM_KEYWORDS: [&str; 6] = ["use", "let", "metric", "law", "behaviour", "field"];
 
 /// Parse one file. Returns the module (possibly partial) and the syntax diagnostics.
 pub fn parse(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {

@@ -5,6 +5,7 @@
 mod behaviour;
 mod expr;
 mod field;
+mod law;
 pub mod modules;
 pub mod program;
 mod suggest;
@@ -297,7 +298,13 @@ impl Resolver<'_> {
                 Item::Let(l) => self.resolve_let(m, l),
                 Item::Metric(d) => self.resolve_metric(m, d),
                 Item::Behaviour(b) => self.resolve_behaviour(m, b),
-                Item::Use(_) | Item::Field(_) => {}
+                Item::Use(_) | Item::Field(_) | Item::Law(_) => {}
+            }
+        }
+        // Laws after every metric, so a law may come before the metric it is about.
+        for item in &items {
+            if let Item::Law(l) = item {
+                self.resolve_law(m, l);
             }
         }
         for item in &items {
@@ -498,6 +505,7 @@ impl Resolver<'_> {
             kind: d.kind,
             body,
             footprint,
+            laws: Vec::new(),
             span: d.name.span,
         });
         self.define(m, &d.name, Def::Metric(idx));

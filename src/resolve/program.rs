@@ -25,7 +25,29 @@ pub struct Metric {
     pub kind: MetricKind,
     pub body: Code,
     pub footprint: Footprint,
+    /// `law` items about this metric, in the order written.
+    pub laws: Vec<Law>,
     pub span: Span,
+}
+
+/// A law a metric's robots obey (`law NAME: …`). Times are in units of `R / k`
+/// (the metric's radius or scale over the speed calibration); codes read the
+/// metric's parameters.
+#[derive(Clone, Debug)]
+pub struct Law {
+    pub kind: LawKind,
+    /// What the user wrote after the colon.
+    pub text: String,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug)]
+pub enum LawKind {
+    Returns(Code),
+    Period(Code),
+    /// An angle in rad.
+    Turns(Code),
+    Converges,
 }
 
 #[derive(Clone, Debug)]

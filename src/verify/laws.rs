@@ -1,15 +1,19 @@
-//! Exact laws of the standard library's metrics (PHYSICS.md section 4), compared
-//! with the simulated robots. A law applies only where the field is that metric
-//! alone (or, for turning lenses, only such lenses).
+//! The laws table: what metrics promise (`law` items in `.stm`, docs/physics.md §4)
+//! compared with the simulated robots. A law applies only where the field is that
+//! metric alone (or, for `turns`, only lenses that promise a turn). Bouguer's
+//! invariant is checked for any radially symmetric metric alone. Nothing here names
+//! a lens.
 
 use serde::Serialize;
 
 use super::measure;
 use super::run::RobotRun;
 use super::simulate::Outcome;
+use crate::eval::fold;
+use crate::ir::{Code, Local};
 use crate::place::FieldModel;
 use crate::projector::Calibration;
-use crate::resolve::program::{Field, Footprint, Program};
+use crate::resolve::program::{Field, Footprint, LawKind, Program};
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Law {
@@ -45,96 +49,92 @@ pub fn laws(
 ) -> Vec<Law> {
     let k = field.robot.speed_um_per_s / cal.white * field.background;
     let mut out = Vec::new();
-    let name = |i: usize| program.metrics[field.placements[i].metric].name.as_str();
     if !field.regions.is_empty() {
         return out;
     }
+    let metric = |i: usize| &program.metrics[field.placements[i].metric];
     if let [only] = field.placements.as_slice() {
+        let m = metric(0);
         let (c, r) = (only.centre, only.size);
-        match name(0) {
-            "proportional" => {
-                for run in runs {
-                    let t = &run.field;
-                    let d0 = (run.start.x - c[0]).hypot(run.start.y - c[1]);
-                    let to_p = (c[1] - run.start.y).atan2(c[0] - run.start.x);
-                    let cos_a0 = (run.start.heading - to_p).cos();
-                    if cos_a0 > 1e-3 && t.outcome == Outcome::Arrived {
-                        let d1 = (t.end.x - c[0]).hypot(t.end.y - c[1]);
-                        out.push(row(
-                            "rally: r(t) = r0 exp(-k t cos a0), arrival time (s)",
-                            run.id,
-                            r * (d0 / d1).ln() / (k * cos_a0),
-                            t.t_end,
-                        ));
-                    }
-                    let captured = f64::from(u8::from(cos_a0 > 0.0));
-                    let arrived = f64::from(u8::from(t.outcome == Outcome::Arrived));
-                    out.push(Law {
-                        law: "rally: arrives iff |a0| < 90 deg (1 = arrives)".into(),
-                        robot: run.id,
-                        predicted: captured,
-                        simulated: arrived,
-                        rel_err: (captured - arrived).abs(),
-                    });
-                }
-                bouguer_rows(&mut out, model, c, runs);
-            }
-            "fisheye" => {
-                for run in runs {
-                    let away = 0.1 * r;
-                    if let Some(ts) = measure::return_time(&run.field, run.start, away) {
-                        out.push(row(
-                            "fisheye: returns after 2 pi R / k (s)",
-                            run.id,
-                            std::f64::consts::TAU * r / k,
-                            ts,
-                        ));
+        // Value of a law's expression with the placement's arguments.
+        let value = |code: &Code| fold::value(code, &[0.0; 4], &only.args);
+        for law in &m.laws {
+            match &law.kind {
+                LawKind::Converges => converges_rows(&mut out, &m.name, c, r, k, runs),
+                LawKind::Returns(code) => {
+                    let predicted = value(code) * r / k;
+                    for run in runs {
+                        let away = 0.1 * r;
+                        if let Some(ts) = measure::return_time(&run.field, run.start, away) {
+                            out.push(row(
+                                &format!(
+                                    "{}: returns after {} R / k (s)",
+                                    m.name,
+                                    after(&law.text)
+                                ),
+                                run.id,
+                                predicted,
+                                ts,
+                            ));
+                        }
                     }
                 }
-                bouguer_rows(&mut out, model, c, runs);
-            }
-            "grin" => {
-                let a = only.args[0];
-                for run in runs {
-                    if let Some(p) = measure::period(&run.field) {
-                        out.push(row(
-                            "grin: paraxial period 2 pi R / (sqrt(A) k) (s)",
-                            run.id,
-                            std::f64::consts::TAU * r / (a.sqrt() * k),
-                            p,
-                        ));
+                LawKind::Period(code) => {
+                    let predicted = value(code) * r / k;
+                    for run in runs {
+                        if let Some(p) = measure::period(&run.field) {
+                            out.push(row(
+                                &format!("{}: {} R / k (s)", m.name, law.text),
+                                run.id,
+                                predicted,
+                                p,
+                            ));
+                        }
                     }
                 }
+                LawKind::Turns(_) => {}
             }
-            _ => {}
+        }
+        // Any radially symmetric metric alone conserves Bouguer's invariant about its centre.
+        let radial = [Local::X, Local::Y, Local::Phi]
+            .iter()
+            .all(|&l| !m.body.uses_local(l));
+        if radial && !matches!(only.footprint, Footprint::Band(_)) {
+            bouguer_rows(&mut out, model, c, runs);
         }
     }
-    // Exact deflection lenses alone: each one crossed turns a robot by its theta.
-    let lenses: Vec<usize> = (0..field.placements.len()).collect();
-    if !lenses.is_empty()
-        && lenses
-            .iter()
-            .all(|&i| name(i) == "eaton" && field.placements[i].is_lens)
-    {
+    // Lenses that each promise a turn, alone: each one crossed turns a robot by it.
+    let turns: Option<Vec<f64>> = (0..field.placements.len())
+        .map(|i| {
+            let p = &field.placements[i];
+            let turn = metric(i).laws.iter().find_map(|l| match &l.kind {
+                LawKind::Turns(code) => Some(fold::value(code, &[0.0; 4], &p.args)),
+                _ => None,
+            })?;
+            (p.is_lens && matches!(p.footprint, Footprint::Disk(_))).then_some(turn)
+        })
+        .collect();
+    if let Some(turns) = turns.filter(|t| !t.is_empty()) {
         for run in runs {
-            let crossed: f64 = lenses
+            let crossed: f64 = field
+                .placements
                 .iter()
-                .filter(|&&i| {
-                    let p = &field.placements[i];
-                    let reach = match p.footprint {
-                        Footprint::Disk(c) => c * p.size,
-                        _ => return false,
+                .zip(&turns)
+                .filter(|(p, _)| {
+                    let Footprint::Disk(c) = p.footprint else {
+                        return false;
                     };
+                    let reach = c * p.size;
                     run.field
                         .path
                         .iter()
                         .any(|q| (q.x - p.centre[0]).hypot(q.y - p.centre[1]) < reach)
                 })
-                .map(|&i| field.placements[i].args[0])
+                .map(|(_, t)| t)
                 .sum();
             if crossed > 0.0 && run.field.outcome == Outcome::LeftFrame {
                 out.push(row(
-                    "deflection: each exact lens crossed turns by theta (deg)",
+                    "deflection: each lens crossed turns by its law's angle (deg)",
                     run.id,
                     crossed.to_degrees(),
                     run.field.turned.abs().to_degrees(),
@@ -143,6 +143,40 @@ pub fn laws(
         }
     }
     out
+}
+
+/// `returns after 2 * pi` → `2 * pi`.
+fn after(text: &str) -> &str {
+    text.strip_prefix("returns after ").unwrap_or(text)
+}
+
+/// A metric that `converges`: `r(t) = r0 exp(-k t cos a0 / R)` for robots heading
+/// within 90 degrees of the centre; the others never arrive.
+fn converges_rows(out: &mut Vec<Law>, name: &str, c: [f64; 2], r: f64, k: f64, runs: &[RobotRun]) {
+    for run in runs {
+        let t = &run.field;
+        let d0 = (run.start.x - c[0]).hypot(run.start.y - c[1]);
+        let to_p = (c[1] - run.start.y).atan2(c[0] - run.start.x);
+        let cos_a0 = (run.start.heading - to_p).cos();
+        if cos_a0 > 1e-3 && t.outcome == Outcome::Arrived {
+            let d1 = (t.end.x - c[0]).hypot(t.end.y - c[1]);
+            out.push(row(
+                &format!("{name}: r(t) = r0 exp(-k t cos a0), arrival time (s)"),
+                run.id,
+                r * (d0 / d1).ln() / (k * cos_a0),
+                t.t_end,
+            ));
+        }
+        let captured = f64::from(u8::from(cos_a0 > 0.0));
+        let arrived = f64::from(u8::from(t.outcome == Outcome::Arrived));
+        out.push(Law {
+            law: format!("{name}: arrives iff |a0| < 90 deg (1 = arrives)"),
+            robot: run.id,
+            predicted: captured,
+            simulated: arrived,
+            rel_err: (captured - arrived).abs(),
+        });
+    }
 }
 
 fn bouguer_rows(out: &mut Vec<Law>, model: &FieldModel, c: [f64; 2], runs: &[RobotRun]) {
