@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::check::adjacency::{self, Joint};
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::emit::{Images, Raster, calibrate};
 use crate::place::FieldModel;
 use crate::png::{Pixels, encode};
@@ -170,7 +170,7 @@ fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     if s.invalid_fraction > 0.0 {
         out.push(
-            Diagnostic::warning("stm::invalid-index", format!("the index is not positive over {} of the frame", percent(s.invalid_fraction)))
+            Diagnostic::warning(Code::InvalidIndex, format!("the index is not positive over {} of the frame", percent(s.invalid_fraction)))
                 .label(field.span, "shown black there")
                 .help("a metric's index must stay positive wherever it applies: shrink its scale or limit it with `within`"),
         );
@@ -178,7 +178,7 @@ fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
     if s.clipped_fraction > 0.0 {
         out.push(
             Diagnostic::warning(
-                "stm::clipped",
+                Code::Clipped,
                 format!(
                     "{} of the frame is brighter than white and clips",
                     percent(s.clipped_fraction)
@@ -190,14 +190,14 @@ fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
     }
     if s.below_floor_fraction > 0.0 {
         out.push(
-            Diagnostic::warning("stm::below-floor", format!("{} of the frame is darker than the projector floor", percent(s.below_floor_fraction)))
+            Diagnostic::warning(Code::BelowFloor, format!("{} of the frame is darker than the projector floor", percent(s.below_floor_fraction)))
                 .label(field.span, format!("floor {} of white", field.projector.floor))
                 .help("the projector shows these pixels at its floor; the design needs more contrast than it has"),
         );
     }
     if s.dark_fraction > 0.0 {
         out.push(
-            Diagnostic::warning("stm::too-dark", format!("{} of the frame is lit but dimmer than one 8-bit gray level", percent(s.dark_fraction)))
+            Diagnostic::warning(Code::TooDark, format!("{} of the frame is lit but dimmer than one 8-bit gray level", percent(s.dark_fraction)))
                 .label(field.span, "gray 0 there")
                 .help("robots stall where the image is black; the design needs more than 8 bits of contrast"),
         );

@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::place::{FieldModel, Layer};
 use crate::resolve::program::{Field, Footprint};
 
@@ -77,7 +77,7 @@ pub fn check(field: &Field, model: &FieldModel) -> (Vec<Joint>, Vec<Diagnostic>)
         if worst > TOLERANCE {
             let bg = field.background;
             let mut d = Diagnostic::error(
-                "stm::adjacency",
+                Code::RimMismatch,
                 format!("lens `{}` does not meet the background at its rim", l.name),
             )
             .label(
@@ -110,7 +110,7 @@ pub fn check(field: &Field, model: &FieldModel) -> (Vec<Joint>, Vec<Diagnostic>)
             if d < ra + rb - touch_tol {
                 if !(a.compose || b.compose) {
                     diags.push(
-                        Diagnostic::error("stm::overlap", format!("lenses `{}` and `{}` overlap", a.name, b.name))
+                        Diagnostic::error(Code::Overlap, format!("lenses `{}` and `{}` overlap", a.name, b.name))
                             .label(b.span, format!("its rim reaches {:.1} um into `{}`", ra + rb - d, a.name))
                             .secondary(a.span, "this lens")
                             .help("move them apart, or add `compose` to one of them to multiply their indices where they overlap"),
@@ -132,7 +132,7 @@ pub fn check(field: &Field, model: &FieldModel) -> (Vec<Joint>, Vec<Diagnostic>)
                 if m > TOLERANCE {
                     diags.push(
                         Diagnostic::error(
-                            "stm::adjacency",
+                            Code::TouchMismatch,
                             format!(
                                 "lenses `{}` and `{}` touch with different intensities",
                                 a.name, b.name

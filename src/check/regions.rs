@@ -1,7 +1,7 @@
 //! A field with regions: robots must start inside one (outside is a wall), and
 //! `arrive` targets must be reachable, i.e. inside a region too.
 
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::place::FieldModel;
 use crate::resolve::program::{ExpectKind, Field};
 
@@ -17,7 +17,7 @@ pub fn check(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
             if outside > 0 {
                 out.push(
                     Diagnostic::error(
-                        "stm::outside",
+                        Code::RobotsOutside,
                         format!(
                             "{outside} of {} robots start outside every region",
                             g.starts.len()
@@ -34,7 +34,7 @@ pub fn check(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
                 && !inside(target)
             {
                 out.push(
-                    Diagnostic::error("stm::outside", "the target lies outside every region")
+                    Diagnostic::error(Code::TargetOutside, "the target lies outside every region")
                         .label(
                             e.span,
                             format!("({:.1}, {:.1}) um cannot be reached", target[0], target[1]),

@@ -5,7 +5,7 @@ use pest::pratt_parser::{Assoc, Op, PrattParser};
 
 use super::ast::*;
 use super::{Rule, span_of};
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::source::{FileId, Span};
 use crate::units::Unit;
 
@@ -531,7 +531,7 @@ impl<'d> Builder<'d> {
         let (e, depth) = self.pratt_expr(p);
         if depth > MAX_EXPR_DEPTH {
             self.diags.push(
-                Diagnostic::error("stm::too-deep", "expression is too deeply nested")
+                Diagnostic::error(Code::ExprTooDeep, "expression is too deeply nested")
                     .label(
                         span,
                         format!("more than {MAX_EXPR_DEPTH} operations nest here"),

@@ -3,7 +3,7 @@
 use pest::error::{Error, ErrorVariant, InputLocation};
 
 use super::Rule;
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::source::{FileId, Span, floor_char_boundary};
 
 pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule>) -> Diagnostic {
@@ -51,7 +51,7 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
         n => format!("{} or {}", wanted[..n - 1].join(", "), wanted[n - 1]),
     };
     let span = Span::new(file, at, at + len);
-    Diagnostic::error("stm::syntax", format!("expected {expected}, found {found}"))
+    Diagnostic::error(Code::Syntax, format!("expected {expected}, found {found}"))
         .label(
             span,
             if wanted.len() > 3 {

@@ -1,7 +1,7 @@
 //! A lexical pre-scan before the real parse: nesting depth and unclosed delimiters.
 //! It keeps hostile input (a million `(`) from ever reaching the recursive parser.
 
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::source::{FileId, Span};
 
 /// Deepest nesting of `(` or `{`, and the longest run of prefix minus signs, that we parse.
@@ -32,7 +32,7 @@ pub fn prescan(file: FileId, text: &str) -> Vec<Diagnostic> {
                 stack.push((b, i));
                 if stack.len() > MAX_NESTING {
                     out.push(
-                        Diagnostic::error("stm::too-deep", "brackets nest too deeply")
+                        Diagnostic::error(Code::BracketsTooDeep, "brackets nest too deeply")
                             .label(
                                 Span::new(file, i, i + 1),
                                 format!("more than {MAX_NESTING} levels open here"),
@@ -54,7 +54,7 @@ pub fn prescan(file: FileId, text: &str) -> Vec<Diagnostic> {
                 minus_run += 1;
                 if minus_run > MAX_NESTING {
                     out.push(
-                        Diagnostic::error("stm::too-deep", "too many minus signs in a row")
+                        Diagnostic::error(Code::TooManyMinus, "too many minus signs in a row")
                             .label(
                                 Span::new(file, i, i + 1),
                                 format!("more than {MAX_NESTING} in a row"),
@@ -82,7 +82,7 @@ pub fn prescan(file: FileId, text: &str) -> Vec<Diagnostic> {
             ("`{`", "}")
         };
         out.push(
-            Diagnostic::error("stm::unclosed", format!("unclosed {name}"))
+            Diagnostic::error(Code::Unclosed, format!("unclosed {name}"))
                 .label(Span::new(file, at, at + 1), "opened here")
                 .secondary(
                     Span::new(file, text.len(), text.len()),

@@ -8,7 +8,7 @@ mod limits;
 
 use pest::Parser;
 
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::source::{FileId, Span};
 
 #[derive(pest_derive::Parser)]
@@ -22,7 +22,7 @@ const ITEM_KEYWORDS: [&str; 5] = ["use", "let", "metric", "behaviour", "field"];
 pub fn parse(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {
     let mut diags = limits::prescan(file, text);
     let mut items = Vec::new();
-    if diags.iter().any(|d| d.code == "stm::too-deep") {
+    if diags.iter().any(|d| d.code.is_some_and(Code::is_too_deep)) {
         return (ast::Module { items }, diags);
     }
     let unclosed = !diags.is_empty();

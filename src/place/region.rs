@@ -6,7 +6,7 @@
 use num_complex::Complex64 as C;
 
 use super::layer::Layer;
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::eval::{Dual, Scalar};
 use crate::resolve::program::{MapKind, Metric, Placed, Region};
 use crate::source::Span;
@@ -48,7 +48,7 @@ impl RegionModel {
                     Ok(w) => placed.centre = [w.re, w.im],
                     Err(_) => {
                         errors.push(
-                            Diagnostic::error("stm::outside", format!("`{}` is placed outside region `{}`", p.text, region.name))
+                            Diagnostic::error(Code::PlacedOutsideRegion, format!("`{}` is placed outside region `{}`", p.text, region.name))
                                 .label(p.span, "its centre is not inside the polygon")
                                 .secondary(region.span, "the region")
                                 .help("behaviours of a region live inside it; give a point inside the boundary, or `virtual (u, v)`"),
@@ -146,7 +146,17 @@ fn map_error(region: &Region, e: &ScError) -> Diagnostic {
     let map_span = region.map_span.unwrap_or(region.span);
     match e {
         ScError::Polygon(pe) => {
-            let d = Diagnostic::error("stm::polygon", format!("region `{}`: {pe}", region.name));
+            let code = match pe {
+                P::RepeatedVertex { .. } => Code::RepeatedVertex,
+                P::CollinearAt { .. } => Code::CollinearVertex,
+                P::Degenerate { .. } => Code::DegenerateVertex,
+                P::SelfIntersection { .. } => Code::SelfIntersecting,
+                P::NonFinite { .. } => Code::VertexNotFinite,
+                P::TooFewVertices { .. } => Code::TooFewVertices,
+                P::BadEnds { .. } => Code::BadStripEnds,
+                P::BadCorners { .. } => Code::BadRectangleCorners,
+            };
+            let d = Diagnostic::error(code, format!("region `{}`: {pe}", region.name));
             match *pe {
                 P::RepeatedVertex { i, j } => d.label(vspan(j), format!("vertex {j}")).secondary(vspan(i), format!("vertex {i}, the same point")).help("remove one of them"),
                 P::CollinearAt { i } => d.label(vspan(i), "on the straight line between its neighbours").help("remove this vertex: it is not a corner"),
@@ -179,7 +189,7 @@ fn map_error(region: &Region, e: &ScError) -> Diagnostic {
                 _ => "map elongated regions to a strip (`map to strip ends I, J`) or a rectangle"
                     .to_string(),
             };
-            Diagnostic::error("stm::crowding", format!("region `{}` cannot be mapped accurately to a {}", region.name, region.map.name()))
+            Diagnostic::error(Code::Crowding, format!("region `{}` cannot be mapped accurately to a {}", region.name, region.map.name()))
                 .label(map_span, format!("prevertices crowd to {min_spacing:.1e} apart and |f'| spans {derivative_span:.1e}"))
                 .help(help)
         }
@@ -187,7 +197,7 @@ fn map_error(region: &Region, e: &ScError) -> Diagnostic {
             residual,
             iterations,
         } => Diagnostic::error(
-            "stm::map",
+            Code::MapNotConverged,
             format!("the map of region `{}` did not converge", region.name),
         )
         .label(
@@ -196,7 +206,7 @@ fn map_error(region: &Region, e: &ScError) -> Diagnostic {
         )
         .help("simplify the polygon, or choose other ends or corners"),
         ScError::Outside => Diagnostic::error(
-            "stm::map",
+            Code::MapFailed,
             format!("the map of region `{}` failed", region.name),
         )
         .label(region.span, "here"),

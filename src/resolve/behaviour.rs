@@ -4,7 +4,7 @@
 use super::expr::{Env, Lowering, Want};
 use super::suggest::did_you_mean;
 use super::{Def, Resolver, arity_error};
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{PatternItem, Phrase, PhraseArg, PhraseItem, Placement};
 use crate::units::Dim;
 
@@ -73,7 +73,7 @@ impl Resolver<'_> {
                             .map(|(n, _)| n.clone())
                             .collect();
                         let mut d = Diagnostic::error(
-                            "stm::unknown-name",
+                            Code::UnknownBehaviour,
                             format!("unknown behaviour `{}`", head.name),
                         )
                         .label(head.span, "no behaviour of this name");
@@ -101,7 +101,7 @@ impl Resolver<'_> {
                         list.iter().map(|&b| form(&self.behaviours[b])).collect();
                     self.diags.push(
                         Diagnostic::error(
-                            "stm::behaviour",
+                            Code::NoMatchingForm,
                             format!("these words do not match any form of `{}`", head.name),
                         )
                         .label(p.phrase_span, "no matching form")
@@ -126,9 +126,12 @@ impl Resolver<'_> {
                         }
                         PhraseArg::Point(pt) => {
                             low.diags.push(
-                                Diagnostic::error("stm::type", format!("`{sname}` is not a point"))
-                                    .label(pt.span, "a point here")
-                                    .help("a point is given with `at`"),
+                                Diagnostic::error(
+                                    Code::NotAPoint,
+                                    format!("`{sname}` is not a point"),
+                                )
+                                .label(pt.span, "a point here")
+                                .help("a point is given with `at`"),
                             );
                             values.push(None);
                         }
@@ -145,7 +148,7 @@ impl Resolver<'_> {
                 if let Some(bad) = out.iter().position(|v| !v.is_finite()) {
                     self.diags.push(
                         Diagnostic::error(
-                            "stm::not-finite",
+                            Code::BehaviourValueNotFinite,
                             "the behaviour gives its metric a value that is not finite",
                         )
                         .label(

@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 
 use super::suggest::did_you_mean;
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{self, Diagnostic};
 use crate::eval::fold::fold;
 use crate::ir::BinOp;
 use crate::ir::{Builtin, Code, Local};
@@ -92,9 +92,12 @@ impl Lowering<'_> {
             ExprKind::Number { value, unit } => {
                 if !value.is_finite() {
                     self.diags.push(
-                        Diagnostic::error("stm::not-finite", "number is out of range")
-                            .label(e.span, "not a finite double-precision number")
-                            .help("numbers must lie within ±1.8e308"),
+                        Diagnostic::error(
+                            diagnostic::Code::LiteralOverflow,
+                            "number is out of range",
+                        )
+                        .label(e.span, "not a finite double-precision number")
+                        .help("numbers must lie within ±1.8e308"),
                     );
                     return None;
                 }
@@ -103,9 +106,12 @@ impl Lowering<'_> {
                 };
                 let Some(f) = unit.factor(env.pixel_um) else {
                     self.diags.push(
-                        Diagnostic::error("stm::unit", "`px` needs a pixel size")
-                            .label(*uspan, "no field's `pixel` applies here")
-                            .help("write the length in um or mm, or use it inside a field"),
+                        Diagnostic::error(
+                            diagnostic::Code::PxWithoutPixel,
+                            "`px` needs a pixel size",
+                        )
+                        .label(*uspan, "no field's `pixel` applies here")
+                        .help("write the length in um or mm, or use it inside a field"),
                     );
                     return None;
                 };
@@ -126,9 +132,11 @@ impl Lowering<'_> {
                 if let Some(&(_, v)) = CONSTANTS.iter().find(|(n, _)| *n == id.name) {
                     return Some((Code::Const(v), Ty::num(Dim::NONE)));
                 }
-                let mut d =
-                    Diagnostic::error("stm::unknown-name", format!("unknown name `{}`", id.name))
-                        .label(id.span, "not defined here");
+                let mut d = Diagnostic::error(
+                    diagnostic::Code::UnknownName,
+                    format!("unknown name `{}`", id.name),
+                )
+                .label(id.span, "not defined here");
                 let is_local = LOCALS.iter().any(|(n, _)| *n == id.name);
                 if is_local && !env.locals {
                     d = d.help(format!(
@@ -189,7 +197,7 @@ impl Lowering<'_> {
             ExprKind::Call { name, args } => {
                 let Some(f) = Builtin::lookup(&name.name) else {
                     let mut d = Diagnostic::error(
-                        "stm::unknown-name",
+                        diagnostic::Code::UnknownFunction,
                         format!("unknown function `{}`", name.name),
                     )
                     .label(name.span, "no such function");
@@ -211,7 +219,7 @@ impl Lowering<'_> {
                     let s = if f.arity() == 1 { "" } else { "s" };
                     self.diags.push(
                         Diagnostic::error(
-                            "stm::arity",
+                            diagnostic::Code::FunctionArity,
                             format!(
                                 "`{}` takes {} argument{s}, but {} were given",
                                 f.name(),
@@ -257,9 +265,12 @@ impl Lowering<'_> {
     fn no_bool(&mut self, t: Ty, e: &Expr) -> Option<()> {
         if t.boolean {
             self.diags.push(
-                Diagnostic::error("stm::type", "a comparison is not a number")
-                    .label(e.span, "this is true or false")
-                    .help("comparisons are only allowed in a metric's `within` clause"),
+                Diagnostic::error(
+                    diagnostic::Code::ComparisonAsValue,
+                    "a comparison is not a number",
+                )
+                .label(e.span, "this is true or false")
+                .help("comparisons are only allowed in a metric's `within` clause"),
             );
             return None;
         }
@@ -272,7 +283,7 @@ impl Lowering<'_> {
         }
         self.diags.push(
             Diagnostic::error(
-                "stm::unit",
+                diagnostic::Code::UnitMismatch,
                 format!(
                     "cannot combine {} and {} with `{op}`",
                     a.dim.describe(),
@@ -291,7 +302,7 @@ impl Lowering<'_> {
         }
         self.diags.push(
             Diagnostic::error(
-                "stm::unit",
+                diagnostic::Code::NotPlainNumber,
                 format!("{what} needs a plain number, found {}", t.dim.describe()),
             )
             .label(e.span, t.dim.describe()),
@@ -309,7 +320,7 @@ impl Lowering<'_> {
             _ => {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::unit",
+                        diagnostic::Code::NonIntegerPower,
                         format!(
                             "cannot raise {} to a non-integer power",
                             base.dim.describe()
@@ -331,7 +342,7 @@ impl Lowering<'_> {
                 if d.length % 2 != 0 || d.time % 2 != 0 {
                     self.diags.push(
                         Diagnostic::error(
-                            "stm::unit",
+                            diagnostic::Code::SqrtDimension,
                             format!("cannot take the square root of {}", d.describe()),
                         )
                         .label(args[0].span, d.describe()),
@@ -384,8 +395,11 @@ impl Lowering<'_> {
             Code::Const(v) => v,
             _ => {
                 self.diags.push(
-                    Diagnostic::error("stm::not-constant", format!("{what} must be a constant"))
-                        .label(e.span, "depends on parameters"),
+                    Diagnostic::error(
+                        diagnostic::Code::NotConstant,
+                        format!("{what} must be a constant"),
+                    )
+                    .label(e.span, "depends on parameters"),
                 );
                 return None;
             }
@@ -393,8 +407,11 @@ impl Lowering<'_> {
         self.check_kind(value, ty, e, want, what)?;
         if !value.is_finite() {
             self.diags.push(
-                Diagnostic::error("stm::not-finite", format!("{what} is not a finite number"))
-                    .label(e.span, format!("evaluates to {value}")),
+                Diagnostic::error(
+                    diagnostic::Code::ValueNotFinite,
+                    format!("{what} is not a finite number"),
+                )
+                .label(e.span, format!("evaluates to {value}")),
             );
             return None;
         }
@@ -421,8 +438,9 @@ impl Lowering<'_> {
             return Some(());
         }
         let found = ty.dim.describe();
-        let (msg, help) = if ty.dim == Dim::NONE && want != Want::Number {
+        let (code, msg, help) = if ty.dim == Dim::NONE && want != Want::Number {
             (
+                diagnostic::Code::MissingUnit,
                 format!("{what} needs a unit"),
                 format!(
                     "write it with a unit, e.g. `{value} {}`",
@@ -431,6 +449,7 @@ impl Lowering<'_> {
             )
         } else {
             (
+                diagnostic::Code::WrongDimension,
                 format!("{what} must be {}, found {found}", need.describe()),
                 match want {
                     Want::Number => "remove the unit".to_string(),
@@ -442,11 +461,8 @@ impl Lowering<'_> {
                 },
             )
         };
-        self.diags.push(
-            Diagnostic::error("stm::unit", msg)
-                .label(e.span, found)
-                .help(help),
-        );
+        self.diags
+            .push(Diagnostic::error(code, msg).label(e.span, found).help(help));
         None
     }
 }

@@ -6,7 +6,8 @@ use super::Resolver;
 use super::expr::{Env, Lowering, Want};
 use super::program::*;
 use super::suggest::did_you_mean;
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
+use crate::ir;
 use crate::parse::ast::{self, FieldStmt, PlaceOpt, RegionStmt, VerifyStmt};
 use crate::source::Span;
 use crate::units::{Dim, Unit};
@@ -47,7 +48,7 @@ impl Resolver<'_> {
     fn once(&mut self, seen: &mut HashMap<&'static str, Span>, what: &'static str, span: Span) {
         if let Some(prev) = seen.insert(what, span) {
             self.diags.push(
-                Diagnostic::error("stm::duplicate", format!("`{what}` is given twice"))
+                Diagnostic::error(Code::DuplicateStatement, format!("`{what}` is given twice"))
                     .label(span, "second")
                     .secondary(prev, "first")
                     .help("keep one of them"),
@@ -60,7 +61,7 @@ impl Resolver<'_> {
             let prev = prev.span;
             self.diags.push(
                 Diagnostic::error(
-                    "stm::duplicate",
+                    Code::DuplicateField,
                     format!("field `{}` is defined twice", f.name.name),
                 )
                 .label(f.name.span, "second definition")
@@ -85,8 +86,13 @@ impl Resolver<'_> {
                     if p > 0.0 {
                         pixel = p;
                     } else {
-                        self.diags
-                            .push(positive(size.span, "the pixel size", p, "um"));
+                        self.diags.push(positive(
+                            Code::PixelNotPositive,
+                            size.span,
+                            "the pixel size",
+                            p,
+                            "um",
+                        ));
                     }
                 }
             }
@@ -150,6 +156,7 @@ impl Resolver<'_> {
                             field.background = b;
                         } else {
                             self.diags.push(positive(
+                                Code::BackgroundNotPositive,
                                 value.span,
                                 "the background intensity",
                                 b,
@@ -172,7 +179,7 @@ impl Resolver<'_> {
                         let prev = prev.span;
                         self.diags.push(
                             Diagnostic::error(
-                                "stm::duplicate",
+                                Code::DuplicateRegion,
                                 format!("region `{}` is defined twice", r.name.name),
                             )
                             .label(r.name.span, "second definition")
@@ -191,7 +198,7 @@ impl Resolver<'_> {
             for p in &field.placements {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::placement",
+                        Code::PlacementOutsideRegions,
                         "a field with regions places its behaviours inside them",
                     )
                     .label(p.span, "outside every region")
@@ -236,7 +243,7 @@ impl Resolver<'_> {
             Some((u, uspan_)) => {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::unit",
+                        Code::FrameUnit,
                         format!(
                             "a frame side is a pixel count or a length, not {}",
                             u.dim().describe()
@@ -251,7 +258,7 @@ impl Resolver<'_> {
         if !px.is_finite() || px < 1.0 {
             self.diags.push(
                 Diagnostic::error(
-                    "stm::range",
+                    Code::FrameTooSmall,
                     "the frame must be at least 1 pixel wide and high",
                 )
                 .label(q.span, format!("{px} px"))
@@ -262,7 +269,7 @@ impl Resolver<'_> {
         if px > MAX_FRAME_PX {
             self.diags.push(
                 Diagnostic::error(
-                    "stm::range",
+                    Code::FrameTooLarge,
                     format!("the frame is larger than {MAX_FRAME_PX} pixels on a side"),
                 )
                 .label(q.span, format!("{px} px"))
@@ -272,8 +279,11 @@ impl Resolver<'_> {
         }
         if (q.unit.is_none() || matches!(q.unit, Some((Unit::Px, _)))) && px.fract() != 0.0 {
             self.diags.push(
-                Diagnostic::error("stm::range", "a pixel count must be a whole number")
-                    .label(q.span, format!("{px}")),
+                Diagnostic::error(
+                    Code::FractionalPixels,
+                    "a pixel count must be a whole number",
+                )
+                .label(q.span, format!("{px}")),
             );
             return None;
         }
@@ -303,8 +313,13 @@ impl Resolver<'_> {
                 continue;
             };
             if v <= 0.0 {
-                self.diags
-                    .push(positive(kv.value.span, what, v, want.dim().example_unit()));
+                self.diags.push(positive(
+                    Code::RobotNotPositive,
+                    kv.value.span,
+                    what,
+                    v,
+                    want.dim().example_unit(),
+                ));
                 continue;
             }
             match key {
@@ -345,14 +360,17 @@ impl Resolver<'_> {
             match key {
                 "gamma" if (0.1..=10.0).contains(&v) => out.gamma = v,
                 "gamma" => self.diags.push(
-                    Diagnostic::error("stm::range", "the projector gamma must lie in 0.1 … 10")
-                        .label(kv.value.span, format!("{v}"))
-                        .help("1 is linear; typical projectors are about 2.2"),
+                    Diagnostic::error(
+                        Code::GammaOutOfRange,
+                        "the projector gamma must lie in 0.1 … 10",
+                    )
+                    .label(kv.value.span, format!("{v}"))
+                    .help("1 is linear; typical projectors are about 2.2"),
                 ),
                 _ if (0.0..1.0).contains(&v) => out.floor = v,
                 _ => self.diags.push(
                     Diagnostic::error(
-                        "stm::range",
+                        Code::FloorOutOfRange,
                         "the projector floor must lie in 0 … 1 (excluding 1)",
                     )
                     .label(kv.value.span, format!("{v}"))
@@ -374,7 +392,7 @@ impl Resolver<'_> {
                         Some(p) => {
                             self.diags.push(
                                 Diagnostic::error(
-                                    "stm::range",
+                                    Code::PercentileOutOfRange,
                                     "the white percentile must lie in (0, 100] %",
                                 )
                                 .label(*span, format!("{}", p * 100.0))
@@ -389,8 +407,13 @@ impl Resolver<'_> {
                     match low.constant(&cx.env(), e, Want::Number, "the white intensity") {
                         Some(v) if v > 0.0 => White::Value(v),
                         Some(v) => {
-                            self.diags
-                                .push(positive(e.span, "the white intensity", v, ""));
+                            self.diags.push(positive(
+                                Code::WhiteNotPositive,
+                                e.span,
+                                "the white intensity",
+                                v,
+                                "",
+                            ));
                             White::Max
                         }
                         None => White::Max,
@@ -405,7 +428,7 @@ impl Resolver<'_> {
         if p.is_virtual {
             self.diags.push(
                 Diagnostic::error(
-                    "stm::type",
+                    Code::VirtualPointInFrame,
                     format!("{what} is in the frame, not a virtual point"),
                 )
                 .label(p.span, "virtual point")
@@ -423,13 +446,15 @@ impl Resolver<'_> {
         let env = cx.env();
         let get = |e: &ast::Expr, low: &mut Lowering| -> Option<f64> {
             let (code, ty) = low.lower(&env, e)?;
-            let Code::Const(v) = code else { return None };
+            let ir::Code::Const(v) = code else {
+                return None;
+            };
             match p.unit {
                 Some((u, uspan)) => {
                     if !ty.dim.is_dimensionless() || ty.dim.angle {
                         low.diags.push(
                             Diagnostic::error(
-                                "stm::unit",
+                                Code::UnitGivenTwice,
                                 format!("the unit of {what} is given twice"),
                             )
                             .label(e.span, ty.dim.describe())
@@ -441,7 +466,7 @@ impl Resolver<'_> {
                     if u.dim() != want.dim() {
                         low.diags.push(
                             Diagnostic::error(
-                                "stm::unit",
+                                Code::WrongDimension,
                                 format!(
                                     "{what} needs {}, found {}",
                                     want.dim().describe(),
@@ -466,7 +491,7 @@ impl Resolver<'_> {
         let (x, y) = (x?, y?);
         if !(x.is_finite() && y.is_finite()) {
             low.diags.push(
-                Diagnostic::error("stm::not-finite", format!("{what} is not finite"))
+                Diagnostic::error(Code::PointNotFinite, format!("{what} is not finite"))
                     .label(p.span, "here"),
             );
             return None;
@@ -487,7 +512,7 @@ impl Resolver<'_> {
         {
             self.diags.push(
                 Diagnostic::error(
-                    "stm::duplicate",
+                    Code::DuplicateLens,
                     format!("lens `{}` is placed twice", name.name),
                 )
                 .label(name.span, "second lens of this name")
@@ -539,7 +564,7 @@ impl Resolver<'_> {
                             ("a lens has a radius, not a scale", "write `radius`")
                         };
                         self.diags.push(
-                            Diagnostic::error("stm::placement", msg)
+                            Diagnostic::error(Code::WrongSizeWord, msg)
                                 .label(*span, "here")
                                 .help(help),
                         );
@@ -553,6 +578,7 @@ impl Resolver<'_> {
                             size = Some(v);
                         } else {
                             self.diags.push(positive(
+                                Code::SizeNotPositive,
                                 e.span,
                                 &format!("the {key}"),
                                 v,
@@ -575,7 +601,7 @@ impl Resolver<'_> {
         // An unknown behaviour says enough; do not also ask where it goes.
         if resolved.is_some() && !seen.contains_key("at") {
             self.diags.push(
-                Diagnostic::error("stm::placement", "a placement needs a centre")
+                Diagnostic::error(Code::NoCentre, "a placement needs a centre")
                     .label(p.phrase_span, "placed where?")
                     .help("add `at (x, y) mm`"),
             );
@@ -590,7 +616,7 @@ impl Resolver<'_> {
                 let span = met.span;
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::placement",
+                        Code::RimAsWholeField,
                         format!("`{}` has a rim, so it is placed as a lens", met.name),
                     )
                     .label(p.phrase_span, "placed as a whole-field behaviour")
@@ -602,7 +628,7 @@ impl Resolver<'_> {
         };
         if p.lens.is_some() && size.is_none() && !seen.contains_key("radius") {
             self.diags.push(
-                Diagnostic::error("stm::placement", "a lens needs a radius")
+                Diagnostic::error(Code::NoRadius, "a lens needs a radius")
                     .label(p.span, "no `radius`")
                     .help("add `radius 1.2 mm`"),
             );
@@ -653,9 +679,14 @@ impl Resolver<'_> {
                         && !points.is_empty()
                     {
                         self.diags.push(
-                            Diagnostic::error("stm::unit", "the polygon's vertices have no unit")
-                                .label(*span, "no unit")
-                                .help("write the unit after the last vertex, e.g. `(0,0) (6,0) (6,3) mm`"),
+                            Diagnostic::error(
+                                Code::PolygonWithoutUnit,
+                                "the polygon's vertices have no unit",
+                            )
+                            .label(*span, "no unit")
+                            .help(
+                                "write the unit after the last vertex, e.g. `(0,0) (6,0) (6,3) mm`",
+                            ),
                         );
                         continue;
                     }
@@ -669,7 +700,7 @@ impl Resolver<'_> {
                             } else {
                                 self.diags.push(
                                     Diagnostic::error(
-                                        "stm::unit",
+                                        Code::UnitGivenTwice,
                                         "the unit of a vertex is given twice",
                                     )
                                     .label(inner, "on the vertex")
@@ -689,7 +720,7 @@ impl Resolver<'_> {
                     }
                     if ok && verts.len() < 3 {
                         self.diags.push(
-                            Diagnostic::error("stm::polygon", format!("a polygon needs at least 3 vertices, this one has {}", verts.len()))
+                            Diagnostic::error(Code::TooFewVertices, format!("a polygon needs at least 3 vertices, this one has {}", verts.len()))
                                 .label(*span, "too few vertices")
                                 .help("list the corners in order: `boundary polygon (0,0) (6,0) (6,3) mm`"),
                         );
@@ -717,7 +748,7 @@ impl Resolver<'_> {
             if !seen.contains_key("boundary") {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::polygon",
+                        Code::NoBoundary,
                         format!("region `{}` has no boundary", r.name.name),
                     )
                     .label(r.name.span, "no `boundary polygon`")
@@ -769,7 +800,7 @@ impl Resolver<'_> {
     ) -> Option<Vec<usize>> {
         if ix.len() != want {
             self.diags.push(
-                Diagnostic::error("stm::map", format!("{msg}, found {}", ix.len()))
+                Diagnostic::error(Code::MapVertexCount, format!("{msg}, found {}", ix.len()))
                     .label(span, format!("{} given", ix.len())),
             );
             return None;
@@ -779,7 +810,7 @@ impl Resolver<'_> {
         for (i, &(v, s)) in ix.iter().enumerate() {
             if v >= n as u64 {
                 self.diags.push(
-                    Diagnostic::error("stm::map", format!("the polygon has no vertex {v}"))
+                    Diagnostic::error(Code::NoSuchVertex, format!("the polygon has no vertex {v}"))
                         .label(s, "out of range")
                         .help(format!(
                             "vertices are numbered from 0 to {} in the order written",
@@ -789,7 +820,7 @@ impl Resolver<'_> {
                 ok = false;
             } else if let Some(&(_, prev)) = ix[..i].iter().find(|(w, _)| *w == v) {
                 self.diags.push(
-                    Diagnostic::error("stm::map", format!("vertex {v} is named twice"))
+                    Diagnostic::error(Code::VertexNamedTwice, format!("vertex {v} is named twice"))
                         .label(s, "again")
                         .secondary(prev, "first")
                         .help("each end or corner must be a different vertex"),
@@ -834,7 +865,7 @@ impl Resolver<'_> {
         }
         if out.groups.is_empty() && v.stmts.iter().all(|s| !matches!(s, VerifyStmt::Robots(_))) {
             self.diags.push(
-                Diagnostic::error("stm::verify", "a verify block needs robots")
+                Diagnostic::error(Code::VerifyWithoutRobots, "a verify block needs robots")
                     .label(v.span, "no `robot` or `robots`")
                     .help("add `robot at (0, 0) mm heading 0 deg for 60 s`"),
             );
@@ -847,7 +878,7 @@ impl Resolver<'_> {
             None => 1,
             Some((0, s)) => {
                 self.diags.push(
-                    Diagnostic::error("stm::range", "zero robots")
+                    Diagnostic::error(Code::ZeroRobots, "zero robots")
                         .label(s, "0")
                         .help("start at least one robot"),
                 );
@@ -856,7 +887,7 @@ impl Resolver<'_> {
             Some((n, s)) if n > MAX_ROBOTS => {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::range",
+                        Code::TooManyRobots,
                         format!("more than {MAX_ROBOTS} robots in one statement"),
                     )
                     .label(s, "too many"),
@@ -894,7 +925,13 @@ impl Resolver<'_> {
                     {
                         Some(t) if t > 0.0 => Some(t),
                         Some(t) => {
-                            self.diags.push(positive(e.span, "the duration", t, "s"));
+                            self.diags.push(positive(
+                                Code::DurationNotPositive,
+                                e.span,
+                                "the duration",
+                                t,
+                                "s",
+                            ));
                             None
                         }
                         None => None,
@@ -926,7 +963,7 @@ impl Resolver<'_> {
                 if nx.0 == 0 || ny.0 == 0 || nx.0.saturating_mul(ny.0) != count as u64 {
                     self.diags.push(
                         Diagnostic::error(
-                            "stm::range",
+                            Code::GridCount,
                             format!(
                                 "a {} x {} grid holds {} robots, not {count}",
                                 nx.0,
@@ -988,7 +1025,9 @@ impl Resolver<'_> {
                     diags: &mut self.diags,
                 };
                 let (code, ty) = low.lower(&env, x)?;
-                let Code::Const(v) = code else { return None };
+                let ir::Code::Const(v) = code else {
+                    return None;
+                };
                 let percent = matches!(
                     &x.kind,
                     ast::ExprKind::Number {
@@ -1003,7 +1042,7 @@ impl Resolver<'_> {
                     if !(0.0..=1.0).contains(&v) {
                         self.diags.push(
                             Diagnostic::error(
-                                "stm::range",
+                                Code::FractionOutOfRange,
                                 "a fraction of robots lies in 0 … 100 %",
                             )
                             .label(*span, format!("{} %", v * 100.0)),
@@ -1016,7 +1055,7 @@ impl Resolver<'_> {
                 } else {
                     self.diags.push(
                         Diagnostic::error(
-                            "stm::range",
+                            Code::AtLeastNotWhole,
                             "`at least` takes a whole number of robots or a percentage",
                         )
                         .label(x.span, format!("{v}"))
@@ -1084,7 +1123,7 @@ impl Resolver<'_> {
                     Some((_, exit)) => ExpectKind::LeavesBy(exit.clone()),
                     None => {
                         let mut d = Diagnostic::error(
-                            "stm::unknown-name",
+                            Code::UnknownExit,
                             format!("unknown exit `{}`", id.name),
                         )
                         .label(id.span, "not an edge of the frame nor an exit of a region");
@@ -1130,7 +1169,7 @@ impl Resolver<'_> {
             [one] => Some(one.centre),
             _ => {
                 self.diags.push(
-                    Diagnostic::error("stm::verify", "`arrive` needs a target")
+                    Diagnostic::error(Code::ArriveWithoutTarget, "`arrive` needs a target")
                         .label(
                             span,
                             if whole.is_empty() {
@@ -1162,7 +1201,7 @@ impl Resolver<'_> {
         for (name, (side, sspan), span) in stmts {
             if *side >= n as u64 {
                 self.diags.push(
-                    Diagnostic::error("stm::map", format!("the polygon has no side {side}"))
+                    Diagnostic::error(Code::NoSuchSide, format!("the polygon has no side {side}"))
                         .label(*sspan, "out of range")
                         .help(format!(
                             "side I runs from vertex I to vertex I + 1; here I is 0 to {}",
@@ -1174,7 +1213,7 @@ impl Resolver<'_> {
             if EDGES.iter().any(|(e, _)| *e == name.name) {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::duplicate",
+                        Code::ExitNamedLikeEdge,
                         format!("exit `{}` has the name of a frame edge", name.name),
                     )
                     .label(name.span, "`leaves by` could not tell them apart")
@@ -1192,9 +1231,12 @@ impl Resolver<'_> {
                     "side"
                 };
                 self.diags.push(
-                    Diagnostic::error("stm::duplicate", format!("two exits with the same {what}"))
-                        .label(*span, "second")
-                        .secondary(prev.span, "first"),
+                    Diagnostic::error(
+                        Code::DuplicateExit,
+                        format!("two exits with the same {what}"),
+                    )
+                    .label(*span, "second")
+                    .secondary(prev.span, "first"),
                 );
                 continue;
             }
@@ -1208,13 +1250,13 @@ impl Resolver<'_> {
     }
 }
 
-fn positive(span: Span, what: &str, v: f64, unit: &str) -> Diagnostic {
+fn positive(code: Code, span: Span, what: &str, v: f64, unit: &str) -> Diagnostic {
     let unit = if unit.is_empty() {
         String::new()
     } else {
         format!(" {unit}")
     };
-    Diagnostic::error("stm::range", format!("{what} must be positive"))
+    Diagnostic::error(code, format!("{what} must be positive"))
         .label(span, format!("this is {v}{unit}"))
 }
 

@@ -12,7 +12,7 @@ mod suggest;
 use std::collections::HashMap;
 use std::path::Path;
 
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{self, Item, UseTarget};
 use crate::source::{FileId, Sources, Span};
 use crate::units::Dim;
@@ -69,7 +69,7 @@ pub fn resolve_bytes(
             let bad = e.utf8_error().error_len().unwrap_or(1);
             let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
             let file = sources.add(name, dir, text);
-            let d = Diagnostic::error("stm::encoding", "the file is not valid UTF-8")
+            let d = Diagnostic::error(Code::Encoding, "the file is not valid UTF-8")
                 .label(
                     Span::new(file, at, at + 3.min(bad.max(1) * 3)),
                     format!("invalid byte{} here", if bad == 1 { "" } else { "s" }),
@@ -103,7 +103,7 @@ pub fn resolve_file(sources: &mut Sources, root: FileId, search: &SearchPath) ->
     if r.modules[root_idx].ast.items.is_empty() && r.diags.is_empty() {
         let len = r.sources.text(root).len();
         r.diags.push(
-            Diagnostic::error("stm::empty", "the program is empty")
+            Diagnostic::error(Code::Empty, "the program is empty")
                 .label(Span::new(root, 0, len), "nothing defined here")
                 .help("a program defines at least one `field`; see examples/rally.stm"),
         );
@@ -179,7 +179,7 @@ impl Resolver<'_> {
                 UseTarget::Module(name) => {
                     modules::find_module(&name.name, dir.as_deref(), self.search).map_err(|tried| {
                         let mut d = Diagnostic::error(
-                            "stm::unknown-module",
+                            Code::UnknownModule,
                             format!("cannot find module `{}`", name.name),
                         )
                         .label(name.span, "no such module");
@@ -198,7 +198,7 @@ impl Resolver<'_> {
                 }
                 UseTarget::Path { path, span } => {
                     modules::find_path(path, dir.as_deref()).map_err(|p| {
-                        Diagnostic::error("stm::unknown-module", format!("cannot find `{path}`"))
+                        Diagnostic::error(Code::UnknownPath, format!("cannot find `{path}`"))
                             .label(*span, format!("no file at {p}"))
                             .help("paths are relative to the file that uses them")
                     })
@@ -218,7 +218,7 @@ impl Resolver<'_> {
                     .chain(std::iter::once(found.name.clone()))
                     .collect();
                 self.diags.push(
-                    Diagnostic::error("stm::use-cycle", "modules use each other in a cycle")
+                    Diagnostic::error(Code::UseCycle, "modules use each other in a cycle")
                         .label(u.span, "this `use` closes the cycle")
                         .help(format!("the cycle: {}", chain.join(" → "))),
                 );
@@ -233,7 +233,7 @@ impl Resolver<'_> {
                     }
                     Err(e) => {
                         self.diags.push(
-                            Diagnostic::error("stm::io", format!("cannot read `{}`", found.name))
+                            Diagnostic::error(Code::Io, format!("cannot read `{}`", found.name))
                                 .label(u.span, e),
                         );
                         continue;
@@ -277,7 +277,7 @@ impl Resolver<'_> {
                     if *prev != span {
                         self.diags.push(
                             Diagnostic::error(
-                                "stm::duplicate",
+                                Code::DuplicateImport,
                                 format!("two used modules both define `{name}`"),
                             )
                             .label(use_span, format!("this `use` brings a second `{name}`"))
@@ -306,7 +306,7 @@ impl Resolver<'_> {
                     self.resolve_field(m, f);
                 } else {
                     self.diags.push(
-                        Diagnostic::error("stm::field-in-module", "a used module cannot define fields")
+                        Diagnostic::error(Code::FieldInModule, "a used module cannot define fields")
                             .label(f.name.span, "field in a module")
                             .help("move the field into the program that is compiled, or `use` only metrics and behaviours"),
                     );
@@ -325,7 +325,7 @@ impl Resolver<'_> {
                 let here = module.own.contains_key(&name.name);
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::duplicate",
+                        Code::DuplicateDefinition,
                         format!("`{}` is defined twice", name.name),
                     )
                     .label(name.span, "second definition")
@@ -394,7 +394,7 @@ impl Resolver<'_> {
             _ => {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::not-finite",
+                        Code::LetNotFinite,
                         format!("`{}` is not a finite number", l.name.name),
                     )
                     .label(l.value.span, "this value"),
@@ -415,7 +415,7 @@ impl Resolver<'_> {
             {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::duplicate",
+                        Code::DuplicateParameter,
                         format!("parameter `{}` is declared twice", p.name.name),
                     )
                     .label(p.name.span, "second")
@@ -434,7 +434,7 @@ impl Resolver<'_> {
                     "angle" => Dim::ANGLE,
                     other => {
                         let mut diag = Diagnostic::error(
-                            "stm::type",
+                            Code::ParamType,
                             format!("metric parameters are numbers or angles, not `{other}`"),
                         )
                         .label(t.span, "unknown parameter type");
@@ -471,7 +471,7 @@ impl Resolver<'_> {
             };
             low.diags.push(
                 Diagnostic::error(
-                    "stm::unit",
+                    Code::MetricNotPlain,
                     format!(
                         "a metric's {} must be a plain number, found {what}",
                         kind_word(d.kind)
@@ -509,7 +509,7 @@ impl Resolver<'_> {
             Some((_, span)) => {
                 let span = *span;
                 self.diags.push(
-                    Diagnostic::error("stm::type", format!("`{}` is not a metric", name.name))
+                    Diagnostic::error(Code::NotAMetric, format!("`{}` is not a metric", name.name))
                         .label(name.span, "a metric is needed here")
                         .secondary(span, "defined here"),
                 );
@@ -523,7 +523,7 @@ impl Resolver<'_> {
                     .map(|(n, _)| n.clone())
                     .collect();
                 let mut d = Diagnostic::error(
-                    "stm::unknown-name",
+                    Code::UnknownMetric,
                     format!("unknown metric `{}`", name.name),
                 )
                 .label(name.span, "not defined");
@@ -549,7 +549,7 @@ impl Resolver<'_> {
                     Some(w) => slots.push((name.name.clone(), w.dim(), w)),
                     None => {
                         let mut d = Diagnostic::error(
-                            "stm::type",
+                            Code::SlotType,
                             format!("unknown slot type `{}`", ty.name),
                         )
                         .label(ty.span, "not a type");
@@ -625,7 +625,7 @@ impl Resolver<'_> {
             let prev = self.behaviours[other].def.name.span;
             self.diags.push(
                 Diagnostic::error(
-                    "stm::duplicate",
+                    Code::DuplicateBehaviourForm,
                     format!(
                         "behaviour `{}` is defined twice with the same words",
                         b.name.name
@@ -666,7 +666,7 @@ pub(crate) fn arity_error(metric: &Metric, given: usize, span: Span) -> Diagnost
     let n = metric.params.len();
     let names: Vec<&str> = metric.params.iter().map(|(n, _)| n.as_str()).collect();
     Diagnostic::error(
-        "stm::arity",
+        Code::MetricArity,
         format!(
             "metric `{}` takes {n} argument{}, but {given} {} given",
             metric.name,
@@ -687,7 +687,7 @@ fn footprint(low: &mut Lowering, env: &Env, f: &ast::Expr) -> Option<Footprint> 
     use ast::ExprKind;
     let bad = |low: &mut Lowering| {
         low.diags.push(
-            Diagnostic::error("stm::footprint", "a footprint is `r < R` or `abs(y) < H`")
+            Diagnostic::error(Code::Footprint, "a footprint is `r < R` or `abs(y) < H`")
                 .label(f.span, "not a footprint")
                 .help(
                     "write `within r < 1` for a disk lens, or `within abs(y) < 0.5` for a channel",
@@ -723,9 +723,12 @@ fn footprint(low: &mut Lowering, env: &Env, f: &ast::Expr) -> Option<Footprint> 
     let c = low.constant(&no_params, rhs, Want::Number, "the footprint size")?;
     if c <= 0.0 {
         low.diags.push(
-            Diagnostic::error("stm::range", "a footprint must have a positive size")
-                .label(rhs.span, format!("{c}"))
-                .help("in units of the lens radius: `within r < 1` is the lens disk"),
+            Diagnostic::error(
+                Code::FootprintNotPositive,
+                "a footprint must have a positive size",
+            )
+            .label(rhs.span, format!("{c}"))
+            .help("in units of the lens radius: `within r < 1` is the lens disk"),
         );
         return None;
     }

@@ -1,12 +1,16 @@
 //! Diagnostics as data. The library never prints them; the binary (and the tests)
 //! render them through miette, which this type implements.
 
+mod code;
+
 use std::fmt;
 use std::sync::Arc;
 
 use miette::{LabeledSpan, NamedSource, SourceSpan};
 
 use crate::source::{FileId, Sources, Span, floor_char_boundary};
+
+pub use code::Code;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Severity {
@@ -27,8 +31,9 @@ pub struct Label {
 #[derive(Clone, Debug)]
 pub struct Diagnostic {
     pub severity: Severity,
-    /// Stable machine-readable name, e.g. `stm::unknown-name`.
-    pub code: &'static str,
+    /// What kind of problem this is; `None` only for the notes that carry labels in
+    /// other files (see [`Diagnostic::attach`]).
+    pub code: Option<Code>,
     pub message: String,
     pub labels: Vec<Label>,
     pub help: Option<String>,
@@ -39,22 +44,23 @@ pub struct Diagnostic {
 }
 
 impl Diagnostic {
-    pub fn error(code: &'static str, message: impl Into<String>) -> Diagnostic {
+    pub fn error(code: Code, message: impl Into<String>) -> Diagnostic {
+        Diagnostic::new(Severity::Error, Some(code), message.into())
+    }
+
+    pub fn warning(code: Code, message: impl Into<String>) -> Diagnostic {
+        Diagnostic::new(Severity::Warning, Some(code), message.into())
+    }
+
+    fn new(severity: Severity, code: Option<Code>, message: String) -> Diagnostic {
         Diagnostic {
-            severity: Severity::Error,
+            severity,
             code,
-            message: message.into(),
+            message,
             labels: Vec::new(),
             help: None,
             source: None,
             related: Vec::new(),
-        }
-    }
-
-    pub fn warning(code: &'static str, message: impl Into<String>) -> Diagnostic {
-        Diagnostic {
-            severity: Severity::Warning,
-            ..Diagnostic::error(code, message)
         }
     }
 
@@ -103,8 +109,7 @@ impl Diagnostic {
         self.labels = here;
         self.source = Some(named_source(sources, first));
         for label in elsewhere {
-            let mut d = Diagnostic::error("", label.text.clone());
-            d.severity = Severity::Advice;
+            let mut d = Diagnostic::new(Severity::Advice, None, label.text.clone());
             d.labels.push(Label {
                 primary: true,
                 ..label
@@ -130,7 +135,8 @@ impl std::error::Error for Diagnostic {}
 
 impl miette::Diagnostic for Diagnostic {
     fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
-        (!self.code.is_empty()).then(|| Box::new(self.code) as Box<dyn fmt::Display>)
+        self.code
+            .map(|c| Box::new(c.as_str()) as Box<dyn fmt::Display>)
     }
 
     fn severity(&self) -> Option<miette::Severity> {

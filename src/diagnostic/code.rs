@@ -1,0 +1,306 @@
+//! Every diagnostic's stable name. One variant per distinct problem; the string of
+//! each (`Code::as_str`) is what users see and search for, so it never changes once
+//! released. docs/diagnostics.md explains each one (a test keeps it complete).
+
+use std::fmt;
+
+macro_rules! codes {
+    ($($(#[doc = $doc:literal])* $name:ident => $text:literal,)*) => {
+        /// The kind of a diagnostic, e.g. [`Code::GammaOutOfRange`] (`stm::range::gamma`).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum Code {
+            $($(#[doc = $doc])* $name,)*
+        }
+
+        impl Code {
+            /// Every code, in the order of docs/diagnostics.md.
+            pub const ALL: &[Code] = &[$(Code::$name,)*];
+
+            /// The stable machine-readable name, e.g. `stm::unknown-name::metric`.
+            pub const fn as_str(self) -> &'static str {
+                match self {
+                    $(Code::$name => $text,)*
+                }
+            }
+        }
+    };
+}
+
+codes! {
+    // Syntax (parse)
+    /// The text does not follow the grammar.
+    Syntax => "stm::syntax",
+    /// A bracket or brace is never closed.
+    Unclosed => "stm::unclosed",
+    /// Brackets nest deeper than the parser allows.
+    BracketsTooDeep => "stm::too-deep::brackets",
+    /// Too many minus signs in a row.
+    TooManyMinus => "stm::too-deep::minus",
+    /// An expression nests too many operations.
+    ExprTooDeep => "stm::too-deep::expression",
+
+    // Files and modules
+    /// The file is not valid UTF-8.
+    Encoding => "stm::encoding",
+    /// The program defines nothing.
+    Empty => "stm::empty",
+    /// A used file exists but cannot be read.
+    Io => "stm::io",
+    /// `use NAME` finds no module of that name.
+    UnknownModule => "stm::unknown-module::name",
+    /// `use "path"` finds no file there.
+    UnknownPath => "stm::unknown-module::path",
+    /// Modules use each other in a cycle.
+    UseCycle => "stm::use-cycle",
+    /// A used module defines a field.
+    FieldInModule => "stm::field-in-module",
+
+    // Names
+    /// A name in an expression is not defined.
+    UnknownName => "stm::unknown-name::variable",
+    /// A called function does not exist.
+    UnknownFunction => "stm::unknown-name::function",
+    /// A placed or referenced metric does not exist.
+    UnknownMetric => "stm::unknown-name::metric",
+    /// A placement names no behaviour.
+    UnknownBehaviour => "stm::unknown-name::behaviour",
+    /// `leaves by NAME` names neither a frame edge nor a region's exit.
+    UnknownExit => "stm::unknown-name::exit",
+
+    // Duplicates
+    /// A `let`, metric or behaviour name is defined twice.
+    DuplicateDefinition => "stm::duplicate::definition",
+    /// Two used modules both define the same name.
+    DuplicateImport => "stm::duplicate::import",
+    /// A metric declares a parameter twice.
+    DuplicateParameter => "stm::duplicate::parameter",
+    /// A behaviour is defined twice with the same words.
+    DuplicateBehaviourForm => "stm::duplicate::behaviour-form",
+    /// Two fields have the same name.
+    DuplicateField => "stm::duplicate::field",
+    /// Two regions of a field have the same name.
+    DuplicateRegion => "stm::duplicate::region",
+    /// Two lenses of a field have the same name.
+    DuplicateLens => "stm::duplicate::lens",
+    /// A statement or option that may appear once is given twice.
+    DuplicateStatement => "stm::duplicate::statement",
+    /// An exit has the name of a frame edge.
+    ExitNamedLikeEdge => "stm::duplicate::edge-name",
+    /// Two exits of a region share a name or a side.
+    DuplicateExit => "stm::duplicate::exit",
+
+    // Types
+    /// A metric parameter has a type other than number or angle.
+    ParamType => "stm::type::parameter",
+    /// A behaviour slot has an unknown type.
+    SlotType => "stm::type::slot",
+    /// A behaviour names something that is not a metric.
+    NotAMetric => "stm::type::not-metric",
+    /// A behaviour slot that needs a point gets something else.
+    NotAPoint => "stm::type::not-point",
+    /// A comparison is used as a number.
+    ComparisonAsValue => "stm::type::comparison",
+    /// A `virtual` point where a frame point is needed.
+    VirtualPointInFrame => "stm::type::virtual-point",
+
+    // Units and dimensions
+    /// An operator combines incompatible dimensions.
+    UnitMismatch => "stm::unit::combine",
+    /// A function or exponent needs a plain number.
+    NotPlainNumber => "stm::unit::not-plain",
+    /// A metric's body is not a plain number.
+    MetricNotPlain => "stm::unit::metric-body",
+    /// A quantity with a unit is raised to a non-integer power.
+    NonIntegerPower => "stm::unit::power",
+    /// The square root of a dimension that has none.
+    SqrtDimension => "stm::unit::sqrt",
+    /// A quantity that needs a unit has none.
+    MissingUnit => "stm::unit::missing",
+    /// A quantity has the wrong dimension (a time where a length is needed).
+    WrongDimension => "stm::unit::dimension",
+    /// `px` where no field's `pixel` size applies.
+    PxWithoutPixel => "stm::unit::px",
+    /// A frame side is neither a pixel count nor a length.
+    FrameUnit => "stm::unit::frame",
+    /// A unit is given both on a point (or polygon) and on its coordinates (or vertex).
+    UnitGivenTwice => "stm::unit::twice",
+    /// A polygon's vertices have no unit.
+    PolygonWithoutUnit => "stm::unit::polygon",
+
+    // Arity
+    /// A metric gets the wrong number of arguments.
+    MetricArity => "stm::arity::metric",
+    /// A builtin function gets the wrong number of arguments.
+    FunctionArity => "stm::arity::function",
+
+    // Values
+    /// A number literal is beyond double precision.
+    LiteralOverflow => "stm::not-finite::literal",
+    /// A `let` is not a finite number.
+    LetNotFinite => "stm::not-finite::let",
+    /// A constant evaluates to infinity or NaN.
+    ValueNotFinite => "stm::not-finite::value",
+    /// A point's coordinates are not finite.
+    PointNotFinite => "stm::not-finite::point",
+    /// A behaviour passes a non-finite value to its metric.
+    BehaviourValueNotFinite => "stm::not-finite::behaviour",
+    /// A value that must be constant depends on parameters.
+    NotConstant => "stm::not-constant",
+
+    // Metrics and behaviours
+    /// A `within` clause is not a footprint.
+    Footprint => "stm::footprint",
+    /// A placement's words match no form of the behaviour.
+    NoMatchingForm => "stm::behaviour",
+
+    // Ranges
+    /// A frame side is less than 1 pixel.
+    FrameTooSmall => "stm::range::frame-small",
+    /// A frame side is more than 8192 pixels.
+    FrameTooLarge => "stm::range::frame-large",
+    /// A pixel count is not a whole number.
+    FractionalPixels => "stm::range::whole-pixels",
+    /// The pixel size is not positive.
+    PixelNotPositive => "stm::range::pixel",
+    /// The background intensity is not positive.
+    BackgroundNotPositive => "stm::range::background",
+    /// A robot's width, speed, turn radius or saturation is not positive.
+    RobotNotPositive => "stm::range::robot",
+    /// The projector gamma is outside 0.1 … 10.
+    GammaOutOfRange => "stm::range::gamma",
+    /// The projector floor is outside 0 … 1.
+    FloorOutOfRange => "stm::range::floor",
+    /// The white percentile is outside (0, 100] %.
+    PercentileOutOfRange => "stm::range::percentile",
+    /// The white intensity is not positive.
+    WhiteNotPositive => "stm::range::white",
+    /// A placement's radius or scale is not positive.
+    SizeNotPositive => "stm::range::size",
+    /// A footprint's size is not positive.
+    FootprintNotPositive => "stm::range::footprint",
+    /// A `robots` statement starts zero robots.
+    ZeroRobots => "stm::range::zero-robots",
+    /// A `robots` statement starts more than 100 000 robots.
+    TooManyRobots => "stm::range::too-many-robots",
+    /// A grid does not hold the stated number of robots.
+    GridCount => "stm::range::grid",
+    /// A robot's duration is not positive.
+    DurationNotPositive => "stm::range::duration",
+    /// A fraction of robots is outside 0 … 100 %.
+    FractionOutOfRange => "stm::range::fraction",
+    /// `at least` is not a whole number or a percentage.
+    AtLeastNotWhole => "stm::range::at-least",
+
+    // Placements
+    /// A frame placement in a field that has regions.
+    PlacementOutsideRegions => "stm::placement::outside-regions",
+    /// `radius` on a whole-field behaviour, or `scale` on a lens.
+    WrongSizeWord => "stm::placement::size-word",
+    /// A placement has no `at`.
+    NoCentre => "stm::placement::centre",
+    /// A metric with a rim is placed as a whole-field behaviour.
+    RimAsWholeField => "stm::placement::rim",
+    /// A lens has no `radius`.
+    NoRadius => "stm::placement::radius",
+
+    // Regions, polygons and maps
+    /// A polygon has fewer than 3 vertices.
+    TooFewVertices => "stm::polygon::too-few",
+    /// A region has no `boundary polygon`.
+    NoBoundary => "stm::polygon::missing",
+    /// Two vertices of a polygon coincide.
+    RepeatedVertex => "stm::polygon::repeated-vertex",
+    /// A vertex lies on the line between its neighbours.
+    CollinearVertex => "stm::polygon::collinear",
+    /// The boundary turns back on itself (a spike).
+    DegenerateVertex => "stm::polygon::spike",
+    /// The boundary crosses itself.
+    SelfIntersecting => "stm::polygon::self-intersecting",
+    /// A vertex is not finite.
+    VertexNotFinite => "stm::polygon::not-finite",
+    /// A strip map's ends are neighbours.
+    BadStripEnds => "stm::polygon::strip-ends",
+    /// A rectangle map's corners are not in boundary order.
+    BadRectangleCorners => "stm::polygon::rectangle-corners",
+    /// A strip or rectangle map names the wrong number of vertices.
+    MapVertexCount => "stm::map::vertex-count",
+    /// A map names a vertex the polygon does not have.
+    NoSuchVertex => "stm::map::no-vertex",
+    /// A map names a vertex twice.
+    VertexNamedTwice => "stm::map::vertex-twice",
+    /// An exit names a side the polygon does not have.
+    NoSuchSide => "stm::map::no-side",
+    /// A region's conformal map does not converge.
+    MapNotConverged => "stm::map::not-converged",
+    /// A region's conformal map fails.
+    MapFailed => "stm::map::failed",
+    /// A region's prevertices crowd: the map cannot be accurate.
+    Crowding => "stm::crowding",
+
+    // Verify blocks
+    /// A verify block starts no robots.
+    VerifyWithoutRobots => "stm::verify::robots",
+    /// `arrive` without `of` and no single whole-field behaviour to arrive at.
+    ArriveWithoutTarget => "stm::verify::target",
+
+    // Checks (after placing)
+    /// A lens's rim does not meet the background.
+    RimMismatch => "stm::adjacency::background",
+    /// Two touching lenses differ in intensity where they meet.
+    TouchMismatch => "stm::adjacency::touching",
+    /// Two lenses overlap without `compose`.
+    Overlap => "stm::overlap",
+    /// A placement in a region lies outside its polygon.
+    PlacedOutsideRegion => "stm::outside::placement",
+    /// Robots start outside every region.
+    RobotsOutside => "stm::outside::robots",
+    /// An `arrive` target lies outside every region.
+    TargetOutside => "stm::outside::target",
+
+    // Warnings about the image
+    /// The index is not positive over part of the frame.
+    InvalidIndex => "stm::invalid-index",
+    /// Part of the frame is brighter than white.
+    Clipped => "stm::clipped",
+    /// Part of the frame is darker than the projector floor.
+    BelowFloor => "stm::below-floor",
+    /// Part of the frame is dimmer than one 8-bit gray level.
+    TooDark => "stm::too-dark",
+}
+
+impl Code {
+    /// The parser's nesting limits: after one of these, it stops before recursing.
+    pub fn is_too_deep(self) -> bool {
+        matches!(
+            self,
+            Code::BracketsTooDeep | Code::TooManyMinus | Code::ExprTooDeep
+        )
+    }
+}
+
+impl fmt::Display for Code {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Code;
+    use std::collections::HashSet;
+
+    #[test]
+    fn codes_are_unique_and_well_formed() {
+        let mut seen = HashSet::new();
+        for c in Code::ALL {
+            let s = c.as_str();
+            assert!(seen.insert(s), "{s} is used by two codes");
+            assert!(s.starts_with("stm::"), "{s}");
+            assert!(
+                s.chars()
+                    .all(|ch| ch.is_ascii_lowercase() || ch == '-' || ch == ':'),
+                "{s} is not kebab-case"
+            );
+        }
+    }
+}
