@@ -1,0 +1,165 @@
+//! One placement: a behaviour or metric with its centre, size, rotation and footprint.
+
+use std::collections::HashMap;
+
+use super::{Cx, positive};
+use crate::diagnostic::{Code, Diagnostic};
+use crate::parse::ast::{self, PlaceOpt};
+use crate::resolve::Resolver;
+use crate::resolve::expr::{Lowering, Want};
+use crate::resolve::program::*;
+use crate::source::Span;
+
+impl Resolver<'_> {
+    pub(super) fn placement(
+        &mut self,
+        m: usize,
+        cx: &Cx,
+        p: &ast::Placement,
+        in_region: bool,
+        lens_names: &mut HashMap<String, Span>,
+    ) -> Option<Placed> {
+        if let Some(name) = &p.lens
+            && let Some(prev) = lens_names.insert(name.name.clone(), name.span)
+        {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::DuplicateLens,
+                    format!("lens `{}` is placed twice", name.name),
+                )
+                .label(name.span, "second lens of this name")
+                .secondary(prev, "first placed here")
+                .help("give each lens its own name"),
+            );
+        }
+        let resolved = self.resolve_phrase(m, p, cx.pixel_um);
+        let mut seen = HashMap::new();
+        let mut at = None;
+        let mut size = None;
+        let mut rotation = 0.0;
+        let mut compose = false;
+        let size_want = if in_region {
+            Want::Number
+        } else {
+            Want::Length
+        };
+        for (opt, span) in &p.opts {
+            let key = match opt {
+                PlaceOpt::At(_) => "at",
+                PlaceOpt::Radius(_) => "radius",
+                PlaceOpt::Scale(_) => "scale",
+                PlaceOpt::Rotate(_) => "rotate",
+                PlaceOpt::Compose => "compose",
+            };
+            self.once(&mut seen, key, *span);
+            match opt {
+                PlaceOpt::At(pt) => {
+                    at = if pt.is_virtual {
+                        if in_region {
+                            self.coords(cx, pt, Want::Number, "a virtual point")
+                                .map(|c| (c, true))
+                        } else {
+                            self.point(cx, pt, "the centre").map(|c| (c, false))
+                        }
+                    } else {
+                        self.point(cx, pt, "the centre").map(|c| (c, false))
+                    };
+                }
+                PlaceOpt::Radius(e) | PlaceOpt::Scale(e) => {
+                    if (key == "radius") != p.lens.is_some() {
+                        let (msg, help) = if key == "radius" {
+                            (
+                                "only a lens has a radius",
+                                "write `scale` for a whole-field behaviour, or place it with `lens NAME:`",
+                            )
+                        } else {
+                            ("a lens has a radius, not a scale", "write `radius`")
+                        };
+                        self.diags.push(
+                            Diagnostic::error(Code::WrongSizeWord, msg)
+                                .label(*span, "here")
+                                .help(help),
+                        );
+                        continue;
+                    }
+                    let mut low = Lowering {
+                        diags: &mut self.diags,
+                    };
+                    if let Some(v) = low.constant(&cx.env(), e, size_want, &format!("the {key}")) {
+                        if v > 0.0 {
+                            size = Some(v);
+                        } else {
+                            self.diags.push(positive(
+                                Code::SizeNotPositive,
+                                e.span,
+                                &format!("the {key}"),
+                                v,
+                                size_want.dim().example_unit(),
+                            ));
+                        }
+                    }
+                }
+                PlaceOpt::Rotate(e) => {
+                    let mut low = Lowering {
+                        diags: &mut self.diags,
+                    };
+                    if let Some(v) = low.constant(&cx.env(), e, Want::Angle, "the rotation") {
+                        rotation = v;
+                    }
+                }
+                PlaceOpt::Compose => compose = true,
+            }
+        }
+        // An unknown behaviour says enough; do not also ask where it goes.
+        if resolved.is_some() && !seen.contains_key("at") {
+            self.diags.push(
+                Diagnostic::error(Code::NoCentre, "a placement needs a centre")
+                    .label(p.phrase_span, "placed where?")
+                    .help("add `at (x, y) mm`"),
+            );
+        }
+        let (metric, args) = resolved?;
+        let met = &self.program.metrics[metric];
+        let footprint = match (p.lens.is_some(), met.footprint) {
+            (true, Footprint::Whole) => Footprint::Disk(1.0),
+            (true, f) => f,
+            (false, Footprint::Whole) => Footprint::Whole,
+            (false, _) => {
+                let span = met.span;
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::RimAsWholeField,
+                        format!("`{}` has a rim, so it is placed as a lens", met.name),
+                    )
+                    .label(p.phrase_span, "placed as a whole-field behaviour")
+                    .secondary(span, "its footprint is declared here")
+                    .help("write `lens NAME: …` with a `radius`"),
+                );
+                return None;
+            }
+        };
+        if p.lens.is_some() && size.is_none() && !seen.contains_key("radius") {
+            self.diags.push(
+                Diagnostic::error(Code::NoRadius, "a lens needs a radius")
+                    .label(p.span, "no `radius`")
+                    .help("add `radius 1.2 mm`"),
+            );
+            return None;
+        }
+        let ((cx_, cy), centre_is_virtual) = at?;
+        Some(Placed {
+            name: p.lens.as_ref().map(|n| n.name.clone()),
+            is_lens: p.lens.is_some(),
+            metric,
+            args,
+            text: self.text_of(p.phrase_span),
+            centre: [cx_, cy],
+            centre_is_virtual,
+            size: size.unwrap_or(if in_region { 1.0 } else { 1000.0 }),
+            rotation,
+            compose,
+            footprint,
+            span: p.span,
+        })
+    }
+}

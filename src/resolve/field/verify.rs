@@ -1,0 +1,374 @@
+//! Verify blocks: the robot model, robot groups and expectations.
+
+use std::collections::HashMap;
+
+use super::{Cx, EDGES, positive};
+use crate::diagnostic::{Code, Diagnostic};
+use crate::ir;
+use crate::parse::ast::{self, VerifyStmt};
+use crate::resolve::Resolver;
+use crate::resolve::expr::{Lowering, Want};
+use crate::resolve::program::*;
+use crate::resolve::suggest::did_you_mean;
+use crate::source::Span;
+use crate::units::Unit;
+
+/// Most robots one `robots` statement may start.
+pub const MAX_ROBOTS: u64 = 100_000;
+
+pub const DEFAULT_DURATION_S: f64 = 600.0;
+
+impl Resolver<'_> {
+    pub(super) fn verify(&mut self, cx: &Cx, v: &ast::VerifyDef, field: &Field) -> Option<Verify> {
+        let mut out = Verify {
+            name: v.name.as_ref().map(|n| n.name.clone()),
+            model: Model::Finite,
+            groups: Vec::new(),
+            expects: Vec::new(),
+            span: v.span,
+        };
+        let mut seen = HashMap::new();
+        for s in &v.stmts {
+            match s {
+                VerifyStmt::Model { name, span } => {
+                    self.once(&mut seen, "model", *span);
+                    out.model = if name.name == "geodesic" {
+                        Model::Geodesic
+                    } else {
+                        Model::Finite
+                    };
+                }
+                VerifyStmt::Robots(r) => {
+                    if let Some(g) = self.robots(cx, r) {
+                        out.groups.push(g);
+                    }
+                }
+                VerifyStmt::Expect(e) => {
+                    if let Some(e) = self.expect(cx, e, field) {
+                        out.expects.push(e);
+                    }
+                }
+            }
+        }
+        if out.groups.is_empty() && v.stmts.iter().all(|s| !matches!(s, VerifyStmt::Robots(_))) {
+            self.diags.push(
+                Diagnostic::error(Code::VerifyWithoutRobots, "a verify block needs robots")
+                    .label(v.span, "no `robot` or `robots`")
+                    .help("add `robot at (0, 0) mm heading 0 deg for 60 s`"),
+            );
+        }
+        Some(out)
+    }
+
+    fn robots(&mut self, cx: &Cx, r: &ast::RobotSet) -> Option<RobotGroup> {
+        let count = match r.count {
+            None => 1,
+            Some((0, s)) => {
+                self.diags.push(
+                    Diagnostic::error(Code::ZeroRobots, "zero robots")
+                        .label(s, "0")
+                        .help("start at least one robot"),
+                );
+                return None;
+            }
+            Some((n, s)) if n > MAX_ROBOTS => {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::TooManyRobots,
+                        format!("more than {MAX_ROBOTS} robots in one statement"),
+                    )
+                    .label(s, "too many"),
+                );
+                return None;
+            }
+            Some((n, _)) => n as usize,
+        };
+        let mut seen = HashMap::new();
+        let (mut heading, mut spread, mut duration) = (Some(0.0), 0.0, Some(DEFAULT_DURATION_S));
+        for (c, span) in &r.clauses {
+            let env = cx.env();
+            match c {
+                ast::RobotClause::Heading(e) => {
+                    self.once(&mut seen, "heading", *span);
+                    heading = Lowering {
+                        diags: &mut self.diags,
+                    }
+                    .constant(&env, e, Want::Angle, "the heading");
+                }
+                ast::RobotClause::Spread(e) => {
+                    self.once(&mut seen, "spread", *span);
+                    spread = Lowering {
+                        diags: &mut self.diags,
+                    }
+                    .constant(&env, e, Want::Angle, "the spread")
+                    .unwrap_or(0.0);
+                }
+                ast::RobotClause::For(e) => {
+                    self.once(&mut seen, "for", *span);
+                    duration = match (Lowering {
+                        diags: &mut self.diags,
+                    })
+                    .constant(&env, e, Want::Time, "the duration")
+                    {
+                        Some(t) if t > 0.0 => Some(t),
+                        Some(t) => {
+                            self.diags.push(positive(
+                                Code::DurationNotPositive,
+                                e.span,
+                                "the duration",
+                                t,
+                                "s",
+                            ));
+                            None
+                        }
+                        None => None,
+                    };
+                }
+            }
+        }
+        let points: Vec<(f64, f64)> = match &r.layout {
+            ast::Layout::At(p) => vec![self.point(cx, p, "a robot's start")?; count],
+            ast::Layout::Line(a, b) => {
+                let a = self.point(cx, a, "the line's start");
+                let b = self.point(cx, b, "the line's end");
+                let (a, b) = (a?, b?);
+                (0..count)
+                    .map(|i| {
+                        let t = if count == 1 {
+                            0.5
+                        } else {
+                            i as f64 / (count - 1) as f64
+                        };
+                        (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1))
+                    })
+                    .collect()
+            }
+            ast::Layout::Grid { nx, ny, from, to } => {
+                let a = self.point(cx, from, "the grid's corner");
+                let b = self.point(cx, to, "the grid's corner");
+                let (a, b) = (a?, b?);
+                if nx.0 == 0 || ny.0 == 0 || nx.0.saturating_mul(ny.0) != count as u64 {
+                    self.diags.push(
+                        Diagnostic::error(
+                            Code::GridCount,
+                            format!(
+                                "a {} x {} grid holds {} robots, not {count}",
+                                nx.0,
+                                ny.0,
+                                nx.0.saturating_mul(ny.0)
+                            ),
+                        )
+                        .label(nx.1.to(ny.1), "grid size")
+                        .secondary(r.count.map_or(r.span, |c| c.1), "robot count"),
+                    );
+                    return None;
+                }
+                let (nx, ny) = (nx.0 as usize, ny.0 as usize);
+                let lerp = |a: f64, b: f64, i: usize, n: usize| {
+                    if n == 1 {
+                        0.5 * (a + b)
+                    } else {
+                        a + (b - a) * i as f64 / (n - 1) as f64
+                    }
+                };
+                (0..ny)
+                    .flat_map(|j| {
+                        (0..nx).map(move |i| (lerp(a.0, b.0, i, nx), lerp(a.1, b.1, j, ny)))
+                    })
+                    .collect()
+            }
+        };
+        let (heading, duration) = (heading?, duration?);
+        let starts = points
+            .iter()
+            .enumerate()
+            .map(|(i, &(x, y))| {
+                let t = if count == 1 {
+                    0.0
+                } else {
+                    i as f64 / (count - 1) as f64 - 0.5
+                };
+                Pose {
+                    x,
+                    y,
+                    heading: heading + spread * t,
+                }
+            })
+            .collect();
+        Some(RobotGroup {
+            starts,
+            duration_s: duration,
+            span: r.span,
+        })
+    }
+
+    fn expect(&mut self, cx: &Cx, e: &ast::Expect, field: &Field) -> Option<Expect> {
+        let env = cx.env();
+        let quantifier = match &e.quantifier {
+            None | Some((ast::Quantifier::All, _)) => Quantifier::All,
+            Some((ast::Quantifier::None, _)) => Quantifier::None,
+            Some((ast::Quantifier::AtLeast(x), span)) => {
+                let mut low = Lowering {
+                    diags: &mut self.diags,
+                };
+                let (code, ty) = low.lower(&env, x)?;
+                let ir::Code::Const(v) = code else {
+                    return None;
+                };
+                let percent = matches!(
+                    &x.kind,
+                    ast::ExprKind::Number {
+                        unit: Some((Unit::Percent, _)),
+                        ..
+                    }
+                );
+                if !ty.dim.is_dimensionless() || ty.dim.angle {
+                    low.check_kind(v, ty, x, Want::Number, "a count")?;
+                }
+                if percent {
+                    if !(0.0..=1.0).contains(&v) {
+                        self.diags.push(
+                            Diagnostic::error(
+                                Code::FractionOutOfRange,
+                                "a fraction of robots lies in 0 … 100 %",
+                            )
+                            .label(*span, format!("{} %", v * 100.0)),
+                        );
+                        return None;
+                    }
+                    Quantifier::AtLeastFraction(v)
+                } else if v >= 0.0 && v.fract() == 0.0 {
+                    Quantifier::AtLeastCount(v as u64)
+                } else {
+                    self.diags.push(
+                        Diagnostic::error(
+                            Code::AtLeastNotWhole,
+                            "`at least` takes a whole number of robots or a percentage",
+                        )
+                        .label(x.span, format!("{v}"))
+                        .help("write `at least 3` or `at least 80 %`"),
+                    );
+                    return None;
+                }
+            }
+        };
+        let mut low = Lowering {
+            diags: &mut self.diags,
+        };
+        let kind = match &e.what {
+            ast::Expectation::Arrive { within, of } => {
+                let within_um = match within {
+                    Some(w) => low.constant(&env, w, Want::Length, "the arrival distance")?,
+                    None => 2.0 * field.robot.width_um,
+                };
+                let target = match of {
+                    Some(p) => {
+                        let (x, y) = self.point(cx, p, "the target")?;
+                        [x, y]
+                    }
+                    None => self.default_target(field, e.span)?,
+                };
+                ExpectKind::Arrive { within_um, target }
+            }
+            ast::Expectation::NoWallContact => ExpectKind::NoWallContact,
+            ast::Expectation::Turned { angle, tol } => {
+                let a = low.constant(&env, angle, Want::Angle, "the turning angle");
+                let t = low.constant(&env, tol, Want::Angle, "the tolerance");
+                ExpectKind::Turned { angle: a?, tol: t? }
+            }
+            ast::Expectation::Returns { tol } => ExpectKind::Returns {
+                tol_um: low.constant(&env, tol, Want::Length, "the tolerance")?,
+            },
+            ast::Expectation::Period { period, tol } => {
+                let p = low.constant(&env, period, Want::Time, "the period");
+                let t = low.constant(&env, tol, Want::Time, "the tolerance");
+                ExpectKind::Period {
+                    period_s: p?,
+                    tol_s: t?,
+                }
+            }
+            ast::Expectation::LeavesFrame => ExpectKind::LeavesFrame,
+            ast::Expectation::LeavesBy(id) => {
+                let exits: Vec<(String, Exit)> = field
+                    .regions
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(ri, r)| {
+                        r.exits.iter().enumerate().map(move |(xi, x)| {
+                            (
+                                x.name.clone(),
+                                Exit::Region {
+                                    region: ri,
+                                    exit: xi,
+                                },
+                            )
+                        })
+                    })
+                    .chain(EDGES.iter().map(|&(n, e)| (n.to_string(), Exit::Edge(e))))
+                    .collect();
+                match exits.iter().find(|(n, _)| *n == id.name) {
+                    Some((_, exit)) => ExpectKind::LeavesBy(exit.clone()),
+                    None => {
+                        let mut d = Diagnostic::error(
+                            Code::UnknownExit,
+                            format!("unknown exit `{}`", id.name),
+                        )
+                        .label(id.span, "not an edge of the frame nor an exit of a region");
+                        d = match did_you_mean(&id.name, exits.iter().map(|(n, _)| n.as_str())) {
+                            Some(h) => d.help(h),
+                            None => d.help(format!(
+                                "the exits here are {}",
+                                exits
+                                    .iter()
+                                    .map(|(n, _)| format!("`{n}`"))
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            )),
+                        };
+                        self.diags.push(d);
+                        return None;
+                    }
+                }
+            }
+        };
+        Some(Expect {
+            on: match e.on.as_ref().map(|(t, _)| t.as_str()) {
+                Some("field") => Judged::Field,
+                Some("image") => Judged::Image,
+                _ => Judged::Both,
+            },
+            text: self.text_of(e.span),
+            quantifier,
+            kind,
+            span: e.span,
+        })
+    }
+
+    /// `arrive` without `of`: the centre of the field's one whole-field behaviour.
+    fn default_target(&mut self, field: &Field, span: Span) -> Option<[f64; 2]> {
+        let whole: Vec<&Placed> = field
+            .placements
+            .iter()
+            .chain(field.regions.iter().flat_map(|r| r.placements.iter()))
+            .filter(|p| !p.is_lens && !p.centre_is_virtual)
+            .collect();
+        match whole.as_slice() {
+            [one] => Some(one.centre),
+            _ => {
+                self.diags.push(
+                    Diagnostic::error(Code::ArriveWithoutTarget, "`arrive` needs a target")
+                        .label(
+                            span,
+                            if whole.is_empty() {
+                                "no whole-field behaviour such as `rally at` to arrive at"
+                            } else {
+                                "several whole-field behaviours: which one?"
+                            },
+                        )
+                        .help("write `arrive within 100 um of (x, y) mm`"),
+                );
+                None
+            }
+        }
+    }
+}
