@@ -34,7 +34,9 @@ enum Emit {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Parse and check programs: names, units, behaviours, fields. Writes nothing.
+    /// Check programs without building them: names, units, behaviours, fields, then
+    /// each field placed and checked (rims, overlaps, polygons and maps, robots and
+    /// targets inside regions). Writes nothing; no images, no simulation.
     #[command(after_help = EXAMPLES)]
     Check {
         /// Programs to check (.stm files)
@@ -303,21 +305,42 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool) -> Exit
     ExitCode::from(if worst == 2 { 2 } else { u8::from(failed > 0) })
 }
 
+/// Resolve each file, then place and check each of its fields (rims, overlaps,
+/// polygons and maps, robots and targets inside regions) as `build` would, without
+/// emitting images or simulating robots.
 fn check(files: &[PathBuf], verbose: bool) -> ExitCode {
     let search = SearchPath::from_env();
     let mut worst = 0u8;
     for path in files {
-        match resolve_one(path, &search) {
-            Err(code) => worst = worst.max(code),
-            Ok((out, _)) if verbose => {
-                let n = out.program.fields.len();
-                println!(
-                    "ok: {} ({n} field{})",
-                    path.display(),
+        let (out, sources) = match resolve_one(path, &search) {
+            Ok(r) => r,
+            Err(code) => {
+                worst = worst.max(code);
+                continue;
+            }
+        };
+        let mut clean = true;
+        for field in &out.program.fields {
+            let diags = stmc::build::check_field(&out.program, field);
+            let n = diags.iter().filter(|d| d.is_error()).count();
+            render(diags, &sources);
+            if n > 0 {
+                eprintln!(
+                    "error: field `{}` has {n} error{}",
+                    field.name,
                     if n == 1 { "" } else { "s" }
                 );
+                worst = worst.max(1);
+                clean = false;
             }
-            Ok(_) => {}
+        }
+        if verbose && clean {
+            let n = out.program.fields.len();
+            println!(
+                "ok: {} ({n} field{})",
+                path.display(),
+                if n == 1 { "" } else { "s" }
+            );
         }
     }
     ExitCode::from(worst)

@@ -203,3 +203,51 @@ fn emit_map_writes_virtual_coordinates_per_pixel() {
     assert!(inside.iter().all(|&(u, v)| u * u + v * v < 1.0 + 1e-6));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn check_places_and_checks_each_field() {
+    // A lens whose rim does not meet the background: found by `check`, not only `build`.
+    let (code, out, err) = stmc(&["check", "tests/build_ui/rim_not_one.stm"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(out.is_empty(), "{out}");
+    assert!(err.contains("stm::adjacency::background"), "{err}");
+    assert!(
+        err.contains("lens `p` does not meet the background at its rim"),
+        "{err}"
+    );
+    assert!(err.contains("field `f` has 1 error"), "{err}");
+    // Every program that `build` refuses after placing, `check` refuses too.
+    let mut bad: Vec<_> = std::fs::read_dir("tests/build_ui")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "stm"))
+        .collect();
+    bad.sort();
+    assert!(!bad.is_empty());
+    for p in &bad {
+        let (code, _, err) = stmc(&["check", p.to_str().unwrap()]);
+        assert_eq!(code, 1, "{}: {err}", p.display());
+        assert!(err.contains("error"), "{}: {err}", p.display());
+    }
+}
+
+#[test]
+fn every_example_checks_clean() {
+    let mut examples: Vec<String> = std::fs::read_dir("examples")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "stm"))
+        .map(|p| p.to_string_lossy().into_owned())
+        .collect();
+    examples.sort();
+    assert!(!examples.is_empty());
+    let mut args = vec!["check", "-v"];
+    args.extend(examples.iter().map(String::as_str));
+    let (code, out, err) = stmc(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "stderr should be empty: {err}");
+    assert_eq!(out.lines().count(), examples.len(), "{out}");
+    assert!(out.lines().all(|l| l.starts_with("ok: ")), "{out}");
+}

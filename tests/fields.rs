@@ -262,6 +262,26 @@ fn build_failures_have_diagnostics() {
     });
 }
 
+/// `check_field` (what `stmc check` runs) stops on exactly the errors `build_field` does.
+#[test]
+fn check_field_finds_what_build_finds() {
+    insta::glob!("build_ui/*.stm", |path| {
+        let rel = common::relative(path);
+        let (out, sources) = common::resolve(rel);
+        let field = &out.program.fields[0];
+        let built = build_field(&out.program, field, &|| {})
+            .err()
+            .expect("the build must fail");
+        let checked = stmc::build::check_field(&out.program, field);
+        assert_eq!(
+            common::render(&checked, &sources),
+            common::render(&built, &sources),
+            "{}",
+            rel.display()
+        );
+    });
+}
+
 /// FNV-1a over the decoded pixels: a change of one gray level shows.
 fn hash(data: impl IntoIterator<Item = u8>) -> u64 {
     data.into_iter().fold(0xcbf29ce484222325u64, |h, b| {

@@ -1,4 +1,5 @@
-//! One `field` through the back half of the pipeline: place → check → emit → report.
+//! One `field` through the back half of the pipeline: place → check → emit → verify →
+//! report ([`build_field`]), or only place → check ([`check_field`], for `stmc check`).
 //! Everything is computed in memory first; files are written only when it all worked.
 
 mod files;
@@ -67,16 +68,26 @@ impl Timings {
     }
 }
 
-/// Build one field. `Err` holds the errors that stop it (e.g. a rim mismatch).
-/// `tick` is called once per simulated robot.
-pub fn build_field(
+/// The front of the back half, without emitting or simulating: place the field
+/// (solving each region's conformal map), then check it (rims meet the background
+/// and each other, lenses do not overlap, robots and targets lie inside regions).
+/// Returns the errors that would stop [`build_field`]; empty when it would go on.
+/// This is what `stmc check` runs for each field.
+pub fn check_field(program: &Program, field: &Field) -> Vec<Diagnostic> {
+    match place_and_check(program, field, &mut Timings::default()) {
+        Ok(_) => Vec::new(),
+        Err(errors) => errors,
+    }
+}
+
+/// Place and check one field, timing both.
+fn place_and_check(
     program: &Program,
     field: &Field,
-    tick: &(dyn Fn() + Sync),
-) -> Result<Built, Vec<Diagnostic>> {
-    let mut timings = Timings::default();
+    timings: &mut Timings,
+) -> Result<(FieldModel, Vec<Joint>), Vec<Diagnostic>> {
     let clock = Instant::now();
-    let mut model = FieldModel::new(program, field)?;
+    let model = FieldModel::new(program, field)?;
     timings.place = clock.elapsed().as_secs_f64();
     timings.maps = model
         .regions
@@ -87,9 +98,22 @@ pub fn build_field(
     let (joints, mut errors) = adjacency::check(field, &model);
     errors.extend(crate::check::regions::check(field, &model));
     timings.check = clock.elapsed().as_secs_f64();
-    if !errors.is_empty() {
-        return Err(errors);
+    if errors.is_empty() {
+        Ok((model, joints))
+    } else {
+        Err(errors)
     }
+}
+
+/// Build one field. `Err` holds the errors that stop it (e.g. a rim mismatch).
+/// `tick` is called once per simulated robot.
+pub fn build_field(
+    program: &Program,
+    field: &Field,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Built, Vec<Diagnostic>> {
+    let mut timings = Timings::default();
+    let (mut model, joints) = place_and_check(program, field, &mut timings)?;
     let clock = Instant::now();
     let (mut raster, inside, virtual_coords) = crate::emit::raster::sample_model(field, &model);
     let cal = calibrate(
