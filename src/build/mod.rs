@@ -1,4 +1,5 @@
-//! One `field` through the back half of the pipeline: place → check → emit → report.
+//! One `field` through the back half of the pipeline: place → check → emit → verify →
+//! report ([`build_field`]), or only place → check ([`check_field`], for `stmc check`).
 //! Everything is computed in memory first; files are written only when it all worked.
 
 mod files;
@@ -7,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::check::adjacency::{self, Joint};
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::emit::{Images, Raster, calibrate};
 use crate::place::FieldModel;
 use crate::png::{Pixels, encode};
@@ -67,16 +68,26 @@ impl Timings {
     }
 }
 
-/// Build one field. `Err` holds the errors that stop it (e.g. a rim mismatch).
-/// `tick` is called once per simulated robot.
-pub fn build_field(
+/// The front of the back half, without emitting or simulating: place the field
+/// (solving each region's conformal map), then check it (rims meet the background
+/// and each other, lenses do not overlap, robots and targets lie inside regions).
+/// Returns the errors that would stop [`build_field`]; empty when it would go on.
+/// This is what `stmc check` runs for each field.
+pub fn check_field(program: &Program, field: &Field) -> Vec<Diagnostic> {
+    match place_and_check(program, field, &mut Timings::default()) {
+        Ok(_) => Vec::new(),
+        Err(errors) => errors,
+    }
+}
+
+/// Place and check one field, timing both.
+fn place_and_check(
     program: &Program,
     field: &Field,
-    tick: &(dyn Fn() + Sync),
-) -> Result<Built, Vec<Diagnostic>> {
-    let mut timings = Timings::default();
+    timings: &mut Timings,
+) -> Result<(FieldModel, Vec<Joint>), Vec<Diagnostic>> {
     let clock = Instant::now();
-    let mut model = FieldModel::new(program, field)?;
+    let model = FieldModel::new(program, field)?;
     timings.place = clock.elapsed().as_secs_f64();
     timings.maps = model
         .regions
@@ -87,9 +98,22 @@ pub fn build_field(
     let (joints, mut errors) = adjacency::check(field, &model);
     errors.extend(crate::check::regions::check(field, &model));
     timings.check = clock.elapsed().as_secs_f64();
-    if !errors.is_empty() {
-        return Err(errors);
+    if errors.is_empty() {
+        Ok((model, joints))
+    } else {
+        Err(errors)
     }
+}
+
+/// Build one field. `Err` holds the errors that stop it (e.g. a rim mismatch).
+/// `tick` is called once per simulated robot.
+pub fn build_field(
+    program: &Program,
+    field: &Field,
+    tick: &(dyn Fn() + Sync),
+) -> Result<Built, Vec<Diagnostic>> {
+    let mut timings = Timings::default();
+    let (mut model, joints) = place_and_check(program, field, &mut timings)?;
     let clock = Instant::now();
     let (mut raster, inside, virtual_coords) = crate::emit::raster::sample_model(field, &model);
     let cal = calibrate(
@@ -170,7 +194,7 @@ fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     if s.invalid_fraction > 0.0 {
         out.push(
-            Diagnostic::warning("stm::invalid-index", format!("the index is not positive over {} of the frame", percent(s.invalid_fraction)))
+            Diagnostic::warning(Code::InvalidIndex, format!("the index is not positive over {} of the frame", percent(s.invalid_fraction)))
                 .label(field.span, "shown black there")
                 .help("a metric's index must stay positive wherever it applies: shrink its scale or limit it with `within`"),
         );
@@ -178,7 +202,7 @@ fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
     if s.clipped_fraction > 0.0 {
         out.push(
             Diagnostic::warning(
-                "stm::clipped",
+                Code::Clipped,
                 format!(
                     "{} of the frame is brighter than white and clips",
                     percent(s.clipped_fraction)
@@ -190,14 +214,14 @@ fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
     }
     if s.below_floor_fraction > 0.0 {
         out.push(
-            Diagnostic::warning("stm::below-floor", format!("{} of the frame is darker than the projector floor", percent(s.below_floor_fraction)))
+            Diagnostic::warning(Code::BelowFloor, format!("{} of the frame is darker than the projector floor", percent(s.below_floor_fraction)))
                 .label(field.span, format!("floor {} of white", field.projector.floor))
                 .help("the projector shows these pixels at its floor; the design needs more contrast than it has"),
         );
     }
     if s.dark_fraction > 0.0 {
         out.push(
-            Diagnostic::warning("stm::too-dark", format!("{} of the frame is lit but dimmer than one 8-bit gray level", percent(s.dark_fraction)))
+            Diagnostic::warning(Code::TooDark, format!("{} of the frame is lit but dimmer than one 8-bit gray level", percent(s.dark_fraction)))
                 .label(field.span, "gray 0 there")
                 .help("robots stall where the image is black; the design needs more than 8 bits of contrast"),
         );

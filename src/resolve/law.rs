@@ -4,7 +4,7 @@
 use super::Resolver;
 use super::expr::{Env, Lowering};
 use super::program::{Law, LawKind};
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast;
 use crate::units::Dim;
 
@@ -36,7 +36,7 @@ impl Resolver<'_> {
                 };
                 low.diags.push(
                     Diagnostic::error(
-                        "stm::law",
+                        Code::LawDimension,
                         format!("{what} must be {}, found {found}", want.describe()),
                     )
                     .label(e.span, found)

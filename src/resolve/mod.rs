@@ -13,7 +13,7 @@ mod suggest;
 use std::collections::HashMap;
 use std::path::Path;
 
-use crate::diagnostic::Diagnostic;
+use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{self, Item, UseTarget};
 use crate::source::{FileId, Sources, Span};
 use crate::units::Dim;
@@ -70,7 +70,7 @@ pub fn resolve_bytes(
             let bad = e.utf8_error().error_len().unwrap_or(1);
             let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
             let file = sources.add(name, dir, text);
-            let d = Diagnostic::error("stm::encoding", "the file is not valid UTF-8")
+            let d = Diagnostic::error(Code::Encoding, "the file is not valid UTF-8")
                 .label(
                     Span::new(file, at, at + 3.min(bad.max(1) * 3)),
                     format!("invalid byte{} here", if bad == 1 { "" } else { "s" }),
@@ -104,7 +104,7 @@ pub fn resolve_file(sources: &mut Sources, root: FileId, search: &SearchPath) ->
     if r.modules[root_idx].ast.items.is_empty() && r.diags.is_empty() {
         let len = r.sources.text(root).len();
         r.diags.push(
-            Diagnostic::error("stm::empty", "the program is empty")
+            Diagnostic::error(Code::Empty, "the program is empty")
                 .label(Span::new(root, 0, len), "nothing defined here")
                 .help("a program defines at least one `field`; see examples/rally.stm"),
         );
@@ -180,7 +180,7 @@ impl Resolver<'_> {
                 UseTarget::Module(name) => {
                     modules::find_module(&name.name, dir.as_deref(), self.search).map_err(|tried| {
                         let mut d = Diagnostic::error(
-                            "stm::unknown-module",
+                            Code::UnknownModule,
                             format!("cannot find module `{}`", name.name),
                         )
                         .label(name.span, "no such module");
@@ -199,7 +199,7 @@ impl Resolver<'_> {
                 }
                 UseTarget::Path { path, span } => {
                     modules::find_path(path, dir.as_deref()).map_err(|p| {
-                        Diagnostic::error("stm::unknown-module", format!("cannot find `{path}`"))
+                        Diagnostic::error(Code::UnknownPath, format!("cannot find `{path}`"))
                             .label(*span, format!("no file at {p}"))
                             .help("paths are relative to the file that uses them")
                     })
@@ -219,7 +219,7 @@ impl Resolver<'_> {
                     .chain(std::iter::once(found.name.clone()))
                     .collect();
                 self.diags.push(
-                    Diagnostic::error("stm::use-cycle", "modules use each other in a cycle")
+                    Diagnostic::error(Code::UseCycle, "modules use each other in a cycle")
                         .label(u.span, "this `use` closes the cycle")
                         .help(format!("the cycle: {}", chain.join(" → "))),
                 );
@@ -234,7 +234,7 @@ impl Resolver<'_> {
                     }
                     Err(e) => {
                         self.diags.push(
-                            Diagnostic::error("stm::io", format!("cannot read `{}`", found.name))
+                            Diagnostic::error(Code::Io, format!("cannot read `{}`", found.name))
                                 .label(u.span, e),
                         );
                         continue;
@@ -278,7 +278,7 @@ impl Resolver<'_> {
                     if *prev != span {
                         self.diags.push(
                             Diagnostic::error(
-                                "stm::duplicate",
+                                Code::DuplicateImport,
                                 format!("two used modules both define `{name}`"),
                             )
                             .label(use_span, format!("this `use` brings a second `{name}`"))
@@ -313,7 +313,7 @@ impl Resolver<'_> {
                     self.resolve_field(m, f);
                 } else {
                     self.diags.push(
-                        Diagnostic::error("stm::field-in-module", "a used module cannot define fields")
+                        Diagnostic::error(Code::FieldInModule, "a used module cannot define fields")
                             .label(f.name.span, "field in a module")
                             .help("move the field into the program that is compiled, or `use` only metrics and behaviours"),
                     );
@@ -332,7 +332,7 @@ impl Resolver<'_> {
                 let here = module.own.contains_key(&name.name);
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::duplicate",
+                        Code::DuplicateDefinition,
                         format!("`{}` is defined twice", name.name),
                     )
                     .label(name.span, "second definition")
@@ -401,7 +401,7 @@ impl Resolver<'_> {
             _ => {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::not-finite",
+                        Code::LetNotFinite,
                         format!("`{}` is not a finite number", l.name.name),
                     )
                     .label(l.value.span, "this value"),
@@ -422,7 +422,7 @@ impl Resolver<'_> {
             {
                 self.diags.push(
                     Diagnostic::error(
-                        "stm::duplicate",
+                        Code::DuplicateParameter,
                         format!("parameter `{}` is declared twice", p.name.name),
                     )
                     .label(p.name.span, "second")
@@ -441,7 +441,7 @@ impl Resolver<'_> {
                     "angle" => Dim::ANGLE,
                     other => {
                         let mut diag = Diagnostic::error(
-                            "stm::type",
+                            Code::ParamType,
                             format!("metric parameters are numbers or angles, not `{other}`"),
                         )
                         .label(t.span, "unknown parameter type");
@@ -478,7 +478,7 @@ impl Resolver<'_> {
             };
             low.diags.push(
                 Diagnostic::error(
-                    "stm::unit",
+                    Code::MetricNotPlain,
                     format!(
                         "a metric's {} must be a plain number, found {what}",
                         kind_word(d.kind)
@@ -517,7 +517,7 @@ impl Resolver<'_> {
             Some((_, span)) => {
                 let span = *span;
                 self.diags.push(
-                    Diagnostic::error("stm::type", format!("`{}` is not a metric", name.name))
+                    Diagnostic::error(Code::NotAMetric, format!("`{}` is not a metric", name.name))
                         .label(name.span, "a metric is needed here")
                         .secondary(span, "defined here"),
                 );
@@ -531,7 +531,7 @@ impl Resolver<'_> {
                     .map(|(n, _)| n.clone())
                     .collect();
                 let mut d = Diagnostic::error(
-                    "stm::unknown-name",
+                    Code::UnknownMetric,
                     format!("unknown metric `{}`", name.name),
                 )
                 .label(name.span, "not defined");
@@ -557,7 +557,7 @@ impl Resolver<'_> {
                     Some(w) => slots.push((name.name.clone(), w.dim(), w)),
                     None => {
                         let mut d = Diagnostic::error(
-                            "stm::type",
+                            Code::SlotType,
                             format!("unknown slot type `{}`", ty.name),
                         )
                         .label(ty.span, "not a type");
@@ -633,7 +633,7 @@ impl Resolver<'_> {
             let prev = self.behaviours[other].def.name.span;
             self.diags.push(
                 Diagnostic::error(
-                    "stm::duplicate",
+                    Code::DuplicateBehaviourForm,
                     format!(
                         "behaviour `{}` is defined twice with the same words",
                         b.name.name
@@ -674,7 +674,7 @@ pub(crate) fn arity_error(metric: &Metric, given: usize, span: Span) -> Diagnost
     let n = metric.params.len();
     let names: Vec<&str> = metric.params.iter().map(|(n, _)| n.as_str()).collect();
     Diagnostic::error(
-        "stm::arity",
+        Code::MetricArity,
         format!(
             "metric `{}` takes {n} argument{}, but {given} {} given",
             metric.name,
@@ -695,7 +695,7 @@ fn footprint(low: &mut Lowering, env: &Env, f: &ast::Expr) -> Option<Footprint> 
     use ast::ExprKind;
     let bad = |low: &mut Lowering| {
         low.diags.push(
-            Diagnostic::error("stm::footprint", "a footprint is `r < R` or `abs(y) < H`")
+            Diagnostic::error(Code::Footprint, "a footprint is `r < R` or `abs(y) < H`")
                 .label(f.span, "not a footprint")
                 .help(
                     "write `within r < 1` for a disk lens, or `within abs(y) < 0.5` for a channel",
@@ -731,9 +731,12 @@ fn footprint(low: &mut Lowering, env: &Env, f: &ast::Expr) -> Option<Footprint> 
     let c = low.constant(&no_params, rhs, Want::Number, "the footprint size")?;
     if c <= 0.0 {
         low.diags.push(
-            Diagnostic::error("stm::range", "a footprint must have a positive size")
-                .label(rhs.span, format!("{c}"))
-                .help("in units of the lens radius: `within r < 1` is the lens disk"),
+            Diagnostic::error(
+                Code::FootprintNotPositive,
+                "a footprint must have a positive size",
+            )
+            .label(rhs.span, format!("{c}"))
+            .help("in units of the lens radius: `within r < 1` is the lens disk"),
         );
         return None;
     }
