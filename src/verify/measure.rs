@@ -66,7 +66,11 @@ pub fn period(t: &Trajectory) -> Option<f64> {
     (ups.len() >= 2).then(|| (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64)
 }
 
-/// Time of the closest return to the start after first going farther than `away`.
+/// Time of the first return to the start: the closest approach during the first time
+/// the path comes back within `away` after first going farther than `away` from it
+/// (a later return of an orbit may pass closer, but it is a multiple of the period).
+/// `None` if the path never comes back within `away` (the closest approach after
+/// leaving would then be the moment of leaving: no return time at all).
 pub fn return_time(t: &Trajectory, start: Pose, away: f64) -> Option<f64> {
     t.solution.as_ref()?;
     let n = 20_000;
@@ -75,13 +79,18 @@ pub fn return_time(t: &Trajectory, start: Pose, away: f64) -> Option<f64> {
             .map_or(f64::INFINITY, |q| (q.x - start.x).hypot(q.y - start.y))
     };
     let times: Vec<f64> = (0..=n).map(|k| t.t_end * k as f64 / n as f64).collect();
-    let left = times.iter().position(|&s| d(s) > away)?;
-    let (mut best, mut best_d) = (times[left], f64::INFINITY);
-    for &s in &times[left..] {
-        let ds = d(s);
-        if ds < best_d {
-            best = s;
-            best_d = ds;
+    let dist: Vec<f64> = times.iter().map(|&s| d(s)).collect();
+    let left = dist.iter().position(|&x| x > away)?;
+    let from = left + dist[left..].iter().position(|&x| x <= away)?;
+    let to = dist[from..]
+        .iter()
+        .position(|&x| x > away)
+        .map_or(dist.len(), |j| from + j);
+    let (mut best, mut best_d) = (times[from], f64::INFINITY);
+    for k in from..to {
+        if dist[k] < best_d {
+            best = times[k];
+            best_d = dist[k];
         }
     }
     // Refine by golden-section search on the dense output around the best sample.
@@ -97,4 +106,90 @@ pub fn return_time(t: &Trajectory, start: Pose, away: f64) -> Option<f64> {
         }
     }
     Some(0.5 * (a + b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::verify::simulate::{Outcome, PathPoint};
+    use ode::dopri::{Options, integrate};
+    use std::f64::consts::PI;
+
+    /// A path along `(cos t, sin t) + eps (1 - cos(t / 2), 0)`, from (1, 0): it
+    /// comes back 2 eps from its start at t = 2 pi and exactly onto it at 4 pi.
+    fn drifting_circle(eps: f64, t_end: f64) -> Trajectory {
+        let f = move |t: f64, _: &[f64; 4]| {
+            let vx = -t.sin() + 0.5 * eps * (t / 2.0).sin();
+            let vy = t.cos();
+            [vx, vy, 1.0, vx.hypot(vy)]
+        };
+        let o = Options {
+            rtol: 1e-12,
+            atol: 1e-12,
+            ..Default::default()
+        };
+        let sol = integrate(f, 0.0, [1.0, 0.0, PI / 2.0, 0.0], t_end, &o, &mut []);
+        let y = sol.y_last();
+        let path = sol
+            .t
+            .iter()
+            .zip(&sol.y)
+            .map(|(&t, y)| PathPoint {
+                t,
+                x: y[0],
+                y: y[1],
+                heading: y[2],
+            })
+            .collect();
+        Trajectory {
+            outcome: Outcome::Timeout,
+            t_end,
+            end: Pose {
+                x: y[0],
+                y: y[1],
+                heading: y[2],
+            },
+            turned: y[2] - PI / 2.0,
+            path_length: y[3],
+            min_clearance: None,
+            path,
+            nfev: sol.stats.nfev,
+            steps: sol.stats.naccept,
+            solution: Some(sol),
+        }
+    }
+
+    #[test]
+    fn return_time_is_the_first_return_not_the_closest() {
+        let eps = 0.01;
+        let t = drifting_circle(eps, 5.0 * PI);
+        let start = Pose {
+            x: 1.0,
+            y: 0.0,
+            heading: PI / 2.0,
+        };
+        // The second pass (4 pi) is closer than the first; the first return counts.
+        let d = |s: f64| {
+            let q = t.sample(s).unwrap();
+            (q.x - 1.0).hypot(q.y)
+        };
+        assert!(d(4.0 * PI) < 1e-9 && (d(2.0 * PI) - 2.0 * eps).abs() < 1e-9);
+        let ts = return_time(&t, start, 0.1).unwrap();
+        // Nearest approach of the first pass: within O(eps^2) of 2 pi.
+        assert!(
+            (ts - 2.0 * PI).abs() < 1e-3,
+            "first return at {ts}, not 2 pi"
+        );
+        // Its distance is the minimum over that pass (golden-section refined).
+        let dmin = (0..=2000)
+            .map(|k| d(2.0 * PI - 0.5 + k as f64 * 0.5e-3))
+            .fold(f64::INFINITY, f64::min);
+        assert!(d(ts) <= dmin + 1e-12, "{} vs {dmin}", d(ts));
+        // A path that never comes back within `away` (2 eps = 0.4 > 0.1): no return.
+        let far = drifting_circle(0.2, 3.0 * PI);
+        assert_eq!(return_time(&far, start, 0.1), None);
+        assert!(return_time(&far, start, 0.5).is_some_and(|t| (t - 2.0 * PI).abs() < 1e-3));
+        // Never farther than `away`: no return at all.
+        assert_eq!(return_time(&t, start, 10.0), None);
+    }
 }
