@@ -189,7 +189,8 @@ fn grin_paraxial_period_is_2_pi_over_sqrt_a() {
             }
             prev = q;
         }
-        assert!(ups.len() >= 2, "A = {a}: {} crossings", ups.len());
+        // Starting upwards on the axis: upward crossings at 1, 2 and 3 periods.
+        assert_eq!(ups.len(), 3, "A = {a}: crossings at {ups:?}");
         let period = (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64;
         assert!(
             ((period - want) / want).abs() < 1e-4,
@@ -365,4 +366,531 @@ fn robots_never_turn_tighter_than_their_minimum_radius_nor_beyond_saturation() {
         v_sat <= k * i_sat * (1.0 + 1e-3),
         "speed {v_sat} above saturation"
     );
+}
+
+// ---------------------------------------------------------------------------
+// Laws moved here from the unit tests of `src/verify` (which used Rust copies of
+// the library's lenses): now on metrics compiled from `lib/lenses.stm`.
+
+/// Angle in (-pi, pi].
+fn wrap(a: f64) -> f64 {
+    let w = a.rem_euclid(2.0 * PI);
+    if w > PI { w - 2.0 * PI } else { w }
+}
+
+#[test]
+fn rally_paths_are_log_spirals_at_a_constant_angle_to_the_target() {
+    // I = r / R, so n = R / r and Bouguer's invariant n r sin(psi) = R sin(psi):
+    // the angle a0 between heading and the direction to the target is constant.
+    // With the target at the origin, position angle phi, heading theta and
+    // a0 = theta - (phi + pi) (counter-clockwise positive):
+    //   dr/ds = chi . e_r = cos(pi + a0) = -cos a0,
+    //   r dphi/ds = chi . e_phi = sin(pi + a0) = -sin a0,
+    // so dr/dphi = r cot a0: r(phi) = r0 exp((phi - phi0) cot a0), a logarithmic
+    // spiral (a0 > 0 winds clockwise inwards), and theta - phi = pi + a0 stays fixed.
+    // Tolerance: |ln(r/r0) - (phi - phi0) cot a0| < 1e-7 and the angle to the target
+    // within 1e-7 rad of a0, at rtol 1e-11 over a fall of r0 to r0 / 20.
+    const TOL: f64 = 1e-7;
+    let field = single("rally at (0, 0) scale 1 mm");
+    let k = 10.0;
+    let robot = Model::geodesic(k);
+    let (x0, y0) = (1500.0, -800.0);
+    let (r0, phi0) = (f64::hypot(x0, y0), f64::atan2(y0, x0));
+    for a0_deg in [-80.0, -60.0, -30.0, -5.0, 5.0, 30.0, 60.0, 80.0] {
+        let a0: f64 = a0_deg * DEG;
+        let start = Pose {
+            x: x0,
+            y: y0,
+            heading: phi0 + PI + a0,
+        };
+        let t_max = 20f64.ln() / (k / 1000.0 * a0.cos()); // r0 -> r0 / 20
+        let t = run(&field, &robot, start, &opts(t_max, 1e-11));
+        assert_eq!(t.outcome, Outcome::Timeout, "a0 = {a0_deg}");
+        // Unwrapped polar angle along the dense output.
+        let (mut phi, mut prev, mut worst_r, mut worst_a) = (phi0, phi0, 0.0f64, 0.0f64);
+        let n = 2000;
+        for i in 1..=n {
+            let q = t.sample(t_max * i as f64 / n as f64).unwrap();
+            let raw = q.y.atan2(q.x);
+            phi += wrap(raw - prev);
+            prev = raw;
+            let spiral = ((q.x.hypot(q.y) / r0).ln() - (phi - phi0) / a0.tan()).abs();
+            let angle = wrap(q.heading - phi - PI - a0).abs();
+            worst_r = worst_r.max(spiral);
+            worst_a = worst_a.max(angle);
+        }
+        eprintln!("log spiral a0 {a0_deg}: ln r off {worst_r:.1e}, angle off {worst_a:.1e}");
+        assert!(
+            worst_r < TOL,
+            "a0 = {a0_deg}: off the spiral by {worst_r:e} in ln r"
+        );
+        assert!(
+            worst_a < TOL,
+            "a0 = {a0_deg}: angle to target drifts by {worst_a:e}"
+        );
+        // The total winding follows: it is not a straight line (checks the sign).
+        let wound = phi - phi0;
+        let want = 20f64.recip().ln() * a0.tan();
+        assert!(
+            (wound - want).abs() < TOL,
+            "a0 = {a0_deg}: wound {wound} rad, law {want}"
+        );
+        assert!((t.turned - wound).abs() < TOL, "heading turns with phi");
+    }
+}
+
+#[test]
+fn rally_arrival_time_is_ln_r0_over_d_over_k_cos_a0() {
+    // Arrival at distance D (a terminal event on the dense output):
+    // t = R ln(r0 / D) / (k cos a0). Rel. error < 1e-8 at rtol 1e-11.
+    const TOL: f64 = 1e-8;
+    let field = single("rally at (0, 0) scale 1 mm");
+    let k = 10.0;
+    let (r0, d) = (2000.0, 20.0);
+    for a0_deg in [-84.0, -45.0, 0.0, 30.0, 75.0] {
+        let a0: f64 = a0_deg * DEG;
+        let start = Pose {
+            x: r0,
+            y: 0.0,
+            heading: PI + a0,
+        };
+        let want = 1000.0 * (r0 / d).ln() / (k * a0.cos());
+        let mut o = opts(2.0 * want, 1e-11);
+        o.target = Some(Target {
+            p: [0.0, 0.0],
+            radius: d,
+        });
+        let t = run(&field, &Model::geodesic(k), start, &o);
+        assert_eq!(t.outcome, Outcome::Arrived, "a0 = {a0_deg}");
+        let err = (t.t_end / want - 1.0).abs();
+        eprintln!("rally arrival a0 {a0_deg}: rel. error {err:.1e}");
+        assert!(
+            err < TOL,
+            "a0 = {a0_deg}: arrived at {} s, law {want} s",
+            t.t_end
+        );
+        assert!((t.end.x.hypot(t.end.y) / d - 1.0).abs() < TOL);
+    }
+}
+
+#[test]
+fn robots_with_the_opposite_turning_sign_flee_to_the_frame_edge() {
+    // PHYSICS.md section 1: turning toward light, robots that start within 60 deg of
+    // the rally point leave the frame instead of arriving (and r only grows after
+    // the first turn); turning away from light they arrive.
+    let field = single("rally at (0, 0) scale 1 mm");
+    let edge = 4000.0;
+    for a0_deg in [-60.0, -20.0, 20.0, 60.0] {
+        let start = Pose {
+            x: 1000.0,
+            y: 0.0,
+            heading: PI + a0_deg * DEG,
+        };
+        let mut o = opts(20_000.0, 1e-9);
+        o.target = Some(Target {
+            p: [0.0, 0.0],
+            radius: 50.0,
+        });
+        o.frame = Some(Frame {
+            x0: -edge,
+            x1: edge,
+            y0: -edge,
+            y1: edge,
+        });
+        let ours = Model::finite(10.0, 5.0);
+        let good = run(&field, &ours, start, &o);
+        assert_eq!(good.outcome, Outcome::Arrived, "a0 = {a0_deg}");
+        let wrong = ours.with_turn_sign(TurnSign::TowardLight);
+        let bad = run(&field, &wrong, start, &o);
+        assert_eq!(bad.outcome, Outcome::LeftFrame, "a0 = {a0_deg}");
+        let (x, y) = (bad.end.x, bad.end.y);
+        assert!(
+            (x.abs().max(y.abs()) - edge).abs() < 1e-6,
+            "a0 = {a0_deg}: stopped at ({x}, {y}), not on the frame edge"
+        );
+        // Turning toward light, the robot turns to face away from the target.
+        let away = wrap(bad.end.heading - y.atan2(x)).abs();
+        assert!(
+            away < 30.0 * DEG,
+            "a0 = {a0_deg}: leaves at {} deg to the radius",
+            away / DEG
+        );
+    }
+}
+
+#[test]
+fn fisheye_robots_are_far_from_their_start_half_a_period_in() {
+    // Returning after exactly one period must not be returning earlier: half way, a
+    // robot is on the far side of its circle (at least 0.1 R from its start).
+    let r_scale = 1000.0;
+    let field = single("orbit at (0, 0) scale 1 mm");
+    let k = 10.0;
+    let period = 2.0 * PI * r_scale / k;
+    for (x, y, h) in [
+        (500.0, 0.0, 90.0),
+        (300.0, 400.0, 10.0),
+        (1200.0, -300.0, 135.0),
+    ] {
+        let start = Pose {
+            x,
+            y,
+            heading: h * DEG,
+        };
+        let t = run(&field, &Model::geodesic(k), start, &opts(period, 1e-12));
+        let closest = (1..1000)
+            .map(|i| {
+                let q = t.sample(period * i as f64 / 1000.0).unwrap();
+                (q.x - x).hypot(q.y - y)
+            })
+            .fold(f64::INFINITY, f64::min);
+        let q = t.sample(period / 2.0).unwrap();
+        assert!(
+            (q.x - x).hypot(q.y - y) > 0.1 * r_scale,
+            "({x}, {y}): back at T/2"
+        );
+        // the only return is at T (a 1/1000 grid point is at most 1 pi R / 1000 away)
+        assert!(
+            closest > 1e-3 * r_scale,
+            "({x}, {y}): returned early, {closest} um"
+        );
+    }
+}
+
+#[test]
+fn bouguer_invariant_holds_between_steps_on_the_dense_output() {
+    // n(r) r sin(psi) on the dense output (not only at accepted steps) for several
+    // fisheye orbits: rel. drift < 1e-8 at rtol 1e-12 over a full period.
+    const TOL: f64 = 1e-8;
+    let field = single("orbit at (0, 0) scale 1 mm");
+    let k = 10.0;
+    let period = 2.0 * PI * 1000.0 / k;
+    let inv = |x: f64, y: f64, h: f64| field.index([x, y]) * (x * h.sin() - y * h.cos());
+    for (x, y, h) in [
+        (500.0, 0.0, 90.0),
+        (1500.0, -500.0, -143.0),
+        (-300.0, 1200.0, 11.0),
+    ] {
+        let start = Pose {
+            x,
+            y,
+            heading: h * DEG,
+        };
+        let t = run(&field, &Model::geodesic(k), start, &opts(period, 1e-12));
+        let l0 = inv(x, y, start.heading);
+        let worst = (0..=997)
+            .map(|i| {
+                let q = t.sample(period * i as f64 / 997.0).unwrap();
+                (inv(q.x, q.y, q.heading) / l0 - 1.0).abs()
+            })
+            .fold(0.0, f64::max);
+        eprintln!("bouguer dense ({x}, {y}): {worst:.1e}");
+        assert!(worst < TOL, "({x}, {y}): invariant drifts by {worst:e}");
+    }
+}
+
+/// Times at which `y` crosses zero upwards, located by bisection on the dense output.
+fn upward_crossings(t: &Trajectory, n: usize) -> Vec<f64> {
+    let y = |s: f64| t.sample(s).unwrap().y;
+    let mut out = Vec::new();
+    let mut a = 0.0;
+    for i in 1..=n {
+        let b = t.t_end * i as f64 / n as f64;
+        if y(a) < 0.0 && y(b) >= 0.0 {
+            let (mut lo, mut hi) = (a, b);
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if y(mid) < 0.0 { lo = mid } else { hi = mid }
+            }
+            out.push(0.5 * (lo + hi));
+        }
+        a = b;
+    }
+    out
+}
+
+#[test]
+fn grin_paraxial_period_in_time_is_2_pi_r_over_sqrt_a_k() {
+    // On the axis n = 1, so at small amplitude a period takes 2 pi R / (sqrt(A) k)
+    // seconds. Slope 1e-3: amplitude 1e-3 R / sqrt(A), anharmonic shift
+    // (5/16) A s^2 ~ 3e-7. Rel. error < 1e-5 per period at rtol 1e-12.
+    const TOL: f64 = 1e-5;
+    for a in [0.5f64, 1.0, 2.0] {
+        let field = single(&format!("oscillate with gradient {a} at (0, 0) scale 1 mm"));
+        let k = 10.0;
+        let start = Pose {
+            x: 0.0,
+            y: 0.0,
+            heading: -1e-3,
+        };
+        let want = 2.0 * PI * 1000.0 / (a.sqrt() * k);
+        let t = run(&field, &Model::geodesic(k), start, &opts(3.6 * want, 1e-12));
+        let ups = upward_crossings(&t, 4000);
+        // Starting downwards, it crosses upwards at 0.5, 1.5, 2.5 and 3.5 periods.
+        assert_eq!(ups.len(), 4, "A = {a}: crossings at {ups:?}");
+        let mut prev = -want / 2.0;
+        for &s in &ups {
+            let err = ((s - prev) / want - 1.0).abs();
+            eprintln!("grin A {a}: period in time rel. error {err:.1e}");
+            assert!(err < TOL, "A = {a}: period {} s, law {want} s", s - prev);
+            prev = s;
+        }
+    }
+}
+
+/// A robot crossing a unit lens at the origin along +x with impact parameter `b`
+/// (from outside its rim, where paths are straight), to its exit from the frame.
+fn cross(field: &FieldModel, b: f64, rtol: f64) -> Trajectory {
+    let start = Pose {
+        x: -1500.0,
+        y: b * 1000.0,
+        heading: 0.0,
+    };
+    let mut o = opts(1e4, rtol);
+    o.frame = Some(Frame {
+        x0: -1600.0,
+        x1: 1600.0,
+        y0: -1600.0,
+        y1: 1600.0,
+    });
+    let t = run(field, &Model::geodesic(10.0), start, &o);
+    assert_eq!(t.outcome, Outcome::LeftFrame, "b = {b}");
+    t
+}
+
+#[test]
+fn luneburg_lens_focuses_parallel_robots_on_its_rim() {
+    // Bouguer at the exit (r = 1, n = 1): sin(psi) = b, and the path passes the
+    // focus (R, 0), so it leaves turned by -asin(b) on a line through the focus.
+    // Deflection within 1e-7 rad, exit line within 1e-4 um (1e-7 R) of the focus,
+    // at rtol 1e-11.
+    const TOL: f64 = 1e-7;
+    let field = single("lens l: focus in lens at (0, 0) radius 1 mm");
+    for b in [0.1, 0.3, 0.5, 0.7, 0.9, -0.4] {
+        let t = cross(&field, b, 1e-11);
+        let err = t.turned + f64::asin(b);
+        let (x, y, h) = (t.end.x, t.end.y, t.end.heading);
+        let miss = (x - 1000.0) * h.sin() - y * h.cos();
+        eprintln!("luneburg b {b}: deflection off {err:.1e} rad, focus missed by {miss:.1e} um");
+        assert!(err.abs() < TOL, "b = {b}: turned {}", t.turned);
+        assert!(
+            miss.abs() < TOL * 1000.0,
+            "b = {b}: misses the focus by {miss} um"
+        );
+    }
+}
+
+#[test]
+fn eaton_lenses_retro_reflect_every_impact_parameter() {
+    // n = sqrt(2/r - 1) (the library's closed form, and the exact deflection lens
+    // at 180 deg): every robot leaves turned by -pi sign(b), heading back west. The
+    // path is symmetric about its apse line, here the x axis, so it leaves along
+    // y = -b. Deflection within 1e-6 rad, exit height within 1e-3 um, at rtol 1e-11.
+    const TOL: f64 = 1e-6;
+    for placement in [
+        "lens l: retroreflect in lens at (0, 0) radius 1 mm",
+        "lens l: turn 180 deg in lens at (0, 0) radius 1 mm",
+    ] {
+        let field = single(placement);
+        for b in [0.2, 0.5, 0.8, -0.6] {
+            let t = cross(&field, b, 1e-11);
+            let want = -PI * f64::signum(b);
+            eprintln!("{placement}: b {b}: deflection off {:.1e}", t.turned - want);
+            assert!(
+                (t.turned - want).abs() < TOL,
+                "{placement}: b = {b}: {}",
+                t.turned
+            );
+            assert!(
+                (t.end.x + 1600.0).abs() < 1e-6,
+                "{placement}: b = {b}: exits west"
+            );
+            // Retro-reflected: back along a parallel line, at height -b (the lens is
+            // symmetric about the line through its centre perpendicular to the path).
+            assert!(
+                (t.end.y + b * 1000.0).abs() < 1e-3,
+                "b = {b}: leaves at y = {}",
+                t.end.y
+            );
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The law rows of the reports (`verify::laws`), held to stated tolerances on every
+// example: as written (finite-width robots, 20 um wide) and with the same robots
+// in their geodesic limit (`model geodesic`), where the laws are exact.
+
+/// The example with every verify block switched to the geodesic model.
+fn with_geodesic_robots(src: &str) -> String {
+    let mut out = String::new();
+    for line in src.lines() {
+        out.push_str(line);
+        out.push('\n');
+        let t = line.trim();
+        if t.starts_with("verify") && t.ends_with('{') {
+            out.push_str("    model geodesic\n");
+        }
+    }
+    out
+}
+
+/// Robots of every example are 20 um wide: half-width delta = 10 um.
+const DELTA: f64 = 10.0;
+
+/// Tolerance on `rel_err` of one law row, per example, law and robot model.
+/// Finite-width robots follow the geodesic laws up to O((delta / L)^2), L the
+/// length on which the field varies where the robot is (PHYSICS.md section 1);
+/// geodesic robots follow them up to the integrator (verification runs at rtol 1e-8
+/// and atol 1e-8 um): exact laws are held to 1e-8 relative there, the lenses'
+/// deflections (steep near the rim) to 1e-5.
+fn tolerance(example: &str, law: &str, geodesic: bool) -> f64 {
+    let sq = |l: f64| (DELTA / l) * (DELTA / l);
+    let key = law.split(':').next().unwrap_or(law);
+    match (example, key, geodesic) {
+        // The capture criterion is a yes/no: it must hold exactly.
+        ("rally", "rally", _) if law.contains("arrives iff") => 0.0,
+        // Arrival time at D = 50 um from r0 = 2236 um. Finite width speeds the robot
+        // up by delta^2 cos^2(a0) / (2 r^2), which integrates over ln r to a relative
+        // error delta^2 / (4 D^2 ln(r0 / D)) = 2.6e-3 at a0 = 0; twice that.
+        ("rally", "rally", false) => 2.0 * sq(50.0) / (4.0 * (2236.0f64 / 50.0).ln()),
+        ("rally", "rally", true) => 1e-8,
+        // R sin(psi): drifts by O((delta / r)^2) near the target, r = D = 50 um.
+        ("rally", "Bouguer invariant n(r) r sin(psi) (um)", false) => sq(50.0),
+        ("rally", "Bouguer invariant n(r) r sin(psi) (um)", true) => 1e-8,
+        // Fisheye of scale R = 800 um: the finite robot's period is exactly
+        // 2 pi R / (k sqrt(1 + (delta/R)^2)) (checked separately below), so its
+        // relative error is (delta/R)^2 / 2 to leading order; the invariant drifts
+        // by O((delta/R)^2).
+        ("fisheye", "fisheye", false) => sq(800.0),
+        ("fisheye", "fisheye", true) => 1e-8,
+        ("fisheye", "Bouguer invariant n(r) r sin(psi) (um)", false) => sq(800.0),
+        ("fisheye", "Bouguer invariant n(r) r sin(psi) (um)", true) => 1e-8,
+        // Paraxial law, robots at amplitude s = 0.15 .. 0.25 R (R = 200 um, A = 1):
+        // the period is shorter by (5/16) A s^2 = 1.95e-2 at s = 0.25 (checked with
+        // its amplitude below), plus (delta/R)^2 = 2.5e-3 for finite width.
+        // (The next term is +0.040 (A s^2)^2 = 1.6e-4.)
+        ("grin", "grin", false) => 5.0 / 16.0 * 0.25 * 0.25 + sq(200.0),
+        ("grin", "grin", true) => 5.0 / 16.0 * 0.25 * 0.25,
+        // Exact 90 deg lens of radius 1.5 mm, impact parameters b = 0.1 .. 0.9: the
+        // length scale is the distance to the centre (b R) or to the rim
+        // ((1 - b) R), at least 0.1 R = 150 um.
+        ("turn90", "deflection", false) => sq(150.0),
+        // Geodesic: the deflection is exact; 1e-5 of 90 deg is 1e-3 deg.
+        ("turn90", "deflection", true) => 1e-5,
+        // Two joined 90 deg lenses, b = 0.3 in the first: L = 0.3 R = 450 um.
+        ("turn180", "deflection", false) => sq(450.0),
+        ("turn180", "deflection", true) => 1e-5,
+        _ => panic!("{example}: no tolerance stated for law `{law}` (geodesic {geodesic})"),
+    }
+}
+
+#[test]
+fn every_law_row_of_every_example_holds_to_its_tolerance() {
+    let mut paths: Vec<_> = std::fs::read_dir("examples")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "stm"))
+        .collect();
+    paths.sort();
+    assert_eq!(paths.len(), 9, "{paths:?}");
+    // Rows per example (as written and geodesic alike): none may go missing.
+    let rows_expected = |ex: &str| match ex {
+        "fisheye" => 8,
+        "grin" => 3,
+        "rally" => 37,
+        "turn90" => 5,
+        "turn180" => 1,
+        _ => 0,
+    };
+    let mut summary =
+        std::collections::BTreeMap::<(String, String, bool), (f64, f64, usize)>::new();
+    for path in &paths {
+        let example = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let src = std::fs::read_to_string(path).unwrap();
+        for geodesic in [false, true] {
+            let text = if geodesic {
+                with_geodesic_robots(&src)
+            } else {
+                src.clone()
+            };
+            let program = common::compile(&text);
+            let mut rows = 0;
+            for field in &program.fields {
+                assert!(
+                    field
+                        .verifies
+                        .iter()
+                        .all(|v| (v.model == stmc::resolve::program::Model::Geodesic) == geodesic),
+                    "{example}: model not switched"
+                );
+                let b = stmc::build::build_field(&program, field, &|| {})
+                    .unwrap_or_else(|_| panic!("{example} builds"));
+                for row in &b.verification.laws {
+                    rows += 1;
+                    let tol = tolerance(&example, &row.law, geodesic);
+                    let e = summary
+                        .entry((example.clone(), row.law.clone(), geodesic))
+                        .or_insert((0.0, tol, 0));
+                    e.0 = e.0.max(row.rel_err);
+                    e.2 += 1;
+                    assert!(
+                        row.rel_err <= tol,
+                        "{example} (geodesic {geodesic}) robot {}: `{}`: predicted {}, simulated {}, rel. error {:e} > {tol:e}",
+                        row.robot,
+                        row.law,
+                        row.predicted,
+                        row.simulated,
+                        row.rel_err
+                    );
+                    let run = &b.verification.robots[row.robot];
+                    assert_eq!(run.id, row.robot);
+                    // Sharper laws where the finite-width or amplitude correction is known.
+                    if example == "fisheye" && row.law.starts_with("fisheye") && !geodesic {
+                        // Exact for the finite robot in a quadratic field: it moves as a
+                        // geodesic robot in a fisheye of scale R sqrt(1 + d^2), intensity
+                        // (1 + d^2) higher, d = delta / R.
+                        let d2 = (DELTA / 800.0) * (DELTA / 800.0);
+                        let want = row.predicted / (1.0 + d2).sqrt();
+                        let err = (row.simulated / want - 1.0).abs();
+                        eprintln!("fisheye finite-width period: rel. error {err:.1e}");
+                        assert!(
+                            err < 1e-8,
+                            "robot {}: period {} vs {want}",
+                            row.robot,
+                            row.simulated
+                        );
+                    }
+                    if example == "grin" && geodesic {
+                        // Period at amplitude s (start on the turning point, heading along
+                        // the axis), u = A s^2: the paraxial one times 1 - (5/16) u + c u^2,
+                        // c = 0.040 (fitted to an independent RK4 integration of the ray
+                        // at s = 0.05 .. 0.25). Held to 1e-5 + 0.01 u^2 (4e-5 at s = 0.25).
+                        let p = &field.placements[0];
+                        let (a, s) = (p.args[0], (run.start.y - p.centre[1]) / p.size);
+                        let u = a * s * s;
+                        let want = row.predicted * (1.0 - 5.0 / 16.0 * u + 0.040 * u * u);
+                        let err = (row.simulated / want - 1.0).abs();
+                        eprintln!(
+                            "grin s {s}: period with amplitude correction rel. error {err:.1e}"
+                        );
+                        assert!(
+                            err < 1e-5 + 0.01 * u * u,
+                            "robot {}: period {} vs {want}",
+                            row.robot,
+                            row.simulated
+                        );
+                    }
+                }
+            }
+            assert_eq!(
+                rows,
+                rows_expected(&example),
+                "{example} (geodesic {geodesic}): law rows"
+            );
+        }
+    }
+    for ((ex, law, geo), (worst, tol, n)) in &summary {
+        let model = if *geo { "geodesic" } else { "finite" };
+        eprintln!("{ex:8} {model:8} {n:2} rows  max rel_err {worst:9.2e}  tol {tol:8.1e}  {law}");
+    }
 }

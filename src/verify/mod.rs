@@ -1,7 +1,7 @@
 //! Stage 6, verify: simulate robots through a field and judge the `expect` clauses.
 //!
-//! The integrator (Dormand–Prince 5(4), dense output, events) and the robot models
-//! are written here: no crate offers events on the dense interpolant.
+//! The robot models and outcomes are written here; the integrator (Dormand–Prince
+//! 5(4), dense output, events) is the `ode` crate in `crates/ode`.
 
 pub mod expect;
 pub mod image_field;
@@ -12,12 +12,10 @@ pub mod run;
 pub mod scene;
 pub mod simulate;
 
+/// Non-lens fields for the unit tests here; the library's metrics are tested
+/// compiled, in `tests/physics.rs`.
 #[cfg(test)]
 mod fixtures;
-#[cfg(test)]
-mod lens_ray;
-#[cfg(test)]
-mod physics_tests;
 
 use crate::place::FieldModel;
 use crate::projector::Calibration;

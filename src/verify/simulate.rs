@@ -273,7 +273,12 @@ mod tests {
         assert_eq!(tr.outcome, Outcome::Timeout);
         assert!((tr.end.x - 30.0).abs() < 1e-9 && (tr.path_length - 30.0).abs() < 1e-9);
         assert_eq!(tr.turned, 0.0);
-        assert!(tr.path.len() >= 2 && tr.nfev > 0);
+        // Every accepted step on the line x = 3 t, y = 0.
+        assert!(tr.path.len() >= 2, "{} points", tr.path.len());
+        for q in &tr.path {
+            assert!((q.x - 3.0 * q.t).abs() < 1e-9 && q.y == 0.0, "{q:?}");
+        }
+        assert_eq!(tr.path.last().unwrap().t, 10.0);
         assert!(tr.sample(1.0).is_none());
         let mut o = opts(10.0);
         o.ode.dense = true;
