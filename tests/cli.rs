@@ -128,7 +128,7 @@ fn build_writes_every_output_and_summarises_on_stdout() {
 }
 
 #[test]
-fn build_with_an_adjacency_error_writes_nothing() {
+fn build_with_an_adjacency_error_exits_1_before_writing() {
     let dir = std::env::temp_dir().join(format!("stmc-build-fail-{}", std::process::id()));
     let (code, _, err) = stmc(&[
         "build",
@@ -138,7 +138,60 @@ fn build_with_an_adjacency_error_writes_nothing() {
     ]);
     assert_eq!(code, 1);
     assert!(err.contains("does not meet the background"), "{err}");
-    assert!(!dir.join("f.png").exists());
+    assert!(!dir.exists(), "nothing is written, not even the folder");
+}
+
+/// Files in `dir` whose names look like `write_atomic`'s temporaries (`.NAME.tmpPID`).
+fn temporaries(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.') && n.contains(".tmp"))
+        .collect()
+}
+
+#[test]
+fn a_write_that_fails_late_leaves_whole_files_and_no_temporaries() {
+    // The last output written is NAME.paths.png (`Built::paths`). Make it a folder,
+    // so that its final rename fails after the other four files were written.
+    let dir = std::env::temp_dir().join(format!("stmc-atomic-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let out = dir.to_str().unwrap();
+    let (code, _, err) = stmc(&["build", "-o", out, "examples/turn90.stm"]);
+    assert_eq!(code, 0, "{err}");
+    let names = ["png", "16.png", "report.json", "report.md"];
+    let good: Vec<Vec<u8>> = names
+        .iter()
+        .map(|ext| std::fs::read(dir.join(format!("turn90.{ext}"))).unwrap())
+        .collect();
+    let paths = dir.join("turn90.paths.png");
+    std::fs::remove_file(&paths).unwrap();
+    std::fs::create_dir(&paths).unwrap();
+    std::fs::write(paths.join("keep"), b"not an image").unwrap();
+
+    let (code, stdout, err) = stmc(&["build", "-o", out, "examples/turn90.stm"]);
+    assert_eq!(code, 2, "an I/O error exits 2: {stdout}{err}");
+    assert!(
+        err.contains("cannot write the outputs of `turn90`") && err.contains(out),
+        "{err}"
+    );
+    assert!(
+        err.to_lowercase().contains("is a directory"),
+        "stderr names the problem: {err}"
+    );
+    assert_eq!(
+        temporaries(&dir),
+        Vec::<String>::new(),
+        "temporary files left"
+    );
+    // Every file written is whole: byte-identical to the good build's.
+    for (ext, bytes) in names.iter().zip(&good) {
+        let now = std::fs::read(dir.join(format!("turn90.{ext}"))).unwrap();
+        assert!(now == *bytes, "turn90.{ext} differs from the good build's");
+    }
+    // The folder in the way is untouched.
+    assert!(paths.is_dir());
+    assert_eq!(std::fs::read(paths.join("keep")).unwrap(), b"not an image");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -193,13 +246,52 @@ fn emit_map_writes_virtual_coordinates_per_pixel() {
         .chunks(4)
         .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
-    let inside: Vec<(f32, f32)> = f
-        .chunks(2)
-        .filter(|w| !w[0].is_nan())
-        .map(|w| (w[0], w[1]))
-        .collect();
-    assert!(inside.len() > 10_000, "{} pixels inside", inside.len());
-    // The junction maps to the unit disk.
-    assert!(inside.iter().all(|&(u, v)| u * u + v * v < 1.0 + 1e-6));
+    // Exactly the pixels whose centres lie inside the junction's polygon have
+    // coordinates (the frame, 1.5 x 1.3 mm of 5 um pixels, is centred on the origin;
+    // no pixel centre lies on an edge), and the junction maps into the unit disk.
+    let polygon = [
+        (-0.3, -1.0),
+        (0.3, -1.0),
+        (0.3, 0.0),
+        (0.9, 0.0),
+        (0.9, 0.6),
+        (-0.9, 0.6),
+        (-0.9, 0.0),
+        (-0.3, 0.0),
+    ];
+    let in_polygon = |x: f64, y: f64| {
+        let mut inside = false;
+        for k in 0..polygon.len() {
+            let ((x0, y0), (x1, y1)) = (polygon[k], polygon[(k + 1) % polygon.len()]);
+            if (y0 > y) != (y1 > y) && x < x0 + (y - y0) * (x1 - x0) / (y1 - y0) {
+                inside = !inside;
+            }
+        }
+        inside
+    };
+    let mut count = 0;
+    for (k, w) in f.chunks(2).enumerate() {
+        let (i, j) = (k % 300, k / 300);
+        let x = (-750.0 + (i as f64 + 0.5) * 5.0) / 1000.0;
+        let y = (650.0 - (j as f64 + 0.5) * 5.0) / 1000.0;
+        let mapped = !w[0].is_nan();
+        assert_eq!(
+            mapped,
+            in_polygon(x, y),
+            "pixel ({i}, {j}) at ({x}, {y}) mm"
+        );
+        assert_eq!(w[0].is_nan(), w[1].is_nan());
+        if mapped {
+            count += 1;
+            assert!(
+                w[0] * w[0] + w[1] * w[1] < 1.0 + 1e-6,
+                "({}, {})",
+                w[0],
+                w[1]
+            );
+        }
+    }
+    // stem 0.6 x 0.65 mm + bar 1.5 x 0.6 mm, in 25 um^2 pixels
+    assert_eq!(count, 120 * 130 + 300 * 120);
     std::fs::remove_dir_all(&dir).ok();
 }
