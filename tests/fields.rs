@@ -397,3 +397,50 @@ fn robots_leave_a_region_through_its_open_side() {
     let west = &b.verification.robots[1];
     assert_eq!(stmc::verify::run::outcome_name(west.field.outcome), "wall");
 }
+
+#[test]
+fn outputs_do_not_depend_on_the_number_of_threads() {
+    // Robots run in parallel, each with its own starting guesses for the regions'
+    // inverse maps (`verify::scene::Tracked`): every output must be the same bytes on
+    // 1 thread and on 4. Maze and sorter: fields through conformal maps.
+    for file in ["examples/maze.stm", "examples/sorter.stm"] {
+        let (out, sources) = common::resolve(std::path::Path::new(file));
+        assert!(
+            !out.has_errors(),
+            "{}",
+            common::render(&out.diagnostics, &sources)
+        );
+        let encode_on = |threads: usize| -> Vec<[Vec<u8>; 5]> {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    out.program
+                        .fields
+                        .iter()
+                        .map(|field| {
+                            assert_eq!(rayon::current_num_threads(), threads);
+                            build_field(&out.program, field, &|| {})
+                                .unwrap_or_else(|_| panic!("{file} builds"))
+                                .encode(field)
+                        })
+                        .collect()
+                })
+        };
+        let one = encode_on(1);
+        let four = encode_on(4);
+        assert!(!one.is_empty());
+        let names = ["png", "16.png", "report.json", "report.md", "paths.png"];
+        for (field, (a, b)) in out.program.fields.iter().zip(one.iter().zip(&four)) {
+            for ((x, y), ext) in a.iter().zip(b).zip(names) {
+                assert!(!x.is_empty(), "{file}: {}.{ext} is empty", field.name);
+                assert!(
+                    x == y,
+                    "{file}: {}.{ext} differs between 1 and 4 threads",
+                    field.name
+                );
+            }
+        }
+    }
+}
