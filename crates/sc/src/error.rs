@@ -1,10 +1,8 @@
 //! Errors of the Schwarz–Christoffel maps.
 
-use std::fmt;
-
 use thiserror::Error;
 
-use super::map::MapKind;
+use super::kind::MapKind;
 
 /// Why a polygon cannot be mapped.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -44,7 +42,7 @@ pub enum ScError {
     /// too many orders of magnitude; `suggestion` is a map type that avoids it.
     #[error(
         "severe crowding: prevertex spacing {min_spacing:.3e}, |f'| spans {derivative_span:.3e}; the map would be inaccurate{}",
-        Suggestion(suggestion)
+        suggestion_tail(suggestion)
     )]
     Crowding {
         min_spacing: f64,
@@ -58,14 +56,10 @@ pub enum ScError {
     Outside,
 }
 
-/// Formats the optional "use … instead" tail of a crowding message.
-struct Suggestion<'a>(&'a Option<MapKind>);
-
-impl fmt::Display for Suggestion<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.0 {
-            Some(s) => write!(f, "; use {s:?} instead"),
-            None => Ok(()),
-        }
+/// The optional "use … instead" tail of a crowding message.
+fn suggestion_tail(suggestion: &Option<MapKind>) -> String {
+    match suggestion {
+        Some(s) => format!("; use {s:?} instead"),
+        None => String::new(),
     }
 }

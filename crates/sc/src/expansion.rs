@@ -11,9 +11,8 @@
 use num_complex::Complex64 as C;
 use std::f64::consts::{FRAC_PI_2, LN_2, PI};
 
-use super::integrand::{Integrand, Shape, Side, cln, log_sinh_side, nrm};
-use super::map::ScMap;
-use super::rectangle::own_branch;
+use super::complex::{cln, nrm};
+use super::integrand::{Integrand, Shape, Side, log_sinh_side};
 
 const TERMS: usize = 26;
 const RATIO: f64 = 3.5;
@@ -164,7 +163,7 @@ impl Builder<'_> {
                     self.add_sinh(&mut l, d, im.side, ig.beta[im.owner]);
                 }
                 if let Some(k) = own {
-                    let th = own_branch(ig, k);
+                    let th = ig.own_branch(k);
                     l[0] += ig.beta[k] * C::new((PI / 2.0).ln(), th);
                     let mut s = 1.0;
                     for m in 1..TERMS {
@@ -421,8 +420,9 @@ fn singular_distance(ig: &Integrand, c: C) -> f64 {
 }
 
 impl Evaluator {
-    pub fn build(map: &ScMap) -> Evaluator {
-        let ig = &map.ig;
+    /// Series for the map f = z_pv[k] + C integral of F' from w_k, with
+    /// ig = F', logc = log C and (strip) the ends' images `z_ends`.
+    pub fn build(ig: &Integrand, logc: C, z_pv: &[C], z_ends: [C; 2]) -> Evaluator {
         let mut p = vec![C::new(0.0, 0.0); TERMS];
         let mut q = vec![C::new(0.0, 0.0); TERMS];
         // sinh x / x = sum x^(2m) / (2m+1)!
@@ -438,12 +438,12 @@ impl Evaluator {
         log_series(&p, &mut q);
         let mut b = Builder {
             ig,
-            logc: map.logc,
+            logc,
             lsinhc: q.clone(),
             p,
             q,
         };
-        let mut series: Vec<Series> = (0..ig.n()).map(|k| b.prevertex(k, map.z_pv[k])).collect();
+        let mut series: Vec<Series> = (0..ig.n()).map(|k| b.prevertex(k, z_pv[k])).collect();
         let radius: Vec<f64> = (0..ig.n())
             .map(|k| {
                 let mut r = f64::INFINITY;
@@ -468,8 +468,8 @@ impl Evaluator {
                 let hi = ig.right - 2.0 + 0.5;
                 let roots = (hi - lo).ceil().max(1.0) as usize;
                 let ip = series.len();
-                series.push(b.end(true, map.z_ends[1]));
-                series.push(b.end(false, map.z_ends[0]));
+                series.push(b.end(true, z_ends[1]));
+                series.push(b.end(false, z_ends[0]));
                 (
                     C::new(lo, 0.0),
                     1.0,
@@ -501,15 +501,22 @@ impl Evaluator {
         let mut stack: Vec<(usize, C, f64, usize, C, C)> = (0..roots)
             .map(|i| {
                 let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
-                let c = map.clamp_virtual(bc);
-                (i, bc, 0.5 * root_size, 0, c, map.fwd_q(c))
+                let c = ig.clamp_virtual(bc);
+                (
+                    i,
+                    bc,
+                    0.5 * root_size,
+                    0,
+                    c,
+                    ig.forward_quadrature(z_pv, c, logc),
+                )
             })
             .collect();
         let mut nodes = Vec::new();
         let mut integrate = |a: C, za: C, c: C| -> C {
             nodes.clear();
             ig.nodes_segment(a, c, &mut nodes);
-            za + ig.sum(&nodes, map.logc)
+            za + ig.sum(&nodes, logc)
         };
         let disk = matches!(ig.shape, Shape::Disk);
         while let Some((idx, bc, h, depth, ca, za)) = stack.pop() {
@@ -528,7 +535,7 @@ impl Evaluator {
                 ev.nodes[idx] = QNode::Leaf(k as u32);
                 continue;
             }
-            let c = map.clamp_virtual(bc);
+            let c = ig.clamp_virtual(bc);
             if nrm(bc - c) + hd <= singular_distance(ig, c) / RATIO || depth > 48 {
                 // The parent's centre lies within this series' accurate
                 // disk (|ca - c| <= half-diagonal; clamping is 1-Lipschitz).

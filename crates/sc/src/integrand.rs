@@ -2,8 +2,9 @@
 //! Gauss–Jacobi quadrature of it between prevertices.
 
 use num_complex::Complex64 as C;
-use std::f64::consts::{FRAC_PI_2, LN_2, PI};
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, LN_2, PI};
 
+use super::complex::{cln, expm1, nrm};
 use super::quadrature::Rule;
 
 const RHO_SAFETY: f64 = 1.0;
@@ -139,29 +140,6 @@ pub fn log_sinh_side(u: C, side: Side) -> (C, C) {
             (-u - LN_2 + cln(one_minus), -(2.0 + em) / one_minus)
         }
     }
-}
-
-/// e^z - 1 without cancellation for small z (one sincos, of im z / 2:
-/// cos y - 1 = -2 sin^2(y/2), sin y = 2 sin(y/2) cos(y/2)).
-#[inline]
-pub fn expm1(z: C) -> C {
-    let (sh, ch) = (0.5 * z.im).sin_cos();
-    let ex = z.re.exp_m1();
-    let cm1 = -2.0 * sh * sh;
-    C::new(ex * (1.0 + cm1) + cm1, (ex + 1.0) * 2.0 * sh * ch)
-}
-
-/// |z| without hypot (no overflow or underflow in our ranges).
-#[inline]
-pub fn nrm(z: C) -> f64 {
-    z.norm_sqr().sqrt()
-}
-
-/// Principal complex logarithm without hypot (|z| is neither huge nor
-/// tiny here).
-#[inline]
-pub fn cln(z: C) -> C {
-    C::new(0.5 * z.norm_sqr().ln(), z.im.atan2(z.re))
 }
 
 impl Integrand {
@@ -509,6 +487,44 @@ impl Integrand {
     /// f'(w) = C F'(w) by the product formula.
     pub fn fprime(&self, w: C, logc: C) -> C {
         (self.log_fp(None, w, C::new(0.0, 0.0)) + logc).exp()
+    }
+
+    /// f(w) by quadrature from the nearest prevertex; `z_pv[k]` is the image
+    /// of prevertex k.
+    pub fn forward_quadrature(&self, z_pv: &[C], w: C, logc: C) -> C {
+        let b = self.nearest(w);
+        let mut buf = Vec::new();
+        z_pv[b] + self.integral_from(b, w, logc, &mut buf)
+    }
+
+    /// The nearest point of the closed virtual domain.
+    pub fn clamp_virtual(&self, w: C) -> C {
+        match self.shape {
+            Shape::Disk => {
+                let r = w.norm();
+                if r > 1.0 { w / r } else { w }
+            }
+            Shape::Strip { .. } => C::new(w.re, w.im.clamp(0.0, 1.0)),
+            Shape::Rect { len } => C::new(w.re.clamp(0.0, len), w.im.clamp(0.0, 1.0)),
+        }
+    }
+
+    /// Rectangle: branch constant theta of the own factor at prevertex k:
+    /// near w_k, log sinh(pi tau / 2) (on the factor's branch) equals
+    /// ln(pi/2) + ln v + i theta + O(tau^2), v = phi_k tau on the principal
+    /// branch. theta is a multiple of pi/4 for our rotations; evaluate at a
+    /// small inward tau.
+    pub fn own_branch(&self, k: usize) -> f64 {
+        let phi = self.phi[k];
+        let eps = 1e-3;
+        let big_a = C::new(eps, 0.0) / phi * FRAC_PI_2;
+        let lm = log_sinh_side(big_a, self.side[k]).0;
+        // log(sinh A / A) = A^2/6 - A^4/180 + ...
+        let a2 = big_a * big_a;
+        let corr = a2 / 6.0 - a2 * a2 / 180.0;
+        let th = (lm - corr - C::new(FRAC_PI_2.ln() + eps.ln(), 0.0)).im;
+        let q = FRAC_PI_4;
+        q * (th / q).round()
     }
 }
 

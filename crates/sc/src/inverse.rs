@@ -3,9 +3,11 @@
 
 use num_complex::Complex64 as C;
 
+use super::complex::nrm;
 use super::error::ScError;
-use super::integrand::nrm;
-use super::map::ScMap;
+use super::forward::Forward;
+use super::integrand::Shape;
+use super::polygon::Polygon;
 
 /// A W x H grid of pixel centres: pixel (i, j) is at
 /// (x0 + (i + 0.5) p, y1 - (j + 0.5) p) (row 0 at the top, y up).
@@ -36,28 +38,65 @@ impl Grid {
     }
 }
 
-impl ScMap {
+/// What the inverse map needs: the forward map, the polygon, interior
+/// points with known images (see `anchors`) and the map's tolerance. All
+/// virtual coordinates here are internal ones.
+#[derive(Debug, Clone, Copy)]
+pub struct Inverse<'a> {
+    pub fwd: &'a Forward,
+    pub polygon: &'a Polygon,
+    pub anchors: &'a [(C, C)],
+    pub tol: f64,
+}
+
+/// Interior sample points with known images, to start inverse maps.
+pub fn anchors(fwd: &Forward) -> Vec<(C, C)> {
+    let ig = &fwd.ig;
+    let mut anchors = Vec::new();
+    match ig.shape {
+        Shape::Disk => {
+            for r in [0.0, 0.3, 0.55, 0.75, 0.88, 0.95] {
+                let m = if r == 0.0 { 1 } else { (40.0 * r) as usize + 8 };
+                for i in 0..m {
+                    let w = C::from_polar(r, std::f64::consts::TAU * i as f64 / m as f64);
+                    anchors.push(w);
+                }
+            }
+        }
+        Shape::Rect { len } => {
+            let m = (len * 6.0).ceil() as usize + 1;
+            for i in 0..=m {
+                let x = len * (0.02 + 0.96 * i as f64 / m as f64);
+                for y in [0.02, 0.1, 0.3, 0.5, 0.7, 0.9, 0.98] {
+                    anchors.push(C::new(x, y));
+                }
+            }
+        }
+        Shape::Strip { .. } => {
+            let (a, b) = (ig.left - 1.0, ig.right + 1.0);
+            let m = ((b - a) * 6.0).ceil() as usize + 1;
+            for i in 0..=m {
+                let x = a + (b - a) * i as f64 / m as f64;
+                for y in [0.1, 0.3, 0.5, 0.7, 0.9] {
+                    anchors.push(C::new(x, y));
+                }
+            }
+        }
+    }
+    anchors.into_iter().map(|w| (w, fwd.eval(w))).collect()
+}
+
+impl Inverse<'_> {
     fn inverse_tol(&self) -> f64 {
         (self.tol * 1e-2).max(1e-13) * self.polygon.diameter
     }
 
-    /// Newton from a guess; None if it does not converge.
-    pub fn inverse_near(&self, z: C, w_guess: C) -> Option<C> {
-        self.inv_near(z, self.iw(w_guess)).map(|w| self.uw(w))
-    }
-
-    /// Inverse of a lone point: integrate dw/ds = (z - z_a)/f'(w) from a
-    /// known point whose straight path to z stays inside, then Newton.
-    pub fn inverse(&self, z: C) -> Result<C, ScError> {
-        self.inv(z).map(|w| self.uw(w))
-    }
-
     /// Newton from a guess (internal coordinates).
-    fn inv_near(&self, z: C, w_guess: C) -> Option<C> {
+    pub fn near(&self, z: C, w_guess: C) -> Option<C> {
         let tol = self.inverse_tol();
-        let mut w = self.clamp_virtual(w_guess);
+        let mut w = self.fwd.ig.clamp_virtual(w_guess);
         for _ in 0..30 {
-            let (f, d) = self.fwd_der(w);
+            let (f, d) = self.fwd.eval_der(w);
             let r = z - f;
             if nrm(r) <= tol {
                 return Some(w);
@@ -71,23 +110,23 @@ impl ScMap {
             if nrm(step) > lim {
                 step *= lim / nrm(step);
             }
-            w = self.clamp_virtual(w + step);
+            w = self.fwd.ig.clamp_virtual(w + step);
         }
-        let (f, _) = self.fwd_der(w);
+        let (f, _) = self.fwd.eval_der(w);
         (nrm(z - f) <= 100.0 * tol).then_some(w)
     }
 
     /// A length scale in w below which the map is nearly linear at w.
     fn step_scale(&self, w: C) -> f64 {
         let mut r = f64::INFINITY;
-        for wj in &self.ig.w {
+        for wj in &self.fwd.ig.w {
             r = r.min(nrm(w - wj));
         }
         r.max(1e-3 * r.min(1.0)).clamp(1e-12, 1.0)
     }
 
     /// Lone-point inverse (internal coordinates).
-    fn inv(&self, z: C) -> Result<C, ScError> {
+    pub fn lone(&self, z: C) -> Result<C, ScError> {
         if !self.polygon.contains(z) {
             return Err(ScError::Outside);
         }
@@ -108,16 +147,16 @@ impl ScMap {
             let mut w = wa;
             let steps = 24;
             let h = 1.0 / steps as f64;
-            let rhs = |w: C| dz / self.der(self.clamp_virtual(w));
+            let rhs = |w: C| dz / self.fwd.der(self.fwd.ig.clamp_virtual(w));
             for _ in 0..steps {
                 let k1 = rhs(w);
                 let k2 = rhs(w + k1 * (0.5 * h));
                 let k3 = rhs(w + k2 * (0.5 * h));
                 let k4 = rhs(w + k3 * h);
                 w += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-                w = self.clamp_virtual(w);
+                w = self.fwd.ig.clamp_virtual(w);
             }
-            if let Some(w) = self.inv_near(z, w) {
+            if let Some(w) = self.near(z, w) {
                 return Ok(w);
             }
             if tried >= 6 {
@@ -130,19 +169,11 @@ impl ScMap {
         })
     }
 
-    /// Inverse over a pixel grid (row-major), None outside the polygon.
-    /// Same as `inverse_grid_rows(grid, 0..grid.height)`.
-    pub fn inverse_grid(&self, grid: &Grid) -> Vec<Option<C>> {
-        self.inverse_grid_rows(grid, 0..grid.height)
-    }
-
     /// Inverse over the band of rows `rows` of a pixel grid (row-major,
-    /// `rows.len() * grid.width` entries). Bands are independent of each
-    /// other (no shared state, `ScMap` is `Sync`), so callers may compute
-    /// them on separate threads and concatenate. Within a band each pixel
-    /// starts Newton from its left neighbour, else the pixel above (in the
-    /// band), else the lone-point inverse.
-    pub fn inverse_grid_rows(&self, grid: &Grid, rows: std::ops::Range<usize>) -> Vec<Option<C>> {
+    /// internal coordinates). Each pixel starts Newton from its left
+    /// neighbour, else the pixel above (in the band), else the lone-point
+    /// inverse.
+    pub fn grid_rows(&self, grid: &Grid, rows: std::ops::Range<usize>) -> Vec<Option<C>> {
         let w = grid.width;
         let (j0, j1) = (rows.start, rows.end.min(grid.height));
         let mut out: Vec<Option<C>> = vec![None; w * j1.saturating_sub(j0)];
@@ -164,16 +195,11 @@ impl ScMap {
                 }
                 let above = if r > 0 { out[(r - 1) * w + i] } else { None };
                 let wz = prev
-                    .and_then(|g| self.inv_near(z, g))
-                    .or_else(|| above.and_then(|g| self.inv_near(z, g)))
-                    .or_else(|| self.inv(z).ok());
+                    .and_then(|g| self.near(z, g))
+                    .or_else(|| above.and_then(|g| self.near(z, g)))
+                    .or_else(|| self.lone(z).ok());
                 out[r * w + i] = wz;
                 prev = wz;
-            }
-        }
-        if self.to_int.is_some() {
-            for v in out.iter_mut().flatten() {
-                *v = self.uw(*v);
             }
         }
         out

@@ -28,11 +28,17 @@
 // Index loops mirror the formulas (several arrays share one index).
 #![allow(clippy::needless_range_loop)]
 
+// Layers, from the lowest: kind, error, complex, polygon, quadrature, solve,
+// integrand, disk, strip, expansion, forward, rectangle, inverse, map. A
+// module imports only modules before it (enforced by tests/layering.rs).
+mod complex;
 mod disk;
 mod error;
 mod expansion;
+mod forward;
 mod integrand;
 mod inverse;
+mod kind;
 mod map;
 mod polygon;
 mod quadrature;
@@ -42,6 +48,7 @@ mod strip;
 
 pub use error::{PolygonError, ScError};
 pub use inverse::Grid;
-pub use map::{Accuracy, MapKind, ScMap};
+pub use kind::MapKind;
+pub use map::{Accuracy, ScMap};
 pub use num_complex::Complex64;
 pub use polygon::{Polygon, crossing_inside, segment_distance, validate_polygon};

@@ -1,39 +1,19 @@
-//! The public map type.
+//! The public map type: solves the parameter problem of the chosen domain
+//! (disk, strip, rectangle), assembles the forward map, checks it and
+//! answers forward and inverse queries in user coordinates.
 
 use num_complex::Complex64 as C;
 use std::time::Instant;
 
 use super::disk::solve_disk;
 use super::error::{PolygonError, ScError};
-use super::expansion::Evaluator;
-use super::integrand::{Integrand, Node, Shape};
+use super::forward::Forward;
+use super::integrand::{Node, Shape};
+use super::inverse::{self, Grid, Inverse};
+use super::kind::MapKind;
 use super::polygon::{Polygon, validate_polygon};
+use super::rectangle::{check_corners, internal_corners, solve_rect};
 use super::strip::{Layout, side_nodes, solve_strip};
-
-/// Which virtual domain (see the crate docs for the normalisations).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MapKind {
-    Disk,
-    /// User vertex `ends.0` at Re w = -inf, `ends.1` at Re w = +inf.
-    Strip {
-        ends: (usize, usize),
-    },
-    /// User vertices in cyclic order (see crate docs).
-    Rectangle {
-        corners: [usize; 4],
-    },
-}
-
-impl MapKind {
-    /// The virtual domain's name: `disk`, `strip` or `rectangle`.
-    pub fn name(self) -> &'static str {
-        match self {
-            MapKind::Disk => "disk",
-            MapKind::Strip { .. } => "strip",
-            MapKind::Rectangle { .. } => "rectangle",
-        }
-    }
-}
 
 /// How well the map reproduces the polygon.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,25 +47,20 @@ impl Accuracy {
 
 #[derive(Debug, Clone)]
 pub struct ScMap {
-    pub(super) kind: MapKind,
-    pub(super) polygon: Polygon,
-    pub(super) ig: Integrand,
-    pub(super) logc: C,
-    /// Polygon vertex of each prevertex.
-    pub(super) z_pv: Vec<C>,
-    /// Strip: images of the ends (-inf, +inf).
-    pub(super) z_ends: [C; 2],
-    pub(super) strip_layout: Option<(usize, usize)>,
-    pub(super) eval: Option<Evaluator>,
-    pub(super) accuracy: Accuracy,
-    pub(super) tol: f64,
+    kind: MapKind,
+    polygon: Polygon,
+    /// Integrand, constant, prevertex images and fast evaluator (internal w).
+    fwd: Forward,
+    strip_layout: Option<(usize, usize)>,
+    accuracy: Accuracy,
+    tol: f64,
     /// Known interior points (w, z) used to start the inverse map.
-    pub(super) anchors: Vec<(C, C)>,
+    anchors: Vec<(C, C)>,
     /// Rectangle maps with L < 1 work in a rotated rectangle: internal
     /// w = a w_user + b.
-    pub(super) to_int: Option<(C, C)>,
+    to_int: Option<(C, C)>,
     /// Prevertices in user coordinates.
-    pub(super) pv_user: Vec<C>,
+    pv_user: Vec<C>,
 }
 
 impl ScMap {
@@ -113,12 +88,8 @@ impl ScMap {
                 ScMap {
                     kind,
                     polygon: poly.clone(),
-                    ig: d.integrand,
-                    logc: d.logc,
-                    z_pv,
-                    z_ends: [C::new(0.0, 0.0); 2],
+                    fwd: Forward::new(d.integrand, d.logc, z_pv, [C::new(0.0, 0.0); 2]),
                     strip_layout: None,
-                    eval: None,
                     accuracy: Accuracy::pending(d.report.iterations),
                     tol,
                     anchors: Vec::new(),
@@ -151,15 +122,12 @@ impl ScMap {
                 let (em, ep) = (poly.internal_index(ends.0), poly.internal_index(ends.1));
                 let s = solve_strip(&poly, em, ep, tol)?;
                 let z_pv = s.pv_vertex.iter().map(|&v| poly.vertices[v]).collect();
+                let z_ends = [poly.vertices[em], poly.vertices[ep]];
                 ScMap {
                     kind,
-                    z_ends: [poly.vertices[em], poly.vertices[ep]],
                     polygon: poly.clone(),
-                    ig: s.integrand,
-                    logc: s.logc,
-                    z_pv,
+                    fwd: Forward::new(s.integrand, s.logc, z_pv, z_ends),
                     strip_layout: Some((em, ep)),
-                    eval: None,
                     accuracy: Accuracy::pending(s.report.iterations),
                     tol,
                     anchors: Vec::new(),
@@ -168,18 +136,15 @@ impl ScMap {
                 }
             }
             MapKind::Rectangle { corners } => {
-                super::rectangle::check_corners(&poly, corners)?;
-                let ic = super::rectangle::internal_corners(&poly, corners);
-                let r = super::rectangle::solve_rect(&poly, ic, tol)?;
+                check_corners(&poly, corners)?;
+                let ic = internal_corners(&poly, corners);
+                let r = solve_rect(&poly, ic, tol)?;
+                let z_pv = poly.vertices.clone();
                 ScMap {
                     kind,
-                    z_pv: poly.vertices.clone(),
                     polygon: poly.clone(),
-                    ig: r.integrand,
-                    logc: r.logc,
-                    z_ends: [C::new(0.0, 0.0); 2],
+                    fwd: Forward::new(r.integrand, r.logc, z_pv, [C::new(0.0, 0.0); 2]),
                     strip_layout: None,
-                    eval: None,
                     accuracy: Accuracy::pending(r.report.iterations),
                     tol,
                     anchors: Vec::new(),
@@ -188,11 +153,11 @@ impl ScMap {
                 }
             }
         };
-        map.pv_user = map.ig.w.iter().map(|&w| map.uw(w)).collect();
+        map.pv_user = map.fwd.ig.w.iter().map(|&w| map.uw(w)).collect();
         map.accuracy.solve_seconds = start.elapsed().as_secs_f64();
         map.check_crowding()?;
-        map.eval = Some(Evaluator::build(&map));
-        map.build_anchors();
+        map.fwd.build_evaluator();
+        map.anchors = inverse::anchors(&map.fwd);
         map.measure_accuracy();
         if map.accuracy.side_residual > 10.0 * tol.max(1e-12)
             || map.accuracy.boundary_error > 10.0 * tol.max(1e-12)
@@ -205,46 +170,9 @@ impl ScMap {
         Ok(map)
     }
 
-    /// A strip map with known prevertices (no parameter problem), with its
-    /// evaluator: `pv` are the polygon vertices of the two prevertices and
-    /// the ends are vertices 0 and 2 (used for the rectangle's own strip map).
-    pub(super) fn strip_from_parts(
-        polygon: Polygon,
-        ig: Integrand,
-        logc: C,
-        pv: [usize; 2],
-        tol: f64,
-    ) -> ScMap {
-        let mut m = ScMap {
-            kind: MapKind::Strip { ends: (0, 2) },
-            z_pv: pv.iter().map(|&v| polygon.vertices[v]).collect(),
-            z_ends: [polygon.vertices[0], polygon.vertices[2]],
-            polygon,
-            ig,
-            logc,
-            strip_layout: Some((0, 2)),
-            eval: None,
-            accuracy: Accuracy {
-                side_residual: 0.0,
-                boundary_error: 0.0,
-                solve_seconds: 0.0,
-                iterations: 0,
-                min_spacing: 0.0,
-                derivative_span: 0.0,
-            },
-            tol,
-            anchors: Vec::new(),
-            to_int: None,
-            pv_user: Vec::new(),
-        };
-        m.pv_user = m.ig.w.clone();
-        m.eval = Some(Evaluator::build(&m));
-        m
-    }
-
     /// Rectangle maps: the virtual rectangle's length L (corners 0, L, L+i, i).
     pub fn rectangle_length(&self) -> Option<f64> {
-        match self.ig.shape {
+        match self.fwd.ig.shape {
             Shape::Rect { len } if self.to_int.is_some() => Some(1.0 / len),
             Shape::Rect { len } => Some(len),
             _ => None,
@@ -267,7 +195,8 @@ impl ScMap {
     /// Prevertex of user vertex u (None for a strip end, which is at infinity).
     pub fn prevertex_of(&self, u: usize) -> Option<C> {
         let k = self.polygon.internal_index(u);
-        self.z_pv
+        self.fwd
+            .z_pv
             .iter()
             .position(|z| *z == self.polygon.vertices[k])
             .map(|i| self.pv_user[i])
@@ -286,10 +215,10 @@ impl ScMap {
     /// user prevertex maps to the stored internal one exactly: one rounding
     /// there would move f by ~sqrt(1e-16) at a convex corner.
     #[inline]
-    pub(super) fn iw(&self, w: C) -> C {
+    fn iw(&self, w: C) -> C {
         match self.to_int {
             Some((a, b)) => match self.pv_user.iter().position(|&p| p == w) {
-                Some(k) => self.ig.w[k],
+                Some(k) => self.fwd.ig.w[k],
                 None => a * w + b,
             },
             None => w,
@@ -298,7 +227,7 @@ impl ScMap {
 
     /// Internal virtual coordinate -> user.
     #[inline]
-    pub(super) fn uw(&self, w: C) -> C {
+    fn uw(&self, w: C) -> C {
         match self.to_int {
             Some((a, b)) => (w - b) / a,
             None => w,
@@ -308,7 +237,7 @@ impl ScMap {
     /// Point in the closed virtual domain.
     pub fn virtual_contains(&self, w: C) -> bool {
         let w = self.iw(w);
-        match self.ig.shape {
+        match self.fwd.ig.shape {
             Shape::Disk => w.norm() <= 1.0 + 1e-14,
             Shape::Strip { .. } => w.im >= -1e-14 && w.im <= 1.0 + 1e-14,
             Shape::Rect { len } => {
@@ -317,64 +246,21 @@ impl ScMap {
         }
     }
 
-    pub(super) fn clamp_virtual(&self, w: C) -> C {
-        match self.ig.shape {
-            Shape::Disk => {
-                let r = w.norm();
-                if r > 1.0 { w / r } else { w }
-            }
-            Shape::Strip { .. } => C::new(w.re, w.im.clamp(0.0, 1.0)),
-            Shape::Rect { len } => C::new(w.re.clamp(0.0, len), w.im.clamp(0.0, 1.0)),
-        }
-    }
-
-    /// Forward map by quadrature from the nearest prevertex (internal w).
-    pub(super) fn fwd_q(&self, w: C) -> C {
-        let b = self.ig.nearest(w);
-        let mut buf = Vec::new();
-        self.z_pv[b] + self.ig.integral_from(b, w, self.logc, &mut buf)
-    }
-
-    /// f and f' at internal w (f' with respect to internal w).
-    #[inline]
-    pub(super) fn fwd_der(&self, w: C) -> (C, C) {
-        match self.eval.as_ref().and_then(|e| e.eval(w)) {
-            Some(v) => v,
-            None => (self.fwd_q(w), self.ig.fprime(w, self.logc)),
-        }
-    }
-
-    #[inline]
-    pub(super) fn fwd(&self, w: C) -> C {
-        match self.eval.as_ref().and_then(|e| e.eval(w)) {
-            Some((z, _)) => z,
-            None => self.fwd_q(w),
-        }
-    }
-
-    #[inline]
-    pub(super) fn der(&self, w: C) -> C {
-        match self.eval.as_ref().and_then(|e| e.eval(w)) {
-            Some((_, d)) => d,
-            None => self.ig.fprime(w, self.logc),
-        }
-    }
-
     /// Forward map by quadrature from the nearest prevertex (reference path).
     pub fn forward_quadrature(&self, w: C) -> C {
-        self.fwd_q(self.iw(w))
+        self.fwd.quadrature(self.iw(w))
     }
 
     /// Virtual -> physical.
     pub fn forward(&self, w: C) -> C {
-        self.fwd(self.iw(w))
+        self.fwd.eval(self.iw(w))
     }
 
     /// f'(w).
     pub fn derivative(&self, w: C) -> C {
         match self.to_int {
-            Some((a, _)) => self.der(self.iw(w)) * a,
-            None => self.der(w),
+            Some((a, _)) => self.fwd.der(self.iw(w)) * a,
+            None => self.fwd.der(w),
         }
     }
 
@@ -382,10 +268,10 @@ impl ScMap {
     pub fn forward_with_derivative(&self, w: C) -> (C, C) {
         match self.to_int {
             Some((a, _)) => {
-                let (z, d) = self.fwd_der(self.iw(w));
+                let (z, d) = self.fwd.eval_der(self.iw(w));
                 (z, d * a)
             }
-            None => self.fwd_der(w),
+            None => self.fwd.eval_der(w),
         }
     }
 
@@ -398,15 +284,15 @@ impl ScMap {
             None => {
                 for (k, o) in out.iter_mut().enumerate() {
                     nodes.clear();
-                    self.ig.nodes_between(k, (k + 1) % n, &mut nodes);
-                    *o = self.ig.sum(&nodes, self.logc);
+                    self.fwd.ig.nodes_between(k, (k + 1) % n, &mut nodes);
+                    *o = self.fwd.ig.sum(&nodes, self.fwd.logc);
                 }
             }
             Some((em, ep)) => {
                 let lay = Layout::new(n, em, ep);
                 for i in 0..n {
-                    side_nodes(&self.ig, &lay, i, &mut nodes);
-                    out[lay.ord[i]] = self.ig.sum(&nodes, self.logc);
+                    side_nodes(&self.fwd.ig, &lay, i, &mut nodes);
+                    out[lay.ord[i]] = self.fwd.ig.sum(&nodes, self.fwd.logc);
                 }
             }
         }
@@ -414,12 +300,12 @@ impl ScMap {
     }
 
     /// Points on the virtual boundary, between consecutive prevertices.
-    pub(super) fn boundary_samples(&self, per_gap: usize) -> Vec<C> {
+    fn boundary_samples(&self, per_gap: usize) -> Vec<C> {
         let mut pts = Vec::new();
-        match self.ig.shape {
+        match self.fwd.ig.shape {
             Shape::Disk => {
-                let n = self.ig.n();
-                let mut th: Vec<f64> = self.ig.w.iter().map(|w| w.im.atan2(w.re)).collect();
+                let n = self.fwd.ig.n();
+                let mut th: Vec<f64> = self.fwd.ig.w.iter().map(|w| w.im.atan2(w.re)).collect();
                 for t in th.iter_mut() {
                     if *t < 0.0 {
                         *t += std::f64::consts::TAU;
@@ -442,9 +328,9 @@ impl ScMap {
                 }
             }
             Shape::Rect { .. } => {
-                let n = self.ig.n();
+                let n = self.fwd.ig.n();
                 for k in 0..n {
-                    let (a, b) = (self.ig.w[k], self.ig.w[(k + 1) % n]);
+                    let (a, b) = (self.fwd.ig.w[k], self.fwd.ig.w[(k + 1) % n]);
                     for i in 1..per_gap {
                         pts.push(a + (b - a) * (i as f64 / per_gap as f64));
                     }
@@ -453,6 +339,7 @@ impl ScMap {
             Shape::Strip { .. } => {
                 for im in [0.0, 1.0] {
                     let mut xs: Vec<f64> = self
+                        .fwd
                         .ig
                         .w
                         .iter()
@@ -460,8 +347,8 @@ impl ScMap {
                         .map(|w| w.re)
                         .collect();
                     xs.sort_by(f64::total_cmp);
-                    xs.insert(0, self.ig.left - 1.0);
-                    xs.push(self.ig.right + 1.0);
+                    xs.insert(0, self.fwd.ig.left - 1.0);
+                    xs.push(self.fwd.ig.right + 1.0);
                     for p in xs.windows(2) {
                         for i in 1..per_gap {
                             let s = i as f64 / per_gap as f64;
@@ -475,26 +362,26 @@ impl ScMap {
     }
 
     fn check_crowding(&self) -> Result<(), ScError> {
-        let n = self.ig.n();
+        let n = self.fwd.ig.n();
         let mut min_sp = f64::INFINITY;
         for i in 0..n {
             for j in 0..n {
-                let same_side = !matches!(self.ig.shape, Shape::Strip { .. })
-                    || self.ig.w[i].im == self.ig.w[j].im;
+                let same_side = !matches!(self.fwd.ig.shape, Shape::Strip { .. })
+                    || self.fwd.ig.w[i].im == self.fwd.ig.w[j].im;
                 if i != j && same_side {
-                    min_sp = min_sp.min(self.ig.d(i, j).norm());
+                    min_sp = min_sp.min(self.fwd.ig.d(i, j).norm());
                 }
             }
         }
         let samples = self.boundary_samples(2);
         let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
         for w in samples {
-            let d = self.ig.fprime(w, self.logc).norm();
+            let d = self.fwd.ig.fprime(w, self.fwd.logc).norm();
             lo = lo.min(d);
             hi = hi.max(d);
         }
         let span = hi / lo;
-        let crowded = match self.ig.shape {
+        let crowded = match self.fwd.ig.shape {
             Shape::Disk => min_sp < 1e-14 * std::f64::consts::TAU || span > 1e12,
             Shape::Strip { .. } | Shape::Rect { .. } => span > 1e12,
         };
@@ -517,69 +404,78 @@ impl ScMap {
         }
         let mut be = 0.0f64;
         for w in self.boundary_samples(8) {
-            let z = self.fwd(w);
+            let z = self.fwd.eval(w);
             be = be.max(self.polygon.boundary_distance(z));
         }
-        let n = self.ig.n();
+        let n = self.fwd.ig.n();
         let mut min_sp = f64::INFINITY;
         for i in 0..n {
             for j in 0..i {
-                if !matches!(self.ig.shape, Shape::Strip { .. })
-                    || self.ig.w[i].im == self.ig.w[j].im
+                if !matches!(self.fwd.ig.shape, Shape::Strip { .. })
+                    || self.fwd.ig.w[i].im == self.fwd.ig.w[j].im
                 {
-                    min_sp = min_sp.min(self.ig.d(i, j).norm());
+                    min_sp = min_sp.min(self.fwd.ig.d(i, j).norm());
                 }
             }
         }
         let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
         for w in self.boundary_samples(2) {
-            let d = self.der(w).norm();
+            let d = self.fwd.der(w).norm();
             lo = lo.min(d);
             hi = hi.max(d);
         }
         self.accuracy.side_residual = side;
         self.accuracy.boundary_error = be / self.polygon.diameter;
-        self.accuracy.min_spacing = match self.ig.shape {
+        self.accuracy.min_spacing = match self.fwd.ig.shape {
             Shape::Disk => min_sp / std::f64::consts::TAU,
             Shape::Strip { .. } | Shape::Rect { .. } => min_sp,
         };
         self.accuracy.derivative_span = hi / lo;
     }
 
-    /// Interior sample points with known images, to start inverse maps.
-    fn build_anchors(&mut self) {
-        let mut anchors = Vec::new();
-        match self.ig.shape {
-            Shape::Disk => {
-                for r in [0.0, 0.3, 0.55, 0.75, 0.88, 0.95] {
-                    let m = if r == 0.0 { 1 } else { (40.0 * r) as usize + 8 };
-                    for i in 0..m {
-                        let w = C::from_polar(r, std::f64::consts::TAU * i as f64 / m as f64);
-                        anchors.push(w);
-                    }
-                }
-            }
-            Shape::Rect { len } => {
-                let m = (len * 6.0).ceil() as usize + 1;
-                for i in 0..=m {
-                    let x = len * (0.02 + 0.96 * i as f64 / m as f64);
-                    for y in [0.02, 0.1, 0.3, 0.5, 0.7, 0.9, 0.98] {
-                        anchors.push(C::new(x, y));
-                    }
-                }
-            }
-            Shape::Strip { .. } => {
-                let (a, b) = (self.ig.left - 1.0, self.ig.right + 1.0);
-                let m = ((b - a) * 6.0).ceil() as usize + 1;
-                for i in 0..=m {
-                    let x = a + (b - a) * i as f64 / m as f64;
-                    for y in [0.1, 0.3, 0.5, 0.7, 0.9] {
-                        anchors.push(C::new(x, y));
-                    }
-                }
+    /// The inverse map's view of this map (internal coordinates).
+    fn inverter(&self) -> Inverse<'_> {
+        Inverse {
+            fwd: &self.fwd,
+            polygon: &self.polygon,
+            anchors: &self.anchors,
+            tol: self.tol,
+        }
+    }
+
+    /// Newton from a guess; None if it does not converge.
+    pub fn inverse_near(&self, z: C, w_guess: C) -> Option<C> {
+        self.inverter()
+            .near(z, self.iw(w_guess))
+            .map(|w| self.uw(w))
+    }
+
+    /// Inverse of a lone point: integrate dw/ds = (z - z_a)/f'(w) from a
+    /// known point whose straight path to z stays inside, then Newton.
+    pub fn inverse(&self, z: C) -> Result<C, ScError> {
+        self.inverter().lone(z).map(|w| self.uw(w))
+    }
+
+    /// Inverse over a pixel grid (row-major), None outside the polygon.
+    /// Same as `inverse_grid_rows(grid, 0..grid.height)`.
+    pub fn inverse_grid(&self, grid: &Grid) -> Vec<Option<C>> {
+        self.inverse_grid_rows(grid, 0..grid.height)
+    }
+
+    /// Inverse over the band of rows `rows` of a pixel grid (row-major,
+    /// `rows.len() * grid.width` entries). Bands are independent of each
+    /// other (no shared state, `ScMap` is `Sync`), so callers may compute
+    /// them on separate threads and concatenate. Within a band each pixel
+    /// starts Newton from its left neighbour, else the pixel above (in the
+    /// band), else the lone-point inverse.
+    pub fn inverse_grid_rows(&self, grid: &Grid, rows: std::ops::Range<usize>) -> Vec<Option<C>> {
+        let mut out = self.inverter().grid_rows(grid, rows);
+        if self.to_int.is_some() {
+            for v in out.iter_mut().flatten() {
+                *v = self.uw(*v);
             }
         }
-        self.anchors = anchors.into_iter().map(|w| (w, self.fwd(w))).collect();
+        out
     }
 }
 

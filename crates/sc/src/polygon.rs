@@ -2,6 +2,7 @@
 
 use num_complex::Complex64 as C;
 
+use super::complex::nrm;
 use super::error::PolygonError;
 
 /// A validated simple polygon, stored counter-clockwise.
@@ -107,7 +108,7 @@ pub fn segment_distance(z: C, a: C, b: C) -> f64 {
     let d = b - a;
     let t = ((z - a) * d.conj()).re / d.norm_sqr();
     let t = t.clamp(0.0, 1.0);
-    super::integrand::nrm(z - (a + d * t))
+    nrm(z - (a + d * t))
 }
 
 fn cross(a: C, b: C) -> f64 {

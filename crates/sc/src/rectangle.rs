@@ -27,8 +27,8 @@ use num_complex::Complex64 as C;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
 use super::error::{PolygonError, ScError};
+use super::forward::Forward;
 use super::integrand::{Image, Integrand, Node, Shape, Side};
-use super::map::ScMap;
 use super::polygon::{Polygon, validate_polygon};
 use super::solve::SolveReport;
 use super::strip::{Layout, side_nodes, solve_strip, strip_integrand};
@@ -222,7 +222,11 @@ pub fn solve_rect(poly: &Polygon, ic: [usize; 4], tol: f64) -> Result<RectData, 
         C::new(len, 1.0),
         C::new(0.0, 1.0),
     ])?;
-    let h = ScMap::strip_from_parts(rect, ih, hlogc, [1, 3], tol);
+    // h's prevertices are the vertices 1 and 3 of `rect`, its ends 0 and 2.
+    let h_pv = [1, 3].map(|v| rect.vertices[v]).to_vec();
+    let h_ends = [rect.vertices[0], rect.vertices[2]];
+    let mut h = Forward::new(ih, hlogc, h_pv, h_ends);
+    h.build_evaluator();
     // Rectangle prevertices in internal vertex order.
     let mut u = vec![C::new(0.0, 0.0); n];
     let mut corner = vec![false; n];
@@ -243,7 +247,7 @@ pub fn solve_rect(poly: &Polygon, ic: [usize; 4], tol: f64) -> Result<RectData, 
         }
         let i = pos(v);
         let w = sw[i];
-        let hv = h.forward(w - a);
+        let hv = h.eval(w - a);
         let top = s.integrand.top[i];
         (u[v], side[v]) = match (top, w.re < if top { b } else { a }) {
             (false, true) => (C::new(hv.re.clamp(0.0, len), 0.0), Side::Bottom),
@@ -309,21 +313,4 @@ pub fn solve_rect(poly: &Polygon, ic: [usize; 4], tol: f64) -> Result<RectData, 
         report: s.report,
         to_int,
     })
-}
-
-/// Branch constant theta of the own factor at prevertex k: near w_k,
-/// log sinh(pi tau / 2) (on the factor's branch) equals
-/// ln(pi/2) + ln v + i theta + O(tau^2), v = phi_k tau on the principal
-/// branch. theta is a multiple of pi/4 for our rotations; evaluate at a small inward tau.
-pub fn own_branch(ig: &Integrand, k: usize) -> f64 {
-    let phi = ig.phi[k];
-    let eps = 1e-3;
-    let big_a = C::new(eps, 0.0) / phi * FRAC_PI_2;
-    let lm = super::integrand::log_sinh_side(big_a, ig.side[k]).0;
-    // log(sinh A / A) = A^2/6 - A^4/180 + ...
-    let a2 = big_a * big_a;
-    let corr = a2 / 6.0 - a2 * a2 / 180.0;
-    let th = (lm - corr - C::new(FRAC_PI_2.ln() + eps.ln(), 0.0)).im;
-    let q = FRAC_PI_4;
-    q * (th / q).round()
 }

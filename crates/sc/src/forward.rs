@@ -1,0 +1,75 @@
+//! The forward map assembled from its parts: the integrand (prevertices and
+//! angles), the constant log C, and the image of each prevertex. Where the
+//! fast evaluator covers w it answers from its series; elsewhere (and before
+//! it is built) f comes from quadrature and f' from the product formula.
+
+use num_complex::Complex64 as C;
+
+use super::expansion::Evaluator;
+use super::integrand::Integrand;
+
+#[derive(Debug, Clone)]
+pub struct Forward {
+    pub ig: Integrand,
+    pub logc: C,
+    /// Polygon vertex of each prevertex.
+    pub z_pv: Vec<C>,
+    /// Strip: images of the ends (-inf, +inf).
+    pub z_ends: [C; 2],
+    eval: Option<Evaluator>,
+}
+
+impl Forward {
+    /// Without the fast evaluator (see `build_evaluator`).
+    pub fn new(ig: Integrand, logc: C, z_pv: Vec<C>, z_ends: [C; 2]) -> Forward {
+        Forward {
+            ig,
+            logc,
+            z_pv,
+            z_ends,
+            eval: None,
+        }
+    }
+
+    /// Precompute the local series of the fast evaluator.
+    pub fn build_evaluator(&mut self) {
+        self.eval = Some(Evaluator::build(
+            &self.ig,
+            self.logc,
+            &self.z_pv,
+            self.z_ends,
+        ));
+    }
+
+    /// f by quadrature from the nearest prevertex (internal w).
+    pub fn quadrature(&self, w: C) -> C {
+        self.ig.forward_quadrature(&self.z_pv, w, self.logc)
+    }
+
+    /// f and f' at internal w (f' with respect to internal w).
+    #[inline]
+    pub fn eval_der(&self, w: C) -> (C, C) {
+        match self.eval.as_ref().and_then(|e| e.eval(w)) {
+            Some(v) => v,
+            None => (self.quadrature(w), self.ig.fprime(w, self.logc)),
+        }
+    }
+
+    /// f at internal w.
+    #[inline]
+    pub fn eval(&self, w: C) -> C {
+        match self.eval.as_ref().and_then(|e| e.eval(w)) {
+            Some((z, _)) => z,
+            None => self.quadrature(w),
+        }
+    }
+
+    /// f' at internal w.
+    #[inline]
+    pub fn der(&self, w: C) -> C {
+        match self.eval.as_ref().and_then(|e| e.eval(w)) {
+            Some((_, d)) => d,
+            None => self.ig.fprime(w, self.logc),
+        }
+    }
+}
