@@ -1,5 +1,7 @@
-//! The SC integrand F' (f' = C F') for the disk and the strip, and compound
-//! Gauss–Jacobi quadrature of it between prevertices.
+//! The SC integrand F' (f' = C F') for the disk, the strip and the
+//! rectangle, compound Gauss–Jacobi quadrature of it between prevertices,
+//! and what the virtual domain itself decides (clamping into it, the branch
+//! of a rectangle prevertex's own factor).
 
 use num_complex::Complex64 as C;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, LN_2, PI};

@@ -1,5 +1,4 @@
 #![doc = include_str!("../README.md")]
-
 // Index loops mirror the formulas (several arrays share one index).
 #![allow(clippy::needless_range_loop)]
 
