@@ -9,8 +9,6 @@ use stmc::place::FieldModel;
 use stmc::verify::robot::{Model, TurnSign};
 use stmc::verify::simulate::{Frame, Outcome, Pose, SimOptions, Target, Trajectory, simulate};
 
-const DEG: f64 = PI / 180.0;
-
 fn opts(t_max: f64, rtol: f64) -> SimOptions {
     let mut o = SimOptions {
         t_max,
@@ -41,7 +39,7 @@ fn rally_radius_decays_as_r0_exp_minus_k_t_cos_a0() {
     let robot = Model::geodesic(k);
     let r0 = 2000.0;
     for a0_deg in [-85.0, -60.0, -30.0, 0.0, 20.0, 45.0, 70.0, 84.0] {
-        let a0: f64 = a0_deg * DEG;
+        let a0: f64 = f64::to_radians(a0_deg);
         // Start at (r0, 0): the target lies at 180 deg; heading 180 + a0.
         let start = Pose {
             x: r0,
@@ -73,7 +71,7 @@ fn rally_robots_beyond_90_degrees_never_arrive() {
         let start = Pose {
             x: 1000.0,
             y: 0.0,
-            heading: PI + a0_deg * DEG,
+            heading: PI + f64::to_radians(a0_deg),
         };
         let mut o = opts(50_000.0, 1e-9);
         o.target = Some(Target {
@@ -108,7 +106,7 @@ fn robots_turn_away_from_light_so_they_rally() {
             let start = Pose {
                 x: 1000.0,
                 y: 0.0,
-                heading: PI + a0_deg * DEG,
+                heading: PI + f64::to_radians(a0_deg),
             };
             let mut o = opts(5000.0, 1e-8);
             o.target = Some(Target {
@@ -147,7 +145,7 @@ fn every_fisheye_robot_returns_to_its_start_pose_after_2_pi_r_over_k() {
         let start = Pose {
             x,
             y,
-            heading: h * DEG,
+            heading: f64::to_radians(h),
         };
         let t = run(&field, &robot, start, &opts(period, 1e-12));
         let p = t.sample(period).unwrap();
@@ -174,7 +172,7 @@ fn grin_paraxial_period_is_2_pi_over_sqrt_a() {
         let start = Pose {
             x: 0.0,
             y: 0.0,
-            heading: 0.1 * DEG,
+            heading: f64::to_radians(0.1),
         };
         let want = 2.0 * PI * 1000.0 / a.sqrt(); // µm along the axis
         let t = run(&field, &robot, start, &opts(3.5 * want / k, 1e-12));
@@ -223,7 +221,7 @@ fn exact_90_degree_lens_turns_every_impact_parameter_by_90() {
     let field = single("lens l: turn 90 deg in lens at (0, 0) radius 1 mm");
     let robot = Model::geodesic(10.0);
     for b in [0.1, 0.2, 0.3, 0.5, 0.7, 0.9, -0.3, -0.8] {
-        let turned = deflection(&field, &robot, b) / DEG;
+        let turned = deflection(&field, &robot, b).to_degrees();
         // Above the centre the lens bends the robot clockwise, below counter-clockwise.
         let want = -90.0 * f64::signum(b);
         assert!((turned - want).abs() < 0.05, "b = {b}: turned {turned} deg");
@@ -241,7 +239,7 @@ fn kims_90_degree_lens_turns_by_92_8_at_b_0_3_and_70_8_at_b_0_9() {
         (0.7, 87.2),
         (0.9, 70.8),
     ] {
-        let turned = -deflection(&field, &robot, b) / DEG;
+        let turned = -deflection(&field, &robot, b).to_degrees();
         assert!(
             (turned - want).abs() < 0.1,
             "b = {b}: turned {turned} deg, expected about {want}"
@@ -276,7 +274,7 @@ fn bouguer_invariant_is_conserved_in_the_fisheye() {
     let start = Pose {
         x: 700.0,
         y: -200.0,
-        heading: 60.0 * DEG,
+        heading: f64::to_radians(60.0),
     };
     let t = run(&field, &robot, start, &opts(500.0, 1e-12));
     let inv = |x: f64, y: f64, h: f64| field.index([x, y]) * (x * h.sin() - y * h.cos());
@@ -334,9 +332,9 @@ fn robots_never_turn_tighter_than_their_minimum_radius_nor_beyond_saturation() {
     let free = run(&field, &Model::finite(k, 10.0), start, &o);
     let (k_free, v_free) = curvature_and_speed(&free);
     assert!(
-        (free.turned.abs() - 90.0 * DEG).abs() < 0.5 * DEG,
+        (free.turned.abs() - f64::to_radians(90.0)).abs() < f64::to_radians(0.5),
         "free robot turned {}",
-        free.turned / DEG
+        free.turned.to_degrees()
     );
     // A radius the free robot would violate: the limit must bind and hold.
     let rho = 2.0 / k_free;
@@ -348,9 +346,9 @@ fn robots_never_turn_tighter_than_their_minimum_radius_nor_beyond_saturation() {
         "the limit never bound: {k_lim} vs 1/{rho}"
     );
     assert!(
-        limited.turned.abs() < free.turned.abs() - 1.0 * DEG,
+        limited.turned.abs() < free.turned.abs() - f64::to_radians(1.0),
         "limited robot turned {} deg",
-        limited.turned / DEG
+        limited.turned.to_degrees()
     );
     // Saturated motors: never faster than k * i_sat, though the free robot is.
     let i_sat = 0.5;
@@ -397,7 +395,7 @@ fn rally_paths_are_log_spirals_at_a_constant_angle_to_the_target() {
     let (x0, y0) = (1500.0, -800.0);
     let (r0, phi0) = (f64::hypot(x0, y0), f64::atan2(y0, x0));
     for a0_deg in [-80.0, -60.0, -30.0, -5.0, 5.0, 30.0, 60.0, 80.0] {
-        let a0: f64 = a0_deg * DEG;
+        let a0: f64 = f64::to_radians(a0_deg);
         let start = Pose {
             x: x0,
             y: y0,
@@ -448,7 +446,7 @@ fn rally_arrival_time_is_ln_r0_over_d_over_k_cos_a0() {
     let k = 10.0;
     let (r0, d) = (2000.0, 20.0);
     for a0_deg in [-84.0, -45.0, 0.0, 30.0, 75.0] {
-        let a0: f64 = a0_deg * DEG;
+        let a0: f64 = f64::to_radians(a0_deg);
         let start = Pose {
             x: r0,
             y: 0.0,
@@ -484,7 +482,7 @@ fn robots_with_the_opposite_turning_sign_flee_to_the_frame_edge() {
         let start = Pose {
             x: 1000.0,
             y: 0.0,
-            heading: PI + a0_deg * DEG,
+            heading: PI + f64::to_radians(a0_deg),
         };
         let mut o = opts(20_000.0, 1e-9);
         o.target = Some(Target {
@@ -511,9 +509,9 @@ fn robots_with_the_opposite_turning_sign_flee_to_the_frame_edge() {
         // Turning toward light, the robot turns to face away from the target.
         let away = wrap(bad.end.heading - y.atan2(x)).abs();
         assert!(
-            away < 30.0 * DEG,
+            away < f64::to_radians(30.0),
             "a0 = {a0_deg}: leaves at {} deg to the radius",
-            away / DEG
+            away.to_degrees()
         );
     }
 }
@@ -534,7 +532,7 @@ fn fisheye_robots_are_far_from_their_start_half_a_period_in() {
         let start = Pose {
             x,
             y,
-            heading: h * DEG,
+            heading: f64::to_radians(h),
         };
         let t = run(&field, &Model::geodesic(k), start, &opts(period, 1e-12));
         let closest = (1..1000)
@@ -573,7 +571,7 @@ fn bouguer_invariant_holds_between_steps_on_the_dense_output() {
         let start = Pose {
             x,
             y,
-            heading: h * DEG,
+            heading: f64::to_radians(h),
         };
         let t = run(&field, &Model::geodesic(k), start, &opts(period, 1e-12));
         let l0 = inv(x, y, start.heading);
@@ -748,12 +746,12 @@ fn tolerance(example: &str, law: &str, geodesic: bool) -> f64 {
     let key = law.split(':').next().unwrap_or(law);
     match (example, key, geodesic) {
         // The capture criterion is a yes/no: it must hold exactly.
-        ("rally", "rally", _) if law.contains("arrives iff") => 0.0,
+        ("rally", "proportional", _) if law.contains("arrives iff") => 0.0,
         // Arrival time at D = 50 um from r0 = 2236 um. Finite width speeds the robot
         // up by delta^2 cos^2(a0) / (2 r^2), which integrates over ln r to a relative
         // error delta^2 / (4 D^2 ln(r0 / D)) = 2.6e-3 at a0 = 0; twice that.
-        ("rally", "rally", false) => 2.0 * sq(50.0) / (4.0 * (2236.0f64 / 50.0).ln()),
-        ("rally", "rally", true) => 1e-8,
+        ("rally", "proportional", false) => 2.0 * sq(50.0) / (4.0 * (2236.0f64 / 50.0).ln()),
+        ("rally", "proportional", true) => 1e-8,
         // R sin(psi): drifts by O((delta / r)^2) near the target, r = D = 50 um.
         ("rally", "Bouguer invariant n(r) r sin(psi) (um)", false) => sq(50.0),
         ("rally", "Bouguer invariant n(r) r sin(psi) (um)", true) => 1e-8,
@@ -777,6 +775,12 @@ fn tolerance(example: &str, law: &str, geodesic: bool) -> f64 {
         ("turn90", "deflection", false) => sq(150.0),
         // Geodesic: the deflection is exact; 1e-5 of 90 deg is 1e-3 deg.
         ("turn90", "deflection", true) => 1e-5,
+        // One radially symmetric lens alone: Bouguer's invariant about its centre,
+        // with the same length scale as its deflection.
+        ("turn90", "Bouguer invariant n(r) r sin(psi) (um)", false) => sq(150.0),
+        // Geodesic: integration error at rtol 1e-8 near the singular centre (it
+        // converges with the tolerance: see the test after this one).
+        ("turn90", "Bouguer invariant n(r) r sin(psi) (um)", true) => 1e-4,
         // Two joined 90 deg lenses, b = 0.3 in the first: L = 0.3 R = 450 um.
         ("turn180", "deflection", false) => sq(450.0),
         ("turn180", "deflection", true) => 1e-5,
@@ -798,7 +802,7 @@ fn every_law_row_of_every_example_holds_to_its_tolerance() {
         "fisheye" => 8,
         "grin" => 3,
         "rally" => 37,
-        "turn90" => 5,
+        "turn90" => 10,
         "turn180" => 1,
         _ => 0,
     };
@@ -892,5 +896,28 @@ fn every_law_row_of_every_example_holds_to_its_tolerance() {
     for ((ex, law, geo), (worst, tol, n)) in &summary {
         let model = if *geo { "geodesic" } else { "finite" };
         eprintln!("{ex:8} {model:8} {n:2} rows  max rel_err {worst:9.2e}  tol {tol:8.1e}  {law}");
+    }
+}
+
+#[test]
+fn bouguer_invariant_through_the_exact_lens_converges_with_the_tolerance() {
+    // A geodesic robot crossing the exact 90 deg lens keeps n r sin(psi); what the
+    // reports show at verification's rtol 1e-8 (up to a few 1e-5 near the centre,
+    // where the index is singular) is integration error: at rtol 1e-12 it is below
+    // 1e-8 relative, and the turn within 1e-9 rad.
+    let field = single("lens l: turn 90 deg in lens at (0, 0) radius 1 mm");
+    for b in [0.1, 0.5, 0.9] {
+        let t = cross(&field, b, 1e-12);
+        let l1 = t.end.x * t.end.heading.sin() - t.end.y * t.end.heading.cos();
+        let l0 = -b * 1000.0;
+        assert!(
+            ((l1 - l0) / l0).abs() < 1e-8,
+            "b = {b}: invariant {l1} vs {l0}"
+        );
+        assert!(
+            (t.turned + std::f64::consts::FRAC_PI_2).abs() < 1e-9,
+            "b = {b}: turned {}",
+            t.turned
+        );
     }
 }
