@@ -54,7 +54,7 @@ fn index_from_image(b: &Built, g16: &[u16], i: usize, j: usize, background: f64)
     (n, n * di / intensity * 1.0001 + 1e-12)
 }
 
-/// Independent closed forms of the library's metrics (PHYSICS.md section 4).
+/// Independent closed forms of the library's metrics (docs/physics.md §4).
 fn eaton_closed(r: f64) -> f64 {
     (2.0 / r - 1.0).sqrt()
 }

@@ -1,4 +1,4 @@
-//! The exact laws of PHYSICS.md, on fields compiled from `lib/lenses.stm`:
+//! The exact laws of docs/physics.md, on fields compiled from `lib/lenses.stm`:
 //! the simulator must reproduce them to the stated tolerances.
 
 mod common;
@@ -473,7 +473,7 @@ fn rally_arrival_time_is_ln_r0_over_d_over_k_cos_a0() {
 
 #[test]
 fn robots_with_the_opposite_turning_sign_flee_to_the_frame_edge() {
-    // PHYSICS.md section 1: turning toward light, robots that start within 60 deg of
+    // docs/physics.md §1: turning toward light, robots that start within 60 deg of
     // the rally point leave the frame instead of arriving (and r only grows after
     // the first turn); turning away from light they arrive.
     let field = single("rally at (0, 0) scale 1 mm");
@@ -737,7 +737,7 @@ const DELTA: f64 = 10.0;
 
 /// Tolerance on `rel_err` of one law row, per example, law and robot model.
 /// Finite-width robots follow the geodesic laws up to O((delta / L)^2), L the
-/// length on which the field varies where the robot is (PHYSICS.md section 1);
+/// length on which the field varies where the robot is (docs/physics.md §1);
 /// geodesic robots follow them up to the integrator (verification runs at rtol 1e-8
 /// and atol 1e-8 um): exact laws are held to 1e-8 relative there, the lenses'
 /// deflections (steep near the rim) to 1e-5.

@@ -1,3 +1,5 @@
+#![doc = include_str!("../README.md")]
+//!
 //! An explicit Runge–Kutta integrator for non-stiff systems: Dormand–Prince 5(4)
 //! with FSAL, 4th-order dense output, PI step-size control, and events located
 //! on the dense interpolant (Brent's method), so a trajectory stops exactly where
