@@ -103,3 +103,15 @@ impl Layer {
         }
     }
 }
+
+/// The composition rule: the total index is the product of every layer's factor
+/// (each 1 outside its footprint).
+pub fn index_product<S: Scalar + Default>(layers: &[Layer], p: [S; 2]) -> S {
+    let mut n = S::constant(1.0);
+    for l in layers {
+        if let Some(f) = l.index(p) {
+            n = n * f;
+        }
+    }
+    n
+}

@@ -63,13 +63,7 @@ impl FieldModel {
 
     /// Total index of the frame's placements: the product of every layer's factor.
     pub fn index<S: Scalar + Default>(&self, p: [S; 2]) -> S {
-        let mut n = S::constant(1.0);
-        for l in &self.layers {
-            if let Some(f) = l.index(p) {
-                n = n * f;
-            }
-        }
-        n
+        layer::index_product(&self.layers, p)
     }
 
     /// The intensity robots see, `background / n` (or through a region's map).

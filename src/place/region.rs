@@ -99,13 +99,7 @@ impl RegionModel {
 
     /// The virtual field at `w`, `background / (n₁ n₂ …)`.
     pub fn virtual_intensity<S: Scalar + Default>(&self, w: [S; 2]) -> S {
-        let mut n = S::constant(1.0);
-        for l in &self.layers {
-            if let Some(f) = l.index(w) {
-                n = n * f;
-            }
-        }
-        S::constant(self.background) / n
+        S::constant(self.background) / super::layer::index_product(&self.layers, w)
     }
 
     /// Physical intensity at a point whose virtual image is `w`.
