@@ -184,14 +184,12 @@ fn map_report(r: &crate::place::RegionModel) -> crate::report::MapReport {
     }
 }
 
-fn percent(f: f64) -> String {
-    format!("{:.2} %", f * 100.0)
-}
-
-/// What the projector cannot show, as warnings on the field.
+/// What the projector cannot show, as warnings on the field; and lenses or regions
+/// that the frame cuts (`check::frame::partly_outside`).
 fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
+    use crate::units::{percent, show};
     let s = &img.stats;
-    let mut out = Vec::new();
+    let mut out = crate::check::frame::partly_outside(field);
     if s.invalid_fraction > 0.0 {
         out.push(
             Diagnostic::warning(Code::InvalidIndex, format!("the index is not positive over {} of the frame", percent(s.invalid_fraction)))
@@ -208,14 +206,14 @@ fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
                     percent(s.clipped_fraction)
                 ),
             )
-            .label(field.span, format!("white is intensity {}", s.white))
+            .label(field.span, format!("white is intensity {}", show(s.white)))
             .help("robots there move slower and turn less than the design says"),
         );
     }
     if s.below_floor_fraction > 0.0 {
         out.push(
             Diagnostic::warning(Code::BelowFloor, format!("{} of the frame is darker than the projector floor", percent(s.below_floor_fraction)))
-                .label(field.span, format!("floor {} of white", field.projector.floor))
+                .label(field.span, format!("floor {} of white", show(field.projector.floor)))
                 .help("the projector shows these pixels at its floor; the design needs more contrast than it has"),
         );
     }

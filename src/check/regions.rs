@@ -1,11 +1,19 @@
 //! A field with regions: robots must start inside one (outside is a wall), and
-//! `arrive` targets must be reachable, i.e. inside a region too.
+//! `arrive` targets must be reachable, i.e. inside a region too. [`check`] also runs
+//! the frame's checks (`frame.rs`), for every field: it is the build's entry point
+//! for where things are.
 
 use crate::diagnostic::{Code, Diagnostic};
 use crate::place::FieldModel;
 use crate::resolve::program::{ExpectKind, Field};
 
 pub fn check(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
+    let mut out = inside_regions(field, model);
+    out.extend(super::frame::check(field, model));
+    out
+}
+
+fn inside_regions(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     if model.regions.is_empty() {
         return out;
@@ -37,7 +45,11 @@ pub fn check(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
                     Diagnostic::error(Code::TargetOutside, "the target lies outside every region")
                         .label(
                             e.span,
-                            format!("({:.1}, {:.1}) um cannot be reached", target[0], target[1]),
+                            format!(
+                                "({}, {}) um cannot be reached",
+                                crate::units::show(target[0]),
+                                crate::units::show(target[1])
+                            ),
                         )
                         .help("give a target inside a region's boundary"),
                 );

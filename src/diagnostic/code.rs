@@ -164,6 +164,8 @@ codes! {
     FractionalPixels => "stm::range::whole-pixels",
     /// The pixel size is not positive.
     PixelNotPositive => "stm::range::pixel",
+    /// The pixel size is below what any projector can resolve (warning).
+    PixelBelowResolution => "stm::range::pixel-resolution",
     /// The background intensity is not positive.
     BackgroundNotPositive => "stm::range::background",
     /// A robot's width, speed, turn radius or saturation is not positive.
@@ -192,6 +194,12 @@ codes! {
     FractionOutOfRange => "stm::range::fraction",
     /// `at least` is not a whole number or a percentage.
     AtLeastNotWhole => "stm::range::at-least",
+    /// `at least N` asks for more robots than the verify block starts.
+    AtLeastTooMany => "stm::range::at-least-count",
+    /// The robot is wider than the frame.
+    RobotWiderThanFrame => "stm::robot::wider-than-frame",
+    /// The robot is narrower than one pixel (warning).
+    RobotBelowPixel => "stm::robot::below-pixel",
 
     // Placements
     /// A frame placement in a field that has regions.
@@ -244,6 +252,8 @@ codes! {
     VerifyWithoutRobots => "stm::verify::robots",
     /// `arrive` without `of` and no single whole-field behaviour to arrive at.
     ArriveWithoutTarget => "stm::verify::target",
+    /// Robots start within the arrival distance of their target: `arrive` holds at t = 0.
+    ArrivedAtStart => "stm::verify::arrived-at-start",
 
     // Checks (after placing)
     /// A lens's rim does not meet the background.
@@ -258,6 +268,20 @@ codes! {
     RobotsOutside => "stm::outside::robots",
     /// An `arrive` target lies outside every region.
     TargetOutside => "stm::outside::target",
+    /// Two regions overlap.
+    RegionsOverlap => "stm::overlap::regions",
+    /// Robots start outside the frame.
+    StartOutsideFrame => "stm::outside-frame::start",
+    /// An `arrive` target lies outside the frame.
+    TargetOutsideFrame => "stm::outside-frame::target",
+    /// A lens or region lies wholly outside the frame.
+    OutsideFrame => "stm::outside-frame::placement",
+    /// A lens lies partly outside the frame (warning).
+    PartlyOutsideFrame => "stm::outside-frame::partly",
+    /// Robots start where the field shows no light (intensity zero, or index not positive).
+    StartInDark => "stm::dark::start",
+    /// No pixel of the frame shows light: the image is black.
+    BlackImage => "stm::dark::image",
 
     // Warnings about the image
     /// The index is not positive over part of the frame.

@@ -13,7 +13,7 @@ pub fn calibrate(p: &Projector, r: &Raster) -> Calibration {
         .values
         .iter()
         .copied()
-        .filter(|v| v.is_finite() && *v > 0.0)
+        .filter(|&v| is_valid(v) && v > 0.0)
         .collect();
     let white = match p.white {
         White::Value(v) => v,
@@ -31,6 +31,13 @@ pub fn calibrate(p: &Projector, r: &Raster) -> Calibration {
         gamma: p.gamma,
         floor: p.floor,
     }
+}
+
+/// Whether an intensity is light at all: finite and not negative. An infinite
+/// intensity comes from an index of 0 (`I = background / n`), a negative or NaN
+/// one from a negative or undefined index.
+pub fn is_valid(i: f64) -> bool {
+    i.is_finite() && i >= 0.0
 }
 
 /// What the emitted images cover, for the report.
@@ -69,18 +76,22 @@ impl Images {
         let (mut clipped, mut below, mut dark, mut invalid) = (0usize, 0usize, 0usize, 0usize);
         let mut used = [false; 256];
         for &i in &r.values {
+            // `I = background / n`: a negative or NaN intensity is a negative or
+            // undefined index, and an infinite one an index of 0. None of them is
+            // light the projector can show: black, and counted invalid.
+            if !is_valid(i) {
+                gray8.push(0);
+                gray16.push(0);
+                used[0] = true;
+                invalid += 1;
+                continue;
+            }
             let g8 = cal.gray(i, 255.0) as u8;
             gray8.push(g8);
             gray16.push(cal.gray(i, 65535.0) as u16);
             used[g8 as usize] = true;
-            if i.is_nan() || i < 0.0 {
-                invalid += 1;
-                continue;
-            }
-            if i.is_finite() {
-                min = min.min(i);
-                max = max.max(i);
-            }
+            min = min.min(i);
+            max = max.max(i);
             let q = i / cal.white;
             clipped += usize::from(q > 1.0 + 1e-12);
             below += usize::from(q < cal.floor);
@@ -101,5 +112,38 @@ impl Images {
                 gray_levels_used: used.iter().filter(|&&u| u).count(),
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn raster(values: Vec<f64>) -> Raster {
+        Raster {
+            width: values.len(),
+            height: 1,
+            values,
+        }
+    }
+
+    /// docs/physics.md §5: where the index is not positive the image is black and
+    /// the pixel counts as invalid, also when the index is exactly 0 (I = +inf).
+    #[test]
+    fn a_zero_index_is_black_and_invalid_not_white() {
+        let r = raster(vec![f64::INFINITY, 1.0, 0.5, f64::NAN, -1.0]);
+        let p = Projector {
+            gamma: 1.0,
+            floor: 0.0,
+            white: White::Max,
+        };
+        let cal = calibrate(&p, &r);
+        assert_eq!(cal.white, 1.0);
+        let img = Images::new(&r, cal);
+        assert_eq!(img.gray8, vec![0, 255, 128, 0, 0]);
+        assert_eq!(img.gray16[0], 0);
+        assert_eq!(img.stats.invalid_fraction, 3.0 / 5.0);
+        assert_eq!(img.stats.clipped_fraction, 0.0);
+        assert_eq!((img.stats.min, img.stats.max), (0.5, 1.0));
     }
 }

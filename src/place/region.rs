@@ -36,8 +36,8 @@ impl RegionModel {
         background: f64,
     ) -> Result<RegionModel, Vec<Diagnostic>> {
         let verts: Vec<C> = region.polygon.iter().map(|p| C::new(p[0], p[1])).collect();
-        let map =
-            ScMap::new(&verts, region.map, MAP_TOL).map_err(|e| vec![map_error(region, &e)])?;
+        let map = ScMap::new(&verts, region.map, MAP_TOL)
+            .map_err(|e| vec![map_error(region, &verts, &e)])?;
         let mut errors = Vec::new();
         let mut layers = Vec::new();
         for p in &region.placements {
@@ -140,7 +140,7 @@ impl RegionModel {
 }
 
 /// An SC failure as a diagnostic on the region.
-fn map_error(region: &Region, e: &ScError) -> Diagnostic {
+fn map_error(region: &Region, verts: &[C], e: &ScError) -> Diagnostic {
     use sc::PolygonError as P;
     let vspan = |i: usize| region.vertex_spans.get(i).copied().unwrap_or(region.span);
     let map_span = region.map_span.unwrap_or(region.span);
@@ -169,7 +169,8 @@ fn map_error(region: &Region, e: &ScError) -> Diagnostic {
                 }
                 P::NonFinite { i } => d.label(vspan(i), "not finite"),
                 P::TooFewVertices { .. } => d.label(region.span, "too few vertices"),
-                P::BadEnds { .. } | P::BadCorners { .. } => d.label(map_span, "here").help("strip ends must not be neighbours; rectangle corners go in the order of the vertex list"),
+                P::BadEnds { .. } => d.label(map_span, "here").help("a strip's two ends must not be neighbouring vertices: choose the vertices at the corridor's two ends"),
+                P::BadCorners { .. } => d.label(map_span, "here").help("a rectangle's corners go in the order of the vertex list, each after the one before"),
             }
         }
         ScError::Crowding {
@@ -177,18 +178,7 @@ fn map_error(region: &Region, e: &ScError) -> Diagnostic {
             derivative_span,
             suggestion,
         } => {
-            let help = match suggestion {
-                Some(MapKind::Strip { ends }) => format!(
-                    "this region is long and thin: map it to a strip, e.g. `map to strip ends {}, {}`",
-                    ends.0, ends.1
-                ),
-                Some(MapKind::Rectangle { corners }) => format!(
-                    "map it to a rectangle, e.g. `map to rectangle corners {}, {}, {}, {}`",
-                    corners[0], corners[1], corners[2], corners[3]
-                ),
-                _ => "map elongated regions to a strip (`map to strip ends I, J`) or a rectangle"
-                    .to_string(),
-            };
+            let help = crowding_help(region, verts, *suggestion);
             Diagnostic::error(Code::Crowding, format!("region `{}` cannot be mapped accurately to a {}", region.name, region.map.name()))
                 .label(map_span, format!("prevertices crowd to {min_spacing:.1e} apart and |f'| spans {derivative_span:.1e}"))
                 .help(help)
@@ -210,5 +200,42 @@ fn map_error(region: &Region, e: &ScError) -> Diagnostic {
             format!("the map of region `{}` failed", region.name),
         )
         .label(region.span, "here"),
+    }
+}
+
+/// Advice for a map whose prevertices crowd: only what was checked to work. A side
+/// far shorter than the others is the likely cause (a vertex a hair away from where
+/// it was meant to be); else the map the `sc` crate suggests, if solving it
+/// succeeds; else a hint without vertex numbers.
+fn crowding_help(region: &Region, verts: &[C], suggestion: Option<MapKind>) -> String {
+    let n = verts.len();
+    let sides: Vec<f64> = (0..n)
+        .map(|i| (verts[(i + 1) % n] - verts[i]).norm())
+        .collect();
+    let longest = sides.iter().copied().fold(0.0, f64::max);
+    if let Some((k, &short)) = sides.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))
+        && short < 1e-6 * longest
+    {
+        return format!(
+            "side {k} (vertices {k} to {}) is only {} um long, against {} um for the longest: remove one of its vertices or put it where it was meant to be",
+            (k + 1) % n,
+            crate::units::show(short),
+            crate::units::show(longest)
+        );
+    }
+    let works = |kind: MapKind| kind != region.map && ScMap::new(verts, kind, MAP_TOL).is_ok();
+    match suggestion {
+        Some(kind @ MapKind::Strip { ends }) if works(kind) => format!(
+            "`map to strip ends {}, {}` maps it accurately (checked): strips suit long corridors",
+            ends.0, ends.1
+        ),
+        Some(kind @ MapKind::Rectangle { corners }) if works(kind) => format!(
+            "`map to rectangle corners {}, {}, {}, {}` maps it accurately (checked)",
+            corners[0], corners[1], corners[2], corners[3]
+        ),
+        _ => match region.map {
+            MapKind::Disk => "a long corridor maps better to a strip (`map to strip ends I, J`, with I and J vertices at its two ends) or a rectangle (`map to rectangle corners I, J, K, L`)".to_string(),
+            _ => "choose other vertices as the ends or corners: ones at the far ends of the region, so that its long sides run between them".to_string(),
+        },
     }
 }

@@ -16,7 +16,7 @@ use super::program::*;
 use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{self, FieldStmt};
 use crate::source::Span;
-use crate::units::Dim;
+use crate::units::{Dim, show};
 use settings::white_given;
 
 pub const DEFAULT_PIXEL_UM: f64 = 5.0;
@@ -77,9 +77,11 @@ impl Resolver<'_> {
         let mut seen = HashMap::new();
         // The pixel size first: `px` anywhere in the field depends on it.
         let mut pixel = DEFAULT_PIXEL_UM;
+        let mut pixel_span = None;
         for s in &f.stmts {
             if let FieldStmt::Pixel { size, span } = s {
                 self.once(&mut seen, "pixel", *span);
+                pixel_span = Some(size.span);
                 if let Some(p) = self.pixel_size(&cx, size) {
                     pixel = p;
                 }
@@ -111,6 +113,7 @@ impl Resolver<'_> {
             span: f.name.span,
         };
         let mut origin = None;
+        let (mut robot_span, mut width_span) = (None, None);
         let mut lens_names: HashMap<String, Span> = HashMap::new();
         for s in &f.stmts {
             match s {
@@ -130,7 +133,8 @@ impl Resolver<'_> {
                 }
                 FieldStmt::Robot { opts, span } => {
                     self.once(&mut seen, "robot", *span);
-                    self.robot(&cx, opts, &mut field.robot);
+                    robot_span = Some(*span);
+                    width_span = self.robot(&cx, opts, &mut field.robot).or(width_span);
                 }
                 FieldStmt::Background { value, span } => {
                     self.once(&mut seen, "background", *span);
@@ -198,6 +202,7 @@ impl Resolver<'_> {
                 .unwrap_or((w / 2.0, h / 2.0)),
         };
         field.extent_um = [-ox, w - ox, -oy, h - oy];
+        self.robot_and_pixel(&field, pixel_span, width_span.or(robot_span));
         for s in &f.stmts {
             if let FieldStmt::Verify(v) = s
                 && let Some(v) = self.verify(&cx, v, &field)
@@ -217,6 +222,65 @@ const EDGES: [(&str, Edge); 4] = [
     ("bottom", Edge::Bottom),
 ];
 
+/// Below this a pixel is finer than half the wavelength of visible light: no
+/// projector resolves it (µm).
+pub const MIN_PIXEL_UM: f64 = 0.25;
+
+impl Resolver<'_> {
+    /// A robot must fit in the frame; a pixel must be one a projector can show, and
+    /// a robot narrower than one sees the image, not the design.
+    fn robot_and_pixel(&mut self, field: &Field, pixel: Option<Span>, robot: Option<Span>) {
+        let (w, h) = (
+            field.extent_um[1] - field.extent_um[0],
+            field.extent_um[3] - field.extent_um[2],
+        );
+        let width = field.robot.width_um;
+        let robot_span = robot.unwrap_or(field.span);
+        if width > w.min(h) {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::RobotWiderThanFrame,
+                    "the robot is wider than the frame",
+                )
+                .label(robot_span, format!("{} um wide", show(width)))
+                .secondary(
+                    field.span,
+                    format!("a frame of {} x {} um", show(w), show(h)),
+                )
+                .help("a robot's motors must both lie in the field: use a larger frame or pixel, or a narrower robot"),
+            );
+        }
+        if field.pixel_um < MIN_PIXEL_UM {
+            self.diags.push(
+                Diagnostic::warning(
+                    Code::PixelBelowResolution,
+                    format!(
+                        "a pixel of {} um is finer than any projector can show",
+                        show(field.pixel_um)
+                    ),
+                )
+                .label(pixel.unwrap_or(field.span), "the pixel size on the sample")
+                .help(format!(
+                    "light cannot be focused much below half its wavelength, about {MIN_PIXEL_UM} um for visible light; a typical projector pixel on the sample is a few um"
+                )),
+            );
+        } else if width < field.pixel_um {
+            self.diags.push(
+                Diagnostic::warning(
+                    Code::RobotBelowPixel,
+                    "the robot is narrower than one pixel",
+                )
+                .label(robot_span, format!("{} um wide", show(width)))
+                .secondary(
+                    pixel.unwrap_or(field.span),
+                    format!("pixels of {} um", show(field.pixel_um)),
+                )
+                .help("both motors see the same pixels: on the image the robot steers by the interpolation between pixel centres, not by the design; use pixels smaller than the robot"),
+            );
+        }
+    }
+}
+
 fn positive(code: Code, span: Span, what: &str, v: f64, unit: &str) -> Diagnostic {
     let unit = if unit.is_empty() {
         String::new()
@@ -224,5 +288,5 @@ fn positive(code: Code, span: Span, what: &str, v: f64, unit: &str) -> Diagnosti
         format!(" {unit}")
     };
     Diagnostic::error(code, format!("{what} must be positive"))
-        .label(span, format!("this is {v}{unit}"))
+        .label(span, format!("this is {}{unit}", crate::units::show(v)))
 }

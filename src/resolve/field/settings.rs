@@ -9,7 +9,7 @@ use crate::resolve::Resolver;
 use crate::resolve::expr::{Lowering, Want};
 use crate::resolve::program::*;
 use crate::source::Span;
-use crate::units::{Dim, Unit};
+use crate::units::{Dim, Unit, show};
 
 /// Largest frame side we rasterise, in pixels (8K projectors and SLMs fit).
 pub const MAX_FRAME_PX: f64 = 8192.0;
@@ -61,7 +61,7 @@ impl Resolver<'_> {
                     Code::FrameTooSmall,
                     "the frame must be at least 1 pixel wide and high",
                 )
-                .label(q.span, format!("{px} px"))
+                .label(q.span, format!("{} px", show(px)))
                 .help("the paper's projector shows `frame 1280 x 800 px`"),
             );
             return None;
@@ -72,7 +72,7 @@ impl Resolver<'_> {
                     Code::FrameTooLarge,
                     format!("the frame is larger than {MAX_FRAME_PX} pixels on a side"),
                 )
-                .label(q.span, format!("{px} px"))
+                .label(q.span, format!("{} px", show(px)))
                 .help("use a larger pixel size, or split the design into several fields"),
             );
             return None;
@@ -83,15 +83,22 @@ impl Resolver<'_> {
                     Code::FractionalPixels,
                     "a pixel count must be a whole number",
                 )
-                .label(q.span, format!("{px}")),
+                .label(q.span, show(px)),
             );
             return None;
         }
         Some(px.round() as u32)
     }
 
-    pub(super) fn robot(&mut self, cx: &Cx, opts: &[ast::KeyValue], out: &mut RobotSpec) {
+    /// Returns the span of the width, if given.
+    pub(super) fn robot(
+        &mut self,
+        cx: &Cx,
+        opts: &[ast::KeyValue],
+        out: &mut RobotSpec,
+    ) -> Option<Span> {
         let mut seen = HashMap::new();
+        let mut width_span = None;
         for kv in opts {
             let key: &'static str = match kv.key.name.as_str() {
                 "width" => "width",
@@ -123,12 +130,16 @@ impl Resolver<'_> {
                 continue;
             }
             match key {
-                "width" => out.width_um = v,
+                "width" => {
+                    out.width_um = v;
+                    width_span = Some(kv.value.span);
+                }
                 "speed" => out.speed_um_per_s = v,
                 "min turn radius" => out.min_turn_radius_um = Some(v),
                 _ => out.saturation = Some(v),
             }
         }
+        width_span
     }
 
     /// `background B`: the intensity outside every placement.
@@ -183,7 +194,7 @@ impl Resolver<'_> {
                         Code::GammaOutOfRange,
                         "the projector gamma must lie in 0.1 … 10",
                     )
-                    .label(kv.value.span, format!("{v}"))
+                    .label(kv.value.span, show(v))
                     .help("1 is linear; typical projectors are about 2.2"),
                 ),
                 _ if (0.0..1.0).contains(&v) => out.floor = v,
@@ -192,7 +203,7 @@ impl Resolver<'_> {
                         Code::FloorOutOfRange,
                         "the projector floor must lie in 0 … 1 (excluding 1)",
                     )
-                    .label(kv.value.span, format!("{v}"))
+                    .label(kv.value.span, show(v))
                     .help(
                         "the floor is the darkest level as a fraction of white, e.g. `floor 0.02`",
                     ),
@@ -214,7 +225,7 @@ impl Resolver<'_> {
                                     Code::PercentileOutOfRange,
                                     "the white percentile must lie in (0, 100] %",
                                 )
-                                .label(*span, format!("{}", p * 100.0))
+                                .label(*span, format!("{} %", show(p * 100.0)))
                                 .help("write e.g. `white percentile 99.5 %`"),
                             );
                             White::Max

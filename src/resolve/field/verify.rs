@@ -11,7 +11,7 @@ use crate::resolve::expr::{Lowering, Want};
 use crate::resolve::program::*;
 use crate::resolve::suggest::did_you_mean;
 use crate::source::Span;
-use crate::units::Unit;
+use crate::units::{Unit, show};
 
 /// Most robots one `robots` statement may start.
 pub const MAX_ROBOTS: u64 = 100_000;
@@ -49,6 +49,14 @@ impl Resolver<'_> {
                     }
                 }
             }
+        }
+        let written = v
+            .stmts
+            .iter()
+            .filter(|s| matches!(s, VerifyStmt::Robots(_)))
+            .count();
+        if written > 0 && written == out.groups.len() {
+            self.trivial_expectations(&out);
         }
         if out.groups.is_empty() && v.stmts.iter().all(|s| !matches!(s, VerifyStmt::Robots(_))) {
             self.diags.push(
@@ -232,7 +240,7 @@ impl Resolver<'_> {
                                 Code::FractionOutOfRange,
                                 "a fraction of robots lies in 0 … 100 %",
                             )
-                            .label(*span, format!("{} %", v * 100.0)),
+                            .label(*span, format!("{} %", show(v * 100.0))),
                         );
                         return None;
                     }
@@ -245,7 +253,7 @@ impl Resolver<'_> {
                             Code::AtLeastNotWhole,
                             "`at least` takes a whole number of robots or a percentage",
                         )
-                        .label(x.span, format!("{v}"))
+                        .label(x.span, show(v))
                         .help("write `at least 3` or `at least 80 %`"),
                     );
                     return None;
@@ -344,6 +352,64 @@ impl Resolver<'_> {
         })
     }
 
+    /// Expectations that cannot mean anything for these robots: `at least N` with
+    /// fewer than `N` robots (never holds), `arrive` for robots that start within
+    /// the arrival distance (holds at t = 0).
+    fn trivial_expectations(&mut self, v: &Verify) {
+        let total: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+        for e in &v.expects {
+            if let Quantifier::AtLeastCount(n) = e.quantifier
+                && n > total as u64
+            {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::AtLeastTooMany,
+                        format!("`at least {n}` of {total} robots can never hold"),
+                    )
+                    .label(e.span, format!("asks for {n} robots"))
+                    .secondary(v.span, format!("this block starts {total}"))
+                    .help(
+                        "start more robots, or ask for fewer (`at least 80 %` counts a fraction)",
+                    ),
+                );
+            }
+            let ExpectKind::Arrive { within_um, target } = e.kind else {
+                continue;
+            };
+            for g in &v.groups {
+                let near: Vec<f64> = g
+                    .starts
+                    .iter()
+                    .map(|s| (s.x - target[0]).hypot(s.y - target[1]))
+                    .filter(|&d| d <= within_um)
+                    .collect();
+                if let Some(&d) = near.first() {
+                    self.diags.push(
+                        Diagnostic::error(
+                            Code::ArrivedAtStart,
+                            format!(
+                                "{} of {} robots start within the arrival distance of the target",
+                                near.len(),
+                                g.starts.len()
+                            ),
+                        )
+                        .label(
+                            e.span,
+                            format!(
+                                "arrives within {} um of ({}, {}) um",
+                                show(within_um),
+                                show(target[0]),
+                                show(target[1])
+                            ),
+                        )
+                        .secondary(g.span, format!("starts {} um from the target", show(d)))
+                        .help("these robots have arrived at t = 0, so the expectation tests nothing: give a smaller `within` (the default is two robot widths) or start them farther away"),
+                    );
+                }
+            }
+        }
+    }
+
     /// `arrive` without `of`: the centre of the field's one whole-field behaviour.
     fn default_target(&mut self, field: &Field, span: Span) -> Option<[f64; 2]> {
         let whole: Vec<&Placed> = field
@@ -352,8 +418,25 @@ impl Resolver<'_> {
             .chain(field.regions.iter().flat_map(|r| r.placements.iter()))
             .filter(|p| !p.is_lens && !p.centre_is_virtual)
             .collect();
+        let virtual_centres = field
+            .regions
+            .iter()
+            .flat_map(|r| r.placements.iter())
+            .filter(|p| !p.is_lens && p.centre_is_virtual)
+            .count();
         match whole.as_slice() {
             [one] => Some(one.centre),
+            [] if virtual_centres > 0 => {
+                self.diags.push(
+                    Diagnostic::error(Code::ArriveWithoutTarget, "`arrive` needs a target")
+                        .label(
+                            span,
+                            "the rally point is virtual: its place in the frame is known only after mapping",
+                        )
+                        .help("write `arrive within 100 um of (x, y) mm`, or place the behaviour at a frame point (`rally at (x, y) mm`), which the region's map carries into its virtual domain"),
+                );
+                None
+            }
             _ => {
                 self.diags.push(
                     Diagnostic::error(Code::ArriveWithoutTarget, "`arrive` needs a target")
