@@ -239,3 +239,45 @@ fn crowding_help(region: &Region, verts: &[C], suggestion: Option<MapKind>) -> S
         },
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::FileId;
+
+    fn square() -> (Region, Vec<C>) {
+        let span = Span {
+            file: FileId(0),
+            lo: 0,
+            hi: 0,
+        };
+        let polygon = vec![[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]];
+        let verts = polygon.iter().map(|p| C::new(p[0], p[1])).collect();
+        let region = Region {
+            name: "r".into(),
+            vertex_spans: vec![span; 4],
+            polygon,
+            map: MapKind::Disk,
+            map_span: None,
+            exits: Vec::new(),
+            placements: Vec::new(),
+            span,
+        };
+        (region, verts)
+    }
+
+    /// A suggested map is named only when it was solved: strip ends that fail (here
+    /// neighbours) give a hint without vertex numbers.
+    #[test]
+    fn crowding_advice_names_only_maps_that_work() {
+        let (region, verts) = square();
+        let bad = crowding_help(&region, &verts, Some(MapKind::Strip { ends: (0, 1) }));
+        assert!(!bad.contains("ends 0, 1"), "{bad}");
+        assert!(bad.contains("strip ends I, J"), "{bad}");
+        let good = crowding_help(&region, &verts, Some(MapKind::Strip { ends: (0, 2) }));
+        assert!(
+            good.contains("`map to strip ends 0, 2` maps it accurately"),
+            "{good}"
+        );
+    }
+}
