@@ -17,9 +17,10 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// Gray level in `0..=max` for an intensity (`max` 255 or 65535).
+    /// Gray level in `0..=max` for an intensity (`max` 255 or 65535); no meaningful
+    /// intensity (infinite from a zero index, NaN, negative) is black.
     pub fn gray(&self, i: f64, max: f64) -> f64 {
-        if i.is_nan() || i < 0.0 {
+        if !i.is_finite() || i < 0.0 {
             return 0.0;
         }
         let q = (i / self.white).min(1.0);
