@@ -513,10 +513,42 @@ impl Evaluator {
             })
             .collect();
         let mut nodes = Vec::new();
+        // f(c) from the known f(a). A box centre outside the disk is clamped
+        // radially onto the circle, and that point can be a prevertex: every
+        // box centre on a diagonal (x = +-y) clamps to e^(i pi/4) times a
+        // power of i, a prevertex of any regular n-gon with 8 | n (up to one
+        // rounding, depending on how the vertices were computed). A
+        // compound-Legendre segment starting or ending there meets the
+        // singularity (t - w_k)^beta_k at its end point: the pieces shrink
+        // to the rounding level, a node lands exactly on w_k, log 0 = -inf,
+        // and the inf (or NaN) spreads through every box below, so the map
+        // failed its accuracy check with residual inf. So a segment with an
+        // end near a prevertex (closer than a quarter of its length) is
+        // replaced by the integral from that prevertex, whose first piece is
+        // Gauss-Jacobi with the singularity in its weight.
         let mut integrate = |a: C, za: C, c: C| -> C {
-            nodes.clear();
-            ig.nodes_segment(a, c, &mut nodes);
-            za + ig.sum(&nodes, logc)
+            let near = |p: C| {
+                let k = ig.nearest(p);
+                (k, nrm(p - ig.w[k]))
+            };
+            let quarter = 0.25 * nrm(c - a);
+            let (kc, dc) = near(c);
+            let (ka, da) = near(a);
+            let from = if dc < quarter {
+                Some(kc)
+            } else if da < quarter {
+                Some(ka)
+            } else {
+                None
+            };
+            match from {
+                Some(k) => z_pv[k] + ig.integral_from(k, c, logc, &mut nodes),
+                None => {
+                    nodes.clear();
+                    ig.nodes_segment(a, c, &mut nodes);
+                    za + ig.sum(&nodes, logc)
+                }
+            }
         };
         let disk = matches!(ig.shape, Shape::Disk);
         while let Some((idx, bc, h, depth, ca, za)) = stack.pop() {
