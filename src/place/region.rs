@@ -205,6 +205,19 @@ fn map_error(region: &Region, e: &ScError) -> Diagnostic {
             format!("residual {residual:.1e} after {iterations} iterations"),
         )
         .help("simplify the polygon, or choose other ends or corners"),
+        ScError::TimeLimit {
+            seconds,
+            residual,
+            iterations,
+        } => Diagnostic::error(
+            Code::MapNotConverged,
+            format!("the map of region `{}` did not converge", region.name),
+        )
+        .label(
+            map_span,
+            format!("residual {residual:.1e} after {iterations} iterations ({seconds:.0} s)"),
+        )
+        .help("simplify the polygon, or choose other ends or corners"),
         ScError::Outside => Diagnostic::error(
             Code::MapFailed,
             format!("the map of region `{}` failed", region.name),

@@ -9,7 +9,7 @@ use std::f64::consts::{PI, TAU};
 use super::error::ScError;
 use super::integrand::{Ends, Integrand, Node, Shape};
 use super::polygon::Polygon;
-use super::solve::{SolveReport, System, levenberg_marquardt};
+use super::solve::{SolveReport, System, Watch, iteration_cap, levenberg_marquardt};
 
 #[derive(Debug, Clone)]
 pub struct DiskData {
@@ -191,7 +191,7 @@ impl System for Problem<'_> {
     }
 }
 
-pub fn solve_disk(poly: &Polygon, tol: f64) -> Result<DiskData, ScError> {
+pub fn solve_disk(poly: &Polygon, tol: f64, watch: &mut Watch) -> Result<DiskData, ScError> {
     let n = poly.len();
     let centre = conformal_centre(poly);
     let beta: Vec<f64> = poly.alpha.iter().map(|a| a - 1.0).collect();
@@ -219,10 +219,10 @@ pub fn solve_disk(poly: &Polygon, tol: f64) -> Result<DiskData, ScError> {
         cder: Vec::new(),
     };
     let np = n - 1;
-    let max_iter = 100 * n;
-    let coarse = levenberg_marquardt(&mut prob, y0, np, 1e-5, max_iter, 3.0)?;
+    let max_iter = iteration_cap(n);
+    let coarse = levenberg_marquardt(&mut prob, y0, np, 1e-5, max_iter, 3.0, watch)?;
     prob.ig = Integrand::new(Shape::Disk, beta, vec![false; n], nq);
-    let mut report = levenberg_marquardt(&mut prob, coarse.x, np, tol * 0.1, max_iter, 3.0)?;
+    let mut report = levenberg_marquardt(&mut prob, coarse.x, np, tol * 0.1, max_iter, 3.0, watch)?;
     report.iterations += coarse.iterations;
     if !report.converged {
         return Err(ScError::NotConverged {

@@ -39,7 +39,9 @@ pub enum ScError {
     #[error("invalid polygon: {0}")]
     Polygon(#[from] PolygonError),
     /// Prevertices too close to tell apart in double precision, or |f'| spans
-    /// too many orders of magnitude; `suggestion` is a map type that avoids it.
+    /// too many orders of magnitude; `suggestion` is a map of another kind
+    /// that may avoid it (never the kind that crowded). Displayed as, e.g.,
+    /// `…; use a strip with ends at vertices 0 and 6 instead`.
     #[error(
         "severe crowding: prevertex spacing {min_spacing:.3e}, |f'| spans {derivative_span:.3e}; the map would be inaccurate{}",
         suggestion_tail(suggestion)
@@ -51,6 +53,15 @@ pub enum ScError {
     },
     #[error("parameter problem not solved: residual {residual:.3e} after {iterations} iterations")]
     NotConverged { residual: f64, iterations: usize },
+    /// The parameter problem ran past `Options::time_limit`.
+    #[error(
+        "parameter problem abandoned after {seconds:.1} s (the time limit): residual {residual:.3e} after {iterations} iterations"
+    )]
+    TimeLimit {
+        seconds: f64,
+        residual: f64,
+        iterations: usize,
+    },
     /// The point is outside the polygon.
     #[error("point lies outside the polygon")]
     Outside,
@@ -59,7 +70,7 @@ pub enum ScError {
 /// The optional "use … instead" tail of a crowding message.
 fn suggestion_tail(suggestion: &Option<MapKind>) -> String {
     match suggestion {
-        Some(s) => format!("; use {s:?} instead"),
+        Some(s) => format!("; use {s} instead"),
         None => String::new(),
     }
 }

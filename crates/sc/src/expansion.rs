@@ -13,9 +13,12 @@ use std::f64::consts::{FRAC_PI_2, LN_2, PI};
 
 use super::complex::{cln, nrm};
 use super::integrand::{Integrand, Shape, Side, log_sinh_side};
+use super::options::{Options, Progress};
 
 const TERMS: usize = 26;
 const RATIO: f64 = 3.5;
+/// Series between two `Progress::Series` reports.
+const REPORT_EVERY: usize = 256;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Kind {
@@ -421,8 +424,15 @@ fn singular_distance(ig: &Integrand, c: C) -> f64 {
 
 impl Evaluator {
     /// Series for the map f = z_pv[k] + C integral of F' from w_k, with
-    /// ig = F', logc = log C and (strip) the ends' images `z_ends`.
-    pub fn build(ig: &Integrand, logc: C, z_pv: &[C], z_ends: [C; 2]) -> Evaluator {
+    /// ig = F', logc = log C and (strip) the ends' images `z_ends`; reports
+    /// `Progress::Series` every `REPORT_EVERY` series.
+    pub fn build(
+        ig: &Integrand,
+        logc: C,
+        z_pv: &[C],
+        z_ends: [C; 2],
+        options: &Options,
+    ) -> Evaluator {
         let mut p = vec![C::new(0.0, 0.0); TERMS];
         let mut q = vec![C::new(0.0, 0.0); TERMS];
         // sinh x / x = sum x^(2m) / (2m+1)!
@@ -575,6 +585,11 @@ impl Evaluator {
                 ser.z0 = za - ser.eval(ca).0;
                 ev.series.push(ser);
                 ev.nodes[idx] = QNode::Leaf((ev.series.len() - 1) as u32);
+                if ev.series.len().is_multiple_of(REPORT_EVERY) {
+                    options.report(Progress::Series {
+                        built: ev.series.len(),
+                    });
+                }
                 continue;
             }
             let zc = integrate(ca, za, c);

@@ -7,6 +7,7 @@ use num_complex::Complex64 as C;
 
 use super::expansion::Evaluator;
 use super::integrand::Integrand;
+use super::options::Options;
 
 #[derive(Debug, Clone)]
 pub struct Forward {
@@ -31,13 +32,15 @@ impl Forward {
         }
     }
 
-    /// Precompute the local series of the fast evaluator.
-    pub fn build_evaluator(&mut self) {
+    /// Precompute the local series of the fast evaluator (reporting
+    /// `Progress::Series` to `options`).
+    pub fn build_evaluator(&mut self, options: &Options) {
         self.eval = Some(Evaluator::build(
             &self.ig,
             self.logc,
             &self.z_pv,
             self.z_ends,
+            options,
         ));
     }
 

@@ -2,7 +2,7 @@
 // Index loops mirror the formulas (several arrays share one index).
 #![allow(clippy::needless_range_loop)]
 
-// Layers, from the lowest: kind, error, complex, polygon, quadrature, solve,
+// Layers, from the lowest: kind, error, options, complex, polygon, quadrature, solve,
 // integrand, disk, strip, expansion, forward, rectangle, inverse, map. A
 // module imports only modules before it (enforced by tests/layering.rs).
 mod complex;
@@ -14,6 +14,7 @@ mod integrand;
 mod inverse;
 mod kind;
 mod map;
+mod options;
 mod polygon;
 mod quadrature;
 mod rectangle;
@@ -25,4 +26,5 @@ pub use inverse::Grid;
 pub use kind::MapKind;
 pub use map::{Accuracy, ScMap};
 pub use num_complex::Complex64;
+pub use options::{Options, Progress};
 pub use polygon::{Polygon, crossing_inside, segment_distance, validate_polygon};

@@ -11,8 +11,10 @@ use super::forward::Forward;
 use super::integrand::{Node, Shape};
 use super::inverse::{self, Grid, Inverse};
 use super::kind::MapKind;
+use super::options::{Options, Progress};
 use super::polygon::{Polygon, validate_polygon};
 use super::rectangle::{check_corners, internal_corners, solve_rect};
+use super::solve::Watch;
 use super::strip::{Layout, side_nodes, solve_strip};
 
 /// How well the map reproduces the polygon.
@@ -66,13 +68,39 @@ pub struct ScMap {
 impl ScMap {
     /// Solve the parameter problem to `tol`.
     pub fn new(vertices: &[C], kind: MapKind, tol: f64) -> Result<ScMap, ScError> {
+        ScMap::with_options(vertices, kind, tol, &Options::default())
+    }
+
+    /// `new`, calling `progress` with each `Progress` report (for a spinner
+    /// on long parameter problems).
+    pub fn with_progress(
+        vertices: &[C],
+        kind: MapKind,
+        tol: f64,
+        progress: &dyn Fn(Progress),
+    ) -> Result<ScMap, ScError> {
+        let options = Options {
+            progress: Some(progress),
+            ..Options::default()
+        };
+        ScMap::with_options(vertices, kind, tol, &options)
+    }
+
+    /// `new` with progress reports and an optional time limit (see `Options`).
+    pub fn with_options(
+        vertices: &[C],
+        kind: MapKind,
+        tol: f64,
+        options: &Options,
+    ) -> Result<ScMap, ScError> {
         let start = Instant::now();
+        let mut watch = Watch::new(*options);
         let poly = validate_polygon(vertices)?;
         let n = poly.len();
         let tol = tol.clamp(1e-14, 1e-3);
         let mut map = match kind {
             MapKind::Disk => {
-                let d = solve_disk(&poly, tol).map_err(|e| match e {
+                let d = solve_disk(&poly, tol, &mut watch).map_err(|e| match e {
                     ScError::Crowding {
                         min_spacing,
                         derivative_span,
@@ -80,7 +108,7 @@ impl ScMap {
                     } => ScError::Crowding {
                         min_spacing,
                         derivative_span,
-                        suggestion: Some(suggest_strip(&poly)),
+                        suggestion: suggest(&poly, kind),
                     },
                     e => e,
                 })?;
@@ -120,7 +148,7 @@ impl ScMap {
                     .into());
                 }
                 let (em, ep) = (poly.internal_index(ends.0), poly.internal_index(ends.1));
-                let s = solve_strip(&poly, em, ep, tol)?;
+                let s = solve_strip(&poly, em, ep, tol, &mut watch)?;
                 let z_pv = s.pv_vertex.iter().map(|&v| poly.vertices[v]).collect();
                 let z_ends = [poly.vertices[em], poly.vertices[ep]];
                 ScMap {
@@ -138,7 +166,7 @@ impl ScMap {
             MapKind::Rectangle { corners } => {
                 check_corners(&poly, corners)?;
                 let ic = internal_corners(&poly, corners);
-                let r = solve_rect(&poly, ic, tol)?;
+                let r = solve_rect(&poly, ic, tol, &mut watch)?;
                 let z_pv = poly.vertices.clone();
                 ScMap {
                     kind,
@@ -156,7 +184,8 @@ impl ScMap {
         map.pv_user = map.fwd.ig.w.iter().map(|&w| map.uw(w)).collect();
         map.accuracy.solve_seconds = start.elapsed().as_secs_f64();
         map.check_crowding()?;
-        map.fwd.build_evaluator();
+        map.fwd.build_evaluator(options);
+        options.report(Progress::Check);
         map.anchors = inverse::anchors(&map.fwd);
         map.measure_accuracy();
         if map.accuracy.side_residual > 10.0 * tol.max(1e-12)
@@ -389,7 +418,7 @@ impl ScMap {
             return Err(ScError::Crowding {
                 min_spacing: min_sp,
                 derivative_span: span,
-                suggestion: Some(suggest_strip(&self.polygon)),
+                suggestion: suggest(&self.polygon, self.kind),
             });
         }
         Ok(())
@@ -479,10 +508,29 @@ impl ScMap {
     }
 }
 
-/// For a crowded disk map: a strip between the two vertices farthest apart
-/// (non-adjacent).
-fn suggest_strip(poly: &Polygon) -> MapKind {
+/// What to suggest when a map of `kind` crowds: always another kind. For
+/// the disk, a strip between the two vertices farthest apart (not
+/// adjacent); for a rectangle, the strip between its corners 0 and 2
+/// (through which the rectangle was solved, so that strip map exists); for
+/// a strip, nothing (a disk crowds worse, and a rectangle is solved through
+/// the same kind of strip map).
+fn suggest(poly: &Polygon, kind: MapKind) -> Option<MapKind> {
+    match kind {
+        MapKind::Disk => farthest_strip(poly),
+        MapKind::Rectangle { corners } => Some(MapKind::Strip {
+            ends: (corners[0], corners[2]),
+        }),
+        MapKind::Strip { .. } => None,
+    }
+}
+
+/// A strip between the two vertices farthest apart (non-adjacent; None for
+/// a triangle).
+fn farthest_strip(poly: &Polygon) -> Option<MapKind> {
     let n = poly.len();
+    if n < 4 {
+        return None;
+    }
     let mut best = (0, 2, 0.0);
     for i in 0..n {
         for j in i + 2..n {
@@ -495,7 +543,42 @@ fn suggest_strip(poly: &Polygon) -> MapKind {
             }
         }
     }
-    MapKind::Strip {
+    Some(MapKind::Strip {
         ends: (poly.user_index(best.0), poly.user_index(best.1)),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crowding_suggests_another_kind() {
+        let l = [
+            (0.0, 0.0),
+            (2.0, 0.0),
+            (2.0, 1.0),
+            (1.0, 1.0),
+            (1.0, 2.0),
+            (0.0, 2.0),
+        ]
+        .map(|(x, y)| C::new(x, y));
+        let poly = validate_polygon(&l).unwrap();
+        assert!(matches!(
+            suggest(&poly, MapKind::Disk),
+            Some(MapKind::Strip { .. })
+        ));
+        assert_eq!(suggest(&poly, MapKind::Strip { ends: (0, 3) }), None);
+        assert_eq!(
+            suggest(
+                &poly,
+                MapKind::Rectangle {
+                    corners: [0, 1, 3, 5]
+                }
+            ),
+            Some(MapKind::Strip { ends: (0, 3) })
+        );
+        let tri = validate_polygon(&l[..3]).unwrap();
+        assert_eq!(suggest(&tri, MapKind::Disk), None);
     }
 }

@@ -29,8 +29,9 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 use super::error::{PolygonError, ScError};
 use super::forward::Forward;
 use super::integrand::{Image, Integrand, Node, Shape, Side};
+use super::options::Options;
 use super::polygon::{Polygon, validate_polygon};
-use super::solve::SolveReport;
+use super::solve::{SolveReport, Watch};
 use super::strip::{Layout, side_nodes, solve_strip, strip_integrand};
 
 pub fn check_corners(poly: &Polygon, corners: [usize; 4]) -> Result<(), ScError> {
@@ -183,9 +184,14 @@ fn set_rect(ig: &mut Integrand, u: Vec<C>, corner: &[bool], side: Vec<Side>, len
     ig.right = len;
 }
 
-pub fn solve_rect(poly: &Polygon, ic: [usize; 4], tol: f64) -> Result<RectData, ScError> {
+pub fn solve_rect(
+    poly: &Polygon,
+    ic: [usize; 4],
+    tol: f64,
+    watch: &mut Watch,
+) -> Result<RectData, ScError> {
     let n = poly.len();
-    let s = solve_strip(poly, ic[0], ic[2], tol)?;
+    let s = solve_strip(poly, ic[0], ic[2], tol, watch)?;
     let sw = &s.integrand.w;
     let pos = |v: usize| s.pv_vertex.iter().position(|&x| x == v).unwrap();
     let (a, b) = (sw[pos(ic[1])].re, sw[pos(ic[3])].re);
@@ -226,7 +232,7 @@ pub fn solve_rect(poly: &Polygon, ic: [usize; 4], tol: f64) -> Result<RectData, 
     let h_pv = [1, 3].map(|v| rect.vertices[v]).to_vec();
     let h_ends = [rect.vertices[0], rect.vertices[2]];
     let mut h = Forward::new(ih, hlogc, h_pv, h_ends);
-    h.build_evaluator();
+    h.build_evaluator(&Options::default());
     // Rectangle prevertices in internal vertex order.
     let mut u = vec![C::new(0.0, 0.0); n];
     let mut corner = vec![false; n];

@@ -1,6 +1,62 @@
 //! Levenberg–Marquardt for small dense square (or over-determined) systems.
 
+use std::time::Instant;
+
 use super::error::ScError;
+use super::options::{Options, Progress};
+
+/// The iteration cap of one solver pass for n vertices. Levenberg–Marquardt
+/// reaches its quadratic regime in a handful of steps on solvable problems
+/// (9 on a 40-vertex maze, 0 to 2 on regular polygons); a pass that needs
+/// more than this is hopeless, and each iteration costs O(n^2) integrand
+/// factors plus O(n^3) for the normal equations, so the cap grows only
+/// like sqrt(n).
+pub fn iteration_cap(n: usize) -> usize {
+    30 + (3.0 * (n as f64).sqrt()) as usize
+}
+
+/// A pass also stops (unconverged) when its residual has not halved over
+/// this many accepted iterations.
+const STALL: usize = 20;
+
+/// Progress reports and the time limit, shared by the passes of one
+/// parameter problem.
+pub struct Watch<'a> {
+    pub options: Options<'a>,
+    pub start: Instant,
+    /// Iterations of the passes so far (reports count over all passes).
+    pub done: usize,
+}
+
+impl<'a> Watch<'a> {
+    pub fn new(options: Options<'a>) -> Watch<'a> {
+        Watch {
+            options,
+            start: Instant::now(),
+            done: 0,
+        }
+    }
+
+    fn report(&self, iteration: usize, residual: f64) {
+        self.options.report(Progress::Solve {
+            iteration: self.done + iteration,
+            residual,
+        });
+    }
+
+    /// Err once past the time limit.
+    fn check(&self, iteration: usize, residual: f64) -> Result<(), ScError> {
+        let seconds = self.start.elapsed().as_secs_f64();
+        match self.options.time_limit {
+            Some(limit) if seconds > limit.as_secs_f64() => Err(ScError::TimeLimit {
+                seconds,
+                residual,
+                iterations: self.done + iteration,
+            }),
+            _ => Ok(()),
+        }
+    }
+}
 
 #[derive(Debug, Clone)]
 pub struct SolveReport {
@@ -64,7 +120,9 @@ const LAMBDA0: f64 = 1e-4;
 /// Minimise |r(x)|^2 from x0 until max|r| < tol. On convergence the last
 /// call of `sys.eval` was at the returned x (callers may reuse its state).
 /// Steps are capped at `max_step` in every component (the unknowns are
-/// logarithms).
+/// logarithms). The pass's iterations are added to `watch.done`; every
+/// accepted step is reported to it, and every evaluation first checks its
+/// time limit.
 pub fn levenberg_marquardt(
     sys: &mut dyn System,
     x0: Vec<f64>,
@@ -72,12 +130,32 @@ pub fn levenberg_marquardt(
     tol: f64,
     max_iter: usize,
     max_step: f64,
+    watch: &mut Watch,
+) -> Result<SolveReport, ScError> {
+    let report = lm_pass(sys, x0, m, tol, max_iter, max_step, watch);
+    if let Ok(r) = &report {
+        watch.done += r.iterations;
+    }
+    report
+}
+
+fn lm_pass(
+    sys: &mut dyn System,
+    x0: Vec<f64>,
+    m: usize,
+    tol: f64,
+    max_iter: usize,
+    max_step: f64,
+    watch: &Watch,
 ) -> Result<SolveReport, ScError> {
     let n = x0.len();
     let mut x = x0;
     let mut r = vec![0.0; m];
     let mut jac = vec![0.0; m * n];
+    watch.check(0, f64::INFINITY)?;
     sys.eval(&x, &mut r, &mut jac)?;
+    watch.report(0, max_abs(&r));
+    let mut history = vec![max_abs(&r)];
     let mut cost: f64 = r.iter().map(|v| v * v).sum();
     let mut lambda = 0.0;
     let mut nu = 2.0;
@@ -147,6 +225,7 @@ pub fn levenberg_marquardt(
             for i in 0..n {
                 xn[i] = x[i] + step[i];
             }
+            watch.check(iter, max_abs(&r))?;
             let ok = sys.eval(&xn, &mut rn, &mut jn);
             if let Err(e @ ScError::Crowding { .. }) = ok {
                 return Err(e);
@@ -178,6 +257,12 @@ pub fn levenberg_marquardt(
             }
         }
         if !accepted {
+            break;
+        }
+        let res = max_abs(&r);
+        watch.report(iter, res);
+        history.push(res);
+        if history.len() > STALL && res > 0.5 * history[history.len() - 1 - STALL] {
             break;
         }
     }

@@ -9,7 +9,7 @@ use num_complex::Complex64 as C;
 use super::error::ScError;
 use super::integrand::{Ends, Integrand, Node, Shape};
 use super::polygon::Polygon;
-use super::solve::{SolveReport, System, levenberg_marquardt};
+use super::solve::{SolveReport, System, Watch, iteration_cap, levenberg_marquardt};
 
 /// A solved (or given) strip map.
 #[derive(Debug, Clone)]
@@ -315,6 +315,7 @@ pub fn solve_strip(
     e_minus: usize,
     e_plus: usize,
     tol: f64,
+    watch: &mut Watch,
 ) -> Result<StripData, ScError> {
     let n = poly.len();
     let lay = Layout::new(n, e_minus, e_plus);
@@ -340,25 +341,25 @@ pub fn solve_strip(
         ints: vec![C::new(0.0, 0.0); ns],
         derivs: vec![Vec::new(); ns],
     };
-    let max_iter = 100 * n;
+    let max_iter = iteration_cap(n);
     // Coarse solve with few nodes, then polish with the full rule.
     // The corridor-aware guess first, with a short budget; the plain
     // arc-length guess if that stalls.
     // A Gauss-Newton regime should be reached within ~10 iterations.
-    let mut coarse = levenberg_marquardt(&mut prob, y0, np, 1e-5, 10, 3.0)?;
+    let mut coarse = levenberg_marquardt(&mut prob, y0, np, 1e-5, 10, 3.0, watch)?;
     if !coarse.converged && coarse.residual < 1e-2 {
         let it = coarse.iterations;
-        coarse = levenberg_marquardt(&mut prob, coarse.x, np, 1e-5, max_iter, 3.0)?;
+        coarse = levenberg_marquardt(&mut prob, coarse.x, np, 1e-5, max_iter, 3.0, watch)?;
         coarse.iterations += it;
     }
     if !coarse.converged {
         let y1 = initial_guess(poly, &prob.lay, false);
         let it = coarse.iterations;
-        coarse = levenberg_marquardt(&mut prob, y1, np, 1e-5, max_iter, 3.0)?;
+        coarse = levenberg_marquardt(&mut prob, y1, np, 1e-5, max_iter, 3.0, watch)?;
         coarse.iterations += it;
     }
     prob.ig = strip_integrand(poly, &prob.lay, nq);
-    let mut report = levenberg_marquardt(&mut prob, coarse.x, np, tol * 0.1, max_iter, 3.0)?;
+    let mut report = levenberg_marquardt(&mut prob, coarse.x, np, tol * 0.1, max_iter, 3.0, watch)?;
     report.iterations += coarse.iterations;
     if !report.converged {
         return Err(ScError::NotConverged {

@@ -9,6 +9,8 @@ const LAYERS: &[&str] = &[
     // The choice of virtual domain (named by errors).
     "kind",
     "error",
+    // Progress reports and limits of the constructor.
+    "options",
     // Numeric helpers and geometry.
     "complex",
     "polygon",
