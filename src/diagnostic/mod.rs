@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use miette::{LabeledSpan, NamedSource, SourceSpan};
 
-use crate::source::{FileId, Sources, Span, floor_char_boundary};
+use crate::source::{Sources, Span, floor_char_boundary};
 
 pub use code::Code;
 
@@ -104,10 +104,15 @@ impl Diagnostic {
         let Some(first) = self.labels.first().map(|l| l.span.file) else {
             return self;
         };
-        let (here, elsewhere): (Vec<Label>, Vec<Label>) =
+        let (mut here, elsewhere): (Vec<Label>, Vec<Label>) =
             self.labels.drain(..).partition(|l| l.span.file == first);
+        let file = sources.get(first);
+        let text = match clip_long_lines(&file.text, &mut here) {
+            Some(clipped) => Arc::new(clipped),
+            None => file.text.clone(),
+        };
         self.labels = here;
-        self.source = Some(named_source(sources, first));
+        self.source = Some(Arc::new(NamedSource::new(file.name.clone(), text)));
         for label in elsewhere {
             let mut d = Diagnostic::new(Severity::Advice, None, label.text.clone());
             d.labels.push(Label {
@@ -120,9 +125,54 @@ impl Diagnostic {
     }
 }
 
-fn named_source(sources: &Sources, id: FileId) -> Arc<NamedSource<Arc<String>>> {
-    let file = sources.get(id);
-    Arc::new(NamedSource::new(file.name.clone(), file.text.clone()))
+/// Lines longer than this that hold no label are shortened when shown.
+const LONG_LINE: usize = 240;
+
+/// A copy of `text` in which every line longer than [`LONG_LINE`] bytes that no
+/// label touches is cut to its start and a note of what was left out, with the
+/// labels moved to match; `None` when nothing needs cutting. A 20 KB polygon on the
+/// line after a label is context, not something to print whole.
+fn clip_long_lines(text: &str, labels: &mut [Label]) -> Option<String> {
+    let mut out = String::new();
+    let mut cuts: Vec<(usize, usize)> = Vec::new(); // (offset in text, bytes removed)
+    let mut at = 0usize;
+    for line in text.split_inclusive('\n') {
+        let (lo, hi) = (at, at + line.len());
+        at = hi;
+        let touched = labels.iter().any(|l| {
+            (l.span.lo as usize) < hi && (l.span.hi as usize).max(l.span.lo as usize + 1) > lo
+        });
+        let body = line.trim_end_matches('\n');
+        if body.len() <= LONG_LINE || touched {
+            out.push_str(line);
+            continue;
+        }
+        let keep = floor_char_boundary(body, 80);
+        let note = format!(" … ({} more bytes)", body.len() - keep);
+        out.push_str(&body[..keep]);
+        out.push_str(&note);
+        out.push_str(&line[body.len()..]);
+        cuts.push((
+            hi,
+            line.len() - (keep + note.len() + line.len() - body.len()),
+        ));
+    }
+    if cuts.is_empty() {
+        return None;
+    }
+    let shift = |p: u32| -> u32 {
+        let removed: isize = cuts
+            .iter()
+            .filter(|(end, _)| *end <= p as usize)
+            .map(|&(_, r)| r as isize)
+            .sum();
+        (p as isize - removed) as u32
+    };
+    for l in labels.iter_mut() {
+        l.span.lo = shift(l.span.lo);
+        l.span.hi = shift(l.span.hi);
+    }
+    Some(out)
 }
 
 impl fmt::Display for Diagnostic {
