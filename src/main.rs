@@ -89,6 +89,12 @@ fn main() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
+    // SIGINT/SIGTERM: let a final rename phase finish, remove our temporary files,
+    // exit 130. Outputs appear as whole sets or not at all (build::files).
+    let _ = ctrlc::set_handler(|| {
+        eprintln!("interrupted: stopping without leaving partial outputs");
+        stmc::build::files::on_interrupt(130)
+    });
     match cli.command {
         Command::Check { files, verbose } => check(&files, verbose),
         Command::Build {
@@ -105,17 +111,17 @@ fn main() -> ExitCode {
     }
 }
 
-/// Resolve one file and show its diagnostics; `Err(code)` when it cannot go on.
+/// Resolve one file and show its diagnostics; `Err((code, errors))` when it cannot go on.
 fn resolve_one(
     path: &std::path::Path,
     search: &SearchPath,
-) -> Result<(resolve::Output, Sources), u8> {
+) -> Result<(resolve::Output, Sources), (u8, usize)> {
     let mut sources = Sources::new();
     let out = match resolve::resolve_path(&mut sources, path, search) {
         Ok(o) => o,
         Err(e) => {
             eprintln!("error: {e}");
-            return Err(2);
+            return Err((2, 1));
         }
     };
     let errors = out.diagnostics.iter().filter(|d| d.is_error()).count();
@@ -123,46 +129,146 @@ fn resolve_one(
     if errors > 0 {
         let s = if errors == 1 { "" } else { "s" };
         eprintln!("error: {} has {errors} error{s}", path.display());
-        return Err(1);
+        return Err((1, errors));
     }
     Ok((out, sources))
 }
 
-/// A progress bar on stderr while simulating, only when a person is watching.
+/// Something on stderr while a field builds, only when a person is watching: a bar
+/// over the robots when there are many, else a spinner with the elapsed time (a
+/// single robot for a long time, a large frame).
 fn progress(total: usize, name: &str) -> Option<indicatif::ProgressBar> {
-    if total < 50 || !std::io::stderr().is_terminal() {
+    if !std::io::stderr().is_terminal() {
         return None;
     }
-    let bar = indicatif::ProgressBar::new(total as u64);
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{msg:>16} [{bar:40}] {pos}/{len} robots ({eta})")
-    {
-        bar.set_style(style.progress_chars("=> "));
-    }
+    let bar = if total >= 50 {
+        let bar = indicatif::ProgressBar::new(total as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{msg:>16} [{bar:40}] {pos}/{len} robots ({eta})",
+        ) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar
+    } else {
+        let bar = indicatif::ProgressBar::new_spinner();
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("{spinner} {msg} ({elapsed}, {pos}/{len} robots)")
+        {
+            bar.set_style(style);
+        }
+        bar.set_length(total as u64);
+        bar.enable_steady_tick(std::time::Duration::from_millis(200));
+        bar
+    };
     bar.set_message(name.to_string());
     Some(bar)
 }
 
-/// Build every field of every file; write outputs to `dir` if given.
-/// Calls `each` with each built field. Returns the worst exit status.
+/// What did not build: the program, the field (if it got that far), and how many errors.
+struct Broken {
+    path: PathBuf,
+    field: Option<String>,
+    errors: usize,
+}
+
+/// What [`build_all`] found besides the fields it built.
+struct Summary {
+    /// The worst exit status.
+    worst: u8,
+    broken: Vec<Broken>,
+    /// Fields built whose outputs could not be written.
+    unwritten: usize,
+}
+
+/// The given files without repeats (by canonical path), in order.
+fn unique(files: &[PathBuf]) -> Vec<PathBuf> {
+    let mut seen = std::collections::HashSet::new();
+    files
+        .iter()
+        .filter(|p| seen.insert(std::fs::canonicalize(p).unwrap_or_else(|_| (*p).clone())))
+        .cloned()
+        .collect()
+}
+
+/// Two programs built into one folder must not define the same field name: their
+/// files would overwrite each other. Renders an error per clash; `true` if any.
+fn clashes(programs: &[(PathBuf, resolve::Output, Sources)], dir: &std::path::Path) -> bool {
+    let mut first: std::collections::HashMap<&str, (usize, stmc::source::Span)> =
+        std::collections::HashMap::new();
+    let mut any = false;
+    for (i, (path, out, sources)) in programs.iter().enumerate() {
+        for f in &out.program.fields {
+            match first.get(f.name.as_str()) {
+                Some(&(j, span)) if j != i => {
+                    let (other, _, other_sources) = &programs[j];
+                    let (line, col) = other_sources.line_col(span.file, span.lo as usize);
+                    let d = Diagnostic::error(
+                        stmc::diagnostic::Code::OutputClash,
+                        format!(
+                            "field `{}` is defined by {} and by {}: both would write {}",
+                            f.name,
+                            other.display(),
+                            path.display(),
+                            dir.join(format!("{}.*", f.name)).display()
+                        ),
+                    )
+                    .label(f.span, "defined here")
+                    .help(format!(
+                        "the other `{}` is at {}:{line}:{col}; rename one, or build them into different folders with -o",
+                        f.name,
+                        other.display()
+                    ));
+                    render(vec![d], sources);
+                    any = true;
+                }
+                Some(_) => {}
+                None => {
+                    first.insert(&f.name, (i, f.span));
+                }
+            }
+        }
+    }
+    any
+}
+
+/// Resolve every file, then (if nothing clashes) build every field of each; write
+/// outputs to `dir` if given (with `maps`, each region's map too). Calls `each` with
+/// each built field, written or not.
 fn build_all(
     files: &[PathBuf],
     dir: Option<&std::path::Path>,
+    maps: bool,
     timings: bool,
     mut each: impl FnMut(&std::path::Path, &stmc::resolve::program::Field, &stmc::build::Built),
-) -> (u8, usize) {
+) -> Summary {
     let search = SearchPath::from_env();
-    let mut worst = 0u8;
-    let mut broken = 0usize;
-    for path in files {
-        let (out, sources) = match resolve_one(path, &search) {
-            Ok(r) => r,
-            Err(code) => {
-                worst = worst.max(code);
-                broken += 1;
-                continue;
+    let mut summary = Summary {
+        worst: 0,
+        broken: Vec::new(),
+        unwritten: 0,
+    };
+    let mut programs = Vec::new();
+    for path in unique(files) {
+        match resolve_one(&path, &search) {
+            Ok((out, sources)) => programs.push((path, out, sources)),
+            Err((code, errors)) => {
+                summary.worst = summary.worst.max(code);
+                summary.broken.push(Broken {
+                    path,
+                    field: None,
+                    errors,
+                });
             }
-        };
+        }
+    }
+    if let Some(dir) = dir
+        && clashes(&programs, dir)
+    {
+        eprintln!("error: nothing was built");
+        summary.worst = 2;
+        return summary;
+    }
+    for (path, out, sources) in &programs {
         if out.program.fields.is_empty() {
             eprintln!(
                 "warning: {} defines no field: nothing to build",
@@ -183,49 +289,49 @@ fn build_all(
             let built = match built {
                 Ok(b) => b,
                 Err(errors) => {
-                    let n = errors.len();
-                    render(errors, &sources);
+                    let n = errors.iter().filter(|d| d.is_error()).count();
+                    render(errors, sources);
                     eprintln!(
                         "error: field `{}` has {n} error{}",
                         field.name,
                         if n == 1 { "" } else { "s" }
                     );
-                    worst = worst.max(1);
-                    broken += 1;
+                    summary.worst = summary.worst.max(1);
+                    summary.broken.push(Broken {
+                        path: path.clone(),
+                        field: Some(field.name.clone()),
+                        errors: n,
+                    });
                     continue;
                 }
             };
-            render(built.warnings.clone(), &sources);
+            render(built.warnings.clone(), sources);
             if timings {
                 eprintln!("{}", built.timings.line(&field.name));
             }
             if let Some(dir) = dir
-                && let Err(e) = built.write(field, dir)
+                && let Err(e) = built.write_with(field, dir, maps)
             {
                 eprintln!(
-                    "error: cannot write the outputs of `{}` to {}: {e}",
+                    "error: cannot write the outputs of `{}` (none of them were written): {e}",
                     field.name,
-                    dir.display()
                 );
-                worst = 2;
-                continue;
+                summary.worst = 2;
+                summary.unwritten += 1;
             }
             each(path, field, &built);
         }
     }
-    (worst, broken)
+    summary
 }
 
 fn build(files: &[PathBuf], dir: &std::path::Path, maps: bool, timings: bool) -> ExitCode {
-    let mut map_error = false;
-    let (worst, _) = build_all(files, Some(dir), timings, |_, field, built| {
-        if maps && let Err(e) = built.write_maps(dir) {
-            eprintln!("error: cannot write the maps of `{}`: {e}", field.name);
-            map_error = true;
-        }
+    let mut failed = 0usize;
+    let summary = build_all(files, Some(dir), maps, timings, |_, field, built| {
         let s = &built.images.stats;
         let v = &built.verification;
         let held = v.expectations.iter().filter(|e| e.passed).count();
+        failed += v.expectations.len() - held;
         println!(
             "{}: {} x {} px, intensity {:.4}..{:.4}, {} gray levels, {:.2} % clipped; {} robots, {held}/{} expectations hold -> {}",
             field.name,
@@ -240,10 +346,18 @@ fn build(files: &[PathBuf], dir: &std::path::Path, maps: bool, timings: bool) ->
             dir.join(format!("{}.png", field.name)).display()
         );
     });
-    ExitCode::from(if map_error { 2 } else { worst })
+    if failed > 0 {
+        eprintln!(
+            "warning: {failed} expectation{} failed (`build` still exits 0 for them; `stmc test` exits 1: use it in CI)",
+            if failed == 1 { "" } else { "s" }
+        );
+    }
+    ExitCode::from(summary.worst)
 }
 
-/// `.stm` files under the given paths (folders are searched recursively), sorted.
+/// `.stm` files under the given paths (folders are searched recursively, without
+/// following symlinked folders, so a link to a parent cannot loop), each once, sorted
+/// within each folder given.
 fn programs(paths: &[PathBuf]) -> Vec<PathBuf> {
     fn walk(dir: &std::path::Path, out: &mut Vec<PathBuf>) {
         let Ok(entries) = std::fs::read_dir(dir) else {
@@ -254,9 +368,13 @@ fn programs(paths: &[PathBuf]) -> Vec<PathBuf> {
             let hidden = p
                 .file_name()
                 .is_some_and(|n| n.to_string_lossy().starts_with('.') || n == "target");
-            if p.is_dir() && !hidden {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|x| x == "stm") {
+            // `DirEntry::file_type` does not follow symlinks: a linked folder is skipped.
+            let Ok(kind) = e.file_type() else { continue };
+            if kind.is_dir() {
+                if !hidden {
+                    walk(&p, out);
+                }
+            } else if p.extension().is_some_and(|x| x == "stm") && p.is_file() {
                 out.push(p);
             }
         }
@@ -272,13 +390,13 @@ fn programs(paths: &[PathBuf]) -> Vec<PathBuf> {
             out.push(p.clone());
         }
     }
-    out
+    unique(&out)
 }
 
 fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool) -> ExitCode {
     let files = programs(paths);
     let (mut passed, mut failed) = (0usize, 0usize);
-    let (worst, broken) = build_all(&files, dir, timings, |path, field, built| {
+    let summary = build_all(&files, dir, false, timings, |path, field, built| {
         for e in &built.verification.expectations {
             let mark = if e.passed { "PASS" } else { "FAIL" };
             println!(
@@ -296,13 +414,39 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool) -> Exit
         }
     });
     // A program or field that does not build is a failure too.
-    failed += broken;
+    for b in &summary.broken {
+        let s = if b.errors == 1 { "" } else { "s" };
+        match &b.field {
+            Some(f) => println!(
+                "FAIL {}: {f}: did not build ({} error{s})",
+                b.path.display(),
+                b.errors
+            ),
+            None => println!(
+                "FAIL {}: did not build ({} error{s})",
+                b.path.display(),
+                b.errors
+            ),
+        }
+    }
+    failed += summary.broken.len();
     println!("{passed} passed, {failed} failed");
+    if summary.unwritten > 0 {
+        eprintln!(
+            "error: the outputs of {} field{} could not be written",
+            summary.unwritten,
+            if summary.unwritten == 1 { "" } else { "s" }
+        );
+    }
     if files.is_empty() {
         eprintln!("error: no .stm programs found");
         return ExitCode::from(2);
     }
-    ExitCode::from(if worst == 2 { 2 } else { u8::from(failed > 0) })
+    ExitCode::from(if summary.worst == 2 {
+        2
+    } else {
+        u8::from(failed > 0)
+    })
 }
 
 /// Resolve each file, then place and check each of its fields (rims, overlaps,
@@ -314,7 +458,7 @@ fn check(files: &[PathBuf], verbose: bool) -> ExitCode {
     for path in files {
         let (out, sources) = match resolve_one(path, &search) {
             Ok(r) => r,
-            Err(code) => {
+            Err((code, _)) => {
                 worst = worst.max(code);
                 continue;
             }

@@ -1,27 +1,229 @@
-//! Writing outputs: a failed build never leaves half a file.
+//! Writing outputs: a field's files appear all together or not at all.
+//!
+//! [`write_set`] writes every file of a set into a staging folder beside the outputs
+//! (`DIR/.stmc-tmp-PID/`, each file under its final name, so a temporary name is
+//! never longer than the final one), checks that nothing is in the way, and only then
+//! renames them into place in one quick final phase. If a rename fails, the ones
+//! already done are rolled back (the previous files are kept in the staging folder
+//! until the set is complete). The staging folder is then removed.
+//!
+//! An interrupt (SIGINT/SIGTERM) calls [`on_interrupt`], which waits for a final
+//! rename phase in progress to finish, removes the staging folders of this process
+//! and exits: no mixed set and no temporary files. What remains is a crash or
+//! SIGKILL during the rename phase itself (milliseconds: a few renames), which can
+//! leave part of the new set in place and the previous files in the staging folder;
+//! the next build into that folder removes staging folders whose process is gone.
 
-use std::io::Write;
-use std::path::Path;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
 
-/// Write a whole file or nothing: a temporary file beside it, then a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+/// Staging folders start with this; anything in an output folder that starts with it
+/// is ours.
+pub const STAGING_PREFIX: &str = ".stmc-tmp-";
+
+/// The staging folders this process has open. Held locked through each final rename
+/// phase, so an interrupt never lands in the middle of one.
+static STAGING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn staging() -> MutexGuard<'static, Vec<PathBuf>> {
+    STAGING.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Why a file could not be written: the exact file and the reason.
+#[derive(Debug)]
+pub struct WriteError {
+    pub path: PathBuf,
+    pub reason: String,
+}
+
+impl std::fmt::Display for WriteError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.reason)
     }
+}
+
+impl std::error::Error for WriteError {}
+
+fn fail(path: &Path, e: &io::Error) -> WriteError {
+    WriteError {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
+}
+
+/// For the signal handler: wait until no final rename phase is running, remove this
+/// process's staging folders, then exit the process with `code`, the lock still
+/// held so no new set starts.
+pub fn on_interrupt(code: i32) -> ! {
+    let guard = staging();
+    for dir in guard.iter() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    std::process::exit(code)
+}
+
+/// Whether process `pid` is still running; `true` when it cannot be told.
+fn alive(pid: u32) -> bool {
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return true;
+    }
+    proc.join(pid.to_string()).exists()
+}
+
+/// Remove what earlier runs of ours left in `dir`: staging folders of processes that
+/// are gone, and the `.NAME.tmpPID` files of earlier versions.
+pub fn remove_stale(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let me = std::process::id();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if let Some(pid) = name.strip_prefix(STAGING_PREFIX) {
+            let pid: Option<u32> = pid.parse().ok();
+            if pid.is_some_and(|p| p != me && !alive(p)) {
+                let _ = std::fs::remove_dir_all(e.path());
+            }
+        } else if let Some(pid) = old_style_temporary(&name)
+            && pid != me
+            && !alive(pid)
+            && e.file_type().is_ok_and(|t| t.is_file())
+        {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// `.NAME.EXT.tmpPID` with one of our extensions: the temporaries of earlier versions.
+fn old_style_temporary(name: &str) -> Option<u32> {
+    let rest = name.strip_prefix('.')?;
+    let (stem, pid) = rest.rsplit_once(".tmp")?;
+    let ours = [".png", ".report.json", ".report.md", ".map.f32"];
+    if !ours.iter().any(|x| stem.ends_with(x)) || pid.is_empty() {
+        return None;
+    }
+    pid.parse().ok()
+}
+
+/// Write the files `(name, bytes)` into `dir` (created if missing) as one set: all
+/// of them, or (on any failure) none, with the previous files left as they were.
+pub fn write_set(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<Vec<PathBuf>, WriteError> {
+    std::fs::create_dir_all(dir).map_err(|e| fail(dir, &e))?;
+    remove_stale(dir);
+    let stage = dir.join(format!("{STAGING_PREFIX}{}", std::process::id()));
+    {
+        let mut open = staging();
+        let _ = std::fs::remove_dir_all(&stage);
+        std::fs::create_dir(&stage).map_err(|e| fail(&stage, &e))?;
+        open.push(stage.clone());
+    }
+    let result = stage_and_commit(dir, &stage, files);
+    let mut open = staging();
+    let _ = std::fs::remove_dir_all(&stage);
+    open.retain(|d| d != &stage);
     result
+}
+
+fn stage_and_commit(
+    dir: &Path,
+    stage: &Path,
+    files: &[(String, Vec<u8>)],
+) -> Result<Vec<PathBuf>, WriteError> {
+    let finals: Vec<PathBuf> = files.iter().map(|(n, _)| dir.join(n)).collect();
+    // 1. Everything into the staging folder, under the final names.
+    for ((name, bytes), path) in files.iter().zip(&finals) {
+        let tmp = stage.join(name);
+        (|| {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(bytes)?;
+            f.sync_all()
+        })()
+        .map_err(|e| fail(path, &e))?;
+    }
+    // 2. Nothing in the way.
+    for path in &finals {
+        if let Ok(m) = std::fs::symlink_metadata(path)
+            && m.is_dir()
+        {
+            return Err(WriteError {
+                path: path.clone(),
+                reason: "is a directory, in the way of the output file".into(),
+            });
+        }
+    }
+    // 3. The quick final phase: renames only, rolled back on failure.
+    let _phase = staging();
+    let old = stage.join("old");
+    std::fs::create_dir(&old).map_err(|e| fail(&old, &e))?;
+    let mut done: Vec<(usize, bool)> = Vec::new();
+    for (k, ((name, _), path)) in files.iter().zip(&finals).enumerate() {
+        let had_old = std::fs::symlink_metadata(path).is_ok();
+        let step = (|| {
+            if had_old {
+                std::fs::rename(path, old.join(name))?;
+            }
+            if let Err(e) = std::fs::rename(stage.join(name), path) {
+                if had_old {
+                    let _ = std::fs::rename(old.join(name), path);
+                }
+                return Err(e);
+            }
+            Ok(())
+        })();
+        if let Err(e) = step {
+            for &(j, had) in done.iter().rev() {
+                let (name, path) = (&files[j].0, &finals[j]);
+                if had {
+                    let _ = std::fs::rename(old.join(name), path);
+                } else {
+                    let _ = std::fs::remove_file(path);
+                }
+            }
+            return Err(fail(path, &e));
+        }
+        done.push((k, had_old));
+    }
+    Ok(finals)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn old_style_temporaries_are_recognised() {
+        assert_eq!(old_style_temporary(".turn90.paths.png.tmp123"), Some(123));
+        assert_eq!(old_style_temporary(".f.g.map.f32.tmp7"), Some(7));
+        assert_eq!(old_style_temporary(".notes.txt.tmp123"), None);
+        assert_eq!(old_style_temporary("turn90.png"), None);
+        assert_eq!(old_style_temporary(".turn90.png.tmp"), None);
+    }
+
+    #[test]
+    fn a_failed_write_leaves_the_previous_set() {
+        let dir = std::env::temp_dir().join(format!("stmc-files-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let set = |v: &str| {
+            vec![
+                ("a.png".to_string(), v.as_bytes().to_vec()),
+                ("b.png".to_string(), v.as_bytes().to_vec()),
+            ]
+        };
+        write_set(&dir, &set("one")).unwrap();
+        // A file that cannot be staged: nothing of the new set appears.
+        let mut bad = set("two");
+        bad.push(("c/d.png".to_string(), b"x".to_vec()));
+        assert!(write_set(&dir, &bad).is_err());
+        assert_eq!(std::fs::read(dir.join("a.png")).unwrap(), b"one");
+        assert_eq!(std::fs::read(dir.join("b.png")).unwrap(), b"one");
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(left.len(), 2, "{left:?}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -2,7 +2,7 @@
 //! report ([`build_field`]), or only place → check ([`check_field`], for `stmc check`).
 //! Everything is computed in memory first; files are written only when it all worked.
 
-mod files;
+pub mod files;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -74,6 +74,9 @@ impl Timings {
 /// Returns the errors that would stop [`build_field`]; empty when it would go on.
 /// This is what `stmc check` runs for each field.
 pub fn check_field(program: &Program, field: &Field) -> Vec<Diagnostic> {
+    if let Some(d) = cost_check(field) {
+        return vec![d];
+    }
     match place_and_check(program, field, &mut Timings::default()) {
         Ok(_) => Vec::new(),
         Err(errors) => errors,
@@ -112,6 +115,9 @@ pub fn build_field(
     field: &Field,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
+    if let Some(d) = cost_check(field) {
+        return Err(vec![d]);
+    }
     let mut timings = Timings::default();
     let (mut model, joints) = place_and_check(program, field, &mut timings)?;
     let clock = Instant::now();
@@ -148,6 +154,8 @@ pub fn build_field(
         tick,
     );
     timings.verify = clock.elapsed().as_secs_f64();
+    let mut warnings = warnings;
+    warnings.extend(integration_warnings(field, &verification));
     let report = Report::new(
         field,
         images.stats.clone(),
@@ -168,6 +176,87 @@ pub fn build_field(
         warnings,
         timings,
     })
+}
+
+/// Refuse up front a field whose robots would cost out of proportion.
+fn cost_check(field: &Field) -> Option<Diagnostic> {
+    let c = verify::run::cost(field);
+    if c.within_budget() {
+        return None;
+    }
+    let span = field
+        .verifies
+        .iter()
+        .flat_map(|v| &v.groups)
+        .max_by(|a, b| {
+            (a.starts.len() as f64 * a.duration_s).total_cmp(&(b.starts.len() as f64 * b.duration_s))
+        })
+        .map_or(field.span, |g| g.span);
+    Some(
+        Diagnostic::error(
+            Code::VerifyTooCostly,
+            format!(
+                "simulating the {} robots of field `{}` would take about {:.1e} integration steps (~{:.0} min of CPU) and {:.0} MB of memory",
+                c.robots,
+                field.name,
+                c.steps,
+                c.cpu_seconds() / 60.0,
+                c.bytes / 1e6
+            ),
+        )
+        .label(span, "the most costly robots")
+        .help(format!(
+            "the budget is {:.0e} steps and {:.0} MB per field: start fewer robots or give them less time (`for T`)",
+            verify::run::STEP_BUDGET,
+            verify::run::MEMORY_BUDGET / 1e6
+        )),
+    )
+}
+
+/// A warning for each robot whose integration failed, naming it.
+fn integration_warnings(field: &Field, v: &Verification) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for r in &v.robots {
+        for on in [verify::On::Field, verify::On::Image] {
+            let t = r.on(on);
+            if let Some(why) = verify::run::failure_reason(t.outcome) {
+                let span = field
+                    .verifies
+                    .iter()
+                    .flat_map(|v| &v.groups)
+                    .map(|g| g.span)
+                    .nth(group_of(field, r.id))
+                    .unwrap_or(field.span);
+                out.push(
+                    Diagnostic::warning(
+                        Code::IntegrationFailed,
+                        format!(
+                            "robot {} on the {}: integration failed at t = {:.6} s of {} s: {why}",
+                            r.id,
+                            on.name(),
+                            t.t_end,
+                            r.duration_s
+                        ),
+                    )
+                    .label(span, "this robot")
+                    .help("its outcome is `integrator_failed` and every expectation judged on it fails; a shorter time limit (`for T`) may help"),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// Index of the robot statement (over all verify blocks) that started robot `id`.
+fn group_of(field: &Field, id: usize) -> usize {
+    let mut n = 0;
+    for (k, g) in field.verifies.iter().flat_map(|v| &v.groups).enumerate() {
+        n += g.starts.len();
+        if id < n {
+            return k;
+        }
+    }
+    0
 }
 
 fn map_report(r: &crate::place::RegionModel) -> crate::report::MapReport {
@@ -248,21 +337,35 @@ impl Built {
         ]
     }
 
-    /// Encode everything, then write each file atomically.
-    pub fn write(&self, field: &Field, dir: &Path) -> std::io::Result<[PathBuf; 5]> {
-        let files = self.encode(field);
-        std::fs::create_dir_all(dir)?;
-        let paths = self.paths(dir);
-        for (p, bytes) in paths.iter().zip(&files) {
-            files::write_atomic(p, bytes)?;
+    /// The five outputs as one set (no maps): see [`Built::write_with`].
+    pub fn write(&self, field: &Field, dir: &Path) -> Result<Vec<PathBuf>, files::WriteError> {
+        self.write_with(field, dir, false)
+    }
+
+    /// Encode everything (with `maps`, also each region's map, see
+    /// [`Built::encode_maps`]), then write it all as one set: every file or none.
+    pub fn write_with(
+        &self,
+        field: &Field,
+        dir: &Path,
+        maps: bool,
+    ) -> Result<Vec<PathBuf>, files::WriteError> {
+        let mut set: Vec<(String, Vec<u8>)> = self
+            .paths(Path::new(""))
+            .into_iter()
+            .map(|p| p.to_string_lossy().into_owned())
+            .zip(self.encode(field))
+            .collect();
+        if maps {
+            set.extend(self.encode_maps());
         }
-        Ok(paths)
+        files::write_set(dir, &set)
     }
 
     /// `--emit map`: each region's virtual coordinates per pixel, as
     /// `NAME.REGION.map.f32`: little-endian float32 pairs `(u, v)` for each pixel,
     /// row-major from the top-left like the images, NaN outside the region.
-    pub fn write_maps(&self, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    pub fn encode_maps(&self) -> Vec<(String, Vec<u8>)> {
         let mut out = Vec::new();
         for (r, ws) in self.model.regions.iter().zip(&self.virtual_coords) {
             let mut bytes = Vec::with_capacity(ws.len() * 8);
@@ -271,10 +374,8 @@ impl Built {
                 bytes.extend_from_slice(&u.to_le_bytes());
                 bytes.extend_from_slice(&v.to_le_bytes());
             }
-            let path = dir.join(format!("{}.{}.map.f32", self.name, r.name));
-            files::write_atomic(&path, &bytes)?;
-            out.push(path);
+            out.push((format!("{}.{}.map.f32", self.name, r.name), bytes));
         }
-        Ok(out)
+        out
     }
 }

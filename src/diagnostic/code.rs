@@ -268,6 +268,14 @@ codes! {
     BelowFloor => "stm::below-floor",
     /// Part of the frame is dimmer than one 8-bit gray level.
     TooDark => "stm::too-dark",
+
+    // Building and writing
+    /// The robots of a field would cost too much time or memory to simulate.
+    VerifyTooCostly => "stm::verify::cost",
+    /// Two programs built into one folder define fields of the same name.
+    OutputClash => "stm::output::clash",
+    /// A robot's integration failed (step limit, or step size underflow).
+    IntegrationFailed => "stm::verify::integration",
 }
 
 impl Code {

@@ -7,7 +7,7 @@ use crate::verify::RobotRun;
 use crate::verify::simulate::{Outcome, Trajectory};
 
 /// Outcome colours: arrived green, wall red, left the frame or a region blue, stalled orange,
-/// timed out (still going, e.g. an orbit) purple, integrator failure black.
+/// timed out (still going, e.g. an orbit) purple, integrator failed magenta.
 pub fn colour(o: Outcome) -> [u8; 3] {
     match o {
         Outcome::Arrived => [0, 158, 115],
@@ -15,7 +15,7 @@ pub fn colour(o: Outcome) -> [u8; 3] {
         Outcome::LeftFrame | Outcome::Exited => [0, 114, 178],
         Outcome::Stalled => [230, 159, 0],
         Outcome::Timeout => [150, 60, 170],
-        Outcome::Failed(_) => [0, 0, 0],
+        Outcome::Failed(_) => [255, 0, 255],
     }
 }
 
@@ -76,7 +76,12 @@ fn draw(canvas: &mut Canvas, field: &Field, t: &Trajectory, r: f64, alpha: f64) 
         .iter()
         .map(|p| field.pixel_grid().locate(sc::Complex64::new(p.x, p.y)))
         .collect();
+    // A compacted path has breaks (NaN points): no line across them.
+    let finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
     for w in pts.windows(2) {
+        if !(finite(&w[0]) && finite(&w[1])) {
+            continue;
+        }
         canvas.line(w[0], w[1], r, c, alpha);
     }
 }

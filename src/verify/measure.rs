@@ -1,6 +1,164 @@
 //! Quantities read off a trajectory: closest approach, return distance, period.
+//!
+//! A long trajectory is [`compact`]ed as soon as it is simulated: what the
+//! expectations and laws will ask of it is measured on the full path and dense
+//! output and kept ([`Measured`]), and the path is cut down to at most
+//! [`MAX_PATH_POINTS`] points about a pixel apart (enough for the paths picture).
+//! So what a robot keeps is bounded by its outputs, not by its simulated time.
 
-use super::simulate::{Pose, Trajectory};
+use std::collections::HashSet;
+
+use super::simulate::{PathPoint, Pose, Trajectory};
+
+/// A trajectory with more path points than this is compacted.
+pub const MAX_PATH_POINTS: usize = 8192;
+
+/// What to measure on a trajectory before compacting it: every question the
+/// expectations and laws of its block will ask.
+#[derive(Clone, Debug, Default)]
+pub struct Queries {
+    /// `closest` to each point (`arrive` targets).
+    pub targets: Vec<[f64; 2]>,
+    /// `return_distance` from the start after going farther than each distance.
+    pub returns_away: Vec<f64>,
+    /// `return_time` from the start after going farther than each distance.
+    pub return_time_away: Vec<f64>,
+    /// `period`.
+    pub period: bool,
+}
+
+/// Answers measured on the full trajectory before it was compacted.
+#[derive(Clone, Debug, Default)]
+pub struct Measured {
+    closest: Vec<([f64; 2], f64)>,
+    return_distance: Vec<(Pose, f64, Option<f64>)>,
+    return_time: Vec<(Pose, f64, Option<f64>)>,
+    period: Option<Option<f64>>,
+}
+
+/// The `away` of `returns to start within TOL` (what `expect` asks `return_distance`).
+pub fn returns_away(tol_um: f64, robot_width_um: f64) -> f64 {
+    (10.0 * tol_um).max(2.0 * robot_width_um)
+}
+
+/// A break between two pieces of a compacted path (not drawn across).
+pub const BREAK: PathPoint = PathPoint {
+    t: f64::NAN,
+    x: f64::NAN,
+    y: f64::NAN,
+    heading: f64::NAN,
+};
+
+/// Measure what `q` asks on the full trajectory, then (if it is long) drop the dense
+/// output and cut the path down to at most [`MAX_PATH_POINTS`] points, none closer
+/// than `cell` (about a pixel, doubled until the points fit) to one already kept:
+/// a stretch that retraces where the path has been is left out (a [`BREAK`] marks
+/// the gap). The start and the end are always kept.
+pub fn compact(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64) {
+    compact_to(t, start, q, cell, MAX_PATH_POINTS);
+}
+
+fn compact_to(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64, max: usize) {
+    if t.path.len() <= max {
+        return;
+    }
+    let mut m = Measured::default();
+    for &p in &q.targets {
+        m.closest.push((p, closest(t, p)));
+    }
+    for &away in &q.returns_away {
+        m.return_distance
+            .push((start, away, return_distance(t, start, away)));
+    }
+    for &away in &q.return_time_away {
+        m.return_time.push((start, away, return_time(t, start, away)));
+    }
+    if q.period {
+        m.period = Some(period(t));
+    }
+    let pts = timed_samples(t, 4);
+    let mut cell = cell.max(1e-9);
+    let path = loop {
+        if let Some(p) = thin(&pts, cell, max) {
+            break p;
+        }
+        cell *= 2.0;
+    };
+    t.path = path;
+    t.solution = None;
+    t.measured = m;
+}
+
+/// Path points with their times, `per_step` per step from the dense output if any.
+fn timed_samples(t: &Trajectory, per_step: usize) -> Vec<PathPoint> {
+    match &t.solution {
+        Some(_) if t.path.len() > 1 => {
+            let mut out = Vec::with_capacity(t.path.len() * per_step);
+            for w in t.path.windows(2) {
+                for k in 0..per_step {
+                    let s = w[0].t + (w[1].t - w[0].t) * k as f64 / per_step as f64;
+                    if let Some(p) = t.sample(s) {
+                        out.push(PathPoint {
+                            t: s,
+                            x: p.x,
+                            y: p.y,
+                            heading: p.heading,
+                        });
+                    }
+                }
+            }
+            out.extend(t.path.last().copied());
+            out
+        }
+        _ => t.path.clone(),
+    }
+}
+
+/// Keep a point when it enters a cell (side `cell`) not visited before; a run of
+/// points in visited cells is left out, with a [`BREAK`] and the last point before
+/// new ground, so lines are drawn only where the robot went. `None` if more than
+/// `max` points would be kept.
+fn thin(pts: &[PathPoint], cell: f64, max: usize) -> Option<Vec<PathPoint>> {
+    let key = |p: &PathPoint| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+    let mut visited = HashSet::new();
+    let mut out: Vec<PathPoint> = Vec::new();
+    let (first, last) = (pts.first()?, pts.last()?);
+    out.push(*first);
+    visited.insert(key(first));
+    let mut prev_key = key(first);
+    let mut skipping = false;
+    for (i, p) in pts.iter().enumerate().skip(1) {
+        let k = key(p);
+        if k == prev_key {
+            continue;
+        }
+        prev_key = k;
+        let new = visited.insert(k);
+        if new {
+            if skipping {
+                out.push(BREAK);
+                out.push(pts[i - 1]);
+                skipping = false;
+            }
+            out.push(*p);
+        } else if !skipping {
+            // Into known ground: draw up to it, then leave the retrace out.
+            out.push(*p);
+            skipping = true;
+        }
+        if out.len() + 3 > max {
+            return None;
+        }
+    }
+    let end = out.last().copied();
+    if end.is_none_or(|e| e.t != last.t) {
+        if skipping {
+            out.push(BREAK);
+        }
+        out.push(*last);
+    }
+    Some(out)
+}
 
 /// Points of the path, from the dense output when there is one (finer than steps).
 pub fn samples(t: &Trajectory, per_step: usize) -> Vec<Pose> {
@@ -30,12 +188,23 @@ pub fn samples(t: &Trajectory, per_step: usize) -> Vec<Pose> {
 
 /// Closest distance of the path to a point.
 pub fn closest(t: &Trajectory, p: [f64; 2]) -> f64 {
+    if let Some(&(_, d)) = t.measured.closest.iter().find(|(q, _)| *q == p) {
+        return d;
+    }
     let d = |q: &Pose| (q.x - p[0]).hypot(q.y - p[1]);
     samples(t, 8).iter().map(d).fold(d(&t.end), f64::min)
 }
 
 /// Closest return to the start after first going farther than `away` from it.
 pub fn return_distance(t: &Trajectory, start: Pose, away: f64) -> Option<f64> {
+    if let Some(&(_, _, d)) = t
+        .measured
+        .return_distance
+        .iter()
+        .find(|(s, a, _)| *s == start && *a == away)
+    {
+        return d;
+    }
     let pts = samples(t, 32);
     let d = |q: &Pose| (q.x - start.x).hypot(q.y - start.y);
     let left = pts.iter().position(|q| d(q) > away)?;
@@ -45,6 +214,9 @@ pub fn return_distance(t: &Trajectory, start: Pose, away: f64) -> Option<f64> {
 /// Mean time between upward crossings of the heading through its mean: the period
 /// of an oscillating path. `None` with fewer than two crossings.
 pub fn period(t: &Trajectory) -> Option<f64> {
+    if let Some(p) = t.measured.period {
+        return p;
+    }
     let n = 4000;
     let times: Vec<f64> = (0..=n).map(|k| t.t_end * k as f64 / n as f64).collect();
     let headings: Vec<f64> = match &t.solution {
@@ -72,6 +244,14 @@ pub fn period(t: &Trajectory) -> Option<f64> {
 /// `None` if the path never comes back within `away` (the closest approach after
 /// leaving would then be the moment of leaving: no return time at all).
 pub fn return_time(t: &Trajectory, start: Pose, away: f64) -> Option<f64> {
+    if let Some(&(_, _, d)) = t
+        .measured
+        .return_time
+        .iter()
+        .find(|(s, a, _)| *s == start && *a == away)
+    {
+        return d;
+    }
     t.solution.as_ref()?;
     let n = 20_000;
     let d = |s: f64| {
@@ -156,6 +336,7 @@ mod tests {
             nfev: sol.stats.nfev,
             steps: sol.stats.naccept,
             solution: Some(sol),
+            measured: Measured::default(),
         }
     }
 

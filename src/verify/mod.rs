@@ -19,6 +19,7 @@ mod fixtures;
 
 use crate::place::FieldModel;
 use crate::projector::Calibration;
+use crate::resolve;
 use crate::resolve::program::{Field, Program};
 pub use expect::ExpectResult;
 pub use laws::Law;
@@ -45,13 +46,46 @@ pub fn verify(
     let mut out = Verification::default();
     for v in &field.verifies {
         let runs = run::run_block(field, model, &image, cal, v, out.robots.len(), tick);
-        out.expectations
-            .extend(v.expects.iter().map(|e| expect::judge(e, &runs, field)));
+        out.expectations.extend(
+            v.expects
+                .iter()
+                .map(|e| not_on_failures(e, expect::judge(e, &runs, field), &runs)),
+        );
         out.laws
             .extend(laws::laws(program, field, model, cal, &runs));
         out.robots.extend(runs);
     }
     out
+}
+
+/// An expectation judged on a robot whose integration failed fails, whatever the
+/// rest says: the path it would be judged on stops short.
+fn not_on_failures(e: &resolve::program::Expect, mut r: ExpectResult, runs: &[RobotRun]) -> ExpectResult {
+    let mut why = Vec::new();
+    for on in [On::Field, On::Image] {
+        let judged = match e.on {
+            resolve::program::Judged::Both => true,
+            resolve::program::Judged::Field => on == On::Field,
+            resolve::program::Judged::Image => on == On::Image,
+        };
+        if !judged {
+            continue;
+        }
+        for run in runs {
+            if let Some(reason) = run::failure_reason(run.on(on).outcome) {
+                why.push(format!("robot {} on the {}: {reason}", run.id, on.name()));
+            }
+        }
+    }
+    if !why.is_empty() {
+        r.passed = false;
+        r.detail = format!(
+            "{}; fails: integration failed for {}",
+            r.detail,
+            why.join(", ")
+        );
+    }
+    r
 }
 
 /// How many robots a field's verify blocks start (for a progress bar).

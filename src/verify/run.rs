@@ -3,6 +3,7 @@
 use rayon::prelude::*;
 
 use super::image_field::ImageField;
+use super::measure::{self, Queries};
 use super::robot::Model;
 use super::scene::{Scene, Tracked};
 use super::simulate::{Frame, Outcome, Pose, SimOptions, Target, Trajectory, simulate};
@@ -85,6 +86,7 @@ pub fn options(field: &Field, v: &prog::Verify, duration: f64) -> SimOptions {
         record_path: true,
         ..SimOptions::default()
     };
+    o.ode.max_steps = MAX_STEPS;
     o.ode.rtol = 1e-8;
     o.ode.atol = 1e-8;
     o.ode.dense = dense;
@@ -121,6 +123,84 @@ fn feature_length(field: &Field) -> f64 {
     l.max(field.pixel_um)
 }
 
+/// Everything the expectations of `v` and the laws of the field will measure on a
+/// trajectory (see `expect.rs` and `laws.rs`), asked before it is compacted.
+fn queries(field: &Field, v: &prog::Verify) -> Queries {
+    let mut q = Queries::default();
+    for e in &v.expects {
+        match e.kind {
+            ExpectKind::Arrive { target, .. } => q.targets.push(target),
+            ExpectKind::Returns { tol_um } => q
+                .returns_away
+                .push(measure::returns_away(tol_um, field.robot.width_um)),
+            ExpectKind::Period { .. } => q.period = true,
+            _ => {}
+        }
+    }
+    // Laws: a metric alone (its `returns` and `period` rows) and the lenses crossed
+    // (by path points, which compaction keeps within about a pixel).
+    if let [only] = field.placements.as_slice() {
+        q.return_time_away.push(0.1 * only.size);
+        q.period = true;
+    }
+    q
+}
+
+/// Attempted integration steps (accepted and rejected) before a robot's
+/// integration is given up as failed.
+pub const MAX_STEPS: usize = 100_000;
+
+/// Budgets for one field's robots, checked before anything is simulated.
+pub const STEP_BUDGET: f64 = 1e8;
+/// Bytes of memory for one field's robots.
+pub const MEMORY_BUDGET: f64 = 4e9;
+
+/// What simulating one field's robots is expected to cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cost {
+    pub robots: usize,
+    /// Integration steps over all robots, both on the field and on the image: at
+    /// least the time limit over the longest step allowed, at most the step limit.
+    pub steps: f64,
+    /// Bytes held at the end: every robot's kept path (two trajectories each).
+    pub bytes: f64,
+}
+
+impl Cost {
+    /// Rough CPU seconds, at a few microseconds per step in a simple field.
+    pub fn cpu_seconds(&self) -> f64 {
+        self.steps * 5e-6
+    }
+
+    pub fn within_budget(&self) -> bool {
+        self.steps <= STEP_BUDGET && self.bytes <= MEMORY_BUDGET
+    }
+}
+
+/// Estimate the cost of a field's robots from their count and time limits.
+pub fn cost(field: &Field) -> Cost {
+    let mut c = Cost {
+        robots: 0,
+        steps: 0.0,
+        bytes: 0.0,
+    };
+    // Per kept path point: the point, its step's time, state and dense output.
+    let per_step = 8.0 * (4.0 + 1.0 + 4.0 + 22.0);
+    for v in &field.verifies {
+        for g in &v.groups {
+            let opts = options(field, v, g.duration_s);
+            let steps = (g.duration_s / opts.ode.max_step)
+                .ceil()
+                .clamp(1.0, MAX_STEPS as f64);
+            let n = g.starts.len() as f64;
+            c.robots += g.starts.len();
+            c.steps += 2.0 * n * steps;
+            c.bytes += 2.0 * n * (steps.min(measure::MAX_PATH_POINTS as f64) * per_step + 1024.0);
+        }
+    }
+    c
+}
+
 /// Run one verify block; `tick` is called once per finished robot (for progress).
 pub fn run_block(
     field: &Field,
@@ -137,12 +217,17 @@ pub fn run_block(
         .iter()
         .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
         .collect();
+    let queries = queries(field, v);
+    // About a pixel: what the paths picture resolves.
+    let cell = field.pixel_um;
     jobs.par_iter()
         .enumerate()
         .map(|(i, &(start, duration))| {
             let opts = options(field, v, duration);
-            let on_field = simulate(&Tracked::new(model), &robot, start, &opts);
-            let on_image = simulate(image as &dyn Scene, &robot, start, &opts);
+            let mut on_field = simulate(&Tracked::new(model), &robot, start, &opts);
+            measure::compact(&mut on_field, start, &queries, cell);
+            let mut on_image = simulate(image as &dyn Scene, &robot, start, &opts);
+            measure::compact(&mut on_image, start, &queries, cell);
             tick();
             RobotRun {
                 id: first_id + i,
@@ -155,6 +240,21 @@ pub fn run_block(
         .collect()
 }
 
+/// Why the integrator gave up, for warnings and expectation details.
+pub fn failure_reason(o: Outcome) -> Option<String> {
+    match o {
+        Outcome::Failed(ode::dopri::Status::MaxSteps) => Some(format!(
+            "the integrator reached its step limit ({MAX_STEPS} steps)"
+        )),
+        Outcome::Failed(ode::dopri::Status::StepTooSmall) => Some(
+            "the integrator's step size underflowed (a singularity or a NaN in the field)"
+                .to_string(),
+        ),
+        Outcome::Failed(s) => Some(format!("the integrator failed ({s:?})")),
+        _ => None,
+    }
+}
+
 pub fn outcome_name(o: Outcome) -> &'static str {
     match o {
         Outcome::Arrived => "arrived",
@@ -163,6 +263,6 @@ pub fn outcome_name(o: Outcome) -> &'static str {
         Outcome::Exited => "exited",
         Outcome::Stalled => "stalled",
         Outcome::Timeout => "timeout",
-        Outcome::Failed(_) => "failed",
+        Outcome::Failed(_) => "integrator_failed",
     }
 }

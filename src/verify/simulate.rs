@@ -91,6 +91,9 @@ pub struct Trajectory {
     /// Minimum of `field.clearance` of the centre over the accepted steps and
     /// the end point (between steps it is not resolved); `None` without walls.
     pub min_clearance: Option<f64>,
+    /// Every accepted step; after [`super::measure::compact`] (long runs) at most
+    /// `measure::MAX_PATH_POINTS` points about a pixel apart, pieces separated by
+    /// `measure::BREAK` (NaN) points.
     pub path: Vec<PathPoint>,
     /// Right-hand-side evaluations (each is 1 gradient or 2 intensity lookups).
     pub nfev: usize,
@@ -98,6 +101,8 @@ pub struct Trajectory {
     /// The integrator's solution (state `[x, y, theta, s]`) when
     /// `opts.ode.dense` is set, for sampling the path at arbitrary times.
     pub solution: Option<Solution<4>>,
+    /// What was measured before the trajectory was compacted.
+    pub measured: super::measure::Measured,
 }
 
 impl Trajectory {
@@ -245,6 +250,7 @@ pub fn simulate<F: Scene + ?Sized>(
         nfev,
         steps,
         solution,
+        measured: Default::default(),
     }
 }
 
