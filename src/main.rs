@@ -151,9 +151,9 @@ fn progress(total: usize, name: &str) -> Option<indicatif::ProgressBar> {
         bar
     } else {
         let bar = indicatif::ProgressBar::new_spinner();
-        if let Ok(style) =
-            indicatif::ProgressStyle::with_template("{spinner} {msg} ({elapsed}, {pos}/{len} robots)")
-        {
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{spinner} {msg} ({elapsed}, {pos}/{len} robots)",
+        ) {
             bar.set_style(style);
         }
         bar.set_length(total as u64);

@@ -141,57 +141,367 @@ fn build_with_an_adjacency_error_exits_1_before_writing() {
     assert!(!dir.exists(), "nothing is written, not even the folder");
 }
 
-/// Files in `dir` whose names look like `write_atomic`'s temporaries (`.NAME.tmpPID`).
+/// Anything in `dir` that looks like a temporary of ours: a staging folder
+/// (`.stmc-tmp-PID`) or an earlier version's `.NAME.tmpPID`.
 fn temporaries(dir: &std::path::Path) -> Vec<String> {
     std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with('.') && n.contains(".tmp"))
+        .filter(|n| n.starts_with(".stmc-tmp-") || (n.starts_with('.') && n.contains(".tmp")))
+        .collect()
+}
+
+/// A small fast program: one robot through a 90 degree lens.
+const SMALL: &str = "use lenses
+
+field small {
+  frame 200 x 200 px
+  pixel 10 um
+  robot width 20 um, speed 20 um/s
+  background 1
+
+  lens bend: turn 90 deg in lens at (0, 0) radius 0.5 mm
+
+  verify {
+    robot at (-0.9 mm, 0.2 mm) heading 0 deg for 200 s
+    expect all turned -90 deg within 2 deg
+  }
+}
+";
+
+/// A fresh scratch folder for one test.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("stmc-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const OUTPUTS: [&str; 5] = ["png", "16.png", "report.json", "report.md", "paths.png"];
+
+fn outputs(dir: &std::path::Path, name: &str) -> Vec<Option<Vec<u8>>> {
+    OUTPUTS
+        .iter()
+        .map(|ext| std::fs::read(dir.join(format!("{name}.{ext}"))).ok())
         .collect()
 }
 
 #[test]
-fn a_write_that_fails_late_leaves_whole_files_and_no_temporaries() {
-    // The last output written is NAME.paths.png (`Built::paths`). Make it a folder,
-    // so that its final rename fails after the other four files were written.
-    let dir = std::env::temp_dir().join(format!("stmc-atomic-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    let out = dir.to_str().unwrap();
-    let (code, _, err) = stmc(&["build", "-o", out, "examples/turn90.stm"]);
+fn a_write_that_fails_leaves_the_previous_set_and_names_the_file() {
+    // A folder named like one of the outputs is in the way. Nothing of the new set
+    // may appear (before, the images were replaced and the rest left old), and the
+    // error names that file.
+    let dir = scratch("atomic");
+    let prog = dir.join("small.stm");
+    std::fs::write(&prog, SMALL).unwrap();
+    let out = dir.join("out");
+    let o = out.to_str().unwrap();
+    let (code, _, err) = stmc(&["build", "-o", o, prog.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
-    let names = ["png", "16.png", "report.json", "report.md"];
-    let good: Vec<Vec<u8>> = names
-        .iter()
-        .map(|ext| std::fs::read(dir.join(format!("turn90.{ext}"))).unwrap())
-        .collect();
-    let paths = dir.join("turn90.paths.png");
-    std::fs::remove_file(&paths).unwrap();
-    std::fs::create_dir(&paths).unwrap();
-    std::fs::write(paths.join("keep"), b"not an image").unwrap();
+    let good = outputs(&out, "small");
+    assert!(good.iter().all(Option::is_some));
+    // The second build differs in every file (another robot start and frame shade).
+    std::fs::write(
+        &prog,
+        SMALL
+            .replace("(-0.9 mm, 0.2 mm)", "(-0.9 mm, 0.3 mm)")
+            .replace("background 1", "background 1\n  projector white 1.2"),
+    )
+    .unwrap();
+    let json = out.join("small.report.json");
+    std::fs::remove_file(&json).unwrap();
+    std::fs::create_dir(&json).unwrap();
+    std::fs::write(json.join("keep"), b"not a report").unwrap();
 
-    let (code, stdout, err) = stmc(&["build", "-o", out, "examples/turn90.stm"]);
+    let (code, stdout, err) = stmc(&["build", "-o", o, prog.to_str().unwrap()]);
     assert_eq!(code, 2, "an I/O error exits 2: {stdout}{err}");
     assert!(
-        err.contains("cannot write the outputs of `turn90`") && err.contains(out),
+        err.contains("cannot write the outputs of `small`")
+            && err.contains(json.to_str().unwrap())
+            && err.contains("is a directory"),
+        "stderr names the file and the problem: {err}"
+    );
+    assert_eq!(temporaries(&out), Vec::<String>::new(), "temporaries left");
+    let now = outputs(&out, "small");
+    for (k, ext) in OUTPUTS.iter().enumerate() {
+        if *ext != "report.json" {
+            assert!(now[k] == good[k], "small.{ext} was replaced: a mixed set");
+        }
+    }
+    assert_eq!(std::fs::read(json.join("keep")).unwrap(), b"not a report");
+    // Out of the way, the next build writes the whole new set.
+    std::fs::remove_dir_all(&json).unwrap();
+    let (code, _, err) = stmc(&["build", "-o", o, prog.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let now = outputs(&out, "small");
+    for (k, ext) in OUTPUTS.iter().enumerate() {
+        if *ext != "report.json" {
+            assert!(now[k] != good[k], "small.{ext} is still the old one");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_field_name_near_the_file_name_limit_builds() {
+    // 238 + ".report.json" = 250 bytes: fits in 255, but `.NAME.report.json.tmpPID`
+    // did not. Temporaries are never longer than the final names.
+    let dir = scratch("long-name");
+    let name = "a".repeat(238);
+    let prog = dir.join("long.stm");
+    std::fs::write(
+        &prog,
+        SMALL.replace("field small", &format!("field {name}")),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, _, err) = stmc(&["build", "-o", out.to_str().unwrap(), prog.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(outputs(&out, &name).iter().all(Option::is_some));
+    assert_eq!(temporaries(&out), Vec::<String>::new());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn stale_temporaries_of_earlier_runs_are_removed() {
+    let dir = scratch("stale");
+    let prog = dir.join("small.stm");
+    std::fs::write(&prog, SMALL).unwrap();
+    let out = dir.join("out");
+    // Left by runs that were killed: no process has these ids (above pid_max).
+    std::fs::create_dir_all(out.join(".stmc-tmp-999999999/old")).unwrap();
+    std::fs::write(out.join(".stmc-tmp-999999999/small.png"), b"x").unwrap();
+    std::fs::write(out.join(".small.map.f32.tmp999999999"), vec![0u8; 1000]).unwrap();
+    // Not ours: kept.
+    std::fs::write(out.join(".notes.txt.tmp999999999"), b"mine").unwrap();
+    let (code, _, err) = stmc(&["build", "-o", out.to_str().unwrap(), prog.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let mut left = temporaries(&out);
+    left.sort();
+    assert_eq!(left, vec![".notes.txt.tmp999999999".to_string()]);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn sigterm_during_a_build_exits_130_and_leaves_nothing_partial() {
+    let dir = scratch("signal");
+    let prog = dir.join("slow.stm");
+    // Many long robots: the build is still simulating when the signal comes.
+    std::fs::write(
+        &prog,
+        SMALL.replace(
+            "robot at (-0.9 mm, 0.2 mm) heading 0 deg for 200 s",
+            "robots 200 from (-0.9 mm, -0.4 mm) to (-0.9 mm, 0.4 mm) heading 0 deg for 20000 s",
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stmc"))
+        .args(["build", "-o", out.to_str().unwrap(), prog.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(700));
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{status:?}");
+    assert_eq!(temporaries(&out), Vec::<String>::new());
+    assert!(outputs(&out, "small").iter().all(Option::is_none));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn two_programs_with_one_field_name_are_refused_before_anything_is_written() {
+    let dir = scratch("clash");
+    let (a, b) = (dir.join("a.stm"), dir.join("b.stm"));
+    std::fs::write(&a, SMALL).unwrap();
+    std::fs::write(&b, format!("# another\n{SMALL}")).unwrap();
+    let out = dir.join("out");
+    let args = ["build", "-o", out.to_str().unwrap()];
+    let (code, stdout, err) =
+        stmc(&[&args[..], &[a.to_str().unwrap(), b.to_str().unwrap()]].concat());
+    assert_eq!(code, 2, "{stdout}{err}");
+    assert!(err.contains("stm::output::clash"), "{err}");
+    assert!(
+        err.contains(a.to_str().unwrap()) && err.contains(b.to_str().unwrap()),
+        "both programs named: {err}"
+    );
+    assert!(
+        err.contains("b.stm:4:7") && err.contains("a.stm:3:7"),
+        "both spans: {err}"
+    );
+    assert!(!out.exists(), "nothing written, not even the folder");
+    // The same file twice is one program, built once.
+    let (code, stdout, err) =
+        stmc(&[&args[..], &[a.to_str().unwrap(), a.to_str().unwrap()]].concat());
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(stdout.lines().count(), 1, "{stdout}");
+    // `test` without -o writes nothing: no clash.
+    let (code, stdout, _) = stmc(&["test", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}");
+    assert!(stdout.ends_with("2 passed, 0 failed\n"), "{stdout}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn test_with_a_write_failure_still_lists_and_counts_and_exits_2() {
+    let dir = scratch("test-write");
+    let prog = dir.join("small.stm");
+    std::fs::write(&prog, SMALL).unwrap();
+    let out = dir.join("out");
+    std::fs::create_dir_all(out.join("small.paths.png")).unwrap();
+    let (code, stdout, err) = stmc(&["test", "-o", out.to_str().unwrap(), prog.to_str().unwrap()]);
+    assert_eq!(code, 2, "{stdout}{err}");
+    assert!(stdout.starts_with("PASS "), "{stdout}");
+    assert!(stdout.ends_with("1 passed, 0 failed\n"), "{stdout}");
+    assert!(
+        err.contains("small.paths.png") && err.contains("is a directory"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn test_does_not_follow_symlinked_folders() {
+    let dir = scratch("symlinks");
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    std::fs::write(dir.join("sub/small.stm"), SMALL).unwrap();
+    // A link back up: following it loops (until the path is too long: 41 times the
+    // program; with a second such link, without end).
+    std::os::unix::fs::symlink("..", dir.join("sub/up")).unwrap();
+    let (code, stdout, err) = stmc(&["test", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    assert_eq!(stdout.lines().count(), 2, "each program once: {stdout}");
+    assert!(stdout.ends_with("1 passed, 0 failed\n"), "{stdout}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn test_names_each_program_that_did_not_build() {
+    let dir = scratch("broken");
+    std::fs::write(dir.join("good.stm"), SMALL).unwrap();
+    std::fs::write(dir.join("bad.stm"), "field f {\n  pixel 0 um\n}\n").unwrap();
+    std::fs::copy("tests/build_ui/rim_not_one.stm", dir.join("rim.stm")).unwrap();
+    let (code, stdout, _) = stmc(&["test", dir.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stdout}");
+    let bad = dir.join("bad.stm");
+    assert!(
+        stdout.contains(&format!("FAIL {}: did not build (1 error)", bad.display())),
+        "{stdout}"
+    );
+    let rim = dir.join("rim.stm");
+    assert!(
+        stdout.contains(&format!(
+            "FAIL {}: f: did not build (1 error)",
+            rim.display()
+        )),
+        "{stdout}"
+    );
+    assert!(stdout.ends_with("1 passed, 2 failed\n"), "{stdout}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn build_warns_about_failed_expectations_but_exits_0() {
+    let dir = scratch("build-warn");
+    let prog = dir.join("small.stm");
+    std::fs::write(&prog, SMALL.replace("turned -90 deg", "turned 90 deg")).unwrap();
+    let out = dir.join("out");
+    let (code, stdout, err) = stmc(&["build", "-o", out.to_str().unwrap(), prog.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("0/1 expectations hold"), "{stdout}");
+    assert!(
+        err.contains("warning: 1 expectation failed") && err.contains("stmc test"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_integrator_failure_is_its_own_outcome_and_fails_expectations() {
+    // The index is NaN beyond x = R: the step size underflows there.
+    let dir = scratch("integration");
+    let prog = dir.join("nan.stm");
+    std::fs::write(
+        &prog,
+        "metric bad = index 1 / (1 + sqrt(1 - x))
+
+field nan {
+  frame 200 x 200 px
+  pixel 10 um
+  robot width 2 um, speed 20 um/s
+  bad at (0, 0) scale 0.5 mm
+
+  verify {
+    robot at (-0.5 mm, 0) heading 0 deg for 100 s
+    expect on field all turned 0 deg within 1 deg
+  }
+}
+",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, stdout, err) = stmc(&["test", "-o", out.to_str().unwrap(), prog.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stdout}{err}");
+    // It went straight (turned 0) until it failed: before, that passed.
+    assert!(stdout.starts_with("FAIL "), "{stdout}");
+    assert!(
+        stdout.contains("integration failed for robot 0 on the field"),
+        "{stdout}"
+    );
+    assert!(err.contains("stm::verify::integration"), "{err}");
+    assert!(
+        err.contains("robot 0 on the field: integration failed at t ="),
+        "{err}"
+    );
+    let report = std::fs::read_to_string(out.join("nan.report.json")).unwrap();
+    assert!(
+        report.contains("\"outcome\": \"integrator_failed\""),
+        "{report}"
+    );
+    // Drawn in its own colour (magenta) in the paths picture.
+    let img = image::open(out.join("nan.paths.png")).unwrap().to_rgb8();
+    assert!(
+        img.pixels().any(|p| p.0 == [255, 0, 255]),
+        "no magenta path"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_run_out_of_proportion_is_refused_up_front() {
+    let dir = scratch("cost");
+    let prog = dir.join("cost.stm");
+    std::fs::write(
+        &prog,
+        SMALL.replace(
+            "robot at (-0.9 mm, 0.2 mm) heading 0 deg for 200 s",
+            "robots 1000 at (-0.9 mm, 0.2 mm) heading 0 deg for 1000000 s",
+        ),
+    )
+    .unwrap();
+    let started = std::time::Instant::now();
+    let out = dir.join("out");
+    let (code, _, err) = stmc(&["build", "-o", out.to_str().unwrap(), prog.to_str().unwrap()]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("stm::verify::cost"), "{err}");
+    assert!(
+        err.contains("integration steps") && err.contains("MB of memory"),
         "{err}"
     );
     assert!(
-        err.to_lowercase().contains("is a directory"),
-        "stderr names the problem: {err}"
+        started.elapsed().as_secs() < 20,
+        "refused before simulating"
     );
-    assert_eq!(
-        temporaries(&dir),
-        Vec::<String>::new(),
-        "temporary files left"
-    );
-    // Every file written is whole: byte-identical to the good build's.
-    for (ext, bytes) in names.iter().zip(&good) {
-        let now = std::fs::read(dir.join(format!("turn90.{ext}"))).unwrap();
-        assert!(now == *bytes, "turn90.{ext} differs from the good build's");
-    }
-    // The folder in the way is untouched.
-    assert!(paths.is_dir());
-    assert_eq!(std::fs::read(paths.join("keep")).unwrap(), b"not an image");
+    assert!(!out.exists());
+    let (code, _, err) = stmc(&["check", prog.to_str().unwrap()]);
+    assert_eq!(code, 1, "`check` finds it too: {err}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

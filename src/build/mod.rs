@@ -189,7 +189,8 @@ fn cost_check(field: &Field) -> Option<Diagnostic> {
         .iter()
         .flat_map(|v| &v.groups)
         .max_by(|a, b| {
-            (a.starts.len() as f64 * a.duration_s).total_cmp(&(b.starts.len() as f64 * b.duration_s))
+            (a.starts.len() as f64 * a.duration_s)
+                .total_cmp(&(b.starts.len() as f64 * b.duration_s))
         })
         .map_or(field.span, |g| g.span);
     Some(

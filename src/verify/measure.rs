@@ -71,7 +71,8 @@ fn compact_to(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64, max: usiz
             .push((start, away, return_distance(t, start, away)));
     }
     for &away in &q.return_time_away {
-        m.return_time.push((start, away, return_time(t, start, away)));
+        m.return_time
+            .push((start, away, return_time(t, start, away)));
     }
     if q.period {
         m.period = Some(period(t));
@@ -338,6 +339,75 @@ mod tests {
             solution: Some(sol),
             measured: Measured::default(),
         }
+    }
+
+    #[test]
+    fn compacting_keeps_every_answer_and_bounds_the_path() {
+        // Twenty loops of a slowly drifting circle: the path retraces itself.
+        let eps = 0.01;
+        let start = Pose {
+            x: 1.0,
+            y: 0.0,
+            heading: PI / 2.0,
+        };
+        let full = drifting_circle(eps, 40.0 * PI);
+        let q = Queries {
+            targets: vec![[0.0, 1.0], [3.0, 3.0]],
+            returns_away: vec![0.1, 0.5],
+            return_time_away: vec![0.1],
+            period: true,
+        };
+        let before = (
+            q.targets
+                .iter()
+                .map(|&p| closest(&full, p))
+                .collect::<Vec<_>>(),
+            q.returns_away
+                .iter()
+                .map(|&a| return_distance(&full, start, a))
+                .collect::<Vec<_>>(),
+            return_time(&full, start, 0.1),
+            period(&full),
+        );
+        assert!(before.2.is_some());
+        let mut small = full.clone();
+        let max = 200;
+        assert!(small.path.len() > max, "{} steps", small.path.len());
+        compact_to(&mut small, start, &q, 0.01, max);
+        assert!(small.solution.is_none());
+        assert!(small.path.len() <= max, "{} points", small.path.len());
+        let after = (
+            q.targets
+                .iter()
+                .map(|&p| closest(&small, p))
+                .collect::<Vec<_>>(),
+            q.returns_away
+                .iter()
+                .map(|&a| return_distance(&small, start, a))
+                .collect::<Vec<_>>(),
+            return_time(&small, start, 0.1),
+            period(&small),
+        );
+        assert_eq!(before, after, "answers measured before compacting");
+        // The start and end are kept; every kept point lies on the path.
+        assert_eq!(small.path[0], full.path[0]);
+        assert_eq!(small.path.last(), full.path.last());
+        let on_path = |p: &PathPoint| {
+            let q = full.sample(p.t).unwrap();
+            (q.x - p.x).hypot(q.y - p.y) < 1e-12
+        };
+        assert!(small.path.iter().filter(|p| !p.t.is_nan()).all(on_path));
+        // The retrace is left out with breaks, so later loops cost nothing: the
+        // points kept cover the circle at about the cell size, not 20 times.
+        assert!(small.path.iter().any(|p| p.x.is_nan()), "no break");
+        let mut short = drifting_circle(eps, 2.0 * PI);
+        compact_to(&mut short, start, &q, 0.01, 10);
+        assert!(short.path.len() <= 10);
+        // A short trajectory is left alone.
+        let mut kept = full.clone();
+        compact_to(&mut kept, start, &q, 0.01, usize::MAX);
+        assert_eq!(kept.path.len(), full.path.len());
+        assert!(kept.solution.is_some());
     }
 
     #[test]

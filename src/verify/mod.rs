@@ -60,7 +60,11 @@ pub fn verify(
 
 /// An expectation judged on a robot whose integration failed fails, whatever the
 /// rest says: the path it would be judged on stops short.
-fn not_on_failures(e: &resolve::program::Expect, mut r: ExpectResult, runs: &[RobotRun]) -> ExpectResult {
+fn not_on_failures(
+    e: &resolve::program::Expect,
+    mut r: ExpectResult,
+    runs: &[RobotRun],
+) -> ExpectResult {
     let mut why = Vec::new();
     for on in [On::Field, On::Image] {
         let judged = match e.on {

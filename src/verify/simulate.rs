@@ -203,13 +203,19 @@ pub fn simulate<F: Scene + ?Sized>(
             s => Outcome::Failed(s),
         };
         let (nfev, steps) = (sol.stats.nfev, sol.stats.naccept);
-        let (t, y) = (std::mem::take(&mut sol.t), std::mem::take(&mut sol.y));
-        let solution = opts.ode.dense.then(|| Solution {
-            t: t.clone(),
-            y: y.clone(),
-            ..sol
-        });
-        (t, y, outcome, nfev, steps, solution)
+        if opts.ode.dense {
+            // The steps stay in the solution (no copies): read them from there below.
+            sol.segments.shrink_to_fit();
+            sol.t.shrink_to_fit();
+            sol.y.shrink_to_fit();
+            (Vec::new(), Vec::new(), outcome, nfev, steps, Some(sol))
+        } else {
+            (sol.t, sol.y, outcome, nfev, steps, None)
+        }
+    };
+    let (sol_t, sol_y) = match &solution {
+        Some(s) => (&s.t, &s.y),
+        None => (&sol_t, &sol_y),
     };
 
     let last = *sol_y.last().unwrap();
@@ -224,7 +230,7 @@ pub fn simulate<F: Scene + ?Sized>(
     let path = if opts.record_path {
         sol_t
             .iter()
-            .zip(&sol_y)
+            .zip(sol_y)
             .map(|(&t, y)| PathPoint {
                 t,
                 x: y[0],
@@ -235,9 +241,10 @@ pub fn simulate<F: Scene + ?Sized>(
     } else {
         Vec::new()
     };
+    let t_end = *sol_t.last().unwrap();
     Trajectory {
         outcome,
-        t_end: *sol_t.last().unwrap(),
+        t_end,
         end: Pose {
             x: last[0],
             y: last[1],
