@@ -72,17 +72,20 @@ impl Canvas {
 
 fn draw(canvas: &mut Canvas, field: &Field, t: &Trajectory, r: f64, alpha: f64) {
     let c = colour(t.outcome);
-    let pts: Vec<(f64, f64)> = crate::verify::measure::samples(t, 4)
-        .iter()
-        .map(|p| field.pixel_grid().locate(sc::Complex64::new(p.x, p.y)))
-        .collect();
+    let grid = field.pixel_grid();
+    let pts = crate::verify::measure::sample_iter(t, 4)
+        .map(|p| grid.locate(sc::Complex64::new(p.x, p.y)));
     // A compacted path has breaks (NaN points): no line across them.
     let finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
-    for w in pts.windows(2) {
-        if !(finite(&w[0]) && finite(&w[1])) {
-            continue;
+    let mut prev: Option<(f64, f64)> = None;
+    for p in pts {
+        if let Some(a) = prev
+            && finite(&a)
+            && finite(&p)
+        {
+            canvas.line(a, p, r, c, alpha);
         }
-        canvas.line(w[0], w[1], r, c, alpha);
+        prev = Some(p);
     }
 }
 

@@ -77,10 +77,9 @@ fn compact_to(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64, max: usiz
     if q.period {
         m.period = Some(period(t));
     }
-    let pts = timed_samples(t, 4);
     let mut cell = cell.max(1e-9);
     let path = loop {
-        if let Some(p) = thin(&pts, cell, max) {
+        if let Some(p) = thin(timed_samples(t, 4), cell, max) {
             break p;
         }
         cell *= 2.0;
@@ -91,27 +90,25 @@ fn compact_to(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64, max: usiz
 }
 
 /// Path points with their times, `per_step` per step from the dense output if any.
-fn timed_samples(t: &Trajectory, per_step: usize) -> Vec<PathPoint> {
+fn timed_samples(t: &Trajectory, per_step: usize) -> Box<dyn Iterator<Item = PathPoint> + '_> {
     match &t.solution {
-        Some(_) if t.path.len() > 1 => {
-            let mut out = Vec::with_capacity(t.path.len() * per_step);
-            for w in t.path.windows(2) {
-                for k in 0..per_step {
-                    let s = w[0].t + (w[1].t - w[0].t) * k as f64 / per_step as f64;
-                    if let Some(p) = t.sample(s) {
-                        out.push(PathPoint {
+        Some(_) if t.path.len() > 1 => Box::new(
+            t.path
+                .windows(2)
+                .flat_map(move |w| {
+                    (0..per_step).filter_map(move |k| {
+                        let s = w[0].t + (w[1].t - w[0].t) * k as f64 / per_step as f64;
+                        t.sample(s).map(|p| PathPoint {
                             t: s,
                             x: p.x,
                             y: p.y,
                             heading: p.heading,
-                        });
-                    }
-                }
-            }
-            out.extend(t.path.last().copied());
-            out
-        }
-        _ => t.path.clone(),
+                        })
+                    })
+                })
+                .chain(t.path.last().copied()),
+        ),
+        _ => Box::new(t.path.iter().copied()),
     }
 }
 
@@ -119,71 +116,72 @@ fn timed_samples(t: &Trajectory, per_step: usize) -> Vec<PathPoint> {
 /// points in visited cells is left out, with a [`BREAK`] and the last point before
 /// new ground, so lines are drawn only where the robot went. `None` if more than
 /// `max` points would be kept.
-fn thin(pts: &[PathPoint], cell: f64, max: usize) -> Option<Vec<PathPoint>> {
+fn thin(mut pts: impl Iterator<Item = PathPoint>, cell: f64, max: usize) -> Option<Vec<PathPoint>> {
     let key = |p: &PathPoint| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
     let mut visited = HashSet::new();
     let mut out: Vec<PathPoint> = Vec::new();
-    let (first, last) = (pts.first()?, pts.last()?);
-    out.push(*first);
-    visited.insert(key(first));
-    let mut prev_key = key(first);
+    let first = pts.next()?;
+    out.push(first);
+    visited.insert(key(&first));
+    let (mut prev, mut prev_key) = (first, key(&first));
     let mut skipping = false;
-    for (i, p) in pts.iter().enumerate().skip(1) {
-        let k = key(p);
+    for p in pts {
+        let k = key(&p);
+        let before = std::mem::replace(&mut prev, p);
         if k == prev_key {
             continue;
         }
         prev_key = k;
-        let new = visited.insert(k);
-        if new {
+        if visited.insert(k) {
             if skipping {
                 out.push(BREAK);
-                out.push(pts[i - 1]);
+                out.push(before);
                 skipping = false;
             }
-            out.push(*p);
+            out.push(p);
         } else if !skipping {
             // Into known ground: draw up to it, then leave the retrace out.
-            out.push(*p);
+            out.push(p);
             skipping = true;
         }
         if out.len() + 3 > max {
             return None;
         }
     }
-    let end = out.last().copied();
-    if end.is_none_or(|e| e.t != last.t) {
+    if out.last().is_none_or(|e| e.t != prev.t) {
         if skipping {
             out.push(BREAK);
         }
-        out.push(*last);
+        out.push(prev);
     }
+    out.shrink_to_fit();
     Some(out)
 }
 
 /// Points of the path, from the dense output when there is one (finer than steps).
 pub fn samples(t: &Trajectory, per_step: usize) -> Vec<Pose> {
+    sample_iter(t, per_step).collect()
+}
+
+/// [`samples`] one at a time, without holding them all.
+pub fn sample_iter(t: &Trajectory, per_step: usize) -> Box<dyn Iterator<Item = Pose> + '_> {
+    let pose = |p: &PathPoint| Pose {
+        x: p.x,
+        y: p.y,
+        heading: p.heading,
+    };
     match &t.solution {
-        Some(_) if t.path.len() > 1 => {
-            let mut out = Vec::with_capacity(t.path.len() * per_step);
-            for w in t.path.windows(2) {
-                for k in 0..per_step {
-                    let s = w[0].t + (w[1].t - w[0].t) * k as f64 / per_step as f64;
-                    out.extend(t.sample(s));
-                }
-            }
-            out.extend(t.sample(t.t_end));
-            out
-        }
-        _ => t
-            .path
-            .iter()
-            .map(|p| Pose {
-                x: p.x,
-                y: p.y,
-                heading: p.heading,
-            })
-            .collect(),
+        Some(_) if t.path.len() > 1 => Box::new(
+            t.path
+                .windows(2)
+                .flat_map(move |w| {
+                    (0..per_step).filter_map(move |k| {
+                        t.sample(w[0].t + (w[1].t - w[0].t) * k as f64 / per_step as f64)
+                    })
+                })
+                .chain(t.sample(t.t_end)),
+        ),
+        _ => Box::new(t.path.iter().map(pose)),
     }
 }
 
@@ -193,7 +191,7 @@ pub fn closest(t: &Trajectory, p: [f64; 2]) -> f64 {
         return d;
     }
     let d = |q: &Pose| (q.x - p[0]).hypot(q.y - p[1]);
-    samples(t, 8).iter().map(d).fold(d(&t.end), f64::min)
+    sample_iter(t, 8).map(|q| d(&q)).fold(d(&t.end), f64::min)
 }
 
 /// Closest return to the start after first going farther than `away` from it.
@@ -206,10 +204,10 @@ pub fn return_distance(t: &Trajectory, start: Pose, away: f64) -> Option<f64> {
     {
         return d;
     }
-    let pts = samples(t, 32);
-    let d = |q: &Pose| (q.x - start.x).hypot(q.y - start.y);
-    let left = pts.iter().position(|q| d(q) > away)?;
-    pts[left..].iter().map(d).reduce(f64::min)
+    let d = |q: Pose| (q.x - start.x).hypot(q.y - start.y);
+    let mut dist = sample_iter(t, 32).map(d);
+    let first = dist.find(|&x| x > away)?;
+    Some(dist.fold(first, f64::min))
 }
 
 /// Mean time between upward crossings of the heading through its mean: the period
