@@ -47,7 +47,12 @@ enum Command {
         verbose: bool,
     },
     /// Build each field: projector image (8-bit), analysis image (16-bit), report
-    /// (JSON and Markdown) and a picture of the simulated robots' paths.
+    /// (JSON and Markdown) and a picture of the simulated robots' paths. A field's
+    /// files are written all together or not at all.
+    ///
+    /// Exits 0 when everything was built and written, even if expectations failed (a
+    /// warning counts them: use `stmc test` in CI); 1 for errors in a program; 2 for
+    /// usage or I/O errors, or two programs defining the same field name.
     #[command(after_help = EXAMPLES)]
     Build {
         /// Programs to build (.stm files)
@@ -64,8 +69,9 @@ enum Command {
         #[arg(long)]
         timings: bool,
     },
-    /// Build each program and judge every `expect`: one line each, then `N passed, M failed`.
-    /// Exits 1 if any expectation fails (for CI).
+    /// Build each program and judge every `expect`: one line each, a line for each
+    /// program that did not build, then `N passed, M failed`. Exits 1 if anything
+    /// failed (for CI); 2 if outputs could not be written (with -o).
     #[command(after_help = EXAMPLES)]
     Test {
         /// Programs or folders of programs (default: the current folder)
