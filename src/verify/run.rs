@@ -167,9 +167,9 @@ pub struct Cost {
 }
 
 impl Cost {
-    /// Rough CPU seconds, at a few microseconds per step in a simple field.
+    /// Rough CPU seconds, at about 15 µs per step (measured on a release build).
     pub fn cpu_seconds(&self) -> f64 {
-        self.steps * 5e-6
+        self.steps * 15e-6
     }
 
     pub fn within_budget(&self) -> bool {
