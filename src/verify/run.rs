@@ -162,7 +162,9 @@ pub struct Cost {
     /// Integration steps over all robots, both on the field and on the image: at
     /// least the time limit over the longest step allowed, at most the step limit.
     pub steps: f64,
-    /// Bytes held at the end: every robot's kept path (two trajectories each).
+    /// Bytes held at the end: every robot's kept path (two trajectories each). While
+    /// it runs, a robot also holds its steps until it is compacted: at most the
+    /// step limit, about 25 MB, per thread.
     pub bytes: f64,
 }
 
@@ -195,7 +197,13 @@ pub fn cost(field: &Field) -> Cost {
             let n = g.starts.len() as f64;
             c.robots += g.starts.len();
             c.steps += 2.0 * n * steps;
-            c.bytes += 2.0 * n * (steps.min(measure::MAX_PATH_POINTS as f64) * per_step + 1024.0);
+            // A long trajectory is compacted to its path points (32 bytes each).
+            let kept = if steps > measure::MAX_PATH_POINTS as f64 {
+                measure::MAX_PATH_POINTS as f64 * 32.0
+            } else {
+                steps * per_step
+            };
+            c.bytes += 2.0 * n * (kept + 1024.0);
         }
     }
     c
