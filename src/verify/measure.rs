@@ -1,50 +1,221 @@
 //! Quantities read off a trajectory: closest approach, return distance, period.
+//!
+//! A long trajectory is [`compact`]ed as soon as it is simulated: what the
+//! expectations and laws will ask of it is measured on the full path and dense
+//! output and kept ([`Measured`]), and the path is cut down to at most
+//! [`MAX_PATH_POINTS`] points about a pixel apart (enough for the paths picture).
+//! So what a robot keeps is bounded by its outputs, not by its simulated time.
 
-use super::simulate::{Pose, Trajectory};
+use std::collections::HashSet;
+
+use super::simulate::{PathPoint, Pose, Trajectory};
+
+/// A trajectory with more path points than this is compacted.
+pub const MAX_PATH_POINTS: usize = 8192;
+
+/// What to measure on a trajectory before compacting it: every question the
+/// expectations and laws of its block will ask.
+#[derive(Clone, Debug, Default)]
+pub struct Queries {
+    /// `closest` to each point (`arrive` targets).
+    pub targets: Vec<[f64; 2]>,
+    /// `return_distance` from the start after going farther than each distance.
+    pub returns_away: Vec<f64>,
+    /// `return_time` from the start after going farther than each distance.
+    pub return_time_away: Vec<f64>,
+    /// `period`.
+    pub period: bool,
+}
+
+/// Answers measured on the full trajectory before it was compacted.
+#[derive(Clone, Debug, Default)]
+pub struct Measured {
+    closest: Vec<([f64; 2], f64)>,
+    return_distance: Vec<(Pose, f64, Option<f64>)>,
+    return_time: Vec<(Pose, f64, Option<f64>)>,
+    period: Option<Option<f64>>,
+}
+
+/// The `away` of `returns to start within TOL` (what `expect` asks `return_distance`).
+pub fn returns_away(tol_um: f64, robot_width_um: f64) -> f64 {
+    (10.0 * tol_um).max(2.0 * robot_width_um)
+}
+
+/// A break between two pieces of a compacted path (not drawn across).
+pub const BREAK: PathPoint = PathPoint {
+    t: f64::NAN,
+    x: f64::NAN,
+    y: f64::NAN,
+    heading: f64::NAN,
+};
+
+/// Measure what `q` asks on the full trajectory, then (if it is long) drop the dense
+/// output and cut the path down to at most [`MAX_PATH_POINTS`] points, none closer
+/// than `cell` (about a pixel, doubled until the points fit) to one already kept:
+/// a stretch that retraces where the path has been is left out (a [`BREAK`] marks
+/// the gap). The start and the end are always kept.
+pub fn compact(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64) {
+    compact_to(t, start, q, cell, MAX_PATH_POINTS);
+}
+
+fn compact_to(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64, max: usize) {
+    if t.path.len() <= max {
+        return;
+    }
+    let mut m = Measured::default();
+    for &p in &q.targets {
+        m.closest.push((p, closest(t, p)));
+    }
+    for &away in &q.returns_away {
+        m.return_distance
+            .push((start, away, return_distance(t, start, away)));
+    }
+    for &away in &q.return_time_away {
+        m.return_time
+            .push((start, away, return_time(t, start, away)));
+    }
+    if q.period {
+        m.period = Some(period(t));
+    }
+    let mut cell = cell.max(1e-9);
+    let path = loop {
+        if let Some(p) = thin(timed_samples(t, 4), cell, max) {
+            break p;
+        }
+        cell *= 2.0;
+    };
+    t.path = path;
+    t.solution = None;
+    t.measured = m;
+}
+
+/// Path points with their times, `per_step` per step from the dense output if any.
+fn timed_samples(t: &Trajectory, per_step: usize) -> Box<dyn Iterator<Item = PathPoint> + '_> {
+    match &t.solution {
+        Some(_) if t.path.len() > 1 => Box::new(
+            t.path
+                .windows(2)
+                .flat_map(move |w| {
+                    (0..per_step).filter_map(move |k| {
+                        let s = w[0].t + (w[1].t - w[0].t) * k as f64 / per_step as f64;
+                        t.sample(s).map(|p| PathPoint {
+                            t: s,
+                            x: p.x,
+                            y: p.y,
+                            heading: p.heading,
+                        })
+                    })
+                })
+                .chain(t.path.last().copied()),
+        ),
+        _ => Box::new(t.path.iter().copied()),
+    }
+}
+
+/// Keep a point when it enters a cell (side `cell`) not visited before; a run of
+/// points in visited cells is left out, with a [`BREAK`] and the last point before
+/// new ground, so lines are drawn only where the robot went. `None` if more than
+/// `max` points would be kept.
+fn thin(mut pts: impl Iterator<Item = PathPoint>, cell: f64, max: usize) -> Option<Vec<PathPoint>> {
+    let key = |p: &PathPoint| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+    let mut visited = HashSet::new();
+    let mut out: Vec<PathPoint> = Vec::new();
+    let first = pts.next()?;
+    out.push(first);
+    visited.insert(key(&first));
+    let (mut prev, mut prev_key) = (first, key(&first));
+    let mut skipping = false;
+    for p in pts {
+        let k = key(&p);
+        let before = std::mem::replace(&mut prev, p);
+        if k == prev_key {
+            continue;
+        }
+        prev_key = k;
+        if visited.insert(k) {
+            if skipping {
+                out.push(BREAK);
+                out.push(before);
+                skipping = false;
+            }
+            out.push(p);
+        } else if !skipping {
+            // Into known ground: draw up to it, then leave the retrace out.
+            out.push(p);
+            skipping = true;
+        }
+        if out.len() + 3 > max {
+            return None;
+        }
+    }
+    if out.last().is_none_or(|e| e.t != prev.t) {
+        if skipping {
+            out.push(BREAK);
+        }
+        out.push(prev);
+    }
+    out.shrink_to_fit();
+    Some(out)
+}
 
 /// Points of the path, from the dense output when there is one (finer than steps).
 pub fn samples(t: &Trajectory, per_step: usize) -> Vec<Pose> {
+    sample_iter(t, per_step).collect()
+}
+
+/// [`samples`] one at a time, without holding them all.
+pub fn sample_iter(t: &Trajectory, per_step: usize) -> Box<dyn Iterator<Item = Pose> + '_> {
+    let pose = |p: &PathPoint| Pose {
+        x: p.x,
+        y: p.y,
+        heading: p.heading,
+    };
     match &t.solution {
-        Some(_) if t.path.len() > 1 => {
-            let mut out = Vec::with_capacity(t.path.len() * per_step);
-            for w in t.path.windows(2) {
-                for k in 0..per_step {
-                    let s = w[0].t + (w[1].t - w[0].t) * k as f64 / per_step as f64;
-                    out.extend(t.sample(s));
-                }
-            }
-            out.extend(t.sample(t.t_end));
-            out
-        }
-        _ => t
-            .path
-            .iter()
-            .map(|p| Pose {
-                x: p.x,
-                y: p.y,
-                heading: p.heading,
-            })
-            .collect(),
+        Some(_) if t.path.len() > 1 => Box::new(
+            t.path
+                .windows(2)
+                .flat_map(move |w| {
+                    (0..per_step).filter_map(move |k| {
+                        t.sample(w[0].t + (w[1].t - w[0].t) * k as f64 / per_step as f64)
+                    })
+                })
+                .chain(t.sample(t.t_end)),
+        ),
+        _ => Box::new(t.path.iter().map(pose)),
     }
 }
 
 /// Closest distance of the path to a point.
 pub fn closest(t: &Trajectory, p: [f64; 2]) -> f64 {
+    if let Some(&(_, d)) = t.measured.closest.iter().find(|(q, _)| *q == p) {
+        return d;
+    }
     let d = |q: &Pose| (q.x - p[0]).hypot(q.y - p[1]);
-    samples(t, 8).iter().map(d).fold(d(&t.end), f64::min)
+    sample_iter(t, 8).map(|q| d(&q)).fold(d(&t.end), f64::min)
 }
 
 /// Closest return to the start after first going farther than `away` from it.
 pub fn return_distance(t: &Trajectory, start: Pose, away: f64) -> Option<f64> {
-    let pts = samples(t, 32);
-    let d = |q: &Pose| (q.x - start.x).hypot(q.y - start.y);
-    let left = pts.iter().position(|q| d(q) > away)?;
-    pts[left..].iter().map(d).reduce(f64::min)
+    if let Some(&(_, _, d)) = t
+        .measured
+        .return_distance
+        .iter()
+        .find(|(s, a, _)| *s == start && *a == away)
+    {
+        return d;
+    }
+    let d = |q: Pose| (q.x - start.x).hypot(q.y - start.y);
+    let mut dist = sample_iter(t, 32).map(d);
+    let first = dist.find(|&x| x > away)?;
+    Some(dist.fold(first, f64::min))
 }
 
 /// Mean time between upward crossings of the heading through its mean: the period
 /// of an oscillating path. `None` with fewer than two crossings.
 pub fn period(t: &Trajectory) -> Option<f64> {
+    if let Some(p) = t.measured.period {
+        return p;
+    }
     let n = 4000;
     let times: Vec<f64> = (0..=n).map(|k| t.t_end * k as f64 / n as f64).collect();
     let headings: Vec<f64> = match &t.solution {
@@ -72,6 +243,14 @@ pub fn period(t: &Trajectory) -> Option<f64> {
 /// `None` if the path never comes back within `away` (the closest approach after
 /// leaving would then be the moment of leaving: no return time at all).
 pub fn return_time(t: &Trajectory, start: Pose, away: f64) -> Option<f64> {
+    if let Some(&(_, _, d)) = t
+        .measured
+        .return_time
+        .iter()
+        .find(|(s, a, _)| *s == start && *a == away)
+    {
+        return d;
+    }
     t.solution.as_ref()?;
     let n = 20_000;
     let d = |s: f64| {
@@ -156,7 +335,77 @@ mod tests {
             nfev: sol.stats.nfev,
             steps: sol.stats.naccept,
             solution: Some(sol),
+            measured: Measured::default(),
         }
+    }
+
+    #[test]
+    fn compacting_keeps_every_answer_and_bounds_the_path() {
+        // Twenty loops of a slowly drifting circle: the path retraces itself.
+        let eps = 0.01;
+        let start = Pose {
+            x: 1.0,
+            y: 0.0,
+            heading: PI / 2.0,
+        };
+        let full = drifting_circle(eps, 40.0 * PI);
+        let q = Queries {
+            targets: vec![[0.0, 1.0], [3.0, 3.0]],
+            returns_away: vec![0.1, 0.5],
+            return_time_away: vec![0.1],
+            period: true,
+        };
+        let before = (
+            q.targets
+                .iter()
+                .map(|&p| closest(&full, p))
+                .collect::<Vec<_>>(),
+            q.returns_away
+                .iter()
+                .map(|&a| return_distance(&full, start, a))
+                .collect::<Vec<_>>(),
+            return_time(&full, start, 0.1),
+            period(&full),
+        );
+        assert!(before.2.is_some());
+        let mut small = full.clone();
+        let max = 200;
+        assert!(small.path.len() > max, "{} steps", small.path.len());
+        compact_to(&mut small, start, &q, 0.01, max);
+        assert!(small.solution.is_none());
+        assert!(small.path.len() <= max, "{} points", small.path.len());
+        let after = (
+            q.targets
+                .iter()
+                .map(|&p| closest(&small, p))
+                .collect::<Vec<_>>(),
+            q.returns_away
+                .iter()
+                .map(|&a| return_distance(&small, start, a))
+                .collect::<Vec<_>>(),
+            return_time(&small, start, 0.1),
+            period(&small),
+        );
+        assert_eq!(before, after, "answers measured before compacting");
+        // The start and end are kept; every kept point lies on the path.
+        assert_eq!(small.path[0], full.path[0]);
+        assert_eq!(small.path.last(), full.path.last());
+        let on_path = |p: &PathPoint| {
+            let q = full.sample(p.t).unwrap();
+            (q.x - p.x).hypot(q.y - p.y) < 1e-12
+        };
+        assert!(small.path.iter().filter(|p| !p.t.is_nan()).all(on_path));
+        // The retrace is left out with breaks, so later loops cost nothing: the
+        // points kept cover the circle at about the cell size, not 20 times.
+        assert!(small.path.iter().any(|p| p.x.is_nan()), "no break");
+        let mut short = drifting_circle(eps, 2.0 * PI);
+        compact_to(&mut short, start, &q, 0.01, 10);
+        assert!(short.path.len() <= 10);
+        // A short trajectory is left alone.
+        let mut kept = full.clone();
+        compact_to(&mut kept, start, &q, 0.01, usize::MAX);
+        assert_eq!(kept.path.len(), full.path.len());
+        assert!(kept.solution.is_some());
     }
 
     #[test]

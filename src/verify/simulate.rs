@@ -91,6 +91,9 @@ pub struct Trajectory {
     /// Minimum of `field.clearance` of the centre over the accepted steps and
     /// the end point (between steps it is not resolved); `None` without walls.
     pub min_clearance: Option<f64>,
+    /// Every accepted step; after [`super::measure::compact`] (long runs) at most
+    /// `measure::MAX_PATH_POINTS` points about a pixel apart, pieces separated by
+    /// `measure::BREAK` (NaN) points.
     pub path: Vec<PathPoint>,
     /// Right-hand-side evaluations (each is 1 gradient or 2 intensity lookups).
     pub nfev: usize,
@@ -98,6 +101,8 @@ pub struct Trajectory {
     /// The integrator's solution (state `[x, y, theta, s]`) when
     /// `opts.ode.dense` is set, for sampling the path at arbitrary times.
     pub solution: Option<Solution<4>>,
+    /// What was measured before the trajectory was compacted.
+    pub measured: super::measure::Measured,
 }
 
 impl Trajectory {
@@ -198,13 +203,19 @@ pub fn simulate<F: Scene + ?Sized>(
             s => Outcome::Failed(s),
         };
         let (nfev, steps) = (sol.stats.nfev, sol.stats.naccept);
-        let (t, y) = (std::mem::take(&mut sol.t), std::mem::take(&mut sol.y));
-        let solution = opts.ode.dense.then(|| Solution {
-            t: t.clone(),
-            y: y.clone(),
-            ..sol
-        });
-        (t, y, outcome, nfev, steps, solution)
+        if opts.ode.dense {
+            // The steps stay in the solution (no copies): read them from there below.
+            sol.segments.shrink_to_fit();
+            sol.t.shrink_to_fit();
+            sol.y.shrink_to_fit();
+            (Vec::new(), Vec::new(), outcome, nfev, steps, Some(sol))
+        } else {
+            (sol.t, sol.y, outcome, nfev, steps, None)
+        }
+    };
+    let (sol_t, sol_y) = match &solution {
+        Some(s) => (&s.t, &s.y),
+        None => (&sol_t, &sol_y),
     };
 
     let last = *sol_y.last().unwrap();
@@ -219,7 +230,7 @@ pub fn simulate<F: Scene + ?Sized>(
     let path = if opts.record_path {
         sol_t
             .iter()
-            .zip(&sol_y)
+            .zip(sol_y)
             .map(|(&t, y)| PathPoint {
                 t,
                 x: y[0],
@@ -230,9 +241,10 @@ pub fn simulate<F: Scene + ?Sized>(
     } else {
         Vec::new()
     };
+    let t_end = *sol_t.last().unwrap();
     Trajectory {
         outcome,
-        t_end: *sol_t.last().unwrap(),
+        t_end,
         end: Pose {
             x: last[0],
             y: last[1],
@@ -245,6 +257,7 @@ pub fn simulate<F: Scene + ?Sized>(
         nfev,
         steps,
         solution,
+        measured: Default::default(),
     }
 }
 
