@@ -228,6 +228,8 @@ codes! {
     SelfIntersecting => "stm::polygon::self-intersecting",
     /// A vertex is not finite.
     VertexNotFinite => "stm::polygon::not-finite",
+    /// A vertex is too far out to compute with.
+    VertexTooLarge => "stm::polygon::too-large",
     /// A strip map's ends are neighbours.
     BadStripEnds => "stm::polygon::strip-ends",
     /// A rectangle map's corners are not in boundary order.

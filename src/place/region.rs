@@ -146,6 +146,7 @@ fn map_error(region: &Region, verts: &[C], e: &ScError) -> Diagnostic {
                 P::Degenerate { .. } => Code::DegenerateVertex,
                 P::SelfIntersection { .. } => Code::SelfIntersecting,
                 P::NonFinite { .. } => Code::VertexNotFinite,
+                P::TooLarge { .. } => Code::VertexTooLarge,
                 P::TooFewVertices { .. } => Code::TooFewVertices,
                 P::BadEnds { .. } => Code::BadStripEnds,
                 P::BadCorners { .. } => Code::BadRectangleCorners,
@@ -162,6 +163,7 @@ fn map_error(region: &Region, verts: &[C], e: &ScError) -> Diagnostic {
                         .help("the boundary must not cross itself; list the vertices in order around the region")
                 }
                 P::NonFinite { i } => d.label(vspan(i), "not finite"),
+                P::TooLarge { i } => d.label(vspan(i), "too far out").help("regions are at most a frame across: check the unit of the polygon"),
                 P::TooFewVertices { .. } => d.label(region.span, "too few vertices"),
                 P::BadEnds { .. } => d.label(map_span, "here").help("a strip's two ends must not be neighbouring vertices: choose the vertices at the corridor's two ends"),
                 P::BadCorners { .. } => d.label(map_span, "here").help("a rectangle's corners go in the order of the vertex list, each after the one before"),

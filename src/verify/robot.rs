@@ -116,7 +116,13 @@ impl Model {
         let (v, mut w) = self.speed_turn(field, s);
         if let Some(rho) = self.rho_min {
             let wmax = v.abs() / rho;
-            w = w.clamp(-wmax, wmax);
+            // NaN (no light where the robot is) must reach the integrator, which
+            // then fails the robot: `clamp` would panic on it.
+            w = if w.is_nan() || wmax.is_nan() {
+                f64::NAN
+            } else {
+                w.clamp(-wmax, wmax)
+            };
         }
         let (sin, cos) = s[2].sin_cos();
         [v * cos, v * sin, w]

@@ -11,6 +11,9 @@ pub enum PolygonError {
     TooFewVertices { n: usize },
     #[error("vertex {i} is not finite")]
     NonFinite { i: usize },
+    /// A coordinate so large that products of coordinates overflow.
+    #[error("vertex {i} is too far from the origin (beyond 1e150) to compute with")]
+    TooLarge { i: usize },
     #[error("vertices {i} and {j} coincide")]
     RepeatedVertex { i: usize, j: usize },
     /// Interior angle 0 or 2 pi (a spike).

@@ -148,6 +148,13 @@ pub fn validate_polygon(vertices: &[C]) -> Result<Polygon, PolygonError> {
     {
         return Err(PolygonError::NonFinite { i });
     }
+    // Areas and angles multiply coordinates: beyond 1e150 they overflow.
+    if let Some(i) = vertices
+        .iter()
+        .position(|v| v.re.abs() > 1e150 || v.im.abs() > 1e150)
+    {
+        return Err(PolygonError::TooLarge { i });
+    }
     let mut diameter: f64 = 0.0;
     for i in 0..n {
         for j in i + 1..n {
