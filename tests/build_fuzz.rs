@@ -37,7 +37,13 @@
 //! - `STMC_FUZZ_CASES` (default 300), `STMC_FUZZ_SEED` (default 0x5eed, decimal or 0x…);
 //! - `STMC_FUZZ_CASE_SEED=0x…` runs only that case and prints its program;
 //! - `STMC_FUZZ_TIME_S=N` stops after N seconds (the count run is reported);
-//! - `STMC_FUZZ_PRINT=1` prints every program; `STMC_FUZZ_HANG_S`, `STMC_FUZZ_WRITE_EVERY`.
+//! - `STMC_FUZZ_PRINT=1` prints every program; `STMC_FUZZ_HANG_S`, `STMC_FUZZ_WRITE_EVERY`;
+//! - `STMC_FUZZ_STRICT=1` fails on the failures already reported (`KNOWN`, each with an
+//!   `#[ignore]`d reproducer at the end of this file) too; `STMC_FUZZ_CLI_CASES`
+//!   (default 4) is the number of programs the binary test runs.
+//!
+//! About 15 % of programs are "wild": sizes, times and settings sometimes scaled to
+//! extremes (0, 1e-9 … 1e300) and literals like `1e300` in metric bodies.
 //!
 //! A long run (see tests/README.md):
 //!
@@ -1229,13 +1235,19 @@ impl Gen {
 /// Failures already reported, each with the ignored test that reproduces it: a
 /// signature containing the pattern is counted and printed, but fails the run only
 /// with `STMC_FUZZ_STRICT=1`. Remove an entry with its fix.
-const KNOWN: &[(&[&str], &str)] = &[(
-    &[
-        "min > max, or either was NaN",
-        "in stmc::verify::", // `robot::Model::rhs`, inlined into `simulate` in release
-    ],
-    "repro_min_turn_radius_with_nan_intensity_panics",
-)];
+const KNOWN: &[(&[&str], &str)] = &[
+    (
+        &[
+            "min > max, or either was NaN",
+            "in stmc::verify::", // `robot::Model::rhs`, inlined into `simulate` in release
+        ],
+        "repro_min_turn_radius_with_nan_intensity_panics",
+    ),
+    (
+        &["n >= # && a > -#.# && b > -#.#", "in sc::quadrature::"],
+        "repro_polygon_near_f64_max_panics_in_quadrature",
+    ),
+];
 
 /// The program of one case.
 fn generate(seed: u64) -> String {
@@ -1857,6 +1869,27 @@ field f {
   bad at (0, 0)
   verify {
     robot at (20, 50) um for 10 s
+  }
+}
+",
+    );
+}
+
+/// A polygon whose coordinates are near the largest doubles (here about 4.5e302 µm; a
+/// wild `pixel 1e298 mm` puts them there): products of coordinates overflow, a
+/// vertex's turning angle is NaN, and `sc::quadrature::gauss_jacobi`
+/// (crates/sc/src/quadrature.rs:42) fails `assert!(n >= 1 && a > -1.0 && b > -1.0)`
+/// inside `sc::disk::solve_disk`. `stmc check` aborts with exit code 101. Either
+/// `sc::polygon::validate_polygon` should work on centred, normalised vertices (or
+/// reject non-finite angles as `PolygonError::NonFinite`), or the resolver should reject
+/// coordinates whose products overflow.
+#[test]
+#[ignore = "bug in crates/sc: polygon near f64::MAX gives NaN angles, quadrature asserts"]
+fn repro_polygon_near_f64_max_panics_in_quadrature() {
+    build_every_field(
+        "field f0 {
+  region g0 {
+    boundary polygon (1.6970619009687804e302, 8.96560970236235e301) (4.5054862789663004e302, -1.5652590255425198e302) (2.1418432222907612e302, -4.261683943950213e302) (-4.5054862789663004e302, 1.5652590255425198e302) (-3.506872808700258e302, 2.704469211055978e302) (3.32032314559284e301, -6.6065376265800065e301) um
   }
 }
 ",
