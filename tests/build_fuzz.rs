@@ -1235,19 +1235,7 @@ impl Gen {
 /// Failures already reported, each with the ignored test that reproduces it: a
 /// signature containing the pattern is counted and printed, but fails the run only
 /// with `STMC_FUZZ_STRICT=1`. Remove an entry with its fix.
-const KNOWN: &[(&[&str], &str)] = &[
-    (
-        &[
-            "min > max, or either was NaN",
-            "in stmc::verify::", // `robot::Model::rhs`, inlined into `simulate` in release
-        ],
-        "repro_min_turn_radius_with_nan_intensity_panics",
-    ),
-    (
-        &["n >= # && a > -#.# && b > -#.#", "in sc::quadrature::"],
-        "repro_polygon_near_f64_max_panics_in_quadrature",
-    ),
-];
+const KNOWN: &[(&[&str], &str)] = &[];
 
 /// The program of one case.
 fn generate(seed: u64) -> String {
@@ -1842,9 +1830,8 @@ fn stmc_test_binary_on_generated_programs() {
 
 // ---------------------------------------------------------------- reproducers
 //
-// Failures the fuzzer found in code owned elsewhere, kept as ignored tests so that they
-// are not lost: run them with `cargo test --test build_fuzz -- --ignored`, and drop the
-// `#[ignore]` with the fix.
+// Failures the fuzzer found, each kept as a test once fixed. A new one goes here as an
+// `#[ignore]`d reproducer with an entry in `KNOWN` until it is fixed.
 
 /// Resolve a program and build every field; a panic fails the test.
 fn build_every_field(src: &str) {
@@ -1859,8 +1846,7 @@ fn build_every_field(src: &str) {
 /// `stmc::verify::robot::Model::rhs` (src/verify/robot.rs) panics with "min > max, or
 /// either was NaN". `stmc build` aborts with exit code 101.
 #[test]
-#[ignore = "bug in src/verify/robot.rs: f64::clamp with NaN bounds panics"]
-fn repro_min_turn_radius_with_nan_intensity_panics() {
+fn fixed_min_turn_radius_with_nan_intensity_does_not_panic() {
     build_every_field(
         "metric bad = index (-phi)^0.7
 field f {
@@ -1884,8 +1870,7 @@ field f {
 /// reject non-finite angles as `PolygonError::NonFinite`), or the resolver should reject
 /// coordinates whose products overflow.
 #[test]
-#[ignore = "bug in crates/sc: polygon near f64::MAX gives NaN angles, quadrature asserts"]
-fn repro_polygon_near_f64_max_panics_in_quadrature() {
+fn fixed_polygon_near_f64_max_is_refused_not_a_panic() {
     build_every_field(
         "field f0 {
   region g0 {

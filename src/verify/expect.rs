@@ -34,11 +34,8 @@ fn holds(kind: &ExpectKind, run: &RobotRun, t: &Trajectory, field: &Field) -> (b
             ((t.turned - angle).abs() <= tol, Some(t.turned.to_degrees()))
         }
         ExpectKind::Returns { tol_um } => {
-            let d = measure::return_distance(
-                t,
-                run.start,
-                (10.0 * tol_um).max(2.0 * field.robot.width_um),
-            );
+            let away = measure::returns_away(tol_um, field.robot.width_um);
+            let d = measure::return_distance(t, run.start, away);
             (d.is_some_and(|d| d <= tol_um), d)
         }
         ExpectKind::Period { period_s, tol_s } => {
