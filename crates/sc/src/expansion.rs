@@ -17,6 +17,8 @@ use super::options::{Options, Progress};
 
 const TERMS: usize = 26;
 const RATIO: f64 = 3.5;
+/// Most tail terms of a far sinh factor (|Re A| >= 3: ceil(39 / 4)).
+const TAIL_TERMS: usize = 10;
 /// Series between two `Progress::Series` reports.
 const REPORT_EVERY: usize = 256;
 
@@ -88,7 +90,9 @@ struct Builder<'a> {
     /// log(sinh x / x) series in x.
     lsinhc: Vec<C>,
     p: Vec<C>,
-    q: Vec<C>,
+    /// Strip / rectangle: per sign of Re A, sum over far factors of
+    /// b q^k / k (k = 1..=TAIL_TERMS).
+    tails: [[C; TAIL_TERMS]; 2],
 }
 
 impl Builder<'_> {
@@ -100,6 +104,8 @@ impl Builder<'_> {
         l[0] = self.logc;
         match ig.shape {
             Shape::Disk => {
+                // Power sums sum_j beta_j d_j^-m, divided by m once at the end.
+                let mut acc = [C::new(0.0, 0.0); TERMS];
                 for j in 0..n {
                     if Some(j) == own {
                         continue;
@@ -109,13 +115,16 @@ impl Builder<'_> {
                         None => ig.w[j] - c,
                     };
                     // log(1 - c/w_j) - sum (tau/d)^m / m
-                    l[0] += ig.beta[j] * (d * ig.w[j].conj()).ln();
+                    l[0] += ig.beta[j] * cln(d * ig.w[j].conj());
                     let r = d.inv();
-                    let mut pw = C::new(1.0, 0.0);
-                    for (m, lm) in l.iter_mut().enumerate().skip(1) {
+                    let mut pw = C::new(ig.beta[j], 0.0);
+                    for am in acc.iter_mut().skip(1) {
                         pw *= r;
-                        *lm -= ig.beta[j] * pw / m as f64;
+                        *am += pw;
                     }
+                }
+                for (m, lm) in l.iter_mut().enumerate().skip(1) {
+                    *lm -= acc[m] / m as f64;
                 }
             }
             Shape::Strip { .. } => {
@@ -133,6 +142,7 @@ impl Builder<'_> {
                     let side = if ig.top[j] { Side::Top } else { Side::Bottom };
                     self.add_sinh(&mut l, d, side, ig.beta[j]);
                 }
+                self.flush_tails(&mut l);
                 if let Some(k) = own {
                     // log sinh(pi tau/2) = ln(pi/2) + ln tau + log(sinh x / x).
                     let branch = if ig.top[k] { -FRAC_PI_2 } else { FRAC_PI_2 };
@@ -165,6 +175,7 @@ impl Builder<'_> {
                     };
                     self.add_sinh(&mut l, d, im.side, ig.beta[im.owner]);
                 }
+                self.flush_tails(&mut l);
                 if let Some(k) = own {
                     let th = ig.own_branch(k);
                     l[0] += ig.beta[k] * C::new((PI / 2.0).ln(), th);
@@ -192,41 +203,61 @@ impl Builder<'_> {
             // log sinh(A + B) = +-(A + B) - ln 2 + log(1 - q e^(-+2B)) + const,
             // q = e^(-+2A): the tail is -sum_k q^k e^(-+2kB) / k, whose B^m
             // coefficient is -sum_k q^k (-+2k)^m / (k m!); term k is below
-            // (|q| e^2)^k, so K terms reach 1e-17.
+            // (|q| e^2)^k, so K terms reach 1e-17. The sums over factors of
+            // b q^k / k are collected per sign and expanded in `flush_tails`.
             let sg = big_a.re.signum();
             let q = (big_a * (-2.0 * sg)).exp();
             l[1] += b * sg * FRAC_PI_2;
             let kk = (39.0 / (2.0 * big_a.re.abs() - 2.0)).ceil() as usize;
+            let tails = &mut self.tails[usize::from(sg > 0.0)];
             let mut qk = C::new(1.0, 0.0);
-            for k in 1..=kk {
+            for (k, t) in tails.iter_mut().enumerate().take(kk) {
                 qk *= q;
-                // (-+ 2k (pi/2))^m / m! = (-+ pi k)^m / m!
-                let x = -sg * PI * k as f64;
-                let mut t = -b / k as f64;
-                for (m, lm) in l.iter_mut().enumerate().skip(1) {
-                    t *= x / m as f64;
-                    *lm += qk * t;
-                }
+                *t += qk * (b / (k + 1) as f64);
             }
             return;
         }
-        // log(cosh B + coth(A) sinh B), B = pi tau / 2.
-        let mut fact = 1.0;
-        for m in 0..TERMS {
-            if m > 0 {
-                fact *= m as f64;
+        // d/dB log sinh(A + B) = coth(A + B) =: sum c_m B^m, and c' = 1 - c^2:
+        // (m+1) c_(m+1) = [m = 0] - sum_(i+j=m) c_i c_j.
+        let c = &mut self.p;
+        c[0] = coth;
+        for m in 0..TERMS - 2 {
+            let mut s = C::new(0.0, 0.0);
+            for i in 0..m.div_ceil(2) {
+                s += c[i] * c[m - i];
             }
-            self.p[m] = if m % 2 == 0 {
-                C::new(1.0 / fact, 0.0)
-            } else {
-                coth / fact
-            };
+            s *= 2.0;
+            if m % 2 == 0 {
+                s += c[m / 2] * c[m / 2];
+            }
+            let one = if m == 0 { 1.0 } else { 0.0 };
+            c[m + 1] = (C::new(one, 0.0) - s) / (m + 1) as f64;
         }
-        log_series(&self.p, &mut self.q);
-        let mut s = 1.0;
+        let mut sc = b;
         for m in 1..TERMS {
-            s *= FRAC_PI_2;
-            l[m] += b * self.q[m] * s;
+            sc *= FRAC_PI_2;
+            l[m] += c[m - 1] * (sc / m as f64);
+        }
+    }
+
+    /// Add the collected tails of far sinh factors (see `add_sinh`) and
+    /// clear them.
+    fn flush_tails(&mut self, l: &mut [C]) {
+        for (side, tails) in self.tails.iter_mut().enumerate() {
+            let sg = if side == 1 { 1.0 } else { -1.0 };
+            for (k, t) in tails.iter_mut().enumerate() {
+                if *t == C::new(0.0, 0.0) {
+                    continue;
+                }
+                // (-+ 2k (pi/2))^m / m! = (-+ pi k)^m / m!
+                let x = -sg * PI * (k + 1) as f64;
+                let mut f = -1.0;
+                for (m, lm) in l.iter_mut().enumerate().skip(1) {
+                    f *= x / m as f64;
+                    *lm += *t * f;
+                }
+                *t = C::new(0.0, 0.0);
+            }
         }
     }
 
@@ -449,9 +480,9 @@ impl Evaluator {
         let mut b = Builder {
             ig,
             logc,
-            lsinhc: q.clone(),
+            lsinhc: q,
             p,
-            q,
+            tails: [[C::new(0.0, 0.0); TAIL_TERMS]; 2],
         };
         let mut series: Vec<Series> = (0..ig.n()).map(|k| b.prevertex(k, z_pv[k])).collect();
         let radius: Vec<f64> = (0..ig.n())
@@ -508,7 +539,10 @@ impl Evaluator {
         // centre); a leaf's (or split box's) centre image is integrated from
         // there along a short segment, far cheaper than a path from a
         // prevertex.
-        let mut stack: Vec<(usize, C, f64, usize, C, C)> = (0..roots)
+        // Stack entries: node index, box centre, half side, depth, the
+        // parent's box centre (unclamped), its clamped point and image.
+        type Entry = (usize, C, f64, usize, C, C, C);
+        let mut stack: Vec<Entry> = (0..roots)
             .map(|i| {
                 let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
                 let c = ig.clamp_virtual(bc);
@@ -517,6 +551,7 @@ impl Evaluator {
                     bc,
                     0.5 * root_size,
                     0,
+                    bc,
                     c,
                     ig.forward_quadrature(z_pv, c, logc),
                 )
@@ -561,45 +596,98 @@ impl Evaluator {
             }
         };
         let disk = matches!(ig.shape, Shape::Disk);
-        while let Some((idx, bc, h, depth, ca, za)) = stack.pop() {
+        // What a box becomes: nothing, a prevertex series' leaf, a regular
+        // series at its clamped centre, or four boxes (at that point).
+        enum Class {
+            Empty,
+            Prevertex(usize),
+            Regular(C),
+            Split(C),
+        }
+        let classify = |bc: C, h: f64, depth: usize| -> Class {
             let hd = h * std::f64::consts::SQRT_2;
             if disk && bc.norm() - hd > 1.0 {
-                ev.nodes[idx] = QNode::Empty;
-                continue;
+                return Class::Empty;
             }
             if let Shape::Rect { len } = ig.shape
                 && bc.re - h > len
             {
-                ev.nodes[idx] = QNode::Empty;
-                continue;
+                return Class::Empty;
             }
             if let Some(k) = (0..ig.n()).find(|&k| nrm(bc - ig.w[k]) + hd <= radius[k]) {
-                ev.nodes[idx] = QNode::Leaf(k as u32);
-                continue;
+                return Class::Prevertex(k);
             }
             let c = ig.clamp_virtual(bc);
             if nrm(bc - c) + hd <= singular_distance(ig, c) / RATIO || depth > 48 {
-                // The parent's centre lies within this series' accurate
-                // disk (|ca - c| <= half-diagonal; clamping is 1-Lipschitz).
-                let mut ser = b.regular(c, C::new(0.0, 0.0));
-                ser.z0 = za - ser.eval(ca).0;
-                ev.series.push(ser);
-                ev.nodes[idx] = QNode::Leaf((ev.series.len() - 1) as u32);
-                if ev.series.len().is_multiple_of(REPORT_EVERY) {
-                    options.report(Progress::Series {
-                        built: ev.series.len(),
-                    });
-                }
-                continue;
+                Class::Regular(c)
+            } else {
+                Class::Split(c)
             }
-            let zc = integrate(ca, za, c);
+        };
+        // A regular series at c whose constant comes from the known image
+        // za of a point ca of its box (within its accurate disk: |ca - c| <=
+        // half-diagonal, and clamping is 1-Lipschitz).
+        let push_regular = |ev: &mut Evaluator, b: &mut Builder, c: C, ca: C, za: C| -> u32 {
+            let mut ser = b.regular(c, C::new(0.0, 0.0));
+            ser.z0 = za - ser.eval(ca).0;
+            ev.series.push(ser);
+            if ev.series.len().is_multiple_of(REPORT_EVERY) {
+                options.report(Progress::Series {
+                    built: ev.series.len(),
+                });
+            }
+            (ev.series.len() - 1) as u32
+        };
+        while let Some((idx, bc, h, depth, pb, ca, za)) = stack.pop() {
+            let c = match classify(bc, h, depth) {
+                Class::Empty => {
+                    ev.nodes[idx] = QNode::Empty;
+                    continue;
+                }
+                Class::Prevertex(k) => {
+                    ev.nodes[idx] = QNode::Leaf(k as u32);
+                    continue;
+                }
+                Class::Regular(c) => {
+                    ev.nodes[idx] = QNode::Leaf(push_regular(&mut ev, &mut b, c, ca, za));
+                    continue;
+                }
+                Class::Split(c) => c,
+            };
+            // The child towards the parent's centre pb (a corner of this
+            // box) has both pb and bc as corners: if it is a leaf, its
+            // series carries f from ca to c, no quadrature needed.
+            let toward = usize::from(pb.re >= bc.re) + 2 * usize::from(pb.im >= bc.im);
+            let child = |q: usize| {
+                let dx = if q & 1 == 1 { 0.5 * h } else { -0.5 * h };
+                let dy = if q & 2 == 2 { 0.5 * h } else { -0.5 * h };
+                bc + C::new(dx, dy)
+            };
+            let mut done = None;
+            let zc = if pb == bc {
+                za
+            } else {
+                match classify(child(toward), 0.5 * h, depth + 1) {
+                    Class::Prevertex(k) => {
+                        done = Some(QNode::Leaf(k as u32));
+                        ev.series[k].eval(c).0
+                    }
+                    Class::Regular(cq) => {
+                        let s = push_regular(&mut ev, &mut b, cq, ca, za);
+                        done = Some(QNode::Leaf(s));
+                        ev.series[s as usize].eval(c).0
+                    }
+                    Class::Empty | Class::Split(_) => integrate(ca, za, c),
+                }
+            };
             let first = ev.nodes.len();
             ev.nodes[idx] = QNode::Split(first as u32);
             for q in 0..4 {
-                let dx = if q & 1 == 1 { 0.5 * h } else { -0.5 * h };
-                let dy = if q & 2 == 2 { 0.5 * h } else { -0.5 * h };
                 ev.nodes.push(QNode::Empty);
-                stack.push((first + q, bc + C::new(dx, dy), 0.5 * h, depth + 1, c, zc));
+                match done {
+                    Some(node) if q == toward => ev.nodes[first + q] = node,
+                    _ => stack.push((first + q, child(q), 0.5 * h, depth + 1, bc, c, zc)),
+                }
             }
         }
         ev

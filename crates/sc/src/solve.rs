@@ -2,6 +2,8 @@
 
 use std::time::Instant;
 
+use nalgebra::{DMatrix, DVector, SVD};
+
 use super::error::ScError;
 use super::options::{Options, Progress};
 
@@ -76,45 +78,104 @@ fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
-/// Cholesky solve of the SPD system a x = b (a is n x n, overwritten).
-fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
+/// Singular values (and R's diagonal) below this fraction of the largest
+/// count as zero: the Gauss-Newton step then comes from the truncated SVD.
+const RANK_TOL: f64 = 1e-13;
+
+/// The linear least-squares problems of one iteration: min |J s + r|^2 +
+/// lambda |D s|^2, D the Jacobian's column norms (Marquardt's scaling). J is
+/// factored once (QR of J D^-1); each damping then factors only the small
+/// augmented triangle [R; sqrt(lambda) I]. Never forms J^T J, so the
+/// condition number is that of J, not its square.
+struct Steps {
+    n: usize,
+    /// Column norms of J (the scaling D).
+    scale: Vec<f64>,
+    /// R of the scaled J (n x n, zero rows below m) and the first n
+    /// entries of Q^T (-r).
+    r: (DMatrix<f64>, DVector<f64>),
+    /// Gauss-Newton step (in scaled unknowns), from QR or truncated SVD;
+    /// None for a non-finite Jacobian (every step then fails).
+    gn: Option<DVector<f64>>,
+}
+
+impl Steps {
+    fn new(jac: &[f64], res: &[f64], m: usize, n: usize) -> Steps {
+        let scale: Vec<f64> = (0..n)
+            .map(|i| {
+                let s: f64 = (0..m).map(|k| jac[k * n + i] * jac[k * n + i]).sum();
+                s.sqrt().max(1e-150)
+            })
+            .collect();
+        let js = DMatrix::from_fn(m, n, |k, i| jac[k * n + i] / scale[i]);
+        let minus_r = DVector::from_iterator(m, res.iter().map(|v| -v));
+        // |J s + r|^2 = |R s - Q^T (-r)|^2 + const. Householder QR exists
+        // whatever the rank; [R; sqrt(lambda) I] has full rank for lambda > 0.
+        let qr = js.clone().qr();
+        let mut qtr = minus_r.clone();
+        qr.q_tr_mul(&mut qtr);
+        let k = n.min(m);
+        let mut rr = DMatrix::zeros(n, n);
+        rr.rows_mut(0, k).copy_from(&qr.r().rows(0, k));
+        let mut q = DVector::zeros(n);
+        q.rows_mut(0, k).copy_from(&qtr.rows(0, k));
+        let dmax = (0..n).fold(0.0f64, |a, i| a.max(rr[(i, i)].abs()));
+        let full_rank =
+            m >= n && dmax.is_finite() && (0..n).all(|i| rr[(i, i)].abs() > RANK_TOL * dmax);
+        let finite = js.iter().all(|v| v.is_finite()) && minus_r.iter().all(|v| v.is_finite());
+        let gn = if !finite {
+            None
+        } else if let Some(g) = full_rank
+            .then(|| rr.solve_upper_triangular(&q))
+            .flatten()
+            .filter(|g| g.iter().all(|v| v.is_finite()))
+        {
+            Some(g)
+        } else {
+            // Rank-deficient: the minimum-norm step of the truncated SVD
+            // (bounded sweeps; None if they do not converge).
+            SVD::try_new(js, true, true, f64::EPSILON, 100 * (n + m)).and_then(|svd| {
+                let smax = svd.singular_values.iter().fold(0.0f64, |a, &v| a.max(v));
+                svd.solve(&minus_r, RANK_TOL * smax)
+                    .ok()
+                    .filter(|g| g.iter().all(|v| v.is_finite()))
+            })
+        };
+        Steps {
+            n,
+            scale,
+            r: (rr, q),
+            gn,
         }
-        if d <= 0.0 || !d.is_finite() {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
+    }
+
+    /// The step for damping lambda (unscaled unknowns), None if it failed.
+    fn step(&self, lambda: f64) -> Option<Vec<f64>> {
+        let n = self.n;
+        let gn = self.gn.as_ref()?;
+        let s = if lambda == 0.0 {
+            gn.clone()
+        } else {
+            let (rr, qtr) = &self.r;
+            let mut a = DMatrix::zeros(2 * n, n);
+            a.rows_mut(0, n).copy_from(rr);
+            let sl = lambda.sqrt();
+            for i in 0..n {
+                a[(n + i, i)] = sl;
             }
-            a[i * n + j] = s / d;
-        }
+            let mut b = DVector::zeros(2 * n);
+            b.rows_mut(0, n).copy_from(qtr);
+            let qr = a.qr();
+            qr.q_tr_mul(&mut b);
+            qr.r().solve_upper_triangular(&b.rows(0, n).into_owned())?
+        };
+        let out: Vec<f64> = (0..n).map(|i| s[i] / self.scale[i]).collect();
+        out.iter().all(|v| v.is_finite()).then_some(out)
     }
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[i * n + k] * b[k];
-        }
-        b[i] = s / a[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= a[k * n + i] * b[k];
-        }
-        b[i] = s / a[i * n + i];
-    }
-    true
 }
 
 /// First damping after a rejected (shortened) Gauss-Newton step, relative
-/// to the normal matrix's diagonal.
+/// to the squared column norms of the Jacobian.
 const LAMBDA0: f64 = 1e-4;
 
 /// Minimise |r(x)|^2 from x0 until max|r| < tol. On convergence the last
@@ -160,8 +221,6 @@ fn lm_pass(
     let mut lambda = 0.0;
     let mut nu = 2.0;
     let (mut xn, mut rn, mut jn) = (vec![0.0; n], vec![0.0; m], vec![0.0; m * n]);
-    let mut a = vec![0.0; n * n];
-    let mut g = vec![0.0; n];
     let mut iter = 0;
     while iter < max_iter {
         if max_abs(&r) < tol {
@@ -173,38 +232,17 @@ fn lm_pass(
             });
         }
         iter += 1;
-        // Normal equations.
-        for i in 0..n {
-            let mut s = 0.0;
-            for k in 0..m {
-                s += jac[k * n + i] * r[k];
-            }
-            g[i] = s;
-            for j in 0..=i {
-                let mut s = 0.0;
-                for k in 0..m {
-                    s += jac[k * n + i] * jac[k * n + j];
-                }
-                a[i * n + j] = s;
-                a[j * n + i] = s;
-            }
-        }
-        let diag: Vec<f64> = (0..n).map(|i| a[i * n + i].max(1e-300)).collect();
+        let steps = Steps::new(&jac, &r, m, n);
         let mut accepted = false;
         // A rejected Gauss-Newton step is first shortened (the residuals are
         // exponentially sensitive, so overshoot along a good direction is
         // the common failure), then damped.
         let mut shrink = 1.0;
         for _ in 0..30 {
-            let mut aa = a.clone();
-            for i in 0..n {
-                aa[i * n + i] += lambda * diag[i] + 1e-15 * diag[i];
-            }
-            let mut step: Vec<f64> = g.iter().map(|v| -v).collect();
-            if !cholesky_solve(&mut aa, &mut step, n) {
+            let Some(mut step) = steps.step(lambda) else {
                 lambda = (lambda * 10.0).max(1e-8);
                 continue;
-            }
+            };
             let smax = max_abs(&step);
             let s = shrink
                 * if smax > max_step {
