@@ -157,9 +157,12 @@ fn progress(total: usize, name: &str) -> Option<indicatif::ProgressBar> {
         bar
     } else {
         let bar = indicatif::ProgressBar::new_spinner();
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{spinner} {msg} ({elapsed}, {pos}/{len} robots)",
-        ) {
+        let template = if total == 0 {
+            "{spinner} {msg} ({elapsed})"
+        } else {
+            "{spinner} {msg} ({elapsed}, {pos}/{len} robots)"
+        };
+        if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
             bar.set_style(style);
         }
         bar.set_length(total as u64);
@@ -168,6 +171,20 @@ fn progress(total: usize, name: &str) -> Option<indicatif::ProgressBar> {
     };
     bar.set_message(name.to_string());
     Some(bar)
+}
+
+/// The progress line while a region's conformal map is solved.
+fn map_message(field: &str, region: &str, p: sc::Progress) -> String {
+    match p {
+        sc::Progress::Solve {
+            iteration,
+            residual,
+        } => format!("{field}: mapping `{region}`, iteration {iteration}, residual {residual:.1e}"),
+        sc::Progress::Series { built } => {
+            format!("{field}: mapping `{region}`, {built} series built")
+        }
+        _ => format!("{field}: mapping `{region}`, checking accuracy"),
+    }
 }
 
 /// What did not build: the program, the field (if it got that far), and how many errors.
@@ -285,10 +302,19 @@ fn build_all(
             let bar = progress(stmc::verify::robot_count(field), &field.name);
             let tick = || {
                 if let Some(b) = &bar {
+                    if b.position() == 0 {
+                        b.set_message(field.name.clone());
+                    }
                     b.inc(1);
                 }
             };
-            let built = stmc::build::build_field(&out.program, field, &tick);
+            let map_progress = |region: &str, p: sc::Progress| {
+                if let Some(b) = &bar {
+                    b.set_message(map_message(&field.name, region, p));
+                }
+            };
+            let built =
+                stmc::build::build_field_observed(&out.program, field, &tick, &map_progress);
             if let Some(b) = bar {
                 b.finish_and_clear();
             }
@@ -471,7 +497,19 @@ fn check(files: &[PathBuf], verbose: bool) -> ExitCode {
         };
         let mut clean = true;
         for field in &out.program.fields {
-            let diags = stmc::build::check_field(&out.program, field);
+            // Solving a large region's map can take a while: say so on a terminal.
+            let bar = (!field.regions.is_empty())
+                .then(|| progress(0, &field.name))
+                .flatten();
+            let map_progress = |region: &str, p: sc::Progress| {
+                if let Some(b) = &bar {
+                    b.set_message(map_message(&field.name, region, p));
+                }
+            };
+            let diags = stmc::build::check_field_observed(&out.program, field, &map_progress);
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
             let n = diags.iter().filter(|d| d.is_error()).count();
             render(diags, &sources);
             if n > 0 {

@@ -74,10 +74,19 @@ impl Timings {
 /// Returns the errors that would stop [`build_field`]; empty when it would go on.
 /// This is what `stmc check` runs for each field.
 pub fn check_field(program: &Program, field: &Field) -> Vec<Diagnostic> {
+    check_field_observed(program, field, &|_, _| {})
+}
+
+/// [`check_field`], with map-solve progress as in [`build_field_observed`].
+pub fn check_field_observed(
+    program: &Program,
+    field: &Field,
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
+) -> Vec<Diagnostic> {
     if let Some(d) = cost_check(field) {
         return vec![d];
     }
-    match place_and_check(program, field, &mut Timings::default()) {
+    match place_and_check(program, field, &mut Timings::default(), maps) {
         Ok(_) => Vec::new(),
         Err(errors) => errors,
     }
@@ -88,9 +97,10 @@ fn place_and_check(
     program: &Program,
     field: &Field,
     timings: &mut Timings,
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
 ) -> Result<(FieldModel, Vec<Joint>), Vec<Diagnostic>> {
     let clock = Instant::now();
-    let model = FieldModel::new(program, field)?;
+    let model = FieldModel::observed(program, field, maps)?;
     timings.place = clock.elapsed().as_secs_f64();
     timings.maps = model
         .regions
@@ -115,11 +125,22 @@ pub fn build_field(
     field: &Field,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
+    build_field_observed(program, field, tick, &|_, _| {})
+}
+
+/// [`build_field`], also telling `maps` (region name, report) how each region's
+/// conformal map solve goes, for progress on long parameter problems.
+pub fn build_field_observed(
+    program: &Program,
+    field: &Field,
+    tick: &(dyn Fn() + Sync),
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
+) -> Result<Built, Vec<Diagnostic>> {
     if let Some(d) = cost_check(field) {
         return Err(vec![d]);
     }
     let mut timings = Timings::default();
-    let (mut model, joints) = place_and_check(program, field, &mut timings)?;
+    let (mut model, joints) = place_and_check(program, field, &mut timings, maps)?;
     let clock = Instant::now();
     let (mut raster, inside, virtual_coords) = crate::emit::raster::sample_model(field, &model);
     let cal = calibrate(

@@ -32,6 +32,15 @@ pub struct FieldModel {
 
 impl FieldModel {
     pub fn new(program: &Program, field: &Field) -> Result<FieldModel, Vec<Diagnostic>> {
+        FieldModel::observed(program, field, &|_, _| {})
+    }
+
+    /// `new`, telling `progress` (region name, report) how each region's map solve goes.
+    pub fn observed(
+        program: &Program,
+        field: &Field,
+        progress: &dyn Fn(&str, sc::Progress),
+    ) -> Result<FieldModel, Vec<Diagnostic>> {
         let layers = field
             .placements
             .iter()
@@ -40,7 +49,8 @@ impl FieldModel {
         let mut regions = Vec::new();
         let mut errors = Vec::new();
         for r in &field.regions {
-            match RegionModel::new(r, &program.metrics, field.background) {
+            let report = |p: sc::Progress| progress(&r.name, p);
+            match RegionModel::new(r, &program.metrics, field.background, &report) {
                 Ok(m) => regions.push(m),
                 Err(e) => errors.extend(e),
             }

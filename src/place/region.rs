@@ -30,13 +30,15 @@ pub struct RegionModel {
 
 impl RegionModel {
     /// Solve the region's map and place its behaviours in the virtual domain.
+    /// `progress` hears from the parameter problem while the map is solved.
     pub fn new(
         region: &Region,
         metrics: &[Metric],
         background: f64,
+        progress: &dyn Fn(sc::Progress),
     ) -> Result<RegionModel, Vec<Diagnostic>> {
         let verts: Vec<C> = region.polygon.iter().map(|p| C::new(p[0], p[1])).collect();
-        let map = ScMap::new(&verts, region.map, MAP_TOL)
+        let map = ScMap::with_progress(&verts, region.map, MAP_TOL, progress)
             .map_err(|e| vec![map_error(region, &verts, &e)])?;
         let mut errors = Vec::new();
         let mut layers = Vec::new();
