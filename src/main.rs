@@ -365,14 +365,14 @@ fn build(files: &[PathBuf], dir: &std::path::Path, maps: bool, timings: bool) ->
         let held = v.expectations.iter().filter(|e| e.passed).count();
         failed += v.expectations.len() - held;
         println!(
-            "{}: {} x {} px, intensity {:.4}..{:.4}, {} gray levels, {:.2} % clipped; {} robots, {held}/{} expectations hold -> {}",
+            "{}: {} x {} px, intensity {}..{}, {} gray levels, {} clipped; {} robots, {held}/{} expectations hold -> {}",
             field.name,
             field.width_px,
             field.height_px,
-            s.min,
-            s.max,
+            stmc::units::show(s.min),
+            stmc::units::show(s.max),
             s.gray_levels_used,
-            s.clipped_fraction * 100.0,
+            stmc::units::percent(s.clipped_fraction),
             v.robots.len(),
             v.expectations.len(),
             dir.join(format!("{}.png", field.name)).display()
