@@ -3,7 +3,10 @@
 //! Writes `target/bench/robots.json` for `bench/compare_scipy.py`, which runs the
 //! same robots, image and tolerance in scipy's `solve_ivp`.
 //!
-//! `cargo bench --bench robots [-- ROBOTS RTOL]`
+//! Then N robots (default 1000) through `examples/maze.stm` (a corridor mapped to a
+//! strip) as `stmc build` simulates them: per-robot time, steps and evaluations.
+//!
+//! `cargo bench --bench robots [-- ROBOTS RTOL MAZE_ROBOTS]`
 
 use std::time::Instant;
 
@@ -169,4 +172,79 @@ fn main() {
         serde_json::to_string(&json).expect("json"),
     )
     .expect("json file");
+    let maze_n: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(1000);
+    maze(maze_n);
+}
+
+/// `robots N from (-2.0 mm, -1.62 mm) to (-1.0 mm, -1.58 mm) heading 0 deg for 20000 s`
+/// on `examples/maze.stm`'s field, simulated and compacted as `stmc build` does.
+fn maze(n: usize) {
+    use stmc::verify::measure;
+    use stmc::verify::scene::Tracked;
+    let src = std::fs::read_to_string("examples/maze.stm").expect("run from the repository root");
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "maze.stm",
+        None,
+        src.into_bytes(),
+        &SearchPath::default(),
+    );
+    let program = out.program;
+    let field = &program.fields[0];
+    let built = build_field(&program, field, &|| {}).expect("maze builds");
+    let cal = built.images.calibration;
+    let image = ImageField::new(field, &built.images.gray8, &cal);
+    let robot = robot_model(field, &cal, ModelKind::Finite);
+    let v = &field.verifies[0];
+    let o = stmc::verify::run::options(field, v, 20000.0);
+    let starts: Vec<Pose> = (0..n)
+        .map(|i| {
+            let t = i as f64 / (n.max(2) - 1) as f64;
+            Pose {
+                x: -2000.0 + 1000.0 * t,
+                y: -1620.0 + 40.0 * t,
+                heading: 0.0,
+            }
+        })
+        .collect();
+    let q = measure::Queries {
+        targets: vec![[2600.0, 1600.0]],
+        ..Default::default()
+    };
+    let threads = rayon::current_num_threads();
+    println!(
+        "stmc: {n} robots through maze, finite-width model, as `stmc build` runs them, {threads} threads"
+    );
+    let run = |on_field: bool| {
+        let t = Instant::now();
+        let runs: Vec<Trajectory> = starts
+            .par_iter()
+            .map(|&s| {
+                let mut tr = if on_field {
+                    simulate(&Tracked::new(&built.model), &robot, s, &o)
+                } else {
+                    simulate(&image as &dyn Scene, &robot, s, &o)
+                };
+                measure::compact(&mut tr, s, &q, field.pixel_um);
+                tr
+            })
+            .collect();
+        (t.elapsed().as_secs_f64(), runs)
+    };
+    for (name, on_field) in [("analytic field", true), ("8-bit image", false)] {
+        let (secs, runs) = run(on_field);
+        let m = n.max(1) as f64;
+        let steps = runs.iter().map(|t| t.steps).sum::<usize>() as f64 / m;
+        let nfev = runs.iter().map(|t| t.nfev).sum::<usize>() as f64 / m;
+        let arrived = runs
+            .iter()
+            .filter(|t| t.outcome == stmc::verify::simulate::Outcome::Arrived)
+            .count();
+        println!(
+            "  {name:<15} {secs:.3} s ({:.3} ms per robot, {:.3} ms CPU), {steps:.0} steps and {nfev:.0} evaluations per robot, {arrived}/{n} arrived",
+            1e3 * secs / m,
+            1e3 * secs * threads as f64 / m,
+        );
+    }
 }
