@@ -291,7 +291,7 @@ fn sigterm_during_a_build_exits_130_and_leaves_nothing_partial() {
         &prog,
         SMALL.replace(
             "robot at (-0.9 mm, 0.2 mm) heading 0 deg for 200 s",
-            "robots 200 from (-0.9 mm, -0.4 mm) to (-0.9 mm, 0.4 mm) heading 0 deg for 20000 s",
+            "robots 1000 from (-0.9 mm, -0.4 mm) to (-0.9 mm, 0.4 mm) heading 0 deg for 20000 s",
         ),
     )
     .unwrap();

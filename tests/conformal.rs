@@ -103,3 +103,43 @@ field f {
         1e-6,
     );
 }
+
+/// A robot's motors in a region are placed from its mapped centre to second order,
+/// then corrected by one Newton step (`RegionModel::motor_pair`): along a maze
+/// robot's path the intensities they see agree with the exact map's to 3e-7
+/// (relative; 1.8e-7 measured, near the rally point).
+#[test]
+fn motors_placed_from_the_centre_see_the_exact_field() {
+    use stmc::verify::scene::{Scene, Tracked};
+    let src =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/maze.stm")).unwrap();
+    let model = common::field_model(&src);
+    let half = 10.0;
+    // The maze's robot: 20 um/s at white (61899.8, as the build chooses it).
+    let robot = Model::finite(20.0 / 61899.8, half);
+    let mut o = SimOptions {
+        t_max: 20000.0,
+        ..SimOptions::default()
+    };
+    o.ode.max_step = 5.0;
+    let start = Pose {
+        x: -2000.0,
+        y: -1600.0,
+        heading: 0.0,
+    };
+    // The path on the exact field (each motor mapped on its own).
+    let path = simulate(&model, &robot, start, &o).path;
+    assert!(path.len() > 100, "{} points", path.len());
+    let tracked = Tracked::new(&model);
+    let mut worst = 0.0f64;
+    for p in &path {
+        let off = [-half * p.heading.sin(), half * p.heading.cos()];
+        let (l, r) = tracked.intensity_pair([p.x, p.y], off);
+        let el = model.intensity([p.x + off[0], p.y + off[1]]);
+        let er = model.intensity([p.x - off[0], p.y - off[1]]);
+        let e = ((l - el) / el).abs().max(((r - er) / er).abs());
+        worst = worst.max(e);
+    }
+    assert!(worst < 3e-7, "relative error {worst:e}");
+    eprintln!("motors from the centre: relative error at most {worst:e}");
+}

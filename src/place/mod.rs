@@ -10,7 +10,7 @@ mod layer;
 pub mod region;
 
 pub use layer::Layer;
-pub use region::RegionModel;
+pub use region::{Local, RegionModel};
 
 use num_complex::Complex64 as C;
 
@@ -100,6 +100,23 @@ impl FieldModel {
         }
     }
 
+    /// Intensities at a robot's two motors `c + o` and `c - o`. When its centre and
+    /// both motors are in one region, only the centre is mapped and the motors are
+    /// placed from it (`RegionModel::motor_pair`); else each motor is looked up.
+    pub fn intensity_pair_near(&self, c: [f64; 2], o: [f64; 2], hints: &mut Hints) -> (f64, f64) {
+        let (a, b) = ([c[0] + o[0], c[1] + o[1]], [c[0] - o[0], c[1] - o[1]]);
+        if let Some(k) = self.regions.iter().position(|r| r.contains(c)) {
+            let r = &self.regions[k];
+            if r.contains(a)
+                && r.contains(b)
+                && let Some(pair) = r.motor_pair(c, o, hints.local(k))
+            {
+                return pair;
+            }
+        }
+        (self.intensity_near(a, hints), self.intensity_near(b, hints))
+    }
+
     /// The region containing `p` and `w(p)` in it.
     fn virtual_point(&self, p: [f64; 2], hints: &mut Hints) -> Option<(&RegionModel, C)> {
         let k = self.regions.iter().position(|r| r.contains(p))?;
@@ -132,7 +149,7 @@ impl FieldModel {
 /// next lookup is close by, so one or two Newton steps from it find the new one.
 /// Owned by the caller, so results never depend on other robots or threads.
 #[derive(Clone, Debug, Default)]
-pub struct Hints(Vec<Option<C>>);
+pub struct Hints(Vec<Option<C>>, Vec<Option<Local>>);
 
 impl Hints {
     fn get(&self, region: usize) -> Option<C> {
@@ -144,5 +161,13 @@ impl Hints {
             self.0.resize(region + 1, None);
         }
         self.0[region] = Some(w);
+    }
+
+    /// The robot's centre state in a region (`RegionModel::motor_pair`).
+    fn local(&mut self, region: usize) -> &mut Option<Local> {
+        if self.1.len() <= region {
+            self.1.resize(region + 1, None);
+        }
+        &mut self.1[region]
     }
 }

@@ -133,6 +133,149 @@ impl RegionModel {
     }
 }
 
+/// What one robot carries through a region between two evaluations: its centre's
+/// virtual point, `f'` there and an estimate of `f''`, from which the next centre
+/// is predicted and the motors are placed (`RegionModel::motor_pair`).
+#[derive(Clone, Copy, Debug)]
+pub struct Local {
+    z: C,
+    w: C,
+    fp: C,
+    fpp: C,
+}
+
+/// Motors placed to second order (`w'' = -f''/f'^3`); `false` only to show that the
+/// test of `motor_pair` fails with the first-order placement.
+const SECOND_ORDER: bool = true;
+
+impl RegionModel {
+    /// Tolerance on `|f(w) - z|` of the inverse map (as the `sc` crate's).
+    fn inverse_tol(&self) -> f64 {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &self.polygon {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        1e-12 * (hi[0] - lo[0]).hypot(hi[1] - lo[1])
+    }
+
+    /// `f''(w)` by a central difference of `f'`.
+    fn second_derivative(&self, w: C) -> C {
+        let h = 1e-6 * (1.0 + w.norm());
+        (self.map.derivative(w + h) - self.map.derivative(w - h)) / (2.0 * h)
+    }
+
+    /// `w(z)` and `f'(w)` for a robot's centre by Newton from the prediction of
+    /// `last` (second order), to the map's inverse tolerance. A step whose
+    /// quadratic-convergence error estimate `|f''| |r|^2 / (2 |f'|^2)` is below a
+    /// tenth of it is taken without evaluating again (`f'` moved to first order).
+    fn centre(&self, z: C, last: Option<Local>) -> Option<Local> {
+        let tol = self.inverse_tol();
+        if let Some(l) = last {
+            let dz = z - l.z;
+            let mut w = l.w + dz / l.fp - dz * dz * l.fpp / (2.0 * l.fp * l.fp * l.fp);
+            let mut fpp = l.fpp;
+            let mut prev: Option<(C, C)> = None;
+            for _ in 0..8 {
+                let (f, d) = self.map.forward_with_derivative(w);
+                if !f.is_finite() || !d.is_finite() || d.norm() == 0.0 {
+                    break;
+                }
+                if let Some((pw, pd)) = prev
+                    && (w - pw).norm() > 0.0
+                {
+                    fpp = (d - pd) / (w - pw);
+                }
+                let r = z - f;
+                if r.norm() <= tol {
+                    return Some(Local { z, w, fp: d, fpp });
+                }
+                let step = r / d;
+                if fpp.norm() * r.norm_sqr() / (2.0 * d.norm_sqr()) <= 0.1 * tol {
+                    return Some(Local {
+                        z,
+                        w: w + step,
+                        fp: d + fpp * step,
+                        fpp,
+                    });
+                }
+                prev = Some((w, d));
+                w += step;
+            }
+        }
+        let w = self.to_virtual([z.re, z.im], None)?;
+        Some(Local {
+            z,
+            w,
+            fp: self.map.derivative(w),
+            fpp: self.second_derivative(w),
+        })
+    }
+
+    /// Physical intensities at the two motors `c + o` and `c - o` of a robot whose
+    /// centre and both motors are inside: the centre is mapped (`centre`), each
+    /// motor placed from it by the local expansion `w(c + h) = w + h/f' - h^2 f''/(2 f'^3)`,
+    /// then corrected by the one Newton step its single evaluation of `(f, f')` gives
+    /// (`f'` moved to first order). The placement error is `O(|h|^3)`, so the
+    /// correction leaves `O(|h|^6)`: relative to the exact map's intensities below
+    /// 1e-7 on the maze (`tests/conformal.rs`). `state` is the robot's own.
+    pub fn motor_pair(
+        &self,
+        c: [f64; 2],
+        o: [f64; 2],
+        state: &mut Option<Local>,
+    ) -> Option<(f64, f64)> {
+        let l = self.centre(C::new(c[0], c[1]), *state)?;
+        let h = C::new(o[0], o[1]);
+        let eta = h / l.fp;
+        let bend = if SECOND_ORDER {
+            -h * h * l.fpp / (2.0 * l.fp * l.fp * l.fp)
+        } else {
+            C::new(0.0, 0.0)
+        };
+        let z = C::new(c[0], c[1]);
+        let eval = |sign: f64| {
+            let wg = l.w + eta * sign + bend;
+            let (f, d) = self.map.forward_with_derivative(wg);
+            (wg, f, d)
+        };
+        let (p, m) = (eval(1.0), eval(-1.0));
+        // f'' at the centre from the two motors (a secant, O(|eta|^2)): for the next call.
+        let fpp = if (p.0 - m.0).norm() > 0.0 {
+            (p.2 - m.2) / (p.0 - m.0)
+        } else {
+            l.fpp
+        };
+        let tol = self.inverse_tol();
+        let intensity = |(mut wg, mut f, mut d): (C, C, C), sign: f64| {
+            let zm = z + h * sign;
+            for _ in 0..8 {
+                let r = zm - f;
+                let step = r / d;
+                // The corrected point is off by about |f''| |r|^2 / (2 |f'|^2) (Newton's
+                // quadratic error), the intensity by that over |f'/f''|: accept below
+                // 1e-9, else evaluate again (near a corner, within a few δ).
+                let e = fpp.norm() * r.norm_sqr() / (2.0 * d.norm_sqr());
+                if r.norm() <= tol || e * fpp.norm() / d.norm() <= 1e-9 {
+                    let w = wg + step;
+                    return self.virtual_intensity([w.re, w.im]) * (d + fpp * step).norm();
+                }
+                wg += step;
+                (f, d) = self.map.forward_with_derivative(wg);
+            }
+            f64::NAN
+        };
+        let i = [intensity(p, 1.0), intensity(m, -1.0)];
+        if !(i[0].is_finite() && i[1].is_finite()) {
+            return None;
+        }
+        *state = Some(Local { fpp, ..l });
+        Some((i[0], i[1]))
+    }
+}
+
 /// An SC failure as a diagnostic on the region.
 fn map_error(region: &Region, verts: &[C], e: &ScError) -> Diagnostic {
     use sc::PolygonError as P;

@@ -91,8 +91,8 @@ impl Model {
         let perp = [-sin, cos];
         let (v, w) = match self.kind {
             Kind::FiniteWidth { half_width: d } => {
-                let il = self.sat(field.intensity([s[0] + d * perp[0], s[1] + d * perp[1]]));
-                let ir = self.sat(field.intensity([s[0] - d * perp[0], s[1] - d * perp[1]]));
+                let (il, ir) = field.intensity_pair([s[0], s[1]], [d * perp[0], d * perp[1]]);
+                let (il, ir) = (self.sat(il), self.sat(ir));
                 (self.k * 0.5 * (il + ir), self.k * (ir - il) / (2.0 * d))
             }
             Kind::Geodesic => {

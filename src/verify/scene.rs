@@ -3,13 +3,20 @@
 //! Lengths in µm. Intensity is dimensionless (projector units); a robot's
 //! speed is `k * I`. Index `n = I_background / I`.
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 
 use crate::place::{FieldModel, Hints, RegionModel};
 
 /// A static intensity field, as one robot senses it.
 pub trait Scene {
     fn intensity(&self, p: [f64; 2]) -> f64;
+    /// Intensities at `c + o` and `c - o`: a robot's left and right motors.
+    fn intensity_pair(&self, c: [f64; 2], o: [f64; 2]) -> (f64, f64) {
+        (
+            self.intensity([c[0] + o[0], c[1] + o[1]]),
+            self.intensity([c[0] - o[0], c[1] - o[1]]),
+        )
+    }
     /// Value and exact gradient.
     fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]);
     /// Distance from `p` to the nearest wall (region boundary), negative
@@ -43,11 +50,17 @@ impl Scene for FieldModel {
     }
 }
 
+/// A motor pair asked for (centre and offset) and the intensities found.
+type LastPair = ([f64; 4], (f64, f64));
+
 /// One robot's view of the analytic field: it carries its own starting points for
 /// the regions' inverse maps, so a robot's path is the same whatever ran before it.
+/// Its motors are placed from its mapped centre (`FieldModel::intensity_pair_near`),
+/// and the last pair is kept: the stall event asks again where the step ended.
 pub struct Tracked<'a> {
     model: &'a FieldModel,
     hints: RefCell<Hints>,
+    last_pair: Cell<Option<LastPair>>,
 }
 
 impl<'a> Tracked<'a> {
@@ -55,6 +68,7 @@ impl<'a> Tracked<'a> {
         Tracked {
             model,
             hints: RefCell::new(Hints::default()),
+            last_pair: Cell::new(None),
         }
     }
 }
@@ -62,6 +76,20 @@ impl<'a> Tracked<'a> {
 impl Scene for Tracked<'_> {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         self.model.intensity_near(p, &mut self.hints.borrow_mut())
+    }
+
+    fn intensity_pair(&self, c: [f64; 2], o: [f64; 2]) -> (f64, f64) {
+        let key = [c[0], c[1], o[0], o[1]];
+        if let Some((k, v)) = self.last_pair.get()
+            && k == key
+        {
+            return v;
+        }
+        let v = self
+            .model
+            .intensity_pair_near(c, o, &mut self.hints.borrow_mut());
+        self.last_pair.set(Some((key, v)));
+        v
     }
 
     fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
