@@ -138,6 +138,35 @@ fn main() {
         1e6 * t_image / n as f64
     );
 
+    // The bench model (PHYSICS.md §7): the image blurred by the optics (sigma 8 um)
+    // and each motor seeing the mean over a 40 um photovoltaic square (target: at
+    // most 1.5x the point motors' time on the image).
+    let mut bench_field = field.clone();
+    bench_field.projector.blur_um = 8.0;
+    let t = Instant::now();
+    let blurred = ImageField::new(&bench_field, &built.images.gray8, &cal);
+    let t_build = t.elapsed().as_secs_f64();
+    let sensed = robot.with_sensor(stmc::resolve::program::Sensor {
+        shape: stmc::resolve::program::SensorShape::Square,
+        size_um: 40.0,
+    });
+    let mut times = Vec::new();
+    let mut on_bench = Vec::new();
+    for _ in 0..5 {
+        let t = Instant::now();
+        on_bench = run_all(&blurred, &sensed, &starts, &o);
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let t_bench = median(times);
+    let (sb, eb) = per_robot(&on_bench);
+    println!(
+        "  image, blur 8 um + sensor 40 um: {:.3} s ({:.1} us per robot, {:.2}x the point motors; {sb:.0} steps, {eb:.0} evaluations per robot); blurred image built in {:.1} ms",
+        t_bench,
+        1e6 * t_bench / n as f64,
+        t_bench / t_image,
+        1e3 * t_build
+    );
+
     let json = serde_json::json!({
         "image_png": "target/bench/turn180.png",
         "image_raw": "target/bench/turn180.gray",

@@ -921,3 +921,123 @@ fn bouguer_invariant_through_the_exact_lens_converges_with_the_tolerance() {
         );
     }
 }
+
+// ---------------------------------------------------------------- the bench (PHYSICS.md §7)
+
+mod bench {
+    use super::*;
+    use stmc::resolve::program::{Sensor, SensorShape};
+    use stmc::verify::scene::Scene;
+
+    const SQUARE: SensorShape = SensorShape::Square;
+    const DISK: SensorShape = SensorShape::Disk;
+
+    /// A whole-field metric of this intensity (lens units of 1 mm), background 1.
+    fn intensity(body: &str) -> FieldModel {
+        common::field_model(&format!(
+            "metric m = intensity {body}\nfield f {{\n frame 400 x 400 px\n pixel 10 um\n m at (0, 0) scale 1 mm\n}}\n"
+        ))
+    }
+
+    fn cell(shape: SensorShape, s: f64) -> Sensor {
+        Sensor { shape, size_um: s }
+    }
+
+    #[test]
+    fn photovoltaic_means_are_exact_on_quadratics() {
+        // In µm: x^2 in lens units is x_um^2 / 1e6.
+        let lin = intensity("1 + x / 3 - y / 7");
+        let quad = intensity("x^2");
+        let r2 = intensity("r^2");
+        for (p, heading) in [
+            ([120.0, -40.0], 0.0),
+            ([-310.5, 77.0], 0.9),
+            ([0.0, 0.0], 2.5),
+        ] {
+            for (shape, s) in [(SQUARE, 40.0), (SQUARE, 3.0), (DISK, 40.0), (DISK, 11.0)] {
+                let m = lin.patch_mean(p, cell(shape, s), heading);
+                assert!((m - lin.intensity(p)).abs() < 1e-14, "{shape:?} {m}");
+            }
+            // A square of side s, turned with the robot: x0^2 + s^2/12.
+            let m = quad.patch_mean(p, cell(SQUARE, 40.0), heading);
+            let want = (p[0] * p[0] + 1600.0 / 12.0) / 1e6;
+            assert!((m - want).abs() < 1e-15, "{m} vs {want}");
+            // A disk of diameter s: r0^2 + s^2/8.
+            let m = r2.patch_mean(p, cell(DISK, 40.0), heading);
+            let want = (p[0] * p[0] + p[1] * p[1] + 1600.0 / 8.0) / 1e6;
+            assert!((m - want).abs() < 1e-15, "{m} vs {want}");
+            // and a point motor is wrong by exactly that
+            assert!((quad.intensity(p) - p[0] * p[0] / 1e6).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn photovoltaic_means_on_the_image_of_a_quadratic() {
+        // The image of r^2 (lens units: 1 mm), read by a 40 um disk and square: exact
+        // up to the bilinear interpolation error of the pixel lattice (p^2/4 for a
+        // unit second derivative in each of x and y: 2 p^2/4 here, in µm^2 / 1e6).
+        let program = common::compile(
+            "metric m = intensity r^2\nfield f {\n frame 400 x 400 px\n pixel 10 um\n m at (0, 0) scale 1 mm\n}\n",
+        );
+        let field = &program.fields[0];
+        let model = FieldModel::new(&program, field).unwrap();
+        let grid = field.pixel_grid();
+        let mut v = Vec::new();
+        for j in 0..grid.height {
+            for i in 0..grid.width {
+                let c = grid.centre(i, j);
+                v.push(model.intensity([c.re, c.im]));
+            }
+        }
+        let image = stmc::verify::image_field::ImageField::from_intensity(grid, v, 0.0, Vec::new());
+        let tol = 2.0 * 100.0 / 4.0 / 1e6;
+        for p in [[120.0, -40.0], [-311.0, 77.7], [3.0, 4.0]] {
+            let r0 = p[0] * p[0] + p[1] * p[1];
+            let m = image.patch_mean(p, cell(DISK, 40.0), 0.4);
+            assert!((m - (r0 + 200.0) / 1e6).abs() <= tol, "{m}");
+            let m = image.patch_mean(p, cell(SQUARE, 40.0), 0.4);
+            assert!((m - (r0 + 2.0 * 1600.0 / 12.0) / 1e6).abs() <= tol, "{m}");
+        }
+    }
+
+    #[test]
+    fn a_sensor_in_a_linear_field_follows_the_point_motors() {
+        // A ramp: every patch mean is its centre value, so the paths agree to rounding.
+        let field = intensity("1 + x / 2 + y / 5");
+        let point = Model::finite(10.0, 20.0);
+        let o = opts(600.0, 1e-10);
+        for shape in [SQUARE, DISK] {
+            let sensed = point.with_sensor(cell(shape, 40.0));
+            for heading in [0.3, 2.0, -1.2] {
+                let start = Pose {
+                    x: 100.0,
+                    y: -50.0,
+                    heading,
+                };
+                let a = run(&field, &point, start, &o);
+                let b = run(&field, &sensed, start, &o);
+                let d = (a.end.x - b.end.x).hypot(a.end.y - b.end.y);
+                assert!(a.path_length > 1000.0 && d < 1e-9, "{shape:?}: {d}");
+                assert!((a.end.heading - b.end.heading).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn in_a_rally_a_sensor_sees_the_cone_s_curvature() {
+        // I = r is not linear: across the ray it curves (Laplacian 1/r), so a square
+        // cell of side s sees r0 + s^2/(24 r0) + O(s^4/r0^3), not r0.
+        let field = single("rally at (0, 0) scale 1 mm");
+        for r0 in [500.0, 1000.0, 2000.0] {
+            let p = [r0 * 0.6, r0 * 0.8];
+            let m = field.patch_mean(p, cell(SQUARE, 40.0), 0.3) * 1000.0;
+            let want = r0 + 1600.0 / (24.0 * r0);
+            assert!(
+                (m - want).abs() < 1600.0 * 1600.0 / r0.powi(3),
+                "{r0}: {m} vs {want}"
+            );
+            // the correction to the speed is relative s^2 / (24 r^2): 7e-5 at 1 mm
+            assert!(m - r0 > 0.5 * 1600.0 / (24.0 * r0));
+        }
+    }
+}

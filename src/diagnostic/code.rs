@@ -168,8 +168,12 @@ codes! {
     PixelBelowResolution => "stm::range::pixel-resolution",
     /// The background intensity is not positive.
     BackgroundNotPositive => "stm::range::background",
-    /// A robot's width, speed, turn radius or saturation is not positive.
+    /// A robot's width, speed, turn radius, saturation or sensor is not positive.
     RobotNotPositive => "stm::range::robot",
+    /// A robot's sensor shape is neither `square` nor `disk`.
+    SensorShape => "stm::robot::sensor-shape",
+    /// The projector blur is negative or wider than 100 pixels.
+    BlurOutOfRange => "stm::range::blur",
     /// The projector gamma is outside 0.1 … 10.
     GammaOutOfRange => "stm::range::gamma",
     /// The projector floor is outside 0 … 1.

@@ -136,6 +136,7 @@ mod tests {
             gamma: 1.0,
             floor: 0.0,
             white: White::Max,
+            blur_um: 0.0,
         };
         let cal = calibrate(&p, &r);
         assert_eq!(cal.white, 1.0);

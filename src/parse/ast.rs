@@ -162,6 +162,9 @@ pub enum Origin {
 #[derive(Clone, Debug)]
 pub struct KeyValue {
     pub key: Ident,
+    /// A word between key and value: the shape in `sensor square 40 um`, `fwhm` in
+    /// `blur fwhm 20 um`.
+    pub qualifier: Option<Ident>,
     pub value: Expr,
 }
 

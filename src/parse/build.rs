@@ -207,13 +207,16 @@ impl<'d> Builder<'d> {
     fn key_values<'i>(&mut self, opts: impl Iterator<Item = P<'i>>) -> Vec<KeyValue> {
         let mut out = Vec::new();
         for o in opts {
-            let mut oi = children(o);
-            let (Some(k), Some(v)) = (oi.next(), oi.next()) else {
-                continue;
+            let parts: Vec<P> = children(o).collect();
+            let (k, q, v) = match parts.as_slice() {
+                [k, v] => (k, None, v),
+                [k, q, v] => (k, Some(q), v),
+                _ => continue,
             };
             out.push(KeyValue {
-                key: self.ident(k),
-                value: self.expr(v),
+                key: self.ident(k.clone()),
+                qualifier: q.map(|q| self.ident(q.clone())),
+                value: self.expr(v.clone()),
             });
         }
         out
@@ -271,8 +274,18 @@ impl<'d> Builder<'d> {
                         white = Some((value, wspan));
                     } else {
                         let key = self.ident(first);
-                        let value = self.expr(oi.next()?);
-                        opts.push(KeyValue { key, value });
+                        let mut value = oi.next()?;
+                        let mut qualifier = None;
+                        if value.as_rule() == Rule::blur_fwhm {
+                            qualifier = Some(self.ident(value));
+                            value = oi.next()?;
+                        }
+                        let value = self.expr(value);
+                        opts.push(KeyValue {
+                            key,
+                            qualifier,
+                            value,
+                        });
                     }
                 }
                 FieldStmt::Projector { opts, white, span }

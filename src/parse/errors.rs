@@ -139,10 +139,13 @@ fn describe(r: Rule) -> Option<&'static str> {
         | Rule::place_stmt
         | Rule::phrase => "a field statement",
         Rule::origin_named => "`center`/`bottom left`/`top left`",
-        Rule::robot_opt | Rule::robot_key => "`width`, `speed`, `min turn radius` or `saturation`",
-        Rule::projector_opt | Rule::projector_key | Rule::white_opt => {
-            "`gamma`, `floor` or `white`"
+        Rule::robot_opt | Rule::robot_key | Rule::sensor_key => {
+            "`width`, `speed`, `min turn radius`, `saturation` or `sensor`"
         }
+        Rule::projector_opt | Rule::projector_key | Rule::blur_key | Rule::white_opt => {
+            "`gamma`, `floor`, `blur` or `white`"
+        }
+        Rule::blur_fwhm => "`fwhm`",
         Rule::phrase_arg => "an argument",
         Rule::at_opt => "`at`",
         Rule::radius_opt => "`radius`",

@@ -95,12 +95,22 @@ pub struct RobotReport {
     pub min_turn_radius_um: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub saturation: Option<f64>,
+    /// Each motor's photovoltaic cell: side (square) or diameter (disk); absent for
+    /// point motors.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensor_um: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensor_shape: Option<&'static str>,
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct ProjectorReport {
     pub gamma: f64,
     pub floor: f64,
+    /// The optics' Gaussian point spread (sigma) the image robots ran on; absent
+    /// when sharp.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blur_um: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -146,10 +156,13 @@ impl Report {
                 speed_um_per_s: field.robot.speed_um_per_s,
                 min_turn_radius_um: field.robot.min_turn_radius_um,
                 saturation: field.robot.saturation,
+                sensor_um: field.robot.sensor.map(|c| c.size_um),
+                sensor_shape: field.robot.sensor.map(|c| c.shape.name()),
             },
             projector: ProjectorReport {
                 gamma: field.projector.gamma,
                 floor: field.projector.floor,
+                blur_um: (field.projector.blur_um > 0.0).then_some(field.projector.blur_um),
             },
             intensity,
             maps,

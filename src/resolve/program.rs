@@ -98,6 +98,34 @@ pub struct RobotSpec {
     pub speed_um_per_s: f64,
     pub min_turn_radius_um: Option<f64>,
     pub saturation: Option<f64>,
+    /// Each motor's photovoltaic cell (`sensor 40 um`); `None`: point motors.
+    pub sensor: Option<Sensor>,
+}
+
+/// The shape of a motor's photovoltaic cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SensorShape {
+    /// A square of side `size_um`, its sides along and across the heading.
+    Square,
+    /// A disk of diameter `size_um`.
+    Disk,
+}
+
+impl SensorShape {
+    pub fn name(self) -> &'static str {
+        match self {
+            SensorShape::Square => "square",
+            SensorShape::Disk => "disk",
+        }
+    }
+}
+
+/// A motor's photovoltaic cell: the motor's drive follows the mean light over it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sensor {
+    pub shape: SensorShape,
+    /// Side (square) or diameter (disk), µm; positive.
+    pub size_um: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -115,6 +143,9 @@ pub struct Projector {
     pub gamma: f64,
     pub floor: f64,
     pub white: White,
+    /// The projector optics' point spread on the sample: a Gaussian of this sigma
+    /// (µm); 0: sharp.
+    pub blur_um: f64,
 }
 
 #[derive(Clone, Debug)]

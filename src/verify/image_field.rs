@@ -1,19 +1,42 @@
 //! The field as a robot on the projector sees it: the emitted 8-bit image, turned
-//! back into intensity by the projector calibration and interpolated bilinearly
-//! between pixel centres.
+//! back into intensity by the projector calibration, convolved with the optics'
+//! point spread (`projector blur`), and interpolated bilinearly between pixel
+//! centres.
+//!
+//! A motor's photovoltaic cell (`robot sensor`) sees the exact mean of that
+//! interpolant over an axis-aligned box, in O(1) from three prefix tables (see
+//! [`ImageField::box_mean`]). A cell turning with the robot is replaced by the
+//! axis-aligned box with the same second moments: the square itself (a square's
+//! second-moment tensor is isotropic, `s^2/12` in every direction), and for a disk
+//! of diameter `s` the square of side `s sqrt(3)/2` (`s^2/16` in every direction).
+//! Means of constant, linear and quadratic fields are then exactly those of the
+//! turned cell; the first difference is of fourth order in the cell size (and, on
+//! the piecewise-bilinear interpolant, of the order of its own interpolation error
+//! `p^2/8 |I''|`, `p` the pixel).
 
 use super::scene::Scene;
 use crate::projector::Calibration;
-use crate::resolve::program::Field;
+use crate::resolve::program::{Field, Sensor, SensorShape};
 
 pub struct ImageField {
     grid: sc::Grid,
     width: usize,
     height: usize,
-    /// Intensity of each pixel, row-major from the top.
-    values: Vec<f64>,
+    /// Per pixel centre `(i, j)`, row-major from the top: `[S, C, R, v]` with `v` the
+    /// intensity the sample receives, `S = int_0^i int_0^j u`, `C = int_0^j u(i, y) dy`
+    /// and `R = int_0^i u(x, j) dx`, `u` the bilinear interpolant, in pixel units
+    /// (pixel centres on whole numbers).
+    nodes: Vec<[f64; 4]>,
     /// Region boundaries and their open sides, as on the analytic field.
     walls: Vec<(Vec<[f64; 2]>, Vec<usize>)>,
+}
+
+/// `int_0^t (1 - s) ds` and `int_0^t s ds`: a linear interpolant's weights, integrated.
+fn g(t: f64) -> f64 {
+    t - 0.5 * t * t
+}
+fn h(t: f64) -> f64 {
+    0.5 * t * t
 }
 
 impl ImageField {
@@ -26,30 +49,197 @@ impl ImageField {
         let lut: Vec<f64> = (0..256)
             .map(|g| cal.intensity(f64::from(g), 255.0))
             .collect();
+        ImageField::from_intensity(
+            field.pixel_grid(),
+            gray8.iter().map(|&g| lut[g as usize]).collect(),
+            field.projector.blur_um / field.pixel_um,
+            walls,
+        )
+    }
+
+    /// An image from the intensity of each pixel (row-major from the top), blurred by
+    /// a Gaussian of `blur_px` pixels ([`gaussian_blur`]).
+    pub fn from_intensity(
+        grid: sc::Grid,
+        mut values: Vec<f64>,
+        blur_px: f64,
+        walls: Vec<(Vec<[f64; 2]>, Vec<usize>)>,
+    ) -> ImageField {
+        let (width, height) = (grid.width, grid.height);
+        assert_eq!(values.len(), width * height);
+        if blur_px > 0.0 {
+            gaussian_blur(&mut values, width, height, blur_px);
+        }
+        let mut nodes = vec![[0.0; 4]; values.len()];
+        for j in 0..height {
+            for i in 0..width {
+                let k = j * width + i;
+                let v = values[k];
+                let c = if j == 0 {
+                    0.0
+                } else {
+                    nodes[k - width][1] + 0.5 * (nodes[k - width][3] + v)
+                };
+                let r = if i == 0 {
+                    0.0
+                } else {
+                    nodes[k - 1][2] + 0.5 * (nodes[k - 1][3] + v)
+                };
+                // S is the row prefix (trapezoid, exact: C is linear between columns) of C.
+                let s = if i == 0 {
+                    0.0
+                } else {
+                    nodes[k - 1][0] + 0.5 * (nodes[k - 1][1] + c)
+                };
+                nodes[k] = [s, c, r, v];
+            }
+        }
         ImageField {
-            grid: field.pixel_grid(),
-            width: field.width_px as usize,
-            height: field.height_px as usize,
-            values: gray8.iter().map(|&g| lut[g as usize]).collect(),
+            grid,
+            width,
+            height,
+            nodes,
             walls,
         }
     }
 
-    /// The four neighbouring pixel centres and the position between them.
-    fn cell(&self, p: [f64; 2]) -> ([f64; 4], f64, f64) {
+    /// The intensity the sample receives at pixel centre `(i, j)`.
+    pub fn pixel(&self, i: usize, j: usize) -> f64 {
+        self.nodes[j * self.width + i][3]
+    }
+
+    /// Continuous pixel coordinates of `p`, clamped to the pixel centres.
+    fn clamped(&self, p: [f64; 2]) -> (f64, f64) {
         let (fx, fy) = self.grid.locate(sc::Complex64::new(p[0], p[1]));
-        let fx = fx.clamp(0.0, (self.width - 1) as f64);
-        let fy = fy.clamp(0.0, (self.height - 1) as f64);
+        (
+            fx.clamp(0.0, (self.width - 1) as f64),
+            fy.clamp(0.0, (self.height - 1) as f64),
+        )
+    }
+
+    /// The cell holding `(fx, fy)` (inside the centres): its four nodes, top-left
+    /// first, row by row, and the position in it.
+    fn cell_at(&self, fx: f64, fy: f64) -> ([&[f64; 4]; 4], f64, f64) {
         let i = (fx.floor() as usize).min(self.width.saturating_sub(2));
         let j = (fy.floor() as usize).min(self.height.saturating_sub(2));
         let (i1, j1) = ((i + 1).min(self.width - 1), (j + 1).min(self.height - 1));
-        let v = |i: usize, j: usize| self.values[j * self.width + i];
+        let n = |i: usize, j: usize| &self.nodes[j * self.width + i];
         (
-            [v(i, j), v(i1, j), v(i, j1), v(i1, j1)],
+            [n(i, j), n(i1, j), n(i, j1), n(i1, j1)],
             fx - i as f64,
             fy - j as f64,
         )
     }
+
+    /// The four neighbouring pixel centres and the position between them.
+    fn cell(&self, p: [f64; 2]) -> ([f64; 4], f64, f64) {
+        let (fx, fy) = self.clamped(p);
+        let ([a, b, c, d], tx, ty) = self.cell_at(fx, fy);
+        ([a[3], b[3], c[3], d[3]], tx, ty)
+    }
+
+    /// `F(X, Y) = int_0^X int_0^Y u`, in pixel units, `u` the interpolant extended
+    /// as it is read: constant beyond the outermost pixel centres.
+    fn integral(&self, x: f64, y: f64) -> f64 {
+        let xc = x.clamp(0.0, (self.width - 1) as f64);
+        let yc = y.clamp(0.0, (self.height - 1) as f64);
+        let ([a, b, c, d], tx, ty) = self.cell_at(xc, yc);
+        let (gx, hx, gy, hy) = (g(tx), h(tx), g(ty), h(ty));
+        let f = a[0]
+            + a[1] * gx
+            + b[1] * hx
+            + a[2] * gy
+            + c[2] * hy
+            + a[3] * gx * gy
+            + b[3] * hx * gy
+            + c[3] * gx * hy
+            + d[3] * hx * hy;
+        let (ex, ey) = (x - xc, y - yc);
+        if ex == 0.0 && ey == 0.0 {
+            return f;
+        }
+        // Beyond the centres: the edge column (row) integral times the excess.
+        let col = (1.0 - tx) * (a[1] + a[3] * gy + c[3] * hy) + tx * (b[1] + b[3] * gy + d[3] * hy);
+        let row = (1.0 - ty) * (a[2] + a[3] * gx + b[3] * hx) + ty * (c[2] + c[3] * gx + d[3] * hx);
+        let u = (a[3] * (1.0 - tx) + b[3] * tx) * (1.0 - ty) + (c[3] * (1.0 - tx) + d[3] * tx) * ty;
+        f + ex * col + ey * row + ex * ey * u
+    }
+
+    /// The exact mean of the interpolant over the axis-aligned square of half-side
+    /// `half` (µm) centred on `p`.
+    pub fn box_mean(&self, p: [f64; 2], half: f64) -> f64 {
+        let a = half / self.grid.pixel;
+        if a <= 0.0 {
+            return self.intensity(p);
+        }
+        let (fx, fy) = self.grid.locate(sc::Complex64::new(p[0], p[1]));
+        let (x0, x1, y0, y1) = (fx - a, fx + a, fy - a, fy + a);
+        let f = self.integral(x1, y1) - self.integral(x0, y1) - self.integral(x1, y0)
+            + self.integral(x0, y0);
+        f / (4.0 * a * a)
+    }
+}
+
+/// Convolve an image (row-major, `width x height`) with a Gaussian of `sigma` pixels,
+/// separably. The kernel is the discrete Gaussian on `-m ..= m`, `m = ceil(7 sigma)`
+/// (tails below 1e-10), whose width parameter is solved so that its variance is
+/// exactly `sigma^2` (from `sigma` = 1 px up it is the sampled Gaussian to 1e-7
+/// relative, far closer above; below 1 px, sampling alone would get the variance
+/// wrong): so a linear field is unchanged and `x^2` gains
+/// exactly `sigma^2` at the pixel centres. Beyond the frame the edge pixel is
+/// repeated, as the image is read beyond its outermost pixel centres; within `m`
+/// pixels of the frame the blur is therefore not that of a dark surround.
+pub fn gaussian_blur(values: &mut [f64], width: usize, height: usize, sigma: f64) {
+    let kernel = gaussian_kernel(sigma);
+    let m = (kernel.len() / 2) as isize;
+    let mut line = Vec::new();
+    let mut pass = |values: &mut [f64], n: usize, stride: usize, lines: usize, step: usize| {
+        for l in 0..lines {
+            line.clear();
+            line.extend((0..n).map(|k| values[l * step + k * stride]));
+            for k in 0..n {
+                let mut acc = 0.0;
+                for (t, w) in kernel.iter().enumerate() {
+                    let q = (k as isize + t as isize - m).clamp(0, n as isize - 1) as usize;
+                    acc += w * line[q];
+                }
+                values[l * step + k * stride] = acc;
+            }
+        }
+    };
+    pass(values, width, 1, height, width);
+    pass(values, height, width, width, 1);
+}
+
+/// The weights of [`gaussian_blur`]'s kernel, `2m + 1` of them, summing to 1, with
+/// variance `sigma^2`.
+pub fn gaussian_kernel(sigma: f64) -> Vec<f64> {
+    let m = (7.0 * sigma).ceil().max(1.0) as i64;
+    let weights = |tau: f64| -> Vec<f64> {
+        let w: Vec<f64> = (-m..=m)
+            .map(|k| (-((k * k) as f64) / (2.0 * tau * tau)).exp())
+            .collect();
+        let sum: f64 = w.iter().sum();
+        w.into_iter().map(|x| x / sum).collect()
+    };
+    let variance = |w: &[f64]| -> f64 {
+        w.iter()
+            .enumerate()
+            .map(|(k, x)| x * ((k as i64 - m) as f64).powi(2))
+            .sum()
+    };
+    // The variance grows monotonically with tau, from 0 towards m (m + 1)/3; at
+    // tau = 2 sigma + 1 it already exceeds sigma^2.
+    let (mut lo, mut hi) = (1e-3 * sigma, 2.0 * sigma + 1.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if variance(&weights(mid)) < sigma * sigma {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    weights(0.5 * (lo + hi))
 }
 
 impl Scene for ImageField {
@@ -67,6 +257,15 @@ impl Scene for ImageField {
         (v, [dx, dy])
     }
 
+    /// The axis-aligned box with the cell's second moments (module docs).
+    fn patch_mean(&self, p: [f64; 2], sensor: Sensor, _heading: f64) -> f64 {
+        let half = match sensor.shape {
+            SensorShape::Square => 0.5 * sensor.size_um,
+            SensorShape::Disk => 0.25 * 3f64.sqrt() * sensor.size_um,
+        };
+        self.box_mean(p, half)
+    }
+
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
         self.walls
             .iter()
@@ -82,5 +281,141 @@ impl Scene for ImageField {
             .iter()
             .map(|(w, _)| crate::geometry::signed_distance(w, p))
             .reduce(f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 60 x 50 image of `f(x, y)` (µm) with 5 µm pixels, centred on the origin.
+    fn image(f: impl Fn(f64, f64) -> f64, blur_px: f64) -> ImageField {
+        let grid = sc::Grid {
+            x0: -150.0,
+            y1: 125.0,
+            pixel: 5.0,
+            width: 60,
+            height: 50,
+        };
+        let mut v = Vec::new();
+        for j in 0..grid.height {
+            for i in 0..grid.width {
+                let c = grid.centre(i, j);
+                v.push(f(c.re, c.im));
+            }
+        }
+        ImageField::from_intensity(grid, v, blur_px, Vec::new())
+    }
+
+    fn square(s: f64) -> Sensor {
+        Sensor {
+            shape: SensorShape::Square,
+            size_um: s,
+        }
+    }
+
+    #[test]
+    fn box_means_are_exact_on_the_interpolant() {
+        // Linear: the centre value, to rounding, for any box (also across the edge,
+        // where the image is read as constant... so only inside here).
+        let lin = image(|x, y| 3.0 + 0.01 * x - 0.02 * y, 0.0);
+        for (p, s) in [
+            ([1.3, -2.7], 40.0),
+            ([-40.1, 30.3], 17.0),
+            ([0.0, 0.0], 3.0),
+        ] {
+            let m = lin.patch_mean(p, square(s), 0.7);
+            assert!((m - lin.intensity(p)).abs() < 1e-12, "{m}");
+        }
+        // x^2: the interpolant of x^2 is exact at pixel centres and piecewise linear
+        // in x between them; a box with its sides on pixel centres gets exactly the
+        // trapezoid sum, and any box is within the interpolation error p^2/4 of
+        // x0^2 + s^2/12.
+        let sq = image(|x, _| x * x, 0.0);
+        // sides at x = 2.5 +- 20: pixel centres are at 2.5 + 5 k
+        let m = sq.box_mean([2.5, 0.0], 20.0);
+        let trapezoid = {
+            let xs: Vec<f64> = (0..=8).map(|k| -17.5 + 5.0 * k as f64).collect();
+            let inner: f64 = xs[1..8].iter().map(|x| x * x).sum();
+            5.0 * (inner + 0.5 * (xs[0] * xs[0] + xs[8] * xs[8])) / 40.0
+        };
+        assert!((m - trapezoid).abs() < 1e-9, "{m} vs {trapezoid}");
+        for x0 in [0.0, 1.1, 2.5, -33.3] {
+            let m = sq.patch_mean([x0, 4.0], square(40.0), 0.3);
+            let exact = x0 * x0 + 40.0 * 40.0 / 12.0;
+            assert!(
+                (m - exact).abs() <= 25.0 / 4.0 + 1e-9,
+                "{x0}: {m} vs {exact}"
+            );
+            // and strictly better than the point value
+            assert!((m - exact).abs() < (sq.intensity([x0, 4.0]) - exact).abs());
+        }
+        // A disk of diameter s: the box of side s sqrt(3)/2 has the disk's second
+        // moments, so r^2 averages to r0^2 + s^2/8 (within the interpolation error).
+        let r2 = image(|x, y| x * x + y * y, 0.0);
+        let disk = Sensor {
+            shape: SensorShape::Disk,
+            size_um: 40.0,
+        };
+        let m = r2.patch_mean([10.0, -5.0], disk, 1.0);
+        let exact = 125.0 + 1600.0 / 8.0;
+        assert!((m - exact).abs() <= 2.0 * 25.0 / 4.0, "{m} vs {exact}");
+    }
+
+    #[test]
+    fn box_means_beyond_the_edge_read_the_edge() {
+        // Constant extension: a box half outside a constant-in-x image sees it.
+        let f = image(|_, y| 1.0 + 0.01 * y, 0.0);
+        let m = f.box_mean([150.0, 10.0], 20.0);
+        assert!((m - 1.1).abs() < 1e-12, "{m}");
+        let m = f.box_mean([-200.0, -200.0], 10.0);
+        assert!((m - f.pixel(0, 49)).abs() < 1e-12, "{m}");
+    }
+
+    #[test]
+    fn gaussian_kernel_has_the_variance_asked() {
+        for sigma in [0.2, 0.5, 1.0, 1.6, 3.7] {
+            let k = gaussian_kernel(sigma);
+            let m = (k.len() / 2) as f64;
+            let sum: f64 = k.iter().sum();
+            let mean: f64 = k.iter().enumerate().map(|(i, w)| w * (i as f64 - m)).sum();
+            let var: f64 = k
+                .iter()
+                .enumerate()
+                .map(|(i, w)| w * (i as f64 - m).powi(2))
+                .sum();
+            assert!((sum - 1.0).abs() < 1e-14 && mean.abs() < 1e-14);
+            assert!(
+                (var - sigma * sigma).abs() < 1e-12 * sigma * sigma,
+                "{sigma}: {var}"
+            );
+        }
+        // At a few pixels it is the sampled Gaussian.
+        let k = gaussian_kernel(2.0);
+        let (c, w1) = (k[k.len() / 2], k[k.len() / 2 + 1]);
+        assert!((w1 / c - (-1.0f64 / 8.0).exp()).abs() < 1e-8);
+    }
+
+    #[test]
+    fn blur_keeps_a_linear_field_and_adds_sigma_squared_to_x_squared() {
+        // sigma = 8 um on 5 um pixels; kernel radius 12 px: checked 13 px from the edge.
+        let sigma = 8.0;
+        let lin = image(|x, y| 2.0 + 0.003 * x + 0.001 * y, sigma / 5.0);
+        let sq = image(|x, _| x * x, sigma / 5.0);
+        let plain = image(|x, _| x * x, 0.0);
+        for j in 13..37 {
+            for i in 13..47 {
+                let c = lin.grid.centre(i, j);
+                let want = 2.0 + 0.003 * c.re + 0.001 * c.im;
+                assert!((lin.pixel(i, j) - want).abs() < 1e-12);
+                let d = sq.pixel(i, j) - (c.re * c.re + sigma * sigma);
+                assert!(d.abs() < 1e-9, "{i} {j}: {d}");
+            }
+        }
+        // Between centres, the blurred image is the interpolant of the blurred samples.
+        let p = [3.3, 7.1];
+        assert!((sq.intensity(p) - plain.intensity(p) - sigma * sigma).abs() < 1e-9);
+        // Near the edge the repeated edge pixel shows: not x^2 + sigma^2 there.
+        assert!((sq.pixel(0, 25) - (147.5f64.powi(2) + 64.0)).abs() > 1.0);
     }
 }

@@ -9,6 +9,7 @@
 //! (3D will need `chi` itself; that is a different model.)
 
 use super::scene::Scene;
+use crate::resolve::program::Sensor;
 
 /// Which way robots turn. Only `AwayFromLight` reproduces the theory (rays in
 /// `n = 1/I`); `TowardLight` exists for the test that shows the other sign
@@ -38,6 +39,10 @@ pub struct Model {
     /// Motor saturation: each motor sees `min(I, i_sat)`.
     pub i_sat: Option<f64>,
     pub turn_sign: TurnSign,
+    /// Each motor's photovoltaic cell: a finite-width robot's motor sees the mean
+    /// light over it (centred on the motor, turning with the robot). The geodesic
+    /// model is the point-robot limit and ignores it.
+    pub sensor: Option<Sensor>,
 }
 
 impl Model {
@@ -48,6 +53,7 @@ impl Model {
             rho_min: None,
             i_sat: None,
             turn_sign: TurnSign::AwayFromLight,
+            sensor: None,
         }
     }
 
@@ -65,6 +71,11 @@ impl Model {
 
     pub fn with_saturation(mut self, i_sat: f64) -> Self {
         self.i_sat = Some(i_sat);
+        self
+    }
+
+    pub fn with_sensor(mut self, sensor: Sensor) -> Self {
+        self.sensor = Some(sensor);
         self
     }
 
@@ -91,8 +102,17 @@ impl Model {
         let perp = [-sin, cos];
         let (v, w) = match self.kind {
             Kind::FiniteWidth { half_width: d } => {
-                let il = self.sat(field.intensity([s[0] + d * perp[0], s[1] + d * perp[1]]));
-                let ir = self.sat(field.intensity([s[0] - d * perp[0], s[1] - d * perp[1]]));
+                let left = [s[0] + d * perp[0], s[1] + d * perp[1]];
+                let right = [s[0] - d * perp[0], s[1] - d * perp[1]];
+                // A saturated cell saturates as a whole: the clamp is on its mean.
+                let (il, ir) = match self.sensor {
+                    None => (field.intensity(left), field.intensity(right)),
+                    Some(c) => (
+                        field.patch_mean(left, c, s[2]),
+                        field.patch_mean(right, c, s[2]),
+                    ),
+                };
+                let (il, ir) = (self.sat(il), self.sat(ir));
                 (self.k * 0.5 * (il + ir), self.k * (ir - il) / (2.0 * d))
             }
             Kind::Geodesic => {

@@ -59,6 +59,9 @@ pub fn robot_model(field: &Field, cal: &Calibration, model: prog::Model) -> Mode
     if let Some(s) = field.robot.saturation {
         m = m.with_saturation(s * cal.white);
     }
+    if let Some(c) = field.robot.sensor {
+        m = m.with_sensor(c);
+    }
     m
 }
 

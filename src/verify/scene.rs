@@ -6,6 +6,7 @@
 use std::cell::RefCell;
 
 use crate::place::{FieldModel, Hints, RegionModel};
+use crate::resolve::program::{Sensor, SensorShape};
 
 /// A static intensity field, as one robot senses it.
 pub trait Scene {
@@ -23,6 +24,52 @@ pub trait Scene {
     fn inside(&self, _p: [f64; 2]) -> Option<f64> {
         None
     }
+    /// Mean intensity over a motor's photovoltaic cell centred on `p`, a square's
+    /// sides along and across `heading`. By default a quadrature
+    /// ([`patch_nodes`]); the image overrides it with exact box integrals.
+    fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
+        let mut sum = 0.0;
+        for q in patch_nodes(p, sensor, heading) {
+            sum += self.intensity(q);
+        }
+        0.25 * sum
+    }
+}
+
+/// The four equally weighted nodes of the patch quadrature, exact for every
+/// polynomial of degree 3 (in each coordinate on the square, in total on the disk).
+///
+/// - Square of side `s`: the 2 x 2 Gauss–Legendre rule, nodes at
+///   `(+-s/(2 sqrt 3), +-s/(2 sqrt 3))` in the robot's frame (along, across the
+///   heading). Error of the mean: `s^4/4320 (d^4 I/du^4 + d^4 I/dv^4)` at some point
+///   of the patch, plus higher terms; `x^2` averages exactly to `x0^2 + s^2/12`.
+/// - Disk of diameter `s`: four nodes on the circle of radius `s/(2 sqrt 2)`, at
+///   `heading + k 90 deg`: the angular trapezoid is exact for harmonics up to 3 and
+///   the one radial node (in `r^2`) for `1, r^2`, so degree 3 in total is exact and
+///   `r^2` averages to `r0^2 + s^2/8`; the first error is quartic (`r^4` averages to
+///   `s^4/64` instead of `s^4/48`).
+pub fn patch_nodes(p: [f64; 2], sensor: Sensor, heading: f64) -> [[f64; 2]; 4] {
+    let (sin, cos) = heading.sin_cos();
+    let (a, b) = match sensor.shape {
+        // (along, across) offsets of the node in the first quadrant
+        SensorShape::Square => {
+            let h = sensor.size_um / (2.0 * 3f64.sqrt());
+            (h, h)
+        }
+        SensorShape::Disk => (sensor.size_um / (2.0 * 2f64.sqrt()), 0.0),
+    };
+    // Rotating (a, b) by 0, 90, 180, 270 deg in the robot's frame gives the four
+    // nodes of either rule.
+    let mut out = [[0.0; 2]; 4];
+    let mut o = [a, b];
+    for node in &mut out {
+        *node = [
+            p[0] + o[0] * cos - o[1] * sin,
+            p[1] + o[0] * sin + o[1] * cos,
+        ];
+        o = [-o[1], o[0]];
+    }
+    out
 }
 
 impl Scene for FieldModel {

@@ -14,6 +14,10 @@ use crate::units::{Dim, Unit, show};
 /// Largest frame side we rasterise, in pixels (8K projectors and SLMs fit).
 pub const MAX_FRAME_PX: f64 = 8192.0;
 
+/// Widest projector blur (sigma), in pixels: its kernel spans 14 sigma, and wider
+/// blurs flatten the image rather than model optics.
+pub const MAX_BLUR_PX: f64 = 100.0;
+
 impl Resolver<'_> {
     /// `pixel Q`: one projector pixel on the sample, in µm.
     pub(super) fn pixel_size(&mut self, cx: &Cx, size: &ast::Expr) -> Option<f64> {
@@ -104,6 +108,7 @@ impl Resolver<'_> {
                 "width" => "width",
                 "speed" => "speed",
                 "min turn radius" => "min turn radius",
+                "sensor" => "sensor",
                 _ => "saturation",
             };
             self.once(&mut seen, key, kv.key.span.to(kv.value.span));
@@ -111,7 +116,28 @@ impl Resolver<'_> {
                 "width" => (Want::Length, "the robot width"),
                 "speed" => (Want::Speed, "the robot speed"),
                 "min turn radius" => (Want::Length, "the minimum turn radius"),
+                "sensor" => (Want::Length, "the sensor size"),
                 _ => (Want::Number, "the motor saturation"),
+            };
+            let shape = match kv.qualifier.as_ref().map(|q| q.name.as_str()) {
+                None | Some("square") => SensorShape::Square,
+                Some("disk") => SensorShape::Disk,
+                Some(other) => {
+                    let q = kv.qualifier.as_ref().expect("a qualifier");
+                    let mut d = Diagnostic::error(
+                        Code::SensorShape,
+                        format!("a sensor is a `square` or a `disk`, not `{other}`"),
+                    )
+                    .label(q.span, "unknown shape");
+                    d = match crate::resolve::suggest::did_you_mean(other, ["square", "disk"]) {
+                        Some(h) => d.help(h),
+                        None => {
+                            d.help("write e.g. `sensor 40 um` (a square) or `sensor disk 40 um`")
+                        }
+                    };
+                    self.diags.push(d);
+                    continue;
+                }
             };
             let mut low = Lowering {
                 diags: &mut self.diags,
@@ -136,6 +162,7 @@ impl Resolver<'_> {
                 }
                 "speed" => out.speed_um_per_s = v,
                 "min turn radius" => out.min_turn_radius_um = Some(v),
+                "sensor" => out.sensor = Some(Sensor { shape, size_um: v }),
                 _ => out.saturation = Some(v),
             }
         }
@@ -170,15 +197,45 @@ impl Resolver<'_> {
     ) {
         let mut seen = HashMap::new();
         for kv in opts {
-            let key: &'static str = if kv.key.name == "gamma" {
-                "gamma"
-            } else {
-                "floor"
+            let key: &'static str = match kv.key.name.as_str() {
+                "gamma" => "gamma",
+                "blur" => "blur",
+                _ => "floor",
             };
             self.once(&mut seen, key, kv.key.span.to(kv.value.span));
             let mut low = Lowering {
                 diags: &mut self.diags,
             };
+            if key == "blur" {
+                let Some(v) =
+                    low.constant(&cx.env(), &kv.value, Want::Length, "the projector blur")
+                else {
+                    continue;
+                };
+                // `blur fwhm W`: a Gaussian's full width at half maximum, 2 sqrt(2 ln 2) sigma.
+                let sigma = if kv.qualifier.is_some() {
+                    v / (2.0 * (2.0 * std::f64::consts::LN_2).sqrt())
+                } else {
+                    v
+                };
+                let max = MAX_BLUR_PX * cx.pixel_um.unwrap_or(1.0);
+                if (0.0..=max).contains(&sigma) {
+                    out.blur_um = sigma;
+                } else {
+                    self.diags.push(
+                        Diagnostic::error(
+                            Code::BlurOutOfRange,
+                            format!(
+                                "the projector blur (sigma) must lie in 0 … {MAX_BLUR_PX} pixels ({} um)",
+                                show(max)
+                            ),
+                        )
+                        .label(kv.value.span, format!("sigma {} um", show(sigma)))
+                        .help("the blur is the Gaussian point spread on the sample, e.g. `blur 8 um`; 0 is sharp"),
+                    );
+                }
+                continue;
+            }
             let Some(v) = low.constant(
                 &cx.env(),
                 &kv.value,
