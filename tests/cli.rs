@@ -303,7 +303,9 @@ fn sigterm_during_a_build_exits_130_and_leaves_nothing_partial() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(700));
+    // Early, so that even a fast machine is still simulating (1000 robots take
+    // seconds; the signal must not come after the build is done).
+    std::thread::sleep(std::time::Duration::from_millis(250));
     let killed = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
