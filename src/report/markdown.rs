@@ -30,16 +30,33 @@ pub fn render(r: &Report) -> String {
         r.robot.width_um,
         r.robot.speed_um_per_s
     );
+    // The bench model, when the program gives one.
+    let mut bench = Vec::new();
+    if let (Some(size), Some(shape)) = (r.robot.sensor_um, r.robot.sensor_shape) {
+        bench.push(format!(
+            "each motor sees the mean light over a {shape} of {} µm",
+            num(size)
+        ));
+    }
+    if let Some(blur) = r.projector.blur_um {
+        bench.push(format!(
+            "the projector blurs by a Gaussian of σ = {} µm",
+            num(blur)
+        ));
+    }
+    if !bench.is_empty() {
+        let _ = writeln!(s, "Bench model: {}.\n", bench.join("; "));
+    }
     let i = &r.intensity;
     let _ = writeln!(
         s,
-        "Intensity {} … {} (white = {}), {} gray levels, {:.2} % clipped, {:.2} % below the floor.\n",
+        "Intensity {} … {} (white = {}), {} gray levels, {} clipped, {} below the floor.\n",
         num(i.min),
         num(i.max),
         num(i.white),
         i.gray_levels_used,
-        i.clipped_fraction * 100.0,
-        i.below_floor_fraction * 100.0
+        crate::units::percent(i.clipped_fraction),
+        crate::units::percent(i.below_floor_fraction)
     );
     if !r.expectations.is_empty() {
         let passed = r.expectations.iter().filter(|e| e.passed).count();
