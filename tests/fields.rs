@@ -5,29 +5,9 @@ mod common;
 
 use stmc::build::{Built, build_field};
 use stmc::png::{self, Pixels};
-use stmc::resolve::{self, SearchPath};
-use stmc::source::Sources;
 
-/// Compile a program given as text and build its first field.
 fn build(src: &str) -> Built {
-    let mut sources = Sources::new();
-    let out = resolve::resolve_bytes(
-        &mut sources,
-        "test.stm",
-        None,
-        src.as_bytes().to_vec(),
-        &SearchPath::default(),
-    );
-    assert!(
-        !out.has_errors(),
-        "{}",
-        common::render(&out.diagnostics, &sources)
-    );
-    let field = &out.program.fields[0];
-    match build_field(&out.program, field, &|| {}) {
-        Ok(b) => b,
-        Err(e) => panic!("{}", common::render(&e, &sources)),
-    }
+    common::build_first(src)
 }
 
 /// Decode the emitted 16-bit PNG back to gray levels.

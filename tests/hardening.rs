@@ -5,29 +5,11 @@
 
 mod common;
 
-use stmc::build::{Built, build_field};
+use stmc::build::Built;
 use stmc::diagnostic::Code;
-use stmc::resolve::{self, SearchPath};
-use stmc::source::Sources;
 
 fn build(src: &str) -> Built {
-    let mut sources = Sources::new();
-    let out = resolve::resolve_bytes(
-        &mut sources,
-        "test.stm",
-        None,
-        src.as_bytes().to_vec(),
-        &SearchPath::default(),
-    );
-    assert!(
-        !out.has_errors(),
-        "{}",
-        common::render(&out.diagnostics, &sources)
-    );
-    match build_field(&out.program, &out.program.fields[0], &|| {}) {
-        Ok(b) => b,
-        Err(e) => panic!("{}", common::render(&e, &sources)),
-    }
+    common::build_first(src)
 }
 
 fn warning(b: &Built, code: Code) -> Option<String> {

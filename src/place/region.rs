@@ -327,34 +327,36 @@ fn map_error(region: &Region, verts: &[C], e: &ScError) -> Diagnostic {
         ScError::NotConverged {
             residual,
             iterations,
-        } => Diagnostic::error(
-            Code::MapNotConverged,
-            format!("the map of region `{}` did not converge", region.name),
-        )
-        .label(
+        } => not_converged(
+            region,
             map_span,
             format!("residual {residual:.1e} after {iterations} iterations"),
-        )
-        .help("simplify the polygon, or choose other ends or corners"),
+        ),
         ScError::TimeLimit {
             seconds,
             residual,
             iterations,
-        } => Diagnostic::error(
-            Code::MapNotConverged,
-            format!("the map of region `{}` did not converge", region.name),
-        )
-        .label(
+        } => not_converged(
+            region,
             map_span,
             format!("residual {residual:.1e} after {iterations} iterations ({seconds:.0} s)"),
-        )
-        .help("simplify the polygon, or choose other ends or corners"),
+        ),
         ScError::Outside => Diagnostic::error(
             Code::MapFailed,
             format!("the map of region `{}` failed", region.name),
         )
         .label(region.span, "here"),
     }
+}
+
+/// A parameter problem that stopped short (by its iteration cap or its time limit).
+fn not_converged(region: &Region, map_span: Span, label: String) -> Diagnostic {
+    Diagnostic::error(
+        Code::MapNotConverged,
+        format!("the map of region `{}` did not converge", region.name),
+    )
+    .label(map_span, label)
+    .help("simplify the polygon, or choose other ends or corners")
 }
 
 /// Advice for a map whose prevertices crowd: only what was checked to work. A side

@@ -41,6 +41,24 @@ pub fn compile(src: &str) -> stmc::resolve::program::Program {
     out.program
 }
 
+/// Compile a program given as text and build its first field; panics with the
+/// rendered diagnostics if either fails.
+pub fn build_first(src: &str) -> stmc::build::Built {
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "test.stm",
+        None,
+        src.as_bytes().to_vec(),
+        &SearchPath::default(),
+    );
+    assert!(!out.has_errors(), "{}", render(&out.diagnostics, &sources));
+    match stmc::build::build_field(&out.program, &out.program.fields[0], &|| {}) {
+        Ok(b) => b,
+        Err(e) => panic!("{}", render(&e, &sources)),
+    }
+}
+
 /// The analytic field of a program's first field.
 pub fn field_model(src: &str) -> stmc::place::FieldModel {
     let p = compile(src);
