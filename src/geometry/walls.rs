@@ -24,16 +24,17 @@ pub fn signed_distance(poly: &[[f64; 2]], p: [f64; 2]) -> f64 {
     }
 }
 
-/// Distance to the walls of a polygon whose sides `exits` are open: positive inside,
-/// and beyond an exit (where the nearest side is open), negative outside a wall.
-pub fn wall_clearance(poly: &[[f64; 2]], exits: &[usize], p: [f64; 2]) -> f64 {
-    if exits.is_empty() {
+/// Distance to the walls of a polygon whose sides `is_exit` are open: positive
+/// inside, and beyond an exit (where the nearest side is open), negative outside a
+/// wall. (A predicate, so callers on a robot's hot path need not build a list.)
+pub fn wall_clearance(poly: &[[f64; 2]], is_exit: impl Fn(usize) -> bool, p: [f64; 2]) -> f64 {
+    if !(0..poly.len()).any(&is_exit) {
         return signed_distance(poly, p);
     }
     let (mut wall, mut open) = (f64::INFINITY, f64::INFINITY);
     for k in 0..poly.len() {
         let d = side_distance(poly, k, p);
-        if exits.contains(&k) {
+        if is_exit(k) {
             open = open.min(d);
         } else {
             wall = wall.min(d);

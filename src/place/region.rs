@@ -85,8 +85,7 @@ impl RegionModel {
 
     /// Distance to the nearest wall (sides that are not exits), positive inside.
     pub fn clearance(&self, p: [f64; 2]) -> f64 {
-        let sides: Vec<usize> = self.exits.iter().map(|e| e.1).collect();
-        crate::geometry::wall_clearance(&self.polygon, &sides, p)
+        crate::geometry::wall_clearance(&self.polygon, |k| self.exits.iter().any(|e| e.1 == k), p)
     }
 
     /// `w(z)`: by Newton from `guess` when one is given and converges, else from scratch.

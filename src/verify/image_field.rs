@@ -269,7 +269,7 @@ impl Scene for ImageField {
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
         self.walls
             .iter()
-            .map(|(w, x)| crate::geometry::wall_clearance(w, x, p))
+            .map(|(w, x)| crate::geometry::wall_clearance(w, |k| x.contains(&k), p))
             .reduce(f64::max)
     }
 

@@ -27,4 +27,6 @@ pub use kind::MapKind;
 pub use map::{Accuracy, ScMap};
 pub use num_complex::Complex64;
 pub use options::{Options, Progress};
-pub use polygon::{Polygon, crossing_inside, segment_distance, validate_polygon};
+pub use polygon::{
+    Polygon, crossing_inside, crossing_inside_by, segment_distance, validate_polygon,
+};

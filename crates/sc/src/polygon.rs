@@ -89,10 +89,15 @@ impl Polygon {
 /// Point-in-polygon by the crossing number, for any closed vertex list (either
 /// winding; points on the boundary may fall either way).
 pub fn crossing_inside(vertices: &[C], z: C) -> bool {
-    let n = vertices.len();
+    crossing_inside_by(vertices.len(), |k| vertices[k], z)
+}
+
+/// [`crossing_inside`] for `n` vertices given by `vertex(k)`, so callers that keep
+/// their vertices in another layout need not copy them.
+pub fn crossing_inside_by(n: usize, vertex: impl Fn(usize) -> C, z: C) -> bool {
     let mut inside = false;
     for k in 0..n {
-        let (a, b) = (vertices[k], vertices[(k + 1) % n]);
+        let (a, b) = (vertex(k), vertex((k + 1) % n));
         if (a.im > z.im) != (b.im > z.im) {
             let x = a.re + (z.im - a.im) * (b.re - a.re) / (b.im - a.im);
             if x > z.re {
