@@ -57,7 +57,7 @@ fn main() {
     let program = out.program;
     let field = &program.fields[0];
     let built = build_field(&program, field, &|| {}).expect("turn180 builds");
-    let cal = built.images.calibration;
+    let cal = built.images.calibration.clone();
     let image = ImageField::new(field, &built.images.gray8, &cal);
     let robot = robot_model(field, &cal, ModelKind::Finite);
 
@@ -175,7 +175,7 @@ fn main() {
         "image_raw": "target/bench/turn180.gray",
         "width_px": field.width_px, "height_px": field.height_px, "pixel_um": field.pixel_um,
         "extent_um": field.extent_um,
-        "white": cal.white, "gamma": cal.gamma, "floor": cal.floor,
+        "white": cal.white, "gamma": field.projector.gamma, "floor": field.projector.floor,
         "k": robot.k, "half_width_um": field.robot.width_um / 2.0,
         "t_max": o.t_max, "rtol": rtol, "atol": rtol,
         "threads": threads,
@@ -222,7 +222,7 @@ fn maze(n: usize) {
     let program = out.program;
     let field = &program.fields[0];
     let built = build_field(&program, field, &|| {}).expect("maze builds");
-    let cal = built.images.calibration;
+    let cal = built.images.calibration.clone();
     let image = ImageField::new(field, &built.images.gray8, &cal);
     let robot = robot_model(field, &cal, ModelKind::Finite);
     let v = &field.verifies[0];

@@ -26,7 +26,7 @@ fn decode16(b: &Built) -> Vec<u16> {
 /// Index read back from the 16-bit image at pixel (i, j), with its quantisation bound.
 fn index_from_image(b: &Built, g16: &[u16], i: usize, j: usize, background: f64) -> (f64, f64) {
     let g = f64::from(g16[j * b.raster.width + i]);
-    let cal = b.images.calibration;
+    let cal = &b.images.calibration;
     let intensity = cal.intensity(g, 65535.0);
     let n = background / intensity;
     // Half a gray step in intensity, as a bound on n (dn = n dI / I), plus rounding slack.

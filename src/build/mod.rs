@@ -162,7 +162,7 @@ pub fn build_field_observed(
         }
     }
     model.outside = cal.white;
-    let images = Images::new(&raster, cal);
+    let images = Images::new(&raster, &inside, cal, field.projector.dither);
     let warnings = image_warnings(field, &images);
     timings.emit = clock.elapsed().as_secs_f64();
     let clock = Instant::now();
@@ -321,10 +321,31 @@ fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
             .help("robots there move slower and turn less than the design says"),
         );
     }
+    if let Some(f) = s.flatfield_clipped_fraction.filter(|&f| f > 0.0) {
+        let min = img
+            .calibration
+            .flat
+            .as_ref()
+            .map_or(1.0, |v| v.iter().copied().fold(f64::INFINITY, f64::min));
+        out.push(
+            Diagnostic::warning(
+                Code::FlatfieldClipped,
+                format!(
+                    "{} of the frame asks more light than the flat field lets through and clips",
+                    percent(f)
+                ),
+            )
+            .label(field.span, format!("the flat field falls to {} of its maximum", percent(min)))
+            .help(format!(
+                "gray 255 there delivers less than the design; `projector white {}` (the brightest design intensity over the dimmest flat field) makes all of it deliverable, with robots that much slower",
+                show(s.max / min)
+            )),
+        );
+    }
     if s.below_floor_fraction > 0.0 {
         out.push(
             Diagnostic::warning(Code::BelowFloor, format!("{} of the frame is darker than the projector floor", percent(s.below_floor_fraction)))
-                .label(field.span, format!("floor {} of white", show(field.projector.floor)))
+                .label(field.span, format!("floor {} of white", show(img.calibration.response.floor())))
                 .help("the projector shows these pixels at its floor; the design needs more contrast than it has"),
         );
     }

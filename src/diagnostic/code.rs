@@ -299,6 +299,28 @@ codes! {
     /// Part of the frame is dimmer than one 8-bit gray level.
     TooDark => "stm::too-dark",
 
+    // Projector calibration (`response`, `flatfield`, `dither`)
+    /// A response table or flat field named by the projector cannot be read.
+    CalibrationFile => "stm::calibration::file",
+    /// A response table's header, a row's shape, or a number in it is malformed.
+    ResponseFormat => "stm::response::format",
+    /// A response table's gray levels are out of range, repeated or missing.
+    ResponseGrays => "stm::response::grays",
+    /// A response table gives a negative (or non-finite) light.
+    ResponseNegative => "stm::response::negative",
+    /// A response table's light falls as gray rises, or never rises.
+    ResponseNotMonotone => "stm::response::not-monotone",
+    /// `response` given together with `gamma` or `floor`.
+    ResponseWithPowerLaw => "stm::response::with-gamma",
+    /// A flat field is not a PNG image.
+    FlatfieldFormat => "stm::flatfield::format",
+    /// A flat field is black, or has pixels where no light arrives.
+    FlatfieldDark => "stm::flatfield::dark",
+    /// `dither` names no dithering mode.
+    UnknownDither => "stm::projector::dither",
+    /// Part of a region asks more light than the flat field lets through (warning).
+    FlatfieldClipped => "stm::flatfield::clipped",
+
     // Building and writing
     /// The robots of a field would cost too much time or memory to simulate.
     VerifyTooCostly => "stm::verify::cost",

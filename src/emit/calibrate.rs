@@ -1,13 +1,17 @@
-//! From intensities to projector gray levels: choosing white, quantising, and
-//! what the images cover. The transfer curve itself is `projector::Calibration`.
+//! From intensities to projector gray levels: choosing white, compensating the flat
+//! field, quantising (with the chosen dithering), and what the images cover. The
+//! transfer curve itself is `projector::Calibration`.
+
+use std::sync::Arc;
 
 use serde::Serialize;
 
 use super::Raster;
-use crate::projector::Calibration;
+use crate::projector::{Calibration, Dither, dither};
 use crate::resolve::program::{Projector, White};
 
-/// Choose white for a raster by the projector's policy.
+/// Choose white for a raster by the projector's policy, and lay the flat field (if
+/// any) over the raster's frame.
 pub fn calibrate(p: &Projector, r: &Raster) -> Calibration {
     let mut valid: Vec<f64> = r
         .values
@@ -28,8 +32,11 @@ pub fn calibrate(p: &Projector, r: &Raster) -> Calibration {
     };
     Calibration {
         white: if white > 0.0 { white } else { 1.0 },
-        gamma: p.gamma,
-        floor: p.floor,
+        response: p.response(),
+        flat: p
+            .flatfield
+            .as_ref()
+            .map(|(_, f)| Arc::new(f.resample(r.width, r.height))),
     }
 }
 
@@ -50,9 +57,15 @@ pub struct IntensityStats {
     pub white: f64,
     /// Fraction of pixels brighter than white (clipped to 255).
     pub clipped_fraction: f64,
+    /// With a flat field: the fraction of the frame, inside regions, that is not
+    /// brighter than white but asks more light than the flat field lets through
+    /// there (`q / flat > 1`), so gray 255 delivers less than the design.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flatfield_clipped_fraction: Option<f64>,
     /// Fraction dimmer than the projector's floor (shown at the floor).
     pub below_floor_fraction: f64,
-    /// Fraction with positive intensity that rounds to gray 0 (robots stall there).
+    /// Fraction with positive intensity that rounds to gray 0 (robots stall there;
+    /// dithering may still light some of them).
     pub dark_fraction: f64,
     /// Fraction where the index is not positive or not a number (shown black).
     pub invalid_fraction: f64,
@@ -68,49 +81,67 @@ pub struct Images {
 }
 
 impl Images {
-    pub fn new(r: &Raster, cal: Calibration) -> Images {
+    /// Quantise a raster: `inside` marks the pixels within regions (all of them for
+    /// a field without regions), the only ones dithering spreads error between.
+    /// The 16-bit image, for analysis, is always plainly rounded.
+    pub fn new(r: &Raster, inside: &[bool], cal: Calibration, dither: Dither) -> Images {
         let n = r.values.len().max(1) as f64;
-        let mut gray8 = Vec::with_capacity(r.values.len());
+        let resp = &cal.response;
+        let floor = resp.floor();
+        // The light asked of each pixel, relative to gray 255 there.
+        let want: Vec<f64> = r
+            .values
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| if is_valid(i) { i / cal.white / cal.flat_at(k) } else { f64::NAN })
+            .collect();
+        let mask: Vec<bool> = inside
+            .iter()
+            .zip(&want)
+            .map(|(&m, w)| m && w.is_finite())
+            .collect();
+        let gray8 = dither::quantise(&want, &mask, r.width, r.height, resp, dither);
         let mut gray16 = Vec::with_capacity(r.values.len());
         let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
-        let (mut clipped, mut below, mut dark, mut invalid) = (0usize, 0usize, 0usize, 0usize);
+        let (mut clipped, mut flat_clipped, mut below, mut dark, mut invalid) =
+            (0usize, 0usize, 0usize, 0usize, 0usize);
         let mut used = [false; 256];
-        for &i in &r.values {
+        for (k, &i) in r.values.iter().enumerate() {
+            used[gray8[k] as usize] = true;
             // `I = background / n`: a negative or NaN intensity is a negative or
             // undefined index, and an infinite one an index of 0. None of them is
             // light the projector can show: black, and counted invalid.
             if !is_valid(i) {
-                gray8.push(0);
                 gray16.push(0);
-                used[0] = true;
                 invalid += 1;
                 continue;
             }
-            let g8 = cal.gray(i, 255.0) as u8;
-            gray8.push(g8);
-            gray16.push(cal.gray(i, 65535.0) as u16);
-            used[g8 as usize] = true;
+            let t = want[k];
+            gray16.push(resp.level(t.clamp(floor, 1.0), 65535.0).round() as u16);
             min = min.min(i);
             max = max.max(i);
             let q = i / cal.white;
             clipped += usize::from(q > 1.0 + 1e-12);
-            below += usize::from(q < cal.floor);
-            dark += usize::from(i > 0.0 && g8 == 0 && q >= cal.floor);
+            flat_clipped += usize::from(mask[k] && q <= 1.0 + 1e-12 && t > 1.0 + 1e-12);
+            below += usize::from(t < floor);
+            let plain = resp.level(t.clamp(floor, 1.0), 255.0).round();
+            dark += usize::from(i > 0.0 && plain == 0.0 && t >= floor);
         }
         Images {
             gray8,
             gray16,
-            calibration: cal,
             stats: IntensityStats {
                 min: if min.is_finite() { min } else { 0.0 },
                 max: if max.is_finite() { max } else { 0.0 },
                 white: cal.white,
                 clipped_fraction: clipped as f64 / n,
+                flatfield_clipped_fraction: cal.flat.is_some().then(|| flat_clipped as f64 / n),
                 below_floor_fraction: below as f64 / n,
                 dark_fraction: dark as f64 / n,
                 invalid_fraction: invalid as f64 / n,
                 gray_levels_used: used.iter().filter(|&&u| u).count(),
             },
+            calibration: cal,
         }
     }
 }
@@ -137,10 +168,13 @@ mod tests {
             floor: 0.0,
             white: White::Max,
             blur_um: 0.0,
+            response: None,
+            flatfield: None,
+            dither: Dither::None,
         };
         let cal = calibrate(&p, &r);
         assert_eq!(cal.white, 1.0);
-        let img = Images::new(&r, cal);
+        let img = Images::new(&r, &[true; 5], cal, Dither::None);
         assert_eq!(img.gray8, vec![0, 255, 128, 0, 0]);
         assert_eq!(img.gray16[0], 0);
         assert_eq!(img.stats.invalid_fraction, 3.0 / 5.0);

@@ -168,6 +168,20 @@ pub struct KeyValue {
     pub value: Expr,
 }
 
+/// A projector option naming a measurement or a quantisation mode.
+#[derive(Clone, Debug)]
+pub enum CalibrationOpt {
+    /// `response "lut.csv"` or `flatfield "flat.png"`: the key, the path as written
+    /// and the span of the string (quotes included).
+    File {
+        key: Ident,
+        path: String,
+        span: Span,
+    },
+    /// `dither MODE`.
+    Dither { key: Ident, mode: Ident },
+}
+
 #[derive(Clone, Debug)]
 pub enum White {
     Max,
@@ -201,6 +215,8 @@ pub enum FieldStmt {
     Projector {
         opts: Vec<KeyValue>,
         white: Option<(White, Span)>,
+        /// `response`, `flatfield` and `dither`, in the order written.
+        calibration: Vec<CalibrationOpt>,
         span: Span,
     },
     Place(Placement),

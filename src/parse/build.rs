@@ -258,10 +258,23 @@ impl<'d> Builder<'d> {
             Rule::projector_stmt => {
                 let mut opts = Vec::new();
                 let mut white = None;
+                let mut calibration = Vec::new();
                 for o in children(p) {
                     let mut oi = children(o);
                     let first = oi.next()?;
-                    if first.as_rule() == Rule::white_opt {
+                    if matches!(first.as_rule(), Rule::response_opt | Rule::flatfield_opt) {
+                        let mut fi = children(first);
+                        let key = self.ident(fi.next()?);
+                        let s = fi.next()?;
+                        let path = children(s.clone()).next()?.as_str().to_string();
+                        let span = self.span(&s);
+                        calibration.push(CalibrationOpt::File { key, path, span });
+                    } else if first.as_rule() == Rule::dither_opt {
+                        let mut fi = children(first);
+                        let key = self.ident(fi.next()?);
+                        let mode = self.ident(fi.next()?);
+                        calibration.push(CalibrationOpt::Dither { key, mode });
+                    } else if first.as_rule() == Rule::white_opt {
                         let wspan = self.span(&first);
                         let w = children(first).next()?;
                         let value = match w.as_rule() {
@@ -288,7 +301,12 @@ impl<'d> Builder<'d> {
                         });
                     }
                 }
-                FieldStmt::Projector { opts, white, span }
+                FieldStmt::Projector {
+                    opts,
+                    white,
+                    calibration,
+                    span,
+                }
             }
             Rule::lens_stmt | Rule::place_stmt => FieldStmt::Place(self.placement(p)?),
             Rule::region_def => FieldStmt::Region(self.region(p, span)?),

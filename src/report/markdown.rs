@@ -44,10 +44,19 @@ pub fn render(r: &Report) -> String {
             num(blur)
         ));
     }
+    if let Some(path) = &r.projector.response {
+        bench.push(format!("the projector's measured response is `{path}`"));
+    }
+    if let Some(path) = &r.projector.flatfield {
+        bench.push(format!("its measured flat field `{path}` is compensated"));
+    }
+    if r.projector.dither != "none" {
+        bench.push(format!("gray levels are dithered ({})", r.projector.dither));
+    }
     if !bench.is_empty() {
         let _ = writeln!(s, "Bench model: {}.\n", bench.join("; "));
     }
-    let i = &r.intensity;
+    let i = &r.intensity.stats;
     let _ = writeln!(
         s,
         "Intensity {} … {} (white = {}), {} gray levels, {} clipped, {} below the floor.\n",
@@ -58,6 +67,22 @@ pub fn render(r: &Report) -> String {
         crate::units::percent(i.clipped_fraction),
         crate::units::percent(i.below_floor_fraction)
     );
+    if let Some(f) = i.flatfield_clipped_fraction {
+        let _ = writeln!(
+            s,
+            "The flat field leaves {} of the frame short of the light asked.\n",
+            crate::units::percent(f)
+        );
+    }
+    if let (Some(e), Some(g)) = (r.intensity.gradient_rms_error, r.intensity.gradient_rms) {
+        let _ = writeln!(
+            s,
+            "Gradient the image robots read: RMS error {} white/mm against the design's RMS {} white/mm ({} points).\n",
+            num(e),
+            num(g),
+            r.intensity.gradient_samples
+        );
+    }
     if !r.expectations.is_empty() {
         let passed = r.expectations.iter().filter(|e| e.passed).count();
         let _ = writeln!(

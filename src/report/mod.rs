@@ -105,12 +105,39 @@ pub struct RobotReport {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct ProjectorReport {
-    pub gamma: f64,
-    pub floor: f64,
+    /// The power law's exponent and floor; absent when a measured `response`
+    /// replaces them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub floor: Option<f64>,
+    /// The measured response table and flat field, as the program names them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub response: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flatfield: Option<String>,
+    /// `none`, `diffusion` or `ordered`.
+    pub dither: &'static str,
     /// The optics' Gaussian point spread (sigma) the image robots ran on; absent
     /// when sharp.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub blur_um: Option<f64>,
+}
+
+/// What the images cover, and how faithfully the image robots see the design's
+/// gradient (`verify::gradient`).
+#[derive(Clone, Debug, Serialize)]
+pub struct IntensityReport {
+    #[serde(flatten)]
+    pub stats: IntensityStats,
+    /// RMS error of the gradient the image robots read against the design's, in
+    /// white per mm; absent when no point qualifies.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gradient_rms_error: Option<f64>,
+    /// RMS of the design's gradient over the same points, white per mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gradient_rms: Option<f64>,
+    pub gradient_samples: usize,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -119,7 +146,7 @@ pub struct Report {
     pub frame: FrameReport,
     pub robot: RobotReport,
     pub projector: ProjectorReport,
-    pub intensity: IntensityStats,
+    pub intensity: IntensityReport,
     pub maps: Vec<MapReport>,
     pub adjacency: Vec<Joint>,
     pub robots: Vec<RobotEntry>,
@@ -159,12 +186,24 @@ impl Report {
                 sensor_um: field.robot.sensor.map(|c| c.size_um),
                 sensor_shape: field.robot.sensor.map(|c| c.shape.name()),
             },
-            projector: ProjectorReport {
-                gamma: field.projector.gamma,
-                floor: field.projector.floor,
-                blur_um: (field.projector.blur_um > 0.0).then_some(field.projector.blur_um),
+            projector: {
+                let p = &field.projector;
+                let power = p.response.is_none();
+                ProjectorReport {
+                    gamma: power.then_some(p.gamma),
+                    floor: power.then_some(p.floor),
+                    response: p.response.as_ref().map(|(path, _)| path.clone()),
+                    flatfield: p.flatfield.as_ref().map(|(path, _)| path.clone()),
+                    dither: p.dither.name(),
+                    blur_um: (p.blur_um > 0.0).then_some(p.blur_um),
+                }
             },
-            intensity,
+            intensity: IntensityReport {
+                stats: intensity,
+                gradient_rms_error: v.gradient.rms_error_per_mm,
+                gradient_rms: v.gradient.rms_design_per_mm,
+                gradient_samples: v.gradient.samples,
+            },
             maps,
             adjacency,
             robots,

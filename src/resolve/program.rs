@@ -146,6 +146,25 @@ pub struct Projector {
     /// The projector optics' point spread on the sample: a Gaussian of this sigma
     /// (µm); 0: sharp.
     pub blur_um: f64,
+    /// `response "lut.csv"`: the path as written and the measured light of each gray
+    /// level, normalised to gray 255; it replaces `gamma` and `floor`.
+    pub response: Option<(String, std::sync::Arc<[f64; 256]>)>,
+    /// `flatfield "flat.png"`: the path as written and the measured illumination.
+    pub flatfield: Option<(String, std::sync::Arc<crate::projector::FlatField>)>,
+    pub dither: crate::projector::Dither,
+}
+
+impl Projector {
+    /// The gray-to-light curve: the measured table if given, else the power law.
+    pub fn response(&self) -> crate::projector::Response {
+        match &self.response {
+            Some((_, t)) => crate::projector::Response::Table(t.clone()),
+            None => crate::projector::Response::Power {
+                gamma: self.gamma,
+                floor: self.floor,
+            },
+        }
+    }
 }
 
 #[derive(Clone, Debug)]

@@ -1,5 +1,6 @@
 //! The field as a robot on the projector sees it: the emitted 8-bit image, turned
-//! back into intensity by the projector calibration, convolved with the optics'
+//! back into intensity by the projector calibration (its response, times the flat
+//! field at each pixel), convolved with the optics'
 //! point spread (`projector blur`), and interpolated bilinearly between pixel
 //! centres.
 //!
@@ -46,12 +47,18 @@ impl ImageField {
             .iter()
             .map(|r| (r.polygon.clone(), r.exits.iter().map(|x| x.side).collect()))
             .collect();
+        // What the sample receives: each gray level's light (the response), times
+        // the flat field there.
         let lut: Vec<f64> = (0..256)
             .map(|g| cal.intensity(f64::from(g), 255.0))
             .collect();
         ImageField::from_intensity(
             field.pixel_grid(),
-            gray8.iter().map(|&g| lut[g as usize]).collect(),
+            gray8
+                .iter()
+                .enumerate()
+                .map(|(k, &g)| lut[g as usize] * cal.flat_at(k))
+                .collect(),
             field.projector.blur_um / field.pixel_um,
             walls,
         )

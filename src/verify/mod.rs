@@ -4,6 +4,7 @@
 //! 5(4), dense output, events) is the `ode` crate in `crates/ode`.
 
 pub mod expect;
+pub mod gradient;
 pub mod image_field;
 pub mod laws;
 pub mod measure;
@@ -31,6 +32,8 @@ pub struct Verification {
     pub robots: Vec<RobotRun>,
     pub expectations: Vec<ExpectResult>,
     pub laws: Vec<Law>,
+    /// How faithfully the image robots see the design's gradient.
+    pub gradient: gradient::GradientError,
 }
 
 /// Run every verify block of a field on the analytic field and on its 8-bit image.
@@ -43,7 +46,10 @@ pub fn verify(
     tick: &(dyn Fn() + Sync),
 ) -> Verification {
     let image = image_field::ImageField::new(field, gray8, cal);
-    let mut out = Verification::default();
+    let mut out = Verification {
+        gradient: gradient::gradient_error(field, model, &image, cal),
+        ..Verification::default()
+    };
     for v in &field.verifies {
         let runs = run::run_block(field, model, &image, cal, v, out.robots.len(), tick);
         out.expectations.extend(

@@ -2,6 +2,7 @@
 //! (pixel, frame, robot, projector, background), `points`, `placement`, `region`
 //! (polygons, maps, exits) and `verify` (verify blocks, robots, expectations).
 
+mod calibration;
 mod placement;
 mod points;
 mod region;
@@ -108,6 +109,9 @@ impl Resolver<'_> {
                 floor: 0.0,
                 white: White::Max,
                 blur_um: 0.0,
+                response: None,
+                flatfield: None,
+                dither: crate::projector::Dither::None,
             },
             placements: Vec::new(),
             regions: Vec::new(),
@@ -145,9 +149,15 @@ impl Resolver<'_> {
                         field.background = b;
                     }
                 }
-                FieldStmt::Projector { opts, white, span } => {
+                FieldStmt::Projector {
+                    opts,
+                    white,
+                    calibration,
+                    span,
+                } => {
                     self.once(&mut seen, "projector", *span);
                     self.projector(&cx, opts, white, &mut field.projector);
+                    self.projector_calibration(opts, calibration, &mut field.projector);
                 }
                 FieldStmt::Place(p) => {
                     if let Some(pl) = self.placement(m, &cx, p, false, &mut lens_names) {

@@ -1,0 +1,237 @@
+//! Quantisation to 8-bit gray levels: plain rounding, error diffusion or an
+//! ordered mask (`projector dither none | diffusion | ordered`).
+//!
+//! All three work on the light asked of each pixel, relative to gray 255
+//! (`q / flat`, clamped to what the projector shows). Diffusion carries the error
+//! in **linear light**, not in gray levels: a robot's speed is proportional to the
+//! light, so it is the mean light over a patch that must match the design; under
+//! a non-linear response, a mean of gray levels would not give the mean light.
+//! Only pixels marked in `mask` (inside a region, with a valid intensity) give or
+//! take error: outside pixels and invalid ones are rounded alone, so no error
+//! leaks across a wall. Where some of a pixel's Floyd–Steinberg neighbours are
+//! outside the mask (or the frame), its error goes to the others in proportion to
+//! their weights; only a pixel with none left drops its error (at most half a
+//! level). The ordered mask decides between the two levels around the light by the
+//! fraction of the way, also in light, against an 8 x 8 Bayer threshold.
+
+use super::response::Response;
+
+/// How light between two gray levels is shown.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Dither {
+    /// Round to the nearest level (the default).
+    #[default]
+    None,
+    /// Serpentine Floyd–Steinberg error diffusion, in linear light.
+    Diffusion,
+    /// An 8 x 8 Bayer threshold mask, fixed to the frame.
+    Ordered,
+}
+
+impl Dither {
+    pub fn name(self) -> &'static str {
+        match self {
+            Dither::None => "none",
+            Dither::Diffusion => "diffusion",
+            Dither::Ordered => "ordered",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Dither> {
+        match s {
+            "none" => Some(Dither::None),
+            "diffusion" => Some(Dither::Diffusion),
+            "ordered" => Some(Dither::Ordered),
+            _ => None,
+        }
+    }
+}
+
+/// The 8 x 8 Bayer index matrix (0..64), built by the recursion
+/// `M(2n) = [[4M, 4M + 2], [4M + 3, 4M + 1]]`.
+pub fn bayer8() -> [[u8; 8]; 8] {
+    let mut m = [[0u8; 8]; 8];
+    let mut n = 1;
+    while n < 8 {
+        for j in 0..n {
+            for i in 0..n {
+                let v = 4 * m[j][i];
+                m[j][i] = v;
+                m[j][i + n] = v + 2;
+                m[j + n][i] = v + 3;
+                m[j + n][i + n] = v + 1;
+            }
+        }
+        n *= 2;
+    }
+    m
+}
+
+/// Gray levels for the relative light `want` of each pixel (row-major,
+/// `width x height`; non-finite or negative: black). See the module docs.
+pub fn quantise(
+    want: &[f64],
+    mask: &[bool],
+    width: usize,
+    height: usize,
+    response: &Response,
+    dither: Dither,
+) -> Vec<u8> {
+    let lo = response.floor();
+    let show = |v: f64| v.clamp(lo, 1.0);
+    let round = |v: f64| response.level(show(v), 255.0).round() as u8;
+    let mut out: Vec<u8> = want
+        .iter()
+        .map(|&v| if v.is_finite() && v >= 0.0 { round(v) } else { 0 })
+        .collect();
+    let inside = |k: usize| mask[k] && want[k].is_finite() && want[k] >= 0.0;
+    match dither {
+        Dither::None => {}
+        Dither::Ordered => {
+            let m = bayer8();
+            for j in 0..height {
+                for i in 0..width {
+                    let k = j * width + i;
+                    if !inside(k) {
+                        continue;
+                    }
+                    let v = show(want[k]);
+                    let g0 = (response.level(v, 255.0).floor() as usize).min(254);
+                    let (a, b) = (
+                        response.light(g0 as f64, 255.0),
+                        response.light(g0 as f64 + 1.0, 255.0),
+                    );
+                    let frac = if b > a { (v - a) / (b - a) } else { 0.0 };
+                    let t = (f64::from(m[j % 8][i % 8]) + 0.5) / 64.0;
+                    out[k] = (g0 + usize::from(frac > t)) as u8;
+                }
+            }
+        }
+        Dither::Diffusion => {
+            let mut err = vec![0.0f64; want.len()];
+            for j in 0..height {
+                let forward = j % 2 == 0;
+                for step in 0..width {
+                    let i = if forward { step } else { width - 1 - step };
+                    let k = j * width + i;
+                    if !inside(k) {
+                        continue;
+                    }
+                    let v = show(want[k] + err[k]);
+                    let g = round(v);
+                    out[k] = g;
+                    let e = v - response.light(f64::from(g), 255.0);
+                    // Floyd–Steinberg: 7 ahead, 3 behind below, 5 below, 1 ahead below.
+                    let dir: isize = if forward { 1 } else { -1 };
+                    let mut targets = [(0usize, 0.0f64); 4];
+                    let mut n = 0;
+                    let mut total = 0.0;
+                    for (di, dj, w) in [(dir, 0, 7.0), (-dir, 1, 3.0), (0, 1, 5.0), (dir, 1, 1.0)] {
+                        let (ni, nj) = (i as isize + di, j + dj);
+                        if ni < 0 || ni >= width as isize || nj >= height {
+                            continue;
+                        }
+                        let nk = nj * width + ni as usize;
+                        if inside(nk) {
+                            targets[n] = (nk, w);
+                            n += 1;
+                            total += w;
+                        }
+                    }
+                    for &(nk, w) in &targets[..n] {
+                        err[nk] += e * w / total;
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mean_light(g: &[u8], r: &Response) -> f64 {
+        g.iter().map(|&g| r.light(f64::from(g), 255.0)).sum::<f64>() / g.len() as f64
+    }
+
+    #[test]
+    fn bayer_is_a_permutation_with_the_classic_corner() {
+        let m = bayer8();
+        let mut seen = [false; 64];
+        for row in m {
+            for v in row {
+                seen[v as usize] = true;
+            }
+        }
+        assert!(seen.iter().all(|&s| s));
+        assert_eq!(m[0][..4], [0, 32, 8, 40]);
+        assert_eq!(m[1][..2], [48, 16]);
+    }
+
+    /// The mean light of a dithered constant field is the input: diffusion within
+    /// 1/(255 sqrt N) (in fact within half a level over N, only the last pixel's
+    /// error is dropped); ordered, on whole 8 x 8 tiles, within 1/128 of a level.
+    #[test]
+    fn dithered_constant_fields_keep_their_mean_light() {
+        let (w, h) = (64, 48);
+        let n = (w * h) as f64;
+        for r in [
+            Response::Power { gamma: 1.0, floor: 0.0 },
+            Response::Power { gamma: 2.2, floor: 0.02 },
+        ] {
+            for q in [0.1234, 0.5, 0.50196, 0.9, 0.031] {
+                let want = vec![q; w * h];
+                let mask = vec![true; w * h];
+                let plain = quantise(&want, &mask, w, h, &r, Dither::None);
+                let d = quantise(&want, &mask, w, h, &r, Dither::Diffusion);
+                let o = quantise(&want, &mask, w, h, &r, Dither::Ordered);
+                // The step between the two levels around q, in light.
+                let g0 = r.level(q, 255.0).floor();
+                let step = r.light(g0 + 1.0, 255.0) - r.light(g0, 255.0);
+                let md = (mean_light(&d, &r) - q).abs();
+                // 1/(255 sqrt N) of white: one level over sqrt N.
+                assert!(md <= step / n.sqrt(), "{r:?} {q}: {md}");
+                assert!(md <= 0.5 * step / n + 1e-15, "{r:?} {q}: {md}");
+                let mo = (mean_light(&o, &r) - q).abs();
+                assert!(mo <= step / 128.0 + 1e-15, "{r:?} {q}: {mo}");
+                // Plain rounding is off by up to half a level: dithering is needed.
+                let mp = (mean_light(&plain, &r) - q).abs();
+                if q == 0.1234 {
+                    assert!(mp > 50.0 * md.max(1e-12), "{mp} vs {md}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn no_error_crosses_the_mask() {
+        // Left half inside at 0.5 + 1/3 level, right half outside at 0.9: the right
+        // half is rounded alone, the left half keeps its mean.
+        let (w, h) = (16, 16);
+        let r = Response::Power { gamma: 1.0, floor: 0.0 };
+        let q = (128.0 + 1.0 / 3.0) / 255.0;
+        let want: Vec<f64> = (0..w * h).map(|k| if k % w < 8 { q } else { 0.9 }).collect();
+        let mask: Vec<bool> = (0..w * h).map(|k| k % w < 8).collect();
+        let g = quantise(&want, &mask, w, h, &r, Dither::Diffusion);
+        let right: Vec<u8> = (0..w * h).filter(|k| k % w >= 8).map(|k| g[k]).collect();
+        assert!(right.iter().all(|&v| v == 230), "{right:?}");
+        let left: Vec<u8> = (0..w * h).filter(|k| k % w < 8).map(|k| g[k]).collect();
+        assert!((mean_light(&left, &r) - q).abs() <= 0.5 / 255.0 / 128.0 + 1e-15);
+    }
+
+    #[test]
+    fn dithering_is_deterministic() {
+        let (w, h) = (37, 23);
+        let r = Response::Power { gamma: 2.2, floor: 0.0 };
+        let want: Vec<f64> = (0..w * h).map(|k| (k as f64 * 0.37).sin().abs()).collect();
+        let mask = vec![true; w * h];
+        for d in [Dither::Diffusion, Dither::Ordered] {
+            assert_eq!(
+                quantise(&want, &mask, w, h, &r, d),
+                quantise(&want, &mask, w, h, &r, d)
+            );
+        }
+    }
+}
