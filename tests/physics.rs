@@ -781,6 +781,16 @@ fn tolerance(example: &str, law: &str, geodesic: bool) -> f64 {
         // Geodesic: integration error at rtol 1e-8 near the singular centre (it
         // converges with the tolerance: see the test after this one).
         ("turn90", "Bouguer invariant n(r) r sin(psi) (um)", true) => 1e-4,
+        // The same lens with 40 um photovoltaic cells (examples/calibrated.stm): a
+        // cell averages the field over s = 40 um, which the geodesic laws do not
+        // know: O((s / L)^2) with the same L = 150 um, on top of the finite width.
+        // The geodesic limit ignores the cell: as turn90.
+        ("calibrated", "deflection", false) => sq(150.0) + (40.0f64 / 150.0).powi(2),
+        ("calibrated", "deflection", true) => 1e-5,
+        ("calibrated", "Bouguer invariant n(r) r sin(psi) (um)", false) => {
+            sq(150.0) + (40.0f64 / 150.0).powi(2)
+        }
+        ("calibrated", "Bouguer invariant n(r) r sin(psi) (um)", true) => 1e-4,
         // Two joined 90 deg lenses, b = 0.3 in the first: L = 0.3 R = 450 um.
         ("turn180", "deflection", false) => sq(450.0),
         ("turn180", "deflection", true) => 1e-5,
@@ -796,13 +806,14 @@ fn every_law_row_of_every_example_holds_to_its_tolerance() {
         .filter(|p| p.extension().is_some_and(|x| x == "stm"))
         .collect();
     paths.sort();
-    assert_eq!(paths.len(), 9, "{paths:?}");
+    assert_eq!(paths.len(), 10, "{paths:?}");
     // Rows per example (as written and geodesic alike): none may go missing.
     let rows_expected = |ex: &str| match ex {
         "fisheye" => 8,
         "grin" => 3,
         "rally" => 37,
         "turn90" => 10,
+        "calibrated" => 10,
         "turn180" => 1,
         _ => 0,
     };
@@ -817,7 +828,7 @@ fn every_law_row_of_every_example_holds_to_its_tolerance() {
             } else {
                 src.clone()
             };
-            let program = common::compile(&text);
+            let program = common::compile_as(&text, path);
             let mut rows = 0;
             for field in &program.fields {
                 assert!(

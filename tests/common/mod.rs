@@ -41,6 +41,22 @@ pub fn compile(src: &str) -> stmc::resolve::program::Program {
     out.program
 }
 
+/// Compile a program given as text as if it were the file at `path` (files it
+/// names, like a projector's response table, are found beside it); panics with the
+/// rendered diagnostics on errors.
+pub fn compile_as(src: &str, path: &Path) -> stmc::resolve::program::Program {
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        &path.display().to_string(),
+        path.parent(),
+        src.as_bytes().to_vec(),
+        &SearchPath::default(),
+    );
+    assert!(!out.has_errors(), "{}", render(&out.diagnostics, &sources));
+    out.program
+}
+
 /// Compile a program given as text and build its first field; panics with the
 /// rendered diagnostics if either fails.
 pub fn build_first(src: &str) -> stmc::build::Built {
