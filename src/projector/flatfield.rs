@@ -2,6 +2,9 @@
 //! of the sample (`projector flatfield "flat.png"`), measured as an image of any
 //! size and normalised to its maximum.
 
+/// Largest flat-field side read, in pixels (the largest frame's).
+pub const MAX_SIDE: u32 = 8192;
+
 /// A measured illumination image, row-major from the top, normalised so that its
 /// brightest pixel is 1; every pixel positive.
 #[derive(Clone, Debug, PartialEq)]
@@ -16,6 +19,9 @@ pub struct FlatField {
 pub enum FlatError {
     /// Not a PNG the decoder reads (the decoder's words).
     NotPng(String),
+    /// Wider or higher than [`MAX_SIDE`] pixels, or more to decode than the
+    /// decoder's memory limit.
+    TooLarge,
     /// No pixel is lit.
     Dark,
     /// Some pixels are 0: no light reaches them, so nothing can be delivered there.
@@ -27,8 +33,16 @@ impl FlatField {
     /// with Rec. 709 weights). Values are read as linear light, as a camera's linear
     /// (raw, dark-corrected) frame gives them; no sRGB curve is undone.
     pub fn from_png(bytes: &[u8]) -> Result<FlatField, FlatError> {
-        let img = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
-            .map_err(|e| FlatError::NotPng(e.to_string()))?;
+        let mut reader =
+            image::ImageReader::with_format(std::io::Cursor::new(bytes), image::ImageFormat::Png);
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(MAX_SIDE);
+        limits.max_image_height = Some(MAX_SIDE);
+        reader.limits(limits);
+        let img = reader.decode().map_err(|e| match e {
+            image::ImageError::Limits(_) => FlatError::TooLarge,
+            e => FlatError::NotPng(e.to_string()),
+        })?;
         let luma = img.to_luma32f();
         let (width, height) = (luma.width() as usize, luma.height() as usize);
         let raw: Vec<f64> = luma.into_raw().into_iter().map(f64::from).collect();

@@ -115,6 +115,11 @@ impl Resolver<'_> {
                 self.diags.push(fail(format!("{} is a folder", full.display())));
                 return None;
             }
+            // Devices and pipes could block or never end (`/dev/zero`).
+            Ok(m) if !m.is_file() => {
+                self.diags.push(fail(format!("{} is not a regular file", full.display())));
+                return None;
+            }
             Ok(m) => m.len(),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 self.diags.push(fail(format!("no file at {}", full.display())));
@@ -132,7 +137,19 @@ impl Resolver<'_> {
             )));
             return None;
         }
-        match std::fs::read(&full) {
+        // Read at most one byte more than allowed: a file that grew since is refused.
+        let read = std::fs::File::open(&full).and_then(|f| {
+            let mut b = Vec::new();
+            std::io::Read::read_to_end(&mut std::io::Read::take(f, max + 1), &mut b).map(|_| b)
+        });
+        match read {
+            Ok(b) if b.len() as u64 > max => {
+                self.diags.push(fail(format!(
+                    "{} is more than the {max} bytes a {what} may have",
+                    full.display()
+                )));
+                None
+            }
             Ok(b) => Some((full, b)),
             Err(e) => {
                 self.diags.push(fail(format!("{}: {e}", full.display())));
@@ -186,6 +203,20 @@ impl Resolver<'_> {
                     Diagnostic::error(Code::FlatfieldFormat, "the flat field is not a PNG image")
                         .label(span, format!("{}: {why}", full.display()))
                         .help("save the measured illumination as a gray or RGB PNG, 8 or 16 bits"),
+                );
+                None
+            }
+            Err(FlatError::TooLarge) => {
+                self.diags.push(
+                    Diagnostic::error(Code::FlatfieldFormat, "the flat field is too large to read")
+                        .label(
+                            span,
+                            format!(
+                                "more than {} pixels on a side, or over the decoder's memory limit",
+                                crate::projector::flatfield::MAX_SIDE
+                            ),
+                        )
+                        .help("the flat field is smooth: a few hundred pixels on a side are plenty (it is resampled to the frame)"),
                 );
                 None
             }
