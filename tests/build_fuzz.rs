@@ -23,7 +23,7 @@
 //! `sqrt exp ln pow sin cos tan atan2 acosh abs min max clamp deflection` and every
 //! operator; laws about them; behaviours with words and typed slots; fields with frames
 //! of 20–120 px a side (in `px` or as lengths), pixel sizes, origins, robot and projector
-//! settings (gamma, floor, white max/percentile/value) and background; whole-field
+//! settings (gamma, floor, white max/percentile/value, dither) and background; whole-field
 //! placements (`rally`, `orbit`, `stay`, `oscillate with gradient …`, direct metric
 //! calls) and lenses (`turn … in lens`, `turn … in kim lens`, `focus in lens`,
 //! `retroreflect in lens`, direct calls, random lens metrics) with `rotate`/`compose`;
@@ -733,6 +733,10 @@ impl Gen {
                         format!("white {}", num(v, 2))
                     }
                 });
+            }
+            if self.rng.chance(0.4) {
+                let modes = ["none", "diffusion", "ordered"];
+                opts.push(format!("dither {}", modes[self.rng.below(3)]));
             }
             if !opts.is_empty() {
                 stmts.push(format!("projector {}", opts.join(", ")));

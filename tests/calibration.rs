@@ -50,7 +50,10 @@ fn the_synthetic_bench_reads_as_its_laws() {
         let want = 1.0 - 0.25 * r2 / (cx * cx + cy * cy);
         let max = 1.0 - 0.25 * 0.5 / (cx * cx + cy * cy); // the brightest pixel, r^2 = 0.5
         let got = flat[j * 160 + i];
-        assert!((got - want / max).abs() < 2.0 / 65535.0, "({i}, {j}): {got} vs {want}");
+        assert!(
+            (got - want / max).abs() < 2.0 / 65535.0,
+            "({i}, {j}): {got} vs {want}"
+        );
     }
 }
 
@@ -100,8 +103,13 @@ fn response_and_flat_field_round_trip() {
             let mut worst_block: f64 = 0.0;
             for bj in 0..h / 8 {
                 for bi in 0..w / 8 {
-                    let ks: Vec<usize> = (0..64).map(|t| (bj * 8 + t / 8) * w + bi * 8 + t % 8).collect();
-                    if ks.iter().any(|&k| design[k] / (cal.white * cal.flat_at(k)) < 0.05) {
+                    let ks: Vec<usize> = (0..64)
+                        .map(|t| (bj * 8 + t / 8) * w + bi * 8 + t % 8)
+                        .collect();
+                    if ks
+                        .iter()
+                        .any(|&k| design[k] / (cal.white * cal.flat_at(k)) < 0.05)
+                    {
                         continue;
                     }
                     let got: f64 = ks.iter().map(|&k| back[k]).sum::<f64>() / 64.0;
@@ -110,11 +118,15 @@ fn response_and_flat_field_round_trip() {
                     let k = ks[27];
                     let f = cal.flat_at(k);
                     let g = cal.response.level(design[k] / (cal.white * f), 255.0);
-                    let step = cal.white * f * (cal.response.light(g + 0.5, 255.0) - cal.response.light(g - 0.5, 255.0));
+                    let step = cal.white
+                        * f
+                        * (cal.response.light(g + 0.5, 255.0) - cal.response.light(g - 0.5, 255.0));
                     worst_block = worst_block.max((got - want).abs() / step);
                 }
             }
-            eprintln!("diffusion: worst pixel {worst} levels, worst 8 x 8 mean {worst_block} levels");
+            eprintln!(
+                "diffusion: worst pixel {worst} levels, worst 8 x 8 mean {worst_block} levels"
+            );
             assert!(worst_block <= 0.1, "{worst_block}");
         }
         assert!(worst > 0.1, "{dither}: quantisation must show ({worst})");
@@ -130,7 +142,11 @@ fn response_and_flat_field_round_trip() {
 fn a_design_the_flat_field_cannot_deliver_clips_and_warns() {
     let src = rally(&format!("{BENCH}, white max"), "");
     let b = common::build_first(&src);
-    let f = b.images.stats.flatfield_clipped_fraction.expect("a flat field");
+    let f = b
+        .images
+        .stats
+        .flatfield_clipped_fraction
+        .expect("a flat field");
     // Count it independently: pixels at most white whose light asked exceeds 1.
     let cal = &b.images.calibration;
     let n = b
@@ -148,7 +164,11 @@ fn a_design_the_flat_field_cannot_deliver_clips_and_warns() {
         .filter(|d| d.code == Some(stmc::diagnostic::Code::FlatfieldClipped))
         .collect();
     assert_eq!(w.len(), 1, "{:?}", b.warnings);
-    assert!(b.report.to_json().contains("\"flatfield_clipped_fraction\""));
+    assert!(
+        b.report
+            .to_json()
+            .contains("\"flatfield_clipped_fraction\"")
+    );
     // Those pixels show gray 255.
     for (k, &i) in b.raster.values.iter().enumerate() {
         if i <= cal.white && i / (cal.white * cal.flat_at(k)) > 1.0 + 1e-9 {
@@ -190,9 +210,15 @@ fn dithered_constant_fields_deliver_their_mean_and_are_deterministic() {
                 "diffusion" => 1.0 / (255.0 * n.sqrt()),
                 _ => step / 128.0,
             };
-            assert!((mean - q).abs() <= bound, "{gamma} {dither}: {} > {bound}", (mean - q).abs());
+            assert!(
+                (mean - q).abs() <= bound,
+                "{gamma} {dither}: {} > {bound}",
+                (mean - q).abs()
+            );
             // Plain rounding misses by a good part of a level.
-            let plain = cal.response.light(cal.response.level(q, 255.0).round(), 255.0);
+            let plain = cal
+                .response
+                .light(cal.response.level(q, 255.0).round(), 255.0);
             assert!((plain - q).abs() > 5.0 * bound, "{gamma}: {plain} vs {q}");
         }
     }
@@ -211,7 +237,11 @@ fn dithering_lowers_the_gradient_error_on_a_slowly_varying_field() {
         let b = common::build_first(&src);
         let r = &b.report.intensity;
         assert!(r.gradient_samples > 1000, "{}", r.gradient_samples);
-        (r.gradient_rms_error.unwrap(), r.gradient_rms.unwrap(), b.images.calibration.white)
+        (
+            r.gradient_rms_error.unwrap(),
+            r.gradient_rms.unwrap(),
+            b.images.calibration.white,
+        )
     };
     let (none, design, white) = err("none", "5 um", "320 x 200");
     let (diffusion, _, _) = err("diffusion", "5 um", "320 x 200");
@@ -224,8 +254,13 @@ fn dithering_lowers_the_gradient_error_on_a_slowly_varying_field() {
     );
     let (_, g) = model.intensity_grad([400.0, 100.0]);
     let exact = g[0].hypot(g[1]) / white * 1e3;
-    assert!(design <= exact * (1.0 + 1e-9) && design > 0.99 * exact, "{design} vs {exact}");
-    eprintln!("gradient error, white/mm: none {none}, diffusion {diffusion}, ordered {ordered}; design {design}");
+    assert!(
+        design <= exact * (1.0 + 1e-9) && design > 0.99 * exact,
+        "{design} vs {exact}"
+    );
+    eprintln!(
+        "gradient error, white/mm: none {none}, diffusion {diffusion}, ordered {ordered}; design {design}"
+    );
     assert!(diffusion < 0.75 * none, "{diffusion} vs {none}");
     assert!(ordered < none, "{ordered} vs {none}");
     // Finer pixels (same frame in mm) quantise the same field more finely.

@@ -93,7 +93,13 @@ impl Images {
             .values
             .iter()
             .enumerate()
-            .map(|(k, &i)| if is_valid(i) { i / cal.white / cal.flat_at(k) } else { f64::NAN })
+            .map(|(k, &i)| {
+                if is_valid(i) {
+                    i / cal.white / cal.flat_at(k)
+                } else {
+                    f64::NAN
+                }
+            })
             .collect();
         let mask: Vec<bool> = inside
             .iter()

@@ -82,7 +82,13 @@ pub fn quantise(
     let round = |v: f64| response.level(show(v), 255.0).round() as u8;
     let mut out: Vec<u8> = want
         .iter()
-        .map(|&v| if v.is_finite() && v >= 0.0 { round(v) } else { 0 })
+        .map(|&v| {
+            if v.is_finite() && v >= 0.0 {
+                round(v)
+            } else {
+                0
+            }
+        })
         .collect();
     let inside = |k: usize| mask[k] && want[k].is_finite() && want[k] >= 0.0;
     match dither {
@@ -178,8 +184,14 @@ mod tests {
         let (w, h) = (64, 48);
         let n = (w * h) as f64;
         for r in [
-            Response::Power { gamma: 1.0, floor: 0.0 },
-            Response::Power { gamma: 2.2, floor: 0.02 },
+            Response::Power {
+                gamma: 1.0,
+                floor: 0.0,
+            },
+            Response::Power {
+                gamma: 2.2,
+                floor: 0.02,
+            },
         ] {
             for q in [0.1234, 0.5, 0.50196, 0.9, 0.031] {
                 let want = vec![q; w * h];
@@ -210,9 +222,14 @@ mod tests {
         // Left half inside at 0.5 + 1/3 level, right half outside at 0.9: the right
         // half is rounded alone, the left half keeps its mean.
         let (w, h) = (16, 16);
-        let r = Response::Power { gamma: 1.0, floor: 0.0 };
+        let r = Response::Power {
+            gamma: 1.0,
+            floor: 0.0,
+        };
         let q = (128.0 + 1.0 / 3.0) / 255.0;
-        let want: Vec<f64> = (0..w * h).map(|k| if k % w < 8 { q } else { 0.9 }).collect();
+        let want: Vec<f64> = (0..w * h)
+            .map(|k| if k % w < 8 { q } else { 0.9 })
+            .collect();
         let mask: Vec<bool> = (0..w * h).map(|k| k % w < 8).collect();
         let g = quantise(&want, &mask, w, h, &r, Dither::Diffusion);
         let right: Vec<u8> = (0..w * h).filter(|k| k % w >= 8).map(|k| g[k]).collect();
@@ -224,7 +241,10 @@ mod tests {
     #[test]
     fn dithering_is_deterministic() {
         let (w, h) = (37, 23);
-        let r = Response::Power { gamma: 2.2, floor: 0.0 };
+        let r = Response::Power {
+            gamma: 2.2,
+            floor: 0.0,
+        };
         let want: Vec<f64> = (0..w * h).map(|k| (k as f64 * 0.37).sin().abs()).collect();
         let mask = vec![true; w * h];
         for d in [Dither::Diffusion, Dither::Ordered] {

@@ -51,7 +51,11 @@ impl FlatField {
 
     /// A flat field from raw (any scale) values, row-major from the top.
     pub fn from_values(width: usize, height: usize, raw: Vec<f64>) -> Result<FlatField, FlatError> {
-        let max = raw.iter().copied().filter(|v| v.is_finite()).fold(0.0, f64::max);
+        let max = raw
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max);
         if width == 0 || height == 0 || max <= 0.0 {
             return Err(FlatError::Dark);
         }
@@ -106,12 +110,15 @@ mod tests {
         // 4 x 3 ramp in x: values 1..4 (normalised by 4).
         let raw: Vec<f64> = (0..12).map(|k| (k % 4 + 1) as f64).collect();
         let f = FlatField::from_values(4, 3, raw.clone()).unwrap();
-        assert_eq!(f.resample(4, 3), raw.iter().map(|v| v / 4.0).collect::<Vec<_>>());
+        assert_eq!(
+            f.resample(4, 3),
+            raw.iter().map(|v| v / 4.0).collect::<Vec<_>>()
+        );
         // 8 wide: centre (i + ½)/8 of the frame is at x = (i + ½)/2 - ½ in the image.
         let r = f.resample(8, 3);
-        for i in 1..7 {
+        for (i, v) in r.iter().enumerate().take(7).skip(1) {
             let x = (i as f64 + 0.5) / 2.0 - 0.5;
-            assert!((r[i] - (x + 1.0) / 4.0).abs() < 1e-15, "{i}");
+            assert!((v - (x + 1.0) / 4.0).abs() < 1e-15, "{i}");
         }
         // Beyond the outermost centres it is constant.
         assert_eq!(r[0], 0.25);
@@ -120,12 +127,21 @@ mod tests {
 
     #[test]
     fn dark_and_zero_fields_are_refused() {
-        assert_eq!(FlatField::from_values(2, 1, vec![0.0, 0.0]), Err(FlatError::Dark));
+        assert_eq!(
+            FlatField::from_values(2, 1, vec![0.0, 0.0]),
+            Err(FlatError::Dark)
+        );
         assert_eq!(
             FlatField::from_values(2, 2, vec![1.0, 0.0, 1.0, 0.0]),
-            Err(FlatError::ZeroPixels { count: 2, first: (1, 0) })
+            Err(FlatError::ZeroPixels {
+                count: 2,
+                first: (1, 0)
+            })
         );
-        assert!(matches!(FlatField::from_png(b"not a png"), Err(FlatError::NotPng(_))));
+        assert!(matches!(
+            FlatField::from_png(b"not a png"),
+            Err(FlatError::NotPng(_))
+        ));
     }
 
     #[test]

@@ -69,11 +69,11 @@ pub struct CsvError {
     pub problem: CsvProblem,
     pub message: String,
     pub at: Range<usize>,
-    pub label: String,
+    pub label: &'static str,
     /// Another line that explains the first (the earlier row of a duplicate, the
     /// brighter row before a darker one).
-    pub also: Option<(Range<usize>, String)>,
-    pub help: String,
+    pub also: Option<(Range<usize>, &'static str)>,
+    pub help: &'static str,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -95,13 +95,13 @@ pub enum CsvProblem {
 /// darkest levels) with `L(255) > L(0)`; any scale, normalised here so that
 /// `L(255) = 1`.
 pub fn parse_csv(text: &str) -> Result<[f64; 256], CsvError> {
-    let err = |problem, message: String, at: Range<usize>, label: &str, help: &str| CsvError {
+    let err = |problem, message: String, at: Range<usize>, label, help| CsvError {
         problem,
         message,
         at,
-        label: label.to_string(),
+        label,
         also: None,
-        help: help.to_string(),
+        help,
     };
     let mut lines = Vec::new();
     let mut at = 0;
@@ -200,7 +200,7 @@ pub fn parse_csv(text: &str) -> Result<[f64; 256], CsvError> {
                 "second row for it",
                 "the table has exactly one row for each gray level 0 … 255",
             );
-            e.also = Some((first.clone(), "first row for it".into()));
+            e.also = Some((first.clone(), "first row for it"));
             return Err(e);
         }
         light[g] = l;
@@ -240,7 +240,7 @@ pub fn parse_csv(text: &str) -> Result<[f64; 256], CsvError> {
             );
             e.also = Some((
                 where_[g - 1].clone().expect("every gray has a row"),
-                "the level below".into(),
+                "the level below",
             ));
             return Err(e);
         }

@@ -103,7 +103,11 @@ pub fn gradient_error(
             for i in (0..w - 1).step_by(stride) {
                 let c = grid.centre(i, j);
                 let q = [c.re + 0.5 * p, c.im - 0.5 * p];
-                if q[0] - x0 < margin || x1 - q[0] < margin || q[1] - y0 < margin || y1 - q[1] < margin {
+                if q[0] - x0 < margin
+                    || x1 - q[0] < margin
+                    || q[1] - y0 < margin
+                    || y1 - q[1] < margin
+                {
                     continue;
                 }
                 if regions && !model.clearance(q).is_some_and(|c| c >= margin) {
@@ -112,7 +116,10 @@ pub fn gradient_error(
                 // The light asked of the nearest pixel, relative to gray 255 there.
                 let shown = |v: f64, at: [f64; 2]| {
                     let (fx, fy) = grid.locate(sc::Complex64::new(at[0], at[1]));
-                    let (pi, pj) = (fx.round().clamp(0.0, (w - 1) as f64), fy.round().clamp(0.0, (h - 1) as f64));
+                    let (pi, pj) = (
+                        fx.round().clamp(0.0, (w - 1) as f64),
+                        fy.round().clamp(0.0, (h - 1) as f64),
+                    );
                     let t = v / (white * cal.flat_at(pj as usize * w + pi as usize));
                     v > 0.0 && (floor..=1.0).contains(&t)
                 };

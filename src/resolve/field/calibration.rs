@@ -100,29 +100,41 @@ impl Resolver<'_> {
     }
 
     /// Read a file named by the projector, or say why not (at the string).
-    fn read_named(&mut self, what: &str, path: &str, span: Span, max: u64) -> Option<(PathBuf, Vec<u8>)> {
+    fn read_named(
+        &mut self,
+        what: &str,
+        path: &str,
+        span: Span,
+        max: u64,
+    ) -> Option<(PathBuf, Vec<u8>)> {
         let full = self.beside(path, span);
         let fail = |why: String| {
-            Diagnostic::error(Code::CalibrationFile, format!("cannot read the {what} `{path}`"))
-                .label(span, why)
-                .help(format!(
-                    "the path is relative to the folder of this file; {}",
-                    "docs/bench.md says how to measure it"
-                ))
+            Diagnostic::error(
+                Code::CalibrationFile,
+                format!("cannot read the {what} `{path}`"),
+            )
+            .label(span, why)
+            .help(format!(
+                "the path is relative to the folder of this file; {}",
+                "docs/bench.md says how to measure it"
+            ))
         };
         let len = match std::fs::metadata(&full) {
             Ok(m) if m.is_dir() => {
-                self.diags.push(fail(format!("{} is a folder", full.display())));
+                self.diags
+                    .push(fail(format!("{} is a folder", full.display())));
                 return None;
             }
             // Devices and pipes could block or never end (`/dev/zero`).
             Ok(m) if !m.is_file() => {
-                self.diags.push(fail(format!("{} is not a regular file", full.display())));
+                self.diags
+                    .push(fail(format!("{} is not a regular file", full.display())));
                 return None;
             }
             Ok(m) => m.len(),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                self.diags.push(fail(format!("no file at {}", full.display())));
+                self.diags
+                    .push(fail(format!("no file at {}", full.display())));
                 return None;
             }
             Err(e) => {
@@ -168,9 +180,11 @@ impl Resolver<'_> {
             );
             return None;
         };
-        let file = self
-            .sources
-            .add(full.display().to_string(), full.parent().or(Some(Path::new("."))), text);
+        let file = self.sources.add(
+            full.display().to_string(),
+            full.parent().or(Some(Path::new("."))),
+            text,
+        );
         match parse_csv(self.sources.text(file)) {
             Ok(t) => Some(t),
             Err(e) => {
