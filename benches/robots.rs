@@ -51,7 +51,7 @@ fn main() {
         &mut sources,
         "turn180.stm",
         None,
-        src.into_bytes(),
+        src.clone().into_bytes(),
         &SearchPath::default(),
     );
     let program = out.program;
@@ -169,6 +169,56 @@ fn main() {
         t_bench / t_image,
         1e3 * t_build
     );
+
+    // The calibrated bench (docs/bench.md): the same field emitted through the
+    // measured response and flat field of examples/calibration, with and without
+    // error diffusion, then blurred and read by 40 um cells. The reading costs the
+    // same per step (the response and flat field are folded into the pixel values
+    // when the image is built); what can change is the number of steps.
+    for dither in ["none", "diffusion"] {
+        let csrc = src.replacen(
+            "background 1",
+            &format!(
+                "background 1\n  projector response \"examples/calibration/gamma22.csv\", flatfield \"examples/calibration/flat.png\", white 1.34, dither {dither}, blur 8 um"
+            ),
+            1,
+        );
+        let mut csources = Sources::new();
+        let cout = resolve::resolve_bytes(
+            &mut csources,
+            "turn180.stm",
+            None,
+            csrc.into_bytes(),
+            &SearchPath::default(),
+        );
+        assert!(!cout.has_errors(), "the calibrated turn180 resolves");
+        let cfield = &cout.program.fields[0];
+        let cbuilt = build_field(&cout.program, cfield, &|| {}).expect("calibrated turn180 builds");
+        let t = Instant::now();
+        let cimage = ImageField::new(cfield, &cbuilt.images.gray8, &cbuilt.images.calibration);
+        let t_cbuild = t.elapsed().as_secs_f64();
+        let crobot = robot_model(cfield, &cbuilt.images.calibration, ModelKind::Finite)
+            .with_sensor(stmc::resolve::program::Sensor {
+                shape: stmc::resolve::program::SensorShape::Square,
+                size_um: 40.0,
+            });
+        let mut times = Vec::new();
+        let mut runs = Vec::new();
+        for _ in 0..5 {
+            let t = Instant::now();
+            runs = run_all(&cimage, &crobot, &starts, &o);
+            times.push(t.elapsed().as_secs_f64());
+        }
+        let t_c = median(times);
+        let (sc_, ec) = per_robot(&runs);
+        println!(
+            "  image, calibrated (response + flat field, dither {dither}) + blur 8 um + sensor 40 um: {:.3} s ({:.1} us per robot, {:.2}x the point motors; {sc_:.0} steps, {ec:.0} evaluations per robot); image built in {:.1} ms",
+            t_c,
+            1e6 * t_c / n as f64,
+            t_c / t_image,
+            1e3 * t_cbuild
+        );
+    }
 
     let json = serde_json::json!({
         "image_png": "target/bench/turn180.png",
