@@ -164,6 +164,22 @@ fn a_design_the_flat_field_cannot_deliver_clips_and_warns() {
         .filter(|d| d.code == Some(stmc::diagnostic::Code::FlatfieldClipped))
         .collect();
     assert_eq!(w.len(), 1, "{:?}", b.warnings);
+    // As the terminal shows it.
+    let mut sources = stmc::source::Sources::new();
+    let out = stmc::resolve::resolve_bytes(
+        &mut sources,
+        "rally.stm",
+        None,
+        src.clone().into_bytes(),
+        &stmc::resolve::SearchPath::default(),
+    );
+    let built = stmc::build::build_field(&out.program, &out.program.fields[0], &|| {}).unwrap();
+    let clipped: Vec<_> = built
+        .warnings
+        .into_iter()
+        .filter(|d| d.code == Some(stmc::diagnostic::Code::FlatfieldClipped))
+        .collect();
+    insta::assert_snapshot!(common::render(&clipped, &sources));
     assert!(
         b.report
             .to_json()
