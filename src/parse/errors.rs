@@ -12,8 +12,17 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
             InputLocation::Pos(p) => p,
             InputLocation::Span((p, _)) => p,
         };
-    let at = floor_char_boundary(text, at.min(text.len()));
-    let (found, len) = found_token(&text[at..]);
+    let mut at = floor_char_boundary(text, at.min(text.len()));
+    let (found, mut len) = found_token(&text[at..]);
+    // At a statement's end, point just after its last token (the parser's copy of
+    // the text has blanks where comments were).
+    if text[at..].starts_with('\n') || at == text.len() {
+        let before = text[..at].trim_end_matches([' ', '\t', '\r']).len();
+        if before < at && !text[..before].ends_with('\n') && before > 0 {
+            at = before;
+            len = 1;
+        }
+    }
     let mut wanted: Vec<String> = Vec::new();
     if let ErrorVariant::ParsingError { positives, .. } = &e.variant {
         for r in positives {
@@ -31,6 +40,13 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
     }
     if let Some(attempts) = e.parse_attempts() {
         for t in attempts.expected_tokens() {
+            if t.to_string() == "\n" {
+                let s = "the end of the line".to_string();
+                if !wanted.contains(&s) {
+                    wanted.push(s);
+                }
+                continue;
+            }
             let s = format!("`{t}`");
             let keep = matches!(
                 t.to_string().as_str(),
@@ -51,16 +67,38 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
         n => format!("{} or {}", wanted[..n - 1].join(", "), wanted[n - 1]),
     };
     let span = Span::new(file, at, at + len);
+    if let Some((kw, needs)) = keyword_before(&text[..at])
+        && wanted.iter().any(|w| w == "an expression" || w.starts_with("a point"))
+    {
+        return Diagnostic::error(Code::Syntax, format!("`{kw}` needs {needs}, found {found}"))
+            .label(span, format!("expected {needs} after `{kw}`"))
+            .help(match found.as_str() {
+                "the end of the line" => {
+                    "a statement ends at the end of its line: give the value on the same line"
+                        .to_string()
+                }
+                _ => help_for(&found),
+            });
+    }
+    let ends_here = wanted.iter().any(|w| w == "the end of the line");
+    let is_word = found.starts_with('`') && found[1..].starts_with(|c: char| c.is_alphabetic());
+    let help = if ends_here && is_word {
+        format!("{found} cannot continue this statement; each statement has a line of its own")
+    } else {
+        help_for(&found)
+    };
     Diagnostic::error(Code::Syntax, format!("expected {expected}, found {found}"))
         .label(
             span,
-            if wanted.len() > 3 {
+            if found == "the end of the line" {
+                "the line ends here".to_string()
+            } else if wanted.len() > 3 {
                 format!("unexpected {found}")
             } else {
                 format!("expected {expected}")
             },
         )
-        .help(help_for(&found))
+        .help(help)
 }
 
 /// The token at the error, for "found ...", and its length in bytes.
@@ -82,6 +120,32 @@ fn found_token(rest: &str) -> (String, usize) {
         return ("the end of the line".into(), 1);
     }
     (format!("`{c}`"), c.len_utf8())
+}
+
+/// The keyword just before `before`'s end, if it is one that takes a value, and
+/// what that value is.
+fn keyword_before(before: &str) -> Option<(&str, &'static str)> {
+    let t = before.trim_end();
+    if t.len() < before.len() && before[t.len()..].contains('\n') {
+        return None;
+    }
+    let start = t
+        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .map_or(0, |i| i + 1);
+    let kw = &t[start..];
+    let needs = match kw {
+        "radius" | "scale" | "pixel" | "width" | "blur" | "fwhm" => "a length",
+        "rotate" | "heading" | "spread" => "an angle",
+        "at" | "from" | "of" => "a point `(x, y)`",
+        "speed" => "a speed",
+        "sensor" => "a size",
+        "for" => "a time",
+        "background" => "an intensity",
+        "gamma" | "floor" => "a number",
+        "least" => "a count",
+        _ => return None,
+    };
+    Some((kw, needs))
 }
 
 fn help_for(found: &str) -> String {

@@ -5,6 +5,7 @@ pub mod ast;
 mod build;
 mod errors;
 mod limits;
+pub mod lines;
 
 use pest::Parser;
 
@@ -29,8 +30,9 @@ pub fn parse(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {
     pest::set_error_detail(true);
     // Lines with syntax errors inside a block are blanked here (same length, so
     // spans stay valid) and the item is parsed again: one run reports the errors
-    // of several statements of one field.
-    let mut buf = text.to_string();
+    // of several statements of one field. The parser reads statements as lines
+    // (`lines::joined`).
+    let mut buf = lines::joined(text);
     let mut pos = skip_trivia(&buf, 0);
     while pos < buf.len() {
         let mut last_err = None;

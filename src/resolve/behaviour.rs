@@ -77,7 +77,15 @@ impl Resolver<'_> {
                             format!("unknown behaviour `{}`", head.name),
                         )
                         .label(head.span, "no behaviour of this name");
-                        d = match did_you_mean(&head.name, names.iter().map(String::as_str)) {
+                        // A lone word may also name a metric: suggest either.
+                        let metrics: Vec<String> = self.modules[m]
+                            .scope
+                            .iter()
+                            .filter(|(_, (d, _))| matches!(d, Def::Metric(_)))
+                            .map(|(n, _)| n.clone())
+                            .collect();
+                        let candidates = names.iter().chain(&metrics).map(String::as_str);
+                        d = match did_you_mean(&head.name, candidates) {
                             Some(h) => d.help(h),
                             None if names.is_empty() => {
                                 d.help("no behaviours are defined: did you forget `use lenses`?")
