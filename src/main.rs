@@ -18,6 +18,8 @@ Examples:
   stmc build examples/turn180.stm        write out/turn180.png, .16.png, .report.json
   stmc build -o images examples/*.stm    build several into images/
   stmc test examples/                    simulate and judge every `expect`
+  stmc fmt examples/                     lay out every program canonically
+  stmc fmt --check examples/ lib/        in CI: exit 1 and show a diff if not
   STM_PATH=~/stm stmc check design.stm   also look for `use`d modules in ~/stm";
 
 #[derive(Parser)]
@@ -84,6 +86,19 @@ enum Command {
         #[arg(long)]
         timings: bool,
     },
+    /// Lay out programs in the one canonical layout (indentation, spacing, one
+    /// statement a line, aligned vertex lists; comments kept). Rewrites the files
+    /// that change, or with --check writes nothing, shows a diff and exits 1 if any
+    /// would change. A file with syntax errors is left alone (exit 1).
+    #[command(after_help = EXAMPLES)]
+    Fmt {
+        /// Programs or folders of programs
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        /// Change nothing: exit 1 with a diff if a file is not formatted
+        #[arg(long)]
+        check: bool,
+    },
 }
 
 /// Exit codes: 0 clean, 1 errors in a program, 2 usage or I/O errors.
@@ -114,7 +129,61 @@ fn main() -> ExitCode {
             out,
             timings,
         } => test(&paths, out.as_deref(), timings),
+        Command::Fmt { paths, check } => fmt(&paths, check),
     }
+}
+
+/// `stmc fmt`: 0 when every file is (or now is) formatted, 1 when one has syntax
+/// errors or (with `--check`) is not formatted, 2 for I/O errors.
+fn fmt(paths: &[PathBuf], check: bool) -> ExitCode {
+    let mut worst = 0u8;
+    for path in programs(paths) {
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("error: cannot read {}: {e}", path.display());
+                worst = 2;
+                continue;
+            }
+        };
+        let mut sources = Sources::new();
+        let name = path.display().to_string();
+        let file = sources.add(name.clone(), path.parent(), text.clone());
+        let out = match stmc::format::format(file, &text) {
+            Ok(o) => o,
+            Err(stmc::format::FormatError::Syntax(diags)) => {
+                render(diags, &sources);
+                eprintln!("error: {name} has syntax errors; not formatted");
+                worst = worst.max(1);
+                continue;
+            }
+            Err(stmc::format::FormatError::Internal(why)) => {
+                eprintln!("error: {name}: internal formatter error ({why}); file left as it is");
+                worst = 2;
+                continue;
+            }
+        };
+        if out == text {
+            continue;
+        }
+        if check {
+            print!("{}", stmc::format::diff(&name, &text, &out));
+            worst = worst.max(1);
+            continue;
+        }
+        // Write beside the file, then rename: a failure never leaves half a program.
+        let tmp = path.with_extension(format!("stm.fmt{}", std::process::id()));
+        let written = std::fs::write(&tmp, &out).and_then(|()| std::fs::rename(&tmp, &path));
+        match written {
+            Ok(()) => eprintln!("formatted {name}"),
+            Err(e) => {
+                let _ = std::fs::remove_file(&tmp);
+                eprintln!("error: cannot write {name}: {e}");
+                worst = 2;
+            }
+        }
+    }
+    ExitCode::from(worst)
 }
 
 /// Resolve one file and show its diagnostics; `Err((code, errors))` when it cannot go on.

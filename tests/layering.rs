@@ -16,9 +16,9 @@ const SHARED: &[&str] = &[
     "png",
 ];
 
-/// The pipeline, in order.
+/// The pipeline, in order. `format` (`stmc fmt`) stands beside it on `parse` alone.
 const STAGES: &[&str] = &[
-    "parse", "resolve", "place", "check", "emit", "verify", "report", "build",
+    "parse", "format", "resolve", "place", "check", "emit", "verify", "report", "build",
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]

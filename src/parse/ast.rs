@@ -252,6 +252,8 @@ pub struct Placement {
     pub lens: Option<Ident>,
     pub phrase: Phrase,
     pub phrase_span: Span,
+    /// The phrase's tokens, canonically spaced (for reports).
+    pub phrase_text: String,
     pub opts: Vec<(PlaceOpt, Span)>,
     pub span: Span,
 }
@@ -352,6 +354,8 @@ pub struct Expect {
     pub on: Option<(String, Span)>,
     pub quantifier: Option<(Quantifier, Span)>,
     pub what: Expectation,
+    /// The statement's tokens, canonically spaced (for reports).
+    pub text: String,
     pub span: Span,
 }
 

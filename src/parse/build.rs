@@ -4,7 +4,7 @@ use pest::iterators::Pair;
 use pest::pratt_parser::{Assoc, Op, PrattParser};
 
 use super::ast::*;
-use super::{Rule, span_of};
+use super::{Rule, span_of, tokens};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::source::{FileId, Span};
 use crate::units::Unit;
@@ -125,7 +125,7 @@ impl<'d> Builder<'d> {
         let mut it = children(p);
         let metric = self.ident(it.next()?);
         let k = children(it.next()?).next()?;
-        let text = k.as_str().split_whitespace().collect::<Vec<_>>().join(" ");
+        let text = tokens::join(&tokens::tokens(k.clone(), 0));
         let kind = match k.as_rule() {
             Rule::law_converges => LawKind::Converges,
             rule => {
@@ -308,6 +308,7 @@ impl<'d> Builder<'d> {
         };
         let ph = it.next()?;
         let phrase_span = self.span(&ph);
+        let phrase_text = tokens::join(&tokens::tokens(ph.clone(), 0));
         let mut inner = children(ph).peekable();
         let phrase = if inner.peek().map(|f| f.as_rule()) == Some(Rule::call) {
             let (name, args) = self.call_parts(inner.next()?)?;
@@ -347,6 +348,7 @@ impl<'d> Builder<'d> {
             lens,
             phrase,
             phrase_span,
+            phrase_text,
             opts,
             span,
         })
@@ -468,6 +470,7 @@ impl<'d> Builder<'d> {
                     stmts.push(VerifyStmt::Model { name, span: sspan });
                 }
                 Rule::expect_stmt => {
+                    let text = tokens::join(&tokens::tokens(s.clone(), 0));
                     let mut it = children(s).peekable();
                     let on = if it.peek().map(|q| q.as_rule()) == Some(Rule::on_clause) {
                         let q = it.next()?;
@@ -530,6 +533,7 @@ impl<'d> Builder<'d> {
                         on,
                         quantifier,
                         what,
+                        text,
                         span: sspan,
                     }));
                 }

@@ -68,7 +68,9 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
     };
     let span = Span::new(file, at, at + len);
     if let Some((kw, needs)) = keyword_before(&text[..at])
-        && wanted.iter().any(|w| w == "an expression" || w.starts_with("a point"))
+        && wanted
+            .iter()
+            .any(|w| w == "an expression" || w.starts_with("a point"))
     {
         return Diagnostic::error(Code::Syntax, format!("`{kw}` needs {needs}, found {found}"))
             .label(span, format!("expected {needs} after `{kw}`"))

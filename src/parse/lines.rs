@@ -74,14 +74,18 @@ pub fn continuations(text: &str) -> Vec<usize> {
 /// Whether a line starts with an item keyword in its first column.
 fn starts_item(line: &str) -> bool {
     super::ITEM_KEYWORDS.iter().any(|kw| {
-        line.strip_prefix(kw)
-            .is_some_and(|after| !after.starts_with(|c: char| c.is_ascii_alphanumeric() || c == '_'))
+        line.strip_prefix(kw).is_some_and(|after| {
+            !after.starts_with(|c: char| c.is_ascii_alphanumeric() || c == '_')
+        })
     })
 }
 
 /// A line whose last character is this continues (a comma or an operator).
 fn continues_after(c: u8) -> bool {
-    matches!(c, b',' | b'+' | b'-' | b'*' | b'/' | b'^' | b'<' | b'>' | b'=')
+    matches!(
+        c,
+        b',' | b'+' | b'-' | b'*' | b'/' | b'^' | b'<' | b'>' | b'='
+    )
 }
 
 /// The first character at or after `i` that is not whitespace or in a comment.
@@ -154,13 +158,19 @@ mod tests {
 
     #[test]
     fn a_statement_ends_with_its_line() {
-        assert_eq!(lines("a radius\nrally at (1, 0)"), ["a radius", "rally at (1, 0)"]);
+        assert_eq!(
+            lines("a radius\nrally at (1, 0)"),
+            ["a radius", "rally at (1, 0)"]
+        );
     }
 
     #[test]
     fn brackets_commas_and_operators_continue() {
         assert_eq!(lines("f(1\n, 2)"), ["f(1 , 2)"]);
-        assert_eq!(lines("robot width 1 um,\nspeed 2 um/s"), ["robot width 1 um, speed 2 um/s"]);
+        assert_eq!(
+            lines("robot width 1 um,\nspeed 2 um/s"),
+            ["robot width 1 um, speed 2 um/s"]
+        );
         assert_eq!(lines("let x = 1 +  # why\n\n  2"), ["let x = 1 + 2"]);
         assert_eq!(lines("let x =\n 2"), ["let x = 2"]);
     }
@@ -172,7 +182,10 @@ mod tests {
             ["boundary polygon (0, 0) (1, 0) (1, 1) mm", "map to disk"]
         );
         assert_eq!(lines("field f\n{\n}"), ["field f {", "}"]);
-        assert_eq!(lines("let a = (1 +\nlet b = 2"), ["let a = (1 +", "let b = 2"]);
+        assert_eq!(
+            lines("let a = (1 +\nlet b = 2"),
+            ["let a = (1 +", "let b = 2"]
+        );
     }
 
     #[test]

@@ -6,6 +6,7 @@ mod build;
 mod errors;
 mod limits;
 pub mod lines;
+pub mod tokens;
 
 use pest::Parser;
 
@@ -74,6 +75,27 @@ pub fn parse(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {
         }
     }
     (ast::Module { items }, diags)
+}
+
+/// The tokens of a file that parses cleanly, in order, each top-level item followed
+/// by a line end (a zero-width token at its end); `None` if an item does not parse.
+pub fn file_tokens(text: &str) -> Option<Vec<tokens::Token>> {
+    let buf = lines::joined(text);
+    let mut out = Vec::new();
+    let mut pos = skip_trivia(&buf, 0);
+    while pos < buf.len() {
+        let pair = StmParser::parse(Rule::top_item, &buf[pos..]).ok()?.next()?;
+        let end = pos + pair.as_span().end();
+        out.extend(tokens::tokens(pair, pos));
+        out.push(tokens::Token {
+            text: "\n".into(),
+            kind: tokens::Kind::LineEnd,
+            start: end,
+            end,
+        });
+        pos = skip_trivia(&buf, end);
+    }
+    Some(out)
 }
 
 /// Syntax errors recovered from within one item.

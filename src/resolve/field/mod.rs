@@ -39,13 +39,6 @@ impl Cx<'_> {
 }
 
 impl Resolver<'_> {
-    fn text_of(&self, span: Span) -> String {
-        self.sources.text(span.file)[span.range()]
-            .split_whitespace()
-            .collect::<Vec<_>>()
-            .join(" ")
-    }
-
     fn once(&mut self, seen: &mut HashMap<&'static str, Span>, what: &'static str, span: Span) {
         if let Some(prev) = seen.insert(what, span) {
             self.diags.push(

@@ -152,7 +152,7 @@ impl Resolver<'_> {
             is_lens: p.lens.is_some(),
             metric,
             args,
-            text: self.text_of(p.phrase_span),
+            text: p.phrase_text.clone(),
             centre: [cx_, cy],
             centre_is_virtual,
             size: size.unwrap_or(if in_region { 1.0 } else { 1000.0 }),

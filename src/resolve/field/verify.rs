@@ -345,7 +345,7 @@ impl Resolver<'_> {
                 Some("image") => Judged::Image,
                 _ => Judged::Both,
             },
-            text: self.text_of(e.span),
+            text: e.text.clone(),
             quantifier,
             kind,
             span: e.span,
