@@ -14,7 +14,7 @@ pub const TOLERANCE: f64 = 1e-6;
 const SAMPLES: usize = 720;
 
 /// One joint between two metrics and the largest relative intensity jump along it.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct Joint {
     pub a: String,
     pub b: String,

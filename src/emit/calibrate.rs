@@ -41,7 +41,7 @@ pub fn is_valid(i: f64) -> bool {
 }
 
 /// What the emitted images cover, for the report.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct IntensityStats {
     /// Smallest and largest finite intensity at pixel centres (program units).
     pub min: f64,

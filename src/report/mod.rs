@@ -3,7 +3,9 @@
 
 pub mod markdown;
 pub mod paths;
+pub mod schema;
 
+use schemars::JsonSchema;
 use serde::Serialize;
 
 use crate::check::adjacency::Joint;
@@ -13,7 +15,7 @@ use crate::verify::run::outcome_name;
 use crate::verify::simulate::{Pose, Trajectory};
 use crate::verify::{ExpectResult, Law, On, Verification};
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct PoseReport {
     pub x_um: f64,
     pub y_um: f64,
@@ -30,7 +32,7 @@ impl PoseReport {
     }
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct RobotEntry {
     pub id: usize,
     pub start: PoseReport,
@@ -62,7 +64,7 @@ impl RobotEntry {
     }
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct MapReport {
     pub region: String,
     pub kind: String,
@@ -78,7 +80,7 @@ pub struct MapReport {
     pub derivative_span: f64,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct FrameReport {
     pub width_px: u32,
     pub height_px: u32,
@@ -87,7 +89,7 @@ pub struct FrameReport {
     pub extent_um: [f64; 4],
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct RobotReport {
     pub width_um: f64,
     pub speed_um_per_s: f64,
@@ -103,7 +105,7 @@ pub struct RobotReport {
     pub sensor_shape: Option<&'static str>,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct ProjectorReport {
     pub gamma: f64,
     pub floor: f64,
@@ -113,8 +115,11 @@ pub struct ProjectorReport {
     pub blur_um: Option<f64>,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, JsonSchema)]
 pub struct Report {
+    /// Which report format this is: `urn:stmc:report:N` (docs/report.md).
+    #[serde(rename = "$schema")]
+    pub schema: schema::SchemaId,
     pub field: String,
     pub frame: FrameReport,
     pub robot: RobotReport,
@@ -144,6 +149,7 @@ impl Report {
             robots.push(RobotEntry::new(r.id, r.start, &r.image, On::Image, differs));
         }
         Report {
+            schema: schema::SchemaId,
             field: field.name.clone(),
             frame: FrameReport {
                 width_px: field.width_px,

@@ -9,7 +9,7 @@ use super::simulate::{Outcome, Trajectory};
 use crate::resolve::program::{Edge, Exit, Expect, ExpectKind, Field, Judged, Quantifier};
 use crate::source::Span;
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct ExpectResult {
     pub text: String,
     pub passed: bool,

@@ -15,7 +15,7 @@ use crate::place::FieldModel;
 use crate::projector::Calibration;
 use crate::resolve::program::{Field, Footprint, LawKind, Program};
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct Law {
     pub law: String,
     pub robot: usize,
