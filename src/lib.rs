@@ -12,6 +12,7 @@ pub mod eval;
 pub mod format;
 pub mod geometry;
 pub mod ir;
+pub mod lsp;
 pub mod parse;
 pub mod place;
 pub mod png;

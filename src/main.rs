@@ -99,6 +99,9 @@ enum Command {
         #[arg(long)]
         check: bool,
     },
+    /// A language server on stdin/stdout for editors: publishes what `check` finds in
+    /// each open document as it changes.
+    Lsp,
 }
 
 /// Exit codes: 0 clean, 1 errors in a program, 2 usage or I/O errors.
@@ -130,6 +133,13 @@ fn main() -> ExitCode {
             timings,
         } => test(&paths, out.as_deref(), timings),
         Command::Fmt { paths, check } => fmt(&paths, check),
+        Command::Lsp => match stmc::lsp::serve_stdio() {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: stmc lsp: {e}");
+                ExitCode::from(2)
+            }
+        },
     }
 }
 

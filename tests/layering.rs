@@ -16,9 +16,10 @@ const SHARED: &[&str] = &[
     "png",
 ];
 
-/// The pipeline, in order. `format` (`stmc fmt`) stands beside it on `parse` alone.
+/// The pipeline, in order. `format` (`stmc fmt`) stands beside it on `parse` alone;
+/// `lsp` (`stmc lsp`) comes after it all, as the CLI does.
 const STAGES: &[&str] = &[
-    "parse", "format", "resolve", "place", "check", "emit", "verify", "report", "build",
+    "parse", "format", "resolve", "place", "check", "emit", "verify", "report", "build", "lsp",
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
