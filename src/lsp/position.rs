@@ -47,9 +47,9 @@ mod tests {
     #[test]
     fn counts_bytes_or_utf16_units() {
         let t = "a\n  µm x\n";
-        // `x` is byte 7: line 1, after two spaces, `µ` (2 bytes, 1 unit) and `m `.
-        assert_eq!(position(t, 7, Encoding::Utf8), (1, 6));
-        assert_eq!(position(t, 7, Encoding::Utf16), (1, 5));
+        // `x` is byte 8: line 1, after two spaces, `µ` (2 bytes, 1 unit) and `m `.
+        assert_eq!(position(t, 8, Encoding::Utf8), (1, 6));
+        assert_eq!(position(t, 8, Encoding::Utf16), (1, 5));
         assert_eq!(position(t, 0, Encoding::Utf8), (0, 0));
         assert_eq!(position(t, 999, Encoding::Utf8), (2, 0));
         // Inside `µ`: the start of the character.
