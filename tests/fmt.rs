@@ -213,3 +213,43 @@ fn check_exits_1_with_a_diff_and_fmt_rewrites() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Odd programs near the examples (a line dropped, two lines joined, a line's
+/// tokens doubled): formatting never panics, and what it formats is a fixed point
+/// with the same tokens (checked inside `format`).
+#[test]
+fn formatting_never_panics_on_programs_near_the_examples() {
+    let mut formatted = 0;
+    for path in stm_files("examples").into_iter().chain(stm_files("lib")) {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<String> = text.lines().map(str::to_string).collect();
+        for k in 0..lines.len() {
+            let mut variants = Vec::new();
+            let mut dropped = lines.clone();
+            dropped.remove(k);
+            variants.push(dropped.join("\n"));
+            if k + 1 < lines.len() {
+                let mut joined = lines.clone();
+                let next = joined.remove(k + 1);
+                joined[k] = format!("{} {next}", lines[k]);
+                variants.push(joined.join("\n"));
+            }
+            let mut doubled = lines.clone();
+            doubled[k] = format!("{0} {0}", lines[k].trim());
+            variants.push(doubled.join("\n"));
+            for v in variants {
+                match format(FileId(0), &v) {
+                    Ok(out) => {
+                        assert_eq!(fmt(&out), out, "{}: line {k}", path.display());
+                        formatted += 1;
+                    }
+                    Err(FormatError::Syntax(_)) => {}
+                    Err(FormatError::Internal(why)) => {
+                        panic!("{}: line {k}: {why}\n{v}", path.display())
+                    }
+                }
+            }
+        }
+    }
+    assert!(formatted > 100, "only {formatted} variants parsed");
+}

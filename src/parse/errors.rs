@@ -84,7 +84,16 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
     }
     let ends_here = wanted.iter().any(|w| w == "the end of the line");
     let is_word = found.starts_with('`') && found[1..].starts_with(|c: char| c.is_alphabetic());
-    let help = if ends_here && is_word {
+    let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let starts_line = line_start > 0 && text[line_start..at].trim().is_empty();
+    let help = if starts_line && is_word {
+        // Likely the rest of the statement above, on a line of its own.
+        format!(
+            "{found} does not start a statement here; if it belongs to the line above, join \
+             them: a statement ends at the end of its line unless the line ends with a comma \
+             or an operator, inside brackets, or before a line starting with `(`"
+        )
+    } else if ends_here && is_word {
         format!("{found} cannot continue this statement; each statement has a line of its own")
     } else {
         help_for(&found)

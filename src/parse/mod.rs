@@ -53,12 +53,12 @@ pub fn parse(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {
                 Err(e) => {
                     let err_at = d_pos(&e) + pos;
                     let d = errors::syntax_error(file, &buf, pos, &e);
+                    let progressed = last_err.is_none_or(|l| err_at > l);
                     // An unclosed delimiter already explains an error at the end of the file.
                     let at_end = d.primary_span().is_some_and(|s| s.lo as usize >= buf.len());
-                    if !(unclosed && at_end) {
+                    if !(unclosed && at_end) && progressed {
                         diags.push(d);
                     }
-                    let progressed = last_err.is_none_or(|l| err_at > l);
                     last_err = Some(err_at);
                     if progressed && retries < MAX_RETRIES && blank_statement(&mut buf, pos, err_at)
                     {
@@ -102,9 +102,10 @@ pub fn file_tokens(text: &str) -> Option<Vec<tokens::Token>> {
 const MAX_RETRIES: usize = 16;
 
 /// Blank the statement line an error at `err_at` belongs to, if it lies inside a
-/// block of the item starting at `item`: the error's line, or the line before it
-/// when the error is at the start of a line (the statement there was left
-/// incomplete). Lines that open or close blocks are never blanked.
+/// block of the item starting at `item`. Statements are lines (continued lines are
+/// already joined in `buf`), and an incomplete statement fails at its own line's
+/// end, so that is the error's line. Lines that open or close blocks are never
+/// blanked.
 fn blank_statement(buf: &mut String, item: usize, err_at: usize) -> bool {
     let bytes = buf.as_bytes();
     let err_at = err_at.min(bytes.len());
@@ -128,16 +129,7 @@ fn blank_statement(buf: &mut String, item: usize, err_at: usize) -> bool {
             .position(|&b| b == b'\n')
             .map_or(bytes.len(), |p| i + p)
     };
-    let mut start = line_start(err_at);
-    let at_line_start = bytes[start..err_at].iter().all(|b| b.is_ascii_whitespace());
-    if at_line_start && start > item {
-        // The previous non-blank line.
-        let mut prev = line_start(start - 1);
-        while prev > item && bytes[prev..start].iter().all(|b| b.is_ascii_whitespace()) {
-            prev = line_start(prev - 1);
-        }
-        start = prev;
-    }
+    let start = line_start(err_at);
     let end = line_end(start);
     if start <= item || bytes[start..end].iter().any(|&b| b == b'{' || b == b'}') {
         return false;
