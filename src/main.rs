@@ -181,9 +181,16 @@ fn fmt(paths: &[PathBuf], check: bool) -> ExitCode {
             worst = worst.max(1);
             continue;
         }
-        // Write beside the file, then rename: a failure never leaves half a program.
-        let tmp = path.with_extension(format!("stm.fmt{}", std::process::id()));
-        let written = std::fs::write(&tmp, &out).and_then(|()| std::fs::rename(&tmp, &path));
+        // Write beside the file (the link's target, for a symlink), keep its
+        // permissions, then rename: a failure never leaves half a program.
+        let target = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
+        let tmp = target.with_extension(format!("stm.fmt{}", std::process::id()));
+        let written = std::fs::write(&tmp, &out)
+            .and_then(|()| {
+                let perms = std::fs::metadata(&target)?.permissions();
+                std::fs::set_permissions(&tmp, perms)
+            })
+            .and_then(|()| std::fs::rename(&tmp, &target));
         match written {
             Ok(()) => eprintln!("formatted {name}"),
             Err(e) => {
