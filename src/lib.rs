@@ -20,3 +20,4 @@ pub mod resolve;
 pub mod source;
 pub mod units;
 pub mod verify;
+pub mod watch;

@@ -11,6 +11,9 @@ use stmc::diagnostic::Diagnostic;
 use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
 
+#[path = "cli/watch.rs"]
+mod watch;
+
 const EXAMPLES: &str = "\
 Examples:
   stmc check examples/rally.stm          check one program
@@ -84,6 +87,21 @@ enum Command {
         #[arg(long)]
         timings: bool,
     },
+    /// Build, then rebuild whenever the program, a `use`d module or a calibration
+    /// file it names is saved. A build that fails prints its diagnostics and keeps
+    /// the last good outputs. `--serve` shows them on a local page that refreshes
+    /// itself after each rebuild. Runs until interrupted (Ctrl-C).
+    #[command(after_help = "Examples:\n  stmc watch examples/turn90.stm            rebuild into out/ on each save\n  stmc watch --serve examples/turn90.stm    also preview at http://127.0.0.1:8080/\n  stmc watch --serve=0 design.stm           preview on any free port (printed)")]
+    Watch {
+        /// The program to watch (.stm file)
+        file: PathBuf,
+        /// Folder for the outputs (created if missing)
+        #[arg(short, long, default_value = "out")]
+        out: PathBuf,
+        /// Serve a preview page on 127.0.0.1:PORT (`--serve` alone: 8080; `--serve=0`: any free port)
+        #[arg(long, value_name = "PORT", num_args = 0..=1, require_equals = true, default_missing_value = "8080")]
+        serve: Option<u16>,
+    },
 }
 
 /// Exit codes: 0 clean, 1 errors in a program, 2 usage or I/O errors.
@@ -114,6 +132,7 @@ fn main() -> ExitCode {
             out,
             timings,
         } => test(&paths, out.as_deref(), timings),
+        Command::Watch { file, out, serve } => watch::run(&file, &out, serve),
     }
 }
 
