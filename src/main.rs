@@ -91,7 +91,7 @@ enum Command {
     /// file it names is saved. A build that fails prints its diagnostics and keeps
     /// the last good outputs. `--serve` shows them on a local page that refreshes
     /// itself after each rebuild. Runs until interrupted (Ctrl-C).
-    #[command(after_help = "Examples:\n  stmc watch examples/turn90.stm            rebuild into out/ on each save\n  stmc watch --serve examples/turn90.stm    also preview at http://127.0.0.1:8080/\n  stmc watch --serve=0 design.stm           preview on any free port (printed)")]
+    #[command(after_help = watch::EXAMPLES)]
     Watch {
         /// The program to watch (.stm file)
         file: PathBuf,

@@ -18,7 +18,7 @@ const SHARED: &[&str] = &[
 
 /// The pipeline, in order.
 const STAGES: &[&str] = &[
-    "parse", "resolve", "place", "check", "emit", "verify", "report", "build",
+    "parse", "resolve", "place", "check", "emit", "verify", "report", "build", "watch",
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -101,7 +101,9 @@ fn imports_point_down_the_pipeline() {
             .as_os_str()
             .to_string_lossy();
         let module = top.trim_end_matches(".rs");
-        if module == "lib" || module == "main" {
+        // The binary's own modules (`src/main.rs`, `src/cli/`) use the library as
+        // `stmc::…`; their `crate::` is the binary.
+        if module == "lib" || module == "main" || module == "cli" {
             continue;
         }
         let Some(from) = rank(module) else {

@@ -137,9 +137,9 @@ impl Watch {
     /// The preview's port, from `preview: http://127.0.0.1:PORT/`.
     fn port(&self) -> u16 {
         let line = self.wait_for(1, |l| l.starts_with("preview: http://"));
-        let rest = line.strip_prefix("preview: http://127.0.0.1:").unwrap_or_else(|| {
-            panic!("the preview must listen on 127.0.0.1 only: {line}")
-        });
+        let rest = line
+            .strip_prefix("preview: http://127.0.0.1:")
+            .unwrap_or_else(|| panic!("the preview must listen on 127.0.0.1 only: {line}"));
         rest.trim_end_matches('/').parse().unwrap()
     }
 }
@@ -158,7 +158,11 @@ fn rebuilds_on_save_and_keeps_the_last_good_outputs_when_a_build_fails() {
     std::fs::write(&prog, SMALL).unwrap();
     let w = Watch::start(&dir, &["-o", "out", "small.stm"]);
     let out = dir.join("out");
-    assert!(w.build(1).contains(": 1 passed, 0 failed"), "{}", w.stderr());
+    assert!(
+        w.build(1).contains(": 1 passed, 0 failed"),
+        "{}",
+        w.stderr()
+    );
     let first = outputs(&out);
     let report = String::from_utf8(first[2].clone()).unwrap();
     assert!(!report.contains("turned 90 deg"), "{report}");
@@ -191,7 +195,11 @@ fn rebuilds_on_save_and_keeps_the_last_good_outputs_when_a_build_fails() {
 
     // Fixed again: back to the first program's report.
     save(&prog, SMALL);
-    assert!(w.build(4).contains(": 1 passed, 0 failed"), "{}", w.stderr());
+    assert!(
+        w.build(4).contains(": 1 passed, 0 failed"),
+        "{}",
+        w.stderr()
+    );
     assert_eq!(outputs(&out)[2], first[2]);
     drop(w);
     std::fs::remove_dir_all(&dir).ok();
@@ -212,10 +220,18 @@ fn a_used_module_in_another_folder_triggers_a_rebuild() {
     )
     .unwrap();
     let w = Watch::start(&dir, &["-o", "out", "small.stm"]);
-    assert!(w.build(1).contains(": 1 passed, 0 failed"), "{}", w.stderr());
+    assert!(
+        w.build(1).contains(": 1 passed, 0 failed"),
+        "{}",
+        w.stderr()
+    );
     // A lens too small to meet the robot: the -90 deg expectation now fails.
     save(&dir.join("lib/sizes.stm"), "let size = 0.1 mm\n");
-    assert!(w.build(2).contains(": 0 passed, 1 failed"), "{}", w.stderr());
+    assert!(
+        w.build(2).contains(": 0 passed, 1 failed"),
+        "{}",
+        w.stderr()
+    );
     drop(w);
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -322,7 +338,11 @@ fn the_preview_server_answers_the_page_status_and_outputs_and_nothing_else() {
         "/secret.png",
     ] {
         let (code, ty, _) = get(port, "GET", target);
-        assert_eq!((code, ty.as_str()), (404, "text/plain; charset=utf-8"), "{target}");
+        assert_eq!(
+            (code, ty.as_str()),
+            (404, "text/plain; charset=utf-8"),
+            "{target}"
+        );
     }
     assert_eq!(get(port, "POST", "/").0, 405);
     assert_eq!(get(port, "DELETE", "/out/small.png").0, 405);
@@ -403,21 +423,91 @@ fn the_page_in_a_real_browser_shows_the_summary_and_refreshes_after_a_rebuild() 
 
     // The page's script renders the report: the summary is not in the HTML served.
     let dom1 = dom(dump_dom(&browser, port, 1000, &dir.join("profile1")));
-    assert!(dom1.contains("<p class=\"summary\">1 passed, 0 failed</p>"), "{dom1}");
+    assert!(
+        dom1.contains("<p class=\"summary\">1 passed, 0 failed</p>"),
+        "{dom1}"
+    );
     assert!(dom1.contains("turned -90 deg within 2 deg"), "{dom1}");
     assert!(dom1.contains("src=\"/out/small.paths.png?v=1\""), "{dom1}");
 
     // Open the page, rebuild while it is open: the same page shows the new summary.
-    let opened = w.lines.lock().unwrap().iter().filter(|l| *l == "preview: page opened").count();
+    let opened = w
+        .lines
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|l| *l == "preview: page opened")
+        .count();
     let second = dump_dom(&browser, port, 5000, &dir.join("profile2"));
     w.wait_for(opened + 1, |l| l == "preview: page opened");
     std::thread::sleep(Duration::from_millis(1500));
     save(&prog, &changed());
     w.build(2);
     let dom2 = dom(second);
-    assert!(dom2.contains("<p class=\"summary\">1 passed, 1 failed</p>"), "{dom2}");
+    assert!(
+        dom2.contains("<p class=\"summary\">1 passed, 1 failed</p>"),
+        "{dom2}"
+    );
     assert!(dom2.contains("turned 90 deg within 2 deg"), "{dom2}");
-    assert!(dom2.contains("<span id=\"shown\">1 2</span>"), "the page refreshed itself: {dom2}");
+    assert!(
+        dom2.contains("<span id=\"shown\">1 2</span>"),
+        "the page refreshed itself: {dom2}"
+    );
+    drop(w);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The files watched for a program: itself, its `use`d files, and the projector's
+/// response table and flat field (not the bundled library).
+#[test]
+fn the_inputs_of_a_program_include_its_modules_and_calibration_files() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let prog = root.join("calibrated.stm");
+    let mut sources = stmc::source::Sources::new();
+    let out =
+        stmc::resolve::resolve_path(&mut sources, &prog, &stmc::resolve::SearchPath::default())
+            .unwrap();
+    assert!(!out.has_errors());
+    let got: Vec<PathBuf> = stmc::watch::inputs::inputs(&sources, &out.program)
+        .iter()
+        .map(|p| std::fs::canonicalize(p).unwrap())
+        .collect();
+    let want: Vec<PathBuf> = [
+        "calibrated.stm",
+        "calibration/gamma22.csv",
+        "calibration/flat.png",
+    ]
+    .iter()
+    .map(|p| std::fs::canonicalize(root.join(p)).unwrap())
+    .collect();
+    assert_eq!(got, want);
+}
+
+/// Saving the flat field rebuilds: the calibration files are watched.
+#[test]
+fn a_changed_calibration_file_triggers_a_rebuild() {
+    let dir = scratch("calibration");
+    let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    std::fs::create_dir_all(dir.join("cal")).unwrap();
+    std::fs::copy(
+        examples.join("calibration/gamma22.csv"),
+        dir.join("cal/lut.csv"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("small.stm"),
+        SMALL.replace(
+            "  background 1\n",
+            "  background 1\n  projector response \"cal/lut.csv\"\n",
+        ),
+    )
+    .unwrap();
+    let w = Watch::start(&dir, &["-o", "out", "small.stm"]);
+    assert!(w.build(1).starts_with("rebuilt in "), "{}", w.stderr());
+    // A table that is not monotone: the rebuild fails on it.
+    save(&dir.join("cal/lut.csv"), "gray,light\n0,1\n255,0\n");
+    assert!(w.build(2).starts_with("build failed"), "{}", w.stderr());
+    assert!(w.stderr().contains("lut.csv"), "{}", w.stderr());
     drop(w);
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -12,6 +12,13 @@ use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
 use stmc::watch::{inputs::inputs, server::Preview, watcher::Watcher};
 
+/// `stmc watch --help`'s examples.
+pub const EXAMPLES: &str = "\
+Examples:
+  stmc watch examples/turn90.stm            rebuild into out/ on each save
+  stmc watch --serve examples/turn90.stm    also preview at http://127.0.0.1:8080/
+  stmc watch --serve=0 -o preview d.stm     preview on any free port (printed)";
+
 /// Changes closer together than this are one save.
 const DEBOUNCE: Duration = Duration::from_millis(150);
 
@@ -38,17 +45,18 @@ pub fn run(file: &Path, out: &Path, serve: Option<u16>) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let preview = match serve.map(|port| Preview::start(port, out, || eprintln!("preview: page opened"))) {
-        None => None,
-        Some(Ok(p)) => {
-            eprintln!("preview: http://{}/", p.addr());
-            Some(p)
-        }
-        Some(Err(e)) => {
-            eprintln!("error: cannot serve the preview: {e}");
-            return ExitCode::from(2);
-        }
-    };
+    let preview =
+        match serve.map(|port| Preview::start(port, out, || eprintln!("preview: page opened"))) {
+            None => None,
+            Some(Ok(p)) => {
+                eprintln!("preview: http://{}/", p.addr());
+                Some(p)
+            }
+            Some(Err(e)) => {
+                eprintln!("error: cannot serve the preview: {e}");
+                return ExitCode::from(2);
+            }
+        };
     // The fields whose outputs are in `out`, as the last builds left them.
     let mut shown: Vec<String> = Vec::new();
     loop {
@@ -57,12 +65,23 @@ pub fn run(file: &Path, out: &Path, serve: Option<u16>) -> ExitCode {
         }
         let clock = Instant::now();
         let (mut passed, mut failed, mut built) = (0usize, 0usize, Vec::new());
-        let summary = super::build_all(&[file.to_path_buf()], Some(out), false, false, |_, field, b| {
-            let held = b.verification.expectations.iter().filter(|e| e.passed).count();
-            passed += held;
-            failed += b.verification.expectations.len() - held;
-            built.push(field.name.clone());
-        });
+        let summary = super::build_all(
+            &[file.to_path_buf()],
+            Some(out),
+            false,
+            false,
+            |_, field, b| {
+                let held = b
+                    .verification
+                    .expectations
+                    .iter()
+                    .filter(|e| e.passed)
+                    .count();
+                passed += held;
+                failed += b.verification.expectations.len() - held;
+                built.push(field.name.clone());
+            },
+        );
         let secs = clock.elapsed().as_secs_f64();
         let ok = summary.worst == 0;
         let message = if ok {

@@ -106,7 +106,10 @@ impl Watcher {
             }
         }
         self.folders = watched;
-        self.files = keys.into_iter().map(|k| (k.clone(), fingerprint(&k))).collect();
+        self.files = keys
+            .into_iter()
+            .map(|k| (k.clone(), fingerprint(&k)))
+            .collect();
         errors
     }
 
