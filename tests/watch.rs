@@ -205,6 +205,25 @@ fn rebuilds_on_save_and_keeps_the_last_good_outputs_when_a_build_fails() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+#[test]
+fn a_missing_program_is_refused_at_once() {
+    let dir = scratch("missing");
+    for target in ["nowhere.stm", "."] {
+        let out = Command::new(env!("CARGO_BIN_EXE_stmc"))
+            .current_dir(&dir)
+            .args(["watch", target])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{target}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("error: cannot watch {target}")),
+            "{err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// A `use`d module in another folder is watched too.
 #[test]
 fn a_used_module_in_another_folder_triggers_a_rebuild() {
@@ -438,9 +457,10 @@ fn the_page_in_a_real_browser_shows_the_summary_and_refreshes_after_a_rebuild() 
         .iter()
         .filter(|l| *l == "preview: page opened")
         .count();
-    let second = dump_dom(&browser, port, 5000, &dir.join("profile2"));
+    let second = dump_dom(&browser, port, 6000, &dir.join("profile2"));
     w.wait_for(opened + 1, |l| l == "preview: page opened");
-    std::thread::sleep(Duration::from_millis(1500));
+    // Time to show build 1 (virtual time makes the page's own waits instant).
+    std::thread::sleep(Duration::from_millis(3000));
     save(&prog, &changed());
     w.build(2);
     let dom2 = dom(second);
@@ -452,6 +472,19 @@ fn the_page_in_a_real_browser_shows_the_summary_and_refreshes_after_a_rebuild() 
     assert!(
         dom2.contains("<span id=\"shown\">1 2</span>"),
         "the page refreshed itself: {dom2}"
+    );
+
+    // A failed build: the page says so and still shows the last good outputs.
+    save(&prog, BROKEN);
+    assert!(w.build(3).starts_with("build failed"));
+    let dom3 = dom(dump_dom(&browser, port, 1000, &dir.join("profile3")));
+    assert!(
+        dom3.contains("<p id=\"state\" class=\"failed\">build failed"),
+        "{dom3}"
+    );
+    assert!(
+        dom3.contains("<p class=\"summary\">1 passed, 1 failed</p>"),
+        "{dom3}"
     );
     drop(w);
     std::fs::remove_dir_all(&dir).ok();

@@ -37,7 +37,23 @@ fn files_of(file: &Path) -> Vec<PathBuf> {
     out
 }
 
+/// Runs until interrupted; exits 2 at once if `file` is not a readable file, the
+/// watcher cannot start or the preview cannot listen.
 pub fn run(file: &Path, out: &Path, serve: Option<u16>) -> ExitCode {
+    // Later a missing file is one more failed build; at the start it is a mistake.
+    if let Err(e) = std::fs::File::open(file)
+        .and_then(|f| f.metadata())
+        .and_then(|m| {
+            if m.is_file() {
+                Ok(())
+            } else {
+                Err(std::io::Error::other("not a file"))
+            }
+        })
+    {
+        eprintln!("error: cannot watch {}: {e}", file.display());
+        return ExitCode::from(2);
+    }
     let mut watcher = match Watcher::new(DEBOUNCE) {
         Ok(w) => w,
         Err(e) => {
