@@ -257,11 +257,16 @@ fn a_used_module_in_another_folder_triggers_a_rebuild() {
 
 /// One raw HTTP/1.1 request: status code, content type, body.
 fn get(port: u16, method: &str, target: &str) -> (u16, String, Vec<u8>) {
+    get_as(&format!("127.0.0.1:{port}"), port, method, target)
+}
+
+/// [`get`] with the given `Host` header.
+fn get_as(host: &str, port: u16, method: &str, target: &str) -> (u16, String, Vec<u8>) {
     let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
     write!(
         s,
-        "{method} {target} HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n"
+        "{method} {target} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
     )
     .unwrap();
     let mut all = Vec::new();
@@ -364,6 +369,22 @@ fn the_preview_server_answers_the_page_status_and_outputs_and_nothing_else() {
         );
     }
     assert_eq!(get(port, "POST", "/").0, 405);
+    // Another site's name rebound to this machine gets nothing.
+    assert_eq!(
+        get_as(&format!("localhost:{port}"), port, "GET", "/").0,
+        200
+    );
+    for host in [
+        "evil.example".to_string(),
+        format!("evil.example:{port}"),
+        "127.0.0.1:1".into(),
+    ] {
+        assert_eq!(
+            get_as(&host, port, "GET", "/out/small.png").0,
+            403,
+            "{host}"
+        );
+    }
     assert_eq!(get(port, "DELETE", "/out/small.png").0, 405);
     assert!(out.join("small.png").exists());
     drop(w);

@@ -11,7 +11,9 @@
 //!   `NAME.paths.png`, `NAME.report.json`, …) read from the output folder. Only
 //!   plain file names with an output extension: no folders, no `..`, no hidden files.
 //!
-//! Anything else is 404; methods other than GET and HEAD are 405.
+//! Anything else is 404; methods other than GET and HEAD are 405. A request naming
+//! another host (`Host:` other than `127.0.0.1:PORT` or `localhost:PORT`) is 403, so
+//! a web page elsewhere cannot read the outputs by rebinding its name to this machine.
 
 use std::io::{self, BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
@@ -67,7 +69,7 @@ impl Preview {
             for conn in listener.incoming().flatten() {
                 let (state, out, opened) = (state.clone(), out.clone(), opened.clone());
                 std::thread::spawn(move || {
-                    if let Ok(true) = serve(conn, &state, &out) {
+                    if let Ok(true) = serve(conn, addr.port(), &state, &out) {
                         opened();
                     }
                 });
@@ -112,6 +114,7 @@ fn reason(code: u16) -> &'static str {
     match code {
         200 => "OK",
         400 => "Bad Request",
+        403 => "Forbidden",
         404 => "Not Found",
         405 => "Method Not Allowed",
         _ => "Internal Server Error",
@@ -119,24 +122,36 @@ fn reason(code: u16) -> &'static str {
 }
 
 /// Read one request, answer it, close. `Ok(true)` when it served the page.
-fn serve(conn: TcpStream, state: &Shared, out: &Path) -> io::Result<bool> {
+fn serve(conn: TcpStream, port: u16, state: &Shared, out: &Path) -> io::Result<bool> {
     conn.set_read_timeout(Some(Duration::from_secs(10)))?;
     conn.set_write_timeout(Some(Duration::from_secs(10)))?;
     let mut reader = BufReader::new((&conn).take(MAX_HEAD));
     let mut line = String::new();
     reader.read_line(&mut line)?;
-    // The rest of the head: headers are not needed, but read them so the client
-    // is not cut off mid-request.
+    // The rest of the head: only `Host` matters, but read it all so the client is
+    // not cut off mid-request.
+    let mut host = None;
     loop {
         let mut h = String::new();
         if reader.read_line(&mut h)? == 0 || h == "\r\n" || h == "\n" {
             break;
         }
+        if let Some((k, v)) = h.split_once(':')
+            && k.eq_ignore_ascii_case("host")
+        {
+            host = Some(v.trim().to_ascii_lowercase());
+        }
     }
+    let local = [format!("127.0.0.1:{port}"), format!("localhost:{port}")];
     let mut parts = line.split_whitespace();
     let (method, target) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
     let response = if method.is_empty() || target.is_empty() {
         text(400, "bad request\n")
+    } else if host.is_some_and(|h| !local.contains(&h)) {
+        text(
+            403,
+            "this preview answers only to 127.0.0.1 and localhost\n",
+        )
     } else if method != "GET" && method != "HEAD" {
         text(405, "only GET and HEAD\n")
     } else {
