@@ -44,6 +44,10 @@ fn main() {
         .collect();
     let n: usize = args.first().and_then(|a| a.parse().ok()).unwrap_or(1000);
     let rtol: f64 = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(1e-6);
+    if std::env::args().any(|a| a == "--maze-only") {
+        maze(args.get(2).and_then(|a| a.parse().ok()).unwrap_or(1000));
+        return;
+    }
     let src =
         std::fs::read_to_string("examples/turn180.stm").expect("run from the repository root");
     let mut sources = Sources::new();
@@ -209,7 +213,7 @@ fn main() {
 /// on `examples/maze.stm`'s field, simulated and compacted as `stmc build` does.
 fn maze(n: usize) {
     use stmc::verify::measure;
-    use stmc::verify::scene::Tracked;
+    use stmc::verify::tabulated::{Table, Tabulated};
     let src = std::fs::read_to_string("examples/maze.stm").expect("run from the repository root");
     let mut sources = Sources::new();
     let out = resolve::resolve_bytes(
@@ -241,6 +245,7 @@ fn maze(n: usize) {
         targets: vec![[2600.0, 1600.0]],
         ..Default::default()
     };
+    let table = Table::new(&built.model, field.pixel_grid());
     let threads = rayon::current_num_threads();
     println!(
         "stmc: {n} robots through maze, finite-width model, as `stmc build` runs them, {threads} threads"
@@ -251,7 +256,7 @@ fn maze(n: usize) {
             .par_iter()
             .map(|&s| {
                 let mut tr = if on_field {
-                    simulate(&Tracked::new(&built.model), &robot, s, &o)
+                    simulate(&Tabulated::new(&table, &built.model), &robot, s, &o)
                 } else {
                     simulate(&image as &dyn Scene, &robot, s, &o)
                 };

@@ -143,3 +143,74 @@ fn motors_placed_from_the_centre_see_the_exact_field() {
     assert!(worst < 3e-7, "relative error {worst:e}");
     eprintln!("motors from the centre: relative error at most {worst:e}");
 }
+
+/// Inside a region the build reads the analytic field through a bicubic Hermite table
+/// on the pixel grid, checked cell by cell against the exact map
+/// (`verify::tabulated`). Along a maze robot's path, at every point a sensing motor
+/// reads (both motors, the four nodes of each 40 um cell), the table agrees with the
+/// exact map's intensity to 1e-7 (relative), and its gradient to 1e-5 of `|I|` per
+/// 100 um (measured: 7.3e-8 and 6.7e-6); and it serves at least 75 % of those points
+/// (83 % measured; near the corridor's corners and the rally point cells fail their
+/// check and are read exactly). A first-order (bilinear) table, off by about
+/// `p^2 |I''| / 8`, fails its own cell check almost everywhere, and so this test.
+#[test]
+fn the_tabulated_field_is_the_exact_map_along_a_robot_path() {
+    use stmc::resolve::program::{Sensor, SensorShape};
+    use stmc::verify::scene::{Scene, patch_nodes};
+    use stmc::verify::tabulated::{Table, Tabulated};
+    let src =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/maze.stm")).unwrap();
+    let program = common::compile(&src);
+    let field = &program.fields[0];
+    let model = common::field_model(&src);
+    let half = 10.0;
+    let robot = Model::finite(20.0 / 61899.8, half);
+    let mut o = SimOptions {
+        t_max: 20000.0,
+        ..SimOptions::default()
+    };
+    o.ode.max_step = 5.0;
+    let start = Pose {
+        x: -1500.0,
+        y: -1610.0,
+        heading: 0.0,
+    };
+    let path = simulate(&model, &robot, start, &o).path;
+    assert!(path.len() > 100, "{} points", path.len());
+    let table = Table::new(&model, field.pixel_grid());
+    let tab = Tabulated::new(&table, &model);
+    let sensor = Sensor {
+        shape: SensorShape::Square,
+        size_um: 40.0,
+    };
+    let (mut worst, mut worst_grad, mut served, mut points) = (0.0f64, 0.0f64, 0usize, 0usize);
+    // every third point: each exact lookup here inverts the map from scratch
+    for p in path.iter().step_by(3) {
+        let off = [-half * p.heading.sin(), half * p.heading.cos()];
+        for s in [1.0, -1.0] {
+            let m = [p.x + s * off[0], p.y + s * off[1]];
+            for q in patch_nodes(m, sensor, p.heading) {
+                points += 1;
+                let exact = model.intensity(q);
+                let got = tab.intensity(q);
+                worst = worst.max(((got - exact) / exact).abs());
+                if let Some((v, g)) = table.lookup(q) {
+                    served += 1;
+                    assert_eq!(v, got);
+                    let (_, eg) = model.intensity_grad(q);
+                    let e = (g[0] - eg[0]).hypot(g[1] - eg[1]) * 100.0 / exact.abs();
+                    worst_grad = worst_grad.max(e);
+                }
+            }
+        }
+    }
+    eprintln!(
+        "table along the path: relative error at most {worst:e}, gradient {worst_grad:e}, {served}/{points} points from the table"
+    );
+    assert!(worst < 1e-7, "relative error {worst:e}");
+    assert!(worst_grad < 1e-5, "gradient error {worst_grad:e}");
+    assert!(
+        served as f64 >= 0.75 * points as f64,
+        "{served}/{points} from the table"
+    );
+}

@@ -110,11 +110,16 @@ impl RegionModel {
 
     /// Physical intensity and its gradient at `p` (inside), through `w(z)`.
     pub fn intensity_grad_at(&self, w: C) -> (f64, [f64; 2]) {
-        let iv = self.virtual_intensity([Dual::new(w.re, [1.0, 0.0]), Dual::new(w.im, [0.0, 1.0])]);
         let fp = self.map.derivative(w);
         // f'' by a central difference of the cheap product formula for f'.
         let h = 1e-6 * (1.0 + w.norm());
         let fpp = (self.map.derivative(w + h) - self.map.derivative(w - h)) / (2.0 * h);
+        self.intensity_grad_with(w, fp, fpp)
+    }
+
+    /// `intensity_grad_at` given `f'(w)` and `f''(w)`.
+    pub fn intensity_grad_with(&self, w: C, fp: C, fpp: C) -> (f64, [f64; 2]) {
+        let iv = self.virtual_intensity([Dual::new(w.re, [1.0, 0.0]), Dual::new(w.im, [0.0, 1.0])]);
         let m = fp.norm();
         // dw/dz = 1/f' = a + ib: d/dx = a d/du + b d/dv, d/dy = -b d/du + a d/dv.
         let dwdz = 1.0 / fp;

@@ -11,6 +11,7 @@ pub mod robot;
 pub mod run;
 pub mod scene;
 pub mod simulate;
+pub mod tabulated;
 
 /// Non-lens fields for the unit tests here; the library's metrics are tested
 /// compiled, in `tests/physics.rs`.

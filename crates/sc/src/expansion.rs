@@ -417,6 +417,66 @@ impl Series {
     }
 }
 
+impl Series {
+    /// `(f, f', f'')`: [`Series::eval`] and the derivative of its `f'` series.
+    fn eval2(&self, w: C) -> (C, C, C) {
+        match self.kind {
+            Kind::Prevertex { alpha, phi } => {
+                let v = (w - self.c) * phi;
+                if v == C::new(0.0, 0.0) {
+                    let (f, d) = self.eval(w);
+                    return (f, d, C::new(f64::NAN, f64::NAN));
+                }
+                let (sf, sd, sdd) = horner3(&self.a, &self.e, v);
+                let pa = (cln(v) * alpha).exp();
+                let d = pa / v * sd;
+                // f' = v^(alpha-1) S(v): f'' = phi v^(alpha-2) ((alpha-1) S + v S').
+                let dd = phi * pa / (v * v) * (sd * (alpha - 1.0) + v * sdd);
+                (self.z0 + pa * sf, d, dd)
+            }
+            Kind::Regular => {
+                let t = w - self.c;
+                let (sf, sd, sdd) = horner3(&self.a, &self.e, t);
+                (self.z0 + t * sf, sd, sdd)
+            }
+            Kind::EndPlus { alpha, x0 } | Kind::EndMinus { alpha, x0 } => {
+                let s = if matches!(self.kind, Kind::EndPlus { .. }) {
+                    -PI
+                } else {
+                    PI
+                };
+                let arg = (w - x0) * s;
+                let sigma = arg.exp();
+                let pa = (arg * alpha).exp();
+                let (sf, sd, sdd) = horner3(&self.a, &self.e, sigma);
+                // f' = e^(alpha arg) S(sigma), sigma = e^arg, arg' = s.
+                (
+                    self.z0 + pa * sf,
+                    pa * sd,
+                    pa * (sd * alpha + sigma * sdd) * s,
+                )
+            }
+        }
+    }
+}
+
+/// `horner2` and the derivative of the second polynomial.
+#[inline]
+fn horner3(a: &[C], e: &[C], x: C) -> (C, C, C) {
+    let n = e.len();
+    let mut sa = a[a.len() - 1];
+    let mut se = e[n - 1];
+    let mut sd = C::new(0.0, 0.0);
+    for m in (0..n - 1).rev() {
+        sd = sd * x + se;
+        se = se * x + e[m];
+    }
+    for m in (0..a.len() - 1).rev() {
+        sa = sa * x + a[m];
+    }
+    (sa, se, sd)
+}
+
 #[inline]
 fn horner2(a: &[C], e: &[C], x: C) -> (C, C) {
     let mut sa = a[a.len() - 1];
@@ -693,15 +753,26 @@ impl Evaluator {
         ev
     }
 
+    /// (f(w), f'(w), f''(w)), or None outside the covered region.
+    pub fn eval2(&self, w: C) -> Option<(C, C, C)> {
+        self.series_at(w).map(|s| self.series[s].eval2(w))
+    }
+
     /// (f(w), f'(w)), or None outside the covered region.
     #[inline]
     pub fn eval(&self, w: C) -> Option<(C, C)> {
+        self.series_at(w).map(|s| self.series[s].eval(w))
+    }
+
+    /// The series that covers `w`.
+    #[inline]
+    fn series_at(&self, w: C) -> Option<usize> {
         if let Some((ip, im, lo, hi)) = self.ends {
             if w.re >= hi {
-                return Some(self.series[ip].eval(w));
+                return Some(ip);
             }
             if w.re <= lo {
-                return Some(self.series[im].eval(w));
+                return Some(im);
             }
         }
         let rel = (w - self.origin) / self.root_size;
@@ -720,7 +791,7 @@ impl Evaluator {
         let mut h = 0.5 * self.root_size;
         loop {
             match node {
-                QNode::Leaf(s) => return Some(self.series[s as usize].eval(w)),
+                QNode::Leaf(s) => return Some(s as usize),
                 QNode::Empty => return None,
                 QNode::Split(first) => {
                     let qx = usize::from(w.re >= bc.re);

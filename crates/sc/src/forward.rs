@@ -58,6 +58,20 @@ impl Forward {
         }
     }
 
+    /// f, f' and f'' at internal w (without the evaluator's series, f'' by a central
+    /// difference of the product formula).
+    pub fn eval_der2(&self, w: C) -> (C, C, C) {
+        match self.eval.as_ref().and_then(|e| e.eval2(w)) {
+            Some(v) => v,
+            None => {
+                let h = 1e-6 * (1.0 + w.norm());
+                let dd = (self.ig.fprime(w + h, self.logc) - self.ig.fprime(w - h, self.logc))
+                    / (2.0 * h);
+                (self.quadrature(w), self.ig.fprime(w, self.logc), dd)
+            }
+        }
+    }
+
     /// f at internal w.
     #[inline]
     pub fn eval(&self, w: C) -> C {

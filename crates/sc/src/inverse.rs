@@ -86,6 +86,10 @@ pub fn anchors(fwd: &Forward) -> Vec<(C, C)> {
     anchors.into_iter().map(|w| (w, fwd.eval(w))).collect()
 }
 
+/// Anchors ordered first by `Inverse::lone` (the rest follow, in order, if every one
+/// of these fails).
+const NEAREST_ANCHORS: usize = 48;
+
 impl Inverse<'_> {
     fn inverse_tol(&self) -> f64 {
         (self.tol * 1e-2).max(1e-13) * self.polygon.diameter
@@ -130,14 +134,29 @@ impl Inverse<'_> {
         if !self.polygon.contains(z) {
             return Err(ScError::Outside);
         }
-        let mut order: Vec<usize> = (0..self.anchors.len()).collect();
-        order.sort_by(|&a, &b| {
-            (self.anchors[a].1 - z)
-                .norm()
-                .total_cmp(&(self.anchors[b].1 - z).norm())
-        });
+        // Nearest anchors first; each distance computed once (a sort that computes
+        // them in its comparisons cost more than the integration below).
+        let mut order: Vec<(f64, usize)> = self
+            .anchors
+            .iter()
+            .enumerate()
+            .map(|(i, a)| (nrm(a.1 - z), i))
+            .collect();
+        // Only the nearest few are ever tried: select them, then order those (a
+        // full sort of thousands of anchors per call was most of its cost).
+        let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        let near = NEAREST_ANCHORS.min(order.len());
+        if near < order.len() {
+            order.select_nth_unstable_by(near, by);
+        }
+        order[..near].sort_by(by);
         let mut tried = 0;
-        for &ai in &order {
+        for k in 0..order.len() {
+            if k == near {
+                // Every near one failed: the rest, in order.
+                order[near..].sort_by(by);
+            }
+            let ai = order[k].1;
             let (wa, za) = self.anchors[ai];
             if !self.polygon.segment_inside(za, z) {
                 continue;

@@ -293,6 +293,17 @@ impl ScMap {
         }
     }
 
+    /// f, f' and f'' together (f'' from the evaluator's series where they cover `w`).
+    pub fn forward_with_derivatives(&self, w: C) -> (C, C, C) {
+        match self.to_int {
+            Some((a, _)) => {
+                let (z, d, dd) = self.fwd.eval_der2(self.iw(w));
+                (z, d * a, dd * a * a)
+            }
+            None => self.fwd.eval_der2(w),
+        }
+    }
+
     /// f and f' together.
     pub fn forward_with_derivative(&self, w: C) -> (C, C) {
         match self.to_int {

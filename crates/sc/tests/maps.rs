@@ -230,6 +230,46 @@ fn disk_derivative_matches_differences_and_inverse_fills_the_disk() {
     assert!(worst < 1e-10, "disk inverse(forward(w)) - w: {worst:e}");
 }
 
+/// f'' from the evaluator's series (`forward_with_derivatives`) against fourth-order
+/// differences of f', on the strip (prevertex, regular and end series) and the disk.
+#[test]
+fn second_derivative_matches_differences_of_the_first() {
+    let (poly, ends) = maze(7, 4.0);
+    let strip = ScMap::new(&poly, MapKind::Strip { ends }, 1e-11).unwrap();
+    let xs: Vec<f64> = strip.prevertices().iter().map(|w| w.re).collect();
+    let lo = xs.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let disk = ScMap::new(&polygons::lshape(), MapKind::Disk, 1e-12).unwrap();
+    let mut cases: Vec<(&ScMap, C, f64)> = Vec::new();
+    for i in 0..=60 {
+        for j in 0..=6 {
+            let w = c(
+                lo - 4.0 + (hi - lo + 8.0) * i as f64 / 60.0,
+                0.02 + 0.96 * j as f64 / 6.0,
+            );
+            cases.push((&strip, w, w.im.min(1.0 - w.im)));
+        }
+    }
+    for i in 0..=10 {
+        for k in 0..12 {
+            let w = C::from_polar(0.95 * i as f64 / 10.0, 0.1 + 0.5 * k as f64);
+            cases.push((&disk, w, 1.0 - w.norm()));
+        }
+    }
+    let mut worst: f64 = 0.0;
+    for (map, w, dist) in cases {
+        let (f, d, dd) = map.forward_with_derivatives(w);
+        assert!((f - map.forward(w)).norm() == 0.0 && (d - map.derivative(w)).norm() == 0.0);
+        let h = (0.01 * dist).min(1e-3);
+        for step in [c(h, 0.0), c(0.0, h)] {
+            let fd = fd4(|t| map.derivative(t), w, step);
+            // relative to |f''|, or to |f'| per unit w where f'' nearly vanishes
+            worst = worst.max((fd - dd).norm() / dd.norm().max(d.norm()));
+        }
+    }
+    assert!(worst < 1e-7, "f'' vs differences of f': {worst:e}");
+}
+
 #[test]
 fn strip_derivative_matches_differences_and_inverse_fills_the_strip() {
     let (poly, ends) = maze(7, 4.0);
