@@ -6,8 +6,13 @@ tight reference.
 
     pip install numpy scipy
     python3 bench/compare_scipy.py [--robots 1000] [--python-robots 100] [--rtol 1e-6]
+    python3 bench/compare_scipy.py --maze [--robots 100]
 
 It runs `cargo bench --bench robots` first (which writes target/bench/robots.json).
+With `--maze`: the maze as `stmc build` runs it (blurred image, 40 um sensors read as
+exact box means of the bilinear image, wall, arrival, frame and stall events, the
+same max step and rtol 1e-8), scipy on the 10 robots of the bench's accuracy subset;
+both sides' end points against stmc at rtol 1e-11 (target/bench/maze.json).
 """
 import argparse
 import json
@@ -29,7 +34,10 @@ def main():
     ap.add_argument("--stmc-rtol", type=float, default=None,
                     help="stmc's rtol = atol (default: the same); tighten it to compare at equal accuracy")
     ap.add_argument("--no-build", action="store_true", help="reuse target/bench/robots.json")
+    ap.add_argument("--maze", action="store_true", help="the maze instead of turn180")
     a = ap.parse_args()
+    if a.maze:
+        return maze(a)
     if not a.no_build:
         stmc_rtol = a.rtol if a.stmc_rtol is None else a.stmc_rtol
         subprocess.run(["cargo", "bench", "--bench", "robots", "--", str(a.robots), repr(stmc_rtol)], check=True)
@@ -97,6 +105,123 @@ def main():
     print(f"  ratio (scipy / stmc, per robot, wall clock): {per_py / per_stmc:.0f}x")
     print(f"  ratio per core (stmc's time x {threads} threads): {per_py / (per_stmc * threads):.0f}x")
     print(f"  stmc on the analytic field: {d['stmc_field_seconds']:.3f} s for {n} robots")
+    return 0
+
+
+def maze(a):
+    if not a.no_build:
+        subprocess.run(["cargo", "bench", "--bench", "robots", "--", "2", "1e-6", str(a.robots), "--maze-only"],
+                       check=True)
+    with open("target/bench/maze.json") as f:
+        d = json.load(f)
+    w, h, p = d["width_px"], d["height_px"], d["pixel_um"]
+    x0, x1, y0, y1 = d["extent_um"]
+    v = np.fromfile(d["image_f64"], dtype="<f8").reshape(h, w)
+    # Prefix tables of the bilinear interpolant (pixel units, centres on integers),
+    # as stmc's ImageField: C along columns, R along rows, S the row prefix of C.
+    C = np.zeros_like(v)
+    C[1:, :] = np.cumsum(0.5 * (v[:-1, :] + v[1:, :]), axis=0)
+    R = np.zeros_like(v)
+    R[:, 1:] = np.cumsum(0.5 * (v[:, :-1] + v[:, 1:]), axis=1)
+    S = np.zeros_like(v)
+    S[:, 1:] = np.cumsum(0.5 * (C[:, :-1] + C[:, 1:]), axis=1)
+    S, C, R, v = S.tolist(), C.tolist(), R.tolist(), v.tolist()
+
+    def integral(x, y):
+        xc = min(max(x, 0.0), w - 1.0)
+        yc = min(max(y, 0.0), h - 1.0)
+        i = min(int(xc), w - 2)
+        j = min(int(yc), h - 2)
+        tx, ty = xc - i, yc - j
+        gx, hx, gy, hy = tx - 0.5 * tx * tx, 0.5 * tx * tx, ty - 0.5 * ty * ty, 0.5 * ty * ty
+        va, vb, vc, vd = v[j][i], v[j][i + 1], v[j + 1][i], v[j + 1][i + 1]
+        f = (S[j][i] + C[j][i] * gx + C[j][i + 1] * hx + R[j][i] * gy + R[j + 1][i] * hy
+             + va * gx * gy + vb * hx * gy + vc * gx * hy + vd * hx * hy)
+        ex, ey = x - xc, y - yc
+        if ex == 0.0 and ey == 0.0:
+            return f
+        col = (1 - tx) * (C[j][i] + va * gy + vc * hy) + tx * (C[j][i + 1] + vb * gy + vd * hy)
+        row = (1 - ty) * (R[j][i] + va * gx + vb * hx) + ty * (R[j + 1][i] + vc * gx + vd * hx)
+        u = (va * (1 - tx) + vb * tx) * (1 - ty) + (vc * (1 - tx) + vd * tx) * ty
+        return f + ex * col + ey * row + ex * ey * u
+
+    half = d["sensor_half_um"] / p
+
+    def box_mean(x, y):
+        fx, fy = (x - x0) / p - 0.5, (y1 - y) / p - 0.5
+        return (integral(fx + half, fy + half) - integral(fx - half, fy + half)
+                - integral(fx + half, fy - half) + integral(fx - half, fy - half)) / (4 * half * half)
+
+    k, delta = d["k"], d["half_width_um"]
+
+    def motors(s):
+        x, y, th = s[0], s[1], s[2]
+        nx, ny = -math.sin(th), math.cos(th)
+        return box_mean(x + delta * nx, y + delta * ny), box_mean(x - delta * nx, y - delta * ny)
+
+    def rhs(t, s):
+        il, ir = motors(s)
+        sp = k * (il + ir) / 2.0
+        th = s[2]
+        return [sp * math.cos(th), sp * math.sin(th), k * (ir - il) / (2.0 * delta), sp]
+
+    poly = np.array(d["polygon"])
+    a_, b_ = poly, np.roll(poly, -1, axis=0)
+    ab = b_ - a_
+    ab2 = (ab ** 2).sum(axis=1)
+
+    def clearance(x, y):
+        q = np.array([x, y])
+        t = np.clip(((q - a_) * ab).sum(axis=1) / ab2, 0.0, 1.0)
+        dist = np.sqrt((((a_ + t[:, None] * ab) - q) ** 2).sum(axis=1)).min()
+        # even-odd crossing test for the sign
+        inside = False
+        for (ax, ay), (bx, by) in zip(a_, b_):
+            if (ay > y) != (by > y) and x < ax + (y - ay) * (bx - ax) / (by - ay):
+                inside = not inside
+        return dist if inside else -dist
+
+    tx_, ty_ = d["target"]
+    rad = d["target_radius_um"]
+    stall = d["stall_speed"]
+
+    def wall(t, s):
+        return clearance(s[0], s[1]) - delta
+    def arrive(t, s):
+        return math.hypot(s[0] - tx_, s[1] - ty_) - rad
+    def frame(t, s):
+        return min(s[0] - x0, x1 - s[0], s[1] - y0, y1 - s[1])
+    def stalled(t, s):
+        il, ir = motors(s)
+        return k * (il + ir) / 2.0 - stall
+    events = [wall, arrive, frame, stalled]
+    for e in events:
+        e.terminal = True
+        e.direction = -1
+
+    starts = d["starts"]
+    ref = d["reference_end"]
+    t0 = time.perf_counter()
+    ends, nfev = [], 0
+    for s0 in starts:
+        sol = solve_ivp(rhs, (0.0, d["t_max"]), [*s0, 0.0], method="RK45", rtol=d["rtol"], atol=d["rtol"],
+                        events=events, max_step=d["max_step"])
+        ends.append(sol.y[:, -1])
+        nfev += sol.nfev
+    t_py = time.perf_counter() - t0
+    m = len(starts)
+    e_py = [math.hypot(e[0] - r[0], e[1] - r[1]) for e, r in zip(ends, ref)]
+    e_st = [math.hypot(e[0] - r[0], e[1] - r[1]) for e, r in zip(d["stmc_end"], ref)]
+    per_py = t_py / m
+    threads = d["threads"]
+    print()
+    print(f"maze, {m} robots (of the bench's spread), blurred 8-bit image, 40 um sensors, rtol = atol = {d['rtol']:g}")
+    print(f"  scipy solve_ivp RK45 + Python box means: {1e3 * per_py:.1f} ms per robot (1 thread), {nfev / m:.0f} evaluations;"
+          f" end point vs stmc at rtol 1e-11: median {np.median(e_py):.3g} um, worst {max(e_py):.3g} um")
+    print(f"  stmc: {1e3 * d['stmc_wall_per_robot']:.2f} ms per robot wall clock ({threads} threads),"
+          f" {1e3 * d['stmc_cpu_per_robot']:.2f} ms CPU per robot; median {np.median(e_st):.3g} um, worst {max(e_st):.3g} um")
+    print(f"  ratio per robot (wall clock): {per_py / d['stmc_wall_per_robot']:.0f}x;"
+          f" per core (CPU time): {per_py / d['stmc_cpu_per_robot']:.0f}x")
     return 0
 
 

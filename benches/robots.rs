@@ -20,6 +20,22 @@ use stmc::verify::run::robot_model;
 use stmc::verify::scene::Scene;
 use stmc::verify::simulate::{Frame, Pose, SimOptions, Trajectory, simulate};
 
+/// CPU seconds this process has used (user + system, all threads), from
+/// `/proc/self/stat`: unlike wall clock it does not count other processes' load.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the command name (which ends with ')'): utime and stime are 14 and 15.
+    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .map(|x| x.parse().unwrap_or(0.0))
+        .collect();
+    if f.len() < 13 {
+        return f64::NAN;
+    }
+    (f[11] + f[12]) / 100.0
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -210,9 +226,15 @@ fn main() {
 }
 
 /// `robots N from (-2.0 mm, -1.62 mm) to (-1.0 mm, -1.58 mm) heading 0 deg for 20000 s`
-/// on `examples/maze.stm`'s field, simulated and compacted as `stmc build` does.
+/// on `examples/maze.stm`'s field, simulated and compacted as `stmc build` does: on
+/// the analytic field as the build reads it (the checked table, built during the
+/// run as a build builds it), on the exact map alone (every lookup inverted, a
+/// subset), and on the image (blur and sensors, as the example states them). End
+/// points are compared with a tight reference (rtol 1e-11: the exact map for the
+/// field, the same image for the image) on a subset of the robots.
 fn maze(n: usize) {
     use stmc::verify::measure;
+    use stmc::verify::scene::Tracked;
     use stmc::verify::tabulated::{Table, Tabulated};
     let src = std::fs::read_to_string("examples/maze.stm").expect("run from the repository root");
     let mut sources = Sources::new();
@@ -224,7 +246,10 @@ fn maze(n: usize) {
         &SearchPath::default(),
     );
     let program = out.program;
-    let field = &program.fields[0];
+    // The images and the map, without the example's own robots.
+    let mut field = program.fields[0].clone();
+    field.verifies.truncate(1);
+    let field = &field;
     let built = build_field(&program, field, &|| {}).expect("maze builds");
     let cal = built.images.calibration;
     let image = ImageField::new(field, &built.images.gray8, &cal);
@@ -245,40 +270,133 @@ fn maze(n: usize) {
         targets: vec![[2600.0, 1600.0]],
         ..Default::default()
     };
-    let table = Table::new(&built.model, field.pixel_grid());
     let threads = rayon::current_num_threads();
     println!(
-        "stmc: {n} robots through maze, finite-width model, as `stmc build` runs them, {threads} threads"
+        "stmc: {n} robots through maze, finite-width model, sensor 40 um, blur 8 um, as `stmc build` runs them, {threads} threads"
     );
-    let run = |on_field: bool| {
-        let t = Instant::now();
+    #[derive(Clone, Copy, PartialEq)]
+    enum On {
+        Table,
+        Exact,
+        Image,
+    }
+    let run = |on: On, starts: &[Pose], rtol: f64| {
+        let mut o = o.clone();
+        o.ode.rtol = rtol;
+        o.ode.atol = rtol;
+        let table = Table::new(&built.model, field.pixel_grid());
+        let (t, cpu) = (Instant::now(), cpu_seconds());
         let runs: Vec<Trajectory> = starts
             .par_iter()
             .map(|&s| {
-                let mut tr = if on_field {
-                    simulate(&Tabulated::new(&table, &built.model), &robot, s, &o)
-                } else {
-                    simulate(&image as &dyn Scene, &robot, s, &o)
+                let mut tr = match on {
+                    On::Table => simulate(&Tabulated::new(&table, &built.model), &robot, s, &o),
+                    On::Exact => simulate(&Tracked::new(&built.model), &robot, s, &o),
+                    On::Image => simulate(&image as &dyn Scene, &robot, s, &o),
                 };
                 measure::compact(&mut tr, s, &q, field.pixel_um);
                 tr
             })
             .collect();
-        (t.elapsed().as_secs_f64(), runs)
+        ((t.elapsed().as_secs_f64(), cpu_seconds() - cpu), runs)
     };
-    for (name, on_field) in [("analytic field", true), ("8-bit image", false)] {
-        let (secs, runs) = run(on_field);
-        let m = n.max(1) as f64;
+    // The accuracy subset: 10 robots spread over the N.
+    let k = n.clamp(1, 10);
+    let subset: Vec<Pose> = (0..k).map(|i| starts[i * (n - 1) / (k - 1).max(1)]).collect();
+    let rtol = o.ode.rtol;
+    let (_, ref_field) = run(On::Exact, &subset, 1e-11);
+    let (_, ref_image) = run(On::Image, &subset, 1e-11);
+    let worst = |runs: &[Trajectory], reference: &[Trajectory]| {
+        runs.iter()
+            .zip(reference)
+            .map(|(a, b)| (a.end.x - b.end.x).hypot(a.end.y - b.end.y))
+            .fold(0.0, f64::max)
+    };
+    for (name, on) in [
+        ("field (table)", On::Table),
+        ("field (exact)", On::Exact),
+        ("image", On::Image),
+    ] {
+        // The exact map alone is slow: time it on the subset.
+        let these = if on == On::Exact { &subset } else { &starts };
+        let ((secs, cpu), runs) = run(on, these, rtol);
+        let m = these.len().max(1) as f64;
         let steps = runs.iter().map(|t| t.steps).sum::<usize>() as f64 / m;
         let nfev = runs.iter().map(|t| t.nfev).sum::<usize>() as f64 / m;
         let arrived = runs
             .iter()
             .filter(|t| t.outcome == stmc::verify::simulate::Outcome::Arrived)
             .count();
+        let (_, sub) = if on == On::Exact {
+            ((0.0, 0.0), runs.clone())
+        } else {
+            run(on, &subset, rtol)
+        };
+        let reference = if on == On::Image { &ref_image } else { &ref_field };
+        if on == On::Image {
+            maze_json(field, &image, &robot, &o, &subset, &sub, reference, cpu / m, secs / m);
+        }
         println!(
-            "  {name:<15} {secs:.3} s ({:.3} ms per robot, {:.3} ms CPU), {steps:.0} steps and {nfev:.0} evaluations per robot, {arrived}/{n} arrived",
+            "  {name:<14} {secs:.3} s ({:.3} ms per robot; CPU {:.3} ms per robot), {steps:.0} steps and {nfev:.0} evaluations per robot, {arrived}/{} arrived; worst end point {:.2e} um from rtol 1e-11",
             1e3 * secs / m,
-            1e3 * secs * threads as f64 / m,
+            1e3 * cpu / m,
+            these.len(),
+            worst(&sub, reference),
         );
     }
+}
+
+/// What `bench/compare_scipy.py --maze` needs: the blurred image's intensities
+/// (`target/bench/maze.f64`, row-major from the top), the walls, the robot and the
+/// options, and stmc's end points on the subset with their rtol 1e-11 reference.
+#[allow(clippy::too_many_arguments)]
+fn maze_json(
+    field: &stmc::resolve::program::Field,
+    image: &ImageField,
+    robot: &stmc::verify::robot::Model,
+    o: &SimOptions,
+    starts: &[Pose],
+    ends: &[Trajectory],
+    reference: &[Trajectory],
+    cpu_per_robot: f64,
+    wall_per_robot: f64,
+) {
+    let (w, h) = (field.width_px as usize, field.height_px as usize);
+    let mut raw = Vec::with_capacity(8 * w * h);
+    for j in 0..h {
+        for i in 0..w {
+            raw.extend_from_slice(&image.pixel(i, j).to_le_bytes());
+        }
+    }
+    std::fs::create_dir_all("target/bench").expect("target/bench");
+    std::fs::write("target/bench/maze.f64", raw).expect("maze image");
+    let target = o.target.expect("the maze has a target");
+    let end = |t: &[Trajectory]| {
+        t.iter()
+            .map(|t| [t.end.x, t.end.y, t.end.heading, t.t_end])
+            .collect::<Vec<_>>()
+    };
+    let json = serde_json::json!({
+        "image_f64": "target/bench/maze.f64",
+        "width_px": w, "height_px": h, "pixel_um": field.pixel_um,
+        "extent_um": field.extent_um,
+        "polygon": field.regions[0].polygon,
+        "k": robot.k, "half_width_um": robot.half_width(),
+        "sensor_half_um": robot.sensor.map_or(0.0, |s| 0.5 * s.size_um),
+        "target": target.p, "target_radius_um": target.radius,
+        "stall_speed": o.stall_speed,
+        "t_max": o.t_max, "rtol": o.ode.rtol, "max_step": o.ode.max_step,
+        "threads": rayon::current_num_threads(),
+        "starts": starts.iter().map(|s| [s.x, s.y, s.heading]).collect::<Vec<_>>(),
+        "stmc_cpu_per_robot": cpu_per_robot,
+        "stmc_wall_per_robot": wall_per_robot,
+        "stmc_end": end(ends),
+        "reference_end": end(reference),
+        "outcomes": ends.iter().map(|t| stmc::verify::run::outcome_name(t.outcome)).collect::<Vec<_>>(),
+    });
+    std::fs::write(
+        "target/bench/maze.json",
+        serde_json::to_string(&json).expect("json"),
+    )
+    .expect("maze json");
 }

@@ -195,13 +195,16 @@ pub fn gaussian_blur(values: &mut [f64], width: usize, height: usize, sigma: f64
     let mut line = Vec::new();
     let mut pass = |values: &mut [f64], n: usize, stride: usize, lines: usize, step: usize| {
         for l in 0..lines {
+            // The line padded by `m` repeated edge pixels each side: no clamping in
+            // the inner loop (same terms, same order, same sums).
             line.clear();
-            line.extend((0..n).map(|k| values[l * step + k * stride]));
+            line.extend((-m..n as isize + m).map(|k| {
+                values[l * step + k.clamp(0, n as isize - 1) as usize * stride]
+            }));
             for k in 0..n {
                 let mut acc = 0.0;
-                for (t, w) in kernel.iter().enumerate() {
-                    let q = (k as isize + t as isize - m).clamp(0, n as isize - 1) as usize;
-                    acc += w * line[q];
+                for (w, v) in kernel.iter().zip(&line[k..k + kernel.len()]) {
+                    acc += w * v;
                 }
                 values[l * step + k * stride] = acc;
             }
