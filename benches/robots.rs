@@ -4,9 +4,13 @@
 //! same robots, image and tolerance in scipy's `solve_ivp`.
 //!
 //! Then N robots (default 1000) through `examples/maze.stm` (a corridor mapped to a
-//! strip) as `stmc build` simulates them: per-robot time, steps and evaluations.
+//! strip) as `stmc build` simulates them: per-robot time (wall and CPU), steps,
+//! evaluations and end-point error, on the field (through the checked table, and on
+//! the exact map alone) and on the image; writes `target/bench/maze.json` for
+//! `bench/compare_scipy.py --maze`.
 //!
-//! `cargo bench --bench robots [-- ROBOTS RTOL MAZE_ROBOTS]`
+//! `cargo bench --bench robots [-- ROBOTS RTOL MAZE_ROBOTS]`; `-- 2 1e-6 N --maze-only`
+//! runs the maze alone.
 
 use std::time::Instant;
 
@@ -302,7 +306,9 @@ fn maze(n: usize) {
     };
     // The accuracy subset: 10 robots spread over the N.
     let k = n.clamp(1, 10);
-    let subset: Vec<Pose> = (0..k).map(|i| starts[i * (n - 1) / (k - 1).max(1)]).collect();
+    let subset: Vec<Pose> = (0..k)
+        .map(|i| starts[i * (n - 1) / (k - 1).max(1)])
+        .collect();
     let rtol = o.ode.rtol;
     let (_, ref_field) = run(On::Exact, &subset, 1e-11);
     let (_, ref_image) = run(On::Image, &subset, 1e-11);
@@ -332,9 +338,23 @@ fn maze(n: usize) {
         } else {
             run(on, &subset, rtol)
         };
-        let reference = if on == On::Image { &ref_image } else { &ref_field };
+        let reference = if on == On::Image {
+            &ref_image
+        } else {
+            &ref_field
+        };
         if on == On::Image {
-            maze_json(field, &image, &robot, &o, &subset, &sub, reference, cpu / m, secs / m);
+            maze_json(
+                field,
+                &image,
+                &robot,
+                &o,
+                &subset,
+                &sub,
+                reference,
+                cpu / m,
+                secs / m,
+            );
         }
         println!(
             "  {name:<14} {secs:.3} s ({:.3} ms per robot; CPU {:.3} ms per robot), {steps:.0} steps and {nfev:.0} evaluations per robot, {arrived}/{} arrived; worst end point {:.2e} um from rtol 1e-11",

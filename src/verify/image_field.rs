@@ -198,9 +198,10 @@ pub fn gaussian_blur(values: &mut [f64], width: usize, height: usize, sigma: f64
             // The line padded by `m` repeated edge pixels each side: no clamping in
             // the inner loop (same terms, same order, same sums).
             line.clear();
-            line.extend((-m..n as isize + m).map(|k| {
-                values[l * step + k.clamp(0, n as isize - 1) as usize * stride]
-            }));
+            line.extend(
+                (-m..n as isize + m)
+                    .map(|k| values[l * step + k.clamp(0, n as isize - 1) as usize * stride]),
+            );
             for k in 0..n {
                 let mut acc = 0.0;
                 for (w, v) in kernel.iter().zip(&line[k..k + kernel.len()]) {
