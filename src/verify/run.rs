@@ -5,9 +5,9 @@ use rayon::prelude::*;
 use super::image_field::ImageField;
 use super::measure::{self, Queries};
 use super::robot::Model;
-use super::scene::Scene;
+use super::scene::{Scene, Tracked};
 use super::simulate::{Frame, Outcome, Pose, SimOptions, Target, Trajectory, simulate};
-use super::tabulated::{Table, Tabulated};
+use super::tabulated::{TABLE_MIN_ROBOTS, Table, Tabulated};
 use crate::place::FieldModel;
 use crate::projector::Calibration;
 use crate::resolve::program::{self as prog, ExpectKind, Field};
@@ -232,14 +232,18 @@ pub fn run_block(
     let queries = queries(field, v);
     // About a pixel: what the paths picture resolves.
     let cell = field.pixel_um;
-    // Inside regions the analytic field is read through a table checked against the
-    // exact map (`tabulated.rs`), built as robots reach it.
-    let table = Table::new(model, field.pixel_grid());
+    // Inside regions a block of many robots reads the analytic field through a table
+    // checked against the exact map (`tabulated.rs`), built as robots reach it; a
+    // few robots map their own points (building the table would cost them more).
+    let table = (jobs.len() >= TABLE_MIN_ROBOTS).then(|| Table::new(model, field.pixel_grid()));
     jobs.par_iter()
         .enumerate()
         .map(|(i, &(start, duration))| {
             let opts = options(field, v, duration);
-            let mut on_field = simulate(&Tabulated::new(&table, model), &robot, start, &opts);
+            let mut on_field = match &table {
+                Some(table) => simulate(&Tabulated::new(table, model), &robot, start, &opts),
+                None => simulate(&Tracked::new(model), &robot, start, &opts),
+            };
             measure::compact(&mut on_field, start, &queries, cell);
             let mut on_image = simulate(image as &dyn Scene, &robot, start, &opts);
             measure::compact(&mut on_image, start, &queries, cell);
