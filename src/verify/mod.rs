@@ -44,9 +44,22 @@ pub fn verify(
     tick: &(dyn Fn() + Sync),
 ) -> Verification {
     let image = image_field::ImageField::new(field, gray8, cal);
+    // Many robots share one table of the regions' field, built as they reach it
+    // (`tabulated.rs`); a few map their own points.
+    let table = (robot_count(field) >= tabulated::TABLE_MIN_ROBOTS)
+        .then(|| tabulated::Table::new(model, field.pixel_grid()));
     let mut out = Verification::default();
     for v in &field.verifies {
-        let runs = run::run_block(field, model, &image, cal, v, out.robots.len(), tick);
+        let runs = run::run_block_with(
+            field,
+            model,
+            table.as_ref(),
+            &image,
+            cal,
+            v,
+            out.robots.len(),
+            tick,
+        );
         out.expectations.extend(
             v.expects
                 .iter()

@@ -214,9 +214,30 @@ pub fn cost(field: &Field) -> Cost {
 }
 
 /// Run one verify block; `tick` is called once per finished robot (for progress).
+/// Regions are read through a table of its own when the block has at least
+/// [`TABLE_MIN_ROBOTS`] robots (see [`run_block_with`]).
 pub fn run_block(
     field: &Field,
     model: &FieldModel,
+    image: &ImageField,
+    cal: &Calibration,
+    v: &prog::Verify,
+    first_id: usize,
+    tick: &(dyn Fn() + Sync),
+) -> Vec<RobotRun> {
+    let robots: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+    let table = (robots >= TABLE_MIN_ROBOTS).then(|| Table::new(model, field.pixel_grid()));
+    run_block_with(field, model, table.as_ref(), image, cal, v, first_id, tick)
+}
+
+/// [`run_block`], reading regions of the analytic field through `table` when given
+/// (checked against the exact map, `tabulated.rs`), else mapping each robot's own
+/// points exactly.
+#[allow(clippy::too_many_arguments)]
+pub fn run_block_with(
+    field: &Field,
+    model: &FieldModel,
+    table: Option<&Table>,
     image: &ImageField,
     cal: &Calibration,
     v: &prog::Verify,
@@ -232,15 +253,11 @@ pub fn run_block(
     let queries = queries(field, v);
     // About a pixel: what the paths picture resolves.
     let cell = field.pixel_um;
-    // Inside regions a block of many robots reads the analytic field through a table
-    // checked against the exact map (`tabulated.rs`), built as robots reach it; a
-    // few robots map their own points (building the table would cost them more).
-    let table = (jobs.len() >= TABLE_MIN_ROBOTS).then(|| Table::new(model, field.pixel_grid()));
     jobs.par_iter()
         .enumerate()
         .map(|(i, &(start, duration))| {
             let opts = options(field, v, duration);
-            let mut on_field = match &table {
+            let mut on_field = match table {
                 Some(table) => simulate(&Tabulated::new(table, model), &robot, start, &opts),
                 None => simulate(&Tracked::new(model), &robot, start, &opts),
             };

@@ -34,7 +34,8 @@ const TILE: usize = 8;
 /// Nodes per tile side, with a one-node halo each side for the twist.
 const SIDE: usize = TILE + 3;
 
-/// Robots in a verify block from which the build reads regions through the table:
+/// Robots in a field (all its verify blocks) from which the build reads regions
+/// through one shared table:
 /// its tiles cost about as much as a few robots mapping their own points, so it pays
 /// off when many robots share it (the maze's 100: 240 ms of CPU per robot on the exact
 /// map, 36 ms through the table, its building included).
