@@ -140,9 +140,12 @@ fn keyword_before(before: &str) -> Option<(&str, &'static str)> {
     if t.len() < before.len() && before[t.len()..].contains('\n') {
         return None;
     }
+    // The byte after the last character that cannot be part of a keyword (which
+    // may be several bytes long, like `µ`).
     let start = t
-        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
-        .map_or(0, |i| i + 1);
+        .char_indices()
+        .rfind(|&(_, c)| !(c.is_ascii_alphanumeric() || c == '_'))
+        .map_or(0, |(i, c)| i + c.len_utf8());
     let kw = &t[start..];
     let needs = match kw {
         "radius" | "scale" | "pixel" | "width" | "blur" | "fwhm" => "a length",
@@ -253,4 +256,20 @@ fn describe(r: Rule) -> Option<&'static str> {
         Rule::on_clause | Rule::on_target => "`on field` or `on image`",
         _ => return None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::keyword_before;
+
+    #[test]
+    fn a_keyword_after_a_multibyte_character_is_found() {
+        // `µ` is two bytes: the keyword starts after both (found by the fuzzer).
+        assert_eq!(keyword_before("20 µradius").map(|k| k.0), Some("radius"));
+        assert_eq!(keyword_before("µ"), None);
+        assert_eq!(
+            keyword_before("at (0, 0) radius "),
+            Some(("radius", "a length"))
+        );
+    }
 }

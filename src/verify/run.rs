@@ -7,6 +7,7 @@ use super::measure::{self, Queries};
 use super::robot::Model;
 use super::scene::{Scene, Tracked};
 use super::simulate::{Frame, Outcome, Pose, SimOptions, Target, Trajectory, simulate};
+use super::tabulated::{TABLE_MIN_ROBOTS, Table, Tabulated};
 use crate::place::FieldModel;
 use crate::projector::Calibration;
 use crate::resolve::program::{self as prog, ExpectKind, Field};
@@ -213,9 +214,30 @@ pub fn cost(field: &Field) -> Cost {
 }
 
 /// Run one verify block; `tick` is called once per finished robot (for progress).
+/// Regions are read through a table of its own when the block has at least
+/// [`TABLE_MIN_ROBOTS`] robots (see [`run_block_with`]).
 pub fn run_block(
     field: &Field,
     model: &FieldModel,
+    image: &ImageField,
+    cal: &Calibration,
+    v: &prog::Verify,
+    first_id: usize,
+    tick: &(dyn Fn() + Sync),
+) -> Vec<RobotRun> {
+    let robots: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+    let table = (robots >= TABLE_MIN_ROBOTS).then(|| Table::new(model, field.pixel_grid()));
+    run_block_with(field, model, table.as_ref(), image, cal, v, first_id, tick)
+}
+
+/// [`run_block`], reading regions of the analytic field through `table` when given
+/// (checked against the exact map, `tabulated.rs`), else mapping each robot's own
+/// points exactly.
+#[allow(clippy::too_many_arguments)]
+pub fn run_block_with(
+    field: &Field,
+    model: &FieldModel,
+    table: Option<&Table>,
     image: &ImageField,
     cal: &Calibration,
     v: &prog::Verify,
@@ -235,7 +257,10 @@ pub fn run_block(
         .enumerate()
         .map(|(i, &(start, duration))| {
             let opts = options(field, v, duration);
-            let mut on_field = simulate(&Tracked::new(model), &robot, start, &opts);
+            let mut on_field = match table {
+                Some(table) => simulate(&Tabulated::new(table, model), &robot, start, &opts),
+                None => simulate(&Tracked::new(model), &robot, start, &opts),
+            };
             measure::compact(&mut on_field, start, &queries, cell);
             let mut on_image = simulate(image as &dyn Scene, &robot, start, &opts);
             measure::compact(&mut on_image, start, &queries, cell);
