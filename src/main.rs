@@ -68,6 +68,9 @@ enum Command {
         /// Print the time each stage took to stderr (reports never hold timings)
         #[arg(long)]
         timings: bool,
+        /// Draw other samples: mixed into every sample's random stream (`samples N`)
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
     },
     /// Build each program and judge every `expect`: one line each, a line for each
     /// program that did not build, then `N passed, M failed`. Exits 1 if anything
@@ -83,6 +86,9 @@ enum Command {
         /// Print the time each stage took to stderr
         #[arg(long)]
         timings: bool,
+        /// Draw other samples: mixed into every sample's random stream (`samples N`)
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
     },
 }
 
@@ -108,12 +114,20 @@ fn main() -> ExitCode {
             out,
             emit,
             timings,
-        } => build(&files, &out, emit.contains(&Emit::Map), timings),
+            seed,
+        } => build(
+            &files,
+            &out,
+            emit.contains(&Emit::Map),
+            timings,
+            Run { seed },
+        ),
         Command::Test {
             paths,
             out,
             timings,
-        } => test(&paths, out.as_deref(), timings),
+            seed,
+        } => test(&paths, out.as_deref(), timings, Run { seed }),
     }
 }
 
@@ -184,6 +198,20 @@ fn map_message(field: &str, region: &str, p: sc::Progress) -> String {
             format!("{field}: mapping `{region}`, {built} series built")
         }
         _ => format!("{field}: mapping `{region}`, checking accuracy"),
+    }
+}
+
+/// How this run draws samples (`--seed`).
+#[derive(Clone, Copy)]
+struct Run {
+    seed: u64,
+}
+
+impl Run {
+    fn apply(&self, program: &mut stmc::resolve::program::Program) {
+        for v in program.fields.iter_mut().flat_map(|f| &mut f.verifies) {
+            v.seed = self.seed;
+        }
     }
 }
 
@@ -262,6 +290,7 @@ fn build_all(
     dir: Option<&std::path::Path>,
     maps: bool,
     timings: bool,
+    run: Run,
     mut each: impl FnMut(&std::path::Path, &stmc::resolve::program::Field, &stmc::build::Built),
 ) -> Summary {
     let search = SearchPath::from_env();
@@ -273,7 +302,10 @@ fn build_all(
     let mut programs = Vec::new();
     for path in unique(files) {
         match resolve_one(&path, &search) {
-            Ok((out, sources)) => programs.push((path, out, sources)),
+            Ok((mut out, sources)) => {
+                run.apply(&mut out.program);
+                programs.push((path, out, sources))
+            }
             Err((code, errors)) => {
                 summary.worst = summary.worst.max(code);
                 summary.broken.push(Broken {
@@ -357,9 +389,15 @@ fn build_all(
     summary
 }
 
-fn build(files: &[PathBuf], dir: &std::path::Path, maps: bool, timings: bool) -> ExitCode {
+fn build(
+    files: &[PathBuf],
+    dir: &std::path::Path,
+    maps: bool,
+    timings: bool,
+    run: Run,
+) -> ExitCode {
     let mut failed = 0usize;
-    let summary = build_all(files, Some(dir), maps, timings, |_, field, built| {
+    let summary = build_all(files, Some(dir), maps, timings, run, |_, field, built| {
         let s = &built.images.stats;
         let v = &built.verification;
         let held = v.expectations.iter().filter(|e| e.passed).count();
@@ -425,10 +463,10 @@ fn programs(paths: &[PathBuf]) -> Vec<PathBuf> {
     unique(&out)
 }
 
-fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool) -> ExitCode {
+fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Run) -> ExitCode {
     let files = programs(paths);
     let (mut passed, mut failed) = (0usize, 0usize);
-    let summary = build_all(&files, dir, false, timings, |path, field, built| {
+    let summary = build_all(&files, dir, false, timings, run, |path, field, built| {
         for e in &built.verification.expectations {
             let mark = if e.passed { "PASS" } else { "FAIL" };
             println!(

@@ -227,11 +227,19 @@ fn cost_check(field: &Field) -> Option<Diagnostic> {
             ),
         )
         .label(span, "the most costly robots")
-        .help(format!(
-            "the budget is {:.0e} steps and {:.0} MB per field: start fewer robots or give them less time (`for T`)",
-            verify::run::STEP_BUDGET,
-            verify::run::MEMORY_BUDGET / 1e6
-        )),
+        .help(if field.verifies.iter().any(|v| v.samples.is_some()) {
+            format!(
+                "the budget is {:.0e} steps and {:.0} MB per field, samples included: draw fewer samples, start fewer robots or give them less time (`for T`); a large sweep can be split over jobs with `stmc test --partition K/N`",
+                verify::run::STEP_BUDGET,
+                verify::run::MEMORY_BUDGET / 1e6
+            )
+        } else {
+            format!(
+                "the budget is {:.0e} steps and {:.0} MB per field: start fewer robots or give them less time (`for T`)",
+                verify::run::STEP_BUDGET,
+                verify::run::MEMORY_BUDGET / 1e6
+            )
+        }),
     )
 }
 
@@ -353,7 +361,18 @@ impl Built {
             encode(w, h, Pixels::Gray16(&self.images.gray16)),
             self.report.to_json().into_bytes(),
             markdown::render(&self.report).into_bytes(),
-            crate::report::paths::picture(field, &self.images.gray8, &self.verification.robots),
+            crate::report::paths::picture_sampled(
+                field,
+                &self.images.gray8,
+                &self.verification.robots,
+                &self
+                    .verification
+                    .sampled
+                    .iter()
+                    .flat_map(|s| &s.drawn)
+                    .map(|d| &d.field)
+                    .collect::<Vec<_>>(),
+            ),
         ]
     }
 

@@ -306,6 +306,26 @@ codes! {
     OutputClash => "stm::output::clash",
     /// A robot's integration failed (step limit, or step size underflow).
     IntegrationFailed => "stm::verify::integration",
+
+    // Robot populations (vary, noise, samples, confidence)
+    /// A standard deviation in `vary` is negative.
+    VaryNegative => "stm::population::negative-spread",
+    /// A relative quantity (a `vary` spread, a confidence) is written without `%`.
+    PercentWithoutSign => "stm::population::percent",
+    /// A `noise` constant has the wrong unit.
+    NoiseUnit => "stm::population::noise-unit",
+    /// A `noise` constant is negative or not finite.
+    NoiseNegative => "stm::population::noise-negative",
+    /// `samples` is 0 or beyond the limit.
+    SamplesOutOfRange => "stm::population::samples",
+    /// A verify block varies its robots (`vary`, `noise`) but draws no `samples`.
+    PopulationWithoutSamples => "stm::population::no-samples",
+    /// A confidence is outside (0, 100) %.
+    ConfidenceOutOfRange => "stm::population::confidence-range",
+    /// `with confidence` on something other than `at least P %` over samples.
+    ConfidenceWithoutFraction => "stm::population::confidence-fraction",
+    /// `--partition K/N` is not 1 <= K <= N.
+    BadPartition => "stm::population::partition",
 }
 
 impl Code {

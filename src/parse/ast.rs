@@ -192,6 +192,9 @@ pub enum FieldStmt {
     },
     Robot {
         opts: Vec<KeyValue>,
+        /// `vary …` and `noise …` in the robot statement: the field's population.
+        vary: Vec<VaryItem>,
+        noise: Vec<NoiseItem>,
         span: Span,
     },
     Background {
@@ -352,6 +355,8 @@ pub struct Expect {
     pub on: Option<(String, Span)>,
     pub quantifier: Option<(Quantifier, Span)>,
     pub what: Expectation,
+    /// `with confidence 95 %`, and the clause's span.
+    pub confidence: Option<(Expr, Span)>,
     pub span: Span,
 }
 
@@ -360,6 +365,30 @@ pub enum VerifyStmt {
     Robots(RobotSet),
     Model { name: Ident, span: Span },
     Expect(Expect),
+    Vary { items: Vec<VaryItem>, span: Span },
+    Noise { items: Vec<NoiseItem>, span: Span },
+    Samples { count: (u64, Span), span: Span },
+}
+
+/// `speed 10 %` in `vary …`: a quantity's standard deviation.
+#[derive(Clone, Debug)]
+pub struct VaryItem {
+    /// `speed`, `width`, `sensor`, `heading`, `start` or `turn bias`.
+    pub key: Ident,
+    pub value: Expr,
+    pub span: Span,
+}
+
+/// `rotation 3e-5 rad^2/s` in `noise …`: a diffusion constant.
+#[derive(Clone, Debug)]
+pub struct NoiseItem {
+    /// `rotation` or `position`.
+    pub key: Ident,
+    pub value: f64,
+    pub value_span: Span,
+    /// As written, e.g. `rad^2/s`.
+    pub unit: Ident,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug)]

@@ -247,10 +247,23 @@ impl<'d> Builder<'d> {
                 };
                 FieldStmt::Origin { origin, span }
             }
-            Rule::robot_stmt => FieldStmt::Robot {
-                opts: self.key_values(children(p)),
-                span,
-            },
+            Rule::robot_stmt => {
+                let (mut vary, mut noise) = (Vec::new(), Vec::new());
+                let mut opts = Vec::new();
+                for c in children(p) {
+                    match c.as_rule() {
+                        Rule::vary_clause => vary.extend(self.vary_items(c)),
+                        Rule::noise_clause => noise.extend(self.noise_items(c)),
+                        _ => opts.push(c),
+                    }
+                }
+                FieldStmt::Robot {
+                    opts: self.key_values(opts.into_iter()),
+                    vary,
+                    noise,
+                    span,
+                }
+            }
             Rule::background_stmt => FieldStmt::Background {
                 value: self.expr(children(p).next()?),
                 span,
@@ -409,6 +422,42 @@ impl<'d> Builder<'d> {
         Some(RegionDef { name, stmts, span })
     }
 
+    fn vary_items(&mut self, p: P) -> Vec<VaryItem> {
+        let mut out = Vec::new();
+        for item in children(p) {
+            let span = self.span(&item);
+            let mut it = children(item);
+            let (Some(k), Some(v)) = (it.next(), it.next()) else {
+                continue;
+            };
+            out.push(VaryItem {
+                key: self.ident(k),
+                value: self.expr(v),
+                span,
+            });
+        }
+        out
+    }
+
+    fn noise_items(&mut self, p: P) -> Vec<NoiseItem> {
+        let mut out = Vec::new();
+        for item in children(p) {
+            let span = self.span(&item);
+            let mut it = children(item);
+            let (Some(k), Some(v), Some(u)) = (it.next(), it.next(), it.next()) else {
+                continue;
+            };
+            out.push(NoiseItem {
+                key: self.ident(k),
+                value: parse_number(v.as_str()),
+                value_span: self.span(&v),
+                unit: self.ident(u),
+                span,
+            });
+        }
+        out
+    }
+
     fn count(&self, p: &P) -> (u64, Span) {
         (p.as_str().parse().unwrap_or(u64::MAX), self.span(p))
     }
@@ -467,6 +516,18 @@ impl<'d> Builder<'d> {
                     let name = self.ident(children(s).next()?);
                     stmts.push(VerifyStmt::Model { name, span: sspan });
                 }
+                Rule::vary_clause => stmts.push(VerifyStmt::Vary {
+                    items: self.vary_items(s),
+                    span: sspan,
+                }),
+                Rule::noise_clause => stmts.push(VerifyStmt::Noise {
+                    items: self.noise_items(s),
+                    span: sspan,
+                }),
+                Rule::samples_stmt => stmts.push(VerifyStmt::Samples {
+                    count: self.count(&children(s).next()?),
+                    span: sspan,
+                }),
                 Rule::expect_stmt => {
                     let mut it = children(s).peekable();
                     let on = if it.peek().map(|q| q.as_rule()) == Some(Rule::on_clause) {
@@ -491,6 +552,10 @@ impl<'d> Builder<'d> {
                         None
                     };
                     let e = it.next()?;
+                    let confidence = it.next().and_then(|c| {
+                        let cspan = self.span(&c);
+                        Some((self.expr(children(c).next()?), cspan))
+                    });
                     let rule = e.as_rule();
                     let mut ei = children(e);
                     let what = match rule {
@@ -530,6 +595,7 @@ impl<'d> Builder<'d> {
                         on,
                         quantifier,
                         what,
+                        confidence,
                         span: sspan,
                     }));
                 }

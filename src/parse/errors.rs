@@ -176,6 +176,14 @@ fn describe(r: Rule) -> Option<&'static str> {
         | Rule::e_leaves => "an expectation",
         Rule::leaves_frame | Rule::leaves_by => "`frame` or `by NAME`",
         Rule::on_clause | Rule::on_target => "`on field` or `on image`",
+        Rule::vary_clause | Rule::noise_clause | Rule::samples_stmt => "a verify statement",
+        Rule::vary_item | Rule::vary_key => {
+            "`speed`, `width`, `sensor`, `heading`, `start` or `turn bias`"
+        }
+        Rule::noise_item | Rule::noise_key => "`rotation` or `position`",
+        Rule::noise_number => "a number",
+        Rule::diffusion_unit => "a diffusion unit (`rad^2/s`, `um^2/s`)",
+        Rule::confidence => "`with confidence`",
         _ => return None,
     })
 }

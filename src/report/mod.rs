@@ -3,6 +3,7 @@
 
 pub mod markdown;
 pub mod paths;
+pub mod samples;
 
 use serde::Serialize;
 
@@ -43,6 +44,12 @@ pub struct RobotEntry {
     pub on: &'static str,
     /// The outcome on the field and on the image differ.
     pub differs: bool,
+    /// With `samples N`: each expectation over this start's samples.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub samples: Vec<samples::SampleStats>,
+    /// With `samples N` and `arrive`: when the samples that arrived did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arrival_s: Option<samples::Arrival>,
 }
 
 impl RobotEntry {
@@ -58,6 +65,8 @@ impl RobotEntry {
             min_wall_clearance_um: t.min_clearance,
             on: on.name(),
             differs,
+            samples: Vec::new(),
+            arrival_s: None,
         }
     }
 }
@@ -143,6 +152,7 @@ impl Report {
             robots.push(RobotEntry::new(r.id, r.start, &r.field, On::Field, differs));
             robots.push(RobotEntry::new(r.id, r.start, &r.image, On::Image, differs));
         }
+        samples::attach(field, v, &mut robots);
         Report {
             field: field.name.clone(),
             frame: FrameReport {

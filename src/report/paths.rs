@@ -91,6 +91,17 @@ fn draw(canvas: &mut Canvas, field: &Field, t: &Trajectory, r: f64, alpha: f64) 
 
 /// PNG bytes of the paths picture, the frame's size.
 pub fn picture(field: &Field, gray8: &[u8], runs: &[RobotRun]) -> Vec<u8> {
+    picture_sampled(field, gray8, runs, &[])
+}
+
+/// [`picture`], with sampled robots (`samples N`) drawn thin and faint under the
+/// nominal ones.
+pub fn picture_sampled(
+    field: &Field,
+    gray8: &[u8],
+    runs: &[RobotRun],
+    samples: &[&Trajectory],
+) -> Vec<u8> {
     let (w, h) = (field.width_px as usize, field.height_px as usize);
     // Dim the field to the upper half of the range so colours stand out.
     let rgb = gray8.iter().flat_map(|&g| {
@@ -103,6 +114,9 @@ pub fn picture(field: &Field, gray8: &[u8], runs: &[RobotRun]) -> Vec<u8> {
         rgb: rgb.collect(),
     };
     let scale = (w.max(h) as f64 / 800.0).max(1.0);
+    for t in samples {
+        draw(&mut canvas, field, t, 0.6 * scale, 0.25);
+    }
     for run in runs {
         // What the robot does on the image: thin and faint under the analytic path.
         draw(&mut canvas, field, &run.image, 0.8 * scale, 0.5);

@@ -100,6 +100,57 @@ pub struct RobotSpec {
     pub saturation: Option<f64>,
     /// Each motor's photovoltaic cell (`sensor 40 um`); `None`: point motors.
     pub sensor: Option<Sensor>,
+    /// The field's robot population (`robot vary …`), drawn in blocks with `samples`.
+    pub variation: Variation,
+    pub noise: Noise,
+}
+
+/// Standard deviations of a robot population (`vary …`); `None`: not given (a
+/// verify block's own `vary` overrides the field's quantity by quantity).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Variation {
+    /// Relative (0.1 for `10 %`): speed calibration, motor separation, sensor size.
+    pub speed: Option<f64>,
+    pub width: Option<f64>,
+    pub sensor: Option<f64>,
+    /// rad.
+    pub heading: Option<f64>,
+    /// µm, on each axis.
+    pub start: Option<f64>,
+    /// Relative mismatch of the two motors (left `1 + e/2`, right `1 - e/2`).
+    pub turn_bias: Option<f64>,
+}
+
+impl Variation {
+    /// `self` where given, else `base`.
+    pub fn over(self, base: Variation) -> Variation {
+        Variation {
+            speed: self.speed.or(base.speed),
+            width: self.width.or(base.width),
+            sensor: self.sensor.or(base.sensor),
+            heading: self.heading.or(base.heading),
+            start: self.start.or(base.start),
+            turn_bias: self.turn_bias.or(base.turn_bias),
+        }
+    }
+}
+
+/// Diffusion of a robot population (`noise …`); `None`: not given.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Noise {
+    /// Rotational diffusion D_r, rad^2/s: heading variance 2 D_r t.
+    pub rotation: Option<f64>,
+    /// Translational diffusion D, µm^2/s: per-axis variance 2 D t.
+    pub position: Option<f64>,
+}
+
+impl Noise {
+    pub fn over(self, base: Noise) -> Noise {
+        Noise {
+            rotation: self.rotation.or(base.rotation),
+            position: self.position.or(base.position),
+        }
+    }
 }
 
 /// The shape of a motor's photovoltaic cell.
@@ -209,6 +260,9 @@ pub struct Expect {
     pub on: Judged,
     pub quantifier: Quantifier,
     pub kind: ExpectKind,
+    /// `with confidence 95 %` (0.95): pass only when the Wilson interval at this
+    /// level lies above the `at least` fraction. Only in blocks with `samples`.
+    pub confidence: Option<f64>,
     pub span: Span,
 }
 
@@ -218,6 +272,19 @@ pub struct Verify {
     pub model: Model,
     pub groups: Vec<RobotGroup>,
     pub expects: Vec<Expect>,
+    /// The population drawn from: the block's `vary`/`noise` over the field's.
+    pub variation: Variation,
+    pub noise: Noise,
+    /// `samples N`: draws per start, judged instead of the nominal robots.
+    pub samples: Option<usize>,
+    /// Hash of the program's text, the field's name and the block's index: the
+    /// root of every sample's random stream (with `seed`).
+    pub stream: u64,
+    /// `--seed N` (0 by default).
+    pub seed: u64,
+    /// `--partition K/N`: this run draws the samples whose ordinal (start, then
+    /// sample) is `K - 1` modulo `N`; `[1, 1]`: all of them.
+    pub partition: [u64; 2],
     pub span: Span,
 }
 

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use super::measure;
 use super::run::{On, RobotRun};
-use super::simulate::{Outcome, Trajectory};
+use super::simulate::{Outcome, Pose, Trajectory};
 use crate::resolve::program::{Edge, Exit, Expect, ExpectKind, Field, Judged, Quantifier};
 use crate::source::Span;
 
@@ -19,7 +19,12 @@ pub struct ExpectResult {
 }
 
 /// Whether one robot satisfies the clause, and what was measured (for the detail).
-fn holds(kind: &ExpectKind, run: &RobotRun, t: &Trajectory, field: &Field) -> (bool, Option<f64>) {
+pub(crate) fn holds(
+    kind: &ExpectKind,
+    start: Pose,
+    t: &Trajectory,
+    field: &Field,
+) -> (bool, Option<f64>) {
     match *kind {
         ExpectKind::Arrive { within_um, target } => {
             let d = if t.outcome == Outcome::Arrived {
@@ -35,7 +40,7 @@ fn holds(kind: &ExpectKind, run: &RobotRun, t: &Trajectory, field: &Field) -> (b
         }
         ExpectKind::Returns { tol_um } => {
             let away = measure::returns_away(tol_um, field.robot.width_um);
-            let d = measure::return_distance(t, run.start, away);
+            let d = measure::return_distance(t, start, away);
             (d.is_some_and(|d| d <= tol_um), d)
         }
         ExpectKind::Period { period_s, tol_s } => {
@@ -94,7 +99,7 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &Field) -> ExpectResult {
     for on in [On::Field, On::Image] {
         let results: Vec<(bool, Option<f64>)> = runs
             .iter()
-            .map(|r| holds(&e.kind, r, r.on(on), field))
+            .map(|r| holds(&e.kind, r.start, r.on(on), field))
             .collect();
         let ok = results.iter().filter(|r| r.0).count();
         let here = quantified(e.quantifier, ok, runs.len());
@@ -137,4 +142,97 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &Field) -> ExpectResult {
         detail: parts.join("; "),
         span: Some(e.span),
     }
+}
+
+/// Judge expectation `k` of a block with `samples` on all its samples: the
+/// quantifier counts samples (`all`: every sample, `at least 90 %`: the fraction),
+/// and `with confidence C` asks the Wilson interval at level C to lie above the
+/// fraction. A sample whose integration failed counts against the expectation.
+pub fn judge_samples(e: &Expect, k: usize, s: &super::sample::Sampled) -> ExpectResult {
+    let tallies = [
+        super::sample::tally(s, k, false, None),
+        super::sample::tally(s, k, true, None),
+    ];
+    let (passed, detail) = sample_verdict(e.quantifier, e.confidence, e.on, tallies);
+    ExpectResult {
+        text: e.text.clone(),
+        passed,
+        detail,
+        span: Some(e.span),
+    }
+}
+
+/// Whether one tally meets the quantifier (and the confidence).
+fn sample_holds(q: Quantifier, confidence: Option<f64>, t: super::sample::Tally) -> bool {
+    // Failed integrations are unknown outcomes: against `none` they count as doing it.
+    let ok = t.succeeded;
+    match q {
+        Quantifier::All => ok == t.n,
+        Quantifier::None => ok + t.failed == 0,
+        Quantifier::AtLeastCount(c) => ok >= c,
+        Quantifier::AtLeastFraction(f) => match confidence {
+            None => ok as f64 >= f * t.n as f64 - 1e-9,
+            Some(c) => t.n > 0 && super::wilson::interval(ok, t.n, c)[0] >= f,
+        },
+    }
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1} %", 100.0 * x)
+}
+
+/// The verdict and detail of an expectation over samples, from its tallies on the
+/// field and the image (`None`: not simulated there). A pure function of counts, so
+/// `stmc merge` recomputes it from the partial reports' counts.
+pub fn sample_verdict(
+    q: Quantifier,
+    confidence: Option<f64>,
+    on: Judged,
+    tallies: [Option<super::sample::Tally>; 2],
+) -> (bool, String) {
+    let mut passed = true;
+    let mut parts = Vec::new();
+    for (t, place) in tallies.into_iter().zip([On::Field, On::Image]) {
+        let Some(t) = t else { continue };
+        let judged = match on {
+            Judged::Both => true,
+            Judged::Field => place == On::Field,
+            Judged::Image => place == On::Image,
+        };
+        let here = sample_holds(q, confidence, t);
+        if judged {
+            passed &= here;
+        }
+        let mut part = format!("{}/{} samples on the {}", t.succeeded, t.n, place.name());
+        if t.n > 0 {
+            let ci = super::wilson::interval(t.succeeded, t.n, 0.95);
+            part.push_str(&format!(
+                " ({}, 95 % CI {} … {})",
+                pct(t.succeeded as f64 / t.n as f64),
+                pct(ci[0]),
+                pct(ci[1])
+            ));
+            if let (Some(c), Quantifier::AtLeastFraction(f)) = (confidence, q) {
+                let lo = super::wilson::interval(t.succeeded, t.n, c)[0];
+                part.push_str(&format!(
+                    ", lower bound at {} confidence {} {} {}",
+                    pct(c),
+                    pct(lo),
+                    if lo >= f { ">=" } else { "<" },
+                    pct(f)
+                ));
+            }
+        }
+        if t.failed > 0 {
+            part.push_str(&format!(
+                ", {} failed to integrate (counted against)",
+                t.failed
+            ));
+        }
+        if !judged {
+            part.push_str(" (not judged)");
+        }
+        parts.push(part);
+    }
+    (passed, parts.join("; "))
 }

@@ -7,10 +7,15 @@ pub mod expect;
 pub mod image_field;
 pub mod laws;
 pub mod measure;
+pub mod noise;
+pub mod rng;
 pub mod robot;
+pub mod sample;
 pub mod run;
 pub mod scene;
 pub mod simulate;
+pub mod variation;
+pub mod wilson;
 
 /// Non-lens fields for the unit tests here; the library's metrics are tested
 /// compiled, in `tests/physics.rs`.
@@ -31,6 +36,10 @@ pub struct Verification {
     pub robots: Vec<RobotRun>,
     pub expectations: Vec<ExpectResult>,
     pub laws: Vec<Law>,
+    /// The samples of blocks with `samples N`, block by block.
+    pub sampled: Vec<sample::Sampled>,
+    /// The ids of each block's nominal robots.
+    pub blocks: Vec<std::ops::Range<usize>>,
 }
 
 /// Run every verify block of a field on the analytic field and on its 8-bit image.
@@ -44,13 +53,27 @@ pub fn verify(
 ) -> Verification {
     let image = image_field::ImageField::new(field, gray8, cal);
     let mut out = Verification::default();
-    for v in &field.verifies {
+    for (b, v) in field.verifies.iter().enumerate() {
         let runs = run::run_block(field, model, &image, cal, v, out.robots.len(), tick);
-        out.expectations.extend(
-            v.expects
-                .iter()
-                .map(|e| not_on_failures(e, expect::judge(e, &runs, field), &runs)),
-        );
+        out.blocks
+            .push(out.robots.len()..out.robots.len() + runs.len());
+        if v.samples.is_some() {
+            // Judged on the samples; the nominal robots are shown and reported.
+            let s = sample::run_samples(field, model, &image, cal, v, b, out.robots.len(), tick);
+            out.expectations.extend(
+                v.expects
+                    .iter()
+                    .enumerate()
+                    .map(|(k, e)| expect::judge_samples(e, k, &s)),
+            );
+            out.sampled.push(s);
+        } else {
+            out.expectations.extend(
+                v.expects
+                    .iter()
+                    .map(|e| not_on_failures(e, expect::judge(e, &runs, field), &runs)),
+            );
+        }
         out.laws
             .extend(laws::laws(program, field, model, cal, &runs));
         out.robots.extend(runs);
@@ -92,12 +115,17 @@ fn not_on_failures(
     r
 }
 
-/// How many robots a field's verify blocks start (for a progress bar).
+/// How many robots a field's verify blocks start, samples (of this partition)
+/// included (for a progress bar).
 pub fn robot_count(field: &Field) -> usize {
     field
         .verifies
         .iter()
-        .flat_map(|v| &v.groups)
-        .map(|g| g.starts.len())
+        .map(|v| {
+            let starts: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+            let [_, n] = v.partition;
+            let samples = (starts * v.samples.unwrap_or(0)).div_ceil(n.max(1) as usize);
+            starts + samples
+        })
         .sum()
 }

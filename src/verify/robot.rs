@@ -43,6 +43,11 @@ pub struct Model {
     /// light over it (centred on the motor, turning with the robot). The geodesic
     /// model is the point-robot limit and ignores it.
     pub sensor: Option<Sensor>,
+    /// Motor mismatch `(e, d)`: the left motor drives `1 + e/2` times, the right
+    /// `1 - e/2` times what it sees, so `e > 0` veers right (clockwise) in uniform
+    /// light at `theta' = -e k I / (2 d)`. A finite robot uses its own half-width;
+    /// the geodesic model adds that turn with `d`. `None`: matched motors.
+    pub turn_bias: Option<(f64, f64)>,
 }
 
 impl Model {
@@ -54,6 +59,7 @@ impl Model {
             i_sat: None,
             turn_sign: TurnSign::AwayFromLight,
             sensor: None,
+            turn_bias: None,
         }
     }
 
@@ -114,15 +120,23 @@ impl Model {
                         )
                     }
                 };
-                let (il, ir) = (self.sat(il), self.sat(ir));
+                let (mut il, mut ir) = (self.sat(il), self.sat(ir));
+                if let Some((e, _)) = self.turn_bias {
+                    (il, ir) = (il * (1.0 + 0.5 * e), ir * (1.0 - 0.5 * e));
+                }
                 (self.k * 0.5 * (il + ir), self.k * (ir - il) / (2.0 * d))
             }
             Kind::Geodesic => {
                 let (i, g) = field.intensity_grad([s[0], s[1]]);
-                match self.i_sat {
+                let (v, w) = match self.i_sat {
                     // Saturated motor: no gradient seen.
                     Some(sat) if i > sat => (self.k * sat, 0.0),
                     _ => (self.k * i, -self.k * (g[0] * perp[0] + g[1] * perp[1])),
+                };
+                match self.turn_bias {
+                    // The mismatch's turn, to first order in `e`, as a robot of half-width `d`.
+                    Some((e, d)) => (v, w - e * v / (2.0 * d)),
+                    None => (v, w),
                 }
             }
         };

@@ -104,7 +104,7 @@ pub fn options(field: &Field, v: &prog::Verify, duration: f64) -> SimOptions {
 }
 
 /// The smallest length on which the field can change: lens radii, scales, the frame.
-fn feature_length(field: &Field) -> f64 {
+pub(crate) fn feature_length(field: &Field) -> f64 {
     let [x0, x1, y0, y1] = field.extent_um;
     let mut l = (x1 - x0).min(y1 - y0);
     for p in &field.placements {
@@ -128,7 +128,7 @@ fn feature_length(field: &Field) -> f64 {
 
 /// Everything the expectations of `v` and the laws of the field will measure on a
 /// trajectory (see `expect.rs` and `laws.rs`), asked before it is compacted.
-fn queries(field: &Field, v: &prog::Verify) -> Queries {
+pub(crate) fn queries(field: &Field, v: &prog::Verify) -> Queries {
     let mut q = Queries::default();
     for e in &v.expects {
         match e.kind {
@@ -198,15 +198,20 @@ pub fn cost(field: &Field) -> Cost {
                 .ceil()
                 .clamp(1.0, MAX_STEPS as f64);
             let n = g.starts.len() as f64;
-            c.robots += g.starts.len();
-            c.steps += 2.0 * n * steps;
+            // `samples N`: this partition's share of N draws per start, each as
+            // costly as a nominal robot; only a few per start keep their paths.
+            let share = v.samples.unwrap_or(0) as f64 / v.partition[1].max(1) as f64;
+            let drawn = share.min(super::sample::DRAWN_PER_START as f64);
+            c.robots += g.starts.len() + (n * share).ceil() as usize;
+            c.steps += 2.0 * n * (1.0 + share) * steps;
             // A long trajectory is compacted to its path points (32 bytes each).
             let kept = if steps > measure::MAX_PATH_POINTS as f64 {
                 measure::MAX_PATH_POINTS as f64 * 32.0
             } else {
                 steps * per_step
             };
-            c.bytes += 2.0 * n * (kept + 1024.0);
+            c.bytes += 2.0 * n * (1.0 + drawn) * (kept + 1024.0);
+            c.bytes += 2.0 * n * share * (64.0 + v.expects.len() as f64);
         }
     }
     c

@@ -38,6 +38,9 @@ pub struct SimOptions {
     /// Record every accepted step in `Trajectory::path`.
     pub record_path: bool,
     pub ode: dopri::Options,
+    /// Diffusion: Gaussian kicks between deterministic pieces (`noise.rs`);
+    /// `None`: the deterministic integration alone.
+    pub noise: Option<super::noise::Kicks>,
 }
 
 impl Default for SimOptions {
@@ -48,6 +51,7 @@ impl Default for SimOptions {
             frame: None,
             stall_speed: Some(1e-6),
             record_path: true,
+            noise: None,
             ode: dopri::Options {
                 // Only events need the interpolant; they are located either way.
                 dense: false,
@@ -196,7 +200,10 @@ pub fn simulate<F: Scene + ?Sized>(
             let d = model.rhs(field, &[y[0], y[1], y[2]]);
             [d[0], d[1], d[2], d[0].hypot(d[1])]
         };
-        let mut sol = dopri::integrate(rhs, 0.0, y0, opts.t_max, &opts.ode, &mut events);
+        let mut sol = match &opts.noise {
+            None => dopri::integrate(rhs, 0.0, y0, opts.t_max, &opts.ode, &mut events),
+            Some(k) => super::noise::integrate(rhs, y0, opts.t_max, &opts.ode, &mut events, k),
+        };
         let outcome = match sol.status {
             Status::Finished => Outcome::Timeout,
             Status::Terminated(i) => outcomes[i],

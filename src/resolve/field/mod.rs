@@ -3,6 +3,7 @@
 //! (polygons, maps, exits) and `verify` (verify blocks, robots, expectations).
 
 mod placement;
+mod population;
 mod points;
 mod region;
 mod settings;
@@ -100,6 +101,8 @@ impl Resolver<'_> {
                 min_turn_radius_um: None,
                 saturation: None,
                 sensor: None,
+                variation: Default::default(),
+                noise: Default::default(),
             },
             background: 1.0,
             background_span: None,
@@ -133,10 +136,17 @@ impl Resolver<'_> {
                     self.once(&mut seen, "origin", *span);
                     origin = Some(o.clone());
                 }
-                FieldStmt::Robot { opts, span } => {
+                FieldStmt::Robot {
+                    opts,
+                    vary,
+                    noise,
+                    span,
+                } => {
                     self.once(&mut seen, "robot", *span);
                     robot_span = Some(*span);
                     width_span = self.robot(&cx, opts, &mut field.robot).or(width_span);
+                    field.robot.variation = self.vary(&cx, vary);
+                    field.robot.noise = self.noise(noise);
                 }
                 FieldStmt::Background { value, span } => {
                     self.once(&mut seen, "background", *span);

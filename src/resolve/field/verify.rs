@@ -2,6 +2,7 @@
 
 use std::collections::HashMap;
 
+use super::population::{MAX_SAMPLES, not_percent, written_as_percent};
 use super::{Cx, EDGES, positive};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::ir;
@@ -25,11 +26,47 @@ impl Resolver<'_> {
             model: Model::Finite,
             groups: Vec::new(),
             expects: Vec::new(),
+            variation: field.robot.variation,
+            noise: field.robot.noise,
+            samples: None,
+            stream: super::population::stream(
+                self.sources.text(v.span.file),
+                &field.name,
+                field.verifies.len() as u64,
+            ),
+            seed: 0,
+            partition: [1, 1],
             span: v.span,
         };
         let mut seen = HashMap::new();
+        let mut population: Option<Span> = None;
         for s in &v.stmts {
             match s {
+                VerifyStmt::Vary { items, span } => {
+                    self.once(&mut seen, "vary", *span);
+                    population = population.or(Some(*span));
+                    out.variation = self.vary(cx, items).over(out.variation);
+                }
+                VerifyStmt::Noise { items, span } => {
+                    self.once(&mut seen, "noise", *span);
+                    population = population.or(Some(*span));
+                    out.noise = self.noise(items).over(out.noise);
+                }
+                VerifyStmt::Samples { count, span } => {
+                    self.once(&mut seen, "samples", *span);
+                    if count.0 == 0 || count.0 > MAX_SAMPLES {
+                        self.diags.push(
+                            Diagnostic::error(
+                                Code::SamplesOutOfRange,
+                                format!("a verify block draws 1 to {MAX_SAMPLES} samples per start"),
+                            )
+                            .label(count.1, if count.0 == 0 { "none" } else { "too many" })
+                            .help("write e.g. `samples 200`; spread a larger sweep over jobs with `stmc test --partition K/N`"),
+                        );
+                    } else {
+                        out.samples = Some(count.0 as usize);
+                    }
+                }
                 VerifyStmt::Model { name, span } => {
                     self.once(&mut seen, "model", *span);
                     out.model = if name.name == "geodesic" {
@@ -48,6 +85,37 @@ impl Resolver<'_> {
                         out.expects.push(e);
                     }
                 }
+            }
+        }
+        if let (Some(span), None) = (population, out.samples)
+            && !v.stmts.iter().any(|s| matches!(s, VerifyStmt::Samples { .. }))
+        {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::PopulationWithoutSamples,
+                    "this block varies its robots but draws no samples",
+                )
+                .label(span, "a population to draw from")
+                .secondary(v.span, "no `samples N` in this block")
+                .help("add `samples 200`: each start is then drawn 200 times and the expectations judge the fraction that succeeds"),
+            );
+        }
+        for e in &out.expects {
+            if e.confidence.is_some()
+                && (out.samples.is_none() || !matches!(e.quantifier, Quantifier::AtLeastFraction(_)))
+            {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::ConfidenceWithoutFraction,
+                        "`with confidence` needs `at least P %` over samples",
+                    )
+                    .label(e.span, if out.samples.is_none() {
+                        "this block has no `samples`: its robots are not a sample of anything"
+                    } else {
+                        "no `at least P %` to hold the interval's lower bound to"
+                    })
+                    .help("write `expect at least 90 % arrive … with confidence 95 %` in a block with `samples N`"),
+                );
             }
         }
         let written = v
@@ -339,7 +407,33 @@ impl Resolver<'_> {
                 }
             }
         };
+        let confidence = match &e.confidence {
+            None => None,
+            Some((x, span)) => {
+                if !written_as_percent(x) {
+                    self.diags.push(not_percent(x, "a confidence"));
+                    return None;
+                }
+                let c = Lowering {
+                    diags: &mut self.diags,
+                }
+                .constant(&env, x, Want::Number, "the confidence")?;
+                if !(c > 0.0 && c < 1.0) {
+                    self.diags.push(
+                        Diagnostic::error(
+                            Code::ConfidenceOutOfRange,
+                            "a confidence lies strictly between 0 and 100 %",
+                        )
+                        .label(*span, format!("{} %", show(c * 100.0)))
+                        .help("95 % is usual: the Wilson interval then misses the true fraction 1 time in 20"),
+                    );
+                    return None;
+                }
+                Some(c)
+            }
+        };
         Some(Expect {
+            confidence,
             on: match e.on.as_ref().map(|(t, _)| t.as_str()) {
                 Some("field") => Judged::Field,
                 Some("image") => Judged::Image,
@@ -356,7 +450,14 @@ impl Resolver<'_> {
     /// fewer than `N` robots (never holds), `arrive` for robots that start within
     /// the arrival distance (holds at t = 0).
     fn trivial_expectations(&mut self, v: &Verify) {
-        let total: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+        // With samples, counts are of samples: every start is drawn `samples` times.
+        let total: usize =
+            v.groups.iter().map(|g| g.starts.len()).sum::<usize>() * v.samples.unwrap_or(1);
+        let what = if v.samples.is_some() {
+            "samples"
+        } else {
+            "robots"
+        };
         for e in &v.expects {
             if let Quantifier::AtLeastCount(n) = e.quantifier
                 && n > total as u64
@@ -364,10 +465,17 @@ impl Resolver<'_> {
                 self.diags.push(
                     Diagnostic::error(
                         Code::AtLeastTooMany,
-                        format!("`at least {n}` of {total} robots can never hold"),
+                        format!("`at least {n}` of {total} {what} can never hold"),
                     )
-                    .label(e.span, format!("asks for {n} robots"))
-                    .secondary(v.span, format!("this block starts {total}"))
+                    .label(e.span, format!("asks for {n} {what}"))
+                    .secondary(
+                        v.span,
+                        if v.samples.is_some() {
+                            format!("this block draws {total} samples")
+                        } else {
+                            format!("this block starts {total}")
+                        },
+                    )
                     .help(
                         "start more robots, or ask for fewer (`at least 80 %` counts a fraction)",
                     ),

@@ -1,0 +1,88 @@
+//! The report's sample statistics: per start and field, each expectation's
+//! success fraction with its 95 % Wilson interval, and the arrival times.
+
+use serde::Serialize;
+
+use super::RobotEntry;
+use crate::resolve::program::Field;
+use crate::verify::Verification;
+use crate::verify::sample::{Tally, arrival_quantiles, has_arrival, tally};
+use crate::verify::wilson;
+
+/// One expectation over one start's samples on one field.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct SampleStats {
+    pub expectation: String,
+    pub n: u64,
+    pub succeeded: u64,
+    /// `succeeded / n`; `null` for no samples (a partition's empty share).
+    pub fraction: Option<f64>,
+    pub ci95: [f64; 2],
+    /// Samples whose integration failed (counted as not succeeding).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub failed: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
+}
+
+impl SampleStats {
+    pub fn new(expectation: &str, t: Tally) -> SampleStats {
+        SampleStats {
+            expectation: expectation.to_string(),
+            n: t.n,
+            succeeded: t.succeeded,
+            fraction: (t.n > 0).then(|| t.succeeded as f64 / t.n as f64),
+            ci95: wilson::interval(t.succeeded, t.n, 0.95),
+            failed: t.failed,
+        }
+    }
+}
+
+/// Arrival times of the samples that arrived, s.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Arrival {
+    pub median: f64,
+    pub p10: f64,
+    pub p90: f64,
+}
+
+/// Fill in `samples` and `arrival_s` of the entries whose robots were sampled.
+pub fn attach(field: &Field, v: &Verification, robots: &mut [RobotEntry]) {
+    for s in &v.sampled {
+        let block = &field.verifies[s.block];
+        for e in robots.iter_mut() {
+            let on_image = e.on == "image";
+            // The block's robots are those its samples were drawn around; a
+            // partition may hold none of some robot's samples, so look at ids.
+            if !block_has(v, s.block, e.id) {
+                continue;
+            }
+            let Some(stats) = block
+                .expects
+                .iter()
+                .enumerate()
+                .map(|(k, x)| {
+                    tally(s, k, on_image, Some(e.id)).map(|t| SampleStats::new(&x.text, t))
+                })
+                .collect::<Option<Vec<_>>>()
+            else {
+                continue;
+            };
+            e.samples = stats;
+            if has_arrival(block) {
+                e.arrival_s = arrival_quantiles(&s.samples, e.id, on_image).map(|q| Arrival {
+                    median: q[0],
+                    p10: q[1],
+                    p90: q[2],
+                });
+            }
+        }
+    }
+}
+
+/// Whether robot `id` was started by block `block`: blocks start consecutive ids.
+fn block_has(v: &Verification, block: usize, id: usize) -> bool {
+    v.blocks.get(block).is_some_and(|r| r.contains(&id))
+}

@@ -1,0 +1,176 @@
+//! Robot populations: `vary …` (standard deviations), `noise …` (diffusion
+//! constants), and the checks on `samples` and `with confidence`.
+
+use std::collections::HashMap;
+
+use super::Cx;
+use crate::diagnostic::{Code, Diagnostic};
+use crate::parse::ast;
+use crate::resolve::Resolver;
+use crate::resolve::expr::{Lowering, Want};
+use crate::resolve::program::{Noise, Variation};
+use crate::units::{Unit, show};
+
+/// Most samples one verify block may draw per start (the cost check bounds the
+/// total; this bounds the arithmetic).
+pub const MAX_SAMPLES: u64 = 10_000_000;
+
+/// The root of a verify block's random streams: FNV-1a (64 bit) over the program's
+/// text, the field's name and the block's index. Stable across platforms and
+/// compiler versions (std's hasher is not), so the same program draws the same robots.
+pub(super) fn stream(text: &str, field: &str, block: u64) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let block = block.to_le_bytes();
+    let bytes = text
+        .as_bytes()
+        .iter()
+        .chain([0xffu8].iter())
+        .chain(field.as_bytes())
+        .chain([0xffu8].iter())
+        .chain(block.iter());
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Whether an expression is a literal percentage (`10 %`, `-10 %`).
+pub(super) fn written_as_percent(e: &ast::Expr) -> bool {
+    match &e.kind {
+        ast::ExprKind::Number {
+            unit: Some((Unit::Percent, _)),
+            ..
+        } => true,
+        ast::ExprKind::Neg(x) => written_as_percent(x),
+        _ => false,
+    }
+}
+
+pub(super) fn not_percent(e: &ast::Expr, what: &str) -> Diagnostic {
+    Diagnostic::error(
+        Code::PercentWithoutSign,
+        format!("{what} is a percentage"),
+    )
+    .label(e.span, "no `%`")
+    .help("write it with `%`, e.g. `10 %`")
+}
+
+impl Resolver<'_> {
+    /// `vary speed 10 %, heading 2 deg, …`: each a standard deviation, not negative.
+    pub(super) fn vary(&mut self, cx: &Cx, items: &[ast::VaryItem]) -> Variation {
+        let mut out = Variation::default();
+        let mut seen = HashMap::new();
+        for it in items {
+            let key: &'static str = match it.key.name.as_str() {
+                "speed" => "speed",
+                "width" => "width",
+                "sensor" => "sensor",
+                "heading" => "heading",
+                "start" => "start",
+                _ => "turn bias",
+            };
+            self.once(&mut seen, key, it.span);
+            let relative = !matches!(key, "heading" | "start");
+            let (want, unit) = match key {
+                "heading" => (Want::Angle, "deg"),
+                "start" => (Want::Length, "um"),
+                _ => (Want::Number, "%"),
+            };
+            if relative && !written_as_percent(&it.value) {
+                self.diags.push(not_percent(
+                    &it.value,
+                    &format!("the variation of the {key}"),
+                ));
+                continue;
+            }
+            let what = format!("the standard deviation of the {key}");
+            let Some(v) = (Lowering {
+                diags: &mut self.diags,
+            })
+            .constant(&cx.env(), &it.value, want, &what) else {
+                continue;
+            };
+            if v < 0.0 {
+                let shown = match key {
+                    "heading" => format!("{} deg", show(v.to_degrees())),
+                    "start" => format!("{} um", show(v)),
+                    _ => format!("{} %", show(v * 100.0)),
+                };
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::VaryNegative,
+                        format!("{what} cannot be negative"),
+                    )
+                    .label(it.value.span, format!("this is {shown}"))
+                    .help(format!("a spread is a standard deviation: write e.g. `{key} 10 {unit}`, or 0 for none")),
+                );
+                continue;
+            }
+            let slot = match key {
+                "speed" => &mut out.speed,
+                "width" => &mut out.width,
+                "sensor" => &mut out.sensor,
+                "heading" => &mut out.heading,
+                "start" => &mut out.start,
+                _ => &mut out.turn_bias,
+            };
+            *slot = Some(v);
+        }
+        out
+    }
+
+    /// `noise rotation 3e-5 rad^2/s, position 0.05 um^2/s`.
+    pub(super) fn noise(&mut self, items: &[ast::NoiseItem]) -> Noise {
+        let mut out = Noise::default();
+        let mut seen = HashMap::new();
+        for it in items {
+            let rotation = it.key.name == "rotation";
+            let key = if rotation { "rotation" } else { "position" };
+            self.once(&mut seen, key, it.span);
+            // Factors to rad^2/s and µm^2/s.
+            let factor = match (rotation, it.unit.name.as_str()) {
+                (true, "rad^2/s") => Some(1.0),
+                (true, "deg^2/s") => Some(1f64.to_radians().powi(2)),
+                (false, "um^2/s" | "µm^2/s") => Some(1.0),
+                (false, "mm^2/s") => Some(1e6),
+                (false, "nm^2/s") => Some(1e-6),
+                _ => None,
+            };
+            let Some(factor) = factor else {
+                let (want, example) = if rotation {
+                    ("an angle squared per second", "`noise rotation 3e-5 rad^2/s`")
+                } else {
+                    ("a length squared per second", "`noise position 0.05 um^2/s`")
+                };
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::NoiseUnit,
+                        format!("{key} noise is a diffusion constant: {want}"),
+                    )
+                    .label(it.unit.span, format!("`{}` is not {want}", it.unit.name))
+                    .help(format!("write e.g. {example}")),
+                );
+                continue;
+            };
+            let v = it.value * factor;
+            if !v.is_finite() || v < 0.0 {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::NoiseNegative,
+                        format!("a diffusion constant is finite and not negative"),
+                    )
+                    .label(it.value_span, format!("this is {}", show(it.value)))
+                    .help("write 0 for no noise"),
+                );
+                continue;
+            }
+            if rotation {
+                out.rotation = Some(v);
+            } else {
+                out.position = Some(v);
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,230 @@
+//! Rotational and translational diffusion of a robot: Gaussian kicks between
+//! deterministic integrations.
+//!
+//! The scheme is operator splitting. On `[t_k, t_k + h]` (`h` at most
+//! [`Kicks::interval`]) the deterministic robot is integrated by the adaptive
+//! Dormand–Prince integrator exactly as without noise (same tolerances, same
+//! events, so its accuracy is untouched); at `t_k + h` the heading gets
+//! `N(0, 2 D_r h)` and each coordinate `N(0, 2 D h)`. On a uniform field this is
+//! exact in law for any `h` (the kicks add up to the diffusion's Gaussian); where
+//! the field varies, the splitting error is first order in `h`, which
+//! [`interval`] keeps small against the field's features. Terminal events are
+//! located inside each piece, and checked again after each kick (a kick may carry a
+//! robot onto a wall, a target or out of the frame: the event fires at the kick).
+
+use ode::dopri::{self, Options, Solution, Status};
+use ode::events::Event;
+
+use super::rng::Rng;
+
+/// The noise of one robot's run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kicks {
+    /// D_r, rad^2/s.
+    pub rotation: f64,
+    /// D, µm^2/s.
+    pub position: f64,
+    /// Longest time between kicks, s.
+    pub interval: f64,
+    /// The kicks' random stream.
+    pub seed: u64,
+}
+
+/// The kick interval: at most `max_step` (the deterministic integrator's step
+/// bound, a quarter of the smallest feature at the robot's speed), and short
+/// enough that one kick is small: a heading kick's standard deviation at most
+/// 0.05 rad, a position kick's at most 5 % of `length` (the smallest feature or
+/// target radius), so that no kick jumps over a wall or a target.
+pub fn interval(max_step: f64, length: f64, rotation: f64, position: f64) -> f64 {
+    let mut h = max_step;
+    if rotation > 0.0 {
+        h = h.min(0.05f64.powi(2) / (2.0 * rotation));
+    }
+    if position > 0.0 {
+        h = h.min((0.05 * length).powi(2) / (2.0 * position));
+    }
+    h
+}
+
+/// [`dopri::integrate`] of the robot state `[x, y, theta, s]` from t = 0 with kicks.
+/// The solution's points include both the state before and after each kick (at
+/// the same time); its dense segments cover the pieces.
+pub fn integrate<F>(
+    mut f: F,
+    y0: [f64; 4],
+    t_end: f64,
+    opts: &Options,
+    events: &mut [Event<'_, 4>],
+    kicks: &Kicks,
+) -> Solution<4>
+where
+    F: FnMut(f64, &[f64; 4]) -> [f64; 4],
+{
+    let mut rng = Rng::new(kicks.seed);
+    let mut out = Solution {
+        t: vec![0.0],
+        y: vec![y0],
+        segments: Vec::new(),
+        events: Vec::new(),
+        status: Status::Finished,
+        stats: Default::default(),
+    };
+    let (mut t, mut y) = (0.0, y0);
+    let mut o = opts.clone();
+    let dt = kicks.interval.max(1e-12 * t_end);
+    while t < t_end {
+        let mut t1 = t + dt;
+        // No sliver of a last piece.
+        if t1 >= t_end - 1e-9 * dt {
+            t1 = t_end;
+        }
+        let used = out.stats.naccept + out.stats.nreject;
+        o.max_steps = opts.max_steps.saturating_sub(used).max(1);
+        let piece = dopri::integrate(&mut f, t, y, t1, &o, events);
+        out.stats.nfev += piece.stats.nfev;
+        out.stats.naccept += piece.stats.naccept;
+        out.stats.nreject += piece.stats.nreject;
+        out.t.extend_from_slice(&piece.t[1..]);
+        out.y.extend_from_slice(&piece.y[1..]);
+        out.segments.extend_from_slice(&piece.segments);
+        out.events.extend_from_slice(&piece.events);
+        if piece.status != Status::Finished {
+            out.status = piece.status;
+            return out;
+        }
+        // The next piece starts with the step this one was taking (the last one
+        // may have been shortened to end on the kick).
+        let n = piece.t.len();
+        if n >= 3 {
+            o.h0 = Some(piece.t[n - 2] - piece.t[n - 3]);
+        }
+        let h = t1 - t;
+        y = piece.y_last();
+        let (sr, sp) = (
+            (2.0 * kicks.rotation * h).sqrt(),
+            (2.0 * kicks.position * h).sqrt(),
+        );
+        y[2] += sr * rng.normal();
+        y[0] += sp * rng.normal();
+        y[1] += sp * rng.normal();
+        t = t1;
+        out.t.push(t);
+        out.y.push(y);
+        if let Some(i) = events
+            .iter_mut()
+            .position(|e| e.terminal && e.eval(t, &y) <= 0.0)
+        {
+            out.status = Status::Terminated(i);
+            return out;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::fixtures::{Boxed, Uniform};
+    use super::super::robot::Model;
+    use super::super::simulate::{Outcome, Pose, SimOptions, simulate};
+    use super::*;
+
+    fn noisy(rotation: f64, position: f64, interval: f64, seed: u64, t_max: f64) -> SimOptions {
+        SimOptions {
+            t_max,
+            stall_speed: None,
+            record_path: false,
+            noise: Some(Kicks {
+                rotation,
+                position,
+                interval,
+                seed,
+            }),
+            ..Default::default()
+        }
+    }
+
+    const EAST: Pose = Pose {
+        x: 0.0,
+        y: 0.0,
+        heading: 0.0,
+    };
+
+    /// Sample variance over `n` runs of `f(seed)`.
+    fn variance(n: u64, f: impl Fn(u64) -> f64) -> (f64, f64) {
+        let v: Vec<f64> = (0..n).map(&f).collect();
+        let mean = v.iter().sum::<f64>() / n as f64;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        (mean, var)
+    }
+
+    #[test]
+    fn heading_variance_grows_as_2_dr_t() {
+        // Uniform light: no deterministic turn, so the heading change is the sum of
+        // the kicks; 100 s in kicks of 7 s (the last one 2 s) must give 2 D_r t.
+        // n = 8000: the variance estimate's relative standard error is
+        // sqrt(2 / (n - 1)) = 1.6 %, so a 5 % bound is 3.2 standard errors and a
+        // D_r 10 % off (6.2 standard errors from the bound) fails it.
+        let (dr, t) = (0.002, 100.0);
+        for m in [Model::geodesic(2.0), Model::finite(2.0, 10.0)] {
+            let (mean, var) = variance(8000, |s| {
+                let tr = simulate(&Uniform(1.0), &m, EAST, &noisy(dr, 0.0, 7.0, derive_seed(s), t));
+                assert_eq!(tr.outcome, Outcome::Timeout);
+                tr.turned
+            });
+            let exact = 2.0 * dr * t;
+            assert!((var / exact - 1.0).abs() < 0.05, "{m:?}: {var} vs {exact}");
+            // the mean's standard error is sqrt(0.4 / 8000) = 0.0071
+            assert!(mean.abs() < 0.03, "{mean}");
+        }
+    }
+
+    #[test]
+    fn mean_square_displacement_of_a_still_robot_is_4_d_t() {
+        // Speed 0: only the position kicks move it. |r|^2 / (2 D t) is chi-squared
+        // with 2 degrees of freedom, so the MSD over n runs has relative standard
+        // error 1/sqrt(n) = 1.1 % at n = 8000; bound 4 %.
+        let (d, t) = (0.05, 100.0);
+        let m = Model::geodesic(0.0);
+        let n = 8000;
+        let msd = (0..n)
+            .map(|s| {
+                let tr = simulate(&Uniform(1.0), &m, EAST, &noisy(0.0, d, 9.0, derive_seed(s), t));
+                tr.end.x.powi(2) + tr.end.y.powi(2)
+            })
+            .sum::<f64>()
+            / n as f64;
+        let exact = 4.0 * d * t;
+        assert!((msd / exact - 1.0).abs() < 0.04, "{msd} vs {exact}");
+    }
+
+    #[test]
+    fn a_kick_onto_a_wall_ends_the_run_there() {
+        // A still robot 0.2 um from a wall, kicks of sd sqrt(2 * 1 * 1) = 1.4 um a
+        // second: it touches the wall at a kick time (it cannot move between kicks),
+        // where it was kicked to.
+        let boxed = Boxed {
+            inner: Uniform(1.0),
+            walls: [-1000.0, 0.2, -1000.0, 1000.0],
+        };
+        for seed in 0..20 {
+            let o = noisy(0.0, 1.0, 1.0, derive_seed(seed), 1000.0);
+            let tr = simulate(&boxed, &Model::geodesic(0.0), EAST, &o);
+            assert_eq!(tr.outcome, Outcome::Wall, "{tr:?}");
+            assert_eq!(tr.t_end, tr.t_end.round(), "at a kick: {}", tr.t_end);
+            assert!(tr.end.x >= 0.2, "{:?}", tr.end);
+        }
+    }
+
+    #[test]
+    fn kicks_stay_small_against_the_field() {
+        assert_eq!(interval(10.0, 100.0, 0.0, 0.0), 10.0);
+        // heading kick sd sqrt(2 * 0.01 * h) <= 0.05 -> h <= 0.125
+        assert!((interval(10.0, 100.0, 0.01, 0.0) - 0.125).abs() < 1e-12);
+        // position kick sd sqrt(2 * 1 * h) <= 5 um -> h <= 12.5
+        assert!((interval(100.0, 100.0, 0.0, 1.0) - 12.5).abs() < 1e-12);
+    }
+
+    fn derive_seed(s: u64) -> u64 {
+        super::super::rng::derive(0x5eed, &[s])
+    }
+}

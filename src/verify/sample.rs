@@ -1,0 +1,242 @@
+//! `samples N`: every start of a verify block drawn N times from its population
+//! (`vary`, `noise`), each sample simulated like a nominal robot and judged at once;
+//! only its outcome is kept (and, for the first few per start, its path for the
+//! picture).
+//!
+//! Sample `j` of the block's robot `i` has its own random stream, derived from the
+//! block's stream root (program text, field, block), `--seed`, `i` and `j`: what a
+//! sample does depends on nothing else, so results do not depend on the thread
+//! count, and a partition (`--partition K/N`, the samples whose ordinal `i N + j`
+//! is `K - 1` modulo `N`) draws exactly the samples the whole run draws.
+
+use rayon::prelude::*;
+
+use super::expect;
+use super::image_field::ImageField;
+use super::measure;
+use super::noise::{self, Kicks};
+use super::rng::{Rng, derive};
+use super::run::{self, robot_model};
+use super::scene::{Scene, Tracked};
+use super::simulate::{Outcome, Pose, Trajectory, simulate};
+use super::variation::{Draw, apply};
+use crate::place::FieldModel;
+use crate::projector::Calibration;
+use crate::resolve::program::{self as prog, ExpectKind, Field, Judged};
+
+/// Samples per start whose paths are kept for the paths picture.
+pub const DRAWN_PER_START: usize = 12;
+
+/// What one sample did on one field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleResult {
+    pub outcome: Outcome,
+    pub t_end: f64,
+    /// Whether each expectation of the block holds for it.
+    pub holds: Vec<bool>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// The nominal robot it was drawn around (`RobotRun::id`).
+    pub robot: usize,
+    /// Its index among that robot's samples.
+    pub index: usize,
+    pub field: SampleResult,
+    /// `None` when no expectation of the block is judged on the image.
+    pub image: Option<SampleResult>,
+}
+
+/// A sample's paths, kept for the picture.
+#[derive(Clone, Debug)]
+pub struct Drawn {
+    pub robot: usize,
+    pub field: Trajectory,
+    pub image: Option<Trajectory>,
+}
+
+/// One verify block's samples.
+#[derive(Clone, Debug, Default)]
+pub struct Sampled {
+    /// The block's index in `Field::verifies`.
+    pub block: usize,
+    /// Samples per start (the whole run's, not this partition's share).
+    pub per_start: usize,
+    pub samples: Vec<Sample>,
+    pub drawn: Vec<Drawn>,
+    /// Whether the samples ran on the image too (some expectation is judged there).
+    pub on_image: bool,
+}
+
+/// Whether sample `ordinal` (of a block) belongs to partition `[k, n]`.
+pub fn in_partition(ordinal: u64, partition: [u64; 2]) -> bool {
+    let [k, n] = partition;
+    n <= 1 || ordinal % n == k - 1
+}
+
+/// Draw and simulate the samples of block `block` (of this partition); `first_id`
+/// is the id of the block's first nominal robot; `tick` is called per sample.
+#[allow(clippy::too_many_arguments)]
+pub fn run_samples(
+    field: &Field,
+    model: &FieldModel,
+    image: &ImageField,
+    cal: &Calibration,
+    v: &prog::Verify,
+    block: usize,
+    first_id: usize,
+    tick: &(dyn Fn() + Sync),
+) -> Sampled {
+    let per_start = v.samples.unwrap_or(0);
+    let nominal = robot_model(field, cal, v.model);
+    let starts: Vec<(Pose, f64)> = v
+        .groups
+        .iter()
+        .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
+        .collect();
+    let jobs: Vec<(usize, usize)> = (0..starts.len())
+        .flat_map(|i| (0..per_start).map(move |j| (i, j)))
+        .filter(|&(i, j)| in_partition((i * per_start + j) as u64, v.partition))
+        .collect();
+    let on_image = v.expects.is_empty() || v.expects.iter().any(|e| e.on != Judged::Field);
+    let queries = run::queries(field, v);
+    let cell = field.pixel_um;
+    let half_width = field.robot.width_um / 2.0;
+    let length = run::feature_length(field);
+    let results: Vec<(Sample, Option<Drawn>)> = jobs
+        .par_iter()
+        .map(|&(i, j)| {
+            let (start0, duration) = starts[i];
+            let mut rng = Rng::new(derive(v.stream, &[v.seed, i as u64, j as u64]));
+            let draw = Draw::new(&mut rng);
+            let (robot, start) = apply(&v.variation, &draw, &nominal, start0, half_width);
+            let mut opts = run::options(field, v, duration);
+            let (dr, dp) = (
+                v.noise.rotation.unwrap_or(0.0),
+                v.noise.position.unwrap_or(0.0),
+            );
+            if dr > 0.0 || dp > 0.0 {
+                let l = opts.target.map_or(length, |t| length.min(t.radius));
+                opts.noise = Some(Kicks {
+                    rotation: dr,
+                    position: dp,
+                    interval: noise::interval(opts.ode.max_step, l, dr, dp).min(duration),
+                    seed: rng.next_u64(),
+                });
+            }
+            let keep = j < DRAWN_PER_START;
+            let judge = |t: &Trajectory| SampleResult {
+                outcome: t.outcome,
+                t_end: t.t_end,
+                holds: v
+                    .expects
+                    .iter()
+                    .map(|e| expect::holds(&e.kind, start, t, field).0)
+                    .collect(),
+            };
+            let mut on_field = simulate(&Tracked::new(model), &robot, start, &opts);
+            measure::compact(&mut on_field, start, &queries, cell);
+            let field_result = judge(&on_field);
+            let on_img = on_image.then(|| {
+                let mut t = simulate(image as &dyn Scene, &robot, start, &opts);
+                measure::compact(&mut t, start, &queries, cell);
+                t
+            });
+            let image_result = on_img.as_ref().map(judge);
+            tick();
+            let id = first_id + i;
+            (
+                Sample {
+                    robot: id,
+                    index: j,
+                    field: field_result,
+                    image: image_result,
+                },
+                keep.then(|| Drawn {
+                    robot: id,
+                    field: slim(on_field),
+                    image: on_img.map(slim),
+                }),
+            )
+        })
+        .collect();
+    let mut out = Sampled {
+        block,
+        per_start,
+        on_image,
+        ..Default::default()
+    };
+    for (s, d) in results {
+        out.samples.push(s);
+        out.drawn.extend(d);
+    }
+    out
+}
+
+/// A kept path needs its points only.
+fn slim(mut t: Trajectory) -> Trajectory {
+    t.solution = None;
+    t
+}
+
+/// Successes of one expectation over samples on one field.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Tally {
+    pub n: u64,
+    pub succeeded: u64,
+    /// Samples whose integration failed: they count against the expectation.
+    pub failed: u64,
+}
+
+/// The tally of expectation `k` over a block's samples (those of robot `robot` if
+/// given), on the field or the image; `None` if they did not run on the image.
+pub fn tally(s: &Sampled, k: usize, on_image: bool, robot: Option<usize>) -> Option<Tally> {
+    if on_image && !s.on_image {
+        return None;
+    }
+    let mut t = Tally::default();
+    for s in s.samples.iter().filter(|s| robot.is_none_or(|r| s.robot == r)) {
+        let r = if on_image { s.image.as_ref()? } else { &s.field };
+        t.n += 1;
+        if matches!(r.outcome, Outcome::Failed(_)) {
+            t.failed += 1;
+        } else if r.holds[k] {
+            t.succeeded += 1;
+        }
+    }
+    Some(t)
+}
+
+/// Arrival times of the samples that arrived: `[median, p10, p90]` (linear
+/// interpolation between order statistics); `None` if none arrived.
+pub fn arrival_quantiles(samples: &[Sample], robot: usize, on_image: bool) -> Option<[f64; 3]> {
+    let mut t: Vec<f64> = samples
+        .iter()
+        .filter(|s| s.robot == robot)
+        .filter_map(|s| if on_image { s.image.as_ref() } else { Some(&s.field) })
+        .filter(|r| r.outcome == Outcome::Arrived)
+        .map(|r| r.t_end)
+        .collect();
+    if t.is_empty() {
+        return None;
+    }
+    t.sort_by(f64::total_cmp);
+    Some([quantile(&t, 0.5), quantile(&t, 0.1), quantile(&t, 0.9)])
+}
+
+/// The `q` quantile of sorted values, interpolating linearly (Hyndman & Fan type 7).
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let h = (sorted.len() - 1) as f64 * q;
+    let (lo, frac) = (h.floor() as usize, h - h.floor());
+    match sorted.get(lo + 1) {
+        Some(&b) => sorted[lo] + frac * (b - sorted[lo]),
+        None => sorted[lo],
+    }
+}
+
+/// Whether a block's `arrive` expectations can have arrival times.
+pub fn has_arrival(v: &prog::Verify) -> bool {
+    v.expects
+        .iter()
+        .any(|e| matches!(e.kind, ExpectKind::Arrive { .. }))
+}

@@ -1,0 +1,157 @@
+//! Robot populations end to end: `vary`, `noise`, `samples`, verdicts on fractions.
+
+mod common;
+
+use stmc::verify::simulate::Outcome;
+
+const RALLY: &str = "use lenses
+field rs {
+  frame 400 x 400 px
+  pixel 5 um
+  robot width 20 um, speed 20 um/s
+  rally at (0, 0) scale 1 mm
+  verify {
+    robot at (0.6 mm, 0.8 mm) heading 233.130102354 deg for 1200 s
+    POPULATION
+    expect at least 90 % arrive within 50 um
+  }
+}
+";
+
+fn rally(population: &str) -> stmc::build::Built {
+    common::build_first(&RALLY.replace("POPULATION", population))
+}
+
+#[test]
+fn samples_without_variation_are_the_nominal_robot_bit_for_bit() {
+    for population in [
+        "samples 5",
+        "vary speed 0 %, heading 0 deg, start 0 um, turn bias 0 %\n noise rotation 0 rad^2/s\n samples 5",
+    ] {
+        let b = rally(population);
+        let v = &b.verification;
+        let nominal = &v.robots[0];
+        let s = &v.sampled[0];
+        assert_eq!(s.samples.len(), 5);
+        for x in &s.samples {
+            assert_eq!(x.field.outcome, nominal.field.outcome);
+            assert_eq!(x.field.t_end.to_bits(), nominal.field.t_end.to_bits());
+            let image = x.image.as_ref().unwrap();
+            assert_eq!(image.t_end.to_bits(), nominal.image.t_end.to_bits());
+        }
+        for d in &s.drawn {
+            assert_eq!(d.field.path.len(), nominal.field.path.len());
+            for (p, q) in d.field.path.iter().zip(&nominal.field.path) {
+                assert_eq!(
+                    [p.t.to_bits(), p.x.to_bits(), p.y.to_bits(), p.heading.to_bits()],
+                    [q.t.to_bits(), q.x.to_bits(), q.y.to_bits(), q.heading.to_bits()]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn speed_variation_gives_the_arrival_time_law() {
+    // Heading straight at the rally point: r = r0 exp(-k t / R), arrival at r1 after
+    // t = R ln(r0 / r1) / k. The speed factor f ~ N(1, 0.1) scales k, so
+    // t = t0 / f, and the q quantile of t is t0 / (1 + 0.1 z_(1-q)).
+    let b = rally("model geodesic\n vary speed 10 %\n samples 400");
+    let v = &b.verification;
+    let nominal = &v.robots[0].field;
+    assert_eq!(nominal.outcome, Outcome::Arrived);
+    let white = b.report.intensity.white;
+    let k = 20.0 / white;
+    let t0 = 1000.0 * (1000.0f64 / 50.0).ln() / k;
+    assert!((nominal.t_end - t0).abs() < 1e-4 * t0, "{} vs {t0}", nominal.t_end);
+    let entry = &b.report.robots[0];
+    let a = entry.arrival_s.as_ref().expect("arrival times");
+    let z90 = 1.2815515655;
+    // Standard errors at n = 400 (quantile sd sqrt(q (1 - q) / n) / phi(z_q) in z):
+    // median 0.063 z = 0.63 % of t, p10 and p90 0.086 z = 0.9 %; bounds 2.5 % and 3 %.
+    let close = |got: f64, want: f64, tol: f64| {
+        assert!((got / want - 1.0).abs() < tol, "{got} vs {want}")
+    };
+    close(a.median, t0, 0.025);
+    close(a.p10, t0 / (1.0 + 0.1 * z90), 0.03);
+    close(a.p90, t0 / (1.0 - 0.1 * z90), 0.03);
+    assert_eq!(entry.samples[0].n, 400);
+    assert_eq!(entry.samples[0].succeeded, 400);
+}
+
+#[test]
+fn same_seed_same_bytes_other_seed_other_samples_same_statistics() {
+    let src = RALLY.replace(
+        "POPULATION",
+        "vary speed 10 %, heading 30 deg, turn bias 1 %\n noise rotation 2e-4 rad^2/s\n samples 200",
+    );
+    let build = |seed: u64| {
+        let mut p = common::compile(&src);
+        for v in &mut p.fields[0].verifies {
+            v.seed = seed;
+        }
+        stmc::build::build_field(&p, &p.fields[0], &|| {}).unwrap()
+    };
+    let (a, b, c) = (build(0), build(0), build(7));
+    assert_eq!(a.report.to_json(), b.report.to_json());
+    assert_eq!(a.encode(&common::compile(&src).fields[0])[4], b.encode(&common::compile(&src).fields[0])[4]);
+    let (sa, sc) = (&a.verification.sampled[0], &c.verification.sampled[0]);
+    let differ = sa
+        .samples
+        .iter()
+        .zip(&sc.samples)
+        .filter(|(x, y)| x.field.t_end != y.field.t_end)
+        .count();
+    assert!(differ > 190, "{differ} of 200 differ");
+    // Same population: the fractions agree within their intervals, the medians closely.
+    let (ea, ec) = (&a.report.robots[0].samples[0], &c.report.robots[0].samples[0]);
+    assert!(ea.ci95[0] <= ec.fraction.unwrap() && ec.fraction.unwrap() <= ea.ci95[1], "{ea:?} {ec:?}");
+    let (ma, mc) = (
+        a.report.robots[0].arrival_s.as_ref().unwrap().median,
+        c.report.robots[0].arrival_s.as_ref().unwrap().median,
+    );
+    assert!((ma / mc - 1.0).abs() < 0.05, "{ma} vs {mc}");
+}
+
+#[test]
+fn fractions_decide_and_confidence_asks_for_the_lower_bound() {
+    // Heading spread 60 deg about the direct line. A point robot at angle a0 off it
+    // arrives after t0 / cos a0 (t0 = 211.3 s straight in), so within 1200 s iff
+    // |a0| < acos(t0 / 1200) = 79.86 deg: p = P(|z| < 79.86 / 60) = 0.8168.
+    let b = common::build_first(&RALLY.replace(
+        "POPULATION\n    expect at least 90 % arrive within 50 um",
+        "model geodesic\n vary heading 60 deg\n samples 300
+    expect at least 70 % arrive within 50 um
+    expect at least 70 % arrive within 50 um with confidence 95 %
+    expect at least 80 % arrive within 50 um with confidence 99 %
+    expect at least 90 % arrive within 50 um",
+    ));
+    let t0 = b.verification.robots[0].field.t_end;
+    let p = {
+        // 2 Phi(x) - 1 = erf(x / sqrt 2), x = acos(t0 / 1200) / 60 deg; by Simpson.
+        let x = (t0 / 1200.0).acos() / 60f64.to_radians();
+        let n = 1000;
+        let h = x / n as f64;
+        let phi = |z: f64| (-z * z / 2.0).exp() / (2.0 * std::f64::consts::PI).sqrt();
+        let s: f64 = (0..=n)
+            .map(|i| {
+                let w = if i == 0 || i == n { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 };
+                w * phi(i as f64 * h)
+            })
+            .sum();
+        2.0 * s * h / 3.0
+    };
+    assert!((p - 0.8168).abs() < 2e-3, "{p}");
+    let e = &b.verification.expectations;
+    let entry = &b.report.robots[0].samples[0];
+    let f = entry.fraction.unwrap();
+    // The binomial standard deviation at n = 300 is 2.2 %.
+    assert!((f - p).abs() < 3.0 * (p * (1.0 - p) / 300.0).sqrt(), "{entry:?} vs {p}");
+    assert!(entry.ci95[0] < p && p < entry.ci95[1]);
+    assert!(e[0].passed && e[1].passed, "{e:?}");
+    // The 99 % interval's lower bound lies below 80 %: not shown at that confidence.
+    assert!(!e[2].passed, "{:?}", e[2]);
+    assert!(!e[3].passed);
+    assert!(e[1].detail.contains("95 % CI"), "{}", e[1].detail);
+    assert!(e[2].detail.contains("lower bound at 99.0 % confidence"), "{}", e[2].detail);
+}
