@@ -43,8 +43,18 @@ fn samples_without_variation_are_the_nominal_robot_bit_for_bit() {
             assert_eq!(d.field.path.len(), nominal.field.path.len());
             for (p, q) in d.field.path.iter().zip(&nominal.field.path) {
                 assert_eq!(
-                    [p.t.to_bits(), p.x.to_bits(), p.y.to_bits(), p.heading.to_bits()],
-                    [q.t.to_bits(), q.x.to_bits(), q.y.to_bits(), q.heading.to_bits()]
+                    [
+                        p.t.to_bits(),
+                        p.x.to_bits(),
+                        p.y.to_bits(),
+                        p.heading.to_bits()
+                    ],
+                    [
+                        q.t.to_bits(),
+                        q.x.to_bits(),
+                        q.y.to_bits(),
+                        q.heading.to_bits()
+                    ]
                 );
             }
         }
@@ -63,15 +73,18 @@ fn speed_variation_gives_the_arrival_time_law() {
     let white = b.report.intensity.white;
     let k = 20.0 / white;
     let t0 = 1000.0 * (1000.0f64 / 50.0).ln() / k;
-    assert!((nominal.t_end - t0).abs() < 1e-4 * t0, "{} vs {t0}", nominal.t_end);
+    assert!(
+        (nominal.t_end - t0).abs() < 1e-4 * t0,
+        "{} vs {t0}",
+        nominal.t_end
+    );
     let entry = &b.report.robots[0];
     let a = entry.arrival_s.as_ref().expect("arrival times");
     let z90 = 1.2815515655;
     // Standard errors at n = 400 (quantile sd sqrt(q (1 - q) / n) / phi(z_q) in z):
     // median 0.063 z = 0.63 % of t, p10 and p90 0.086 z = 0.9 %; bounds 2.5 % and 3 %.
-    let close = |got: f64, want: f64, tol: f64| {
-        assert!((got / want - 1.0).abs() < tol, "{got} vs {want}")
-    };
+    let close =
+        |got: f64, want: f64, tol: f64| assert!((got / want - 1.0).abs() < tol, "{got} vs {want}");
     close(a.median, t0, 0.025);
     close(a.p10, t0 / (1.0 + 0.1 * z90), 0.03);
     close(a.p90, t0 / (1.0 - 0.1 * z90), 0.03);
@@ -94,7 +107,10 @@ fn same_seed_same_bytes_other_seed_other_samples_same_statistics() {
     };
     let (a, b, c) = (build(0), build(0), build(7));
     assert_eq!(a.report.to_json(), b.report.to_json());
-    assert_eq!(a.encode(&common::compile(&src).fields[0])[4], b.encode(&common::compile(&src).fields[0])[4]);
+    assert_eq!(
+        a.encode(&common::compile(&src).fields[0])[4],
+        b.encode(&common::compile(&src).fields[0])[4]
+    );
     let (sa, sc) = (&a.verification.sampled[0], &c.verification.sampled[0]);
     let differ = sa
         .samples
@@ -104,8 +120,14 @@ fn same_seed_same_bytes_other_seed_other_samples_same_statistics() {
         .count();
     assert!(differ > 190, "{differ} of 200 differ");
     // Same population: the fractions agree within their intervals, the medians closely.
-    let (ea, ec) = (&a.report.robots[0].samples[0], &c.report.robots[0].samples[0]);
-    assert!(ea.ci95[0] <= ec.fraction.unwrap() && ec.fraction.unwrap() <= ea.ci95[1], "{ea:?} {ec:?}");
+    let (ea, ec) = (
+        &a.report.robots[0].samples[0],
+        &c.report.robots[0].samples[0],
+    );
+    assert!(
+        ea.ci95[0] <= ec.fraction.unwrap() && ec.fraction.unwrap() <= ea.ci95[1],
+        "{ea:?} {ec:?}"
+    );
     let (ma, mc) = (
         a.report.robots[0].arrival_s.as_ref().unwrap().median,
         c.report.robots[0].arrival_s.as_ref().unwrap().median,
@@ -135,7 +157,13 @@ fn fractions_decide_and_confidence_asks_for_the_lower_bound() {
         let phi = |z: f64| (-z * z / 2.0).exp() / (2.0 * std::f64::consts::PI).sqrt();
         let s: f64 = (0..=n)
             .map(|i| {
-                let w = if i == 0 || i == n { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 };
+                let w = if i == 0 || i == n {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
                 w * phi(i as f64 * h)
             })
             .sum();
@@ -146,12 +174,19 @@ fn fractions_decide_and_confidence_asks_for_the_lower_bound() {
     let entry = &b.report.robots[0].samples[0];
     let f = entry.fraction.unwrap();
     // The binomial standard deviation at n = 300 is 2.2 %.
-    assert!((f - p).abs() < 3.0 * (p * (1.0 - p) / 300.0).sqrt(), "{entry:?} vs {p}");
+    assert!(
+        (f - p).abs() < 3.0 * (p * (1.0 - p) / 300.0).sqrt(),
+        "{entry:?} vs {p}"
+    );
     assert!(entry.ci95[0] < p && p < entry.ci95[1]);
     assert!(e[0].passed && e[1].passed, "{e:?}");
     // The 99 % interval's lower bound lies below 80 %: not shown at that confidence.
     assert!(!e[2].passed, "{:?}", e[2]);
     assert!(!e[3].passed);
     assert!(e[1].detail.contains("95 % CI"), "{}", e[1].detail);
-    assert!(e[2].detail.contains("lower bound at 99.0 % confidence"), "{}", e[2].detail);
+    assert!(
+        e[2].detail.contains("lower bound at 99.0 % confidence"),
+        "{}",
+        e[2].detail
+    );
 }

@@ -167,7 +167,12 @@ mod tests {
         let (dr, t) = (0.002, 100.0);
         for m in [Model::geodesic(2.0), Model::finite(2.0, 10.0)] {
             let (mean, var) = variance(8000, |s| {
-                let tr = simulate(&Uniform(1.0), &m, EAST, &noisy(dr, 0.0, 7.0, derive_seed(s), t));
+                let tr = simulate(
+                    &Uniform(1.0),
+                    &m,
+                    EAST,
+                    &noisy(dr, 0.0, 7.0, derive_seed(s), t),
+                );
                 assert_eq!(tr.outcome, Outcome::Timeout);
                 tr.turned
             });
@@ -188,7 +193,12 @@ mod tests {
         let n = 8000;
         let msd = (0..n)
             .map(|s| {
-                let tr = simulate(&Uniform(1.0), &m, EAST, &noisy(0.0, d, 9.0, derive_seed(s), t));
+                let tr = simulate(
+                    &Uniform(1.0),
+                    &m,
+                    EAST,
+                    &noisy(0.0, d, 9.0, derive_seed(s), t),
+                );
                 tr.end.x.powi(2) + tr.end.y.powi(2)
             })
             .sum::<f64>()

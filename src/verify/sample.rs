@@ -195,8 +195,16 @@ pub fn tally(s: &Sampled, k: usize, on_image: bool, robot: Option<usize>) -> Opt
         return None;
     }
     let mut t = Tally::default();
-    for s in s.samples.iter().filter(|s| robot.is_none_or(|r| s.robot == r)) {
-        let r = if on_image { s.image.as_ref()? } else { &s.field };
+    for s in s
+        .samples
+        .iter()
+        .filter(|s| robot.is_none_or(|r| s.robot == r))
+    {
+        let r = if on_image {
+            s.image.as_ref()?
+        } else {
+            &s.field
+        };
         t.n += 1;
         if matches!(r.outcome, Outcome::Failed(_)) {
             t.failed += 1;
@@ -213,7 +221,13 @@ pub fn arrival_quantiles(samples: &[Sample], robot: usize, on_image: bool) -> Op
     let mut t: Vec<f64> = samples
         .iter()
         .filter(|s| s.robot == robot)
-        .filter_map(|s| if on_image { s.image.as_ref() } else { Some(&s.field) })
+        .filter_map(|s| {
+            if on_image {
+                s.image.as_ref()
+            } else {
+                Some(&s.field)
+            }
+        })
         .filter(|r| r.outcome == Outcome::Arrived)
         .map(|r| r.t_end)
         .collect();

@@ -130,7 +130,10 @@ mod tests {
                 ..Default::default()
             };
             assert_eq!(apply(&zero, &d, &nominal, start, 10.0), (nominal, start));
-            assert_eq!(apply(&Variation::default(), &d, &nominal, start, 10.0), (nominal, start));
+            assert_eq!(
+                apply(&Variation::default(), &d, &nominal, start, 10.0),
+                (nominal, start)
+            );
         }
         // A spread of 100 %: a draw below -0.9 sd is clipped at 10 % of nominal.
         let wide = Variation {
@@ -141,9 +144,21 @@ mod tests {
             speed: -3.0,
             ..Draw::new(&mut rng)
         };
-        assert_eq!(apply(&wide, &d, &nominal, start, 10.0).0.k, 2.0 * MIN_FACTOR);
+        assert_eq!(
+            apply(&wide, &d, &nominal, start, 10.0).0.k,
+            2.0 * MIN_FACTOR
+        );
         // sd 10 %, z = 1.5: 15 % faster
-        let (m, _) = apply(&Variation { speed: Some(0.1), ..Default::default() }, &Draw { speed: 1.5, ..d }, &nominal, start, 10.0);
+        let (m, _) = apply(
+            &Variation {
+                speed: Some(0.1),
+                ..Default::default()
+            },
+            &Draw { speed: 1.5, ..d },
+            &nominal,
+            start,
+            10.0,
+        );
         assert!((m.k - 2.3).abs() < 1e-12);
     }
 }

@@ -32,7 +32,7 @@ pub fn normal_quantile(p: f64) -> f64 {
         -3.969683028665376e1,
         2.209460984245205e2,
         -2.759285104469687e2,
-        1.383577518672690e2,
+        1.38357751867269e2,
         -3.066479806614716e1,
         2.506628277459239,
     ];
@@ -86,7 +86,11 @@ mod tests {
     #[test]
     fn quantiles_of_the_normal() {
         // Tabulated: 1.959963985 (95 %), 2.575829304 (99 %), 1.644853627 (90 %).
-        for (c, z) in [(0.95, 1.959963985), (0.99, 2.575829304), (0.90, 1.644853627)] {
+        for (c, z) in [
+            (0.95, 1.959963985),
+            (0.99, 2.575829304),
+            (0.90, 1.644853627),
+        ] {
             assert!((z_two_sided(c) - z).abs() < 2e-8, "{c}: {}", z_two_sided(c));
         }
         assert!((normal_quantile(0.5)).abs() < 1e-12);
@@ -96,7 +100,8 @@ mod tests {
     #[test]
     fn wilson_against_known_values() {
         // From the closed form at z = 1.959964 (the usual table values: 95/100 gives 0.8882 … 0.9785).
-        let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 5e-5 && (a[1] - b[1]).abs() < 5e-5;
+        let close =
+            |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 5e-5 && (a[1] - b[1]).abs() < 5e-5;
         let i = interval(0, 10, 0.95);
         assert!(close(i, [0.0, 0.277533]), "{i:?}");
         let i = interval(5, 10, 0.95);

@@ -3,8 +3,8 @@
 //! (polygons, maps, exits) and `verify` (verify blocks, robots, expectations).
 
 mod placement;
-mod population;
 mod points;
+mod population;
 mod region;
 mod settings;
 mod verify;

@@ -48,12 +48,9 @@ pub(super) fn written_as_percent(e: &ast::Expr) -> bool {
 }
 
 pub(super) fn not_percent(e: &ast::Expr, what: &str) -> Diagnostic {
-    Diagnostic::error(
-        Code::PercentWithoutSign,
-        format!("{what} is a percentage"),
-    )
-    .label(e.span, "no `%`")
-    .help("write it with `%`, e.g. `10 %`")
+    Diagnostic::error(Code::PercentWithoutSign, format!("{what} is a percentage"))
+        .label(e.span, "no `%`")
+        .help("write it with `%`, e.g. `10 %`")
 }
 
 impl Resolver<'_> {
@@ -139,9 +136,15 @@ impl Resolver<'_> {
             };
             let Some(factor) = factor else {
                 let (want, example) = if rotation {
-                    ("an angle squared per second", "`noise rotation 3e-5 rad^2/s`")
+                    (
+                        "an angle squared per second",
+                        "`noise rotation 3e-5 rad^2/s`",
+                    )
                 } else {
-                    ("a length squared per second", "`noise position 0.05 um^2/s`")
+                    (
+                        "a length squared per second",
+                        "`noise position 0.05 um^2/s`",
+                    )
                 };
                 self.diags.push(
                     Diagnostic::error(
@@ -158,7 +161,7 @@ impl Resolver<'_> {
                 self.diags.push(
                     Diagnostic::error(
                         Code::NoiseNegative,
-                        format!("a diffusion constant is finite and not negative"),
+                        "a diffusion constant is finite and not negative",
                     )
                     .label(it.value_span, format!("this is {}", show(it.value)))
                     .help("write 0 for no noise"),

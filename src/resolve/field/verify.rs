@@ -88,7 +88,10 @@ impl Resolver<'_> {
             }
         }
         if let (Some(span), None) = (population, out.samples)
-            && !v.stmts.iter().any(|s| matches!(s, VerifyStmt::Samples { .. }))
+            && !v
+                .stmts
+                .iter()
+                .any(|s| matches!(s, VerifyStmt::Samples { .. }))
         {
             self.diags.push(
                 Diagnostic::error(
@@ -102,7 +105,8 @@ impl Resolver<'_> {
         }
         for e in &out.expects {
             if e.confidence.is_some()
-                && (out.samples.is_none() || !matches!(e.quantifier, Quantifier::AtLeastFraction(_)))
+                && (out.samples.is_none()
+                    || !matches!(e.quantifier, Quantifier::AtLeastFraction(_)))
             {
                 self.diags.push(
                     Diagnostic::error(
