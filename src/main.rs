@@ -89,6 +89,21 @@ enum Command {
         /// Draw other samples: mixed into every sample's random stream (`samples N`)
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Run the K-th of N shares of every program's samples (`K/N` or `count:K/N`)
+        /// and write partial reports NAME.report.part-K-of-N.json into -o (required);
+        /// `stmc merge` combines them. Verdicts printed are of the share only.
+        #[arg(long, value_name = "K/N", requires = "out")]
+        partition: Option<String>,
+    },
+    /// Combine the partial reports of one field (`stmc test --partition K/N`, all N
+    /// of them) into the report the unsharded run writes, byte for byte; judge its
+    /// expectations like `stmc test` (exit 1 if any failed).
+    Merge {
+        /// The report to write (e.g. out/NAME.report.json)
+        out: PathBuf,
+        /// The partial reports, in any order
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
     },
 }
 
@@ -120,14 +135,29 @@ fn main() -> ExitCode {
             &out,
             emit.contains(&Emit::Map),
             timings,
-            Run { seed },
+            Run {
+                seed,
+                partition: None,
+            },
         ),
         Command::Test {
             paths,
             out,
             timings,
             seed,
-        } => test(&paths, out.as_deref(), timings, Run { seed }),
+            partition,
+        } => {
+            let partition = match partition.as_deref().map(parse_partition) {
+                None => None,
+                Some(Ok(p)) => Some(p),
+                Some(Err(d)) => {
+                    render(vec![d], &Sources::new());
+                    return ExitCode::from(2);
+                }
+            };
+            test(&paths, out.as_deref(), timings, Run { seed, partition })
+        }
+        Command::Merge { out, parts } => merge(&out, &parts),
     }
 }
 
@@ -201,18 +231,93 @@ fn map_message(field: &str, region: &str, p: sc::Progress) -> String {
     }
 }
 
-/// How this run draws samples (`--seed`).
+/// How this run draws samples (`--seed`, `--partition`).
 #[derive(Clone, Copy)]
 struct Run {
     seed: u64,
+    partition: Option<[u64; 2]>,
 }
 
 impl Run {
     fn apply(&self, program: &mut stmc::resolve::program::Program) {
         for v in program.fields.iter_mut().flat_map(|f| &mut f.verifies) {
             v.seed = self.seed;
+            v.partition = self.partition;
         }
     }
+}
+
+/// `K/N` or cargo-nextest's `count:K/N`, with `1 <= K <= N`.
+fn parse_partition(text: &str) -> Result<[u64; 2], Diagnostic> {
+    let bad = |why: &str| {
+        Diagnostic::error(
+            stmc::diagnostic::Code::BadPartition,
+            format!("`--partition {text}`: {why}"),
+        )
+        .help("write `--partition K/N` (or `count:K/N`) with 1 <= K <= N, e.g. `--partition 2/8` for the second of 8 jobs")
+    };
+    let body = text.strip_prefix("count:").unwrap_or(text);
+    let Some((k, n)) = body.split_once('/') else {
+        return Err(bad("not of the form K/N"));
+    };
+    let (Ok(k), Ok(n)) = (k.trim().parse::<u64>(), n.trim().parse::<u64>()) else {
+        return Err(bad("K and N are whole numbers"));
+    };
+    if n == 0 || k == 0 || k > n {
+        return Err(bad(&format!("part {k} of {n} does not exist")));
+    }
+    Ok([k, n])
+}
+
+/// `stmc merge OUT PARTS…`.
+fn merge(out: &std::path::Path, parts: &[PathBuf]) -> ExitCode {
+    let mut texts = Vec::new();
+    for p in parts {
+        match std::fs::read_to_string(p) {
+            Ok(t) => texts.push((p.display().to_string(), t)),
+            Err(e) => {
+                eprintln!("error: cannot read {}: {e}", p.display());
+                return ExitCode::from(2);
+            }
+        }
+    }
+    let merged = match stmc::report::partial::merge(&texts) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: cannot merge: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let dir = out
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let Some(name) = out.file_name() else {
+        eprintln!("error: {} is not a file name", out.display());
+        return ExitCode::from(2);
+    };
+    let set = [(
+        name.to_string_lossy().into_owned(),
+        merged.json.into_bytes(),
+    )];
+    if let Err(e) = stmc::build::files::write_set(dir, &set) {
+        eprintln!("error: cannot write {}: {e}", out.display());
+        return ExitCode::from(2);
+    }
+    let mut failed = 0;
+    for (text, passed, detail) in &merged.expectations {
+        println!(
+            "{} {}: {text} ({detail})",
+            if *passed { "PASS" } else { "FAIL" },
+            merged.field
+        );
+        failed += usize::from(!passed);
+    }
+    println!(
+        "{} passed, {failed} failed",
+        merged.expectations.len() - failed
+    );
+    ExitCode::from(u8::from(failed > 0))
 }
 
 /// What did not build: the program, the field (if it got that far), and how many errors.
@@ -373,9 +478,19 @@ fn build_all(
             if timings {
                 eprintln!("{}", built.timings.line(&field.name));
             }
-            if let Some(dir) = dir
-                && let Err(e) = built.write_with(field, dir, maps)
-            {
+            let written = match (dir, run.partition) {
+                (None, _) => Ok(Vec::new()),
+                (Some(dir), None) => built.write_with(field, dir, maps),
+                // A share of the samples: only its partial report, for `stmc merge`.
+                (Some(dir), Some([k, n])) => stmc::build::files::write_set(
+                    dir,
+                    &[(
+                        format!("{}.report.part-{k}-of-{n}.json", field.name),
+                        built.report.to_json().into_bytes(),
+                    )],
+                ),
+            };
+            if let (Some(_), Err(e)) = (dir, written) {
                 eprintln!(
                     "error: cannot write the outputs of `{}` (none of them were written): {e}",
                     field.name,
@@ -468,6 +583,19 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Ru
     let (mut passed, mut failed) = (0usize, 0usize);
     let summary = build_all(&files, dir, false, timings, run, |path, field, built| {
         for e in &built.verification.expectations {
+            if let Some([k, n]) = run.partition {
+                // Only a share of the samples: the verdicts are `stmc merge`'s.
+                let mark = if e.passed { "pass" } else { "fail" };
+                println!(
+                    "PART {k}/{n} {} {}: {}: {} ({})",
+                    mark,
+                    path.display(),
+                    field.name,
+                    e.text,
+                    e.detail
+                );
+                continue;
+            }
             let mark = if e.passed { "PASS" } else { "FAIL" };
             println!(
                 "{mark} {}: {}: {} ({})",
@@ -500,7 +628,13 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Ru
         }
     }
     failed += summary.broken.len();
-    println!("{passed} passed, {failed} failed");
+    if let Some([k, n]) = run.partition {
+        println!(
+            "part {k}/{n} written; {failed} failed to build (merge the {n} parts with `stmc merge` for the verdicts)"
+        );
+    } else {
+        println!("{passed} passed, {failed} failed");
+    }
     if summary.unwritten > 0 {
         eprintln!(
             "error: the outputs of {} field{} could not be written",

@@ -190,3 +190,74 @@ fn fractions_decide_and_confidence_asks_for_the_lower_bound() {
         e[2].detail
     );
 }
+
+#[test]
+fn partitions_merge_into_the_unsharded_report_byte_for_byte() {
+    // Two sampled blocks (one judged on the field only, so its samples skip the
+    // image) and a nominal one; 3 starts x 7 samples and 2 x 5, so that 7 parts
+    // leave some starts without a sample in some parts.
+    let src = "use lenses
+field rs {
+  frame 400 x 400 px
+  pixel 5 um
+  robot width 20 um, speed 20 um/s, vary speed 10 %
+  rally at (0, 0) scale 1 mm
+  verify a {
+    robots 3 from (0.6 mm, 0.8 mm) to (0.8 mm, 0.6 mm) heading 225 deg for 600 s
+    vary heading 30 deg, turn bias 1 %
+    noise rotation 1e-4 rad^2/s
+    samples 7
+    expect at least 60 % arrive within 50 um with confidence 90 %
+    expect none leaves frame
+  }
+  verify nominal {
+    robot at (0.6 mm, 0.8 mm) heading 233.13 deg for 600 s
+    expect arrive within 50 um
+  }
+  verify b {
+    robots 2 at (-0.6 mm, 0.8 mm) heading -53.13 deg for 600 s
+    samples 5
+    expect on field all arrive within 50 um
+  }
+}
+";
+    let build = |partition: Option<[u64; 2]>| {
+        let mut p = common::compile(src);
+        for v in &mut p.fields[0].verifies {
+            v.partition = partition;
+        }
+        stmc::build::build_field(&p, &p.fields[0], &|| {})
+            .unwrap()
+            .report
+            .to_json()
+    };
+    let whole = build(None);
+    assert!(!whole.contains("\"partition\""));
+    for n in [1u64, 2, 3, 7] {
+        let parts: Vec<(String, String)> = (1..=n)
+            .rev()
+            .map(|k| (format!("part {k}/{n}"), build(Some([k, n]))))
+            .collect();
+        if n > 1 {
+            // a part alone is not the whole
+            assert_ne!(parts[0].1, whole);
+        }
+        let merged = stmc::report::partial::merge(&parts).unwrap();
+        assert_eq!(merged.json, whole, "{n} parts");
+        assert_eq!(merged.expectations.len(), 4);
+    }
+    // Incomplete or mixed sets are refused.
+    let p1 = build(Some([1, 2]));
+    let err = |parts: &[(&str, &str)]| {
+        let v: Vec<(String, String)> = parts
+            .iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect();
+        stmc::report::partial::merge(&v).err().unwrap()
+    };
+    assert!(err(&[("a", &p1)]).contains("part 2/2 is missing"));
+    assert!(err(&[("a", &p1), ("b", &p1)]).contains("both part 1/2"));
+    assert!(err(&[("a", &whole)]).contains("not a partial report"));
+    let other = build(Some([2, 3]));
+    assert!(err(&[("a", &p1), ("b", &other)]).contains("is part 2/3, but a is of 2 parts"));
+}

@@ -1,7 +1,9 @@
 //! Stage 7, report: what a build found, as `NAME.report.json` and, for people,
 //! `NAME.report.md`. Section names stay stable; sections may grow.
 
+pub mod json;
 pub mod markdown;
+pub mod partial;
 pub mod paths;
 pub mod samples;
 
@@ -135,6 +137,10 @@ pub struct Report {
     pub expectations: Vec<ExpectResult>,
     pub laws: Vec<Law>,
     pub warnings: Vec<String>,
+    /// `--partition K/N`: this run's share of the samples, record by record, for
+    /// `stmc merge`; absent from a whole run's report.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub partition: Option<partial::Partition>,
 }
 
 impl Report {
@@ -181,6 +187,7 @@ impl Report {
             expectations: v.expectations.clone(),
             laws: v.laws.clone(),
             warnings,
+            partition: partial::section(field, v),
         }
     }
 

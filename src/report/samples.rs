@@ -6,7 +6,7 @@ use serde::Serialize;
 use super::RobotEntry;
 use crate::resolve::program::Field;
 use crate::verify::Verification;
-use crate::verify::sample::{Tally, arrival_quantiles, has_arrival, tally};
+use crate::verify::sample::{Sampled, Tally, arrival_quantiles, has_arrival, tally};
 use crate::verify::wilson;
 
 /// One expectation over one start's samples on one field.
@@ -48,41 +48,48 @@ pub struct Arrival {
     pub p90: f64,
 }
 
+/// One entry's statistics: each expectation (by its text) over robot `id`'s
+/// samples on the field or the image; `None` where the samples did not run.
+pub fn entry_stats(
+    texts: &[String],
+    arrival: bool,
+    s: &Sampled,
+    id: usize,
+    on_image: bool,
+) -> Option<(Vec<SampleStats>, Option<Arrival>)> {
+    let stats = texts
+        .iter()
+        .enumerate()
+        .map(|(k, text)| tally(s, k, on_image, Some(id)).map(|t| SampleStats::new(text, t)))
+        .collect::<Option<Vec<_>>>()?;
+    let times = if arrival {
+        arrival_quantiles(&s.samples, id, on_image).map(|q| Arrival {
+            median: q[0],
+            p10: q[1],
+            p90: q[2],
+        })
+    } else {
+        None
+    };
+    Some((stats, times))
+}
+
 /// Fill in `samples` and `arrival_s` of the entries whose robots were sampled.
 pub fn attach(field: &Field, v: &Verification, robots: &mut [RobotEntry]) {
     for s in &v.sampled {
         let block = &field.verifies[s.block];
+        let texts: Vec<String> = block.expects.iter().map(|e| e.text.clone()).collect();
         for e in robots.iter_mut() {
-            let on_image = e.on == "image";
-            // The block's robots are those its samples were drawn around; a
-            // partition may hold none of some robot's samples, so look at ids.
-            if !block_has(v, s.block, e.id) {
+            // A partition may hold none of some robot's samples: look at ids.
+            if !v.blocks.get(s.block).is_some_and(|r| r.contains(&e.id)) {
                 continue;
             }
-            let Some(stats) = block
-                .expects
-                .iter()
-                .enumerate()
-                .map(|(k, x)| {
-                    tally(s, k, on_image, Some(e.id)).map(|t| SampleStats::new(&x.text, t))
-                })
-                .collect::<Option<Vec<_>>>()
-            else {
-                continue;
-            };
-            e.samples = stats;
-            if has_arrival(block) {
-                e.arrival_s = arrival_quantiles(&s.samples, e.id, on_image).map(|q| Arrival {
-                    median: q[0],
-                    p10: q[1],
-                    p90: q[2],
-                });
+            if let Some((stats, times)) =
+                entry_stats(&texts, has_arrival(block), s, e.id, e.on == "image")
+            {
+                e.samples = stats;
+                e.arrival_s = times;
             }
         }
     }
-}
-
-/// Whether robot `id` was started by block `block`: blocks start consecutive ids.
-fn block_has(v: &Verification, block: usize, id: usize) -> bool {
-    v.blocks.get(block).is_some_and(|r| r.contains(&id))
 }

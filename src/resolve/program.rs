@@ -283,8 +283,8 @@ pub struct Verify {
     /// `--seed N` (0 by default).
     pub seed: u64,
     /// `--partition K/N`: this run draws the samples whose ordinal (start, then
-    /// sample) is `K - 1` modulo `N`; `[1, 1]`: all of them.
-    pub partition: [u64; 2],
+    /// sample) is `K - 1` modulo `N`, and its report is partial; `None`: all of them.
+    pub partition: Option<[u64; 2]>,
     pub span: Span,
 }
 

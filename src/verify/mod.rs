@@ -123,7 +123,7 @@ pub fn robot_count(field: &Field) -> usize {
         .iter()
         .map(|v| {
             let starts: usize = v.groups.iter().map(|g| g.starts.len()).sum();
-            let [_, n] = v.partition;
+            let n = v.partition.map_or(1, |p| p[1]);
             let samples = (starts * v.samples.unwrap_or(0)).div_ceil(n.max(1) as usize);
             starts + samples
         })

@@ -200,7 +200,8 @@ pub fn cost(field: &Field) -> Cost {
             let n = g.starts.len() as f64;
             // `samples N`: this partition's share of N draws per start, each as
             // costly as a nominal robot; only a few per start keep their paths.
-            let share = v.samples.unwrap_or(0) as f64 / v.partition[1].max(1) as f64;
+            let share =
+                v.samples.unwrap_or(0) as f64 / v.partition.map_or(1, |p| p[1]).max(1) as f64;
             let drawn = share.min(super::sample::DRAWN_PER_START as f64);
             c.robots += g.starts.len() + (n * share).ceil() as usize;
             c.steps += 2.0 * n * (1.0 + share) * steps;

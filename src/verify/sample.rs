@@ -69,9 +69,8 @@ pub struct Sampled {
 }
 
 /// Whether sample `ordinal` (of a block) belongs to partition `[k, n]`.
-pub fn in_partition(ordinal: u64, partition: [u64; 2]) -> bool {
-    let [k, n] = partition;
-    n <= 1 || ordinal % n == k - 1
+pub fn in_partition(ordinal: u64, partition: Option<[u64; 2]>) -> bool {
+    partition.is_none_or(|[k, n]| ordinal % n.max(1) == k - 1)
 }
 
 /// Draw and simulate the samples of block `block` (of this partition); `first_id`

@@ -35,7 +35,7 @@ impl Resolver<'_> {
                 field.verifies.len() as u64,
             ),
             seed: 0,
-            partition: [1, 1],
+            partition: None,
             span: v.span,
         };
         let mut seen = HashMap::new();

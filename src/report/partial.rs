@@ -1,0 +1,361 @@
+//! Sharded sweeps: a run of `stmc test --partition K/N` writes a partial report,
+//! the report of its share of the samples plus a `partition` section with every
+//! sample's outcome; `stmc merge` combines the N partial reports into the report
+//! the unsharded run writes, byte for byte. Everything but the samples (images,
+//! nominal robots, laws) is the same in every part, so the merge takes part 1's and
+//! recomputes only what the samples decide: the expectations of sampled blocks and
+//! each sampled entry's `samples` and `arrival_s`.
+
+use serde::{Deserialize, Serialize};
+
+use super::json::Json;
+use super::samples::entry_stats;
+use crate::resolve::program::{Field, Judged, Quantifier};
+use crate::verify::Verification;
+use crate::verify::expect::sample_verdict;
+use crate::verify::run::outcome_name;
+use crate::verify::sample::{Sample, SampleResult, Sampled, has_arrival, tally};
+use crate::verify::simulate::Outcome;
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Partition {
+    pub k: u64,
+    pub n: u64,
+    pub blocks: Vec<PartialBlock>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PartialBlock {
+    pub block: usize,
+    pub per_start: usize,
+    pub on_image: bool,
+    /// Ids of the block's nominal robots: `[first, end)`.
+    pub robots: [usize; 2],
+    /// Whether the entries get `arrival_s`.
+    pub arrival: bool,
+    pub expectations: Vec<PartialExpect>,
+    pub samples: Vec<PartialSample>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PartialExpect {
+    /// Index into the report's `expectations`.
+    pub index: usize,
+    pub text: String,
+    /// `all`, `none`, `count N` or `fraction F`.
+    pub quantifier: String,
+    pub confidence: Option<f64>,
+    /// `both`, `field` or `image`.
+    pub on: String,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PartialSample {
+    pub robot: usize,
+    pub index: usize,
+    pub field: PartialResult,
+    pub image: Option<PartialResult>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PartialResult {
+    pub outcome: String,
+    pub t_end: f64,
+    /// One `1` or `0` per expectation of the block.
+    pub holds: String,
+}
+
+fn quantifier_text(q: Quantifier) -> String {
+    match q {
+        Quantifier::All => "all".into(),
+        Quantifier::None => "none".into(),
+        Quantifier::AtLeastCount(n) => format!("count {n}"),
+        Quantifier::AtLeastFraction(f) => format!("fraction {f}"),
+    }
+}
+
+fn quantifier_of(s: &str) -> Option<Quantifier> {
+    Some(match s.split_once(' ') {
+        None if s == "all" => Quantifier::All,
+        None if s == "none" => Quantifier::None,
+        Some(("count", n)) => Quantifier::AtLeastCount(n.parse().ok()?),
+        Some(("fraction", f)) => Quantifier::AtLeastFraction(f.parse().ok()?),
+        _ => return None,
+    })
+}
+
+fn judged_text(j: Judged) -> &'static str {
+    match j {
+        Judged::Both => "both",
+        Judged::Field => "field",
+        Judged::Image => "image",
+    }
+}
+
+fn judged_of(s: &str) -> Option<Judged> {
+    Some(match s {
+        "both" => Judged::Both,
+        "field" => Judged::Field,
+        "image" => Judged::Image,
+        _ => return None,
+    })
+}
+
+fn result_of(r: &SampleResult) -> PartialResult {
+    PartialResult {
+        outcome: outcome_name(r.outcome).to_string(),
+        t_end: r.t_end,
+        holds: r.holds.iter().map(|&h| if h { '1' } else { '0' }).collect(),
+    }
+}
+
+fn outcome_of(name: &str) -> Option<Outcome> {
+    Some(match name {
+        "arrived" => Outcome::Arrived,
+        "wall" => Outcome::Wall,
+        "left_frame" => Outcome::LeftFrame,
+        "exited" => Outcome::Exited,
+        "stalled" => Outcome::Stalled,
+        "timeout" => Outcome::Timeout,
+        // Which way it failed does not enter any statistic.
+        "integrator_failed" => Outcome::Failed(ode::dopri::Status::MaxSteps),
+        _ => return None,
+    })
+}
+
+fn sample_result(r: &PartialResult) -> Option<SampleResult> {
+    Some(SampleResult {
+        outcome: outcome_of(&r.outcome)?,
+        t_end: r.t_end,
+        holds: r.holds.chars().map(|c| c == '1').collect(),
+    })
+}
+
+/// The `partition` section of a partial report; `None` for an unsharded run.
+pub fn section(field: &Field, v: &Verification) -> Option<Partition> {
+    let [k, n] = field.verifies.first()?.partition?;
+    let mut first_expect = Vec::new();
+    let mut e = 0;
+    for b in &field.verifies {
+        first_expect.push(e);
+        e += b.expects.len();
+    }
+    let blocks = v
+        .sampled
+        .iter()
+        .map(|s| {
+            let b = &field.verifies[s.block];
+            let ids = v.blocks.get(s.block).cloned().unwrap_or(0..0);
+            PartialBlock {
+                block: s.block,
+                per_start: s.per_start,
+                on_image: s.on_image,
+                robots: [ids.start, ids.end],
+                arrival: has_arrival(b),
+                expectations: b
+                    .expects
+                    .iter()
+                    .enumerate()
+                    .map(|(i, x)| PartialExpect {
+                        index: first_expect[s.block] + i,
+                        text: x.text.clone(),
+                        quantifier: quantifier_text(x.quantifier),
+                        confidence: x.confidence,
+                        on: judged_text(x.on).into(),
+                    })
+                    .collect(),
+                samples: s
+                    .samples
+                    .iter()
+                    .map(|x| PartialSample {
+                        robot: x.robot,
+                        index: x.index,
+                        field: result_of(&x.field),
+                        image: x.image.as_ref().map(result_of),
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    Some(Partition { k, n, blocks })
+}
+
+/// A merged report: its JSON text and every expectation (text, passed, detail).
+pub struct Merged {
+    pub field: String,
+    pub json: String,
+    pub expectations: Vec<(String, bool, String)>,
+}
+
+/// Merge the partial reports of one field (`(name, text)` each, any order).
+pub fn merge(parts: &[(String, String)]) -> Result<Merged, String> {
+    let mut parsed = Vec::new();
+    for (name, text) in parts {
+        let j: Json =
+            serde_json::from_str(text).map_err(|e| format!("{name}: not a report: {e}"))?;
+        let p = j
+            .get("partition")
+            .ok_or_else(|| format!("{name}: not a partial report (no `partition`; write one with `stmc test --partition K/N -o DIR`)"))?;
+        let p: Partition = serde_json::from_str(&serde_json::to_string(p).expect("serialises"))
+            .map_err(|e| format!("{name}: bad `partition` section: {e}"))?;
+        let field = j
+            .get("field")
+            .and_then(Json::as_str)
+            .unwrap_or_default()
+            .to_string();
+        parsed.push((name.clone(), j, p, field));
+    }
+    let Some((_, _, p0, field0)) = parsed.first() else {
+        return Err("no partial reports given".into());
+    };
+    let (n, field0) = (p0.n, field0.clone());
+    let mut seen = vec![None; n as usize];
+    for (name, _, p, field) in &parsed {
+        if *field != field0 {
+            return Err(format!(
+                "{name} is of field `{field}`, the first of `{field0}`"
+            ));
+        }
+        if p.n != n {
+            return Err(format!(
+                "{name} is part {}/{}, but {} is of {n} parts",
+                p.k, p.n, parsed[0].0
+            ));
+        }
+        if p.k == 0 || p.k > n {
+            return Err(format!("{name}: part {} of {n}", p.k));
+        }
+        if let Some(other) = seen[(p.k - 1) as usize].replace(name.clone()) {
+            return Err(format!("{other} and {name} are both part {}/{n}", p.k));
+        }
+    }
+    if let Some(missing) = seen.iter().position(Option::is_none) {
+        return Err(format!("part {}/{n} is missing", missing + 1));
+    }
+    // Everything but the samples is the same in every part.
+    let strip = |j: &Json| {
+        let mut j = j.clone();
+        j.remove("partition");
+        if let Some(Json::Arr(rs)) = j.get_mut("robots") {
+            for r in rs {
+                r.remove("samples");
+                r.remove("arrival_s");
+            }
+        }
+        j.remove("expectations");
+        j
+    };
+    let base = strip(&parsed[0].1);
+    for (name, j, _, _) in &parsed[1..] {
+        if strip(j) != base {
+            return Err(format!(
+                "{name} differs from {} in more than its samples: were they built from the same program and seed?",
+                parsed[0].0
+            ));
+        }
+    }
+    let mut out = parsed
+        .iter()
+        .find(|p| p.2.k == 1)
+        .expect("part 1")
+        .1
+        .clone();
+    out.remove("partition");
+    for (bi, b0) in p0.blocks.iter().enumerate() {
+        let mut samples: Vec<Sample> = Vec::new();
+        for (name, _, p, _) in &parsed {
+            let b = p
+                .blocks
+                .get(bi)
+                .filter(|b| b.block == b0.block)
+                .ok_or_else(|| format!("{name} lacks block {}", b0.block))?;
+            for s in &b.samples {
+                let bad = || format!("{name}: bad sample record");
+                samples.push(Sample {
+                    robot: s.robot,
+                    index: s.index,
+                    field: sample_result(&s.field).ok_or_else(bad)?,
+                    image: match &s.image {
+                        Some(r) => Some(sample_result(r).ok_or_else(bad)?),
+                        None => None,
+                    },
+                });
+            }
+        }
+        samples.sort_by_key(|s| (s.robot, s.index));
+        let sampled = Sampled {
+            block: b0.block,
+            per_start: b0.per_start,
+            samples,
+            drawn: Vec::new(),
+            on_image: b0.on_image,
+        };
+        // The verdicts.
+        for (k, e) in b0.expectations.iter().enumerate() {
+            let (q, on) = match (quantifier_of(&e.quantifier), judged_of(&e.on)) {
+                (Some(q), Some(on)) => (q, on),
+                _ => return Err(format!("bad expectation record `{}`", e.text)),
+            };
+            let tallies = [
+                tally(&sampled, k, false, None),
+                tally(&sampled, k, true, None),
+            ];
+            let (passed, detail) = sample_verdict(q, e.confidence, on, tallies);
+            let Some(Json::Arr(es)) = out.get_mut("expectations") else {
+                return Err("a report without `expectations`".into());
+            };
+            let x = es.get_mut(e.index).ok_or("expectation missing")?;
+            x.set("passed", Json::Bool(passed), None);
+            x.set("detail", Json::Str(detail), None);
+        }
+        // Each sampled entry.
+        let texts: Vec<String> = b0.expectations.iter().map(|e| e.text.clone()).collect();
+        let Some(Json::Arr(rs)) = out.get_mut("robots") else {
+            return Err("a report without `robots`".into());
+        };
+        for r in rs {
+            let Some(id) = r.get("id").and_then(Json::as_u64).map(|i| i as usize) else {
+                continue;
+            };
+            if !(b0.robots[0]..b0.robots[1]).contains(&id) {
+                continue;
+            }
+            let on_image = r.get("on").and_then(Json::as_str) == Some("image");
+            if let Some((stats, times)) = entry_stats(&texts, b0.arrival, &sampled, id, on_image) {
+                if !stats.is_empty() {
+                    r.set("samples", Json::of(&stats), Some("differs"));
+                }
+                match times {
+                    Some(t) => r.set("arrival_s", Json::of(&t), Some("samples")),
+                    None => {
+                        r.remove("arrival_s");
+                    }
+                }
+            }
+        }
+    }
+    let expectations = match out.get("expectations") {
+        Some(Json::Arr(es)) => es
+            .iter()
+            .map(|e| {
+                (
+                    e.get("text")
+                        .and_then(Json::as_str)
+                        .unwrap_or_default()
+                        .to_string(),
+                    e.get("passed") == Some(&Json::Bool(true)),
+                    e.get("detail")
+                        .and_then(Json::as_str)
+                        .unwrap_or_default()
+                        .to_string(),
+                )
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
+    Ok(Merged {
+        field: field0,
+        json: out.pretty(),
+        expectations,
+    })
+}
