@@ -258,6 +258,18 @@ field rs {
     assert!(err(&[("a", &p1)]).contains("part 2/2 is missing"));
     assert!(err(&[("a", &p1), ("b", &p1)]).contains("both part 1/2"));
     assert!(err(&[("a", &whole)]).contains("not a partial report"));
+    let reseeded = {
+        let mut p = common::compile(src);
+        for v in &mut p.fields[0].verifies {
+            v.partition = Some([2, 2]);
+            v.seed = 9;
+        }
+        stmc::build::build_field(&p, &p.fields[0], &|| {})
+            .unwrap()
+            .report
+            .to_json()
+    };
+    assert!(err(&[("a", &p1), ("b", &reseeded)]).contains("different streams"));
     let other = build(Some([2, 3]));
     assert!(err(&[("a", &p1), ("b", &other)]).contains("is part 2/3, but a is of 2 parts"));
 }

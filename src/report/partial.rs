@@ -27,6 +27,10 @@ pub struct Partition {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct PartialBlock {
     pub block: usize,
+    /// The block's stream root (program text, field, block) and `--seed`: parts
+    /// of one sweep agree on both.
+    pub stream: u64,
+    pub seed: u64,
     pub per_start: usize,
     pub on_image: bool,
     /// Ids of the block's nominal robots: `[first, end)`.
@@ -148,6 +152,8 @@ pub fn section(field: &Field, v: &Verification) -> Option<Partition> {
             let ids = v.blocks.get(s.block).cloned().unwrap_or(0..0);
             PartialBlock {
                 block: s.block,
+                stream: b.stream,
+                seed: b.seed,
                 per_start: s.per_start,
                 on_image: s.on_image,
                 robots: [ids.start, ids.end],
@@ -269,6 +275,12 @@ pub fn merge(parts: &[(String, String)]) -> Result<Merged, String> {
                 .get(bi)
                 .filter(|b| b.block == b0.block)
                 .ok_or_else(|| format!("{name} lacks block {}", b0.block))?;
+            if (b.stream, b.seed) != (b0.stream, b0.seed) {
+                return Err(format!(
+                    "{name} and {} were drawn from different streams: another program text or `--seed`",
+                    parsed[0].0
+                ));
+            }
             for s in &b.samples {
                 let bad = || format!("{name}: bad sample record");
                 samples.push(Sample {

@@ -1,0 +1,137 @@
+//! `--seed`, `--partition K/N` and `stmc merge` as users run them.
+
+use std::process::Command;
+
+fn stmc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_stmc"))
+        .args(args)
+        .env_remove("STM_PATH")
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run stmc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const PROGRAM: &str = "use lenses
+field sweep {
+  frame 300 x 300 px
+  pixel 5 um
+  robot width 20 um, speed 20 um/s
+  rally at (0, 0) scale 1 mm
+  verify {
+    robots 2 from (0.5 mm, 0.5 mm) to (0.5 mm, 0.6 mm) heading 225 deg for 400 s
+    vary speed 10 %, heading 20 deg, turn bias 1 %
+    samples 9
+    expect at least 50 % arrive within 50 um with confidence 90 %
+  }
+}
+";
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("stmc-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("sweep.stm"), PROGRAM).unwrap();
+    dir
+}
+
+#[test]
+fn bad_partitions_are_usage_errors() {
+    let dir = scratch("badpart");
+    let prog = dir.join("sweep.stm");
+    let out = dir.join("out");
+    let mut text = String::new();
+    for p in ["3/2", "0/4", "2/0", "two/3", "count:4/3", "1-3"] {
+        let (code, stdout, err) = stmc(&[
+            "test",
+            "--partition",
+            p,
+            "-o",
+            out.to_str().unwrap(),
+            prog.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{p}: {err}");
+        assert!(stdout.is_empty());
+        text += &format!("--partition {p}\n{err}\n");
+    }
+    assert!(!out.exists(), "nothing is written");
+    // A partition needs somewhere to write its partial report.
+    let (code, _, err) = stmc(&["test", "--partition", "1/2", prog.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--out"), "{err}");
+    insta::assert_snapshot!(text);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn partial_reports_merge_into_the_whole_run_and_seeds_change_the_draws() {
+    let dir = scratch("merge");
+    let prog = dir.join("sweep.stm");
+    let (p, whole, other) = (dir.join("parts"), dir.join("whole"), dir.join("other"));
+    for k in ["1/3", "count:2/3", "3/3"] {
+        let (code, out, err) = stmc(&[
+            "test",
+            "--partition",
+            k,
+            "-o",
+            p.to_str().unwrap(),
+            prog.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        assert!(out.contains("PART "), "{out}");
+    }
+    let (code, out, err) = stmc(&[
+        "test",
+        "-o",
+        whole.to_str().unwrap(),
+        prog.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let merged = dir.join("merged/sweep.report.json");
+    let parts: Vec<String> = (1..=3)
+        .map(|k| {
+            p.join(format!("sweep.report.part-{k}-of-3.json"))
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    let mut args = vec!["merge", merged.to_str().unwrap()];
+    args.extend(parts.iter().rev().map(String::as_str));
+    let (code, mout, err) = stmc(&args);
+    assert_eq!(code, 0, "{err}");
+    let want = std::fs::read(whole.join("sweep.report.json")).unwrap();
+    assert_eq!(std::fs::read(&merged).unwrap(), want);
+    // The merge judges like `test`: the same verdict line.
+    let line = out.lines().find(|l| l.starts_with("PASS")).unwrap();
+    let detail = line.split_once(": sweep: ").unwrap().1;
+    assert!(mout.contains(detail), "{mout}\n{out}");
+    // Missing a part: refused, nothing written.
+    let (code, _, err) = stmc(&[
+        "merge",
+        dir.join("m2.json").to_str().unwrap(),
+        &parts[0],
+        &parts[1],
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("part 3/3 is missing"), "{err}");
+    assert!(!dir.join("m2.json").exists());
+    // Another seed: other samples.
+    let (code, _, err) = stmc(&[
+        "test",
+        "--seed",
+        "12345",
+        "-o",
+        other.to_str().unwrap(),
+        prog.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_ne!(
+        std::fs::read(other.join("sweep.report.json")).unwrap(),
+        want
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
