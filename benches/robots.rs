@@ -6,7 +6,11 @@
 //! Then N robots (default 1000) through `examples/maze.stm` (a corridor mapped to a
 //! strip) as `stmc build` simulates them: per-robot time, steps and evaluations.
 //!
-//! `cargo bench --bench robots [-- ROBOTS RTOL MAZE_ROBOTS]`
+//! Then samples (`samples N`, default 10 000 for turn180 and 200 for the maze) of
+//! each example's first robot with realistic variation and noise, against the same
+//! samples with no spread (the deterministic robot's cost).
+//!
+//! `cargo bench --bench robots [-- ROBOTS RTOL MAZE_ROBOTS SAMPLES MAZE_SAMPLES]`
 
 use std::time::Instant;
 
@@ -203,6 +207,10 @@ fn main() {
     .expect("json file");
     let maze_n: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(1000);
     maze(maze_n);
+    let sample_n: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(10_000);
+    let maze_sample_n: usize = args.get(4).and_then(|a| a.parse().ok()).unwrap_or(200);
+    samples("examples/turn180.stm", sample_n);
+    samples("examples/maze.stm", maze_sample_n);
 }
 
 /// `robots N from (-2.0 mm, -1.62 mm) to (-1.0 mm, -1.58 mm) heading 0 deg for 20000 s`
@@ -276,4 +284,76 @@ fn maze(n: usize) {
             1e3 * secs * threads as f64 / m,
         );
     }
+}
+
+/// `samples N` of the first robot of the program's first verify block, as `stmc
+/// build` runs them (field and image, judged, compacted): with realistic variation
+/// and rotational noise, and with no spread at all (every sample then is the
+/// nominal robot: the deterministic cost). Target: at most 1.2x.
+fn samples(path: &str, n: usize) {
+    use stmc::resolve::program::{Noise, Variation};
+    use stmc::verify::sample::run_samples;
+    let src = std::fs::read_to_string(path).expect("run from the repository root");
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        path,
+        None,
+        src.into_bytes(),
+        &SearchPath::default(),
+    );
+    let program = out.program;
+    let field = &program.fields[0];
+    let built = build_field(&program, field, &|| {}).expect("builds");
+    let cal = built.images.calibration;
+    let image = ImageField::new(field, &built.images.gray8, &cal);
+    let mut v = field.verifies[0].clone();
+    v.groups.truncate(1);
+    v.groups[0].starts.truncate(1);
+    v.samples = Some(n);
+    let time = |v: &stmc::resolve::program::Verify| {
+        let t = Instant::now();
+        let s = run_samples(field, &built.model, &image, &cal, v, 0, 0, &|| {});
+        let secs = t.elapsed().as_secs_f64();
+        let ok = s
+            .samples
+            .iter()
+            .filter(|x| x.field.holds.first() == Some(&true))
+            .count();
+        (secs, ok)
+    };
+    let (t_nominal, ok_nominal) = time(&v);
+    let realistic = Variation {
+        speed: Some(0.1),
+        turn_bias: Some(0.01),
+        heading: Some(2f64.to_radians()),
+        start: Some(10.0),
+        ..Default::default()
+    };
+    v.variation = realistic;
+    let (t_varied, ok_varied) = time(&v);
+    v.noise = Noise {
+        rotation: Some(2.3e-5),
+        position: None,
+    };
+    let (t_noisy, ok_noisy) = time(&v);
+    let threads = rayon::current_num_threads();
+    let per = |t: f64| 1e3 * t * threads as f64 / n.max(1) as f64;
+    println!(
+        "stmc: {n} samples of {path}'s first robot (field and image, judged), {threads} threads"
+    );
+    println!(
+        "  no spread (the nominal robot): {t_nominal:.3} s, {:.3} ms CPU per sample; first expectation holds for {ok_nominal}/{n}",
+        per(t_nominal)
+    );
+    println!(
+        "  speed 10 %, turn bias 1 %, heading 2 deg, start 10 um: {t_varied:.3} s, {:.3} ms CPU per sample ({:.2}x); holds for {ok_varied}/{n}",
+        per(t_varied),
+        t_varied / t_nominal
+    );
+    println!(
+        "  + rotation noise 2.3e-5 rad^2/s: {t_noisy:.3} s, {:.3} ms CPU per sample ({:.2}x); holds for {ok_noisy}/{n}",
+        per(t_noisy),
+        t_noisy / t_nominal
+    );
 }

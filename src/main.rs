@@ -71,6 +71,12 @@ enum Command {
         /// Draw other samples: mixed into every sample's random stream (`samples N`)
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// For each expectation of a block with `samples`: the success fraction with
+        /// only one quantity varied, and each quantity's tolerance (the largest spread
+        /// that still holds); printed and written to NAME.sensitivity.json. Costly:
+        /// reruns the samples about ten times per quantity and expectation.
+        #[arg(long)]
+        sensitivity: bool,
     },
     /// Build each program and judge every `expect`: one line each, a line for each
     /// program that did not build, then `N passed, M failed`. Exits 1 if anything
@@ -130,6 +136,7 @@ fn main() -> ExitCode {
             emit,
             timings,
             seed,
+            sensitivity,
         } => build(
             &files,
             &out,
@@ -139,6 +146,7 @@ fn main() -> ExitCode {
                 seed,
                 partition: None,
             },
+            sensitivity,
         ),
         Command::Test {
             paths,
@@ -510,9 +518,29 @@ fn build(
     maps: bool,
     timings: bool,
     run: Run,
+    sensitivity: bool,
 ) -> ExitCode {
     let mut failed = 0usize;
+    let mut unwritten = false;
     let summary = build_all(files, Some(dir), maps, timings, run, |_, field, built| {
+        if sensitivity {
+            let s = stmc::verify::sensitivity::analyse(
+                field,
+                &built.model,
+                &built.images.gray8,
+                &built.images.calibration,
+            );
+            print!("{}", s.table());
+            let name = format!("{}.sensitivity.json", field.name);
+            if let Err(e) = stmc::build::files::write_set(dir, &[(name, s.to_json().into_bytes())])
+            {
+                eprintln!(
+                    "error: cannot write the sensitivity of `{}`: {e}",
+                    field.name
+                );
+                unwritten = true;
+            }
+        }
         let s = &built.images.stats;
         let v = &built.verification;
         let held = v.expectations.iter().filter(|e| e.passed).count();
@@ -537,7 +565,7 @@ fn build(
             if failed == 1 { "" } else { "s" }
         );
     }
-    ExitCode::from(summary.worst)
+    ExitCode::from(if unwritten { 2 } else { summary.worst })
 }
 
 /// `.stm` files under the given paths (folders are searched recursively, without

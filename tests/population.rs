@@ -273,3 +273,58 @@ field rs {
     let other = build(Some([2, 3]));
     assert!(err(&[("a", &p1), ("b", &other)]).contains("is part 2/3, but a is of 2 parts"));
 }
+
+#[test]
+fn sensitivity_finds_the_heading_tolerance_over_the_same_draws() {
+    // Point robots in a rally field arrive iff t0 / cos(a0) <= T, so with only the
+    // heading varied sample j arrives iff sigma |z_j| <= a* = acos(t0 / T). `at least
+    // 80 %` then holds up to sigma_e = a* / |z|_(m), the m-th smallest of the draws'
+    // |z| (m = 32 of 40): the bisection must bracket that edge.
+    let src = "use lenses
+field sens {
+  frame 400 x 400 px
+  pixel 5 um
+  robot width 20 um, speed 20 um/s
+  rally at (0, 0) scale 1 mm
+  verify {
+    model geodesic
+    robot at (0.6 mm, 0.8 mm) heading 233.130102354 deg for 600 s
+    vary heading 40 deg, speed 5 %
+    samples 40
+    expect on field at least 80 % arrive within 50 um
+  }
+}
+";
+    let b = common::build_first(src);
+    let p = common::compile(src);
+    let field = &p.fields[0];
+    let s =
+        stmc::verify::sensitivity::analyse(field, &b.model, &b.images.gray8, &b.images.calibration);
+    let e = &s.blocks[0].expectations[0];
+    let heading = e
+        .quantities
+        .iter()
+        .find(|r| r.quantity == "heading")
+        .unwrap();
+    let v = &field.verifies[0];
+    let mut z: Vec<f64> = (0..40u64)
+        .map(|j| {
+            let mut rng =
+                stmc::verify::rng::Rng::new(stmc::verify::rng::derive(v.stream, &[0, 0, j]));
+            stmc::verify::variation::Draw::new(&mut rng).heading.abs()
+        })
+        .collect();
+    z.sort_by(f64::total_cmp);
+    let t0 = b.verification.robots[0].field.t_end;
+    let a_star = (t0 / 600.0).acos().to_degrees();
+    let edge = a_star / z[31];
+    let alone = z.iter().filter(|&&x| 40.0 * x <= a_star).count() as f64 / 40.0;
+    assert_eq!(heading.fraction_alone, alone);
+    let tol = heading.tolerance.unwrap();
+    // (Judged on the field only: on the 8-bit image the arrival times differ.)
+    // The bracket starts at [0, 40] deg (or doubles from 40): its 1/64 is at most 1.25 deg.
+    assert!(tol <= edge + 1e-6 && edge - tol < 1.25, "{tol} vs {edge}");
+    assert!(!heading.tolerance_at_least);
+    // The speed spread alone loses nothing here: the heading hurts most.
+    assert_eq!(e.hurts_most, Some("heading"));
+}

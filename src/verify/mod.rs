@@ -13,6 +13,7 @@ pub mod robot;
 pub mod run;
 pub mod sample;
 pub mod scene;
+pub mod sensitivity;
 pub mod simulate;
 pub mod variation;
 pub mod wilson;

@@ -1,0 +1,283 @@
+//! `stmc build --sensitivity`: which varied quantity hurts each expectation of a
+//! sampled block, and how much of it the design tolerates.
+//!
+//! For each quantity of the block's population (each `vary` spread and `noise`
+//! constant that is not zero), the block's samples are run again with only that
+//! quantity varied, at its given spread, over the same draws (every sample draws the
+//! same normals whatever is varied, and its kicks from its own stream): the success
+//! fraction with only it varied shows what it costs alone. Its **tolerance** is the
+//! largest spread at which the expectation still holds (its quantifier and
+//! confidence, on the fields it is judged on), with only that quantity varied: found
+//! by doubling from the given spread (at most 16 times it) and then bisecting, over
+//! the same draws, to 1/64 of the bracket. A fraction need not fall monotonically
+//! with the spread on a finite sample; the bisection reports the edge it brackets.
+
+use serde::Serialize;
+
+use super::expect::sample_verdict;
+use super::image_field::ImageField;
+use super::sample::{Sampled, run_samples, tally};
+use crate::place::FieldModel;
+use crate::projector::Calibration;
+use crate::resolve::program::{Field, Noise, Variation, Verify};
+
+/// The quantities, in the order of the report: name, unit of the spread as reported.
+pub const QUANTITIES: [(&str, &str); 8] = [
+    ("speed", "%"),
+    ("width", "%"),
+    ("sensor", "%"),
+    ("heading", "deg"),
+    ("start", "um"),
+    ("turn bias", "%"),
+    ("rotation noise", "rad^2/s"),
+    ("position noise", "um^2/s"),
+];
+
+fn get(v: &Verify, q: usize) -> Option<f64> {
+    match q {
+        0 => v.variation.speed,
+        1 => v.variation.width,
+        2 => v.variation.sensor,
+        3 => v.variation.heading,
+        4 => v.variation.start,
+        5 => v.variation.turn_bias,
+        6 => v.noise.rotation,
+        _ => v.noise.position,
+    }
+}
+
+/// The block with only quantity `q` varied, at `sigma` (internal units).
+fn only(v: &Verify, q: usize, sigma: f64) -> Verify {
+    let mut w = v.clone();
+    w.variation = Variation::default();
+    w.noise = Noise::default();
+    let slot = match q {
+        0 => &mut w.variation.speed,
+        1 => &mut w.variation.width,
+        2 => &mut w.variation.sensor,
+        3 => &mut w.variation.heading,
+        4 => &mut w.variation.start,
+        5 => &mut w.variation.turn_bias,
+        6 => &mut w.noise.rotation,
+        _ => &mut w.noise.position,
+    };
+    *slot = Some(sigma);
+    w
+}
+
+/// A spread in the unit it is reported in.
+fn shown(q: usize, sigma: f64) -> f64 {
+    match QUANTITIES[q].1 {
+        "%" => 100.0 * sigma,
+        "deg" => sigma.to_degrees(),
+        _ => sigma,
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct QuantityRow {
+    pub quantity: &'static str,
+    pub unit: &'static str,
+    /// The spread given, in `unit`.
+    pub given: f64,
+    /// Success fraction with only this quantity varied (the lowest over the fields
+    /// the expectation is judged on; for `none`, of samples the clause fails for).
+    pub fraction_alone: f64,
+    /// The largest spread (in `unit`) at which the expectation still holds with only
+    /// this quantity varied; `null` if it fails even at a spread of 0.
+    pub tolerance: Option<f64>,
+    /// The tolerance reached the search's end (16 times the given spread): at least this.
+    pub tolerance_at_least: bool,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ExpectSensitivity {
+    pub expectation: String,
+    /// The full population's fraction (lowest over the judged fields).
+    pub fraction: f64,
+    /// The quantity that alone loses the most samples.
+    pub hurts_most: Option<&'static str>,
+    pub quantities: Vec<QuantityRow>,
+}
+
+/// Everything `--sensitivity` found for one field, block by block.
+#[derive(Clone, Debug, Serialize)]
+pub struct Sensitivity {
+    pub field: String,
+    pub blocks: Vec<BlockSensitivity>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BlockSensitivity {
+    pub block: usize,
+    pub name: Option<String>,
+    pub samples: usize,
+    pub expectations: Vec<ExpectSensitivity>,
+}
+
+/// (holds, lowest judged fraction) of expectation `k` over `s`.
+fn judge(v: &Verify, k: usize, s: &Sampled) -> (bool, f64) {
+    let e = &v.expects[k];
+    let tallies = [tally(s, k, false, None), tally(s, k, true, None)];
+    let (holds, _) = sample_verdict(e.quantifier, e.confidence, e.on, tallies);
+    let judged = |image: bool| match e.on {
+        crate::resolve::program::Judged::Both => true,
+        crate::resolve::program::Judged::Field => !image,
+        crate::resolve::program::Judged::Image => image,
+    };
+    let fraction = tallies
+        .iter()
+        .zip([false, true])
+        .filter(|(_, image)| judged(*image))
+        .filter_map(|(t, _)| *t)
+        .map(|t| {
+            let f = if t.n == 0 {
+                1.0
+            } else {
+                t.succeeded as f64 / t.n as f64
+            };
+            // `none`: a sample succeeds when the clause does not hold for it.
+            if e.quantifier == crate::resolve::program::Quantifier::None {
+                1.0 - f
+            } else {
+                f
+            }
+        })
+        .fold(1.0, f64::min);
+    (holds, fraction)
+}
+
+/// Analyse every sampled block of a field.
+pub fn analyse(field: &Field, model: &FieldModel, gray8: &[u8], cal: &Calibration) -> Sensitivity {
+    let image = ImageField::new(field, gray8, cal);
+    let mut blocks = Vec::new();
+    for (b, v) in field.verifies.iter().enumerate() {
+        if v.samples.is_none() {
+            continue;
+        }
+        let run = |w: &Verify| run_samples(field, model, &image, cal, w, b, 0, &|| {});
+        let full = run(v);
+        let mut rows: Vec<Vec<QuantityRow>> = vec![Vec::new(); v.expects.len()];
+        for (q, &(quantity, unit)) in QUANTITIES.iter().enumerate() {
+            let Some(sigma) = get(v, q).filter(|&s| s > 0.0) else {
+                continue;
+            };
+            let alone = run(&only(v, q, sigma));
+            for (k, row) in rows.iter_mut().enumerate() {
+                let (holds, fraction_alone) = judge(v, k, &alone);
+                let holds_at = |s: f64| judge(v, k, &run(&only(v, q, s))).0;
+                // Bracket [lo holds, hi fails].
+                let (mut lo, mut hi, mut at_least) = (0.0, sigma, false);
+                if holds {
+                    lo = sigma;
+                    hi = 2.0 * sigma;
+                    while holds_at(hi) {
+                        lo = hi;
+                        if hi >= 16.0 * sigma {
+                            at_least = true;
+                            break;
+                        }
+                        hi *= 2.0;
+                    }
+                } else if !holds_at(0.0) {
+                    row.push(QuantityRow {
+                        quantity,
+                        unit,
+                        given: shown(q, sigma),
+                        fraction_alone,
+                        tolerance: None,
+                        tolerance_at_least: false,
+                    });
+                    continue;
+                }
+                if !at_least {
+                    let width = hi - lo;
+                    while hi - lo > width / 64.0 {
+                        let mid = 0.5 * (lo + hi);
+                        if holds_at(mid) {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                }
+                row.push(QuantityRow {
+                    quantity,
+                    unit,
+                    given: shown(q, sigma),
+                    fraction_alone,
+                    tolerance: Some(shown(q, lo)),
+                    tolerance_at_least: at_least,
+                });
+            }
+        }
+        let expectations = v
+            .expects
+            .iter()
+            .enumerate()
+            .zip(rows)
+            .map(|((k, e), quantities)| ExpectSensitivity {
+                expectation: e.text.clone(),
+                fraction: judge(v, k, &full).1,
+                hurts_most: quantities
+                    .iter()
+                    .min_by(|a, b| a.fraction_alone.total_cmp(&b.fraction_alone))
+                    .map(|r| r.quantity),
+                quantities,
+            })
+            .collect();
+        blocks.push(BlockSensitivity {
+            block: b,
+            name: v.name.clone(),
+            samples: v.samples.unwrap_or(0),
+            expectations,
+        });
+    }
+    Sensitivity {
+        field: field.name.clone(),
+        blocks,
+    }
+}
+
+impl Sensitivity {
+    /// A table for people.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        for b in &self.blocks {
+            for e in &b.expectations {
+                s += &format!(
+                    "{}: verify {}: `{}`: {:.1} % of {} samples; hurts most: {}\n",
+                    self.field,
+                    b.name.as_deref().unwrap_or("(unnamed)"),
+                    e.expectation,
+                    100.0 * e.fraction,
+                    b.samples,
+                    e.hurts_most.unwrap_or("-")
+                );
+                for r in &e.quantities {
+                    let tol = match r.tolerance {
+                        None => "fails even without spread".to_string(),
+                        Some(t) => format!(
+                            "tolerance {}{} {}",
+                            if r.tolerance_at_least { ">= " } else { "" },
+                            crate::units::show(t),
+                            r.unit
+                        ),
+                    };
+                    s += &format!(
+                        "  {:<15} {} {}: {:.1} % alone; {tol}\n",
+                        r.quantity,
+                        crate::units::show(r.given),
+                        r.unit,
+                        100.0 * r.fraction_alone
+                    );
+                }
+            }
+        }
+        s
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("serialises") + "\n"
+    }
+}
