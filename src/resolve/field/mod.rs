@@ -222,6 +222,22 @@ impl Resolver<'_> {
                 field.verifies.push(v);
             }
         }
+        let population = field.robot.variation != Variation::default()
+            || field.robot.noise != Noise::default();
+        if population
+            && !field.verifies.is_empty()
+            && field.verifies.iter().all(|v| v.samples.is_none())
+            && let Some(span) = robot_span
+        {
+            self.diags.push(
+                Diagnostic::warning(
+                    Code::PopulationWithoutSamples,
+                    "the robots vary, but no verify block draws samples",
+                )
+                .label(span, "this population is never drawn")
+                .help("add `samples N` to a verify block to judge the population; blocks without it run the nominal robots"),
+            );
+        }
         self.program.fields.push(field);
     }
 }
