@@ -6,7 +6,8 @@
 //! Then N robots (default 1000) through `examples/maze.stm` (a corridor mapped to a
 //! strip) as `stmc build` simulates them: per-robot time, steps and evaluations.
 //!
-//! Then samples (`samples N`, default 10 000 for turn180 and 200 for the maze) of
+//! Then samples (`samples N`, default 10 000 for turn180 and 100 for the maze, whose
+//! robots take about half a second each) of
 //! each example's first robot with realistic variation and noise, against the same
 //! samples with no spread (the deterministic robot's cost).
 //!
@@ -208,7 +209,7 @@ fn main() {
     let maze_n: usize = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(1000);
     maze(maze_n);
     let sample_n: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(10_000);
-    let maze_sample_n: usize = args.get(4).and_then(|a| a.parse().ok()).unwrap_or(200);
+    let maze_sample_n: usize = args.get(4).and_then(|a| a.parse().ok()).unwrap_or(100);
     samples("examples/turn180.stm", sample_n);
     samples("examples/maze.stm", maze_sample_n);
 }
@@ -323,6 +324,15 @@ fn samples(path: &str, n: usize) {
         (secs, ok)
     };
     let (t_nominal, ok_nominal) = time(&v);
+    // The same robots with kicks of no consequence (D_r = 1e-12 keeps the kick
+    // interval of D_r = 2.3e-5, the deterministic step bound): the cost of the
+    // noise scheme itself, on the nominal paths.
+    v.noise = Noise {
+        rotation: Some(1e-12),
+        position: None,
+    };
+    let (t_kicked, ok_kicked) = time(&v);
+    v.noise = Noise::default();
     let realistic = Variation {
         speed: Some(0.1),
         turn_bias: Some(0.01),
@@ -343,16 +353,21 @@ fn samples(path: &str, n: usize) {
         "stmc: {n} samples of {path}'s first robot (field and image, judged), {threads} threads"
     );
     println!(
-        "  no spread (the nominal robot): {t_nominal:.3} s, {:.3} ms CPU per sample; first expectation holds for {ok_nominal}/{n}",
+        "  no spread (the deterministic robot): {t_nominal:.3} s, {:.3} ms CPU per sample; first expectation holds for {ok_nominal}/{n}",
         per(t_nominal)
     );
     println!(
-        "  speed 10 %, turn bias 1 %, heading 2 deg, start 10 um: {t_varied:.3} s, {:.3} ms CPU per sample ({:.2}x); holds for {ok_varied}/{n}",
+        "  no spread, kicked (noise 1e-12 rad^2/s): {t_kicked:.3} s, {:.3} ms CPU per sample ({:.2}x the deterministic robot); holds for {ok_kicked}/{n}",
+        per(t_kicked),
+        t_kicked / t_nominal
+    );
+    println!(
+        "  speed 10 %, turn bias 1 %, heading 2 deg, start 10 um: {t_varied:.3} s, {:.3} ms CPU per sample ({:.2}x; other paths); holds for {ok_varied}/{n}",
         per(t_varied),
         t_varied / t_nominal
     );
     println!(
-        "  + rotation noise 2.3e-5 rad^2/s: {t_noisy:.3} s, {:.3} ms CPU per sample ({:.2}x); holds for {ok_noisy}/{n}",
+        "  + rotation noise 2.3e-5 rad^2/s: {t_noisy:.3} s, {:.3} ms CPU per sample ({:.2}x; other paths); holds for {ok_noisy}/{n}",
         per(t_noisy),
         t_noisy / t_nominal
     );

@@ -92,11 +92,18 @@ where
             out.status = piece.status;
             return out;
         }
-        // The next piece starts with the step this one was taking (the last one
-        // may have been shortened to end on the kick).
+        // The next piece starts with the step this one was taking (the larger of
+        // its last two: the last may have been shortened to end on the kick), not
+        // with a fresh starting step that would have to grow again.
         let n = piece.t.len();
-        if n >= 3 {
-            o.h0 = Some(piece.t[n - 2] - piece.t[n - 3]);
+        if n >= 2 {
+            let last = piece.t[n - 1] - piece.t[n - 2];
+            let before = if n >= 3 {
+                piece.t[n - 2] - piece.t[n - 3]
+            } else {
+                0.0
+            };
+            o.h0 = Some(last.max(before));
         }
         let h = t1 - t;
         y = piece.y_last();

@@ -222,8 +222,8 @@ impl Resolver<'_> {
                 field.verifies.push(v);
             }
         }
-        let population = field.robot.variation != Variation::default()
-            || field.robot.noise != Noise::default();
+        let population =
+            field.robot.variation != Variation::default() || field.robot.noise != Noise::default();
         if population
             && !field.verifies.is_empty()
             && field.verifies.iter().all(|v| v.samples.is_none())
