@@ -321,6 +321,11 @@ fn samples(path: &str, n: usize) {
             .iter()
             .filter(|x| x.field.holds.first() == Some(&true))
             .count();
+        // Steps and evaluations of the kept (first few) samples on the field.
+        let m = s.drawn.len().max(1) as f64;
+        let steps = s.drawn.iter().map(|d| d.field.steps).sum::<usize>() as f64 / m;
+        let nfev = s.drawn.iter().map(|d| d.field.nfev).sum::<usize>() as f64 / m;
+        println!("    ({steps:.0} steps, {nfev:.0} evaluations per sample on the field)");
         (secs, ok)
     };
     let (t_nominal, ok_nominal) = time(&v);

@@ -128,11 +128,29 @@ fn same_seed_same_bytes_other_seed_other_samples_same_statistics() {
         ea.ci95[0] <= ec.fraction.unwrap() && ec.fraction.unwrap() <= ea.ci95[1],
         "{ea:?} {ec:?}"
     );
+    // Medians: the difference of two sample medians has a standard deviation of about
+    // sqrt(2) 1.2533 sigma / sqrt(n) (sigma from the interquartile range): 4 of them.
+    let arrived = |s: &stmc::verify::sample::Sampled| {
+        let mut t: Vec<f64> = s
+            .samples
+            .iter()
+            .filter(|x| x.field.outcome == Outcome::Arrived)
+            .map(|x| x.field.t_end)
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t
+    };
+    let (ta, tc) = (arrived(sa), arrived(sc));
+    let q = stmc::verify::sample::quantile;
+    let sigma = (q(&ta, 0.75) - q(&ta, 0.25)) / 1.349;
+    let sd = 2f64.sqrt() * 1.2533 * sigma / (ta.len() as f64).sqrt();
     let (ma, mc) = (
         a.report.robots[0].arrival_s.as_ref().unwrap().median,
         c.report.robots[0].arrival_s.as_ref().unwrap().median,
     );
-    assert!((ma / mc - 1.0).abs() < 0.05, "{ma} vs {mc}");
+    assert_eq!(ma, q(&ta, 0.5));
+    assert!((ma - mc).abs() < 4.0 * sd, "{ma} vs {mc} (sd {sd})");
+    assert!(q(&tc, 0.5) == mc);
 }
 
 #[test]

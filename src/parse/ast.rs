@@ -325,6 +325,7 @@ pub enum Quantifier {
     All,
     None,
     AtLeast(Expr),
+    AtMost(Expr),
 }
 
 #[derive(Clone, Debug)]

@@ -545,6 +545,9 @@ impl<'d> Builder<'d> {
                         let quant = match inner.as_rule() {
                             Rule::q_all => Quantifier::All,
                             Rule::q_none => Quantifier::None,
+                            Rule::q_at_most => {
+                                Quantifier::AtMost(self.expr(children(inner).next()?))
+                            }
                             _ => Quantifier::AtLeast(self.expr(children(inner).next()?)),
                         };
                         Some((quant, qspan))

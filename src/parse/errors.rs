@@ -165,8 +165,8 @@ fn describe(r: Rule) -> Option<&'static str> {
         Rule::spread_opt => "`spread`",
         Rule::for_opt => "`for`",
         Rule::model_name => "`geodesic` or `finite`",
-        Rule::quantifier | Rule::q_all | Rule::q_none | Rule::q_at_least => {
-            "`all`/`none`/`at least`"
+        Rule::quantifier | Rule::q_all | Rule::q_none | Rule::q_at_least | Rule::q_at_most => {
+            "`all`/`none`/`at least`/`at most`"
         }
         Rule::e_arrive
         | Rule::e_no_wall

@@ -46,7 +46,7 @@ pub struct PartialExpect {
     /// Index into the report's `expectations`.
     pub index: usize,
     pub text: String,
-    /// `all`, `none`, `count N` or `fraction F`.
+    /// `all`, `none`, `count N`, `fraction F`, `at-most-count N`, `at-most-fraction F`.
     pub quantifier: String,
     pub confidence: Option<f64>,
     /// `both`, `field` or `image`.
@@ -75,6 +75,8 @@ fn quantifier_text(q: Quantifier) -> String {
         Quantifier::None => "none".into(),
         Quantifier::AtLeastCount(n) => format!("count {n}"),
         Quantifier::AtLeastFraction(f) => format!("fraction {f}"),
+        Quantifier::AtMostCount(n) => format!("at-most-count {n}"),
+        Quantifier::AtMostFraction(f) => format!("at-most-fraction {f}"),
     }
 }
 
@@ -84,6 +86,8 @@ fn quantifier_of(s: &str) -> Option<Quantifier> {
         None if s == "none" => Quantifier::None,
         Some(("count", n)) => Quantifier::AtLeastCount(n.parse().ok()?),
         Some(("fraction", f)) => Quantifier::AtLeastFraction(f.parse().ok()?),
+        Some(("at-most-count", n)) => Quantifier::AtMostCount(n.parse().ok()?),
+        Some(("at-most-fraction", f)) => Quantifier::AtMostFraction(f.parse().ok()?),
         _ => return None,
     })
 }

@@ -225,6 +225,9 @@ pub enum Quantifier {
     None,
     AtLeastFraction(f64),
     AtLeastCount(u64),
+    /// `at most P %`, `at most N`.
+    AtMostFraction(f64),
+    AtMostCount(u64),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -82,6 +82,8 @@ fn quantified(q: Quantifier, passed: usize, total: usize) -> bool {
         Quantifier::None => passed == 0,
         Quantifier::AtLeastCount(n) => passed as u64 >= n,
         Quantifier::AtLeastFraction(f) => passed as f64 >= f * total as f64 - 1e-9,
+        Quantifier::AtMostCount(n) => passed as u64 <= n,
+        Quantifier::AtMostFraction(f) => passed as f64 <= f * total as f64 + 1e-9,
     }
 }
 
@@ -164,12 +166,15 @@ pub fn judge_samples(e: &Expect, k: usize, s: &super::sample::Sampled) -> Expect
 
 /// Whether one tally meets the quantifier (and the confidence).
 fn sample_holds(q: Quantifier, confidence: Option<f64>, t: super::sample::Tally) -> bool {
-    // Failed integrations are unknown outcomes: against `none` they count as doing it.
+    // Failed integrations are unknown outcomes: against `none` and `at most` they
+    // count as doing it.
     let ok = t.succeeded;
     match q {
         Quantifier::All => ok == t.n,
         Quantifier::None => ok + t.failed == 0,
         Quantifier::AtLeastCount(c) => ok >= c,
+        Quantifier::AtMostCount(c) => ok + t.failed <= c,
+        Quantifier::AtMostFraction(f) => (ok + t.failed) as f64 <= f * t.n as f64 + 1e-9,
         Quantifier::AtLeastFraction(f) => match confidence {
             None => ok as f64 >= f * t.n as f64 - 1e-9,
             Some(c) => t.n > 0 && super::wilson::interval(ok, t.n, c)[0] >= f,

@@ -30,13 +30,15 @@ pub struct Kicks {
     pub seed: u64,
 }
 
-/// The kick interval: at most `max_step` (the deterministic integrator's step
-/// bound, a quarter of the smallest feature at the robot's speed), and short
+/// The kick interval: at most `longest` (`verify` passes four times the
+/// deterministic step bound: the time to cross the smallest feature, or the arrival
+/// distance, at full speed; each restart of the integrator costs a step or two, so
+/// pieces much shorter than that would cost more than the robot), and short
 /// enough that one kick is small: a heading kick's standard deviation at most
 /// 0.05 rad, a position kick's at most 5 % of `length` (the smallest feature or
 /// target radius), so that no kick jumps over a wall or a target.
-pub fn interval(max_step: f64, length: f64, rotation: f64, position: f64) -> f64 {
-    let mut h = max_step;
+pub fn interval(longest: f64, length: f64, rotation: f64, position: f64) -> f64 {
+    let mut h = longest;
     if rotation > 0.0 {
         h = h.min(0.05f64.powi(2) / (2.0 * rotation));
     }

@@ -119,7 +119,7 @@ pub fn run_samples(
                 opts.noise = Some(Kicks {
                     rotation: dr,
                     position: dp,
-                    interval: noise::interval(opts.ode.max_step, l, dr, dp).min(duration),
+                    interval: noise::interval(4.0 * opts.ode.max_step, l, dr, dp).min(duration),
                     seed: rng.next_u64(),
                 });
             }

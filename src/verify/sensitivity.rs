@@ -81,7 +81,8 @@ pub struct QuantityRow {
     /// The spread given, in `unit`.
     pub given: f64,
     /// Success fraction with only this quantity varied (the lowest over the fields
-    /// the expectation is judged on; for `none`, of samples the clause fails for).
+    /// the expectation is judged on; for `none` and `at most`, of samples the clause
+    /// fails for).
     pub fraction_alone: f64,
     /// The largest spread (in `unit`) at which the expectation still holds with only
     /// this quantity varied; `null` if it fails even at a spread of 0.
@@ -137,7 +138,11 @@ fn judge(v: &Verify, k: usize, s: &Sampled) -> (bool, f64) {
                 t.succeeded as f64 / t.n as f64
             };
             // `none`: a sample succeeds when the clause does not hold for it.
-            if e.quantifier == crate::resolve::program::Quantifier::None {
+            use crate::resolve::program::Quantifier as Q;
+            if matches!(
+                e.quantifier,
+                Q::None | Q::AtMostCount(_) | Q::AtMostFraction(_)
+            ) {
                 1.0 - f
             } else {
                 f

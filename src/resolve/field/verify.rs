@@ -287,7 +287,8 @@ impl Resolver<'_> {
         let quantifier = match &e.quantifier {
             None | Some((ast::Quantifier::All, _)) => Quantifier::All,
             Some((ast::Quantifier::None, _)) => Quantifier::None,
-            Some((ast::Quantifier::AtLeast(x), span)) => {
+            Some((ast::Quantifier::AtLeast(x) | ast::Quantifier::AtMost(x), span)) => {
+                let most = matches!(e.quantifier, Some((ast::Quantifier::AtMost(_), _)));
                 let mut low = Lowering {
                     diags: &mut self.diags,
                 };
@@ -316,17 +317,26 @@ impl Resolver<'_> {
                         );
                         return None;
                     }
-                    Quantifier::AtLeastFraction(v)
+                    if most {
+                        Quantifier::AtMostFraction(v)
+                    } else {
+                        Quantifier::AtLeastFraction(v)
+                    }
                 } else if v >= 0.0 && v.fract() == 0.0 {
-                    Quantifier::AtLeastCount(v as u64)
+                    if most {
+                        Quantifier::AtMostCount(v as u64)
+                    } else {
+                        Quantifier::AtLeastCount(v as u64)
+                    }
                 } else {
+                    let w = if most { "at most" } else { "at least" };
                     self.diags.push(
                         Diagnostic::error(
                             Code::AtLeastNotWhole,
-                            "`at least` takes a whole number of robots or a percentage",
+                            format!("`{w}` takes a whole number of robots or a percentage"),
                         )
                         .label(x.span, show(v))
-                        .help("write `at least 3` or `at least 80 %`"),
+                        .help(format!("write `{w} 3` or `{w} 80 %`")),
                     );
                     return None;
                 }
