@@ -73,6 +73,15 @@ enum Command {
         /// Print the time each stage took to stderr (reports never hold timings)
         #[arg(long)]
         timings: bool,
+        /// Draw other samples: mixed into every sample's random stream (`samples N`)
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// For each expectation of a block with `samples`: the success fraction with
+        /// only one quantity varied, and each quantity's tolerance (the largest spread
+        /// that still holds); printed and written to NAME.sensitivity.json. Costly:
+        /// reruns the samples about ten times per quantity and expectation.
+        #[arg(long)]
+        sensitivity: bool,
     },
     /// Build each program and judge every `expect`: one line each, a line for each
     /// program that did not build, then `N passed, M failed`. Exits 1 if anything
@@ -88,6 +97,24 @@ enum Command {
         /// Print the time each stage took to stderr
         #[arg(long)]
         timings: bool,
+        /// Draw other samples: mixed into every sample's random stream (`samples N`)
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Run the K-th of N shares of every program's samples (`K/N` or `count:K/N`)
+        /// and write partial reports NAME.report.part-K-of-N.json into -o (required);
+        /// `stmc merge` combines them. Verdicts printed are of the share only.
+        #[arg(long, value_name = "K/N", requires = "out")]
+        partition: Option<String>,
+    },
+    /// Combine the partial reports of one field (`stmc test --partition K/N`, all N
+    /// of them) into the report the unsharded run writes, byte for byte; judge its
+    /// expectations like `stmc test` (exit 1 if any failed).
+    Merge {
+        /// The report to write (e.g. out/NAME.report.json)
+        out: PathBuf,
+        /// The partial reports, in any order
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
     },
     /// Lay out programs in the one canonical layout (indentation, spacing, one
     /// statement a line, aligned vertex lists; comments kept). Rewrites the files
@@ -144,12 +171,37 @@ fn main() -> ExitCode {
             out,
             emit,
             timings,
-        } => build(&files, &out, emit.contains(&Emit::Map), timings),
+            seed,
+            sensitivity,
+        } => build(
+            &files,
+            &out,
+            emit.contains(&Emit::Map),
+            timings,
+            Run {
+                seed,
+                partition: None,
+            },
+            sensitivity,
+        ),
         Command::Test {
             paths,
             out,
             timings,
-        } => test(&paths, out.as_deref(), timings),
+            seed,
+            partition,
+        } => {
+            let partition = match partition.as_deref().map(parse_partition) {
+                None => None,
+                Some(Ok(p)) => Some(p),
+                Some(Err(d)) => {
+                    render(vec![d], &Sources::new());
+                    return ExitCode::from(2);
+                }
+            };
+            test(&paths, out.as_deref(), timings, Run { seed, partition })
+        }
+        Command::Merge { out, parts } => merge(&out, &parts),
         Command::Fmt { paths, check } => fmt(&paths, check),
         Command::Lsp => match stmc::lsp::serve_stdio() {
             Ok(()) => ExitCode::SUCCESS,
@@ -292,6 +344,95 @@ fn map_message(field: &str, region: &str, p: sc::Progress) -> String {
     }
 }
 
+/// How this run draws samples (`--seed`, `--partition`).
+#[derive(Clone, Copy)]
+struct Run {
+    seed: u64,
+    partition: Option<[u64; 2]>,
+}
+
+impl Run {
+    fn apply(&self, program: &mut stmc::resolve::program::Program) {
+        for v in program.fields.iter_mut().flat_map(|f| &mut f.verifies) {
+            v.seed = self.seed;
+            v.partition = self.partition;
+        }
+    }
+}
+
+/// `K/N` or cargo-nextest's `count:K/N`, with `1 <= K <= N`.
+fn parse_partition(text: &str) -> Result<[u64; 2], Diagnostic> {
+    let bad = |why: &str| {
+        Diagnostic::error(
+            stmc::diagnostic::Code::BadPartition,
+            format!("`--partition {text}`: {why}"),
+        )
+        .help("write `--partition K/N` (or `count:K/N`) with 1 <= K <= N, e.g. `--partition 2/8` for the second of 8 jobs")
+    };
+    let body = text.strip_prefix("count:").unwrap_or(text);
+    let Some((k, n)) = body.split_once('/') else {
+        return Err(bad("not of the form K/N"));
+    };
+    let (Ok(k), Ok(n)) = (k.trim().parse::<u64>(), n.trim().parse::<u64>()) else {
+        return Err(bad("K and N are whole numbers"));
+    };
+    if n == 0 || k == 0 || k > n {
+        return Err(bad(&format!("part {k} of {n} does not exist")));
+    }
+    Ok([k, n])
+}
+
+/// `stmc merge OUT PARTS…`.
+fn merge(out: &std::path::Path, parts: &[PathBuf]) -> ExitCode {
+    let mut texts = Vec::new();
+    for p in parts {
+        match std::fs::read_to_string(p) {
+            Ok(t) => texts.push((p.display().to_string(), t)),
+            Err(e) => {
+                eprintln!("error: cannot read {}: {e}", p.display());
+                return ExitCode::from(2);
+            }
+        }
+    }
+    let merged = match stmc::report::partial::merge(&texts) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: cannot merge: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let dir = out
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let Some(name) = out.file_name() else {
+        eprintln!("error: {} is not a file name", out.display());
+        return ExitCode::from(2);
+    };
+    let set = [(
+        name.to_string_lossy().into_owned(),
+        merged.json.into_bytes(),
+    )];
+    if let Err(e) = stmc::build::files::write_set(dir, &set) {
+        eprintln!("error: cannot write {}: {e}", out.display());
+        return ExitCode::from(2);
+    }
+    let mut failed = 0;
+    for (text, passed, detail) in &merged.expectations {
+        println!(
+            "{} {}: {text} ({detail})",
+            if *passed { "PASS" } else { "FAIL" },
+            merged.field
+        );
+        failed += usize::from(!passed);
+    }
+    println!(
+        "{} passed, {failed} failed",
+        merged.expectations.len() - failed
+    );
+    ExitCode::from(u8::from(failed > 0))
+}
+
 /// What did not build: the program, the field (if it got that far), and how many errors.
 struct Broken {
     path: PathBuf,
@@ -367,6 +508,7 @@ fn build_all(
     dir: Option<&std::path::Path>,
     maps: bool,
     timings: bool,
+    run: Run,
     mut each: impl FnMut(&std::path::Path, &stmc::resolve::program::Field, &stmc::build::Built),
 ) -> Summary {
     let search = SearchPath::from_env();
@@ -378,7 +520,10 @@ fn build_all(
     let mut programs = Vec::new();
     for path in unique(files) {
         match resolve_one(&path, &search) {
-            Ok((out, sources)) => programs.push((path, out, sources)),
+            Ok((mut out, sources)) => {
+                run.apply(&mut out.program);
+                programs.push((path, out, sources))
+            }
             Err((code, errors)) => {
                 summary.worst = summary.worst.max(code);
                 summary.broken.push(Broken {
@@ -446,9 +591,19 @@ fn build_all(
             if timings {
                 eprintln!("{}", built.timings.line(&field.name));
             }
-            if let Some(dir) = dir
-                && let Err(e) = built.write_with(field, dir, maps)
-            {
+            let written = match (dir, run.partition) {
+                (None, _) => Ok(Vec::new()),
+                (Some(dir), None) => built.write_with(field, dir, maps),
+                // A share of the samples: only its partial report, for `stmc merge`.
+                (Some(dir), Some([k, n])) => stmc::build::files::write_set(
+                    dir,
+                    &[(
+                        format!("{}.report.part-{k}-of-{n}.json", field.name),
+                        built.report.to_json().into_bytes(),
+                    )],
+                ),
+            };
+            if let (Some(_), Err(e)) = (dir, written) {
                 eprintln!(
                     "error: cannot write the outputs of `{}` (none of them were written): {e}",
                     field.name,
@@ -462,9 +617,35 @@ fn build_all(
     summary
 }
 
-fn build(files: &[PathBuf], dir: &std::path::Path, maps: bool, timings: bool) -> ExitCode {
+fn build(
+    files: &[PathBuf],
+    dir: &std::path::Path,
+    maps: bool,
+    timings: bool,
+    run: Run,
+    sensitivity: bool,
+) -> ExitCode {
     let mut failed = 0usize;
-    let summary = build_all(files, Some(dir), maps, timings, |_, field, built| {
+    let mut unwritten = false;
+    let summary = build_all(files, Some(dir), maps, timings, run, |_, field, built| {
+        if sensitivity {
+            let s = stmc::verify::sensitivity::analyse(
+                field,
+                &built.model,
+                &built.images.gray8,
+                &built.images.calibration,
+            );
+            print!("{}", s.table());
+            let name = format!("{}.sensitivity.json", field.name);
+            if let Err(e) = stmc::build::files::write_set(dir, &[(name, s.to_json().into_bytes())])
+            {
+                eprintln!(
+                    "error: cannot write the sensitivity of `{}`: {e}",
+                    field.name
+                );
+                unwritten = true;
+            }
+        }
         let s = &built.images.stats;
         let v = &built.verification;
         let held = v.expectations.iter().filter(|e| e.passed).count();
@@ -489,7 +670,7 @@ fn build(files: &[PathBuf], dir: &std::path::Path, maps: bool, timings: bool) ->
             if failed == 1 { "" } else { "s" }
         );
     }
-    ExitCode::from(summary.worst)
+    ExitCode::from(if unwritten { 2 } else { summary.worst })
 }
 
 /// `.stm` files under the given paths (folders are searched recursively, without
@@ -530,11 +711,24 @@ fn programs(paths: &[PathBuf]) -> Vec<PathBuf> {
     unique(&out)
 }
 
-fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool) -> ExitCode {
+fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Run) -> ExitCode {
     let files = programs(paths);
     let (mut passed, mut failed) = (0usize, 0usize);
-    let summary = build_all(&files, dir, false, timings, |path, field, built| {
+    let summary = build_all(&files, dir, false, timings, run, |path, field, built| {
         for e in &built.verification.expectations {
+            if let Some([k, n]) = run.partition {
+                // Only a share of the samples: the verdicts are `stmc merge`'s.
+                let mark = if e.passed { "pass" } else { "fail" };
+                println!(
+                    "PART {k}/{n} {} {}: {}: {} ({})",
+                    mark,
+                    path.display(),
+                    field.name,
+                    e.text,
+                    e.detail
+                );
+                continue;
+            }
             let mark = if e.passed { "PASS" } else { "FAIL" };
             println!(
                 "{mark} {}: {}: {} ({})",
@@ -567,7 +761,13 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool) -> Exit
         }
     }
     failed += summary.broken.len();
-    println!("{passed} passed, {failed} failed");
+    if let Some([k, n]) = run.partition {
+        println!(
+            "part {k}/{n} written; {failed} failed to build (merge the {n} parts with `stmc merge` for the verdicts)"
+        );
+    } else {
+        println!("{passed} passed, {failed} failed");
+    }
     if summary.unwritten > 0 {
         eprintln!(
             "error: the outputs of {} field{} could not be written",

@@ -86,6 +86,10 @@ pub fn run(file: &Path, out: &Path, serve: Option<u16>) -> ExitCode {
             Some(out),
             false,
             false,
+            super::Run {
+                seed: 0,
+                partition: None,
+            },
             |_, field, b| {
                 let held = b
                     .verification

@@ -243,8 +243,8 @@ fn describe(r: Rule) -> Option<&'static str> {
         Rule::spread_opt => "`spread`",
         Rule::for_opt => "`for`",
         Rule::model_name => "`geodesic` or `finite`",
-        Rule::quantifier | Rule::q_all | Rule::q_none | Rule::q_at_least => {
-            "`all`/`none`/`at least`"
+        Rule::quantifier | Rule::q_all | Rule::q_none | Rule::q_at_least | Rule::q_at_most => {
+            "`all`/`none`/`at least`/`at most`"
         }
         Rule::e_arrive
         | Rule::e_no_wall
@@ -254,6 +254,14 @@ fn describe(r: Rule) -> Option<&'static str> {
         | Rule::e_leaves => "an expectation",
         Rule::leaves_frame | Rule::leaves_by => "`frame` or `by NAME`",
         Rule::on_clause | Rule::on_target => "`on field` or `on image`",
+        Rule::vary_clause | Rule::noise_clause | Rule::samples_stmt => "a verify statement",
+        Rule::vary_item | Rule::vary_key => {
+            "`speed`, `width`, `sensor`, `heading`, `start` or `turn bias`"
+        }
+        Rule::noise_item | Rule::noise_key => "`rotation` or `position`",
+        Rule::noise_number => "a number",
+        Rule::diffusion_unit => "a diffusion unit (`rad^2/s`, `um^2/s`)",
+        Rule::confidence => "`with confidence`",
         _ => return None,
     })
 }

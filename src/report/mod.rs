@@ -1,8 +1,11 @@
 //! Stage 7, report: what a build found, as `NAME.report.json` and, for people,
 //! `NAME.report.md`. Section names stay stable; sections may grow.
 
+pub mod json;
 pub mod markdown;
+pub mod partial;
 pub mod paths;
+pub mod samples;
 pub mod schema;
 
 use schemars::JsonSchema;
@@ -45,6 +48,13 @@ pub struct RobotEntry {
     pub on: &'static str,
     /// The outcome on the field and on the image differ.
     pub differs: bool,
+    /// With `samples N`: each expectation over this start's samples.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schemars(default)]
+    pub samples: Vec<samples::SampleStats>,
+    /// With `samples N` and `arrive`: when the samples that arrived did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arrival_s: Option<samples::Arrival>,
 }
 
 impl RobotEntry {
@@ -60,6 +70,8 @@ impl RobotEntry {
             min_wall_clearance_um: t.min_clearance,
             on: on.name(),
             differs,
+            samples: Vec::new(),
+            arrival_s: None,
         }
     }
 }
@@ -158,6 +170,12 @@ pub struct Report {
     pub expectations: Vec<ExpectResult>,
     pub laws: Vec<Law>,
     pub warnings: Vec<String>,
+    /// `--partition K/N`: this run's share of the samples, record by record, for
+    /// `stmc merge`; absent from a whole run's report, so not in its schema (a
+    /// partial report is an exchange file between `stmc test` and `stmc merge`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(skip)]
+    pub partition: Option<partial::Partition>,
 }
 
 impl Report {
@@ -175,6 +193,7 @@ impl Report {
             robots.push(RobotEntry::new(r.id, r.start, &r.field, On::Field, differs));
             robots.push(RobotEntry::new(r.id, r.start, &r.image, On::Image, differs));
         }
+        samples::attach(field, v, &mut robots);
         Report {
             schema: schema::SchemaId,
             field: field.name.clone(),
@@ -216,6 +235,7 @@ impl Report {
             expectations: v.expectations.clone(),
             laws: v.laws.clone(),
             warnings,
+            partition: partial::section(field, v),
         }
     }
 

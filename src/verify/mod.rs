@@ -8,11 +8,17 @@ pub mod gradient;
 pub mod image_field;
 pub mod laws;
 pub mod measure;
+pub mod noise;
+pub mod rng;
 pub mod robot;
 pub mod run;
+pub mod sample;
 pub mod scene;
+pub mod sensitivity;
 pub mod simulate;
 pub mod tabulated;
+pub mod variation;
+pub mod wilson;
 
 /// Non-lens fields for the unit tests here; the library's metrics are tested
 /// compiled, in `tests/physics.rs`.
@@ -35,6 +41,10 @@ pub struct Verification {
     pub laws: Vec<Law>,
     /// How faithfully the image robots see the design's gradient.
     pub gradient: gradient::GradientError,
+    /// The samples of blocks with `samples N`, block by block.
+    pub sampled: Vec<sample::Sampled>,
+    /// The ids of each block's nominal robots.
+    pub blocks: Vec<std::ops::Range<usize>>,
 }
 
 /// Run every verify block of a field on the analytic field and on its 8-bit image.
@@ -55,7 +65,7 @@ pub fn verify(
         gradient: gradient::gradient_error(field, model, &image, cal),
         ..Verification::default()
     };
-    for v in &field.verifies {
+    for (b, v) in field.verifies.iter().enumerate() {
         let runs = run::run_block_with(
             field,
             model,
@@ -66,11 +76,25 @@ pub fn verify(
             out.robots.len(),
             tick,
         );
-        out.expectations.extend(
-            v.expects
-                .iter()
-                .map(|e| not_on_failures(e, expect::judge(e, &runs, field), &runs)),
-        );
+        out.blocks
+            .push(out.robots.len()..out.robots.len() + runs.len());
+        if v.samples.is_some() {
+            // Judged on the samples; the nominal robots are shown and reported.
+            let s = sample::run_samples(field, model, &image, cal, v, b, out.robots.len(), tick);
+            out.expectations.extend(
+                v.expects
+                    .iter()
+                    .enumerate()
+                    .map(|(k, e)| expect::judge_samples(e, k, &s)),
+            );
+            out.sampled.push(s);
+        } else {
+            out.expectations.extend(
+                v.expects
+                    .iter()
+                    .map(|e| not_on_failures(e, expect::judge(e, &runs, field), &runs)),
+            );
+        }
         out.laws
             .extend(laws::laws(program, field, model, cal, &runs));
         out.robots.extend(runs);
@@ -112,12 +136,17 @@ fn not_on_failures(
     r
 }
 
-/// How many robots a field's verify blocks start (for a progress bar).
+/// How many robots a field's verify blocks start, samples (of this partition)
+/// included (for a progress bar).
 pub fn robot_count(field: &Field) -> usize {
     field
         .verifies
         .iter()
-        .flat_map(|v| &v.groups)
-        .map(|g| g.starts.len())
+        .map(|v| {
+            let starts: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+            let n = v.partition.map_or(1, |p| p[1]);
+            let samples = (starts * v.samples.unwrap_or(0)).div_ceil(n.max(1) as usize);
+            starts + samples
+        })
         .sum()
 }

@@ -5,6 +5,7 @@
 mod calibration;
 mod placement;
 mod points;
+mod population;
 mod region;
 mod settings;
 mod verify;
@@ -94,6 +95,8 @@ impl Resolver<'_> {
                 min_turn_radius_um: None,
                 saturation: None,
                 sensor: None,
+                variation: Default::default(),
+                noise: Default::default(),
             },
             background: 1.0,
             background_span: None,
@@ -130,10 +133,17 @@ impl Resolver<'_> {
                     self.once(&mut seen, "origin", *span);
                     origin = Some(o.clone());
                 }
-                FieldStmt::Robot { opts, span } => {
+                FieldStmt::Robot {
+                    opts,
+                    vary,
+                    noise,
+                    span,
+                } => {
                     self.once(&mut seen, "robot", *span);
                     robot_span = Some(*span);
                     width_span = self.robot(&cx, opts, &mut field.robot).or(width_span);
+                    field.robot.variation = self.vary(&cx, vary);
+                    field.robot.noise = self.noise(noise);
                 }
                 FieldStmt::Background { value, span } => {
                     self.once(&mut seen, "background", *span);
@@ -214,6 +224,22 @@ impl Resolver<'_> {
             {
                 field.verifies.push(v);
             }
+        }
+        let population =
+            field.robot.variation != Variation::default() || field.robot.noise != Noise::default();
+        if population
+            && !field.verifies.is_empty()
+            && field.verifies.iter().all(|v| v.samples.is_none())
+            && let Some(span) = robot_span
+        {
+            self.diags.push(
+                Diagnostic::warning(
+                    Code::PopulationWithoutSamples,
+                    "the robots vary, but no verify block draws samples",
+                )
+                .label(span, "this population is never drawn")
+                .help("add `samples N` to a verify block to judge the population; blocks without it run the nominal robots"),
+            );
         }
         self.program.fields.push(field);
     }
