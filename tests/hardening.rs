@@ -195,3 +195,41 @@ field f {
     let errors = stmc::build::check_field(&p, &p.fields[0]);
     assert!(errors.is_empty(), "{:?}", errors);
 }
+
+/// A robot stopped by its time limit before it moved a body width cannot show that
+/// a design keeps robots off walls or straight: `no wall contact`, `turned 0` and
+/// `none leave frame` held for it at t = 0 and used to pass. With a real run the
+/// same expectations pass.
+#[test]
+fn expectations_on_robots_that_did_not_move_fail() {
+    let program = |time: &str| {
+        format!(
+            "use lenses
+field f {{
+  frame 200 x 200 px
+  pixel 5 um
+  robot width 20 um, speed 20 um/s
+  region box {{
+    boundary polygon (-0.4, -0.4) (0.4, -0.4) (0.4, 0.4) (-0.4, 0.4) mm
+    map to disk
+  }}
+  verify {{
+    robot at (-0.2 mm, 0) heading 0 deg for {time}
+    expect no wall contact
+    expect turned 0 deg within 1 deg
+    expect none leaves frame
+  }}
+}}"
+        )
+    };
+    let short = build(&program("0.001 s"));
+    for e in &short.verification.expectations {
+        assert!(!e.passed, "{e:?}");
+        assert!(e.detail.contains("would hold at t = 0"), "{e:?}");
+    }
+    // 5 s at about 20 um/s: 100 um, clear of the wall 200 um ahead.
+    let long = build(&program("5 s"));
+    for e in &long.verification.expectations {
+        assert!(e.passed, "{e:?}");
+    }
+}

@@ -89,11 +89,10 @@ pub fn verify(
             );
             out.sampled.push(s);
         } else {
-            out.expectations.extend(
-                v.expects
-                    .iter()
-                    .map(|e| not_on_failures(e, expect::judge(e, &runs, field), &runs)),
-            );
+            out.expectations.extend(v.expects.iter().map(|e| {
+                let r = expect::judge(e, &runs, field);
+                not_on_failures(e, r, &runs, field.robot.width_um)
+            }));
         }
         out.laws
             .extend(laws::laws(program, field, model, cal, &runs));
@@ -103,13 +102,18 @@ pub fn verify(
 }
 
 /// An expectation judged on a robot whose integration failed fails, whatever the
-/// rest says: the path it would be judged on stops short.
+/// rest says: the path it would be judged on stops short. So does one judged on a
+/// robot that ran out of time before it moved a body width: `no wall contact`,
+/// `turned 0 within …` or `none leave frame` would hold for it at t = 0, which says
+/// nothing about the design.
 fn not_on_failures(
     e: &resolve::program::Expect,
     mut r: ExpectResult,
     runs: &[RobotRun],
+    width_um: f64,
 ) -> ExpectResult {
     let mut why = Vec::new();
+    let mut short = Vec::new();
     for on in [On::Field, On::Image] {
         let judged = match e.on {
             resolve::program::Judged::Both => true,
@@ -120,8 +124,17 @@ fn not_on_failures(
             continue;
         }
         for run in runs {
-            if let Some(reason) = run::failure_reason(run.on(on).outcome) {
+            let t = run.on(on);
+            if let Some(reason) = run::failure_reason(t.outcome) {
                 why.push(format!("robot {} on the {}: {reason}", run.id, on.name()));
+            } else if t.outcome == simulate::Outcome::Timeout && t.path_length < width_um {
+                short.push(format!(
+                    "robot {} on the {} moved {} um in its {} s",
+                    run.id,
+                    on.name(),
+                    crate::units::show(t.path_length),
+                    crate::units::show(t.t_end)
+                ));
             }
         }
     }
@@ -131,6 +144,15 @@ fn not_on_failures(
             "{}; fails: integration failed for {}",
             r.detail,
             why.join(", ")
+        );
+    }
+    if !short.is_empty() {
+        r.passed = false;
+        r.detail = format!(
+            "{}; fails: {}, less than its width ({} um) before its time limit: the verdict would hold at t = 0 (give it longer: `for T`)",
+            r.detail,
+            short.join(", "),
+            crate::units::show(width_um)
         );
     }
     r
