@@ -202,7 +202,7 @@ field f {
 /// same expectations pass.
 #[test]
 fn expectations_on_robots_that_did_not_move_fail() {
-    let program = |time: &str| {
+    let program = |time: &str, samples: &str| {
         format!(
             "use lenses
 field f {{
@@ -215,6 +215,7 @@ field f {{
   }}
   verify {{
     robot at (-0.2 mm, 0) heading 0 deg for {time}
+    {samples}
     expect no wall contact
     expect turned 0 deg within 1 deg
     expect none leaves frame
@@ -222,14 +223,17 @@ field f {{
 }}"
         )
     };
-    let short = build(&program("0.001 s"));
-    for e in &short.verification.expectations {
-        assert!(!e.passed, "{e:?}");
-        assert!(e.detail.contains("would hold at t = 0"), "{e:?}");
-    }
-    // 5 s at about 20 um/s: 100 um, clear of the wall 200 um ahead.
-    let long = build(&program("5 s"));
-    for e in &long.verification.expectations {
-        assert!(e.passed, "{e:?}");
+    // Judged on the robot, and on samples of it (`samples 5`).
+    for samples in ["", "samples 5"] {
+        let short = build(&program("0.001 s", samples));
+        for e in &short.verification.expectations {
+            assert!(!e.passed, "{samples}: {e:?}");
+            assert!(e.detail.contains("would hold at t = 0"), "{samples}: {e:?}");
+        }
+        // 5 s at about 20 um/s: 100 um, clear of the wall 200 um ahead.
+        let long = build(&program("5 s", samples));
+        for e in &long.verification.expectations {
+            assert!(e.passed, "{samples}: {e:?}");
+        }
     }
 }

@@ -67,6 +67,9 @@ pub struct PartialResult {
     pub t_end: f64,
     /// One `1` or `0` per expectation of the block.
     pub holds: String,
+    /// It ran out of time before it moved a body width.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub still: bool,
 }
 
 fn quantifier_text(q: Quantifier) -> String {
@@ -114,6 +117,7 @@ fn result_of(r: &SampleResult) -> PartialResult {
         outcome: outcome_name(r.outcome).to_string(),
         t_end: r.t_end,
         holds: r.holds.iter().map(|&h| if h { '1' } else { '0' }).collect(),
+        still: r.still,
     }
 }
 
@@ -136,6 +140,7 @@ fn sample_result(r: &PartialResult) -> Option<SampleResult> {
         outcome: outcome_of(&r.outcome)?,
         t_end: r.t_end,
         holds: r.holds.chars().map(|c| c == '1').collect(),
+        still: r.still,
     })
 }
 

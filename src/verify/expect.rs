@@ -166,15 +166,16 @@ pub fn judge_samples(e: &Expect, k: usize, s: &super::sample::Sampled) -> Expect
 
 /// Whether one tally meets the quantifier (and the confidence).
 fn sample_holds(q: Quantifier, confidence: Option<f64>, t: super::sample::Tally) -> bool {
-    // Failed integrations are unknown outcomes: against `none` and `at most` they
-    // count as doing it.
+    // Failed integrations and robots that did not move are unknown outcomes:
+    // against `none` and `at most` they count as doing it.
     let ok = t.succeeded;
+    let unknown = t.failed + t.still;
     match q {
         Quantifier::All => ok == t.n,
-        Quantifier::None => ok + t.failed == 0,
+        Quantifier::None => ok + unknown == 0,
         Quantifier::AtLeastCount(c) => ok >= c,
-        Quantifier::AtMostCount(c) => ok + t.failed <= c,
-        Quantifier::AtMostFraction(f) => (ok + t.failed) as f64 <= f * t.n as f64 + 1e-9,
+        Quantifier::AtMostCount(c) => ok + unknown <= c,
+        Quantifier::AtMostFraction(f) => (ok + unknown) as f64 <= f * t.n as f64 + 1e-9,
         Quantifier::AtLeastFraction(f) => match confidence {
             None => ok as f64 >= f * t.n as f64 - 1e-9,
             Some(c) => t.n > 0 && super::wilson::interval(ok, t.n, c)[0] >= f,
@@ -232,6 +233,12 @@ pub fn sample_verdict(
             part.push_str(&format!(
                 ", {} failed to integrate (counted against)",
                 t.failed
+            ));
+        }
+        if t.still > 0 {
+            part.push_str(&format!(
+                ", {} stopped at the time limit before moving a body width (counted against: the verdict would hold at t = 0)",
+                t.still
             ));
         }
         if !judged {

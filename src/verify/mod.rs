@@ -127,7 +127,7 @@ fn not_on_failures(
             let t = run.on(on);
             if let Some(reason) = run::failure_reason(t.outcome) {
                 why.push(format!("robot {} on the {}: {reason}", run.id, on.name()));
-            } else if t.outcome == simulate::Outcome::Timeout && t.path_length < width_um {
+            } else if run::did_not_move(t, width_um) {
                 short.push(format!(
                     "robot {} on the {} moved {} um in its {} s",
                     run.id,

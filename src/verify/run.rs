@@ -283,6 +283,13 @@ pub fn run_block_with(
 }
 
 /// Why the integrator gave up, for warnings and expectation details.
+/// Whether a robot ran out of time before it moved a body width: any verdict on it
+/// would hold at t = 0 (`no wall contact`, `turned 0`, `none leaves frame`), so it
+/// counts against every expectation, like a failed integration.
+pub fn did_not_move(t: &Trajectory, width_um: f64) -> bool {
+    t.outcome == Outcome::Timeout && t.path_length < width_um
+}
+
 pub fn failure_reason(o: Outcome) -> Option<String> {
     match o {
         Outcome::Failed(ode::dopri::Status::MaxSteps) => Some(format!(

@@ -34,6 +34,8 @@ pub struct SampleResult {
     pub t_end: f64,
     /// Whether each expectation of the block holds for it.
     pub holds: Vec<bool>,
+    /// It ran out of time before it moved a body width (`run::did_not_move`).
+    pub still: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -132,6 +134,7 @@ pub fn run_samples(
                     .iter()
                     .map(|e| expect::holds(&e.kind, start, t, field).0)
                     .collect(),
+                still: super::run::did_not_move(t, field.robot.width_um),
             };
             let mut on_field = simulate(&Tracked::new(model), &robot, start, &opts);
             measure::compact(&mut on_field, start, &queries, cell);
@@ -185,6 +188,9 @@ pub struct Tally {
     pub succeeded: u64,
     /// Samples whose integration failed: they count against the expectation.
     pub failed: u64,
+    /// Samples that ran out of time before they moved a body width: they count
+    /// against it too (their verdict would hold at t = 0).
+    pub still: u64,
 }
 
 /// The tally of expectation `k` over a block's samples (those of robot `robot` if
@@ -207,6 +213,8 @@ pub fn tally(s: &Sampled, k: usize, on_image: bool, robot: Option<usize>) -> Opt
         t.n += 1;
         if matches!(r.outcome, Outcome::Failed(_)) {
             t.failed += 1;
+        } else if r.still {
+            t.still += 1;
         } else if r.holds[k] {
             t.succeeded += 1;
         }
