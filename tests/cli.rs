@@ -1,20 +1,10 @@
 //! The built binary as users run it: exit codes, stderr, quiet stdout.
 
+mod common;
+
 use std::process::Command;
 
-fn stmc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_stmc"))
-        .args(args)
-        .env_remove("STM_PATH")
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run stmc");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::stmc;
 
 #[test]
 fn clean_check_is_silent_and_succeeds() {

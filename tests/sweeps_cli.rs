@@ -1,20 +1,8 @@
 //! `--seed`, `--partition K/N` and `stmc merge` as users run them.
 
-use std::process::Command;
+mod common;
 
-fn stmc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_stmc"))
-        .args(args)
-        .env_remove("STM_PATH")
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run stmc");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::stmc;
 
 const PROGRAM: &str = "use lenses
 field sweep {

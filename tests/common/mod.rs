@@ -29,27 +29,22 @@ pub fn render(diags: &[Diagnostic], sources: &Sources) -> String {
 
 /// Compile a program given as text; panics with the rendered diagnostics on errors.
 pub fn compile(src: &str) -> stmc::resolve::program::Program {
-    let mut sources = Sources::new();
-    let out = resolve::resolve_bytes(
-        &mut sources,
-        "test.stm",
-        None,
-        src.as_bytes().to_vec(),
-        &SearchPath::default(),
-    );
-    assert!(!out.has_errors(), "{}", render(&out.diagnostics, &sources));
-    out.program
+    compile_named(src, "test.stm", None)
 }
 
 /// Compile a program given as text as if it were the file at `path` (files it
 /// names, like a projector's response table, are found beside it); panics with the
 /// rendered diagnostics on errors.
 pub fn compile_as(src: &str, path: &Path) -> stmc::resolve::program::Program {
+    compile_named(src, &path.display().to_string(), path.parent())
+}
+
+fn compile_named(src: &str, name: &str, dir: Option<&Path>) -> stmc::resolve::program::Program {
     let mut sources = Sources::new();
     let out = resolve::resolve_bytes(
         &mut sources,
-        &path.display().to_string(),
-        path.parent(),
+        name,
+        dir,
         src.as_bytes().to_vec(),
         &SearchPath::default(),
     );
@@ -85,4 +80,20 @@ pub fn field_model(src: &str) -> stmc::place::FieldModel {
 pub fn relative(path: &Path) -> &Path {
     path.strip_prefix(env!("CARGO_MANIFEST_DIR"))
         .unwrap_or(path)
+}
+
+/// Run the built binary as a user would (no `STM_PATH`, no colour): exit code,
+/// stdout, stderr.
+pub fn stmc(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_stmc"))
+        .args(args)
+        .env_remove("STM_PATH")
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run stmc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
