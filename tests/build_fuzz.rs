@@ -1765,15 +1765,15 @@ fn stmc_test_binary_on_generated_programs() {
         let prog = root.join(format!("p{i}.stm"));
         std::fs::write(&prog, &text).unwrap();
         let out = root.join(format!("out{i}"));
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_stmc"))
-            .arg("test")
-            .arg("-o")
-            .arg(&out)
-            .arg(&prog)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .expect("run stmc");
+        let mut child = common::ChildGuard::spawn(
+            common::stmc_command()
+                .arg("test")
+                .arg("-o")
+                .arg(&out)
+                .arg(&prog)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null()),
+        );
         let clock = Instant::now();
         let status = loop {
             if let Some(s) = child.try_wait().unwrap() {

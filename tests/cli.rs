@@ -87,7 +87,7 @@ fn stm_path_is_searched_for_modules() {
     let prog = dir.join("prog.stm");
     let (code, _, err) = stmc(&["check", prog.to_str().unwrap()]);
     assert_eq!(code, 1, "without STM_PATH the module is missing: {err}");
-    let out = Command::new(env!("CARGO_BIN_EXE_stmc"))
+    let out = common::stmc_command()
         .args(["check", prog.to_str().unwrap()])
         .env("STM_PATH", dir.join("mods"))
         .output()
@@ -287,12 +287,12 @@ fn sigterm_during_a_build_exits_130_and_leaves_nothing_partial() {
     .unwrap();
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stmc"))
-        .args(["build", "-o", out.to_str().unwrap(), prog.to_str().unwrap()])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = common::ChildGuard::spawn(
+        common::stmc_command()
+            .args(["build", "-o", out.to_str().unwrap(), prog.to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped()),
+    );
     // Early, so that even a fast machine is still simulating (1000 robots take
     // seconds; the signal must not come after the build is done).
     std::thread::sleep(std::time::Duration::from_millis(250));

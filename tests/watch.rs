@@ -4,9 +4,12 @@
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+
+mod common;
+use common::ChildGuard;
 
 /// Generous: two loaded cores, a debug build.
 const TIMEOUT: Duration = Duration::from_secs(180);
@@ -58,33 +61,22 @@ fn save(path: &Path, text: &str) {
     std::fs::rename(&tmp, path).unwrap();
 }
 
-/// A child process killed when dropped, also when a test fails.
-struct Guard(Child);
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 /// `stmc watch` running, its stderr collected line by line.
 struct Watch {
-    _child: Guard,
+    _child: ChildGuard,
     lines: Arc<Mutex<Vec<String>>>,
 }
 
 impl Watch {
     fn start(dir: &Path, args: &[&str]) -> Watch {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_stmc"))
-            .current_dir(dir)
-            .arg("watch")
-            .args(args)
-            .env("NO_COLOR", "1")
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let mut child = ChildGuard::spawn(
+            common::stmc_command()
+                .current_dir(dir)
+                .arg("watch")
+                .args(args)
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped()),
+        );
         let err = child.stderr.take().unwrap();
         let lines = Arc::new(Mutex::new(Vec::new()));
         let sink = lines.clone();
@@ -94,7 +86,7 @@ impl Watch {
             }
         });
         Watch {
-            _child: Guard(child),
+            _child: child,
             lines,
         }
     }
@@ -209,7 +201,7 @@ fn rebuilds_on_save_and_keeps_the_last_good_outputs_when_a_build_fails() {
 fn a_missing_program_is_refused_at_once() {
     let dir = scratch("missing");
     for target in ["nowhere.stm", "."] {
-        let out = Command::new(env!("CARGO_BIN_EXE_stmc"))
+        let out = common::stmc_command()
             .current_dir(&dir)
             .args(["watch", target])
             .output()
@@ -408,31 +400,30 @@ fn chromium() -> Option<PathBuf> {
 /// Load the page with its scripts run for `budget_ms` of virtual time (which stands
 /// still while a request is pending, so the page's long polls take real time);
 /// the DOM afterwards.
-fn dump_dom(browser: &Path, port: u16, budget_ms: u32, profile: &Path) -> Guard {
-    let child = Command::new(browser)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(format!("--virtual-time-budget={budget_ms}"))
-        .arg("--dump-dom")
-        .arg(format!("http://127.0.0.1:{port}/"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    Guard(child)
+fn dump_dom(browser: &Path, port: u16, budget_ms: u32, profile: &Path) -> ChildGuard {
+    ChildGuard::spawn(
+        Command::new(browser)
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+            ])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .arg(format!("--virtual-time-budget={budget_ms}"))
+            .arg("--dump-dom")
+            .arg(format!("http://127.0.0.1:{port}/"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    )
 }
 
 /// What the browser printed, once it has exited (or panic after [`TIMEOUT`]).
-fn dom(mut browser: Guard) -> String {
+fn dom(mut browser: ChildGuard) -> String {
     let mut stdout = browser.0.stdout.take().unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {

@@ -2,7 +2,7 @@
 
 use pest::error::{Error, ErrorVariant, InputLocation};
 
-use super::Rule;
+use super::{Rule, tokens};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::source::{FileId, Span, floor_char_boundary};
 
@@ -193,18 +193,7 @@ fn describe(r: Rule) -> Option<&'static str> {
         Rule::metric_kind => "`index` or `intensity`",
         Rule::footprint => "`within`",
         Rule::target => "a metric",
-        Rule::infix
-        | Rule::add
-        | Rule::sub
-        | Rule::mul
-        | Rule::div
-        | Rule::pow
-        | Rule::lt
-        | Rule::le
-        | Rule::gt
-        | Rule::ge
-        | Rule::eq
-        | Rule::ne => "an operator",
+        r if r == Rule::infix || tokens::is_operator_rule(r) => "an operator",
         Rule::frame_stmt
         | Rule::pixel_stmt
         | Rule::origin_stmt

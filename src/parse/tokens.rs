@@ -40,22 +40,7 @@ impl Token {
 
     /// Whether this is a binary or comparison operator (after which a line may break).
     pub fn is_operator(&self) -> bool {
-        matches!(
-            self.kind,
-            Kind::Leaf(
-                Rule::add
-                    | Rule::sub
-                    | Rule::mul
-                    | Rule::div
-                    | Rule::pow
-                    | Rule::lt
-                    | Rule::le
-                    | Rule::gt
-                    | Rule::ge
-                    | Rule::eq
-                    | Rule::ne
-            )
-        ) || self.is_literal("=")
+        matches!(self.kind, Kind::Leaf(r) if is_operator_rule(r)) || self.is_literal("=")
     }
 
     pub fn is_comma(&self) -> bool {
@@ -69,6 +54,24 @@ impl Token {
     pub fn is_close(&self) -> bool {
         self.is_literal(")")
     }
+}
+
+/// The binary and comparison operators' rules (the grammar's `infix`).
+pub fn is_operator_rule(rule: Rule) -> bool {
+    matches!(
+        rule,
+        Rule::add
+            | Rule::sub
+            | Rule::mul
+            | Rule::div
+            | Rule::pow
+            | Rule::lt
+            | Rule::le
+            | Rule::gt
+            | Rule::ge
+            | Rule::eq
+            | Rule::ne
+    )
 }
 
 /// The tokens of a pair, in order. `base` is added to every offset.

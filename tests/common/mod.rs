@@ -85,15 +85,47 @@ pub fn relative(path: &Path) -> &Path {
 /// Run the built binary as a user would (no `STM_PATH`, no colour): exit code,
 /// stdout, stderr.
 pub fn stmc(args: &[&str]) -> (i32, String, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_stmc"))
-        .args(args)
-        .env_remove("STM_PATH")
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run stmc");
+    let out = stmc_command().args(args).output().expect("run stmc");
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
+}
+
+/// The built binary as a command, as a user runs it (no `STM_PATH`, no colour).
+pub fn stmc_command() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_stmc"));
+    c.env_remove("STM_PATH").env("NO_COLOR", "1");
+    c
+}
+
+/// A spawned child process, killed and reaped when dropped, also when a test panics
+/// (a child already waited for is not signalled again).
+pub struct ChildGuard(pub std::process::Child);
+
+impl ChildGuard {
+    pub fn spawn(cmd: &mut std::process::Command) -> ChildGuard {
+        ChildGuard(cmd.spawn().expect("the child starts"))
+    }
+}
+
+impl std::ops::Deref for ChildGuard {
+    type Target = std::process::Child;
+    fn deref(&self) -> &Self::Target {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for ChildGuard {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        &mut self.0
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
