@@ -86,6 +86,7 @@ fn hand_written_lines_get_the_expected_scopes() {
         "use lenses\n\
          metric grin(A) = index 1 - A * y^2 / 2 within r < 1\n\
          law grin: period 2 * pi / sqrt(A)\n\
+         law grin: period across y\n\
          field maze {\n\
          frame 1280 x 800 px  # the frame\n\
          robot width 20 um, speed 20 um/s\n\
@@ -115,6 +116,7 @@ fn hand_written_lines_get_the_expected_scopes() {
         ("A", "variable.other.stm"),
         ("law", "storage.type.law.stm"),
         ("period", "keyword.control.expect.stm"),
+        ("across", "keyword.other.law.stm"),
         ("pi", "constant.language.math.stm"),
         ("sqrt", "support.function.builtin.stm"),
         ("behaviour", "storage.type.behaviour.stm"),
@@ -156,7 +158,7 @@ fn hand_written_lines_get_the_expected_scopes() {
         assert_eq!(scope_of(&t, text), scope, "`{text}`");
     }
     // `(1, 0.5) mm`: the unit after a point.
-    let line: Vec<&Token> = t.iter().filter(|t| t.line == 9).collect();
+    let line: Vec<&Token> = t.iter().filter(|t| t.line == 10).collect();
     assert_eq!(
         line.last().map(|t| (t.text.as_str(), t.scope())),
         Some(("mm", "keyword.other.unit.stm"))
@@ -233,6 +235,15 @@ fn every_keyword_unit_and_operator_of_the_pest_grammar_is_scoped() {
             }
             _ if words.is_match(lit).unwrap() => {
                 for w in lit.split(' ') {
+                    // The axis of `period across y` is a coordinate.
+                    if rule == "across_axis" {
+                        let t = g.tokenize(&format!("law m: period across {w}"));
+                        let s = t.last().map(Token::scope);
+                        if s != Some("variable.language.coordinate.stm") {
+                            missing.push(format!("axis `{w}` ({rule}) is {s:?}"));
+                        }
+                        continue;
+                    }
                     // `x` is a keyword only between two values (`frame 1280 x 800 px`);
                     // elsewhere it is the coordinate.
                     let line = if w == "x" {

@@ -635,6 +635,118 @@ fn grin_paraxial_period_in_time_is_2_pi_r_over_sqrt_a_k() {
     }
 }
 
+#[test]
+fn grin_period_at_large_amplitude_is_the_quadrature_of_its_profile() {
+    // n = 1 - y^2 / 2 (A = 1, R = 1 mm), robots starting on their turning point at
+    // amplitude s R heading along the axis. The paraxial period 2 pi R / k is off by
+    // about (5/16) s^2 (2.8, 7.8, 15 %); the exact one (verify::profile_period, the
+    // quadrature a `period across y` law reports) is what the simulator reproduces:
+    // rel. error < 1e-11 per period at rtol 1e-12 (measured: 5e-13 at most).
+    const TOL: f64 = 1e-11;
+    let field = single("oscillate with gradient 1 at (0, 0) scale 1 mm");
+    let k = 10.0;
+    let paraxial = 2.0 * PI * 1000.0 / k;
+    for s in [0.3, 0.5, 0.7] {
+        let (x0, y0) = (-9000.0, 1000.0 * s);
+        let profile = |d: f64| field.index([x0, y0 + d]);
+        let exact =
+            stmc::verify::profile_period::period(profile, profile(0.0), k, 1000.0 / 256.0, 64e3)
+                .expect("the ray turns");
+        let off = (exact / paraxial - 1.0).abs();
+        assert!(off > 0.01, "s = {s}: paraxial is off by only {off:e}");
+        let start = Pose {
+            x: x0,
+            y: y0,
+            heading: 0.0,
+        };
+        let t = run(
+            &field,
+            &Model::geodesic(k),
+            start,
+            &opts(2.9 * exact, 1e-12),
+        );
+        assert_eq!(t.outcome, Outcome::Timeout, "s = {s}");
+        // From the top turning point, y crosses zero upwards at 3/4 and 7/4 periods.
+        let ups = upward_crossings(&t, 4000);
+        assert_eq!(ups.len(), 3, "s = {s}: crossings at {ups:?}");
+        for (i, w) in ups.windows(2).enumerate() {
+            let err = ((w[1] - w[0]) / exact - 1.0).abs();
+            eprintln!("grin s {s}: period {i} rel. error {err:.1e} (paraxial off by {off:.1e})");
+            assert!(
+                err < TOL,
+                "s = {s}: period {} s, exact {exact} s",
+                w[1] - w[0]
+            );
+        }
+        let first = ((ups[0] / exact) - 0.75).abs();
+        assert!(
+            first < TOL,
+            "s = {s}: first crossing at {} periods",
+            ups[0] / exact
+        );
+    }
+}
+
+/// A GRIN channel program: `placement` of scale 0.5 mm in a 10 x 1.2 mm frame, white
+/// 4 (k = 5 um/s), geodesic robots on their turning points at amplitudes 0.3, 0.5 and
+/// 0.6 R heading along the channel. (Periods are measured, for the laws table too,
+/// only in blocks that expect one: hence the loose `expect`.)
+fn channel_program(header: &str, placement: &str) -> String {
+    format!(
+        "use lenses\n{header}\nfield g {{\n  frame 2000 x 240 px\n  pixel 5 um\n  \
+         robot width 20 um, speed 20 um/s\n  projector white 4\n  {placement}\n  verify {{\n    \
+         model geodesic\n    robot at (-4.8 mm, 0.15 mm) heading 0 deg for 1300 s\n    \
+         robot at (-4.8 mm, 0.25 mm) heading 0 deg for 1300 s\n    \
+         robot at (-4.8 mm, 0.3 mm) heading 0 deg for 1300 s\n    \
+         expect all period 600 s within 100 s\n  }}\n}}\n"
+    )
+}
+
+#[test]
+fn period_across_laws_report_the_exact_period_of_the_profile() {
+    // The library's `law grin: period across y`, and a user's metric along x, turned
+    // by 90 deg so that it is the same channel: the laws table compares each robot
+    // with the exact period at its amplitude, not the paraxial 2 pi R / k (off by
+    // 2.8 .. 11 % here). Verification runs at rtol 1e-8: held to 1e-7 (measured 8e-9).
+    let k = 20.0 / 4.0;
+    let paraxial = 2.0 * PI * 500.0 / k;
+    let grin = channel_program("", "oscillate with gradient 1 at (0, 0) scale 0.5 mm");
+    let slab = channel_program(
+        "metric slab(A) = index 1 - A * x^2 / 2\nlaw slab: period across x",
+        "slab(1) at (0, 0) scale 0.5 mm rotate 90 deg",
+    );
+    let mut predicted = Vec::new();
+    for (name, src) in [("grin", &grin), ("slab", &slab)] {
+        let b = common::build_first(src);
+        let rows = &b.verification.laws;
+        assert_eq!(rows.len(), 3, "{name}: {rows:#?}");
+        for row in rows {
+            assert_eq!(
+                row.law,
+                format!(
+                    "{name}: period across {}, exact at each robot's amplitude (s)",
+                    if name == "grin" { "y" } else { "x" }
+                )
+            );
+            let off = (row.predicted / paraxial - 1.0).abs();
+            assert!(
+                off > 0.01,
+                "{name} robot {}: paraxial off by only {off:e}",
+                row.robot
+            );
+            eprintln!(
+                "{name} robot {}: rel_err {:.1e} (paraxial off by {off:.1e})",
+                row.robot, row.rel_err
+            );
+            assert!(row.rel_err < 1e-7, "{name}: {row:?}");
+        }
+        predicted.push(rows.iter().map(|r| r.predicted).collect::<Vec<_>>());
+    }
+    for (g, s) in predicted[0].iter().zip(&predicted[1]) {
+        assert!((g / s - 1.0).abs() < 1e-12, "grin {g} vs turned slab {s}");
+    }
+}
+
 /// A robot crossing a unit lens at the origin along +x with impact parameter `b`
 /// (from outside its rim, where paths are straight), to its exit from the frame.
 fn cross(field: &FieldModel, b: f64, rtol: f64) -> Trajectory {
@@ -732,6 +844,11 @@ fn with_geodesic_robots(src: &str) -> String {
     out
 }
 
+/// The simulator's error on a period of examples/grin.stm (rtol 1e-8, crossings of
+/// the heading interpolated linearly between 4000 samples of the run; measured
+/// 1.6e-9), as for the other exact laws.
+const GRIN_GEODESIC_TOL: f64 = 1e-8;
+
 /// Robots of every example are 20 um wide: half-width delta = 10 um.
 const DELTA: f64 = 10.0;
 
@@ -763,12 +880,12 @@ fn tolerance(example: &str, law: &str, geodesic: bool) -> f64 {
         ("fisheye", "fisheye", true) => 1e-8,
         ("fisheye", "Bouguer invariant n(r) r sin(psi) (um)", false) => sq(800.0),
         ("fisheye", "Bouguer invariant n(r) r sin(psi) (um)", true) => 1e-8,
-        // Paraxial law, robots at amplitude s = 0.15 .. 0.25 R (R = 200 um, A = 1):
-        // the period is shorter by (5/16) A s^2 = 1.95e-2 at s = 0.25 (checked with
-        // its amplitude below), plus (delta/R)^2 = 2.5e-3 for finite width.
-        // (The next term is +0.040 (A s^2)^2 = 1.6e-4.)
-        ("grin", "grin", false) => 5.0 / 16.0 * 0.25 * 0.25 + sq(200.0),
-        ("grin", "grin", true) => 5.0 / 16.0 * 0.25 * 0.25,
+        // The exact period at each robot's amplitude (`period across y`; robots at
+        // s = 0.15 .. 0.25 R, R = 200 um, A = 1, where the paraxial one is off by up to
+        // 2 %): finite width adds (delta/R)^2 = 2.5e-3. Geodesic robots: the
+        // simulator's error (rtol 1e-8, crossings interpolated on 4000 samples).
+        ("grin", "grin", false) => sq(200.0),
+        ("grin", "grin", true) => GRIN_GEODESIC_TOL,
         // Exact 90 deg lens of radius 1.5 mm, impact parameters b = 0.1 .. 0.9: the
         // length scale is the distance to the centre (b R) or to the rim
         // ((1 - b) R), at least 0.1 R = 150 um.
@@ -875,25 +992,28 @@ fn every_law_row_of_every_example_holds_to_its_tolerance() {
                             row.simulated
                         );
                     }
-                    if example == "grin" && geodesic {
-                        // Period at amplitude s (start on the turning point, heading along
-                        // the axis), u = A s^2: the paraxial one times 1 - (5/16) u + c u^2,
-                        // c = 0.040 (fitted to an independent RK4 integration of the ray
-                        // at s = 0.05 .. 0.25). Held to 1e-5 + 0.01 u^2 (4e-5 at s = 0.25).
+                    if example == "grin" {
+                        // The law's exact period at amplitude s (start on the turning
+                        // point, heading along the axis), u = A s^2, against the paraxial
+                        // one times 1 - (5/16) u + c u^2, c = 0.040 (fitted to an
+                        // independent RK4 integration of the ray at s = 0.05 .. 0.25):
+                        // within 1e-5 + 0.01 u^2 (4e-5 at s = 0.25), and not paraxial.
                         let p = &field.placements[0];
                         let (a, s) = (p.args[0], (run.start.y - p.centre[1]) / p.size);
                         let u = a * s * s;
-                        let want = row.predicted * (1.0 - 5.0 / 16.0 * u + 0.040 * u * u);
-                        let err = (row.simulated / want - 1.0).abs();
-                        eprintln!(
-                            "grin s {s}: period with amplitude correction rel. error {err:.1e}"
-                        );
+                        let k = field.robot.speed_um_per_s / b.report.intensity.stats.white
+                            * field.background;
+                        let paraxial = 2.0 * PI * p.size / (a.sqrt() * k);
+                        let want = paraxial * (1.0 - 5.0 / 16.0 * u + 0.040 * u * u);
+                        let err = (row.predicted / want - 1.0).abs();
+                        eprintln!("grin s {s}: exact period against the series: {err:.1e}");
                         assert!(
                             err < 1e-5 + 0.01 * u * u,
-                            "robot {}: period {} vs {want}",
+                            "robot {}: exact period {} vs series {want}",
                             row.robot,
-                            row.simulated
+                            row.predicted
                         );
+                        assert!((row.predicted / paraxial - 1.0).abs() > 5.0 / 32.0 * u);
                     }
                 }
             }

@@ -154,6 +154,8 @@ codes! {
     NoMatchingForm => "stm::behaviour",
     /// A law's time is not a plain number, or its turn not an angle.
     LawDimension => "stm::law::dimension",
+    /// A `period across` law about a metric that is not a profile along that axis.
+    LawProfile => "stm::law::profile",
 
     // Ranges
     /// A frame side is less than 1 pixel.

@@ -114,6 +114,9 @@ pub enum LawKind {
     Returns(Expr),
     /// `period T`: oscillates with period `T R / k`.
     Period(Expr),
+    /// `period across y`: oscillates across the local axis named (`x` or `y`) with
+    /// the exact period of a ray in the metric's profile along it.
+    PeriodAcross(Ident),
     /// `turns A`: a lens of the metric turns every robot that crosses it by `A`.
     Turns(Expr),
     /// `converges`: robots converge on the centre as `r0 exp(-k t cos a0 / R)`,

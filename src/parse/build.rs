@@ -128,6 +128,14 @@ impl<'d> Builder<'d> {
         let text = tokens::join(&tokens::tokens(k.clone(), 0));
         let kind = match k.as_rule() {
             Rule::law_converges => LawKind::Converges,
+            Rule::law_period
+                if children(k.clone())
+                    .last()
+                    .is_some_and(|q| q.as_rule() == Rule::law_across) =>
+            {
+                let across = children(k).last()?;
+                LawKind::PeriodAcross(self.ident(children(across).last()?))
+            }
             rule => {
                 let e = self.expr(children(k).last()?);
                 match rule {

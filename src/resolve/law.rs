@@ -3,8 +3,9 @@
 
 use super::Resolver;
 use super::expr::{Env, Lowering};
-use super::program::{Law, LawKind};
+use super::program::{Footprint, Law, LawKind, Metric};
 use crate::diagnostic::{Code, Diagnostic};
+use crate::ir::Local;
 use crate::parse::ast;
 use crate::units::Dim;
 
@@ -61,6 +62,10 @@ impl Resolver<'_> {
             )
             .map(LawKind::Turns),
             ast::LawKind::Converges => Some(LawKind::Converges),
+            ast::LawKind::PeriodAcross(axis) => profile_axis(&self.program.metrics[metric], axis)
+                .map_err(|d| low.diags.push(d))
+                .ok()
+                .map(LawKind::PeriodAcross),
         };
         let Some(kind) = kind else {
             return;
@@ -71,4 +76,56 @@ impl Resolver<'_> {
             span: l.span,
         });
     }
+}
+
+/// The local axis of a `period across` law, if the metric is a profile along it:
+/// a body of that coordinate alone, and no rim but a band along the other axis.
+fn profile_axis(m: &Metric, axis: &ast::Ident) -> Result<Local, Diagnostic> {
+    let (local, others) = match axis.name.as_str() {
+        "x" => (
+            Local::X,
+            [("r", Local::R), ("y", Local::Y), ("phi", Local::Phi)],
+        ),
+        _ => (
+            Local::Y,
+            [("r", Local::R), ("x", Local::X), ("phi", Local::Phi)],
+        ),
+    };
+    let uses: Vec<&str> = others
+        .iter()
+        .filter(|(_, l)| m.body.uses_local(*l))
+        .map(|(n, _)| *n)
+        .collect();
+    let rim = match m.footprint {
+        Footprint::Whole => None,
+        Footprint::Band(_) if local == Local::Y => None,
+        Footprint::Band(_) => Some("a rim across `x` (a band in `y`)"),
+        Footprint::Disk(_) => Some("a round rim (`within r < …`)"),
+    };
+    let why = match (uses.as_slice(), rim) {
+        ([], None) => return Ok(local),
+        ([], Some(rim)) => format!("`{}` has {rim}", m.name),
+        (uses, _) => format!(
+            "`{}` depends on {}",
+            m.name,
+            uses.iter()
+                .map(|u| format!("`{u}`"))
+                .collect::<Vec<_>>()
+                .join(" and ")
+        ),
+    };
+    Err(Diagnostic::error(
+        Code::LawProfile,
+        format!(
+            "a `period across {}` law needs a metric of `{}` alone",
+            axis.name, axis.name
+        ),
+    )
+    .label(axis.span, why)
+    .help(format!(
+        "the exact period is computed from the index along `{0}`, which must be all the \
+         field varies with (e.g. `metric m(A) = index 1 - A * {0}^2 / 2`); state another \
+         metric's period as `period T`",
+        axis.name
+    )))
 }

@@ -45,6 +45,9 @@ pub struct Law {
 pub enum LawKind {
     Returns(Code),
     Period(Code),
+    /// `period across y`: the exact period of rays in the metric's profile along the
+    /// local axis (`Local::X` or `Local::Y`), which is all the metric depends on.
+    PeriodAcross(Local),
     /// An angle in rad.
     Turns(Code),
     Converges,

@@ -7,13 +7,14 @@
 use serde::Serialize;
 
 use super::measure;
+use super::profile_period;
 use super::run::RobotRun;
 use super::simulate::Outcome;
 use crate::eval::fold;
 use crate::ir::{Code, Local};
 use crate::place::FieldModel;
 use crate::projector::Calibration;
-use crate::resolve::program::{Field, Footprint, LawKind, Program};
+use crate::resolve::program::{Field, Footprint, LawKind, Placed, Program};
 
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct Law {
@@ -92,6 +93,13 @@ pub fn laws(
                         }
                     }
                 }
+                LawKind::PeriodAcross(axis) => {
+                    let label = format!(
+                        "{}: {}, exact at each robot's amplitude (s)",
+                        m.name, law.text
+                    );
+                    period_across_rows(&mut out, &label, *axis, only, model, k, runs)
+                }
                 LawKind::Turns(_) => {}
             }
         }
@@ -143,6 +151,37 @@ pub fn laws(
         }
     }
     out
+}
+
+/// `period across y`: each robot's simulated period against the exact one for its
+/// amplitude, the quadrature of the field's own index along the placement's local
+/// axis through the robot's start (`verify::profile_period`).
+fn period_across_rows(
+    out: &mut Vec<Law>,
+    label: &str,
+    axis: Local,
+    only: &Placed,
+    model: &FieldModel,
+    k: f64,
+    runs: &[RobotRun],
+) {
+    let (c, s) = (only.rotation.cos(), only.rotation.sin());
+    // The local x and y axes in the frame; the profile varies along `across`.
+    let (ex, ey) = ([c, s], [-s, c]);
+    let (across, along) = if axis == Local::Y { (ey, ex) } else { (ex, ey) };
+    for run in runs {
+        let Some(simulated) = measure::period(&run.field) else {
+            continue;
+        };
+        let p = run.start;
+        let n = |d: f64| model.index([p.x + d * across[0], p.y + d * across[1]]);
+        let beta = n(0.0) * (p.heading.cos() * along[0] + p.heading.sin() * along[1]).abs();
+        // Brackets of R / 256 for the turning points, up to 64 R away.
+        let r = only.size;
+        if let Some(predicted) = profile_period::period(n, beta, k, r / 256.0, 64.0 * r) {
+            out.push(row(label, run.id, predicted, simulated));
+        }
+    }
 }
 
 /// `returns after 2 * pi` → `2 * pi`.

@@ -9,6 +9,7 @@ pub mod image_field;
 pub mod laws;
 pub mod measure;
 pub mod noise;
+pub mod profile_period;
 pub mod rng;
 pub mod robot;
 pub mod run;
