@@ -5,7 +5,7 @@
 use std::io::{BufRead, BufReader, Read, Write};
 use std::process::{ChildStdin, Stdio};
 use std::sync::mpsc::{Receiver, channel};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
 
@@ -98,6 +98,44 @@ impl Server {
             m["method"] == "textDocument/publishDiagnostics" && m["params"]["uri"] == uri
         });
         m["params"]["diagnostics"].as_array().unwrap().clone()
+    }
+
+    /// The next diagnostics published for `uri` within `wait`, with their version.
+    fn published_within(&self, uri: &str, wait: Duration) -> Option<(Value, Vec<Value>)> {
+        let until = Instant::now() + wait;
+        loop {
+            let left = until.saturating_duration_since(Instant::now());
+            let m = self.rx.recv_timeout(left).ok()?;
+            if m["method"] == "textDocument/publishDiagnostics" && m["params"]["uri"] == uri {
+                let d = m["params"]["diagnostics"].as_array().unwrap().clone();
+                return Some((m["params"]["version"].clone(), d));
+            }
+        }
+    }
+
+    fn open(&mut self, uri: &str, text: &str) {
+        self.send(json!({
+            "jsonrpc": "2.0", "method": "textDocument/didOpen",
+            "params": { "textDocument": { "uri": uri, "languageId": "stm", "version": 1, "text": text } }
+        }));
+    }
+
+    fn change(&mut self, uri: &str, version: u32, text: &str) {
+        self.send(json!({
+            "jsonrpc": "2.0", "method": "textDocument/didChange",
+            "params": {
+                "textDocument": { "uri": uri, "version": version },
+                "contentChanges": [ { "text": text } ]
+            }
+        }));
+    }
+
+    /// A request's result.
+    fn request(&mut self, id: u32, method: &str, params: Value) -> Value {
+        self.send(json!({ "jsonrpc": "2.0", "id": id, "method": method, "params": params }));
+        let r = self.next_where(|m| m["id"] == id);
+        assert!(r.get("error").is_none(), "{r}");
+        r["result"].clone()
     }
 
     fn shutdown(mut self) {
@@ -210,10 +248,95 @@ fn without_utf8_positions_are_utf16() {
     );
     // A request the server does not offer gets an error, not silence.
     s.send(json!({
-        "jsonrpc": "2.0", "id": 7, "method": "textDocument/hover",
+        "jsonrpc": "2.0", "id": 7, "method": "textDocument/rename",
         "params": { "textDocument": { "uri": URI }, "position": { "line": 0, "character": 0 } }
     }));
     let r = s.next_where(|m| m["id"] == 7);
     assert_eq!(r["error"]["code"], -32601, "{r}");
+    s.shutdown();
+}
+
+#[test]
+fn changes_faster_than_150_ms_are_checked_once_for_the_latest_text() {
+    let mut s = Server::start();
+    s.initialize(Some(&["utf-8"]));
+    let (text, _) = broken();
+    s.open(URI, &text);
+    let (v, d) = s.published_within(URI, Duration::from_secs(60)).unwrap();
+    assert_eq!((v, d.len()), (json!(1), 1));
+    // Keystrokes: four broken texts, each with its own error, then a good one.
+    let good = text.replace("radius", "radius 100 um");
+    for (i, typo) in ["trun", "tur", "tu", "t"].iter().enumerate() {
+        s.change(URI, 2 + i as u32, &good.replace("turn", typo));
+    }
+    s.change(URI, 6, &good);
+    let sent = Instant::now();
+    let (v, d) = s.published_within(URI, Duration::from_secs(60)).unwrap();
+    // Only the latest text is checked, after the changes paused.
+    assert_eq!(v, json!(6), "{d:?}");
+    assert_eq!(d, Vec::<Value>::new());
+    assert!(
+        sent.elapsed() >= Duration::from_millis(150),
+        "{:?}",
+        sent.elapsed()
+    );
+    assert_eq!(s.published_within(URI, Duration::from_millis(600)), None);
+    // A change after the pause is checked on its own.
+    s.change(URI, 7, &text);
+    let (v, d) = s.published_within(URI, Duration::from_secs(60)).unwrap();
+    assert_eq!((v, d.len()), (json!(7), 1), "{d:?}");
+    s.shutdown();
+}
+
+#[test]
+fn hover_and_completion_know_the_library() {
+    let mut s = Server::start();
+    s.initialize(Some(&["utf-8"]));
+    let text = "use lenses\nmetric bowl(A: number) = index 1 + A * r^2\nfield f {\n  frame 100 x 100 px\n  pixel 5 um\n  rally at (0, 0)\n}\n";
+    s.open(URI, text);
+    s.published_within(URI, Duration::from_secs(60)).unwrap();
+    let hover = |s: &mut Server, id: u32, line: u32, character: u32| {
+        s.request(
+            id,
+            "textDocument/hover",
+            json!({ "textDocument": { "uri": URI }, "position": { "line": line, "character": character } }),
+        )
+    };
+    // `rally` (line 5): the library's behaviour, its line and its metric's comment.
+    let h = hover(&mut s, 10, 5, 4);
+    let value = h["contents"]["value"].as_str().unwrap_or_default();
+    assert!(value.contains("behaviour rally = proportional"), "{h}");
+    assert!(value.contains("lenses"), "{h}");
+    // `A` in the document's own metric: a parameter.
+    let h = hover(&mut s, 11, 1, 12);
+    assert_eq!(
+        h["contents"]["value"],
+        "parameter `A`: number, of metric `bowl`"
+    );
+    // `bowl`: the declaration.
+    let h = hover(&mut s, 12, 1, 8);
+    assert!(
+        h["contents"]["value"]
+            .as_str()
+            .unwrap()
+            .starts_with("```stm\nmetric bowl(A: number)"),
+        "{h}"
+    );
+    // Nothing to say on a number.
+    assert_eq!(hover(&mut s, 13, 3, 9), Value::Null);
+    let c = s.request(
+        14,
+        "textDocument/completion",
+        json!({ "textDocument": { "uri": URI }, "position": { "line": 5, "character": 2 } }),
+    );
+    let labels: Vec<&str> = c["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["label"].as_str().unwrap())
+        .collect();
+    for want in ["verify", "expect", "robot", "bowl", "grin", "rally", "turn"] {
+        assert!(labels.contains(&want), "{want} not in {labels:?}");
+    }
     s.shutdown();
 }

@@ -1,19 +1,26 @@
-//! `stmc lsp`: a minimal language server over stdio. It publishes what `stmc check`
+//! `stmc lsp`: a small language server over stdio. It publishes what `stmc check`
 //! finds (syntax, names, units, then each field placed and checked) for every open
-//! document, on open and on each change (full text sync), and clears them on close.
+//! document, on open and, debounced, after changes (full text sync), and clears them
+//! on close; it answers hover (what a name is) and completion (keywords and names).
 //! Positions are UTF-8 bytes when the client offers that, else UTF-16 units.
 
+mod complete;
+mod debounce;
+mod decls;
+mod hover;
 pub mod position;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-use lsp_server::{Connection, Message, Notification, Response};
+use lsp_server::{Connection, Message, Notification, Request, Response};
 use serde_json::{Value, json};
 
 use crate::diagnostic::{Diagnostic, Severity};
 use crate::resolve::{self, SearchPath};
 use crate::source::{FileId, Sources};
+use debounce::Pending;
 use position::{Encoding, position};
 
 /// Serve one client on stdin/stdout until it says `exit`.
@@ -22,6 +29,12 @@ pub fn serve_stdio() -> Result<(), String> {
     serve(&connection)?;
     drop(connection);
     io.join().map_err(|e| e.to_string())
+}
+
+/// An open document: its latest text and the client's version of it.
+struct Doc {
+    text: String,
+    version: Option<i64>,
 }
 
 /// The server loop on any connection.
@@ -37,7 +50,9 @@ pub fn serve(connection: &Connection) -> Result<(), String> {
         "capabilities": {
             "positionEncoding": enc.name(),
             // 1: the client sends the whole text on every change.
-            "textDocumentSync": { "openClose": true, "change": 1 }
+            "textDocumentSync": { "openClose": true, "change": 1 },
+            "hoverProvider": true,
+            "completionProvider": {}
         },
         "serverInfo": { "name": "stmc", "version": env!("CARGO_PKG_VERSION") }
     });
@@ -45,38 +60,58 @@ pub fn serve(connection: &Connection) -> Result<(), String> {
         .initialize_finish(id, result)
         .map_err(|e| e.to_string())?;
     let search = SearchPath::from_env();
-    let mut docs: HashMap<String, String> = HashMap::new();
-    for msg in &connection.receiver {
+    let mut docs: HashMap<String, Doc> = HashMap::new();
+    let mut pending = Pending::default();
+    loop {
+        // Wait for a message, or until the next changed document is due for a check.
+        let msg = match pending.next_due() {
+            None => match connection.receiver.recv() {
+                Ok(m) => Some(m),
+                Err(_) => return Ok(()),
+            },
+            Some(due) => {
+                let wait = due.saturating_duration_since(Instant::now());
+                match connection.receiver.recv_timeout(wait) {
+                    Ok(m) => Some(m),
+                    Err(e) if e.is_timeout() => None,
+                    Err(_) => return Ok(()),
+                }
+            }
+        };
         match msg {
-            Message::Request(req) => {
+            None => {}
+            Some(Message::Request(req)) => {
                 if connection
                     .handle_shutdown(&req)
                     .map_err(|e| e.to_string())?
                 {
                     return Ok(());
                 }
-                // Nothing else is offered: say so rather than leave the client waiting.
-                let resp = Response::new_err(
-                    req.id,
-                    lsp_server::ErrorCode::MethodNotFound as i32,
-                    format!("stmc lsp does not handle {}", req.method),
-                );
+                let resp = answer(req, &docs, &search, enc);
                 send(connection, Message::Response(resp))?;
             }
-            Message::Notification(n) => {
+            Some(Message::Notification(n)) => {
                 let uri = n
                     .params
                     .pointer("/textDocument/uri")
                     .and_then(Value::as_str)
                     .map(str::to_string);
                 let Some(uri) = uri else { continue };
+                let version = n
+                    .params
+                    .pointer("/textDocument/version")
+                    .and_then(Value::as_i64);
                 match n.method.as_str() {
                     "textDocument/didOpen" => {
                         let text = n
                             .params
                             .pointer("/textDocument/text")
                             .and_then(Value::as_str);
-                        docs.insert(uri.clone(), text.unwrap_or_default().to_string());
+                        let text = text.unwrap_or_default().to_string();
+                        docs.insert(uri.clone(), Doc { text, version });
+                        // Opening is not typing: check at once.
+                        pending.remove(&uri);
+                        check(connection, &uri, &docs[&uri], &search, enc)?;
                     }
                     "textDocument/didChange" => {
                         // Full sync: the last change holds the whole text.
@@ -88,33 +123,122 @@ pub fn serve(connection: &Connection) -> Result<(), String> {
                             .and_then(|c| c.get("text"))
                             .and_then(Value::as_str);
                         if let Some(t) = text {
-                            docs.insert(uri.clone(), t.to_string());
+                            docs.insert(
+                                uri.clone(),
+                                Doc {
+                                    text: t.to_string(),
+                                    version,
+                                },
+                            );
+                            pending.changed(&uri, Instant::now());
                         }
                     }
                     "textDocument/didClose" => {
                         docs.remove(&uri);
-                        publish(connection, &uri, Vec::new())?;
-                        continue;
+                        pending.remove(&uri);
+                        publish(connection, &uri, None, Vec::new())?;
                     }
-                    _ => continue,
-                }
-                if let Some(text) = docs.get(&uri) {
-                    let diags = diagnostics(&uri, text, &search, enc);
-                    publish(connection, &uri, diags)?;
+                    _ => {}
                 }
             }
-            Message::Response(_) => {}
+            Some(Message::Response(_)) => {}
+        }
+        // Checked only when due, always on the latest text (also while messages keep
+        // coming, so the wait above never starves).
+        for uri in pending.take_due(Instant::now()) {
+            if let Some(doc) = docs.get(&uri) {
+                check(connection, &uri, doc, &search, enc)?;
+            }
         }
     }
-    Ok(())
+}
+
+fn check(
+    connection: &Connection,
+    uri: &str,
+    doc: &Doc,
+    search: &SearchPath,
+    enc: Encoding,
+) -> Result<(), String> {
+    let diags = diagnostics(uri, &doc.text, search, enc);
+    publish(connection, uri, doc.version, diags)
+}
+
+/// The answer to a request: hover and completion; anything else is not offered,
+/// and says so rather than leave the client waiting.
+fn answer(
+    req: Request,
+    docs: &HashMap<String, Doc>,
+    search: &SearchPath,
+    enc: Encoding,
+) -> Response {
+    let doc = req
+        .params
+        .pointer("/textDocument/uri")
+        .and_then(Value::as_str)
+        .and_then(|u| Some((u, docs.get(u)?)));
+    let at = |doc: &Doc| {
+        let p = |k: &str| {
+            req.params
+                .pointer(&format!("/position/{k}"))
+                .and_then(Value::as_u64)
+                .unwrap_or(0) as u32
+        };
+        position::offset(&doc.text, p("line"), p("character"), enc)
+    };
+    match (req.method.as_str(), doc) {
+        ("textDocument/hover", Some((uri, doc))) => {
+            let decls = decls::declarations(&loaded(uri, &doc.text, search));
+            let value = hover::hover(&doc.text, at(doc), &decls).map_or(
+                Value::Null,
+                |h| json!({ "contents": { "kind": "markdown", "value": h } }),
+            );
+            Response::new_ok(req.id, value)
+        }
+        ("textDocument/completion", Some((uri, doc))) => {
+            let decls = decls::declarations(&loaded(uri, &doc.text, search));
+            Response::new_ok(
+                req.id,
+                json!({ "isIncomplete": false, "items": complete::items(&decls) }),
+            )
+        }
+        ("textDocument/hover" | "textDocument/completion", None) => {
+            Response::new_ok(req.id, Value::Null)
+        }
+        _ => Response::new_err(
+            req.id,
+            lsp_server::ErrorCode::MethodNotFound as i32,
+            format!("stmc lsp does not handle {}", req.method),
+        ),
+    }
+}
+
+/// The document and every module it uses, loaded as `stmc check` would.
+fn loaded(uri: &str, text: &str, search: &SearchPath) -> Sources {
+    let path = uri_path(uri);
+    let name = path
+        .as_ref()
+        .map_or_else(|| uri.to_string(), |p| p.display().to_string());
+    let dir = path.as_deref().and_then(Path::parent);
+    let mut sources = Sources::new();
+    resolve::resolve_bytes(&mut sources, &name, dir, text.as_bytes().to_vec(), search);
+    sources
 }
 
 fn send(connection: &Connection, msg: Message) -> Result<(), String> {
     connection.sender.send(msg).map_err(|e| e.to_string())
 }
 
-fn publish(connection: &Connection, uri: &str, diagnostics: Vec<Value>) -> Result<(), String> {
-    let params = json!({ "uri": uri, "diagnostics": diagnostics });
+fn publish(
+    connection: &Connection,
+    uri: &str,
+    version: Option<i64>,
+    diagnostics: Vec<Value>,
+) -> Result<(), String> {
+    let mut params = json!({ "uri": uri, "diagnostics": diagnostics });
+    if let Some(v) = version {
+        params["version"] = json!(v);
+    }
     send(
         connection,
         Message::Notification(Notification::new(

@@ -40,6 +40,31 @@ pub fn position(text: &str, offset: usize, enc: Encoding) -> (u32, u32) {
     (line as u32, character as u32)
 }
 
+/// The byte offset of a (line, character) position (clamped to the line's end and
+/// the text's end; inside a character: its start).
+pub fn offset(text: &str, line: u32, character: u32, enc: Encoding) -> usize {
+    let mut start = 0;
+    for _ in 0..line {
+        match text[start..].find('\n') {
+            Some(i) => start += i + 1,
+            None => return text.len(),
+        }
+    }
+    let end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+    let mut units = 0;
+    for (i, c) in text[start..end].char_indices() {
+        let w = match enc {
+            Encoding::Utf8 => c.len_utf8(),
+            Encoding::Utf16 => c.len_utf16(),
+        };
+        if units + w > character as usize {
+            return start + i;
+        }
+        units += w;
+    }
+    end
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -55,6 +80,12 @@ mod tests {
         // Inside `µ`: the start of the character.
         assert_eq!(position(t, 5, Encoding::Utf16), (1, 2));
         assert_eq!(Encoding::negotiate(&["utf-16", "utf-8"]), Encoding::Utf8);
+        // And back.
+        assert_eq!(offset(t, 1, 6, Encoding::Utf8), 8);
+        assert_eq!(offset(t, 1, 5, Encoding::Utf16), 8);
+        assert_eq!(offset(t, 1, 3, Encoding::Utf8), 4); // inside `µ`
+        assert_eq!(offset(t, 0, 99, Encoding::Utf8), 1);
+        assert_eq!(offset(t, 9, 0, Encoding::Utf8), t.len());
         assert_eq!(Encoding::negotiate(&[]), Encoding::Utf16);
     }
 }

@@ -27,7 +27,7 @@ pub fn period(n: impl Fn(f64) -> f64, beta: f64, k: f64, step: f64, reach: f64) 
     let hi = turning_point(&n, beta, 1.0, step, reach)?;
     let lo = turning_point(&n, beta, -1.0, step, reach)?;
     let (c, h) = (0.5 * (hi + lo), 0.5 * (hi - lo));
-    if !(h > 0.0) {
+    if h.is_nan() || h <= 0.0 {
         return None;
     }
     let (mut last, mut change): (Option<f64>, f64) = (None, f64::INFINITY);
@@ -40,7 +40,7 @@ pub fn period(n: impl Fn(f64) -> f64, beta: f64, k: f64, step: f64, reach: f64) 
             let v = n(c + h * phi.sin());
             // (n − β)(n + β): n − β is small near the turning points.
             let d = (v - beta) * (v + beta);
-            if !(d > 0.0) {
+            if d.is_nan() || d <= 0.0 {
                 return None;
             }
             sum += v * v * h * phi.cos().abs() / d.sqrt();
@@ -73,8 +73,9 @@ fn turning_point(
         if next > reach {
             return None;
         }
-        // `!(≥)`: a profile that stops being a number turns the ray too.
-        if !(n(dir * next) >= beta) {
+        // A profile that stops being a number turns the ray too.
+        let v = n(dir * next);
+        if v.is_nan() || v < beta {
             let (mut a, mut b) = (inside, next);
             loop {
                 let m = 0.5 * (a + b);
