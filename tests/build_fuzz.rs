@@ -21,8 +21,8 @@
 //! constants; random metrics `metric NAME(params) = index|intensity EXPR [within r < C |
 //! within abs(y) < C]` over `r x y phi`, parameters, `let`s and constants, the builtins
 //! `sqrt exp ln pow sin cos tan atan2 acosh abs min max clamp deflection` and every
-//! operator; laws about them; behaviours with words and typed slots; fields with frames
-//! of 20–120 px a side (in `px` or as lengths), pixel sizes, origins, robot and projector
+//! operator; laws about them (`period across y` on profiles of y); behaviours with
+//! words and typed slots; fields with frames of 20–120 px a side (in `px` or as lengths), pixel sizes, origins, robot and projector
 //! settings (gamma, floor, white max/percentile/value, dither) and background; whole-field
 //! placements (`rally`, `orbit`, `stay`, `oscillate with gradient …`, direct metric
 //! calls) and lenses (`turn … in lens`, `turn … in kim lens`, `focus in lens`,
@@ -411,11 +411,17 @@ impl Gen {
             Foot::Band => " within abs(y) < 0.5".into(),
         };
         self.line(0, &format!("{head} = {kind} {body}{within}"));
+        // A profile along y: what `period across y` is about.
+        let profile = !matches!(foot, Foot::Disk(_))
+            && !body
+                .split(|c: char| !c.is_ascii_alphanumeric() && c != '_')
+                .any(|w| matches!(w, "r" | "x" | "phi"));
         if self.rng.chance(0.15) {
-            let law = match self.rng.below(4) {
+            let law = match self.rng.below(5) {
                 0 => "converges".to_string(),
                 1 => "returns after 2 * pi".into(),
                 2 => format!("period 2 * pi / {}", num(self.rng.range(0.5, 2.0), 2)),
+                3 if profile => "period across y".into(),
                 _ => match &angle_param {
                     Some(t) => format!("turns {t}"),
                     None => "turns 90 deg".into(),
