@@ -17,6 +17,8 @@ use super::options::{Options, Progress};
 
 const TERMS: usize = 26;
 const RATIO: f64 = 3.5;
+/// Fewest terms of a regular series (see `regular_terms`).
+const MIN_TERMS: usize = 8;
 /// Most tail terms of a far sinh factor (|Re A| >= 3: ceil(39 / 4)).
 const TAIL_TERMS: usize = 10;
 /// Series between two `Progress::Series` reports.
@@ -96,11 +98,12 @@ struct Builder<'a> {
 }
 
 impl Builder<'_> {
-    /// Log-series (in tau = w - c) of log(C F'(w)) without the own factor k.
-    fn log_series_at(&mut self, c: C, own: Option<usize>) -> Vec<C> {
+    /// Log-series (in tau = w - c) of log(C F'(w)) without the own factor
+    /// k, to `terms` terms.
+    fn log_series_at(&mut self, c: C, own: Option<usize>, terms: usize) -> Vec<C> {
         let ig = self.ig;
         let n = ig.n();
-        let mut l = vec![C::new(0.0, 0.0); TERMS];
+        let mut l = vec![C::new(0.0, 0.0); terms];
         l[0] = self.logc;
         match ig.shape {
             Shape::Disk => {
@@ -118,7 +121,7 @@ impl Builder<'_> {
                     l[0] += ig.beta[j] * cln(d * ig.w[j].conj());
                     let r = d.inv();
                     let mut pw = C::new(ig.beta[j], 0.0);
-                    for am in acc.iter_mut().skip(1) {
+                    for am in acc.iter_mut().take(terms).skip(1) {
                         pw *= r;
                         *am += pw;
                     }
@@ -131,7 +134,11 @@ impl Builder<'_> {
                 let a = ig.a();
                 l[0] += a * c;
                 l[1] += a;
-                for j in 0..n {
+                // Factors beyond |Re A| = 20: log sinh is linear there.
+                let (near, far_log, far_coth) = ig.split_far(c);
+                l[0] += far_log;
+                l[1] += far_coth * FRAC_PI_2;
+                for &j in near {
                     if Some(j) == own {
                         continue;
                     }
@@ -148,7 +155,7 @@ impl Builder<'_> {
                     let branch = if ig.top[k] { -FRAC_PI_2 } else { FRAC_PI_2 };
                     l[0] += ig.beta[k] * C::new((PI / 2.0).ln(), branch);
                     let mut s = 1.0;
-                    for m in 1..TERMS {
+                    for m in 1..terms {
                         s *= FRAC_PI_2;
                         l[m] += ig.beta[k] * self.lsinhc[m] * s;
                     }
@@ -180,7 +187,7 @@ impl Builder<'_> {
                     let th = ig.own_branch(k);
                     l[0] += ig.beta[k] * C::new((PI / 2.0).ln(), th);
                     let mut s = 1.0;
-                    for m in 1..TERMS {
+                    for m in 1..terms {
                         s *= FRAC_PI_2;
                         l[m] += ig.beta[k] * self.lsinhc[m] * s;
                     }
@@ -219,9 +226,10 @@ impl Builder<'_> {
         }
         // d/dB log sinh(A + B) = coth(A + B) =: sum c_m B^m, and c' = 1 - c^2:
         // (m+1) c_(m+1) = [m = 0] - sum_(i+j=m) c_i c_j.
+        let terms = l.len();
         let c = &mut self.p;
         c[0] = coth;
-        for m in 0..TERMS - 2 {
+        for m in 0..terms.saturating_sub(2) {
             let mut s = C::new(0.0, 0.0);
             for i in 0..m.div_ceil(2) {
                 s += c[i] * c[m - i];
@@ -234,7 +242,7 @@ impl Builder<'_> {
             c[m + 1] = (C::new(one, 0.0) - s) / (m + 1) as f64;
         }
         let mut sc = b;
-        for m in 1..TERMS {
+        for m in 1..terms {
             sc *= FRAC_PI_2;
             l[m] += c[m - 1] * (sc / m as f64);
         }
@@ -274,7 +282,7 @@ impl Builder<'_> {
             }
             Shape::Rect { .. } => ig.phi[k],
         };
-        let mut l = self.log_series_at(ig.w[k], Some(k));
+        let mut l = self.log_series_at(ig.w[k], Some(k), TERMS);
         let pinv = phi.inv();
         let mut s = C::new(1.0, 0.0);
         for lm in l.iter_mut().skip(1) {
@@ -298,9 +306,9 @@ impl Builder<'_> {
         }
     }
 
-    fn regular(&mut self, c: C, z: C) -> Series {
-        let l = self.log_series_at(c, None);
-        let mut e = vec![C::new(0.0, 0.0); TERMS];
+    fn regular(&mut self, c: C, z: C, terms: usize) -> Series {
+        let l = self.log_series_at(c, None, terms);
+        let mut e = vec![C::new(0.0, 0.0); terms];
         exp_series(&l, &mut e);
         let a = e
             .iter()
@@ -488,6 +496,16 @@ fn horner2(a: &[C], e: &[C], x: C) -> (C, C) {
     (sa, se)
 }
 
+/// Terms of a regular series used out to 1/`ratio` of its radius of
+/// convergence (`ratio` >= RATIO): as many as keep the truncation bound
+/// ratio^-terms at RATIO^-TERMS (about 7e-15), the bound of a full series at
+/// the largest allowed reach. Dyadic boxes are often well inside that reach,
+/// and their series are then shorter (cheaper to build and to evaluate).
+fn regular_terms(ratio: f64) -> usize {
+    let t = (TERMS as f64 * RATIO.ln() / ratio.ln()).ceil();
+    (t as usize).clamp(MIN_TERMS, TERMS)
+}
+
 /// Distance from c to the nearest singularity of F' (prevertices and, for
 /// the strip, their images at +-2i).
 fn singular_distance(ig: &Integrand, c: C) -> f64 {
@@ -661,7 +679,7 @@ impl Evaluator {
         enum Class {
             Empty,
             Prevertex(usize),
-            Regular(C),
+            Regular(C, usize),
             Split(C),
         }
         let classify = |bc: C, h: f64, depth: usize| -> Class {
@@ -678,8 +696,12 @@ impl Evaluator {
                 return Class::Prevertex(k);
             }
             let c = ig.clamp_virtual(bc);
-            if nrm(bc - c) + hd <= singular_distance(ig, c) / RATIO || depth > 48 {
-                Class::Regular(c)
+            let reach = nrm(bc - c) + hd;
+            let sd = singular_distance(ig, c);
+            if depth > 48 {
+                Class::Regular(c, TERMS)
+            } else if reach <= sd / RATIO {
+                Class::Regular(c, regular_terms(sd / reach))
             } else {
                 Class::Split(c)
             }
@@ -687,17 +709,18 @@ impl Evaluator {
         // A regular series at c whose constant comes from the known image
         // za of a point ca of its box (within its accurate disk: |ca - c| <=
         // half-diagonal, and clamping is 1-Lipschitz).
-        let push_regular = |ev: &mut Evaluator, b: &mut Builder, c: C, ca: C, za: C| -> u32 {
-            let mut ser = b.regular(c, C::new(0.0, 0.0));
-            ser.z0 = za - ser.eval(ca).0;
-            ev.series.push(ser);
-            if ev.series.len().is_multiple_of(REPORT_EVERY) {
-                options.report(Progress::Series {
-                    built: ev.series.len(),
-                });
-            }
-            (ev.series.len() - 1) as u32
-        };
+        let push_regular =
+            |ev: &mut Evaluator, b: &mut Builder, (c, terms): (C, usize), ca: C, za: C| -> u32 {
+                let mut ser = b.regular(c, C::new(0.0, 0.0), terms);
+                ser.z0 = za - ser.eval(ca).0;
+                ev.series.push(ser);
+                if ev.series.len().is_multiple_of(REPORT_EVERY) {
+                    options.report(Progress::Series {
+                        built: ev.series.len(),
+                    });
+                }
+                (ev.series.len() - 1) as u32
+            };
         while let Some((idx, bc, h, depth, pb, ca, za)) = stack.pop() {
             let c = match classify(bc, h, depth) {
                 Class::Empty => {
@@ -708,8 +731,8 @@ impl Evaluator {
                     ev.nodes[idx] = QNode::Leaf(k as u32);
                     continue;
                 }
-                Class::Regular(c) => {
-                    ev.nodes[idx] = QNode::Leaf(push_regular(&mut ev, &mut b, c, ca, za));
+                Class::Regular(c, t) => {
+                    ev.nodes[idx] = QNode::Leaf(push_regular(&mut ev, &mut b, (c, t), ca, za));
                     continue;
                 }
                 Class::Split(c) => c,
@@ -732,8 +755,8 @@ impl Evaluator {
                         done = Some(QNode::Leaf(k as u32));
                         ev.series[k].eval(c).0
                     }
-                    Class::Regular(cq) => {
-                        let s = push_regular(&mut ev, &mut b, cq, ca, za);
+                    Class::Regular(cq, t) => {
+                        let s = push_regular(&mut ev, &mut b, (cq, t), ca, za);
                         done = Some(QNode::Leaf(s));
                         ev.series[s as usize].eval(c).0
                     }

@@ -11,6 +11,29 @@ use super::quadrature::Rule;
 
 const RHO_SAFETY: f64 = 1.0;
 
+/// Strip: beyond this |Re(t - w_j)| the factor sinh(pi (t - w_j)/2) is an
+/// exponential to double precision (|Re A| > 20, where `log_sinh` drops
+/// e^(-2|A|) < 4e-18), so its logarithm is linear in t.
+const FAR: f64 = 40.0 / PI;
+
+/// Strip: the prevertices sorted by Re w, with prefix sums over that order
+/// of beta_j, beta_j w_j and beta_j times the branch constant of `log_sinh`.
+/// The factors farther than `FAR` on either side of a node then add up in
+/// O(1) (two binary searches and a few sums), and only the nearby ones are
+/// evaluated: each quadrature node costs O(nearby prevertices), not O(n).
+#[derive(Debug, Clone, Default)]
+struct Window {
+    /// Prevertex indices by ascending Re w (identity for other shapes).
+    order: Vec<usize>,
+    /// Position of each prevertex in `order`.
+    pos: Vec<usize>,
+    /// Re w in that order.
+    xs: Vec<f64>,
+    sum_b: Vec<f64>,
+    sum_bw: Vec<C>,
+    sum_br: Vec<f64>,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
     /// F'(t) = prod (1 - t/w_j)^beta_j, w_j on the unit circle.
@@ -68,6 +91,7 @@ pub struct Integrand {
     pub dif: Vec<C>,
     /// Distance from each prevertex to the nearest other singularity.
     pub rho: Vec<f64>,
+    window: Window,
     rules: Vec<Rule>,
     legendre: Rule,
     /// Strip: rules for the ends (-inf, +inf) in the variable sigma = exp(-pi |t|).
@@ -97,6 +121,9 @@ pub struct Integrand {
 #[inline]
 pub fn log_sinh(u: C, top: bool) -> (C, C) {
     let branch = if top { -PI } else { PI };
+    if u.im == 0.0 || u.im.abs() == FRAC_PI_2 {
+        return log_sinh_line(u, branch);
+    }
     if u.re >= 0.0 {
         if u.re > 20.0 {
             return (u - LN_2, C::new(1.0, 0.0));
@@ -113,6 +140,38 @@ pub fn log_sinh(u: C, top: bool) -> (C, C) {
         let one_minus = -em;
         let coth = -(2.0 + em) / one_minus;
         (-u - LN_2 + cln(one_minus) + C::new(0.0, branch), coth)
+    }
+}
+
+/// `log_sinh` for Im u = 0 or +-pi/2 (a point of the strip's boundary and a
+/// prevertex on the same or the other side: every quadrature node of the
+/// parameter problem), in real arithmetic. The same formulas as the complex
+/// path: sinh(a +- i pi/2) = +-i cosh a, and coth is then tanh a.
+#[inline]
+fn log_sinh_line(u: C, branch: f64) -> (C, C) {
+    let a = u.re;
+    let (lin, lin_im, arg, sign) = if a >= 0.0 {
+        (a, u.im, -2.0 * a, 1.0)
+    } else {
+        (-a, -u.im + branch, 2.0 * a, -1.0)
+    };
+    if a.abs() > 20.0 {
+        return (C::new(lin - LN_2, lin_im), C::new(sign, 0.0));
+    }
+    // em = e^arg - 1 with e^arg = e^(-2|a|).
+    let em = arg.exp_m1();
+    if u.im == 0.0 {
+        // log(1 - e^(-2|a|)), coth a = +-(1 + e^(-2|a|)) / (1 - e^(-2|a|)).
+        (
+            C::new(lin - LN_2 + (-em).ln(), lin_im),
+            C::new(sign * (2.0 + em) / -em, 0.0),
+        )
+    } else {
+        // log(1 + e^(-2|a|)), tanh a = +-(1 - e^(-2|a|)) / (1 + e^(-2|a|)).
+        (
+            C::new(lin - LN_2 + (2.0 + em).ln(), lin_im),
+            C::new(sign * -em / (2.0 + em), 0.0),
+        )
     }
 }
 
@@ -168,6 +227,7 @@ impl Integrand {
             top,
             dif: vec![C::new(0.0, 0.0); n * n],
             rho: vec![0.0; n],
+            window: Window::default(),
             rules,
             legendre: Rule::jacobi(nq, 0.0, 0.0),
             end_rules,
@@ -231,6 +291,73 @@ impl Integrand {
             self.left = lo - 2.0;
             self.right = hi + 2.0;
         }
+        self.set_window();
+    }
+
+    fn set_window(&mut self) {
+        let n = self.w.len();
+        let wd = &mut self.window;
+        wd.order = (0..n).collect();
+        if let Shape::Strip { .. } = self.shape {
+            wd.order
+                .sort_by(|&i, &j| self.w[i].re.total_cmp(&self.w[j].re));
+        }
+        wd.pos = vec![0; n];
+        for (p, &j) in wd.order.iter().enumerate() {
+            wd.pos[j] = p;
+        }
+        wd.xs = wd.order.iter().map(|&j| self.w[j].re).collect();
+        wd.sum_b = vec![0.0; n + 1];
+        wd.sum_bw = vec![C::new(0.0, 0.0); n + 1];
+        wd.sum_br = vec![0.0; n + 1];
+        for (p, &j) in wd.order.iter().enumerate() {
+            let b = self.beta[j];
+            wd.sum_b[p + 1] = wd.sum_b[p] + b;
+            wd.sum_bw[p + 1] = wd.sum_bw[p] + self.w[j] * b;
+            wd.sum_br[p + 1] = wd.sum_br[p] + b * if self.top[j] { -PI } else { PI };
+        }
+    }
+
+    /// Strip: positions lo..hi (in `window.order`) of the prevertices within
+    /// `FAR` of Re t; (0, n) for the other shapes.
+    #[inline]
+    fn near(&self, t: C) -> (usize, usize) {
+        match self.shape {
+            Shape::Strip { .. } => {
+                let xs = &self.window.xs;
+                let lo = xs.partition_point(|&x| x < t.re - FAR);
+                let hi = lo + xs[lo..].partition_point(|&x| x <= t.re + FAR);
+                (lo, hi)
+            }
+            Shape::Disk | Shape::Rect { .. } => (0, self.w.len()),
+        }
+    }
+
+    /// Strip: the prevertices within `FAR` of Re t (any order), the sum of
+    /// beta_j log sinh(pi (t - w_j)/2) over the others and the sum of their
+    /// beta_j coth(pi (t - w_j)/2) (+-1 each).
+    pub fn split_far(&self, t: C) -> (&[usize], C, f64) {
+        let (lo, hi) = self.near(t);
+        let wd = &self.window;
+        let n = self.w.len();
+        (
+            &wd.order[lo..hi],
+            self.far_sum(t, lo, hi),
+            wd.sum_b[lo] - (wd.sum_b[n] - wd.sum_b[hi]),
+        )
+    }
+
+    /// Strip: sum of beta_j log sinh(pi (t - w_j)/2) over the prevertices
+    /// outside positions lo..hi: (A - ln 2) to the left (Re A > 20), and
+    /// (-A - ln 2 + i branch) to the right, as `log_sinh` gives them.
+    #[inline]
+    fn far_sum(&self, t: C, lo: usize, hi: usize) -> C {
+        let wd = &self.window;
+        let n = self.w.len();
+        let (bl, br) = (wd.sum_b[lo], wd.sum_b[n] - wd.sum_b[hi]);
+        let (wl, wr) = (wd.sum_bw[lo], wd.sum_bw[n] - wd.sum_bw[hi]);
+        (t * (bl - br) - wl + wr) * FRAC_PI_2
+            + C::new(-LN_2 * (bl + br), wd.sum_br[n] - wd.sum_br[hi])
     }
 
     /// u_j = t - w_j.
@@ -253,7 +380,9 @@ impl Integrand {
                 }
             }
             Shape::Strip { .. } => {
-                for j in 0..self.w.len() {
+                let (lo, hi) = self.near(t);
+                s += self.far_sum(t, lo, hi);
+                for &j in &self.window.order[lo..hi] {
                     let u = self.u(base, t, off, j);
                     s += self.beta[j] * log_sinh(u * FRAC_PI_2, self.top[j]).0;
                 }
@@ -276,28 +405,39 @@ impl Integrand {
         s
     }
 
-    /// log F'(t) and G_j = d/dt log(factor j) (without beta_j).
-    pub fn log_fp_g(&self, base: Option<usize>, t: C, off: C, g: &mut [C]) -> C {
+    /// log F'(t), G_j = d/dt log(factor j) (without beta_j) for the
+    /// prevertices at positions lo..hi of the window (the others, strip
+    /// only, have G_j = +pi/2 to the left and -pi/2 to the right), sum_j
+    /// beta_j G_j, and (lo, hi).
+    pub fn log_fp_g(&self, base: Option<usize>, t: C, off: C, g: &mut [C]) -> (C, C, usize, usize) {
         let mut s = C::new(self.a() * t.re, self.a() * t.im);
+        let mut bg = C::new(0.0, 0.0);
+        let (lo, hi) = self.near(t);
         match self.shape {
             Shape::Disk => {
                 for j in 0..self.w.len() {
                     let u = self.u(base, t, off, j);
                     s += self.beta[j] * cln(-u * self.w[j].conj());
                     g[j] = u.inv();
+                    bg += self.beta[j] * g[j];
                 }
             }
             Shape::Strip { .. } => {
-                for j in 0..self.w.len() {
+                s += self.far_sum(t, lo, hi);
+                let n = self.w.len();
+                let wd = &self.window;
+                bg += FRAC_PI_2 * (wd.sum_b[lo] - (wd.sum_b[n] - wd.sum_b[hi]));
+                for &j in &wd.order[lo..hi] {
                     let u = self.u(base, t, off, j);
                     let (l, coth) = log_sinh(u * FRAC_PI_2, self.top[j]);
                     s += self.beta[j] * l;
                     g[j] = coth * FRAC_PI_2;
+                    bg += self.beta[j] * g[j];
                 }
             }
             Shape::Rect { .. } => unreachable!("rectangle maps are solved via the strip"),
         }
-        s
+        (s, bg, lo, hi)
     }
 
     /// Longest Legendre piece [0, l] (rotated frame) keeping the singularity
@@ -551,27 +691,27 @@ impl Integrand {
         d.iter_mut().for_each(|v| *v = C::new(0.0, 0.0));
         let disk = matches!(self.shape, Shape::Disk);
         let a = self.a();
-        let (e1, e2) = match ends {
-            Ends::Between(k1, k2) => (k1, k2),
-            Ends::One(b) => (b, usize::MAX),
-        };
         let mut total = C::new(0.0, 0.0);
         let mut bsum = C::new(0.0, 0.0);
+        let wd = &self.window;
+        // Far prevertices (strip) have G_j = +-pi/2: each node adds a
+        // constant to a prefix (left of the window) or a suffix (right) of
+        // the sorted order, collected here and summed after the loop.
+        let mut add_left = vec![C::new(0.0, 0.0); n + 1];
+        let mut add_right = vec![C::new(0.0, 0.0); n + 1];
+        // d[j] accumulates sum fv G_j (times t on the disk); the factor
+        // -beta_j (conj w_j) is applied once after the loop, and the end
+        // prevertices' entries are overwritten there.
         for nd in nodes {
-            let lf = self.log_fp_g(nd.base, nd.t, nd.off, g);
+            let (lf, bg, lo, hi) = self.log_fp_g(nd.base, nd.t, nd.off, g);
             let fv = nd.weight * lf.exp();
             total += fv;
-            for j in 0..n {
-                if j == e1 || j == e2 {
-                    continue;
-                }
-                let e = if disk {
-                    -self.beta[j] * g[j] * nd.t * self.w[j].conj()
-                } else {
-                    -self.beta[j] * g[j]
-                };
-                d[j] += fv * e;
+            let ft = if disk { fv * nd.t } else { fv };
+            for &j in &wd.order[lo..hi] {
+                d[j] += ft * g[j];
             }
+            add_left[lo] += ft * FRAC_PI_2;
+            add_right[hi] -= ft * FRAC_PI_2;
             if let Ends::Between(k1, k2) = ends {
                 // t - w_k1 and w_k2 - t from accurate offsets.
                 let (tk1, k2t) = match nd.base {
@@ -579,19 +719,38 @@ impl Integrand {
                     Some(b) if b == k2 => (self.d(k2, k1) + nd.off, -nd.off),
                     _ => (nd.t - self.w[k1], self.w[k2] - nd.t),
                 };
-                let mut s_other = C::new(0.0, 0.0);
-                for j in 0..n {
-                    if j != k1 {
-                        s_other += self.beta[j] * g[j];
-                    }
-                }
+                let p1 = wd.pos[k1];
+                let g1 = if p1 < lo {
+                    C::new(FRAC_PI_2, 0.0)
+                } else if p1 >= hi {
+                    C::new(-FRAC_PI_2, 0.0)
+                } else {
+                    g[k1]
+                };
+                let s_other = bg - self.beta[k1] * g1;
                 let bk = if disk {
                     -1.0 - self.beta[k1] * self.w[k2] * self.w[k1].conj() + k2t * s_other
                 } else {
-                    -1.0 + k2t * (a + s_other) - tk1 * self.beta[k1] * g[k1]
+                    -1.0 + k2t * (a + s_other) - tk1 * self.beta[k1] * g1
                 };
                 bsum += fv * bk;
             }
+        }
+        let (mut left, mut right) = (C::new(0.0, 0.0), C::new(0.0, 0.0));
+        for p in (0..n).rev() {
+            left += add_left[p + 1];
+            d[wd.order[p]] += left;
+        }
+        for p in 0..n {
+            right += add_right[p];
+            d[wd.order[p]] += right;
+        }
+        for j in 0..n {
+            d[j] *= if disk {
+                -self.beta[j] * self.w[j].conj()
+            } else {
+                C::new(-self.beta[j], 0.0)
+            };
         }
         match ends {
             Ends::Between(k1, k2) => {

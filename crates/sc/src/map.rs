@@ -25,7 +25,11 @@ pub struct Accuracy {
     /// Max distance of mapped virtual-boundary points from the polygon's
     /// boundary, relative to the polygon's diameter.
     pub boundary_error: f64,
+    /// Wall-clock time of the parameter problem (with the polygon checks).
     pub solve_seconds: f64,
+    /// Wall-clock time after it: the fast evaluator, the inverse's anchors
+    /// and this accuracy check.
+    pub setup_seconds: f64,
     pub iterations: usize,
     /// Smallest prevertex spacing (relative to 2 pi for the disk).
     pub min_spacing: f64,
@@ -40,6 +44,7 @@ impl Accuracy {
             side_residual: 0.0,
             boundary_error: 0.0,
             solve_seconds: 0.0,
+            setup_seconds: 0.0,
             iterations,
             min_spacing: 0.0,
             derivative_span: 0.0,
@@ -188,6 +193,7 @@ impl ScMap {
         options.report(Progress::Check);
         map.anchors = inverse::anchors(&map.fwd);
         map.measure_accuracy();
+        map.accuracy.setup_seconds = start.elapsed().as_secs_f64() - map.accuracy.solve_seconds;
         if map.accuracy.side_residual > 10.0 * tol.max(1e-12)
             || map.accuracy.boundary_error > 10.0 * tol.max(1e-12)
         {

@@ -346,7 +346,7 @@ pub fn solve_strip(
     // The corridor-aware guess first, with a short budget; the plain
     // arc-length guess if that stalls.
     // A Gauss-Newton regime should be reached within ~10 iterations.
-    let mut coarse = levenberg_marquardt(&mut prob, y0, np, 1e-5, 10, 3.0, watch)?;
+    let mut coarse = levenberg_marquardt(&mut prob, y0.clone(), np, 1e-5, 10, 3.0, watch)?;
     if !coarse.converged && coarse.residual < 1e-2 {
         let it = coarse.iterations;
         coarse = levenberg_marquardt(&mut prob, coarse.x, np, 1e-5, max_iter, 3.0, watch)?;
@@ -361,6 +361,11 @@ pub fn solve_strip(
     prob.ig = strip_integrand(poly, &prob.lay, nq);
     let mut report = levenberg_marquardt(&mut prob, coarse.x, np, tol * 0.1, max_iter, 3.0, watch)?;
     report.iterations += coarse.iterations;
+    if std::env::var("DBGY").is_ok() {
+        for (a, b) in y0.iter().zip(&report.x) {
+            eprintln!("{a:10.4} {b:10.4} {:8.4}", b - a);
+        }
+    }
     if !report.converged {
         return Err(ScError::NotConverged {
             residual: report.residual,
