@@ -92,6 +92,12 @@ pub struct Integrand {
     /// Distance from each prevertex to the nearest other singularity.
     pub rho: Vec<f64>,
     window: Window,
+    /// Strip: index of beta_j among the distinct exponents `group_beta`
+    /// (empty when there are more than GROUPS): on the boundary lines
+    /// every factor is real up to a linear part, and the factors of one
+    /// exponent share one logarithm.
+    group: Vec<usize>,
+    group_beta: Vec<f64>,
     rules: Vec<Rule>,
     legendre: Rule,
     /// Strip: rules for the ends (-inf, +inf) in the variable sigma = exp(-pi |t|).
@@ -118,9 +124,16 @@ pub struct Integrand {
 
 /// log sinh(u) on the branch continuous in the strip for a prevertex on the
 /// bottom (arg in [0, pi]) or top (arg in [-pi, 0]) side; also coth(u).
+/// The constant of `log_sinh` left of a prevertex on the bottom (pi) or
+/// top (-pi) side.
+#[inline]
+fn branch(top: bool) -> f64 {
+    if top { -PI } else { PI }
+}
+
 #[inline]
 pub fn log_sinh(u: C, top: bool) -> (C, C) {
-    let branch = if top { -PI } else { PI };
+    let branch = branch(top);
     if u.im == 0.0 || u.im.abs() == FRAC_PI_2 {
         return log_sinh_line(u, branch);
     }
@@ -149,6 +162,14 @@ pub fn log_sinh(u: C, top: bool) -> (C, C) {
 /// path: sinh(a +- i pi/2) = +-i cosh a, and coth is then tanh a.
 #[inline]
 fn log_sinh_line(u: C, branch: f64) -> (C, C) {
+    let (lin, y, coth) = line_parts(u, branch);
+    (lin + y.ln(), C::new(coth, 0.0))
+}
+
+/// `log_sinh_line` as (lin, y, coth) with log sinh u = lin + ln y, y in
+/// (0, 2] (so that the logarithms of several factors can be taken at once).
+#[inline]
+fn line_parts(u: C, branch: f64) -> (C, f64, f64) {
     let a = u.re;
     let (lin, lin_im, arg, sign) = if a >= 0.0 {
         (a, u.im, -2.0 * a, 1.0)
@@ -156,22 +177,64 @@ fn log_sinh_line(u: C, branch: f64) -> (C, C) {
         (-a, -u.im + branch, 2.0 * a, -1.0)
     };
     if a.abs() > 20.0 {
-        return (C::new(lin - LN_2, lin_im), C::new(sign, 0.0));
+        return (C::new(lin - LN_2, lin_im), 1.0, sign);
     }
     // em = e^arg - 1 with e^arg = e^(-2|a|).
     let em = arg.exp_m1();
     if u.im == 0.0 {
-        // log(1 - e^(-2|a|)), coth a = +-(1 + e^(-2|a|)) / (1 - e^(-2|a|)).
-        (
-            C::new(lin - LN_2 + (-em).ln(), lin_im),
-            C::new(sign * (2.0 + em) / -em, 0.0),
-        )
+        // 1 - e^(-2|a|), coth a = +-(1 + e^(-2|a|)) / (1 - e^(-2|a|)).
+        (C::new(lin - LN_2, lin_im), -em, sign * (2.0 + em) / -em)
     } else {
-        // log(1 + e^(-2|a|)), tanh a = +-(1 - e^(-2|a|)) / (1 + e^(-2|a|)).
+        // 1 + e^(-2|a|), tanh a = +-(1 - e^(-2|a|)) / (1 + e^(-2|a|)).
         (
-            C::new(lin - LN_2 + (2.0 + em).ln(), lin_im),
-            C::new(sign * -em / (2.0 + em), 0.0),
+            C::new(lin - LN_2, lin_im),
+            2.0 + em,
+            sign * -em / (2.0 + em),
         )
+    }
+}
+
+/// Most distinct exponents beta whose factors on the boundary lines share
+/// one logarithm per quadrature node (see `Integrand::group`).
+const GROUPS: usize = 8;
+
+/// Products of the y of `line_parts` per exponent group, folded into a
+/// logarithm before they could underflow.
+struct GroupLogs {
+    prod: [f64; GROUPS],
+    sum: f64,
+}
+
+impl GroupLogs {
+    #[inline]
+    fn new() -> GroupLogs {
+        GroupLogs {
+            prod: [1.0; GROUPS],
+            sum: 0.0,
+        }
+    }
+
+    #[inline]
+    fn mul(&mut self, gi: usize, y: f64, beta: f64) {
+        let p = self.prod[gi] * y;
+        if p < 1e-200 {
+            self.sum += beta * p.ln();
+            self.prod[gi] = 1.0;
+        } else {
+            self.prod[gi] = p;
+        }
+    }
+
+    /// sum over groups of beta_g ln(product_g).
+    #[inline]
+    fn total(&self, betas: &[f64]) -> f64 {
+        let mut s = self.sum;
+        for (p, b) in self.prod.iter().zip(betas) {
+            if *p != 1.0 {
+                s += b * p.ln();
+            }
+        }
+        s
     }
 }
 
@@ -206,6 +269,21 @@ pub fn log_sinh_side(u: C, side: Side) -> (C, C) {
 impl Integrand {
     pub fn new(shape: Shape, beta: Vec<f64>, top: Vec<bool>, nq: usize) -> Integrand {
         let n = beta.len();
+        let mut group_beta: Vec<f64> = Vec::new();
+        let mut group = Vec::with_capacity(n);
+        for &b in &beta {
+            match group_beta.iter().position(|&g| g == b) {
+                Some(i) => group.push(i),
+                None => {
+                    group.push(group_beta.len());
+                    group_beta.push(b);
+                }
+            }
+        }
+        if group_beta.len() > GROUPS || !matches!(shape, Shape::Strip { .. }) {
+            group.clear();
+            group_beta.clear();
+        }
         let rules = beta.iter().map(|&b| Rule::jacobi(nq, 0.0, b)).collect();
         let end_rules = match shape {
             Shape::Strip {
@@ -228,6 +306,8 @@ impl Integrand {
             dif: vec![C::new(0.0, 0.0); n * n],
             rho: vec![0.0; n],
             window: Window::default(),
+            group,
+            group_beta,
             rules,
             legendre: Rule::jacobi(nq, 0.0, 0.0),
             end_rules,
@@ -382,10 +462,19 @@ impl Integrand {
             Shape::Strip { .. } => {
                 let (lo, hi) = self.near(t);
                 s += self.far_sum(t, lo, hi);
+                let grouped = !self.group.is_empty();
+                let mut logs = GroupLogs::new();
                 for &j in &self.window.order[lo..hi] {
-                    let u = self.u(base, t, off, j);
-                    s += self.beta[j] * log_sinh(u * FRAC_PI_2, self.top[j]).0;
+                    let a = self.u(base, t, off, j) * FRAC_PI_2;
+                    if grouped && (a.im == 0.0 || a.im.abs() == FRAC_PI_2) {
+                        let (lin, y, _) = line_parts(a, branch(self.top[j]));
+                        s += self.beta[j] * lin;
+                        logs.mul(self.group[j], y, self.beta[j]);
+                    } else {
+                        s += self.beta[j] * log_sinh(a, self.top[j]).0;
+                    }
                 }
+                s += logs.total(&self.group_beta);
             }
             Shape::Rect { .. } => {
                 for j in 0..self.w.len() {
@@ -427,13 +516,23 @@ impl Integrand {
                 let n = self.w.len();
                 let wd = &self.window;
                 bg += FRAC_PI_2 * (wd.sum_b[lo] - (wd.sum_b[n] - wd.sum_b[hi]));
+                let grouped = !self.group.is_empty();
+                let mut logs = GroupLogs::new();
                 for &j in &wd.order[lo..hi] {
-                    let u = self.u(base, t, off, j);
-                    let (l, coth) = log_sinh(u * FRAC_PI_2, self.top[j]);
-                    s += self.beta[j] * l;
-                    g[j] = coth * FRAC_PI_2;
+                    let a = self.u(base, t, off, j) * FRAC_PI_2;
+                    if grouped && (a.im == 0.0 || a.im.abs() == FRAC_PI_2) {
+                        let (lin, y, coth) = line_parts(a, branch(self.top[j]));
+                        s += self.beta[j] * lin;
+                        logs.mul(self.group[j], y, self.beta[j]);
+                        g[j] = C::new(coth * FRAC_PI_2, 0.0);
+                    } else {
+                        let (l, coth) = log_sinh(a, self.top[j]);
+                        s += self.beta[j] * l;
+                        g[j] = coth * FRAC_PI_2;
+                    }
                     bg += self.beta[j] * g[j];
                 }
+                s += logs.total(&self.group_beta);
             }
             Shape::Rect { .. } => unreachable!("rectangle maps are solved via the strip"),
         }

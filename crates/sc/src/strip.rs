@@ -231,20 +231,30 @@ impl System for Problem<'_> {
 const COARSE_NQ: usize = 4;
 
 /// Nearest point to z on the polyline pts (arc-length positions s):
-/// (distance, arc-length position).
-fn project(z: C, pts: &[C], s: &[f64]) -> (f64, f64) {
-    let mut best = (f64::INFINITY, 0.0);
-    for k in 1..pts.len() {
-        let (a, b) = (pts[k - 1], pts[k]);
-        let d = b - a;
-        let t = (((z - a) * d.conj()).re / d.norm_sqr()).clamp(0.0, 1.0);
-        let dist = (z - (a + d * t)).norm();
-        if dist < best.0 {
-            best = (dist, s[k - 1] + t * (s[k] - s[k - 1]));
-        }
-    }
-    best
+/// (distance, arc-length position). Segments whose nearest points are
+/// within `tie` of the nearest distance count as ties, and their positions
+/// are averaged: a bend's inner corner is equally near both legs of the
+/// outer wall, and the average is the outer corner, level with it.
+fn project(z: C, pts: &[C], s: &[f64], tie: f64) -> (f64, f64) {
+    let near: Vec<(f64, f64)> = (1..pts.len())
+        .map(|k| {
+            let (a, b) = (pts[k - 1], pts[k]);
+            let d = b - a;
+            let t = (((z - a) * d.conj()).re / d.norm_sqr()).clamp(0.0, 1.0);
+            ((z - (a + d * t)).norm(), s[k - 1] + t * (s[k] - s[k - 1]))
+        })
+        .collect();
+    let best = near.iter().fold(f64::INFINITY, |m, p| m.min(p.0));
+    let (sum, count) = near
+        .iter()
+        .filter(|p| p.0 <= best + tie)
+        .fold((0.0, 0.0), |(s, c), p| (s + p.1, c + 1.0));
+    (best, sum / count)
 }
+
+/// Distances to the opposite wall within this many corridor widths of
+/// the nearest count as ties in `project`.
+const TIE: f64 = 0.05;
 
 /// Arc-length starting guess: x along each side proportional to the
 /// distance along the polygon from e-, scaled by the corridor's mean width.
@@ -288,14 +298,14 @@ fn initial_guess(poly: &Polygon, lay: &Layout, corridor: bool) -> Vec<f64> {
     };
     let xb: Vec<f64> = (1..lay.p)
         .map(|i| {
-            let (d, st) = project(v(i), &top_pts, &top_s);
+            let (d, st) = project(v(i), &top_pts, &top_s, TIE * width);
             blend(sbot[i] / lb, st / lt, weight(d))
         })
         .collect();
     let xt: Vec<f64> = (lay.p + 1..n)
         .rev()
         .map(|i| {
-            let (d, sb) = project(v(i), &bot_pts, &sbot);
+            let (d, sb) = project(v(i), &bot_pts, &sbot, TIE * width);
             blend(stop[i] / lt, sb / lb, weight(d))
         })
         .collect();
@@ -346,7 +356,7 @@ pub fn solve_strip(
     // The corridor-aware guess first, with a short budget; the plain
     // arc-length guess if that stalls.
     // A Gauss-Newton regime should be reached within ~10 iterations.
-    let mut coarse = levenberg_marquardt(&mut prob, y0.clone(), np, 1e-5, 10, 3.0, watch)?;
+    let mut coarse = levenberg_marquardt(&mut prob, y0, np, 1e-5, 10, 3.0, watch)?;
     if !coarse.converged && coarse.residual < 1e-2 {
         let it = coarse.iterations;
         coarse = levenberg_marquardt(&mut prob, coarse.x, np, 1e-5, max_iter, 3.0, watch)?;
@@ -361,11 +371,6 @@ pub fn solve_strip(
     prob.ig = strip_integrand(poly, &prob.lay, nq);
     let mut report = levenberg_marquardt(&mut prob, coarse.x, np, tol * 0.1, max_iter, 3.0, watch)?;
     report.iterations += coarse.iterations;
-    if std::env::var("DBGY").is_ok() {
-        for (a, b) in y0.iter().zip(&report.x) {
-            eprintln!("{a:10.4} {b:10.4} {:8.4}", b - a);
-        }
-    }
     if !report.converged {
         return Err(ScError::NotConverged {
             residual: report.residual,
