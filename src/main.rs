@@ -3,6 +3,7 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use clap::{Parser, Subcommand};
 use miette::{GraphicalReportHandler, GraphicalTheme};
@@ -107,10 +108,12 @@ enum Command {
         partition: Option<String>,
     },
     /// Combine the partial reports of one field (`stmc test --partition K/N`, all N
-    /// of them) into the report the unsharded run writes, byte for byte; judge its
+    /// of them) into the JSON and Markdown reports the unsharded run writes, byte
+    /// for byte (not the paths picture: partial reports carry no paths); judge its
     /// expectations like `stmc test` (exit 1 if any failed).
     Merge {
-        /// The report to write (e.g. out/NAME.report.json)
+        /// The report to write (e.g. out/NAME.report.json; the Markdown goes next to
+        /// it, out/NAME.report.md)
         out: PathBuf,
         /// The partial reports, in any order
         #[arg(required = true)]
@@ -330,6 +333,14 @@ fn progress(total: usize, name: &str) -> Option<indicatif::ProgressBar> {
     Some(bar)
 }
 
+/// The progress message while samples run: "sweep: 312/1000 samples · 94 % ok".
+fn sample_message(field: &str, done: usize, total: usize, ok: usize) -> String {
+    format!(
+        "{field}: {done}/{total} samples · {:.0} % ok",
+        100.0 * ok.min(done) as f64 / done.max(1) as f64
+    )
+}
+
 /// The progress line while a region's conformal map is solved.
 fn map_message(field: &str, region: &str, p: sc::Progress) -> String {
     match p {
@@ -382,7 +393,19 @@ fn parse_partition(text: &str) -> Result<[u64; 2], Diagnostic> {
     Ok([k, n])
 }
 
-/// `stmc merge OUT PARTS…`.
+/// The Markdown report next to the JSON report `name`: `NAME.report.md` for
+/// `NAME.report.json` (as a build names them), else `.json` replaced by (or `.md`
+/// added to) the name.
+fn markdown_name(name: &str) -> String {
+    match name.strip_suffix(".json") {
+        Some(stem) => format!("{stem}.md"),
+        None => format!("{name}.md"),
+    }
+}
+
+/// `stmc merge OUT PARTS…`: the JSON report at OUT and the Markdown report next to
+/// it. Not the paths picture: partial reports carry each sample's outcome, not its
+/// path.
 fn merge(out: &std::path::Path, parts: &[PathBuf]) -> ExitCode {
     let mut texts = Vec::new();
     for p in parts {
@@ -409,10 +432,11 @@ fn merge(out: &std::path::Path, parts: &[PathBuf]) -> ExitCode {
         eprintln!("error: {} is not a file name", out.display());
         return ExitCode::from(2);
     };
-    let set = [(
-        name.to_string_lossy().into_owned(),
-        merged.json.into_bytes(),
-    )];
+    let name = name.to_string_lossy().into_owned();
+    let set = [
+        (markdown_name(&name), merged.markdown.into_bytes()),
+        (name, merged.json.into_bytes()),
+    ];
     if let Err(e) = stmc::build::files::write_set(dir, &set) {
         eprintln!("error: cannot write {}: {e}", out.display());
         return ExitCode::from(2);
@@ -558,13 +582,29 @@ fn build_all(
                     b.inc(1);
                 }
             };
+            // Samples done and how many met their block's expectations so far.
+            let samples_total = stmc::verify::sample_count(field);
+            let (done, ok) = (AtomicUsize::new(0), AtomicUsize::new(0));
+            let sample_tick = |passed: bool| {
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                let o = ok.fetch_add(usize::from(passed), Ordering::Relaxed) + usize::from(passed);
+                if let Some(b) = &bar {
+                    b.set_message(sample_message(&field.name, d, samples_total, o));
+                    b.inc(1);
+                }
+            };
             let map_progress = |region: &str, p: sc::Progress| {
                 if let Some(b) = &bar {
                     b.set_message(map_message(&field.name, region, p));
                 }
             };
-            let built =
-                stmc::build::build_field_observed(&out.program, field, &tick, &map_progress);
+            let built = stmc::build::build_field_observed(
+                &out.program,
+                field,
+                &tick,
+                &sample_tick,
+                &map_progress,
+            );
             if let Some(b) = bar {
                 b.finish_and_clear();
             }

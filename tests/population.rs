@@ -239,29 +239,40 @@ field rs {
   }
 }
 ";
-    let build = |partition: Option<[u64; 2]>| {
+    let build_both = |partition: Option<[u64; 2]>| {
         let mut p = common::compile(src);
         for v in &mut p.fields[0].verifies {
             v.partition = partition;
         }
-        stmc::build::build_field(&p, &p.fields[0], &|| {})
+        let report = stmc::build::build_field(&p, &p.fields[0], &|| {})
             .unwrap()
-            .report
-            .to_json()
+            .report;
+        (report.to_json(), stmc::report::markdown::render(&report))
     };
-    let whole = build(None);
+    let build = |partition: Option<[u64; 2]>| build_both(partition).0;
+    let (whole, whole_md) = build_both(None);
     assert!(!whole.contains("\"partition\""));
+    assert!(whole_md.contains("## Expectations: "), "{whole_md}");
     for n in [1u64, 2, 3, 7] {
-        let parts: Vec<(String, String)> = (1..=n)
+        let built: Vec<(String, String, String)> = (1..=n)
             .rev()
-            .map(|k| (format!("part {k}/{n}"), build(Some([k, n]))))
+            .map(|k| {
+                let (json, md) = build_both(Some([k, n]));
+                (format!("part {k}/{n}"), json, md)
+            })
+            .collect();
+        let parts: Vec<(String, String)> = built
+            .iter()
+            .map(|(k, j, _)| (k.clone(), j.clone()))
             .collect();
         if n > 1 {
-            // a part alone is not the whole
+            // a part alone is not the whole: its samples decide other details
             assert_ne!(parts[0].1, whole);
+            assert!(built.iter().any(|b| b.2 != whole_md), "{n} parts");
         }
         let merged = stmc::report::partial::merge(&parts).unwrap();
         assert_eq!(merged.json, whole, "{n} parts");
+        assert_eq!(merged.markdown, whole_md, "{n} parts");
         assert_eq!(merged.expectations.len(), 4);
     }
     // Incomplete or mixed sets are refused.

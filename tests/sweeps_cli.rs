@@ -93,6 +93,11 @@ fn partial_reports_merge_into_the_whole_run_and_seeds_change_the_draws() {
     assert_eq!(code, 0, "{err}");
     let want = std::fs::read(whole.join("sweep.report.json")).unwrap();
     assert_eq!(std::fs::read(&merged).unwrap(), want);
+    // The Markdown report next to it, as the whole run writes it.
+    assert_eq!(
+        std::fs::read_to_string(dir.join("merged/sweep.report.md")).unwrap(),
+        std::fs::read_to_string(whole.join("sweep.report.md")).unwrap()
+    );
     // The merge judges like `test`: the same verdict line.
     let line = out.lines().find(|l| l.starts_with("PASS")).unwrap();
     let detail = line.split_once(": sweep: ").unwrap().1;

@@ -125,15 +125,18 @@ pub fn build_field(
     field: &Field,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
-    build_field_observed(program, field, tick, &|_, _| {})
+    build_field_observed(program, field, tick, &|_| tick(), &|_, _| {})
 }
 
-/// [`build_field`], also telling `maps` (region name, report) how each region's
-/// conformal map solve goes, for progress on long parameter problems.
+/// [`build_field`], with `tick` once per nominal robot, `samples` once per sample
+/// (with whether it met its block's expectations, `verify::ticks::sample_ok`), and
+/// `maps` told (region name, report) how each region's conformal map solve goes,
+/// for progress on long parameter problems.
 pub fn build_field_observed(
     program: &Program,
     field: &Field,
     tick: &(dyn Fn() + Sync),
+    samples: &(dyn Fn(bool) + Sync),
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
     if let Some(d) = cost_check(field) {
@@ -166,13 +169,14 @@ pub fn build_field_observed(
     let warnings = image_warnings(field, &images);
     timings.emit = clock.elapsed().as_secs_f64();
     let clock = Instant::now();
-    let verification = verify::verify(
+    let verification = verify::verify_observed(
         program,
         field,
         &model,
         &images.gray8,
         &images.calibration,
         tick,
+        samples,
     );
     timings.verify = clock.elapsed().as_secs_f64();
     let mut warnings = warnings;

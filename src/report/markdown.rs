@@ -16,6 +16,38 @@ fn num(v: f64) -> String {
 }
 
 pub fn render(r: &Report) -> String {
+    let [head, tail] = frame(r);
+    let rows: Vec<(&str, bool, &str)> = r
+        .expectations
+        .iter()
+        .map(|e| (e.text.as_str(), e.passed, e.detail.as_str()))
+        .collect();
+    head + &expectations(&rows) + &tail
+}
+
+/// The expectations section from (text, passed, detail) rows; empty without rows.
+/// The only part of the Markdown that samples decide, so `stmc merge` renders it
+/// between a partial report's [`frame`].
+pub fn expectations(rows: &[(&str, bool, &str)]) -> String {
+    let mut s = String::new();
+    if !rows.is_empty() {
+        let passed = rows.iter().filter(|e| e.1).count();
+        let _ = writeln!(s, "## Expectations: {passed} of {} hold\n", rows.len());
+        let _ = writeln!(s, "| | expectation | detail |\n|---|---|---|");
+        for (text, passed, detail) in rows {
+            let _ = writeln!(
+                s,
+                "| {} | `{text}` | {detail} |",
+                if *passed { "pass" } else { "**FAIL**" },
+            );
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// The Markdown before and after the expectations section.
+pub fn frame(r: &Report) -> [String; 2] {
     let mut s = String::new();
     let f = &r.frame;
     let _ = writeln!(s, "# Field `{}`\n", r.field);
@@ -83,25 +115,7 @@ pub fn render(r: &Report) -> String {
             r.intensity.gradient_samples
         );
     }
-    if !r.expectations.is_empty() {
-        let passed = r.expectations.iter().filter(|e| e.passed).count();
-        let _ = writeln!(
-            s,
-            "## Expectations: {passed} of {} hold\n",
-            r.expectations.len()
-        );
-        let _ = writeln!(s, "| | expectation | detail |\n|---|---|---|");
-        for e in &r.expectations {
-            let _ = writeln!(
-                s,
-                "| {} | `{}` | {} |",
-                if e.passed { "pass" } else { "**FAIL**" },
-                e.text,
-                e.detail
-            );
-        }
-        s.push('\n');
-    }
+    let head = std::mem::take(&mut s);
     if !r.laws.is_empty() {
         let _ = writeln!(
             s,
@@ -182,5 +196,5 @@ pub fn render(r: &Report) -> String {
         s.push('\n');
     }
     s.push_str("Paths picture: green arrived, red touched a wall, blue left the frame, orange stalled, purple still going at the time limit; a dot marks each start, a square each end; faint lines are the same robots on the 8-bit image.\n");
-    s
+    [head, s]
 }

@@ -194,7 +194,7 @@ impl Report {
             robots.push(RobotEntry::new(r.id, r.start, &r.image, On::Image, differs));
         }
         samples::attach(field, v, &mut robots);
-        Report {
+        let mut report = Report {
             schema: schema::SchemaId,
             field: field.name.clone(),
             frame: FrameReport {
@@ -236,7 +236,13 @@ impl Report {
             laws: v.laws.clone(),
             warnings,
             partition: partial::section(field, v),
+        };
+        // A partial report carries the Markdown around what the samples decide.
+        let frame = report.partition.is_some().then(|| markdown::frame(&report));
+        if let (Some(p), Some(frame)) = (report.partition.as_mut(), frame) {
+            p.markdown = frame;
         }
+        report
     }
 
     pub fn to_json(&self) -> String {

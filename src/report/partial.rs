@@ -22,6 +22,11 @@ pub struct Partition {
     pub k: u64,
     pub n: u64,
     pub blocks: Vec<PartialBlock>,
+    /// The Markdown report around its expectations section
+    /// (`markdown::frame`), the same in every part: the merge renders the
+    /// merged expectations between the two.
+    #[serde(default)]
+    pub markdown: [String; 2],
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -192,13 +197,20 @@ pub fn section(field: &Field, v: &Verification) -> Option<Partition> {
             }
         })
         .collect();
-    Some(Partition { k, n, blocks })
+    Some(Partition {
+        k,
+        n,
+        blocks,
+        markdown: Default::default(),
+    })
 }
 
-/// A merged report: its JSON text and every expectation (text, passed, detail).
+/// A merged report: its JSON and Markdown texts and every expectation (text,
+/// passed, detail).
 pub struct Merged {
     pub field: String,
     pub json: String,
+    pub markdown: String,
     pub expectations: Vec<(String, bool, String)>,
 }
 
@@ -246,6 +258,12 @@ pub fn merge(parts: &[(String, String)]) -> Result<Merged, String> {
     }
     if let Some(missing) = seen.iter().position(Option::is_none) {
         return Err(format!("part {}/{n} is missing", missing + 1));
+    }
+    if let Some((name, ..)) = parsed.iter().find(|p| p.2.markdown != p0.markdown) {
+        return Err(format!(
+            "{name} differs from {} in its Markdown report: were they built from the same program and seed?",
+            parsed[0].0
+        ));
     }
     // Everything but the samples is the same in every part.
     let strip = |j: &Json| {
@@ -374,9 +392,16 @@ pub fn merge(parts: &[(String, String)]) -> Result<Merged, String> {
             .collect(),
         _ => Vec::new(),
     };
+    let rows: Vec<(&str, bool, &str)> = expectations
+        .iter()
+        .map(|(t, p, d)| (t.as_str(), *p, d.as_str()))
+        .collect();
+    let [head, tail] = &p0.markdown;
+    let markdown = format!("{head}{}{tail}", super::markdown::expectations(&rows));
     Ok(Merged {
         field: field0,
         json: out.pretty(),
+        markdown,
         expectations,
     })
 }

@@ -17,6 +17,7 @@ pub mod scene;
 pub mod sensitivity;
 pub mod simulate;
 pub mod tabulated;
+pub mod ticks;
 pub mod variation;
 pub mod wilson;
 
@@ -48,6 +49,7 @@ pub struct Verification {
 }
 
 /// Run every verify block of a field on the analytic field and on its 8-bit image.
+/// `tick` is called once per finished robot or sample.
 pub fn verify(
     program: &Program,
     field: &Field,
@@ -55,6 +57,20 @@ pub fn verify(
     gray8: &[u8],
     cal: &Calibration,
     tick: &(dyn Fn() + Sync),
+) -> Verification {
+    verify_observed(program, field, model, gray8, cal, tick, &|_| tick())
+}
+
+/// [`verify`], calling `tick` per nominal robot and `sample` per sample, with
+/// whether it met its block's expectations ([`ticks::sample_ok`]).
+pub fn verify_observed(
+    program: &Program,
+    field: &Field,
+    model: &FieldModel,
+    gray8: &[u8],
+    cal: &Calibration,
+    tick: &(dyn Fn() + Sync),
+    sample: &(dyn Fn(bool) + Sync),
 ) -> Verification {
     let image = image_field::ImageField::new(field, gray8, cal);
     // Many robots share one table of the regions' field, built as they reach it
@@ -80,7 +96,11 @@ pub fn verify(
             .push(out.robots.len()..out.robots.len() + runs.len());
         if v.samples.is_some() {
             // Judged on the samples; the nominal robots are shown and reported.
-            let s = sample::run_samples(field, model, &image, cal, v, b, out.robots.len(), tick);
+            let each = |f: &sample::SampleResult, i: Option<&sample::SampleResult>| {
+                sample(ticks::sample_ok(v, f, i));
+            };
+            let first = out.robots.len();
+            let s = sample::run_samples_observed(field, model, &image, cal, v, b, first, &each);
             out.expectations.extend(
                 v.expects
                     .iter()
@@ -160,6 +180,23 @@ fn not_on_failures(
 
 /// How many robots a field's verify blocks start, samples (of this partition)
 /// included (for a progress bar).
+/// The samples among [`robot_count`]: this partition's share, exactly (part K of
+/// N runs the samples whose ordinal is K - 1 modulo N).
+pub fn sample_count(field: &Field) -> usize {
+    field
+        .verifies
+        .iter()
+        .map(|v| {
+            let starts: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+            let all = starts * v.samples.unwrap_or(0);
+            match v.partition {
+                Some([k, n]) if n > 0 => (all + n as usize - k as usize) / n as usize,
+                _ => all,
+            }
+        })
+        .sum()
+}
+
 pub fn robot_count(field: &Field) -> usize {
     field
         .verifies

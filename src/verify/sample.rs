@@ -88,6 +88,23 @@ pub fn run_samples(
     first_id: usize,
     tick: &(dyn Fn() + Sync),
 ) -> Sampled {
+    let each = |_: &SampleResult, _: Option<&SampleResult>| tick();
+    run_samples_observed(field, model, image, cal, v, block, first_id, &each)
+}
+
+/// [`run_samples`], telling `tick` each sample's results (field, image) as it
+/// finishes, for a progress bar's running success fraction.
+#[allow(clippy::too_many_arguments)]
+pub fn run_samples_observed(
+    field: &Field,
+    model: &FieldModel,
+    image: &ImageField,
+    cal: &Calibration,
+    v: &prog::Verify,
+    block: usize,
+    first_id: usize,
+    tick: &(dyn Fn(&SampleResult, Option<&SampleResult>) + Sync),
+) -> Sampled {
     let per_start = v.samples.unwrap_or(0);
     let nominal = robot_model(field, cal, v.model);
     let starts: Vec<(Pose, f64)> = v
@@ -145,7 +162,7 @@ pub fn run_samples(
                 t
             });
             let image_result = on_img.as_ref().map(judge);
-            tick();
+            tick(&field_result, image_result.as_ref());
             let id = first_id + i;
             (
                 Sample {
