@@ -1,5 +1,5 @@
 //! Schwarz–Christoffel maps: the strip map of a 40-vertex maze to 1e-10 (target
-//! < 20 ms), forward evaluation (target < 2 µs per point) and the inverse of a whole
+//! < 10 ms whole; also its parameter problem and evaluator setup), forward evaluation (target < 2 µs per point) and the inverse of a whole
 //! 1280 x 800 frame by continuation (target < 1 s on 2 cores).
 
 #[path = "../tests/common/polygons.rs"]
@@ -21,20 +21,29 @@ fn sc(c: &mut Criterion) {
     let kind = MapKind::Strip { ends };
     let map = ScMap::new(&poly, kind, 1e-10).expect("maze maps");
     let a = map.accuracy();
-    // The parameter problem alone, as each map reports it, over 20 solves.
-    let mut solves: Vec<f64> = (0..20)
+    // The parameter problem and the evaluator setup (series, anchors, accuracy
+    // check), as each map reports them, over 20 maps.
+    let (mut solves, mut setups): (Vec<f64>, Vec<f64>) = (0..20)
         .map(|_| {
-            ScMap::new(&poly, kind, 1e-10)
+            let a = ScMap::new(&poly, kind, 1e-10)
                 .expect("maze maps")
-                .accuracy()
-                .solve_seconds
-                * 1e3
+                .accuracy();
+            (a.solve_seconds * 1e3, a.setup_seconds * 1e3)
         })
-        .collect();
+        .unzip();
     solves.sort_by(f64::total_cmp);
+    setups.sort_by(f64::total_cmp);
     println!(
-        "40-vertex maze strip map: side residual {:.1e}, boundary error {:.1e}, {} iterations; parameter problem median {:.2} ms (min {:.2}, max {:.2}) over 20 solves",
-        a.side_residual, a.boundary_error, a.iterations, solves[10], solves[0], solves[19]
+        "40-vertex maze strip map: side residual {:.1e}, boundary error {:.1e}, {} iterations; over 20 maps, parameter problem median {:.2} ms (min {:.2}, max {:.2}), evaluator setup median {:.2} ms (min {:.2}, max {:.2})",
+        a.side_residual,
+        a.boundary_error,
+        a.iterations,
+        solves[10],
+        solves[0],
+        solves[19],
+        setups[10],
+        setups[0],
+        setups[19]
     );
     c.bench_function(
         "strip map of a 40-vertex maze to 1e-10 (whole ScMap::new)",

@@ -19,6 +19,9 @@ const TERMS: usize = 26;
 const RATIO: f64 = 3.5;
 /// Fewest terms of a regular series (see `regular_terms`).
 const MIN_TERMS: usize = 8;
+/// Strip roots whose centre's image is integrated from a prevertex; those in
+/// between continue from the root before.
+const ROOT_ANCHOR: usize = 8;
 /// Most tail terms of a far sinh factor (|Re A| >= 3: ceil(39 / 4)).
 const TAIL_TERMS: usize = 10;
 /// Series between two `Progress::Series` reports.
@@ -620,22 +623,26 @@ impl Evaluator {
         // Stack entries: node index, box centre, half side, depth, the
         // parent's box centre (unclamped), its clamped point and image.
         type Entry = (usize, C, f64, usize, C, C, C);
-        let mut stack: Vec<Entry> = (0..roots)
-            .map(|i| {
-                let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
-                let c = ig.clamp_virtual(bc);
-                (
-                    i,
-                    bc,
-                    0.5 * root_size,
-                    0,
-                    bc,
-                    c,
-                    ig.forward_quadrature(z_pv, c, logc),
-                )
-            })
-            .collect();
+        // The strip's root centres lie on Im w = 1/2, at least 1/2 from every
+        // prevertex: each is reached from the one before along that line (a
+        // short segment of a few Legendre pieces), and every ROOT_ANCHOR-th by
+        // quadrature from its nearest prevertex, which bounds the drift.
+        let strip = matches!(ig.shape, Shape::Strip { .. });
         let mut nodes = Vec::new();
+        let mut stack: Vec<Entry> = Vec::with_capacity(roots);
+        for i in 0..roots {
+            let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
+            let c = ig.clamp_virtual(bc);
+            let z = match stack.last() {
+                Some(&(_, _, _, _, _, prev, zprev)) if strip && i % ROOT_ANCHOR != 0 => {
+                    nodes.clear();
+                    ig.nodes_segment(prev, c, &mut nodes);
+                    zprev + ig.sum(&nodes, logc)
+                }
+                _ => ig.forward_quadrature(z_pv, c, logc),
+            };
+            stack.push((i, bc, 0.5 * root_size, 0, bc, c, z));
+        }
         // f(c) from the known f(a). A box centre outside the disk is clamped
         // radially onto the circle, and that point can be a prevertex: every
         // box centre on a diagonal (x = +-y) clamps to e^(i pi/4) times a

@@ -284,7 +284,15 @@ impl Integrand {
             group.clear();
             group_beta.clear();
         }
-        let rules = beta.iter().map(|&b| Rule::jacobi(nq, 0.0, b)).collect();
+        // One Gauss-Jacobi rule per distinct exponent (polygons repeat angles).
+        let mut rules: Vec<Rule> = Vec::with_capacity(n);
+        for (k, &b) in beta.iter().enumerate() {
+            let rule = match beta[..k].iter().position(|&c| c == b) {
+                Some(i) => rules[i].clone(),
+                None => Rule::jacobi(nq, 0.0, b),
+            };
+            rules.push(rule);
+        }
         let end_rules = match shape {
             Shape::Strip {
                 alpha_minus,
