@@ -357,3 +357,54 @@ field sens {
     // The speed spread alone loses nothing here: the heading hurts most.
     assert_eq!(e.hurts_most, Some("heading"));
 }
+
+#[test]
+fn the_progress_bar_counts_a_sample_ok_when_it_meets_every_judged_expectation() {
+    use stmc::verify::sample::SampleResult;
+    use stmc::verify::simulate::Outcome;
+    use stmc::verify::ticks::sample_ok;
+    let src = "use lenses
+field ok {
+  frame 200 x 200 px
+  pixel 5 um
+  robot width 20 um, speed 20 um/s
+  rally at (0, 0) scale 1 mm
+  verify {
+    robot at (0.3 mm, 0.3 mm) heading 225 deg for 100 s
+    samples 3
+    expect at least 60 % arrive within 50 um
+    expect none leaves frame
+    expect on image at most 10 % arrive within 20 um of (0.5 mm, 0.5 mm)
+  }
+}
+";
+    let p = common::compile(src);
+    let v = &p.fields[0].verifies[0];
+    let r = |outcome: Outcome, holds: [bool; 3], still: bool| SampleResult {
+        outcome,
+        t_end: 10.0,
+        holds: holds.to_vec(),
+        still,
+    };
+    // Arrived at the rally point, did not leave the frame, not at (0.5, 0.5) mm.
+    let good = r(Outcome::Arrived, [true, false, false], false);
+    assert!(sample_ok(v, &good, Some(&good)));
+    assert!(sample_ok(v, &good, None), "not simulated on the image");
+    // The `none` predicate holding is a failure, on either place.
+    let left = r(Outcome::LeftFrame, [false, true, false], false);
+    assert!(!sample_ok(v, &left, Some(&good)));
+    assert!(!sample_ok(v, &good, Some(&left)));
+    // `on image`: reaching (0.5, 0.5) mm on the field alone does not count.
+    let there = r(Outcome::Arrived, [true, false, true], false);
+    assert!(sample_ok(v, &there, Some(&good)));
+    assert!(!sample_ok(v, &good, Some(&there)));
+    // Unknown outcomes count against every expectation.
+    let failed = r(
+        Outcome::Failed(ode::dopri::Status::MaxSteps),
+        [true, false, false],
+        false,
+    );
+    assert!(!sample_ok(v, &failed, Some(&good)));
+    let still = r(Outcome::Timeout, [true, false, false], true);
+    assert!(!sample_ok(v, &still, Some(&good)));
+}
