@@ -588,12 +588,15 @@ fn build_all(
                 }
             };
             render(built.warnings.clone(), sources);
-            if timings {
-                eprintln!("{}", built.timings.line(&field.name));
-            }
+            // Printed once the outputs are written: drawing them is a stage too.
+            let mut output_timings = None;
             let written = match (dir, run.partition) {
                 (None, _) => Ok(Vec::new()),
-                (Some(dir), None) => built.write_with(field, dir, maps),
+                (Some(dir), None) => {
+                    let (written, t) = built.write_timed(field, dir, maps);
+                    output_timings = Some(t);
+                    written
+                }
                 // A share of the samples: only its partial report, for `stmc merge`.
                 (Some(dir), Some([k, n])) => stmc::build::files::write_set(
                     dir,
@@ -603,6 +606,15 @@ fn build_all(
                     )],
                 ),
             };
+            if timings {
+                eprintln!(
+                    "{}",
+                    match &output_timings {
+                        Some(t) => built.timings.line_with(&field.name, t),
+                        None => built.timings.line(&field.name),
+                    }
+                );
+            }
             if let (Some(_), Err(e)) = (dir, written) {
                 eprintln!(
                     "error: cannot write the outputs of `{}` (none of them were written): {e}",

@@ -66,6 +66,27 @@ impl Timings {
         ));
         out.replace(" ()", "")
     }
+
+    /// [`Timings::line`] with the output stages after it.
+    pub fn line_with(&self, field: &str, out: &OutputTimings) -> String {
+        let ms = |s: f64| format!("{:.1} ms", s * 1e3);
+        format!(
+            "{}, picture {}, encode {}, write {}",
+            self.line(field),
+            ms(out.picture),
+            ms(out.encode),
+            ms(out.write)
+        )
+    }
+}
+
+/// Seconds spent producing the outputs: drawing `NAME.paths.png`, encoding the
+/// rest, writing them (with `--emit map`, also encoding the maps).
+#[derive(Clone, Debug, Default)]
+pub struct OutputTimings {
+    pub picture: f64,
+    pub encode: f64,
+    pub write: f64,
 }
 
 /// The front of the back half, without emitting or simulating: place the field
@@ -376,25 +397,44 @@ impl Built {
 
     /// All outputs, encoded, in the order of [`Built::paths`].
     pub fn encode(&self, field: &Field) -> [Vec<u8>; 5] {
+        self.encode_timed(field).0
+    }
+
+    /// [`Built::encode`], with the time drawing the paths picture took and the
+    /// time the rest took.
+    pub fn encode_timed(&self, field: &Field) -> ([Vec<u8>; 5], OutputTimings) {
         let (w, h) = (self.raster.width, self.raster.height);
-        [
+        let clock = Instant::now();
+        let picture = crate::report::paths::picture_sampled(
+            field,
+            &self.images.gray8,
+            &self.verification.robots,
+            &self
+                .verification
+                .sampled
+                .iter()
+                .flat_map(|s| &s.drawn)
+                .map(|d| &d.field)
+                .collect::<Vec<_>>(),
+        );
+        let picture_s = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let rest = [
             encode(w, h, Pixels::Gray8(&self.images.gray8)),
             encode(w, h, Pixels::Gray16(&self.images.gray16)),
             self.report.to_json().into_bytes(),
             markdown::render(&self.report).into_bytes(),
-            crate::report::paths::picture_sampled(
-                field,
-                &self.images.gray8,
-                &self.verification.robots,
-                &self
-                    .verification
-                    .sampled
-                    .iter()
-                    .flat_map(|s| &s.drawn)
-                    .map(|d| &d.field)
-                    .collect::<Vec<_>>(),
-            ),
-        ]
+        ];
+        let encode_s = clock.elapsed().as_secs_f64();
+        let [g8, g16, json, md] = rest;
+        (
+            [g8, g16, json, md, picture],
+            OutputTimings {
+                picture: picture_s,
+                encode: encode_s,
+                write: 0.0,
+            },
+        )
     }
 
     /// The five outputs as one set (no maps): see [`Built::write_with`].
@@ -410,16 +450,30 @@ impl Built {
         dir: &Path,
         maps: bool,
     ) -> Result<Vec<PathBuf>, files::WriteError> {
+        self.write_timed(field, dir, maps).0
+    }
+
+    /// [`Built::write_with`], with what each part took (`--timings`).
+    pub fn write_timed(
+        &self,
+        field: &Field,
+        dir: &Path,
+        maps: bool,
+    ) -> (Result<Vec<PathBuf>, files::WriteError>, OutputTimings) {
+        let (files, mut timings) = self.encode_timed(field);
         let mut set: Vec<(String, Vec<u8>)> = self
             .paths(Path::new(""))
             .into_iter()
             .map(|p| p.to_string_lossy().into_owned())
-            .zip(self.encode(field))
+            .zip(files)
             .collect();
+        let clock = Instant::now();
         if maps {
             set.extend(self.encode_maps());
         }
-        files::write_set(dir, &set)
+        let written = files::write_set(dir, &set);
+        timings.write = clock.elapsed().as_secs_f64();
+        (written, timings)
     }
 
     /// `--emit map`: each region's virtual coordinates per pixel, as

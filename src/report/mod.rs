@@ -1,12 +1,18 @@
 //! Stage 7, report: what a build found, as `NAME.report.json` and, for people,
 //! `NAME.report.md`. Section names stay stable; sections may grow.
 
+pub mod canvas;
+pub mod flatten;
 pub mod json;
+pub mod legend;
 pub mod markdown;
 pub mod partial;
 pub mod paths;
 pub mod samples;
+pub mod scale_bar;
 pub mod schema;
+pub mod step_curve;
+pub mod stroke_font;
 
 use schemars::JsonSchema;
 use serde::Serialize;
