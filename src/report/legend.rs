@@ -165,7 +165,8 @@ impl Legend {
         }
         if let (Some(s), Some((ex, ey))) = (&self.scale, lay.scale_at) {
             let (sx, sy) = (x + ex, y + ey);
-            s.draw_bar(canvas, self.font, sx, sy + size * (7.0 / 7.0) + ty, TEXT);
+            // The bar's base line on the labels' baseline.
+            s.draw_bar(canvas, self.font, sx, sy + ty + size, TEXT);
             self.font
                 .draw(canvas, &s.text, sx + s.px + m, sy + ty, TEXT);
         }

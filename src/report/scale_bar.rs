@@ -45,7 +45,7 @@ impl ScaleBar {
     }
 
     /// Draw the bar alone, its base line at height `base`, from `x`, with end
-    /// ticks rising `tick` (the ticks' centres mark the length).
+    /// ticks rising half the font's size (the ticks' centres mark the length).
     pub fn draw_bar(&self, canvas: &mut Canvas, font: Lettering, x: f32, base: f32, ink: Ink) {
         let tick = 0.5 * font.size;
         let pen = Pen {
