@@ -16,8 +16,8 @@ pub fn signed_distance(poly: &[[f64; 2]], p: [f64; 2]) -> f64 {
     let d = (0..poly.len())
         .map(|k| side_distance(poly, k, p))
         .fold(f64::INFINITY, f64::min);
-    let verts: Vec<C> = poly.iter().map(|&v| z(v)).collect();
-    if sc::crossing_inside(&verts, z(p)) {
+    // (no copy of the vertices: this is on every robot's event checks)
+    if sc::crossing_inside_by(poly.len(), |k| z(poly[k]), z(p)) {
         d
     } else {
         -d

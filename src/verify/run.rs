@@ -95,17 +95,29 @@ pub fn options(field: &Field, v: &prog::Verify, duration: f64) -> SimOptions {
     o.ode.atol = 1e-8;
     o.ode.dense = dense;
     // In uniform light the error estimate is zero and steps grow without bound: a robot
-    // must not step over a lens, nor over a target it could reach.
+    // must not step over a lens. Walls, exits, the frame and the target need no bound:
+    // their events are distances, checked without gaps along any step
+    // (`simulate::simulate`, Lipschitz events).
     let speed = field.robot.speed_um_per_s.max(1e-300);
-    o.ode.max_step = 0.25 * feature_length(field) / speed;
-    if let Some(t) = target {
-        o.ode.max_step = o.ode.max_step.min(t.radius / speed);
-    }
+    o.ode.max_step = 0.25 * lens_length(field) / speed;
     o
 }
 
-/// The smallest length on which the field can change: lens radii, scales, the frame.
-pub(crate) fn feature_length(field: &Field) -> f64 {
+/// The longest time between noise kicks a block's robots allow ([`super::noise::interval`]'s
+/// `longest`): four times the time to cross a quarter of the smallest feature
+/// ([`feature_length`], walls included) or the arrival distance, at full speed.
+pub(crate) fn kick_bound(field: &Field, target: Option<Target>) -> f64 {
+    let speed = field.robot.speed_um_per_s.max(1e-300);
+    let mut h = 0.25 * feature_length(field) / speed;
+    if let Some(t) = target {
+        h = h.min(t.radius / speed);
+    }
+    4.0 * h
+}
+
+/// The smallest length on which light can change unseen by the step control: lens
+/// radii, scales, the frame.
+pub(crate) fn lens_length(field: &Field) -> f64 {
     let [x0, x1, y0, y1] = field.extent_um;
     let mut l = (x1 - x0).min(y1 - y0);
     for p in &field.placements {
@@ -116,7 +128,13 @@ pub(crate) fn feature_length(field: &Field) -> f64 {
         };
         l = l.min(reach);
     }
-    // A step must not cross a corridor: the shortest side of each region bounds it.
+    l.max(field.pixel_um)
+}
+
+/// The smallest length of the field's features: [`lens_length`] and the shortest
+/// side of each region (a noise kick must not jump a corridor).
+pub(crate) fn feature_length(field: &Field) -> f64 {
+    let mut l = lens_length(field);
     for r in &field.regions {
         let n = r.polygon.len();
         for k in 0..n {

@@ -121,7 +121,8 @@ pub fn run_samples(
                 opts.noise = Some(Kicks {
                     rotation: dr,
                     position: dp,
-                    interval: noise::interval(4.0 * opts.ode.max_step, l, dr, dp).min(duration),
+                    interval: noise::interval(run::kick_bound(field, opts.target), l, dr, dp)
+                        .min(duration),
                     seed: rng.next_u64(),
                 });
             }

@@ -123,10 +123,13 @@ impl Trajectory {
     }
 }
 
-/// Interior interpolant checks per step for the geometric events (target,
-/// wall, frame), which a robot can graze within one step. With long steps in
-/// uniform light this is not a guarantee: bound `ode.max_step` for one.
-pub const EVENT_SAMPLES: usize = 4;
+/// The geometric events (wall, frame, exit, target) are distances of the centre,
+/// which change no faster than the path length `s` (state component 3): declared
+/// Lipschitz in it, a grazing contact inside a step of any length is found
+/// (`ode::events`). The constant is 1 plus a margin for the dense output's error
+/// (the interpolated position and path length agree to the local error, far below
+/// 1 % of a step).
+pub const EVENT_LIPSCHITZ: f64 = 1.01;
 
 pub fn simulate<F: Scene + ?Sized>(
     field: &F,
@@ -138,8 +141,9 @@ pub fn simulate<F: Scene + ?Sized>(
     let y0 = [start.x, start.y, start.heading, 0.0];
     let has_walls = field.clearance(p0).is_some();
     type G<'a> = Box<dyn Fn(f64, &[f64; 4]) -> f64 + 'a>;
-    // Enabled terminal events, in priority order for a start already on them.
-    let mut checks: Vec<(Outcome, G, usize)> = Vec::with_capacity(4);
+    // Enabled terminal events, in priority order for a start already on them, and
+    // whether each is a distance (Lipschitz in the path length).
+    let mut checks: Vec<(Outcome, G, bool)> = Vec::with_capacity(4);
     if has_walls {
         let margin = model.half_width();
         checks.push((
@@ -149,7 +153,7 @@ pub fn simulate<F: Scene + ?Sized>(
                     .clearance([y[0], y[1]])
                     .map_or(f64::INFINITY, |c| c - margin)
             }),
-            EVENT_SAMPLES,
+            true,
         ));
     }
     if let Some(b) = opts.frame {
@@ -161,21 +165,21 @@ pub fn simulate<F: Scene + ?Sized>(
                     .min(y[1] - b.y0)
                     .min(b.y1 - y[1])
             }),
-            EVENT_SAMPLES,
+            true,
         ));
     }
     if field.inside(p0).is_some() {
         checks.push((
             Outcome::Exited,
             Box::new(move |_, y| field.inside([y[0], y[1]]).unwrap_or(f64::INFINITY)),
-            EVENT_SAMPLES,
+            true,
         ));
     }
     if let Some(t) = opts.target {
         checks.push((
             Outcome::Arrived,
             Box::new(move |_, y| (y[0] - t.p[0]).hypot(y[1] - t.p[1]) - t.radius),
-            EVENT_SAMPLES,
+            true,
         ));
     }
     if let Some(v) = opts.stall_speed {
@@ -183,7 +187,7 @@ pub fn simulate<F: Scene + ?Sized>(
         checks.push((
             Outcome::Stalled,
             Box::new(move |_, y| model.speed(field, &[y[0], y[1], y[2]]) - v),
-            0,
+            false,
         ));
     }
     let immediate = checks.iter().find(|c| (c.1)(0.0, &y0) <= 0.0).map(|c| c.0);
@@ -194,7 +198,14 @@ pub fn simulate<F: Scene + ?Sized>(
         let outcomes: Vec<Outcome> = checks.iter().map(|c| c.0).collect();
         let mut events: Vec<Event<4>> = checks
             .into_iter()
-            .map(|(_, g, m)| Event::new(g, Direction::Falling, true).with_samples(m))
+            .map(|(_, g, distance)| {
+                let e = Event::new(g, Direction::Falling, true);
+                if distance {
+                    e.with_lipschitz(3, EVENT_LIPSCHITZ)
+                } else {
+                    e
+                }
+            })
             .collect();
         let rhs = |_t: f64, y: &[f64; 4]| {
             let d = model.rhs(field, &[y[0], y[1], y[2]]);

@@ -8,7 +8,7 @@
 //! (`t_end >= t0`).
 
 use super::controller::PiController;
-use super::events::{Event, EventHit, brent, crossed};
+use super::events::{Direction, Event, EventHit, LIPSCHITZ_DEPTH, brent, crossed};
 
 // Nodes.
 const C2: f64 = 1.0 / 5.0;
@@ -217,6 +217,52 @@ fn initial_step<const N: usize, F: FnMut(f64, &[f64; N]) -> [f64; N]>(
 }
 
 /// Integrate `y' = f(t, y)` from `(t0, y0)` to `t_end`, locating `events`.
+/// The earliest sub-interval of `[a, b]` (each `(t, g, y_i)`, `g` of one sign at
+/// both ends) where `g` of an `l`-Lipschitz event crosses in its direction, by
+/// bisection where the Lipschitz bound does not rule a zero out; an interval too
+/// short to decide (`LIPSCHITZ_DEPTH` halvings) with `g` on the side it leaves from
+/// is returned as it is (the caller counts it as a hit).
+fn lipschitz_search<const N: usize>(
+    ev: &mut Event<'_, N>,
+    seg: &Segment<N>,
+    i: usize,
+    l: f64,
+    a: (f64, f64, f64),
+    b: (f64, f64, f64),
+) -> Option<(f64, f64, f64, f64)> {
+    // Depth-first, left half first: the first bracket found is the earliest.
+    let mut stack = vec![(a, b, 0u32)];
+    while let Some((a, b, depth)) = stack.pop() {
+        if crossed(ev.direction, a.1, b.1) {
+            return Some((a.0, b.0, a.1, b.1));
+        }
+        if (a.1 > 0.0) != (b.1 > 0.0) {
+            // A crossing the event does not count (wrong direction).
+            continue;
+        }
+        if a.1.abs() + b.1.abs() > l * (b.2 - a.2).abs() {
+            continue;
+        }
+        let leaving = match ev.direction {
+            Direction::Falling => a.1 > 0.0,
+            Direction::Rising => a.1 < 0.0,
+            Direction::Any => true,
+        };
+        if depth >= LIPSCHITZ_DEPTH || b.0 - a.0 <= 4.0 * f64::EPSILON * b.0.abs() {
+            if leaving {
+                return Some((a.0, b.0, a.1, b.1));
+            }
+            continue;
+        }
+        let tm = 0.5 * (a.0 + b.0);
+        let ym = seg.eval(tm);
+        let m = (tm, ev.eval(tm, &ym), ym[i]);
+        stack.push((m, b, depth + 1));
+        stack.push((a, m, depth + 1));
+    }
+    None
+}
+
 pub fn integrate<const N: usize, F>(
     mut f: F,
     t0: f64,
@@ -354,8 +400,21 @@ where
                     let tb = t + h * j as f64 / m as f64;
                     (tb, ev.eval(tb, &seg.eval(tb)))
                 };
-                if crossed(ev.direction, ga, gb) {
-                    let tr = brent(|s| ev.eval(s, &seg.eval(s)), ta, tb, ga, gb, tol);
+                let mut bracket = crossed(ev.direction, ga, gb).then_some((ta, tb, ga, gb));
+                if bracket.is_none() && (ga > 0.0) == (gb > 0.0) {
+                    if let Some((i, l)) = ev.lipschitz {
+                        let ya = if ta == t { y[i] } else { seg.eval(ta)[i] };
+                        let yb = if tb == t_new { y_new[i] } else { seg.eval(tb)[i] };
+                        bracket = lipschitz_search(ev, &seg, i, l, (ta, ga, ya), (tb, gb, yb));
+                    }
+                }
+                if let Some((ta, tb, ga, gb)) = bracket {
+                    let tr = if crossed(ev.direction, ga, gb) {
+                        brent(|s| ev.eval(s, &seg.eval(s)), ta, tb, ga, gb, tol)
+                    } else {
+                        // Within rounding of zero and not provably off it: contact.
+                        tb
+                    };
                     hits.push(EventHit {
                         index: idx,
                         t: tr,
@@ -620,6 +679,38 @@ mod tests {
         let s = integrate(|_, _: &[f64; 1]| [1.0], 0.0, [0.0], 10.0, &o, &mut evs);
         assert_eq!(s.status, Status::Terminated(0));
         assert!((s.t_last() - 4.5).abs() < 1e-11);
+    }
+
+    #[test]
+    fn lipschitz_events_catch_a_graze_inside_any_step() {
+        // x' = 1 over one step [0, 10]; g = |x - 5| - 1/4 is 1-Lipschitz in x and
+        // dips below 0 on [4.75, 5.25] only: both ends and no samples see g > 0.
+        let o = Options {
+            fixed_step: Some(10.0),
+            ..Default::default()
+        };
+        let g = |_: f64, y: &[f64; 1]| (y[0] - 5.0).abs() - 0.25;
+        let mut evs = [Event::new(g, Direction::Falling, true).with_lipschitz(0, 1.0)];
+        let s = integrate(|_, _: &[f64; 1]| [1.0], 0.0, [0.0], 10.0, &o, &mut evs);
+        assert_eq!(s.status, Status::Terminated(0));
+        assert!((s.t_last() - 4.75).abs() < 1e-11, "{}", s.t_last());
+        // A touch exactly at the minimum (g = |x - 5| - 0 never below 0, zero at
+        // x = 5): a contact found by bisection, within rounding of t = 5.
+        let g = |_: f64, y: &[f64; 1]| (y[0] - 5.0).abs();
+        let mut evs = [Event::new(g, Direction::Falling, true).with_lipschitz(0, 1.0)];
+        let s = integrate(|_, _: &[f64; 1]| [1.0], 0.0, [0.0], 10.0, &o, &mut evs);
+        assert_eq!(s.status, Status::Terminated(0));
+        assert!((s.t_last() - 5.0).abs() < 1e-9, "{}", s.t_last());
+        // Missing by a micro-unit: no contact (the bound proves it after bisecting).
+        let g = |_: f64, y: &[f64; 1]| (y[0] - 5.0).abs() + 1e-6;
+        let mut evs = [Event::new(g, Direction::Falling, true).with_lipschitz(0, 1.0)];
+        let s = integrate(|_, _: &[f64; 1]| [1.0], 0.0, [0.0], 10.0, &o, &mut evs);
+        assert_eq!(s.status, Status::Finished);
+        // Two grazes: the earlier one is reported.
+        let g = |_: f64, y: &[f64; 1]| ((y[0] - 3.0).abs() - 0.1).min((y[0] - 7.0).abs() - 0.1);
+        let mut evs = [Event::new(g, Direction::Falling, true).with_lipschitz(0, 1.0)];
+        let s = integrate(|_, _: &[f64; 1]| [1.0], 0.0, [0.0], 10.0, &o, &mut evs);
+        assert!((s.t_last() - 2.9).abs() < 1e-11, "{}", s.t_last());
     }
 
     #[test]

@@ -7,6 +7,15 @@
 //! cancel and go unseen (a robot grazing a target disk within one step):
 //! `with_samples(m)` also checks `m` interior points of the interpolant per
 //! step, and `max_step` bounds the step if a guarantee is needed.
+//!
+//! A guarantee without bounding the step: `with_lipschitz(i, l)` declares that
+//! `|g(t2) - g(t1)| <= l |y_i(t2) - y_i(t1)|` (e.g. a distance to a wall, which
+//! changes no faster than the path length `y_i`). Between two checked points
+//! `ta < tb` where `g` has one sign, `g` cannot reach zero if
+//! `|g(ta)| + |g(tb)| > l (y_i(tb) - y_i(ta))` (each end bounds it from its side);
+//! otherwise the interval is bisected until that proves it, or a sign change is
+//! found, or the interval is so short that `g` is within a `2^-LIPSCHITZ_DEPTH`
+//! share of the step's `l (y_i(tb) - y_i(ta))` of zero, which counts as reaching it.
 
 /// Which sign changes of `g` count.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,7 +37,14 @@ pub struct Event<'a, const N: usize> {
     pub terminal: bool,
     /// Interior points of each step where `g` is also checked (default 0).
     pub samples: usize,
+    /// `(i, l)`: `g` is `l`-Lipschitz in the state's component `i`, a non-decreasing
+    /// quantity such as a path length (see the module comment).
+    pub lipschitz: Option<(usize, f64)>,
 }
+
+/// Bisections of a checked interval before a `g` that cannot be proven to stay
+/// away from zero counts as reaching it.
+pub const LIPSCHITZ_DEPTH: u32 = 40;
 
 impl<'a, const N: usize> Event<'a, N> {
     pub fn new(
@@ -41,7 +57,15 @@ impl<'a, const N: usize> Event<'a, N> {
             direction,
             terminal,
             samples: 0,
+            lipschitz: None,
         }
+    }
+
+    /// Declare `g` `l`-Lipschitz in the (non-decreasing) state component `i`: no
+    /// crossing inside a step can then go unseen, whatever the step's length.
+    pub fn with_lipschitz(mut self, i: usize, l: f64) -> Self {
+        self.lipschitz = Some((i, l));
+        self
     }
 
     pub fn with_samples(mut self, samples: usize) -> Self {
