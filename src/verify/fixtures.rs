@@ -54,6 +54,27 @@ impl<F: Scene> Scene for Boxed<F> {
     }
 }
 
+/// Any field around a round pillar (a wall that is a disk): clearance is the
+/// distance to its rim.
+#[derive(Clone, Copy, Debug)]
+pub struct Pillar<F> {
+    pub inner: F,
+    pub centre: [f64; 2],
+    pub radius: f64,
+}
+
+impl<F: Scene> Scene for Pillar<F> {
+    fn intensity(&self, p: [f64; 2]) -> f64 {
+        self.inner.intensity(p)
+    }
+    fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        self.inner.intensity_grad(p)
+    }
+    fn clearance(&self, p: [f64; 2]) -> Option<f64> {
+        Some((p[0] - self.centre[0]).hypot(p[1] - self.centre[1]) - self.radius)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -281,7 +281,7 @@ pub fn simulate<F: Scene + ?Sized>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::fixtures::{Boxed, LinearRamp, Uniform};
+    use super::super::fixtures::{Boxed, LinearRamp, Pillar, Uniform};
     use super::*;
 
     fn opts(t_max: f64) -> SimOptions {
@@ -369,6 +369,35 @@ mod tests {
             (tr.outcome, tr.t_end, tr.nfev),
             (Outcome::LeftFrame, 0.0, 0)
         );
+    }
+
+    #[test]
+    fn a_graze_inside_one_long_step_is_a_wall_contact() {
+        // Uniform light, heading east along y = 0 at speed 1 in one 100 s step; a
+        // pillar of radius 1 at (50, 1.3): the body (half-width 0.5) touches it
+        // only around x = 50, where the centre comes within 1.5 of the pillar's
+        // centre, first at x = 50 - sqrt(1.5^2 - 1.3^2). The step's ends (and any
+        // evenly spaced handful of points) are far from it.
+        let m = Model::finite(1.0, 0.5);
+        let east = Pose {
+            x: 0.0,
+            y: 0.0,
+            heading: 0.0,
+        };
+        let mut o = opts(100.0);
+        o.ode.fixed_step = Some(100.0);
+        let pillar = |cy: f64| Pillar {
+            inner: Uniform(1.0),
+            centre: [50.0, cy],
+            radius: 1.0,
+        };
+        let tr = simulate(&pillar(1.3), &m, east, &o);
+        assert_eq!((tr.outcome, tr.steps), (Outcome::Wall, 1));
+        let exact = 50.0 - (1.5f64.powi(2) - 1.3f64.powi(2)).sqrt();
+        assert!((tr.t_end - exact).abs() < 1e-9, "{} vs {exact}", tr.t_end);
+        // Missing it by 1 nm in 100 um: no contact.
+        let tr = simulate(&pillar(1.5 + 1e-3), &m, east, &o);
+        assert_eq!(tr.outcome, Outcome::Timeout);
     }
 
     #[test]
