@@ -507,7 +507,10 @@ fn samples(path: &str, n: usize) {
     v.samples = Some(n);
     let time = |v: &stmc::resolve::program::Verify| {
         let t = Instant::now();
-        let s = run_samples(field, &built.model, &image, &cal, v, 0, 0, &|| {});
+        // A table of its own for each run (as a build's): each pays for its tiles.
+        let table = (n >= stmc::verify::tabulated::TABLE_MIN_ROBOTS)
+            .then(|| stmc::verify::tabulated::Table::new(&built.model, field.pixel_grid()));
+        let s = run_samples(field, &built.model, table.as_ref(), &image, &cal, v, 0, 0, &|| {});
         let secs = t.elapsed().as_secs_f64();
         let ok = s
             .samples

@@ -346,3 +346,50 @@ field sens {
     // The speed spread alone loses nothing here: the heading hurts most.
     assert_eq!(e.hurts_most, Some("heading"));
 }
+
+/// A straight corridor mapped to a strip with a rally at its far end: a region
+/// field, read through the table when a block has many robots (`verify::tabulated`).
+const CORRIDOR: &str = "use lenses
+field l {
+  frame 400 x 200 px
+  pixel 5 um
+  robot width 20 um, speed 20 um/s
+  region corridor {
+    boundary polygon (-0.9, -0.2) (0.9, -0.2) (0.9, 0.2) (-0.9, 0.2) mm
+    map to strip ends 0, 2
+    rally at (0.6 mm, 0 mm)
+  }
+  verify {
+    robot at (-0.6 mm, 0.05 mm) heading 10 deg for 200 s
+    POPULATION
+    expect no wall contact
+  }
+}
+";
+
+#[test]
+fn samples_read_the_table_the_nominal_robots_read() {
+    // 1 start and 20 samples: 21 robots, so the block reads the corridor through the
+    // table; with no spread every sample is the nominal robot bit for bit, and both
+    // agree with the exact map (a build of the robot alone, which maps its own
+    // points) within the table's checked error.
+    let tabled = common::build_first(&CORRIDOR.replace("POPULATION", "samples 20"));
+    let exact = common::build_first(&CORRIDOR.replace("POPULATION", ""));
+    let nominal = &tabled.verification.robots[0].field;
+    let reference = &exact.verification.robots[0].field;
+    assert_eq!(nominal.outcome, reference.outcome);
+    assert!(nominal.path_length > 500.0, "{:?} {}", nominal.outcome, nominal.path_length);
+    let d = (nominal.end.x - reference.end.x).hypot(nominal.end.y - reference.end.y);
+    assert!(d < 1e-3, "table vs exact map: {d:e} um");
+    assert!(d > 0.0, "the same bits: was the table read at all?");
+    let s = &tabled.verification.sampled[0];
+    assert_eq!(s.samples.len(), 20);
+    for x in &s.samples {
+        assert_eq!(x.field.outcome, nominal.outcome);
+        assert_eq!(x.field.t_end.to_bits(), nominal.t_end.to_bits());
+    }
+    for x in &s.drawn {
+        assert_eq!(x.field.end.x.to_bits(), nominal.end.x.to_bits());
+        assert_eq!(x.field.end.y.to_bits(), nominal.end.y.to_bits());
+    }
+}

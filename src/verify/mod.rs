@@ -59,8 +59,7 @@ pub fn verify(
     let image = image_field::ImageField::new(field, gray8, cal);
     // Many robots share one table of the regions' field, built as they reach it
     // (`tabulated.rs`); a few map their own points.
-    let table = (robot_count(field) >= tabulated::TABLE_MIN_ROBOTS)
-        .then(|| tabulated::Table::new(model, field.pixel_grid()));
+    let table = tabulated::wanted(field).then(|| tabulated::Table::new(model, field.pixel_grid()));
     let mut out = Verification {
         gradient: gradient::gradient_error(field, model, &image, cal),
         ..Verification::default()
@@ -80,7 +79,17 @@ pub fn verify(
             .push(out.robots.len()..out.robots.len() + runs.len());
         if v.samples.is_some() {
             // Judged on the samples; the nominal robots are shown and reported.
-            let s = sample::run_samples(field, model, &image, cal, v, b, out.robots.len(), tick);
+            let s = sample::run_samples(
+                field,
+                model,
+                table.as_ref(),
+                &image,
+                cal,
+                v,
+                b,
+                out.robots.len(),
+                tick,
+            );
             out.expectations.extend(
                 v.expects
                     .iter()

@@ -18,6 +18,7 @@ use super::noise::{self, Kicks};
 use super::rng::{Rng, derive};
 use super::run::{self, robot_model};
 use super::scene::{Scene, Tracked};
+use super::tabulated::{Table, Tabulated};
 use super::simulate::{Outcome, Pose, Trajectory, simulate};
 use super::variation::{Draw, apply};
 use crate::place::FieldModel;
@@ -77,10 +78,13 @@ pub fn in_partition(ordinal: u64, partition: Option<[u64; 2]>) -> bool {
 
 /// Draw and simulate the samples of block `block` (of this partition); `first_id`
 /// is the id of the block's first nominal robot; `tick` is called per sample.
+/// Regions of the analytic field are read through `table` when given (the field's,
+/// [`super::tabulated::wanted`]), as the nominal robots read them.
 #[allow(clippy::too_many_arguments)]
 pub fn run_samples(
     field: &Field,
     model: &FieldModel,
+    table: Option<&Table>,
     image: &ImageField,
     cal: &Calibration,
     v: &prog::Verify,
@@ -137,7 +141,12 @@ pub fn run_samples(
                     .collect(),
                 still: super::run::did_not_move(t, field.robot.width_um),
             };
-            let mut on_field = simulate(&Tracked::new(model), &robot, start, &opts);
+            // Through the field's table when the nominal robots use it: the same
+            // field, within its checked error (`tabulated.rs`).
+            let mut on_field = match table {
+                Some(table) => simulate(&Tabulated::new(table, model), &robot, start, &opts),
+                None => simulate(&Tracked::new(model), &robot, start, &opts),
+            };
             measure::compact(&mut on_field, start, &queries, cell);
             let field_result = judge(&on_field);
             let on_img = on_image.then(|| {

@@ -17,6 +17,7 @@ use serde::Serialize;
 use super::expect::sample_verdict;
 use super::image_field::ImageField;
 use super::sample::{Sampled, run_samples, tally};
+use super::tabulated::Table;
 use crate::place::FieldModel;
 use crate::projector::Calibration;
 use crate::resolve::program::{Field, Noise, Variation, Verify};
@@ -155,12 +156,16 @@ fn judge(v: &Verify, k: usize, s: &Sampled) -> (bool, f64) {
 /// Analyse every sampled block of a field.
 pub fn analyse(field: &Field, model: &FieldModel, gray8: &[u8], cal: &Calibration) -> Sensitivity {
     let image = ImageField::new(field, gray8, cal);
+    // The table the build's samples read (one for every run below: its tiles are
+    // the same whoever builds them).
+    let table = super::tabulated::wanted(field).then(|| Table::new(model, field.pixel_grid()));
     let mut blocks = Vec::new();
     for (b, v) in field.verifies.iter().enumerate() {
         if v.samples.is_none() {
             continue;
         }
-        let run = |w: &Verify| run_samples(field, model, &image, cal, w, b, 0, &|| {});
+        let t = table.as_ref();
+        let run = |w: &Verify| run_samples(field, model, t, &image, cal, w, b, 0, &|| {});
         let full = run(v);
         let mut rows: Vec<Vec<QuantityRow>> = vec![Vec::new(); v.expects.len()];
         for (q, &(quantity, unit)) in QUANTITIES.iter().enumerate() {

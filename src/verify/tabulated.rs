@@ -41,6 +41,22 @@ const SIDE: usize = TILE + 3;
 /// map, 36 ms through the table, its building included).
 pub const TABLE_MIN_ROBOTS: usize = 16;
 
+/// Whether a field's robots read its regions through a table: at least
+/// [`TABLE_MIN_ROBOTS`] robots over all its blocks, every sample counted, and
+/// counted whole whatever `--partition` runs (a shard must simulate its samples as
+/// the unsharded run does, bit for bit).
+pub fn wanted(field: &crate::resolve::program::Field) -> bool {
+    let robots: usize = field
+        .verifies
+        .iter()
+        .map(|v| {
+            let starts: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+            starts * (1 + v.samples.unwrap_or(0))
+        })
+        .sum();
+    robots >= TABLE_MIN_ROBOTS
+}
+
 /// Largest relative difference from the exact map's intensity allowed at a cell's
 /// centre for the cell to be read from the table.
 pub const TABLE_TOL: f64 = 1e-8;
