@@ -90,27 +90,8 @@ fn main() {
     let image = ImageField::new(field, &built.images.gray8, &cal);
     let robot = robot_model(field, &cal, ModelKind::Finite);
 
-    // Robots enter the left lens heading north, west of its centre: b = 0.1 … 0.9 R.
-    let starts: Vec<Pose> = (0..n)
-        .map(|i| {
-            let b = 0.1 + 0.8 * i as f64 / (n.max(2) - 1) as f64;
-            Pose {
-                x: -1500.0 - b * 1500.0,
-                y: -1900.0,
-                heading: std::f64::consts::FRAC_PI_2,
-            }
-        })
-        .collect();
-    let [x0, x1, y0, y1] = field.extent_um;
-    let mut o = SimOptions {
-        t_max: 1200.0,
-        frame: Some(Frame { x0, x1, y0, y1 }),
-        record_path: false,
-        ..SimOptions::default()
-    };
-    o.ode.rtol = rtol;
-    o.ode.atol = rtol;
-    o.ode.max_step = 0.25 * 1500.0 / field.robot.speed_um_per_s;
+    let starts = stmc::verify::turn180_robots::starts(n);
+    let o = stmc::verify::turn180_robots::options(field, rtol);
 
     let time = |f: &(dyn Scene + Sync)| {
         let mut times = Vec::new();

@@ -9,7 +9,8 @@ use stmc::resolve::program::{Model as ModelKind, Sensor, SensorShape};
 use stmc::verify::image_field::ImageField;
 use stmc::verify::run::robot_model;
 use stmc::verify::scene::Scene;
-use stmc::verify::simulate::{Frame, Pose, SimOptions, Trajectory, simulate};
+use stmc::verify::simulate::{Trajectory, simulate};
+use stmc::verify::turn180_robots;
 
 /// Mean evaluations per robot, and the worst end-point distance (µm) from `reference`.
 fn compare(runs: &[Trajectory], reference: &[Trajectory]) -> (f64, f64) {
@@ -39,25 +40,8 @@ fn turn180_image_robots_with_the_bench_model() {
         shape: SensorShape::Square,
         size_um: 40.0,
     });
-    let n = 12;
-    let starts: Vec<Pose> = (0..n)
-        .map(|i| {
-            let b = 0.1 + 0.8 * i as f64 / (n - 1) as f64;
-            Pose {
-                x: -1500.0 - b * 1500.0,
-                y: -1900.0,
-                heading: std::f64::consts::FRAC_PI_2,
-            }
-        })
-        .collect();
-    let [x0, x1, y0, y1] = field.extent_um;
-    let mut o = SimOptions {
-        t_max: 1200.0,
-        frame: Some(Frame { x0, x1, y0, y1 }),
-        record_path: false,
-        ..SimOptions::default()
-    };
-    o.ode.max_step = 0.25 * 1500.0 / field.robot.speed_um_per_s;
+    let starts = turn180_robots::starts(12);
+    let o = turn180_robots::options(&field, 1e-6);
     let run = |rtol: f64| -> Vec<Trajectory> {
         let mut o = o.clone();
         o.ode.rtol = rtol;

@@ -269,6 +269,10 @@ fn hash(data: impl IntoIterator<Item = u8>) -> u64 {
     })
 }
 
+/// The examples whose outputs are compared between 1 and 4 threads (in
+/// `example_images_are_snapshots`).
+const THREAD_CHECKED: [&str; 2] = ["maze.stm", "sorter.stm"];
+
 #[test]
 fn example_images_are_snapshots() {
     insta::glob!(
@@ -278,9 +282,44 @@ fn example_images_are_snapshots() {
             let rel = common::relative(path);
             let (out, _) = common::resolve(rel);
             let mut text = String::new();
+            // Robots run in parallel, each with its own starting guesses for the
+            // regions' inverse maps (`verify::scene::Tracked`) and one shared lazily
+            // built table (`verify::tabulated`): every output must be the same bytes
+            // on 1 thread and on 4. Maze and sorter (fields through conformal maps)
+            // are built both ways here, rather than once more in a test of their own.
+            let name = rel.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            let threads: &[usize] = if THREAD_CHECKED.contains(&name) {
+                &[1, 4]
+            } else {
+                &[0]
+            };
             for field in &out.program.fields {
-                let b = build_field(&out.program, field, &|| {})
-                    .unwrap_or_else(|_| panic!("{} builds", rel.display()));
+                let builds: Vec<Built> = threads
+                    .iter()
+                    .map(|&n| {
+                        rayon::ThreadPoolBuilder::new()
+                            .num_threads(n)
+                            .build()
+                            .unwrap()
+                            .install(|| {
+                                assert!(n == 0 || rayon::current_num_threads() == n);
+                                build_field(&out.program, field, &|| {})
+                                    .unwrap_or_else(|_| panic!("{} builds", rel.display()))
+                            })
+                    })
+                    .collect();
+                let b = &builds[0];
+                if let [one, four] = builds.as_slice() {
+                    let names = ["png", "16.png", "report.json", "report.md", "paths.png"];
+                    for ((x, y), ext) in one.encode(field).iter().zip(four.encode(field)).zip(names) {
+                        assert!(!x.is_empty(), "{name}: {}.{ext} is empty", field.name);
+                        assert!(
+                            *x == y,
+                            "{name}: {}.{ext} differs between 1 and 4 threads",
+                            field.name
+                        );
+                    }
+                }
                 let g8 = png::encode(
                     b.raster.width,
                     b.raster.height,
@@ -398,49 +437,3 @@ fn robots_leave_a_region_through_its_open_side() {
     assert_eq!(stmc::verify::run::outcome_name(west.field.outcome), "wall");
 }
 
-#[test]
-fn outputs_do_not_depend_on_the_number_of_threads() {
-    // Robots run in parallel, each with its own starting guesses for the regions'
-    // inverse maps (`verify::scene::Tracked`): every output must be the same bytes on
-    // 1 thread and on 4. Maze and sorter: fields through conformal maps.
-    for file in ["examples/maze.stm", "examples/sorter.stm"] {
-        let (out, sources) = common::resolve(std::path::Path::new(file));
-        assert!(
-            !out.has_errors(),
-            "{}",
-            common::render(&out.diagnostics, &sources)
-        );
-        let encode_on = |threads: usize| -> Vec<[Vec<u8>; 5]> {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| {
-                    out.program
-                        .fields
-                        .iter()
-                        .map(|field| {
-                            assert_eq!(rayon::current_num_threads(), threads);
-                            build_field(&out.program, field, &|| {})
-                                .unwrap_or_else(|_| panic!("{file} builds"))
-                                .encode(field)
-                        })
-                        .collect()
-                })
-        };
-        let one = encode_on(1);
-        let four = encode_on(4);
-        assert!(!one.is_empty());
-        let names = ["png", "16.png", "report.json", "report.md", "paths.png"];
-        for (field, (a, b)) in out.program.fields.iter().zip(one.iter().zip(&four)) {
-            for ((x, y), ext) in a.iter().zip(b).zip(names) {
-                assert!(!x.is_empty(), "{file}: {}.{ext} is empty", field.name);
-                assert!(
-                    x == y,
-                    "{file}: {}.{ext} differs between 1 and 4 threads",
-                    field.name
-                );
-            }
-        }
-    }
-}

@@ -17,6 +17,8 @@ pub mod scene;
 pub mod sensitivity;
 pub mod simulate;
 pub mod tabulated;
+#[doc(hidden)]
+pub mod turn180_robots;
 pub mod variation;
 pub mod wilson;
 
