@@ -27,7 +27,7 @@ use stmc::source::Sources;
 use stmc::verify::image_field::ImageField;
 use stmc::verify::run::robot_model;
 use stmc::verify::scene::Scene;
-use stmc::verify::simulate::{Frame, Pose, SimOptions, Trajectory, simulate};
+use stmc::verify::simulate::{Pose, SimOptions, Trajectory, simulate};
 
 /// CPU seconds this process has used (user + system, all threads), from
 /// `/proc/self/stat`: unlike wall clock it does not count other processes' load.
@@ -491,7 +491,17 @@ fn samples(path: &str, n: usize) {
         // A table of its own for each run (as a build's): each pays for its tiles.
         let table = (n >= stmc::verify::tabulated::TABLE_MIN_ROBOTS)
             .then(|| stmc::verify::tabulated::Table::new(&built.model, field.pixel_grid()));
-        let s = run_samples(field, &built.model, table.as_ref(), &image, &cal, v, 0, 0, &|| {});
+        let s = run_samples(
+            field,
+            &built.model,
+            table.as_ref(),
+            &image,
+            &cal,
+            v,
+            0,
+            0,
+            &|| {},
+        );
         let secs = t.elapsed().as_secs_f64();
         let ok = s
             .samples

@@ -311,7 +311,8 @@ fn example_images_are_snapshots() {
                 let b = &builds[0];
                 if let [one, four] = builds.as_slice() {
                     let names = ["png", "16.png", "report.json", "report.md", "paths.png"];
-                    for ((x, y), ext) in one.encode(field).iter().zip(four.encode(field)).zip(names) {
+                    for ((x, y), ext) in one.encode(field).iter().zip(four.encode(field)).zip(names)
+                    {
                         assert!(!x.is_empty(), "{name}: {}.{ext} is empty", field.name);
                         assert!(
                             *x == y,
@@ -436,4 +437,3 @@ fn robots_leave_a_region_through_its_open_side() {
     let west = &b.verification.robots[1];
     assert_eq!(stmc::verify::run::outcome_name(west.field.outcome), "wall");
 }
-

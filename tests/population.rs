@@ -378,7 +378,12 @@ fn samples_read_the_table_the_nominal_robots_read() {
     let nominal = &tabled.verification.robots[0].field;
     let reference = &exact.verification.robots[0].field;
     assert_eq!(nominal.outcome, reference.outcome);
-    assert!(nominal.path_length > 500.0, "{:?} {}", nominal.outcome, nominal.path_length);
+    assert!(
+        nominal.path_length > 500.0,
+        "{:?} {}",
+        nominal.outcome,
+        nominal.path_length
+    );
     let d = (nominal.end.x - reference.end.x).hypot(nominal.end.y - reference.end.y);
     assert!(d < 1e-3, "table vs exact map: {d:e} um");
     assert!(d > 0.0, "the same bits: was the table read at all?");

@@ -401,12 +401,17 @@ where
                     (tb, ev.eval(tb, &seg.eval(tb)))
                 };
                 let mut bracket = crossed(ev.direction, ga, gb).then_some((ta, tb, ga, gb));
-                if bracket.is_none() && (ga > 0.0) == (gb > 0.0) {
-                    if let Some((i, l)) = ev.lipschitz {
-                        let ya = if ta == t { y[i] } else { seg.eval(ta)[i] };
-                        let yb = if tb == t_new { y_new[i] } else { seg.eval(tb)[i] };
-                        bracket = lipschitz_search(ev, &seg, i, l, (ta, ga, ya), (tb, gb, yb));
-                    }
+                if let Some((i, l)) = ev.lipschitz
+                    && bracket.is_none()
+                    && (ga > 0.0) == (gb > 0.0)
+                {
+                    let ya = if ta == t { y[i] } else { seg.eval(ta)[i] };
+                    let yb = if tb == t_new {
+                        y_new[i]
+                    } else {
+                        seg.eval(tb)[i]
+                    };
+                    bracket = lipschitz_search(ev, &seg, i, l, (ta, ga, ya), (tb, gb, yb));
                 }
                 if let Some((ta, tb, ga, gb)) = bracket {
                     let tr = if crossed(ev.direction, ga, gb) {
