@@ -516,9 +516,9 @@ fn samples(path: &str, n: usize) {
         (secs, ok)
     };
     let (t_nominal, ok_nominal) = time(&v);
-    // The same robots with kicks of no consequence (D_r = 1e-12 keeps the kick
-    // interval of D_r = 2.3e-5, the deterministic step bound): the cost of the
-    // noise scheme itself, on the nominal paths.
+    // The same robots with kicks of no consequence (D_r = 1e-12: kicks at the
+    // longest interval, `run::kick_bound`, at most the 2.3e-5 one's 1.4x): the
+    // cost of the noise scheme itself, on the nominal paths.
     v.noise = Noise {
         rotation: Some(1e-12),
         position: None,
