@@ -27,7 +27,7 @@ use stmc::source::Sources;
 use stmc::verify::image_field::ImageField;
 use stmc::verify::run::robot_model;
 use stmc::verify::scene::Scene;
-use stmc::verify::simulate::{Frame, Pose, SimOptions, Trajectory, simulate};
+use stmc::verify::simulate::{Pose, SimOptions, Trajectory, simulate};
 
 /// CPU seconds this process has used (user + system, all threads), from
 /// `/proc/self/stat`: unlike wall clock it does not count other processes' load.
@@ -90,27 +90,8 @@ fn main() {
     let image = ImageField::new(field, &built.images.gray8, &cal);
     let robot = robot_model(field, &cal, ModelKind::Finite);
 
-    // Robots enter the left lens heading north, west of its centre: b = 0.1 … 0.9 R.
-    let starts: Vec<Pose> = (0..n)
-        .map(|i| {
-            let b = 0.1 + 0.8 * i as f64 / (n.max(2) - 1) as f64;
-            Pose {
-                x: -1500.0 - b * 1500.0,
-                y: -1900.0,
-                heading: std::f64::consts::FRAC_PI_2,
-            }
-        })
-        .collect();
-    let [x0, x1, y0, y1] = field.extent_um;
-    let mut o = SimOptions {
-        t_max: 1200.0,
-        frame: Some(Frame { x0, x1, y0, y1 }),
-        record_path: false,
-        ..SimOptions::default()
-    };
-    o.ode.rtol = rtol;
-    o.ode.atol = rtol;
-    o.ode.max_step = 0.25 * 1500.0 / field.robot.speed_um_per_s;
+    let starts = stmc::verify::turn180_robots::starts(n);
+    let o = stmc::verify::turn180_robots::options(field, rtol);
 
     let time = |f: &(dyn Scene + Sync)| {
         let mut times = Vec::new();
@@ -507,7 +488,20 @@ fn samples(path: &str, n: usize) {
     v.samples = Some(n);
     let time = |v: &stmc::resolve::program::Verify| {
         let t = Instant::now();
-        let s = run_samples(field, &built.model, &image, &cal, v, 0, 0, &|| {});
+        // A table of its own for each run (as a build's): each pays for its tiles.
+        let table = (n >= stmc::verify::tabulated::TABLE_MIN_ROBOTS)
+            .then(|| stmc::verify::tabulated::Table::new(&built.model, field.pixel_grid()));
+        let s = run_samples(
+            field,
+            &built.model,
+            table.as_ref(),
+            &image,
+            &cal,
+            v,
+            0,
+            0,
+            &|| {},
+        );
         let secs = t.elapsed().as_secs_f64();
         let ok = s
             .samples
@@ -522,9 +516,9 @@ fn samples(path: &str, n: usize) {
         (secs, ok)
     };
     let (t_nominal, ok_nominal) = time(&v);
-    // The same robots with kicks of no consequence (D_r = 1e-12 keeps the kick
-    // interval of D_r = 2.3e-5, the deterministic step bound): the cost of the
-    // noise scheme itself, on the nominal paths.
+    // The same robots with kicks of no consequence (D_r = 1e-12: kicks at the
+    // longest interval, `run::kick_bound`, at most the 2.3e-5 one's 1.4x): the
+    // cost of the noise scheme itself, on the nominal paths.
     v.noise = Noise {
         rotation: Some(1e-12),
         position: None,

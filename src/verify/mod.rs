@@ -19,6 +19,8 @@ pub mod sensitivity;
 pub mod simulate;
 pub mod tabulated;
 pub mod ticks;
+#[doc(hidden)]
+pub mod turn180_robots;
 pub mod variation;
 pub mod wilson;
 
@@ -76,8 +78,7 @@ pub fn verify_observed(
     let image = image_field::ImageField::new(field, gray8, cal);
     // Many robots share one table of the regions' field, built as they reach it
     // (`tabulated.rs`); a few map their own points.
-    let table = (robot_count(field) >= tabulated::TABLE_MIN_ROBOTS)
-        .then(|| tabulated::Table::new(model, field.pixel_grid()));
+    let table = tabulated::wanted(field).then(|| tabulated::Table::new(model, field.pixel_grid()));
     let mut out = Verification {
         gradient: gradient::gradient_error(field, model, &image, cal),
         ..Verification::default()
@@ -101,7 +102,17 @@ pub fn verify_observed(
                 sample(ticks::sample_ok(v, f, i));
             };
             let first = out.robots.len();
-            let s = sample::run_samples_observed(field, model, &image, cal, v, b, first, &each);
+            let s = sample::run_samples_observed(
+                field,
+                model,
+                table.as_ref(),
+                &image,
+                cal,
+                v,
+                b,
+                first,
+                &each,
+            );
             out.expectations.extend(
                 v.expects
                     .iter()

@@ -19,6 +19,7 @@ use super::rng::{Rng, derive};
 use super::run::{self, robot_model};
 use super::scene::{Scene, Tracked};
 use super::simulate::{Outcome, Pose, Trajectory, simulate};
+use super::tabulated::{Table, Tabulated};
 use super::variation::{Draw, apply};
 use crate::place::FieldModel;
 use crate::projector::Calibration;
@@ -77,10 +78,13 @@ pub fn in_partition(ordinal: u64, partition: Option<[u64; 2]>) -> bool {
 
 /// Draw and simulate the samples of block `block` (of this partition); `first_id`
 /// is the id of the block's first nominal robot; `tick` is called per sample.
+/// Regions of the analytic field are read through `table` when given (the field's,
+/// [`super::tabulated::wanted`]), as the nominal robots read them.
 #[allow(clippy::too_many_arguments)]
 pub fn run_samples(
     field: &Field,
     model: &FieldModel,
+    table: Option<&Table>,
     image: &ImageField,
     cal: &Calibration,
     v: &prog::Verify,
@@ -89,7 +93,7 @@ pub fn run_samples(
     tick: &(dyn Fn() + Sync),
 ) -> Sampled {
     let each = |_: &SampleResult, _: Option<&SampleResult>| tick();
-    run_samples_observed(field, model, image, cal, v, block, first_id, &each)
+    run_samples_observed(field, model, table, image, cal, v, block, first_id, &each)
 }
 
 /// [`run_samples`], telling `tick` each sample's results (field, image) as it
@@ -98,6 +102,7 @@ pub fn run_samples(
 pub fn run_samples_observed(
     field: &Field,
     model: &FieldModel,
+    table: Option<&Table>,
     image: &ImageField,
     cal: &Calibration,
     v: &prog::Verify,
@@ -138,7 +143,8 @@ pub fn run_samples_observed(
                 opts.noise = Some(Kicks {
                     rotation: dr,
                     position: dp,
-                    interval: noise::interval(4.0 * opts.ode.max_step, l, dr, dp).min(duration),
+                    interval: noise::interval(run::kick_bound(field, opts.target), l, dr, dp)
+                        .min(duration),
                     seed: rng.next_u64(),
                 });
             }
@@ -153,7 +159,12 @@ pub fn run_samples_observed(
                     .collect(),
                 still: super::run::did_not_move(t, field.robot.width_um),
             };
-            let mut on_field = simulate(&Tracked::new(model), &robot, start, &opts);
+            // Through the field's table when the nominal robots use it: the same
+            // field, within its checked error (`tabulated.rs`).
+            let mut on_field = match table {
+                Some(table) => simulate(&Tabulated::new(table, model), &robot, start, &opts),
+                None => simulate(&Tracked::new(model), &robot, start, &opts),
+            };
             measure::compact(&mut on_field, start, &queries, cell);
             let field_result = judge(&on_field);
             let on_img = on_image.then(|| {
