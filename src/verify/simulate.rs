@@ -92,8 +92,9 @@ pub struct Trajectory {
     /// Unwrapped heading change `theta(t_end) - theta(0)`, rad (signed, CCW +).
     pub turned: f64,
     pub path_length: f64,
-    /// Minimum of `field.clearance` of the centre over the accepted steps and
-    /// the end point (between steps it is not resolved); `None` without walls.
+    /// Minimum of `field.clearance` of the centre along the path, resolved
+    /// within steps to [`CLEARANCE_TOL`] (`min_clearance_along`); `None`
+    /// without walls.
     pub min_clearance: Option<f64>,
     /// Every accepted step; after [`super::measure::compact`] (long runs) at most
     /// `measure::MAX_PATH_POINTS` points about a pixel apart, pieces separated by
@@ -130,6 +131,67 @@ impl Trajectory {
 /// (the interpolated position and path length agree to the local error, far below
 /// 1 % of a step).
 pub const EVENT_LIPSCHITZ: f64 = 1.01;
+
+/// Resolution of the reported minimum clearance (µm): sub-intervals of a step are
+/// not split below this path length, so the true minimum along the step curve is
+/// within half of it of the one reported (clearance is 1-Lipschitz in path length).
+pub const CLEARANCE_TOL: f64 = 0.5;
+
+/// Minimum clearance of the centre along the whole path, not only at step ends:
+/// steps are long (walls are Lipschitz events, not a step cap), so a bend can dip
+/// closer to a wall between two accepted points. Inside a step the centre follows
+/// the cubic Hermite curve in path length through its ends, tangent to the
+/// headings (a robot drives along its heading); clearance changes no faster than
+/// path length, so a sub-interval whose ends' values `g0, g1` over length `ds`
+/// give `(g0 + g1 - ds) / 2` above the best found cannot hold a lower point and is
+/// not looked into; none is split below [`CLEARANCE_TOL`]. Only steps near the
+/// minimum are split.
+fn min_clearance_along<F: Scene + ?Sized>(field: &F, ys: &[[f64; 4]]) -> Option<f64> {
+    let g = |p: [f64; 2]| field.clearance(p).unwrap_or(f64::INFINITY);
+    let ends: Vec<f64> = ys.iter().map(|y| g([y[0], y[1]])).collect();
+    let mut best = ends.iter().copied().fold(f64::INFINITY, f64::min);
+    if !best.is_finite() {
+        return None;
+    }
+    for (k, w) in ys.windows(2).enumerate() {
+        let (a, b) = (w[0], w[1]);
+        let ds = b[3] - a[3];
+        if ds.is_nan()
+            || ds <= CLEARANCE_TOL
+            || 0.5 * (ends[k] + ends[k + 1] - EVENT_LIPSCHITZ * ds) >= best
+        {
+            continue;
+        }
+        let (ta, tb) = (a[2].sin_cos(), b[2].sin_cos());
+        // Hermite basis in u = (s - s_a) / ds.
+        let at = |u: f64| {
+            let (u2, u3) = (u * u, u * u * u);
+            let (h00, h10, h01, h11) = (
+                2.0 * u3 - 3.0 * u2 + 1.0,
+                u3 - 2.0 * u2 + u,
+                -2.0 * u3 + 3.0 * u2,
+                u3 - u2,
+            );
+            [
+                h00 * a[0] + h10 * ds * ta.1 + h01 * b[0] + h11 * ds * tb.1,
+                h00 * a[1] + h10 * ds * ta.0 + h01 * b[1] + h11 * ds * tb.0,
+            ]
+        };
+        let mut stack = vec![(0.0, 1.0, ends[k], ends[k + 1])];
+        while let Some((u0, u1, g0, g1)) = stack.pop() {
+            let len = ds * (u1 - u0);
+            if len <= CLEARANCE_TOL || 0.5 * (g0 + g1 - EVENT_LIPSCHITZ * len) >= best {
+                continue;
+            }
+            let um = 0.5 * (u0 + u1);
+            let gm = g(at(um));
+            best = best.min(gm);
+            stack.push((u0, um, g0, gm));
+            stack.push((um, u1, gm, g1));
+        }
+    }
+    Some(best)
+}
 
 pub fn simulate<F: Scene + ?Sized>(
     field: &F,
@@ -238,10 +300,7 @@ pub fn simulate<F: Scene + ?Sized>(
 
     let last = *sol_y.last().unwrap();
     let min_clearance = if has_walls {
-        sol_y
-            .iter()
-            .filter_map(|y| field.clearance([y[0], y[1]]))
-            .reduce(f64::min)
+        min_clearance_along(field, sol_y)
     } else {
         None
     };
@@ -398,6 +457,29 @@ mod tests {
         // Missing it by 1 nm in 100 um: no contact.
         let tr = simulate(&pillar(1.5 + 1e-3), &m, east, &o);
         assert_eq!(tr.outcome, Outcome::Timeout);
+    }
+
+    #[test]
+    fn min_clearance_is_resolved_inside_a_long_step() {
+        // One 1000 s step east along y = 0 past a pillar of radius 10 at (500, 18):
+        // the centre's clearance is 8 at x = 500 and about 490 at the step's ends.
+        let m = Model::finite(1.0, 0.5);
+        let east = Pose {
+            x: 0.0,
+            y: 0.0,
+            heading: 0.0,
+        };
+        let mut o = opts(1000.0);
+        o.ode.fixed_step = Some(1000.0);
+        let pillar = Pillar {
+            inner: Uniform(1.0),
+            centre: [500.0, 18.0],
+            radius: 10.0,
+        };
+        let tr = simulate(&pillar, &m, east, &o);
+        assert_eq!((tr.outcome, tr.steps), (Outcome::Timeout, 1));
+        let c = tr.min_clearance.unwrap();
+        assert!(c >= 8.0 - 1e-9 && c <= 8.0 + 0.5 * CLEARANCE_TOL, "{c}");
     }
 
     #[test]
