@@ -479,7 +479,7 @@ mod tests {
         let tr = simulate(&pillar, &m, east, &o);
         assert_eq!((tr.outcome, tr.steps), (Outcome::Timeout, 1));
         let c = tr.min_clearance.unwrap();
-        assert!(c >= 8.0 - 1e-9 && c <= 8.0 + 0.5 * CLEARANCE_TOL, "{c}");
+        assert!((8.0 - 1e-9..=8.0 + 0.5 * CLEARANCE_TOL).contains(&c), "{c}");
     }
 
     #[test]
