@@ -1172,3 +1172,45 @@ mod bench {
         }
     }
 }
+
+#[test]
+fn law_rows_do_not_depend_on_what_the_block_expects() {
+    // The fisheye and GRIN examples with their timing expectations replaced by one
+    // that needs no dense output: the laws table keeps every row (returns after
+    // 2 pi R / k per robot, the exact GRIN period per robot), to the same values.
+    for (example, expect, law) in [
+        (
+            "fisheye",
+            "expect all returns to start within 20 um",
+            "fisheye: returns",
+        ),
+        (
+            "grin",
+            "expect all period 94.2 s within 4 s",
+            "grin: period",
+        ),
+    ] {
+        let path = std::path::PathBuf::from(format!("examples/{example}.stm"));
+        let src = std::fs::read_to_string(&path).unwrap();
+        assert!(src.contains(expect), "{example}");
+        let rows = |text: &str| {
+            let program = common::compile_as(text, &path);
+            let b = stmc::build::build_field(&program, &program.fields[0], &|| {})
+                .unwrap_or_else(|_| panic!("{example} builds"));
+            b.verification
+                .laws
+                .into_iter()
+                .filter(|r| r.law.starts_with(law))
+                .map(|r| (r.robot, r.simulated))
+                .collect::<Vec<_>>()
+        };
+        let with = rows(&src);
+        let without = rows(&src.replace(expect, "expect none leaves frame"));
+        assert!(!with.is_empty(), "{example}");
+        assert_eq!(with.len(), without.len(), "{example}: rows went missing");
+        for ((ra, a), (rb, b)) in with.iter().zip(&without) {
+            assert_eq!(ra, rb);
+            assert!((a - b).abs() <= 1e-9 * a.abs(), "{example}: {a} vs {b}");
+        }
+    }
+}

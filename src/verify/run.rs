@@ -161,11 +161,21 @@ pub(crate) fn queries(field: &Field, v: &prog::Verify) -> Queries {
     }
     // Laws: a metric alone (its `returns` and `period` rows) and the lenses crossed
     // (by path points, which compaction keeps within about a pixel).
-    if let [only] = field.placements.as_slice() {
+    if let Some(only) = alone(field) {
         q.return_time_away.push(0.1 * only.size);
         q.period = true;
     }
     q
+}
+
+/// The one placement of a field that is a metric alone (no regions): the field
+/// whose laws table has `returns` and `period` rows (`laws.rs`), measured on dense
+/// output whatever the block expects, so no law row is silently left out.
+pub(crate) fn alone(field: &Field) -> Option<&prog::Placed> {
+    match field.placements.as_slice() {
+        [only] if field.regions.is_empty() => Some(only),
+        _ => None,
+    }
 }
 
 /// Attempted integration steps (accepted and rejected) before a robot's
@@ -280,7 +290,9 @@ pub fn run_block_with(
     jobs.par_iter()
         .enumerate()
         .map(|(i, &(start, duration))| {
-            let opts = options(field, v, duration);
+            let mut opts = options(field, v, duration);
+            // Nominal robots of a metric alone also serve its laws.
+            opts.ode.dense |= alone(field).is_some();
             let mut on_field = match table {
                 Some(table) => simulate(&Tabulated::new(table, model), &robot, start, &opts),
                 None => simulate(&Tracked::new(model), &robot, start, &opts),
