@@ -54,6 +54,19 @@ fn examples_and_library_check_clean() {
                     f.verifies.iter().flat_map(|v| &v.groups).map(|g| g.starts.len()).sum::<usize>()
                 )
             })
+            .chain(out.program.volumes.iter().map(|v| {
+                format!(
+                    "volume {}: {} x {} x {} voxels of {} um, {} placements, {} verify blocks, {} robots",
+                    v.name,
+                    v.size_vox[0],
+                    v.size_vox[1],
+                    v.size_vox[2],
+                    v.voxel_um,
+                    v.placements.len(),
+                    v.verifies.len(),
+                    v.verifies.iter().flat_map(|b| &b.groups).map(|g| g.starts.len()).sum::<usize>()
+                )
+            }))
             .collect();
             insta::assert_snapshot!(format!("{text}{}\n", fields.join("\n")));
         }
@@ -64,5 +77,5 @@ fn examples_and_library_check_clean() {
         "{}",
         common::render(&out.diagnostics, &sources)
     );
-    assert_eq!(out.program.metrics.len(), 8);
+    assert_eq!(out.program.metrics.len(), 9);
 }

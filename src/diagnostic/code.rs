@@ -348,6 +348,26 @@ codes! {
     ConfidenceWithoutFraction => "stm::population::confidence-fraction",
     /// `--partition K/N` is not 1 <= K <= N.
     BadPartition => "stm::population::partition",
+
+    // Volumes (3D fields)
+    /// A point with three coordinates in a 2D field.
+    Point3dInField => "stm::volume::three-coordinates",
+    /// A point with two coordinates in a volume.
+    Point2dInVolume => "stm::volume::two-coordinates",
+    /// A metric that reads `z` placed in a 2D field.
+    MetricNeedsVolume => "stm::volume::metric-uses-z",
+    /// Something only a volume has (`axis`, `elevation`, `leaves volume`) in a 2D field.
+    VolumeOnly => "stm::volume::volume-only",
+    /// Something a volume does not have (yet) in a volume.
+    NotInVolume => "stm::volume::not-in-volume",
+    /// A volume with more voxels than the limit, or a side of less than one voxel.
+    VolumeSize => "stm::volume::size",
+    /// A voxel size that is not positive.
+    VoxelNotPositive => "stm::volume::voxel",
+    /// An elevation outside -90 … 90 degrees.
+    ElevationOutOfRange => "stm::volume::elevation",
+    /// An `axis` of zero length.
+    AxisZero => "stm::volume::axis",
 }
 
 impl Code {

@@ -2,10 +2,12 @@
 //! on dual numbers for exact gradients.
 
 pub mod deflection;
+pub mod dual3;
 pub mod fold;
 pub mod ops;
 pub mod scalar;
 pub mod tape;
 
+pub use dual3::Dual3;
 pub use scalar::{Dual, Scalar};
 pub use tape::Tape;

@@ -55,6 +55,18 @@ impl Tape {
         }
     }
 
+    /// The value at volume lens-local coordinates `[r, x, y, phi, z]` (`r` the 3D
+    /// radius).
+    pub fn eval_3d<S: Scalar + Default>(&self, locals: &[S; 5]) -> S {
+        if self.depth <= STACK {
+            let mut stack = [S::default(); STACK];
+            self.run(locals, &mut stack)
+        } else {
+            let mut stack = vec![S::default(); self.depth];
+            self.run(locals, &mut stack)
+        }
+    }
+
     /// Whether the tape reads a lens-local coordinate (so callers can skip `atan2`).
     pub fn uses(&self, l: Local) -> bool {
         self.ops.contains(&Op::Local(l))
@@ -68,7 +80,7 @@ impl Tape {
         }
     }
 
-    fn run<S: Scalar>(&self, locals: &[S; 4], stack: &mut [S]) -> S {
+    fn run<S: Scalar, const N: usize>(&self, locals: &[S; N], stack: &mut [S]) -> S {
         let mut top = 0usize;
         for op in &self.ops {
             match *op {
@@ -77,7 +89,12 @@ impl Tape {
                     top += 1;
                 }
                 Op::Local(l) => {
-                    stack[top] = locals[l as usize];
+                    // `Z` (index 4) never reaches a 2D tape: resolve refuses such
+                    // a metric in a field. NaN rather than a panic if it did.
+                    stack[top] = locals
+                        .get(l as usize)
+                        .copied()
+                        .unwrap_or(S::constant(f64::NAN));
                     top += 1;
                 }
                 Op::Neg => stack[top - 1] = -stack[top - 1],

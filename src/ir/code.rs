@@ -4,12 +4,15 @@
 use super::{BinOp, Builtin};
 
 /// Lens-local coordinates a metric body may use, in units of the lens radius (scale).
+/// `Z` exists only in volumes (a 2D field refuses a metric that reads it), where
+/// `R` is the 3D radius.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Local {
     R,
     X,
     Y,
     Phi,
+    Z,
 }
 
 /// A typed, resolved expression. `Param(i)` is the i-th metric parameter (or

@@ -36,11 +36,14 @@ pub enum ExprKind {
     },
 }
 
-/// `(x, y) UNIT`, or `virtual (u, v)` for a region's virtual coordinates.
+/// `(x, y) UNIT`, or `virtual (u, v)` for a region's virtual coordinates;
+/// `(x, y, z) UNIT` in a volume.
 #[derive(Clone, Debug)]
 pub struct Point {
     pub x: Expr,
     pub y: Expr,
+    /// The third coordinate, if written (volumes only).
+    pub z: Option<Box<Expr>>,
     pub unit: Option<(Unit, Span)>,
     pub is_virtual: bool,
     pub span: Span,
@@ -59,6 +62,9 @@ pub enum Item {
     Law(LawDef),
     Behaviour(BehaviourDef),
     Field(FieldDecl),
+    /// `volume NAME { … }`: a 3D field. Its statements are field statements (the
+    /// grammar admits only those a volume has, plus `box` and `voxel`).
+    Volume(FieldDecl),
 }
 
 #[derive(Clone, Debug)]
@@ -225,6 +231,16 @@ pub enum FieldStmt {
     Place(Placement),
     Region(RegionDef),
     Verify(VerifyDef),
+    /// `box W x D x H` (volumes only).
+    Box {
+        sides: [Quantity; 3],
+        span: Span,
+    },
+    /// `voxel SIZE` (volumes only).
+    Voxel {
+        size: Expr,
+        span: Span,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -263,6 +279,8 @@ pub enum PlaceOpt {
     Scale(Expr),
     Rotate(Expr),
     Compose,
+    /// `axis (ax, ay, az)`: a volume placement's local z axis.
+    Axis(Point),
 }
 
 #[derive(Clone, Debug)]
@@ -326,6 +344,8 @@ pub enum Layout {
 #[derive(Clone, Debug)]
 pub enum RobotClause {
     Heading(Expr),
+    /// `elevation B`: above the xy-plane (volumes only).
+    Elevation(Expr),
     Spread(Expr),
     For(Expr),
 }
@@ -365,6 +385,8 @@ pub enum Expectation {
         tol: Expr,
     },
     LeavesFrame,
+    /// `leaves volume`.
+    LeavesVolume,
     LeavesBy(Ident),
 }
 

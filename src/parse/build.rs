@@ -86,6 +86,7 @@ impl<'d> Builder<'d> {
             Rule::law_def => Item::Law(self.law(p, span)?),
             Rule::behaviour_def => Item::Behaviour(self.behaviour(p, span)?),
             Rule::field_def => Item::Field(self.field(p, span)?),
+            Rule::volume_def => Item::Volume(self.field(p, span)?),
             _ => return None,
         })
     }
@@ -321,6 +322,20 @@ impl<'d> Builder<'d> {
                     span,
                 }
             }
+            Rule::box_stmt => {
+                let mut it = children(p);
+                let a = self.quantity(it.next()?);
+                let b = self.quantity(it.next()?);
+                let c = self.quantity(it.next()?);
+                FieldStmt::Box {
+                    sides: [a, b, c],
+                    span,
+                }
+            }
+            Rule::voxel_stmt => FieldStmt::Voxel {
+                size: self.expr(children(p).next()?),
+                span,
+            },
             Rule::lens_stmt | Rule::place_stmt => FieldStmt::Place(self.placement(p)?),
             Rule::region_def => FieldStmt::Region(self.region(p, span)?),
             Rule::verify_def => FieldStmt::Verify(self.verify(p, span)?),
@@ -371,6 +386,7 @@ impl<'d> Builder<'d> {
                 Rule::scale_opt => PlaceOpt::Scale(self.expr(children(o).next()?)),
                 Rule::rotate_opt => PlaceOpt::Rotate(self.expr(children(o).next()?)),
                 Rule::compose_opt => PlaceOpt::Compose,
+                Rule::axis_opt => PlaceOpt::Axis(self.point(children(o).next()?)?),
                 _ => continue,
             };
             opts.push((opt, ospan));
@@ -520,6 +536,7 @@ impl<'d> Builder<'d> {
                         let e = self.expr(children(c).next()?);
                         let clause = match rule {
                             Rule::heading_opt => RobotClause::Heading(e),
+                            Rule::elevation_opt => RobotClause::Elevation(e),
                             Rule::spread_opt => RobotClause::Spread(e),
                             _ => RobotClause::For(e),
                         };
@@ -608,7 +625,9 @@ impl<'d> Builder<'d> {
                         },
                         _ => {
                             let l = ei.next()?;
-                            if l.as_rule() == Rule::leaves_frame {
+                            if l.as_rule() == Rule::leaves_frame && l.as_str() == "volume" {
+                                Expectation::LeavesVolume
+                            } else if l.as_rule() == Rule::leaves_frame {
                                 Expectation::LeavesFrame
                             } else {
                                 Expectation::LeavesBy(self.ident(children(l).next()?))
@@ -643,11 +662,13 @@ impl<'d> Builder<'d> {
                 _ => {}
             }
         }
+        let z = (coords.len() == 3).then(|| coords.pop()).flatten().map(Box::new);
         let y = coords.pop()?;
         let x = coords.pop()?;
         Some(Point {
             x,
             y,
+            z,
             unit,
             is_virtual,
             span,

@@ -6,6 +6,9 @@ use super::Rule;
 use crate::diagnostic::{Code, Diagnostic};
 use crate::source::{FileId, Span, floor_char_boundary};
 
+/// Keywords that only a `volume` has.
+const VOLUME_WORDS: [&str; 5] = ["kw_axis", "kw_elevation", "kw_box", "kw_voxel", "kw_volume"];
+
 pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule>) -> Diagnostic {
     let at = base
         + match e.location {
@@ -24,9 +27,14 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
         }
     }
     let mut wanted: Vec<String> = Vec::new();
+    // Outside a volume, the words only a volume has are not worth suggesting.
+    let in_volume = text[base..].starts_with("volume");
     if let ErrorVariant::ParsingError { positives, .. } = &e.variant {
         for r in positives {
             let name = format!("{r:?}");
+            if !in_volume && VOLUME_WORDS.contains(&name.as_str()) {
+                continue;
+            }
             let d = match name.strip_prefix("kw_") {
                 Some(k) => Some(format!("`{k}`")),
                 None => describe(*r).map(str::to_string),
@@ -253,6 +261,7 @@ fn describe(r: Rule) -> Option<&'static str> {
         | Rule::e_period
         | Rule::e_leaves => "an expectation",
         Rule::leaves_frame | Rule::leaves_by => "`frame` or `by NAME`",
+        Rule::box_stmt | Rule::voxel_stmt => "a volume statement",
         Rule::on_clause | Rule::on_target => "`on field` or `on image`",
         Rule::vary_clause | Rule::noise_clause | Rule::samples_stmt => "a verify statement",
         Rule::vary_item | Rule::vary_key => {

@@ -18,7 +18,15 @@ use crate::source::{FileId, Span};
 pub(crate) struct StmParser;
 
 /// Words that may start a top-level item: where the parser resumes after an error.
-const ITEM_KEYWORDS: [&str; 6] = ["use", "let", "metric", "law", "behaviour", "field"];
+const ITEM_KEYWORDS: [&str; 7] = [
+    "use",
+    "let",
+    "metric",
+    "law",
+    "behaviour",
+    "field",
+    "volume",
+];
 
 /// Parse one file. Returns the module (possibly partial) and the syntax diagnostics.
 pub fn parse(file: FileId, text: &str) -> (ast::Module, Vec<Diagnostic>) {

@@ -30,7 +30,7 @@ impl Ty {
 pub struct Env<'a> {
     /// Module constants from `let`.
     pub lets: &'a HashMap<String, (f64, Dim)>,
-    /// Lens-local coordinates `r`, `x`, `y`, `phi` (metric bodies only).
+    /// Lens-local coordinates `r`, `x`, `y`, `phi`, `z` (metric bodies only).
     pub locals: bool,
     /// Metric parameters or behaviour slots, as `Code::Param(i)`.
     pub params: &'a [(String, Dim)],
@@ -38,11 +38,12 @@ pub struct Env<'a> {
     pub pixel_um: Option<f64>,
 }
 
-const LOCALS: [(&str, Local); 4] = [
+const LOCALS: [(&str, Local); 5] = [
     ("r", Local::R),
     ("x", Local::X),
     ("y", Local::Y),
     ("phi", Local::Phi),
+    ("z", Local::Z),
 ];
 const CONSTANTS: [(&str, f64); 2] = [("pi", std::f64::consts::PI), ("e", std::f64::consts::E)];
 

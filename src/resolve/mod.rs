@@ -9,6 +9,7 @@ mod law;
 pub mod modules;
 pub mod program;
 mod suggest;
+pub mod volume;
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -298,7 +299,7 @@ impl Resolver<'_> {
                 Item::Let(l) => self.resolve_let(m, l),
                 Item::Metric(d) => self.resolve_metric(m, d),
                 Item::Behaviour(b) => self.resolve_behaviour(m, b),
-                Item::Use(_) | Item::Field(_) | Item::Law(_) => {}
+                Item::Use(_) | Item::Field(_) | Item::Volume(_) | Item::Law(_) => {}
             }
         }
         // Laws after every metric, so a law may come before the metric it is about.
@@ -308,9 +309,13 @@ impl Resolver<'_> {
             }
         }
         for item in &items {
-            if let Item::Field(f) = item {
+            if let Item::Field(f) | Item::Volume(f) = item {
                 if is_root {
-                    self.resolve_field(m, f);
+                    if matches!(item, Item::Volume(_)) {
+                        self.resolve_volume(m, f);
+                    } else {
+                        self.resolve_field(m, f);
+                    }
                 } else {
                     self.diags.push(
                         Diagnostic::error(Code::FieldInModule, "a used module cannot define fields")

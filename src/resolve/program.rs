@@ -334,6 +334,8 @@ pub struct Field {
 pub struct Program {
     pub metrics: Vec<Metric>,
     pub fields: Vec<Field>,
+    /// `volume` items: 3D fields.
+    pub volumes: Vec<super::volume::Volume>,
 }
 
 impl Field {

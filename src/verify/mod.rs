@@ -18,6 +18,7 @@ pub mod sensitivity;
 pub mod simulate;
 pub mod tabulated;
 pub mod variation;
+pub mod volume;
 pub mod wilson;
 
 /// Non-lens fields for the unit tests here; the library's metrics are tested

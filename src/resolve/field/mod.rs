@@ -9,6 +9,7 @@ mod population;
 mod region;
 mod settings;
 mod verify;
+mod volume;
 
 use std::collections::HashMap;
 
@@ -184,6 +185,8 @@ impl Resolver<'_> {
                     }
                 }
                 FieldStmt::Verify(_) => {}
+                // The grammar admits these only in volumes.
+                FieldStmt::Box { .. } | FieldStmt::Voxel { .. } => {}
             }
         }
         if !field.regions.is_empty() {

@@ -50,6 +50,7 @@ impl Resolver<'_> {
                 PlaceOpt::Scale(_) => "scale",
                 PlaceOpt::Rotate(_) => "rotate",
                 PlaceOpt::Compose => "compose",
+                PlaceOpt::Axis(_) => "axis",
             };
             self.once(&mut seen, key, *span);
             match opt {
@@ -108,6 +109,11 @@ impl Resolver<'_> {
                     }
                 }
                 PlaceOpt::Compose => compose = true,
+                PlaceOpt::Axis(_) => self.diags.push(
+                    Diagnostic::error(Code::VolumeOnly, "`axis` orients a placement in a volume")
+                        .label(*span, "in a 2D field")
+                        .help("a field's placements turn with `rotate A`"),
+                ),
             }
         }
         // An unknown behaviour says enough; do not also ask where it goes.
@@ -120,6 +126,19 @@ impl Resolver<'_> {
         }
         let (metric, args) = resolved?;
         let met = &self.program.metrics[metric];
+        if met.body.uses_local(Local::Z) {
+            let span = met.span;
+            self.diags.push(
+                Diagnostic::error(
+                    Code::MetricNeedsVolume,
+                    format!("`{}` reads `z`, which a 2D field does not have", met.name),
+                )
+                .label(p.phrase_span, "placed in a 2D field")
+                .secondary(span, "defined with `z` here")
+                .help("place it in a `volume`, or use a metric of `x`, `y` and `r` only"),
+            );
+            return None;
+        }
         let footprint = match (p.lens.is_some(), met.footprint) {
             (true, Footprint::Whole) => Footprint::Disk(1.0),
             (true, f) => f,

@@ -31,6 +31,30 @@ impl Resolver<'_> {
         want: Want,
         what: &str,
     ) -> Option<(f64, f64)> {
+        if let Some(z) = &p.z {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::Point3dInField,
+                    format!("{what} has three coordinates in a 2D field"),
+                )
+                .label(z.span, "a third coordinate")
+                .help("a field's points are `(x, y)`; 3D points belong in a `volume`"),
+            );
+            return None;
+        }
+        let c = self.coords_n(cx, p, &[&p.x, &p.y], want, what)?;
+        Some((c[0], c[1]))
+    }
+
+    /// The coordinates `es` of the point `p` (sharing its unit), checked finite.
+    pub(super) fn coords_n(
+        &mut self,
+        cx: &Cx,
+        p: &ast::Point,
+        es: &[&ast::Expr],
+        want: Want,
+        what: &str,
+    ) -> Option<Vec<f64>> {
         let mut low = Lowering {
             diags: &mut self.diags,
         };
@@ -77,16 +101,15 @@ impl Resolver<'_> {
                 }
             }
         };
-        let x = get(&p.x, &mut low);
-        let y = get(&p.y, &mut low);
-        let (x, y) = (x?, y?);
-        if !(x.is_finite() && y.is_finite()) {
+        let vals: Vec<Option<f64>> = es.iter().map(|e| get(e, &mut low)).collect();
+        let vals: Vec<f64> = vals.into_iter().collect::<Option<_>>()?;
+        if !vals.iter().all(|v| v.is_finite()) {
             low.diags.push(
                 Diagnostic::error(Code::PointNotFinite, format!("{what} is not finite"))
                     .label(p.span, "here"),
             );
             return None;
         }
-        Some((x, y))
+        Some(vals)
     }
 }

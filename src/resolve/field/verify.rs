@@ -175,6 +175,17 @@ impl Resolver<'_> {
                     }
                     .constant(&env, e, Want::Angle, "the heading");
                 }
+                ast::RobotClause::Elevation(_) => {
+                    self.diags.push(
+                        Diagnostic::error(
+                            Code::VolumeOnly,
+                            "`elevation` starts a robot out of the plane, in a volume",
+                        )
+                        .label(*span, "in a 2D field")
+                        .help("a field's robots move in its plane: give only `heading`"),
+                    );
+                    return None;
+                }
                 ast::RobotClause::Spread(e) => {
                     self.once(&mut seen, "spread", *span);
                     spread = Lowering {
@@ -282,9 +293,10 @@ impl Resolver<'_> {
         })
     }
 
-    fn expect(&mut self, cx: &Cx, e: &ast::Expect, field: &Field) -> Option<Expect> {
+    /// An expectation's quantifier (`all` when none is written).
+    pub(super) fn quantifier(&mut self, cx: &Cx, e: &ast::Expect) -> Option<Quantifier> {
         let env = cx.env();
-        let quantifier = match &e.quantifier {
+        Some(match &e.quantifier {
             None | Some((ast::Quantifier::All, _)) => Quantifier::All,
             Some((ast::Quantifier::None, _)) => Quantifier::None,
             Some((ast::Quantifier::AtLeast(x) | ast::Quantifier::AtMost(x), span)) => {
@@ -341,7 +353,12 @@ impl Resolver<'_> {
                     return None;
                 }
             }
-        };
+        })
+    }
+
+    fn expect(&mut self, cx: &Cx, e: &ast::Expect, field: &Field) -> Option<Expect> {
+        let env = cx.env();
+        let quantifier = self.quantifier(cx, e)?;
         let mut low = Lowering {
             diags: &mut self.diags,
         };
@@ -378,6 +395,14 @@ impl Resolver<'_> {
                 }
             }
             ast::Expectation::LeavesFrame => ExpectKind::LeavesFrame,
+            ast::Expectation::LeavesVolume => {
+                self.diags.push(
+                    Diagnostic::error(Code::VolumeOnly, "a 2D field has a frame, not a volume")
+                        .label(e.span, "`leaves volume` in a 2D field")
+                        .help("write `leaves frame`"),
+                );
+                return None;
+            }
             ast::Expectation::LeavesBy(id) => {
                 let exits: Vec<(String, Exit)> = field
                     .regions

@@ -1,0 +1,135 @@
+//! A volume composed: every placed metric a factor of the index (1 outside its
+//! footprint, a ball for a lens), `I = background / (n₁ n₂ …)` as in 2D.
+
+use crate::eval::{Dual3, Scalar, Tape};
+use crate::ir::MetricKind;
+use crate::resolve::program::{Footprint, Local, Program};
+use crate::resolve::volume::{Placed3, Volume};
+
+/// One metric placed in a volume: its tape and the map to lens-local coordinates.
+#[derive(Clone, Debug)]
+pub struct Layer3 {
+    pub name: String,
+    pub tape: Tape,
+    pub kind: MetricKind,
+    pub centre: [f64; 3],
+    pub size: f64,
+    /// Rows: local x, y, z axes in the volume.
+    pub frame: [[f64; 3]; 3],
+    pub footprint: Footprint,
+    uses_phi: bool,
+}
+
+impl Layer3 {
+    pub fn new(program: &Program, p: &Placed3) -> Layer3 {
+        let metric = &program.metrics[p.metric];
+        let tape = Tape::compile(&metric.body, &p.args);
+        Layer3 {
+            name: p.name.clone().unwrap_or_else(|| p.text.clone()),
+            uses_phi: tape.uses(Local::Phi),
+            tape,
+            kind: metric.kind,
+            centre: p.centre,
+            size: p.size,
+            frame: p.frame,
+            footprint: p.footprint,
+        }
+    }
+
+    /// Lens-local `[r, x, y, phi, z]` of a volume point, in units of the size;
+    /// `r` is the 3D radius.
+    pub fn locals<S: Scalar>(&self, p: [S; 3]) -> [S; 5] {
+        let inv = S::constant(1.0 / self.size);
+        let d: [S; 3] = std::array::from_fn(|i| p[i] - S::constant(self.centre[i]));
+        let along = |a: [f64; 3]| {
+            (d[0] * S::constant(a[0]) + d[1] * S::constant(a[1]) + d[2] * S::constant(a[2])) * inv
+        };
+        let (x, y, z) = (
+            along(self.frame[0]),
+            along(self.frame[1]),
+            along(self.frame[2]),
+        );
+        let r2 = x * x + y * y + z * z;
+        // At the centre the gradient of r is undefined; 0 keeps symmetric metrics exact.
+        let r = S::select(r2.value() > 0.0, r2.sqrt(), S::constant(0.0));
+        let phi = if self.uses_phi {
+            y.atan2(x)
+        } else {
+            S::constant(0.0)
+        };
+        [r, x, y, phi, z]
+    }
+
+    /// The index factor at a volume point, `None` outside the footprint.
+    pub fn index<S: Scalar + Default>(&self, p: [S; 3]) -> Option<S> {
+        let loc = self.locals(p);
+        let inside = match self.footprint {
+            Footprint::Whole => true,
+            Footprint::Disk(c) => loc[0].value() < c,
+            Footprint::Band(c) => loc[2].value().abs() < c,
+        };
+        if !inside {
+            return None;
+        }
+        let v = self.tape.eval_3d(&loc);
+        Some(match self.kind {
+            MetricKind::Index => v,
+            MetricKind::Intensity => S::constant(1.0) / v,
+        })
+    }
+}
+
+/// The composed field of one `volume`, evaluated analytically.
+#[derive(Clone, Debug)]
+pub struct VolumeModel {
+    pub background: f64,
+    pub layers: Vec<Layer3>,
+    /// `[[x0, x1], [y0, y1], [z0, z1]]`, µm.
+    pub extent_um: [[f64; 2]; 3],
+}
+
+impl VolumeModel {
+    pub fn new(program: &Program, v: &Volume) -> VolumeModel {
+        VolumeModel {
+            background: v.background,
+            layers: v
+                .placements
+                .iter()
+                .map(|p| Layer3::new(program, p))
+                .collect(),
+            extent_um: v.extent_um,
+        }
+    }
+
+    /// Total index: the product of every layer's factor.
+    pub fn index<S: Scalar + Default>(&self, p: [S; 3]) -> S {
+        let mut n = S::constant(1.0);
+        for l in &self.layers {
+            if let Some(f) = l.index(p) {
+                n = n * f;
+            }
+        }
+        n
+    }
+
+    /// The intensity robots see, `background / n`.
+    pub fn intensity(&self, p: [f64; 3]) -> f64 {
+        self.background / self.index(p)
+    }
+
+    /// The intensity and its exact gradient (µm⁻¹).
+    pub fn intensity_grad(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+        let x: [Dual3; 3] = std::array::from_fn(|i| {
+            let mut d = [0.0; 3];
+            d[i] = 1.0;
+            Dual3::new(p[i], d)
+        });
+        let i = Dual3::constant(self.background) / self.index(x);
+        (i.v, i.d)
+    }
+
+    /// Whether a point lies inside the box.
+    pub fn contains(&self, p: [f64; 3]) -> bool {
+        (0..3).all(|i| p[i] >= self.extent_um[i][0] && p[i] <= self.extent_um[i][1])
+    }
+}

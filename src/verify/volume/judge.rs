@@ -1,0 +1,239 @@
+//! A volume's verify blocks: every robot simulated (in parallel, results in
+//! order), every expectation judged. A robot whose integration failed, or that
+//! never moved a body width, is an unknown outcome: it counts against `all` and
+//! `at least`, and as doing it against `none` and `at most`.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::robot::{Model3, unit};
+use super::simulate::{Outcome3, Trajectory3, simulate3};
+use crate::place::volume::VolumeModel;
+use crate::resolve::program::{Model, Quantifier};
+use crate::resolve::volume::{ExpectKind3, Start3, Verify3, Volume};
+use crate::verify::expect::ExpectResult;
+use crate::verify::measure::returns_away;
+
+/// One robot of a block, as the report shows it.
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
+pub struct VolumeRobot {
+    /// Start position, µm.
+    pub start: [f64; 3],
+    /// Start heading (unit vector).
+    pub heading: [f64; 3],
+    /// End position, µm.
+    pub end: [f64; 3],
+    /// End heading (unit vector).
+    pub end_heading: [f64; 3],
+    /// Simulated time, s.
+    pub t_end: f64,
+    /// `timeout` (ran its time), `left volume`, or `failed: …`.
+    pub outcome: String,
+    /// Angle between start and end headings, degrees.
+    pub turned_deg: f64,
+    #[serde(skip)]
+    pub path: Vec<(f64, [f64; 3])>,
+}
+
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
+pub struct VolumeBlock {
+    pub name: Option<String>,
+    /// `geodesic` or `finite`.
+    pub model: String,
+    pub robots: Vec<VolumeRobot>,
+    pub expectations: Vec<ExpectResult>,
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The angle between two unit vectors, robust near 0 and pi.
+pub fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let c = super::robot::cross(a, b);
+    dot(c, c).sqrt().atan2(dot(a, b))
+}
+
+/// Integrator settings for volume robots.
+pub fn ode_options() -> ode::dopri::Options {
+    ode::dopri::Options {
+        rtol: 1e-9,
+        atol: 1e-9,
+        max_steps: 200_000,
+        ..Default::default()
+    }
+}
+
+/// Simulate and judge every verify block of `vol`; `white` is the intensity
+/// that drives a robot at its full `speed` (the brightest voxel centre).
+pub fn run_volume(vol: &Volume, field: &VolumeModel, white: f64) -> Vec<VolumeBlock> {
+    let k = vol.robot.speed_um_per_s / white;
+    vol.verifies
+        .iter()
+        .map(|v| run_block(vol, v, field, k))
+        .collect()
+}
+
+fn run_block(vol: &Volume, v: &Verify3, field: &VolumeModel, k: f64) -> VolumeBlock {
+    let model = match v.model {
+        Model::Geodesic => Model3::geodesic(k),
+        Model::Finite => Model3::finite(k, 0.5 * vol.robot.width_um),
+    };
+    let targets: Vec<[f64; 3]> = v
+        .expects
+        .iter()
+        .filter_map(|e| match e.kind {
+            ExpectKind3::Arrive { target, .. } => Some(target),
+            _ => None,
+        })
+        .collect();
+    let aways: Vec<f64> = v
+        .expects
+        .iter()
+        .filter_map(|e| match e.kind {
+            ExpectKind3::Returns { tol_um } => Some(returns_away(tol_um, vol.robot.width_um)),
+            _ => None,
+        })
+        .collect();
+    let jobs: Vec<(Start3, f64)> = v
+        .groups
+        .iter()
+        .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
+        .collect();
+    let opts = ode_options();
+    let runs: Vec<(Start3, Trajectory3)> = jobs
+        .par_iter()
+        .map(|&(s, t)| (s, simulate3(&model, field, s, t, &opts, &targets, &aways)))
+        .collect();
+    let width = vol.robot.width_um;
+    let expectations = v
+        .expects
+        .iter()
+        .map(|e| {
+            let (mut ti, mut ai) = (0, 0);
+            for x in &v.expects {
+                if std::ptr::eq(x, e) {
+                    break;
+                }
+                match x.kind {
+                    ExpectKind3::Arrive { .. } => ti += 1,
+                    ExpectKind3::Returns { .. } => ai += 1,
+                    _ => {}
+                }
+            }
+            judge(e, &runs, width, ti, ai)
+        })
+        .collect();
+    VolumeBlock {
+        name: v.name.clone(),
+        model: match v.model {
+            Model::Geodesic => "geodesic".into(),
+            Model::Finite => "finite".into(),
+        },
+        robots: runs
+            .into_iter()
+            .map(|(s, t)| VolumeRobot {
+                start: s.pos,
+                heading: unit(s.heading),
+                end: t.end.pos,
+                end_heading: t.end.heading,
+                t_end: t.t_end,
+                outcome: match t.outcome {
+                    Outcome3::Timeout => "timeout".into(),
+                    Outcome3::LeftVolume => "left volume".into(),
+                    Outcome3::Failed(s) => format!("failed: {s:?}"),
+                },
+                turned_deg: angle_between(unit(s.heading), t.end.heading).to_degrees(),
+                path: t.path,
+            })
+            .collect(),
+        expectations,
+    }
+}
+
+/// Whether a robot's outcome is unknown: its integration failed, or it never got
+/// a body width from its start (the verdict would hold at t = 0).
+fn unknown(s: &Start3, t: &Trajectory3, width: f64) -> bool {
+    if matches!(t.outcome, Outcome3::Failed(_)) {
+        return true;
+    }
+    let far = t
+        .path
+        .iter()
+        .map(|&(_, p)| {
+            let d: [f64; 3] = std::array::from_fn(|i| p[i] - s.pos[i]);
+            dot(d, d).sqrt()
+        })
+        .fold(0.0, f64::max);
+    far.is_nan() || far < width
+}
+
+fn judge(
+    e: &crate::resolve::volume::Expect3,
+    runs: &[(Start3, Trajectory3)],
+    width: f64,
+    target: usize,
+    away: usize,
+) -> ExpectResult {
+    let mut ok = 0usize;
+    let mut unknowns = 0usize;
+    let mut values = Vec::new();
+    for (s, t) in runs {
+        if unknown(s, t, width) {
+            unknowns += 1;
+            continue;
+        }
+        let (holds, value) = match e.kind {
+            ExpectKind3::Arrive { within_um, .. } => {
+                let d = t.closest[target];
+                (d <= within_um * (1.0 + 1e-9), Some(d))
+            }
+            ExpectKind3::Turned { angle, tol } => {
+                let a = angle_between(unit(s.heading), t.end.heading);
+                ((a - angle).abs() <= tol, Some(a.to_degrees()))
+            }
+            ExpectKind3::Returns { tol_um } => {
+                let d = t.returns[away];
+                (d.is_some_and(|d| d <= tol_um), d)
+            }
+            ExpectKind3::LeavesVolume => (t.outcome == Outcome3::LeftVolume, None),
+        };
+        ok += usize::from(holds);
+        values.extend(value.filter(|v| v.is_finite()));
+    }
+    let n = runs.len();
+    let passed = match e.quantifier {
+        Quantifier::All => ok == n,
+        Quantifier::None => ok + unknowns == 0,
+        Quantifier::AtLeastCount(c) => ok as u64 >= c,
+        Quantifier::AtLeastFraction(f) => ok as f64 >= f * n as f64 - 1e-9,
+        Quantifier::AtMostCount(c) => (ok + unknowns) as u64 <= c,
+        Quantifier::AtMostFraction(f) => (ok + unknowns) as f64 <= f * n as f64 + 1e-9,
+    };
+    let unit = if matches!(e.kind, ExpectKind3::Turned { .. }) {
+        "deg"
+    } else {
+        "um"
+    };
+    let range = match (
+        values.iter().copied().reduce(f64::min),
+        values.iter().copied().reduce(f64::max),
+    ) {
+        (Some(a), Some(b)) if (a - b).abs() < 1e-9 * a.abs().max(1.0) => {
+            format!(", measured {a:.3} {unit}")
+        }
+        (Some(a), Some(b)) => format!(", measured {a:.3} … {b:.3} {unit}"),
+        _ => String::new(),
+    };
+    let unk = if unknowns > 0 {
+        format!(", {unknowns} unknown (failed or did not move)")
+    } else {
+        String::new()
+    };
+    ExpectResult {
+        text: e.text.clone(),
+        passed,
+        detail: format!("{ok}/{n} robots in the volume{range}{unk}"),
+        span: Some(e.span),
+    }
+}

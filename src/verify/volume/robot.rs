@@ -1,0 +1,136 @@
+//! 3D robot models: right-hand sides for the state `[p (3), chi (3), e (3)]`.
+//!
+//! The geodesic model is the paper's (supplement, "Extending Results to 3D"):
+//! `dp/dt = k I chi`, `dchi/dt = -k [grad I - (grad I . chi) chi]`. We integrate
+//! `chi` as a free 3-vector and evaluate the right-hand side on `chi / |chi|`:
+//! then `dchi/dt` is perpendicular to `chi`, so the exact flow keeps `|chi|`,
+//! and whatever the integrator's rounding does to `|chi|` never reaches the
+//! trajectory (the right-hand side depends on the direction only). No projection
+//! step interrupts Dormand–Prince's error control or dense output.
+//!
+//! The finite model is our extension, not the paper's: four sensors at
+//! `p ± delta e1`, `p ± delta e2`, with `e1, e2` body axes perpendicular to `chi`;
+//! the robot moves at `k` times their mean light and turns by their central
+//! differences, `dchi/dt = -k sum_a (I(p + delta e_a) - I(p - delta e_a)) / (2 delta) e_a`.
+//! The body axis `e1` (the state's last three components) is carried by
+//! parallel transport, `de1/dt = -(e1 . dchi/dt) chi`, so the body does not roll.
+//! Its turning differs from the geodesic's by O(delta²) (the central difference's
+//! error), which `tests/physics3d.rs` measures. `delta` is half the robot's width,
+//! as the 2D finite model's motors are.
+
+use crate::place::volume::VolumeModel;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind3 {
+    Geodesic,
+    /// Sensors at `± delta` (µm) along two body axes.
+    Finite {
+        delta: f64,
+    },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Model3 {
+    pub kind: Kind3,
+    /// Speed calibration, µm/s per unit intensity.
+    pub k: f64,
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+pub fn unit(a: [f64; 3]) -> [f64; 3] {
+    let n = dot(a, a).sqrt();
+    a.map(|c| c / n)
+}
+
+pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// A unit vector perpendicular to `chi` (unit): the start of the body axis `e1`.
+pub fn perpendicular(chi: [f64; 3]) -> [f64; 3] {
+    let seed = if chi[2].abs() < 0.9 {
+        [0.0, 0.0, 1.0]
+    } else {
+        [1.0, 0.0, 0.0]
+    };
+    unit(cross(seed, chi))
+}
+
+impl Model3 {
+    pub fn geodesic(k: f64) -> Model3 {
+        Model3 {
+            kind: Kind3::Geodesic,
+            k,
+        }
+    }
+
+    pub fn finite(k: f64, delta: f64) -> Model3 {
+        Model3 {
+            kind: Kind3::Finite { delta },
+            k,
+        }
+    }
+
+    /// The state of a robot at `p` heading `chi` (unit).
+    pub fn state(p: [f64; 3], chi: [f64; 3]) -> [f64; 9] {
+        let e = perpendicular(chi);
+        [p[0], p[1], p[2], chi[0], chi[1], chi[2], e[0], e[1], e[2]]
+    }
+
+    /// `(speed, dchi/dt)` at position `p` with unit heading `c` and body axis `e`.
+    fn drive(&self, f: &VolumeModel, p: [f64; 3], c: [f64; 3], e: [f64; 3]) -> (f64, [f64; 3]) {
+        match self.kind {
+            Kind3::Geodesic => {
+                let (i, g) = f.intensity_grad(p);
+                let gc = dot(g, c);
+                (
+                    self.k * i,
+                    std::array::from_fn(|j| -self.k * (g[j] - gc * c[j])),
+                )
+            }
+            Kind3::Finite { delta } => {
+                // Body axes: `e` made perpendicular to `c`, and `c x e`.
+                let ec = dot(e, c);
+                let e1 = unit(std::array::from_fn(|j| e[j] - ec * c[j]));
+                let e2 = cross(c, e1);
+                let at = |a: [f64; 3], s: f64| {
+                    f.intensity(std::array::from_fn(|j| p[j] + s * delta * a[j]))
+                };
+                let (a1, b1, a2, b2) = (at(e1, 1.0), at(e1, -1.0), at(e2, 1.0), at(e2, -1.0));
+                let (d1, d2) = ((a1 - b1) / (2.0 * delta), (a2 - b2) / (2.0 * delta));
+                (
+                    self.k * 0.25 * (a1 + b1 + a2 + b2),
+                    std::array::from_fn(|j| -self.k * (d1 * e1[j] + d2 * e2[j])),
+                )
+            }
+        }
+    }
+
+    /// Right-hand side of `[p, chi, e1]`.
+    pub fn rhs(&self, f: &VolumeModel, y: &[f64; 9]) -> [f64; 9] {
+        let p = [y[0], y[1], y[2]];
+        let c = unit([y[3], y[4], y[5]]);
+        let e = [y[6], y[7], y[8]];
+        let (v, dc) = self.drive(f, p, c, e);
+        // Parallel transport of the body axis along the turning heading.
+        let de = dot(e, dc);
+        [
+            v * c[0],
+            v * c[1],
+            v * c[2],
+            dc[0],
+            dc[1],
+            dc[2],
+            -de * c[0],
+            -de * c[1],
+            -de * c[2],
+        ]
+    }
+}

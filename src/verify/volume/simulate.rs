@@ -1,0 +1,118 @@
+//! One robot through a volume on Dormand–Prince, to the end of its time or
+//! until it leaves the box; what its expectations ask is measured on the dense
+//! output.
+
+use ode::dopri::{self, Status};
+use ode::events::{Direction, Event};
+
+use super::robot::{Model3, unit};
+use crate::place::volume::VolumeModel;
+use crate::resolve::volume::Start3;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome3 {
+    /// Ran for its whole time.
+    Timeout,
+    /// Crossed a face of the box.
+    LeftVolume,
+    /// The integrator gave up (step limit, or a singular field).
+    Failed(Status),
+}
+
+#[derive(Clone, Debug)]
+pub struct Trajectory3 {
+    /// Accepted steps and interpolated points: `(t, position)`.
+    pub path: Vec<(f64, [f64; 3])>,
+    pub end: Start3,
+    pub t_end: f64,
+    pub outcome: Outcome3,
+    /// Closest approach to each queried target, µm.
+    pub closest: Vec<f64>,
+    /// For each queried `away`: the closest return to the start after first
+    /// going farther than it (`None`: never went that far).
+    pub returns: Vec<Option<f64>>,
+}
+
+/// Points of the interpolant checked per step for closest approaches.
+const PER_STEP: usize = 32;
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Simulate `start` for `t_max` seconds; `targets` and `aways` are what the
+/// expectations will ask (closest approaches, returns to the start).
+pub fn simulate3(
+    model: &Model3,
+    field: &VolumeModel,
+    start: Start3,
+    t_max: f64,
+    ode_opts: &dopri::Options,
+    targets: &[[f64; 3]],
+    aways: &[f64],
+) -> Trajectory3 {
+    let y0 = Model3::state(start.pos, unit(start.heading));
+    let ext = field.extent_um;
+    let inside = move |y: &[f64; 9]| {
+        (0..3)
+            .map(|i| (y[i] - ext[i][0]).min(ext[i][1] - y[i]))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut events = [Event::new(
+        move |_, y: &[f64; 9]| inside(y),
+        Direction::Falling,
+        true,
+    )];
+    let mut opts = ode_opts.clone();
+    opts.dense = true;
+    let sol = dopri::integrate(
+        |_, y| model.rhs(field, y),
+        0.0,
+        y0,
+        t_max,
+        &opts,
+        &mut events,
+    );
+    let outcome = match sol.status {
+        Status::Finished => Outcome3::Timeout,
+        Status::Terminated(_) => Outcome3::LeftVolume,
+        s => Outcome3::Failed(s),
+    };
+    let mut path: Vec<(f64, [f64; 3])> = Vec::new();
+    for seg in &sol.segments {
+        for j in 0..PER_STEP {
+            let t = seg.t0 + seg.h * j as f64 / PER_STEP as f64;
+            let y = seg.eval(t);
+            path.push((t, [y[0], y[1], y[2]]));
+        }
+    }
+    let y = sol.y_last();
+    path.push((sol.t_last(), [y[0], y[1], y[2]]));
+    let closest = targets
+        .iter()
+        .map(|&q| {
+            path.iter()
+                .map(|&(_, p)| dist(p, q))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    let returns = aways
+        .iter()
+        .map(|&away| {
+            let mut d = path.iter().map(|&(_, p)| dist(p, start.pos));
+            let first = d.find(|&x| x > away)?;
+            Some(d.fold(first, f64::min))
+        })
+        .collect();
+    Trajectory3 {
+        path,
+        end: Start3 {
+            pos: [y[0], y[1], y[2]],
+            heading: unit([y[3], y[4], y[5]]),
+        },
+        t_end: sol.t_last(),
+        outcome,
+        closest,
+        returns,
+    }
+}
