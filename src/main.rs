@@ -466,8 +466,19 @@ fn clashes(programs: &[(PathBuf, resolve::Output, Sources)], dir: &std::path::Pa
         std::collections::HashMap::new();
     let mut any = false;
     for (i, (path, out, sources)) in programs.iter().enumerate() {
-        for f in &out.program.fields {
-            match first.get(f.name.as_str()) {
+        let names = out
+            .program
+            .fields
+            .iter()
+            .map(|f| (f.name.as_str(), f.span))
+            .chain(
+                out.program
+                    .volumes
+                    .iter()
+                    .map(|v| (v.name.as_str(), v.span)),
+            );
+        for (name, span_here) in names {
+            match first.get(name) {
                 Some(&(j, span)) if j != i => {
                     let (other, _, other_sources) = &programs[j];
                     let (line, col) = other_sources.line_col(span.file, span.lo as usize);
@@ -475,16 +486,16 @@ fn clashes(programs: &[(PathBuf, resolve::Output, Sources)], dir: &std::path::Pa
                         stmc::diagnostic::Code::OutputClash,
                         format!(
                             "field `{}` is defined by {} and by {}: both would write {}",
-                            f.name,
+                            name,
                             other.display(),
                             path.display(),
-                            dir.join(format!("{}.*", f.name)).display()
+                            dir.join(format!("{}.*", name)).display()
                         ),
                     )
-                    .label(f.span, "defined here")
+                    .label(span_here, "defined here")
                     .help(format!(
                         "the other `{}` is at {}:{line}:{col}; rename one, or build them into different folders with -o",
-                        f.name,
+                        name,
                         other.display()
                     ));
                     render(vec![d], sources);
@@ -492,7 +503,7 @@ fn clashes(programs: &[(PathBuf, resolve::Output, Sources)], dir: &std::path::Pa
                 }
                 Some(_) => {}
                 None => {
-                    first.insert(&f.name, (i, f.span));
+                    first.insert(name, (i, span_here));
                 }
             }
         }
@@ -510,6 +521,11 @@ fn build_all(
     timings: bool,
     run: Run,
     mut each: impl FnMut(&std::path::Path, &stmc::resolve::program::Field, &stmc::build::Built),
+    mut each_volume: impl FnMut(
+        &std::path::Path,
+        &stmc::resolve::volume::Volume,
+        &stmc::build::volume::BuiltVolume,
+    ),
 ) -> Summary {
     let search = SearchPath::from_env();
     let mut summary = Summary {
@@ -542,7 +558,7 @@ fn build_all(
         return summary;
     }
     for (path, out, sources) in &programs {
-        if out.program.fields.is_empty() {
+        if out.program.fields.is_empty() && out.program.volumes.is_empty() {
             eprintln!(
                 "warning: {} defines no field: nothing to build",
                 path.display()
@@ -613,6 +629,40 @@ fn build_all(
             }
             each(path, field, &built);
         }
+        for vol in &out.program.volumes {
+            let built = match stmc::build::volume::build_volume(&out.program, vol) {
+                Ok(b) => b,
+                Err(errors) => {
+                    let n = errors.iter().filter(|d| d.is_error()).count();
+                    render(errors, sources);
+                    eprintln!(
+                        "error: volume `{}` has {n} error{}",
+                        vol.name,
+                        if n == 1 { "" } else { "s" }
+                    );
+                    summary.worst = summary.worst.max(1);
+                    summary.broken.push(Broken {
+                        path: path.clone(),
+                        field: Some(vol.name.clone()),
+                        errors: n,
+                    });
+                    continue;
+                }
+            };
+            render(built.warnings.clone(), sources);
+            // A volume has no samples, so a partition writes nothing for it.
+            if let (Some(dir), None) = (dir, run.partition)
+                && let Err(e) = built.write(vol, dir)
+            {
+                eprintln!(
+                    "error: cannot write the outputs of `{}` (none of them were written): {e}",
+                    vol.name,
+                );
+                summary.worst = 2;
+                summary.unwritten += 1;
+            }
+            each_volume(path, vol, &built);
+        }
     }
     summary
 }
@@ -625,45 +675,74 @@ fn build(
     run: Run,
     sensitivity: bool,
 ) -> ExitCode {
-    let mut failed = 0usize;
+    let failed = std::cell::Cell::new(0usize);
     let mut unwritten = false;
-    let summary = build_all(files, Some(dir), maps, timings, run, |_, field, built| {
-        if sensitivity {
-            let s = stmc::verify::sensitivity::analyse(
-                field,
-                &built.model,
-                &built.images.gray8,
-                &built.images.calibration,
-            );
-            print!("{}", s.table());
-            let name = format!("{}.sensitivity.json", field.name);
-            if let Err(e) = stmc::build::files::write_set(dir, &[(name, s.to_json().into_bytes())])
-            {
-                eprintln!(
-                    "error: cannot write the sensitivity of `{}`: {e}",
-                    field.name
-                );
-                unwritten = true;
-            }
-        }
-        let s = &built.images.stats;
-        let v = &built.verification;
-        let held = v.expectations.iter().filter(|e| e.passed).count();
-        failed += v.expectations.len() - held;
+    let volume_line = |_: &std::path::Path,
+                       vol: &stmc::resolve::volume::Volume,
+                       built: &stmc::build::volume::BuiltVolume| {
+        let r = &built.report;
+        let held = r.expectations.iter().filter(|e| e.passed).count();
+        failed.set(failed.get() + r.expectations.len() - held);
+        let robots: usize = r.blocks.iter().map(|b| b.robots.len()).sum();
         println!(
-            "{}: {} x {} px, intensity {}..{}, {} gray levels, {} clipped; {} robots, {held}/{} expectations hold -> {}",
-            field.name,
-            field.width_px,
-            field.height_px,
-            stmc::units::show(s.min),
-            stmc::units::show(s.max),
-            s.gray_levels_used,
-            stmc::units::percent(s.clipped_fraction),
-            v.robots.len(),
-            v.expectations.len(),
-            dir.join(format!("{}.png", field.name)).display()
+            "{}: {} x {} x {} voxels, intensity {}..{}; {robots} robots, {held}/{} expectations hold -> {}",
+            vol.name,
+            vol.size_vox[0],
+            vol.size_vox[1],
+            vol.size_vox[2],
+            stmc::units::show(r.intensity.min),
+            stmc::units::show(r.intensity.max),
+            r.expectations.len(),
+            dir.join(format!("{}.z", vol.name)).display()
         );
-    });
+    };
+    let summary = build_all(
+        files,
+        Some(dir),
+        maps,
+        timings,
+        run,
+        |_, field, built| {
+            if sensitivity {
+                let s = stmc::verify::sensitivity::analyse(
+                    field,
+                    &built.model,
+                    &built.images.gray8,
+                    &built.images.calibration,
+                );
+                print!("{}", s.table());
+                let name = format!("{}.sensitivity.json", field.name);
+                if let Err(e) =
+                    stmc::build::files::write_set(dir, &[(name, s.to_json().into_bytes())])
+                {
+                    eprintln!(
+                        "error: cannot write the sensitivity of `{}`: {e}",
+                        field.name
+                    );
+                    unwritten = true;
+                }
+            }
+            let s = &built.images.stats;
+            let v = &built.verification;
+            let held = v.expectations.iter().filter(|e| e.passed).count();
+            failed.set(failed.get() + v.expectations.len() - held);
+            println!(
+                "{}: {} x {} px, intensity {}..{}, {} gray levels, {} clipped; {} robots, {held}/{} expectations hold -> {}",
+                field.name,
+                field.width_px,
+                field.height_px,
+                stmc::units::show(s.min),
+                stmc::units::show(s.max),
+                s.gray_levels_used,
+                stmc::units::percent(s.clipped_fraction),
+                v.robots.len(),
+                v.expectations.len(),
+                dir.join(format!("{}.png", field.name)).display()
+            );
+        },
+        volume_line,
+    );
+    let failed = failed.get();
     if failed > 0 {
         eprintln!(
             "warning: {failed} expectation{} failed (`build` still exits 0 for them; `stmc test` exits 1: use it in CI)",
@@ -713,37 +792,53 @@ fn programs(paths: &[PathBuf]) -> Vec<PathBuf> {
 
 fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Run) -> ExitCode {
     let files = programs(paths);
-    let (mut passed, mut failed) = (0usize, 0usize);
-    let summary = build_all(&files, dir, false, timings, run, |path, field, built| {
-        for e in &built.verification.expectations {
-            if let Some([k, n]) = run.partition {
-                // Only a share of the samples: the verdicts are `stmc merge`'s.
-                let mark = if e.passed { "pass" } else { "fail" };
-                println!(
-                    "PART {k}/{n} {} {}: {}: {} ({})",
-                    mark,
-                    path.display(),
-                    field.name,
-                    e.text,
-                    e.detail
-                );
-                continue;
+    let (passed, failed) = (std::cell::Cell::new(0usize), std::cell::Cell::new(0usize));
+    // One line per judged expectation, for fields and volumes alike.
+    let line = |path: &std::path::Path, name: &str, e: &stmc::verify::ExpectResult| {
+        let mark = if e.passed { "PASS" } else { "FAIL" };
+        println!(
+            "{mark} {}: {name}: {} ({})",
+            path.display(),
+            e.text,
+            e.detail
+        );
+        let c = if e.passed { &passed } else { &failed };
+        c.set(c.get() + 1);
+    };
+    let summary = build_all(
+        &files,
+        dir,
+        false,
+        timings,
+        run,
+        |path, field, built| {
+            for e in &built.verification.expectations {
+                if let Some([k, n]) = run.partition {
+                    // Only a share of the samples: the verdicts are `stmc merge`'s.
+                    let mark = if e.passed { "pass" } else { "fail" };
+                    println!(
+                        "PART {k}/{n} {} {}: {}: {} ({})",
+                        mark,
+                        path.display(),
+                        field.name,
+                        e.text,
+                        e.detail
+                    );
+                    continue;
+                }
+                line(path, &field.name, e);
             }
-            let mark = if e.passed { "PASS" } else { "FAIL" };
-            println!(
-                "{mark} {}: {}: {} ({})",
-                path.display(),
-                field.name,
-                e.text,
-                e.detail
-            );
-            if e.passed {
-                passed += 1;
-            } else {
-                failed += 1;
+        },
+        |path, vol, built| {
+            // A partition writes no volume verdicts: a volume has no samples to share.
+            if run.partition.is_none() {
+                for e in &built.report.expectations {
+                    line(path, &vol.name, e);
+                }
             }
-        }
-    });
+        },
+    );
+    let (passed, mut failed) = (passed.get(), failed.get());
     // A program or field that does not build is a failure too.
     for b in &summary.broken {
         let s = if b.errors == 1 { "" } else { "s" };
@@ -828,7 +923,7 @@ fn check(files: &[PathBuf], verbose: bool) -> ExitCode {
             }
         }
         if verbose && clean {
-            let n = out.program.fields.len();
+            let n = out.program.fields.len() + out.program.volumes.len();
             println!(
                 "ok: {} ({n} field{})",
                 path.display(),

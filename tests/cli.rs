@@ -118,6 +118,52 @@ fn build_writes_every_output_and_summarises_on_stdout() {
 }
 
 #[test]
+fn build_of_a_volume_writes_its_slices_sidecar_and_report() {
+    let dir = std::env::temp_dir().join(format!("stmc-volume-{}", std::process::id()));
+    let (code, out, err) = stmc(&["build", "-o", dir.to_str().unwrap(), "examples/lens3d.stm"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.starts_with("lens3d: 60 x 60 x 40 voxels"), "{out}");
+    assert!(out.contains("3/3 expectations hold"), "{out}");
+    let slices: Vec<_> = std::fs::read_dir(dir.join("lens3d.z"))
+        .unwrap()
+        .flatten()
+        .collect();
+    assert_eq!(slices.len(), 40);
+    let first = image::open(dir.join("lens3d.z/0000.png")).unwrap();
+    assert_eq!((first.width(), first.height()), (60, 60));
+    assert!(matches!(first, image::DynamicImage::ImageLuma16(_)));
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("lens3d.z.json")).unwrap()).unwrap();
+    assert_eq!(side["voxel_um"], 100.0);
+    assert_eq!(side["white"], 1.0);
+    for f in ["lens3d.report.json", "lens3d.report.md"] {
+        assert!(dir.join(f).is_file(), "missing {f}");
+    }
+    // A second build replaces the set with the same bytes.
+    let before = std::fs::read(dir.join("lens3d.z/0020.png")).unwrap();
+    let (code, _, err) = stmc(&["build", "-o", dir.to_str().unwrap(), "examples/lens3d.stm"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read(dir.join("lens3d.z/0020.png")).unwrap(),
+        before
+    );
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        4,
+        "no staging left"
+    );
+    // `stmc test` judges a volume's expectations.
+    let (code, out, _) = stmc(&["test", "examples/lens3d.stm"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("PASS examples/lens3d.stm: lens3d: expect all leaves volume"),
+        "{out}"
+    );
+    assert!(out.ends_with("3 passed, 0 failed\n"), "{out}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn build_with_an_adjacency_error_exits_1_before_writing() {
     let dir = std::env::temp_dir().join(format!("stmc-build-fail-{}", std::process::id()));
     let (code, _, err) = stmc(&[

@@ -327,6 +327,46 @@ fn example_images_are_snapshots() {
                     String::from_utf8_lossy(&files[3])
                 );
             }
+            for vol in &out.program.volumes {
+                let b = stmc::build::volume::build_volume(&out.program, vol)
+                    .unwrap_or_else(|_| panic!("{} builds", rel.display()));
+                // The examples state the paper's claims: every one must hold.
+                for e in &b.report.expectations {
+                    assert!(
+                        e.passed,
+                        "{}: volume {}: `{}` fails: {}",
+                        rel.display(),
+                        vol.name,
+                        e.text,
+                        e.detail
+                    );
+                }
+                let (files, folders) = b.encode(vol);
+                let slices: Vec<u16> = folders[0]
+                    .1
+                    .iter()
+                    .flat_map(|(_, png)| {
+                        image::load_from_memory(png).unwrap().to_luma16().into_raw()
+                    })
+                    .collect();
+                assert_eq!(
+                    slices.len(),
+                    vol.size_vox.iter().map(|&n| n as usize).product::<usize>()
+                );
+                text += &format!(
+                    "volume {}
+{} slices, 16-bit voxels fnv1a {:016x}
+{}
+{}
+{}",
+                    vol.name,
+                    folders[0].1.len(),
+                    hash(slices.iter().flat_map(|v| v.to_le_bytes())),
+                    String::from_utf8_lossy(&files[0].1),
+                    String::from_utf8_lossy(&files[1].1),
+                    String::from_utf8_lossy(&files[2].1)
+                );
+            }
             insta::assert_snapshot!(&text);
         }
     );

@@ -722,6 +722,10 @@ fn eaton_lenses_retro_reflect_every_impact_parameter() {
 fn with_geodesic_robots(src: &str) -> String {
     let mut out = String::new();
     for line in src.lines() {
+        // A block that names its model gets the geodesic one instead.
+        if line.trim().starts_with("model ") {
+            continue;
+        }
         out.push_str(line);
         out.push('\n');
         let t = line.trim();
@@ -806,7 +810,7 @@ fn every_law_row_of_every_example_holds_to_its_tolerance() {
         .filter(|p| p.extension().is_some_and(|x| x == "stm"))
         .collect();
     paths.sort();
-    assert_eq!(paths.len(), 11, "{paths:?}");
+    assert_eq!(paths.len(), 15, "{paths:?}");
     // Rows per example (as written and geodesic alike): none may go missing.
     let rows_expected = |ex: &str| match ex {
         "fisheye" => 8,

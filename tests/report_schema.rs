@@ -80,6 +80,48 @@ fn every_example_report_validates() {
 }
 
 #[test]
+fn the_volume_schema_is_the_derived_one_and_every_volume_report_validates() {
+    use stmc::report::volume::{VOLUME_REPORT_SCHEMA, volume_schema_json};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/volume-report.schema.json");
+    let derived = volume_schema_json();
+    if std::env::var_os("STMC_UPDATE_SCHEMA").is_some() {
+        std::fs::write(&path, &derived).unwrap();
+    }
+    let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        on_disk == derived,
+        "docs/volume-report.schema.json is not the schema of the volume report's types: \
+         regenerate it with `STMC_UPDATE_SCHEMA=1 cargo test --test report_schema`"
+    );
+    let schema: Value = serde_json::from_str(&on_disk).unwrap();
+    assert!(
+        jsonschema::meta::is_valid(&schema),
+        "not a valid JSON Schema"
+    );
+    let validator = jsonschema::validator_for(&schema).expect("the schema compiles");
+    let mut n = 0;
+    for name in ["fisheye3d", "rally3d", "luneburg3d", "lens3d"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/{name}.stm"));
+        let p = common::compile_as(&std::fs::read_to_string(&path).unwrap(), &path);
+        for v in &p.volumes {
+            let b = stmc::build::volume::build_volume(&p, v).expect("builds");
+            let report: Value = serde_json::from_str(&b.report.to_json()).unwrap();
+            let errors: Vec<String> = validator
+                .iter_errors(&report)
+                .map(|e| format!("{} at {}", e, e.instance_path()))
+                .collect();
+            assert!(errors.is_empty(), "{name}: {}", errors.join("; "));
+            assert_eq!(report["$schema"], VOLUME_REPORT_SCHEMA);
+            let mut broken = report.clone();
+            broken["volume"].as_object_mut().unwrap().remove("voxel_um");
+            assert!(!validator.is_valid(&broken));
+            n += 1;
+        }
+    }
+    assert_eq!(n, 4);
+}
+
+#[test]
 fn a_broken_report_does_not_validate() {
     let validator = jsonschema::validator_for(&published()).unwrap();
     let b = common::build_first(

@@ -110,6 +110,25 @@ fn old_style_temporary(name: &str) -> Option<u32> {
 /// Write the files `(name, bytes)` into `dir` (created if missing) as one set: all
 /// of them, or (on any failure) none, with the previous files left as they were.
 pub fn write_set(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<Vec<PathBuf>, WriteError> {
+    write_set_with_folders(dir, files, &[])
+}
+
+/// Files `(name, bytes)`, as a set or a folder holds them.
+pub type Files = Vec<(String, Vec<u8>)>;
+
+/// [`write_set`], with folders of files (a volume's slices, `NAME.z/0000.png …`) in
+/// the same set: each folder is staged whole and renamed into place as one entry,
+/// replacing the previous folder of that name.
+pub fn write_set_with_folders(
+    dir: &Path,
+    files: &[(String, Vec<u8>)],
+    folders: &[(String, Files)],
+) -> Result<Vec<PathBuf>, WriteError> {
+    let entries: Vec<(&str, Entry)> = files
+        .iter()
+        .map(|(n, b)| (n.as_str(), Entry::File(b)))
+        .chain(folders.iter().map(|(n, f)| (n.as_str(), Entry::Folder(f))))
+        .collect();
     std::fs::create_dir_all(dir).map_err(|e| fail(dir, &e))?;
     remove_stale(dir);
     let stage = dir.join(format!("{STAGING_PREFIX}{}", std::process::id()));
@@ -119,38 +138,58 @@ pub fn write_set(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<Vec<PathBuf>
         std::fs::create_dir(&stage).map_err(|e| fail(&stage, &e))?;
         open.push(stage.clone());
     }
-    let result = stage_and_commit(dir, &stage, files);
+    let result = stage_and_commit(dir, &stage, &entries);
     let mut open = staging();
     let _ = std::fs::remove_dir_all(&stage);
     open.retain(|d| d != &stage);
     result
 }
 
+/// One entry of a set: a file's bytes, or a folder of files.
+enum Entry<'a> {
+    File(&'a [u8]),
+    Folder(&'a [(String, Vec<u8>)]),
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let mut f = std::fs::File::create(path)?;
+    f.write_all(bytes)?;
+    f.sync_all()
+}
+
 fn stage_and_commit(
     dir: &Path,
     stage: &Path,
-    files: &[(String, Vec<u8>)],
+    files: &[(&str, Entry)],
 ) -> Result<Vec<PathBuf>, WriteError> {
     let finals: Vec<PathBuf> = files.iter().map(|(n, _)| dir.join(n)).collect();
     // 1. Everything into the staging folder, under the final names.
-    for ((name, bytes), path) in files.iter().zip(&finals) {
+    for ((name, entry), path) in files.iter().zip(&finals) {
         let tmp = stage.join(name);
-        (|| {
-            let mut f = std::fs::File::create(&tmp)?;
-            f.write_all(bytes)?;
-            f.sync_all()
-        })()
-        .map_err(|e| fail(path, &e))?;
+        match entry {
+            Entry::File(bytes) => write_file(&tmp, bytes).map_err(|e| fail(path, &e))?,
+            Entry::Folder(inner) => {
+                std::fs::create_dir(&tmp).map_err(|e| fail(path, &e))?;
+                for (n, bytes) in inner.iter() {
+                    write_file(&tmp.join(n), bytes).map_err(|e| fail(&path.join(n), &e))?;
+                }
+            }
+        }
     }
-    // 2. Nothing in the way.
-    for path in &finals {
-        if let Ok(m) = std::fs::symlink_metadata(path)
-            && m.is_dir()
-        {
-            return Err(WriteError {
-                path: path.clone(),
-                reason: "is a directory, in the way of the output file".into(),
-            });
+    // 2. Nothing in the way: a folder where a file goes, a file where a folder goes.
+    for ((_, entry), path) in files.iter().zip(&finals) {
+        if let Ok(m) = std::fs::symlink_metadata(path) {
+            let folder = matches!(entry, Entry::Folder(_));
+            if m.is_dir() != folder {
+                return Err(WriteError {
+                    path: path.clone(),
+                    reason: if folder {
+                        "is a file, in the way of the output folder".into()
+                    } else {
+                        "is a directory, in the way of the output file".into()
+                    },
+                });
+            }
         }
     }
     // 3. The quick final phase: renames only, rolled back on failure.
@@ -174,10 +213,13 @@ fn stage_and_commit(
         })();
         if let Err(e) = step {
             for &(j, had) in done.iter().rev() {
-                let (name, path) = (&files[j].0, &finals[j]);
+                let (name, path) = (files[j].0, &finals[j]);
                 if had {
+                    let _ = std::fs::remove_dir_all(path);
+                    let _ = std::fs::remove_file(path);
                     let _ = std::fs::rename(old.join(name), path);
                 } else {
+                    let _ = std::fs::remove_dir_all(path);
                     let _ = std::fs::remove_file(path);
                 }
             }
@@ -199,6 +241,41 @@ mod tests {
         assert_eq!(old_style_temporary(".notes.txt.tmp123"), None);
         assert_eq!(old_style_temporary("turn90.png"), None);
         assert_eq!(old_style_temporary(".turn90.png.tmp"), None);
+    }
+
+    #[test]
+    fn a_folder_is_replaced_whole_or_not_at_all() {
+        let dir = std::env::temp_dir().join(format!("stmc-folders-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let slices = |v: &str, n: usize| {
+            vec![(
+                "v.z".to_string(),
+                (0..n)
+                    .map(|i| (format!("{i:04}.png"), v.as_bytes().to_vec()))
+                    .collect::<Vec<_>>(),
+            )]
+        };
+        let side = |v: &str| vec![("v.z.json".to_string(), v.as_bytes().to_vec())];
+        write_set_with_folders(&dir, &side("one"), &slices("one", 3)).unwrap();
+        // A smaller set replaces the folder: no slice of the old one stays.
+        write_set_with_folders(&dir, &side("two"), &slices("two", 2)).unwrap();
+        let mut names: Vec<_> = std::fs::read_dir(dir.join("v.z"))
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["0000.png", "0001.png"]);
+        assert_eq!(std::fs::read(dir.join("v.z/0001.png")).unwrap(), b"two");
+        // A slice that cannot be staged: nothing of the new set appears.
+        let mut bad = slices("three", 2);
+        bad[0].1.push(("x/y.png".to_string(), b"x".to_vec()));
+        assert!(write_set_with_folders(&dir, &side("three"), &bad).is_err());
+        assert_eq!(std::fs::read(dir.join("v.z.json")).unwrap(), b"two");
+        assert_eq!(std::fs::read(dir.join("v.z/0000.png")).unwrap(), b"two");
+        let left = std::fs::read_dir(&dir).unwrap().count();
+        assert_eq!(left, 2);
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

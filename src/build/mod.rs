@@ -3,6 +3,7 @@
 //! Everything is computed in memory first; files are written only when it all worked.
 
 pub mod files;
+pub mod volume;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

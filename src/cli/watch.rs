@@ -101,6 +101,8 @@ pub fn run(file: &Path, out: &Path, serve: Option<u16>) -> ExitCode {
                 failed += b.verification.expectations.len() - held;
                 built.push(field.name.clone());
             },
+            // Volumes are built and written; the preview shows fields.
+            |_, _, _| {},
         );
         let secs = clock.elapsed().as_secs_f64();
         let ok = summary.worst == 0;

@@ -3,6 +3,7 @@
 
 pub mod calibrate;
 pub mod raster;
+pub mod slices;
 
 pub use calibrate::{Images, IntensityStats, calibrate};
 pub use raster::Raster;

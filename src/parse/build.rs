@@ -662,7 +662,10 @@ impl<'d> Builder<'d> {
                 _ => {}
             }
         }
-        let z = (coords.len() == 3).then(|| coords.pop()).flatten().map(Box::new);
+        let z = (coords.len() == 3)
+            .then(|| coords.pop())
+            .flatten()
+            .map(Box::new);
         let y = coords.pop()?;
         let x = coords.pop()?;
         Some(Point {

@@ -7,6 +7,7 @@ pub mod partial;
 pub mod paths;
 pub mod samples;
 pub mod schema;
+pub mod volume;
 
 use schemars::JsonSchema;
 use serde::Serialize;

@@ -16,6 +16,9 @@ use crate::units::show;
 
 pub const DEFAULT_VOXEL_UM: f64 = 10.0;
 
+/// Most voxels along one side (slices are files: a folder of at most this many).
+const MAX_SIDE: u32 = 4096;
+
 fn not_in_volume(span: Span, what: &str, help: &str) -> Diagnostic {
     Diagnostic::error(Code::NotInVolume, format!("a volume has no {what}"))
         .label(span, "in a volume")
@@ -246,11 +249,18 @@ impl Resolver<'_> {
                 );
                 return None;
             }
-            if count > f64::from(u32::MAX / 2) {
-                n[i] = u32::MAX / 2;
-            } else {
-                n[i] = count as u32;
+            if count > f64::from(MAX_SIDE) {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::VolumeSize,
+                        format!("a side of the box is more than {MAX_SIDE} voxels"),
+                    )
+                    .label(q.span, format!("{} voxels", show(count)))
+                    .help("use larger voxels or a smaller box"),
+                );
+                return None;
             }
+            n[i] = count as u32;
         }
         let total = n.iter().map(|&c| u64::from(c)).product::<u64>();
         if total > MAX_VOXELS {

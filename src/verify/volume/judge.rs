@@ -9,7 +9,7 @@ use serde::Serialize;
 use super::robot::{Model3, unit};
 use super::simulate::{Outcome3, Trajectory3, simulate3};
 use crate::place::volume::VolumeModel;
-use crate::resolve::program::{Model, Quantifier};
+use crate::resolve::program::{Footprint, Model, Quantifier};
 use crate::resolve::volume::{ExpectKind3, Start3, Verify3, Volume};
 use crate::verify::expect::ExpectResult;
 use crate::verify::measure::returns_away;
@@ -27,7 +27,7 @@ pub struct VolumeRobot {
     pub end_heading: [f64; 3],
     /// Simulated time, s.
     pub t_end: f64,
-    /// `timeout` (ran its time), `left volume`, or `failed: …`.
+    /// `timeout` (ran its time), `arrived`, `left volume`, or `failed: …`.
     pub outcome: String,
     /// Angle between start and end headings, degrees.
     pub turned_deg: f64,
@@ -54,12 +54,30 @@ pub fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
     dot(c, c).sqrt().atan2(dot(a, b))
 }
 
-/// Integrator settings for volume robots.
-pub fn ode_options() -> ode::dopri::Options {
+/// Integrator settings for the robots of a block. In uniform light the error
+/// estimate is zero and steps grow without bound: a robot must not step over a
+/// lens, nor over a target it could reach (a quarter of the smallest feature, or
+/// the arrival distance, at the robot's full speed).
+pub fn ode_options(vol: &Volume, v: &Verify3) -> ode::dopri::Options {
+    let side = vol
+        .extent_um
+        .iter()
+        .map(|e| e[1] - e[0])
+        .fold(f64::INFINITY, f64::min);
+    let features = vol.placements.iter().map(|p| match p.footprint {
+        Footprint::Disk(c) | Footprint::Band(c) => c * p.size,
+        Footprint::Whole => p.size,
+    });
+    let arrive = v.expects.iter().filter_map(|e| match e.kind {
+        ExpectKind3::Arrive { within_um, .. } => Some(4.0 * within_um),
+        _ => None,
+    });
+    let length = features.chain(arrive).fold(side, f64::min);
     ode::dopri::Options {
         rtol: 1e-9,
         atol: 1e-9,
-        max_steps: 200_000,
+        max_steps: 1_000_000,
+        max_step: 0.25 * length / vol.robot.speed_um_per_s.max(1e-300),
         ..Default::default()
     }
 }
@@ -100,10 +118,20 @@ fn run_block(vol: &Volume, v: &Verify3, field: &VolumeModel, k: f64) -> VolumeBl
         .iter()
         .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
         .collect();
-    let opts = ode_options();
+    let opts = ode_options(vol, v);
+    // As in a field, a robot stops when it reaches the block's first target.
+    let stop = v.expects.iter().find_map(|e| match e.kind {
+        ExpectKind3::Arrive { within_um, target } => Some((target, within_um)),
+        _ => None,
+    });
     let runs: Vec<(Start3, Trajectory3)> = jobs
         .par_iter()
-        .map(|&(s, t)| (s, simulate3(&model, field, s, t, &opts, &targets, &aways)))
+        .map(|&(s, t)| {
+            (
+                s,
+                simulate3(&model, field, s, t, &opts, stop, &targets, &aways),
+            )
+        })
         .collect();
     let width = vol.robot.width_um;
     let expectations = v
@@ -141,6 +169,7 @@ fn run_block(vol: &Volume, v: &Verify3, field: &VolumeModel, k: f64) -> VolumeBl
                 outcome: match t.outcome {
                     Outcome3::Timeout => "timeout".into(),
                     Outcome3::LeftVolume => "left volume".into(),
+                    Outcome3::Arrived => "arrived".into(),
                     Outcome3::Failed(s) => format!("failed: {s:?}"),
                 },
                 turned_deg: angle_between(unit(s.heading), t.end.heading).to_degrees(),
@@ -185,7 +214,13 @@ fn judge(
         }
         let (holds, value) = match e.kind {
             ExpectKind3::Arrive { within_um, .. } => {
+                // The stop event lands on the arrival distance itself.
                 let d = t.closest[target];
+                let d = if t.outcome == Outcome3::Arrived && target == 0 {
+                    d.min(within_um)
+                } else {
+                    d
+                };
                 (d <= within_um * (1.0 + 1e-9), Some(d))
             }
             ExpectKind3::Turned { angle, tol } => {

@@ -15,6 +15,9 @@ pub enum Outcome3 {
     Timeout,
     /// Crossed a face of the box.
     LeftVolume,
+    /// Came within the arrival distance of the block's first `arrive` target
+    /// (the simulation stops there, as in a field).
+    Arrived,
     /// The integrator gave up (step limit, or a singular field).
     Failed(Status),
 }
@@ -40,14 +43,17 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-/// Simulate `start` for `t_max` seconds; `targets` and `aways` are what the
+/// Simulate `start` for `t_max` seconds, stopping if it leaves the box or comes
+/// within `stop.1` of the point `stop.0`; `targets` and `aways` are what the
 /// expectations will ask (closest approaches, returns to the start).
+#[allow(clippy::too_many_arguments)]
 pub fn simulate3(
     model: &Model3,
     field: &VolumeModel,
     start: Start3,
     t_max: f64,
     ode_opts: &dopri::Options,
+    stop: Option<([f64; 3], f64)>,
     targets: &[[f64; 3]],
     aways: &[f64],
 ) -> Trajectory3 {
@@ -58,11 +64,23 @@ pub fn simulate3(
             .map(|i| (y[i] - ext[i][0]).min(ext[i][1] - y[i]))
             .fold(f64::INFINITY, f64::min)
     };
-    let mut events = [Event::new(
-        move |_, y: &[f64; 9]| inside(y),
-        Direction::Falling,
-        true,
-    )];
+    let (goal, within) = stop.unwrap_or(([f64::NAN; 3], 0.0));
+    let mut events = [
+        Event::new(move |_, y: &[f64; 9]| inside(y), Direction::Falling, true),
+        // Crossings within a step are caught on interior points of the interpolant.
+        Event::new(
+            move |_, y: &[f64; 9]| {
+                if goal[0].is_nan() {
+                    1.0
+                } else {
+                    dist([y[0], y[1], y[2]], goal) - within
+                }
+            },
+            Direction::Falling,
+            true,
+        )
+        .with_samples(8),
+    ];
     let mut opts = ode_opts.clone();
     opts.dense = true;
     let sol = dopri::integrate(
@@ -75,13 +93,19 @@ pub fn simulate3(
     );
     let outcome = match sol.status {
         Status::Finished => Outcome3::Timeout,
-        Status::Terminated(_) => Outcome3::LeftVolume,
+        Status::Terminated(0) => Outcome3::LeftVolume,
+        Status::Terminated(_) => Outcome3::Arrived,
         s => Outcome3::Failed(s),
     };
     let mut path: Vec<(f64, [f64; 3])> = Vec::new();
+    let t_last = sol.t_last();
     for seg in &sol.segments {
         for j in 0..PER_STEP {
             let t = seg.t0 + seg.h * j as f64 / PER_STEP as f64;
+            // The last step runs past a terminal event: not the robot's path.
+            if t >= t_last {
+                break;
+            }
             let y = seg.eval(t);
             path.push((t, [y[0], y[1], y[2]]));
         }
