@@ -922,6 +922,20 @@ fn check(files: &[PathBuf], verbose: bool) -> ExitCode {
                 clean = false;
             }
         }
+        for vol in &out.program.volumes {
+            let diags = stmc::build::volume::check_volume(&out.program, vol);
+            let n = diags.iter().filter(|d| d.is_error()).count();
+            render(diags, &sources);
+            if n > 0 {
+                eprintln!(
+                    "error: volume `{}` has {n} error{}",
+                    vol.name,
+                    if n == 1 { "" } else { "s" }
+                );
+                worst = worst.max(1);
+                clean = false;
+            }
+        }
         if verbose && clean {
             let n = out.program.fields.len() + out.program.volumes.len();
             println!(

@@ -136,7 +136,7 @@ fn build_of_a_volume_writes_its_slices_sidecar_and_report() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("lens3d.z.json")).unwrap()).unwrap();
     assert_eq!(side["voxel_um"], 100.0);
     assert_eq!(side["white"], 1.0);
-    for f in ["lens3d.report.json", "lens3d.report.md"] {
+    for f in ["lens3d.report.json", "lens3d.report.md", "lens3d.paths.png"] {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
     // A second build replaces the set with the same bytes.
@@ -149,7 +149,7 @@ fn build_of_a_volume_writes_its_slices_sidecar_and_report() {
     );
     assert_eq!(
         std::fs::read_dir(&dir).unwrap().count(),
-        4,
+        5,
         "no staging left"
     );
     // `stmc test` judges a volume's expectations.

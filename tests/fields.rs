@@ -242,6 +242,29 @@ fn build_failures_have_diagnostics() {
     });
 }
 
+/// A volume's build errors (joints, the box) are snapshots, and `check_volume`
+/// (what `stmc check` runs) finds exactly them.
+#[test]
+fn volume_build_errors_are_snapshots() {
+    insta::glob!("build_ui_volume/*.stm", |path| {
+        let rel = common::relative(path);
+        let (out, sources) = common::resolve(rel);
+        assert!(
+            !out.has_errors(),
+            "{}",
+            common::render(&out.diagnostics, &sources)
+        );
+        let v = &out.program.volumes[0];
+        let errors = stmc::build::volume::build_volume(&out.program, v)
+            .err()
+            .expect("the build must fail");
+        let checked = stmc::build::volume::check_volume(&out.program, v);
+        let text = common::render(&errors, &sources);
+        assert_eq!(common::render(&checked, &sources), text);
+        insta::assert_snapshot!(text);
+    });
+}
+
 /// `check_field` (what `stmc check` runs) stops on exactly the errors `build_field` does.
 #[test]
 fn check_field_finds_what_build_finds() {
@@ -353,15 +376,16 @@ fn example_images_are_snapshots() {
                     slices.len(),
                     vol.size_vox.iter().map(|&n| n as usize).product::<usize>()
                 );
+                let paths = image::load_from_memory(&files[3].1)
+                    .unwrap()
+                    .to_rgb8()
+                    .into_raw();
                 text += &format!(
-                    "volume {}
-{} slices, 16-bit voxels fnv1a {:016x}
-{}
-{}
-{}",
+                    "volume {}\n{} slices, 16-bit voxels fnv1a {:016x}\npaths picture pixels fnv1a {:016x}\n{}\n{}\n{}",
                     vol.name,
                     folders[0].1.len(),
                     hash(slices.iter().flat_map(|v| v.to_le_bytes())),
+                    hash(paths),
                     String::from_utf8_lossy(&files[0].1),
                     String::from_utf8_lossy(&files[1].1),
                     String::from_utf8_lossy(&files[2].1)

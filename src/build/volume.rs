@@ -85,10 +85,20 @@ fn check(v: &Volume, model: &VolumeModel) -> Vec<Diagnostic> {
     out
 }
 
+/// Place and check a volume without sampling or simulating (`stmc check`): rims
+/// meet the background and each other, robots and targets lie in the box.
+pub fn check_volume(program: &Program, v: &Volume) -> Vec<Diagnostic> {
+    let model = VolumeModel::new(program, v);
+    let (_, mut errors) = crate::check::volume::check(v, &model);
+    errors.extend(check(v, &model));
+    errors
+}
+
 /// Build one volume. `Err` holds the errors that stop it.
 pub fn build_volume(program: &Program, v: &Volume) -> Result<BuiltVolume, Vec<Diagnostic>> {
     let model = VolumeModel::new(program, v);
-    let errors = check(v, &model);
+    let (joints, mut errors) = crate::check::volume::check(v, &model);
+    errors.extend(check(v, &model));
     if !errors.is_empty() {
         return Err(errors);
     }
@@ -133,7 +143,7 @@ pub fn build_volume(program: &Program, v: &Volume) -> Result<BuiltVolume, Vec<Di
         }
     }
     let texts = warnings.iter().map(|d| d.message.clone()).collect();
-    let report = VolumeReport::new(v, &slices, blocks, texts);
+    let report = VolumeReport::new(v, &slices, joints, blocks, texts);
     Ok(BuiltVolume {
         name: v.name.clone(),
         model,
@@ -185,6 +195,15 @@ impl BuiltVolume {
             (
                 format!("{}.report.md", self.name),
                 self.report.markdown().into_bytes(),
+            ),
+            (
+                format!("{}.paths.png", self.name),
+                crate::report::paths3d::picture(
+                    v,
+                    &self.model,
+                    self.slices.white,
+                    &self.report.blocks,
+                ),
             ),
         ];
         (files, vec![(format!("{}.z", self.name), slices)])

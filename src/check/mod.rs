@@ -3,3 +3,4 @@
 pub mod adjacency;
 pub mod frame;
 pub mod regions;
+pub mod volume;

@@ -17,6 +17,9 @@ pub struct Layer3 {
     /// Rows: local x, y, z axes in the volume.
     pub frame: [[f64; 3]; 3],
     pub footprint: Footprint,
+    pub is_lens: bool,
+    pub compose: bool,
+    pub span: crate::source::Span,
     uses_phi: bool,
 }
 
@@ -33,6 +36,26 @@ impl Layer3 {
             size: p.size,
             frame: p.frame,
             footprint: p.footprint,
+            is_lens: p.is_lens,
+            compose: p.compose,
+            span: p.span,
+        }
+    }
+
+    /// The index factor from lens-local coordinates, ignoring the footprint.
+    pub fn factor<S: Scalar + Default>(&self, loc: &[S; 5]) -> S {
+        let v = self.tape.eval_3d(loc);
+        match self.kind {
+            MetricKind::Index => v,
+            MetricKind::Intensity => S::constant(1.0) / v,
+        }
+    }
+
+    /// Half-extent of the footprint in µm (`None`: unbounded).
+    pub fn reach(&self) -> Option<f64> {
+        match self.footprint {
+            Footprint::Disk(c) => Some(c * self.size),
+            _ => None,
         }
     }
 
@@ -71,11 +94,7 @@ impl Layer3 {
         if !inside {
             return None;
         }
-        let v = self.tape.eval_3d(&loc);
-        Some(match self.kind {
-            MetricKind::Index => v,
-            MetricKind::Intensity => S::constant(1.0) / v,
-        })
+        Some(self.factor(&loc))
     }
 }
 

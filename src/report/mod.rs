@@ -5,6 +5,7 @@ pub mod json;
 pub mod markdown;
 pub mod partial;
 pub mod paths;
+pub mod paths3d;
 pub mod samples;
 pub mod schema;
 pub mod volume;

@@ -9,6 +9,7 @@ use std::fmt::Write;
 use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde::{Serialize, Serializer};
 
+use crate::check::adjacency::Joint;
 use crate::emit::slices::Slices;
 use crate::resolve::volume::Volume;
 use crate::verify::expect::ExpectResult;
@@ -81,6 +82,8 @@ pub struct VolumeReport {
     pub volume: VolumeBoxReport,
     pub robot: VolumeRobotReport,
     pub intensity: VolumeIntensityReport,
+    /// Every lens's rim against the background, and touching lenses.
+    pub adjacency: Vec<Joint>,
     pub blocks: Vec<VolumeBlock>,
     /// Every block's expectations, in order.
     pub expectations: Vec<ExpectResult>,
@@ -91,6 +94,7 @@ impl VolumeReport {
     pub fn new(
         v: &Volume,
         slices: &Slices,
+        adjacency: Vec<Joint>,
         blocks: Vec<VolumeBlock>,
         warnings: Vec<String>,
     ) -> VolumeReport {
@@ -114,6 +118,7 @@ impl VolumeReport {
                 white: slices.white,
                 invalid_fraction: slices.invalid as f64 / n as f64,
             },
+            adjacency,
             expectations: blocks
                 .iter()
                 .flat_map(|b| b.expectations.iter().cloned())

@@ -1,0 +1,165 @@
+//! Joints in a volume, by the 2D rule (`adjacency.rs`): a lens's rim, a sphere,
+//! meets the background with the same intensity; touching lenses agree where they
+//! touch; overlapping ones must compose. Rims are sampled on a Fibonacci sphere.
+
+use super::adjacency::{Joint, TOLERANCE};
+use crate::diagnostic::{Code, Diagnostic};
+use crate::place::volume::{Layer3, VolumeModel};
+use crate::resolve::program::Footprint;
+use crate::resolve::volume::Volume;
+
+/// Rim samples per lens (about 1.6 degrees apart).
+const SAMPLES: usize = 16_000;
+
+fn mismatch(n_a: f64, n_b: f64) -> f64 {
+    let (ia, ib) = (1.0 / n_a, 1.0 / n_b);
+    if !(ia.is_finite() && ib.is_finite()) {
+        return f64::INFINITY;
+    }
+    (ia - ib).abs() / ia.abs().max(ib.abs())
+}
+
+/// The factor at lens-local unit direction `u` on a rim of `c` radii.
+fn rim(l: &Layer3, c: f64, u: [f64; 3]) -> f64 {
+    let (x, y, z) = (c * u[0], c * u[1], c * u[2]);
+    l.factor(&[c, x, y, y.atan2(x), z])
+}
+
+/// `k`-th of `n` points spread evenly over the unit sphere.
+fn fibonacci(k: usize, n: usize) -> [f64; 3] {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
+    let s = (1.0 - z * z).sqrt();
+    let t = golden * k as f64;
+    [s * t.cos(), s * t.sin(), z]
+}
+
+fn fmt(v: f64) -> String {
+    if v.is_finite() {
+        format!("{}", (v * 1e6).round() / 1e6)
+    } else {
+        format!("{v}")
+    }
+}
+
+pub fn check(v: &Volume, model: &VolumeModel) -> (Vec<Joint>, Vec<Diagnostic>) {
+    let mut joints = Vec::new();
+    let mut diags = Vec::new();
+    let lenses: Vec<&Layer3> = model.layers.iter().filter(|l| l.is_lens).collect();
+    for l in &lenses {
+        let samples: Vec<f64> = match l.footprint {
+            Footprint::Disk(c) => (0..SAMPLES)
+                .map(|k| rim(l, c, fibonacci(k, SAMPLES)))
+                .collect(),
+            // A slab |y| < c: its two faces, over ten radii each way.
+            Footprint::Band(c) => [c, -c]
+                .iter()
+                .flat_map(|&y| {
+                    (0..120 * 120).map(move |k| {
+                        let x = -10.0 + 20.0 * (k % 120) as f64 / 119.0;
+                        let z = -10.0 + 20.0 * (k / 120) as f64 / 119.0;
+                        (x, y, z)
+                    })
+                })
+                .map(|(x, y, z)| l.factor(&[(x * x + y * y + z * z).sqrt(), x, y, y.atan2(x), z]))
+                .collect(),
+            Footprint::Whole => continue,
+        };
+        let (worst, at) =
+            samples
+                .iter()
+                .map(|&n| (mismatch(n, 1.0), n))
+                .fold((0.0f64, 1.0f64), |acc, m| {
+                    if m.0 > acc.0 || m.0.is_nan() { m } else { acc }
+                });
+        let worst = if worst.is_nan() { f64::INFINITY } else { worst };
+        joints.push(Joint {
+            a: l.name.clone(),
+            b: "background".into(),
+            max_mismatch: worst,
+        });
+        if worst > TOLERANCE {
+            diags.push(
+                Diagnostic::error(
+                    Code::RimMismatch,
+                    format!("lens `{}` does not meet the background at its rim", l.name),
+                )
+                .label(
+                    l.span,
+                    format!(
+                        "intensity {} just inside the rim (index {})",
+                        fmt(v.background / at),
+                        fmt(at)
+                    ),
+                )
+                .secondary(v.span, format!("background intensity {}", fmt(v.background)))
+                .help("a lens must reach index 1 at its rim, a sphere in a volume; fix the metric, or declare its footprint where it does (`within r < R`)"),
+            );
+        }
+    }
+    for (i, a) in lenses.iter().enumerate() {
+        for b in &lenses[i + 1..] {
+            let (Some(ra), Some(rb)) = (a.reach(), b.reach()) else {
+                continue;
+            };
+            let dv: [f64; 3] = std::array::from_fn(|k| b.centre[k] - a.centre[k]);
+            let d = (dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]).sqrt();
+            let touch_tol = 1e-9 * (ra + rb);
+            if d < ra + rb - touch_tol {
+                if !(a.compose || b.compose) {
+                    diags.push(
+                        Diagnostic::error(Code::Overlap, format!("lenses `{}` and `{}` overlap", a.name, b.name))
+                            .label(b.span, format!("its rim reaches {:.1} um into `{}`", ra + rb - d, a.name))
+                            .secondary(a.span, "this lens")
+                            .help("move them apart, or add `compose` to one of them to multiply their indices where they overlap"),
+                    );
+                }
+                continue;
+            }
+            if d <= ra + rb + touch_tol {
+                // The touching point, on each rim, in each lens's own frame.
+                let on = |l: &Layer3, dir: [f64; 3]| {
+                    let Footprint::Disk(c) = l.footprint else {
+                        return 1.0;
+                    };
+                    let u = l
+                        .frame
+                        .map(|axis| axis[0] * dir[0] + axis[1] * dir[1] + axis[2] * dir[2]);
+                    rim(l, c, u)
+                };
+                let unit = dv.map(|c| c / d);
+                let na = on(a, unit);
+                let nb = on(b, unit.map(|c| -c));
+                let m = mismatch(na, nb);
+                joints.push(Joint {
+                    a: a.name.clone(),
+                    b: b.name.clone(),
+                    max_mismatch: m,
+                });
+                if m > TOLERANCE {
+                    diags.push(
+                        Diagnostic::error(
+                            Code::TouchMismatch,
+                            format!(
+                                "lenses `{}` and `{}` touch with different intensities",
+                                a.name, b.name
+                            ),
+                        )
+                        .label(
+                            a.span,
+                            format!("intensity {} at the joint", fmt(v.background / na)),
+                        )
+                        .secondary(
+                            b.span,
+                            format!("intensity {} at the joint", fmt(v.background / nb)),
+                        )
+                        .help(
+                            "joined metrics must share the same value along their common boundary",
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    (joints, diags)
+}
