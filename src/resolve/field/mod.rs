@@ -54,8 +54,21 @@ impl Resolver<'_> {
     }
 
     pub(super) fn resolve_field(&mut self, m: usize, f: &ast::FieldDecl) {
-        if let Some(prev) = self.program.fields.iter().find(|g| g.name == f.name.name) {
-            let prev = prev.span;
+        // A volume writes files of the same names as a field's.
+        let prev = self
+            .program
+            .fields
+            .iter()
+            .map(|g| (g.name.as_str(), g.span))
+            .chain(
+                self.program
+                    .volumes
+                    .iter()
+                    .map(|g| (g.name.as_str(), g.span)),
+            )
+            .find(|(n, _)| *n == f.name.name)
+            .map(|(_, s)| s);
+        if let Some(prev) = prev {
             self.diags.push(
                 Diagnostic::error(
                     Code::DuplicateField,
