@@ -8,11 +8,13 @@ pub mod legend;
 pub mod markdown;
 pub mod partial;
 pub mod paths;
+pub mod paths3d;
 pub mod samples;
 pub mod scale_bar;
 pub mod schema;
 pub mod step_curve;
 pub mod stroke_font;
+pub mod volume;
 
 use schemars::JsonSchema;
 use serde::Serialize;

@@ -22,6 +22,7 @@ pub mod ticks;
 #[doc(hidden)]
 pub mod turn180_robots;
 pub mod variation;
+pub mod volume;
 pub mod wilson;
 
 /// Non-lens fields for the unit tests here; the library's metrics are tested
