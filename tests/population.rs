@@ -460,3 +460,47 @@ fn samples_read_the_table_the_nominal_robots_read() {
         assert_eq!(x.field.end.y.to_bits(), nominal.end.y.to_bits());
     }
 }
+
+/// Steps per sample allowed below: with the cut cells (`verify::clipped_cell`) these
+/// 8 samples took 171 to 799 accepted steps. With four-node cells one of them slid
+/// along a wall on the drive's jumps to the step limit (100 000), and the 8 took
+/// 50 s instead of 0.7 s.
+const MAZE_STEPS_PER_SAMPLE: usize = 1_500;
+
+#[test]
+fn varied_maze_samples_do_not_slide_along_walls() {
+    // The maze's first robot with the realistic variation of `examples/maze.stm`'s
+    // robustness block, on the analytic field only, for the first 2000 s: its 40 um
+    // cells reach beyond the walls of the 0.4 mm corridor whenever a sample drifts
+    // within 28 um of one.
+    let maze =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/maze.stm")).unwrap();
+    let head = &maze[..maze.find("  # Three robots").unwrap()];
+    let src = format!(
+        "{head}  verify {{
+    robot at (-2.0 mm, -1.6 mm) heading 0 deg for 2000 s
+    vary speed 10 %, turn bias 1 %, heading 2 deg, start 10 um
+    noise rotation 2.3e-5 rad^2/s
+    samples 8
+    expect on field no wall contact
+  }}
+}}
+"
+    );
+    let built = common::build_first(&src);
+    let s = &built.verification.sampled[0];
+    assert_eq!(s.samples.len(), 8);
+    for x in &s.samples {
+        assert!(
+            !matches!(x.field.outcome, Outcome::Failed(_)),
+            "{:?}",
+            x.field.outcome
+        );
+    }
+    let steps: Vec<usize> = s.drawn.iter().map(|d| d.field.steps).collect();
+    assert_eq!(steps.len(), 8);
+    assert!(
+        steps.iter().all(|&n| n <= MAZE_STEPS_PER_SAMPLE),
+        "{steps:?}"
+    );
+}

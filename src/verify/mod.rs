@@ -3,6 +3,7 @@
 //! The robot models and outcomes are written here; the integrator (Dormand–Prince
 //! 5(4), dense output, events) is the `ode` crate in `crates/ode`.
 
+pub mod clipped_cell;
 pub mod expect;
 pub mod gradient;
 pub mod image_field;

@@ -5,6 +5,7 @@
 
 use std::cell::{Cell, RefCell};
 
+use super::clipped_cell::{clipped_square_mean, wholly_inside};
 use crate::place::{FieldModel, Hints, RegionModel};
 use crate::resolve::program::{Sensor, SensorShape};
 
@@ -33,14 +34,59 @@ pub trait Scene {
     }
     /// Mean intensity over a motor's photovoltaic cell centred on `p`, a square's
     /// sides along and across `heading`. By default a quadrature
-    /// ([`patch_nodes`]); the image overrides it with exact box integrals.
+    /// ([`patch_nodes`]); the image overrides it with exact box integrals, the
+    /// analytic field with regions cuts a square cell at the walls
+    /// ([`super::clipped_cell`]).
     fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
-        let mut sum = 0.0;
-        for q in patch_nodes(p, sensor, heading) {
-            sum += self.intensity(q);
-        }
-        0.25 * sum
+        node_mean(|q| self.intensity(q), p, sensor, heading)
     }
+}
+
+/// The four-node patch rule ([`patch_nodes`]) on the light `intensity`.
+fn node_mean(
+    mut intensity: impl FnMut([f64; 2]) -> f64,
+    p: [f64; 2],
+    sensor: Sensor,
+    heading: f64,
+) -> f64 {
+    let mut sum = 0.0;
+    for q in patch_nodes(p, sensor, heading) {
+        sum += intensity(q);
+    }
+    0.25 * sum
+}
+
+/// A motor's cell mean on the analytic field. A square cell that may reach beyond
+/// a region's walls is cut there and sees `model.outside` beyond
+/// ([`clipped_square_mean`]), so the drive stays continuous as the robot nears a
+/// wall; any other cell is read at the four nodes.
+pub fn field_patch_mean(
+    model: &FieldModel,
+    mut intensity: impl FnMut([f64; 2]) -> f64,
+    p: [f64; 2],
+    sensor: Sensor,
+    heading: f64,
+) -> f64 {
+    let near_wall = matches!(sensor.shape, SensorShape::Square)
+        && !model.regions.is_empty()
+        && !model.regions.iter().any(|r| {
+            wholly_inside(
+                crate::geometry::signed_distance(&r.polygon, p),
+                sensor.size_um,
+            )
+        });
+    if !near_wall {
+        return node_mean(intensity, p, sensor, heading);
+    }
+    let polygons: Vec<&[[f64; 2]]> = model.regions.iter().map(|r| r.polygon.as_slice()).collect();
+    clipped_square_mean(
+        &polygons,
+        model.outside,
+        p,
+        sensor.size_um,
+        heading,
+        &mut intensity,
+    )
 }
 
 /// The four equally weighted nodes of the patch quadrature, exact for every
@@ -94,6 +140,10 @@ impl Scene for FieldModel {
 
     fn inside(&self, p: [f64; 2]) -> Option<f64> {
         FieldModel::inside(self, p)
+    }
+
+    fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
+        field_patch_mean(self, |q| FieldModel::intensity(self, q), p, sensor, heading)
     }
 }
 
@@ -150,6 +200,10 @@ impl Scene for Tracked<'_> {
 
     fn inside(&self, p: [f64; 2]) -> Option<f64> {
         self.model.inside(p)
+    }
+
+    fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
+        field_patch_mean(self.model, |q| self.intensity(q), p, sensor, heading)
     }
 }
 

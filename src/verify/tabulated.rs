@@ -26,8 +26,9 @@ use std::sync::OnceLock;
 
 use num_complex::Complex64 as C;
 
-use super::scene::{Scene, Tracked};
+use super::scene::{Scene, Tracked, field_patch_mean};
 use crate::place::FieldModel;
+use crate::resolve::program::Sensor;
 
 /// Cells per tile side.
 const TILE: usize = 8;
@@ -344,5 +345,9 @@ impl Scene for Tabulated<'_> {
 
     fn inside(&self, p: [f64; 2]) -> Option<f64> {
         self.model.inside(p)
+    }
+
+    fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
+        field_patch_mean(self.model, |q| self.intensity(q), p, sensor, heading)
     }
 }
