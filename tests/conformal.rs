@@ -214,3 +214,82 @@ fn the_tabulated_field_is_the_exact_map_along_a_robot_path() {
         "{served}/{points} from the table"
     );
 }
+
+#[test]
+fn a_sensor_cell_crossing_a_wall_sees_the_white_beyond_it_continuously() {
+    // The maze's first leg: its south wall is y = -1800 um. A 40 um square cell
+    // slides across that wall, through the exact map (`Tracked`, as robots read it).
+    use stmc::resolve::program::{Sensor, SensorShape};
+    use stmc::verify::scene::{Scene, Tracked};
+    let src =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/maze.stm")).unwrap();
+    let mut model = common::field_model(&src);
+    let cell = Sensor {
+        shape: SensorShape::Square,
+        size_um: 40.0,
+    };
+    let (x, wall, s) = (-1500.0, -1800.0, 40.0);
+    let white = 4.0 * model.intensity([x, wall + 200.0]);
+    // The area beyond the wall is exact: the mean changes with the light beyond by
+    // exactly that area's share (a square along the wall: a strip; turned 45 deg: a
+    // triangle of the diamond).
+    for (y, heading, beyond) in [
+        (wall + 5.0, 0.0, 15.0 * s),
+        (wall + 19.0, 0.0, 1.0 * s),
+        (wall - 12.5, 0.0, 32.5 * s),
+        (
+            wall + 20.0,
+            std::f64::consts::FRAC_PI_4,
+            (s / 2f64.sqrt() - 20.0).powi(2),
+        ),
+    ] {
+        let mean = |m: &stmc::place::FieldModel| Tracked::new(m).patch_mean([x, y], cell, heading);
+        model.outside = white;
+        let a = mean(&model);
+        model.outside = 2.0 * white;
+        let b = mean(&model);
+        let share = (b - a) / white;
+        assert!(
+            (share - beyond / (s * s)).abs() < 1e-12,
+            "y {y}: {share} vs {}",
+            beyond / (s * s)
+        );
+    }
+    model.outside = white;
+    // Continuity: steps of 0.01 um across the wall, and 1e-6 um where one of the
+    // four nodes would cross it. The slope is at most the cell's width across the
+    // motion times the contrast over s^2, plus the field's gradient.
+    let tracked = Tracked::new(&model);
+    for heading in [0.0, 0.2] {
+        let at = |y: f64| tracked.patch_mean([x, y], cell, heading);
+        let (_, g) = model.intensity_grad([x, wall + 30.0]);
+        let slope = 2f64.sqrt() * white / s + 2.0 * g[0].hypot(g[1]);
+        let mut prev = at(wall - 30.0);
+        for k in 1..=6000 {
+            let y = wall - 30.0 + 0.01 * k as f64;
+            let m = at(y);
+            assert!(
+                (m - prev).abs() <= 0.01 * slope,
+                "heading {heading}: jump {:e} at y {y}",
+                m - prev
+            );
+            prev = m;
+        }
+        let node = s / (2.0 * 3f64.sqrt());
+        let (sin, cos) = f64::sin_cos(heading);
+        for (a, b) in [(node, node), (-node, node), (-node, -node), (node, -node)] {
+            // the centre at which node (a, b) of the four-node rule is on the wall
+            let y = wall - (a * sin + b * cos);
+            let d = (at(y + 1e-6) - at(y)).abs();
+            assert!(d <= 1e-6 * slope, "heading {heading}: {d:e} at y {y}");
+        }
+    }
+    // Far from the walls the cell is the four-node rule, bit for bit.
+    let p = [x, wall + 200.0];
+    let four: f64 = stmc::verify::scene::patch_nodes(p, cell, 0.3)
+        .iter()
+        .map(|&q| model.intensity(q))
+        .sum::<f64>()
+        * 0.25;
+    assert_eq!(tracked.patch_mean(p, cell, 0.3).to_bits(), four.to_bits());
+}
