@@ -691,3 +691,13 @@ fn every_example_checks_clean() {
     assert_eq!(out.lines().count(), examples.len(), "{out}");
     assert!(out.lines().all(|l| l.starts_with("ok: ")), "{out}");
 }
+
+#[test]
+fn check_warns_about_a_lens_partly_outside_the_frame() {
+    // The warning `build` reports from the check stage, without sampling or simulating.
+    let (code, out, err) = stmc(&["check", "tests/check/lens_partly_outside.stm"]);
+    assert_eq!(code, 0, "a warning does not fail the check: {err}");
+    assert!(out.is_empty(), "{out}");
+    assert!(err.contains("stm::outside-frame::partly"), "{err}");
+    insta::assert_snapshot!(err);
+}

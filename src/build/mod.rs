@@ -93,8 +93,10 @@ pub struct OutputTimings {
 /// The front of the back half, without emitting or simulating: place the field
 /// (solving each region's conformal map), then check it (rims meet the background
 /// and each other, lenses do not overlap, robots and targets lie inside regions).
-/// Returns the errors that would stop [`build_field`]; empty when it would go on.
-/// This is what `stmc check` runs for each field.
+/// Returns the errors that would stop [`build_field`]; when it would go on, the
+/// warnings of the check stage that the build reports (lenses the frame cuts,
+/// [`crate::check::frame::partly_outside`]). This is what `stmc check` runs for
+/// each field.
 pub fn check_field(program: &Program, field: &Field) -> Vec<Diagnostic> {
     check_field_observed(program, field, &|_, _| {})
 }
@@ -109,7 +111,8 @@ pub fn check_field_observed(
         return vec![d];
     }
     match place_and_check(program, field, &mut Timings::default(), maps) {
-        Ok(_) => Vec::new(),
+        // The check stage's warnings, as `build` reports them with its image.
+        Ok(_) => crate::check::frame::partly_outside(field),
         Err(errors) => errors,
     }
 }
