@@ -340,3 +340,39 @@ fn hover_and_completion_know_the_library() {
     }
     s.shutdown();
 }
+
+/// The server reports what `stmc check` does: a volume's rim and box checks, and a
+/// field's check-stage warnings, not only the resolver's diagnostics.
+#[test]
+fn volumes_are_placed_and_checked_and_field_warnings_shown() {
+    let mut s = Server::start();
+    s.initialize(Some(&["utf-8"]));
+    let volume = "use lenses\nmetric bump = index 1.5 within r < 1\nvolume v {\n  box 4 mm x 4 mm x 4 mm\n  voxel 100 um\n  lens a: bump() at (0, 0, 0) mm radius 0.5 mm\n  verify {\n    robot at (5, 0, 0) mm heading 180 deg for 10 s\n    expect all arrive within 20 um of (1, 0, 0) mm\n  }\n}\n";
+    s.send(json!({
+        "jsonrpc": "2.0", "method": "textDocument/didOpen",
+        "params": { "textDocument": { "uri": URI, "languageId": "stm", "version": 1, "text": volume } }
+    }));
+    let d = s.diagnostics(URI);
+    let codes: Vec<&str> = d.iter().filter_map(|x| x["code"].as_str()).collect();
+    assert_eq!(
+        codes,
+        ["stm::adjacency::background", "stm::outside-frame::start"],
+        "{d:?}"
+    );
+    assert!(d.iter().all(|x| x["severity"] == 1), "{d:?}");
+
+    let field = "use lenses\nfield f {\n  frame 200 x 200 px\n  pixel 5 um\n  lens a: turn 90 deg in lens at (0.4 mm, 0) radius 0.2 mm\n}\n";
+    s.send(json!({
+        "jsonrpc": "2.0", "method": "textDocument/didChange",
+        "params": {
+            "textDocument": { "uri": URI, "version": 2 },
+            "contentChanges": [ { "text": field } ]
+        }
+    }));
+    let d = s.diagnostics(URI);
+    assert_eq!(d.len(), 1, "{d:?}");
+    assert_eq!(d[0]["code"], "stm::outside-frame::partly");
+    assert_eq!(d[0]["severity"], 2, "a warning: {d:?}");
+    assert_eq!(d[0]["range"]["start"]["line"], 4, "{d:?}");
+    s.shutdown();
+}

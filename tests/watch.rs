@@ -556,3 +556,38 @@ fn a_changed_calibration_file_triggers_a_rebuild() {
     drop(w);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A volume's expectations count in the status line as a field's do.
+#[test]
+fn a_volume_counts_in_the_status_line() {
+    let dir = scratch("volume");
+    let prog = dir.join("small3d.stm");
+    std::fs::write(
+        &prog,
+        "use lenses
+
+volume small3d {
+  box 2 mm x 2 mm x 2 mm
+  voxel 100 um
+  robot width 20 um, speed 20 um/s
+  rally at (0, 0, 0) mm
+
+  verify {
+    robot at (0.5, 0, 0) mm heading 180 deg elevation 0 deg for 1000 s
+    expect all arrive within 50 um
+    expect none arrive within 50 um
+  }
+}
+",
+    )
+    .unwrap();
+    let w = Watch::start(&dir, &["-o", "out", "small3d.stm"]);
+    assert!(
+        w.build(1).contains(": 1 passed, 1 failed"),
+        "{}",
+        w.stderr()
+    );
+    assert!(dir.join("out/small3d.report.json").exists());
+    drop(w);
+    std::fs::remove_dir_all(&dir).ok();
+}

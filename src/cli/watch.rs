@@ -81,6 +81,7 @@ pub fn run(file: &Path, out: &Path, serve: Option<u16>) -> ExitCode {
         }
         let clock = Instant::now();
         let (mut passed, mut failed, mut built) = (0usize, 0usize, Vec::new());
+        let (mut volume_passed, mut volume_failed) = (0usize, 0usize);
         let summary = super::build_all(
             &[file.to_path_buf()],
             Some(out),
@@ -101,9 +102,15 @@ pub fn run(file: &Path, out: &Path, serve: Option<u16>) -> ExitCode {
                 failed += b.verification.expectations.len() - held;
                 built.push(field.name.clone());
             },
-            // Volumes are built and written; the preview shows fields.
-            |_, _, _| {},
+            // Volumes are built and written and counted; the preview shows fields.
+            |_, _, v| {
+                let held = v.report.expectations.iter().filter(|e| e.passed).count();
+                volume_passed += held;
+                volume_failed += v.report.expectations.len() - held;
+            },
         );
+        passed += volume_passed;
+        failed += volume_failed;
         let secs = clock.elapsed().as_secs_f64();
         let ok = summary.worst == 0;
         let message = if ok {

@@ -284,6 +284,9 @@ fn diagnostics(uri: &str, text: &str, search: &SearchPath, enc: Encoding) -> Vec
         for field in &out.program.fields {
             diags.extend(crate::build::check_field(&out.program, field));
         }
+        for vol in &out.program.volumes {
+            diags.extend(crate::build::volume::check_volume(&out.program, vol));
+        }
     }
     // The document is the first file loaded.
     let root = FileId(0);
