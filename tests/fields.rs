@@ -501,3 +501,77 @@ fn robots_leave_a_region_through_its_open_side() {
     let west = &b.verification.robots[1];
     assert_eq!(stmc::verify::run::outcome_name(west.field.outcome), "wall");
 }
+
+/// `arrive` without `of` when the rally sits at a `virtual` point of a region: the
+/// target is that point carried through the region's map, `f(w)`, and the robots
+/// arrive there. Robots started at it are refused (they would arrive at t = 0).
+#[test]
+fn arrive_at_a_virtual_rally_targets_its_mapped_point() {
+    let src = |start: &str| {
+        format!(
+            "use lenses
+field f {{
+  frame 500 x 500 px
+  pixel 5 um
+  robot width 20 um, speed 20 um/s
+  region r {{
+    boundary polygon (-1, -1) (1.2, -0.8) (0.9, 1) (-0.6, 1.1) mm
+    rally at virtual (0.2, -0.1)
+  }}
+  verify {{
+    robots 3 at {start} heading -30 deg spread 20 deg for 2000 s
+    expect all arrive within 50 um
+  }}
+}}"
+        )
+    };
+    let program = common::compile(&src("(-0.5, 0.5) mm"));
+    let field = &program.fields[0];
+    let e = &field.verifies[0].expects[0];
+    assert_eq!(e.virtual_target, Some((0, [0.2, -0.1])));
+    let b = build_field(&program, field, &|| {}).expect("builds");
+    let mapped = stmc::place::targets::mapped(field, &b.model);
+    let stmc::resolve::program::ExpectKind::Arrive { target, .. } =
+        mapped.verifies[0].expects[0].kind
+    else {
+        panic!("an arrive expectation");
+    };
+    // Independently of the forward map: the inverse map takes the target back to w.
+    let w = b.model.regions[0]
+        .map
+        .inverse(num_complex::Complex64::new(target[0], target[1]))
+        .expect("the target is inside the region");
+    assert!(
+        (w.re - 0.2).abs() < 1e-9 && (w.im + 0.1).abs() < 1e-9,
+        "w({target:?}) = {w}"
+    );
+    assert!(
+        b.verification.expectations[0].passed,
+        "{:?}",
+        b.verification.expectations
+    );
+    assert_eq!(b.verification.robots.len(), 3);
+    for r in &b.verification.robots {
+        assert_eq!(stmc::verify::run::outcome_name(r.field.outcome), "arrived");
+        let d = (r.field.end.x - target[0]).hypot(r.field.end.y - target[1]);
+        assert!(
+            d <= 50.0 + 1e-6,
+            "robot {} ends {d} um from the target",
+            r.id
+        );
+    }
+    // Started at the mapped target: refused, as a frame target would be.
+    let at = format!("({}, {}) um", target[0], target[1]);
+    let program = common::compile(&src(&at));
+    let errors = build_field(&program, &program.fields[0], &|| {})
+        .err()
+        .expect("robots at the target are refused");
+    assert!(
+        errors
+            .iter()
+            .any(|d| d.code == Some(stmc::diagnostic::Code::ArrivedAtStart)),
+        "{errors:?}"
+    );
+    let checked = stmc::build::check_field(&program, &program.fields[0]);
+    assert_eq!(checked.len(), errors.len());
+}

@@ -5,6 +5,7 @@
 pub mod files;
 pub mod volume;
 
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -112,20 +113,22 @@ pub fn check_field_observed(
     }
     match place_and_check(program, field, &mut Timings::default(), maps) {
         // The check stage's warnings, as `build` reports them with its image.
-        Ok(_) => crate::check::frame::partly_outside(field),
+        Ok((_, _, field)) => crate::check::frame::partly_outside(&field),
         Err(errors) => errors,
     }
 }
 
-/// Place and check one field, timing both.
-fn place_and_check(
+/// Place and check one field, timing both; with the field whose virtual `arrive`
+/// targets are carried into the frame (`place::targets`), which the later stages use.
+fn place_and_check<'a>(
     program: &Program,
-    field: &Field,
+    field: &'a Field,
     timings: &mut Timings,
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
-) -> Result<(FieldModel, Vec<Joint>), Vec<Diagnostic>> {
+) -> Result<(FieldModel, Vec<Joint>, Cow<'a, Field>), Vec<Diagnostic>> {
     let clock = Instant::now();
     let model = FieldModel::observed(program, field, maps)?;
+    let field = crate::place::targets::mapped(field, &model);
     timings.place = clock.elapsed().as_secs_f64();
     timings.maps = model
         .regions
@@ -133,11 +136,11 @@ fn place_and_check(
         .map(|r| (r.name.clone(), r.map.accuracy().solve_seconds))
         .collect();
     let clock = Instant::now();
-    let (joints, mut errors) = adjacency::check(field, &model);
-    errors.extend(crate::check::regions::check(field, &model));
+    let (joints, mut errors) = adjacency::check(&field, &model);
+    errors.extend(crate::check::regions::check(&field, &model));
     timings.check = clock.elapsed().as_secs_f64();
     if errors.is_empty() {
-        Ok((model, joints))
+        Ok((model, joints, field))
     } else {
         Err(errors)
     }
@@ -168,7 +171,8 @@ pub fn build_field_observed(
         return Err(vec![d]);
     }
     let mut timings = Timings::default();
-    let (mut model, joints) = place_and_check(program, field, &mut timings, maps)?;
+    let (mut model, joints, field) = place_and_check(program, field, &mut timings, maps)?;
+    let field: &Field = &field;
     let clock = Instant::now();
     let (mut raster, inside, virtual_coords) = crate::emit::raster::sample_model(field, &model);
     let cal = calibrate(

@@ -17,6 +17,13 @@ pub fn check(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
     lenses_and_regions(field, &mut out);
     overlapping_regions(field, &mut out);
     black_image(field, model, &mut out);
+    // A virtual rally's target is known only now that it is mapped: robots that
+    // start there would arrive at t = 0 (the resolver asks this of the others).
+    for v in &field.verifies {
+        for e in v.expects.iter().filter(|e| e.virtual_target.is_some()) {
+            out.extend(crate::resolve::arrived_at_start(v, e));
+        }
+    }
     out
 }
 

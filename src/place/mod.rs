@@ -8,6 +8,7 @@
 
 mod layer;
 pub mod region;
+pub mod targets;
 pub mod volume;
 
 pub use layer::Layer;

@@ -288,6 +288,11 @@ pub struct Expect {
     /// `with confidence 95 %` (0.95): pass only when the Wilson interval at this
     /// level lies above the `at least` fraction. Only in blocks with `samples`.
     pub confidence: Option<f64>,
+    /// `arrive` without `of` when the rally is placed at `virtual (u, v)` in a region:
+    /// (region index, the virtual point). Its frame point is known only once the
+    /// region is mapped, so the target in `kind` is NaN until the place stage carries
+    /// the point through the map (`place::targets`).
+    pub virtual_target: Option<(usize, [f64; 2])>,
     pub span: Span,
 }
 

@@ -11,6 +11,8 @@ mod settings;
 mod verify;
 mod volume;
 
+pub use verify::arrived_at_start;
+
 use std::collections::HashMap;
 
 use super::Resolver;

@@ -19,6 +19,10 @@ pub const MAX_ROBOTS: u64 = 100_000;
 
 pub const DEFAULT_DURATION_S: f64 = 600.0;
 
+/// A default `arrive` target: the frame point, and (region, virtual point) when the
+/// rally is placed at `virtual (u, v)` (the frame point is then NaN until mapped).
+type DefaultTarget = ([f64; 2], Option<(usize, [f64; 2])>);
+
 impl Resolver<'_> {
     pub(super) fn verify(&mut self, cx: &Cx, v: &ast::VerifyDef, field: &Field) -> Option<Verify> {
         let mut out = Verify {
@@ -362,6 +366,7 @@ impl Resolver<'_> {
         let mut low = Lowering {
             diags: &mut self.diags,
         };
+        let mut virtual_target = None;
         let kind = match &e.what {
             ast::Expectation::Arrive { within, of } => {
                 let within_um = match within {
@@ -373,7 +378,11 @@ impl Resolver<'_> {
                         let (x, y) = self.point(cx, p, "the target")?;
                         [x, y]
                     }
-                    None => self.default_target(field, e.span)?,
+                    None => {
+                        let (t, v) = self.default_target(field, e.span)?;
+                        virtual_target = v;
+                        t
+                    }
                 };
                 ExpectKind::Arrive { within_um, target }
             }
@@ -481,6 +490,7 @@ impl Resolver<'_> {
             text: e.text.clone(),
             quantifier,
             kind,
+            virtual_target,
             span: e.span,
         })
     }
@@ -520,70 +530,34 @@ impl Resolver<'_> {
                     ),
                 );
             }
-            let ExpectKind::Arrive { within_um, target } = e.kind else {
-                continue;
-            };
-            for g in &v.groups {
-                let near: Vec<f64> = g
-                    .starts
-                    .iter()
-                    .map(|s| (s.x - target[0]).hypot(s.y - target[1]))
-                    .filter(|&d| d <= within_um)
-                    .collect();
-                if let Some(&d) = near.first() {
-                    self.diags.push(
-                        Diagnostic::error(
-                            Code::ArrivedAtStart,
-                            format!(
-                                "{} of {} robots start within the arrival distance of the target",
-                                near.len(),
-                                g.starts.len()
-                            ),
-                        )
-                        .label(
-                            e.span,
-                            format!(
-                                "arrives within {} um of ({}, {}) um",
-                                show(within_um),
-                                show(target[0]),
-                                show(target[1])
-                            ),
-                        )
-                        .secondary(g.span, format!("starts {} um from the target", show(d)))
-                        .help("these robots have arrived at t = 0, so the expectation tests nothing: give a smaller `within` (the default is two robot widths) or start them farther away"),
-                    );
-                }
+            // A virtual target is known only once mapped: the check stage asks then.
+            if e.virtual_target.is_none() {
+                self.diags.extend(arrived_at_start(v, e));
             }
         }
     }
 
-    /// `arrive` without `of`: the centre of the field's one whole-field behaviour.
-    fn default_target(&mut self, field: &Field, span: Span) -> Option<[f64; 2]> {
-        let whole: Vec<&Placed> = field
+    /// `arrive` without `of`: the centre of the field's one whole-field behaviour,
+    /// with (region, virtual point) when it is placed at `virtual (u, v)` (the frame
+    /// point is then NaN until the place stage maps it).
+    fn default_target(&mut self, field: &Field, span: Span) -> Option<DefaultTarget> {
+        let whole: Vec<DefaultTarget> = field
             .placements
             .iter()
-            .chain(field.regions.iter().flat_map(|r| r.placements.iter()))
-            .filter(|p| !p.is_lens && !p.centre_is_virtual)
+            .filter(|p| !p.is_lens)
+            .map(|p| (p.centre, None))
+            .chain(field.regions.iter().enumerate().flat_map(|(ri, r)| {
+                r.placements.iter().filter(|p| !p.is_lens).map(move |p| {
+                    if p.centre_is_virtual {
+                        ([f64::NAN; 2], Some((ri, p.centre)))
+                    } else {
+                        (p.centre, None)
+                    }
+                })
+            }))
             .collect();
-        let virtual_centres = field
-            .regions
-            .iter()
-            .flat_map(|r| r.placements.iter())
-            .filter(|p| !p.is_lens && p.centre_is_virtual)
-            .count();
         match whole.as_slice() {
-            [one] => Some(one.centre),
-            [] if virtual_centres > 0 => {
-                self.diags.push(
-                    Diagnostic::error(Code::ArriveWithoutTarget, "`arrive` needs a target")
-                        .label(
-                            span,
-                            "the rally point is virtual: its place in the frame is known only after mapping",
-                        )
-                        .help("write `arrive within 100 um of (x, y) mm`, or place the behaviour at a frame point (`rally at (x, y) mm`), which the region's map carries into its virtual domain"),
-                );
-                None
-            }
+            [one] => Some(*one),
             _ => {
                 self.diags.push(
                     Diagnostic::error(Code::ArriveWithoutTarget, "`arrive` needs a target")
@@ -601,4 +575,45 @@ impl Resolver<'_> {
             }
         }
     }
+}
+
+/// Robots that start within the arrival distance of an `arrive` target: the
+/// expectation holds at t = 0 and tests nothing (`stm::verify::arrived-at-start`).
+pub fn arrived_at_start(v: &Verify, e: &Expect) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    let ExpectKind::Arrive { within_um, target } = e.kind else {
+        return out;
+    };
+    for g in &v.groups {
+        let near: Vec<f64> = g
+            .starts
+            .iter()
+            .map(|s| (s.x - target[0]).hypot(s.y - target[1]))
+            .filter(|&d| d <= within_um)
+            .collect();
+        if let Some(&d) = near.first() {
+            out.push(
+                Diagnostic::error(
+                    Code::ArrivedAtStart,
+                    format!(
+                        "{} of {} robots start within the arrival distance of the target",
+                        near.len(),
+                        g.starts.len()
+                    ),
+                )
+                .label(
+                    e.span,
+                    format!(
+                        "arrives within {} um of ({}, {}) um",
+                        show(within_um),
+                        show(target[0]),
+                        show(target[1])
+                    ),
+                )
+                .secondary(g.span, format!("starts {} um from the target", show(d)))
+                .help("these robots have arrived at t = 0, so the expectation tests nothing: give a smaller `within` (the default is two robot widths) or start them farther away"),
+            );
+        }
+    }
+    out
 }
