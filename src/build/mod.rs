@@ -5,6 +5,7 @@
 pub mod files;
 pub mod volume;
 
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -93,8 +94,10 @@ pub struct OutputTimings {
 /// The front of the back half, without emitting or simulating: place the field
 /// (solving each region's conformal map), then check it (rims meet the background
 /// and each other, lenses do not overlap, robots and targets lie inside regions).
-/// Returns the errors that would stop [`build_field`]; empty when it would go on.
-/// This is what `stmc check` runs for each field.
+/// Returns the errors that would stop [`build_field`]; when it would go on, the
+/// warnings of the check stage that the build reports (lenses the frame cuts,
+/// [`crate::check::frame::partly_outside`]). This is what `stmc check` runs for
+/// each field.
 pub fn check_field(program: &Program, field: &Field) -> Vec<Diagnostic> {
     check_field_observed(program, field, &|_, _| {})
 }
@@ -109,20 +112,23 @@ pub fn check_field_observed(
         return vec![d];
     }
     match place_and_check(program, field, &mut Timings::default(), maps) {
-        Ok(_) => Vec::new(),
+        // The check stage's warnings, as `build` reports them with its image.
+        Ok((_, _, field)) => crate::check::frame::partly_outside(&field),
         Err(errors) => errors,
     }
 }
 
-/// Place and check one field, timing both.
-fn place_and_check(
+/// Place and check one field, timing both; with the field whose virtual `arrive`
+/// targets are carried into the frame (`place::targets`), which the later stages use.
+fn place_and_check<'a>(
     program: &Program,
-    field: &Field,
+    field: &'a Field,
     timings: &mut Timings,
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
-) -> Result<(FieldModel, Vec<Joint>), Vec<Diagnostic>> {
+) -> Result<(FieldModel, Vec<Joint>, Cow<'a, Field>), Vec<Diagnostic>> {
     let clock = Instant::now();
     let model = FieldModel::observed(program, field, maps)?;
+    let field = crate::place::targets::mapped(field, &model);
     timings.place = clock.elapsed().as_secs_f64();
     timings.maps = model
         .regions
@@ -130,11 +136,11 @@ fn place_and_check(
         .map(|r| (r.name.clone(), r.map.accuracy().solve_seconds))
         .collect();
     let clock = Instant::now();
-    let (joints, mut errors) = adjacency::check(field, &model);
-    errors.extend(crate::check::regions::check(field, &model));
+    let (joints, mut errors) = adjacency::check(&field, &model);
+    errors.extend(crate::check::regions::check(&field, &model));
     timings.check = clock.elapsed().as_secs_f64();
     if errors.is_empty() {
-        Ok((model, joints))
+        Ok((model, joints, field))
     } else {
         Err(errors)
     }
@@ -165,7 +171,8 @@ pub fn build_field_observed(
         return Err(vec![d]);
     }
     let mut timings = Timings::default();
-    let (mut model, joints) = place_and_check(program, field, &mut timings, maps)?;
+    let (mut model, joints, field) = place_and_check(program, field, &mut timings, maps)?;
+    let field: &Field = &field;
     let clock = Instant::now();
     let (mut raster, inside, virtual_coords) = crate::emit::raster::sample_model(field, &model);
     let cal = calibrate(
