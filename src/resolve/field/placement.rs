@@ -139,32 +139,8 @@ impl Resolver<'_> {
             );
             return None;
         }
-        let footprint = match (p.lens.is_some(), met.footprint) {
-            (true, Footprint::Whole) => Footprint::Disk(1.0),
-            (true, f) => f,
-            (false, Footprint::Whole) => Footprint::Whole,
-            (false, _) => {
-                let span = met.span;
-                self.diags.push(
-                    Diagnostic::error(
-                        Code::RimAsWholeField,
-                        format!("`{}` has a rim, so it is placed as a lens", met.name),
-                    )
-                    .label(p.phrase_span, "placed as a whole-field behaviour")
-                    .secondary(span, "its footprint is declared here")
-                    .help("write `lens NAME: …` with a `radius`"),
-                );
-                return None;
-            }
-        };
-        if p.lens.is_some() && size.is_none() && !seen.contains_key("radius") {
-            self.diags.push(
-                Diagnostic::error(Code::NoRadius, "a lens needs a radius")
-                    .label(p.span, "no `radius`")
-                    .help("add `radius 1.2 mm`"),
-            );
-            return None;
-        }
+        let radius_given = size.is_some() || seen.contains_key("radius");
+        let footprint = self.footprint(p, metric, radius_given, "whole-field")?;
         let ((cx_, cy), centre_is_virtual) = at?;
         Some(Placed {
             name: p.lens.as_ref().map(|n| n.name.clone()),
@@ -180,5 +156,46 @@ impl Resolver<'_> {
             footprint,
             span: p.span,
         })
+    }
+
+    /// A placement's footprint: a lens takes its metric's rim (a disk if it has
+    /// none) and needs a radius; a whole-field (or whole-volume) behaviour must have
+    /// no rim. `whole` names the latter in the diagnostic. Shared by fields and
+    /// volumes.
+    pub(super) fn footprint(
+        &mut self,
+        p: &ast::Placement,
+        metric: usize,
+        radius_given: bool,
+        whole: &str,
+    ) -> Option<Footprint> {
+        let met = &self.program.metrics[metric];
+        let footprint = match (p.lens.is_some(), met.footprint) {
+            (true, Footprint::Whole) => Footprint::Disk(1.0),
+            (true, f) => f,
+            (false, Footprint::Whole) => Footprint::Whole,
+            (false, _) => {
+                let span = met.span;
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::RimAsWholeField,
+                        format!("`{}` has a rim, so it is placed as a lens", met.name),
+                    )
+                    .label(p.phrase_span, format!("placed as a {whole} behaviour"))
+                    .secondary(span, "its footprint is declared here")
+                    .help("write `lens NAME: …` with a `radius`"),
+                );
+                return None;
+            }
+        };
+        if p.lens.is_some() && !radius_given {
+            self.diags.push(
+                Diagnostic::error(Code::NoRadius, "a lens needs a radius")
+                    .label(p.span, "no `radius`")
+                    .help("add `radius 1.2 mm`"),
+            );
+            return None;
+        }
+        Some(footprint)
     }
 }

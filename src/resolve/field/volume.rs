@@ -416,33 +416,8 @@ impl Resolver<'_> {
             );
         }
         let (metric, args) = resolved?;
-        let met = &self.program.metrics[metric];
-        let footprint = match (p.lens.is_some(), met.footprint) {
-            (true, Footprint::Whole) => Footprint::Disk(1.0),
-            (true, f) => f,
-            (false, Footprint::Whole) => Footprint::Whole,
-            (false, _) => {
-                let span = met.span;
-                self.diags.push(
-                    Diagnostic::error(
-                        Code::RimAsWholeField,
-                        format!("`{}` has a rim, so it is placed as a lens", met.name),
-                    )
-                    .label(p.phrase_span, "placed as a whole-volume behaviour")
-                    .secondary(span, "its footprint is declared here")
-                    .help("write `lens NAME: …` with a `radius`"),
-                );
-                return None;
-            }
-        };
-        if p.lens.is_some() && size.is_none() && !seen.contains_key("radius") {
-            self.diags.push(
-                Diagnostic::error(Code::NoRadius, "a lens needs a radius")
-                    .label(p.span, "no `radius`")
-                    .help("add `radius 1.2 mm`"),
-            );
-            return None;
-        }
+        let radius_given = size.is_some() || seen.contains_key("radius");
+        let footprint = self.footprint(p, metric, radius_given, "whole-volume")?;
         Some(Placed3 {
             name: p.lens.as_ref().map(|n| n.name.clone()),
             is_lens: p.lens.is_some(),
