@@ -187,24 +187,6 @@ fn temporaries(dir: &std::path::Path) -> Vec<String> {
         .collect()
 }
 
-/// A small fast program: one robot through a 90 degree lens.
-const SMALL: &str = "use lenses
-
-field small {
-  frame 200 x 200 px
-  pixel 10 um
-  robot width 20 um, speed 20 um/s
-  background 1
-
-  lens bend: turn 90 deg in lens at (0, 0) radius 0.5 mm
-
-  verify {
-    robot at (-0.9 mm, 0.2 mm) heading 0 deg for 200 s
-    expect all turned -90 deg within 2 deg
-  }
-}
-";
-
 /// A fresh scratch folder for one test.
 fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("stmc-{name}-{}", std::process::id()));
@@ -229,7 +211,7 @@ fn a_write_that_fails_leaves_the_previous_set_and_names_the_file() {
     // error names that file.
     let dir = scratch("atomic");
     let prog = dir.join("small.stm");
-    std::fs::write(&prog, SMALL).unwrap();
+    std::fs::write(&prog, common::SMALL).unwrap();
     let out = dir.join("out");
     let o = out.to_str().unwrap();
     let (code, _, err) = stmc(&["build", "-o", o, prog.to_str().unwrap()]);
@@ -239,7 +221,7 @@ fn a_write_that_fails_leaves_the_previous_set_and_names_the_file() {
     // The second build differs in every file (another robot start and frame shade).
     std::fs::write(
         &prog,
-        SMALL
+        common::SMALL
             .replace("(-0.9 mm, 0.2 mm)", "(-0.9 mm, 0.3 mm)")
             .replace("background 1", "background 1\n  projector white 1.2"),
     )
@@ -287,7 +269,7 @@ fn a_field_name_near_the_file_name_limit_builds() {
     let prog = dir.join("long.stm");
     std::fs::write(
         &prog,
-        SMALL.replace("field small", &format!("field {name}")),
+        common::SMALL.replace("field small", &format!("field {name}")),
     )
     .unwrap();
     let out = dir.join("out");
@@ -302,7 +284,7 @@ fn a_field_name_near_the_file_name_limit_builds() {
 fn stale_temporaries_of_earlier_runs_are_removed() {
     let dir = scratch("stale");
     let prog = dir.join("small.stm");
-    std::fs::write(&prog, SMALL).unwrap();
+    std::fs::write(&prog, common::SMALL).unwrap();
     let out = dir.join("out");
     // Left by runs that were killed: no process has these ids (above pid_max).
     std::fs::create_dir_all(out.join(".stmc-tmp-999999999/old")).unwrap();
@@ -325,7 +307,7 @@ fn sigterm_during_a_build_exits_130_and_leaves_nothing_partial() {
     // Many long robots: the build is still simulating when the signal comes.
     std::fs::write(
         &prog,
-        SMALL.replace(
+        common::SMALL.replace(
             "robot at (-0.9 mm, 0.2 mm) heading 0 deg for 200 s",
             "robots 1000 from (-0.9 mm, -0.4 mm) to (-0.9 mm, 0.4 mm) heading 0 deg for 20000 s",
         ),
@@ -358,8 +340,8 @@ fn sigterm_during_a_build_exits_130_and_leaves_nothing_partial() {
 fn two_programs_with_one_field_name_are_refused_before_anything_is_written() {
     let dir = scratch("clash");
     let (a, b) = (dir.join("a.stm"), dir.join("b.stm"));
-    std::fs::write(&a, SMALL).unwrap();
-    std::fs::write(&b, format!("# another\n{SMALL}")).unwrap();
+    std::fs::write(&a, common::SMALL).unwrap();
+    std::fs::write(&b, format!("# another\n{}", common::SMALL)).unwrap();
     let out = dir.join("out");
     let args = ["build", "-o", out.to_str().unwrap()];
     let (code, stdout, err) =
@@ -391,7 +373,7 @@ fn two_programs_with_one_field_name_are_refused_before_anything_is_written() {
 fn test_with_a_write_failure_still_lists_and_counts_and_exits_2() {
     let dir = scratch("test-write");
     let prog = dir.join("small.stm");
-    std::fs::write(&prog, SMALL).unwrap();
+    std::fs::write(&prog, common::SMALL).unwrap();
     let out = dir.join("out");
     std::fs::create_dir_all(out.join("small.paths.png")).unwrap();
     let (code, stdout, err) = stmc(&["test", "-o", out.to_str().unwrap(), prog.to_str().unwrap()]);
@@ -409,7 +391,7 @@ fn test_with_a_write_failure_still_lists_and_counts_and_exits_2() {
 fn test_does_not_follow_symlinked_folders() {
     let dir = scratch("symlinks");
     std::fs::create_dir_all(dir.join("sub")).unwrap();
-    std::fs::write(dir.join("sub/small.stm"), SMALL).unwrap();
+    std::fs::write(dir.join("sub/small.stm"), common::SMALL).unwrap();
     // A link back up: following it loops (until the path is too long: 41 times the
     // program; with a second such link, without end).
     std::os::unix::fs::symlink("..", dir.join("sub/up")).unwrap();
@@ -423,7 +405,7 @@ fn test_does_not_follow_symlinked_folders() {
 #[test]
 fn test_names_each_program_that_did_not_build() {
     let dir = scratch("broken");
-    std::fs::write(dir.join("good.stm"), SMALL).unwrap();
+    std::fs::write(dir.join("good.stm"), common::SMALL).unwrap();
     std::fs::write(dir.join("bad.stm"), "field f {\n  pixel 0 um\n}\n").unwrap();
     std::fs::copy("tests/build_ui/rim_not_one.stm", dir.join("rim.stm")).unwrap();
     let (code, stdout, _) = stmc(&["test", dir.to_str().unwrap()]);
@@ -449,7 +431,11 @@ fn test_names_each_program_that_did_not_build() {
 fn build_warns_about_failed_expectations_but_exits_0() {
     let dir = scratch("build-warn");
     let prog = dir.join("small.stm");
-    std::fs::write(&prog, SMALL.replace("turned -90 deg", "turned 90 deg")).unwrap();
+    std::fs::write(
+        &prog,
+        common::SMALL.replace("turned -90 deg", "turned 90 deg"),
+    )
+    .unwrap();
     let out = dir.join("out");
     let (code, stdout, err) = stmc(&["build", "-o", out.to_str().unwrap(), prog.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
@@ -518,7 +504,7 @@ fn a_run_out_of_proportion_is_refused_up_front() {
     let prog = dir.join("cost.stm");
     std::fs::write(
         &prog,
-        SMALL.replace(
+        common::SMALL.replace(
             "robot at (-0.9 mm, 0.2 mm) heading 0 deg for 200 s",
             "robots 1000 at (-0.9 mm, 0.2 mm) heading 0 deg for 1000000 s",
         ),

@@ -14,26 +14,9 @@ use common::ChildGuard;
 /// Generous: two loaded cores, a debug build.
 const TIMEOUT: Duration = Duration::from_secs(180);
 
-const SMALL: &str = "use lenses
-
-field small {
-  frame 200 x 200 px
-  pixel 10 um
-  robot width 20 um, speed 20 um/s
-  background 1
-
-  lens bend: turn 90 deg in lens at (0, 0) radius 0.5 mm
-
-  verify {
-    robot at (-0.9 mm, 0.2 mm) heading 0 deg for 200 s
-    expect all turned -90 deg within 2 deg
-  }
-}
-";
-
-/// SMALL with a second expectation, which fails (the lens turns by -90 deg).
+/// common::SMALL with a second expectation, which fails (the lens turns by -90 deg).
 fn changed() -> String {
-    SMALL.replace(
+    common::SMALL.replace(
         "    expect all turned -90 deg within 2 deg\n",
         "    expect all turned -90 deg within 2 deg\n    expect all turned 90 deg within 2 deg\n",
     )
@@ -147,7 +130,7 @@ fn outputs(out: &Path) -> Vec<Vec<u8>> {
 fn rebuilds_on_save_and_keeps_the_last_good_outputs_when_a_build_fails() {
     let dir = scratch("loop");
     let prog = dir.join("small.stm");
-    std::fs::write(&prog, SMALL).unwrap();
+    std::fs::write(&prog, common::SMALL).unwrap();
     let w = Watch::start(&dir, &["-o", "out", "small.stm"]);
     let out = dir.join("out");
     assert!(
@@ -186,7 +169,7 @@ fn rebuilds_on_save_and_keeps_the_last_good_outputs_when_a_build_fails() {
     assert_eq!(names.len(), 5, "{names:?}");
 
     // Fixed again: back to the first program's report.
-    save(&prog, SMALL);
+    save(&prog, common::SMALL);
     assert!(
         w.build(4).contains(": 1 passed, 0 failed"),
         "{}",
@@ -225,7 +208,7 @@ fn a_used_module_in_another_folder_triggers_a_rebuild() {
     let prog = dir.join("small.stm");
     std::fs::write(
         &prog,
-        SMALL
+        common::SMALL
             .replace("use lenses\n", "use lenses\nuse \"lib/sizes.stm\"\n")
             .replace("radius 0.5 mm", "radius size"),
     )
@@ -290,7 +273,7 @@ fn get_as(host: &str, port: u16, method: &str, target: &str) -> (u16, String, Ve
 #[test]
 fn the_preview_server_answers_the_page_status_and_outputs_and_nothing_else() {
     let dir = scratch("serve");
-    std::fs::write(dir.join("small.stm"), SMALL).unwrap();
+    std::fs::write(dir.join("small.stm"), common::SMALL).unwrap();
     std::fs::write(dir.join("secret.png"), b"not an output").unwrap();
     let w = Watch::start(&dir, &["--serve=0", "-o", "out", "small.stm"]);
     let port = w.port();
@@ -447,7 +430,7 @@ fn the_page_in_a_real_browser_shows_the_summary_and_refreshes_after_a_rebuild() 
     };
     let dir = scratch("browser");
     let prog = dir.join("small.stm");
-    std::fs::write(&prog, SMALL).unwrap();
+    std::fs::write(&prog, common::SMALL).unwrap();
     let w = Watch::start(&dir, &["--serve=0", "-o", "out", "small.stm"]);
     let port = w.port();
     w.build(1);
@@ -541,7 +524,7 @@ fn a_changed_calibration_file_triggers_a_rebuild() {
     .unwrap();
     std::fs::write(
         dir.join("small.stm"),
-        SMALL.replace(
+        common::SMALL.replace(
             "  background 1\n",
             "  background 1\n  projector response \"cal/lut.csv\"\n",
         ),

@@ -129,3 +129,21 @@ impl Drop for ChildGuard {
         let _ = self.0.wait();
     }
 }
+
+/// A small fast program: one robot through a 90 degree lens (cli and watch tests).
+pub const SMALL: &str = "use lenses
+
+field small {
+  frame 200 x 200 px
+  pixel 10 um
+  robot width 20 um, speed 20 um/s
+  background 1
+
+  lens bend: turn 90 deg in lens at (0, 0) radius 0.5 mm
+
+  verify {
+    robot at (-0.9 mm, 0.2 mm) heading 0 deg for 200 s
+    expect all turned -90 deg within 2 deg
+  }
+}
+";
