@@ -1,7 +1,7 @@
 //! A metric body compiled to a flat stack program, with its parameters bound.
 //! Walking a tape is several times faster than walking the expression tree.
 
-use super::fold::bind;
+use super::fold::bind_at;
 use super::ops::{binary, call};
 use super::scalar::Scalar;
 use crate::ir::{BinOp, Builtin, Code, Local};
@@ -28,8 +28,13 @@ pub struct Tape {
 impl Tape {
     /// Compile `code` with parameter values bound (constants are folded).
     pub fn compile(code: &Code, params: &[f64]) -> Tape {
+        Tape::compile_at(code, params, None)
+    }
+
+    /// `compile`, with the time `t` bound too when given (a body that reads `t`).
+    pub fn compile_at(code: &Code, params: &[f64], t: Option<f64>) -> Tape {
         let mut ops = Vec::new();
-        emit(&bind(code, params), &mut ops);
+        emit(&bind_at(code, params, t), &mut ops);
         let mut depth = 0usize;
         let mut max = 0usize;
         for op in &ops {
@@ -90,7 +95,8 @@ impl Tape {
                 }
                 Op::Local(l) => {
                     // `Z` (index 4) never reaches a 2D tape: resolve refuses such
-                    // a metric in a field. NaN rather than a panic if it did.
+                    // a metric in a field; `T` is bound when placed. NaN rather
+                    // than a panic if either did.
                     stack[top] = locals
                         .get(l as usize)
                         .copied()

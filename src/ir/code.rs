@@ -5,7 +5,9 @@ use super::{BinOp, Builtin};
 
 /// Lens-local coordinates a metric body may use, in units of the lens radius (scale).
 /// `Z` exists only in volumes (a 2D field refuses a metric that reads it), where
-/// `R` is the 3D radius.
+/// `R` is the 3D radius. `T` is time in seconds since the field started: the one
+/// local of field-level expressions (`background`, a moving centre), and bound to
+/// the time shown when a metric body that reads it is placed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Local {
     R,
@@ -13,6 +15,7 @@ pub enum Local {
     Y,
     Phi,
     Z,
+    T,
 }
 
 /// A typed, resolved expression. `Param(i)` is the i-th metric parameter (or

@@ -25,7 +25,7 @@ pub struct Layer {
 
 impl Layer {
     pub fn new(metric: &Metric, p: &Placed) -> Layer {
-        let tape = Tape::compile(&metric.body, &p.args);
+        let tape = Tape::compile_at(&metric.body, &p.args, Some(p.at_s));
         Layer {
             name: p.name.clone().unwrap_or_else(|| p.text.clone()),
             uses_phi: tape.uses(Local::Phi),

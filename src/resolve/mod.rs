@@ -9,6 +9,7 @@ mod law;
 pub mod modules;
 pub mod program;
 mod suggest;
+pub mod time;
 pub mod volume;
 
 use std::collections::HashMap;

@@ -70,6 +70,12 @@ pub struct Placed {
     pub rotation: f64,
     pub compose: bool,
     pub footprint: Footprint,
+    /// How it moves in time (`at (-1 mm + 2 um/s * t, 0)`, `rotate (10 deg/s * t)`);
+    /// static by default. The fields above are its values at `at_s`.
+    pub motion: super::time::Motion,
+    /// The time this placement shows, s: a metric body that reads `t` is bound to
+    /// it (0 unless it is a snapshot, `time::placed_at`).
+    pub at_s: f64,
     pub span: Span,
 }
 
@@ -262,13 +268,45 @@ pub enum Edge {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExpectKind {
-    Arrive { within_um: f64, target: [f64; 2] },
+    /// `arrive within D` (`by T`: no later than `by_s` seconds after the start).
+    Arrive {
+        within_um: f64,
+        target: [f64; 2],
+        by_s: Option<f64>,
+    },
+    /// `visit P within D then visit Q within E …`: comes within each distance of
+    /// each point at some time, in this order.
+    Visit {
+        stops: Vec<Visit>,
+    },
+    /// `no collision within D`: no two robots of the block (judged on the same
+    /// field) come within D of each other at the same time. Robots do not
+    /// interact; this judges the design.
+    NoCollision {
+        within_um: f64,
+    },
     NoWallContact,
-    Turned { angle: f64, tol: f64 },
-    Returns { tol_um: f64 },
-    Period { period_s: f64, tol_s: f64 },
+    Turned {
+        angle: f64,
+        tol: f64,
+    },
+    Returns {
+        tol_um: f64,
+    },
+    Period {
+        period_s: f64,
+        tol_s: f64,
+    },
     LeavesFrame,
     LeavesBy(Exit),
+}
+
+/// One stop of a `visit … then …` chain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Visit {
+    pub point: [f64; 2],
+    pub within_um: f64,
+    pub span: Span,
 }
 
 /// Where a robot may leave: an edge of the frame or a region's open side.
@@ -334,6 +372,9 @@ pub struct Field {
     pub placements: Vec<Placed>,
     pub regions: Vec<Region>,
     pub verifies: Vec<Verify>,
+    /// Phases, moving parts and frames (`resolve::time`); `None`: a static field,
+    /// which every stage treats as it always has.
+    pub timeline: Option<super::time::Timeline>,
     pub span: Span,
 }
 

@@ -26,7 +26,9 @@ pub(crate) fn holds(
     field: &Field,
 ) -> (bool, Option<f64>) {
     match *kind {
-        ExpectKind::Arrive { within_um, target } => {
+        ExpectKind::Arrive {
+            within_um, target, ..
+        } => {
             let d = if t.outcome == Outcome::Arrived {
                 within_um.min(measure::closest(t, target))
             } else {
@@ -58,6 +60,9 @@ pub(crate) fn holds(
             let through = crate::geometry::nearest_exit(&r.polygon, &sides, [t.end.x, t.end.y]);
             (t.outcome == Outcome::Exited && through == Some(exit), None)
         }
+        // Judged over time (issue 12, in progress): failing until they are, so a
+        // verdict can never pass on them unjudged.
+        ExpectKind::Visit { .. } | ExpectKind::NoCollision { .. } => (false, None),
     }
 }
 

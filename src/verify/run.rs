@@ -70,7 +70,9 @@ pub fn robot_model(field: &Field, cal: &Calibration, model: prog::Model) -> Mode
 pub fn options(field: &Field, v: &prog::Verify, duration: f64) -> SimOptions {
     let [x0, x1, y0, y1] = field.extent_um;
     let target = v.expects.iter().find_map(|e| match e.kind {
-        ExpectKind::Arrive { within_um, target } => Some(Target {
+        ExpectKind::Arrive {
+            within_um, target, ..
+        } => Some(Target {
             p: target,
             radius: within_um,
         }),

@@ -128,6 +128,7 @@ impl Resolver<'_> {
             placements: Vec::new(),
             regions: Vec::new(),
             verifies: Vec::new(),
+            timeline: None,
             span: f.name.span,
         };
         let mut origin = None;

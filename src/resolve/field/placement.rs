@@ -154,6 +154,8 @@ impl Resolver<'_> {
             rotation,
             compose,
             footprint,
+            motion: Default::default(),
+            at_s: 0.0,
             span: p.span,
         })
     }

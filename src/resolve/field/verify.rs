@@ -384,7 +384,11 @@ impl Resolver<'_> {
                         t
                     }
                 };
-                ExpectKind::Arrive { within_um, target }
+                ExpectKind::Arrive {
+                    within_um,
+                    target,
+                    by_s: None,
+                }
             }
             ast::Expectation::NoWallContact => ExpectKind::NoWallContact,
             ast::Expectation::Turned { angle, tol } => {
@@ -581,7 +585,10 @@ impl Resolver<'_> {
 /// expectation holds at t = 0 and tests nothing (`stm::verify::arrived-at-start`).
 pub fn arrived_at_start(v: &Verify, e: &Expect) -> Vec<Diagnostic> {
     let mut out = Vec::new();
-    let ExpectKind::Arrive { within_um, target } = e.kind else {
+    let ExpectKind::Arrive {
+        within_um, target, ..
+    } = e.kind
+    else {
         return out;
     };
     for g in &v.groups {

@@ -1,0 +1,438 @@
+//! Time in a field: what varies, when each phase plays, and which frames the
+//! projector shows. Times are seconds since the field started (`t = 0`).
+//!
+//! A field without any of this has no `Timeline` and every stage treats it as
+//! before. A field with one is, at each instant, a static field: `Field::at(t)`
+//! gives it (placements of the phase playing, moving parts evaluated, metric bodies
+//! that read `t` bound to it), and during a fade two of them and the weight of
+//! the one faded to. The image stages build frames from such snapshots; the
+//! simulator reads the field at a robot's own time and stops at `switches`.
+
+use super::program::{Field, Placed};
+use crate::eval::fold::value_at;
+use crate::ir::Code;
+use crate::source::Span;
+
+/// How a placement varies in time. Each code reads `t` (`Local::T`, s) and yields
+/// internal units (µm, or virtual units inside a region; rad); `None`: fixed at
+/// the placement's static value.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Motion {
+    pub centre: Option<[Code; 2]>,
+    pub rotation: Option<Code>,
+    /// Radius (lens) or scale.
+    pub size: Option<Code>,
+    /// One code per metric argument, when any argument varies.
+    pub args: Option<Vec<Code>>,
+}
+
+impl Motion {
+    pub fn is_static(&self) -> bool {
+        self.centre.is_none()
+            && self.rotation.is_none()
+            && self.size.is_none()
+            && self.args.is_none()
+    }
+}
+
+/// One `phase NAME for D { … }`.
+#[derive(Clone, Debug)]
+pub struct Phase {
+    pub name: String,
+    /// When it first starts, s.
+    pub start_s: f64,
+    /// `for D`; `None`: until the end (only the last phase, outside a cycle).
+    pub duration_s: Option<f64>,
+    /// `fade D` written before this phase: over its first D seconds the field
+    /// blends linearly from the previous phase's intensity to this one's. 0: a cut.
+    pub fade_in_s: f64,
+    /// Frame-level placements of this phase (besides the field's own, which hold
+    /// throughout).
+    pub placements: Vec<Placed>,
+    /// Per region, in `Field::regions` order: the region's virtual placements
+    /// during this phase (besides the region's own).
+    pub region_placements: Vec<Vec<Placed>>,
+    /// Something in it varies continuously while it plays: a moving placement, a
+    /// metric body or the background reading `t`, or the fade into it.
+    pub varies: bool,
+    pub span: Span,
+}
+
+/// A field's time structure.
+#[derive(Clone, Debug)]
+pub struct Timeline {
+    /// `background` as code over `t`, when it varies (`Field::background` is its
+    /// value at `t = 0`).
+    pub background: Option<Code>,
+    /// The phases in playing order; empty: the field's placements hold throughout.
+    pub phases: Vec<Phase>,
+    /// `cycle { … }`: the phases from this index on repeat, in order, for ever.
+    pub cycle_from: Option<usize>,
+    /// `frames N per s`: the rate at which continuously varying parts are sampled.
+    pub frames_per_s: Option<f64>,
+    pub frames_span: Option<Span>,
+    /// Anything varies continuously (with no phases: the field's own placements or
+    /// background); such parts need `frames_per_s`.
+    pub varies: bool,
+    /// Length of the frame sequence, s: the phases' total, one pass through a cycle
+    /// after the phases before it, or (an open last phase, no phases) the longest
+    /// robot run of the field's verify blocks.
+    pub horizon_s: f64,
+}
+
+/// One playing of a phase (a cycle's phases play again and again).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Occurrence {
+    /// Index into `Timeline::phases`; `None` for a field without phases.
+    pub phase: Option<usize>,
+    pub start_s: f64,
+    /// `f64::INFINITY` for an open last phase.
+    pub end_s: f64,
+}
+
+/// One image of the sequence the projector plays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameSpec {
+    pub index: usize,
+    pub start_s: f64,
+    /// `None`: shown until the end (an open last phase that does not vary).
+    pub duration_s: Option<f64>,
+    pub phase: Option<usize>,
+    /// The time whose field the frame shows: the middle of its interval (its start
+    /// when open-ended), so a varying field is sampled to second order.
+    pub sample_s: f64,
+}
+
+impl Timeline {
+    /// Period of the cycle, s.
+    pub fn cycle_period(&self) -> Option<f64> {
+        let from = self.cycle_from?;
+        Some(
+            self.phases[from..]
+                .iter()
+                .map(|p| p.duration_s.unwrap_or(0.0))
+                .sum(),
+        )
+    }
+
+    /// The phase occurrences that overlap `[0, end)`, in order.
+    pub fn occurrences(&self, end: f64) -> Vec<Occurrence> {
+        if self.phases.is_empty() {
+            return vec![Occurrence {
+                phase: None,
+                start_s: 0.0,
+                end_s: f64::INFINITY,
+            }];
+        }
+        let mut out = Vec::new();
+        let mut t = 0.0;
+        let once = self.cycle_from.unwrap_or(self.phases.len());
+        for (k, p) in self.phases[..once].iter().enumerate() {
+            let e = p.duration_s.map_or(f64::INFINITY, |d| t + d);
+            out.push(Occurrence {
+                phase: Some(k),
+                start_s: t,
+                end_s: e,
+            });
+            t = e;
+            if t >= end {
+                return out;
+            }
+        }
+        let Some(from) = self.cycle_from else {
+            return out;
+        };
+        // A cycle of zero length would never advance; resolve refuses it.
+        if self.cycle_period().is_none_or(|p| p <= 0.0) {
+            return out;
+        }
+        while t < end {
+            for (k, p) in self.phases.iter().enumerate().skip(from) {
+                let e = t + p.duration_s.unwrap_or(0.0);
+                out.push(Occurrence {
+                    phase: Some(k),
+                    start_s: t,
+                    end_s: e,
+                });
+                t = e;
+                if t >= end {
+                    break;
+                }
+            }
+        }
+        out
+    }
+
+    /// The occurrence playing at time `t >= 0` (at a boundary, the one starting).
+    pub fn occurrence_at(&self, t: f64) -> Occurrence {
+        let occ = self.occurrences(t + f64::EPSILON.max(t.abs() * 1e-15));
+        *occ.iter().rev().find(|o| o.start_s <= t).unwrap_or(&occ[0])
+    }
+
+    /// Times in `(0, end)` where the field jumps or starts or stops changing (phase
+    /// boundaries and fade ends): a robot's integration stops at each, so no step
+    /// straddles one.
+    pub fn switches(&self, end: f64) -> Vec<f64> {
+        let mut out = Vec::new();
+        for o in self.occurrences(end) {
+            if o.start_s > 0.0 && o.start_s < end {
+                out.push(o.start_s);
+            }
+            if let Some(k) = o.phase {
+                let f = self.phases[k].fade_in_s;
+                let e = o.start_s + f;
+                if f > 0.0 && e > 0.0 && e < end && e < o.end_s {
+                    out.push(e);
+                }
+            }
+        }
+        out.dedup();
+        out
+    }
+
+    /// The frame sequence: over `[0, horizon_s)`, one frame per phase occurrence
+    /// that does not vary, and frames of `1 / frames_per_s` (the last of an
+    /// occurrence shorter) in one that does. Phase changes are frame boundaries.
+    pub fn frames(&self) -> Vec<FrameSpec> {
+        let mut out: Vec<FrameSpec> = Vec::new();
+        let horizon = self.horizon_s;
+        for o in self.occurrences(horizon) {
+            let varies = match o.phase {
+                Some(k) => self.phases[k].varies,
+                None => self.varies,
+            };
+            let end = o.end_s.min(horizon);
+            let step = match self.frames_per_s {
+                Some(f) if varies && f > 0.0 => 1.0 / f,
+                _ => {
+                    let open = o.end_s.is_infinite();
+                    let duration = (!open).then_some(o.end_s - o.start_s);
+                    out.push(FrameSpec {
+                        index: out.len(),
+                        start_s: o.start_s,
+                        duration_s: duration,
+                        phase: o.phase,
+                        sample_s: match duration {
+                            Some(d) => o.start_s + 0.5 * d,
+                            None => o.start_s,
+                        },
+                    });
+                    continue;
+                }
+            };
+            let mut k = 0u64;
+            loop {
+                let a = o.start_s + k as f64 * step;
+                if a >= end - 1e-9 * step {
+                    break;
+                }
+                let b = (o.start_s + (k + 1) as f64 * step).min(end);
+                out.push(FrameSpec {
+                    index: out.len(),
+                    start_s: a,
+                    duration_s: Some(b - a),
+                    phase: o.phase,
+                    sample_s: 0.5 * (a + b),
+                });
+                k += 1;
+            }
+        }
+        out
+    }
+}
+
+/// What a field shows at one instant: a static field, and during a fade the field
+/// faded from with the weight `a` of `field` (`I = (1 - a) I_from + a I_field`).
+#[derive(Clone, Debug)]
+pub struct Shown {
+    pub field: Field,
+    pub fading_from: Option<(Field, f64)>,
+}
+
+/// A placement as shown at time `t`: its motion evaluated, and `at_s` set so a
+/// metric body that reads `t` is bound to it.
+pub fn placed_at(p: &Placed, t: f64) -> Placed {
+    let mut q = p.clone();
+    if let Some([cx, cy]) = &p.motion.centre {
+        q.centre = [value_at(cx, t), value_at(cy, t)];
+    }
+    if let Some(r) = &p.motion.rotation {
+        q.rotation = value_at(r, t);
+    }
+    if let Some(s) = &p.motion.size {
+        q.size = value_at(s, t);
+    }
+    if let Some(args) = &p.motion.args {
+        q.args = args.iter().map(|a| value_at(a, t)).collect();
+    }
+    q.motion = Motion::default();
+    q.at_s = t;
+    q
+}
+
+impl Field {
+    /// The static field shown at time `t` during phase occurrence `o` (see
+    /// `Timeline::occurrence_at`), without fading.
+    fn static_at(&self, t: f64, phase: Option<usize>) -> Field {
+        let mut f = self.clone();
+        let Some(tl) = self.timeline.as_ref() else {
+            return f;
+        };
+        if let Some(b) = &tl.background {
+            f.background = value_at(b, t);
+        }
+        f.placements = self.placements.iter().map(|p| placed_at(p, t)).collect();
+        for r in &mut f.regions {
+            r.placements = r.placements.iter().map(|p| placed_at(p, t)).collect();
+        }
+        if let Some(k) = phase {
+            let ph = &tl.phases[k];
+            f.placements
+                .extend(ph.placements.iter().map(|p| placed_at(p, t)));
+            for (r, extra) in f.regions.iter_mut().zip(&ph.region_placements) {
+                r.placements.extend(extra.iter().map(|p| placed_at(p, t)));
+            }
+        }
+        f.timeline = None;
+        f
+    }
+
+    /// What the field shows at time `t >= 0`. A field without a timeline shows
+    /// itself.
+    pub fn at(&self, t: f64) -> Shown {
+        let Some(tl) = self.timeline.as_ref() else {
+            return Shown {
+                field: self.clone(),
+                fading_from: None,
+            };
+        };
+        let occ = tl.occurrences(t + f64::EPSILON.max(t.abs() * 1e-15));
+        let k = occ.iter().rposition(|o| o.start_s <= t).unwrap_or(0);
+        let o = occ[k];
+        let field = self.static_at(t, o.phase);
+        let fading_from = o.phase.and_then(|p| {
+            let f = tl.phases[p].fade_in_s;
+            let a = (t - o.start_s) / f;
+            if f <= 0.0 || a >= 1.0 || k == 0 {
+                return None;
+            }
+            Some((self.static_at(t, occ[k - 1].phase), a))
+        });
+        Shown { field, fading_from }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::Span;
+
+    fn phase(name: &str, start: f64, d: Option<f64>, fade: f64, varies: bool) -> Phase {
+        Phase {
+            name: name.into(),
+            start_s: start,
+            duration_s: d,
+            fade_in_s: fade,
+            placements: Vec::new(),
+            region_placements: Vec::new(),
+            varies,
+            span: Span::new(crate::source::FileId(0), 0, 0),
+        }
+    }
+
+    fn timeline(
+        phases: Vec<Phase>,
+        cycle_from: Option<usize>,
+        fps: Option<f64>,
+        h: f64,
+    ) -> Timeline {
+        Timeline {
+            background: None,
+            phases,
+            cycle_from,
+            frames_per_s: fps,
+            frames_span: None,
+            varies: false,
+            horizon_s: h,
+        }
+    }
+
+    #[test]
+    fn occurrences_unroll_a_cycle() {
+        // a (10 s) once, then b (3 s), c (2 s) for ever.
+        let tl = timeline(
+            vec![
+                phase("a", 0.0, Some(10.0), 0.0, false),
+                phase("b", 10.0, Some(3.0), 0.0, false),
+                phase("c", 13.0, Some(2.0), 0.0, false),
+            ],
+            Some(1),
+            None,
+            15.0,
+        );
+        assert_eq!(tl.cycle_period(), Some(5.0));
+        let occ = tl.occurrences(21.0);
+        let got: Vec<(Option<usize>, f64, f64)> =
+            occ.iter().map(|o| (o.phase, o.start_s, o.end_s)).collect();
+        assert_eq!(
+            got,
+            vec![
+                (Some(0), 0.0, 10.0),
+                (Some(1), 10.0, 13.0),
+                (Some(2), 13.0, 15.0),
+                (Some(1), 15.0, 18.0),
+                (Some(2), 18.0, 20.0),
+                (Some(1), 20.0, 23.0),
+            ]
+        );
+        // At a boundary the phase starting plays.
+        assert_eq!(tl.occurrence_at(15.0).phase, Some(1));
+        assert_eq!(tl.occurrence_at(14.999).phase, Some(2));
+        assert_eq!(tl.switches(21.0), vec![10.0, 13.0, 15.0, 18.0, 20.0]);
+        // One frame per occurrence over one pass: a, b, c.
+        let frames = tl.frames();
+        assert_eq!(frames.len(), 3);
+        assert_eq!(
+            (frames[2].start_s, frames[2].duration_s, frames[2].sample_s),
+            (13.0, Some(2.0), 14.0)
+        );
+    }
+
+    #[test]
+    fn frames_sample_varying_phases_at_the_rate() {
+        // a holds 1 s, b varies for 1.1 s at 4 frames/s: 0.25 s frames, the last
+        // 0.1 s; then an open phase c that does not vary: one frame held.
+        let tl = timeline(
+            vec![
+                phase("a", 0.0, Some(1.0), 0.0, false),
+                phase("b", 1.0, Some(1.1), 0.0, true),
+                phase("c", 2.1, None, 0.0, false),
+            ],
+            None,
+            Some(4.0),
+            5.0,
+        );
+        let f = tl.frames();
+        let starts: Vec<f64> = f.iter().map(|f| f.start_s).collect();
+        assert_eq!(starts.len(), 7, "{starts:?}");
+        assert!((f[5].duration_s.unwrap() - 0.1).abs() < 1e-12);
+        assert_eq!(f[6].duration_s, None);
+        assert_eq!(f[6].phase, Some(2));
+        assert!((f[1].sample_s - 1.125).abs() < 1e-12);
+        assert!(f.iter().enumerate().all(|(k, g)| g.index == k));
+    }
+
+    #[test]
+    fn a_fade_is_a_switch_and_ends_one() {
+        let tl = timeline(
+            vec![
+                phase("a", 0.0, Some(10.0), 0.0, false),
+                phase("b", 10.0, Some(10.0), 4.0, true),
+            ],
+            None,
+            Some(1.0),
+            20.0,
+        );
+        assert_eq!(tl.switches(100.0), vec![10.0, 14.0]);
+    }
+}
