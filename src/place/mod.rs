@@ -30,6 +30,10 @@ pub struct FieldModel {
     /// Intensity outside every region: white, set once the image's white is known,
     /// so that a motor crossing a wall sees bright light and turns away.
     pub outside: f64,
+    /// During a fade between two phases (`resolve::time::Shown`): the field faded
+    /// from and the weight `a` of this one, `I = (1 - a) I_from + a I_self`. Its
+    /// regions are this field's (the same maps), so one set of hints serves both.
+    pub fading_from: Option<(Box<FieldModel>, f64)>,
 }
 
 impl FieldModel {
@@ -65,7 +69,60 @@ impl FieldModel {
             layers,
             regions,
             outside: f64::INFINITY,
+            fading_from: None,
         })
+    }
+
+    /// The model of a field as shown at one time (`Field::at`), on the maps of
+    /// `base` (the same field's model, maps solved once): only the placements are
+    /// placed anew. `outside` is `base`'s.
+    pub fn shown(
+        program: &Program,
+        shown: &crate::resolve::time::Shown,
+        base: &FieldModel,
+    ) -> Result<FieldModel, Vec<Diagnostic>> {
+        let one = |field: &Field| -> Result<FieldModel, Vec<Diagnostic>> {
+            let mut regions = Vec::new();
+            let mut errors = Vec::new();
+            for (r, b) in field.regions.iter().zip(&base.regions) {
+                match b.with_placements(r, &program.metrics, field.background) {
+                    Ok(m) => regions.push(m),
+                    Err(e) => errors.extend(e),
+                }
+            }
+            if !errors.is_empty() {
+                return Err(errors);
+            }
+            Ok(FieldModel {
+                background: field.background,
+                layers: field
+                    .placements
+                    .iter()
+                    .map(|p| Layer::new(&program.metrics[p.metric], p))
+                    .collect(),
+                regions,
+                outside: base.outside,
+                fading_from: None,
+            })
+        };
+        let mut model = one(&shown.field)?;
+        if let Some((from, a)) = &shown.fading_from {
+            model.fading_from = Some((Box::new(one(from)?), *a));
+        }
+        Ok(model)
+    }
+
+    /// `(1 - a) from + a own` during a fade, else `own`.
+    fn blend<T>(
+        &self,
+        own: T,
+        from: impl FnOnce(&FieldModel) -> T,
+        mix: impl Fn(T, T, f64) -> T,
+    ) -> T {
+        match &self.fading_from {
+            Some((f, a)) => mix(from(f), own, *a),
+            None => own,
+        }
     }
 
     /// The region containing a point, if any.
@@ -90,6 +147,15 @@ impl FieldModel {
 
     /// `intensity`, starting each region's inverse map from `hints` and updating them.
     pub fn intensity_near(&self, p: [f64; 2], hints: &mut Hints) -> f64 {
+        let own = self.own_intensity_near(p, hints);
+        self.blend(
+            own,
+            |f| f.own_intensity_near(p, hints),
+            |a, b, w| (1.0 - w) * a + w * b,
+        )
+    }
+
+    fn own_intensity_near(&self, p: [f64; 2], hints: &mut Hints) -> f64 {
         if self.regions.is_empty() {
             return self.background / self.index(p);
         }
@@ -101,6 +167,20 @@ impl FieldModel {
 
     /// `intensity_grad`, starting each region's inverse map from `hints`.
     pub fn intensity_grad_near(&self, p: [f64; 2], hints: &mut Hints) -> (f64, [f64; 2]) {
+        let own = self.own_intensity_grad_near(p, hints);
+        self.blend(
+            own,
+            |f| f.own_intensity_grad_near(p, hints),
+            |(ia, ga), (ib, gb), w| {
+                (
+                    (1.0 - w) * ia + w * ib,
+                    [(1.0 - w) * ga[0] + w * gb[0], (1.0 - w) * ga[1] + w * gb[1]],
+                )
+            },
+        )
+    }
+
+    fn own_intensity_grad_near(&self, p: [f64; 2], hints: &mut Hints) -> (f64, [f64; 2]) {
         if self.regions.is_empty() {
             let n = self.index([Dual::new(p[0], [1.0, 0.0]), Dual::new(p[1], [0.0, 1.0])]);
             let i = Dual::constant(self.background) / n;
@@ -116,6 +196,15 @@ impl FieldModel {
     /// both motors are in one region, only the centre is mapped and the motors are
     /// placed from it (`RegionModel::motor_pair`); else each motor is looked up.
     pub fn intensity_pair_near(&self, c: [f64; 2], o: [f64; 2], hints: &mut Hints) -> (f64, f64) {
+        let own = self.own_intensity_pair_near(c, o, hints);
+        self.blend(
+            own,
+            |f| f.own_intensity_pair_near(c, o, hints),
+            |(la, ra), (lb, rb), w| ((1.0 - w) * la + w * lb, (1.0 - w) * ra + w * rb),
+        )
+    }
+
+    fn own_intensity_pair_near(&self, c: [f64; 2], o: [f64; 2], hints: &mut Hints) -> (f64, f64) {
         let (a, b) = ([c[0] + o[0], c[1] + o[1]], [c[0] - o[0], c[1] - o[1]]);
         if let Some(k) = self.regions.iter().position(|r| r.contains(c)) {
             let r = &self.regions[k];
@@ -126,7 +215,10 @@ impl FieldModel {
                 return pair;
             }
         }
-        (self.intensity_near(a, hints), self.intensity_near(b, hints))
+        (
+            self.own_intensity_near(a, hints),
+            self.own_intensity_near(b, hints),
+        )
     }
 
     /// The region containing `p` and `w(p)` in it.

@@ -18,7 +18,8 @@ pub const MAP_TOL: f64 = 1e-10;
 #[derive(Clone, Debug)]
 pub struct RegionModel {
     pub name: String,
-    pub map: ScMap,
+    /// Shared by the snapshots of a field that varies in time: solved once.
+    pub map: std::sync::Arc<ScMap>,
     /// Behaviours in virtual coordinates.
     pub layers: Vec<Layer>,
     pub background: f64,
@@ -40,6 +41,26 @@ impl RegionModel {
         let verts: Vec<C> = region.polygon.iter().map(|p| C::new(p[0], p[1])).collect();
         let map = ScMap::with_progress(&verts, region.map, MAP_TOL, progress)
             .map_err(|e| vec![map_error(region, &verts, &e)])?;
+        RegionModel::on_map(std::sync::Arc::new(map), region, metrics, background)
+    }
+
+    /// The region's behaviours (as `region` has them now, e.g. at one time of a
+    /// field that varies) placed on a map already solved.
+    pub fn with_placements(
+        &self,
+        region: &Region,
+        metrics: &[Metric],
+        background: f64,
+    ) -> Result<RegionModel, Vec<Diagnostic>> {
+        RegionModel::on_map(self.map.clone(), region, metrics, background)
+    }
+
+    fn on_map(
+        map: std::sync::Arc<ScMap>,
+        region: &Region,
+        metrics: &[Metric],
+        background: f64,
+    ) -> Result<RegionModel, Vec<Diagnostic>> {
         let mut errors = Vec::new();
         let mut layers = Vec::new();
         for p in &region.placements {

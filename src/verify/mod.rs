@@ -20,6 +20,7 @@ pub mod sensitivity;
 pub mod simulate;
 pub mod tabulated;
 pub mod ticks;
+pub mod timed;
 #[doc(hidden)]
 pub mod turn180_robots;
 pub mod variation;
