@@ -122,19 +122,19 @@ fn build_of_a_volume_writes_its_slices_sidecar_and_report() {
     let dir = std::env::temp_dir().join(format!("stmc-volume-{}", std::process::id()));
     let (code, out, err) = stmc(&["build", "-o", dir.to_str().unwrap(), "examples/lens3d.stm"]);
     assert_eq!(code, 0, "{err}");
-    assert!(out.starts_with("lens3d: 60 x 60 x 40 voxels"), "{out}");
-    assert!(out.contains("3/3 expectations hold"), "{out}");
+    assert!(out.starts_with("lens3d: 240 x 240 x 160 voxels"), "{out}");
+    assert!(out.contains("4/4 expectations hold"), "{out}");
     let slices: Vec<_> = std::fs::read_dir(dir.join("lens3d.z"))
         .unwrap()
         .flatten()
         .collect();
-    assert_eq!(slices.len(), 40);
+    assert_eq!(slices.len(), 160);
     let first = image::open(dir.join("lens3d.z/0000.png")).unwrap();
-    assert_eq!((first.width(), first.height()), (60, 60));
+    assert_eq!((first.width(), first.height()), (240, 240));
     assert!(matches!(first, image::DynamicImage::ImageLuma16(_)));
     let side: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("lens3d.z.json")).unwrap()).unwrap();
-    assert_eq!(side["voxel_um"], 100.0);
+    assert_eq!(side["voxel_um"], 25.0);
     assert_eq!(side["white"], 1.0);
     for f in ["lens3d.report.json", "lens3d.report.md", "lens3d.paths.png"] {
         assert!(dir.join(f).is_file(), "missing {f}");
@@ -159,7 +159,7 @@ fn build_of_a_volume_writes_its_slices_sidecar_and_report() {
         out.contains("PASS examples/lens3d.stm: lens3d: expect all leaves volume"),
         "{out}"
     );
-    assert!(out.ends_with("3 passed, 0 failed\n"), "{out}");
+    assert!(out.ends_with("4 passed, 0 failed\n"), "{out}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -12,7 +12,7 @@ use crate::report::volume::VolumeReport;
 use crate::resolve::program::Program;
 use crate::resolve::volume::{ExpectKind3, Volume};
 use crate::units::{percent, show};
-use crate::verify::volume::run_volume;
+use crate::verify::volume::{VoxelField, run_volume};
 
 /// A built volume, ready to write.
 pub struct BuiltVolume {
@@ -124,18 +124,22 @@ pub fn build_volume(program: &Program, v: &Volume) -> Result<BuiltVolume, Vec<Di
             .help("a metric's index must stay positive wherever it applies: shrink its scale or limit it with `within`"),
         );
     }
-    let blocks = run_volume(v, &model, slices.white);
+    // Robots also run on the slices as they are written (16-bit, read back).
+    let image = VoxelField::new(v, slices.gray16_all(), slices.white);
+    let blocks = run_volume(v, &model, &image, slices.white);
     for (b, blk) in v.verifies.iter().zip(&blocks) {
         let failed = blk
             .robots
             .iter()
-            .filter(|r| r.outcome.starts_with("failed"))
+            .filter(|r| {
+                r.field.outcome.starts_with("failed") || r.image.outcome.starts_with("failed")
+            })
             .count();
         if failed > 0 {
             warnings.push(
                 Diagnostic::warning(
                     Code::IntegrationFailed,
-                    format!("{failed} robots' integration failed"),
+                    format!("{failed} robots' integration failed (on the field or the image)"),
                 )
                 .label(b.span, "in this block")
                 .help("their outcome is `failed` and every expectation judged on them fails; a shorter time limit (`for T`) may help"),

@@ -69,6 +69,11 @@ pub fn sample(model: &VolumeModel, v: &Volume) -> Slices {
 }
 
 impl Slices {
+    /// Every slice's gray levels, in order: what the files hold.
+    pub fn gray16_all(&self) -> Vec<u16> {
+        (0..self.size[2]).flat_map(|k| self.gray16(k)).collect()
+    }
+
     /// Slice `k` as 16-bit gray levels (invalid voxels black).
     pub fn gray16(&self, k: usize) -> Vec<u16> {
         let n = self.size[0] * self.size[1];

@@ -90,6 +90,11 @@ impl Legend {
         }
     }
 
+    /// The card's width and height on a canvas `canvas_w` pixels wide.
+    pub fn size(&self, canvas_w: f32) -> (f32, f32) {
+        self.layout(canvas_w - 2.0 * self.pad()).size
+    }
+
     /// The card's top-left corner on `canvas`: in the corner along the bottom or
     /// top edge where `covered(x, y, w, h)` (how much drawn lies under the card) is
     /// least; ties go to bottom-left, top-left, bottom-right, top-right.

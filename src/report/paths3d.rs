@@ -1,26 +1,47 @@
 //! A volume's paths picture, `NAME.paths.png`: three orthogonal projections side
 //! by side (xy, xz, yz), each over the dimmed intensity of the box's mid-plane in
-//! it, with every robot's path projected onto it, coloured by outcome as in a
-//! field's picture (green arrived, blue left, purple timeout, magenta failed).
+//! it, with every robot's path projected onto it, coloured by outcome (green
+//! arrived, blue left, purple out of time, magenta failed): bold on the analytic
+//! field, thin and faint on the slices as emitted. Below the panels, a legend
+//! card and a scale bar (the panels share one scale), drawn with the 2D
+//! picture's primitives.
 
+use super::canvas::{Canvas, Ink, Pen};
+use super::legend::{Legend, Swatch};
+use super::scale_bar::ScaleBar;
+use super::stroke_font::Lettering;
 use crate::place::volume::VolumeModel;
-use crate::png::{Pixels, encode};
 use crate::resolve::volume::Volume;
 use crate::verify::volume::VolumeBlock;
+use crate::verify::volume::judge::VolumeRun;
 
 /// Pixels along the longer side of each panel.
 const PANEL: usize = 320;
 /// Gap between panels.
 const GAP: usize = 8;
+/// Height of the panels' names above them.
+const TITLE: usize = 16;
+
+const FONT: Lettering = Lettering { size: 8.0 };
+const INK: Ink = Ink::solid([30, 30, 30]);
+
+/// Outcomes in the legend's order: what the report says, the colour, the words.
+const OUTCOMES: [(&str, [u8; 3], &str); 3] = [
+    ("arrived", [30, 170, 60], "arrived"),
+    ("left volume", [40, 90, 220], "left volume"),
+    ("timeout", [150, 60, 200], "out of time"),
+];
+const FAILED: [u8; 3] = [230, 0, 200];
 
 fn colour(outcome: &str) -> [u8; 3] {
-    match outcome {
-        "arrived" => [30, 170, 60],
-        "left volume" => [40, 90, 220],
-        "timeout" => [150, 60, 200],
-        _ => [230, 0, 200],
-    }
+    OUTCOMES
+        .iter()
+        .find(|o| o.0 == outcome)
+        .map_or(FAILED, |o| o.1)
 }
+
+const FIELD_WIDTH: f32 = 1.6;
+const IMAGE_WIDTH: f32 = 0.9;
 
 struct Panel {
     /// Which coordinates are across and up.
@@ -43,8 +64,12 @@ pub fn picture(v: &Volume, model: &VolumeModel, white: f64, blocks: &[VolumeBloc
         x0 += w + GAP;
     }
     let width = x0 - GAP;
-    let height = panels.iter().map(|p| p.h).max().unwrap_or(1);
-    let mut img = vec![255u8; width * height * 3];
+    let panels_h = panels.iter().map(|p| p.h).max().unwrap_or(1);
+    let legend = legend(blocks, scale);
+    let (_, lh) = legend.size(width as f32);
+    let band = (lh + 2.0 * legend_margin()).ceil() as usize;
+    let height = TITLE + panels_h + band;
+    let mut rgb = vec![[255u8; 3]; width * height];
     let mid: [f64; 3] = std::array::from_fn(|i| 0.5 * (e[i][0] + e[i][1]));
     for p in &panels {
         for row in 0..p.h {
@@ -59,42 +84,99 @@ pub fn picture(v: &Volume, model: &VolumeModel, white: f64, blocks: &[VolumeBloc
                 } else {
                     0
                 };
-                let k = (row * width + p.x0 + col) * 3;
-                img[k..k + 3].copy_from_slice(&[g, g, g]);
+                rgb[(TITLE + row) * width + p.x0 + col] = [g, g, g];
             }
         }
     }
-    for r in blocks.iter().flat_map(|b| &b.robots) {
-        let c = colour(&r.outcome);
-        for p in &panels {
-            let to_px = |q: [f64; 3]| {
-                (
-                    (q[p.axes[0]] - e[p.axes[0]][0]) * scale,
-                    (e[p.axes[1]][1] - q[p.axes[1]]) * scale,
-                )
-            };
-            let mut put = |x: f64, y: f64, c: [u8; 3]| {
-                if x >= 0.0 && y >= 0.0 && (x as usize) < p.w && (y as usize) < p.h {
-                    let k = ((y as usize) * width + p.x0 + x as usize) * 3;
-                    img[k..k + 3].copy_from_slice(&c);
-                }
-            };
-            for w in r.path.windows(2) {
-                let (a, b) = (to_px(w[0].1), to_px(w[1].1));
-                let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).clamp(1, 4096);
-                for s in 0..=n {
-                    let t = s as f64 / n as f64;
-                    put(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1), c);
-                }
+    let mut canvas = Canvas::from_rgb(width, height, rgb);
+    for p in &panels {
+        let name: String = p.axes.iter().map(|&a| ['x', 'y', 'z'][a]).collect();
+        FONT.draw(&mut canvas, &name, p.x0 as f32 + 2.0, 4.0, INK);
+    }
+    let robots: Vec<_> = blocks.iter().flat_map(|b| &b.robots).collect();
+    for p in &panels {
+        let to_px = |q: [f64; 3]| {
+            (
+                (p.x0 as f64 + (q[p.axes[0]] - e[p.axes[0]][0]) * scale) as f32,
+                (TITLE as f64 + (e[p.axes[1]][1] - q[p.axes[1]]) * scale) as f32,
+            )
+        };
+        let mut path = |run: &VolumeRun, width: f32, alpha: f32| {
+            if run.path.len() < 2 {
+                return;
             }
-            // A dot at the start.
-            let s = to_px(r.start);
-            for dy in -2i32..=2 {
-                for dx in -2i32..=2 {
-                    put(s.0 + f64::from(dx), s.1 + f64::from(dy), [0, 0, 0]);
+            let pen = Pen {
+                width,
+                ink: Ink::faint(colour(&run.outcome), alpha),
+            };
+            canvas.stroke(pen, |pb| {
+                let (x, y) = to_px(run.path[0].1);
+                pb.move_to(x, y);
+                for &(_, q) in &run.path[1..] {
+                    let (x, y) = to_px(q);
+                    pb.line_to(x, y);
                 }
-            }
+            });
+        };
+        // The slices' robots under the field's, so both show where they agree.
+        for r in &robots {
+            path(&r.image, IMAGE_WIDTH, 0.6);
+        }
+        for r in &robots {
+            path(&r.field, FIELD_WIDTH, 1.0);
+        }
+        for r in &robots {
+            canvas.disk(to_px(r.start), 2.5, Ink::solid([0, 0, 0]));
         }
     }
-    encode(width, height, Pixels::Rgb8(&img))
+    let m = legend_margin();
+    legend.draw(&mut canvas, m, (TITLE + panels_h) as f32 + m);
+    canvas.png()
+}
+
+fn legend_margin() -> f32 {
+    0.6 * FONT.size
+}
+
+fn legend(blocks: &[VolumeBlock], scale: f64) -> Legend {
+    let grey = [60, 60, 60];
+    let mut entries = vec![
+        (
+            Swatch::Line(Pen {
+                width: FIELD_WIDTH,
+                ink: Ink::solid(grey),
+            }),
+            "robot on the field".to_string(),
+        ),
+        (
+            Swatch::Line(Pen {
+                width: IMAGE_WIDTH,
+                ink: Ink::faint(grey, 0.6),
+            }),
+            "robot on the slices".to_string(),
+        ),
+        (Swatch::Dot(2.0, [0, 0, 0]), "start".to_string()),
+    ];
+    let outcomes: Vec<&str> = blocks
+        .iter()
+        .flat_map(|b| &b.robots)
+        .flat_map(|r| [r.field.outcome.as_str(), r.image.outcome.as_str()])
+        .collect();
+    for (name, c, words) in OUTCOMES {
+        if outcomes.contains(&name) {
+            entries.push((Swatch::Patch(Ink::solid(c)), words.to_string()));
+        }
+    }
+    if outcomes.iter().any(|o| colour(o) == FAILED) {
+        entries.push((
+            Swatch::Patch(Ink::solid(FAILED)),
+            "integration failed".to_string(),
+        ));
+    }
+    Legend {
+        entries,
+        // A bar of at most a third of a panel, true to the panels' scale.
+        scale: Some(ScaleBar::new(1.0 / scale, PANEL as f32 / 3.0)),
+        font: FONT,
+    }
 }

@@ -13,6 +13,7 @@ use crate::check::adjacency::Joint;
 use crate::emit::slices::Slices;
 use crate::resolve::volume::Volume;
 use crate::verify::expect::ExpectResult;
+use crate::verify::run::On;
 use crate::verify::volume::VolumeBlock;
 
 /// The volume report format and its version.
@@ -161,22 +162,32 @@ impl VolumeReport {
         let _ = writeln!(s, "\n## Robots\n");
         let _ = writeln!(
             s,
-            "| block | model | start (µm) | end (µm) | outcome | t (s) | turned (°) |\n|---|---|---|---|---|---|---|"
+            "| block | model | on | start (µm) | end (µm) | outcome | t (s) | turned (°) |\n|---|---|---|---|---|---|---|---|"
         );
         let p = |v: [f64; 3]| format!("({:.1}, {:.1}, {:.1})", v[0], v[1], v[2]);
         for blk in &self.blocks {
             for r in &blk.robots {
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} | {} | {} | {:.1} | {:.2} |",
-                    blk.name.as_deref().unwrap_or("-"),
-                    blk.model,
-                    p(r.start),
-                    p(r.end),
-                    r.outcome,
-                    r.t_end,
-                    r.turned_deg
-                );
+                for on in [On::Field, On::Image] {
+                    let run = r.on(on);
+                    // An outcome that differs from the field's is marked.
+                    let outcome = if on == On::Image && r.differs {
+                        format!("**{}**", run.outcome)
+                    } else {
+                        run.outcome.clone()
+                    };
+                    let _ = writeln!(
+                        s,
+                        "| {} | {} | {} | {} | {} | {} | {:.1} | {:.2} |",
+                        blk.name.as_deref().unwrap_or("-"),
+                        blk.model,
+                        on.name(),
+                        p(r.start),
+                        p(run.end),
+                        outcome,
+                        run.t_end,
+                        run.turned_deg
+                    );
+                }
             }
         }
         if !self.warnings.is_empty() {

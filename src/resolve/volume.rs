@@ -1,7 +1,7 @@
 //! The resolved form of a `volume`: a 3D field (docs/language.md, "Volumes").
 //! Quantities are in internal units (µm, rad, s), like [`super::program::Field`].
 
-use super::program::{Footprint, Model, Quantifier, RobotSpec};
+use super::program::{Footprint, Judged, Model, Quantifier, RobotSpec};
 use crate::source::Span;
 
 /// Most voxels a volume may hold (512³).
@@ -81,6 +81,9 @@ pub enum ExpectKind3 {
 #[derive(Clone, Debug)]
 pub struct Expect3 {
     pub text: String,
+    /// Judge on the analytic field only, on the emitted slices only, or (default)
+    /// on both, as in a field.
+    pub on: Judged,
     pub quantifier: Quantifier,
     pub kind: ExpectKind3,
     pub span: Span,

@@ -617,14 +617,12 @@ impl Resolver<'_> {
     }
 
     fn expect3(&mut self, cx: &Cx, e: &ast::Expect, vol: &Volume) -> Option<Expect3> {
-        if let Some((_, span)) = &e.on {
-            self.diags.push(not_in_volume(
-                *span,
-                "image to judge on",
-                "a volume's robots are judged on the designed field",
-            ));
-            return None;
-        }
+        // `on field`, `on image` as in a field: the image is the emitted slices.
+        let on = match e.on.as_ref().map(|(w, _)| w.as_str()) {
+            Some("field") => Judged::Field,
+            Some("image") => Judged::Image,
+            _ => Judged::Both,
+        };
         if let Some((_, span)) = &e.confidence {
             self.diags.push(not_in_volume(
                 *span,
@@ -703,6 +701,7 @@ impl Resolver<'_> {
         };
         Some(Expect3 {
             text: e.text.clone(),
+            on,
             quantifier,
             kind,
             span: e.span,

@@ -1,5 +1,6 @@
 //! A volume's verify blocks: every robot simulated (in parallel, results in
-//! order), every expectation judged. A robot whose integration failed, or that
+//! order) on the analytic field and on the slices as emitted, every expectation
+//! judged on both (or on the one its `on field` / `on image` names). A robot whose integration failed, or that
 //! never moved a body width, is an unknown outcome: it counts against `all` and
 //! `at least`, and as doing it against `none` and `at most`.
 
@@ -8,19 +9,17 @@ use serde::Serialize;
 
 use super::robot::{Model3, unit};
 use super::simulate::{Outcome3, Trajectory3, simulate3};
+use super::voxels::VoxelField;
 use crate::place::volume::VolumeModel;
-use crate::resolve::program::{Footprint, Model, Quantifier};
-use crate::resolve::volume::{ExpectKind3, Start3, Verify3, Volume};
+use crate::resolve::program::{Footprint, Judged, Model, Quantifier};
+use crate::resolve::volume::{Expect3, ExpectKind3, Start3, Verify3, Volume};
 use crate::verify::expect::ExpectResult;
 use crate::verify::measure::returns_away;
+use crate::verify::run::On;
 
-/// One robot of a block, as the report shows it.
+/// Where one robot ended, on one of the two fields.
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
-pub struct VolumeRobot {
-    /// Start position, µm.
-    pub start: [f64; 3],
-    /// Start heading (unit vector).
-    pub heading: [f64; 3],
+pub struct VolumeRun {
     /// End position, µm.
     pub end: [f64; 3],
     /// End heading (unit vector).
@@ -35,6 +34,32 @@ pub struct VolumeRobot {
     pub path: Vec<(f64, [f64; 3])>,
 }
 
+/// One robot of a block, as the report shows it: its run on the analytic field
+/// (`end` … `turned_deg`) and on the slices as emitted (`image`).
+#[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
+pub struct VolumeRobot {
+    /// Start position, µm.
+    pub start: [f64; 3],
+    /// Start heading (unit vector).
+    pub heading: [f64; 3],
+    /// On the analytic field.
+    #[serde(flatten)]
+    pub field: VolumeRun,
+    /// The same robot on the emitted 16-bit slices, read back trilinearly.
+    pub image: VolumeRun,
+    /// The outcomes on the field and on the image differ.
+    pub differs: bool,
+}
+
+impl VolumeRobot {
+    pub fn on(&self, on: On) -> &VolumeRun {
+        match on {
+            On::Field => &self.field,
+            On::Image => &self.image,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct VolumeBlock {
     pub name: Option<String>,
@@ -42,6 +67,22 @@ pub struct VolumeBlock {
     pub model: String,
     pub robots: Vec<VolumeRobot>,
     pub expectations: Vec<ExpectResult>,
+}
+
+/// One robot simulated on both fields.
+struct Run3 {
+    start: Start3,
+    field: Trajectory3,
+    image: Trajectory3,
+}
+
+impl Run3 {
+    fn on(&self, on: On) -> &Trajectory3 {
+        match on {
+            On::Field => &self.field,
+            On::Image => &self.image,
+        }
+    }
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -82,17 +123,29 @@ pub fn ode_options(vol: &Volume, v: &Verify3) -> ode::dopri::Options {
     }
 }
 
-/// Simulate and judge every verify block of `vol`; `white` is the intensity
-/// that drives a robot at its full `speed` (the brightest voxel centre).
-pub fn run_volume(vol: &Volume, field: &VolumeModel, white: f64) -> Vec<VolumeBlock> {
+/// Simulate and judge every verify block of `vol`, each robot on the analytic
+/// `field` and on `image` (the slices as emitted); `white` is the intensity that
+/// drives a robot at its full `speed` (the brightest voxel centre).
+pub fn run_volume(
+    vol: &Volume,
+    field: &VolumeModel,
+    image: &VoxelField,
+    white: f64,
+) -> Vec<VolumeBlock> {
     let k = vol.robot.speed_um_per_s / white;
     vol.verifies
         .iter()
-        .map(|v| run_block(vol, v, field, k))
+        .map(|v| run_block(vol, v, field, image, k))
         .collect()
 }
 
-fn run_block(vol: &Volume, v: &Verify3, field: &VolumeModel, k: f64) -> VolumeBlock {
+fn run_block(
+    vol: &Volume,
+    v: &Verify3,
+    field: &VolumeModel,
+    image: &VoxelField,
+    k: f64,
+) -> VolumeBlock {
     let model = match v.model {
         Model::Geodesic => Model3::geodesic(k),
         Model::Finite => Model3::finite(k, 0.5 * vol.robot.width_um),
@@ -124,13 +177,12 @@ fn run_block(vol: &Volume, v: &Verify3, field: &VolumeModel, k: f64) -> VolumeBl
         ExpectKind3::Arrive { within_um, target } => Some((target, within_um)),
         _ => None,
     });
-    let runs: Vec<(Start3, Trajectory3)> = jobs
+    let runs: Vec<Run3> = jobs
         .par_iter()
-        .map(|&(s, t)| {
-            (
-                s,
-                simulate3(&model, field, s, t, &opts, stop, &targets, &aways),
-            )
+        .map(|&(s, t)| Run3 {
+            start: s,
+            field: simulate3(&model, field, s, t, &opts, stop, &targets, &aways),
+            image: simulate3(&model, image, s, t, &opts, stop, &targets, &aways),
         })
         .collect();
     let width = vol.robot.width_um;
@@ -160,23 +212,31 @@ fn run_block(vol: &Volume, v: &Verify3, field: &VolumeModel, k: f64) -> VolumeBl
         },
         robots: runs
             .into_iter()
-            .map(|(s, t)| VolumeRobot {
-                start: s.pos,
-                heading: unit(s.heading),
-                end: t.end.pos,
-                end_heading: t.end.heading,
-                t_end: t.t_end,
-                outcome: match t.outcome {
-                    Outcome3::Timeout => "timeout".into(),
-                    Outcome3::LeftVolume => "left volume".into(),
-                    Outcome3::Arrived => "arrived".into(),
-                    Outcome3::Failed(s) => format!("failed: {s:?}"),
-                },
-                turned_deg: angle_between(unit(s.heading), t.end.heading).to_degrees(),
-                path: t.path,
+            .map(|r| VolumeRobot {
+                start: r.start.pos,
+                heading: unit(r.start.heading),
+                differs: r.field.outcome != r.image.outcome,
+                field: report_run(r.start, r.field),
+                image: report_run(r.start, r.image),
             })
             .collect(),
         expectations,
+    }
+}
+
+fn report_run(s: Start3, t: Trajectory3) -> VolumeRun {
+    VolumeRun {
+        end: t.end.pos,
+        end_heading: t.end.heading,
+        t_end: t.t_end,
+        outcome: match t.outcome {
+            Outcome3::Timeout => "timeout".into(),
+            Outcome3::LeftVolume => "left volume".into(),
+            Outcome3::Arrived => "arrived".into(),
+            Outcome3::Failed(s) => format!("failed: {s:?}"),
+        },
+        turned_deg: angle_between(unit(s.heading), t.end.heading).to_degrees(),
+        path: t.path,
     }
 }
 
@@ -197,17 +257,46 @@ fn unknown(s: &Start3, t: &Trajectory3, width: f64) -> bool {
     far.is_nan() || far < width
 }
 
-fn judge(
-    e: &crate::resolve::volume::Expect3,
-    runs: &[(Start3, Trajectory3)],
+/// Judge one expectation on the field and on the image; it passes when it holds
+/// wherever it is judged (`on field`, `on image`, or by default both), as in a field.
+fn judge(e: &Expect3, runs: &[Run3], width: f64, target: usize, away: usize) -> ExpectResult {
+    let mut passed = true;
+    let mut parts = Vec::new();
+    for on in [On::Field, On::Image] {
+        let (here, detail) = judge_on(e, runs, on, width, target, away);
+        let judged = match e.on {
+            Judged::Both => true,
+            Judged::Field => on == On::Field,
+            Judged::Image => on == On::Image,
+        };
+        if judged {
+            passed &= here;
+        }
+        let note = if judged { "" } else { " (not judged)" };
+        parts.push(format!("{detail}{note}"));
+    }
+    ExpectResult {
+        text: e.text.clone(),
+        passed,
+        detail: parts.join("; "),
+        span: Some(e.span),
+    }
+}
+
+/// Whether the expectation holds on one field, and what was measured there.
+fn judge_on(
+    e: &Expect3,
+    runs: &[Run3],
+    on: On,
     width: f64,
     target: usize,
     away: usize,
-) -> ExpectResult {
+) -> (bool, String) {
     let mut ok = 0usize;
     let mut unknowns = 0usize;
     let mut values = Vec::new();
-    for (s, t) in runs {
+    for r in runs {
+        let (s, t) = (&r.start, r.on(on));
         if unknown(s, t, width) {
             unknowns += 1;
             continue;
@@ -265,10 +354,8 @@ fn judge(
     } else {
         String::new()
     };
-    ExpectResult {
-        text: e.text.clone(),
+    (
         passed,
-        detail: format!("{ok}/{n} robots in the volume{range}{unk}"),
-        span: Some(e.span),
-    }
+        format!("{ok}/{n} robots on the {}{range}{unk}", on.name()),
+    )
 }

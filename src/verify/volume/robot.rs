@@ -18,7 +18,7 @@
 //! error), which `tests/physics3d.rs` measures. `delta` is half the robot's width,
 //! as the 2D finite model's motors are.
 
-use crate::place::volume::VolumeModel;
+use super::scene::Scene3;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Kind3 {
@@ -85,7 +85,13 @@ impl Model3 {
     }
 
     /// `(speed, dchi/dt)` at position `p` with unit heading `c` and body axis `e`.
-    fn drive(&self, f: &VolumeModel, p: [f64; 3], c: [f64; 3], e: [f64; 3]) -> (f64, [f64; 3]) {
+    fn drive<S: Scene3 + ?Sized>(
+        &self,
+        f: &S,
+        p: [f64; 3],
+        c: [f64; 3],
+        e: [f64; 3],
+    ) -> (f64, [f64; 3]) {
         match self.kind {
             Kind3::Geodesic => {
                 let (i, g) = f.intensity_grad(p);
@@ -114,7 +120,7 @@ impl Model3 {
     }
 
     /// Right-hand side of `[p, chi, e1]`.
-    pub fn rhs(&self, f: &VolumeModel, y: &[f64; 9]) -> [f64; 9] {
+    pub fn rhs<S: Scene3 + ?Sized>(&self, f: &S, y: &[f64; 9]) -> [f64; 9] {
         let p = [y[0], y[1], y[2]];
         let c = unit([y[3], y[4], y[5]]);
         let e = [y[6], y[7], y[8]];

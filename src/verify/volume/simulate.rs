@@ -6,7 +6,7 @@ use ode::dopri::{self, Status};
 use ode::events::{Direction, Event};
 
 use super::robot::{Model3, unit};
-use crate::place::volume::VolumeModel;
+use super::scene::Scene3;
 use crate::resolve::volume::Start3;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,9 +47,9 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// within `stop.1` of the point `stop.0`; `targets` and `aways` are what the
 /// expectations will ask (closest approaches, returns to the start).
 #[allow(clippy::too_many_arguments)]
-pub fn simulate3(
+pub fn simulate3<S: Scene3 + ?Sized>(
     model: &Model3,
-    field: &VolumeModel,
+    field: &S,
     start: Start3,
     t_max: f64,
     ode_opts: &dopri::Options,
@@ -58,7 +58,7 @@ pub fn simulate3(
     aways: &[f64],
 ) -> Trajectory3 {
     let y0 = Model3::state(start.pos, unit(start.heading));
-    let ext = field.extent_um;
+    let ext = field.extent_um();
     let inside = move |y: &[f64; 9]| {
         (0..3)
             .map(|i| (y[i] - ext[i][0]).min(ext[i][1] - y[i]))

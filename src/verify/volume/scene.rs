@@ -1,0 +1,27 @@
+//! What a robot in a volume senses: the analytic field (`VolumeModel`) or the
+//! slices as emitted (`VoxelField`).
+
+use crate::place::volume::VolumeModel;
+
+/// A static intensity field in a box, as one robot senses it. Lengths in µm.
+pub trait Scene3: Sync {
+    fn intensity(&self, p: [f64; 3]) -> f64;
+    /// Value and gradient (µm⁻¹).
+    fn intensity_grad(&self, p: [f64; 3]) -> (f64, [f64; 3]);
+    /// `[[x0, x1], [y0, y1], [z0, z1]]`, µm: a robot crossing a face has left.
+    fn extent_um(&self) -> [[f64; 2]; 3];
+}
+
+impl Scene3 for VolumeModel {
+    fn intensity(&self, p: [f64; 3]) -> f64 {
+        VolumeModel::intensity(self, p)
+    }
+
+    fn intensity_grad(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+        VolumeModel::intensity_grad(self, p)
+    }
+
+    fn extent_um(&self) -> [[f64; 2]; 3] {
+        self.extent_um
+    }
+}

@@ -1,0 +1,122 @@
+//! The volume as robots see it once it is realised: the emitted 16-bit slices read
+//! back (gray `g` is intensity `g / 65535 · white`, black where the index was not
+//! positive), interpolated trilinearly between voxel centres. Beyond the outermost
+//! centres the interpolant is constant (the nearest face's values), so its
+//! gradient across that face is zero there. The geodesic model steers by the
+//! gradient of this interpolant (piecewise linear along each axis within a cell);
+//! the finite model reads it at its four sensors.
+
+use super::scene::Scene3;
+use crate::resolve::volume::Volume;
+
+pub struct VoxelField {
+    /// Voxels along x, y, z.
+    size: [usize; 3],
+    /// Gray per voxel, in the slices' order: slice by slice from z0, each row-major
+    /// from its top row (y1), columns from x0.
+    gray: Vec<u16>,
+    /// Intensity of one gray level (`white / 65535`).
+    step: f64,
+    voxel_um: f64,
+    extent_um: [[f64; 2]; 3],
+}
+
+impl VoxelField {
+    /// The field of gray levels `gray` (the slices' order), `white` the intensity
+    /// of 65535.
+    pub fn new(v: &Volume, gray: Vec<u16>, white: f64) -> VoxelField {
+        let size = v.size_vox.map(|n| n as usize);
+        assert_eq!(gray.len(), size[0] * size[1] * size[2]);
+        VoxelField {
+            size,
+            gray,
+            step: white / 65535.0,
+            voxel_um: v.voxel_um,
+            extent_um: v.extent_um,
+        }
+    }
+
+    /// The intensity of voxel `(i, j, k)` (`j` counts rows from the top).
+    pub fn voxel(&self, i: usize, j: usize, k: usize) -> f64 {
+        let [nx, ny, _] = self.size;
+        f64::from(self.gray[(k * ny + j) * nx + i]) * self.step
+    }
+
+    /// Along one axis: the lower node of the cell holding continuous voxel
+    /// coordinate `f` (centres on whole numbers), the position in it, and whether
+    /// `f` lies between the outermost centres (else the interpolant is constant).
+    fn axis(f: f64, n: usize) -> (usize, f64, bool) {
+        if n < 2 {
+            return (0, 0.0, false);
+        }
+        let top = (n - 1) as f64;
+        let inside = (0.0..=top).contains(&f);
+        let c = f.clamp(0.0, top);
+        let i = (c.floor() as usize).min(n - 2);
+        (i, c - i as f64, inside)
+    }
+
+    /// The eight nodes around `p`, the positions in the cell and which axes vary.
+    fn cell(&self, p: [f64; 3]) -> ([f64; 8], [f64; 3], [bool; 3]) {
+        let [ex, ey, ez] = self.extent_um;
+        let h = self.voxel_um;
+        let f = [
+            (p[0] - ex[0]) / h - 0.5,
+            (ey[1] - p[1]) / h - 0.5,
+            (p[2] - ez[0]) / h - 0.5,
+        ];
+        let mut lo = [0; 3];
+        let mut t = [0.0; 3];
+        let mut inside = [false; 3];
+        for a in 0..3 {
+            (lo[a], t[a], inside[a]) = Self::axis(f[a], self.size[a]);
+        }
+        let hi: [usize; 3] = std::array::from_fn(|a| (lo[a] + 1).min(self.size[a] - 1));
+        let mut v = [0.0; 8];
+        for (n, v) in v.iter_mut().enumerate() {
+            let pick = |a: usize| if n >> a & 1 == 1 { hi[a] } else { lo[a] };
+            *v = self.voxel(pick(0), pick(1), pick(2));
+        }
+        (v, t, inside)
+    }
+}
+
+/// Trilinear interpolation of the corners `v` (bit `a` of the index: the upper
+/// node along axis `a`) at `t`, and its partial derivatives in cell units.
+fn trilinear(v: [f64; 8], t: [f64; 3]) -> (f64, [f64; 3]) {
+    let lerp = |a: f64, b: f64, s: f64| a + (b - a) * s;
+    // Along x, then y, then z.
+    let x: [f64; 4] = std::array::from_fn(|m| lerp(v[2 * m], v[2 * m + 1], t[0]));
+    let dx: [f64; 4] = std::array::from_fn(|m| v[2 * m + 1] - v[2 * m]);
+    let y = [lerp(x[0], x[1], t[1]), lerp(x[2], x[3], t[1])];
+    let dxy = [lerp(dx[0], dx[1], t[1]), lerp(dx[2], dx[3], t[1])];
+    let dy = [x[1] - x[0], x[3] - x[2]];
+    (
+        lerp(y[0], y[1], t[2]),
+        [
+            lerp(dxy[0], dxy[1], t[2]),
+            lerp(dy[0], dy[1], t[2]),
+            y[1] - y[0],
+        ],
+    )
+}
+
+impl Scene3 for VoxelField {
+    fn intensity(&self, p: [f64; 3]) -> f64 {
+        let (v, t, _) = self.cell(p);
+        trilinear(v, t).0
+    }
+
+    fn intensity_grad(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+        let (v, t, inside) = self.cell(p);
+        let (i, d) = trilinear(v, t);
+        let h = self.voxel_um;
+        let g = |a: usize| if inside[a] { d[a] / h } else { 0.0 };
+        // Rows count downward, y upward.
+        (i, [g(0), -g(1), g(2)])
+    }
+
+    fn extent_um(&self) -> [[f64; 2]; 3] {
+        self.extent_um
+    }
+}
