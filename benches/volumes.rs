@@ -1,0 +1,162 @@
+//! Issue 13's volume benchmarks (targets on 2 cores):
+//!
+//! - 1000 robots through `examples/fisheye3d.stm` for one period `2 pi R / k`, as
+//!   `stmc build` runs them (the finite model; on the analytic field, and on the
+//!   16-bit slices read back): target under 0.2 s on the field.
+//! - Sampling a 256³ volume holding 2 lenses (a Luneburg lens and an exact 90°
+//!   lens, whose index is a root solved per voxel) at its voxel centres, as the
+//!   build writes the slices: target under 1 s.
+//!
+//! Wall time is the median of 3 runs; CPU seconds (all threads, from
+//! `/proc/self/stat`) do not count other processes' load on a shared machine.
+//!
+//! `cargo bench --bench volumes [-- ROBOTS SIDE]` (defaults 1000, 256).
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use stmc::emit::slices;
+use stmc::place::volume::VolumeModel;
+use stmc::resolve::volume::Start3;
+use stmc::resolve::{self, SearchPath};
+use stmc::source::Sources;
+use stmc::verify::volume::judge::ode_options;
+use stmc::verify::volume::{Model3, Scene3, VoxelField, simulate3};
+
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .map(|x| x.parse().unwrap_or(0.0))
+        .collect();
+    if f.len() < 13 {
+        return f64::NAN;
+    }
+    (f[11] + f[12]) / 100.0
+}
+
+/// Median wall and CPU seconds of 3 runs of `f`.
+fn time<T>(mut f: impl FnMut() -> T) -> (f64, f64, T) {
+    let mut walls = Vec::new();
+    let mut cpus = Vec::new();
+    let mut last = None;
+    for _ in 0..3 {
+        let (t, c) = (Instant::now(), cpu_seconds());
+        last = Some(f());
+        walls.push(t.elapsed().as_secs_f64());
+        cpus.push(cpu_seconds() - c);
+    }
+    walls.sort_by(f64::total_cmp);
+    cpus.sort_by(f64::total_cmp);
+    (walls[1], cpus[1], last.expect("ran"))
+}
+
+fn compile(name: &str, src: String) -> stmc::resolve::program::Program {
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        name,
+        None,
+        src.into_bytes(),
+        &SearchPath::default(),
+    );
+    assert!(
+        out.diagnostics.iter().all(|d| !d.is_error()),
+        "{name} resolves"
+    );
+    out.program
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let n: usize = args.first().and_then(|a| a.parse().ok()).unwrap_or(1000);
+    let side: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(256);
+    println!("rayon threads: {}", rayon::current_num_threads());
+    fisheye(n);
+    slicing(side);
+}
+
+/// `n` robots of fisheye3d's first block for one period.
+fn fisheye(n: usize) {
+    let src =
+        std::fs::read_to_string("examples/fisheye3d.stm").expect("run from the repository root");
+    let program = compile("fisheye3d.stm", src);
+    let v = &program.volumes[0];
+    let model = VolumeModel::new(&program, v);
+    let s = slices::sample(&model, v);
+    let image = VoxelField::new(v, s.gray16_all(), s.white);
+    let k = v.robot.speed_um_per_s / s.white;
+    let robot = Model3::finite(k, 0.5 * v.robot.width_um);
+    let scale = v.placements[0].size;
+    let period = 2.0 * std::f64::consts::PI * scale / k;
+    // Starts at 0.625 ... 1 R on the x axis, headings in planes tilted by 0 ... 80°
+    // about it, tangential: every robot on its own orbit.
+    let starts: Vec<Start3> = (0..n)
+        .map(|i| {
+            let t = i as f64 / n.max(2) as f64;
+            let r = scale * (0.625 + 0.375 * ((i * 7919) % n) as f64 / n as f64);
+            let tilt = (80.0 * t).to_radians();
+            Start3 {
+                pos: [r, 0.0, 0.0],
+                heading: [0.0, tilt.cos(), tilt.sin()],
+            }
+        })
+        .collect();
+    let opts = ode_options(v, &v.verifies[0]);
+    let run = |f: &(dyn Scene3 + Sync)| {
+        starts
+            .par_iter()
+            .map(|&s| simulate3(&robot, f, s, period, &opts, None, &[], &[1.0]))
+            .collect::<Vec<_>>()
+    };
+    let (wall, cpu, runs) = time(|| run(&model));
+    // The orbit closes after one period: how far from the start each ends.
+    let miss = runs
+        .iter()
+        .zip(&starts)
+        .map(|(t, s)| {
+            (0..3)
+                .map(|i| (t.end.pos[i] - s.pos[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max);
+    println!(
+        "fisheye3d, {n} robots for one period ({period:.0} s), field: {:.3} s wall, {:.3} s CPU; worst return {miss:.3} um",
+        wall, cpu
+    );
+    let (wall, cpu, _) = time(|| run(&image));
+    println!(
+        "fisheye3d, {n} robots for one period, slices: {:.3} s wall, {:.3} s CPU",
+        wall, cpu
+    );
+}
+
+/// A `side`³ volume of 10 um voxels with two lenses, sampled at voxel centres.
+fn slicing(side: usize) {
+    let mm = side as f64 * 0.01;
+    let src = format!(
+        "use lenses\nvolume big {{\n box {mm} mm x {mm} mm x {mm} mm\n voxel 10 um\n background 1\n \
+         lens a: focus in lens at ({x}, 0, 0) mm radius {r} mm\n \
+         lens b: turn 90 deg in lens at (-{x}, 0, 0) mm radius {r} mm\n}}\n",
+        x = 0.25 * mm,
+        r = 0.2 * mm
+    );
+    let program = compile("big.stm", src);
+    let v = &program.volumes[0];
+    let model = VolumeModel::new(&program, v);
+    let (wall, cpu, s) = time(|| slices::sample(&model, v));
+    println!(
+        "slicing {side}^3 voxels with 2 lenses: {wall:.3} s wall, {cpu:.3} s CPU (white {:.4}, {} invalid)",
+        s.white, s.invalid
+    );
+    let (wall, cpu, g) = time(|| s.gray16_all());
+    println!(
+        "quantising them to 16 bits: {wall:.3} s wall, {cpu:.3} s CPU ({} voxels)",
+        g.len()
+    );
+}
