@@ -10,7 +10,8 @@
 //! Wall time is the median of 3 runs; CPU seconds (all threads, from
 //! `/proc/self/stat`) do not count other processes' load on a shared machine.
 //!
-//! `cargo bench --bench volumes [-- ROBOTS SIDE]` (defaults 1000, 256).
+//! `cargo bench --bench volumes [-- ROBOTS SIDE] [--field-only]` (defaults 1000, 256); with
+//! `STMC_BENCH_RTOL=1` also the slices' robots at rtol 1e-8 … 1e-6 against 1e-9.
 
 use std::time::Instant;
 
@@ -20,7 +21,7 @@ use stmc::place::volume::VolumeModel;
 use stmc::resolve::volume::Start3;
 use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
-use stmc::verify::volume::judge::ode_options;
+use stmc::verify::volume::judge::{IMAGE_RTOL, ode_options};
 use stmc::verify::volume::{Model3, Scene3, VoxelField, simulate3};
 
 fn cpu_seconds() -> f64 {
@@ -129,11 +130,53 @@ fn fisheye(n: usize) {
         "fisheye3d, {n} robots for one period ({period:.0} s), field: {:.3} s wall, {:.3} s CPU; worst return {miss:.3} um",
         wall, cpu
     );
-    let (wall, cpu, _) = time(|| run(&image));
+    if std::env::args().any(|a| a == "--field-only") {
+        return;
+    }
+    let mut image_opts = opts.clone();
+    (image_opts.rtol, image_opts.atol) = (IMAGE_RTOL, IMAGE_RTOL);
+    let (wall, cpu, _) = time(|| {
+        starts
+            .par_iter()
+            .map(|&s| simulate3(&robot, &image, s, period, &image_opts, None, &[], &[1.0]))
+            .collect::<Vec<_>>()
+    });
     println!(
-        "fisheye3d, {n} robots for one period, slices: {:.3} s wall, {:.3} s CPU",
+        "fisheye3d, {n} robots for one period, slices (rtol {IMAGE_RTOL:e}, as built): {:.3} s wall, {:.3} s CPU",
         wall, cpu
     );
+    if std::env::var("STMC_BENCH_RTOL").is_err() {
+        return;
+    }
+    // What the slices' tolerance changes: ends against rtol 1e-9's.
+    let reference = run(&image);
+    {
+        for tol in [1e-8, 1e-7, 1e-6] {
+            let mut o = opts.clone();
+            (o.rtol, o.atol) = (tol, tol);
+            let (wall, cpu, runs) = time(|| {
+                starts
+                    .par_iter()
+                    .map(|&s| simulate3(&robot, &image, s, period, &o, None, &[], &[1.0]))
+                    .collect::<Vec<_>>()
+            });
+            let d = runs
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| {
+                    (0..3)
+                        .map(|i| (a.end.pos[i] - b.end.pos[i]).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .fold(0.0, f64::max);
+            let pts: usize = runs.iter().map(|t| t.path.len()).sum();
+            let pts0: usize = reference.iter().map(|t| t.path.len()).sum();
+            println!(
+                "  slices at rtol {tol:e}: {wall:.3} s wall, {cpu:.3} s CPU, ends within {d:.4} um of rtol 1e-9's, path points {pts} vs {pts0}"
+            );
+        }
+    }
 }
 
 /// A `side`³ volume of 10 um voxels with two lenses, sampled at voxel centres.

@@ -123,6 +123,13 @@ pub fn ode_options(vol: &Volume, v: &Verify3) -> ode::dopri::Options {
     }
 }
 
+/// The integrator's tolerance on the slices. Their light's gradient jumps at every
+/// voxel face, and at the field's 1e-9 Dormand–Prince spends most of its steps on
+/// the kinks; at 1e-8 (what a field's robots run at, in 2D) fisheye3d's robots end
+/// within 0.03 µm of where 1e-9 puts them, at half the cost, far below what the
+/// slices themselves change (micrometres; `benches/volumes.rs`).
+pub const IMAGE_RTOL: f64 = 1e-8;
+
 /// Simulate and judge every verify block of `vol`, each robot on the analytic
 /// `field` and on `image` (the slices as emitted); `white` is the intensity that
 /// drives a robot at its full `speed` (the brightest voxel centre).
@@ -172,6 +179,11 @@ fn run_block(
         .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
         .collect();
     let opts = ode_options(vol, v);
+    let image_opts = ode::dopri::Options {
+        rtol: IMAGE_RTOL,
+        atol: IMAGE_RTOL,
+        ..opts.clone()
+    };
     // As in a field, a robot stops when it reaches the block's first target.
     let stop = v.expects.iter().find_map(|e| match e.kind {
         ExpectKind3::Arrive { within_um, target } => Some((target, within_um)),
@@ -182,7 +194,7 @@ fn run_block(
         .map(|&(s, t)| Run3 {
             start: s,
             field: simulate3(&model, field, s, t, &opts, stop, &targets, &aways),
-            image: simulate3(&model, image, s, t, &opts, stop, &targets, &aways),
+            image: simulate3(&model, image, s, t, &image_opts, stop, &targets, &aways),
         })
         .collect();
     let width = vol.robot.width_um;
@@ -242,19 +254,11 @@ fn report_run(s: Start3, t: Trajectory3) -> VolumeRun {
 
 /// Whether a robot's outcome is unknown: its integration failed, or it never got
 /// a body width from its start (the verdict would hold at t = 0).
-fn unknown(s: &Start3, t: &Trajectory3, width: f64) -> bool {
+fn unknown(t: &Trajectory3, width: f64) -> bool {
     if matches!(t.outcome, Outcome3::Failed(_)) {
         return true;
     }
-    let far = t
-        .path
-        .iter()
-        .map(|&(_, p)| {
-            let d: [f64; 3] = std::array::from_fn(|i| p[i] - s.pos[i]);
-            dot(d, d).sqrt()
-        })
-        .fold(0.0, f64::max);
-    far.is_nan() || far < width
+    t.farthest.is_nan() || t.farthest < width
 }
 
 /// Judge one expectation on the field and on the image; it passes when it holds
@@ -297,7 +301,7 @@ fn judge_on(
     let mut values = Vec::new();
     for r in runs {
         let (s, t) = (&r.start, r.on(on));
-        if unknown(s, t, width) {
+        if unknown(t, width) {
             unknowns += 1;
             continue;
         }

@@ -24,7 +24,8 @@ pub enum Outcome3 {
 
 #[derive(Clone, Debug)]
 pub struct Trajectory3 {
-    /// Accepted steps and interpolated points: `(t, position)`.
+    /// Points of the path, `(t, position)`: interpolated points at least a
+    /// 2000th of the box apart, and the end.
     pub path: Vec<(f64, [f64; 3])>,
     pub end: Start3,
     pub t_end: f64,
@@ -34,13 +35,20 @@ pub struct Trajectory3 {
     /// For each queried `away`: the closest return to the start after first
     /// going farther than it (`None`: never went that far).
     pub returns: Vec<Option<f64>>,
+    /// The farthest it got from its start, µm (over the finite points).
+    pub farthest: f64,
 }
 
 /// Points of the interpolant checked per step for closest approaches.
 const PER_STEP: usize = 32;
 
+fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+}
+
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    dist2(a, b).sqrt()
 }
 
 /// Simulate `start` for `t_max` seconds, stopping if it leaves the box or comes
@@ -97,7 +105,35 @@ pub fn simulate3<S: Scene3 + ?Sized>(
         Status::Terminated(_) => Outcome3::Arrived,
         s => Outcome3::Failed(s),
     };
+    // What the expectations ask is measured on every interpolated point; the
+    // path kept (for the picture) only where it moved a 2000th of the box's
+    // longest side from the last point kept.
+    let keep = (0..3).map(|i| ext[i][1] - ext[i][0]).fold(0.0, f64::max) / 2000.0;
+    let keep2 = keep * keep;
     let mut path: Vec<(f64, [f64; 3])> = Vec::new();
+    // Squared distances, rooted at the end (the root is monotone, so the least
+    // root is the root of the least square, to the bit).
+    let mut closest2 = vec![f64::INFINITY; targets.len()];
+    // Per `away`: the closest return after first going farther (None: not yet).
+    let mut returns2: Vec<Option<f64>> = vec![None; aways.len()];
+    let mut far2 = 0.0f64;
+    let mut visit = |t: f64, p: [f64; 3], last: bool| {
+        for (c, &q) in closest2.iter_mut().zip(targets) {
+            *c = c.min(dist2(p, q));
+        }
+        let d2 = dist2(p, start.pos);
+        far2 = far2.max(d2);
+        for (r, &away) in returns2.iter_mut().zip(aways) {
+            match r {
+                Some(best) => *best = best.min(d2),
+                None if d2.sqrt() > away => *r = Some(d2),
+                None => {}
+            }
+        }
+        if last || path.last().is_none_or(|&(_, q)| dist2(p, q) >= keep2) {
+            path.push((t, p));
+        }
+    };
     let t_last = sol.t_last();
     for seg in &sol.segments {
         for j in 0..PER_STEP {
@@ -107,27 +143,13 @@ pub fn simulate3<S: Scene3 + ?Sized>(
                 break;
             }
             let y = seg.eval(t);
-            path.push((t, [y[0], y[1], y[2]]));
+            visit(t, [y[0], y[1], y[2]], false);
         }
     }
     let y = sol.y_last();
-    path.push((sol.t_last(), [y[0], y[1], y[2]]));
-    let closest = targets
-        .iter()
-        .map(|&q| {
-            path.iter()
-                .map(|&(_, p)| dist(p, q))
-                .fold(f64::INFINITY, f64::min)
-        })
-        .collect();
-    let returns = aways
-        .iter()
-        .map(|&away| {
-            let mut d = path.iter().map(|&(_, p)| dist(p, start.pos));
-            let first = d.find(|&x| x > away)?;
-            Some(d.fold(first, f64::min))
-        })
-        .collect();
+    visit(t_last, [y[0], y[1], y[2]], true);
+    let closest = closest2.into_iter().map(f64::sqrt).collect();
+    let returns = returns2.into_iter().map(|r| r.map(f64::sqrt)).collect();
     Trajectory3 {
         path,
         end: Start3 {
@@ -138,5 +160,6 @@ pub fn simulate3<S: Scene3 + ?Sized>(
         outcome,
         closest,
         returns,
+        farthest: far2.sqrt(),
     }
 }

@@ -43,41 +43,44 @@ impl VoxelField {
     }
 
     /// Along one axis: the lower node of the cell holding continuous voxel
-    /// coordinate `f` (centres on whole numbers), the position in it, and whether
-    /// `f` lies between the outermost centres (else the interpolant is constant).
-    fn axis(f: f64, n: usize) -> (usize, f64, bool) {
+    /// coordinate `f` (centres on whole numbers), the step to the upper node (0 on
+    /// a single layer), the position in the cell, and whether `f` lies between the
+    /// outermost centres (else the interpolant is constant across that face).
+    fn axis(f: f64, n: usize) -> (usize, usize, f64, bool) {
         if n < 2 {
-            return (0, 0.0, false);
+            return (0, 0, 0.0, false);
         }
         let top = (n - 1) as f64;
         let inside = (0.0..=top).contains(&f);
         let c = f.clamp(0.0, top);
-        let i = (c.floor() as usize).min(n - 2);
-        (i, c - i as f64, inside)
+        // `c` is not negative: truncation is its floor.
+        let i = (c as usize).min(n - 2);
+        (i, 1, c - i as f64, inside)
     }
 
-    /// The eight nodes around `p`, the positions in the cell and which axes vary.
+    /// The eight nodes around `p` (bit `a` of the index: the upper node along
+    /// axis `a`), the position in the cell, and which axes vary there.
     fn cell(&self, p: [f64; 3]) -> ([f64; 8], [f64; 3], [bool; 3]) {
         let [ex, ey, ez] = self.extent_um;
-        let h = self.voxel_um;
-        let f = [
-            (p[0] - ex[0]) / h - 0.5,
-            (ey[1] - p[1]) / h - 0.5,
-            (p[2] - ez[0]) / h - 0.5,
+        let inv = 1.0 / self.voxel_um;
+        let [nx, ny, nz] = self.size;
+        let (i, di, tx, ix) = Self::axis((p[0] - ex[0]) * inv - 0.5, nx);
+        let (j, dj, ty, iy) = Self::axis((ey[1] - p[1]) * inv - 0.5, ny);
+        let (k, dk, tz, iz) = Self::axis((p[2] - ez[0]) * inv - 0.5, nz);
+        let base = (k * ny + j) * nx + i;
+        let (sy, sz) = (dj * nx, dk * nx * ny);
+        let g = |o: usize| f64::from(self.gray[base + o]) * self.step;
+        let v = [
+            g(0),
+            g(di),
+            g(sy),
+            g(sy + di),
+            g(sz),
+            g(sz + di),
+            g(sz + sy),
+            g(sz + sy + di),
         ];
-        let mut lo = [0; 3];
-        let mut t = [0.0; 3];
-        let mut inside = [false; 3];
-        for a in 0..3 {
-            (lo[a], t[a], inside[a]) = Self::axis(f[a], self.size[a]);
-        }
-        let hi: [usize; 3] = std::array::from_fn(|a| (lo[a] + 1).min(self.size[a] - 1));
-        let mut v = [0.0; 8];
-        for (n, v) in v.iter_mut().enumerate() {
-            let pick = |a: usize| if n >> a & 1 == 1 { hi[a] } else { lo[a] };
-            *v = self.voxel(pick(0), pick(1), pick(2));
-        }
-        (v, t, inside)
+        (v, [tx, ty, tz], [ix, iy, iz])
     }
 }
 
