@@ -18,6 +18,8 @@ pub enum Unit {
     MPerS,
     UmPerMin,
     MmPerMin,
+    DegPerS,
+    RadPerS,
     Percent,
 }
 
@@ -38,6 +40,8 @@ impl Unit {
             "m/s" => Unit::MPerS,
             "um/min" | "µm/min" => Unit::UmPerMin,
             "mm/min" => Unit::MmPerMin,
+            "deg/s" => Unit::DegPerS,
+            "rad/s" => Unit::RadPerS,
             "%" => Unit::Percent,
             _ => return None,
         })
@@ -51,6 +55,7 @@ impl Unit {
             Unit::UmPerS | Unit::MmPerS | Unit::MPerS | Unit::UmPerMin | Unit::MmPerMin => {
                 Dim::SPEED
             }
+            Unit::DegPerS | Unit::RadPerS => Dim::ANGULAR_SPEED,
             Unit::Percent => Dim::NONE,
         }
     }
@@ -72,6 +77,8 @@ impl Unit {
             Unit::MPerS => 1e6,
             Unit::UmPerMin => 1.0 / 60.0,
             Unit::MmPerMin => 1e3 / 60.0,
+            Unit::DegPerS => std::f64::consts::PI / 180.0,
+            Unit::RadPerS => 1.0,
             Unit::Percent => 0.01,
         })
     }
@@ -94,6 +101,8 @@ impl fmt::Display for Unit {
             Unit::MPerS => "m/s",
             Unit::UmPerMin => "um/min",
             Unit::MmPerMin => "mm/min",
+            Unit::DegPerS => "deg/s",
+            Unit::RadPerS => "rad/s",
             Unit::Percent => "%",
         })
     }
@@ -133,6 +142,12 @@ impl Dim {
         length: 1,
         time: -1,
         angle: false,
+    };
+    /// `deg/s`, `rad/s`: an angle per time (`rotate (10 deg/s * t)`).
+    pub const ANGULAR_SPEED: Dim = Dim {
+        length: 0,
+        time: -1,
+        angle: true,
     };
 
     pub fn is_dimensionless(self) -> bool {
@@ -176,6 +191,7 @@ impl Dim {
             (1, 0) => "a length".into(),
             (0, 1) => "a time".into(),
             (1, -1) => "a speed".into(),
+            (0, -1) if self.angle => "an angular speed".into(),
             (l, t) => {
                 let mut s = String::from("a quantity of dimension");
                 if l != 0 {
@@ -196,6 +212,7 @@ impl Dim {
             (1, 0) => "um",
             (0, 1) => "s",
             (1, -1) => "um/s",
+            (0, -1) if self.angle => "deg/s",
             _ => "",
         }
     }

@@ -246,8 +246,11 @@ fn every_keyword_unit_and_operator_of_the_pest_grammar_is_scoped() {
                     }
                     // `x` is a keyword only between two values (`frame 1280 x 800 px`);
                     // elsewhere it is the coordinate.
+                    // `s` is a keyword only in `frames 4 per s`; elsewhere a unit or a name.
                     let line = if w == "x" {
                         "frame 1 x 2 px".to_string()
+                    } else if rule == "kw_s" {
+                        "frames 4 per s".to_string()
                     } else {
                         w.to_string()
                     };

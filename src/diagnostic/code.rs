@@ -370,6 +370,40 @@ codes! {
     ElevationOutOfRange => "stm::volume::elevation",
     /// An `axis` of zero length.
     AxisZero => "stm::volume::axis",
+
+    // time: tlang
+    /// `t` where a constant is needed (a robot's start, a duration, …).
+    TimeNotAllowed => "stm::time::not-here",
+    /// `t`, a phase, a fade or frames in a volume, or a metric reading `t` placed in one.
+    TimeInVolume => "stm::time::volume",
+    /// A phase's duration, a fade, a frame rate or a sequence length that is not positive.
+    TimeNotPositive => "stm::time::not-positive",
+    /// A phase without `for` that is not the last, or inside a cycle.
+    PhaseWithoutDuration => "stm::time::open-phase",
+    /// Two phases of the same name (or a region giving one phase twice).
+    DuplicatePhase => "stm::time::duplicate-phase",
+    /// A region's `phase NAME` names no phase of the field.
+    UnknownPhase => "stm::time::unknown-phase",
+    /// A `fade` before the first phase, after the last, next to another, or given twice.
+    FadeMisplaced => "stm::time::fade-position",
+    /// A `fade` longer than the phase it fades into or from.
+    FadeTooLong => "stm::time::fade-too-long",
+    /// Something after a `cycle`.
+    CycleNotLast => "stm::time::cycle-not-last",
+    /// A `cycle` without phases.
+    EmptyCycle => "stm::time::empty-cycle",
+    /// A field that varies continuously has no `frames N per s`.
+    FramesNeeded => "stm::time::frames-needed",
+    /// A sequence that varies until an end nothing sets.
+    HorizonUnknown => "stm::time::horizon",
+    /// More than 10 000 frames.
+    TooManyFrames => "stm::time::too-many-frames",
+    /// `frames` in a field where nothing varies (warning).
+    FramesInStaticField => "stm::time::frames-static",
+    /// `arrive` without `of` in a field whose rally moves.
+    MovingTarget => "stm::time::moving-target",
+    /// A `visit` or `no collision` distance, or an `arrive … by` time, that is not positive.
+    ExpectNotPositive => "stm::time::expect-not-positive",
 }
 
 impl Code {

@@ -244,6 +244,34 @@ pub enum FieldStmt {
         size: Expr,
         span: Span,
     },
+    /// `phase NAME [for D] { … }`.
+    Phase(PhaseDef),
+    /// `fade D`, between two phases.
+    Fade {
+        duration: Expr,
+        span: Span,
+    },
+    /// `cycle { phase … fade … phase … }`: its phases repeat.
+    Cycle {
+        items: Vec<FieldStmt>,
+        span: Span,
+    },
+    /// `frames RATE per s [for T]`.
+    Frames {
+        rate: Expr,
+        until: Option<Expr>,
+        span: Span,
+    },
+}
+
+/// `phase NAME [for D] { placements }` in a field, or `phase NAME { … }` in a
+/// region (no `for`: the timing is the field's).
+#[derive(Clone, Debug)]
+pub struct PhaseDef {
+    pub name: Ident,
+    pub duration: Option<Expr>,
+    pub placements: Vec<Placement>,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug)]
@@ -322,6 +350,8 @@ pub enum RegionStmt {
         spec: MapSpec,
         span: Span,
     },
+    /// `phase NAME { … }`: virtual placements during the field's phase NAME.
+    Phase(PhaseDef),
     Place(Placement),
 }
 
@@ -374,6 +404,14 @@ pub enum Expectation {
     Arrive {
         within: Option<Expr>,
         of: Option<Point>,
+        /// `by T`.
+        by: Option<Expr>,
+    },
+    /// `visit P within D then visit Q within E …`.
+    Visit(Vec<VisitStop>),
+    /// `no collision within D`.
+    NoCollision {
+        within: Expr,
     },
     NoWallContact,
     Turned {
@@ -391,6 +429,14 @@ pub enum Expectation {
     /// `leaves volume`.
     LeavesVolume,
     LeavesBy(Ident),
+}
+
+/// One `visit P within D` of a chain.
+#[derive(Clone, Debug)]
+pub struct VisitStop {
+    pub point: Point,
+    pub within: Expr,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug)]

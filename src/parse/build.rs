@@ -345,6 +345,24 @@ impl<'d> Builder<'d> {
                 span,
             },
             Rule::lens_stmt | Rule::place_stmt => FieldStmt::Place(self.placement(p)?),
+            Rule::phase_def => FieldStmt::Phase(self.phase(p, span)?),
+            Rule::fade_stmt => FieldStmt::Fade {
+                duration: self.expr(children(p).next()?),
+                span,
+            },
+            Rule::cycle_def => FieldStmt::Cycle {
+                items: children(p).filter_map(|q| self.field_stmt(q)).collect(),
+                span,
+            },
+            Rule::frames_stmt => {
+                let mut it = children(p);
+                let rate = self.expr(it.next()?);
+                let until = it
+                    .next()
+                    .and_then(|f| children(f).next())
+                    .map(|e| self.expr(e));
+                FieldStmt::Frames { rate, until, span }
+            }
             Rule::region_def => FieldStmt::Region(self.region(p, span)?),
             Rule::verify_def => FieldStmt::Verify(self.verify(p, span)?),
             _ => return None,
@@ -409,6 +427,27 @@ impl<'d> Builder<'d> {
         })
     }
 
+    /// `phase NAME [for D] { … }` (a field's or a region's).
+    fn phase(&mut self, p: P, span: Span) -> Option<PhaseDef> {
+        let mut it = children(p);
+        let name = self.ident(it.next()?);
+        let mut duration = None;
+        let mut placements = Vec::new();
+        for q in it {
+            match q.as_rule() {
+                Rule::phase_for => duration = children(q).next().map(|e| self.expr(e)),
+                Rule::lens_stmt | Rule::place_stmt => placements.extend(self.placement(q)),
+                _ => {}
+            }
+        }
+        Some(PhaseDef {
+            name,
+            duration,
+            placements,
+            span,
+        })
+    }
+
     fn region(&mut self, p: P, span: Span) -> Option<RegionDef> {
         let mut it = children(p);
         let name = self.ident(it.next()?);
@@ -460,6 +499,7 @@ impl<'d> Builder<'d> {
                 Rule::lens_stmt | Rule::place_stmt => {
                     stmts.push(RegionStmt::Place(self.placement(s)?));
                 }
+                Rule::region_phase => stmts.push(RegionStmt::Phase(self.phase(s, sspan)?)),
                 _ => {}
             }
         }
@@ -611,15 +651,37 @@ impl<'d> Builder<'d> {
                         Rule::e_arrive => {
                             let mut within = None;
                             let mut of = None;
+                            let mut by = None;
                             for a in ei {
                                 match a.as_rule() {
                                     Rule::point => of = self.point(a),
+                                    Rule::arrive_by => {
+                                        by = children(a).last().map(|e| self.expr(e))
+                                    }
                                     _ => within = Some(self.expr(a)),
                                 }
                             }
-                            Expectation::Arrive { within, of }
+                            Expectation::Arrive { within, of, by }
                         }
                         Rule::e_no_wall => Expectation::NoWallContact,
+                        Rule::e_no_collision => Expectation::NoCollision {
+                            within: self.expr(ei.next()?),
+                        },
+                        Rule::e_visit => {
+                            let mut stops = Vec::new();
+                            for v in ei {
+                                let vspan = self.span(&v);
+                                let mut vi = children(v);
+                                let point = self.point(vi.next()?)?;
+                                let within = self.expr(vi.next()?);
+                                stops.push(VisitStop {
+                                    point,
+                                    within,
+                                    span: vspan,
+                                });
+                            }
+                            Expectation::Visit(stops)
+                        }
                         Rule::e_turned => Expectation::Turned {
                             angle: self.expr(ei.next()?),
                             tol: self.expr(ei.next()?),

@@ -212,7 +212,12 @@ fn describe(r: Rule) -> Option<&'static str> {
         | Rule::region_def
         | Rule::verify_def
         | Rule::place_stmt
+        | Rule::frames_stmt
+        | Rule::cycle_def
+        | Rule::fade_stmt
         | Rule::phrase => "a field statement",
+        Rule::phase_def | Rule::region_phase => "`phase`",
+        Rule::phase_for => "`for`",
         Rule::origin_named => "`center`/`bottom left`/`top left`",
         Rule::robot_opt | Rule::robot_key | Rule::sensor_key => {
             "`width`, `speed`, `min turn radius`, `saturation` or `sensor`"
@@ -248,7 +253,11 @@ fn describe(r: Rule) -> Option<&'static str> {
         | Rule::e_turned
         | Rule::e_returns
         | Rule::e_period
+        | Rule::e_no_collision
+        | Rule::e_visit
+        | Rule::visit_stop
         | Rule::e_leaves => "an expectation",
+        Rule::arrive_by | Rule::by_time => "`by`",
         Rule::leaves_frame | Rule::leaves_by => "`frame` or `by NAME`",
         Rule::box_stmt | Rule::voxel_stmt => "a volume statement",
         Rule::on_clause | Rule::on_target => "`on field` or `on image`",

@@ -1,27 +1,32 @@
 //! Placements: a behaviour phrase (`turn 90 deg in lens`) or a metric call
 //! (`kim(90 deg)`) becomes a metric with argument values.
 
-use super::expr::{Env, Lowering, Want};
+use super::expr::{Env, Lowering, TimeScope, Want};
 use super::suggest::did_you_mean;
 use super::{Def, Resolver, arity_error};
 use crate::diagnostic::{Code, Diagnostic};
+use crate::eval::fold::{fold, value_at};
+use crate::ir;
 use crate::parse::ast::{PatternItem, Phrase, PhraseArg, PhraseItem, Placement};
 use crate::units::Dim;
 
 impl Resolver<'_> {
-    /// The metric and argument values a placement stands for.
+    /// The metric and argument values a placement stands for: each a code over
+    /// `t` (`Code::Const` when it does not vary; always so outside a field).
     pub(super) fn resolve_phrase(
         &mut self,
         m: usize,
         p: &Placement,
         pixel_um: Option<f64>,
-    ) -> Option<(usize, Vec<f64>)> {
+        time: TimeScope,
+    ) -> Option<(usize, Vec<ir::Code>)> {
         let lets = self.lets(m);
         let env = Env {
             lets: &lets,
             locals: false,
             params: &[],
             pixel_um,
+            time,
         };
         match &p.phrase {
             Phrase::Call { name, args } => {
@@ -40,11 +45,11 @@ impl Resolver<'_> {
                 };
                 let mut values = Vec::new();
                 for (a, (pname, pdim)) in args.iter().zip(&params) {
-                    values.push(low.constant(&env, a, want_of(*pdim), &format!("`{pname}`")));
+                    values.push(low.varying(&env, a, want_of(*pdim), &format!("`{pname}`")));
                 }
                 values
                     .into_iter()
-                    .collect::<Option<Vec<f64>>>()
+                    .collect::<Option<Vec<ir::Code>>>()
                     .map(|v| (metric, v))
             }
             Phrase::Words(items) => {
@@ -130,7 +135,7 @@ impl Resolver<'_> {
                 for (a, (sname, _, want)) in args.zip(&slots) {
                     match a {
                         PhraseArg::Expr(e) => {
-                            values.push(low.constant(&env, e, *want, &format!("`{sname}`")))
+                            values.push(low.varying(&env, e, *want, &format!("`{sname}`")))
                         }
                         PhraseArg::Point(pt) => {
                             low.diags.push(
@@ -145,14 +150,13 @@ impl Resolver<'_> {
                         }
                     }
                 }
-                let values: Vec<f64> = values.into_iter().collect::<Option<_>>()?;
+                let values: Vec<ir::Code> = values.into_iter().collect::<Option<_>>()?;
                 let beh = &self.behaviours[b];
                 let metric = beh.metric;
-                let out: Vec<f64> = beh
-                    .args
-                    .iter()
-                    .map(|c| crate::eval::fold::value(c, &[0.0; 4], &values))
-                    .collect();
+                let codes: Vec<ir::Code> =
+                    beh.args.iter().map(|c| substitute(c, &values)).collect();
+                // Checked at t = 0, like every value that may vary.
+                let out: Vec<f64> = codes.iter().map(|c| value_at(c, 0.0)).collect();
                 if let Some(bad) = out.iter().position(|v| !v.is_finite()) {
                     self.diags.push(
                         Diagnostic::error(
@@ -172,14 +176,43 @@ impl Resolver<'_> {
                     );
                     return None;
                 }
-                Some((metric, out))
+                Some((metric, codes))
             }
         }
     }
 }
 
-fn want_of(d: Dim) -> Want {
-    if d.angle { Want::Angle } else { Want::Number }
+/// `code` with each slot `Param(i)` replaced by `slots[i]`, folded where constant.
+fn substitute(code: &ir::Code, slots: &[ir::Code]) -> ir::Code {
+    use ir::Code as C;
+    match code {
+        C::Param(i) => slots
+            .get(*i as usize)
+            .cloned()
+            .unwrap_or(C::Const(f64::NAN)),
+        C::Const(_) | C::Local(_) => code.clone(),
+        C::Neg(a) => fold(C::Neg(Box::new(substitute(a, slots)))),
+        C::Bin(op, a, b) => fold(C::Bin(
+            *op,
+            Box::new(substitute(a, slots)),
+            Box::new(substitute(b, slots)),
+        )),
+        C::Call(f, args) => fold(C::Call(
+            *f,
+            args.iter().map(|a| substitute(a, slots)).collect(),
+        )),
+    }
+}
+
+/// What a metric parameter of dimension `d` wants.
+pub(super) fn want_of(d: Dim) -> Want {
+    if d.angle {
+        Want::Angle
+    } else if d == Dim::TIME {
+        Want::Time
+    } else {
+        Want::Number
+    }
 }
 
 fn matches(pattern: &[PatternItem], items: &[PhraseItem]) -> bool {

@@ -36,6 +36,19 @@ pub struct Env<'a> {
     pub params: &'a [(String, Dim)],
     /// Size of one pixel in µm, for `px`.
     pub pixel_um: Option<f64>,
+    /// Whether `t` (the field's time) may be read here.
+    pub time: TimeScope,
+}
+
+/// Where `t` may be read. Metric bodies always may (it is bound when placed).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimeScope {
+    /// A field: `t` lowers to `Local::T`; places that need a constant refuse it.
+    Field,
+    /// A volume: static, `t` is refused.
+    Volume,
+    /// Module level (`let`, behaviour definitions, footprints): no time exists.
+    None,
 }
 
 const LOCALS: [(&str, Local); 5] = [
@@ -82,6 +95,16 @@ impl Want {
     pub const TYPE_NAMES: [&'static str; 5] = ["number", "angle", "length", "time", "speed"];
 }
 
+/// `t` where a constant is needed (a robot's start, a frame size, …).
+pub fn time_not_allowed(e: &Expr, what: &str) -> Diagnostic {
+    Diagnostic::error(
+        diagnostic::Code::TimeNotAllowed,
+        format!("{what} cannot vary in time"),
+    )
+    .label(e.span, "depends on `t`")
+    .help("only a field's `background` and its placements (centre, radius or scale, rotation, arguments) may read `t`")
+}
+
 pub struct Lowering<'d> {
     pub diags: &'d mut Vec<Diagnostic>,
 }
@@ -118,6 +141,20 @@ impl Lowering<'_> {
                 };
                 Some((Code::Const(value * f), Ty::num(unit.dim())))
             }
+            ExprKind::Var(id) if id.name == "t" && (env.locals || env.time != TimeScope::None) => {
+                if env.time == TimeScope::Volume && !env.locals {
+                    self.diags.push(
+                        Diagnostic::error(
+                            diagnostic::Code::TimeInVolume,
+                            "a volume does not vary in time",
+                        )
+                        .label(id.span, "`t` in a volume")
+                        .help("time-varying placements, phases and frames are for 2D fields; a volume is one static field"),
+                    );
+                    return None;
+                }
+                Some((Code::Local(Local::T), Ty::num(Dim::TIME)))
+            }
             ExprKind::Var(id) => {
                 if env.locals
                     && let Some(&(_, l)) = LOCALS.iter().find(|(n, _)| *n == id.name)
@@ -139,7 +176,9 @@ impl Lowering<'_> {
                 )
                 .label(id.span, "not defined here");
                 let is_local = LOCALS.iter().any(|(n, _)| *n == id.name);
-                if is_local && !env.locals {
+                if id.name == "t" {
+                    d = d.help("`t` is the time since a field started: only a field's `background`, placements and metric bodies read it");
+                } else if is_local && !env.locals {
                     d = d.help(format!(
                         "`{}` is a lens coordinate: only metric bodies can use it",
                         id.name
@@ -394,6 +433,10 @@ impl Lowering<'_> {
         self.no_bool(ty, e)?;
         let value = match code {
             Code::Const(v) => v,
+            c if c.uses_local(Local::T) => {
+                self.diags.push(time_not_allowed(e, what));
+                return None;
+            }
             _ => {
                 self.diags.push(
                     Diagnostic::error(
@@ -417,6 +460,32 @@ impl Lowering<'_> {
             return None;
         }
         Some(value)
+    }
+
+    /// A value of the wanted kind that may vary in time (a placement's centre,
+    /// size, rotation or argument; the background): its code over `t`, folded to
+    /// `Code::Const` when it does not vary. Checked at `t = 0`.
+    pub fn varying(&mut self, env: &Env, e: &Expr, want: Want, what: &str) -> Option<Code> {
+        let (code, ty) = self.lower(env, e)?;
+        self.no_bool(ty, e)?;
+        let v0 = crate::eval::fold::value_at(&code, 0.0);
+        self.check_kind(v0, ty, e, want, what)?;
+        if !v0.is_finite() {
+            let at = if matches!(code, Code::Const(_)) {
+                ""
+            } else {
+                " at t = 0"
+            };
+            self.diags.push(
+                Diagnostic::error(
+                    diagnostic::Code::ValueNotFinite,
+                    format!("{what} is not a finite number{at}"),
+                )
+                .label(e.span, format!("evaluates to {v0}")),
+            );
+            return None;
+        }
+        Some(code)
     }
 
     /// Check that a value of type `ty` can stand where `want` is needed.

@@ -2,7 +2,7 @@
 //! compare it with the simulated robots without the compiler knowing any lens.
 
 use super::Resolver;
-use super::expr::{Env, Lowering};
+use super::expr::{Env, Lowering, TimeScope};
 use super::program::{Footprint, Law, LawKind, Metric};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::ir::Local;
@@ -23,6 +23,7 @@ impl Resolver<'_> {
             locals: false,
             params: &params,
             pixel_um: None,
+            time: TimeScope::None,
         };
         let mut low = Lowering {
             diags: &mut self.diags,

@@ -19,7 +19,7 @@ use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{self, Item, UseTarget};
 use crate::source::{FileId, Sources, Span};
 use crate::units::Dim;
-use expr::{Env, Lowering, Want};
+use expr::{Env, Lowering, TimeScope, Want};
 pub use field::arrived_at_start;
 pub use modules::SearchPath;
 use program::{Footprint, Metric, Program};
@@ -396,6 +396,7 @@ impl Resolver<'_> {
             locals: false,
             params: &[],
             pixel_um: None,
+            time: TimeScope::None,
         };
         let mut low = Lowering {
             diags: &mut self.diags,
@@ -446,13 +447,17 @@ impl Resolver<'_> {
                 Some(t) => match t.name.as_str() {
                     "number" => Dim::NONE,
                     "angle" => Dim::ANGLE,
+                    // A period or a switching time of a metric body that reads `t`.
+                    "time" => Dim::TIME,
                     other => {
                         let mut diag = Diagnostic::error(
                             Code::ParamType,
-                            format!("metric parameters are numbers or angles, not `{other}`"),
+                            format!(
+                                "metric parameters are numbers, angles or times, not `{other}`"
+                            ),
                         )
                         .label(t.span, "unknown parameter type");
-                        diag = match suggest::did_you_mean(other, ["number", "angle"]) {
+                        diag = match suggest::did_you_mean(other, ["number", "angle", "time"]) {
                             Some(h) => diag.help(h),
                             None => diag.help("lens coordinates are in units of the radius, so lengths are plain numbers"),
                         };
@@ -470,6 +475,7 @@ impl Resolver<'_> {
             locals: true,
             params: &typed,
             pixel_um: None,
+            time: TimeScope::None,
         };
         let mut low = Lowering {
             diags: &mut self.diags,
@@ -593,6 +599,7 @@ impl Resolver<'_> {
             locals: false,
             params: &params,
             pixel_um: None,
+            time: TimeScope::None,
         };
         let want_params = self.program.metrics[metric].params.clone();
         if want_params.len() != b.args.len() {
@@ -612,11 +619,7 @@ impl Resolver<'_> {
                 ok = false;
                 continue;
             };
-            let want = if pdim.angle {
-                Want::Angle
-            } else {
-                Want::Number
-            };
+            let want = behaviour::want_of(*pdim);
             // Parameters are only known at placement; check the kind with a nonzero probe.
             if low
                 .check_kind(1.0, ty, a, want, &format!("parameter `{pname}`"))
@@ -723,6 +726,7 @@ fn footprint(low: &mut Lowering, env: &Env, f: &ast::Expr) -> Option<Footprint> 
         locals: false,
         params: &[],
         pixel_um: None,
+        time: TimeScope::None,
     };
     let shape = match &lhs.kind {
         ExprKind::Var(v) if v.name == "r" => Footprint::Disk(0.0),

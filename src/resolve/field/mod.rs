@@ -8,6 +8,7 @@ mod points;
 mod population;
 mod region;
 mod settings;
+mod timeline;
 mod verify;
 mod volume;
 
@@ -16,7 +17,7 @@ pub use verify::arrived_at_start;
 use std::collections::HashMap;
 
 use super::Resolver;
-use super::expr::Env;
+use super::expr::{Env, TimeScope};
 use super::program::*;
 use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{self, FieldStmt};
@@ -30,6 +31,8 @@ pub const DEFAULT_PIXEL_UM: f64 = 5.0;
 struct Cx<'a> {
     lets: &'a HashMap<String, (f64, Dim)>,
     pixel_um: Option<f64>,
+    /// A field's expressions may read `t`; a volume's may not.
+    time: TimeScope,
 }
 
 impl Cx<'_> {
@@ -39,6 +42,7 @@ impl Cx<'_> {
             locals: false,
             params: &[],
             pixel_um: self.pixel_um,
+            time: self.time,
         }
     }
 }
@@ -84,6 +88,7 @@ impl Resolver<'_> {
         let mut cx = Cx {
             lets: &lets,
             pixel_um: None,
+            time: TimeScope::Field,
         };
         let mut seen = HashMap::new();
         // The pixel size first: `px` anywhere in the field depends on it.
@@ -134,9 +139,17 @@ impl Resolver<'_> {
         let mut origin = None;
         let (mut robot_span, mut width_span) = (None, None);
         let mut lens_names: HashMap<String, Span> = HashMap::new();
+        let mut time = timeline::TimeStmts::default();
         for s in &f.stmts {
             match s {
                 FieldStmt::Pixel { .. } => {}
+                FieldStmt::Phase(_) | FieldStmt::Fade { .. } | FieldStmt::Cycle { .. } => {
+                    time.sequence.push(s)
+                }
+                FieldStmt::Frames { rate, until, span } => {
+                    self.once(&mut seen, "frames", *span);
+                    time.frames = Some((rate, until.as_ref(), *span));
+                }
                 FieldStmt::Frame { w, h, span } => {
                     self.once(&mut seen, "frame", *span);
                     if let (Some(w), Some(h)) =
@@ -166,7 +179,10 @@ impl Resolver<'_> {
                     self.once(&mut seen, "background", *span);
                     field.background_span = Some(*span);
                     if let Some(b) = self.background(&cx, value) {
-                        field.background = b;
+                        field.background = crate::eval::fold::value_at(&b, 0.0);
+                        if !matches!(b, crate::ir::Code::Const(_)) {
+                            time.background = Some((b, *span));
+                        }
                     }
                 }
                 FieldStmt::Projector {
@@ -198,6 +214,7 @@ impl Resolver<'_> {
                     }
                     if let Some(reg) = self.region(m, &cx, r, &mut lens_names) {
                         field.regions.push(reg);
+                        time.regions.push(r);
                     }
                 }
                 FieldStmt::Verify(_) => {}
@@ -205,9 +222,15 @@ impl Resolver<'_> {
                 FieldStmt::Box { .. } | FieldStmt::Voxel { .. } => {}
             }
         }
+        let sequence = self.timeline(m, &cx, &time, &lens_names, &mut field);
         if !field.regions.is_empty() {
             // Outside its regions a field is white (walls); frame placements would not show.
-            for p in &field.placements {
+            let phased = field.timeline.iter().flat_map(|t| &t.phases);
+            for p in field
+                .placements
+                .iter()
+                .chain(phased.flat_map(|p| &p.placements))
+            {
                 self.diags.push(
                     Diagnostic::error(
                         Code::PlacementOutsideRegions,
@@ -243,6 +266,9 @@ impl Resolver<'_> {
             {
                 field.verifies.push(v);
             }
+        }
+        if let Some(seq) = sequence {
+            self.finish_timeline(seq, &mut field);
         }
         let population =
             field.robot.variation != Variation::default() || field.robot.noise != Noise::default();

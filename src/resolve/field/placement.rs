@@ -4,10 +4,13 @@ use std::collections::HashMap;
 
 use super::{Cx, positive};
 use crate::diagnostic::{Code, Diagnostic};
+use crate::eval::fold::value_at;
+use crate::ir;
 use crate::parse::ast::{self, PlaceOpt};
 use crate::resolve::Resolver;
 use crate::resolve::expr::{Lowering, Want};
 use crate::resolve::program::*;
+use crate::resolve::time::Motion;
 use crate::source::Span;
 
 impl Resolver<'_> {
@@ -32,11 +35,11 @@ impl Resolver<'_> {
                 .help("give each lens its own name"),
             );
         }
-        let resolved = self.resolve_phrase(m, p, cx.pixel_um);
+        let resolved = self.resolve_phrase(m, p, cx.pixel_um, cx.time);
         let mut seen = HashMap::new();
-        let mut at = None;
-        let mut size = None;
-        let mut rotation = 0.0;
+        let mut at: Option<([ir::Code; 2], bool)> = None;
+        let mut size: Option<ir::Code> = None;
+        let mut rotation = ir::Code::Const(0.0);
         let mut compose = false;
         let size_want = if in_region {
             Want::Number
@@ -55,16 +58,8 @@ impl Resolver<'_> {
             self.once(&mut seen, key, *span);
             match opt {
                 PlaceOpt::At(pt) => {
-                    at = if pt.is_virtual {
-                        if in_region {
-                            self.coords(cx, pt, Want::Number, "a virtual point")
-                                .map(|c| (c, true))
-                        } else {
-                            self.point(cx, pt, "the centre").map(|c| (c, false))
-                        }
-                    } else {
-                        self.point(cx, pt, "the centre").map(|c| (c, false))
-                    };
+                    let is_virtual = pt.is_virtual && in_region;
+                    at = self.centre(cx, pt, is_virtual).map(|c| (c, is_virtual));
                 }
                 PlaceOpt::Radius(e) | PlaceOpt::Scale(e) => {
                     if (key == "radius") != p.lens.is_some() {
@@ -86,9 +81,10 @@ impl Resolver<'_> {
                     let mut low = Lowering {
                         diags: &mut self.diags,
                     };
-                    if let Some(v) = low.constant(&cx.env(), e, size_want, &format!("the {key}")) {
+                    if let Some(c) = low.varying(&cx.env(), e, size_want, &format!("the {key}")) {
+                        let v = value_at(&c, 0.0);
                         if v > 0.0 {
-                            size = Some(v);
+                            size = Some(c);
                         } else {
                             self.diags.push(positive(
                                 Code::SizeNotPositive,
@@ -104,8 +100,8 @@ impl Resolver<'_> {
                     let mut low = Lowering {
                         diags: &mut self.diags,
                     };
-                    if let Some(v) = low.constant(&cx.env(), e, Want::Angle, "the rotation") {
-                        rotation = v;
+                    if let Some(c) = low.varying(&cx.env(), e, Want::Angle, "the rotation") {
+                        rotation = c;
                     }
                 }
                 PlaceOpt::Compose => compose = true,
@@ -141,23 +137,60 @@ impl Resolver<'_> {
         }
         let radius_given = size.is_some() || seen.contains_key("radius");
         let footprint = self.footprint(p, metric, radius_given, "whole-field")?;
-        let ((cx_, cy), centre_is_virtual) = at?;
+        let (centre, centre_is_virtual) = at?;
+        let size = size.unwrap_or(ir::Code::Const(if in_region { 1.0 } else { 1000.0 }));
+        let varies = |c: &ir::Code| !matches!(c, ir::Code::Const(_));
+        // Only what reads `t` moves; the rest keeps its static value.
+        let motion = Motion {
+            centre: centre.iter().any(varies).then(|| centre.clone()),
+            rotation: varies(&rotation).then(|| rotation.clone()),
+            size: varies(&size).then(|| size.clone()),
+            args: args.iter().any(varies).then(|| args.clone()),
+        };
         Some(Placed {
             name: p.lens.as_ref().map(|n| n.name.clone()),
             is_lens: p.lens.is_some(),
             metric,
-            args,
+            args: args.iter().map(|c| value_at(c, 0.0)).collect(),
             text: p.phrase_text.clone(),
-            centre: [cx_, cy],
+            centre: [value_at(&centre[0], 0.0), value_at(&centre[1], 0.0)],
             centre_is_virtual,
-            size: size.unwrap_or(if in_region { 1.0 } else { 1000.0 }),
-            rotation,
+            size: value_at(&size, 0.0),
+            rotation: value_at(&rotation, 0.0),
             compose,
             footprint,
-            motion: Default::default(),
+            motion,
             at_s: 0.0,
             span: p.span,
         })
+    }
+
+    /// A placement's centre, as codes over `t`: µm in the frame, or virtual
+    /// coordinates (plain numbers) in a region.
+    fn centre(&mut self, cx: &Cx, pt: &ast::Point, is_virtual: bool) -> Option<[ir::Code; 2]> {
+        if pt.is_virtual && !is_virtual {
+            // `point` explains that a virtual point belongs in a region.
+            self.point(cx, pt, "the centre")?;
+        }
+        let (want, what) = if is_virtual {
+            (Want::Number, "a virtual point")
+        } else {
+            (Want::Length, "the centre")
+        };
+        if let Some(z) = &pt.z {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::Point3dInField,
+                    format!("{what} has three coordinates in a 2D field"),
+                )
+                .label(z.span, "a third coordinate")
+                .help("a field's points are `(x, y)`; 3D points belong in a `volume`"),
+            );
+            return None;
+        }
+        let c = self.coords_varying(cx, pt, &[&pt.x, &pt.y], want, what)?;
+        let [x, y]: [ir::Code; 2] = c.try_into().ok()?;
+        Some([x, y])
     }
 
     /// A placement's footprint: a lens takes its metric's rim (a disk if it has

@@ -101,6 +101,8 @@ impl Resolver<'_> {
                 RegionStmt::Exit { name, side, span } => {
                     exit_stmts.push((name.clone(), *side, *span))
                 }
+                // Resolved once the field's phases are known (`timeline`).
+                RegionStmt::Phase(_) => {}
             }
         }
         let Some((polygon, vertex_spans, _)) = polygon else {

@@ -4,6 +4,7 @@ use std::collections::HashMap;
 
 use super::{Cx, positive};
 use crate::diagnostic::{Code, Diagnostic};
+use crate::ir;
 use crate::parse::ast::{self, FieldStmt};
 use crate::resolve::Resolver;
 use crate::resolve::expr::{Lowering, Want};
@@ -170,13 +171,16 @@ impl Resolver<'_> {
     }
 
     /// `background B`: the intensity outside every placement.
-    pub(super) fn background(&mut self, cx: &Cx, value: &ast::Expr) -> Option<f64> {
+    /// The background intensity as code over `t` (constant unless it reads `t`),
+    /// positive at `t = 0` (the check stage checks every frame).
+    pub(super) fn background(&mut self, cx: &Cx, value: &ast::Expr) -> Option<ir::Code> {
         let mut low = Lowering {
             diags: &mut self.diags,
         };
-        let b = low.constant(&cx.env(), value, Want::Number, "the background")?;
+        let code = low.varying(&cx.env(), value, Want::Number, "the background")?;
+        let b = crate::eval::fold::value_at(&code, 0.0);
         if b > 0.0 {
-            return Some(b);
+            return Some(code);
         }
         self.diags.push(positive(
             Code::BackgroundNotPositive,

@@ -368,10 +368,14 @@ impl Resolver<'_> {
         };
         let mut virtual_target = None;
         let kind = match &e.what {
-            ast::Expectation::Arrive { within, of } => {
+            ast::Expectation::Arrive { within, of, by } => {
                 let within_um = match within {
                     Some(w) => low.constant(&env, w, Want::Length, "the arrival distance")?,
                     None => 2.0 * field.robot.width_um,
+                };
+                let by_s = match by {
+                    Some(b) => Some(self.expect_positive(cx, b, Want::Time, "the arrival time")?),
+                    None => None,
                 };
                 let target = match of {
                     Some(p) => {
@@ -387,9 +391,36 @@ impl Resolver<'_> {
                 ExpectKind::Arrive {
                     within_um,
                     target,
-                    by_s: None,
+                    by_s,
                 }
             }
+            ast::Expectation::Visit(stops) => {
+                let mut out = Vec::new();
+                for s in stops {
+                    let p = self.point(cx, &s.point, "a visited point");
+                    let d =
+                        self.expect_positive(cx, &s.within, Want::Length, "the visiting distance");
+                    if let (Some((x, y)), Some(within_um)) = (p, d) {
+                        out.push(Visit {
+                            point: [x, y],
+                            within_um,
+                            span: s.span,
+                        });
+                    }
+                }
+                if out.len() != stops.len() {
+                    return None;
+                }
+                ExpectKind::Visit { stops: out }
+            }
+            ast::Expectation::NoCollision { within } => ExpectKind::NoCollision {
+                within_um: self.expect_positive(
+                    cx,
+                    within,
+                    Want::Length,
+                    "the collision distance",
+                )?,
+            },
             ast::Expectation::NoWallContact => ExpectKind::NoWallContact,
             ast::Expectation::Turned { angle, tol } => {
                 let a = low.constant(&env, angle, Want::Angle, "the turning angle");
@@ -499,6 +530,25 @@ impl Resolver<'_> {
         })
     }
 
+    /// A positive constant in an expectation (`visit … within D`, `by T`).
+    fn expect_positive(&mut self, cx: &Cx, e: &ast::Expr, want: Want, what: &str) -> Option<f64> {
+        let v = Lowering {
+            diags: &mut self.diags,
+        }
+        .constant(&cx.env(), e, want, what)?;
+        if v > 0.0 {
+            return Some(v);
+        }
+        self.diags.push(positive(
+            Code::ExpectNotPositive,
+            e.span,
+            what,
+            v,
+            want.dim().example_unit(),
+        ));
+        None
+    }
+
     /// Expectations that cannot mean anything for these robots: `at least N` with
     /// fewer than `N` robots (never holds), `arrive` for robots that start within
     /// the arrival distance (holds at t = 0).
@@ -544,21 +594,46 @@ impl Resolver<'_> {
     /// `arrive` without `of`: the centre of the field's one whole-field behaviour,
     /// with (region, virtual point) when it is placed at `virtual (u, v)` (the frame
     /// point is then NaN until the place stage maps it).
+    ///
+    /// In a field that varies in time the behaviour may be one of a phase (the
+    /// only one of the whole sequence), but not a moving one: its position depends
+    /// on when the robot is judged, so the target is asked for.
     fn default_target(&mut self, field: &Field, span: Span) -> Option<DefaultTarget> {
-        let whole: Vec<DefaultTarget> = field
+        let phases = field.timeline.iter().flat_map(|t| &t.phases);
+        let frame = field
             .placements
             .iter()
-            .filter(|p| !p.is_lens)
-            .map(|p| (p.centre, None))
-            .chain(field.regions.iter().enumerate().flat_map(|(ri, r)| {
-                r.placements.iter().filter(|p| !p.is_lens).map(move |p| {
-                    if p.centre_is_virtual {
-                        ([f64::NAN; 2], Some((ri, p.centre)))
-                    } else {
-                        (p.centre, None)
-                    }
-                })
-            }))
+            .chain(phases.clone().flat_map(|p| &p.placements))
+            .map(|p| (None, p));
+        let regions = field.regions.iter().enumerate().flat_map(|(ri, r)| {
+            r.placements
+                .iter()
+                .chain(
+                    phases
+                        .clone()
+                        .flat_map(move |p| p.region_placements.get(ri).into_iter().flatten()),
+                )
+                .map(move |p| (Some(ri), p))
+        });
+        let whole: Vec<(Option<usize>, &Placed)> =
+            frame.chain(regions).filter(|(_, p)| !p.is_lens).collect();
+        if let [(_, one)] = whole.as_slice()
+            && one.motion.centre.is_some()
+        {
+            self.diags.push(
+                Diagnostic::error(Code::MovingTarget, "`arrive` needs a target: the rally moves")
+                    .label(span, "arrive where, and when?")
+                    .secondary(one.span, "this moves in time")
+                    .help("write `arrive within 100 um of (x, y) mm`, or `visit (x, y) mm within 100 um` for a point passed on the way"),
+            );
+            return None;
+        }
+        let whole: Vec<DefaultTarget> = whole
+            .iter()
+            .map(|(ri, p)| match ri {
+                Some(ri) if p.centre_is_virtual => ([f64::NAN; 2], Some((*ri, p.centre))),
+                _ => (p.centre, None),
+            })
             .collect();
         match whole.as_slice() {
             [one] => Some(*one),

@@ -8,7 +8,7 @@ use super::{Cx, positive};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{self, FieldStmt, PlaceOpt, VerifyStmt};
 use crate::resolve::Resolver;
-use crate::resolve::expr::{Lowering, Want};
+use crate::resolve::expr::{Lowering, TimeScope, Want};
 use crate::resolve::program::*;
 use crate::resolve::volume::*;
 use crate::source::Span;
@@ -90,6 +90,7 @@ impl Resolver<'_> {
         let cx = Cx {
             lets: &lets,
             pixel_um: None,
+            time: TimeScope::Volume,
         };
         let mut seen = HashMap::new();
         let mut voxel = DEFAULT_VOXEL_UM;
@@ -188,7 +189,7 @@ impl Resolver<'_> {
                 FieldStmt::Background { value, span } => {
                     self.once(&mut seen, "background", *span);
                     if let Some(b) = self.background(&cx, value) {
-                        vol.background = b;
+                        vol.background = crate::eval::fold::value_at(&b, 0.0);
                     }
                 }
                 FieldStmt::Place(p) => {
@@ -204,6 +205,15 @@ impl Resolver<'_> {
                     "frame, pixel, projector or region",
                     "see `box` and `voxel`",
                 )),
+                // The grammar admits these only in fields.
+                FieldStmt::Phase(ast::PhaseDef { span, .. })
+                | FieldStmt::Fade { span, .. }
+                | FieldStmt::Cycle { span, .. }
+                | FieldStmt::Frames { span, .. } => self.diags.push(
+                    Diagnostic::error(Code::TimeInVolume, "a volume does not vary in time")
+                        .label(*span, "in a volume")
+                        .help("phases, fades and frames are for 2D fields"),
+                ),
             }
         }
         let side = vol.size_vox.map(|n| f64::from(n) * voxel);
@@ -329,7 +339,7 @@ impl Resolver<'_> {
                 .help("give each lens its own name"),
             );
         }
-        let resolved = self.resolve_phrase(m, p, None);
+        let resolved = self.resolve_phrase(m, p, None, TimeScope::Volume);
         let mut seen = HashMap::new();
         let (mut at, mut size, mut rotation, mut compose) = (None, None, 0.0, false);
         let mut axis = Some([0.0, 0.0, 1.0]);
@@ -416,6 +426,28 @@ impl Resolver<'_> {
             );
         }
         let (metric, args) = resolved?;
+        // `t` is refused in a volume's own expressions; a metric body may read it.
+        let met = &self.program.metrics[metric];
+        if met.body.uses_local(Local::T) {
+            let span = met.span;
+            self.diags.push(
+                Diagnostic::error(
+                    Code::TimeInVolume,
+                    format!(
+                        "`{}` reads `t`, and a volume does not vary in time",
+                        met.name
+                    ),
+                )
+                .label(p.phrase_span, "placed in a volume")
+                .secondary(span, "defined with `t` here")
+                .help("place it in a 2D `field`, or use a metric that does not read `t`"),
+            );
+            return None;
+        }
+        let args: Vec<f64> = args
+            .iter()
+            .map(|c| crate::eval::fold::value_at(c, 0.0))
+            .collect();
         let radius_given = size.is_some() || seen.contains_key("radius");
         let footprint = self.footprint(p, metric, radius_given, "whole-volume")?;
         Some(Placed3 {
@@ -639,7 +671,11 @@ impl Resolver<'_> {
             diags: &mut self.diags,
         };
         let kind = match &e.what {
-            ast::Expectation::Arrive { within, of } => {
+            ast::Expectation::Arrive {
+                within,
+                of,
+                by: None,
+            } => {
                 let within_um = match within {
                     Some(w) => low.constant(&env, w, Want::Length, "the arrival distance")?,
                     None => 2.0 * vol.robot.width_um,
@@ -688,13 +724,16 @@ impl Resolver<'_> {
             },
             ast::Expectation::LeavesVolume => ExpectKind3::LeavesVolume,
             ast::Expectation::NoWallContact
+            | ast::Expectation::Arrive { by: Some(_), .. }
+            | ast::Expectation::Visit(_)
+            | ast::Expectation::NoCollision { .. }
             | ast::Expectation::Period { .. }
             | ast::Expectation::LeavesFrame
             | ast::Expectation::LeavesBy(_) => {
                 let help = if matches!(e.what, ast::Expectation::LeavesFrame) {
                     "write `leaves volume`"
                 } else {
-                    "a volume judges `arrive`, `turned`, `returns to start` and `leaves volume`"
+                    "a volume judges `arrive` (without `by`), `turned`, `returns to start` and `leaves volume`"
                 };
                 self.diags
                     .push(not_in_volume(e.span, "such expectation (yet)", help));
