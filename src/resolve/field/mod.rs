@@ -139,7 +139,10 @@ impl Resolver<'_> {
         let mut origin = None;
         let (mut robot_span, mut width_span) = (None, None);
         let mut lens_names: HashMap<String, Span> = HashMap::new();
-        let mut time = timeline::TimeStmts::default();
+        let mut time = timeline::TimeStmts {
+            errors_before: self.diags.iter().filter(|d| d.is_error()).count(),
+            ..Default::default()
+        };
         for s in &f.stmts {
             match s {
                 FieldStmt::Pixel { .. } => {}

@@ -30,6 +30,9 @@ pub(super) struct TimeStmts<'a> {
     pub background: Option<(ir::Code, Span)>,
     /// The regions' ASTs, in `Field::regions` order.
     pub regions: Vec<&'a ast::RegionDef>,
+    /// Errors reported before the field: a warning that nothing varies is
+    /// withheld when a placement of this field failed (it may have read `t`).
+    pub errors_before: usize,
 }
 
 /// What the phases resolved to, before the verify blocks are known.
@@ -108,7 +111,10 @@ impl Resolver<'_> {
             seq.varying_span = seq.varying_span.or(why);
         }
         if seq.phases.is_empty() && own.is_none() {
-            if let Some(span) = seq.frames_span {
+            let errors = self.diags.iter().filter(|d| d.is_error()).count();
+            if let Some(span) = seq.frames_span
+                && errors == ts.errors_before
+            {
                 self.diags.push(
                     Diagnostic::warning(Code::FramesInStaticField, "nothing in this field varies in time")
                         .label(span, "`frames` is ignored")
@@ -167,7 +173,7 @@ impl Resolver<'_> {
                 self.diags.push(
                     Diagnostic::error(Code::CycleNotLast, "nothing follows a `cycle`")
                         .label(stmt_span(item), "after the cycle")
-                        .secondary(c, "the cycle repeats for ever")
+                        .secondary(keyword(c), "this cycle repeats for ever")
                         .help("move this before the `cycle`, or into it"),
                 );
                 seq.failed = true;
@@ -598,12 +604,22 @@ impl Resolver<'_> {
     }
 }
 
+/// Where a diagnostic points at a time statement: a phase's name, a fade, or
+/// a cycle's keyword (not its whole block).
 fn stmt_span(s: &FieldStmt) -> Span {
     match s {
-        FieldStmt::Phase(d) => d.span,
-        FieldStmt::Fade { span, .. }
-        | FieldStmt::Cycle { span, .. }
-        | FieldStmt::Frames { span, .. } => *span,
+        FieldStmt::Phase(d) => d.name.span,
+        FieldStmt::Cycle { span, .. } => keyword(*span),
+        FieldStmt::Fade { span, .. } | FieldStmt::Frames { span, .. } => *span,
         _ => Span::new(crate::source::FileId(0), 0, 0),
     }
+}
+
+/// The `cycle` keyword at the start of a cycle's span.
+fn keyword(span: Span) -> Span {
+    Span::new(
+        span.file,
+        span.lo as usize,
+        (span.lo as usize + 5).min(span.hi as usize),
+    )
 }
