@@ -155,3 +155,67 @@ fn a_file_with_syntax_errors_is_not_formatted() {
         Err(FormatError::Syntax(_))
     ));
 }
+
+#[test]
+fn time_statements_format_canonically() {
+    let ugly = "use lenses
+field relay {
+frame 3 mm x 2 mm
+    phase a for 300 s { rally at (-1 mm,0) }
+  fade   20 s
+  cycle {
+  phase b for 10 s {
+    rally at (1 mm,0)
+  }
+    fade 2 s
+  }
+  frames 1 per s for 100 s
+  background 1+0.5*sin(2*pi*t/60 s)
+  lens l: turn 90 deg in lens at (0,0) radius 0.3 mm rotate (10 deg/s*t)
+  region hall {
+    boundary polygon (-1, -0.5) (1, -0.5) (1, 0.5) (-1, 0.5) mm
+      phase b {
+  rally at virtual (0, 0)
+      }
+  }
+  verify {
+    robot at (1 mm, 0) heading 0 deg for 900 s
+    expect visit (-1 mm,0) within 50 um then   visit (1 mm, 0) within 50 um
+    expect all arrive within 50 um of (1 mm, 0)   by 900 s
+    expect no   collision within 20 um
+  }
+}
+";
+    let want = "use lenses
+field relay {
+  frame 3 mm x 2 mm
+  phase a for 300 s {
+    rally at (-1 mm, 0)
+  }
+  fade 20 s
+  cycle {
+    phase b for 10 s {
+      rally at (1 mm, 0)
+    }
+    fade 2 s
+  }
+  frames 1 per s for 100 s
+  background 1 + 0.5 * sin(2 * pi * t / 60 s)
+  lens l: turn 90 deg in lens at (0, 0) radius 0.3 mm rotate (10 deg/s * t)
+  region hall {
+    boundary polygon (-1, -0.5) (1, -0.5) (1, 0.5) (-1, 0.5) mm
+    phase b {
+      rally at virtual (0, 0)
+    }
+  }
+  verify {
+    robot at (1 mm, 0) heading 0 deg for 900 s
+    expect visit (-1 mm, 0) within 50 um then visit (1 mm, 0) within 50 um
+    expect all arrive within 50 um of (1 mm, 0) by 900 s
+    expect no collision within 20 um
+  }
+}
+";
+    assert_eq!(fmt(ugly), want);
+    assert_eq!(fmt(want), want);
+}

@@ -64,6 +64,15 @@ mod tests {
             "speed",
             "min turn radius",
             "turn bias",
+            // Time (docs/language.md, "Time").
+            "phase",
+            "cycle",
+            "fade",
+            "frames",
+            "per",
+            "visit",
+            "then",
+            "collision",
         ] {
             assert!(k.contains(&w), "{w} missing from {k:?}");
         }
