@@ -404,6 +404,8 @@ codes! {
     MovingTarget => "stm::time::moving-target",
     /// A `visit` or `no collision` distance, or an `arrive … by` time, that is not positive.
     ExpectNotPositive => "stm::time::expect-not-positive",
+    /// A `let` or a metric parameter named `t`, the time.
+    TimeReserved => "stm::time::reserved",
 }
 
 impl Code {

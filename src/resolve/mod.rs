@@ -417,6 +417,10 @@ impl Resolver<'_> {
                 return;
             }
         };
+        if l.name.name == "t" {
+            self.diags.push(time_reserved(&l.name, "a `let`"));
+            return;
+        }
         self.define(m, &l.name, Def::Let(value, ty.dim));
     }
 
@@ -439,6 +443,10 @@ impl Resolver<'_> {
                 ok = false;
             }
             params.push((p.name.name.clone(), p.name.span));
+        }
+        for p in d.params.iter().filter(|p| p.name.name == "t") {
+            self.diags.push(time_reserved(&p.name, "a metric parameter"));
+            ok = false;
         }
         let mut typed = Vec::new();
         for p in &d.params {
@@ -662,6 +670,14 @@ impl Resolver<'_> {
         });
         self.define(m, &b.name, Def::Behaviours(vec![idx]));
     }
+}
+
+/// `t` is the time wherever a field or a metric body reads it: nothing else may
+/// take the name (it would be hidden, or hide the time).
+fn time_reserved(name: &ast::Ident, what: &str) -> Diagnostic {
+    Diagnostic::error(Code::TimeReserved, format!("{what} cannot be named `t`"))
+        .label(name.span, "`t` is the time")
+        .help("`t` is the time since a field started, in fields and metric bodies: choose another name")
 }
 
 fn kind_word(k: crate::ir::MetricKind) -> &'static str {
