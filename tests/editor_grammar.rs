@@ -157,6 +157,32 @@ fn hand_written_lines_get_the_expected_scopes() {
     ] {
         assert_eq!(scope_of(&t, text), scope, "`{text}`");
     }
+    // Time: phases, fades, frames, `t` and the expectations in time.
+    let time = g.tokenize(
+        "phase gather for 300 s {\n\
+         fade 20 s\n\
+         cycle {\n\
+         frames 4 per s for 600 s\n\
+         lens l: turn 90 deg in lens at (0, 0) radius 1 mm rotate (10 deg/s * t)\n\
+         expect visit (1 mm, 0) within 50 um then visit (0, 0) within 50 um\n\
+         expect no collision within 20 um\n",
+    );
+    assert!(untokenised(&time).is_empty(), "{:?}", untokenised(&time));
+    for (text, scope) in [
+        ("phase", "keyword.other.stm"),
+        ("gather", "entity.name.section.stm"),
+        ("fade", "keyword.other.stm"),
+        ("cycle", "keyword.other.stm"),
+        ("frames", "keyword.other.stm"),
+        ("per", "keyword.other.stm"),
+        ("deg/s", "keyword.other.unit.stm"),
+        ("t", "variable.language.coordinate.stm"),
+        ("visit", "keyword.control.expect.stm"),
+        ("then", "keyword.control.expect.stm"),
+        ("collision", "keyword.control.expect.stm"),
+    ] {
+        assert_eq!(scope_of(&time, text), scope, "`{text}`");
+    }
     // `(1, 0.5) mm`: the unit after a point.
     let line: Vec<&Token> = t.iter().filter(|t| t.line == 10).collect();
     assert_eq!(

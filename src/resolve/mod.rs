@@ -445,7 +445,8 @@ impl Resolver<'_> {
             params.push((p.name.name.clone(), p.name.span));
         }
         for p in d.params.iter().filter(|p| p.name.name == "t") {
-            self.diags.push(time_reserved(&p.name, "a metric parameter"));
+            self.diags
+                .push(time_reserved(&p.name, "a metric parameter"));
             ok = false;
         }
         let mut typed = Vec::new();
