@@ -406,6 +406,8 @@ codes! {
     ExpectNotPositive => "stm::time::expect-not-positive",
     /// A `let` or a metric parameter named `t`, the time.
     TimeReserved => "stm::time::reserved",
+    /// `no collision` in a block of one robot: no pair to judge.
+    CollisionAlone => "stm::time::collision-alone",
 }
 
 impl Code {

@@ -584,6 +584,18 @@ impl Resolver<'_> {
                     ),
                 );
             }
+            // With one robot there is no pair: `no collision` would hold trivially.
+            if matches!(e.kind, ExpectKind::NoCollision { .. }) && total < 2 {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::CollisionAlone,
+                        format!("`no collision` needs two robots, this block has {total}"),
+                    )
+                    .label(e.span, "no pair of robots to judge")
+                    .secondary(v.groups.first().map_or(v.span, |g| g.span), "the block's only robot")
+                    .help("start several robots in the block (`robots 5 from … to …`): `no collision` judges every pair of them"),
+                );
+            }
             // A virtual target is known only once mapped: the check stage asks then.
             if e.virtual_target.is_none() {
                 self.diags.extend(arrived_at_start(v, e));
