@@ -537,6 +537,21 @@ impl Resolver<'_> {
             tl.horizon_s = horizon.unwrap_or(0.0);
             return;
         }
+        // `for T` bounds an open sequence; it must not cut phases off unseen.
+        if let (Some(t), Some(span)) = (seq.until_s, seq.frames_span)
+            && let Some(p) = tl.phases.iter().find(|p| p.start_s >= t)
+        {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::SequenceCut,
+                    format!("the sequence ends before phase `{}` starts", p.name),
+                )
+                .label(span, format!("ends at {} s", show(t)))
+                .secondary(p.span, format!("starts at {} s", show(p.start_s)))
+                .help("lengthen `for`, or remove the phases that never play"),
+            );
+            return;
+        }
         let Some(horizon) = horizon else {
             self.diags.push(
                 Diagnostic::error(Code::HorizonUnknown, "how long does this field play?")
