@@ -215,3 +215,76 @@ field still {
     assert!(p.fields[0].timeline.is_none());
     assert!(p.fields[0].placements[0].motion.is_static());
 }
+
+#[test]
+fn arrive_defaults_to_the_one_rally_of_the_sequence() {
+    // The rally is placed in the second phase only; the first has a lens. No
+    // verify block runs into the open phase's start, so the horizon is one frame
+    // (1 s without a rate) past it.
+    let p = common::compile(
+        "use lenses
+field late {
+  frame 3 mm x 2 mm
+  phase warmup for 30 s {
+    lens l: turn 90 deg in lens at (-0.5 mm, 0) radius 0.3 mm
+  }
+  phase go {
+    rally at (0.5 mm, 0.25 mm)
+  }
+  verify {
+    robot at (-1 mm, 0.5 mm) heading 0 deg for 20 s
+    expect arrive within 50 um
+  }
+}
+",
+    );
+    let f = &p.fields[0];
+    match f.verifies[0].expects[0].kind {
+        ExpectKind::Arrive { target, by_s, .. } => {
+            assert_eq!(target, [500.0, 250.0]);
+            assert_eq!(by_s, None);
+        }
+        ref k => panic!("{k:?}"),
+    }
+    let tl = timeline(f);
+    assert!(!tl.varies);
+    assert_eq!(tl.horizon_s, 31.0);
+    let frames = tl.frames();
+    assert_eq!(frames.len(), 2);
+    assert_eq!(frames[1].duration_s, None);
+}
+
+#[test]
+fn a_cycle_bounded_by_for_repeats_and_fades_each_time() {
+    // `fade` at the end of the cycle fades its first phase in every time it
+    // starts after another (never at t = 0).
+    let p = common::compile(
+        "use lenses
+field blink {
+  frame 3 mm x 2 mm
+  cycle {
+    phase on for 10 s {
+      rally at (0, 0)
+    }
+    phase off for 10 s {
+      rally at (1 mm, 0)
+    }
+    fade 4 s
+  }
+  frames 1 per s for 100 s
+}
+",
+    );
+    let f = &p.fields[0];
+    let tl = timeline(f);
+    assert_eq!(tl.cycle_from, Some(0));
+    assert_eq!(tl.phases[0].fade_in_s, 4.0);
+    assert!(tl.phases[0].varies && !tl.phases[1].varies);
+    assert_eq!(tl.horizon_s, 100.0);
+    // Five passes: `on` sampled at 1 frame/s (10 frames), `off` one frame.
+    assert_eq!(tl.frames().len(), 5 * (10 + 1));
+    assert!(f.at(1.0).fading_from.is_none());
+    let (from, w) = f.at(21.0).fading_from.expect("fading in again");
+    assert_eq!(from.placements[0].centre, [1000.0, 0.0]);
+    assert!((w - 0.25).abs() < 1e-12);
+}
