@@ -157,6 +157,32 @@ fn hand_written_lines_get_the_expected_scopes() {
     ] {
         assert_eq!(scope_of(&t, text), scope, "`{text}`");
     }
+    // Time: phases, fades, frames, `t` and the expectations in time.
+    let time = g.tokenize(
+        "phase gather for 300 s {\n\
+         fade 20 s\n\
+         cycle {\n\
+         frames 4 per s for 600 s\n\
+         lens l: turn 90 deg in lens at (0, 0) radius 1 mm rotate (10 deg/s * t)\n\
+         expect visit (1 mm, 0) within 50 um then visit (0, 0) within 50 um\n\
+         expect no collision within 20 um\n",
+    );
+    assert!(untokenised(&time).is_empty(), "{:?}", untokenised(&time));
+    for (text, scope) in [
+        ("phase", "keyword.other.stm"),
+        ("gather", "entity.name.section.stm"),
+        ("fade", "keyword.other.stm"),
+        ("cycle", "keyword.other.stm"),
+        ("frames", "keyword.other.stm"),
+        ("per", "keyword.other.stm"),
+        ("deg/s", "keyword.other.unit.stm"),
+        ("t", "variable.language.coordinate.stm"),
+        ("visit", "keyword.control.expect.stm"),
+        ("then", "keyword.control.expect.stm"),
+        ("collision", "keyword.control.expect.stm"),
+    ] {
+        assert_eq!(scope_of(&time, text), scope, "`{text}`");
+    }
     // `(1, 0.5) mm`: the unit after a point.
     let line: Vec<&Token> = t.iter().filter(|t| t.line == 10).collect();
     assert_eq!(
@@ -246,8 +272,11 @@ fn every_keyword_unit_and_operator_of_the_pest_grammar_is_scoped() {
                     }
                     // `x` is a keyword only between two values (`frame 1280 x 800 px`);
                     // elsewhere it is the coordinate.
+                    // `s` is a keyword only in `frames 4 per s`; elsewhere a unit or a name.
                     let line = if w == "x" {
                         "frame 1 x 2 px".to_string()
+                    } else if rule == "kw_s" {
+                        "frames 4 per s".to_string()
                     } else {
                         w.to_string()
                     };

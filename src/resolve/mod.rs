@@ -19,7 +19,7 @@ use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{self, Item, UseTarget};
 use crate::source::{FileId, Sources, Span};
 use crate::units::Dim;
-use expr::{Env, Lowering, Want};
+use expr::{Env, Lowering, TimeScope, Want};
 pub use field::arrived_at_start;
 pub use modules::SearchPath;
 use program::{Footprint, Metric, Program};
@@ -396,6 +396,7 @@ impl Resolver<'_> {
             locals: false,
             params: &[],
             pixel_um: None,
+            time: TimeScope::None,
         };
         let mut low = Lowering {
             diags: &mut self.diags,
@@ -416,6 +417,10 @@ impl Resolver<'_> {
                 return;
             }
         };
+        if l.name.name == "t" {
+            self.diags.push(time_reserved(&l.name, "a `let`"));
+            return;
+        }
         self.define(m, &l.name, Def::Let(value, ty.dim));
     }
 
@@ -439,6 +444,11 @@ impl Resolver<'_> {
             }
             params.push((p.name.name.clone(), p.name.span));
         }
+        for p in d.params.iter().filter(|p| p.name.name == "t") {
+            self.diags
+                .push(time_reserved(&p.name, "a metric parameter"));
+            ok = false;
+        }
         let mut typed = Vec::new();
         for p in &d.params {
             let dim = match &p.ty {
@@ -446,13 +456,17 @@ impl Resolver<'_> {
                 Some(t) => match t.name.as_str() {
                     "number" => Dim::NONE,
                     "angle" => Dim::ANGLE,
+                    // A period or a switching time of a metric body that reads `t`.
+                    "time" => Dim::TIME,
                     other => {
                         let mut diag = Diagnostic::error(
                             Code::ParamType,
-                            format!("metric parameters are numbers or angles, not `{other}`"),
+                            format!(
+                                "metric parameters are numbers, angles or times, not `{other}`"
+                            ),
                         )
                         .label(t.span, "unknown parameter type");
-                        diag = match suggest::did_you_mean(other, ["number", "angle"]) {
+                        diag = match suggest::did_you_mean(other, ["number", "angle", "time"]) {
                             Some(h) => diag.help(h),
                             None => diag.help("lens coordinates are in units of the radius, so lengths are plain numbers"),
                         };
@@ -470,6 +484,7 @@ impl Resolver<'_> {
             locals: true,
             params: &typed,
             pixel_um: None,
+            time: TimeScope::None,
         };
         let mut low = Lowering {
             diags: &mut self.diags,
@@ -593,6 +608,7 @@ impl Resolver<'_> {
             locals: false,
             params: &params,
             pixel_um: None,
+            time: TimeScope::None,
         };
         let want_params = self.program.metrics[metric].params.clone();
         if want_params.len() != b.args.len() {
@@ -612,11 +628,7 @@ impl Resolver<'_> {
                 ok = false;
                 continue;
             };
-            let want = if pdim.angle {
-                Want::Angle
-            } else {
-                Want::Number
-            };
+            let want = behaviour::want_of(*pdim);
             // Parameters are only known at placement; check the kind with a nonzero probe.
             if low
                 .check_kind(1.0, ty, a, want, &format!("parameter `{pname}`"))
@@ -659,6 +671,14 @@ impl Resolver<'_> {
         });
         self.define(m, &b.name, Def::Behaviours(vec![idx]));
     }
+}
+
+/// `t` is the time wherever a field or a metric body reads it: nothing else may
+/// take the name (it would be hidden, or hide the time).
+fn time_reserved(name: &ast::Ident, what: &str) -> Diagnostic {
+    Diagnostic::error(Code::TimeReserved, format!("{what} cannot be named `t`"))
+        .label(name.span, "`t` is the time")
+        .help("`t` is the time since a field started, in fields and metric bodies: choose another name")
 }
 
 fn kind_word(k: crate::ir::MetricKind) -> &'static str {
@@ -723,6 +743,7 @@ fn footprint(low: &mut Lowering, env: &Env, f: &ast::Expr) -> Option<Footprint> 
         locals: false,
         params: &[],
         pixel_um: None,
+        time: TimeScope::None,
     };
     let shape = match &lhs.kind {
         ExprKind::Var(v) if v.name == "r" => Footprint::Disk(0.0),
