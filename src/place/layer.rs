@@ -42,6 +42,28 @@ impl Layer {
         }
     }
 
+    /// Re-place this layer (of `p`, a placement that moves or whose body reads
+    /// `t`) as shown at time `t`: equal to `Layer::new` of `time::placed_at(p, t)`,
+    /// but only a moving centre, rotation or size is updated in place; moving
+    /// arguments or a body that reads `t` (`tape_moves`) recompile the body.
+    pub fn at(&mut self, metric: &Metric, p: &Placed, t: f64, tape_moves: bool) {
+        use crate::eval::fold::value_at;
+        if tape_moves || p.motion.args.is_some() {
+            *self = Layer::new(metric, &crate::resolve::time::placed_at(p, t));
+            return;
+        }
+        if let Some([cx, cy]) = &p.motion.centre {
+            self.centre = [value_at(cx, t), value_at(cy, t)];
+        }
+        if let Some(r) = &p.motion.rotation {
+            let r = value_at(r, t);
+            (self.cos, self.sin) = (r.cos(), r.sin());
+        }
+        if let Some(s) = &p.motion.size {
+            self.size = value_at(s, t);
+        }
+    }
+
     /// Lens-local `[r, x, y, phi]` of a frame point, in units of the size.
     pub fn locals<S: Scalar>(&self, p: [S; 2]) -> [S; 4] {
         let inv = 1.0 / self.size;

@@ -3,10 +3,12 @@
 
 use serde::Serialize;
 
-use super::measure;
+use super::{collision, measure, visit};
 use super::run::{On, RobotRun};
 use super::simulate::{Outcome, Pose, Trajectory};
-use crate::resolve::program::{Edge, Exit, Expect, ExpectKind, Field, Judged, Quantifier};
+use crate::resolve::program::{
+    Edge, Exit, Expect, ExpectKind, Field, Judged, Quantifier, Visit,
+};
 use crate::source::Span;
 
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
@@ -26,6 +28,14 @@ pub(crate) fn holds(
     field: &Field,
 ) -> (bool, Option<f64>) {
     match *kind {
+        ExpectKind::Arrive {
+            within_um,
+            target,
+            by_s: Some(by),
+        } => {
+            let at = arrival_time(t, target, within_um);
+            (at.is_some_and(|a| a <= by * (1.0 + 1e-12)), at)
+        }
         ExpectKind::Arrive {
             within_um, target, ..
         } => {
@@ -60,10 +70,58 @@ pub(crate) fn holds(
             let through = crate::geometry::nearest_exit(&r.polygon, &sides, [t.end.x, t.end.y]);
             (t.outcome == Outcome::Exited && through == Some(exit), None)
         }
-        // Judged over time (issue 12, in progress): failing until they are, so a
-        // verdict can never pass on them unjudged.
-        ExpectKind::Visit { .. } | ExpectKind::NoCollision { .. } => (false, None),
+        ExpectKind::Visit { ref stops } => {
+            let times = visit::visit_times(t, &chain(stops));
+            let all = times.iter().all(Option::is_some);
+            (all, times.last().copied().flatten())
+        }
+        // A block-level judgement (`judge`, over every pair of robots); a sample
+        // alone cannot collide, and blocks with samples judge it on their nominal
+        // robots.
+        ExpectKind::NoCollision { .. } => (true, None),
     }
+}
+
+/// A `visit … then …` chain as (point, distance) stops.
+pub fn chain(stops: &[Visit]) -> Vec<visit::Stop> {
+    stops.iter().map(|s| (s.point, s.within_um)).collect()
+}
+
+/// When a robot first came within `within_um` of `target`: its arrival event if it
+/// arrived there, else the first entry found along its path.
+pub fn arrival_time(t: &Trajectory, target: [f64; 2], within_um: f64) -> Option<f64> {
+    if t.outcome == Outcome::Arrived {
+        return Some(t.t_end);
+    }
+    visit::visit_times(t, &[(target, within_um)])[0]
+}
+
+/// `no collision within D` on one field: for each robot, whether it stays clear of
+/// every other robot of the block, and its closest approach to one.
+fn collisions(runs: &[RobotRun], on: On, within_um: f64, field: &Field) -> Vec<(bool, Option<f64>)> {
+    let duration = runs.iter().map(|r| r.duration_s).fold(0.0, f64::max);
+    let dt = collision::track_dt(within_um, field.robot.speed_um_per_s, duration);
+    let owned: Vec<Option<collision::Track>> = runs
+        .iter()
+        .map(|r| {
+            let t = r.on(on);
+            measure::measured_track(t, dt)
+                .is_none()
+                .then(|| collision::Track::new(t, dt))
+        })
+        .collect();
+    let tracks: Vec<&collision::Track> = runs
+        .iter()
+        .zip(&owned)
+        .map(|(r, o)| match o {
+            Some(k) => k,
+            None => measure::measured_track(r.on(on), dt).expect("measured"),
+        })
+        .collect();
+    collision::approaches(&tracks, within_um)
+        .into_iter()
+        .map(|a| (!a.collided && !a.undecided, a.nearest))
+        .collect()
 }
 
 /// The frame edge nearest to where the robot stopped.
@@ -95,7 +153,8 @@ fn quantified(q: Quantifier, passed: usize, total: usize) -> bool {
 fn unit_of(kind: &ExpectKind) -> &'static str {
     match kind {
         ExpectKind::Turned { .. } => "deg",
-        ExpectKind::Period { .. } => "s",
+        ExpectKind::Period { .. } | ExpectKind::Visit { .. } => "s",
+        ExpectKind::Arrive { by_s: Some(_), .. } => "s",
         _ => "um",
     }
 }
@@ -104,10 +163,13 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &Field) -> ExpectResult {
     let mut passed = true;
     let mut parts = Vec::new();
     for on in [On::Field, On::Image] {
-        let results: Vec<(bool, Option<f64>)> = runs
-            .iter()
-            .map(|r| holds(&e.kind, r.start, r.on(on), field))
-            .collect();
+        let results: Vec<(bool, Option<f64>)> = match e.kind {
+            ExpectKind::NoCollision { within_um } => collisions(runs, on, within_um, field),
+            _ => runs
+                .iter()
+                .map(|r| holds(&e.kind, r.start, r.on(on), field))
+                .collect(),
+        };
         let ok = results.iter().filter(|r| r.0).count();
         let here = quantified(e.quantifier, ok, runs.len());
         let judged = match e.on {
@@ -130,6 +192,10 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &Field) -> ExpectResult {
             (Some(a), Some(_)) if matches!(e.kind, ExpectKind::NoWallContact) => {
                 format!(", min clearance {a:.1} um")
             }
+            (Some(a), Some(_)) if matches!(e.kind, ExpectKind::NoCollision { .. }) => {
+                format!(", closest approach {a:.1} um")
+            }
+
             (Some(a), Some(b)) if (a - b).abs() < 1e-9 * a.abs().max(1.0) => {
                 format!(", measured {a:.3} {}", unit_of(&e.kind))
             }
@@ -151,11 +217,30 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &Field) -> ExpectResult {
     }
 }
 
+/// Judge expectation `k` of a block with `samples`: `no collision` on its nominal
+/// robots (`runs`; a collision is between robots of one run, and samples are drawn
+/// one at a time), anything else on the samples ([`judge_samples`]).
+pub fn judge_sampled_block(
+    e: &Expect,
+    k: usize,
+    s: &super::sample::Sampled,
+    runs: &[RobotRun],
+    field: &Field,
+) -> ExpectResult {
+    if matches!(e.kind, ExpectKind::NoCollision { .. }) {
+        let mut r = judge(e, runs, field);
+        r.detail = format!("{} (the nominal robots: samples are drawn one at a time)", r.detail);
+        return r;
+    }
+    judge_samples(e, k, s)
+}
+
 /// Judge expectation `k` of a block with `samples` on all its samples: the
 /// quantifier counts samples (`all`: every sample, `at least 90 %`: the fraction),
 /// and `with confidence C` asks the Wilson interval at level C to lie above the
 /// fraction. A sample whose integration failed counts against the expectation.
 pub fn judge_samples(e: &Expect, k: usize, s: &super::sample::Sampled) -> ExpectResult {
+    debug_assert!(!matches!(e.kind, ExpectKind::NoCollision { .. }));
     let tallies = [
         super::sample::tally(s, k, false, None),
         super::sample::tally(s, k, true, None),

@@ -25,6 +25,11 @@ pub struct Queries {
     pub return_time_away: Vec<f64>,
     /// `period`.
     pub period: bool,
+    /// Visit chains (`visit … then …`, `arrive … by`): when each stop is met.
+    pub visits: Vec<Vec<super::visit::Stop>>,
+    /// `no collision`: the path sampled every this many seconds
+    /// (`collision::Track`).
+    pub track_dt: Option<f64>,
 }
 
 /// Answers measured on the full trajectory before it was compacted.
@@ -34,6 +39,22 @@ pub struct Measured {
     return_distance: Vec<(Pose, f64, Option<f64>)>,
     return_time: Vec<(Pose, f64, Option<f64>)>,
     period: Option<Option<f64>>,
+    visits: Vec<(Vec<super::visit::Stop>, Vec<Option<f64>>)>,
+    track: Option<super::collision::Track>,
+}
+
+/// The visit times measured before compaction for this chain, if any.
+pub fn measured_visits(t: &Trajectory, stops: &[super::visit::Stop]) -> Option<Vec<Option<f64>>> {
+    t.measured
+        .visits
+        .iter()
+        .find(|(s, _)| s == stops)
+        .map(|(_, v)| v.clone())
+}
+
+/// The collision track measured before compaction at this interval, if any.
+pub fn measured_track(t: &Trajectory, dt: f64) -> Option<&super::collision::Track> {
+    t.measured.track.as_ref().filter(|k| k.dt == dt)
 }
 
 /// The `away` of `returns to start within TOL` (what `expect` asks `return_distance`).
@@ -76,6 +97,13 @@ fn compact_to(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64, max: usiz
     }
     if q.period {
         m.period = Some(period(t));
+    }
+    for stops in &q.visits {
+        m.visits
+            .push((stops.clone(), super::visit::visit_times(t, stops)));
+    }
+    if let Some(dt) = q.track_dt {
+        m.track = Some(super::collision::Track::new(t, dt));
     }
     let mut cell = cell.max(1e-9);
     let path = loop {
@@ -354,6 +382,8 @@ mod tests {
             returns_away: vec![0.1, 0.5],
             return_time_away: vec![0.1],
             period: true,
+            visits: vec![vec![([-1.0, 0.0], 0.05), ([1.0, 0.0], 0.05)]],
+            track_dt: Some(0.5),
         };
         let before = (
             q.targets
@@ -366,7 +396,11 @@ mod tests {
                 .collect::<Vec<_>>(),
             return_time(&full, start, 0.1),
             period(&full),
+            crate::verify::visit::visit_times(&full, &q.visits[0]),
+            crate::verify::collision::Track::new(&full, 0.5),
         );
+        // Half a loop to (-1, 0), and back near the start a loop later.
+        assert!(before.4.iter().all(Option::is_some), "{:?}", before.4);
         assert!(before.2.is_some());
         let mut small = full.clone();
         let max = 200;
@@ -385,6 +419,8 @@ mod tests {
                 .collect::<Vec<_>>(),
             return_time(&small, start, 0.1),
             period(&small),
+            crate::verify::visit::visit_times(&small, &q.visits[0]),
+            measured_track(&small, 0.5).unwrap().clone(),
         );
         assert_eq!(before, after, "answers measured before compacting");
         // The start and end are kept; every kept point lies on the path.

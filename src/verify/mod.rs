@@ -4,6 +4,7 @@
 //! 5(4), dense output, events) is the `ode` crate in `crates/ode`.
 
 pub mod clipped_cell;
+pub mod collision;
 pub mod expect;
 pub mod gradient;
 pub mod image_field;
@@ -24,6 +25,7 @@ pub mod timed;
 #[doc(hidden)]
 pub mod turn180_robots;
 pub mod variation;
+pub mod visit;
 pub mod volume;
 pub mod wilson;
 
@@ -120,7 +122,7 @@ pub fn verify_observed(
                 v.expects
                     .iter()
                     .enumerate()
-                    .map(|(k, e)| expect::judge_samples(e, k, &s)),
+                    .map(|(k, e)| expect::judge_sampled_block(e, k, &s, &runs, field)),
             );
             out.sampled.push(s);
         } else {

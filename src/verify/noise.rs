@@ -130,6 +130,119 @@ where
     out
 }
 
+/// One robot's kicks across the pieces of a field that varies in time
+/// (`verify::timed`): the kicks fall on the grid `k * interval` from t = 0 whatever
+/// the pieces (a switch is not a kick), and the random stream runs on from piece to
+/// piece, so the diffusion is the same as in one integration.
+#[derive(Clone, Debug)]
+pub struct KickClock {
+    kicks: Kicks,
+    rng: Rng,
+    /// Index of the next kick on the grid.
+    next: u64,
+    /// Time of the last kick (or 0).
+    last: f64,
+}
+
+impl KickClock {
+    pub fn new(kicks: Kicks) -> KickClock {
+        KickClock {
+            rng: Rng::new(kicks.seed),
+            kicks,
+            next: 1,
+            last: 0.0,
+        }
+    }
+
+    fn dt(&self, t_max: f64) -> f64 {
+        self.kicks.interval.max(1e-12 * t_max)
+    }
+
+    /// Kick the state for the time since the last kick.
+    fn kick(&mut self, t: f64, y: &mut [f64; 4]) {
+        let h = t - self.last;
+        let (sr, sp) = (
+            (2.0 * self.kicks.rotation * h).sqrt(),
+            (2.0 * self.kicks.position * h).sqrt(),
+        );
+        y[2] += sr * self.rng.normal();
+        y[0] += sp * self.rng.normal();
+        y[1] += sp * self.rng.normal();
+        self.last = t;
+    }
+}
+
+/// [`integrate`] over one piece `[t0, t1]` of a longer run ending at `t_max`,
+/// with the kicks of `clock`: on its grid, and at `t_max` for the rest.
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_piece<F>(
+    mut f: F,
+    t0: f64,
+    y0: [f64; 4],
+    t1: f64,
+    t_max: f64,
+    opts: &Options,
+    events: &mut [Event<'_, 4>],
+    clock: &mut KickClock,
+) -> Solution<4>
+where
+    F: FnMut(f64, &[f64; 4]) -> [f64; 4],
+{
+    let mut out = Solution {
+        t: vec![t0],
+        y: vec![y0],
+        segments: Vec::new(),
+        events: Vec::new(),
+        status: Status::Finished,
+        stats: Default::default(),
+    };
+    let (mut t, mut y) = (t0, y0);
+    let mut o = opts.clone();
+    let dt = clock.dt(t_max);
+    while t < t1 {
+        let grid = clock.next as f64 * dt;
+        // The next kick, unless the piece ends first (or a sliver before it).
+        let kick_here = grid <= t1 && grid < t_max - 1e-9 * dt;
+        let te = if kick_here { grid.max(t) } else { t1 };
+        let used = out.stats.naccept + out.stats.nreject;
+        o.max_steps = opts.max_steps.saturating_sub(used).max(1);
+        let piece = dopri::integrate(&mut f, t, y, te, &o, events);
+        let n = piece.t.len();
+        if n >= 2 {
+            let last = piece.t[n - 1] - piece.t[n - 2];
+            let before = if n >= 3 {
+                piece.t[n - 2] - piece.t[n - 3]
+            } else {
+                0.0
+            };
+            o.h0 = Some(last.max(before));
+        }
+        y = piece.y_last();
+        out.append(piece);
+        if out.status != Status::Finished {
+            return out;
+        }
+        t = te;
+        let at_end = te >= t_max;
+        if kick_here || at_end {
+            if kick_here {
+                clock.next += 1;
+            }
+            clock.kick(t, &mut y);
+            out.t.push(t);
+            out.y.push(y);
+            if let Some(i) = events
+                .iter_mut()
+                .position(|e| e.terminal && e.eval(t, &y) <= 0.0)
+            {
+                out.status = Status::Terminated(i);
+                return out;
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::fixtures::{Boxed, Uniform};

@@ -78,10 +78,15 @@ pub fn options(field: &Field, v: &prog::Verify, duration: f64) -> SimOptions {
         }),
         _ => None,
     });
+    // Visits, arrival times and collisions are resolved inside steps.
     let dense = v.expects.iter().any(|e| {
         matches!(
             e.kind,
-            ExpectKind::Returns { .. } | ExpectKind::Period { .. }
+            ExpectKind::Returns { .. }
+                | ExpectKind::Period { .. }
+                | ExpectKind::Visit { .. }
+                | ExpectKind::NoCollision { .. }
+                | ExpectKind::Arrive { by_s: Some(_), .. }
         )
     });
     let mut o = SimOptions {
@@ -153,11 +158,29 @@ pub(crate) fn queries(field: &Field, v: &prog::Verify) -> Queries {
     let mut q = Queries::default();
     for e in &v.expects {
         match e.kind {
-            ExpectKind::Arrive { target, .. } => q.targets.push(target),
+            ExpectKind::Arrive {
+                target,
+                within_um,
+                by_s,
+            } => {
+                q.targets.push(target);
+                if by_s.is_some() {
+                    q.visits.push(vec![(target, within_um)]);
+                }
+            }
             ExpectKind::Returns { tol_um } => q
                 .returns_away
                 .push(measure::returns_away(tol_um, field.robot.width_um)),
             ExpectKind::Period { .. } => q.period = true,
+            ExpectKind::Visit { ref stops } => q.visits.push(super::expect::chain(stops)),
+            ExpectKind::NoCollision { within_um } => {
+                let duration = v.groups.iter().map(|g| g.duration_s).fold(0.0, f64::max);
+                q.track_dt = Some(super::collision::track_dt(
+                    within_um,
+                    field.robot.speed_um_per_s,
+                    duration,
+                ));
+            }
             _ => {}
         }
     }

@@ -112,53 +112,19 @@ pub fn run_samples_observed(
 ) -> Sampled {
     let per_start = v.samples.unwrap_or(0);
     let nominal = robot_model(field, cal, v.model);
-    let starts: Vec<(Pose, f64)> = v
-        .groups
-        .iter()
-        .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
-        .collect();
-    let jobs: Vec<(usize, usize)> = (0..starts.len())
-        .flat_map(|i| (0..per_start).map(move |j| (i, j)))
-        .filter(|&(i, j)| in_partition((i * per_start + j) as u64, v.partition))
-        .collect();
-    let on_image = v.expects.is_empty() || v.expects.iter().any(|e| e.on != Judged::Field);
+    let starts = starts(v);
+    let jobs = jobs(v, starts.len());
+    let on_image = on_image(v);
     let queries = run::queries(field, v);
     let cell = field.pixel_um;
-    let half_width = field.robot.width_um / 2.0;
-    let length = run::feature_length(field);
     let results: Vec<(Sample, Option<Drawn>)> = jobs
         .par_iter()
         .map(|&(i, j)| {
-            let (start0, duration) = starts[i];
-            let mut rng = Rng::new(derive(v.stream, &[v.seed, i as u64, j as u64]));
-            let draw = Draw::new(&mut rng);
-            let (robot, start) = apply(&v.variation, &draw, &nominal, start0, half_width);
-            let mut opts = run::options(field, v, duration);
-            let (dr, dp) = (
-                v.noise.rotation.unwrap_or(0.0),
-                v.noise.position.unwrap_or(0.0),
-            );
-            if dr > 0.0 || dp > 0.0 {
-                let l = opts.target.map_or(length, |t| length.min(t.radius));
-                opts.noise = Some(Kicks {
-                    rotation: dr,
-                    position: dp,
-                    interval: noise::interval(run::kick_bound(field, opts.target), l, dr, dp)
-                        .min(duration),
-                    seed: rng.next_u64(),
-                });
-            }
+            let (robot, start, opts) = draw(field, v, &nominal, &starts, i, j, &|d| {
+                run::options(field, v, d)
+            });
             let keep = j < DRAWN_PER_START;
-            let judge = |t: &Trajectory| SampleResult {
-                outcome: t.outcome,
-                t_end: t.t_end,
-                holds: v
-                    .expects
-                    .iter()
-                    .map(|e| expect::holds(&e.kind, start, t, field).0)
-                    .collect(),
-                still: super::run::did_not_move(t, field.robot.width_um),
-            };
+            let judge = |t: &Trajectory| judge_one(field, v, start, t);
             // Through the field's table when the nominal robots use it: the same
             // field, within its checked error (`tabulated.rs`).
             let mut on_field = match table {
@@ -203,8 +169,84 @@ pub fn run_samples_observed(
     out
 }
 
+/// Every start of a block with its time limit, in order.
+pub(crate) fn starts(v: &prog::Verify) -> Vec<(Pose, f64)> {
+    v.groups
+        .iter()
+        .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
+        .collect()
+}
+
+/// The (start, sample) pairs of this partition.
+pub(crate) fn jobs(v: &prog::Verify, starts: usize) -> Vec<(usize, usize)> {
+    let per_start = v.samples.unwrap_or(0);
+    (0..starts)
+        .flat_map(|i| (0..per_start).map(move |j| (i, j)))
+        .filter(|&(i, j)| in_partition((i * per_start + j) as u64, v.partition))
+        .collect()
+}
+
+/// Whether the samples run on the image too (some expectation is judged there).
+pub(crate) fn on_image(v: &prog::Verify) -> bool {
+    v.expects.is_empty() || v.expects.iter().any(|e| e.on != Judged::Field)
+}
+
+/// Sample `j` of start `i`: its robot, start and options (`options` of its time
+/// limit, with its noise), from its own random stream.
+pub(crate) fn draw(
+    field: &Field,
+    v: &prog::Verify,
+    nominal: &super::robot::Model,
+    starts: &[(Pose, f64)],
+    i: usize,
+    j: usize,
+    options: &dyn Fn(f64) -> super::simulate::SimOptions,
+) -> (super::robot::Model, Pose, super::simulate::SimOptions) {
+    let (start0, duration) = starts[i];
+    let half_width = field.robot.width_um / 2.0;
+    let length = run::feature_length(field);
+    let mut rng = Rng::new(derive(v.stream, &[v.seed, i as u64, j as u64]));
+    let draw = Draw::new(&mut rng);
+    let (robot, start) = apply(&v.variation, &draw, nominal, start0, half_width);
+    let mut opts = options(duration);
+    let (dr, dp) = (
+        v.noise.rotation.unwrap_or(0.0),
+        v.noise.position.unwrap_or(0.0),
+    );
+    if dr > 0.0 || dp > 0.0 {
+        let l = opts.target.map_or(length, |t| length.min(t.radius));
+        opts.noise = Some(Kicks {
+            rotation: dr,
+            position: dp,
+            interval: noise::interval(run::kick_bound(field, opts.target), l, dr, dp)
+                .min(duration),
+            seed: rng.next_u64(),
+        });
+    }
+    (robot, start, opts)
+}
+
+/// What one sample did on one field.
+pub(crate) fn judge_one(
+    field: &Field,
+    v: &prog::Verify,
+    start: Pose,
+    t: &Trajectory,
+) -> SampleResult {
+    SampleResult {
+        outcome: t.outcome,
+        t_end: t.t_end,
+        holds: v
+            .expects
+            .iter()
+            .map(|e| expect::holds(&e.kind, start, t, field).0)
+            .collect(),
+        still: super::run::did_not_move(t, field.robot.width_um),
+    }
+}
+
 /// A kept path needs its points only.
-fn slim(mut t: Trajectory) -> Trajectory {
+pub(crate) fn slim(mut t: Trajectory) -> Trajectory {
     t.solution = None;
     t
 }

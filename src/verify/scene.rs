@@ -11,6 +11,10 @@ use crate::resolve::program::{Sensor, SensorShape};
 
 /// A static intensity field, as one robot senses it.
 pub trait Scene {
+    /// Show the field at time `t` (s) before the next lookups: a field that varies
+    /// in time (`verify::timed`) moves its parts there. Static fields ignore it, so
+    /// their robots compute exactly what they did before time existed.
+    fn at_time(&self, _t: f64) {}
     fn intensity(&self, p: [f64; 2]) -> f64;
     /// Intensities at `c + o` and `c - o`: a robot's left and right motors.
     fn intensity_pair(&self, c: [f64; 2], o: [f64; 2]) -> (f64, f64) {

@@ -146,7 +146,7 @@ pub const CLEARANCE_TOL: f64 = 0.5;
 /// give `(g0 + g1 - ds) / 2` above the best found cannot hold a lower point and is
 /// not looked into; none is split below [`CLEARANCE_TOL`]. Only steps near the
 /// minimum are split.
-fn min_clearance_along<F: Scene + ?Sized>(field: &F, ys: &[[f64; 4]]) -> Option<f64> {
+pub(crate) fn min_clearance_along<F: Scene + ?Sized>(field: &F, ys: &[[f64; 4]]) -> Option<f64> {
     let g = |p: [f64; 2]| field.clearance(p).unwrap_or(f64::INFINITY);
     let ends: Vec<f64> = ys.iter().map(|y| g([y[0], y[1]])).collect();
     let mut best = ends.iter().copied().fold(f64::INFINITY, f64::min);
@@ -193,19 +193,20 @@ fn min_clearance_along<F: Scene + ?Sized>(field: &F, ys: &[[f64; 4]]) -> Option<
     Some(best)
 }
 
-pub fn simulate<F: Scene + ?Sized>(
-    field: &F,
-    model: &Model,
-    start: Pose,
+/// A terminal check of a run: its outcome, `g(t, y)` (the run ends where it falls
+/// to 0), and whether it is a distance (Lipschitz in the path length).
+pub(crate) type Check<'a> = (Outcome, Box<dyn Fn(f64, &[f64; 4]) -> f64 + 'a>, bool);
+
+/// The terminal events of a robot on `field`, in priority order for a start
+/// already on them: wall, frame, exit, target, stall.
+pub(crate) fn checks<'a, F: Scene + ?Sized>(
+    field: &'a F,
+    model: &'a Model,
     opts: &SimOptions,
-) -> Trajectory {
-    let p0 = [start.x, start.y];
-    let y0 = [start.x, start.y, start.heading, 0.0];
+    p0: [f64; 2],
+) -> Vec<Check<'a>> {
     let has_walls = field.clearance(p0).is_some();
-    type G<'a> = Box<dyn Fn(f64, &[f64; 4]) -> f64 + 'a>;
-    // Enabled terminal events, in priority order for a start already on them, and
-    // whether each is a distance (Lipschitz in the path length).
-    let mut checks: Vec<(Outcome, G, bool)> = Vec::with_capacity(4);
+    let mut checks: Vec<Check<'a>> = Vec::with_capacity(4);
     if has_walls {
         let margin = model.half_width();
         checks.push((
@@ -248,28 +249,51 @@ pub fn simulate<F: Scene + ?Sized>(
         // speed is smooth and the step control follows it: no interior samples
         checks.push((
             Outcome::Stalled,
-            Box::new(move |_, y| model.speed(field, &[y[0], y[1], y[2]]) - v),
+            Box::new(move |t, y| {
+                field.at_time(t);
+                model.speed(field, &[y[0], y[1], y[2]]) - v
+            }),
             false,
         ));
     }
+    checks
+}
+
+/// The integrator's events for `checks` (their outcomes, in the same order).
+pub(crate) fn events(checks: Vec<Check<'_>>) -> (Vec<Outcome>, Vec<Event<'_, 4>>) {
+    let outcomes: Vec<Outcome> = checks.iter().map(|c| c.0).collect();
+    let events = checks
+        .into_iter()
+        .map(|(_, g, distance)| {
+            let e = Event::new(g, Direction::Falling, true);
+            if distance {
+                e.with_lipschitz(3, EVENT_LIPSCHITZ)
+            } else {
+                e
+            }
+        })
+        .collect();
+    (outcomes, events)
+}
+
+pub fn simulate<F: Scene + ?Sized>(
+    field: &F,
+    model: &Model,
+    start: Pose,
+    opts: &SimOptions,
+) -> Trajectory {
+    let p0 = [start.x, start.y];
+    let y0 = [start.x, start.y, start.heading, 0.0];
+    let has_walls = field.clearance(p0).is_some();
+    let checks = checks(field, model, opts, p0);
     let immediate = checks.iter().find(|c| (c.1)(0.0, &y0) <= 0.0).map(|c| c.0);
 
     let (sol_t, sol_y, outcome, nfev, steps, solution) = if let Some(o) = immediate {
         (vec![0.0], vec![y0], o, 0, 0, None)
     } else {
-        let outcomes: Vec<Outcome> = checks.iter().map(|c| c.0).collect();
-        let mut events: Vec<Event<4>> = checks
-            .into_iter()
-            .map(|(_, g, distance)| {
-                let e = Event::new(g, Direction::Falling, true);
-                if distance {
-                    e.with_lipschitz(3, EVENT_LIPSCHITZ)
-                } else {
-                    e
-                }
-            })
-            .collect();
-        let rhs = |_t: f64, y: &[f64; 4]| {
+        let (outcomes, mut events) = events(checks);
+        let rhs = |t: f64, y: &[f64; 4]| {
+            field.at_time(t);
             let d = model.rhs(field, &[y[0], y[1], y[2]]);
             [d[0], d[1], d[2], d[0].hypot(d[1])]
         };

@@ -1,13 +1,43 @@
 //! Verification of a field that varies in time (`Field::timeline`): robots see
 //! the analytic field at their own time, and on the image the frame the projector
 //! shows then (piecewise constant in time), stopping at every switch.
+//!
+//! A robot's run is cut into pieces at every switch ([`pieces`]): on the analytic
+//! field at phase changes and fade ends, on the image at every frame change. Each
+//! piece is integrated from the state the last one ended in ([`runner`]); inside a
+//! piece the field is either fixed (a phase where nothing varies: one snapshot
+//! shared by every robot) or followed continuously in `t` ([`live`]). Image robots
+//! run frame by frame in lockstep, a bounded number of frames' `ImageField`s held
+//! at once, so thousands of frames never sit in memory together; every robot's
+//! path depends on nothing but its own start and stream, whatever the threads.
 
+mod frames;
+mod live;
+mod pieces;
+mod runner;
+
+pub use frames::render_frames;
+pub use live::{Snap, snapshot};
+pub use pieces::{Piece, pieces, schedule};
+pub use runner::Runner;
+
+use std::sync::{Arc, Mutex};
+
+use rayon::prelude::*;
+
+use crate::eval::fold::value_at;
 use crate::place::FieldModel;
 use crate::projector::Calibration;
-use crate::resolve::program::{Field, Program};
-use crate::resolve::time::FrameSpec;
+use crate::resolve::program::{self as prog, Field, Placed, Program};
+use crate::resolve::time::{FrameSpec, Timeline};
 
-use super::{ExpectResult, Verification};
+use super::image_field::ImageField;
+use super::robot::Model;
+use super::run::{self, RobotRun, robot_model};
+use super::sample::{self, Drawn, Sample, SampleResult, Sampled};
+use super::scene::{Scene, Tracked};
+use super::simulate::{Pose, SimOptions, Trajectory};
+use super::{ExpectResult, Verification, expect, measure};
 
 /// The frame sequence as the projector plays it.
 pub struct Frames<'a> {
@@ -18,18 +48,77 @@ pub struct Frames<'a> {
     pub cal: &'a Calibration,
 }
 
+/// Frames' `ImageField`s held at once (built again when needed later).
+const FRAMES_HELD: usize = 8;
+
+/// Robots advanced through the frames together (their runs are held until the
+/// last frame: this bounds that memory).
+const LOCKSTEP: usize = 256;
+
 /// Run every verify block of a time-varying field. `base` is the field's model at
 /// `t = 0` with its maps solved and `outside` set to white (`FieldModel::shown`
 /// builds the other times on its maps).
 pub fn verify_timed(
-    _program: &Program,
+    program: &Program,
     field: &Field,
-    _base: &FieldModel,
-    _frames: &Frames,
-    _tick: &(dyn Fn() + Sync),
-    _sample: &(dyn Fn(bool) + Sync),
+    base: &FieldModel,
+    frames: &Frames,
+    tick: &(dyn Fn() + Sync),
+    sample: &(dyn Fn(bool) + Sync),
 ) -> Verification {
-    // Not simulated yet: every expectation fails, saying so, rather than pass.
+    let Some(tl) = field.timeline.as_ref() else {
+        // A static field: verified as always, on its one image.
+        return super::verify_observed(
+            program,
+            field,
+            base,
+            frames.gray8[0],
+            frames.cal,
+            tick,
+            sample,
+        );
+    };
+    let t = match Timed::new(program, field, tl, base, frames) {
+        Ok(t) => t,
+        Err(why) => return unverified(field, &why),
+    };
+    let mut out = Verification::default();
+    if let (Some(f0), Some(g0)) = (frames.specs.first(), frames.gray8.first()) {
+        let shown = field.at(f0.sample_s);
+        if let Ok(m) = FieldModel::shown(program, &shown, base) {
+            let image = ImageField::new(field, g0, frames.cal);
+            out.gradient = super::gradient::gradient_error(field, &m, &image, frames.cal);
+        }
+    }
+    for (b, v) in field.verifies.iter().enumerate() {
+        let first = out.robots.len();
+        let runs = t.run_block(v, first, tick);
+        out.blocks.push(first..first + runs.len());
+        if v.samples.is_some() {
+            let each = |f: &SampleResult, i: Option<&SampleResult>| {
+                sample(super::ticks::sample_ok(v, f, i));
+            };
+            let s = t.run_samples(v, b, first, &each);
+            out.expectations.extend(
+                v.expects
+                    .iter()
+                    .enumerate()
+                    .map(|(k, e)| expect::judge_sampled_block(e, k, &s, &runs, field)),
+            );
+            out.sampled.push(s);
+        } else {
+            out.expectations.extend(v.expects.iter().map(|e| {
+                let r = expect::judge(e, &runs, field);
+                super::not_on_failures(e, r, &runs, field.robot.width_um)
+            }));
+        }
+        out.robots.extend(runs);
+    }
+    out
+}
+
+/// Every expectation failed, saying why nothing could be simulated.
+fn unverified(field: &Field, why: &str) -> Verification {
     Verification {
         expectations: field
             .verifies
@@ -38,11 +127,321 @@ pub fn verify_timed(
             .map(|e| ExpectResult {
                 text: e.text.clone(),
                 passed: false,
-                detail: "not verified: robots in a field that varies in time are not simulated yet"
-                    .into(),
+                detail: format!("not verified: {why}"),
                 span: Some(e.span),
             })
             .collect(),
         ..Default::default()
     }
+}
+
+/// Frames' image fields, built when first needed, a few held.
+struct FrameCache<'a> {
+    field: &'a Field,
+    frames: &'a Frames<'a>,
+    held: Mutex<Vec<(usize, Arc<ImageField>)>>,
+}
+
+impl FrameCache<'_> {
+    fn get(&self, k: usize) -> Arc<ImageField> {
+        let mut held = self.held.lock().expect("frame cache");
+        if let Some(i) = held.iter().position(|h| h.0 == k) {
+            let h = held.remove(i);
+            held.push(h.clone());
+            return h.1;
+        }
+        let img = Arc::new(ImageField::new(
+            self.field,
+            self.frames.gray8[k],
+            self.frames.cal,
+        ));
+        held.push((k, img.clone()));
+        if held.len() > FRAMES_HELD {
+            held.remove(0);
+        }
+        img
+    }
+}
+
+/// Everything the robots of a time-varying field share.
+struct Timed<'a> {
+    field: &'a Field,
+    /// The field with every phase's placements too: feature lengths for steps.
+    union: Field,
+    cal: &'a Calibration,
+    /// One snapshot per phase (index `phase + 1`; 0: the field without phases).
+    snaps: Vec<Snap<'a>>,
+    pieces: Vec<Piece>,
+    schedule: Vec<(f64, f64, usize)>,
+    cache: FrameCache<'a>,
+    /// Fastest a moving part moves, µm/s (its centre, or its rim turning).
+    motion_speed: f64,
+}
+
+impl<'a> Timed<'a> {
+    fn new(
+        program: &'a Program,
+        field: &'a Field,
+        tl: &'a Timeline,
+        base: &'a FieldModel,
+        frames: &'a Frames<'a>,
+    ) -> Result<Timed<'a>, String> {
+        if frames.gray8.len() != frames.specs.len() || frames.specs.is_empty() {
+            return Err(format!(
+                "{} frame images for {} frames",
+                frames.gray8.len(),
+                frames.specs.len()
+            ));
+        }
+        let end = field
+            .verifies
+            .iter()
+            .flat_map(|v| &v.groups)
+            .map(|g| g.duration_s)
+            .fold(0.0, f64::max);
+        let mut snaps = Vec::new();
+        let err = |e: Vec<crate::diagnostic::Diagnostic>| {
+            e.first()
+                .map_or("the field could not be placed".into(), |d| d.message.clone())
+        };
+        snaps.push(Snap::new(program, field, None, 0.0, base).map_err(err)?);
+        for (k, p) in tl.phases.iter().enumerate() {
+            snaps.push(Snap::new(program, field, Some(k), p.start_s, base).map_err(err)?);
+        }
+        let mut union = Field {
+            verifies: Vec::new(),
+            timeline: None,
+            ..field.clone()
+        };
+        union
+            .placements
+            .extend(tl.phases.iter().flat_map(|p| p.placements.iter().cloned()));
+        let moving: Vec<&Placed> = union
+            .placements
+            .iter()
+            .filter(|p| !p.motion.is_static())
+            .collect();
+        let motion_speed = moving
+            .iter()
+            .map(|p| motion_speed(p, end.max(1e-9)))
+            .fold(0.0, f64::max);
+        Ok(Timed {
+            field,
+            union,
+            cal: frames.cal,
+            snaps,
+            pieces: pieces(tl, end),
+            schedule: schedule(tl, frames.specs, end),
+            cache: FrameCache {
+                field,
+                frames,
+                held: Mutex::new(Vec::new()),
+            },
+            motion_speed,
+        })
+    }
+
+    fn snap(&self, phase: Option<usize>) -> &Snap<'a> {
+        &self.snaps[phase.map_or(0, |k| k + 1)]
+    }
+
+    /// The options of a block's robots: as for a static field (features of every
+    /// phase), with steps short enough that no moving part sweeps across a robot
+    /// unseen in uniform light.
+    fn options(&self, v: &prog::Verify, duration: f64) -> SimOptions {
+        let mut o = run::options(&self.union, v, duration);
+        if self.motion_speed > 0.0 {
+            let l = run::lens_length(&self.union);
+            let speed = self.field.robot.speed_um_per_s.max(1e-300);
+            o.ode.max_step = 0.25 * l / (speed + self.motion_speed);
+        }
+        o
+    }
+
+    /// One robot on the analytic field, piece by piece.
+    fn run_field(&self, robot: &Model, start: Pose, opts: &SimOptions) -> Trajectory {
+        let mut r = Runner::new(start, opts);
+        for p in &self.pieces {
+            if r.done() || p.start_s >= opts.t_max {
+                break;
+            }
+            let own = self.snap(p.phase);
+            let from = p
+                .fading_from
+                .map(|(ph, start, fade)| (self.snap(ph), start, fade));
+            if from.is_none() && !own.varies() {
+                r.advance(&Tracked::new(&own.model), robot, opts, p.end_s);
+            } else {
+                let live = live::Live::new(own, from, r.t);
+                r.advance(&live, robot, opts, p.end_s);
+            }
+        }
+        r.finish(opts)
+    }
+
+    /// Robots on the image: all of `jobs` through each frame in turn.
+    fn run_images(&self, jobs: &mut [(Runner, Model, SimOptions)]) {
+        for &(_, b, k) in &self.schedule {
+            if !jobs.iter().any(|(r, _, o)| !r.done() && r.t < b && r.t < o.t_max) {
+                if jobs.iter().all(|(r, _, o)| r.done() || r.t >= o.t_max) {
+                    break;
+                }
+                continue;
+            }
+            let img = self.cache.get(k);
+            jobs.par_iter_mut().for_each(|(r, m, o)| {
+                if !r.done() && r.t < b {
+                    r.advance(&*img as &dyn Scene, m, o, b);
+                }
+            });
+        }
+    }
+
+    fn run_block(&self, v: &prog::Verify, first_id: usize, tick: &(dyn Fn() + Sync)) -> Vec<RobotRun> {
+        let robot = robot_model(self.field, self.cal, v.model);
+        let jobs = sample::starts(v);
+        let queries = run::queries(self.field, v);
+        let cell = self.field.pixel_um;
+        let mut out = Vec::with_capacity(jobs.len());
+        for (c, chunk) in jobs.chunks(LOCKSTEP).enumerate() {
+            let fields: Vec<Trajectory> = chunk
+                .par_iter()
+                .map(|&(start, duration)| {
+                    let o = self.options(v, duration);
+                    let mut t = self.run_field(&robot, start, &o);
+                    measure::compact(&mut t, start, &queries, cell);
+                    t
+                })
+                .collect();
+            let mut imgs: Vec<(Runner, Model, SimOptions)> = chunk
+                .iter()
+                .map(|&(start, duration)| {
+                    let o = self.options(v, duration);
+                    (Runner::new(start, &o), robot, o)
+                })
+                .collect();
+            self.run_images(&mut imgs);
+            for (i, ((f, (r, _, o)), &(start, duration))) in
+                fields.into_iter().zip(imgs).zip(chunk).enumerate()
+            {
+                let mut image = r.finish(&o);
+                measure::compact(&mut image, start, &queries, cell);
+                tick();
+                out.push(RobotRun {
+                    id: first_id + c * LOCKSTEP + i,
+                    start,
+                    duration_s: duration,
+                    field: f,
+                    image,
+                });
+            }
+        }
+        out
+    }
+
+    fn run_samples(
+        &self,
+        v: &prog::Verify,
+        block: usize,
+        first_id: usize,
+        tick: &(dyn Fn(&SampleResult, Option<&SampleResult>) + Sync),
+    ) -> Sampled {
+        let nominal = robot_model(self.field, self.cal, v.model);
+        let starts = sample::starts(v);
+        let jobs = sample::jobs(v, starts.len());
+        let on_image = sample::on_image(v);
+        let queries = run::queries(self.field, v);
+        let cell = self.field.pixel_um;
+        let mut out = Sampled {
+            block,
+            per_start: v.samples.unwrap_or(0),
+            on_image,
+            ..Default::default()
+        };
+        for chunk in jobs.chunks(LOCKSTEP) {
+            let drawn: Vec<(Model, Pose, SimOptions)> = chunk
+                .iter()
+                .map(|&(i, j)| {
+                    sample::draw(self.field, v, &nominal, &starts, i, j, &|d| {
+                        self.options(v, d)
+                    })
+                })
+                .collect();
+            let fields: Vec<Trajectory> = drawn
+                .par_iter()
+                .map(|(robot, start, o)| {
+                    let mut t = self.run_field(robot, *start, o);
+                    measure::compact(&mut t, *start, &queries, cell);
+                    t
+                })
+                .collect();
+            let mut imgs: Vec<(Runner, Model, SimOptions)> = if on_image {
+                drawn
+                    .iter()
+                    .map(|(robot, start, o)| (Runner::new(*start, o), *robot, o.clone()))
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            self.run_images(&mut imgs);
+            let mut imgs = imgs.into_iter();
+            for ((&(i, j), (_, start, _)), f) in chunk.iter().zip(&drawn).zip(fields) {
+                let image = imgs.next().map(|(r, _, o)| {
+                    let mut t = r.finish(&o);
+                    measure::compact(&mut t, *start, &queries, cell);
+                    t
+                });
+                let fr = sample::judge_one(self.field, v, *start, &f);
+                let ir = image.as_ref().map(|t| sample::judge_one(self.field, v, *start, t));
+                tick(&fr, ir.as_ref());
+                let id = first_id + i;
+                out.samples.push(Sample {
+                    robot: id,
+                    index: j,
+                    field: fr,
+                    image: ir,
+                });
+                if j < sample::DRAWN_PER_START {
+                    out.drawn.push(Drawn {
+                        robot: id,
+                        field: sample::slim(f),
+                        image: image.map(sample::slim),
+                    });
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The fastest a moving placement's centre moves (or its rim turns), µm/s,
+/// estimated from its motion at 1024 times over `[0, end]` (in whole-frame µm).
+fn motion_speed(p: &Placed, end: f64) -> f64 {
+    let n = 1024;
+    let reach = match p.footprint {
+        prog::Footprint::Disk(c) | prog::Footprint::Band(c) => c * p.size,
+        prog::Footprint::Whole => p.size,
+    };
+    let at = |t: f64| {
+        let c = p
+            .motion
+            .centre
+            .as_ref()
+            .map_or(p.centre, |[x, y]| [value_at(x, t), value_at(y, t)]);
+        let r = p.motion.rotation.as_ref().map_or(p.rotation, |r| value_at(r, t));
+        (c, r)
+    };
+    let mut fastest: f64 = 0.0;
+    let (mut c0, mut r0) = at(0.0);
+    for k in 1..=n {
+        let t = end * k as f64 / n as f64;
+        let (c, r) = at(t);
+        let dt = end / n as f64;
+        let v = (c[0] - c0[0]).hypot(c[1] - c0[1]) / dt + (r - r0).abs() * reach / dt;
+        if v.is_finite() {
+            fastest = fastest.max(v);
+        }
+        (c0, r0) = (c, r);
+    }
+    fastest
 }

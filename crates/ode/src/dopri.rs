@@ -159,6 +159,22 @@ impl<const N: usize> Solution<N> {
         *self.y.last().unwrap()
     }
 
+    /// Continue this solution with `next`, an integration started where this one
+    /// ended (`next.t[0] == self.t_last()`, e.g. restarted at a switch of the
+    /// right-hand side): its steps, dense output, events and counts follow these,
+    /// and its status becomes this one's.
+    pub fn append(&mut self, next: Solution<N>) {
+        debug_assert!(next.t[0] == self.t_last(), "append: a gap in time");
+        self.t.extend_from_slice(&next.t[1..]);
+        self.y.extend_from_slice(&next.y[1..]);
+        self.segments.extend(next.segments);
+        self.events.extend(next.events);
+        self.status = next.status;
+        self.stats.nfev += next.stats.nfev;
+        self.stats.naccept += next.stats.naccept;
+        self.stats.nreject += next.stats.nreject;
+    }
+
     /// State at time `t` from the dense output; `t` is clamped to the solved
     /// interval. Panics if the solution was computed with `dense: false`.
     pub fn sample(&self, t: f64) -> [f64; N] {
@@ -485,6 +501,32 @@ mod tests {
         let num: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
         let den: f64 = lx.iter().map(|x| (x - mx) * (x - mx)).sum();
         num / den
+    }
+
+    #[test]
+    fn appended_pieces_sample_as_one_solution() {
+        // y' = y on [0, 1] and [1, 2], restarted at 1: the joined dense output
+        // follows e^t across the joint, and counts add up.
+        let f = |_t: f64, y: &[f64; 1]| [y[0]];
+        let o = Options {
+            rtol: 1e-11,
+            atol: 1e-13,
+            ..Default::default()
+        };
+        let mut a = integrate(f, 0.0, [1.0], 1.0, &o, &mut []);
+        let b = integrate(f, 1.0, a.y_last(), 2.0, &o, &mut []);
+        let (na, nb) = (a.t.len(), b.t.len());
+        let nfev = a.stats.nfev + b.stats.nfev;
+        a.append(b);
+        assert_eq!(a.t.len(), na + nb - 1);
+        assert_eq!(a.segments.len(), a.t.len() - 1);
+        assert_eq!(a.stats.nfev, nfev);
+        assert_eq!(a.t_last(), 2.0);
+        for k in 0..=40 {
+            let t = 2.0 * k as f64 / 40.0;
+            let e = (a.sample(t)[0] - t.exp()).abs() / t.exp();
+            assert!(e < 1e-9, "t = {t}: relative error {e}");
+        }
     }
 
     #[test]

@@ -1,0 +1,185 @@
+//! One robot's run through a field that changes at given times, piece by piece:
+//! each piece `[t_a, t_b]` is integrated on the field shown then (a scene fixed for
+//! the piece, or one that follows `t` inside it), starting from the state where the
+//! last piece stopped, and the pieces' solutions are joined (`Solution::append`).
+//! No step straddles a switch, so a switch costs no accuracy; the run is resumable,
+//! so image robots can be advanced frame by frame, all through one frame at a time.
+
+use ode::dopri::{self, Solution, Status};
+
+use super::super::noise::{self, KickClock};
+use super::super::robot::Model;
+use super::super::scene::Scene;
+use super::super::simulate::{
+    Outcome, PathPoint, Pose, SimOptions, Trajectory, checks, events, min_clearance_along,
+};
+
+/// A robot part-way through its run.
+#[derive(Clone, Debug)]
+pub struct Runner {
+    pub start: Pose,
+    /// Where the run has got to.
+    pub t: f64,
+    y: [f64; 4],
+    sol: Solution<4>,
+    /// Set once the run is over (its end, an event, a failure).
+    outcome: Option<Outcome>,
+    /// The step the last piece was taking, to start the next with.
+    h_next: Option<f64>,
+    min_clearance: Option<f64>,
+    clock: Option<KickClock>,
+}
+
+impl Runner {
+    pub fn new(start: Pose, opts: &SimOptions) -> Runner {
+        let y0 = [start.x, start.y, start.heading, 0.0];
+        Runner {
+            start,
+            t: 0.0,
+            y: y0,
+            sol: Solution {
+                t: vec![0.0],
+                y: vec![y0],
+                segments: Vec::new(),
+                events: Vec::new(),
+                status: Status::Finished,
+                stats: Default::default(),
+            },
+            outcome: None,
+            h_next: None,
+            min_clearance: None,
+            clock: opts.noise.map(KickClock::new),
+        }
+    }
+
+    /// Whether the run is over (nothing left to integrate).
+    pub fn done(&self) -> bool {
+        self.outcome.is_some()
+    }
+
+    /// Integrate from where the run is to `t1` (or its time limit, if sooner) on
+    /// `field`, the field shown over that piece.
+    pub fn advance<F: Scene + ?Sized>(
+        &mut self,
+        field: &F,
+        model: &Model,
+        opts: &SimOptions,
+        t1: f64,
+    ) {
+        if self.done() {
+            return;
+        }
+        let t_end = t1.min(opts.t_max);
+        if t_end <= self.t {
+            if self.t >= opts.t_max {
+                self.outcome = Some(Outcome::Timeout);
+            }
+            return;
+        }
+        let (t0, y0) = (self.t, self.y);
+        field.at_time(t0);
+        let checks = checks(field, model, opts, [y0[0], y0[1]]);
+        let has_walls = field.clearance([y0[0], y0[1]]).is_some();
+        // A start on an event ends the run there (at t = 0 exactly as `simulate`;
+        // later, a switch may put a robot in the dark: it stalls).
+        if let Some(o) = checks.iter().find(|c| (c.1)(t0, &y0) <= 0.0).map(|c| c.0) {
+            self.outcome = Some(o);
+            if let Some(c) = field.clearance([y0[0], y0[1]]) {
+                self.min_clearance = Some(self.min_clearance.map_or(c, |m: f64| m.min(c)));
+            }
+            return;
+        }
+        let (outcomes, mut evs) = events(checks);
+        let rhs = |t: f64, y: &[f64; 4]| {
+            field.at_time(t);
+            let d = model.rhs(field, &[y[0], y[1], y[2]]);
+            [d[0], d[1], d[2], d[0].hypot(d[1])]
+        };
+        let mut o = opts.ode.clone();
+        let used = self.sol.stats.naccept + self.sol.stats.nreject;
+        o.max_steps = opts.ode.max_steps.saturating_sub(used).max(1);
+        if self.h_next.is_some() {
+            o.h0 = self.h_next;
+        }
+        let piece = match self.clock.as_mut() {
+            None => dopri::integrate(rhs, t0, y0, t_end, &o, &mut evs),
+            Some(c) => {
+                noise::integrate_piece(rhs, t0, y0, t_end, opts.t_max, &o, &mut evs, c)
+            }
+        };
+        // Next piece: the larger of the last two steps (the last one was cut to
+        // end on the switch).
+        let n = piece.t.len();
+        if n >= 2 {
+            let last = piece.t[n - 1] - piece.t[n - 2];
+            let before = if n >= 3 {
+                piece.t[n - 2] - piece.t[n - 3]
+            } else {
+                0.0
+            };
+            let h = last.max(before);
+            if h > 0.0 {
+                self.h_next = Some(h);
+            }
+        }
+        if has_walls && let Some(c) = min_clearance_along(field, &piece.y) {
+            self.min_clearance = Some(self.min_clearance.map_or(c, |m: f64| m.min(c)));
+        }
+        let status = piece.status;
+        if !opts.ode.dense {
+            // Steps only: events are located either way.
+            let mut p = piece;
+            p.segments.clear();
+            self.sol.append(p);
+        } else {
+            self.sol.append(piece);
+        }
+        self.t = self.sol.t_last();
+        self.y = self.sol.y_last();
+        self.outcome = match status {
+            Status::Finished if self.t >= opts.t_max => Some(Outcome::Timeout),
+            Status::Finished => None,
+            Status::Terminated(i) => Some(outcomes[i]),
+            s => Some(Outcome::Failed(s)),
+        };
+    }
+
+    /// The trajectory, once the run is over (or wherever it got to: a run that
+    /// is not over counts as timed out there).
+    pub fn finish(self, opts: &SimOptions) -> Trajectory {
+        let outcome = self.outcome.unwrap_or(Outcome::Timeout);
+        let sol = self.sol;
+        let last = sol.y_last();
+        let path = if opts.record_path {
+            sol.t
+                .iter()
+                .zip(&sol.y)
+                .map(|(&t, y)| PathPoint {
+                    t,
+                    x: y[0],
+                    y: y[1],
+                    heading: y[2],
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Trajectory {
+            outcome,
+            t_end: sol.t_last(),
+            end: Pose {
+                x: last[0],
+                y: last[1],
+                heading: last[2],
+            },
+            turned: last[2] - self.start.heading,
+            path_length: last[3],
+            min_clearance: self.min_clearance,
+            path,
+            nfev: sol.stats.nfev,
+            steps: sol.stats.naccept,
+            solution: opts.ode.dense.then_some(sol),
+            measured: Default::default(),
+        }
+    }
+}

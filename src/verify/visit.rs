@@ -1,0 +1,188 @@
+//! `visit P within D then …` and `arrive … by T`: when a path first comes within a
+//! distance of each point of a chain, each after the one before.
+//!
+//! The distance to a point changes no faster than the path length `s` (state
+//! component 3), so on a stretch of the dense output whose ends are `d0, d1` apart
+//! from the point over a length `ds`, the path stays farther than
+//! `(d0 + d1 - ds) / 2` (with the events' margin, [`EVENT_LIPSCHITZ`]). Stretches
+//! that cannot come within `D` are skipped, the others halved, left half first, so
+//! the first entry is found however briefly the path grazes the disk inside one long
+//! step; the crossing is then refined by bisection.
+
+use super::measure;
+use super::simulate::{EVENT_LIPSCHITZ, Trajectory};
+
+/// One stop: a point and the distance within which it counts as visited.
+pub type Stop = ([f64; 2], f64);
+
+/// Halvings of one step before a stretch counts as not entered (its length is
+/// then below 2^-50 of the step's).
+const DEPTH: u32 = 50;
+
+/// Halvings of a step before the entry is refined in the stretch found.
+const NARROW: u32 = 16;
+
+/// The time each stop is met, in order, each after the previous; `None` for a stop
+/// never met (and every one after it).
+pub fn visit_times(t: &Trajectory, stops: &[Stop]) -> Vec<Option<f64>> {
+    if let Some(v) = measure::measured_visits(t, stops) {
+        return v;
+    }
+    let mut out = Vec::with_capacity(stops.len());
+    let mut after = 0.0;
+    for &(p, d) in stops {
+        match first_within(t, p, d, after) {
+            Some(at) => {
+                out.push(Some(at));
+                after = at;
+            }
+            None => break,
+        }
+    }
+    out.resize(stops.len(), None);
+    out
+}
+
+/// The first time at or after `after` that the path is within `d` of `p`.
+pub fn first_within(t: &Trajectory, p: [f64; 2], d: f64, after: f64) -> Option<f64> {
+    let dist = |y: &[f64; 4]| (y[0] - p[0]).hypot(y[1] - p[1]);
+    let Some(sol) = t.solution.as_ref().filter(|s| !s.segments.is_empty()) else {
+        // Steps only (no dense output): the path's points, joined by chords.
+        return chords(t, p, d, after);
+    };
+    if sol.t[0] >= after && dist(&sol.y[0]) <= d {
+        return Some(sol.t[0]);
+    }
+    for seg in &sol.segments {
+        let (a, b) = (seg.t0, seg.t0 + seg.h);
+        if b < after || seg.h <= 0.0 {
+            continue;
+        }
+        let a = a.max(after);
+        let ya = seg.eval(a);
+        let yb = seg.eval(b);
+        if dist(&ya) <= d {
+            return Some(a);
+        }
+        // Depth first, left half first: the first stretch entered is the earliest.
+        let mut stack = vec![(a, ya, b, yb, 0u32)];
+        while let Some((a, ya, b, yb, depth)) = stack.pop() {
+            let (da, db) = (dist(&ya), dist(&yb));
+            // Inside at the right end: narrowed first (an earlier pass may hide in
+            // the left part), then the crossing refined.
+            if db <= d && depth >= NARROW {
+                return Some(entry(|s| dist(&seg.eval(s)), a, b, d));
+            }
+            let ds = (yb[3] - ya[3]).abs();
+            if db > d && (0.5 * (da + db - EVENT_LIPSCHITZ * ds) > d || depth >= DEPTH) {
+                continue;
+            }
+            let m = 0.5 * (a + b);
+            let ym = seg.eval(m);
+            stack.push((m, ym, b, yb, depth + 1));
+            stack.push((a, ya, m, ym, depth + 1));
+        }
+    }
+    None
+}
+
+/// Bisect for the crossing of `d` between `a` (outside) and `b` (inside).
+fn entry(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, d: f64) -> f64 {
+    for _ in 0..60 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        if f(m) <= d {
+            b = m;
+        } else {
+            a = m;
+        }
+    }
+    b
+}
+
+/// [`first_within`] on the path points alone, straight between them.
+fn chords(t: &Trajectory, p: [f64; 2], d: f64, after: f64) -> Option<f64> {
+    let pts: Vec<_> = t.path.iter().filter(|q| !q.t.is_nan()).collect();
+    for w in pts.windows(2) {
+        let (q0, q1) = (w[0], w[1]);
+        if q1.t < after {
+            continue;
+        }
+        let at = |u: f64| {
+            let (x, y) = (q0.x + u * (q1.x - q0.x), q0.y + u * (q1.y - q0.y));
+            (x - p[0]).hypot(y - p[1])
+        };
+        let u0 = if q1.t > q0.t {
+            ((after - q0.t) / (q1.t - q0.t)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        if at(u0) <= d {
+            return Some(q0.t + u0 * (q1.t - q0.t));
+        }
+        // The chord's closest point to p.
+        let (vx, vy) = (q1.x - q0.x, q1.y - q0.y);
+        let l2 = vx * vx + vy * vy;
+        let u = if l2 > 0.0 {
+            (((p[0] - q0.x) * vx + (p[1] - q0.y) * vy) / l2).clamp(u0, 1.0)
+        } else {
+            u0
+        };
+        if at(u) <= d {
+            let u = entry(at, u0, u, d);
+            return Some(q0.t + u * (q1.t - q0.t));
+        }
+    }
+    if pts.len() == 1 && pts[0].t >= after {
+        let q = pts[0];
+        return ((q.x - p[0]).hypot(q.y - p[1]) <= d).then_some(q.t);
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::fixtures::Uniform;
+    use super::super::robot::Model;
+    use super::super::simulate::{Pose, SimOptions, simulate};
+    use super::*;
+
+    fn line(t_max: f64) -> Trajectory {
+        // Uniform light, speed 1 east from the origin, in very long steps.
+        let mut o = SimOptions {
+            t_max,
+            stall_speed: None,
+            ..Default::default()
+        };
+        o.ode.dense = true;
+        let start = Pose {
+            x: 0.0,
+            y: 0.0,
+            heading: 0.0,
+        };
+        simulate(&Uniform(1.0), &Model::geodesic(1.0), start, &o)
+    }
+
+    #[test]
+    fn a_graze_inside_one_long_step_is_a_visit_at_its_entry() {
+        let t = line(100.0);
+        // Long steps: no step ends near the disk, the pass is inside one.
+        assert!(
+            t.path.iter().all(|q| (q.x - 50.0).abs() > 5.0),
+            "{:?}",
+            t.path
+        );
+        // (50, 0.9) within 1: entered at x = 50 - sqrt(1 - 0.81).
+        let at = first_within(&t, [50.0, 0.9], 1.0, 0.0).unwrap();
+        assert!((at - (50.0 - 0.19f64.sqrt())).abs() < 1e-9, "{at}");
+        // Passing 1.001 away is no visit.
+        assert_eq!(first_within(&t, [50.0, 1.001], 1.0, 0.0), None);
+        // In order: (80, 0) then (20, 0) is not met (the second is behind).
+        let v = visit_times(&t, &[([20.0, 0.0], 1.0), ([80.0, 0.0], 1.0)]);
+        assert!((v[0].unwrap() - 19.0).abs() < 1e-9 && (v[1].unwrap() - 79.0).abs() < 1e-9);
+        let v = visit_times(&t, &[([80.0, 0.0], 1.0), ([20.0, 0.0], 1.0)]);
+        assert!(v[0].is_some() && v[1].is_none(), "{v:?}");
+    }
+}
