@@ -163,19 +163,107 @@ impl FrameCache<'_> {
     }
 }
 
-/// Everything the robots of a time-varying field share.
-struct Timed<'a> {
+/// The analytic side of a time-varying field: its phases' snapshots and pieces.
+pub struct TimedField<'a> {
     field: &'a Field,
     /// The field with every phase's placements too: feature lengths for steps.
     union: Field,
-    cal: &'a Calibration,
     /// One snapshot per phase (index `phase + 1`; 0: the field without phases).
     snaps: Vec<Snap<'a>>,
     pieces: Vec<Piece>,
-    schedule: Vec<(f64, f64, usize)>,
-    cache: FrameCache<'a>,
     /// Fastest a moving part moves, µm/s (its centre, or its rim turning).
     motion_speed: f64,
+}
+
+impl<'a> TimedField<'a> {
+    /// The field's snapshots on `base`'s maps, and its pieces over `[0, end_s)`.
+    pub fn new(
+        program: &'a Program,
+        field: &'a Field,
+        base: &'a FieldModel,
+        end_s: f64,
+    ) -> Result<TimedField<'a>, String> {
+        let Some(tl) = field.timeline.as_ref() else {
+            return Err("the field does not vary in time".into());
+        };
+        let err = |e: Vec<crate::diagnostic::Diagnostic>| {
+            e.first()
+                .map_or("the field could not be placed".into(), |d| d.message.clone())
+        };
+        let mut snaps = vec![Snap::new(program, field, None, 0.0, base).map_err(err)?];
+        for (k, p) in tl.phases.iter().enumerate() {
+            snaps.push(Snap::new(program, field, Some(k), p.start_s, base).map_err(err)?);
+        }
+        let mut union = Field {
+            verifies: Vec::new(),
+            timeline: None,
+            ..field.clone()
+        };
+        union
+            .placements
+            .extend(tl.phases.iter().flat_map(|p| p.placements.iter().cloned()));
+        let motion_speed = union
+            .placements
+            .iter()
+            .filter(|p| !p.motion.is_static())
+            .map(|p| motion_speed(p, end_s.max(1e-9)))
+            .fold(0.0, f64::max);
+        Ok(TimedField {
+            field,
+            union,
+            snaps,
+            pieces: pieces(tl, end_s),
+            motion_speed,
+        })
+    }
+
+    fn snap(&self, phase: Option<usize>) -> &Snap<'a> {
+        &self.snaps[phase.map_or(0, |k| k + 1)]
+    }
+
+    /// The options of a block's robots: as for a static field (features of every
+    /// phase), with steps short enough that no moving part sweeps across a robot
+    /// unseen in uniform light.
+    pub fn options(&self, v: &prog::Verify, duration: f64) -> SimOptions {
+        let mut o = run::options(&self.union, v, duration);
+        if self.motion_speed > 0.0 {
+            let l = run::lens_length(&self.union);
+            let speed = self.field.robot.speed_um_per_s.max(1e-300);
+            o.ode.max_step = 0.25 * l / (speed + self.motion_speed);
+        }
+        o
+    }
+
+    /// One robot on the analytic field, piece by piece (up to the `end_s` given to
+    /// [`TimedField::new`]).
+    pub fn simulate(&self, robot: &Model, start: Pose, opts: &SimOptions) -> Trajectory {
+        let mut r = Runner::new(start, opts);
+        for p in &self.pieces {
+            if r.done() || p.start_s >= opts.t_max {
+                break;
+            }
+            let own = self.snap(p.phase);
+            let from = p
+                .fading_from
+                .map(|(ph, start, fade)| (self.snap(ph), start, fade));
+            if from.is_none() && !own.varies() {
+                r.advance(&Tracked::new(&own.model), robot, opts, p.end_s);
+            } else {
+                let live = live::Live::new(own, from, r.t);
+                r.advance(&live, robot, opts, p.end_s);
+            }
+        }
+        r.finish(opts)
+    }
+}
+
+/// Everything the robots of a time-varying field share.
+struct Timed<'a> {
+    field: &'a Field,
+    analytic: TimedField<'a>,
+    cal: &'a Calibration,
+    schedule: Vec<(f64, f64, usize)>,
+    cache: FrameCache<'a>,
 }
 
 impl<'a> Timed<'a> {
@@ -199,84 +287,25 @@ impl<'a> Timed<'a> {
             .flat_map(|v| &v.groups)
             .map(|g| g.duration_s)
             .fold(0.0, f64::max);
-        let mut snaps = Vec::new();
-        let err = |e: Vec<crate::diagnostic::Diagnostic>| {
-            e.first()
-                .map_or("the field could not be placed".into(), |d| d.message.clone())
-        };
-        snaps.push(Snap::new(program, field, None, 0.0, base).map_err(err)?);
-        for (k, p) in tl.phases.iter().enumerate() {
-            snaps.push(Snap::new(program, field, Some(k), p.start_s, base).map_err(err)?);
-        }
-        let mut union = Field {
-            verifies: Vec::new(),
-            timeline: None,
-            ..field.clone()
-        };
-        union
-            .placements
-            .extend(tl.phases.iter().flat_map(|p| p.placements.iter().cloned()));
-        let moving: Vec<&Placed> = union
-            .placements
-            .iter()
-            .filter(|p| !p.motion.is_static())
-            .collect();
-        let motion_speed = moving
-            .iter()
-            .map(|p| motion_speed(p, end.max(1e-9)))
-            .fold(0.0, f64::max);
         Ok(Timed {
             field,
-            union,
+            analytic: TimedField::new(program, field, base, end)?,
             cal: frames.cal,
-            snaps,
-            pieces: pieces(tl, end),
             schedule: schedule(tl, frames.specs, end),
             cache: FrameCache {
                 field,
                 frames,
                 held: Mutex::new(Vec::new()),
             },
-            motion_speed,
         })
     }
 
-    fn snap(&self, phase: Option<usize>) -> &Snap<'a> {
-        &self.snaps[phase.map_or(0, |k| k + 1)]
-    }
-
-    /// The options of a block's robots: as for a static field (features of every
-    /// phase), with steps short enough that no moving part sweeps across a robot
-    /// unseen in uniform light.
     fn options(&self, v: &prog::Verify, duration: f64) -> SimOptions {
-        let mut o = run::options(&self.union, v, duration);
-        if self.motion_speed > 0.0 {
-            let l = run::lens_length(&self.union);
-            let speed = self.field.robot.speed_um_per_s.max(1e-300);
-            o.ode.max_step = 0.25 * l / (speed + self.motion_speed);
-        }
-        o
+        self.analytic.options(v, duration)
     }
 
-    /// One robot on the analytic field, piece by piece.
     fn run_field(&self, robot: &Model, start: Pose, opts: &SimOptions) -> Trajectory {
-        let mut r = Runner::new(start, opts);
-        for p in &self.pieces {
-            if r.done() || p.start_s >= opts.t_max {
-                break;
-            }
-            let own = self.snap(p.phase);
-            let from = p
-                .fading_from
-                .map(|(ph, start, fade)| (self.snap(ph), start, fade));
-            if from.is_none() && !own.varies() {
-                r.advance(&Tracked::new(&own.model), robot, opts, p.end_s);
-            } else {
-                let live = live::Live::new(own, from, r.t);
-                r.advance(&live, robot, opts, p.end_s);
-            }
-        }
-        r.finish(opts)
+        self.analytic.simulate(robot, start, opts)
     }
 
     /// Robots on the image: all of `jobs` through each frame in turn.

@@ -1,0 +1,486 @@
+//! The exact laws of fields that vary in time (issue 12, docs/physics.md "Fields in
+//! time"): time rescaling, phase changes, a moving rally target, and the
+//! expectations judged over time (`visit … then …`, `arrive … by`, `no collision`).
+//! Until the language has time, the IR is built by hand: a static program is
+//! resolved, then its field is given a `Timeline`, motions or a background over `t`.
+
+mod common;
+
+use std::f64::consts::PI;
+
+use stmc::ir::{BinOp, Builtin, Code, Local};
+use stmc::place::FieldModel;
+use stmc::resolve::program::{ExpectKind, Field, Judged, Placed, Program, Visit};
+use stmc::resolve::time::{Phase, Timeline};
+use stmc::verify::robot::Model;
+use stmc::verify::run::RobotRun;
+use stmc::verify::scene::{Scene, Tracked};
+use stmc::verify::simulate::{Outcome, Pose, SimOptions, Trajectory, simulate};
+use stmc::verify::timed::{Frames, TimedField, render_frames, verify_timed};
+use stmc::verify::{ExpectResult, Verification};
+
+fn c(v: f64) -> Code {
+    Code::Const(v)
+}
+fn t() -> Code {
+    Code::Local(Local::T)
+}
+fn bin(op: BinOp, a: Code, b: Code) -> Code {
+    Code::Bin(op, Box::new(a), Box::new(b))
+}
+
+/// A 4 mm square field (400 px of 10 um), background 1, with `body` inside.
+fn program(robot: &str, body: &str) -> Program {
+    common::compile(&format!(
+        "use lenses\nfield f {{\n frame 400 x 400 px\n pixel 10 um\n robot {robot}\n background 1\n {body}\n}}\n"
+    ))
+}
+
+fn phase(name: &str, start: f64, d: Option<f64>, placements: Vec<Placed>) -> Phase {
+    Phase {
+        name: name.into(),
+        start_s: start,
+        duration_s: d,
+        fade_in_s: 0.0,
+        placements,
+        region_placements: Vec::new(),
+        varies: false,
+        span: stmc::source::Span::new(stmc::source::FileId(0), 0, 0),
+    }
+}
+
+fn timeline(phases: Vec<Phase>, fps: Option<f64>, varies: bool, horizon: f64) -> Timeline {
+    Timeline {
+        background: None,
+        phases,
+        cycle_from: None,
+        frames_per_s: fps,
+        frames_span: None,
+        varies,
+        horizon_s: horizon,
+    }
+}
+
+/// Tight integration, dense output, no frame or stall: for the laws.
+fn tight(t_max: f64) -> SimOptions {
+    let mut o = SimOptions {
+        t_max,
+        frame: None,
+        stall_speed: None,
+        ..SimOptions::default()
+    };
+    o.ode.rtol = 1e-12;
+    o.ode.atol = 1e-12;
+    o.ode.dense = true;
+    o
+}
+
+fn at(tr: &Trajectory, s: f64) -> Pose {
+    tr.sample(s).expect("dense output")
+}
+
+/// Build frames and verify a time-varying field as `stmc build` will.
+fn verify(program: &Program, field: &Field) -> Verification {
+    let mut base = FieldModel::new(program, field).expect("places");
+    let (specs, gray8, cal) = render_frames(program, field, &base).expect("frames");
+    base.outside = cal.white;
+    let frames = Frames {
+        specs: &specs,
+        gray8: gray8.iter().map(Vec::as_slice).collect(),
+        cal: &cal,
+    };
+    verify_timed(program, field, &base, &frames, &|| {}, &|_| {})
+}
+
+#[test]
+fn time_rescaling_law_positions_match_at_equal_tau() {
+    // I(x, t) = s(t) I(x), s = 1 + 0.5 sin(2 pi t / P) > 0: the path is the static
+    // one at tau = int_0^t s = t + P / (4 pi) (1 - cos(2 pi t / P)).
+    let p = program("width 20 um, speed 10 um/s", "rally at (0, 0) scale 1 mm");
+    let period = 20.0;
+    let s_code = bin(
+        BinOp::Add,
+        c(1.0),
+        bin(
+            BinOp::Mul,
+            c(0.5),
+            Code::Call(
+                Builtin::Sin,
+                vec![bin(BinOp::Mul, c(2.0 * PI / period), t())],
+            ),
+        ),
+    );
+    let tau = |s: f64| s + period / (4.0 * PI) * (1.0 - (2.0 * PI * s / period).cos());
+    let static_field = &p.fields[0];
+    let mut field = static_field.clone();
+    let mut tl = timeline(Vec::new(), Some(1.0), true, 60.0);
+    tl.background = Some(s_code);
+    field.timeline = Some(tl);
+    let base = FieldModel::new(&p, &field).unwrap();
+    let t_end = 60.0;
+    let timed = TimedField::new(&p, &field, &base, t_end).unwrap();
+    let still = FieldModel::new(&p, static_field).unwrap();
+    let start = Pose {
+        x: 1500.0,
+        y: 300.0,
+        heading: PI + 0.5,
+    };
+    for robot in [Model::geodesic(10.0), Model::finite(10.0, 10.0)] {
+        let moving = timed.simulate(&robot, start, &tight(t_end));
+        assert_eq!(moving.outcome, Outcome::Timeout);
+        let reference = simulate(&Tracked::new(&still), &robot, start, &tight(tau(t_end)));
+        let mut worst: f64 = 0.0;
+        for k in 1..=60 {
+            let s = t_end * k as f64 / 60.0;
+            let (a, b) = (at(&moving, s), at(&reference, tau(s)));
+            let err = (a.x - b.x).hypot(a.y - b.y) / a.x.hypot(a.y);
+            worst = worst.max(err);
+            assert!(err < 1e-8, "{robot:?} t = {s}: relative error {err:e}");
+        }
+        eprintln!("{:?}: worst relative position error {worst:.1e}", robot.kind);
+        // The timing did change: at equal t the two are far apart.
+        let (a, b) = (at(&moving, 30.0), at(&reference, 30.0));
+        assert!((a.x - b.x).hypot(a.y - b.y) > 10.0, "{a:?} {b:?}");
+    }
+}
+
+/// The relay's two static fields: a rally at A, and one at B.
+fn relay_programs(robot: &str, verify: &str) -> (Program, Program) {
+    let a = program(
+        robot,
+        &format!("rally at (-800 um, 0) scale 1 mm\n verify {{\n{verify}\n }}"),
+    );
+    let b = program(
+        robot,
+        &format!("rally at (800 um, 0) scale 1 mm\n verify {{\n{verify}\n }}"),
+    );
+    (a, b)
+}
+
+/// Rally at A for `t_switch` s, then at B until the end.
+fn relay_field(a: &Program, b: &Program, t_switch: f64, horizon: f64) -> Field {
+    let mut field = a.fields[0].clone();
+    let pa = field.placements.remove(0);
+    let pb = b.fields[0].placements[0].clone();
+    field.timeline = Some(timeline(
+        vec![
+            phase("a", 0.0, Some(t_switch), vec![pa]),
+            phase("b", t_switch, None, vec![pb]),
+        ],
+        None,
+        false,
+        horizon,
+    ));
+    field
+}
+
+#[test]
+fn a_phase_change_is_a_clean_restart_from_the_state_at_the_switch() {
+    let starts = "  robot at (-1.9 mm, 100 um) heading 0 deg for 200 s\n  robot at (1 mm, -1.5 mm) heading 45 deg for 200 s\n  expect all turned 0 deg within 100000 deg";
+    let (a, b) = relay_programs("width 20 um, speed 100 um/s", starts);
+    let t_switch = 60.0;
+    let field = relay_field(&a, &b, t_switch, 200.0);
+    let mut base = FieldModel::new(&a, &field).unwrap();
+    let (specs, gray8, cal) = render_frames(&a, &field, &base).unwrap();
+    assert_eq!(specs.len(), 2);
+    base.outside = cal.white;
+    let frames = Frames {
+        specs: &specs,
+        gray8: gray8.iter().map(Vec::as_slice).collect(),
+        cal: &cal,
+    };
+    let v = verify_timed(&a, &field, &base, &frames, &|| {}, &|_| {});
+    assert_eq!(v.robots.len(), 2);
+    // The static first-phase field and its image (the sequence's frame 0, the
+    // sequence's calibration), and the second phase's field.
+    let static_a = &a.fields[0];
+    let block = &static_a.verifies[0];
+    let model_a = FieldModel::new(&a, static_a).unwrap();
+    let model_b = FieldModel::new(&b, &b.fields[0]).unwrap();
+    let image_a = stmc::verify::image_field::ImageField::new(static_a, &gray8[0], &cal);
+    let image_b = stmc::verify::image_field::ImageField::new(static_a, &gray8[1], &cal);
+    let robot = stmc::verify::run::robot_model(static_a, &cal, block.model);
+    for r in &v.robots {
+        let opts = stmc::verify::run::options(static_a, block, r.duration_s);
+        // The restart takes its own steps: equal to the integration's accuracy,
+        // 1e-6 um on the analytic field, 1e-2 um on the image (piecewise bilinear:
+        // its kinks at pixel edges are crossed inside different steps).
+        let on: [(&Trajectory, &dyn Scene, &dyn Scene, f64); 2] = [
+            (&r.field, &Tracked::new(&model_a), &Tracked::new(&model_b), 1e-6),
+            (&r.image, &image_a, &image_b, 1e-2),
+        ];
+        for (timed, first, second, tol) in on {
+            let before = simulate(first, &robot, r.start, &opts);
+            let n = timed.path.iter().filter(|q| q.t < t_switch).count();
+            assert!(n > 3, "{n} steps before the switch");
+            if timed.t_end < t_switch {
+                // Its run ended before the switch: all of it is the static run.
+                assert_eq!(timed.path, before.path, "robot {}", r.id);
+                assert_eq!(timed.outcome, before.outcome);
+                continue;
+            }
+            // Bit for bit: every step before the switch is the static field's.
+            assert_eq!(&timed.path[..n], &before.path[..n], "robot {}", r.id);
+            // At the switch, the state it had; then the second phase's field from
+            // there.
+            let at_switch = timed.path[n];
+            assert_eq!(at_switch.t, t_switch);
+            let from = Pose {
+                x: at_switch.x,
+                y: at_switch.y,
+                heading: at_switch.heading,
+            };
+            let mut o = opts.clone();
+            o.t_max = r.duration_s - t_switch;
+            let after = simulate(second, &robot, from, &o);
+            assert_eq!(timed.outcome, after.outcome);
+            let (p, q) = (timed.end, after.end);
+            let d = (p.x - q.x).hypot(p.y - q.y);
+            eprintln!("robot {}: end {:?} vs restart {:?}: {d:.2e} um", r.id, p, q);
+            assert!(d < tol, "robot {}: {p:?} vs {q:?}", r.id);
+            assert!((timed.t_end - (t_switch + after.t_end)).abs() < 1e-9);
+            // And the second phase drew it to B (rather than A).
+            assert!((p.x - 800.0).hypot(p.y) < 0.25 * (p.x + 800.0).hypot(p.y), "{p:?}");
+        }
+    }
+}
+
+#[test]
+fn robots_trail_a_moving_rally_target_at_u_r_over_k() {
+    // I = |z - P(t)| / R, P = (u t, 0): the trailing distance r* = u R / k.
+    let (u, r_scale, k) = (2.0, 1000.0, 10.0);
+    let r_star = u * r_scale / k;
+    let p = program("width 20 um, speed 10 um/s", "rally at (0, 0) scale 1 mm");
+    let mut field = p.fields[0].clone();
+    field.placements[0].motion.centre = Some([bin(BinOp::Mul, c(u), t()), c(0.0)]);
+    // Long enough for the slowest mode (the heading's) to decay below 1e-6.
+    let t_end = 6000.0;
+    field.timeline = Some(timeline(Vec::new(), Some(1.0), true, t_end));
+    let base = FieldModel::new(&p, &field).unwrap();
+    let timed = TimedField::new(&p, &field, &base, t_end).unwrap();
+    for start in [
+        Pose {
+            x: -500.0,
+            y: 300.0,
+            heading: 0.0,
+        },
+        Pose {
+            x: 300.0,
+            y: -200.0,
+            heading: 3.0,
+        },
+    ] {
+        let tr = timed.simulate(&Model::geodesic(k), start, &tight(t_end));
+        assert_eq!(tr.outcome, Outcome::Timeout);
+        let target = [u * t_end, 0.0];
+        let r = (tr.end.x - target[0]).hypot(tr.end.y - target[1]);
+        let heading = tr.end.heading.sin().atan2(tr.end.heading.cos());
+        eprintln!("from {start:?}: r = {r} (r* = {r_star}), heading {heading:e}");
+        assert!(((r - r_star) / r_star).abs() < 1e-6, "r = {r}, r* = {r_star}");
+        assert!(heading.abs() < 1e-6, "heading {heading}");
+        // Behind it: trailing along u.
+        assert!((tr.end.x - (target[0] - r_star)).abs() < 1e-6 * r_star);
+    }
+}
+
+#[test]
+fn arriving_closer_than_the_trailing_distance_fails() {
+    // As above, verified as a build does (frames every 10 s), over 1500 s: at
+    // P(1500 s) within 0.9 r* fails, within 1.1 r* holds (on the field).
+    let (u, t_end) = (2.0, 1500.0);
+    let p = program(
+        "width 20 um, speed 50 um/s",
+        "rally at (0, 0) scale 1 mm\n verify {\n  robot at (-1 mm, -700 um) heading 0 deg for 1500 s\n  expect all arrive within 10 um\n  expect all arrive within 10 um\n }",
+    );
+    let mut field = p.fields[0].clone();
+    field.placements[0].motion.centre = Some([bin(BinOp::Mul, c(u), t()), c(-1000.0)]);
+    field.extent_um = [-2000.0, 4000.0, -2000.0, 2000.0];
+    field.width_px = 600;
+    field.timeline = Some(timeline(Vec::new(), Some(0.1), true, t_end));
+    // The robot's speed factor is the sequence's white (unknown here): r* is read
+    // off the field run, and must be u R / k with that k.
+    let end_target = [u * t_end, -1000.0];
+    let mut v = verify(&p, &{
+        let mut f = field.clone();
+        f.verifies[0].expects.clear();
+        f
+    });
+    let run = v.robots.remove(0);
+    let white = 50.0 / stmc::verify::run::robot_model(&field, &cal_of(&p, &field), field.verifies[0].model).k;
+    let r_star = u * 1000.0 * white / 50.0;
+    let r_end = (run.field.end.x - end_target[0]).hypot(run.field.end.y - end_target[1]);
+    // Near the limit (its exactness is the test above; here the heading's slow
+    // mode has not quite decayed): within 1 %.
+    assert!(((r_end - r_star) / r_star).abs() < 1e-2, "{r_end} vs r* {r_star}");
+    for (within, pass) in [(0.9 * r_star, false), (1.1 * r_star, true)] {
+        let mut f = field.clone();
+        for e in &mut f.verifies[0].expects {
+            e.kind = ExpectKind::Arrive {
+                within_um: within,
+                target: end_target,
+                by_s: None,
+            };
+            e.on = Judged::Field;
+        }
+        let v = verify(&p, &f);
+        assert_eq!(v.expectations[0].passed, pass, "{:?}", v.expectations[0]);
+    }
+}
+
+/// The calibration the frames of `field` get.
+fn cal_of(p: &Program, field: &Field) -> stmc::projector::Calibration {
+    let base = FieldModel::new(p, field).unwrap();
+    render_frames(p, field, &base).unwrap().2
+}
+
+fn expectation(v: &Verification, k: usize) -> &ExpectResult {
+    &v.expectations[k]
+}
+
+#[test]
+fn relay_visits_in_order_and_arrives_by() {
+    // Rally at A (-800, 0) for 200 s, then at B (800, 0): a robot visits A, then B.
+    let (a, b) = relay_programs(
+        "width 20 um, speed 100 um/s",
+        "  robot at (-1.9 mm, 100 um) heading 0 deg for 600 s\n  robot at (-1.9 mm, -200 um) heading 10 deg for 600 s\n  expect all turned 0 deg within 5 deg",
+    );
+    let mut field = relay_field(&a, &b, 200.0, 600.0);
+    let template = field.verifies[0].expects[0].clone();
+    let stop = |x: f64| Visit {
+        point: [x, 0.0],
+        within_um: 50.0,
+        span: template.span,
+    };
+    let kinds = [
+        ExpectKind::Visit {
+            stops: vec![stop(-800.0), stop(800.0)],
+        },
+        ExpectKind::Visit {
+            stops: vec![stop(800.0), stop(-800.0)],
+        },
+        ExpectKind::Arrive {
+            within_um: 50.0,
+            target: [800.0, 0.0],
+            by_s: Some(550.0),
+        },
+        ExpectKind::Arrive {
+            within_um: 50.0,
+            target: [800.0, 0.0],
+            by_s: Some(210.0),
+        },
+    ];
+    field.verifies[0].expects = kinds
+        .iter()
+        .map(|k| {
+            let mut e = template.clone();
+            e.kind = k.clone();
+            e
+        })
+        .collect();
+    let v = verify(&a, &field);
+    for (k, want) in [(0, true), (1, false), (2, true), (3, false)] {
+        let e = expectation(&v, k);
+        assert_eq!(e.passed, want, "expectation {k}: {e:?}");
+    }
+    // The times of the visits: A before the switch, B after it.
+    for r in &v.robots {
+        for t in [&r.field, &r.image] {
+            let times =
+                stmc::verify::visit::visit_times(t, &[([-800.0, 0.0], 50.0), ([800.0, 0.0], 50.0)]);
+            let (ta, tb) = (times[0].unwrap(), times[1].unwrap());
+            assert!(ta < 200.0 && tb > 200.0 && tb < 550.0, "{ta} {tb}");
+            // At its visit time the robot is exactly 50 um from the stop.
+            let p = t.sample(ta).unwrap();
+            assert!(((p.x + 800.0).hypot(p.y) - 50.0).abs() < 1e-6, "{p:?}");
+        }
+    }
+}
+
+fn straight_runs(starts: &str, expect: ExpectKind) -> (Vec<RobotRun>, Vec<ExpectResult>) {
+    // Uniform light: every robot drives straight at 10 um/s.
+    let p = program(
+        "width 20 um, speed 10 um/s",
+        &format!("verify {{\n{starts}\n  expect all turned 0 deg within 5 deg\n }}"),
+    );
+    let mut field = p.fields[0].clone();
+    field.verifies[0].expects[0].kind = expect;
+    let built = stmc::build::build_field(&p, &field, &|| {}).expect("builds");
+    (built.verification.robots, built.verification.expectations)
+}
+
+#[test]
+fn no_collision_is_about_the_same_time() {
+    let d = ExpectKind::NoCollision { within_um: 20.0 };
+    // Both reach the origin at t = 50 s.
+    let (_, e) = straight_runs(
+        "  robot at (-500 um, 0) heading 0 deg for 100 s\n  robot at (0, -500 um) heading 90 deg for 100 s",
+        d.clone(),
+    );
+    assert!(!e[0].passed, "{:?}", e[0]);
+    // The second 100 s later along the same line: its path crosses the first's,
+    // never at the same time (closest 707 um).
+    let (_, e) = straight_runs(
+        "  robot at (-500 um, 0) heading 0 deg for 100 s\n  robot at (0, -1500 um) heading 90 deg for 100 s",
+        d.clone(),
+    );
+    assert!(e[0].passed, "{:?}", e[0]);
+    // Side by side 20.5 um apart: clear; 19.5 um: a collision.
+    let (_, e) = straight_runs(
+        "  robot at (0, 0) heading 0 deg for 100 s\n  robot at (0, 20.5 um) heading 0 deg for 100 s",
+        d.clone(),
+    );
+    assert!(e[0].passed, "{:?}", e[0]);
+    let (_, e) = straight_runs(
+        "  robot at (0, 0) heading 0 deg for 100 s\n  robot at (0, 19.5 um) heading 0 deg for 100 s",
+        d,
+    );
+    assert!(!e[0].passed, "{:?}", e[0]);
+}
+
+#[test]
+fn visits_on_a_static_field_are_judged_inside_steps() {
+    let stop = |y: f64, within: f64| Visit {
+        point: [0.0, y],
+        within_um: within,
+        span: stmc::source::Span::new(stmc::source::FileId(0), 0, 0),
+    };
+    let start = "  robot at (-500 um, 0) heading 0 deg for 100 s";
+    let (runs, e) = straight_runs(
+        start,
+        ExpectKind::Visit {
+            stops: vec![stop(15.0, 20.0)],
+        },
+    );
+    assert!(e[0].passed, "{:?}", e[0]);
+    // Entered where the line meets the disk: x = -sqrt(20^2 - 15^2), at t = (500 + x) / 10.
+    let tv = stmc::verify::visit::visit_times(&runs[0].field, &[([0.0, 15.0], 20.0)])[0].unwrap();
+    assert!((tv - (500.0 - 175f64.sqrt()) / 10.0).abs() < 1e-6, "{tv}");
+    let (_, e) = straight_runs(
+        start,
+        ExpectKind::Visit {
+            stops: vec![stop(25.0, 20.0)],
+        },
+    );
+    assert!(!e[0].passed, "{:?}", e[0]);
+    // Then: the second stop must come after the first.
+    let at = |x: f64| Visit {
+        point: [x, 0.0],
+        within_um: 10.0,
+        span: stop(0.0, 0.0).span,
+    };
+    let (_, e) = straight_runs(
+        start,
+        ExpectKind::Visit {
+            stops: vec![at(-300.0), at(300.0)],
+        },
+    );
+    assert!(e[0].passed, "{:?}", e[0]);
+    let (_, e) = straight_runs(
+        start,
+        ExpectKind::Visit {
+            stops: vec![at(300.0), at(-300.0)],
+        },
+    );
+    assert!(!e[0].passed, "{:?}", e[0]);
+}
+
