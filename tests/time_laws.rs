@@ -484,3 +484,47 @@ fn visits_on_a_static_field_are_judged_inside_steps() {
     assert!(!e[0].passed, "{:?}", e[0]);
 }
 
+
+#[test]
+fn the_report_has_the_phases_and_each_robots_visit_times() {
+    let (a, b) = relay_programs(
+        "width 20 um, speed 100 um/s",
+        "  robot at (-1.9 mm, 100 um) heading 0 deg for 600 s\n  expect all turned 0 deg within 5 deg",
+    );
+    let mut field = relay_field(&a, &b, 200.0, 600.0);
+    let e = &mut field.verifies[0].expects[0];
+    e.text = "expect all visit (-800 um, 0) within 50 um then visit (800 um, 0) within 50 um".into();
+    e.kind = ExpectKind::Visit {
+        stops: [-800.0, 800.0]
+            .iter()
+            .map(|&x| Visit {
+                point: [x, 0.0],
+                within_um: 50.0,
+                span: e.span,
+            })
+            .collect(),
+    };
+    let v = verify(&a, &field);
+    assert!(v.expectations[0].passed, "{:?}", v.expectations[0]);
+    let stats = common::build_first(
+        "use lenses\nfield f {\n frame 40 x 40 px\n pixel 10 um\n rally at (0, 0) scale 1 mm\n}\n",
+    )
+    .images
+    .stats;
+    let r = stmc::report::Report::new(&field, stats, Vec::new(), Vec::new(), &v, Vec::new());
+    let json: serde_json::Value = serde_json::from_str(&r.to_json()).unwrap();
+    let phases = json["phases"].as_array().expect("phases");
+    assert_eq!(phases.len(), 2);
+    assert_eq!(phases[0]["name"], "a");
+    assert_eq!(phases[0]["duration_s"], 200.0);
+    assert_eq!(phases[1]["start_s"], 200.0);
+    assert!(phases[1].get("duration_s").is_none());
+    let at = json["robots"][0]["visits"][0]["at_s"].as_array().expect("visits");
+    let (ta, tb) = (at[0].as_f64().unwrap(), at[1].as_f64().unwrap());
+    assert!(ta < 200.0 && tb > 200.0, "{ta} {tb}");
+    let md = stmc::report::markdown::render(&r);
+    assert!(md.contains("## Phases"), "{md}");
+    assert!(md.contains("| b | 200 | until the end | 0 |"), "{md}");
+    assert!(md.contains("## Visits"), "{md}");
+    assert!(md.contains(", then "), "{md}");
+}

@@ -115,6 +115,24 @@ pub fn frame(r: &Report) -> [String; 2] {
             r.intensity.gradient_samples
         );
     }
+    if !r.phases.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Phases\n\n| phase | start (s) | duration (s) | fade (s) |\n|---|---|---|---|"
+        );
+        for p in &r.phases {
+            let _ = writeln!(
+                s,
+                "| {}{} | {} | {} | {} |",
+                p.name,
+                if p.cycle { " (cycle)" } else { "" },
+                num(p.start_s),
+                p.duration_s.map_or("until the end".into(), num),
+                num(p.fade_s)
+            );
+        }
+        s.push('\n');
+    }
     let head = std::mem::take(&mut s);
     if !r.laws.is_empty() {
         let _ = writeln!(
@@ -161,6 +179,34 @@ pub fn frame(r: &Report) -> [String; 2] {
                 "\n… and {} more robots in the JSON report.",
                 (r.robots.len() - 2 * ROBOT_ROWS) / 2
             );
+        }
+        s.push('\n');
+    }
+    let visited: Vec<_> = r.robots.iter().filter(|e| !e.visits.is_empty()).collect();
+    if !visited.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Visits\n\n| id | on | expectation | at (s) |\n|---|---|---|---|"
+        );
+        for e in visited.iter().take(2 * ROBOT_ROWS) {
+            for v in &e.visits {
+                let at: Vec<String> = v
+                    .at_s
+                    .iter()
+                    .map(|t| t.map_or("never".into(), num))
+                    .collect();
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | `{}` | {} |",
+                    e.id,
+                    e.on,
+                    v.expectation,
+                    at.join(", then ")
+                );
+            }
+        }
+        if visited.len() > 2 * ROBOT_ROWS {
+            let _ = writeln!(s, "\n… and more in the JSON report.");
         }
         s.push('\n');
     }

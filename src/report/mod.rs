@@ -14,6 +14,7 @@ pub mod scale_bar;
 pub mod schema;
 pub mod step_curve;
 pub mod stroke_font;
+pub mod timeline;
 pub mod volume;
 
 use schemars::JsonSchema;
@@ -63,6 +64,10 @@ pub struct RobotEntry {
     /// With `samples N` and `arrive`: when the samples that arrived did.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub arrival_s: Option<samples::Arrival>,
+    /// With `visit … then …`: when it met each stop, chain by chain.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schemars(default)]
+    pub visits: Vec<timeline::VisitReport>,
 }
 
 impl RobotEntry {
@@ -80,6 +85,7 @@ impl RobotEntry {
             differs,
             samples: Vec::new(),
             arrival_s: None,
+            visits: Vec::new(),
         }
     }
 }
@@ -170,6 +176,11 @@ pub struct Report {
     pub field: String,
     pub frame: FrameReport,
     pub robot: RobotReport,
+    /// A field that varies in time: its phases in playing order (absent for a
+    /// static field or one without phases).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schemars(default)]
+    pub phases: Vec<timeline::PhaseReport>,
     pub projector: ProjectorReport,
     pub intensity: IntensityReport,
     pub maps: Vec<MapReport>,
@@ -198,8 +209,14 @@ impl Report {
         let mut robots = Vec::new();
         for r in &v.robots {
             let differs = r.field.outcome != r.image.outcome;
-            robots.push(RobotEntry::new(r.id, r.start, &r.field, On::Field, differs));
-            robots.push(RobotEntry::new(r.id, r.start, &r.image, On::Image, differs));
+            let block = v.blocks.iter().position(|b| b.contains(&r.id));
+            for (t, on) in [(&r.field, On::Field), (&r.image, On::Image)] {
+                let mut e = RobotEntry::new(r.id, r.start, t, on, differs);
+                if let Some(b) = block {
+                    e.visits = timeline::visits(field, b, t);
+                }
+                robots.push(e);
+            }
         }
         samples::attach(field, v, &mut robots);
         let mut report = Report {
@@ -219,6 +236,7 @@ impl Report {
                 sensor_um: field.robot.sensor.map(|c| c.size_um),
                 sensor_shape: field.robot.sensor.map(|c| c.shape.name()),
             },
+            phases: timeline::phases(field),
             projector: {
                 let p = &field.projector;
                 let power = p.response.is_none();
