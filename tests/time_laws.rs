@@ -137,7 +137,10 @@ fn time_rescaling_law_positions_match_at_equal_tau() {
             worst = worst.max(err);
             assert!(err < 1e-8, "{robot:?} t = {s}: relative error {err:e}");
         }
-        eprintln!("{:?}: worst relative position error {worst:.1e}", robot.kind);
+        eprintln!(
+            "{:?}: worst relative position error {worst:.1e}",
+            robot.kind
+        );
         // The timing did change: at equal t the two are far apart.
         let (a, b) = (at(&moving, 30.0), at(&reference, 30.0));
         assert!((a.x - b.x).hypot(a.y - b.y) > 10.0, "{a:?} {b:?}");
@@ -206,7 +209,12 @@ fn a_phase_change_is_a_clean_restart_from_the_state_at_the_switch() {
         // 1e-6 um on the analytic field, 1e-2 um on the image (piecewise bilinear:
         // its kinks at pixel edges are crossed inside different steps).
         let on: [(&Trajectory, &dyn Scene, &dyn Scene, f64); 2] = [
-            (&r.field, &Tracked::new(&model_a), &Tracked::new(&model_b), 1e-6),
+            (
+                &r.field,
+                &Tracked::new(&model_a),
+                &Tracked::new(&model_b),
+                1e-6,
+            ),
             (&r.image, &image_a, &image_b, 1e-2),
         ];
         for (timed, first, second, tol) in on {
@@ -240,7 +248,10 @@ fn a_phase_change_is_a_clean_restart_from_the_state_at_the_switch() {
             assert!(d < tol, "robot {}: {p:?} vs {q:?}", r.id);
             assert!((timed.t_end - (t_switch + after.t_end)).abs() < 1e-9);
             // And the second phase drew it to B (rather than A).
-            assert!((p.x - 800.0).hypot(p.y) < 0.25 * (p.x + 800.0).hypot(p.y), "{p:?}");
+            assert!(
+                (p.x - 800.0).hypot(p.y) < 0.25 * (p.x + 800.0).hypot(p.y),
+                "{p:?}"
+            );
         }
     }
 }
@@ -276,7 +287,10 @@ fn robots_trail_a_moving_rally_target_at_u_r_over_k() {
         let r = (tr.end.x - target[0]).hypot(tr.end.y - target[1]);
         let heading = tr.end.heading.sin().atan2(tr.end.heading.cos());
         eprintln!("from {start:?}: r = {r} (r* = {r_star}), heading {heading:e}");
-        assert!(((r - r_star) / r_star).abs() < 1e-6, "r = {r}, r* = {r_star}");
+        assert!(
+            ((r - r_star) / r_star).abs() < 1e-6,
+            "r = {r}, r* = {r_star}"
+        );
         assert!(heading.abs() < 1e-6, "heading {heading}");
         // Behind it: trailing along u.
         assert!((tr.end.x - (target[0] - r_star)).abs() < 1e-6 * r_star);
@@ -306,12 +320,16 @@ fn arriving_closer_than_the_trailing_distance_fails() {
         f
     });
     let run = v.robots.remove(0);
-    let white = 50.0 / stmc::verify::run::robot_model(&field, &cal_of(&p, &field), field.verifies[0].model).k;
+    let white = 50.0
+        / stmc::verify::run::robot_model(&field, &cal_of(&p, &field), field.verifies[0].model).k;
     let r_star = u * 1000.0 * white / 50.0;
     let r_end = (run.field.end.x - end_target[0]).hypot(run.field.end.y - end_target[1]);
     // Near the limit (its exactness is the test above; here the heading's slow
     // mode has not quite decayed): within 1 %.
-    assert!(((r_end - r_star) / r_star).abs() < 1e-2, "{r_end} vs r* {r_star}");
+    assert!(
+        ((r_end - r_star) / r_star).abs() < 1e-2,
+        "{r_end} vs r* {r_star}"
+    );
     for (within, pass) in [(0.9 * r_star, false), (1.1 * r_star, true)] {
         let mut f = field.clone();
         for e in &mut f.verifies[0].expects {
@@ -484,7 +502,6 @@ fn visits_on_a_static_field_are_judged_inside_steps() {
     assert!(!e[0].passed, "{:?}", e[0]);
 }
 
-
 #[test]
 fn the_report_has_the_phases_and_each_robots_visit_times() {
     let (a, b) = relay_programs(
@@ -493,7 +510,8 @@ fn the_report_has_the_phases_and_each_robots_visit_times() {
     );
     let mut field = relay_field(&a, &b, 200.0, 600.0);
     let e = &mut field.verifies[0].expects[0];
-    e.text = "expect all visit (-800 um, 0) within 50 um then visit (800 um, 0) within 50 um".into();
+    e.text =
+        "expect all visit (-800 um, 0) within 50 um then visit (800 um, 0) within 50 um".into();
     e.kind = ExpectKind::Visit {
         stops: [-800.0, 800.0]
             .iter()
@@ -519,7 +537,9 @@ fn the_report_has_the_phases_and_each_robots_visit_times() {
     assert_eq!(phases[0]["duration_s"], 200.0);
     assert_eq!(phases[1]["start_s"], 200.0);
     assert!(phases[1].get("duration_s").is_none());
-    let at = json["robots"][0]["visits"][0]["at_s"].as_array().expect("visits");
+    let at = json["robots"][0]["visits"][0]["at_s"]
+        .as_array()
+        .expect("visits");
     let (ta, tb) = (at[0].as_f64().unwrap(), at[1].as_f64().unwrap());
     assert!(ta < 200.0 && tb > 200.0, "{ta} {tb}");
     let md = stmc::report::markdown::render(&r);

@@ -128,7 +128,8 @@ pub fn approaches(tracks: &[&Track], within_um: f64) -> Vec<Approach> {
         }
         let ds = |i: usize| {
             let p = &tracks[i].pts;
-            p.get(k + 1).map_or(0.0, |b| EVENT_LIPSCHITZ * (b[2] - p[k][2]).abs())
+            p.get(k + 1)
+                .map_or(0.0, |b| EVENT_LIPSCHITZ * (b[2] - p[k][2]).abs())
         };
         let most = alive.iter().map(|&i| ds(i)).fold(0.0, f64::max);
         let cell = (within_um + 2.0 * most).max(1e-9);
@@ -205,7 +206,11 @@ mod tests {
             .filter(|&s| s < t_end)
             .map(|s| [from[0] + v[0] * s, from[1] + v[1] * s, speed * s])
             .collect();
-        pts.push([from[0] + v[0] * t_end, from[1] + v[1] * t_end, speed * t_end]);
+        pts.push([
+            from[0] + v[0] * t_end,
+            from[1] + v[1] * t_end,
+            speed * t_end,
+        ]);
         Track { dt, t_end, pts }
     }
 
@@ -226,8 +231,8 @@ mod tests {
         // Parallel 20.5 apart: clear; 19.5 apart: collided.
         let a = straight([0.0, 0.0], [1.0, 0.0], 20.0, dt);
         let b = straight([0.0, 20.5], [1.0, 0.0], 20.0, dt);
-        assert_eq!(approaches(&[&a, &b], 20.0)[0].collided, false);
-        assert_eq!(approaches(&[&a, &b], 20.0)[0].undecided, false);
+        assert!(!approaches(&[&a, &b], 20.0)[0].collided);
+        assert!(!approaches(&[&a, &b], 20.0)[0].undecided);
         let b = straight([0.0, 19.5], [1.0, 0.0], 20.0, dt);
         assert!(approaches(&[&a, &b], 20.0)[1].collided);
     }

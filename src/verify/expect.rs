@@ -3,12 +3,10 @@
 
 use serde::Serialize;
 
-use super::{collision, measure, visit};
 use super::run::{On, RobotRun};
 use super::simulate::{Outcome, Pose, Trajectory};
-use crate::resolve::program::{
-    Edge, Exit, Expect, ExpectKind, Field, Judged, Quantifier, Visit,
-};
+use super::{collision, measure, visit};
+use crate::resolve::program::{Edge, Exit, Expect, ExpectKind, Field, Judged, Quantifier, Visit};
 use crate::source::Span;
 
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
@@ -98,7 +96,12 @@ pub fn arrival_time(t: &Trajectory, target: [f64; 2], within_um: f64) -> Option<
 
 /// `no collision within D` on one field: for each robot, whether it stays clear of
 /// every other robot of the block, and its closest approach to one.
-fn collisions(runs: &[RobotRun], on: On, within_um: f64, field: &Field) -> Vec<(bool, Option<f64>)> {
+fn collisions(
+    runs: &[RobotRun],
+    on: On,
+    within_um: f64,
+    field: &Field,
+) -> Vec<(bool, Option<f64>)> {
     let duration = runs.iter().map(|r| r.duration_s).fold(0.0, f64::max);
     let dt = collision::track_dt(within_um, field.robot.speed_um_per_s, duration);
     let owned: Vec<Option<collision::Track>> = runs
@@ -229,7 +232,10 @@ pub fn judge_sampled_block(
 ) -> ExpectResult {
     if matches!(e.kind, ExpectKind::NoCollision { .. }) {
         let mut r = judge(e, runs, field);
-        r.detail = format!("{} (the nominal robots: samples are drawn one at a time)", r.detail);
+        r.detail = format!(
+            "{} (the nominal robots: samples are drawn one at a time)",
+            r.detail
+        );
         return r;
     }
     judge_samples(e, k, s)

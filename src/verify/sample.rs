@@ -218,8 +218,7 @@ pub(crate) fn draw(
         opts.noise = Some(Kicks {
             rotation: dr,
             position: dp,
-            interval: noise::interval(run::kick_bound(field, opts.target), l, dr, dp)
-                .min(duration),
+            interval: noise::interval(run::kick_bound(field, opts.target), l, dr, dp).min(duration),
             seed: rng.next_u64(),
         });
     }

@@ -188,7 +188,9 @@ impl<'a> TimedField<'a> {
         };
         let err = |e: Vec<crate::diagnostic::Diagnostic>| {
             e.first()
-                .map_or("the field could not be placed".into(), |d| d.message.clone())
+                .map_or("the field could not be placed".into(), |d| {
+                    d.message.clone()
+                })
         };
         let mut snaps = vec![Snap::new(program, field, None, 0.0, base).map_err(err)?];
         for (k, p) in tl.phases.iter().enumerate() {
@@ -311,7 +313,10 @@ impl<'a> Timed<'a> {
     /// Robots on the image: all of `jobs` through each frame in turn.
     fn run_images(&self, jobs: &mut [(Runner, Model, SimOptions)]) {
         for &(_, b, k) in &self.schedule {
-            if !jobs.iter().any(|(r, _, o)| !r.done() && r.t < b && r.t < o.t_max) {
+            if !jobs
+                .iter()
+                .any(|(r, _, o)| !r.done() && r.t < b && r.t < o.t_max)
+            {
                 if jobs.iter().all(|(r, _, o)| r.done() || r.t >= o.t_max) {
                     break;
                 }
@@ -326,7 +331,12 @@ impl<'a> Timed<'a> {
         }
     }
 
-    fn run_block(&self, v: &prog::Verify, first_id: usize, tick: &(dyn Fn() + Sync)) -> Vec<RobotRun> {
+    fn run_block(
+        &self,
+        v: &prog::Verify,
+        first_id: usize,
+        tick: &(dyn Fn() + Sync),
+    ) -> Vec<RobotRun> {
         let robot = robot_model(self.field, self.cal, v.model);
         let jobs = sample::starts(v);
         let queries = run::queries(self.field, v);
@@ -421,7 +431,9 @@ impl<'a> Timed<'a> {
                     t
                 });
                 let fr = sample::judge_one(self.field, v, *start, &f);
-                let ir = image.as_ref().map(|t| sample::judge_one(self.field, v, *start, t));
+                let ir = image
+                    .as_ref()
+                    .map(|t| sample::judge_one(self.field, v, *start, t));
                 tick(&fr, ir.as_ref());
                 let id = first_id + i;
                 out.samples.push(Sample {
@@ -457,7 +469,11 @@ fn motion_speed(p: &Placed, end: f64) -> f64 {
             .centre
             .as_ref()
             .map_or(p.centre, |[x, y]| [value_at(x, t), value_at(y, t)]);
-        let r = p.motion.rotation.as_ref().map_or(p.rotation, |r| value_at(r, t));
+        let r = p
+            .motion
+            .rotation
+            .as_ref()
+            .map_or(p.rotation, |r| value_at(r, t));
         (c, r)
     };
     let mut fastest: f64 = 0.0;

@@ -9,13 +9,16 @@ use crate::projector::Calibration;
 use crate::resolve::program::{Field, Program};
 use crate::resolve::time::FrameSpec;
 
+/// A sequence's frames: specs, each frame's 8-bit image, one calibration.
+pub type Drawn = (Vec<FrameSpec>, Vec<Vec<u8>>, Calibration);
+
 /// The frame specs, each frame's 8-bit image and the one calibration. `base` is the
 /// field's model at `t = 0`; set its `outside` to the calibration's white after.
 pub fn render_frames(
     program: &Program,
     field: &Field,
     base: &FieldModel,
-) -> Result<(Vec<FrameSpec>, Vec<Vec<u8>>, Calibration), Vec<crate::diagnostic::Diagnostic>> {
+) -> Result<Drawn, Vec<crate::diagnostic::Diagnostic>> {
     let specs = field
         .timeline
         .as_ref()

@@ -66,7 +66,10 @@ pub fn schedule(tl: &Timeline, specs: &[FrameSpec], end: f64) -> Vec<(f64, f64, 
     if last_end >= end {
         return out;
     }
-    let looped = tl.cycle_from.zip(tl.cycle_period()).filter(|(_, p)| *p > 0.0);
+    let looped = tl
+        .cycle_from
+        .zip(tl.cycle_period())
+        .filter(|(_, p)| *p > 0.0);
     match looped {
         Some((from, period)) => {
             let cycle_start: f64 = tl.phases[..from]

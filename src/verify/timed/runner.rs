@@ -103,9 +103,7 @@ impl Runner {
         }
         let piece = match self.clock.as_mut() {
             None => dopri::integrate(rhs, t0, y0, t_end, &o, &mut evs),
-            Some(c) => {
-                noise::integrate_piece(rhs, t0, y0, t_end, opts.t_max, &o, &mut evs, c)
-            }
+            Some(c) => noise::integrate_piece(rhs, t0, y0, t_end, opts.t_max, &o, &mut evs, c),
         };
         // Next piece: the larger of the last two steps (the last one was cut to
         // end on the switch).
