@@ -371,10 +371,13 @@ fn relay(n: usize) {
     let (t, cpu) = (Instant::now(), cpu_seconds());
     let v = verify_timed(&a, &field, &base, &frames, &|| {}, &|_| {});
     let (wall, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - cpu);
-    let steps: usize = v.robots.iter().map(|r| r.field.steps + r.image.steps).sum();
+    let field_steps: usize = v.robots.iter().map(|r| r.field.steps).sum();
+    let image_steps: usize = v.robots.iter().map(|r| r.image.steps).sum();
     println!(
-        "stmc: {n} robots through the relay ({} frames, drawn in {draw:.2} s), field + image, {threads} threads: {wall:.3} s wall, {cpu:.2} s CPU (target < 1 s), {steps} steps; {}: {}",
+        "stmc: {n} robots through the relay ({} frames, drawn in {draw:.2} s), field + image, {threads} threads: {wall:.3} s wall, {cpu:.2} s CPU (target < 1 s), steps per robot {} on the field, {} on the image; {}: {}",
         specs.len(),
+        field_steps / n.max(1),
+        image_steps / n.max(1),
         v.expectations[0].text,
         v.expectations[0].detail
     );
