@@ -181,3 +181,57 @@ impl Runner {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::super::fixtures::Uniform;
+    use super::super::super::noise::Kicks;
+    use super::super::super::rng::derive;
+    use super::*;
+
+    #[test]
+    fn kicks_across_switches_diffuse_as_one_run() {
+        // Uniform light, pieces cut at switches off the kick grid (7 s): the heading
+        // change is the sum of the kicks, variance 2 D_r t whatever the cuts. n =
+        // 3000: relative standard error of the variance sqrt(2 / 2999) = 2.6 %;
+        // bound 9 % (3.5 standard errors; a D_r 15 % off fails it).
+        let (dr, t_max) = (0.002, 100.0);
+        let cuts = [13.7, 40.1, 77.7, t_max];
+        let run = |seed: u64| {
+            let o = SimOptions {
+                t_max,
+                stall_speed: None,
+                record_path: false,
+                noise: Some(Kicks {
+                    rotation: dr,
+                    position: 0.0,
+                    interval: 7.0,
+                    seed: derive(0x7e57, &[seed]),
+                }),
+                ..Default::default()
+            };
+            let start = Pose {
+                x: 0.0,
+                y: 0.0,
+                heading: 0.0,
+            };
+            let mut r = Runner::new(start, &o);
+            for &c in &cuts {
+                r.advance(&Uniform(1.0), &Model::geodesic(2.0), &o, c);
+            }
+            assert!(r.done());
+            r.finish(&o)
+        };
+        let n = 3000;
+        let turned: Vec<f64> = (0..n).map(|s| run(s).turned).collect();
+        let mean = turned.iter().sum::<f64>() / n as f64;
+        let var = turned.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        let exact = 2.0 * dr * t_max;
+        assert!((var / exact - 1.0).abs() < 0.09, "{var} vs {exact}");
+        // The same stream gives the same run.
+        let (a, b) = (run(7), run(7));
+        assert_eq!((a.end, a.t_end), (b.end, b.t_end));
+        assert_eq!(a.outcome, Outcome::Timeout);
+        assert!((a.t_end - t_max).abs() < 1e-12);
+    }
+}
