@@ -548,3 +548,27 @@ fn the_report_has_the_phases_and_each_robots_visit_times() {
     assert!(md.contains("## Visits"), "{md}");
     assert!(md.contains(", then "), "{md}");
 }
+
+#[test]
+fn a_robot_stalled_in_the_dark_waits_for_the_next_phase() {
+    // Phase `hold` puts the rally point on a point robot's start, a pixel centre: no
+    // light there on the field or on the image (gray 0), so it stalls at once. A
+    // static field would keep it there for ever; here the rally moves to B at 50 s
+    // and the robot must set off then, on both, and get within 50 um of B (2 mm
+    // east, 6 deg off its heading: not along a row of pixel centres, where the
+    // image's gradient has a kink; speeds are 100 um/s at white, about 3 mm from B
+    // in the far corners: r shrinks as exp(-t / 30 s), within 50 um after 120 s).
+    let p = common::compile(
+        "use lenses\nfield f {\n frame 400 x 400 px\n pixel 10 um\n robot width 20 um, speed 100 um/s\n phase hold for 50 s {\n  rally at (-1005 um, -5 um)\n }\n phase go {\n  rally at (995 um, 200 um)\n }\n verify {\n  model geodesic\n  robot at (-1005 um, -5 um) heading 0 deg for 200 s\n  expect all visit (995 um, 200 um) within 50 um\n }\n}\n",
+    );
+    let field = &p.fields[0];
+    let v = verify(&p, field);
+    let e = expectation(&v, 0);
+    assert!(e.passed, "{e:?}");
+    for t in [&v.robots[0].field, &v.robots[0].image] {
+        // Still until the switch, then on its way east.
+        let before = t.sample(49.0).unwrap();
+        assert_eq!((before.x, before.y), (-1005.0, -5.0), "{:?}", t.outcome);
+        assert!(t.sample(60.0).unwrap().x > -1005.0 + 10.0);
+    }
+}

@@ -163,6 +163,22 @@ impl<const N: usize> Solution<N> {
     /// ended (`next.t[0] == self.t_last()`, e.g. restarted at a switch of the
     /// right-hand side): its steps, dense output, events and counts follow these,
     /// and its status becomes this one's.
+    /// The state held where it is from the last time to `t` (something at rest
+    /// until then): one more point and, with `dense`, a constant segment.
+    pub fn hold(&mut self, t: f64, dense: bool) {
+        let (t0, y) = (self.t_last(), *self.y.last().unwrap());
+        if t <= t0 {
+            return;
+        }
+        if dense {
+            let mut c = [[0.0; N]; 5];
+            c[0] = y;
+            self.segments.push(Segment { t0, h: t - t0, c });
+        }
+        self.t.push(t);
+        self.y.push(y);
+    }
+
     pub fn append(&mut self, next: Solution<N>) {
         debug_assert!(next.t[0] == self.t_last(), "append: a gap in time");
         self.t.extend_from_slice(&next.t[1..]);

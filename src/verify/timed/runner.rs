@@ -81,12 +81,14 @@ impl Runner {
         let checks = checks(field, model, opts, [y0[0], y0[1]]);
         let has_walls = field.clearance([y0[0], y0[1]]).is_some();
         // A start on an event ends the run there (at t = 0 exactly as `simulate`;
-        // later, a switch may put a robot in the dark: it stalls).
+        // later, a switch may put a robot in the dark: it stalls), except a stall
+        // with a switch still to come: the robot waits for it (`wait_if_stalled`).
         if let Some(o) = checks.iter().find(|c| (c.1)(t0, &y0) <= 0.0).map(|c| c.0) {
             self.outcome = Some(o);
             if let Some(c) = field.clearance([y0[0], y0[1]]) {
                 self.min_clearance = Some(self.min_clearance.map_or(c, |m: f64| m.min(c)));
             }
+            self.wait_if_stalled(t_end, opts);
             return;
         }
         let (outcomes, mut evs) = events(checks);
@@ -140,6 +142,21 @@ impl Runner {
             Status::Terminated(i) => Some(outcomes[i]),
             s => Some(Outcome::Failed(s)),
         };
+        self.wait_if_stalled(t_end, opts);
+    }
+
+    /// A robot that stalled (in the dark) before the end of a piece that is not its
+    /// last waits where it is until the piece ends: the field may light up at the
+    /// switch, as a static field never would. Its outcome is `stalled` only if it
+    /// is still dark on the last piece. (A piece that varies inside is waited out
+    /// whole: light that returns within it is seen at its end.)
+    fn wait_if_stalled(&mut self, t_end: f64, opts: &SimOptions) {
+        if self.outcome != Some(Outcome::Stalled) || t_end >= opts.t_max {
+            return;
+        }
+        self.sol.hold(t_end, opts.ode.dense);
+        self.t = t_end;
+        self.outcome = None;
     }
 
     /// The trajectory, once the run is over (or wherever it got to: a run that
