@@ -124,6 +124,28 @@ pub fn write_set_with_folders(
     files: &[(String, Vec<u8>)],
     folders: &[(String, Files)],
 ) -> Result<Vec<PathBuf>, WriteError> {
+    let refs: Vec<(String, FileRefs)> = folders
+        .iter()
+        .map(|(n, f)| {
+            (
+                n.clone(),
+                f.iter().map(|(m, b)| (m.clone(), b.as_slice())).collect(),
+            )
+        })
+        .collect();
+    write_set_with_folder_refs(dir, files, &refs)
+}
+
+/// Files `(name, bytes)` borrowed: a frame sequence names one image under many
+/// frames' names without copying it.
+pub type FileRefs<'a> = Vec<(String, &'a [u8])>;
+
+/// [`write_set_with_folders`], the folders' files borrowed.
+pub fn write_set_with_folder_refs(
+    dir: &Path,
+    files: &[(String, Vec<u8>)],
+    folders: &[(String, FileRefs)],
+) -> Result<Vec<PathBuf>, WriteError> {
     let entries: Vec<(&str, Entry)> = files
         .iter()
         .map(|(n, b)| (n.as_str(), Entry::File(b)))
@@ -148,7 +170,7 @@ pub fn write_set_with_folders(
 /// One entry of a set: a file's bytes, or a folder of files.
 enum Entry<'a> {
     File(&'a [u8]),
-    Folder(&'a [(String, Vec<u8>)]),
+    Folder(&'a [(String, &'a [u8])]),
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {

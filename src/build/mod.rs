@@ -3,6 +3,7 @@
 //! Everything is computed in memory first; files are written only when it all worked.
 
 pub mod files;
+pub mod timed;
 pub mod volume;
 
 use std::borrow::Cow;
@@ -34,6 +35,9 @@ pub struct Built {
     /// Wall-clock time per stage: never part of a report, which must be the same
     /// bytes on every run (`--timings` prints these).
     pub timings: Timings,
+    /// A field that varies in time: its frames (then `raster` and `images` are the
+    /// first frame's, with the sequence's calibration and the worst frame's stats).
+    pub sequence: Option<timed::Sequence>,
 }
 
 /// Seconds spent in each stage of one field's build.
@@ -111,6 +115,9 @@ pub fn check_field_observed(
     if let Some(d) = cost_check(field) {
         return vec![d];
     }
+    if field.timeline.is_some() {
+        return timed::check_only(program, field, maps);
+    }
     match place_and_check(program, field, &mut Timings::default(), maps) {
         // The check stage's warnings, as `build` reports them with its image.
         Ok((_, _, field)) => crate::check::frame::partly_outside(&field),
@@ -169,6 +176,9 @@ pub fn build_field_observed(
 ) -> Result<Built, Vec<Diagnostic>> {
     if let Some(d) = cost_check(field) {
         return Err(vec![d]);
+    }
+    if field.timeline.is_some() {
+        return timed::build(program, field, tick, samples, maps);
     }
     let mut timings = Timings::default();
     let (mut model, joints, field) = place_and_check(program, field, &mut timings, maps)?;
@@ -229,6 +239,7 @@ pub fn build_field_observed(
         report,
         warnings,
         timings,
+        sequence: None,
     })
 }
 
@@ -339,9 +350,16 @@ fn map_report(r: &crate::place::RegionModel) -> crate::report::MapReport {
 /// What the projector cannot show, as warnings on the field; and lenses or regions
 /// that the frame cuts (`check::frame::partly_outside`).
 fn image_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
+    let mut out = crate::check::frame::partly_outside(field);
+    out.extend(stats_warnings(field, img));
+    out
+}
+
+/// What the projector cannot show of an image, as warnings on the field.
+fn stats_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
     use crate::units::{percent, show};
     let s = &img.stats;
-    let mut out = crate::check::frame::partly_outside(field);
+    let mut out = Vec::new();
     if s.invalid_fraction > 0.0 {
         out.push(
             Diagnostic::warning(Code::InvalidIndex, format!("the index is not positive over {} of the frame", percent(s.invalid_fraction)))
@@ -472,6 +490,9 @@ impl Built {
         dir: &Path,
         maps: bool,
     ) -> (Result<Vec<PathBuf>, files::WriteError>, OutputTimings) {
+        if let Some(seq) = &self.sequence {
+            return self.write_sequence(field, seq, dir, maps);
+        }
         let (files, mut timings) = self.encode_timed(field);
         let mut set: Vec<(String, Vec<u8>)> = self
             .paths(Path::new(""))
@@ -486,6 +507,71 @@ impl Built {
         let written = files::write_set(dir, &set);
         timings.write = clock.elapsed().as_secs_f64();
         (written, timings)
+    }
+
+    /// A time-varying field's outputs as one set: `NAME.frames/` (each frame's
+    /// 8-bit and 16-bit PNG), `NAME.frames.json`, `NAME.apng`, and the report and
+    /// paths picture as for a static field (on the first frame). No `NAME.png`:
+    /// a sequence has no one image to stand for it.
+    fn write_sequence(
+        &self,
+        field: &Field,
+        seq: &timed::Sequence,
+        dir: &Path,
+        maps: bool,
+    ) -> (Result<Vec<PathBuf>, files::WriteError>, OutputTimings) {
+        let clock = Instant::now();
+        let picture = crate::report::paths::picture_sampled(
+            field,
+            &self.images.gray8,
+            &self.verification.robots,
+            &self
+                .verification
+                .sampled
+                .iter()
+                .flat_map(|s| &s.drawn)
+                .map(|d| &d.field)
+                .collect::<Vec<_>>(),
+        );
+        let picture_s = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let name = &self.name;
+        let mut set: Vec<(String, Vec<u8>)> = vec![
+            (
+                format!("{name}.frames.json"),
+                seq.index.to_json().into_bytes(),
+            ),
+            (format!("{name}.apng"), seq.preview.clone()),
+            (
+                format!("{name}.report.json"),
+                self.report.to_json().into_bytes(),
+            ),
+            (
+                format!("{name}.report.md"),
+                markdown::render(&self.report).into_bytes(),
+            ),
+            (format!("{name}.paths.png"), picture),
+        ];
+        if maps {
+            set.extend(self.encode_maps());
+        }
+        let mut frames: Vec<(String, &[u8])> = Vec::with_capacity(2 * seq.specs.len());
+        for (e, &i) in seq.index.frames.iter().zip(&seq.distinct.image_of) {
+            frames.push((e.file.clone(), &seq.png8[i]));
+            frames.push((e.file16.clone(), &seq.png16[i]));
+        }
+        let encode_s = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let written =
+            files::write_set_with_folder_refs(dir, &set, &[(format!("{name}.frames"), frames)]);
+        (
+            written,
+            OutputTimings {
+                picture: picture_s,
+                encode: encode_s,
+                write: clock.elapsed().as_secs_f64(),
+            },
+        )
     }
 
     /// `--emit map`: each region's virtual coordinates per pixel, as

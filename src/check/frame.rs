@@ -27,6 +27,18 @@ pub fn check(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
     out
 }
 
+/// The checks of [`check`] that hold for every frame of a field that varies in
+/// time: lenses and regions in the frame, regions apart, some light. Where robots
+/// start and whether they start at their target are about `t = 0` only: [`check`]
+/// runs on the field at 0.
+pub fn check_shown(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    lenses_and_regions(field, &mut out);
+    overlapping_regions(field, &mut out);
+    black_image(field, model, &mut out);
+    out
+}
+
 /// Whether an intensity is light a robot can move in: finite and positive (an
 /// infinite intensity is an index of 0, a negative or NaN one a negative or
 /// undefined index).

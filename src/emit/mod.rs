@@ -2,7 +2,9 @@
 //! quantised to 8-bit and 16-bit gray levels.
 
 pub mod calibrate;
+pub mod preview;
 pub mod raster;
+pub mod sequence;
 pub mod slices;
 
 pub use calibrate::{Images, IntensityStats, calibrate};

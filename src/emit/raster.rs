@@ -53,7 +53,13 @@ pub fn sample_model(
     let mut values = vec![0.0; w * h];
     let mut inside = vec![false; w * h];
     let mut maps = Vec::new();
-    for region in &model.regions {
+    for (k, region) in model.regions.iter().enumerate() {
+        // During a fade (`FieldModel::fading_from`) the field faded from has this
+        // region on the same map: the same `w`, two virtual fields, blended.
+        let from = model
+            .fading_from
+            .as_ref()
+            .and_then(|(f, a)| Some((f.regions.get(k)?, *a)));
         let bands: Vec<usize> = (0..h).step_by(BAND).collect();
         let ws: Vec<Option<num_complex::Complex64>> = bands
             .par_iter()
@@ -66,7 +72,12 @@ pub fn sample_model(
             .zip(ws.par_iter())
             .for_each(|((v, ins), wz)| {
                 if let Some(wz) = wz {
-                    *v = region.intensity_at(*wz);
+                    *v = match from {
+                        Some((f, a)) => {
+                            (1.0 - a) * f.intensity_at(*wz) + a * region.intensity_at(*wz)
+                        }
+                        None => region.intensity_at(*wz),
+                    };
                     *ins = true;
                 }
             });

@@ -1,0 +1,352 @@
+//! A field that varies in time (`Field::timeline`) through the back half: the
+//! base model placed once at `t = 0` (each region's map solved once), every frame
+//! of `Timeline::frames` checked as a static field is, each distinct image
+//! rendered twice at most (once for the white when the policy needs it, once to
+//! quantise and encode, so no sequence of full rasters is ever held), one
+//! calibration for all, then the timed verification.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::{Built, Timings, map_report, stats_warnings};
+use crate::check::adjacency::{self, Joint};
+use crate::diagnostic::Diagnostic;
+use crate::emit::sequence::{Distinct, Frame, FramesIndex, sequence_white, worst_stats};
+use crate::emit::{Images, Raster, calibrate, preview};
+use crate::place::FieldModel;
+use crate::png::{Pixels, encode_fast};
+use crate::projector::Calibration;
+use crate::report::Report;
+use crate::resolve::program::{Field, Program, White};
+use crate::resolve::time::{FrameSpec, Timeline};
+use crate::units::show;
+use crate::verify::timed::{Frames, verify_timed};
+
+/// The frames of a built sequence, encoded, ready to write.
+pub struct Sequence {
+    pub specs: Vec<FrameSpec>,
+    pub distinct: Distinct,
+    /// Per distinct image (`Distinct::first` order): the 8-bit and 16-bit PNGs.
+    pub png8: Vec<Vec<u8>>,
+    pub png16: Vec<Vec<u8>>,
+    pub index: FramesIndex,
+    /// `NAME.apng`.
+    pub preview: Vec<u8>,
+}
+
+/// What checking every frame found: the models to render (one per distinct
+/// image), the joints (worst over frames), the warnings.
+pub struct Checked {
+    pub specs: Vec<FrameSpec>,
+    pub distinct: Distinct,
+    pub models: Vec<FieldModel>,
+    pub joints: Vec<Joint>,
+    pub warnings: Vec<Diagnostic>,
+}
+
+/// Where in time a diagnostic holds: "in phase `b` at t = 612 s" (or "at t = …"
+/// for a field without phases), appended to its message, with the phase's span as
+/// a secondary label.
+fn in_time(d: Diagnostic, tl: &Timeline, phase: Option<usize>, t: f64) -> Diagnostic {
+    let when = match phase {
+        Some(k) => format!("in phase `{}` at t = {} s", tl.phases[k].name, show(t)),
+        None => format!("at t = {} s", show(t)),
+    };
+    let mut d = d;
+    d.message = format!("{} ({when})", d.message);
+    match phase {
+        Some(k) => d.secondary(
+            tl.phases[k].span,
+            format!("phase `{}`, at t = {} s", tl.phases[k].name, show(t)),
+        ),
+        None => d,
+    }
+}
+
+/// One diagnostic per problem: a lens that overlaps another in every frame is one
+/// error, named at its first frame.
+fn first_of_each(all: Vec<(Diagnostic, Option<usize>, f64)>, tl: &Timeline) -> Vec<Diagnostic> {
+    let mut seen: Vec<(
+        Option<crate::diagnostic::Code>,
+        String,
+        Option<crate::source::Span>,
+    )> = Vec::new();
+    let mut out = Vec::new();
+    for (d, phase, t) in all {
+        let key = (d.code, d.message.clone(), d.primary_span());
+        if seen.contains(&key) {
+            continue;
+        }
+        seen.push(key);
+        out.push(in_time(d, tl, phase, t));
+    }
+    out
+}
+
+/// Place the base model at `t = 0` (maps solved once), with virtual `arrive`
+/// targets carried into the frame.
+pub fn place(
+    program: &Program,
+    field: &Field,
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
+) -> Result<(FieldModel, Field), Vec<Diagnostic>> {
+    let base = FieldModel::observed(program, &field.at(0.0).field, maps)?;
+    let mapped = crate::place::targets::mapped(field, &base).into_owned();
+    Ok((base, mapped))
+}
+
+/// Check a time-varying field: at `t = 0` everything a static field's build checks
+/// (where robots start, targets), and at every distinct frame what the projector
+/// shows then (rims meet, lenses apart, lenses and regions in the frame, light).
+/// A failure names the phase and time of the first frame it is found in.
+pub fn check(
+    program: &Program,
+    field: &Field,
+    base: &FieldModel,
+) -> Result<Checked, Vec<Diagnostic>> {
+    let tl = field.timeline.as_ref().expect("a field with a timeline");
+    let at0 = field.at(0.0);
+    let phase0 = tl.occurrence_at(0.0).phase;
+    let (mut joints, mut errors0) = adjacency::check(&at0.field, base);
+    errors0.extend(crate::check::regions::check(&at0.field, base));
+    let mut found: Vec<(Diagnostic, Option<usize>, f64)> =
+        errors0.into_iter().map(|d| (d, phase0, 0.0)).collect();
+    let specs = tl.frames();
+    let distinct = Distinct::of(field, tl, &specs);
+    type One = (
+        Result<FieldModel, Vec<Diagnostic>>,
+        Vec<Joint>,
+        Vec<Diagnostic>,
+        Vec<Diagnostic>,
+    );
+    let per: Vec<One> = distinct
+        .first
+        .par_iter()
+        .map(|&f| {
+            let shown = field.at(specs[f].sample_s);
+            let model = match FieldModel::shown(program, &shown, base) {
+                Ok(m) => m,
+                Err(e) => return (Err(e), Vec::new(), Vec::new(), Vec::new()),
+            };
+            let (j, mut e) = adjacency::check(&shown.field, &model);
+            e.extend(crate::check::frame::check_shown(&shown.field, &model));
+            let w = crate::check::frame::partly_outside(&shown.field);
+            (Ok(model), j, e, w)
+        })
+        .collect();
+    let mut models = Vec::with_capacity(per.len());
+    let mut warnings = Vec::new();
+    for ((model, j, e, w), &f) in per.into_iter().zip(&distinct.first) {
+        let (phase, t) = (specs[f].phase, specs[f].sample_s);
+        match model {
+            Ok(m) => models.push(m),
+            Err(e) => found.extend(e.into_iter().map(|d| (d, phase, t))),
+        }
+        found.extend(e.into_iter().map(|d| (d, phase, t)));
+        warnings.extend(w.into_iter().map(|d| (d, phase, t)));
+        for j in j {
+            match joints.iter_mut().find(|k| k.a == j.a && k.b == j.b) {
+                Some(k) => k.max_mismatch = k.max_mismatch.max(j.max_mismatch),
+                None => joints.push(j),
+            }
+        }
+    }
+    let errors = first_of_each(found, tl);
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    Ok(Checked {
+        specs,
+        distinct,
+        models,
+        joints,
+        warnings: first_of_each(warnings, tl),
+    })
+}
+
+/// One distinct image, rendered with the sequence's calibration.
+struct Rendered {
+    png8: Vec<u8>,
+    png16: Vec<u8>,
+    /// The 8-bit image, kept when robots are verified on it (or it is the first).
+    gray8: Option<Vec<u8>>,
+    /// The first image's 16-bit image and raster (for `Built`).
+    first: Option<(Vec<u16>, Raster, Vec<Vec<Option<num_complex::Complex64>>>)>,
+    small: Option<Vec<u8>>,
+    stats: crate::emit::IntensityStats,
+}
+
+/// The white of the whole sequence, choosing each image's own by the policy and
+/// combining them (`emit::sequence::sequence_white`); `white I` needs no pass.
+fn white(field: &Field, models: &[FieldModel]) -> f64 {
+    if let White::Value(v) = field.projector.white {
+        return if v > 0.0 { v } else { 1.0 };
+    }
+    let whites: Vec<f64> = models
+        .par_iter()
+        .map(|m| Frame::sample(field, m).calibration(field).white)
+        .collect();
+    sequence_white(field, &whites)
+}
+
+/// Build a time-varying field (see the module's comment).
+pub fn build(
+    program: &Program,
+    field: &Field,
+    tick: &(dyn Fn() + Sync),
+    samples: &(dyn Fn(bool) + Sync),
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
+) -> Result<Built, Vec<Diagnostic>> {
+    let tl = field.timeline.as_ref().expect("a field with a timeline");
+    let mut timings = Timings::default();
+    let clock = Instant::now();
+    let (mut base, field) = place(program, field, maps)?;
+    let field = &field;
+    timings.place = clock.elapsed().as_secs_f64();
+    timings.maps = base
+        .regions
+        .iter()
+        .map(|r| (r.name.clone(), r.map.accuracy().solve_seconds))
+        .collect();
+    let clock = Instant::now();
+    let Checked {
+        specs,
+        distinct,
+        mut models,
+        joints,
+        warnings: frame_warnings,
+    } = check(program, field, &base)?;
+    timings.check = clock.elapsed().as_secs_f64();
+
+    let clock = Instant::now();
+    let (w, h) = (field.width_px as usize, field.height_px as usize);
+    let cal = Calibration {
+        white: white(field, &models),
+        // The response and flat field over the frame; white is the sequence's.
+        ..calibrate(
+            &field.projector,
+            &Raster {
+                width: w,
+                height: h,
+                values: Vec::new(),
+            },
+        )
+    };
+    base.outside = cal.white;
+    for m in &mut models {
+        m.outside = cal.white;
+    }
+    let plan = preview::plan(&specs, &distinct.image_of, tl.horizon_s);
+    let keep8 = !field.verifies.is_empty();
+    let rendered: Vec<Rendered> = models
+        .par_iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let frame = Frame::sample(field, m);
+            let coords = (k == 0).then(|| frame.virtual_coords.clone());
+            let (raster, img) = frame.images(field, &cal);
+            Rendered {
+                png8: encode_fast(w, h, Pixels::Gray8(&img.gray8)),
+                png16: encode_fast(w, h, Pixels::Gray16(&img.gray16)),
+                small: plan
+                    .iter()
+                    .any(|&(i, _)| i == k)
+                    .then(|| preview::downscale(&img.gray8, w, h)),
+                stats: img.stats,
+                first: coords.map(|c| (img.gray16, raster, c)),
+                gray8: (keep8 || k == 0).then_some(img.gray8),
+            }
+        })
+        .collect();
+    let stats = worst_stats(&rendered.iter().map(|r| r.stats.clone()).collect::<Vec<_>>())
+        .expect("a sequence has a frame");
+    let preview = preview::encode(w, h, &plan, &|i| {
+        rendered[i].small.clone().unwrap_or_default()
+    });
+    timings.emit = clock.elapsed().as_secs_f64();
+
+    let clock = Instant::now();
+    let gray8: Vec<&[u8]> = if keep8 {
+        distinct
+            .image_of
+            .iter()
+            .map(|&i| rendered[i].gray8.as_deref().unwrap_or_default())
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let verification = verify_timed(
+        program,
+        field,
+        &base,
+        &Frames {
+            specs: &specs,
+            gray8,
+            cal: &cal,
+        },
+        tick,
+        samples,
+    );
+    timings.verify = clock.elapsed().as_secs_f64();
+
+    let mut rendered = rendered;
+    let (gray16, raster, virtual_coords) = rendered[0].first.take().expect("the first image");
+    let images = Images {
+        gray8: rendered[0].gray8.take().expect("the first image"),
+        gray16,
+        calibration: cal.clone(),
+        stats,
+    };
+    let mut warnings = frame_warnings;
+    warnings.extend(stats_warnings(field, &images).into_iter().map(|mut d| {
+        d.message.push_str(" (the worst frame of the sequence)");
+        d
+    }));
+    warnings.extend(super::integration_warnings(field, &verification));
+    let report = Report::new(
+        field,
+        images.stats.clone(),
+        base.regions.iter().map(map_report).collect(),
+        joints.clone(),
+        &verification,
+        warnings.iter().map(|d| d.message.clone()).collect(),
+    );
+    let (png8, png16) = rendered.into_iter().map(|r| (r.png8, r.png16)).unzip();
+    Ok(Built {
+        name: field.name.clone(),
+        model: base,
+        raster,
+        virtual_coords,
+        images,
+        joints,
+        verification,
+        report,
+        warnings,
+        timings,
+        sequence: Some(Sequence {
+            index: FramesIndex::new(field, tl, &specs, cal.white),
+            specs,
+            distinct,
+            png8,
+            png16,
+            preview,
+        }),
+    })
+}
+
+/// `stmc check` of a time-varying field: place and check every frame (no raster).
+pub fn check_only(
+    program: &Program,
+    field: &Field,
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
+) -> Vec<Diagnostic> {
+    let (base, field) = match place(program, field, maps) {
+        Ok(x) => x,
+        Err(e) => return e,
+    };
+    match check(program, &field, &base) {
+        Ok(c) => c.warnings,
+        Err(e) => e,
+    }
+}
