@@ -368,3 +368,79 @@ fn a_static_field_has_no_sequence() {
     assert!(dir.join("small.png").exists() && !dir.join("small.frames").exists());
     std::fs::remove_dir_all(Path::new(&dir)).ok();
 }
+
+/// A fade inside a region blends the two phases' intensities through the one map
+/// (`FieldModel::fading_from` read by the raster path as by the robots).
+#[test]
+fn a_fade_in_a_region_blends_through_its_map() {
+    let (program, _) = compile(
+        "use lenses
+field f {
+  frame 100 x 100 px
+  pixel 25 um
+  region r {
+    boundary polygon (-1, -1) (1.2, -0.8) (0.9, 1) (-0.6, 1.1) mm
+    rally at virtual (0.2, -0.1)
+    rally at virtual (-0.3, 0.2)
+  }
+}",
+    );
+    let mut field = program.fields[0].clone();
+    let ps = std::mem::take(&mut field.regions[0].placements);
+    let mut a = phase("a", 0.0, 2.0, 0.0, false, vec![ps[0].clone()]);
+    let mut b = phase("b", 2.0, 2.0, 2.0, true, vec![ps[1].clone()]);
+    a.region_placements = vec![std::mem::take(&mut a.placements)];
+    b.region_placements = vec![std::mem::take(&mut b.placements)];
+    field.timeline = Some(Timeline {
+        background: None,
+        phases: vec![a, b],
+        cycle_from: None,
+        frames_per_s: Some(1.0),
+        frames_span: None,
+        varies: true,
+        horizon_s: 4.0,
+    });
+    let built = build(&program, &field);
+    let seq = built.sequence.as_ref().unwrap();
+    assert_eq!(seq.specs.len(), 3);
+    let white = seq.index.white;
+    let mut fades = 0;
+    for s in &seq.specs {
+        let shown = field.at(s.sample_s);
+        let png8 = &seq.png8[seq.distinct.image_of[s.index]];
+        let static_build = |f: &Field| {
+            let mut f = f.clone();
+            f.projector.white = White::Value(white);
+            let b = build(&program, &f);
+            let inside = stmc::emit::raster::sample_model(&f, &b.model).1;
+            (b, inside)
+        };
+        let (to, inside) = static_build(&shown.field);
+        let Some((from, a)) = &shown.fading_from else {
+            assert_eq!(gray8(png8), to.images.gray8);
+            continue;
+        };
+        fades += 1;
+        let (from, _) = static_build(from);
+        let mut blend = to.raster.clone();
+        for ((v, u), &i) in blend
+            .values
+            .iter_mut()
+            .zip(&from.raster.values)
+            .zip(&inside)
+        {
+            if i {
+                *v = (1.0 - a) * u + a * *v;
+            }
+        }
+        let want = stmc::emit::Images::new(
+            &blend,
+            &inside,
+            to.images.calibration.clone(),
+            field.projector.dither,
+        );
+        assert_ne!(want.gray8, to.images.gray8, "the fade shows");
+        assert_eq!(gray8(png8), want.gray8, "fade frame {}", s.index);
+    }
+    assert_eq!(fades, 2);
+}

@@ -1,0 +1,146 @@
+//! Build a 600 s field at 4 frames per second (2400 frames of 1280 x 800, a rally
+//! target moving across the frame, every frame distinct), as `stmc build` does,
+//! and write its outputs: time per frame (target < 10 ms on 2 cores), the
+//! stages of one frame on one thread, and peak memory.
+//!
+//! `cargo bench --bench frames [-- FRAMES [max|value]]` (default 2400 max).
+
+use std::time::Instant;
+
+use stmc::emit::sequence::Frame;
+use stmc::ir::{BinOp, Code, Local};
+use stmc::place::FieldModel;
+use stmc::png::{Pixels, encode_fast};
+use stmc::resolve::program::White;
+use stmc::resolve::time::{Motion, Timeline};
+use stmc::resolve::{self, SearchPath};
+use stmc::source::Sources;
+
+const PROGRAM: &str = "
+use lenses
+field moving {
+  frame 1280 x 800 px
+  pixel 5 um
+  rally at (0, 0)
+  lens a: turn 90 deg in lens at (-1.6 mm, 0.9 mm) radius 0.6 mm
+}
+";
+
+/// Peak resident memory of this process, MB (Linux).
+fn peak_mb() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let frames: usize = args.first().and_then(|a| a.parse().ok()).unwrap_or(2400);
+    let value = args.get(1).is_some_and(|a| a == "value");
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "frames.stm",
+        None,
+        PROGRAM.into(),
+        &SearchPath::default(),
+    );
+    assert!(!out.has_errors());
+    let program = out.program;
+    let mut field = program.fields[0].clone();
+    // The rally target crosses 3 mm in 600 s: x = -1.5 mm + 5 um/s t.
+    field.placements[0].motion = Motion {
+        centre: Some([
+            Code::Bin(
+                BinOp::Add,
+                Box::new(Code::Const(-1500.0)),
+                Box::new(Code::Bin(
+                    BinOp::Mul,
+                    Box::new(Code::Const(3000.0 / 600.0)),
+                    Box::new(Code::Local(Local::T)),
+                )),
+            ),
+            Code::Const(0.0),
+        ]),
+        ..Motion::default()
+    };
+    if value {
+        field.projector.white = White::Value(3.0);
+    }
+    field.timeline = Some(Timeline {
+        background: None,
+        phases: Vec::new(),
+        cycle_from: None,
+        frames_per_s: Some(4.0),
+        frames_span: None,
+        varies: true,
+        horizon_s: frames as f64 / 4.0,
+    });
+    let threads = rayon::current_num_threads();
+
+    // One frame's stages on one thread.
+    let model = FieldModel::new(&program, &field.at(0.0).field).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let (raster_s, quant_s, enc8_s, enc16_s, sizes) = pool.install(|| {
+        let c = Instant::now();
+        let frame = Frame::sample(&field, &model);
+        let raster_s = c.elapsed().as_secs_f64();
+        let cal = frame.calibration(&field);
+        let c = Instant::now();
+        let (_, img) = frame.images(&field, &cal);
+        let quant_s = c.elapsed().as_secs_f64();
+        let c = Instant::now();
+        let p8 = encode_fast(1280, 800, Pixels::Gray8(&img.gray8));
+        let enc8_s = c.elapsed().as_secs_f64();
+        let c = Instant::now();
+        let p16 = encode_fast(1280, 800, Pixels::Gray16(&img.gray16));
+        let enc16_s = c.elapsed().as_secs_f64();
+        (raster_s, quant_s, enc8_s, enc16_s, (p8.len(), p16.len()))
+    });
+    println!(
+        "one frame on 1 thread: raster {:.1} ms, quantise {:.1} ms, encode 8-bit {:.1} ms ({} kB), 16-bit {:.1} ms ({} kB)",
+        raster_s * 1e3,
+        quant_s * 1e3,
+        enc8_s * 1e3,
+        sizes.0 / 1000,
+        enc16_s * 1e3,
+        sizes.1 / 1000
+    );
+
+    let c = Instant::now();
+    let built =
+        stmc::build::build_field(&program, &field, &|| {}).unwrap_or_else(|e| panic!("{e:?}"));
+    let build_s = c.elapsed().as_secs_f64();
+    let n = built.sequence.as_ref().unwrap().specs.len();
+    assert_eq!(n, frames);
+    let t = &built.timings;
+    let dir = std::env::temp_dir().join(format!("stmc-bench-frames-{}", std::process::id()));
+    let c = Instant::now();
+    built.write(&field, &dir).unwrap();
+    let write_s = c.elapsed().as_secs_f64();
+    let bytes: u64 = std::fs::read_dir(dir.join("moving.frames"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.metadata().unwrap().len())
+        .sum();
+    let preview = std::fs::metadata(dir.join("moving.apng")).unwrap().len();
+    std::fs::remove_dir_all(&dir).ok();
+    println!(
+        "{n} frames of 1280 x 800 on {threads} threads, white {}: build {:.2} ms per frame (check {:.2}, emit {:.2}), write {:.2} ms per frame; frames {:.0} MB on disk, preview {} kB; peak memory {:.0} MB",
+        if value { "value" } else { "max (two passes)" },
+        build_s * 1e3 / n as f64,
+        t.check * 1e3 / n as f64,
+        t.emit * 1e3 / n as f64,
+        write_s * 1e3 / n as f64,
+        bytes as f64 / 1e6,
+        preview / 1000,
+        peak_mb().unwrap_or(f64::NAN)
+    );
+}
