@@ -34,6 +34,17 @@ fn peak_mb() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
+/// CPU time of this process so far (all threads), s (Linux, 100 ticks per s).
+fn cpu_s() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let rest = s.rsplit_once(')').map_or("", |r| r.1);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .map(|x| x.parse().unwrap_or(0.0))
+        .collect();
+    (f.get(11).unwrap_or(&0.0) + f.get(12).unwrap_or(&0.0)) / 100.0
+}
+
 fn main() {
     let args: Vec<String> = std::env::args()
         .skip(1)
@@ -114,10 +125,11 @@ fn main() {
         sizes.1 / 1000
     );
 
-    let c = Instant::now();
+    let (c, cpu) = (Instant::now(), cpu_s());
     let built =
         stmc::build::build_field(&program, &field, &|| {}).unwrap_or_else(|e| panic!("{e:?}"));
     let build_s = c.elapsed().as_secs_f64();
+    let build_cpu = cpu_s() - cpu;
     let n = built.sequence.as_ref().unwrap().specs.len();
     assert_eq!(n, frames);
     let t = &built.timings;
@@ -133,9 +145,10 @@ fn main() {
     let preview = std::fs::metadata(dir.join("moving.apng")).unwrap().len();
     std::fs::remove_dir_all(&dir).ok();
     println!(
-        "{n} frames of 1280 x 800 on {threads} threads, white {}: build {:.2} ms per frame (check {:.2}, emit {:.2}), write {:.2} ms per frame; frames {:.0} MB on disk, preview {} kB; peak memory {:.0} MB",
+        "{n} frames of 1280 x 800 on {threads} threads, white {}: build {:.2} ms per frame wall, {:.2} ms CPU (check {:.2}, emit {:.2}), write {:.2} ms per frame; frames {:.0} MB on disk, preview {} kB; peak memory {:.0} MB",
         if value { "value" } else { "max (two passes)" },
         build_s * 1e3 / n as f64,
+        build_cpu * 1e3 / n as f64,
         t.check * 1e3 / n as f64,
         t.emit * 1e3 / n as f64,
         write_s * 1e3 / n as f64,

@@ -165,6 +165,9 @@ pub fn check(
     })
 }
 
+/// The first image's 16-bit pixels, raster and virtual coordinates per region.
+type First = (Vec<u16>, Raster, Vec<Vec<Option<num_complex::Complex64>>>);
+
 /// One distinct image, rendered with the sequence's calibration.
 struct Rendered {
     png8: Vec<u8>,
@@ -172,7 +175,7 @@ struct Rendered {
     /// The 8-bit image, kept when robots are verified on it (or it is the first).
     gray8: Option<Vec<u8>>,
     /// The first image's 16-bit image and raster (for `Built`).
-    first: Option<(Vec<u16>, Raster, Vec<Vec<Option<num_complex::Complex64>>>)>,
+    first: Option<First>,
     small: Option<Vec<u8>>,
     stats: crate::emit::IntensityStats,
 }

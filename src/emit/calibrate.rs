@@ -123,14 +123,17 @@ impl Images {
                 continue;
             }
             let t = want[k];
-            gray16.push(resp.level(t.clamp(floor, 1.0), 65535.0).round() as u16);
+            // One transfer per pixel for both depths (`level` is linear in `max`,
+            // bit for bit: `max * x`).
+            let level = resp.level(t.clamp(floor, 1.0), 1.0);
+            gray16.push((65535.0 * level).round() as u16);
             min = min.min(i);
             max = max.max(i);
             let q = i / cal.white;
             clipped += usize::from(q > 1.0 + 1e-12);
             flat_clipped += usize::from(mask[k] && q <= 1.0 + 1e-12 && t > 1.0 + 1e-12);
             below += usize::from(t < floor);
-            let plain = resp.level(t.clamp(floor, 1.0), 255.0).round();
+            let plain = (255.0 * level).round();
             dark += usize::from(i > 0.0 && plain == 0.0 && t >= floor);
         }
         Images {

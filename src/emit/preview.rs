@@ -22,7 +22,7 @@ pub fn plan(specs: &[FrameSpec], image_of: &[usize], horizon_s: f64) -> Vec<(usi
         .iter()
         .filter_map(|s| s.duration_s.map(|d| s.start_s + d))
         .fold(horizon_s, f64::max);
-    if !(end > 0.0) || specs.len() == 1 {
+    if end.is_nan() || end <= 0.0 || specs.len() == 1 {
         return vec![(image_of[first.index], 1000)];
     }
     let ticks = (PREVIEW_S * 1000.0 / TICK_MS as f64) as usize;
