@@ -419,7 +419,8 @@ fn stats_warnings(field: &Field, img: &Images) -> Vec<Diagnostic> {
 }
 
 impl Built {
-    /// Output paths, in the order written.
+    /// Output paths of a static field, in the order written (a field that varies
+    /// in time writes its own set: `Built::write_with`).
     pub fn paths(&self, dir: &Path) -> [PathBuf; 5] {
         ["png", "16.png", "report.json", "report.md", "paths.png"]
             .map(|ext| dir.join(format!("{}.{ext}", self.name)))

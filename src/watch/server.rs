@@ -238,6 +238,8 @@ pub fn output_type(name: &str) -> Option<(PathBuf, &'static str)> {
     }
     let ty = if name.ends_with(".png") {
         "image/png"
+    } else if name.ends_with(".apng") {
+        "image/apng"
     } else if name.ends_with(".report.json") {
         "application/json"
     } else if name.ends_with(".report.md") {
@@ -257,6 +259,7 @@ mod tests {
         assert!(output_type("turn90.png").is_some());
         assert!(output_type("turn90.paths.png").is_some());
         assert!(output_type("turn90.report.json").is_some());
+        assert!(output_type("relay.apng").is_some());
         for bad in [
             "../turn90.png",
             "..",
