@@ -64,6 +64,9 @@ pub fn encode_fast(width: usize, height: usize, pixels: Pixels<'_>) -> Vec<u8> {
     w.write_image_data(&bytes)
         .expect("PNG encoding into memory");
     w.finish().expect("PNG encoding into memory");
+    // A sequence holds thousands of these until they are written: without the
+    // growth slack, which doubled the peak memory of 2400 frames (8.4 GB).
+    out.shrink_to_fit();
     out
 }
 
