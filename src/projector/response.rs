@@ -24,7 +24,7 @@ impl Response {
     /// (255 or 65535).
     pub fn light(&self, g: f64, max: f64) -> f64 {
         match self {
-            Response::Power { gamma, floor } => floor + (1.0 - floor) * (g / max).powf(*gamma),
+            Response::Power { gamma, floor } => floor + (1.0 - floor) * pow(g / max, *gamma),
             Response::Table(t) => {
                 let x = (g / max * 255.0).clamp(0.0, 255.0);
                 let i = (x.floor() as usize).min(254);
@@ -45,7 +45,7 @@ impl Response {
         match self {
             Response::Power { gamma, floor } => {
                 let lin = ((q - floor) / (1.0 - floor)).clamp(0.0, 1.0);
-                max * lin.powf(1.0 / gamma)
+                max * pow(lin, 1.0 / gamma)
             }
             Response::Table(t) => {
                 if q <= t[0] {
@@ -64,6 +64,12 @@ impl Response {
 }
 
 /// What is wrong with a response table, and where (byte ranges in its text).
+/// `x^e`, with the linear projector (`gamma 1`, the default) spared a `powf` per
+/// pixel: `pow(x, 1)` is `x` exactly, so the result is the same bits.
+fn pow(x: f64, e: f64) -> f64 {
+    if e == 1.0 { x } else { x.powf(e) }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct CsvError {
     pub problem: CsvProblem,
