@@ -148,21 +148,24 @@ fn motors_placed_from_the_centre_see_the_exact_field() {
 /// on the pixel grid, checked cell by cell against the exact map
 /// (`verify::tabulated`). Along a maze robot's path, at every point a sensing motor
 /// reads (both motors, the four nodes of each 40 um cell), the table agrees with the
-/// exact map's intensity to 1e-7 (relative), and its gradient to 1e-5 of `|I|` per
+/// exact map's intensity to 1e-7 of the larger of `|I|` and 1 % of white (the cell
+/// check's scale, `tabulated::allowed`), and its gradient to 1e-5 of that per
 /// 100 um (measured: 7.3e-8 and 6.7e-6); and it serves at least 75 % of those points
-/// (83 % measured; near the corridor's corners and the rally point cells fail their
+/// (83 % measured; near the corridor's corners cells fail their
 /// check and are read exactly). A first-order (bilinear) table, off by about
 /// `p^2 |I''| / 8`, fails its own cell check almost everywhere, and so this test.
 #[test]
 fn the_tabulated_field_is_the_exact_map_along_a_robot_path() {
     use stmc::resolve::program::{Sensor, SensorShape};
     use stmc::verify::scene::{Scene, patch_nodes};
-    use stmc::verify::tabulated::{Table, Tabulated};
+    use stmc::verify::tabulated::{self, Table, Tabulated};
     let src =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/maze.stm")).unwrap();
     let program = common::compile(&src);
     let field = &program.fields[0];
-    let model = common::field_model(&src);
+    // As the build reads it: with the image's white outside the region.
+    let model = common::build_first(&src).model;
+    let scale = |i: f64| tabulated::allowed(i, model.outside) / tabulated::TABLE_TOL;
     let half = 10.0;
     let robot = Model::finite(20.0 / 61899.8, half);
     let mut o = SimOptions {
@@ -193,19 +196,19 @@ fn the_tabulated_field_is_the_exact_map_along_a_robot_path() {
                 points += 1;
                 let exact = model.intensity(q);
                 let got = tab.intensity(q);
-                worst = worst.max(((got - exact) / exact).abs());
+                worst = worst.max((got - exact).abs() / scale(exact));
                 if let Some((v, g)) = table.lookup(q) {
                     served += 1;
                     assert_eq!(v, got);
                     let (_, eg) = model.intensity_grad(q);
-                    let e = (g[0] - eg[0]).hypot(g[1] - eg[1]) * 100.0 / exact.abs();
+                    let e = (g[0] - eg[0]).hypot(g[1] - eg[1]) * 100.0 / scale(exact);
                     worst_grad = worst_grad.max(e);
                 }
             }
         }
     }
     eprintln!(
-        "table along the path: relative error at most {worst:e}, gradient {worst_grad:e}, {served}/{points} points from the table"
+        "table along the path: error at most {worst:e} of max(|I|, 1 % white), gradient {worst_grad:e}, {served}/{points} points from the table"
     );
     assert!(worst < 1e-7, "relative error {worst:e}");
     assert!(worst_grad < 1e-5, "gradient error {worst_grad:e}");

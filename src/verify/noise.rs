@@ -1,16 +1,24 @@
 //! Rotational and translational diffusion of a robot: Gaussian kicks between
 //! deterministic integrations.
 //!
-//! The scheme is operator splitting. On `[t_k, t_k + h]` (`h` at most
-//! [`Kicks::interval`]) the deterministic robot is integrated by the adaptive
-//! Dormand–Prince integrator exactly as without noise (same tolerances, same
-//! events, so its accuracy is untouched); at `t_k + h` the heading gets
-//! `N(0, 2 D_r h)` and each coordinate `N(0, 2 D h)`. On a uniform field this is
-//! exact in law for any `h` (the kicks add up to the diffusion's Gaussian); where
-//! the field varies, the splitting error is first order in `h`, which
-//! [`interval`] keeps small against the field's features. Terminal events are
-//! located inside each piece, and checked again after each kick (a kick may carry a
-//! robot onto a wall, a target or out of the frame: the event fires at the kick).
+//! The scheme is operator splitting with the kick in the middle of its interval.
+//! Time is cut into intervals `[k h, (k + 1) h]` (`h` is [`Kicks::interval`]); the
+//! deterministic robot is integrated by the adaptive Dormand–Prince integrator
+//! exactly as without noise (same tolerances, same events, so its accuracy is
+//! untouched) from one kick to the next, and at each interval's midpoint
+//! `(k + 1/2) h` the heading gets `N(0, 2 D_r h)` and each coordinate `N(0, 2 D h)`
+//! (the last interval, cut by the end of the run, its own length's share, at its
+//! midpoint or at the end if the run ends before it). On a uniform field this is
+//! exact in law for any `h` (the kicks add up to the diffusion's Gaussian over
+//! `[0, t]`). Where the field steers, a small heading or position disturbance moves
+//! the robot linearly in it (`G(t, s)`, the response at `t` to a kick at `s`), and
+//! the kicks replace the variance integral `int 2 D G(t, s)^2 ds` by its midpoint
+//! rule: second order in `h` against the field's steering time (a kick at the
+//! interval's end would be first order). [`interval`] bounds `h` by what keeps each
+//! kick small (the heading-variance error), not by a fixed time: without it the
+//! pieces, not the field, would set the step count. Terminal events are located
+//! inside each piece, and checked again after each kick (a kick may carry a robot
+//! onto a wall, a target or out of the frame: the event fires at the kick).
 
 use ode::dopri::{self, Options, Solution, Status};
 use ode::events::Event;
@@ -30,13 +38,11 @@ pub struct Kicks {
     pub seed: u64,
 }
 
-/// The kick interval: at most `longest` (`verify` passes four times the
-/// deterministic step bound: the time to cross the smallest feature, or the arrival
-/// distance, at full speed; each restart of the integrator costs a step or two, so
-/// pieces much shorter than that would cost more than the robot), and short
-/// enough that one kick is small: a heading kick's standard deviation at most
-/// 0.05 rad, a position kick's at most 5 % of `length` (the smallest feature or
-/// target radius), so that no kick jumps over a wall or a target.
+/// The kick interval: at most `longest` (the run's duration), and short enough that
+/// one kick is small: a heading kick's standard deviation at most 0.05 rad (its
+/// variance, the splitting error's scale, at most 0.0025 rad^2), a position kick's
+/// at most 5 % of `length` (the smallest feature or target radius), so that no
+/// kick jumps over a wall or a target.
 pub fn interval(longest: f64, length: f64, rotation: f64, position: f64) -> f64 {
     let mut h = longest;
     if rotation > 0.0 {
@@ -74,12 +80,18 @@ where
     let (mut t, mut y) = (0.0, y0);
     let mut o = opts.clone();
     let dt = kicks.interval.max(1e-12 * t_end);
+    // Kick k stands for the interval [k dt, (k + 1) dt] (cut at t_end) and lands at
+    // its midpoint, or at t_end when the run ends first.
+    let mut k = 0u64;
     while t < t_end {
-        let mut t1 = t + dt;
+        let lo = k as f64 * dt;
+        let covers = (((k + 1) as f64 * dt).min(t_end) - lo).max(0.0);
+        let mut t1 = (lo + 0.5 * dt).min(t_end);
         // No sliver of a last piece.
         if t1 >= t_end - 1e-9 * dt {
             t1 = t_end;
         }
+        k += 1;
         let used = out.stats.naccept + out.stats.nreject;
         o.max_steps = opts.max_steps.saturating_sub(used).max(1);
         let piece = dopri::integrate(&mut f, t, y, t1, &o, events);
@@ -107,16 +119,18 @@ where
             };
             o.h0 = Some(last.max(before));
         }
-        let h = t1 - t;
         y = piece.y_last();
+        t = t1;
+        if covers == 0.0 {
+            continue;
+        }
         let (sr, sp) = (
-            (2.0 * kicks.rotation * h).sqrt(),
-            (2.0 * kicks.position * h).sqrt(),
+            (2.0 * kicks.rotation * covers).sqrt(),
+            (2.0 * kicks.position * covers).sqrt(),
         );
         y[2] += sr * rng.normal();
         y[0] += sp * rng.normal();
         y[1] += sp * rng.normal();
-        t = t1;
         out.t.push(t);
         out.y.push(y);
         if let Some(i) = events
@@ -219,8 +233,8 @@ mod tests {
     #[test]
     fn a_kick_onto_a_wall_ends_the_run_there() {
         // A still robot 0.2 um from a wall, kicks of sd sqrt(2 * 1 * 1) = 1.4 um a
-        // second: it touches the wall at a kick time (it cannot move between kicks),
-        // where it was kicked to.
+        // second: it touches the wall at a kick time, the middle of a second (it
+        // cannot move between kicks), where it was kicked to.
         let boxed = Boxed {
             inner: Uniform(1.0),
             walls: [-1000.0, 0.2, -1000.0, 1000.0],
@@ -229,7 +243,8 @@ mod tests {
             let o = noisy(0.0, 1.0, 1.0, derive_seed(seed), 1000.0);
             let tr = simulate(&boxed, &Model::geodesic(0.0), EAST, &o);
             assert_eq!(tr.outcome, Outcome::Wall, "{tr:?}");
-            assert_eq!(tr.t_end, tr.t_end.round(), "at a kick: {}", tr.t_end);
+            let k = tr.t_end - 0.5;
+            assert_eq!(k, k.round(), "at a kick: {}", tr.t_end);
             assert!(tr.end.x >= 0.2, "{:?}", tr.end);
         }
     }

@@ -103,18 +103,6 @@ pub fn options(field: &Field, v: &prog::Verify, duration: f64) -> SimOptions {
     o
 }
 
-/// The longest time between noise kicks a block's robots allow ([`super::noise::interval`]'s
-/// `longest`): four times the time to cross a quarter of the smallest feature
-/// ([`feature_length`], walls included) or the arrival distance, at full speed.
-pub(crate) fn kick_bound(field: &Field, target: Option<Target>) -> f64 {
-    let speed = field.robot.speed_um_per_s.max(1e-300);
-    let mut h = 0.25 * feature_length(field) / speed;
-    if let Some(t) = target {
-        h = h.min(t.radius / speed);
-    }
-    4.0 * h
-}
-
 /// The smallest length on which light can change unseen by the step control: lens
 /// radii, scales, the frame.
 pub(crate) fn lens_length(field: &Field) -> f64 {

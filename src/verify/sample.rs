@@ -143,8 +143,7 @@ pub fn run_samples_observed(
                 opts.noise = Some(Kicks {
                     rotation: dr,
                     position: dp,
-                    interval: noise::interval(run::kick_bound(field, opts.target), l, dr, dp)
-                        .min(duration),
+                    interval: noise::interval(duration, l, dr, dp),
                     seed: rng.next_u64(),
                 });
             }

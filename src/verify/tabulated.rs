@@ -59,8 +59,26 @@ pub fn wanted(field: &crate::resolve::program::Field) -> bool {
 }
 
 /// Largest relative difference from the exact map's intensity allowed at a cell's
-/// centre for the cell to be read from the table.
+/// centre for the cell to be read from the table, relative to the larger of the
+/// intensity there and [`TABLE_FLOOR`] times the field's white.
 pub const TABLE_TOL: f64 = 1e-8;
+
+/// Below this fraction of white the check is absolute (`TABLE_TOL * TABLE_FLOOR *
+/// white`): near a rally point the intensity falls to 0 like the distance (a cone),
+/// whose Hermite error relative to the vanishing value grows without bound although
+/// a motor's drive, `k I`, is off by far less than one gray level (`white / 255`)
+/// of light. Without a known white (a model not yet built) the check stays relative.
+pub const TABLE_FLOOR: f64 = 1e-2;
+
+/// The error allowed at a cell whose exact intensity is `want`.
+pub fn allowed(want: f64, white: f64) -> f64 {
+    let floor = if white.is_finite() && white > 0.0 {
+        TABLE_FLOOR * white
+    } else {
+        0.0
+    };
+    TABLE_TOL * want.abs().max(floor)
+}
 
 /// Interpolation order; `false` (bilinear in the values alone) only to show that
 /// the table's own check and the tests reject a first-order interpolant.
@@ -290,7 +308,7 @@ impl<'a> Table<'a> {
                 };
                 let c = corners.map(|c| &nodes[c]);
                 let (got, _, _) = bicubic(c, 0.5, 0.5);
-                if (got - want).abs() <= TABLE_TOL * want.abs() {
+                if (got - want).abs() <= allowed(want, self.model.outside) {
                     cells |= 1u64 << (cj * TILE + ci);
                 }
             }
