@@ -350,6 +350,75 @@ fn maze(n: usize) {
         .map(|i| starts[i * (n - 1) / (k - 1).max(1)])
         .collect();
     let rtol = o.ode.rtol;
+    if let Ok(list) = std::env::var("MAZE_RTOLS") {
+        for r in list.split(',') {
+            let r: f64 = r.parse().unwrap();
+            if let Ok(dx) = std::env::var("MAZE_SHIFT") {
+                let dx: f64 = dx.parse().unwrap();
+                let mut od = o.clone();
+                od.ode.rtol = r;
+                od.ode.atol = r;
+                let a = simulate(&image as &dyn Scene, &robot, subset[0], &od);
+                let mut s1 = subset[0];
+                s1.x += dx;
+                let b = simulate(&image as &dyn Scene, &robot, s1, &od);
+                let mut s2 = subset[0];
+                s2.y += dx;
+                let c = simulate(&image as &dyn Scene, &robot, s2, &od);
+                println!(
+                    "shift {dx}: {:.4} {:.4}",
+                    (a.end.x - b.end.x).hypot(a.end.y - b.end.y),
+                    (a.end.x - c.end.x).hypot(a.end.y - c.end.y)
+                );
+                continue;
+            }
+            let (_, runs) = run(On::Image, &subset, r);
+            let mut od = o.clone();
+            od.ode.rtol = r;
+            od.ode.atol = r;
+            od.ode.dense = true;
+            let a = simulate(&image as &dyn Scene, &robot, subset[0], &od);
+            od.ode.rtol = 1e-13;
+            od.ode.atol = 1e-13;
+            let b = simulate(&image as &dyn Scene, &robot, subset[0], &od);
+            let mut t = 0.0;
+            while t < a.t_end.min(b.t_end) {
+                let (pa, pb) = (a.sample(t).unwrap(), b.sample(t).unwrap());
+                println!(
+                    "  t {t:.0} at ({:.1}, {:.1}) heading {:.3} off {:.3e}",
+                    pb.x,
+                    pb.y,
+                    pb.heading,
+                    (pa.x - pb.x).hypot(pa.y - pb.y)
+                );
+                t += 250.0;
+            }
+            for t in &runs {
+                println!(
+                    "rtol {r:e}: {:?} t {:.4} end ({:.5}, {:.5}) steps {} nfev {}",
+                    t.outcome, t.t_end, t.end.x, t.end.y, t.steps, t.nfev
+                );
+            }
+        }
+        return;
+    }
+    // `MAZE_ON=table|exact|image`: that one alone, no references (for profiling).
+    if let Ok(which) = std::env::var("MAZE_ON") {
+        let on = match which.as_str() {
+            "table" => On::Table,
+            "exact" => On::Exact,
+            _ => On::Image,
+        };
+        let ((secs, cpu), runs) = run(on, &starts, rtol);
+        let m = starts.len() as f64;
+        let nfev = runs.iter().map(|t| t.nfev).sum::<usize>() as f64 / m;
+        println!(
+            "  {which}: {:.3} ms per robot, CPU {:.3} ms, {nfev:.0} evaluations",
+            1e3 * secs / m,
+            1e3 * cpu / m
+        );
+        return;
+    }
     let (_, ref_field) = run(On::Exact, &subset, 1e-11);
     let (_, ref_image) = run(On::Image, &subset, 1e-11);
     let worst = |runs: &[Trajectory], reference: &[Trajectory]| {
@@ -395,6 +464,21 @@ fn maze(n: usize) {
                 cpu / m,
                 secs / m,
             );
+        }
+        if std::env::var_os("MAZE_DETAIL").is_some() {
+            for ((a, b), s) in sub.iter().zip(reference).zip(&subset) {
+                println!(
+                    "    start ({:.1}, {:.1}): {:?} at {:.1} s vs {:?} at {:.1} s, {} steps, off {:.3e} um",
+                    s.x,
+                    s.y,
+                    a.outcome,
+                    a.t_end,
+                    b.outcome,
+                    b.t_end,
+                    a.steps,
+                    (a.end.x - b.end.x).hypot(a.end.y - b.end.y)
+                );
+            }
         }
         println!(
             "  {name:<14} {secs:.3} s ({:.3} ms per robot; CPU {:.3} ms per robot), {steps:.0} steps and {nfev:.0} evaluations per robot, {arrived}/{} arrived; worst end point {:.2e} um from rtol 1e-11",
