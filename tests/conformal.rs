@@ -150,10 +150,11 @@ fn motors_placed_from_the_centre_see_the_exact_field() {
 /// reads (both motors, the four nodes of each 40 um cell), the table agrees with the
 /// exact map's intensity to 1e-7 of the larger of `|I|` and 1 % of white (the cell
 /// check's scale, `tabulated::allowed`), and its gradient to 1e-5 of that per
-/// 100 um (measured: 7.3e-8 and 6.7e-6); and it serves at least 75 % of those points
-/// (83 % measured; near the corridor's corners cells fail their
-/// check and are read exactly). A first-order (bilinear) table, off by about
-/// `p^2 |I''| / 8`, fails its own cell check almost everywhere, and so this test.
+/// 100 um (measured: 3.2e-8 and 4.3e-6); and it serves at least 95 % of those points
+/// (all of them measured: near the corridor's corners, where cells fail their check,
+/// their sub-cells pass; 83 % before cells were refined). A first-order (bilinear)
+/// table, off by about `p^2 |I''| / 8`, fails its own cell check almost everywhere,
+/// refined or not, and so this test.
 #[test]
 fn the_tabulated_field_is_the_exact_map_along_a_robot_path() {
     use stmc::resolve::program::{Sensor, SensorShape};
@@ -213,7 +214,7 @@ fn the_tabulated_field_is_the_exact_map_along_a_robot_path() {
     assert!(worst < 1e-7, "relative error {worst:e}");
     assert!(worst_grad < 1e-5, "gradient error {worst_grad:e}");
     assert!(
-        served as f64 >= 0.75 * points as f64,
+        served as f64 >= 0.95 * points as f64,
         "{served}/{points} from the table"
     );
 }

@@ -43,7 +43,7 @@ pub trait Scene {
 }
 
 /// The four-node patch rule ([`patch_nodes`]) on the light `intensity`.
-fn node_mean(
+pub(crate) fn node_mean(
     mut intensity: impl FnMut([f64; 2]) -> f64,
     p: [f64; 2],
     sensor: Sensor,

@@ -15,9 +15,17 @@
 //! - its square lies inside one region, clear of the boundary (walls are where the
 //!   field jumps to the white outside), and
 //! - the interpolant at its centre, where a cubic Hermite's error peaks, agrees with
-//!   the exact map's intensity to [`TABLE_TOL`] (relative): the error is measured
-//!   against the exact map, not assumed. Near a corner, where `|f'|` is singular,
-//!   cells fail this and are read exactly.
+//!   the exact map's intensity to [`TABLE_TOL`] (of the larger of the intensity
+//!   and 1 % of white, [`allowed`]): the error is measured against the exact map,
+//!   not assumed.
+//!
+//! Near a corner, where `|f'|` is singular, cells fail this. A failed cell, when a
+//! robot first reads it, is cut into `FINE x FINE` sub-cells with their own exact
+//! nodes and the same two checks (the Hermite error falls as the fourth power of
+//! the spacing); a sub-cell that fails too is read exactly. The distance from each
+//! cell's centre to the walls, measured for the first check, also tells a motor's
+//! square cell that it is clear of the walls without measuring again
+//! ([`Table::clear_by`]).
 //!
 //! Every other point (and every point of a field without regions) is evaluated
 //! exactly, through [`Tracked`].
@@ -26,7 +34,8 @@ use std::sync::OnceLock;
 
 use num_complex::Complex64 as C;
 
-use super::scene::{Scene, Tracked, field_patch_mean};
+use super::clipped_cell::wholly_inside;
+use super::scene::{Scene, Tracked, field_patch_mean, node_mean};
 use crate::place::FieldModel;
 use crate::resolve::program::Sensor;
 
@@ -90,7 +99,36 @@ struct Tile {
     nodes: Vec<[f64; 4]>,
     /// Bit `j * TILE + i`: cell `(i, j)` of the tile is read from the table.
     cells: u64,
+    /// The tile's region.
+    region: usize,
+    /// Newton starts at the nodes, for refining the cells that failed.
+    ws: Vec<Option<(C, C, C)>>,
+    /// Signed distance of each cell's centre to the region's boundary (`-inf`
+    /// where not measured): a motor's cell within it is clear of the walls
+    /// without measuring again ([`Table::clear_by`]).
+    clearance: Vec<f64>,
+    /// Per cell that failed its check (empty if none did): its refinement into
+    /// `FINE x FINE` sub-cells, built on first use.
+    fine: Vec<OnceLock<Option<Box<Fine>>>>,
 }
+
+/// A failed cell cut into `FINE x FINE` sub-cells, each with its own Hermite data
+/// (in sub-cell units) and its own check, as a tile's cells.
+struct Fine {
+    nodes: Vec<[f64; 4]>,
+    cells: u64,
+}
+
+/// Sub-cells per side of a refined cell: the Hermite error falls as the fourth
+/// power of the spacing, so a cell near a corner that misses [`TABLE_TOL`] by up to
+/// `FINE^4 = 256` times passes refined.
+const FINE: usize = 4;
+
+/// Node data on an `n x n`-cell patch of spacing `s` (µm) whose node `(0, 0)` is at
+/// `z00`: `[I, dI/da, dI/db, d²I/da db]` per node in units of `s` (`b` downward),
+/// `(n + 1)^2` row by row, whether each is inside the region, and each node's
+/// Newton start.
+type Patch = (Vec<[f64; 4]>, Vec<bool>, Vec<Option<(C, C, C)>>);
 
 /// The lazily built table of a field's regions (one per field, shared by its robots).
 pub struct Table<'a> {
@@ -163,8 +201,10 @@ impl<'a> Table<'a> {
         }
     }
 
-    /// Value and gradient (µm⁻¹) at `p` from the table, if its cell may be read.
-    pub fn lookup(&self, p: [f64; 2]) -> Option<(f64, [f64; 2])> {
+    /// The tile holding `p` (built if it was not), the tile's and the cell's
+    /// position, and the pixel coordinates of `p`.
+    #[allow(clippy::type_complexity)]
+    fn tile_at(&self, p: [f64; 2]) -> Option<(&Tile, [usize; 4], f64, f64)> {
         if self.tiles.is_empty() {
             return None;
         }
@@ -180,18 +220,57 @@ impl<'a> Table<'a> {
         let tile = self.tiles[tj * self.tiles_x + ti]
             .get_or_init(|| self.build(ti, tj))
             .as_deref()?;
-        let (ci, cj) = (i - ti * TILE, j - tj * TILE);
-        if tile.cells & (1u64 << (cj * TILE + ci)) == 0 {
+        Some((tile, [ti, tj, i - ti * TILE, j - tj * TILE], fx, fy))
+    }
+
+    /// Whether the square of side `side` centred on `p`, turned any way, is
+    /// wholly inside the region (as [`wholly_inside`] of its signed distance),
+    /// known from the distance measured at its cell's centre (distance is
+    /// 1-Lipschitz: `p` is within half a cell's diagonal of it). `false`: not
+    /// known, measure.
+    pub fn clear_by(&self, p: [f64; 2], side: f64) -> bool {
+        let Some((tile, [_, _, ci, cj], _, _)) = self.tile_at(p) else {
+            return false;
+        };
+        let half_diagonal = std::f64::consts::FRAC_1_SQRT_2 * self.grid.pixel;
+        // (the margin covers the rounding of the bound itself)
+        let d = tile.clearance[cj * TILE + ci] - half_diagonal * (1.0 + 1e-9);
+        wholly_inside(d, side)
+    }
+
+    /// Value and gradient (µm⁻¹) at `p` from the table, if its cell may be read.
+    pub fn lookup(&self, p: [f64; 2]) -> Option<(f64, [f64; 2])> {
+        let (tile, [ti, tj, ci, cj], fx, fy) = self.tile_at(p)?;
+        let (i, j) = (ti * TILE + ci, tj * TILE + cj);
+        let (tx, ty) = (fx - i as f64, fy - j as f64);
+        let h = self.grid.pixel;
+        if tile.cells & (1u64 << (cj * TILE + ci)) != 0 {
+            let at = |a: usize, b: usize| &tile.nodes[(cj + b) * (TILE + 1) + ci + a];
+            let (v, vi, vj) = bicubic([at(0, 0), at(1, 0), at(0, 1), at(1, 1)], tx, ty);
+            return Some((v, [vi / h, -vj / h]));
+        }
+        // A cell that failed: its sub-cells, where they pass.
+        let fine = tile
+            .fine
+            .get(cj * TILE + ci)?
+            .get_or_init(|| self.refine(tile, ti, tj, ci, cj))
+            .as_deref()?;
+        let f = FINE as f64;
+        let (si, sj) = (
+            ((tx * f) as usize).min(FINE - 1),
+            ((ty * f) as usize).min(FINE - 1),
+        );
+        if fine.cells & (1u64 << (sj * FINE + si)) == 0 {
             return None;
         }
-        let at = |a: usize, b: usize| &tile.nodes[(cj + b) * (TILE + 1) + ci + a];
+        let at = |a: usize, b: usize| &fine.nodes[(sj + b) * (FINE + 1) + si + a];
         let (v, vi, vj) = bicubic(
             [at(0, 0), at(1, 0), at(0, 1), at(1, 1)],
-            fx - i as f64,
-            fy - j as f64,
+            tx * f - si as f64,
+            ty * f - sj as f64,
         );
-        let h = self.grid.pixel;
-        Some((v, [vi / h, -vj / h]))
+        let s = h / f;
+        Some((v, [vi / s, -vj / s]))
     }
 
     /// Exact intensity and gradient at `z` in region `k`, by Newton from `guess`
@@ -235,37 +314,72 @@ impl<'a> Table<'a> {
                         .position(|r| r.contains([z.re, z.im]))
                 })
             })?;
-        // Exact values and gradients on the tile and its halo, each row's Newton
-        // started from the node above its first, along the row from the last.
-        let mut exact: Vec<Option<(f64, [f64; 2])>> = vec![None; SIDE * SIDE];
-        let mut ws: Vec<Option<(C, C, C)>> = vec![None; SIDE * SIDE];
-        let mut above: Option<(C, C, C)> = None;
-        for b in 0..SIDE {
+        let z00 = self.node_z(i0 + 1, j0 + 1);
+        let (nodes, present, ws) = self.patch(k, z00, self.grid.pixel, TILE, None);
+        let mut clearance = vec![f64::NEG_INFINITY; TILE * TILE];
+        let cells = self.check(
+            k,
+            z00,
+            self.grid.pixel,
+            TILE,
+            (&nodes, &present, &ws),
+            &mut clearance,
+        );
+        let all = if TILE * TILE == 64 {
+            u64::MAX
+        } else {
+            (1u64 << (TILE * TILE)) - 1
+        };
+        let fine = if cells == all {
+            Vec::new()
+        } else {
+            (0..TILE * TILE).map(|_| OnceLock::new()).collect()
+        };
+        Some(Box::new(Tile {
+            nodes,
+            cells,
+            region: k,
+            ws,
+            clearance,
+            fine,
+        }))
+    }
+
+    /// Exact values and gradients on the patch and a one-node halo, each row's
+    /// Newton started from the node above its first, along the row from the last
+    /// (the first row from `start`); the twist at a node is the central difference
+    /// of its neighbours' slopes, averaged over the directions that have both.
+    fn patch(&self, k: usize, z00: C, s: f64, n: usize, start: Option<(C, C, C)>) -> Patch {
+        let side = n + 3;
+        let at_z = |a: usize, b: usize| z00 + C::new((a as f64 - 1.0) * s, -(b as f64 - 1.0) * s);
+        let mut exact: Vec<Option<(f64, [f64; 2])>> = vec![None; side * side];
+        let mut ws: Vec<Option<(C, C, C)>> = vec![None; side * side];
+        let mut above = start;
+        for b in 0..side {
             let mut guess = above;
             let mut first = None;
-            for a in 0..SIDE {
-                let z = self.node_z(i0 + a as isize, j0 + b as isize);
-                let e = self.exact(k, z, &mut guess);
+            for a in 0..side {
+                let e = self.exact(k, at_z(a, b), &mut guess);
                 if e.is_some() {
-                    ws[b * SIDE + a] = guess;
+                    ws[b * side + a] = guess;
                     first = first.or(guess);
                 }
-                exact[b * SIDE + a] = e;
+                exact[b * side + a] = e;
             }
             above = first.or(above);
         }
-        let h = self.grid.pixel;
-        // In pixel units: d/di = h d/dx, d/dj = -h d/dy.
-        let pix = |e: (f64, [f64; 2])| [e.0, h * e.1[0], -h * e.1[1]];
-        let at = |a: usize, b: usize| exact[b * SIDE + a].map(pix);
-        let mut nodes = vec![[0.0; 4]; (TILE + 1) * (TILE + 1)];
-        let mut present = vec![false; nodes.len()];
-        for b in 1..SIDE - 1 {
-            for a in 1..SIDE - 1 {
+        // In patch units: d/da = s d/dx, d/db = -s d/dy.
+        let unit = |e: (f64, [f64; 2])| [e.0, s * e.1[0], -s * e.1[1]];
+        let at = |a: usize, b: usize| exact[b * side + a].map(unit);
+        let m = n + 1;
+        let mut nodes = vec![[0.0; 4]; m * m];
+        let mut present = vec![false; m * m];
+        let mut starts = vec![None; m * m];
+        for b in 1..side - 1 {
+            for a in 1..side - 1 {
                 let Some([v, vi, vj]) = at(a, b) else {
                     continue;
                 };
-                // Twist: central differences of the neighbours' slopes, averaged.
                 let mut twist = Vec::with_capacity(2);
                 if let (Some(u), Some(d)) = (at(a, b - 1), at(a, b + 1)) {
                     twist.push(0.5 * (d[1] - u[1]));
@@ -278,42 +392,68 @@ impl<'a> Table<'a> {
                 } else {
                     twist.iter().sum::<f64>() / twist.len() as f64
                 };
-                let n = (b - 1) * (TILE + 1) + a - 1;
-                nodes[n] = [v, vi, vj, vij];
-                present[n] = true;
+                let q = (b - 1) * m + a - 1;
+                nodes[q] = [v, vi, vj, vij];
+                present[q] = true;
+                starts[q] = ws[b * side + a];
             }
         }
+        (nodes, present, starts)
+    }
+
+    /// Which cells of a patch may be read: bit `j * n + i` for cell `(i, j)` whose
+    /// square is clear of the boundary and whose interpolant at the centre, where a
+    /// cubic Hermite's error peaks, is within [`allowed`] of the exact map; and
+    /// each measured centre's signed distance to the boundary, in `clearance`.
+    fn check(
+        &self,
+        k: usize,
+        z00: C,
+        s: f64,
+        n: usize,
+        (nodes, present, ws): (&[[f64; 4]], &[bool], &[Option<(C, C, C)>]),
+        clearance: &mut [f64],
+    ) -> u64 {
         let region = &self.model.regions[k];
         let mut cells = 0u64;
-        for cj in 0..TILE {
-            for ci in 0..TILE {
-                let n = cj * (TILE + 1) + ci;
-                let corners = [n, n + 1, n + TILE + 1, n + TILE + 2];
+        for cj in 0..n {
+            for ci in 0..n {
+                let q = cj * (n + 1) + ci;
+                let corners = [q, q + 1, q + n + 1, q + n + 2];
                 if !corners.iter().all(|&c| present[c]) {
                     continue;
                 }
-                // The cell's square clear of the boundary (half its diagonal).
-                let zc = self.node_z(i0 + 1 + ci as isize, j0 + 1 + cj as isize)
-                    + C::new(0.5 * h, -0.5 * h);
+                let zc = z00 + C::new((ci as f64 + 0.5) * s, -(cj as f64 + 0.5) * s);
                 let p = [zc.re, zc.im];
-                if crate::geometry::signed_distance(&region.polygon, p)
-                    <= std::f64::consts::FRAC_1_SQRT_2 * h
-                {
+                let d = crate::geometry::signed_distance(&region.polygon, p);
+                clearance[cj * n + ci] = d;
+                if d <= std::f64::consts::FRAC_1_SQRT_2 * s {
                     continue;
                 }
                 // Measured, not assumed: the interpolant at the centre against the map.
-                let mut guess = ws[(cj + 1) * SIDE + ci + 1];
+                let mut guess = ws[q];
                 let Some((want, _)) = self.exact(k, zc, &mut guess) else {
                     continue;
                 };
-                let c = corners.map(|c| &nodes[c]);
-                let (got, _, _) = bicubic(c, 0.5, 0.5);
+                let (got, _, _) = bicubic(corners.map(|c| &nodes[c]), 0.5, 0.5);
                 if (got - want).abs() <= allowed(want, self.model.outside) {
-                    cells |= 1u64 << (cj * TILE + ci);
+                    cells |= 1u64 << (cj * n + ci);
                 }
             }
         }
-        Some(Box::new(Tile { nodes, cells }))
+        cells
+    }
+
+    /// The refinement of cell `(ci, cj)` of tile `(ti, tj)`.
+    fn refine(&self, tile: &Tile, ti: usize, tj: usize, ci: usize, cj: usize) -> Option<Box<Fine>> {
+        let z00 = self.node_z((ti * TILE + ci) as isize, (tj * TILE + cj) as isize);
+        let s = self.grid.pixel / FINE as f64;
+        let k = tile.region;
+        let start = tile.ws[cj * (TILE + 1) + ci].or(tile.ws[(cj + 1) * (TILE + 1) + ci + 1]);
+        let (nodes, present, ws) = self.patch(k, z00, s, FINE, start);
+        let mut clearance = [0.0; FINE * FINE];
+        let cells = self.check(k, z00, s, FINE, (&nodes, &present, &ws), &mut clearance);
+        (cells != 0).then(|| Box::new(Fine { nodes, cells }))
     }
 }
 
@@ -366,6 +506,11 @@ impl Scene for Tabulated<'_> {
     }
 
     fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
+        // Mid-corridor the table knows the cell is clear of the walls: the same
+        // four-node rule `field_patch_mean` would choose, without measuring.
+        if self.table.clear_by(p, sensor.size_um) {
+            return node_mean(|q| self.intensity(q), p, sensor, heading);
+        }
         field_patch_mean(self.model, |q| self.intensity(q), p, sensor, heading)
     }
 }

@@ -52,7 +52,9 @@ impl Polygon {
 
     /// Point-in-polygon by crossing number (boundary points count as inside).
     pub fn contains(&self, z: C) -> bool {
-        self.boundary_distance(z) <= 1e-14 * self.diameter || crossing_inside(&self.vertices, z)
+        // The crossing test first: it settles every point inside, and the boundary
+        // distance (a square root per side) is only needed for the rest.
+        crossing_inside(&self.vertices, z) || self.boundary_distance(z) <= 1e-14 * self.diameter
     }
 
     /// Distance from z to the boundary.
