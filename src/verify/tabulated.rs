@@ -315,16 +315,10 @@ impl<'a> Table<'a> {
                 })
             })?;
         let z00 = self.node_z(i0 + 1, j0 + 1);
-        let (nodes, present, ws) = self.patch(k, z00, self.grid.pixel, TILE, None);
+        let patch = self.patch(k, z00, self.grid.pixel, TILE, None);
         let mut clearance = vec![f64::NEG_INFINITY; TILE * TILE];
-        let cells = self.check(
-            k,
-            z00,
-            self.grid.pixel,
-            TILE,
-            (&nodes, &present, &ws),
-            &mut clearance,
-        );
+        let cells = self.check(k, z00, self.grid.pixel, TILE, &patch, &mut clearance);
+        let (nodes, _, ws) = patch;
         let all = if TILE * TILE == 64 {
             u64::MAX
         } else {
@@ -411,7 +405,7 @@ impl<'a> Table<'a> {
         z00: C,
         s: f64,
         n: usize,
-        (nodes, present, ws): (&[[f64; 4]], &[bool], &[Option<(C, C, C)>]),
+        (nodes, present, ws): &Patch,
         clearance: &mut [f64],
     ) -> u64 {
         let region = &self.model.regions[k];
@@ -450,10 +444,15 @@ impl<'a> Table<'a> {
         let s = self.grid.pixel / FINE as f64;
         let k = tile.region;
         let start = tile.ws[cj * (TILE + 1) + ci].or(tile.ws[(cj + 1) * (TILE + 1) + ci + 1]);
-        let (nodes, present, ws) = self.patch(k, z00, s, FINE, start);
+        let patch = self.patch(k, z00, s, FINE, start);
         let mut clearance = [0.0; FINE * FINE];
-        let cells = self.check(k, z00, s, FINE, (&nodes, &present, &ws), &mut clearance);
-        (cells != 0).then(|| Box::new(Fine { nodes, cells }))
+        let cells = self.check(k, z00, s, FINE, &patch, &mut clearance);
+        (cells != 0).then(|| {
+            Box::new(Fine {
+                nodes: patch.0,
+                cells,
+            })
+        })
     }
 }
 
