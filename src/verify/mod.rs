@@ -80,7 +80,8 @@ pub fn verify_observed(
     let image = image_field::ImageField::new(field, gray8, cal);
     // Many robots share one table of the regions' field, built as they reach it
     // (`tabulated.rs`); a few map their own points.
-    let table = tabulated::wanted(field).then(|| tabulated::Table::new(model, field.pixel_grid()));
+    let table = tabulated::wanted(field)
+        .then(|| tabulated::Table::for_robots(model, field.pixel_grid(), tabulated::robots(field)));
     let mut out = Verification {
         gradient: gradient::gradient_error(field, model, &image, cal),
         ..Verification::default()

@@ -248,7 +248,8 @@ pub fn run_block(
     tick: &(dyn Fn() + Sync),
 ) -> Vec<RobotRun> {
     let robots: usize = v.groups.iter().map(|g| g.starts.len()).sum();
-    let table = (robots >= TABLE_MIN_ROBOTS).then(|| Table::new(model, field.pixel_grid()));
+    let table =
+        (robots >= TABLE_MIN_ROBOTS).then(|| Table::for_robots(model, field.pixel_grid(), robots));
     run_block_with(field, model, table.as_ref(), image, cal, v, first_id, tick)
 }
 

@@ -158,7 +158,8 @@ pub fn analyse(field: &Field, model: &FieldModel, gray8: &[u8], cal: &Calibratio
     let image = ImageField::new(field, gray8, cal);
     // The table the build's samples read (one for every run below: its tiles are
     // the same whoever builds them).
-    let table = super::tabulated::wanted(field).then(|| Table::new(model, field.pixel_grid()));
+    let table = super::tabulated::wanted(field)
+        .then(|| Table::for_robots(model, field.pixel_grid(), super::tabulated::robots(field)));
     let mut blocks = Vec::new();
     for (b, v) in field.verifies.iter().enumerate() {
         if v.samples.is_none() {

@@ -19,8 +19,8 @@
 //!   and 1 % of white, [`allowed`]): the error is measured against the exact map,
 //!   not assumed.
 //!
-//! Near a corner, where `|f'|` is singular, cells fail this. A failed cell, when a
-//! robot first reads it, is cut into `FINE x FINE` sub-cells with their own exact
+//! Near a corner, where `|f'|` is singular, cells fail this. With enough robots
+//! ([`REFINE_MIN_ROBOTS`]) a failed cell, when a robot first reads it, is cut into `FINE x FINE` sub-cells with their own exact
 //! nodes and the same two checks (the Hermite error falls as the fourth power of
 //! the spacing); a sub-cell that fails too is read exactly. The distance from each
 //! cell's centre to the walls, measured for the first check, also tells a motor's
@@ -56,16 +56,28 @@ pub const TABLE_MIN_ROBOTS: usize = 16;
 /// counted whole whatever `--partition` runs (a shard must simulate its samples as
 /// the unsharded run does, bit for bit).
 pub fn wanted(field: &crate::resolve::program::Field) -> bool {
-    let robots: usize = field
+    robots(field) >= TABLE_MIN_ROBOTS
+}
+
+/// Robots in a field, all its blocks, every sample counted.
+pub fn robots(field: &crate::resolve::program::Field) -> usize {
+    field
         .verifies
         .iter()
         .map(|v| {
             let starts: usize = v.groups.iter().map(|g| g.starts.len()).sum();
             starts * (1 + v.samples.unwrap_or(0))
         })
-        .sum();
-    robots >= TABLE_MIN_ROBOTS
+        .sum()
 }
+
+/// Robots in a field from which failed cells are refined: a refined cell costs 65
+/// exact points, repaid only when enough robots read it. Measured (`stmc build`,
+/// user time): refining cost 0.37 s more on the sorter's 85 robots and 0.27 s on
+/// each corridor's 31, nothing on the maze's 144; 6 % fewer instructions for 100
+/// robots spread over the maze's first leg (`cargo bench --bench robots`), more at
+/// 1000.
+pub const REFINE_MIN_ROBOTS: usize = 200;
 
 /// Largest relative difference from the exact map's intensity allowed at a cell's
 /// centre for the cell to be read from the table, relative to the larger of the
@@ -137,6 +149,8 @@ pub struct Table<'a> {
     tiles_x: usize,
     tiles_y: usize,
     tiles: Vec<OnceLock<Option<Box<Tile>>>>,
+    /// Whether failed cells are refined (else read exactly).
+    refine: bool,
 }
 
 /// Cubic Hermite basis on `[0, 1]`: weights of the values and slopes at 0 and 1,
@@ -185,6 +199,16 @@ fn bicubic(n: [&[f64; 4]; 4], tx: f64, ty: f64) -> (f64, f64, f64) {
 }
 
 impl<'a> Table<'a> {
+    /// The table for `robots` robots: refining failed cells from
+    /// [`REFINE_MIN_ROBOTS`] on.
+    pub fn for_robots(model: &'a FieldModel, grid: sc::Grid, robots: usize) -> Table<'a> {
+        Table {
+            refine: robots >= REFINE_MIN_ROBOTS,
+            ..Table::new(model, grid)
+        }
+    }
+
+    /// The table, refining failed cells.
     pub fn new(model: &'a FieldModel, grid: sc::Grid) -> Table<'a> {
         let cells = |n: usize| n.saturating_sub(1).div_ceil(TILE);
         let (tiles_x, tiles_y) = if model.regions.is_empty() {
@@ -198,6 +222,7 @@ impl<'a> Table<'a> {
             tiles_x,
             tiles_y,
             tiles: (0..tiles_x * tiles_y).map(|_| OnceLock::new()).collect(),
+            refine: true,
         }
     }
 
@@ -250,6 +275,9 @@ impl<'a> Table<'a> {
             return Some((v, [vi / h, -vj / h]));
         }
         // A cell that failed: its sub-cells, where they pass.
+        if !self.refine {
+            return None;
+        }
         let fine = tile
             .fine
             .get(cj * TILE + ci)?
