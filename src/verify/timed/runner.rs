@@ -251,4 +251,39 @@ mod tests {
         assert_eq!(a.outcome, Outcome::Timeout);
         assert!((a.t_end - t_max).abs() < 1e-12);
     }
+
+    #[test]
+    fn one_piece_kicks_as_a_static_run() {
+        // Without a switch the timed run is the static one bit for bit: the kicks at
+        // the same times (the middle of each interval, the last cut at t_max), the
+        // same draws, the same pieces between them.
+        let o = SimOptions {
+            t_max: 100.0,
+            stall_speed: None,
+            record_path: false,
+            noise: Some(Kicks {
+                rotation: 0.002,
+                position: 0.05,
+                interval: 7.0,
+                seed: derive(0x7e57, &[3]),
+            }),
+            ..Default::default()
+        };
+        let start = Pose {
+            x: 0.0,
+            y: 0.0,
+            heading: 0.3,
+        };
+        let field = super::super::super::fixtures::LinearRamp {
+            i0: 1.0,
+            g: [0.001, 0.002],
+        };
+        let m = Model::finite(2.0, 5.0);
+        let mut r = Runner::new(start, &o);
+        r.advance(&field, &m, &o, o.t_max);
+        let timed = r.finish(&o);
+        let fixed = super::super::super::simulate::simulate(&field, &m, start, &o);
+        assert_eq!((timed.end, timed.t_end), (fixed.end, fixed.t_end));
+        assert_eq!(timed.path_length, fixed.path_length);
+    }
 }
