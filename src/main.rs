@@ -778,8 +778,16 @@ fn build(
             let v = &built.verification;
             let held = v.expectations.iter().filter(|e| e.passed).count();
             failed.set(failed.get() + v.expectations.len() - held);
+            // A field in time writes frames, not one image.
+            let (frames, out) = match &built.sequence {
+                Some(seq) => (
+                    format!(", {} frames", seq.specs.len()),
+                    dir.join(format!("{}.frames", field.name)),
+                ),
+                None => (String::new(), dir.join(format!("{}.png", field.name))),
+            };
             println!(
-                "{}: {} x {} px, intensity {}..{}, {} gray levels, {} clipped; {} robots, {held}/{} expectations hold -> {}",
+                "{}: {} x {} px{frames}, intensity {}..{}, {} gray levels, {} clipped; {} robots, {held}/{} expectations hold -> {}",
                 field.name,
                 field.width_px,
                 field.height_px,
@@ -789,7 +797,7 @@ fn build(
                 stmc::units::percent(s.clipped_fraction),
                 v.robots.len(),
                 v.expectations.len(),
-                dir.join(format!("{}.png", field.name)).display()
+                out.display()
             );
         },
         volume_line,

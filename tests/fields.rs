@@ -389,6 +389,31 @@ fn example_images_are_snapshots() {
                     b.report.to_json(),
                     String::from_utf8_lossy(&files[3])
                 );
+                // A field in time: every frame as written, and the sequence's index.
+                if let Some(seq) = &b.sequence {
+                    let frames = |pngs: &[Vec<u8>], deep: bool| -> u64 {
+                        hash(seq.distinct.image_of.iter().flat_map(|&k| {
+                            let img = image::load_from_memory(&pngs[k]).unwrap();
+                            if deep {
+                                img.to_luma16()
+                                    .into_raw()
+                                    .into_iter()
+                                    .flat_map(|v| v.to_le_bytes())
+                                    .collect::<Vec<u8>>()
+                            } else {
+                                img.to_luma8().into_raw()
+                            }
+                        }))
+                    };
+                    text += &format!(
+                        "{} frames ({} distinct images)\n8-bit frames fnv1a {:016x}\n16-bit frames fnv1a {:016x}\n{}",
+                        seq.specs.len(),
+                        seq.png8.len(),
+                        frames(&seq.png8, false),
+                        frames(&seq.png16, true),
+                        seq.index.to_json()
+                    );
+                }
             }
             for vol in &out.program.volumes {
                 let b = stmc::build::volume::build_volume(&out.program, vol)

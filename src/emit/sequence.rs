@@ -209,8 +209,10 @@ pub fn frame_files(index: usize) -> (String, String) {
 
 impl FramesIndex {
     pub fn new(field: &Field, tl: &Timeline, specs: &[FrameSpec], white: f64) -> FramesIndex {
-        let loop_from = tl.cycle_from.and_then(|c| {
-            let f = specs.iter().find(|s| s.phase == Some(c))?;
+        let loop_from = tl.loop_start_s().and_then(|start| {
+            let f = specs
+                .iter()
+                .find(|s| s.start_s >= start - 1e-9 * start.max(1.0))?;
             Some(LoopStart {
                 frame: f.index,
                 start_s: f.start_s,

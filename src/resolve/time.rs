@@ -115,6 +115,25 @@ impl Timeline {
         )
     }
 
+    /// Where a cycle's frames loop from, s: the cycle's start, or with a fade into its
+    /// first phase, the start of its second pass (the first pass fades in from the
+    /// phase before the cycle, or at t = 0 not at all; every later one from the
+    /// cycle's last phase, which is what the loop must replay). The sequence runs
+    /// one period past it.
+    pub fn loop_start_s(&self) -> Option<f64> {
+        let from = self.cycle_from?;
+        let period = self.cycle_period()?;
+        let start: f64 = self.phases[..from]
+            .iter()
+            .map(|p| p.duration_s.unwrap_or(0.0))
+            .sum();
+        Some(if self.phases[from].fade_in_s > 0.0 {
+            start + period
+        } else {
+            start
+        })
+    }
+
     /// The phase occurrences that overlap `[0, end)`, in order.
     pub fn occurrences(&self, end: f64) -> Vec<Occurrence> {
         if self.phases.is_empty() {
@@ -434,5 +453,25 @@ mod tests {
             20.0,
         );
         assert_eq!(tl.switches(100.0), vec![10.0, 14.0]);
+    }
+
+    #[test]
+    fn a_cycle_that_fades_in_loops_from_its_second_pass() {
+        // a (10 s), then b (3 s) and c (2 s) for ever, b fading in over 1 s: its
+        // first entry fades from a, every later one from c, so the loop replays the
+        // second pass (15 ... 20 s), not the first.
+        let mut tl = timeline(
+            vec![
+                phase("a", 0.0, Some(10.0), 0.0, false),
+                phase("b", 10.0, Some(3.0), 1.0, true),
+                phase("c", 13.0, Some(2.0), 0.0, false),
+            ],
+            Some(1),
+            Some(1.0),
+            20.0,
+        );
+        assert_eq!(tl.loop_start_s(), Some(15.0));
+        tl.phases[1].fade_in_s = 0.0;
+        assert_eq!(tl.loop_start_s(), Some(10.0));
     }
 }

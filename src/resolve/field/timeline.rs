@@ -508,12 +508,9 @@ impl Resolver<'_> {
         // `None`: nothing bounds a sequence whose open end varies.
         let horizon = if let Some(t) = seq.until_s {
             Some(t)
-        } else if let Some(c) = tl.cycle_from {
-            let before: f64 = phases[..c]
-                .iter()
-                .map(|p| p.duration_s.unwrap_or(0.0))
-                .sum();
-            Some(before + tl.cycle_period().unwrap_or(0.0))
+        } else if tl.cycle_from.is_some() {
+            tl.loop_start_s()
+                .map(|s| s + tl.cycle_period().unwrap_or(0.0))
         } else if let Some(last) = phases.last() {
             let total: f64 = phases.iter().map(|p| p.duration_s.unwrap_or(0.0)).sum();
             match last.duration_s {

@@ -67,15 +67,11 @@ pub fn schedule(tl: &Timeline, specs: &[FrameSpec], end: f64) -> Vec<(f64, f64, 
         return out;
     }
     let looped = tl
-        .cycle_from
+        .loop_start_s()
         .zip(tl.cycle_period())
         .filter(|(_, p)| *p > 0.0);
     match looped {
-        Some((from, period)) => {
-            let cycle_start: f64 = tl.phases[..from]
-                .iter()
-                .map(|p| p.duration_s.unwrap_or(0.0))
-                .sum();
+        Some((cycle_start, period)) => {
             let cycle: Vec<(f64, f64, usize)> = out
                 .iter()
                 .copied()
