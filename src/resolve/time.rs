@@ -290,9 +290,10 @@ pub fn placed_at(p: &Placed, t: f64) -> Placed {
 }
 
 impl Field {
-    /// The static field shown at time `t` during phase occurrence `o` (see
-    /// `Timeline::occurrence_at`), without fading.
-    fn static_at(&self, t: f64, phase: Option<usize>) -> Field {
+    /// The static field shown at time `t` during phase `phase` (see
+    /// `Timeline::occurrence_at`), without fading: the field's own placements and
+    /// the phase's, moving parts evaluated at `t`.
+    pub fn static_at(&self, t: f64, phase: Option<usize>) -> Field {
         let mut f = self.clone();
         let Some(tl) = self.timeline.as_ref() else {
             return f;

@@ -106,18 +106,9 @@ where
             out.status = piece.status;
             return out;
         }
-        // The next piece starts with the step this one was taking (the larger of
-        // its last two: the last may have been shortened to end on the kick), not
-        // with a fresh starting step that would have to grow again.
-        let n = piece.t.len();
-        if n >= 2 {
-            let last = piece.t[n - 1] - piece.t[n - 2];
-            let before = if n >= 3 {
-                piece.t[n - 2] - piece.t[n - 3]
-            } else {
-                0.0
-            };
-            o.h0 = Some(last.max(before));
+        // The next piece starts with the step this one was taking.
+        if let Some(h) = piece.next_step() {
+            o.h0 = Some(h);
         }
         y = piece.y_last();
         t = t1;
@@ -229,15 +220,8 @@ where
         let used = out.stats.naccept + out.stats.nreject;
         o.max_steps = opts.max_steps.saturating_sub(used).max(1);
         let piece = dopri::integrate(&mut f, t, y, te, &o, events);
-        let n = piece.t.len();
-        if n >= 2 {
-            let last = piece.t[n - 1] - piece.t[n - 2];
-            let before = if n >= 3 {
-                piece.t[n - 2] - piece.t[n - 3]
-            } else {
-                0.0
-            };
-            o.h0 = Some(last.max(before));
+        if let Some(h) = piece.next_step() {
+            o.h0 = Some(h);
         }
         y = piece.y_last();
         out.append(piece);

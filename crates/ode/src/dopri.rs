@@ -163,6 +163,21 @@ impl<const N: usize> Solution<N> {
     /// ended (`next.t[0] == self.t_last()`, e.g. restarted at a switch of the
     /// right-hand side): its steps, dense output, events and counts follow these,
     /// and its status becomes this one's.
+    /// The step to continue with after this solution, when another integration
+    /// picks up where it ended: the larger of its last two steps (the last may have
+    /// been cut short to end on a given time), not a fresh starting step that would
+    /// have to grow again. `None` before any step.
+    pub fn next_step(&self) -> Option<f64> {
+        let t = &self.t;
+        let n = t.len();
+        if n < 2 {
+            return None;
+        }
+        let last = t[n - 1] - t[n - 2];
+        let before = if n >= 3 { t[n - 2] - t[n - 3] } else { 0.0 };
+        Some(last.max(before))
+    }
+
     /// The state held where it is from the last time to `t` (something at rest
     /// until then): one more point and, with `dense`, a constant segment.
     pub fn hold(&mut self, t: f64, dense: bool) {

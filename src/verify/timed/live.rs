@@ -39,30 +39,11 @@ fn moves(program: &Program, p: &Placed) -> (bool, bool) {
     (tape || !p.motion.is_static(), tape)
 }
 
-/// The field shown at `t` during phase `phase`, without fading: the field's own
-/// placements and the phase's, moving parts evaluated at `t`.
+/// The field shown at `t` during phase `phase`, without fading
+/// (`Field::static_at`), without its verify blocks, which a model does not need.
 pub fn snapshot(field: &Field, phase: Option<usize>, t: f64) -> Field {
-    let tl = field.timeline.as_ref();
-    let mut f = Field {
-        verifies: Vec::new(),
-        timeline: None,
-        ..field.clone()
-    };
-    if let Some(b) = tl.and_then(|tl| tl.background.as_ref()) {
-        f.background = value_at(b, t);
-    }
-    f.placements = field.placements.iter().map(|p| placed_at(p, t)).collect();
-    for r in &mut f.regions {
-        r.placements = r.placements.iter().map(|p| placed_at(p, t)).collect();
-    }
-    if let (Some(tl), Some(k)) = (tl, phase) {
-        let ph = &tl.phases[k];
-        f.placements
-            .extend(ph.placements.iter().map(|p| placed_at(p, t)));
-        for (r, extra) in f.regions.iter_mut().zip(&ph.region_placements) {
-            r.placements.extend(extra.iter().map(|p| placed_at(p, t)));
-        }
-    }
+    let mut f = field.static_at(t, phase);
+    f.verifies.clear();
     f
 }
 

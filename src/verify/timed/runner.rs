@@ -109,18 +109,8 @@ impl Runner {
         };
         // Next piece: the larger of the last two steps (the last one was cut to
         // end on the switch).
-        let n = piece.t.len();
-        if n >= 2 {
-            let last = piece.t[n - 1] - piece.t[n - 2];
-            let before = if n >= 3 {
-                piece.t[n - 2] - piece.t[n - 3]
-            } else {
-                0.0
-            };
-            let h = last.max(before);
-            if h > 0.0 {
-                self.h_next = Some(h);
-            }
+        if let Some(h) = piece.next_step().filter(|&h| h > 0.0) {
+            self.h_next = Some(h);
         }
         if has_walls && let Some(c) = min_clearance_along(field, &piece.y) {
             self.min_clearance = Some(self.min_clearance.map_or(c, |m: f64| m.min(c)));
