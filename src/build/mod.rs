@@ -427,16 +427,9 @@ impl Built {
     }
 
     /// All outputs, encoded, in the order of [`Built::paths`].
-    pub fn encode(&self, field: &Field) -> [Vec<u8>; 5] {
-        self.encode_timed(field).0
-    }
-
-    /// [`Built::encode`], with the time drawing the paths picture took and the
-    /// time the rest took.
-    pub fn encode_timed(&self, field: &Field) -> ([Vec<u8>; 5], OutputTimings) {
-        let (w, h) = (self.raster.width, self.raster.height);
-        let clock = Instant::now();
-        let picture = crate::report::paths::picture_sampled(
+    /// `NAME.paths.png`: the robots and the drawn samples over the (first) image.
+    fn paths_picture(&self, field: &Field) -> Vec<u8> {
+        crate::report::paths::picture_sampled(
             field,
             &self.images.gray8,
             &self.verification.robots,
@@ -447,7 +440,19 @@ impl Built {
                 .flat_map(|s| &s.drawn)
                 .map(|d| &d.field)
                 .collect::<Vec<_>>(),
-        );
+        )
+    }
+
+    pub fn encode(&self, field: &Field) -> [Vec<u8>; 5] {
+        self.encode_timed(field).0
+    }
+
+    /// [`Built::encode`], with the time drawing the paths picture took and the
+    /// time the rest took.
+    pub fn encode_timed(&self, field: &Field) -> ([Vec<u8>; 5], OutputTimings) {
+        let (w, h) = (self.raster.width, self.raster.height);
+        let clock = Instant::now();
+        let picture = self.paths_picture(field);
         let picture_s = clock.elapsed().as_secs_f64();
         let clock = Instant::now();
         let rest = [
@@ -522,18 +527,7 @@ impl Built {
         maps: bool,
     ) -> (Result<Vec<PathBuf>, files::WriteError>, OutputTimings) {
         let clock = Instant::now();
-        let picture = crate::report::paths::picture_sampled(
-            field,
-            &self.images.gray8,
-            &self.verification.robots,
-            &self
-                .verification
-                .sampled
-                .iter()
-                .flat_map(|s| &s.drawn)
-                .map(|d| &d.field)
-                .collect::<Vec<_>>(),
-        );
+        let picture = self.paths_picture(field);
         let picture_s = clock.elapsed().as_secs_f64();
         let clock = Instant::now();
         let name = &self.name;

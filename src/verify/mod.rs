@@ -119,24 +119,40 @@ pub fn verify_observed(
                 first,
                 &each,
             );
-            out.expectations.extend(
-                v.expects
-                    .iter()
-                    .enumerate()
-                    .map(|(k, e)| expect::judge_sampled_block(e, k, &s, &runs, field)),
-            );
+            out.expectations
+                .extend(judge_block(v, Some(&s), &runs, field));
             out.sampled.push(s);
         } else {
-            out.expectations.extend(v.expects.iter().map(|e| {
-                let r = expect::judge(e, &runs, field);
-                not_on_failures(e, r, &runs, field.robot.width_um)
-            }));
+            out.expectations.extend(judge_block(v, None, &runs, field));
         }
         out.laws
             .extend(laws::laws(program, field, model, cal, &runs));
         out.robots.extend(runs);
     }
     out
+}
+
+/// A block's expectations: on its samples when it has them (the nominal robots
+/// shown beside), else on its robots, never passing on a robot that failed.
+pub(crate) fn judge_block(
+    v: &resolve::program::Verify,
+    sampled: Option<&sample::Sampled>,
+    runs: &[RobotRun],
+    field: &Field,
+) -> Vec<ExpectResult> {
+    match sampled {
+        Some(s) => v
+            .expects
+            .iter()
+            .enumerate()
+            .map(|(k, e)| expect::judge_sampled_block(e, k, s, runs, field))
+            .collect(),
+        None => v
+            .expects
+            .iter()
+            .map(|e| not_on_failures(e, expect::judge(e, runs, field), runs, field.robot.width_um))
+            .collect(),
+    }
 }
 
 /// An expectation judged on a robot whose integration failed fails, whatever the

@@ -37,7 +37,7 @@ use super::run::{self, RobotRun, robot_model};
 use super::sample::{self, Drawn, Sample, SampleResult, Sampled};
 use super::scene::{Scene, Tracked};
 use super::simulate::{Pose, SimOptions, Trajectory};
-use super::{ExpectResult, Verification, expect, measure};
+use super::{ExpectResult, Verification, measure};
 
 /// The frame sequence as the projector plays it.
 pub struct Frames<'a> {
@@ -99,18 +99,12 @@ pub fn verify_timed(
                 sample(super::ticks::sample_ok(v, f, i));
             };
             let s = t.run_samples(v, b, first, &each);
-            out.expectations.extend(
-                v.expects
-                    .iter()
-                    .enumerate()
-                    .map(|(k, e)| expect::judge_sampled_block(e, k, &s, &runs, field)),
-            );
+            out.expectations
+                .extend(super::judge_block(v, Some(&s), &runs, field));
             out.sampled.push(s);
         } else {
-            out.expectations.extend(v.expects.iter().map(|e| {
-                let r = expect::judge(e, &runs, field);
-                super::not_on_failures(e, r, &runs, field.robot.width_um)
-            }));
+            out.expectations
+                .extend(super::judge_block(v, None, &runs, field));
         }
         out.robots.extend(runs);
     }
