@@ -727,6 +727,14 @@ fn build(
     run: Run,
     sensitivity: bool,
 ) -> ExitCode {
+    if let Some(file) = file_in_the_way(dir) {
+        eprintln!(
+            "error: cannot write into {}: {} is a file, not a folder (nothing was built)",
+            dir.display(),
+            file.display()
+        );
+        return ExitCode::from(2);
+    }
     let failed = std::cell::Cell::new(0usize);
     let mut unwritten = false;
     let volume_line = |_: &std::path::Path,
@@ -810,6 +818,13 @@ fn build(
         );
     }
     ExitCode::from(if unwritten { 2 } else { summary.worst })
+}
+
+/// The nearest existing ancestor of `dir` (itself included) when it is not a
+/// folder: outputs could not be written there, so say so before building.
+fn file_in_the_way(dir: &std::path::Path) -> Option<PathBuf> {
+    let existing = dir.ancestors().find(|p| p.exists())?;
+    (!existing.is_dir()).then(|| existing.to_path_buf())
 }
 
 /// `.stm` files under the given paths (folders are searched recursively, without

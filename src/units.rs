@@ -188,19 +188,25 @@ impl Dim {
         match (self.length, self.time) {
             (0, 0) if self.angle => "an angle".into(),
             (0, 0) => "a plain number".into(),
-            (1, 0) => "a length".into(),
-            (0, 1) => "a time".into(),
-            (1, -1) => "a speed".into(),
+            (0, 1) if !self.angle => "a time".into(),
+            (1, 0) if !self.angle => "a length".into(),
+            (1, -1) if !self.angle => "a speed".into(),
             (0, -1) if self.angle => "an angular speed".into(),
             (l, t) => {
-                let mut s = String::from("a quantity of dimension");
-                if l != 0 {
-                    s += &format!(" length^{l}");
-                }
-                if t != 0 {
-                    s += &format!(" time^{t}");
-                }
-                s
+                let power = |name: &str, p: i8| match p {
+                    0 => None,
+                    1 => Some(name.to_string()),
+                    p => Some(format!("{name}^{p}")),
+                };
+                let parts: Vec<String> = [
+                    self.angle.then(|| "angle".to_string()),
+                    power("length", l),
+                    power("time", t),
+                ]
+                .into_iter()
+                .flatten()
+                .collect();
+                format!("a quantity of dimension {}", parts.join(" × "))
             }
         }
     }

@@ -150,6 +150,9 @@ codes! {
     // Metrics and behaviours
     /// A `within` clause is not a footprint.
     Footprint => "stm::footprint",
+    /// A metric parameter named like a lens coordinate (`r`, `x`, `y`, `phi`, `z`),
+    /// which the body would read instead.
+    ParamIsCoordinate => "stm::metric::parameter-is-coordinate",
     /// A placement's words match no form of the behaviour.
     NoMatchingForm => "stm::behaviour",
     /// A law's time is not a plain number, or its turn not an angle.

@@ -15,6 +15,14 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
             InputLocation::Pos(p) => p,
             InputLocation::Span((p, _)) => p,
         };
+    // The parser may have got further inside the statement than where it reports
+    // (a whole item fails at its first word): the furthest attempt is where the
+    // text went wrong, and what it wanted there is what to say.
+    let further = e
+        .parse_attempts()
+        .map(|a| base + a.max_position)
+        .filter(|&m| m > at && m <= text.len());
+    let at = further.unwrap_or(at);
     let mut at = floor_char_boundary(text, at.min(text.len()));
     let (found, mut len) = found_token(&text[at..]);
     // At a statement's end, point just after its last token (the parser's copy of
@@ -29,7 +37,7 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
     let mut wanted: Vec<String> = Vec::new();
     // Outside a volume, the words only a volume has are not worth suggesting.
     let in_volume = text[base..].starts_with("volume");
-    if let ErrorVariant::ParsingError { positives, .. } = &e.variant {
+    if let (None, ErrorVariant::ParsingError { positives, .. }) = (further, &e.variant) {
         for r in positives {
             let name = format!("{r:?}");
             if !in_volume && VOLUME_WORDS.contains(&name.as_str()) {
@@ -56,10 +64,13 @@ pub(crate) fn syntax_error(file: FileId, text: &str, base: usize, e: &Error<Rule
                 continue;
             }
             let s = format!("`{t}`");
-            let keep = matches!(
-                t.to_string().as_str(),
-                "}" | ")" | "(" | "{" | "," | ":" | "=" | "x"
-            );
+            // Blanks and comments may stand anywhere: not worth naming.
+            let blank = t.to_string().trim().is_empty() || t.to_string() == "#";
+            let keep = (further.is_some() && !blank)
+                || matches!(
+                    t.to_string().as_str(),
+                    "}" | ")" | "(" | "{" | "," | ":" | "=" | "x"
+                );
             if keep && !wanted.contains(&s) {
                 wanted.push(s);
             }

@@ -58,6 +58,48 @@ const LOCALS: [(&str, Local); 5] = [
     ("phi", Local::Phi),
     ("z", Local::Z),
 ];
+/// Whether an expression reads the time `t` (so a dimension off by one time is
+/// most likely a rate written without its `/s`).
+fn reads_t(e: &Expr) -> bool {
+    match &e.kind {
+        ExprKind::Var(id) => id.name == "t",
+        ExprKind::Number { .. } => false,
+        ExprKind::Call { args, .. } => args.iter().any(reads_t),
+        ExprKind::Neg(x) => reads_t(x),
+        ExprKind::Binary { lhs, rhs, .. } => reads_t(lhs) || reads_t(rhs),
+    }
+}
+
+/// What to write instead of adding a plain number to a time-varying quantity, the
+/// usual slip in `(-1 + 0.002 * t, 0) mm`, where `t` keeps its unit.
+fn combine_help(a: Dim, b: Dim) -> Option<String> {
+    let varying = |d: Dim| d.time > 0;
+    if !(varying(a) || varying(b)) {
+        return None;
+    }
+    let plain = if varying(a) { b } else { a };
+    let rate = Dim {
+        time: plain.time - 1,
+        ..plain
+    };
+    let unit = rate.example_unit();
+    Some(if plain.is_dimensionless() {
+        "`t` is a time, with its unit: divide it by one (`t / 1 s`) to add it to a plain number"
+            .to_string()
+    } else if unit.is_empty() {
+        "`t` is a time, with its unit: give its coefficient a rate's unit".to_string()
+    } else {
+        format!(
+            "`t` is a time, with its unit: give its coefficient a rate's unit, e.g. `2 {unit} * t`"
+        )
+    })
+}
+
+/// Whether `name` is a lens coordinate, which a metric body reads before any parameter.
+pub fn is_coordinate(name: &str) -> bool {
+    LOCALS.iter().any(|(n, _)| *n == name)
+}
+
 const CONSTANTS: [(&str, f64); 2] = [("pi", std::f64::consts::PI), ("e", std::f64::consts::E)];
 
 /// What a place in the program needs.
@@ -321,18 +363,20 @@ impl Lowering<'_> {
         if a.dim.compatible(b.dim) {
             return Some(());
         }
-        self.diags.push(
-            Diagnostic::error(
-                diagnostic::Code::UnitMismatch,
-                format!(
-                    "cannot combine {} and {} with `{op}`",
-                    a.dim.describe(),
-                    b.dim.describe()
-                ),
-            )
-            .label(ea.span, a.dim.describe())
-            .secondary(eb.span, b.dim.describe()),
-        );
+        let mut d = Diagnostic::error(
+            diagnostic::Code::UnitMismatch,
+            format!(
+                "cannot combine {} and {} with `{op}`",
+                a.dim.describe(),
+                b.dim.describe()
+            ),
+        )
+        .label(ea.span, a.dim.describe())
+        .secondary(eb.span, b.dim.describe());
+        if let Some(h) = combine_help(a.dim, b.dim).filter(|_| reads_t(ea) || reads_t(eb)) {
+            d = d.help(h);
+        }
+        self.diags.push(d);
         None
     }
 
@@ -522,6 +566,23 @@ impl Lowering<'_> {
                 diagnostic::Code::WrongDimension,
                 format!("{what} must be {}, found {found}", need.describe()),
                 match want {
+                    // `10 deg * t` for `10 deg/s * t`: the rate lacks its `/s`.
+                    _ if reads_t(e)
+                        && ty.dim.time == need.time + 1
+                        && ty.dim.length == need.length
+                        && ty.dim.angle == need.angle =>
+                    {
+                        let rate = Dim {
+                            time: need.time - 1,
+                            ..need
+                        };
+                        match rate.example_unit() {
+                            "" => "`t` is a time: divide it by a time, e.g. `t / 1 s`".to_string(),
+                            unit => format!(
+                                "`t` is a time: give its coefficient a rate's unit, e.g. `{unit}` (`10 {unit} * t`)"
+                            ),
+                        }
+                    }
                     Want::Number => "remove the unit".to_string(),
                     _ => format!(
                         "use a unit of {}, e.g. `{}`",

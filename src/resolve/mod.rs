@@ -97,6 +97,7 @@ pub fn resolve_file(sources: &mut Sources, root: FileId, search: &SearchPath) ->
         diags: Vec::new(),
         program: Program::default(),
         behaviours: Vec::new(),
+        broken_metrics: Default::default(),
     };
     let mut stack = Vec::new();
     let root_idx = r.load(root, "<root>".to_string(), &mut stack);
@@ -152,6 +153,9 @@ struct Resolver<'s> {
     diags: Vec<Diagnostic>,
     program: Program,
     behaviours: Vec<Behaviour>,
+    /// Metrics whose definition failed (already reported): a use of one is not
+    /// reported again as unknown.
+    broken_metrics: std::collections::HashSet<String>,
 }
 
 impl Resolver<'_> {
@@ -449,6 +453,26 @@ impl Resolver<'_> {
                 .push(time_reserved(&p.name, "a metric parameter"));
             ok = false;
         }
+        // The body reads a coordinate before a parameter: such a parameter would
+        // never be read, and its argument silently ignored.
+        for p in d
+            .params
+            .iter()
+            .filter(|p| expr::is_coordinate(&p.name.name))
+        {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::ParamIsCoordinate,
+                    format!("a metric parameter cannot be named `{}`", p.name.name),
+                )
+                .label(p.name.span, "a lens coordinate")
+                .help(format!(
+                    "inside a metric body `{}` is the lens coordinate (r, x, y, phi, z are in units of the radius): choose another name",
+                    p.name.name
+                )),
+            );
+            ok = false;
+        }
         let mut typed = Vec::new();
         for p in &d.params {
             let dim = match &p.ty {
@@ -518,6 +542,7 @@ impl Resolver<'_> {
             Some(f) => footprint(&mut low, &env, f),
         };
         let (Some((body, _)), Some(footprint), true) = (body, footprint, ok) else {
+            self.broken_metrics.insert(d.name.name.clone());
             return;
         };
         let idx = self.program.metrics.len();
@@ -545,6 +570,7 @@ impl Resolver<'_> {
                 );
                 None
             }
+            None if self.broken_metrics.contains(&name.name) => None,
             None => {
                 let names: Vec<String> = self.modules[m]
                     .scope
