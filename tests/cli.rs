@@ -118,6 +118,22 @@ fn build_writes_every_output_and_summarises_on_stdout() {
 }
 
 #[test]
+fn build_into_a_file_refuses_before_building() {
+    let file = std::env::temp_dir().join(format!("stmc-not-a-folder-{}", std::process::id()));
+    std::fs::write(&file, "x").unwrap();
+    for out in [file.clone(), file.join("sub")] {
+        let (code, stdout, err) =
+            stmc(&["build", "-o", out.to_str().unwrap(), "examples/rally.stm"]);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("is a file, not a folder"), "{err}");
+        // Nothing built, so no summary line claims outputs.
+        assert!(stdout.is_empty(), "{stdout}");
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+    std::fs::remove_file(&file).ok();
+}
+
+#[test]
 fn build_of_a_volume_writes_its_slices_sidecar_and_report() {
     let dir = std::env::temp_dir().join(format!("stmc-volume-{}", std::process::id()));
     let (code, out, err) = stmc(&["build", "-o", dir.to_str().unwrap(), "examples/lens3d.stm"]);
