@@ -45,13 +45,19 @@ fn phases_play_in_order_and_fade() {
     assert_eq!(tl.phases[1].duration_s, None);
     assert_eq!(tl.phases[1].fade_in_s, 20.0);
     assert_eq!(tl.phases[1].placements[0].centre, [1000.0, 0.0]);
-    // Only the fade varies: phase a is one frame, b is sampled at 2 frames/s.
-    assert!(!tl.phases[0].varies && tl.phases[1].varies && tl.varies);
+    // Only the fade varies: phase a is one frame, b is sampled at 2 frames/s over
+    // its fade, then one frame to the end.
+    assert!(!tl.phases[0].varies && !tl.phases[1].varies && tl.varies);
     assert_eq!(tl.frames_per_s, Some(2.0));
     assert_eq!(tl.cycle_from, None);
     // Open last phase: the longest robot run.
     assert_eq!(tl.horizon_s, 900.0);
-    assert_eq!(tl.frames().len(), 1 + 600 * 2);
+    let frames = tl.frames();
+    assert_eq!(frames.len(), 1 + 20 * 2 + 1);
+    let last = frames.last().unwrap();
+    assert_eq!((last.start_s, last.duration_s), (320.0, None));
+    assert!(f.at(last.sample_s).fading_from.is_none());
+    assert!(f.at(frames[40].sample_s).fading_from.is_some());
     let e = &f.verifies[0].expects;
     match &e[0].kind {
         ExpectKind::Visit { stops } => {
@@ -279,10 +285,19 @@ field blink {
     let tl = timeline(f);
     assert_eq!(tl.cycle_from, Some(0));
     assert_eq!(tl.phases[0].fade_in_s, 4.0);
-    assert!(tl.phases[0].varies && !tl.phases[1].varies);
+    assert!(!tl.phases[0].varies && !tl.phases[1].varies);
     assert_eq!(tl.horizon_s, 100.0);
-    // Five passes: `on` sampled at 1 frame/s (10 frames), `off` one frame.
-    assert_eq!(tl.frames().len(), 5 * (10 + 1));
+    // Five passes: `on` at t = 0 one frame (nothing fades); after that sampled at
+    // 1 frame/s over its 4 s fade, then one frame; `off` one frame.
+    let frames = tl.frames();
+    assert_eq!(frames.len(), (1 + 1) + 4 * (4 + 1 + 1));
+    let starts: Vec<f64> = frames[..8].iter().map(|s| s.start_s).collect();
+    assert_eq!(starts, [0.0, 10.0, 20.0, 21.0, 22.0, 23.0, 24.0, 30.0]);
+    // Rendered once each: `on` unfaded (at 0 and after every fade), `off`, and the
+    // 4 x 4 fading frames.
+    let distinct = stmc::emit::sequence::Distinct::of(f, tl, &frames);
+    assert_eq!(distinct.first.len(), 2 + 16);
+    assert_eq!(distinct.image_of[6], distinct.image_of[0]);
     assert!(f.at(1.0).fading_from.is_none());
     let (from, w) = f.at(21.0).fading_from.expect("fading in again");
     assert_eq!(from.placements[0].centre, [1000.0, 0.0]);

@@ -14,8 +14,8 @@ use crate::resolve::time::{FrameSpec, Timeline};
 /// Which image each frame shows: `image_of[frame]` indexes `first`, and `first[k]`
 /// is the first frame showing image `k` (its `sample_s` is the time rendered).
 /// Frames share an image when they are identical by construction: frames of a
-/// phase that does not vary (every occurrence of it, e.g. a cycle's phase
-/// repeated), or the single frame of a field that does not vary. Frames of a
+/// phase that does not vary, outside its fade (every occurrence of it, e.g. a
+/// cycle's phase repeated), or the single frame of a field that does not vary. Frames of a
 /// varying phase, or whose field-level parts move, each get their own.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Distinct {
@@ -36,12 +36,18 @@ impl Distinct {
         let mut first: Vec<usize> = Vec::new();
         // Image of each non-varying phase (by index; `None`: no phases).
         let mut of_phase: Vec<(Option<usize>, usize)> = Vec::new();
+        let occurrences = tl.occurrences(tl.horizon_s);
+        let mut i = 0;
         for s in specs {
+            while i + 1 < occurrences.len() && occurrences[i + 1].start_s <= s.start_s {
+                i += 1;
+            }
             let varies = field_varies
                 || match s.phase {
                     Some(k) => tl.phases[k].varies,
                     None => tl.varies,
-                };
+                }
+                || tl.in_fade(i, &occurrences[i], s.sample_s);
             let shared = (!varies)
                 .then(|| {
                     of_phase

@@ -53,7 +53,8 @@ pub struct Phase {
     /// during this phase (besides the region's own).
     pub region_placements: Vec<Vec<Placed>>,
     /// Something in it varies continuously while it plays: a moving placement, a
-    /// metric body or the background reading `t`, or the fade into it.
+    /// metric body or the background reading `t`. The fade into it is apart
+    /// (`fade_in_s`, [`Timeline::fading_in`]): after the fade such a phase is static.
     pub varies: bool,
     pub span: Span,
 }
@@ -209,51 +210,85 @@ impl Timeline {
         out
     }
 
+    /// Whether the phase of the `i`-th occurrence (of [`Timeline::occurrences`])
+    /// fades in, and for how long: a phase with `fade` does each time it starts,
+    /// except at `t = 0` (nothing to fade from).
+    pub fn fading_in(&self, i: usize, o: &Occurrence) -> Option<f64> {
+        let f = self.phases[o.phase?].fade_in_s;
+        (i > 0 && f > 0.0).then_some(f)
+    }
+
+    /// Whether the field varies continuously during `o` apart from a fade: the phase
+    /// moves by itself, or (no phases) the field does.
+    fn moves(&self, o: &Occurrence) -> bool {
+        match o.phase {
+            Some(k) => self.phases[k].varies,
+            None => self.varies,
+        }
+    }
+
+    /// Whether a time inside occurrence `i` (`o`) falls in its fade.
+    pub fn in_fade(&self, i: usize, o: &Occurrence, t: f64) -> bool {
+        self.fading_in(i, o).is_some_and(|f| t < o.start_s + f)
+    }
+
     /// The frame sequence: over `[0, horizon_s)`, one frame per phase occurrence
     /// that does not vary, and frames of `1 / frames_per_s` (the last of an
-    /// occurrence shorter) in one that does. Phase changes are frame boundaries.
+    /// occurrence shorter) in one that does; an occurrence that varies only by its
+    /// fade has frames over the fade and one frame for the rest. Phase changes and
+    /// fade ends are frame boundaries.
     pub fn frames(&self) -> Vec<FrameSpec> {
         let mut out: Vec<FrameSpec> = Vec::new();
         let horizon = self.horizon_s;
-        for o in self.occurrences(horizon) {
-            let varies = match o.phase {
-                Some(k) => self.phases[k].varies,
-                None => self.varies,
-            };
+        let rate = self.frames_per_s.filter(|&f| f > 0.0);
+        for (i, o) in self.occurrences(horizon).iter().enumerate() {
             let end = o.end_s.min(horizon);
-            let step = match self.frames_per_s {
-                Some(f) if varies && f > 0.0 => 1.0 / f,
-                _ => {
-                    let open = o.end_s.is_infinite();
-                    let duration = (!open).then_some(o.end_s - o.start_s);
+            let fade = self.fading_in(i, o);
+            // Where frames at the rate stop: the end, or the fade's end when only
+            // the fade varies; a single frame shows the rest.
+            let (sampled_to, rest_from) = match (rate, self.moves(o), fade) {
+                (Some(_), true, _) => (end, None),
+                (Some(_), false, Some(f)) if o.start_s + f < end => {
+                    (o.start_s + f, Some(o.start_s + f))
+                }
+                (Some(_), false, Some(_)) => (end, None),
+                _ => (o.start_s, Some(o.start_s)),
+            };
+            if let Some(f) = rate {
+                let step = 1.0 / f;
+                let mut k = 0u64;
+                loop {
+                    let a = o.start_s + k as f64 * step;
+                    if a >= sampled_to - 1e-9 * step {
+                        break;
+                    }
+                    let b = (o.start_s + (k + 1) as f64 * step).min(sampled_to);
                     out.push(FrameSpec {
                         index: out.len(),
-                        start_s: o.start_s,
-                        duration_s: duration,
+                        start_s: a,
+                        duration_s: Some(b - a),
                         phase: o.phase,
-                        sample_s: match duration {
-                            Some(d) => o.start_s + 0.5 * d,
-                            None => o.start_s,
-                        },
+                        sample_s: 0.5 * (a + b),
                     });
-                    continue;
+                    k += 1;
                 }
-            };
-            let mut k = 0u64;
-            loop {
-                let a = o.start_s + k as f64 * step;
-                if a >= end - 1e-9 * step {
-                    break;
-                }
-                let b = (o.start_s + (k + 1) as f64 * step).min(end);
+            }
+            if let Some(from) = rest_from {
+                let open = o.end_s.is_infinite();
+                let duration = (!open).then_some(o.end_s - from);
                 out.push(FrameSpec {
                     index: out.len(),
-                    start_s: a,
-                    duration_s: Some(b - a),
+                    start_s: from,
+                    duration_s: duration,
                     phase: o.phase,
-                    sample_s: 0.5 * (a + b),
+                    // Any time of a static stretch shows it; past a fade, a time
+                    // clear of the fade's end (where the blend weight rounds).
+                    sample_s: match (duration, fade) {
+                        (Some(d), _) => from + 0.5 * d,
+                        (None, Some(f)) => from + f,
+                        (None, None) => from,
+                    },
                 });
-                k += 1;
             }
         }
         out

@@ -106,8 +106,8 @@ impl Resolver<'_> {
                 .map(|p| p.span);
             let fade = (ph.fade_in_s > 0.0).then_some(seq.fade_spans[k]).flatten();
             let why = own.or(mine).or(fade);
-            ph.varies = why.is_some();
-            seq.moves.push(own.or(mine).is_some());
+            ph.varies = own.or(mine).is_some();
+            seq.moves.push(ph.varies);
             seq.varying_span = seq.varying_span.or(why);
         }
         if seq.phases.is_empty() && own.is_none() {
@@ -128,7 +128,7 @@ impl Resolver<'_> {
             varies: if seq.phases.is_empty() {
                 own.is_some()
             } else {
-                seq.phases.iter().any(|p| p.varies)
+                seq.phases.iter().any(|p| p.varies || p.fade_in_s > 0.0)
             },
             phases: std::mem::take(&mut seq.phases),
             cycle_from: seq.cycle_from,
@@ -582,10 +582,17 @@ impl Resolver<'_> {
         let estimate: f64 = tl
             .occurrences(horizon)
             .iter()
-            .map(|o| {
-                let varies = o.phase.map_or(tl.varies, |k| tl.phases[k].varies);
+            .enumerate()
+            .map(|(i, o)| {
+                let moves = o.phase.map_or(tl.varies, |k| tl.phases[k].varies);
+                let end = o.end_s.min(horizon);
+                let sampled = match tl.fading_in(i, o) {
+                    _ if moves => end - o.start_s,
+                    Some(f) => f.min(end - o.start_s),
+                    None => 0.0,
+                };
                 match tl.frames_per_s {
-                    Some(f) if varies => ((o.end_s.min(horizon) - o.start_s) * f).ceil().max(1.0),
+                    Some(f) if sampled > 0.0 => (sampled * f).ceil() + 1.0,
                     _ => 1.0,
                 }
             })
