@@ -277,89 +277,43 @@ fn main() {
     relay(n);
 }
 
-/// The relay of issue 12 (`examples/relay.stm`, built by hand until the language
-/// has phases): on a 1280 x 800 px field of 5 um, `phase gather for 600 s { rally
-/// at (-1 mm, 0) scale 1 mm }` then `phase deliver { rally at (1 mm, 0) scale 1 mm
-/// }`; N robots (default 1000) in a block west of A heading east, for 1200 s, with
-/// `expect all visit (-1 mm, 0) within 100 um then visit (1 mm, 0) within 100 um`.
-/// Times `verify::timed::verify_timed` (every robot on the analytic field and on
-/// the frames, as a build runs them; target under 1 s), after drawing the frames.
+/// The relay of issue 12: `examples/relay.stm` as written, its robots replaced by
+/// `robots N from (-3 mm, -0.1 mm) to (-3 mm, 0.1 mm) heading 0 deg for 2000 s` (the
+/// example's five spread over the same line; N default 1000), verified as `stmc
+/// build` verifies a field in time: the base model at `t = 0`, the frames drawn with
+/// one calibration (`render_frames`), then `verify_timed` (every robot on the
+/// analytic field, piece by piece, and on the frames in lockstep; target under 1 s).
+/// Prints wall and CPU time of the verification, steps and evaluations per robot on
+/// each field, how many robots stopped early, and every verdict.
 fn relay(n: usize) {
     use stmc::place::FieldModel;
-    use stmc::resolve::program::{ExpectKind, Visit};
-    use stmc::resolve::time::{Phase, Timeline};
+    use stmc::verify::simulate::Outcome;
     use stmc::verify::timed::{Frames, render_frames, verify_timed};
-    let text = |x: &str| {
-        format!(
-            "use lenses\nfield relay {{\n frame 1280 x 800 px\n pixel 5 um\n robot width 20 um, speed 50 um/s\n background 1\n rally at ({x}, 0) scale 1 mm\n verify {{\n  robot at (-2.5 mm, 0) heading 0 deg for 1200 s\n  expect all turned 0 deg within 5 deg\n }}\n}}\n"
-        )
-    };
-    let compile = |src: String| {
-        let mut sources = Sources::new();
-        let out = resolve::resolve_bytes(
-            &mut sources,
-            "relay.stm",
-            None,
-            src.into_bytes(),
-            &SearchPath::default(),
-        );
-        assert!(!out.has_errors(), "{:?}", out.diagnostics);
-        out.program
-    };
-    let (a, b) = (compile(text("-1 mm")), compile(text("1 mm")));
-    let mut field = a.fields[0].clone();
-    let pa = field.placements.remove(0);
-    let pb = b.fields[0].placements[0].clone();
-    let phase = |name: &str, start: f64, d: Option<f64>, p| Phase {
-        name: name.into(),
-        start_s: start,
-        duration_s: d,
-        fade_in_s: 0.0,
-        placements: vec![p],
-        region_placements: Vec::new(),
-        varies: false,
-        span: field.span,
-    };
-    field.timeline = Some(Timeline {
-        background: None,
-        phases: vec![
-            phase("gather", 0.0, Some(600.0), pa),
-            phase("deliver", 600.0, None, pb),
-        ],
-        cycle_from: None,
-        frames_per_s: None,
-        frames_span: None,
-        varies: false,
-        horizon_s: 1200.0,
-    });
-    // N starts on a 40 x 25 grid west of A (x -2.9 … -2.1 mm, y -0.6 … 0.6 mm).
-    let (cols, rows) = (40, n.div_ceil(40).max(1));
-    let v = &mut field.verifies[0];
-    v.groups[0].starts = (0..n)
-        .map(|i| {
-            let (c, r) = (i % cols, i / cols);
-            Pose {
-                x: -2900.0 + 800.0 * c as f64 / (cols - 1) as f64,
-                y: -600.0 + 1200.0 * r as f64 / (rows.max(2) - 1) as f64,
-                heading: 0.0,
-            }
-        })
-        .collect();
-    let e = &mut v.expects[0];
-    e.text = "expect all visit (-1 mm, 0) within 100 um then visit (1 mm, 0) within 100 um".into();
-    e.kind = ExpectKind::Visit {
-        stops: [-1000.0, 1000.0]
-            .iter()
-            .map(|&x| Visit {
-                point: [x, 0.0],
-                within_um: 100.0,
-                span: e.span,
-            })
-            .collect(),
-    };
+    let src = std::fs::read_to_string("examples/relay.stm").expect("run from the repository root");
+    let line = src
+        .lines()
+        .find(|l| l.trim_start().starts_with("robots "))
+        .expect("relay.stm starts a row of robots");
+    let src = src.replace(
+        line,
+        &format!(
+            "    robots {n} from (-3 mm, -0.1 mm) to (-3 mm, 0.1 mm) heading 0 deg for 2000 s"
+        ),
+    );
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "relay.stm",
+        None,
+        src.into_bytes(),
+        &SearchPath::default(),
+    );
+    assert!(!out.has_errors(), "{:?}", out.diagnostics);
+    let program = out.program;
+    let field = &program.fields[0];
     let clock = Instant::now();
-    let mut base = FieldModel::new(&a, &field).expect("places");
-    let (specs, gray8, cal) = render_frames(&a, &field, &base).expect("frames");
+    let mut base = FieldModel::new(&program, &field.at(0.0).field).expect("places");
+    let (specs, gray8, cal) = render_frames(&program, field, &base).expect("frames");
     base.outside = cal.white;
     let draw = clock.elapsed().as_secs_f64();
     let frames = Frames {
@@ -369,18 +323,39 @@ fn relay(n: usize) {
     };
     let threads = rayon::current_num_threads();
     let (t, cpu) = (Instant::now(), cpu_seconds());
-    let v = verify_timed(&a, &field, &base, &frames, &|| {}, &|_| {});
+    let v = verify_timed(&program, field, &base, &frames, &|| {}, &|_| {});
     let (wall, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - cpu);
-    let field_steps: usize = v.robots.iter().map(|r| r.field.steps).sum();
-    let image_steps: usize = v.robots.iter().map(|r| r.image.steps).sum();
+    let robots = v.robots.len().max(1);
+    let per = |f: &dyn Fn(&stmc::verify::run::RobotRun) -> usize| {
+        v.robots.iter().map(f).sum::<usize>() / robots
+    };
+    let decided = |on: &dyn Fn(&stmc::verify::run::RobotRun) -> &Trajectory| {
+        v.robots
+            .iter()
+            .filter(|r| on(r).outcome == Outcome::Timeout && on(r).t_end < r.duration_s)
+            .count()
+    };
     println!(
-        "stmc: {n} robots through the relay ({} frames, drawn in {draw:.2} s), field + image, {threads} threads: {wall:.3} s wall, {cpu:.2} s CPU (target < 1 s), steps per robot {} on the field, {} on the image; {}: {}",
+        "stmc: {n} robots through examples/relay.stm ({} frames, drawn in {draw:.2} s), field + image, {threads} threads: verify {wall:.3} s wall, {cpu:.2} s CPU (target < 1 s)",
         specs.len(),
-        field_steps / n.max(1),
-        image_steps / n.max(1),
-        v.expectations[0].text,
-        v.expectations[0].detail
     );
+    println!(
+        "  per robot: field {} steps / {} evaluations, image {} steps / {} evaluations; stopped once decided: field {}, image {}",
+        per(&|r| r.field.steps),
+        per(&|r| r.field.nfev),
+        per(&|r| r.image.steps),
+        per(&|r| r.image.nfev),
+        decided(&|r| &r.field),
+        decided(&|r| &r.image),
+    );
+    for e in &v.expectations {
+        println!(
+            "  {} {}: {}",
+            if e.passed { "pass" } else { "FAIL" },
+            e.text,
+            e.detail
+        );
+    }
 }
 
 /// `robots N from (-2.0 mm, -1.62 mm) to (-1.0 mm, -1.58 mm) heading 0 deg for 20000 s`
