@@ -572,3 +572,49 @@ fn a_robot_stalled_in_the_dark_waits_for_the_next_phase() {
         assert!(t.sample(60.0).unwrap().x > -1005.0 + 10.0);
     }
 }
+
+#[test]
+fn a_robot_stalled_in_a_varying_piece_sets_off_when_the_light_returns() {
+    // Uniform light b(t) = max(0, cos(2 pi t / 100 s)), no phases: one piece that
+    // varies throughout, dark from 25 s to 75 s. A point robot heading east stalls
+    // where k b falls below the stall speed (b < 1e-6, 16 us before 25 s) and must
+    // set off again when the light returns (16 us after 75 s), not wait for the
+    // piece's end (here the run's end, which would leave it stalled at 25 s).
+    // Then x(t) = x0 + k int_0^t b, less the light of the dark spell's edges
+    // (under 1e-9 um): 2 k 100 / (2 pi) = 318 um by t = 100 s.
+    let p = common::compile(
+        "use lenses\nfield f {\n frame 400 x 400 px\n pixel 10 um\n robot width 20 um, speed 10 um/s\n background max(0, cos(2 * pi * t / 100 s))\n frames 1 per s\n verify {\n  model geodesic\n  robot at (-1000 um, 0) heading 0 deg for 100 s\n  expect all visit (-700 um, 0) within 5 um\n }\n}\n",
+    );
+    let field = &p.fields[0];
+    let base = FieldModel::new(&p, &field.at(0.0).field).unwrap();
+    let timed = TimedField::new(&p, field, &base, 100.0).unwrap();
+    let k = 10.0;
+    let mut o = tight(100.0);
+    o.stall_speed = Some(1e-6 * k);
+    let start = Pose {
+        x: -1000.0,
+        y: 0.0,
+        heading: 0.0,
+    };
+    let tr = timed.simulate(&Model::geodesic(k), start, &o);
+    assert_eq!(tr.outcome, Outcome::Timeout, "ended at {} s", tr.t_end);
+    assert_eq!(tr.t_end, 100.0);
+    let w = 100.0 / (2.0 * PI);
+    let x = |s: f64| {
+        let sin = (s / w).sin();
+        -1000.0
+            + k * w
+                * if s <= 25.0 {
+                    sin
+                } else if s <= 75.0 {
+                    1.0
+                } else {
+                    2.0 + sin
+                }
+    };
+    for s in [10.0, 24.9, 50.0, 75.1, 90.0, 100.0] {
+        let a = at(&tr, s);
+        assert!((a.x - x(s)).abs() < 1e-6, "t = {s}: {} vs {}", a.x, x(s));
+        assert!(a.y.abs() < 1e-9, "{a:?}");
+    }
+}

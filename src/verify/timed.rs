@@ -167,6 +167,9 @@ pub struct TimedField<'a> {
     pieces: Vec<Piece>,
     /// Fastest a moving part moves, µm/s (its centre, or its rim turning).
     motion_speed: f64,
+    /// How often a robot stalled inside a varying piece looks whether the light
+    /// is back: 16 times a frame (`frames N per s`), else 16 times a second.
+    scan_s: f64,
 }
 
 impl<'a> TimedField<'a> {
@@ -210,6 +213,7 @@ impl<'a> TimedField<'a> {
             snaps,
             pieces: pieces(tl, end_s),
             motion_speed,
+            scan_s: 1.0 / (16.0 * tl.frames_per_s.filter(|&r| r > 0.0).unwrap_or(1.0)),
         })
     }
 
@@ -246,7 +250,7 @@ impl<'a> TimedField<'a> {
                 r.advance(&Tracked::new(&own.model), robot, opts, p.end_s);
             } else {
                 let live = live::Live::new(own, from, r.t);
-                r.advance(&live, robot, opts, p.end_s);
+                r.advance_watching(&live, robot, opts, p.end_s, Some(self.scan_s));
             }
         }
         r.finish(opts)

@@ -58,7 +58,8 @@ impl Runner {
     }
 
     /// Integrate from where the run is to `t1` (or its time limit, if sooner) on
-    /// `field`, the field shown over that piece.
+    /// `field`, the field shown over that piece, fixed over it (a stalled robot
+    /// waits for the piece's end: `wait_if_stalled`).
     pub fn advance<F: Scene + ?Sized>(
         &mut self,
         field: &F,
@@ -66,16 +67,109 @@ impl Runner {
         opts: &SimOptions,
         t1: f64,
     ) {
+        self.advance_watching(field, model, opts, t1, None);
+    }
+
+    /// [`Runner::advance`] on a piece whose field varies inside it: a robot that
+    /// stalls watches its spot, at times `scan_s` apart (the crossing then refined
+    /// by bisection), and sets off again as soon as the light there would move it
+    /// (`light_returns`), rather than waiting for the piece's end. Light that comes
+    /// and goes again between two looks is not seen.
+    pub fn advance_watching<F: Scene + ?Sized>(
+        &mut self,
+        field: &F,
+        model: &Model,
+        opts: &SimOptions,
+        t1: f64,
+        scan_s: Option<f64>,
+    ) {
         if self.done() {
             return;
         }
         let t_end = t1.min(opts.t_max);
-        if t_end <= self.t {
-            if self.t >= opts.t_max {
-                self.outcome = Some(Outcome::Timeout);
+        loop {
+            if t_end <= self.t {
+                if self.t >= opts.t_max {
+                    self.outcome = Some(Outcome::Timeout);
+                }
+                return;
             }
-            return;
+            self.integrate(field, model, opts, t_end);
+            if self.outcome != Some(Outcome::Stalled) {
+                return;
+            }
+            let back = scan_s.and_then(|dt| self.light_returns(field, model, opts, t_end, dt));
+            match back {
+                Some(t) => {
+                    self.sol.hold(t, opts.ode.dense);
+                    self.t = t;
+                    self.outcome = None;
+                    // The steps before the stall were shrinking towards it.
+                    self.h_next = None;
+                }
+                None => {
+                    self.wait_if_stalled(t_end, opts);
+                    return;
+                }
+            }
         }
+    }
+
+    /// The first time before `t_end` at which the stalled robot, where it stands,
+    /// would move faster than the stall speed again: looked for every `dt` from
+    /// now, then bisected to the resolution of `t` (the time returned is on the
+    /// moving side).
+    fn light_returns<F: Scene + ?Sized>(
+        &self,
+        field: &F,
+        model: &Model,
+        opts: &SimOptions,
+        t_end: f64,
+        dt: f64,
+    ) -> Option<f64> {
+        let v = opts.stall_speed?;
+        let s = [self.y[0], self.y[1], self.y[2]];
+        let moving = |t: f64| {
+            field.at_time(t);
+            model.speed(field, &s) > v
+        };
+        let (mut dark, dt) = (self.t, dt.max(1e-9 * self.t.abs()));
+        let mut k = 1.0;
+        let lit = loop {
+            let t = self.t + k * dt;
+            if t >= t_end {
+                return None;
+            }
+            if moving(t) {
+                break t;
+            }
+            dark = t;
+            k += 1.0;
+        };
+        let mut lit = lit;
+        for _ in 0..80 {
+            let m = 0.5 * (dark + lit);
+            if m <= dark || m >= lit {
+                break;
+            }
+            if moving(m) {
+                lit = m;
+            } else {
+                dark = m;
+            }
+        }
+        Some(lit)
+    }
+
+    /// One integration from where the run is to `t_end` (after `self.t`), setting
+    /// the outcome if it ended early.
+    fn integrate<F: Scene + ?Sized>(
+        &mut self,
+        field: &F,
+        model: &Model,
+        opts: &SimOptions,
+        t_end: f64,
+    ) {
         let (t0, y0) = (self.t, self.y);
         field.at_time(t0);
         let checks = checks(field, model, opts, [y0[0], y0[1]]);
@@ -88,7 +182,6 @@ impl Runner {
             if let Some(c) = field.clearance([y0[0], y0[1]]) {
                 self.min_clearance = Some(self.min_clearance.map_or(c, |m: f64| m.min(c)));
             }
-            self.wait_if_stalled(t_end, opts);
             return;
         }
         let (outcomes, mut evs) = events(checks);
@@ -132,14 +225,13 @@ impl Runner {
             Status::Terminated(i) => Some(outcomes[i]),
             s => Some(Outcome::Failed(s)),
         };
-        self.wait_if_stalled(t_end, opts);
     }
 
     /// A robot that stalled (in the dark) before the end of a piece that is not its
     /// last waits where it is until the piece ends: the field may light up at the
     /// switch, as a static field never would. Its outcome is `stalled` only if it
-    /// is still dark on the last piece. (A piece that varies inside is waited out
-    /// whole: light that returns within it is seen at its end.)
+    /// is still dark on the last piece. (On a piece that varies inside,
+    /// [`Runner::advance_watching`] looks for the light's return first.)
     fn wait_if_stalled(&mut self, t_end: f64, opts: &SimOptions) {
         if self.outcome != Some(Outcome::Stalled) || t_end >= opts.t_max {
             return;
