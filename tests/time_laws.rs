@@ -618,3 +618,43 @@ fn a_robot_stalled_in_a_varying_piece_sets_off_when_the_light_returns() {
         assert!(a.y.abs() < 1e-9, "{a:?}");
     }
 }
+
+/// The S-bend of `examples/corridor.stm` with a rally at its exit, `phases` after
+/// the region, and `n` robots in its first leg for 200 s.
+fn bend(phases: &str, n: usize) -> Program {
+    common::compile(&format!(
+        "use lenses\nfield f {{\n frame 1280 x 800 px\n pixel 5 um\n robot width 40 um, speed 20 um/s\n region s_bend {{\n  boundary polygon\n   (-2.8, -1.45) (2.85, -1.45) (2.85, 0.25) (-2.35, 0.25) (-2.35, 0.95) (2.8, 0.95)\n   (2.8, 1.45) (-2.85, 1.45) (-2.85, -0.25) (2.35, -0.25) (2.35, -0.95) (-2.8, -0.95) mm\n  map to strip ends 0, 6\n  rally at (2.6 mm, 1.2 mm)\n }}\n {phases}\n verify {{\n  robots {n} from (-1.5 mm, -1.3 mm) to (-1.5 mm, -1.1 mm) heading 0 deg for 200 s\n  expect all turned 0 deg within 100000 deg\n }}\n}}\n"
+    ))
+}
+
+#[test]
+fn a_fixed_phase_reads_its_regions_through_the_table_as_a_static_field_would() {
+    // 16 robots (`TABLE_MIN_ROBOTS`) in a region: a static field reads the region's
+    // light through the checked table (`verify::tabulated`), so a phase in which
+    // nothing varies must too, step for step: before the switch at 100 s every
+    // field robot's path is the static field's through its own table, bit for bit.
+    let n = stmc::verify::tabulated::TABLE_MIN_ROBOTS;
+    let timed = bend("phase a for 100 s {\n }\n phase b {\n }", n);
+    let still = bend("", n);
+    let field = &timed.fields[0];
+    let v = verify(&timed, field);
+    let static_f = &still.fields[0];
+    let block = &static_f.verifies[0];
+    let model = FieldModel::new(&still, static_f).unwrap();
+    let table = stmc::verify::tabulated::Table::for_robots(
+        &model,
+        static_f.pixel_grid(),
+        stmc::verify::tabulated::robots(static_f),
+    );
+    let cal = cal_of(&timed, field);
+    let robot = stmc::verify::run::robot_model(static_f, &cal, block.model);
+    assert_eq!(v.robots.len(), n);
+    for r in &v.robots {
+        let opts = stmc::verify::run::options(static_f, block, r.duration_s);
+        let tab = stmc::verify::tabulated::Tabulated::new(&table, &model);
+        let before = simulate(&tab, &robot, r.start, &opts);
+        let k = r.field.path.iter().filter(|q| q.t < 100.0).count();
+        assert!(k > 3, "{k} steps before the switch");
+        assert_eq!(&r.field.path[..k], &before.path[..k], "robot {}", r.id);
+    }
+}

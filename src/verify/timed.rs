@@ -37,6 +37,7 @@ use super::run::{self, RobotRun, robot_model};
 use super::sample::{self, Drawn, Sample, SampleResult, Sampled};
 use super::scene::{Scene, Tracked};
 use super::simulate::{Pose, SimOptions, Trajectory};
+use super::tabulated::{self, Table, Tabulated};
 use super::{ExpectResult, Verification, measure};
 
 /// The frame sequence as the projector plays it.
@@ -78,10 +79,26 @@ pub fn verify_timed(
             sample,
         );
     };
-    let t = match Timed::new(program, field, tl, base, frames) {
-        Ok(t) => t,
+    if frames.gray8.len() != frames.specs.len() || frames.specs.is_empty() {
+        let why = format!(
+            "{} frame images for {} frames",
+            frames.gray8.len(),
+            frames.specs.len()
+        );
+        return unverified(field, &why);
+    }
+    let end = field
+        .verifies
+        .iter()
+        .flat_map(|v| &v.groups)
+        .map(|g| g.duration_s)
+        .fold(0.0, f64::max);
+    let analytic = match TimedField::new(program, field, base, end) {
+        Ok(a) => a,
         Err(why) => return unverified(field, &why),
     };
+    let tables = analytic.tables();
+    let t = Timed::new(field, tl, &analytic, &tables, frames, end);
     let mut out = Verification::default();
     if let (Some(f0), Some(g0)) = (frames.specs.first(), frames.gray8.first()) {
         let shown = field.at(f0.sample_s);
@@ -221,6 +238,26 @@ impl<'a> TimedField<'a> {
         &self.snaps[phase.map_or(0, |k| k + 1)]
     }
 
+    /// Where the static path would read its regions through a table
+    /// ([`tabulated::wanted`]: enough robots), one per fixed snapshot with regions
+    /// (indexed as the snapshots), built lazily as robots reach it; a snapshot that
+    /// varies inside is read on its maps, exactly.
+    pub fn tables(&self) -> Vec<Option<Table<'_>>> {
+        let wanted = tabulated::wanted(self.field);
+        self.snaps
+            .iter()
+            .map(|s| {
+                (wanted && !s.varies() && !s.model.regions.is_empty()).then(|| {
+                    Table::for_robots(
+                        &s.model,
+                        self.field.pixel_grid(),
+                        tabulated::robots(self.field),
+                    )
+                })
+            })
+            .collect()
+    }
+
     /// The options of a block's robots: as for a static field (features of every
     /// phase), with steps short enough that no moving part sweeps across a robot
     /// unseen in uniform light.
@@ -237,6 +274,18 @@ impl<'a> TimedField<'a> {
     /// One robot on the analytic field, piece by piece (up to the `end_s` given to
     /// [`TimedField::new`]).
     pub fn simulate(&self, robot: &Model, start: Pose, opts: &SimOptions) -> Trajectory {
+        self.simulate_with(&[], robot, start, opts)
+    }
+
+    /// [`TimedField::simulate`], reading a fixed snapshot's regions through its
+    /// table where `tables` (from [`TimedField::tables`]) has one.
+    pub fn simulate_with(
+        &self,
+        tables: &[Option<Table<'_>>],
+        robot: &Model,
+        start: Pose,
+        opts: &SimOptions,
+    ) -> Trajectory {
         let mut r = Runner::new(start, opts);
         for p in &self.pieces {
             if r.done() || p.start_s >= opts.t_max {
@@ -246,8 +295,14 @@ impl<'a> TimedField<'a> {
             let from = p
                 .fading_from
                 .map(|(ph, start, fade)| (self.snap(ph), start, fade));
+            let table = tables
+                .get(p.phase.map_or(0, |k| k + 1))
+                .and_then(Option::as_ref);
             if from.is_none() && !own.varies() {
-                r.advance(&Tracked::new(&own.model), robot, opts, p.end_s);
+                match table {
+                    Some(t) => r.advance(&Tabulated::new(t, &own.model), robot, opts, p.end_s),
+                    None => r.advance(&Tracked::new(&own.model), robot, opts, p.end_s),
+                }
             } else {
                 let live = live::Live::new(own, from, r.t);
                 r.advance_watching(&live, robot, opts, p.end_s, Some(self.scan_s));
@@ -260,7 +315,8 @@ impl<'a> TimedField<'a> {
 /// Everything the robots of a time-varying field share.
 struct Timed<'a> {
     field: &'a Field,
-    analytic: TimedField<'a>,
+    analytic: &'a TimedField<'a>,
+    tables: &'a [Option<Table<'a>>],
     cal: &'a Calibration,
     schedule: Vec<(f64, f64, usize)>,
     cache: FrameCache<'a>,
@@ -268,28 +324,17 @@ struct Timed<'a> {
 
 impl<'a> Timed<'a> {
     fn new(
-        program: &'a Program,
         field: &'a Field,
         tl: &'a Timeline,
-        base: &'a FieldModel,
+        analytic: &'a TimedField<'a>,
+        tables: &'a [Option<Table<'a>>],
         frames: &'a Frames<'a>,
-    ) -> Result<Timed<'a>, String> {
-        if frames.gray8.len() != frames.specs.len() || frames.specs.is_empty() {
-            return Err(format!(
-                "{} frame images for {} frames",
-                frames.gray8.len(),
-                frames.specs.len()
-            ));
-        }
-        let end = field
-            .verifies
-            .iter()
-            .flat_map(|v| &v.groups)
-            .map(|g| g.duration_s)
-            .fold(0.0, f64::max);
-        Ok(Timed {
+        end: f64,
+    ) -> Timed<'a> {
+        Timed {
             field,
-            analytic: TimedField::new(program, field, base, end)?,
+            analytic,
+            tables,
             cal: frames.cal,
             schedule: schedule(tl, frames.specs, end),
             cache: FrameCache {
@@ -297,7 +342,7 @@ impl<'a> Timed<'a> {
                 frames,
                 held: Mutex::new(Vec::new()),
             },
-        })
+        }
     }
 
     fn options(&self, v: &prog::Verify, duration: f64) -> SimOptions {
@@ -305,7 +350,7 @@ impl<'a> Timed<'a> {
     }
 
     fn run_field(&self, robot: &Model, start: Pose, opts: &SimOptions) -> Trajectory {
-        self.analytic.simulate(robot, start, opts)
+        self.analytic.simulate_with(self.tables, robot, start, opts)
     }
 
     /// Robots on the image: all of `jobs` through each frame in turn.
