@@ -288,3 +288,36 @@ field blink {
     assert_eq!(from.placements[0].centre, [1000.0, 0.0]);
     assert!((w - 0.25).abs() < 1e-12);
 }
+
+/// The diagnostics' codes of a program.
+fn codes(src: &str) -> Vec<&'static str> {
+    let mut sources = stmc::source::Sources::new();
+    let out = stmc::resolve::resolve_bytes(
+        &mut sources,
+        "test.stm",
+        None,
+        src.as_bytes().to_vec(),
+        &stmc::resolve::SearchPath::default(),
+    );
+    out.diagnostics
+        .iter()
+        .filter_map(|d| d.code.map(|c| c.as_str()))
+        .collect()
+}
+
+#[test]
+fn no_collision_with_samples_counts_the_nominal_robots() {
+    // `no collision` is judged on a block's nominal robots (samples are drawn one at
+    // a time): one start with 100 samples has no pair to judge, and with several
+    // starts a warning says the samples are not judged against each other.
+    let block = |robots: &str| {
+        format!(
+            "use lenses\nfield f {{\n frame 3 mm x 2 mm\n rally at (1 mm, 0)\n verify {{\n  {robots} heading 0 deg for 100 s\n  vary heading 2 deg\n  samples 100\n  expect no collision within 20 um\n }}\n}}\n"
+        )
+    };
+    let one = codes(&block("robot at (-1 mm, 0)"));
+    assert!(one.contains(&"stm::time::collision-alone"), "{one:?}");
+    let three = codes(&block("robots 3 from (-1 mm, -0.5 mm) to (-1 mm, 0.5 mm)"));
+    assert!(three.contains(&"stm::time::collision-nominal"), "{three:?}");
+    assert!(!three.contains(&"stm::time::collision-alone"), "{three:?}");
+}

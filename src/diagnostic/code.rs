@@ -408,6 +408,8 @@ codes! {
     TimeReserved => "stm::time::reserved",
     /// `no collision` in a block of one robot: no pair to judge.
     CollisionAlone => "stm::time::collision-alone",
+    /// `no collision` in a block with samples: judged on its nominal robots (warning).
+    CollisionNominal => "stm::time::collision-nominal",
     /// `frames … for T` ends the sequence before a phase starts.
     SequenceCut => "stm::time::sequence-cut",
 }

@@ -584,16 +584,29 @@ impl Resolver<'_> {
                     ),
                 );
             }
-            // With one robot there is no pair: `no collision` would hold trivially.
-            if matches!(e.kind, ExpectKind::NoCollision { .. }) && total < 2 {
+            // With one robot there is no pair: `no collision` would hold trivially. It
+            // is judged on the nominal robots (samples are drawn one at a time, not
+            // as sets), so those are what count, samples or not.
+            let nominal: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+            if matches!(e.kind, ExpectKind::NoCollision { .. }) && nominal < 2 {
                 self.diags.push(
                     Diagnostic::error(
                         Code::CollisionAlone,
-                        format!("`no collision` needs two robots, this block has {total}"),
+                        format!("`no collision` needs two robots, this block has {nominal}"),
                     )
                     .label(e.span, "no pair of robots to judge")
                     .secondary(v.groups.first().map_or(v.span, |g| g.span), "the block's only robot")
-                    .help("start several robots in the block (`robots 5 from … to …`): `no collision` judges every pair of them"),
+                    .help("start several robots in the block (`robots 5 from … to …`): `no collision` judges every pair of them (a block's samples are not judged against each other)"),
+                );
+            } else if matches!(e.kind, ExpectKind::NoCollision { .. }) && v.samples.is_some() {
+                self.diags.push(
+                    Diagnostic::warning(
+                        Code::CollisionNominal,
+                        format!("`no collision` in a block with samples is judged on its {nominal} nominal robots, not on the samples"),
+                    )
+                    .label(e.span, "judged on the nominal robots")
+                    .secondary(v.span, "this block draws samples one at a time")
+                    .help("to judge the design's spacing, put `no collision` in a block of its own without `samples`"),
                 );
             }
             // A virtual target is known only once mapped: the check stage asks then.
