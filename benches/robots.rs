@@ -284,10 +284,9 @@ fn main() {
 /// one calibration (`render_frames`), then `verify_timed` (every robot on the
 /// analytic field, piece by piece, and on the frames in lockstep; target under 1 s).
 /// Prints wall and CPU time of the verification, steps and evaluations per robot on
-/// each field, how many robots stopped early, and every verdict.
+/// each field, the robots' outcomes, and every verdict.
 fn relay(n: usize) {
     use stmc::place::FieldModel;
-    use stmc::verify::simulate::Outcome;
     use stmc::verify::timed::{Frames, render_frames, verify_timed};
     let src = std::fs::read_to_string("examples/relay.stm").expect("run from the repository root");
     let line = src
@@ -329,24 +328,34 @@ fn relay(n: usize) {
     let per = |f: &dyn Fn(&stmc::verify::run::RobotRun) -> usize| {
         v.robots.iter().map(f).sum::<usize>() / robots
     };
-    let decided = |on: &dyn Fn(&stmc::verify::run::RobotRun) -> &Trajectory| {
-        v.robots
+    // Outcomes, e.g. "arrived 1000", on one field.
+    let outcomes = |on: &dyn Fn(&stmc::verify::run::RobotRun) -> &Trajectory| {
+        let mut counts: Vec<(&str, usize)> = Vec::new();
+        for r in &v.robots {
+            let name = stmc::verify::run::outcome_name(on(r).outcome);
+            match counts.iter_mut().find(|c| c.0 == name) {
+                Some(c) => c.1 += 1,
+                None => counts.push((name, 1)),
+            }
+        }
+        counts
             .iter()
-            .filter(|r| on(r).outcome == Outcome::Timeout && on(r).t_end < r.duration_s)
-            .count()
+            .map(|(k, c)| format!("{k} {c}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     println!(
         "stmc: {n} robots through examples/relay.stm ({} frames, drawn in {draw:.2} s), field + image, {threads} threads: verify {wall:.3} s wall, {cpu:.2} s CPU (target < 1 s)",
         specs.len(),
     );
     println!(
-        "  per robot: field {} steps / {} evaluations, image {} steps / {} evaluations; stopped once decided: field {}, image {}",
+        "  per robot: field {} steps / {} evaluations, image {} steps / {} evaluations; outcomes: field {}, image {}",
         per(&|r| r.field.steps),
         per(&|r| r.field.nfev),
         per(&|r| r.image.steps),
         per(&|r| r.image.nfev),
-        decided(&|r| &r.field),
-        decided(&|r| &r.image),
+        outcomes(&|r| &r.field),
+        outcomes(&|r| &r.image),
     );
     for e in &v.expectations {
         println!(
