@@ -14,6 +14,9 @@ use super::super::simulate::{
     Outcome, PathPoint, Pose, SimOptions, Trajectory, checks, events, min_clearance_along,
 };
 
+/// Looks at most, per piece, for a stalled robot's light coming back.
+const MAX_LOOKS: f64 = 4096.0;
+
 /// A robot part-way through its run.
 #[derive(Clone, Debug)]
 pub struct Runner {
@@ -117,8 +120,8 @@ impl Runner {
 
     /// The first time before `t_end` at which the stalled robot, where it stands,
     /// would move faster than the stall speed again: looked for every `dt` from
-    /// now, then bisected to the resolution of `t` (the time returned is on the
-    /// moving side).
+    /// now (or every [`MAX_LOOKS`]th of what is left of the piece, if longer), then
+    /// bisected to the resolution of `t` (the time returned is on the moving side).
     fn light_returns<F: Scene + ?Sized>(
         &self,
         field: &F,
@@ -133,7 +136,12 @@ impl Runner {
             field.at_time(t);
             model.speed(field, &s) > v
         };
-        let (mut dark, dt) = (self.t, dt.max(1e-9 * self.t.abs()));
+        // At most `MAX_LOOKS` looks a piece: a robot stalled for good on a long
+        // piece costs no more than a few thousand evaluations of its speed.
+        let dt = dt
+            .max((t_end - self.t) / MAX_LOOKS)
+            .max(1e-9 * self.t.abs());
+        let mut dark = self.t;
         let mut k = 1.0;
         let lit = loop {
             let t = self.t + k * dt;
