@@ -572,3 +572,89 @@ fn a_robot_stalled_in_the_dark_waits_for_the_next_phase() {
         assert!(t.sample(60.0).unwrap().x > -1005.0 + 10.0);
     }
 }
+
+#[test]
+fn a_robot_stalled_in_a_varying_piece_sets_off_when_the_light_returns() {
+    // Uniform light b(t) = max(0, cos(2 pi t / 100 s)), no phases: one piece that
+    // varies throughout, dark from 25 s to 75 s. A point robot heading east stalls
+    // where k b falls below the stall speed (b < 1e-6, 16 us before 25 s) and must
+    // set off again when the light returns (16 us after 75 s), not wait for the
+    // piece's end (here the run's end, which would leave it stalled at 25 s).
+    // Then x(t) = x0 + k int_0^t b, less the light of the dark spell's edges
+    // (under 1e-9 um): 2 k 100 / (2 pi) = 318 um by t = 100 s.
+    let p = common::compile(
+        "use lenses\nfield f {\n frame 400 x 400 px\n pixel 10 um\n robot width 20 um, speed 10 um/s\n background max(0, cos(2 * pi * t / 100 s))\n frames 1 per s\n verify {\n  model geodesic\n  robot at (-1000 um, 0) heading 0 deg for 100 s\n  expect all visit (-700 um, 0) within 5 um\n }\n}\n",
+    );
+    let field = &p.fields[0];
+    let base = FieldModel::new(&p, &field.at(0.0).field).unwrap();
+    let timed = TimedField::new(&p, field, &base, 100.0).unwrap();
+    let k = 10.0;
+    let mut o = tight(100.0);
+    o.stall_speed = Some(1e-6 * k);
+    let start = Pose {
+        x: -1000.0,
+        y: 0.0,
+        heading: 0.0,
+    };
+    let tr = timed.simulate(&Model::geodesic(k), start, &o);
+    assert_eq!(tr.outcome, Outcome::Timeout, "ended at {} s", tr.t_end);
+    assert_eq!(tr.t_end, 100.0);
+    let w = 100.0 / (2.0 * PI);
+    let x = |s: f64| {
+        let sin = (s / w).sin();
+        -1000.0
+            + k * w
+                * if s <= 25.0 {
+                    sin
+                } else if s <= 75.0 {
+                    1.0
+                } else {
+                    2.0 + sin
+                }
+    };
+    for s in [10.0, 24.9, 50.0, 75.1, 90.0, 100.0] {
+        let a = at(&tr, s);
+        assert!((a.x - x(s)).abs() < 1e-6, "t = {s}: {} vs {}", a.x, x(s));
+        assert!(a.y.abs() < 1e-9, "{a:?}");
+    }
+}
+
+/// The S-bend of `examples/corridor.stm` with a rally at its exit, `phases` after
+/// the region, and `n` robots in its first leg for 200 s.
+fn bend(phases: &str, n: usize) -> Program {
+    common::compile(&format!(
+        "use lenses\nfield f {{\n frame 1280 x 800 px\n pixel 5 um\n robot width 40 um, speed 20 um/s\n region s_bend {{\n  boundary polygon\n   (-2.8, -1.45) (2.85, -1.45) (2.85, 0.25) (-2.35, 0.25) (-2.35, 0.95) (2.8, 0.95)\n   (2.8, 1.45) (-2.85, 1.45) (-2.85, -0.25) (2.35, -0.25) (2.35, -0.95) (-2.8, -0.95) mm\n  map to strip ends 0, 6\n  rally at (2.6 mm, 1.2 mm)\n }}\n {phases}\n verify {{\n  robots {n} from (-1.5 mm, -1.3 mm) to (-1.5 mm, -1.1 mm) heading 0 deg for 200 s\n  expect all turned 0 deg within 100000 deg\n }}\n}}\n"
+    ))
+}
+
+#[test]
+fn a_fixed_phase_reads_its_regions_through_the_table_as_a_static_field_would() {
+    // 16 robots (`TABLE_MIN_ROBOTS`) in a region: a static field reads the region's
+    // light through the checked table (`verify::tabulated`), so a phase in which
+    // nothing varies must too, step for step: before the switch at 100 s every
+    // field robot's path is the static field's through its own table, bit for bit.
+    let n = stmc::verify::tabulated::TABLE_MIN_ROBOTS;
+    let timed = bend("phase a for 100 s {\n }\n phase b {\n }", n);
+    let still = bend("", n);
+    let field = &timed.fields[0];
+    let v = verify(&timed, field);
+    let static_f = &still.fields[0];
+    let block = &static_f.verifies[0];
+    let model = FieldModel::new(&still, static_f).unwrap();
+    let table = stmc::verify::tabulated::Table::for_robots(
+        &model,
+        static_f.pixel_grid(),
+        stmc::verify::tabulated::robots(static_f),
+    );
+    let cal = cal_of(&timed, field);
+    let robot = stmc::verify::run::robot_model(static_f, &cal, block.model);
+    assert_eq!(v.robots.len(), n);
+    for r in &v.robots {
+        let opts = stmc::verify::run::options(static_f, block, r.duration_s);
+        let tab = stmc::verify::tabulated::Tabulated::new(&table, &model);
+        let before = simulate(&tab, &robot, r.start, &opts);
+        let k = r.field.path.iter().filter(|q| q.t < 100.0).count();
+        assert!(k > 3, "{k} steps before the switch");
+        assert_eq!(&r.field.path[..k], &before.path[..k], "robot {}", r.id);
+    }
+}
