@@ -4,10 +4,15 @@
 //! stages of one frame on one thread, and peak memory.
 //!
 //! `cargo bench --bench frames [-- FRAMES [max|value]]` (default 2400 max).
+//!
+//! `cargo bench --bench frames -- pulse`: instead, `examples/pulse.stm`'s frames
+//! (the whole field modulated by its background) on one thread, each sampled
+//! directly and each scaled from one shared index (`SharedIndex`), the two
+//! checked equal bit for bit.
 
 use std::time::Instant;
 
-use stmc::emit::sequence::Frame;
+use stmc::emit::sequence::{Frame, SharedIndex};
 use stmc::ir::{BinOp, Code, Local};
 use stmc::place::FieldModel;
 use stmc::png::{Pixels, encode_fast};
@@ -34,6 +39,15 @@ fn peak_mb() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
+/// CPU time of the calling thread so far, s (Linux: `/proc/thread-self/schedstat`,
+/// nanoseconds on a CPU), which other processes' load does not inflate.
+fn thread_cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .map_or(f64::NAN, |ns| ns * 1e-9)
+}
+
 /// CPU time of this process so far (all threads), s (Linux, 100 ticks per s).
 fn cpu_s() -> f64 {
     let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
@@ -45,11 +59,68 @@ fn cpu_s() -> f64 {
     (f.get(11).unwrap_or(&0.0) + f.get(12).unwrap_or(&0.0)) / 100.0
 }
 
+/// `examples/pulse.stm`'s frames, sampled directly and scaled from a shared index.
+fn pulse() {
+    let mut sources = Sources::new();
+    let text = std::fs::read("examples/pulse.stm").expect("run from the repository root");
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "pulse.stm",
+        None,
+        text,
+        &SearchPath::default(),
+    );
+    assert!(!out.has_errors());
+    let program = out.program;
+    let field = &program.fields[0];
+    let specs = field.timeline.as_ref().unwrap().frames();
+    let base = FieldModel::new(&program, &field.at(0.0).field).unwrap();
+    let models: Vec<FieldModel> = specs
+        .iter()
+        .map(|s| FieldModel::shown(&program, &field.at(s.sample_s), &base).unwrap())
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let bits = |f: &Frame| -> Vec<u64> { f.raster.values.iter().map(|v| v.to_bits()).collect() };
+    let (direct_s, shared_s, same) = pool.install(|| {
+        let c = thread_cpu_s();
+        let direct: Vec<Vec<u64>> = models
+            .iter()
+            .map(|m| bits(&Frame::sample(field, m)))
+            .collect();
+        let direct_s = thread_cpu_s() - c;
+        let c = thread_cpu_s();
+        let shared = SharedIndex::of(field, &models, usize::MAX);
+        let scaled: Vec<Vec<u64>> = (0..models.len())
+            .map(|k| bits(&shared.frame(field, &models, k)))
+            .collect();
+        let shared_s = thread_cpu_s() - c;
+        (direct_s, shared_s, direct == scaled)
+    });
+    assert!(same, "scaled frames differ from sampled ones");
+    println!(
+        "pulse.stm, {} frames of {} x {} on 1 thread, CPU: sampled {:.2} s ({:.0} ms per frame), scaled from one shared index {:.2} s ({:.1} ms per frame), bit for bit the same",
+        models.len(),
+        field.width_px,
+        field.height_px,
+        direct_s,
+        direct_s * 1e3 / models.len() as f64,
+        shared_s,
+        shared_s * 1e3 / models.len() as f64
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args()
         .skip(1)
         .filter(|a| !a.starts_with("--"))
         .collect();
+    if args.first().is_some_and(|a| a == "pulse") {
+        pulse();
+        return;
+    }
     let frames: usize = args.first().and_then(|a| a.parse().ok()).unwrap_or(2400);
     let value = args.get(1).is_some_and(|a| a == "value");
     let mut sources = Sources::new();
@@ -99,25 +170,36 @@ fn main() {
         .num_threads(1)
         .build()
         .unwrap();
-    let (raster_s, quant_s, enc8_s, enc16_s, sizes) = pool.install(|| {
-        let c = Instant::now();
+    // CPU time of each stage on the pool's one thread.
+    let (raster_s, white_s, quant_s, enc8_s, enc16_s, sizes) = pool.install(|| {
+        let c = thread_cpu_s();
         let frame = Frame::sample(&field, &model);
-        let raster_s = c.elapsed().as_secs_f64();
+        let raster_s = thread_cpu_s() - c;
+        let c = thread_cpu_s();
         let cal = frame.calibration(&field);
-        let c = Instant::now();
+        let white_s = thread_cpu_s() - c;
+        let c = thread_cpu_s();
         let (_, img) = frame.images(&field, &cal);
-        let quant_s = c.elapsed().as_secs_f64();
-        let c = Instant::now();
+        let quant_s = thread_cpu_s() - c;
+        let c = thread_cpu_s();
         let p8 = encode_fast(1280, 800, Pixels::Gray8(&img.gray8));
-        let enc8_s = c.elapsed().as_secs_f64();
-        let c = Instant::now();
+        let enc8_s = thread_cpu_s() - c;
+        let c = thread_cpu_s();
         let p16 = encode_fast(1280, 800, Pixels::Gray16(&img.gray16));
-        let enc16_s = c.elapsed().as_secs_f64();
-        (raster_s, quant_s, enc8_s, enc16_s, (p8.len(), p16.len()))
+        let enc16_s = thread_cpu_s() - c;
+        (
+            raster_s,
+            white_s,
+            quant_s,
+            enc8_s,
+            enc16_s,
+            (p8.len(), p16.len()),
+        )
     });
     println!(
-        "one frame on 1 thread: raster {:.1} ms, quantise {:.1} ms, encode 8-bit {:.1} ms ({} kB), 16-bit {:.1} ms ({} kB)",
+        "one frame on 1 thread, CPU: raster {:.1} ms, white {:.1} ms, quantise {:.1} ms, encode 8-bit {:.1} ms ({} kB), 16-bit {:.1} ms ({} kB)",
         raster_s * 1e3,
+        white_s * 1e3,
         quant_s * 1e3,
         enc8_s * 1e3,
         sizes.0 / 1000,

@@ -614,13 +614,24 @@ fn build_all(
                     b.set_message(map_message(&field.name, region, p));
                 }
             };
-            let built = stmc::build::build_field_observed(
-                &out.program,
-                field,
-                &tick,
-                &sample_tick,
-                &map_progress,
-            );
+            // A sequence's frames are spooled where they will be written.
+            let built = match (dir, run.partition) {
+                (Some(dir), None) => stmc::build::build_field_beside(
+                    &out.program,
+                    field,
+                    &tick,
+                    &sample_tick,
+                    &map_progress,
+                    dir,
+                ),
+                _ => stmc::build::build_field_observed(
+                    &out.program,
+                    field,
+                    &tick,
+                    &sample_tick,
+                    &map_progress,
+                ),
+            };
             if let Some(b) = bar {
                 b.finish_and_clear();
             }

@@ -391,9 +391,14 @@ fn example_images_are_snapshots() {
                 );
                 // A field in time: every frame as written, and the sequence's index.
                 if let Some(seq) = &b.sequence {
-                    let frames = |pngs: &[Vec<u8>], deep: bool| -> u64 {
+                    let frames = |deep: bool| -> u64 {
                         hash(seq.distinct.image_of.iter().flat_map(|&k| {
-                            let img = image::load_from_memory(&pngs[k]).unwrap();
+                            let png = if deep {
+                                seq.frames.png16(k)
+                            } else {
+                                seq.frames.png8(k)
+                            };
+                            let img = image::load_from_memory(&png).unwrap();
                             if deep {
                                 img.to_luma16()
                                     .into_raw()
@@ -408,9 +413,9 @@ fn example_images_are_snapshots() {
                     text += &format!(
                         "{} frames ({} distinct images)\n8-bit frames fnv1a {:016x}\n16-bit frames fnv1a {:016x}\n{}",
                         seq.specs.len(),
-                        seq.png8.len(),
-                        frames(&seq.png8, false),
-                        frames(&seq.png16, true),
+                        seq.frames.len(),
+                        frames(false),
+                        frames(true),
                         seq.index.to_json()
                     );
                 }

@@ -208,7 +208,7 @@ fn every_frame_is_the_static_build_of_its_phase() {
         let mut whites = Vec::new();
         for s in &seq.specs {
             let i = seq.distinct.image_of[s.index];
-            let (png8, png16) = (&seq.png8[i], &seq.png16[i]);
+            let (png8, png16) = (&seq.frames.png8(i), &seq.frames.png16(i));
             let shown = field.at(s.sample_s);
             let mut alone = shown.field.clone();
             alone.projector.white = White::Value(white);
@@ -281,7 +281,7 @@ fn frames_identical_by_construction_are_rendered_once() {
     assert_eq!(d.first, [0, 1]);
     let built = build(&program, &field);
     let seq = built.sequence.as_ref().unwrap();
-    assert_eq!(seq.png8.len(), 2);
+    assert_eq!(seq.frames.len(), 2);
     let lp = seq.index.loop_from.as_ref().unwrap();
     assert_eq!((lp.frame, lp.start_s, lp.period_s), (0, 0.0, 20.0));
     // The varying phase of the relay: each of its frames is its own image.
@@ -407,7 +407,7 @@ field f {
     let mut fades = 0;
     for s in &seq.specs {
         let shown = field.at(s.sample_s);
-        let png8 = &seq.png8[seq.distinct.image_of[s.index]];
+        let png8 = &seq.frames.png8(seq.distinct.image_of[s.index]);
         let static_build = |f: &Field| {
             let mut f = f.clone();
             f.projector.white = White::Value(white);

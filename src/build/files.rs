@@ -82,7 +82,8 @@ pub fn remove_stale(dir: &Path) {
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
         if let Some(pid) = name.strip_prefix(STAGING_PREFIX) {
-            let pid: Option<u32> = pid.parse().ok();
+            // `PID`, or `PID-spool-N` for a spool (`Spool`).
+            let pid: Option<u32> = pid.split('-').next().and_then(|p| p.parse().ok());
             if pid.is_some_and(|p| p != me && !alive(p)) {
                 let _ = std::fs::remove_dir_all(e.path());
             }
@@ -129,18 +130,29 @@ pub fn write_set_with_folders(
         .map(|(n, f)| {
             (
                 n.clone(),
-                f.iter().map(|(m, b)| (m.clone(), b.as_slice())).collect(),
+                f.iter()
+                    .map(|(m, b)| (m.clone(), Content::Bytes(b.as_slice())))
+                    .collect(),
             )
         })
         .collect();
     write_set_with_folder_refs(dir, files, &refs)
 }
 
-/// Files `(name, bytes)` borrowed: a frame sequence names one image under many
-/// frames' names without copying it.
-pub type FileRefs<'a> = Vec<(String, &'a [u8])>;
+/// What a file of a folder holds: bytes in memory, or a file already written in
+/// a [`Spool`] (staged by a hard link where it can be, else a copy).
+#[derive(Clone, Copy)]
+pub enum Content<'a> {
+    Bytes(&'a [u8]),
+    /// The file of this name in the spool.
+    Spooled(&'a Spool, &'a str),
+}
 
-/// [`write_set_with_folders`], the folders' files borrowed.
+/// Files `(name, content)` borrowed: a frame sequence names one image under many
+/// frames' names without copying it in memory.
+pub type FileRefs<'a> = Vec<(String, Content<'a>)>;
+
+/// [`write_set_with_folders`], the folders' files borrowed or spooled.
 pub fn write_set_with_folder_refs(
     dir: &Path,
     files: &[(String, Vec<u8>)],
@@ -167,10 +179,111 @@ pub fn write_set_with_folder_refs(
     result
 }
 
+/// A folder of files written one by one while a build runs (a sequence's
+/// encoded frames, so they are never all held in memory), beside the outputs
+/// they will join: `DIR/.stmc-tmp-PID-spool-N/`. It is no output: a set staged
+/// later takes its files ([`Content::Spooled`]), and the folder is removed when
+/// the spool is dropped, by an interrupt ([`on_interrupt`]) or, after a crash,
+/// by the next build into `DIR` ([`remove_stale`]). A write that fails is kept
+/// and returned by [`Spool::check`], so the set is then refused whole.
+pub struct Spool {
+    dir: PathBuf,
+    /// The output folder, when the spool had to create it: removed again on drop
+    /// if nothing else was written into it.
+    created: Option<PathBuf>,
+    error: Mutex<Option<WriteError>>,
+    /// Files already hard-linked into a staged set: any further name is a copy.
+    lent: Mutex<std::collections::HashSet<String>>,
+}
+
+impl Spool {
+    /// A new spool in `near` (created if missing). On failure the spool holds the
+    /// error and takes no files.
+    pub fn new(near: &Path) -> Spool {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        static NEXT: AtomicUsize = AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        let dir = near.join(format!("{STAGING_PREFIX}{}-spool-{n}", std::process::id()));
+        let created = (!near.exists()).then(|| near.to_path_buf());
+        let made = std::fs::create_dir_all(near).and_then(|()| {
+            remove_stale(near);
+            let mut open = staging();
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir(&dir)?;
+            open.push(dir.clone());
+            Ok(())
+        });
+        Spool {
+            error: Mutex::new(made.err().map(|e| fail(&dir, &e))),
+            dir,
+            created,
+            lent: Mutex::default(),
+        }
+    }
+
+    /// Stage the spooled file `name` at `path`: a hard link the first time (no
+    /// bytes move), a copy for each further name of it (so no two outputs share
+    /// an inode) or where links do not work (another file system).
+    fn stage(&self, name: &str, path: &Path) -> io::Result<()> {
+        let from = self.path(name);
+        let mut lent = self.lent.lock().unwrap_or_else(|e| e.into_inner());
+        if !lent.contains(name) && std::fs::hard_link(&from, path).is_ok() {
+            lent.insert(name.to_string());
+            return Ok(());
+        }
+        drop(lent);
+        std::fs::copy(&from, path)?;
+        std::fs::File::open(path)?.sync_all()
+    }
+
+    /// Where the file `name` is (or would be) spooled.
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// Write the file `name`; after a failure (this one or an earlier one)
+    /// nothing more is written.
+    pub fn put(&self, name: &str, bytes: &[u8]) {
+        if self.lock().is_some() {
+            return;
+        }
+        if let Err(e) = write_file(&self.path(name), bytes) {
+            self.lock().get_or_insert(fail(&self.path(name), &e));
+        }
+    }
+
+    /// The first write that failed, if any.
+    pub fn check(&self) -> Result<(), WriteError> {
+        match &*self.lock() {
+            Some(e) => Err(WriteError {
+                path: e.path.clone(),
+                reason: e.reason.clone(),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Option<WriteError>> {
+        self.error.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl Drop for Spool {
+    fn drop(&mut self) {
+        let mut open = staging();
+        let _ = std::fs::remove_dir_all(&self.dir);
+        open.retain(|d| d != &self.dir);
+        if let Some(d) = &self.created {
+            // Only if empty: the outputs may have been written there since.
+            let _ = std::fs::remove_dir(d);
+        }
+    }
+}
+
 /// One entry of a set: a file's bytes, or a folder of files.
 enum Entry<'a> {
     File(&'a [u8]),
-    Folder(&'a [(String, &'a [u8])]),
+    Folder(&'a [(String, Content<'a>)]),
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
@@ -192,8 +305,12 @@ fn stage_and_commit(
             Entry::File(bytes) => write_file(&tmp, bytes).map_err(|e| fail(path, &e))?,
             Entry::Folder(inner) => {
                 std::fs::create_dir(&tmp).map_err(|e| fail(path, &e))?;
-                for (n, bytes) in inner.iter() {
-                    write_file(&tmp.join(n), bytes).map_err(|e| fail(&path.join(n), &e))?;
+                for (n, content) in inner.iter() {
+                    match content {
+                        Content::Bytes(bytes) => write_file(&tmp.join(n), bytes),
+                        Content::Spooled(spool, name) => spool.stage(name, &tmp.join(n)),
+                    }
+                    .map_err(|e| fail(&path.join(n), &e))?;
                 }
             }
         }
@@ -323,6 +440,67 @@ mod tests {
             .map(|e| e.file_name().to_string_lossy().into_owned())
             .collect();
         assert_eq!(left.len(), 2, "{left:?}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+    /// Spooled files join a set as its folder's files (one of them under two
+    /// names: the second a copy, not a link); a spool whose write failed refuses
+    /// the set whole; a dropped spool leaves nothing, not even the output folder
+    /// it had to create.
+    #[test]
+    fn spooled_files_join_a_set_whole_or_not_at_all() {
+        let dir = std::env::temp_dir().join(format!("stmc-spool-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let spool = Spool::new(&dir);
+        spool.put("a", b"one");
+        spool.put("b", b"two");
+        spool.check().unwrap();
+        let folder = |s: &'static str| {
+            vec![(
+                "f".to_string(),
+                vec![
+                    ("0.png".to_string(), Content::Spooled(&spool, s)),
+                    ("1.png".to_string(), Content::Spooled(&spool, s)),
+                    ("2.png".to_string(), Content::Spooled(&spool, "b")),
+                ],
+            )]
+        };
+        let side = vec![("f.json".to_string(), b"{}".to_vec())];
+        write_set_with_folder_refs(&dir, &side, &folder("a")).unwrap();
+        let read = |n: &str| std::fs::read(dir.join("f").join(n)).unwrap();
+        assert_eq!(
+            (read("0.png"), read("1.png")),
+            (b"one".to_vec(), b"one".to_vec())
+        );
+        assert_eq!(read("2.png"), b"two");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            let links = |n: &str| std::fs::metadata(dir.join("f").join(n)).unwrap().nlink();
+            // `0.png` shares the spooled file's inode (until the spool goes); the
+            // second name is a copy of its own.
+            assert_eq!((links("0.png"), links("1.png")), (2, 1));
+        }
+        // A write that failed: the set is refused, the previous one stays.
+        let bad = Spool::new(&dir);
+        bad.put("x/y.png", b"z");
+        bad.put("c", b"three");
+        assert!(bad.check().is_err());
+        assert!(!bad.path("c").exists(), "nothing after a failure");
+        drop(bad);
+        drop(spool);
+        let mut left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["f", "f.json"]);
+        std::fs::remove_dir_all(&dir).ok();
+        // A spool that created its folder removes it when nothing else came.
+        let fresh = dir.join("new");
+        let _ = std::fs::remove_dir_all(&dir);
+        drop(Spool::new(&fresh));
+        assert!(!fresh.exists());
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -163,6 +163,27 @@ pub fn build_field(
     build_field_observed(program, field, tick, &|_| tick(), &|_, _| {})
 }
 
+/// [`build_field_observed`], with a sequence's encoded frames spooled in the
+/// folder `out` as they are made (`files::Spool`): where its outputs will be
+/// written, so staging them there moves no bytes. [`build_field_observed`]
+/// spools in the system's temporary folder.
+pub fn build_field_beside(
+    program: &Program,
+    field: &Field,
+    tick: &(dyn Fn() + Sync),
+    samples: &(dyn Fn(bool) + Sync),
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
+    out: &Path,
+) -> Result<Built, Vec<Diagnostic>> {
+    if let Some(d) = cost_check(field) {
+        return Err(vec![d]);
+    }
+    if field.timeline.is_some() {
+        return timed::build(program, field, tick, samples, maps, out);
+    }
+    build_field_observed(program, field, tick, samples, maps)
+}
+
 /// [`build_field`], with `tick` once per nominal robot, `samples` once per sample
 /// (with whether it met its block's expectations, `verify::ticks::sample_ok`), and
 /// `maps` told (region name, report) how each region's conformal map solve goes,
@@ -178,7 +199,7 @@ pub fn build_field_observed(
         return Err(vec![d]);
     }
     if field.timeline.is_some() {
-        return timed::build(program, field, tick, samples, maps);
+        return timed::build(program, field, tick, samples, maps, &std::env::temp_dir());
     }
     let mut timings = Timings::default();
     let (mut model, joints, field) = place_and_check(program, field, &mut timings, maps)?;
@@ -550,10 +571,15 @@ impl Built {
         if maps {
             set.extend(self.encode_maps());
         }
-        let mut frames: Vec<(String, &[u8])> = Vec::with_capacity(2 * seq.specs.len());
+        let spool = &seq.frames.spool;
+        if let Err(e) = spool.check() {
+            return (Err(e), OutputTimings::default());
+        }
+        let mut frames: files::FileRefs = Vec::with_capacity(2 * seq.specs.len());
         for (e, &i) in seq.index.frames.iter().zip(&seq.distinct.image_of) {
-            frames.push((e.file.clone(), &seq.png8[i]));
-            frames.push((e.file16.clone(), &seq.png16[i]));
+            let (n8, n16) = &seq.frames.names[i];
+            frames.push((e.file.clone(), files::Content::Spooled(spool, n8)));
+            frames.push((e.file16.clone(), files::Content::Spooled(spool, n16)));
         }
         let encode_s = clock.elapsed().as_secs_f64();
         let clock = Instant::now();

@@ -5,14 +5,18 @@
 //! quantise and encode, so no sequence of full rasters is ever held), one
 //! calibration for all, then the timed verification.
 
+use std::path::Path;
 use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::files::Spool;
 use super::{Built, Timings, map_report, stats_warnings};
 use crate::check::adjacency::{self, Joint};
 use crate::diagnostic::Diagnostic;
-use crate::emit::sequence::{Distinct, Frame, FramesIndex, sequence_white, worst_stats};
+use crate::emit::sequence::{
+    Distinct, Frame, FramesIndex, SharedIndex, sequence_white, worst_stats,
+};
 use crate::emit::{Images, Raster, calibrate, preview};
 use crate::place::FieldModel;
 use crate::png::{Pixels, encode_fast};
@@ -27,12 +31,41 @@ use crate::verify::timed::{Frames, verify_timed};
 pub struct Sequence {
     pub specs: Vec<FrameSpec>,
     pub distinct: Distinct,
-    /// Per distinct image (`Distinct::first` order): the 8-bit and 16-bit PNGs.
-    pub png8: Vec<Vec<u8>>,
-    pub png16: Vec<Vec<u8>>,
+    /// Per distinct image (`Distinct::first` order): the 8-bit and 16-bit PNGs,
+    /// spooled as they were made.
+    pub frames: Encoded,
     pub index: FramesIndex,
     /// `NAME.apng`.
     pub preview: Vec<u8>,
+}
+
+/// A sequence's encoded images, each written into a spool (`files::Spool`) as
+/// soon as it is made: memory holds the frames in flight, not the sequence.
+pub struct Encoded {
+    pub spool: Spool,
+    /// Per distinct image: the spooled names of its 8-bit and 16-bit PNG.
+    pub names: Vec<(String, String)>,
+}
+
+impl Encoded {
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    /// Image `k`'s 8-bit PNG, read back (empty if the spool failed: see
+    /// `Spool::check`).
+    pub fn png8(&self, k: usize) -> Vec<u8> {
+        std::fs::read(self.spool.path(&self.names[k].0)).unwrap_or_default()
+    }
+
+    /// Image `k`'s 16-bit PNG, read back.
+    pub fn png16(&self, k: usize) -> Vec<u8> {
+        std::fs::read(self.spool.path(&self.names[k].1)).unwrap_or_default()
+    }
 }
 
 /// What checking every frame found: the models to render (one per distinct
@@ -168,10 +201,9 @@ pub fn check(
 /// The first image's 16-bit pixels, raster and virtual coordinates per region.
 type First = (Vec<u16>, Raster, Vec<Vec<Option<num_complex::Complex64>>>);
 
-/// One distinct image, rendered with the sequence's calibration.
+/// One distinct image, rendered with the sequence's calibration (its PNGs
+/// already spooled).
 struct Rendered {
-    png8: Vec<u8>,
-    png16: Vec<u8>,
     /// The 8-bit image, kept when robots are verified on it (or it is the first).
     gray8: Option<Vec<u8>>,
     /// The first image's 16-bit image and raster (for `Built`).
@@ -180,26 +212,59 @@ struct Rendered {
     stats: crate::emit::IntensityStats,
 }
 
+/// Bytes of rasters the white pass may keep for the render pass, which then
+/// quantises them without sampling them again (the first images, in order); the
+/// rest are sampled twice. Images scaled from a shared index are cheap to remake
+/// and never kept.
+const HELD_RASTERS: usize = 256 << 20;
+
+/// Bytes of shared index rasters (`SharedIndex`) held through the build.
+const SHARED_INDEX: usize = 256 << 20;
+
 /// The white of the whole sequence, choosing each image's own by the policy and
 /// combining them (`emit::sequence::sequence_white`); `white I` needs no pass.
-fn white(field: &Field, models: &[FieldModel]) -> f64 {
+/// Returns with it the frames kept for the render pass (see [`HELD_RASTERS`]).
+fn white(field: &Field, models: &[FieldModel], shared: &SharedIndex) -> (f64, Vec<Option<Frame>>) {
     if let White::Value(v) = field.projector.white {
-        return if v > 0.0 { v } else { 1.0 };
+        return (if v > 0.0 { v } else { 1.0 }, Vec::new());
     }
-    let whites: Vec<f64> = models
-        .par_iter()
-        .map(|m| Frame::sample(field, m).calibration(field).white)
+    let px = field.width_px as usize * field.height_px as usize;
+    let per = px * (std::mem::size_of::<f64>() + 1);
+    let mut held = 0usize;
+    let keep: Vec<bool> = (0..models.len())
+        .map(|k| {
+            let fits = shared.group_of[k].is_none() && held + per <= HELD_RASTERS;
+            if fits {
+                held += per;
+            }
+            fits
+        })
         .collect();
-    sequence_white(field, &whites)
+    let (whites, frames): (Vec<f64>, Vec<Option<Frame>>) = (0..models.len())
+        .into_par_iter()
+        .map(|k| {
+            let mut frame = shared.frame(field, models, k);
+            let w = frame.white(field);
+            if k != 0 {
+                // Only the first image's virtual coordinates go on (`Built`).
+                frame.virtual_coords = Vec::new();
+            }
+            (w, keep[k].then_some(frame))
+        })
+        .unzip();
+    (sequence_white(field, &whites), frames)
 }
 
-/// Build a time-varying field (see the module's comment).
+/// Build a time-varying field (see the module's comment), spooling the encoded
+/// frames in the folder `near` (where the outputs will go, so staging them there
+/// moves no bytes).
 pub fn build(
     program: &Program,
     field: &Field,
     tick: &(dyn Fn() + Sync),
     samples: &(dyn Fn(bool) + Sync),
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
+    near: &Path,
 ) -> Result<Built, Vec<Diagnostic>> {
     let tl = field.timeline.as_ref().expect("a field with a timeline");
     let mut timings = Timings::default();
@@ -224,8 +289,11 @@ pub fn build(
 
     let clock = Instant::now();
     let (w, h) = (field.width_px as usize, field.height_px as usize);
+    let shared = SharedIndex::of(field, &models, SHARED_INDEX);
+    let (white, mut held) = white(field, &models, &shared);
+    held.resize_with(models.len(), || None);
     let cal = Calibration {
-        white: white(field, &models),
+        white,
         // The response and flat field over the frame; white is the sequence's.
         ..calibrate(
             &field.projector,
@@ -242,16 +310,20 @@ pub fn build(
     }
     let plan = preview::plan(&specs, &distinct.image_of, tl.horizon_s);
     let keep8 = !field.verifies.is_empty();
-    let rendered: Vec<Rendered> = models
-        .par_iter()
+    let spool = Spool::new(near);
+    let names: Vec<(String, String)> = (0..models.len())
+        .map(|k| (format!("{k:05}.png"), format!("{k:05}.16.png")))
+        .collect();
+    let rendered: Vec<Rendered> = held
+        .into_par_iter()
         .enumerate()
-        .map(|(k, m)| {
-            let frame = Frame::sample(field, m);
+        .map(|(k, frame)| {
+            let frame = frame.unwrap_or_else(|| shared.frame(field, &models, k));
             let coords = (k == 0).then(|| frame.virtual_coords.clone());
             let (raster, img) = frame.images(field, &cal);
+            spool.put(&names[k].0, &encode_fast(w, h, Pixels::Gray8(&img.gray8)));
+            spool.put(&names[k].1, &encode_fast(w, h, Pixels::Gray16(&img.gray16)));
             Rendered {
-                png8: encode_fast(w, h, Pixels::Gray8(&img.gray8)),
-                png16: encode_fast(w, h, Pixels::Gray16(&img.gray16)),
                 small: plan
                     .iter()
                     .any(|&(i, _)| i == k)
@@ -315,7 +387,6 @@ pub fn build(
         &verification,
         warnings.iter().map(|d| d.message.clone()).collect(),
     );
-    let (png8, png16) = rendered.into_iter().map(|r| (r.png8, r.png16)).unzip();
     Ok(Built {
         name: field.name.clone(),
         model: base,
@@ -331,8 +402,7 @@ pub fn build(
             index: FramesIndex::new(field, tl, &specs, cal.white),
             specs,
             distinct,
-            png8,
-            png16,
+            frames: Encoded { spool, names },
             preview,
         }),
     })

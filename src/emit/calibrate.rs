@@ -13,30 +13,38 @@ use crate::resolve::program::{Projector, White};
 /// Choose white for a raster by the projector's policy, and lay the flat field (if
 /// any) over the raster's frame.
 pub fn calibrate(p: &Projector, r: &Raster) -> Calibration {
-    let mut valid: Vec<f64> = r
-        .values
-        .iter()
-        .copied()
-        .filter(|&v| is_valid(v) && v > 0.0)
-        .collect();
-    let white = match p.white {
-        White::Value(v) => v,
-        White::Max => valid.iter().copied().fold(0.0, f64::max),
-        White::Percentile(q) => {
-            valid.sort_by(f64::total_cmp);
-            valid
-                .get(((valid.len().max(1) - 1) as f64 * q).round() as usize)
-                .copied()
-                .unwrap_or(0.0)
-        }
-    };
+    calibrate_with(p, r.width, r.height, white_of(p, r.values.iter().copied()))
+}
+
+/// The calibration of a `width x height` frame whose white the policy chose as
+/// `white` ([`white_of`]); 1 when nothing was lit.
+pub fn calibrate_with(p: &Projector, width: usize, height: usize, white: f64) -> Calibration {
     Calibration {
         white: if white > 0.0 { white } else { 1.0 },
         response: p.response(),
         flat: p
             .flatfield
             .as_ref()
-            .map(|(_, f)| Arc::new(f.resample(r.width, r.height))),
+            .map(|(_, f)| Arc::new(f.resample(width, height))),
+    }
+}
+
+/// The white the projector's policy picks from intensities (invalid and dark ones
+/// ignored), 0 when none is lit. `white max` folds without collecting, so a
+/// frame's white costs no copy of its raster.
+pub fn white_of(p: &Projector, values: impl Iterator<Item = f64>) -> f64 {
+    let lit = values.filter(|&v| is_valid(v) && v > 0.0);
+    match p.white {
+        White::Value(v) => v,
+        White::Max => lit.fold(0.0, f64::max),
+        White::Percentile(q) => {
+            let mut valid: Vec<f64> = lit.collect();
+            valid.sort_by(f64::total_cmp);
+            valid
+                .get(((valid.len().max(1) - 1) as f64 * q).round() as usize)
+                .copied()
+                .unwrap_or(0.0)
+        }
     }
 }
 
@@ -83,12 +91,115 @@ pub struct Images {
 impl Images {
     /// Quantise a raster: `inside` marks the pixels within regions (all of them for
     /// a field without regions), the only ones dithering spreads error between.
-    /// The 16-bit image, for analysis, is always plainly rounded.
+    /// The 16-bit image, for analysis, is always plainly rounded. One pass gives
+    /// the 16-bit level, the plain 8-bit level (the image itself without
+    /// dithering) and the stats, with one transfer per pixel.
     pub fn new(r: &Raster, inside: &[bool], cal: Calibration, dither: Dither) -> Images {
+        let len = r.values.len();
+        let n = len.max(1) as f64;
+        let resp = &cal.response;
+        let floor = resp.floor();
+        let dithered = dither != Dither::None;
+        // With dithering: the light asked of each pixel, relative to gray 255
+        // there, for `dither::quantise`.
+        let mut want: Vec<f64> = Vec::with_capacity(if dithered { len } else { 0 });
+        let mut gray8 = vec![0u8; len];
+        let mut gray16 = Vec::with_capacity(len);
+        let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut clipped, mut flat_clipped, mut below, mut dark, mut invalid) =
+            (0usize, 0usize, 0usize, 0usize, 0usize);
+        for (k, &i) in r.values.iter().enumerate() {
+            // `I = background / n`: a negative or NaN intensity is a negative or
+            // undefined index, and an infinite one an index of 0. None of them is
+            // light the projector can show: black, and counted invalid.
+            if !is_valid(i) {
+                if dithered {
+                    want.push(f64::NAN);
+                }
+                gray16.push(0);
+                invalid += 1;
+                continue;
+            }
+            // `i / white / flat`, its first quotient being `q`.
+            let q = i / cal.white;
+            let t = q / cal.flat_at(k);
+            if dithered {
+                want.push(t);
+            }
+            // One transfer per pixel for both depths (`level` is linear in `max`,
+            // bit for bit: `max * x`).
+            let level = resp.level(t.clamp(floor, 1.0), 1.0);
+            gray16.push(round(65535.0 * level) as u16);
+            let plain = round(255.0 * level);
+            // As `dither::quantise` rounds a pixel: light it cannot show is black.
+            if !dithered && t.is_finite() && t >= 0.0 {
+                gray8[k] = plain as u8;
+            }
+            min = min.min(i);
+            max = max.max(i);
+            clipped += usize::from(q > 1.0 + 1e-12);
+            let masked = inside[k] && t.is_finite();
+            flat_clipped += usize::from(masked && q <= 1.0 + 1e-12 && t > 1.0 + 1e-12);
+            below += usize::from(t < floor);
+            dark += usize::from(i > 0.0 && plain == 0.0 && t >= floor);
+        }
+        if dithered {
+            let mask: Vec<bool> = inside
+                .iter()
+                .zip(&want)
+                .map(|(&m, w)| m && w.is_finite())
+                .collect();
+            gray8 = dither::quantise(&want, &mask, r.width, r.height, resp, dither);
+        }
+        let mut used = [false; 256];
+        for &g in &gray8 {
+            used[g as usize] = true;
+        }
+        Images {
+            gray8,
+            gray16,
+            stats: IntensityStats {
+                min: if min.is_finite() { min } else { 0.0 },
+                max: if max.is_finite() { max } else { 0.0 },
+                white: cal.white,
+                clipped_fraction: clipped as f64 / n,
+                flatfield_clipped_fraction: cal.flat.is_some().then(|| flat_clipped as f64 / n),
+                below_floor_fraction: below as f64 / n,
+                dark_fraction: dark as f64 / n,
+                invalid_fraction: invalid as f64 / n,
+                gray_levels_used: used.iter().filter(|&&u| u).count(),
+            },
+            calibration: cal,
+        }
+    }
+}
+
+/// `x.round()` (half away from zero) for the levels of one pixel, without a libm
+/// call: for `0 < x < 2^32` the integer part is exact and so is `x - t`.
+/// Anything else (zeros, whose sign `f64::round` keeps, and NaN) takes
+/// `f64::round`.
+fn round(x: f64) -> f64 {
+    if x > 0.0 && x < 4_294_967_296.0 {
+        let t = f64::from(x as u32);
+        // Without a branch: the fraction is as likely above a half as below.
+        t + f64::from(u8::from(x - t >= 0.5))
+    } else {
+        x.round()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::projector::Response;
+
+    /// `Images::new` as it was before its passes were fused (quantise, then a
+    /// second pass for the 16-bit level and the stats): the fused pass must give
+    /// the same images and stats.
+    fn two_passes(r: &Raster, inside: &[bool], cal: &Calibration, dither: Dither) -> Images {
         let n = r.values.len().max(1) as f64;
         let resp = &cal.response;
         let floor = resp.floor();
-        // The light asked of each pixel, relative to gray 255 there.
         let want: Vec<f64> = r
             .values
             .iter()
@@ -107,24 +218,19 @@ impl Images {
             .map(|(&m, w)| m && w.is_finite())
             .collect();
         let gray8 = dither::quantise(&want, &mask, r.width, r.height, resp, dither);
-        let mut gray16 = Vec::with_capacity(r.values.len());
+        let mut gray16 = Vec::new();
         let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
         let (mut clipped, mut flat_clipped, mut below, mut dark, mut invalid) =
             (0usize, 0usize, 0usize, 0usize, 0usize);
         let mut used = [false; 256];
         for (k, &i) in r.values.iter().enumerate() {
             used[gray8[k] as usize] = true;
-            // `I = background / n`: a negative or NaN intensity is a negative or
-            // undefined index, and an infinite one an index of 0. None of them is
-            // light the projector can show: black, and counted invalid.
             if !is_valid(i) {
                 gray16.push(0);
                 invalid += 1;
                 continue;
             }
             let t = want[k];
-            // One transfer per pixel for both depths (`level` is linear in `max`,
-            // bit for bit: `max * x`).
             let level = resp.level(t.clamp(floor, 1.0), 1.0);
             gray16.push((65535.0 * level).round() as u16);
             min = min.min(i);
@@ -150,14 +256,93 @@ impl Images {
                 invalid_fraction: invalid as f64 / n,
                 gray_levels_used: used.iter().filter(|&&u| u).count(),
             },
-            calibration: cal,
+            calibration: cal.clone(),
         }
     }
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+    /// Every half level of both depths and its neighbours, and the values
+    /// outside the fast path, round as `f64::round` does.
+    #[test]
+    fn the_fast_round_is_f64_round() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            -0.5,
+            0.49999999999999994,
+            1e-300,
+            4_294_967_295.5,
+            4_294_967_296.0,
+            1e20,
+            f64::NAN,
+            f64::INFINITY,
+        ];
+        for g in 0..=65536u32 {
+            let h = f64::from(g) + 0.5;
+            xs.extend([f64::from(g), h, h.next_down(), h.next_up()]);
+        }
+        for x in xs {
+            assert_eq!(round(x).to_bits(), x.round().to_bits(), "{x:e}");
+        }
+    }
+
+    /// One pass gives the images and stats of quantising first and measuring after,
+    /// for each response (linear, a power law with a floor, a measured table), with
+    /// and without a flat field, every dithering, on light that spans the floor,
+    /// white and beyond, invalid pixels and pixels outside regions.
+    #[test]
+    fn one_pass_quantises_as_two_did() {
+        let (w, h) = (61, 37);
+        let values: Vec<f64> = (0..w * h)
+            .map(|k| match k % 97 {
+                0 => f64::NAN,
+                1 => -0.5,
+                2 => f64::INFINITY,
+                3 => 0.0,
+                _ => 1.3 * ((k as f64 * 0.7371).sin() * 0.5 + 0.5).powi(3),
+            })
+            .collect();
+        let r = Raster {
+            width: w,
+            height: h,
+            values,
+        };
+        let inside: Vec<bool> = (0..w * h).map(|k| k % 13 != 0).collect();
+        let mut table = [0.0; 256];
+        for (g, t) in table.iter_mut().enumerate() {
+            // Flat at the dark end, as a measured curve may be.
+            *t = (0.004f64).max((g as f64 / 255.0).powf(2.2));
+        }
+        let flat: Vec<f64> = (0..w * h)
+            .map(|k| 0.7 + 0.3 * ((k % w) as f64 / w as f64))
+            .collect();
+        for response in [
+            Response::Power {
+                gamma: 1.0,
+                floor: 0.0,
+            },
+            Response::Power {
+                gamma: 2.2,
+                floor: 0.02,
+            },
+            Response::Table(Arc::new(table)),
+        ] {
+            for flat in [None, Some(Arc::new(flat.clone()))] {
+                for dither in [Dither::None, Dither::Diffusion, Dither::Ordered] {
+                    let cal = Calibration {
+                        white: 1.1,
+                        response: response.clone(),
+                        flat: flat.clone(),
+                    };
+                    let one = Images::new(&r, &inside, cal.clone(), dither);
+                    let two = two_passes(&r, &inside, &cal, dither);
+                    let what = format!("{response:?} flat {} {dither:?}", flat.is_some());
+                    assert_eq!(one.gray8, two.gray8, "{what}");
+                    assert_eq!(one.gray16, two.gray16, "{what}");
+                    assert_eq!(one.stats, two.stats, "{what}");
+                }
+            }
+        }
+    }
 
     fn raster(values: Vec<f64>) -> Raster {
         Raster {

@@ -5,7 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Images, IntensityStats, Raster, calibrate};
+use super::calibrate::{calibrate_with, white_of};
+use super::{Images, IntensityStats, Raster};
 use crate::place::FieldModel;
 use crate::projector::Calibration;
 use crate::resolve::program::{Field, White};
@@ -85,24 +86,44 @@ impl Frame {
         }
     }
 
-    /// The raster with pixels outside every region left out (NaN), as white is
-    /// chosen from it.
-    fn lit(&self) -> Raster {
-        Raster {
-            values: self
-                .raster
-                .values
-                .iter()
-                .zip(&self.inside)
-                .map(|(&v, &i)| if i { v } else { f64::NAN })
-                .collect(),
-            ..self.raster.clone()
+    /// A frame of a model without regions whose layers' index `n` at each pixel
+    /// centre is `index` ([`SharedIndex`]): `background / n`, the last operation
+    /// of `FieldModel::intensity` there, so the same bits as [`Frame::sample`].
+    pub fn scaled(field: &Field, model: &FieldModel, index: &[f64]) -> Frame {
+        debug_assert!(model.regions.is_empty() && model.fading_from.is_none());
+        let b = model.background;
+        Frame {
+            raster: Raster {
+                width: field.width_px as usize,
+                height: field.height_px as usize,
+                values: index.iter().map(|&n| b / n).collect(),
+            },
+            inside: vec![true; index.len()],
+            virtual_coords: Vec::new(),
         }
+    }
+
+    /// The white a static build of this frame alone would choose (pixels outside
+    /// every region left out), without copying the raster.
+    pub fn white(&self, field: &Field) -> f64 {
+        let lit = self
+            .raster
+            .values
+            .iter()
+            .zip(&self.inside)
+            .map(|(&v, &i)| if i { v } else { f64::NAN });
+        let w = white_of(&field.projector, lit);
+        if w > 0.0 { w } else { 1.0 }
     }
 
     /// The calibration a static build of this frame alone would choose.
     pub fn calibration(&self, field: &Field) -> Calibration {
-        calibrate(&field.projector, &self.lit())
+        calibrate_with(
+            &field.projector,
+            self.raster.width,
+            self.raster.height,
+            self.white(field),
+        )
     }
 
     /// Quantise with the sequence's calibration `cal`, pixels outside every region
@@ -120,6 +141,74 @@ impl Frame {
             field.projector.dither,
         );
         (self.raster, img)
+    }
+}
+
+/// Images whose fields have the same layers, bit for bit (`Layer::same`), and no
+/// regions or fade, differ only by their background, a factor of the whole field
+/// (`I = background / n`): a pulse `background 1 + 0.5 sin(…)`. Their index `n`
+/// is sampled once per group and each image is `background / n` per pixel
+/// ([`Frame::scaled`]), the same bits as sampling it directly since that division
+/// is the last operation either way. Only groups of two images or more are
+/// shared, while their index rasters fit in `budget` bytes.
+pub struct SharedIndex {
+    /// Per image (`Distinct::first` order): its group, if shared.
+    pub group_of: Vec<Option<usize>>,
+    /// Per group: `n` at each pixel centre, row-major from the top.
+    pub index: Vec<Vec<f64>>,
+}
+
+/// How many of the latest groups an image is compared with: frames that share
+/// their layers come in runs (a phase's frames), and a long sequence of frames
+/// that all differ must not cost a comparison per pair.
+const RECENT_GROUPS: usize = 16;
+
+impl SharedIndex {
+    pub fn of(field: &Field, models: &[FieldModel], budget: usize) -> SharedIndex {
+        let alone = |m: &FieldModel| m.regions.is_empty() && m.fading_from.is_none();
+        let same = |a: &FieldModel, b: &FieldModel| {
+            a.layers.len() == b.layers.len()
+                && a.layers.iter().zip(&b.layers).all(|(x, y)| x.same(y))
+        };
+        // Candidate groups: (representative image, members).
+        let mut groups: Vec<(usize, Vec<usize>)> = Vec::new();
+        for (k, m) in models.iter().enumerate() {
+            if !alone(m) {
+                continue;
+            }
+            let n = groups.len();
+            match groups[n.saturating_sub(RECENT_GROUPS)..]
+                .iter_mut()
+                .rev()
+                .find(|(r, _)| same(&models[*r], m))
+            {
+                Some((_, members)) => members.push(k),
+                None => groups.push((k, vec![k])),
+            }
+        }
+        let px = field.width_px as usize * field.height_px as usize;
+        let per = px * std::mem::size_of::<f64>();
+        let mut group_of = vec![None; models.len()];
+        let mut index = Vec::new();
+        for (r, members) in groups {
+            if members.len() < 2 || (index.len() + 1) * per > budget {
+                continue;
+            }
+            let m = &models[r];
+            for &k in &members {
+                group_of[k] = Some(index.len());
+            }
+            index.push(Raster::sample(field, |p| m.index(p)).values);
+        }
+        SharedIndex { group_of, index }
+    }
+
+    /// Image `k`'s frame: scaled from its group's index, or sampled.
+    pub fn frame(&self, field: &Field, models: &[FieldModel], k: usize) -> Frame {
+        match self.group_of[k] {
+            Some(g) => Frame::scaled(field, &models[k], &self.index[g]),
+            None => Frame::sample(field, &models[k]),
+        }
     }
 }
 
@@ -249,5 +338,112 @@ impl FramesIndex {
         let mut s = serde_json::to_string_pretty(self).expect("frame index serialises");
         s.push('\n');
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ir::{BinOp, Code, Local};
+    use crate::resolve::program::Program;
+    use crate::resolve::time::Motion;
+    use crate::resolve::{self, SearchPath};
+    use crate::source::Sources;
+
+    const FIELD: &str = "use lenses
+field p {
+  frame 64 x 40 px
+  pixel 20 um
+  rally at (0.2 mm, 0.1 mm)
+  lens bend: turn 90 deg in lens at (-0.2 mm, 0) radius 0.3 mm
+}
+";
+
+    /// `a + b t`.
+    fn linear(a: f64, b: f64) -> Code {
+        Code::Bin(
+            BinOp::Add,
+            Box::new(Code::Const(a)),
+            Box::new(Code::Bin(
+                BinOp::Mul,
+                Box::new(Code::Const(b)),
+                Box::new(Code::Local(Local::T)),
+            )),
+        )
+    }
+
+    /// The field over 10 s at 1 frame per s with a background `1 + 0.05 t`, and
+    /// the model of each frame.
+    fn pulse(moving_lens: bool) -> (Program, Field, Vec<FieldModel>) {
+        let mut sources = Sources::new();
+        let out = resolve::resolve_bytes(
+            &mut sources,
+            "p.stm",
+            None,
+            FIELD.into(),
+            &SearchPath::default(),
+        );
+        assert!(!out.has_errors());
+        let program = out.program;
+        let mut field = program.fields[0].clone();
+        if moving_lens {
+            field.placements[1].motion = Motion {
+                centre: Some([linear(-200.0, 3.0), Code::Const(0.0)]),
+                ..Motion::default()
+            };
+        }
+        field.timeline = Some(Timeline {
+            background: Some(linear(1.0, 0.05)),
+            phases: Vec::new(),
+            cycle_from: None,
+            frames_per_s: Some(1.0),
+            frames_span: None,
+            varies: true,
+            horizon_s: 10.0,
+        });
+        let base = FieldModel::new(&program, &field.at(0.0).field).unwrap();
+        let models: Vec<FieldModel> = field
+            .timeline
+            .as_ref()
+            .unwrap()
+            .frames()
+            .iter()
+            .map(|s| FieldModel::shown(&program, &field.at(s.sample_s), &base).unwrap())
+            .collect();
+        (program, field, models)
+    }
+
+    fn bits(f: &Frame) -> Vec<u64> {
+        f.raster.values.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// A field modulated as a whole by its background: every frame is scaled
+    /// from one shared index, and is the frame sampled directly, bit for bit.
+    #[test]
+    fn frames_differing_by_their_background_share_one_index_bit_for_bit() {
+        let (_, field, models) = pulse(false);
+        assert_eq!(models.len(), 10);
+        assert!(models[0].background != models[9].background);
+        let shared = SharedIndex::of(&field, &models, usize::MAX);
+        assert_eq!(shared.index.len(), 1);
+        assert!(shared.group_of.iter().all(|&g| g == Some(0)));
+        for (k, m) in models.iter().enumerate() {
+            let direct = Frame::sample(&field, m);
+            let scaled = shared.frame(&field, &models, k);
+            assert_eq!(bits(&scaled), bits(&direct), "frame {k}");
+            assert_eq!(scaled.inside, direct.inside);
+        }
+        // Without room for the index, nothing is shared.
+        let none = SharedIndex::of(&field, &models, 0);
+        assert!(none.group_of.iter().all(Option::is_none));
+    }
+
+    /// A lens that moves changes the layers: no frame shares another's index.
+    #[test]
+    fn frames_whose_layers_move_share_nothing() {
+        let (_, field, models) = pulse(true);
+        let shared = SharedIndex::of(&field, &models, usize::MAX);
+        assert!(shared.index.is_empty());
+        assert!(shared.group_of.iter().all(Option::is_none));
     }
 }

@@ -19,6 +19,9 @@ enum Op {
 /// Deepest stack a tape may use without touching the heap.
 const STACK: usize = 32;
 
+/// A stack deep enough for most metrics (`2 / (1 + r^2)` needs 3).
+const SHALLOW: usize = 6;
+
 #[derive(Clone, Debug)]
 pub struct Tape {
     ops: Vec<Op>,
@@ -51,19 +54,29 @@ impl Tape {
 
     /// The value at lens-local coordinates `[r, x, y, phi]`.
     pub fn eval<S: Scalar + Default>(&self, locals: &[S; 4]) -> S {
-        if self.depth <= STACK {
-            let mut stack = [S::default(); STACK];
-            self.run(locals, &mut stack)
-        } else {
-            let mut stack = vec![S::default(); self.depth];
-            self.run(locals, &mut stack)
-        }
+        self.eval_at(locals)
     }
 
     /// The value at volume lens-local coordinates `[r, x, y, phi, z]` (`r` the 3D
     /// radius).
     pub fn eval_3d<S: Scalar + Default>(&self, locals: &[S; 5]) -> S {
-        if self.depth <= STACK {
+        self.eval_at(locals)
+    }
+
+    /// Run the tape on a stack no deeper than it needs (a shallow one is cheap to
+    /// set up, and this runs once per pixel and layer); a tape that only reads a
+    /// coordinate (`intensity r`) is that coordinate, as running it would give.
+    fn eval_at<S: Scalar + Default, const N: usize>(&self, locals: &[S; N]) -> S {
+        if let [Op::Local(l)] = self.ops.as_slice() {
+            return locals
+                .get(*l as usize)
+                .copied()
+                .unwrap_or(S::constant(f64::NAN));
+        }
+        if self.depth <= SHALLOW {
+            let mut stack = [S::default(); SHALLOW];
+            self.run(locals, &mut stack)
+        } else if self.depth <= STACK {
             let mut stack = [S::default(); STACK];
             self.run(locals, &mut stack)
         } else {
@@ -75,6 +88,16 @@ impl Tape {
     /// Whether the tape reads a lens-local coordinate (so callers can skip `atan2`).
     pub fn uses(&self, l: Local) -> bool {
         self.ops.contains(&Op::Local(l))
+    }
+
+    /// Whether two tapes are the same program, constants bit for bit (so they give
+    /// the same bits at every point; `0.0` and `-0.0` differ).
+    pub fn same(&self, other: &Tape) -> bool {
+        self.ops.len() == other.ops.len()
+            && self.ops.iter().zip(&other.ops).all(|(a, b)| match (a, b) {
+                (Op::Const(x), Op::Const(y)) => x.to_bits() == y.to_bits(),
+                _ => a == b,
+            })
     }
 
     /// True when the body does not depend on the point (a uniform metric).

@@ -64,6 +64,35 @@ impl Layer {
         }
     }
 
+    /// Whether two layers give the same factor, bit for bit, at every frame point:
+    /// the same tape and kind, placed identically (every number compared by its
+    /// bits), the same footprint. Frames whose layers are all the same differ at
+    /// most by their background (`emit::sequence::SharedIndex`).
+    pub fn same(&self, o: &Layer) -> bool {
+        let bits = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        let foot = match (self.footprint, o.footprint) {
+            (Footprint::Whole, Footprint::Whole) => true,
+            (Footprint::Disk(a), Footprint::Disk(b)) | (Footprint::Band(a), Footprint::Band(b)) => {
+                a.to_bits() == b.to_bits()
+            }
+            _ => false,
+        };
+        self.tape.same(&o.tape)
+            && self.kind == o.kind
+            && bits(
+                &[
+                    self.centre[0],
+                    self.centre[1],
+                    self.size,
+                    self.cos,
+                    self.sin,
+                ],
+                &[o.centre[0], o.centre[1], o.size, o.cos, o.sin],
+            )
+            && foot
+            && self.uses_phi == o.uses_phi
+    }
+
     /// Lens-local `[r, x, y, phi]` of a frame point, in units of the size.
     pub fn locals<S: Scalar>(&self, p: [S; 2]) -> [S; 4] {
         let inv = 1.0 / self.size;

@@ -22,6 +22,7 @@ pub enum Response {
 impl Response {
     /// Relative light of the (possibly fractional) gray level `g` out of `max`
     /// (255 or 65535).
+    #[inline]
     pub fn light(&self, g: f64, max: f64) -> f64 {
         match self {
             Response::Power { gamma, floor } => floor + (1.0 - floor) * pow(g / max, *gamma),
@@ -41,6 +42,7 @@ impl Response {
 
     /// The continuous gray level in `0..=max` whose light is `q` (clamped to what the
     /// projector shows); on a flat stretch of a table, the lowest such level.
+    #[inline]
     pub fn level(&self, q: f64, max: f64) -> f64 {
         match self {
             Response::Power { gamma, floor } => {
@@ -66,6 +68,7 @@ impl Response {
 /// What is wrong with a response table, and where (byte ranges in its text).
 /// `x^e`, with the linear projector (`gamma 1`, the default) spared a `powf` per
 /// pixel: `pow(x, 1)` is `x` exactly, so the result is the same bits.
+#[inline]
 fn pow(x: f64, e: f64) -> f64 {
     if e == 1.0 { x } else { x.powf(e) }
 }
