@@ -4,6 +4,7 @@
 pub mod deflection;
 pub mod dual3;
 pub mod fold;
+pub mod lanes;
 pub mod ops;
 pub mod scalar;
 pub mod tape;

@@ -1,6 +1,7 @@
 //! A volume composed: every placed metric a factor of the index (1 outside its
 //! footprint, a ball for a lens), `I = background / (n₁ n₂ …)` as in 2D.
 
+use crate::eval::lanes::{Lanes4, lanewise};
 use crate::eval::{Dual3, Scalar, Tape};
 use crate::ir::MetricKind;
 use crate::resolve::program::{Footprint, Local, Program};
@@ -21,6 +22,8 @@ pub struct Layer3 {
     pub compose: bool,
     pub span: crate::source::Span,
     uses_phi: bool,
+    /// The body never branches on a value: four points may share one walk.
+    lanewise: bool,
 }
 
 impl Layer3 {
@@ -30,6 +33,7 @@ impl Layer3 {
         Layer3 {
             name: p.name.clone().unwrap_or_else(|| p.text.clone()),
             uses_phi: tape.uses(Local::Phi),
+            lanewise: lanewise(&metric.body),
             tape,
             kind: metric.kind,
             centre: p.centre,
@@ -43,6 +47,7 @@ impl Layer3 {
     }
 
     /// The index factor from lens-local coordinates, ignoring the footprint.
+    #[inline]
     pub fn factor<S: Scalar + Default>(&self, loc: &[S; 5]) -> S {
         let v = self.tape.eval_3d(loc);
         match self.kind {
@@ -61,6 +66,7 @@ impl Layer3 {
 
     /// Lens-local `[r, x, y, phi, z]` of a volume point, in units of the size;
     /// `r` is the 3D radius.
+    #[inline]
     pub fn locals<S: Scalar>(&self, p: [S; 3]) -> [S; 5] {
         let inv = S::constant(1.0 / self.size);
         let d: [S; 3] = std::array::from_fn(|i| p[i] - S::constant(self.centre[i]));
@@ -83,18 +89,63 @@ impl Layer3 {
         [r, x, y, phi, z]
     }
 
-    /// The index factor at a volume point, `None` outside the footprint.
-    pub fn index<S: Scalar + Default>(&self, p: [S; 3]) -> Option<S> {
-        let loc = self.locals(p);
-        let inside = match self.footprint {
+    /// Whether lens-local coordinates lie inside the footprint.
+    #[inline]
+    fn inside<S: Scalar>(&self, loc: &[S; 5]) -> bool {
+        match self.footprint {
             Footprint::Whole => true,
             Footprint::Disk(c) => loc[0].value() < c,
             Footprint::Band(c) => loc[2].value().abs() < c,
-        };
-        if !inside {
+        }
+    }
+
+    /// The index factor at a volume point, `None` outside the footprint.
+    pub fn index<S: Scalar + Default>(&self, p: [S; 3]) -> Option<S> {
+        let loc = self.locals(p);
+        if !self.inside(&loc) {
             return None;
         }
         Some(self.factor(&loc))
+    }
+
+    /// `index` at four points, bit for bit, multiplied into `n` where inside:
+    /// one walk of the tape on lanes when the body allows it, else one per point.
+    #[inline]
+    fn index4_into(&self, p: &[[f64; 3]; 4], n: &mut [f64; 4]) {
+        let mut loc = [[0.0; 5]; 4];
+        let mut inside = [false; 4];
+        let mut first = None;
+        for j in 0..4 {
+            loc[j] = self.locals(p[j]);
+            inside[j] = self.inside(&loc[j]);
+            if inside[j] && first.is_none() {
+                first = Some(j);
+            }
+        }
+        let Some(first) = first else { return };
+        if !self.lanewise {
+            for j in 0..4 {
+                if inside[j] {
+                    n[j] *= self.factor(&loc[j]);
+                }
+            }
+            return;
+        }
+        // Points outside take an inside point's coordinates: their lane is
+        // dropped, and must not wander where the body is undefined.
+        for j in 0..4 {
+            if !inside[j] {
+                loc[j] = loc[first];
+            }
+        }
+        let lanes: [Lanes4; 5] =
+            std::array::from_fn(|i| Lanes4([loc[0][i], loc[1][i], loc[2][i], loc[3][i]]));
+        let f = self.factor(&lanes).0;
+        for j in 0..4 {
+            if inside[j] {
+                n[j] *= f[j];
+            }
+        }
     }
 }
 
@@ -134,6 +185,16 @@ impl VolumeModel {
     /// The intensity robots see, `background / n`.
     pub fn intensity(&self, p: [f64; 3]) -> f64 {
         self.background / self.index(p)
+    }
+
+    /// `intensity` at four points (a finite robot's sensors), bit for bit.
+    pub fn intensity4(&self, p: [[f64; 3]; 4]) -> [f64; 4] {
+        let mut n = [1.0f64; 4];
+        for l in &self.layers {
+            l.index4_into(&p, &mut n);
+        }
+        let b = self.background;
+        [b / n[0], b / n[1], b / n[2], b / n[3]]
     }
 
     /// The intensity and its exact gradient (µm⁻¹).

@@ -36,15 +36,18 @@ pub struct Model3 {
     pub k: f64,
 }
 
+#[inline]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+#[inline]
 pub fn unit(a: [f64; 3]) -> [f64; 3] {
     let n = dot(a, a).sqrt();
     a.map(|c| c / n)
 }
 
+#[inline]
 pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
@@ -54,6 +57,7 @@ pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 /// A unit vector perpendicular to `chi` (unit): the start of the body axis `e1`.
+#[inline]
 pub fn perpendicular(chi: [f64; 3]) -> [f64; 3] {
     let seed = if chi[2].abs() < 0.9 {
         [0.0, 0.0, 1.0]
@@ -106,10 +110,11 @@ impl Model3 {
                 let ec = dot(e, c);
                 let e1 = unit(std::array::from_fn(|j| e[j] - ec * c[j]));
                 let e2 = cross(c, e1);
-                let at = |a: [f64; 3], s: f64| {
-                    f.intensity(std::array::from_fn(|j| p[j] + s * delta * a[j]))
+                let at = |a: [f64; 3], s: f64| -> [f64; 3] {
+                    std::array::from_fn(|j| p[j] + s * delta * a[j])
                 };
-                let (a1, b1, a2, b2) = (at(e1, 1.0), at(e1, -1.0), at(e2, 1.0), at(e2, -1.0));
+                let [a1, b1, a2, b2] =
+                    f.intensity4([at(e1, 1.0), at(e1, -1.0), at(e2, 1.0), at(e2, -1.0)]);
                 let (d1, d2) = ((a1 - b1) / (2.0 * delta), (a2 - b2) / (2.0 * delta));
                 (
                     self.k * 0.25 * (a1 + b1 + a2 + b2),

@@ -42,11 +42,13 @@ pub struct Trajectory3 {
 /// Points of the interpolant checked per step for closest approaches.
 const PER_STEP: usize = 32;
 
+#[inline]
 fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
     let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
     d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
 }
 
+#[inline]
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     dist2(a, b).sqrt()
 }
