@@ -7,7 +7,7 @@ use super::Report;
 /// Rows of the robots table shown before eliding.
 const ROBOT_ROWS: usize = 40;
 
-fn num(v: f64) -> String {
+pub(crate) fn num(v: f64) -> String {
     if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
         format!("{}", (v * 1e4).round() / 1e4)
     } else {

@@ -9,9 +9,11 @@ use std::fmt::Write;
 use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde::{Serialize, Serializer};
 
+use super::markdown::num;
 use crate::check::adjacency::Joint;
 use crate::emit::slices::Slices;
 use crate::resolve::volume::Volume;
+use crate::verify::Law;
 use crate::verify::expect::ExpectResult;
 use crate::verify::run::On;
 use crate::verify::volume::VolumeBlock;
@@ -88,6 +90,9 @@ pub struct VolumeReport {
     pub blocks: Vec<VolumeBlock>,
     /// Every block's expectations, in order.
     pub expectations: Vec<ExpectResult>,
+    /// What the metrics' laws predict against the robots on the analytic field
+    /// (`robot`: its place among the blocks' robots, in order, from 0).
+    pub laws: Vec<Law>,
     pub warnings: Vec<String>,
 }
 
@@ -97,6 +102,7 @@ impl VolumeReport {
         slices: &Slices,
         adjacency: Vec<Joint>,
         blocks: Vec<VolumeBlock>,
+        laws: Vec<Law>,
         warnings: Vec<String>,
     ) -> VolumeReport {
         let n = slices.values.len().max(1);
@@ -125,6 +131,7 @@ impl VolumeReport {
                 .flat_map(|b| b.expectations.iter().cloned())
                 .collect(),
             blocks,
+            laws,
             warnings,
         }
     }
@@ -158,6 +165,23 @@ impl VolumeReport {
         for e in &self.expectations {
             let mark = if e.passed { "pass" } else { "**FAIL**" };
             let _ = writeln!(s, "| {mark} | `{}` | {} |", e.text, e.detail);
+        }
+        if !self.laws.is_empty() {
+            let _ = writeln!(
+                s,
+                "\n## Laws\n\n| law | robot | predicted | simulated | rel. error |\n|---|---|---|---|---|"
+            );
+            for l in &self.laws {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {:.1e} |",
+                    l.law,
+                    l.robot,
+                    num(l.predicted),
+                    num(l.simulated),
+                    l.rel_err
+                );
+            }
         }
         let _ = writeln!(s, "\n## Robots\n");
         let _ = writeln!(

@@ -3,6 +3,7 @@
 //! and on the slices as emitted, and the judging of a volume's `verify` blocks.
 
 pub mod judge;
+pub mod laws;
 pub mod robot;
 pub mod scene;
 pub mod simulate;
