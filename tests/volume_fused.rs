@@ -79,3 +79,35 @@ fn branching_and_angular_metrics_read_four_points_as_four_readings() {
          lens k: turn 60 deg in lens at (-0.2, 0, 0.1) mm radius 0.2 mm\n}\n",
     );
 }
+
+/// The slices skip, row by row, lenses that cannot reach a row: every voxel is
+/// still exactly the model's intensity at its centre (lenses on tilted axes, a
+/// lens at the box's edge, and a band).
+#[test]
+fn slices_are_the_model_at_every_voxel_centre() {
+    let p = common::compile(
+        "use lenses\nvolume v {\n box 1 mm x 0.8 mm x 0.6 mm\n voxel 20 um\n background 1\n \
+         lens a: focus in lens at (0.2, 0.1, 0) mm radius 0.15 mm\n \
+         lens b: turn 60 deg in lens at (-0.25, -0.1, 0.05) mm radius 0.12 mm axis (1, 1, 1) rotate 30 deg\n \
+         lens c: retroreflect in lens at (0.5, 0.4, 0.3) mm radius 0.1 mm\n}\n",
+    );
+    let v = &p.volumes[0];
+    let model = VolumeModel::new(&p, v);
+    let s = stmc::emit::slices::sample(&model, v);
+    let [nx, ny, nz] = s.size;
+    let mut lit = 0;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let want = model.intensity(stmc::emit::slices::voxel_centre(v, i, j, k));
+                let got = s.values[(k * ny + j) * nx + i];
+                assert!(
+                    got.to_bits() == want.to_bits()
+                        || (got.is_nan() && (want.is_nan() || want <= 0.0))
+                );
+                lit += usize::from(want != 1.0);
+            }
+        }
+    }
+    assert!(lit > 1000, "the lenses are sampled ({lit} voxels)");
+}

@@ -34,16 +34,22 @@ pub fn voxel_centre(v: &Volume, i: usize, j: usize, k: usize) -> [f64; 3] {
 }
 
 /// Sample every voxel centre (slices in parallel, the same values on any number
-/// of threads).
+/// of threads). Each row evaluates only the layers whose footprint reaches it:
+/// in a box of lenses most rows meet none.
 pub fn sample(model: &VolumeModel, v: &Volume) -> Slices {
     let [nx, ny, nz] = v.size_vox.map(|n| n as usize);
     let slices: Vec<Vec<f64>> = (0..nz)
         .into_par_iter()
         .map(|k| {
             let mut out = Vec::with_capacity(nx * ny);
+            let mut layers = Vec::with_capacity(model.layers.len());
             for j in 0..ny {
+                let [_, y, z] = voxel_centre(v, 0, j, k);
+                layers.clear();
+                layers
+                    .extend((0..model.layers.len()).filter(|&l| model.layers[l].reaches_row(y, z)));
                 for i in 0..nx {
-                    let x = model.intensity(voxel_centre(v, i, j, k));
+                    let x = model.intensity_among(voxel_centre(v, i, j, k), &layers);
                     out.push(if x.is_finite() && x > 0.0 {
                         x
                     } else {

@@ -22,6 +22,8 @@ pub struct Layer3 {
     pub compose: bool,
     pub span: crate::source::Span,
     uses_phi: bool,
+    /// `1 / size`, once.
+    inv_size: f64,
     /// The body never branches on a value: four points may share one walk.
     lanewise: bool,
 }
@@ -34,6 +36,7 @@ impl Layer3 {
             name: p.name.clone().unwrap_or_else(|| p.text.clone()),
             uses_phi: tape.uses(Local::Phi),
             lanewise: lanewise(&metric.body),
+            inv_size: 1.0 / p.size,
             tape,
             kind: metric.kind,
             centre: p.centre,
@@ -68,7 +71,7 @@ impl Layer3 {
     /// `r` is the 3D radius.
     #[inline]
     pub fn locals<S: Scalar>(&self, p: [S; 3]) -> [S; 5] {
-        let inv = S::constant(1.0 / self.size);
+        let inv = S::constant(self.inv_size);
         let d: [S; 3] = std::array::from_fn(|i| p[i] - S::constant(self.centre[i]));
         let along = |a: [f64; 3]| {
             (d[0] * S::constant(a[0]) + d[1] * S::constant(a[1]) + d[2] * S::constant(a[2])) * inv
@@ -87,6 +90,16 @@ impl Layer3 {
             S::constant(0.0)
         };
         [r, x, y, phi, z]
+    }
+
+    /// Whether the footprint may reach the line along x at `(y, z)` (false: no
+    /// point of it is inside, to a margin far above rounding).
+    pub fn reaches_row(&self, y: f64, z: f64) -> bool {
+        let Some(reach) = self.reach() else {
+            return true;
+        };
+        let (dy, dz) = (y - self.centre[1], z - self.centre[2]);
+        dy * dy + dz * dz <= reach * reach * (1.0 + 1e-9)
     }
 
     /// Whether lens-local coordinates lie inside the footprint.
@@ -180,6 +193,18 @@ impl VolumeModel {
             }
         }
         n
+    }
+
+    /// `intensity` where only `layers` (indices) may reach `p`: the same bits
+    /// when the others' footprints do not hold it.
+    pub fn intensity_among(&self, p: [f64; 3], layers: &[usize]) -> f64 {
+        let mut n = 1.0;
+        for &i in layers {
+            if let Some(f) = self.layers[i].index(p) {
+                n *= f;
+            }
+        }
+        self.background / n
     }
 
     /// The intensity robots see, `background / n`.
