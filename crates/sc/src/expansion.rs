@@ -9,6 +9,7 @@
 //! 1/RATIO of that radius.
 
 use num_complex::Complex64 as C;
+use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, LN_2, PI};
 
 use super::complex::{cln, nrm};
@@ -93,14 +94,24 @@ struct Builder<'a> {
     ig: &'a Integrand,
     logc: C,
     /// log(sinh x / x) series in x.
-    lsinhc: Vec<C>,
+    lsinhc: &'a [C],
     p: Vec<C>,
     /// Strip / rectangle: per sign of Re A, sum over far factors of
     /// b q^k / k (k = 1..=TAIL_TERMS).
     tails: [[C; TAIL_TERMS]; 2],
 }
 
-impl Builder<'_> {
+impl<'a> Builder<'a> {
+    fn new(ig: &'a Integrand, logc: C, lsinhc: &'a [C]) -> Builder<'a> {
+        Builder {
+            ig,
+            logc,
+            lsinhc,
+            p: vec![C::new(0.0, 0.0); TERMS],
+            tails: [[C::new(0.0, 0.0); TAIL_TERMS]; 2],
+        }
+    }
+
     /// Log-series (in tau = w - c) of log(C F'(w)) without the own factor
     /// k, to `terms` terms.
     fn log_series_at(&mut self, c: C, own: Option<usize>, terms: usize) -> Vec<C> {
@@ -534,10 +545,50 @@ fn singular_distance(ig: &Integrand, c: C) -> f64 {
     r
 }
 
+/// A series of the evaluator as planned by the tree walk, built later (on
+/// any thread: its coefficients depend on nothing but this).
+#[derive(Debug, Clone, Copy)]
+enum Spec {
+    Prevertex(usize),
+    /// Strip end, +inf if true.
+    End(bool),
+    /// Centre and number of terms; the constant is set afterwards.
+    Regular(C, usize),
+}
+
+/// A step of the images' pass after the series are built, in the order of
+/// the tree walk: slots hold known images f(point).
+#[derive(Debug, Clone, Copy)]
+enum Step {
+    /// Regular series `s` takes its constant from the known image (slot
+    /// `z`) of a point `ca` of its box.
+    Constant { s: usize, ca: C, z: usize },
+    /// Slot `out` = f(c) from series `s` (its constant already set).
+    FromSeries { s: usize, c: C, out: usize },
+    /// Slot `out` = f(c) by quadrature from `a` (image in slot `z`).
+    Integrate { a: C, z: usize, c: C, out: usize },
+}
+
+impl Builder<'_> {
+    fn build(&mut self, spec: Spec, z_pv: &[C], z_ends: [C; 2]) -> Series {
+        match spec {
+            Spec::Prevertex(k) => self.prevertex(k, z_pv[k]),
+            Spec::End(plus) => self.end(plus, z_ends[usize::from(plus)]),
+            Spec::Regular(c, terms) => self.regular(c, C::new(0.0, 0.0), terms),
+        }
+    }
+}
+
 impl Evaluator {
     /// Series for the map f = z_pv[k] + C integral of F' from w_k, with
     /// ig = F', logc = log C and (strip) the ends' images `z_ends`; reports
     /// `Progress::Series` every `REPORT_EVERY` series.
+    ///
+    /// Three passes: the tree walk decides every box (and integrates the
+    /// roots' centre images), the series are built in parallel (rayon; each
+    /// alone, so the bits do not depend on the threads), and the images
+    /// pass sets the regular series' constants and the split boxes' centre
+    /// images in the walk's order.
     pub fn build(
         ig: &Integrand,
         logc: C,
@@ -558,18 +609,13 @@ impl Evaluator {
             };
         }
         log_series(&p, &mut q);
-        let mut b = Builder {
-            ig,
-            logc,
-            lsinhc: q,
-            p,
-            tails: [[C::new(0.0, 0.0); TAIL_TERMS]; 2],
-        };
-        let mut series: Vec<Series> = (0..ig.n()).map(|k| b.prevertex(k, z_pv[k])).collect();
-        let radius: Vec<f64> = (0..ig.n())
+        let lsinhc = q;
+        let n = ig.n();
+        let mut specs: Vec<Spec> = (0..n).map(Spec::Prevertex).collect();
+        let radius: Vec<f64> = (0..n)
             .map(|k| {
                 let mut r = f64::INFINITY;
-                for j in 0..ig.n() {
+                for j in 0..n {
                     if j != k {
                         r = r.min(nrm(ig.d(k, j)));
                     }
@@ -589,9 +635,9 @@ impl Evaluator {
                 let lo = ig.left + 2.0 - 0.5;
                 let hi = ig.right - 2.0 + 0.5;
                 let roots = (hi - lo).ceil().max(1.0) as usize;
-                let ip = series.len();
-                series.push(b.end(true, z_ends[1]));
-                series.push(b.end(false, z_ends[0]));
+                let ip = specs.len();
+                specs.push(Spec::End(true));
+                specs.push(Spec::End(false));
                 (
                     C::new(lo, 0.0),
                     1.0,
@@ -607,22 +653,17 @@ impl Evaluator {
                 None,
             ),
         };
-        let mut ev = Evaluator {
-            series,
-            nodes: Vec::new(),
-            origin,
-            root_size,
-            roots,
-            ends,
-        };
-        ev.nodes = vec![QNode::Empty; roots];
+        let mut tree = vec![QNode::Empty; roots];
         // Each box carries a nearby point with known image (its parent's
         // centre); a leaf's (or split box's) centre image is integrated from
         // there along a short segment, far cheaper than a path from a
-        // prevertex.
+        // prevertex. Known images live in `slots`.
         // Stack entries: node index, box centre, half side, depth, the
-        // parent's box centre (unclamped), its clamped point and image.
-        type Entry = (usize, C, f64, usize, C, C, C);
+        // parent's box centre (unclamped), its clamped point and the slot of
+        // its image.
+        type Entry = (usize, C, f64, usize, C, C, usize);
+        let mut slots: Vec<C> = Vec::new();
+        let mut steps: Vec<Step> = Vec::new();
         // The strip's root centres lie on Im w = 1/2, at least 1/2 from every
         // prevertex: each is reached from the one before along that line (a
         // short segment of a few Legendre pieces), and every ROOT_ANCHOR-th by
@@ -637,12 +678,150 @@ impl Evaluator {
                 Some(&(_, _, _, _, _, prev, zprev)) if strip && i % ROOT_ANCHOR != 0 => {
                     nodes.clear();
                     ig.nodes_segment(prev, c, &mut nodes);
-                    zprev + ig.sum(&nodes, logc)
+                    slots[zprev] + ig.sum(&nodes, logc)
                 }
                 _ => ig.forward_quadrature(z_pv, c, logc),
             };
-            stack.push((i, bc, 0.5 * root_size, 0, bc, c, z));
+            slots.push(z);
+            stack.push((i, bc, 0.5 * root_size, 0, bc, c, slots.len() - 1));
         }
+        let disk = matches!(ig.shape, Shape::Disk);
+        // What a box becomes: nothing, a prevertex series' leaf, a regular
+        // series at its clamped centre, or four boxes (at that point).
+        enum Class {
+            Empty,
+            Prevertex(usize),
+            Regular(C, usize),
+            Split(C),
+        }
+        let classify = |bc: C, h: f64, depth: usize| -> Class {
+            let hd = h * std::f64::consts::SQRT_2;
+            if disk && bc.norm() - hd > 1.0 {
+                return Class::Empty;
+            }
+            if let Shape::Rect { len } = ig.shape
+                && bc.re - h > len
+            {
+                return Class::Empty;
+            }
+            if let Some(k) = (0..n).find(|&k| nrm(bc - ig.w[k]) + hd <= radius[k]) {
+                return Class::Prevertex(k);
+            }
+            let c = ig.clamp_virtual(bc);
+            let reach = nrm(bc - c) + hd;
+            let sd = singular_distance(ig, c);
+            if depth > 48 {
+                Class::Regular(c, TERMS)
+            } else if reach <= sd / RATIO {
+                Class::Regular(c, regular_terms(sd / reach))
+            } else {
+                Class::Split(c)
+            }
+        };
+        // A regular series at c whose constant comes from the known image
+        // (slot z) of a point ca of its box (within its accurate disk:
+        // |ca - c| <= half-diagonal, and clamping is 1-Lipschitz).
+        let regular = |specs: &mut Vec<Spec>,
+                       steps: &mut Vec<Step>,
+                       (c, terms): (C, usize),
+                       ca: C,
+                       z: usize| {
+            specs.push(Spec::Regular(c, terms));
+            let s = specs.len() - 1;
+            steps.push(Step::Constant { s, ca, z });
+            s
+        };
+        // Pass 1: the tree walk.
+        while let Some((idx, bc, h, depth, pb, ca, za)) = stack.pop() {
+            let c = match classify(bc, h, depth) {
+                Class::Empty => {
+                    tree[idx] = QNode::Empty;
+                    continue;
+                }
+                Class::Prevertex(k) => {
+                    tree[idx] = QNode::Leaf(k as u32);
+                    continue;
+                }
+                Class::Regular(c, t) => {
+                    tree[idx] = QNode::Leaf(regular(&mut specs, &mut steps, (c, t), ca, za) as u32);
+                    continue;
+                }
+                Class::Split(c) => c,
+            };
+            // The child towards the parent's centre pb (a corner of this
+            // box) has both pb and bc as corners: if it is a leaf, its
+            // series carries f from ca to c, no quadrature needed.
+            let toward = usize::from(pb.re >= bc.re) + 2 * usize::from(pb.im >= bc.im);
+            let child = |q: usize| {
+                let dx = if q & 1 == 1 { 0.5 * h } else { -0.5 * h };
+                let dy = if q & 2 == 2 { 0.5 * h } else { -0.5 * h };
+                bc + C::new(dx, dy)
+            };
+            let mut done = None;
+            let zc = if pb == bc {
+                za
+            } else {
+                slots.push(C::new(0.0, 0.0));
+                let out = slots.len() - 1;
+                let step = match classify(child(toward), 0.5 * h, depth + 1) {
+                    Class::Prevertex(k) => {
+                        done = Some(QNode::Leaf(k as u32));
+                        Step::FromSeries { s: k, c, out }
+                    }
+                    Class::Regular(cq, t) => {
+                        let s = regular(&mut specs, &mut steps, (cq, t), ca, za);
+                        done = Some(QNode::Leaf(s as u32));
+                        Step::FromSeries { s, c, out }
+                    }
+                    Class::Empty | Class::Split(_) => Step::Integrate {
+                        a: ca,
+                        z: za,
+                        c,
+                        out,
+                    },
+                };
+                steps.push(step);
+                out
+            };
+            let first = tree.len();
+            tree[idx] = QNode::Split(first as u32);
+            for q in 0..4 {
+                tree.push(QNode::Empty);
+                match done {
+                    Some(node) if q == toward => tree[first + q] = node,
+                    _ => stack.push((first + q, child(q), 0.5 * h, depth + 1, bc, c, zc)),
+                }
+            }
+        }
+        // Pass 2: the series, in chunks between progress reports (reported
+        // from this thread).
+        let mut series: Vec<Series> = Vec::with_capacity(specs.len());
+        while series.len() < specs.len() {
+            let start = series.len();
+            let end = ((start / REPORT_EVERY + 1) * REPORT_EVERY).min(specs.len());
+            let built: Vec<Series> = specs[start..end]
+                .par_iter()
+                .map_init(
+                    || Builder::new(ig, logc, &lsinhc),
+                    |b, &spec| b.build(spec, z_pv, z_ends),
+                )
+                .collect();
+            series.extend(built);
+            if series.len().is_multiple_of(REPORT_EVERY) {
+                options.report(Progress::Series {
+                    built: series.len(),
+                });
+            }
+        }
+        // Pass 3: constants and centre images.
+        let mut ev = Evaluator {
+            series,
+            nodes: tree,
+            origin,
+            root_size,
+            roots,
+            ends,
+        };
         // f(c) from the known f(a). A box centre outside the disk is clamped
         // radially onto the circle, and that point can be a prevertex: every
         // box centre on a diagonal (x = +-y) clamps to e^(i pi/4) times a
@@ -680,104 +859,14 @@ impl Evaluator {
                 }
             }
         };
-        let disk = matches!(ig.shape, Shape::Disk);
-        // What a box becomes: nothing, a prevertex series' leaf, a regular
-        // series at its clamped centre, or four boxes (at that point).
-        enum Class {
-            Empty,
-            Prevertex(usize),
-            Regular(C, usize),
-            Split(C),
-        }
-        let classify = |bc: C, h: f64, depth: usize| -> Class {
-            let hd = h * std::f64::consts::SQRT_2;
-            if disk && bc.norm() - hd > 1.0 {
-                return Class::Empty;
-            }
-            if let Shape::Rect { len } = ig.shape
-                && bc.re - h > len
-            {
-                return Class::Empty;
-            }
-            if let Some(k) = (0..ig.n()).find(|&k| nrm(bc - ig.w[k]) + hd <= radius[k]) {
-                return Class::Prevertex(k);
-            }
-            let c = ig.clamp_virtual(bc);
-            let reach = nrm(bc - c) + hd;
-            let sd = singular_distance(ig, c);
-            if depth > 48 {
-                Class::Regular(c, TERMS)
-            } else if reach <= sd / RATIO {
-                Class::Regular(c, regular_terms(sd / reach))
-            } else {
-                Class::Split(c)
-            }
-        };
-        // A regular series at c whose constant comes from the known image
-        // za of a point ca of its box (within its accurate disk: |ca - c| <=
-        // half-diagonal, and clamping is 1-Lipschitz).
-        let push_regular =
-            |ev: &mut Evaluator, b: &mut Builder, (c, terms): (C, usize), ca: C, za: C| -> u32 {
-                let mut ser = b.regular(c, C::new(0.0, 0.0), terms);
-                ser.z0 = za - ser.eval(ca).0;
-                ev.series.push(ser);
-                if ev.series.len().is_multiple_of(REPORT_EVERY) {
-                    options.report(Progress::Series {
-                        built: ev.series.len(),
-                    });
+        for step in steps {
+            match step {
+                Step::Constant { s, ca, z } => {
+                    let ser = &mut ev.series[s];
+                    ser.z0 = slots[z] - ser.eval(ca).0;
                 }
-                (ev.series.len() - 1) as u32
-            };
-        while let Some((idx, bc, h, depth, pb, ca, za)) = stack.pop() {
-            let c = match classify(bc, h, depth) {
-                Class::Empty => {
-                    ev.nodes[idx] = QNode::Empty;
-                    continue;
-                }
-                Class::Prevertex(k) => {
-                    ev.nodes[idx] = QNode::Leaf(k as u32);
-                    continue;
-                }
-                Class::Regular(c, t) => {
-                    ev.nodes[idx] = QNode::Leaf(push_regular(&mut ev, &mut b, (c, t), ca, za));
-                    continue;
-                }
-                Class::Split(c) => c,
-            };
-            // The child towards the parent's centre pb (a corner of this
-            // box) has both pb and bc as corners: if it is a leaf, its
-            // series carries f from ca to c, no quadrature needed.
-            let toward = usize::from(pb.re >= bc.re) + 2 * usize::from(pb.im >= bc.im);
-            let child = |q: usize| {
-                let dx = if q & 1 == 1 { 0.5 * h } else { -0.5 * h };
-                let dy = if q & 2 == 2 { 0.5 * h } else { -0.5 * h };
-                bc + C::new(dx, dy)
-            };
-            let mut done = None;
-            let zc = if pb == bc {
-                za
-            } else {
-                match classify(child(toward), 0.5 * h, depth + 1) {
-                    Class::Prevertex(k) => {
-                        done = Some(QNode::Leaf(k as u32));
-                        ev.series[k].eval(c).0
-                    }
-                    Class::Regular(cq, t) => {
-                        let s = push_regular(&mut ev, &mut b, (cq, t), ca, za);
-                        done = Some(QNode::Leaf(s));
-                        ev.series[s as usize].eval(c).0
-                    }
-                    Class::Empty | Class::Split(_) => integrate(ca, za, c),
-                }
-            };
-            let first = ev.nodes.len();
-            ev.nodes[idx] = QNode::Split(first as u32);
-            for q in 0..4 {
-                ev.nodes.push(QNode::Empty);
-                match done {
-                    Some(node) if q == toward => ev.nodes[first + q] = node,
-                    _ => stack.push((first + q, child(q), 0.5 * h, depth + 1, bc, c, zc)),
-                }
+                Step::FromSeries { s, c, out } => slots[out] = ev.series[s].eval(c).0,
+                Step::Integrate { a, z, c, out } => slots[out] = integrate(a, slots[z], c),
             }
         }
         ev

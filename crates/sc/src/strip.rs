@@ -5,6 +5,7 @@
 //! derived from zeta = exp(pi w) and the half-plane formula).
 
 use num_complex::Complex64 as C;
+use rayon::prelude::*;
 
 use super::error::ScError;
 use super::integrand::{Ends, Integrand, Node, Shape};
@@ -153,8 +154,6 @@ struct Problem<'a> {
     ig: Integrand,
     sides: Vec<usize>,
     reference: usize,
-    nodes: Vec<Node>,
-    g: Vec<C>,
     ints: Vec<C>,
     derivs: Vec<Vec<C>>,
 }
@@ -183,13 +182,21 @@ impl System for Problem<'_> {
         }
         self.ig.set_prevertices(w, dif);
         let m = self.ig.n();
-        for (s, &side) in self.sides.iter().enumerate() {
-            let ends = side_nodes(&self.ig, &self.lay, side, &mut self.nodes);
-            self.derivs[s].resize(m, C::new(0.0, 0.0));
-            self.ints[s] =
-                self.ig
-                    .integral_derivs(&self.nodes, ends, &mut self.g, &mut self.derivs[s]);
-        }
+        // The sides are independent integrals: one task per side (each with
+        // its own buffers), so the results do not depend on the threads.
+        let (ig, lay) = (&self.ig, &self.lay);
+        self.sides
+            .par_iter()
+            .zip(self.ints.par_iter_mut())
+            .zip(self.derivs.par_iter_mut())
+            .for_each_init(
+                || (Vec::new(), Vec::new()),
+                |(nodes, g), ((&side, int), derivs)| {
+                    let ends = side_nodes(ig, lay, side, nodes);
+                    derivs.resize(m, C::new(0.0, 0.0));
+                    *int = ig.integral_derivs(nodes, ends, g, derivs);
+                },
+            );
         let np = y.len();
         let (nb, nt) = (self.lay.nb, self.lay.nt);
         let iref = self.reference;
@@ -346,8 +353,6 @@ pub fn solve_strip(
         lay,
         sides,
         reference,
-        nodes: Vec::new(),
-        g: Vec::new(),
         ints: vec![C::new(0.0, 0.0); ns],
         derivs: vec![Vec::new(); ns],
     };
