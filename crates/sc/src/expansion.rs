@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, LN_2, PI};
 
 use super::complex::{cln, nrm};
-use super::integrand::{Integrand, Shape, Side, log_sinh_side};
+use super::integrand::{Integrand, Node, Shape, Side, log_sinh_side};
 use super::options::{Options, Progress};
 
 const TERMS: usize = 26;
@@ -524,6 +524,45 @@ fn regular_terms(ratio: f64) -> usize {
 /// the strip, their images at +-2i).
 fn singular_distance(ig: &Integrand, c: C) -> f64 {
     let mut r = f64::INFINITY;
+    if let Shape::Strip { .. } = ig.shape {
+        // Outwards from Re c in the sorted order, until the distance in Re
+        // alone exceeds the nearest found (the same minimum, in O(log n)
+        // plus the prevertices nearby).
+        let (order, xs) = ig.by_re();
+        let near = |j: usize| {
+            let wj = ig.w[j];
+            let img = if ig.top[j] {
+                wj - C::new(0.0, 2.0)
+            } else {
+                wj + C::new(0.0, 2.0)
+            };
+            nrm(c - wj).min(nrm(c - img))
+        };
+        let p = xs.partition_point(|&x| x < c.re);
+        let (mut lo, mut hi) = (p, p);
+        loop {
+            let dl = if lo > 0 {
+                c.re - xs[lo - 1]
+            } else {
+                f64::INFINITY
+            };
+            let dh = if hi < xs.len() {
+                xs[hi] - c.re
+            } else {
+                f64::INFINITY
+            };
+            if dl.min(dh) > r || dl.min(dh) == f64::INFINITY {
+                return r;
+            }
+            if dl <= dh {
+                lo -= 1;
+                r = r.min(near(order[lo]));
+            } else {
+                r = r.min(near(order[hi]));
+                hi += 1;
+            }
+        }
+    }
     for (j, wj) in ig.w.iter().enumerate() {
         r = r.min(nrm(c - wj));
         if let Shape::Strip { .. } = ig.shape {
@@ -575,6 +614,44 @@ impl Builder<'_> {
             Spec::Prevertex(k) => self.prevertex(k, z_pv[k]),
             Spec::End(plus) => self.end(plus, z_ends[usize::from(plus)]),
             Spec::Regular(c, terms) => self.regular(c, C::new(0.0, 0.0), terms),
+        }
+    }
+}
+
+/// f(c) from the known image za = f(a). A box centre outside the disk is
+/// clamped radially onto the circle, and that point can be a prevertex:
+/// every box centre on a diagonal (x = +-y) clamps to e^(i pi/4) times a
+/// power of i, a prevertex of any regular n-gon with 8 | n (up to one
+/// rounding, depending on how the vertices were computed). A
+/// compound-Legendre segment starting or ending there meets the
+/// singularity (t - w_k)^beta_k at its end point: the pieces shrink to the
+/// rounding level, a node lands exactly on w_k, log 0 = -inf, and the inf
+/// (or NaN) spreads through every box below, so the map failed its accuracy
+/// check with residual inf. So a segment with an end near a prevertex
+/// (closer than a quarter of its length) is replaced by the integral from
+/// that prevertex, whose first piece is Gauss-Jacobi with the singularity
+/// in its weight.
+fn integrate(ig: &Integrand, z_pv: &[C], logc: C, nodes: &mut Vec<Node>, a: C, za: C, c: C) -> C {
+    let near = |p: C| {
+        let k = ig.nearest(p);
+        (k, nrm(p - ig.w[k]))
+    };
+    let quarter = 0.25 * nrm(c - a);
+    let (kc, dc) = near(c);
+    let (ka, da) = near(a);
+    let from = if dc < quarter {
+        Some(kc)
+    } else if da < quarter {
+        Some(ka)
+    } else {
+        None
+    };
+    match from {
+        Some(k) => z_pv[k] + ig.integral_from(k, c, logc, nodes),
+        None => {
+            nodes.clear();
+            ig.nodes_segment(a, c, nodes);
+            za + ig.sum(nodes, logc)
         }
     }
 }
@@ -662,29 +739,60 @@ impl Evaluator {
         // parent's box centre (unclamped), its clamped point and the slot of
         // its image.
         type Entry = (usize, C, f64, usize, C, C, usize);
-        let mut slots: Vec<C> = Vec::new();
+        let mut slots: Vec<C>;
         let mut steps: Vec<Step> = Vec::new();
         // The strip's root centres lie on Im w = 1/2, at least 1/2 from every
         // prevertex: each is reached from the one before along that line (a
         // short segment of a few Legendre pieces), and every ROOT_ANCHOR-th by
         // quadrature from its nearest prevertex, which bounds the drift.
         let strip = matches!(ig.shape, Shape::Strip { .. });
-        let mut nodes = Vec::new();
-        let mut stack: Vec<Entry> = Vec::with_capacity(roots);
-        for i in 0..roots {
-            let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
-            let c = ig.clamp_virtual(bc);
-            let z = match stack.last() {
-                Some(&(_, _, _, _, _, prev, zprev)) if strip && i % ROOT_ANCHOR != 0 => {
-                    nodes.clear();
-                    ig.nodes_segment(prev, c, &mut nodes);
-                    slots[zprev] + ig.sum(&nodes, logc)
+        // Runs of roots chained from their first (one run per root
+        // elsewhere) are independent: one task each.
+        let run = if strip { ROOT_ANCHOR } else { 1 };
+        let centres: Vec<(C, C)> = (0..roots)
+            .map(|i| {
+                let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
+                (bc, ig.clamp_virtual(bc))
+            })
+            .collect();
+        slots = centres
+            .par_chunks(run)
+            .flat_map_iter(|chunk| {
+                let mut nodes = Vec::new();
+                let mut zs = Vec::with_capacity(chunk.len());
+                for (i, &(_, c)) in chunk.iter().enumerate() {
+                    let z = match zs.last() {
+                        Some(&zprev) => {
+                            nodes.clear();
+                            ig.nodes_segment(chunk[i - 1].1, c, &mut nodes);
+                            zprev + ig.sum(&nodes, logc)
+                        }
+                        None => ig.forward_quadrature(z_pv, c, logc),
+                    };
+                    zs.push(z);
                 }
-                _ => ig.forward_quadrature(z_pv, c, logc),
-            };
-            slots.push(z);
-            stack.push((i, bc, 0.5 * root_size, 0, bc, c, slots.len() - 1));
-        }
+                zs
+            })
+            .collect();
+        let mut stack: Vec<Entry> = centres
+            .iter()
+            .enumerate()
+            .map(|(i, &(bc, c))| (i, bc, 0.5 * root_size, 0, bc, c, i))
+            .collect();
+        // The first prevertex (by index) whose series' disk holds the box of
+        // centre bc and half-diagonal hd; for the strip only those within
+        // the largest radius in Re can.
+        let rmax = radius.iter().fold(0.0f64, |m, &r| m.max(r));
+        let inside_prevertex_disk = |bc: C, hd: f64| -> Option<usize> {
+            let holds = |k: usize| nrm(bc - ig.w[k]) + hd <= radius[k];
+            if !strip {
+                return (0..n).find(|&k| holds(k));
+            }
+            let (order, xs) = ig.by_re();
+            let lo = xs.partition_point(|&x| x < bc.re - rmax);
+            let hi = lo + xs[lo..].partition_point(|&x| x <= bc.re + rmax);
+            order[lo..hi].iter().copied().filter(|&k| holds(k)).min()
+        };
         let disk = matches!(ig.shape, Shape::Disk);
         // What a box becomes: nothing, a prevertex series' leaf, a regular
         // series at its clamped centre, or four boxes (at that point).
@@ -704,7 +812,7 @@ impl Evaluator {
             {
                 return Class::Empty;
             }
-            if let Some(k) = (0..n).find(|&k| nrm(bc - ig.w[k]) + hd <= radius[k]) {
+            if let Some(k) = inside_prevertex_disk(bc, hd) {
                 return Class::Prevertex(k);
             }
             let c = ig.clamp_virtual(bc);
@@ -731,8 +839,14 @@ impl Evaluator {
             steps.push(Step::Constant { s, ca, z });
             s
         };
-        // Pass 1: the tree walk.
+        // Pass 1: the tree walk. Each root's boxes are walked in one go, and
+        // their steps, regular series and slots are contiguous: `groups`
+        // holds where each root's start (steps, series, slots).
+        let mut groups: Vec<(usize, usize, usize)> = Vec::with_capacity(roots + 1);
         while let Some((idx, bc, h, depth, pb, ca, za)) = stack.pop() {
+            if depth == 0 {
+                groups.push((steps.len(), specs.len(), slots.len()));
+            }
             let c = match classify(bc, h, depth) {
                 Class::Empty => {
                     tree[idx] = QNode::Empty;
@@ -813,63 +927,49 @@ impl Evaluator {
                 });
             }
         }
-        // Pass 3: constants and centre images.
-        let mut ev = Evaluator {
+        groups.push((steps.len(), specs.len(), slots.len()));
+        // Pass 3: constants and centre images, one task per root: a root's
+        // steps read only its own slots and series, the root's image and
+        // the prevertex series. The regular series' constants are still 0
+        // here (so eval gives t S(t) alone): each task keeps its own, adds
+        // them where the walk had them, and they are stored afterwards.
+        let done: Vec<Vec<C>> = groups
+            .par_windows(2)
+            .map_init(Vec::new, |nodes, g| {
+                let ((st0, se0, sl0), (st1, se1, sl1)) = (g[0], g[1]);
+                let mut z0 = vec![C::new(0.0, 0.0); se1 - se0];
+                let mut own = vec![C::new(0.0, 0.0); sl1 - sl0];
+                let slot = |own: &[C], z: usize| if z >= sl0 { own[z - sl0] } else { slots[z] };
+                for step in &steps[st0..st1] {
+                    match *step {
+                        Step::Constant { s, ca, z } => {
+                            z0[s - se0] = slot(&own, z) - series[s].eval(ca).0;
+                        }
+                        Step::FromSeries { s, c, out } => {
+                            let f = series[s].eval(c).0;
+                            own[out - sl0] = if s >= se0 { z0[s - se0] + f } else { f };
+                        }
+                        Step::Integrate { a, z, c, out } => {
+                            own[out - sl0] = integrate(ig, z_pv, logc, nodes, a, slot(&own, z), c);
+                        }
+                    }
+                }
+                z0
+            })
+            .collect();
+        for (g, z0) in groups.iter().zip(done) {
+            for (ser, z) in series[g.1..].iter_mut().zip(z0) {
+                ser.z0 = z;
+            }
+        }
+        Evaluator {
             series,
             nodes: tree,
             origin,
             root_size,
             roots,
             ends,
-        };
-        // f(c) from the known f(a). A box centre outside the disk is clamped
-        // radially onto the circle, and that point can be a prevertex: every
-        // box centre on a diagonal (x = +-y) clamps to e^(i pi/4) times a
-        // power of i, a prevertex of any regular n-gon with 8 | n (up to one
-        // rounding, depending on how the vertices were computed). A
-        // compound-Legendre segment starting or ending there meets the
-        // singularity (t - w_k)^beta_k at its end point: the pieces shrink
-        // to the rounding level, a node lands exactly on w_k, log 0 = -inf,
-        // and the inf (or NaN) spreads through every box below, so the map
-        // failed its accuracy check with residual inf. So a segment with an
-        // end near a prevertex (closer than a quarter of its length) is
-        // replaced by the integral from that prevertex, whose first piece is
-        // Gauss-Jacobi with the singularity in its weight.
-        let mut integrate = |a: C, za: C, c: C| -> C {
-            let near = |p: C| {
-                let k = ig.nearest(p);
-                (k, nrm(p - ig.w[k]))
-            };
-            let quarter = 0.25 * nrm(c - a);
-            let (kc, dc) = near(c);
-            let (ka, da) = near(a);
-            let from = if dc < quarter {
-                Some(kc)
-            } else if da < quarter {
-                Some(ka)
-            } else {
-                None
-            };
-            match from {
-                Some(k) => z_pv[k] + ig.integral_from(k, c, logc, &mut nodes),
-                None => {
-                    nodes.clear();
-                    ig.nodes_segment(a, c, &mut nodes);
-                    za + ig.sum(&nodes, logc)
-                }
-            }
-        };
-        for step in steps {
-            match step {
-                Step::Constant { s, ca, z } => {
-                    let ser = &mut ev.series[s];
-                    ser.z0 = slots[z] - ser.eval(ca).0;
-                }
-                Step::FromSeries { s, c, out } => slots[out] = ev.series[s].eval(c).0,
-                Step::Integrate { a, z, c, out } => slots[out] = integrate(a, slots[z], c),
-            }
         }
-        ev
     }
 
     /// (f(w), f'(w), f''(w)), or None outside the covered region.

@@ -406,6 +406,12 @@ impl Integrand {
         }
     }
 
+    /// Strip: the prevertex indices by ascending Re w, and those Re w.
+    pub fn by_re(&self) -> (&[usize], &[f64]) {
+        debug_assert!(matches!(self.shape, Shape::Strip { .. }));
+        (&self.window.order, &self.window.xs)
+    }
+
     /// Strip: positions lo..hi (in `window.order`) of the prevertices within
     /// `FAR` of Re t; (0, n) for the other shapes.
     #[inline]

@@ -3,6 +3,7 @@
 //! answers forward and inverse queries in user coordinates.
 
 use num_complex::Complex64 as C;
+use rayon::prelude::*;
 use std::time::Instant;
 
 use super::disk::solve_disk;
@@ -321,28 +322,37 @@ impl ScMap {
         }
     }
 
-    /// Side integrals C * I_k for every internal side k.
+    /// Side integrals C * I_k for every internal side k (one task per side,
+    /// so the bits do not depend on the threads).
     fn side_integrals(&self) -> Vec<C> {
         let n = self.polygon.len();
-        let mut nodes: Vec<Node> = Vec::new();
-        let mut out = vec![C::new(0.0, 0.0); n];
+        let ig = &self.fwd.ig;
+        let logc = self.fwd.logc;
         match self.strip_layout {
-            None => {
-                for (k, o) in out.iter_mut().enumerate() {
+            None => (0..n)
+                .into_par_iter()
+                .map_init(Vec::new, |nodes: &mut Vec<Node>, k| {
                     nodes.clear();
-                    self.fwd.ig.nodes_between(k, (k + 1) % n, &mut nodes);
-                    *o = self.fwd.ig.sum(&nodes, self.fwd.logc);
-                }
-            }
+                    ig.nodes_between(k, (k + 1) % n, nodes);
+                    ig.sum(nodes, logc)
+                })
+                .collect(),
             Some((em, ep)) => {
                 let lay = Layout::new(n, em, ep);
-                for i in 0..n {
-                    side_nodes(&self.fwd.ig, &lay, i, &mut nodes);
-                    out[lay.ord[i]] = self.fwd.ig.sum(&nodes, self.fwd.logc);
+                let ints: Vec<C> = (0..n)
+                    .into_par_iter()
+                    .map_init(Vec::new, |nodes, i| {
+                        side_nodes(ig, &lay, i, nodes);
+                        ig.sum(nodes, logc)
+                    })
+                    .collect();
+                let mut out = vec![C::new(0.0, 0.0); n];
+                for (i, v) in ints.into_iter().enumerate() {
+                    out[lay.ord[i]] = v;
                 }
+                out
             }
         }
-        out
     }
 
     /// Points on the virtual boundary, between consecutive prevertices.
