@@ -2,6 +2,7 @@
 //! start, and continuation over pixel grids.
 
 use num_complex::Complex64 as C;
+use rayon::prelude::*;
 
 use super::complex::nrm;
 use super::error::ScError;
@@ -83,7 +84,8 @@ pub fn anchors(fwd: &Forward) -> Vec<(C, C)> {
             }
         }
     }
-    anchors.into_iter().map(|w| (w, fwd.eval(w))).collect()
+    // Independent evaluations: on rayon's threads, collected in order.
+    anchors.into_par_iter().map(|w| (w, fwd.eval(w))).collect()
 }
 
 /// Anchors ordered first by `Inverse::lone` (the rest follow, in order, if every one
