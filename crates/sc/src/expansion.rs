@@ -80,15 +80,16 @@ fn log_series(p: &[C], out: &mut [C]) {
 
 /// Taylor coefficients of exp(l(x)).
 fn exp_series(l: &[C], out: &mut [C]) {
-    // m out_m = sum_(i=1..m) i l_i out_(m-i), with i l_i formed once.
-    let il: Vec<C> = l.iter().enumerate().map(|(i, li)| li * i as f64).collect();
     out[0] = l[0].exp();
     for m in 1..l.len() {
-        let s: C = il[1..=m]
+        // sum_(i=1..m) l_i out_(m-i) i, over slices (no bounds checks), in
+        // the order and roundings of the plain loop.
+        let s: C = l[1..=m]
             .iter()
             .zip(out[..m].iter().rev())
-            .map(|(a, b)| a * b)
-            .sum();
+            .zip(1..=m)
+            .map(|((a, b), i)| a * b * i as f64)
+            .fold(C::new(0.0, 0.0), |s, t| s + t);
         out[m] = s / m as f64;
     }
 }
@@ -99,8 +100,6 @@ struct Builder<'a> {
     /// log(sinh x / x) series in x.
     lsinhc: &'a [C],
     p: Vec<C>,
-    /// Radius out to which the series being built is used.
-    reach: f64,
     /// Strip / rectangle: per sign of Re A, sum over far factors of
     /// b q^k / k (k = 1..=TAIL_TERMS).
     tails: [[C; TAIL_TERMS]; 2],
@@ -113,7 +112,6 @@ impl<'a> Builder<'a> {
             logc,
             lsinhc,
             p: vec![C::new(0.0, 0.0); TERMS],
-            reach: f64::INFINITY,
             tails: [[C::new(0.0, 0.0); TAIL_TERMS]; 2],
         }
     }
@@ -246,14 +244,16 @@ impl<'a> Builder<'a> {
         }
         // d/dB log sinh(A + B) = coth(A + B) =: sum c_m B^m, and c' = 1 - c^2:
         // (m+1) c_(m+1) = [m = 0] - sum_(i+j=m) c_i c_j.
-        let terms = self.factor_terms(d).min(l.len());
+        let terms = l.len();
         let c = &mut self.p;
         c[0] = coth;
         for m in 0..terms.saturating_sub(2) {
-            let mut s = C::new(0.0, 0.0);
-            for i in 0..m.div_ceil(2) {
-                s += c[i] * c[m - i];
-            }
+            // sum_(i < m/2) c_i c_(m-i) over slices, in the plain loop's order.
+            let h = m.div_ceil(2);
+            let mut s = c[..h]
+                .iter()
+                .zip(c[m + 1 - h..=m].iter().rev())
+                .fold(C::new(0.0, 0.0), |s, (a, b)| s + a * b);
             s *= 2.0;
             if m % 2 == 0 {
                 s += c[m / 2] * c[m / 2];
@@ -266,24 +266,6 @@ impl<'a> Builder<'a> {
             sc *= FRAC_PI_2;
             l[m] += c[m - 1] * (sc / m as f64);
         }
-    }
-
-    /// Terms of the log-series of a close factor log sinh(pi (d + tau)/2)
-    /// that matter within the series' reach r: its singularities lie at
-    /// tau = 2ik - d, the nearest at distance R, and its tau^m coefficient
-    /// is about R^-m / m (a few nearer images at most triple that), so
-    /// terms beyond M with 3 (r/R)^(M+1) / (1 - r/R) < 1e-17 are dropped: a
-    /// factor far from the series' centre needs far fewer than the series.
-    fn factor_terms(&self, d: C) -> usize {
-        let k = (d.im / 2.0).round();
-        let big_r = nrm(d - C::new(0.0, 2.0 * k));
-        let q = self.reach / big_r;
-        if q.is_nan() || q >= 0.5 {
-            return TERMS;
-        }
-        // ln(1e-17 / 3) = -40.25
-        let m = ((-40.25 - (1.0 - q).ln()) / q.ln()).ceil();
-        (m as usize + 1).clamp(2, TERMS)
     }
 
     /// Add the collected tails of far sinh factors (see `add_sinh`) and
@@ -612,13 +594,11 @@ fn singular_distance(ig: &Integrand, c: C) -> f64 {
 /// any thread: its coefficients depend on nothing but this).
 #[derive(Debug, Clone, Copy)]
 enum Spec {
-    /// Prevertex and the radius the series is used out to.
-    Prevertex(usize, f64),
+    Prevertex(usize),
     /// Strip end, +inf if true.
     End(bool),
-    /// Centre, number of terms and reach (the radius it is used out to);
-    /// the constant is set afterwards.
-    Regular(C, usize, f64),
+    /// Centre and number of terms; the constant is set afterwards.
+    Regular(C, usize),
 }
 
 /// A step of the images' pass after the series are built, in the order of
@@ -637,15 +617,9 @@ enum Step {
 impl Builder<'_> {
     fn build(&mut self, spec: Spec, z_pv: &[C], z_ends: [C; 2]) -> Series {
         match spec {
-            Spec::Prevertex(k, reach) => {
-                self.reach = reach;
-                self.prevertex(k, z_pv[k])
-            }
+            Spec::Prevertex(k) => self.prevertex(k, z_pv[k]),
             Spec::End(plus) => self.end(plus, z_ends[usize::from(plus)]),
-            Spec::Regular(c, terms, reach) => {
-                self.reach = reach;
-                self.regular(c, C::new(0.0, 0.0), terms)
-            }
+            Spec::Regular(c, terms) => self.regular(c, C::new(0.0, 0.0), terms),
         }
     }
 }
@@ -720,6 +694,7 @@ impl Evaluator {
         log_series(&p, &mut q);
         let lsinhc = q;
         let n = ig.n();
+        let mut specs: Vec<Spec> = (0..n).map(Spec::Prevertex).collect();
         let radius: Vec<f64> = (0..n)
             .map(|k| {
                 let mut r = f64::INFINITY;
@@ -737,7 +712,6 @@ impl Evaluator {
                 r / RATIO
             })
             .collect();
-        let mut specs: Vec<Spec> = (0..n).map(|k| Spec::Prevertex(k, radius[k])).collect();
         let (origin, root_size, roots, ends) = match ig.shape {
             Shape::Disk => (C::new(-1.0, -1.0), 2.0, 1, None),
             Shape::Strip { .. } => {
@@ -831,7 +805,7 @@ impl Evaluator {
         enum Class {
             Empty,
             Prevertex(usize),
-            Regular(C, usize, f64),
+            Regular(C, usize),
             Split(C),
         }
         let classify = |bc: C, h: f64, depth: usize| -> Class {
@@ -851,9 +825,9 @@ impl Evaluator {
             let reach = nrm(bc - c) + hd;
             let sd = singular_distance(ig, c);
             if depth > 48 {
-                Class::Regular(c, TERMS, f64::INFINITY)
+                Class::Regular(c, TERMS)
             } else if reach <= sd / RATIO {
-                Class::Regular(c, regular_terms(sd / reach), reach)
+                Class::Regular(c, regular_terms(sd / reach))
             } else {
                 Class::Split(c)
             }
@@ -863,10 +837,10 @@ impl Evaluator {
         // |ca - c| <= half-diagonal, and clamping is 1-Lipschitz).
         let regular = |specs: &mut Vec<Spec>,
                        steps: &mut Vec<Step>,
-                       (c, terms, reach): (C, usize, f64),
+                       (c, terms): (C, usize),
                        ca: C,
                        z: usize| {
-            specs.push(Spec::Regular(c, terms, reach));
+            specs.push(Spec::Regular(c, terms));
             let s = specs.len() - 1;
             steps.push(Step::Constant { s, ca, z });
             s
@@ -888,9 +862,8 @@ impl Evaluator {
                     tree[idx] = QNode::Leaf(k as u32);
                     continue;
                 }
-                Class::Regular(c, t, r) => {
-                    tree[idx] =
-                        QNode::Leaf(regular(&mut specs, &mut steps, (c, t, r), ca, za) as u32);
+                Class::Regular(c, t) => {
+                    tree[idx] = QNode::Leaf(regular(&mut specs, &mut steps, (c, t), ca, za) as u32);
                     continue;
                 }
                 Class::Split(c) => c,
@@ -915,8 +888,8 @@ impl Evaluator {
                         done = Some(QNode::Leaf(k as u32));
                         Step::FromSeries { s: k, c, out }
                     }
-                    Class::Regular(cq, t, r) => {
-                        let s = regular(&mut specs, &mut steps, (cq, t, r), ca, za);
+                    Class::Regular(cq, t) => {
+                        let s = regular(&mut specs, &mut steps, (cq, t), ca, za);
                         done = Some(QNode::Leaf(s as u32));
                         Step::FromSeries { s, c, out }
                     }

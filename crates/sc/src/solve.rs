@@ -72,7 +72,20 @@ pub struct SolveReport {
 /// Residual and Jacobian (row-major m x n) at x; Err aborts the solve.
 pub trait System {
     fn eval(&mut self, x: &[f64], r: &mut [f64], jac: &mut [f64]) -> Result<(), ScError>;
+
+    /// The residual alone, the same bits as `eval`'s (for a step expected
+    /// to converge, where the Jacobian is not needed); by default `eval`.
+    fn residual(&mut self, x: &[f64], r: &mut [f64]) -> Result<(), ScError> {
+        let mut jac = vec![0.0; r.len() * x.len()];
+        self.eval(x, r, &mut jac)
+    }
 }
+
+/// A step from a residual below this times sqrt(tol) is expected to
+/// converge (Newton squares the residual near the solution): its residual
+/// is evaluated first without the Jacobian, which is computed only if it
+/// did not converge after all.
+const QUICK: f64 = 0.1;
 
 fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
@@ -179,7 +192,8 @@ impl Steps {
 const LAMBDA0: f64 = 1e-4;
 
 /// Minimise |r(x)|^2 from x0 until max|r| < tol. On convergence the last
-/// call of `sys.eval` was at the returned x (callers may reuse its state).
+/// call of `sys.eval` or `sys.residual` was at the returned x (callers may
+/// reuse the state both leave).
 /// Steps are capped at `max_step` in every component (the unknowns are
 /// logarithms). The pass's iterations are added to `watch.done`; every
 /// accepted step is reported to it, and every evaluation first checks its
@@ -264,11 +278,20 @@ fn lm_pass(
                 xn[i] = x[i] + step[i];
             }
             watch.check(iter, max_abs(&r))?;
-            let ok = sys.eval(&xn, &mut rn, &mut jn);
+            let quick = max_abs(&r) < QUICK * tol.sqrt();
+            let mut ok = if quick {
+                sys.residual(&xn, &mut rn)
+            } else {
+                sys.eval(&xn, &mut rn, &mut jn)
+            };
+            let mut cn: f64 = rn.iter().map(|v| v * v).sum();
+            if quick && ok.is_ok() && cn.is_finite() && cn < cost && max_abs(&rn) >= tol {
+                ok = sys.eval(&xn, &mut rn, &mut jn);
+                cn = rn.iter().map(|v| v * v).sum();
+            }
             if let Err(e @ ScError::Crowding { .. }) = ok {
                 return Err(e);
             }
-            let cn: f64 = rn.iter().map(|v| v * v).sum();
             if ok.is_ok() && cn.is_finite() && cn < cost {
                 let rho = if pred > 0.0 { (cost - cn) / pred } else { 0.0 };
                 std::mem::swap(&mut x, &mut xn);

@@ -167,8 +167,9 @@ impl Problem<'_> {
     }
 }
 
-impl System for Problem<'_> {
-    fn eval(&mut self, y: &[f64], r: &mut [f64], jac: &mut [f64]) -> Result<(), ScError> {
+impl Problem<'_> {
+    /// Install the prevertices of y; Err when they crowd.
+    fn install(&mut self, y: &[f64]) -> Result<(), ScError> {
         let (sb, st, off) = self.unpack(y);
         let (w, dif) = self.lay.prevertices(&sb, &st, off);
         let range = w.iter().map(|v| v.re.abs()).fold(1.0, f64::max);
@@ -181,6 +182,45 @@ impl System for Problem<'_> {
             });
         }
         self.ig.set_prevertices(w, dif);
+        Ok(())
+    }
+
+    /// Residual rows: log length ratios to the reference side (from `ints`).
+    fn fill_residual(&self, r: &mut [f64]) {
+        let iref = self.reference;
+        let lref = self.poly.side_length(self.lay.ord[self.sides[iref]]);
+        let mut row = 0;
+        for s in 0..self.sides.len() {
+            if s == iref {
+                continue;
+            }
+            let len = self.poly.side_length(self.lay.ord[self.sides[s]]);
+            r[row] = (self.ints[s].norm() / self.ints[iref].norm()).ln() - (len / lref).ln();
+            row += 1;
+        }
+    }
+}
+
+impl System for Problem<'_> {
+    /// The side integrals alone: `Integrand::sum` adds the same node values
+    /// in the same order as `integral_derivs`, so the bits are `eval`'s.
+    fn residual(&mut self, y: &[f64], r: &mut [f64]) -> Result<(), ScError> {
+        self.install(y)?;
+        let (ig, lay) = (&self.ig, &self.lay);
+        self.sides
+            .par_iter()
+            .zip(self.ints.par_iter_mut())
+            .for_each_init(Vec::new, |nodes, (&side, int)| {
+                side_nodes(ig, lay, side, nodes);
+                *int = ig.sum(nodes, C::new(0.0, 0.0));
+            });
+        self.fill_residual(r);
+        Ok(())
+    }
+
+    fn eval(&mut self, y: &[f64], r: &mut [f64], jac: &mut [f64]) -> Result<(), ScError> {
+        self.install(y)?;
+        let (sb, st, _) = self.unpack(y);
         let m = self.ig.n();
         // The sides are independent integrals: one task per side (each with
         // its own buffers), so the results do not depend on the threads.
@@ -199,16 +239,14 @@ impl System for Problem<'_> {
             );
         let np = y.len();
         let (nb, nt) = (self.lay.nb, self.lay.nt);
+        self.fill_residual(r);
         let iref = self.reference;
-        let lref = self.poly.side_length(self.lay.ord[self.sides[iref]]);
         let mut row = 0;
         let mut drdx = vec![0.0; m];
         for s in 0..self.sides.len() {
             if s == iref {
                 continue;
             }
-            let len = self.poly.side_length(self.lay.ord[self.sides[s]]);
-            r[row] = (self.ints[s].norm() / self.ints[iref].norm()).ln() - (len / lref).ln();
             for j in 0..m {
                 drdx[j] = (self.derivs[s][j] / self.ints[s]).re
                     - (self.derivs[iref][j] / self.ints[iref]).re;
