@@ -99,6 +99,31 @@ impl ScMap {
         tol: f64,
         options: &Options,
     ) -> Result<ScMap, ScError> {
+        // Without a progress callback (which must be called from this
+        // thread), the whole constructor runs as one job of rayon's pool:
+        // its parallel parts then start from a worker, which does the work
+        // itself while the other threads are busy, instead of this thread
+        // handing each part over and waiting for a worker to be scheduled
+        // (on a loaded machine that wait dominated). Same bits either way.
+        if options.progress.is_none() && rayon::current_thread_index().is_none() {
+            let time_limit = options.time_limit;
+            return rayon::scope(|_| {
+                let options = Options {
+                    progress: None,
+                    time_limit,
+                };
+                ScMap::construct(vertices, kind, tol, &options)
+            });
+        }
+        ScMap::construct(vertices, kind, tol, options)
+    }
+
+    fn construct(
+        vertices: &[C],
+        kind: MapKind,
+        tol: f64,
+        options: &Options,
+    ) -> Result<ScMap, ScError> {
         let start = Instant::now();
         let mut watch = Watch::new(*options);
         let poly = validate_polygon(vertices)?;

@@ -1,5 +1,7 @@
 //! `ScMap::new` builds its side integrals and evaluator series on rayon's
-//! threads; every result must be the same bits on one thread as on four.
+//! threads; every result must be the same bits on one thread as on four
+//! (and as from outside any pool, where the constructor runs as one job of
+//! the global pool).
 #[path = "common/polygons.rs"]
 mod polygons;
 
@@ -85,7 +87,14 @@ fn maps_are_the_same_bits_on_one_thread_and_on_four() {
         };
         let one = on_threads(1, build);
         let four = on_threads(4, build);
+        // From outside any pool: the constructor runs as a job of the
+        // global pool.
+        let global = build();
         assert!(one.len() > 100, "{kind}: {} values", one.len());
         assert!(one == four, "{kind}: one thread and four differ");
+        assert!(
+            one == global,
+            "{kind}: one thread and the global pool differ"
+        );
     }
 }
