@@ -9,10 +9,11 @@
 //! 1/RATIO of that radius.
 
 use num_complex::Complex64 as C;
+use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, LN_2, PI};
 
 use super::complex::{cln, nrm};
-use super::integrand::{Integrand, Shape, Side, log_sinh_side};
+use super::integrand::{Integrand, Node, Shape, Side, log_sinh_side};
 use super::options::{Options, Progress};
 
 const TERMS: usize = 26;
@@ -81,10 +82,14 @@ fn log_series(p: &[C], out: &mut [C]) {
 fn exp_series(l: &[C], out: &mut [C]) {
     out[0] = l[0].exp();
     for m in 1..l.len() {
-        let mut s = C::new(0.0, 0.0);
-        for i in 1..=m {
-            s += l[i] * out[m - i] * i as f64;
-        }
+        // sum_(i=1..m) l_i out_(m-i) i, over slices (no bounds checks), in
+        // the order and roundings of the plain loop.
+        let s: C = l[1..=m]
+            .iter()
+            .zip(out[..m].iter().rev())
+            .zip(1..=m)
+            .map(|((a, b), i)| a * b * i as f64)
+            .fold(C::new(0.0, 0.0), |s, t| s + t);
         out[m] = s / m as f64;
     }
 }
@@ -93,14 +98,24 @@ struct Builder<'a> {
     ig: &'a Integrand,
     logc: C,
     /// log(sinh x / x) series in x.
-    lsinhc: Vec<C>,
+    lsinhc: &'a [C],
     p: Vec<C>,
     /// Strip / rectangle: per sign of Re A, sum over far factors of
     /// b q^k / k (k = 1..=TAIL_TERMS).
     tails: [[C; TAIL_TERMS]; 2],
 }
 
-impl Builder<'_> {
+impl<'a> Builder<'a> {
+    fn new(ig: &'a Integrand, logc: C, lsinhc: &'a [C]) -> Builder<'a> {
+        Builder {
+            ig,
+            logc,
+            lsinhc,
+            p: vec![C::new(0.0, 0.0); TERMS],
+            tails: [[C::new(0.0, 0.0); TAIL_TERMS]; 2],
+        }
+    }
+
     /// Log-series (in tau = w - c) of log(C F'(w)) without the own factor
     /// k, to `terms` terms.
     fn log_series_at(&mut self, c: C, own: Option<usize>, terms: usize) -> Vec<C> {
@@ -233,10 +248,12 @@ impl Builder<'_> {
         let c = &mut self.p;
         c[0] = coth;
         for m in 0..terms.saturating_sub(2) {
-            let mut s = C::new(0.0, 0.0);
-            for i in 0..m.div_ceil(2) {
-                s += c[i] * c[m - i];
-            }
+            // sum_(i < m/2) c_i c_(m-i) over slices, in the plain loop's order.
+            let h = m.div_ceil(2);
+            let mut s = c[..h]
+                .iter()
+                .zip(c[m + 1 - h..=m].iter().rev())
+                .fold(C::new(0.0, 0.0), |s, (a, b)| s + a * b);
             s *= 2.0;
             if m % 2 == 0 {
                 s += c[m / 2] * c[m / 2];
@@ -513,6 +530,45 @@ fn regular_terms(ratio: f64) -> usize {
 /// the strip, their images at +-2i).
 fn singular_distance(ig: &Integrand, c: C) -> f64 {
     let mut r = f64::INFINITY;
+    if let Shape::Strip { .. } = ig.shape {
+        // Outwards from Re c in the sorted order, until the distance in Re
+        // alone exceeds the nearest found (the same minimum, in O(log n)
+        // plus the prevertices nearby).
+        let (order, xs) = ig.by_re();
+        let near = |j: usize| {
+            let wj = ig.w[j];
+            let img = if ig.top[j] {
+                wj - C::new(0.0, 2.0)
+            } else {
+                wj + C::new(0.0, 2.0)
+            };
+            nrm(c - wj).min(nrm(c - img))
+        };
+        let p = xs.partition_point(|&x| x < c.re);
+        let (mut lo, mut hi) = (p, p);
+        loop {
+            let dl = if lo > 0 {
+                c.re - xs[lo - 1]
+            } else {
+                f64::INFINITY
+            };
+            let dh = if hi < xs.len() {
+                xs[hi] - c.re
+            } else {
+                f64::INFINITY
+            };
+            if dl.min(dh) > r || dl.min(dh) == f64::INFINITY {
+                return r;
+            }
+            if dl <= dh {
+                lo -= 1;
+                r = r.min(near(order[lo]));
+            } else {
+                r = r.min(near(order[hi]));
+                hi += 1;
+            }
+        }
+    }
     for (j, wj) in ig.w.iter().enumerate() {
         r = r.min(nrm(c - wj));
         if let Shape::Strip { .. } = ig.shape {
@@ -534,10 +590,88 @@ fn singular_distance(ig: &Integrand, c: C) -> f64 {
     r
 }
 
+/// A series of the evaluator as planned by the tree walk, built later (on
+/// any thread: its coefficients depend on nothing but this).
+#[derive(Debug, Clone, Copy)]
+enum Spec {
+    Prevertex(usize),
+    /// Strip end, +inf if true.
+    End(bool),
+    /// Centre and number of terms; the constant is set afterwards.
+    Regular(C, usize),
+}
+
+/// A step of the images' pass after the series are built, in the order of
+/// the tree walk: slots hold known images f(point).
+#[derive(Debug, Clone, Copy)]
+enum Step {
+    /// Regular series `s` takes its constant from the known image (slot
+    /// `z`) of a point `ca` of its box.
+    Constant { s: usize, ca: C, z: usize },
+    /// Slot `out` = f(c) from series `s` (its constant already set).
+    FromSeries { s: usize, c: C, out: usize },
+    /// Slot `out` = f(c) by quadrature from `a` (image in slot `z`).
+    Integrate { a: C, z: usize, c: C, out: usize },
+}
+
+impl Builder<'_> {
+    fn build(&mut self, spec: Spec, z_pv: &[C], z_ends: [C; 2]) -> Series {
+        match spec {
+            Spec::Prevertex(k) => self.prevertex(k, z_pv[k]),
+            Spec::End(plus) => self.end(plus, z_ends[usize::from(plus)]),
+            Spec::Regular(c, terms) => self.regular(c, C::new(0.0, 0.0), terms),
+        }
+    }
+}
+
+/// f(c) from the known image za = f(a). A box centre outside the disk is
+/// clamped radially onto the circle, and that point can be a prevertex:
+/// every box centre on a diagonal (x = +-y) clamps to e^(i pi/4) times a
+/// power of i, a prevertex of any regular n-gon with 8 | n (up to one
+/// rounding, depending on how the vertices were computed). A
+/// compound-Legendre segment starting or ending there meets the
+/// singularity (t - w_k)^beta_k at its end point: the pieces shrink to the
+/// rounding level, a node lands exactly on w_k, log 0 = -inf, and the inf
+/// (or NaN) spreads through every box below, so the map failed its accuracy
+/// check with residual inf. So a segment with an end near a prevertex
+/// (closer than a quarter of its length) is replaced by the integral from
+/// that prevertex, whose first piece is Gauss-Jacobi with the singularity
+/// in its weight.
+fn integrate(ig: &Integrand, z_pv: &[C], logc: C, nodes: &mut Vec<Node>, a: C, za: C, c: C) -> C {
+    let near = |p: C| {
+        let k = ig.nearest(p);
+        (k, nrm(p - ig.w[k]))
+    };
+    let quarter = 0.25 * nrm(c - a);
+    let (kc, dc) = near(c);
+    let (ka, da) = near(a);
+    let from = if dc < quarter {
+        Some(kc)
+    } else if da < quarter {
+        Some(ka)
+    } else {
+        None
+    };
+    match from {
+        Some(k) => z_pv[k] + ig.integral_from(k, c, logc, nodes),
+        None => {
+            nodes.clear();
+            ig.nodes_segment(a, c, nodes);
+            za + ig.sum(nodes, logc)
+        }
+    }
+}
+
 impl Evaluator {
     /// Series for the map f = z_pv[k] + C integral of F' from w_k, with
     /// ig = F', logc = log C and (strip) the ends' images `z_ends`; reports
     /// `Progress::Series` every `REPORT_EVERY` series.
+    ///
+    /// Three passes: the tree walk decides every box (and integrates the
+    /// roots' centre images), the series are built in parallel (rayon; each
+    /// alone, so the bits do not depend on the threads), and the images
+    /// pass sets the regular series' constants and the split boxes' centre
+    /// images in the walk's order.
     pub fn build(
         ig: &Integrand,
         logc: C,
@@ -558,18 +692,13 @@ impl Evaluator {
             };
         }
         log_series(&p, &mut q);
-        let mut b = Builder {
-            ig,
-            logc,
-            lsinhc: q,
-            p,
-            tails: [[C::new(0.0, 0.0); TAIL_TERMS]; 2],
-        };
-        let mut series: Vec<Series> = (0..ig.n()).map(|k| b.prevertex(k, z_pv[k])).collect();
-        let radius: Vec<f64> = (0..ig.n())
+        let lsinhc = q;
+        let n = ig.n();
+        let mut specs: Vec<Spec> = (0..n).map(Spec::Prevertex).collect();
+        let radius: Vec<f64> = (0..n)
             .map(|k| {
                 let mut r = f64::INFINITY;
-                for j in 0..ig.n() {
+                for j in 0..n {
                     if j != k {
                         r = r.min(nrm(ig.d(k, j)));
                     }
@@ -589,9 +718,9 @@ impl Evaluator {
                 let lo = ig.left + 2.0 - 0.5;
                 let hi = ig.right - 2.0 + 0.5;
                 let roots = (hi - lo).ceil().max(1.0) as usize;
-                let ip = series.len();
-                series.push(b.end(true, z_ends[1]));
-                series.push(b.end(false, z_ends[0]));
+                let ip = specs.len();
+                specs.push(Spec::End(true));
+                specs.push(Spec::End(false));
                 (
                     C::new(lo, 0.0),
                     1.0,
@@ -607,78 +736,68 @@ impl Evaluator {
                 None,
             ),
         };
-        let mut ev = Evaluator {
-            series,
-            nodes: Vec::new(),
-            origin,
-            root_size,
-            roots,
-            ends,
-        };
-        ev.nodes = vec![QNode::Empty; roots];
+        let mut tree = vec![QNode::Empty; roots];
         // Each box carries a nearby point with known image (its parent's
         // centre); a leaf's (or split box's) centre image is integrated from
         // there along a short segment, far cheaper than a path from a
-        // prevertex.
+        // prevertex. Known images live in `slots`.
         // Stack entries: node index, box centre, half side, depth, the
-        // parent's box centre (unclamped), its clamped point and image.
-        type Entry = (usize, C, f64, usize, C, C, C);
+        // parent's box centre (unclamped), its clamped point and the slot of
+        // its image.
+        type Entry = (usize, C, f64, usize, C, C, usize);
+        let mut slots: Vec<C>;
+        let mut steps: Vec<Step> = Vec::new();
         // The strip's root centres lie on Im w = 1/2, at least 1/2 from every
         // prevertex: each is reached from the one before along that line (a
         // short segment of a few Legendre pieces), and every ROOT_ANCHOR-th by
         // quadrature from its nearest prevertex, which bounds the drift.
         let strip = matches!(ig.shape, Shape::Strip { .. });
-        let mut nodes = Vec::new();
-        let mut stack: Vec<Entry> = Vec::with_capacity(roots);
-        for i in 0..roots {
-            let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
-            let c = ig.clamp_virtual(bc);
-            let z = match stack.last() {
-                Some(&(_, _, _, _, _, prev, zprev)) if strip && i % ROOT_ANCHOR != 0 => {
-                    nodes.clear();
-                    ig.nodes_segment(prev, c, &mut nodes);
-                    zprev + ig.sum(&nodes, logc)
+        // Runs of roots chained from their first (one run per root
+        // elsewhere) are independent: one task each.
+        let run = if strip { ROOT_ANCHOR } else { 1 };
+        let centres: Vec<(C, C)> = (0..roots)
+            .map(|i| {
+                let bc = origin + C::new(root_size * (i as f64 + 0.5), 0.5 * root_size);
+                (bc, ig.clamp_virtual(bc))
+            })
+            .collect();
+        slots = centres
+            .par_chunks(run)
+            .flat_map_iter(|chunk| {
+                let mut nodes = Vec::new();
+                let mut zs = Vec::with_capacity(chunk.len());
+                for (i, &(_, c)) in chunk.iter().enumerate() {
+                    let z = match zs.last() {
+                        Some(&zprev) => {
+                            nodes.clear();
+                            ig.nodes_segment(chunk[i - 1].1, c, &mut nodes);
+                            zprev + ig.sum(&nodes, logc)
+                        }
+                        None => ig.forward_quadrature(z_pv, c, logc),
+                    };
+                    zs.push(z);
                 }
-                _ => ig.forward_quadrature(z_pv, c, logc),
-            };
-            stack.push((i, bc, 0.5 * root_size, 0, bc, c, z));
-        }
-        // f(c) from the known f(a). A box centre outside the disk is clamped
-        // radially onto the circle, and that point can be a prevertex: every
-        // box centre on a diagonal (x = +-y) clamps to e^(i pi/4) times a
-        // power of i, a prevertex of any regular n-gon with 8 | n (up to one
-        // rounding, depending on how the vertices were computed). A
-        // compound-Legendre segment starting or ending there meets the
-        // singularity (t - w_k)^beta_k at its end point: the pieces shrink
-        // to the rounding level, a node lands exactly on w_k, log 0 = -inf,
-        // and the inf (or NaN) spreads through every box below, so the map
-        // failed its accuracy check with residual inf. So a segment with an
-        // end near a prevertex (closer than a quarter of its length) is
-        // replaced by the integral from that prevertex, whose first piece is
-        // Gauss-Jacobi with the singularity in its weight.
-        let mut integrate = |a: C, za: C, c: C| -> C {
-            let near = |p: C| {
-                let k = ig.nearest(p);
-                (k, nrm(p - ig.w[k]))
-            };
-            let quarter = 0.25 * nrm(c - a);
-            let (kc, dc) = near(c);
-            let (ka, da) = near(a);
-            let from = if dc < quarter {
-                Some(kc)
-            } else if da < quarter {
-                Some(ka)
-            } else {
-                None
-            };
-            match from {
-                Some(k) => z_pv[k] + ig.integral_from(k, c, logc, &mut nodes),
-                None => {
-                    nodes.clear();
-                    ig.nodes_segment(a, c, &mut nodes);
-                    za + ig.sum(&nodes, logc)
-                }
+                zs
+            })
+            .collect();
+        let mut stack: Vec<Entry> = centres
+            .iter()
+            .enumerate()
+            .map(|(i, &(bc, c))| (i, bc, 0.5 * root_size, 0, bc, c, i))
+            .collect();
+        // The first prevertex (by index) whose series' disk holds the box of
+        // centre bc and half-diagonal hd; for the strip only those within
+        // the largest radius in Re can.
+        let rmax = radius.iter().fold(0.0f64, |m, &r| m.max(r));
+        let inside_prevertex_disk = |bc: C, hd: f64| -> Option<usize> {
+            let holds = |k: usize| nrm(bc - ig.w[k]) + hd <= radius[k];
+            if !strip {
+                return (0..n).find(|&k| holds(k));
             }
+            let (order, xs) = ig.by_re();
+            let lo = xs.partition_point(|&x| x < bc.re - rmax);
+            let hi = lo + xs[lo..].partition_point(|&x| x <= bc.re + rmax);
+            order[lo..hi].iter().copied().filter(|&k| holds(k)).min()
         };
         let disk = matches!(ig.shape, Shape::Disk);
         // What a box becomes: nothing, a prevertex series' leaf, a regular
@@ -699,7 +818,7 @@ impl Evaluator {
             {
                 return Class::Empty;
             }
-            if let Some(k) = (0..ig.n()).find(|&k| nrm(bc - ig.w[k]) + hd <= radius[k]) {
+            if let Some(k) = inside_prevertex_disk(bc, hd) {
                 return Class::Prevertex(k);
             }
             let c = ig.clamp_virtual(bc);
@@ -714,32 +833,37 @@ impl Evaluator {
             }
         };
         // A regular series at c whose constant comes from the known image
-        // za of a point ca of its box (within its accurate disk: |ca - c| <=
-        // half-diagonal, and clamping is 1-Lipschitz).
-        let push_regular =
-            |ev: &mut Evaluator, b: &mut Builder, (c, terms): (C, usize), ca: C, za: C| -> u32 {
-                let mut ser = b.regular(c, C::new(0.0, 0.0), terms);
-                ser.z0 = za - ser.eval(ca).0;
-                ev.series.push(ser);
-                if ev.series.len().is_multiple_of(REPORT_EVERY) {
-                    options.report(Progress::Series {
-                        built: ev.series.len(),
-                    });
-                }
-                (ev.series.len() - 1) as u32
-            };
+        // (slot z) of a point ca of its box (within its accurate disk:
+        // |ca - c| <= half-diagonal, and clamping is 1-Lipschitz).
+        let regular = |specs: &mut Vec<Spec>,
+                       steps: &mut Vec<Step>,
+                       (c, terms): (C, usize),
+                       ca: C,
+                       z: usize| {
+            specs.push(Spec::Regular(c, terms));
+            let s = specs.len() - 1;
+            steps.push(Step::Constant { s, ca, z });
+            s
+        };
+        // Pass 1: the tree walk. Each root's boxes are walked in one go, and
+        // their steps, regular series and slots are contiguous: `groups`
+        // holds where each root's start (steps, series, slots).
+        let mut groups: Vec<(usize, usize, usize)> = Vec::with_capacity(roots + 1);
         while let Some((idx, bc, h, depth, pb, ca, za)) = stack.pop() {
+            if depth == 0 {
+                groups.push((steps.len(), specs.len(), slots.len()));
+            }
             let c = match classify(bc, h, depth) {
                 Class::Empty => {
-                    ev.nodes[idx] = QNode::Empty;
+                    tree[idx] = QNode::Empty;
                     continue;
                 }
                 Class::Prevertex(k) => {
-                    ev.nodes[idx] = QNode::Leaf(k as u32);
+                    tree[idx] = QNode::Leaf(k as u32);
                     continue;
                 }
                 Class::Regular(c, t) => {
-                    ev.nodes[idx] = QNode::Leaf(push_regular(&mut ev, &mut b, (c, t), ca, za));
+                    tree[idx] = QNode::Leaf(regular(&mut specs, &mut steps, (c, t), ca, za) as u32);
                     continue;
                 }
                 Class::Split(c) => c,
@@ -757,30 +881,101 @@ impl Evaluator {
             let zc = if pb == bc {
                 za
             } else {
-                match classify(child(toward), 0.5 * h, depth + 1) {
+                slots.push(C::new(0.0, 0.0));
+                let out = slots.len() - 1;
+                let step = match classify(child(toward), 0.5 * h, depth + 1) {
                     Class::Prevertex(k) => {
                         done = Some(QNode::Leaf(k as u32));
-                        ev.series[k].eval(c).0
+                        Step::FromSeries { s: k, c, out }
                     }
                     Class::Regular(cq, t) => {
-                        let s = push_regular(&mut ev, &mut b, (cq, t), ca, za);
-                        done = Some(QNode::Leaf(s));
-                        ev.series[s as usize].eval(c).0
+                        let s = regular(&mut specs, &mut steps, (cq, t), ca, za);
+                        done = Some(QNode::Leaf(s as u32));
+                        Step::FromSeries { s, c, out }
                     }
-                    Class::Empty | Class::Split(_) => integrate(ca, za, c),
-                }
+                    Class::Empty | Class::Split(_) => Step::Integrate {
+                        a: ca,
+                        z: za,
+                        c,
+                        out,
+                    },
+                };
+                steps.push(step);
+                out
             };
-            let first = ev.nodes.len();
-            ev.nodes[idx] = QNode::Split(first as u32);
+            let first = tree.len();
+            tree[idx] = QNode::Split(first as u32);
             for q in 0..4 {
-                ev.nodes.push(QNode::Empty);
+                tree.push(QNode::Empty);
                 match done {
-                    Some(node) if q == toward => ev.nodes[first + q] = node,
+                    Some(node) if q == toward => tree[first + q] = node,
                     _ => stack.push((first + q, child(q), 0.5 * h, depth + 1, bc, c, zc)),
                 }
             }
         }
-        ev
+        // Pass 2: the series, in chunks between progress reports (reported
+        // from this thread).
+        let mut series: Vec<Series> = Vec::with_capacity(specs.len());
+        while series.len() < specs.len() {
+            let start = series.len();
+            let end = ((start / REPORT_EVERY + 1) * REPORT_EVERY).min(specs.len());
+            let built: Vec<Series> = specs[start..end]
+                .par_iter()
+                .map_init(
+                    || Builder::new(ig, logc, &lsinhc),
+                    |b, &spec| b.build(spec, z_pv, z_ends),
+                )
+                .collect();
+            series.extend(built);
+            if series.len().is_multiple_of(REPORT_EVERY) {
+                options.report(Progress::Series {
+                    built: series.len(),
+                });
+            }
+        }
+        groups.push((steps.len(), specs.len(), slots.len()));
+        // Pass 3: constants and centre images, one task per root: a root's
+        // steps read only its own slots and series, the root's image and
+        // the prevertex series. The regular series' constants are still 0
+        // here (so eval gives t S(t) alone): each task keeps its own, adds
+        // them where the walk had them, and they are stored afterwards.
+        let done: Vec<Vec<C>> = groups
+            .par_windows(2)
+            .map_init(Vec::new, |nodes, g| {
+                let ((st0, se0, sl0), (st1, se1, sl1)) = (g[0], g[1]);
+                let mut z0 = vec![C::new(0.0, 0.0); se1 - se0];
+                let mut own = vec![C::new(0.0, 0.0); sl1 - sl0];
+                let slot = |own: &[C], z: usize| if z >= sl0 { own[z - sl0] } else { slots[z] };
+                for step in &steps[st0..st1] {
+                    match *step {
+                        Step::Constant { s, ca, z } => {
+                            z0[s - se0] = slot(&own, z) - series[s].eval(ca).0;
+                        }
+                        Step::FromSeries { s, c, out } => {
+                            let f = series[s].eval(c).0;
+                            own[out - sl0] = if s >= se0 { z0[s - se0] + f } else { f };
+                        }
+                        Step::Integrate { a, z, c, out } => {
+                            own[out - sl0] = integrate(ig, z_pv, logc, nodes, a, slot(&own, z), c);
+                        }
+                    }
+                }
+                z0
+            })
+            .collect();
+        for (g, z0) in groups.iter().zip(done) {
+            for (ser, z) in series[g.1..].iter_mut().zip(z0) {
+                ser.z0 = z;
+            }
+        }
+        Evaluator {
+            series,
+            nodes: tree,
+            origin,
+            root_size,
+            roots,
+            ends,
+        }
     }
 
     /// (f(w), f'(w), f''(w)), or None outside the covered region.

@@ -3,6 +3,7 @@
 //! answers forward and inverse queries in user coordinates.
 
 use num_complex::Complex64 as C;
+use rayon::prelude::*;
 use std::time::Instant;
 
 use super::disk::solve_disk;
@@ -93,6 +94,31 @@ impl ScMap {
 
     /// `new` with progress reports and an optional time limit (see `Options`).
     pub fn with_options(
+        vertices: &[C],
+        kind: MapKind,
+        tol: f64,
+        options: &Options,
+    ) -> Result<ScMap, ScError> {
+        // Without a progress callback (which must be called from this
+        // thread), the whole constructor runs as one job of rayon's pool:
+        // its parallel parts then start from a worker, which does the work
+        // itself while the other threads are busy, instead of this thread
+        // handing each part over and waiting for a worker to be scheduled
+        // (on a loaded machine that wait dominated). Same bits either way.
+        if options.progress.is_none() && rayon::current_thread_index().is_none() {
+            let time_limit = options.time_limit;
+            return rayon::scope(|_| {
+                let options = Options {
+                    progress: None,
+                    time_limit,
+                };
+                ScMap::construct(vertices, kind, tol, &options)
+            });
+        }
+        ScMap::construct(vertices, kind, tol, options)
+    }
+
+    fn construct(
         vertices: &[C],
         kind: MapKind,
         tol: f64,
@@ -321,28 +347,37 @@ impl ScMap {
         }
     }
 
-    /// Side integrals C * I_k for every internal side k.
+    /// Side integrals C * I_k for every internal side k (one task per side,
+    /// so the bits do not depend on the threads).
     fn side_integrals(&self) -> Vec<C> {
         let n = self.polygon.len();
-        let mut nodes: Vec<Node> = Vec::new();
-        let mut out = vec![C::new(0.0, 0.0); n];
+        let ig = &self.fwd.ig;
+        let logc = self.fwd.logc;
         match self.strip_layout {
-            None => {
-                for (k, o) in out.iter_mut().enumerate() {
+            None => (0..n)
+                .into_par_iter()
+                .map_init(Vec::new, |nodes: &mut Vec<Node>, k| {
                     nodes.clear();
-                    self.fwd.ig.nodes_between(k, (k + 1) % n, &mut nodes);
-                    *o = self.fwd.ig.sum(&nodes, self.fwd.logc);
-                }
-            }
+                    ig.nodes_between(k, (k + 1) % n, nodes);
+                    ig.sum(nodes, logc)
+                })
+                .collect(),
             Some((em, ep)) => {
                 let lay = Layout::new(n, em, ep);
-                for i in 0..n {
-                    side_nodes(&self.fwd.ig, &lay, i, &mut nodes);
-                    out[lay.ord[i]] = self.fwd.ig.sum(&nodes, self.fwd.logc);
+                let ints: Vec<C> = (0..n)
+                    .into_par_iter()
+                    .map_init(Vec::new, |nodes, i| {
+                        side_nodes(ig, &lay, i, nodes);
+                        ig.sum(nodes, logc)
+                    })
+                    .collect();
+                let mut out = vec![C::new(0.0, 0.0); n];
+                for (i, v) in ints.into_iter().enumerate() {
+                    out[lay.ord[i]] = v;
                 }
+                out
             }
         }
-        out
     }
 
     /// Points on the virtual boundary, between consecutive prevertices.

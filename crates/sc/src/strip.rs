@@ -5,6 +5,7 @@
 //! derived from zeta = exp(pi w) and the half-plane formula).
 
 use num_complex::Complex64 as C;
+use rayon::prelude::*;
 
 use super::error::ScError;
 use super::integrand::{Ends, Integrand, Node, Shape};
@@ -153,8 +154,6 @@ struct Problem<'a> {
     ig: Integrand,
     sides: Vec<usize>,
     reference: usize,
-    nodes: Vec<Node>,
-    g: Vec<C>,
     ints: Vec<C>,
     derivs: Vec<Vec<C>>,
 }
@@ -168,8 +167,9 @@ impl Problem<'_> {
     }
 }
 
-impl System for Problem<'_> {
-    fn eval(&mut self, y: &[f64], r: &mut [f64], jac: &mut [f64]) -> Result<(), ScError> {
+impl Problem<'_> {
+    /// Install the prevertices of y; Err when they crowd.
+    fn install(&mut self, y: &[f64]) -> Result<(), ScError> {
         let (sb, st, off) = self.unpack(y);
         let (w, dif) = self.lay.prevertices(&sb, &st, off);
         let range = w.iter().map(|v| v.re.abs()).fold(1.0, f64::max);
@@ -182,26 +182,71 @@ impl System for Problem<'_> {
             });
         }
         self.ig.set_prevertices(w, dif);
-        let m = self.ig.n();
-        for (s, &side) in self.sides.iter().enumerate() {
-            let ends = side_nodes(&self.ig, &self.lay, side, &mut self.nodes);
-            self.derivs[s].resize(m, C::new(0.0, 0.0));
-            self.ints[s] =
-                self.ig
-                    .integral_derivs(&self.nodes, ends, &mut self.g, &mut self.derivs[s]);
-        }
-        let np = y.len();
-        let (nb, nt) = (self.lay.nb, self.lay.nt);
+        Ok(())
+    }
+
+    /// Residual rows: log length ratios to the reference side (from `ints`).
+    fn fill_residual(&self, r: &mut [f64]) {
         let iref = self.reference;
         let lref = self.poly.side_length(self.lay.ord[self.sides[iref]]);
         let mut row = 0;
-        let mut drdx = vec![0.0; m];
         for s in 0..self.sides.len() {
             if s == iref {
                 continue;
             }
             let len = self.poly.side_length(self.lay.ord[self.sides[s]]);
             r[row] = (self.ints[s].norm() / self.ints[iref].norm()).ln() - (len / lref).ln();
+            row += 1;
+        }
+    }
+}
+
+impl System for Problem<'_> {
+    /// The side integrals alone: `Integrand::sum` adds the same node values
+    /// in the same order as `integral_derivs`, so the bits are `eval`'s.
+    fn residual(&mut self, y: &[f64], r: &mut [f64]) -> Result<(), ScError> {
+        self.install(y)?;
+        let (ig, lay) = (&self.ig, &self.lay);
+        self.sides
+            .par_iter()
+            .zip(self.ints.par_iter_mut())
+            .for_each_init(Vec::new, |nodes, (&side, int)| {
+                side_nodes(ig, lay, side, nodes);
+                *int = ig.sum(nodes, C::new(0.0, 0.0));
+            });
+        self.fill_residual(r);
+        Ok(())
+    }
+
+    fn eval(&mut self, y: &[f64], r: &mut [f64], jac: &mut [f64]) -> Result<(), ScError> {
+        self.install(y)?;
+        let (sb, st, _) = self.unpack(y);
+        let m = self.ig.n();
+        // The sides are independent integrals: one task per side (each with
+        // its own buffers), so the results do not depend on the threads.
+        let (ig, lay) = (&self.ig, &self.lay);
+        self.sides
+            .par_iter()
+            .zip(self.ints.par_iter_mut())
+            .zip(self.derivs.par_iter_mut())
+            .for_each_init(
+                || (Vec::new(), Vec::new()),
+                |(nodes, g), ((&side, int), derivs)| {
+                    let ends = side_nodes(ig, lay, side, nodes);
+                    derivs.resize(m, C::new(0.0, 0.0));
+                    *int = ig.integral_derivs(nodes, ends, g, derivs);
+                },
+            );
+        let np = y.len();
+        let (nb, nt) = (self.lay.nb, self.lay.nt);
+        self.fill_residual(r);
+        let iref = self.reference;
+        let mut row = 0;
+        let mut drdx = vec![0.0; m];
+        for s in 0..self.sides.len() {
+            if s == iref {
+                continue;
+            }
             for j in 0..m {
                 drdx[j] = (self.derivs[s][j] / self.ints[s]).re
                     - (self.derivs[iref][j] / self.ints[iref]).re;
@@ -346,8 +391,6 @@ pub fn solve_strip(
         lay,
         sides,
         reference,
-        nodes: Vec::new(),
-        g: Vec::new(),
         ints: vec![C::new(0.0, 0.0); ns],
         derivs: vec![Vec::new(); ns],
     };
