@@ -43,13 +43,51 @@ pub fn sample_model(
     field: &Field,
     model: &crate::place::FieldModel,
 ) -> (Raster, Vec<bool>, Vec<Vec<Option<num_complex::Complex64>>>) {
+    sample_model_on(field, model, None)
+}
+
+/// Each region's virtual coordinate at every pixel centre (`None` outside it),
+/// row-major from the top: the map's inverse over the pixel grid.
+pub fn region_coords(
+    field: &Field,
+    model: &crate::place::FieldModel,
+) -> Vec<Vec<Option<num_complex::Complex64>>> {
+    model
+        .regions
+        .iter()
+        .map(|region| inverse_over_pixels(field, region))
+        .collect()
+}
+
+/// One region's map inverted at every pixel centre, in bands of rows on all cores.
+fn inverse_over_pixels(
+    field: &Field,
+    region: &crate::place::RegionModel,
+) -> Vec<Option<num_complex::Complex64>> {
+    let h = field.height_px as usize;
+    let grid = field.pixel_grid();
+    let bands: Vec<usize> = (0..h).step_by(BAND).collect();
+    bands
+        .par_iter()
+        .map(|&j0| region.map.inverse_grid_rows(&grid, j0..(j0 + BAND).min(h)))
+        .collect::<Vec<_>>()
+        .concat()
+}
+
+/// [`sample_model`] with each region's virtual coordinates given
+/// ([`region_coords`] of a model on the same maps, as every frame of a sequence
+/// is: the same bits as inverting them again), or `None` to invert them here.
+pub fn sample_model_on(
+    field: &Field,
+    model: &crate::place::FieldModel,
+    coords: Option<&[Vec<Option<num_complex::Complex64>>]>,
+) -> (Raster, Vec<bool>, Vec<Vec<Option<num_complex::Complex64>>>) {
     if model.regions.is_empty() {
         let r = Raster::sample(field, |p| model.intensity(p));
         let n = r.values.len();
         return (r, vec![true; n], Vec::new());
     }
     let (w, h) = (field.width_px as usize, field.height_px as usize);
-    let grid = field.pixel_grid();
     let mut values = vec![0.0; w * h];
     let mut inside = vec![false; w * h];
     let mut maps = Vec::new();
@@ -60,12 +98,10 @@ pub fn sample_model(
             .fading_from
             .as_ref()
             .and_then(|(f, a)| Some((f.regions.get(k)?, *a)));
-        let bands: Vec<usize> = (0..h).step_by(BAND).collect();
-        let ws: Vec<Option<num_complex::Complex64>> = bands
-            .par_iter()
-            .map(|&j0| region.map.inverse_grid_rows(&grid, j0..(j0 + BAND).min(h)))
-            .collect::<Vec<_>>()
-            .concat();
+        let ws: Vec<Option<num_complex::Complex64>> = match coords {
+            Some(c) => c[k].clone(),
+            None => inverse_over_pixels(field, region),
+        };
         values
             .par_iter_mut()
             .zip(inside.par_iter_mut())

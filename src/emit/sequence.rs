@@ -84,7 +84,17 @@ pub struct Frame {
 
 impl Frame {
     pub fn sample(field: &Field, model: &FieldModel) -> Frame {
-        let (raster, inside, virtual_coords) = super::raster::sample_model(field, model);
+        Frame::sample_on(field, model, None)
+    }
+
+    /// [`Frame::sample`] with the regions' virtual coordinates per pixel given
+    /// (`raster::sample_model_on`).
+    pub fn sample_on(
+        field: &Field,
+        model: &FieldModel,
+        coords: Option<&[Vec<Option<num_complex::Complex64>>]>,
+    ) -> Frame {
+        let (raster, inside, virtual_coords) = super::raster::sample_model_on(field, model, coords);
         Frame {
             raster,
             inside,
@@ -162,6 +172,10 @@ pub struct SharedIndex {
     pub group_of: Vec<Option<usize>>,
     /// Per group: `n` at each pixel centre, row-major from the top.
     pub index: Vec<Vec<f64>>,
+    /// Each region's virtual coordinates per pixel, when there are regions and
+    /// more than one image: every frame is on the base model's maps, so the
+    /// inverse over the pixels is the same for all (computed once, the same bits).
+    pub coords: Option<Vec<Vec<Option<num_complex::Complex64>>>>,
 }
 
 /// How many of the latest groups an image is compared with: frames that share
@@ -206,14 +220,20 @@ impl SharedIndex {
             }
             index.push(Raster::sample(field, |p| m.index(p)).values);
         }
-        SharedIndex { group_of, index }
+        let coords = (models.len() > 1 && !models[0].regions.is_empty())
+            .then(|| super::raster::region_coords(field, &models[0]));
+        SharedIndex {
+            group_of,
+            index,
+            coords,
+        }
     }
 
     /// Image `k`'s frame: scaled from its group's index, or sampled.
     pub fn frame(&self, field: &Field, models: &[FieldModel], k: usize) -> Frame {
         match self.group_of[k] {
             Some(g) => Frame::scaled(field, &models[k], &self.index[g]),
-            None => Frame::sample(field, &models[k]),
+            None => Frame::sample_on(field, &models[k], self.coords.as_deref()),
         }
     }
 }
