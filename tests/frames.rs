@@ -358,6 +358,30 @@ fn a_failed_write_leaves_the_previous_sequence() {
 }
 
 #[test]
+fn outputs_of_the_other_kind_are_removed_when_a_field_changes_kind() {
+    let (program, _, timed) = relay();
+    let mut fixed = timed.clone();
+    fixed.placements = timed.timeline.as_ref().unwrap().phases[0]
+        .placements
+        .clone();
+    fixed.timeline = None;
+    let dir = temp("kind");
+    build(&program, &fixed).write(&fixed, &dir).unwrap();
+    assert!(dir.join("seq.png").is_file() && dir.join("seq.16.png").is_file());
+    // Now in time: no `seq.png` is left for a projector to show by mistake.
+    build(&program, &timed).write(&timed, &dir).unwrap();
+    assert!(dir.join("seq.frames/0000.png").is_file());
+    assert!(!dir.join("seq.png").exists() && !dir.join("seq.16.png").exists());
+    // And back: no frames of the old sequence.
+    build(&program, &fixed).write(&fixed, &dir).unwrap();
+    assert!(dir.join("seq.png").is_file());
+    for stale in ["seq.frames", "seq.frames.json", "seq.apng"] {
+        assert!(!dir.join(stale).exists(), "{stale} left");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn a_static_field_has_no_sequence() {
     let (program, _) = compile(common::SMALL);
     let b = build(&program, &program.fields[0]);

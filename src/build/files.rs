@@ -45,6 +45,23 @@ impl std::fmt::Display for WriteError {
 
 impl std::error::Error for WriteError {}
 
+/// Remove outputs of another kind that a new set replaces (a field that became
+/// time-varying leaves no `NAME.png` a projector could still show, nor a static
+/// one a `NAME.frames/`); files or folders, each if it exists.
+pub fn remove_replaced(dir: &Path, names: &[String]) -> Result<(), WriteError> {
+    for n in names {
+        let p = dir.join(n);
+        let gone = match std::fs::symlink_metadata(&p) {
+            Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
+            Err(e) => Err(e),
+            Ok(m) if m.is_dir() => std::fs::remove_dir_all(&p),
+            Ok(_) => std::fs::remove_file(&p),
+        };
+        gone.map_err(|e| fail(&p, &e))?;
+    }
+    Ok(())
+}
+
 fn fail(path: &Path, e: &io::Error) -> WriteError {
     WriteError {
         path: path.to_path_buf(),

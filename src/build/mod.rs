@@ -531,7 +531,10 @@ impl Built {
         if maps {
             set.extend(self.encode_maps());
         }
-        let written = files::write_set(dir, &set);
+        let name = &self.name;
+        let stale = [".frames", ".frames.json", ".apng"].map(|e| format!("{name}{e}"));
+        let written = files::write_set(dir, &set)
+            .and_then(|w| files::remove_replaced(dir, &stale).map(|()| w));
         timings.write = clock.elapsed().as_secs_f64();
         (written, timings)
     }
@@ -583,8 +586,10 @@ impl Built {
         }
         let encode_s = clock.elapsed().as_secs_f64();
         let clock = Instant::now();
+        let stale = [".png", ".16.png"].map(|e| format!("{name}{e}"));
         let written =
-            files::write_set_with_folder_refs(dir, &set, &[(format!("{name}.frames"), frames)]);
+            files::write_set_with_folder_refs(dir, &set, &[(format!("{name}.frames"), frames)])
+                .and_then(|w| files::remove_replaced(dir, &stale).map(|()| w));
         (
             written,
             OutputTimings {
