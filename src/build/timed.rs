@@ -162,9 +162,20 @@ pub fn check(
                 Ok(m) => m,
                 Err(e) => return (Err(e), Vec::new(), Vec::new(), Vec::new()),
             };
-            let (j, mut e) = adjacency::check(&shown.field, &model);
+            let (mut j, mut e) = adjacency::check(&shown.field, &model);
             e.extend(crate::check::frame::check_shown(&shown.field, &model));
-            let w = crate::check::frame::partly_outside(&shown.field);
+            let mut w = crate::check::frame::partly_outside(&shown.field);
+            // During a fade the field faded from is still shown, at the time of the
+            // frame (its moving parts moved on): it must hold as well.
+            if let (Some((from, _)), Some((from_model, _))) =
+                (&shown.fading_from, &model.fading_from)
+            {
+                let (jf, ef) = adjacency::check(from, from_model);
+                j.extend(jf);
+                e.extend(ef);
+                e.extend(crate::check::frame::check_shown(from, from_model));
+                w.extend(crate::check::frame::partly_outside(from));
+            }
             (Ok(model), j, e, w)
         })
         .collect();
