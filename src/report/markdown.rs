@@ -7,6 +7,25 @@ use super::Report;
 /// Rows of the robots table shown before eliding.
 const ROBOT_ROWS: usize = 40;
 
+/// The `## Laws` section's heading and table, a field's or a volume's.
+pub(crate) fn laws_table(s: &mut String, laws: &[crate::verify::Law]) {
+    let _ = writeln!(
+        s,
+        "## Laws\n\n| law | robot | predicted | simulated | rel. error |\n|---|---|---|---|---|"
+    );
+    for l in laws {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:.1e} |",
+            l.law,
+            l.robot,
+            num(l.predicted),
+            num(l.simulated),
+            l.rel_err
+        );
+    }
+}
+
 pub(crate) fn num(v: f64) -> String {
     if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
         format!("{}", (v * 1e4).round() / 1e4)
@@ -135,21 +154,7 @@ pub fn frame(r: &Report) -> [String; 2] {
     }
     let head = std::mem::take(&mut s);
     if !r.laws.is_empty() {
-        let _ = writeln!(
-            s,
-            "## Laws\n\n| law | robot | predicted | simulated | rel. error |\n|---|---|---|---|---|"
-        );
-        for l in &r.laws {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {} | {:.1e} |",
-                l.law,
-                l.robot,
-                num(l.predicted),
-                num(l.simulated),
-                l.rel_err
-            );
-        }
+        laws_table(&mut s, &r.laws);
         s.push('\n');
     }
     if !r.robots.is_empty() {

@@ -9,7 +9,6 @@ use std::fmt::Write;
 use schemars::{JsonSchema, Schema, SchemaGenerator, json_schema};
 use serde::{Serialize, Serializer};
 
-use super::markdown::num;
 use crate::check::adjacency::Joint;
 use crate::emit::slices::Slices;
 use crate::resolve::volume::Volume;
@@ -167,21 +166,8 @@ impl VolumeReport {
             let _ = writeln!(s, "| {mark} | `{}` | {} |", e.text, e.detail);
         }
         if !self.laws.is_empty() {
-            let _ = writeln!(
-                s,
-                "\n## Laws\n\n| law | robot | predicted | simulated | rel. error |\n|---|---|---|---|---|"
-            );
-            for l in &self.laws {
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} | {} | {:.1e} |",
-                    l.law,
-                    l.robot,
-                    num(l.predicted),
-                    num(l.simulated),
-                    l.rel_err
-                );
-            }
+            s.push('\n');
+            super::markdown::laws_table(&mut s, &self.laws);
         }
         let _ = writeln!(s, "\n## Robots\n");
         let _ = writeln!(

@@ -25,13 +25,16 @@ pub struct Law {
     pub rel_err: f64,
 }
 
-fn row(law: &str, robot: usize, predicted: f64, simulated: f64) -> Law {
-    Law {
-        law: law.to_string(),
-        robot,
-        predicted,
-        simulated,
-        rel_err: (simulated - predicted).abs() / predicted.abs().max(1e-300),
+impl Law {
+    /// A row: what the law predicts for a robot, what it did, their relative error.
+    pub fn new(law: &str, robot: usize, predicted: f64, simulated: f64) -> Law {
+        Law {
+            law: law.to_string(),
+            robot,
+            predicted,
+            simulated,
+            rel_err: (simulated - predicted).abs() / predicted.abs().max(1e-300),
+        }
     }
 }
 
@@ -67,7 +70,7 @@ pub fn laws(
                     for run in runs {
                         let away = 0.1 * r;
                         if let Some(ts) = measure::return_time(&run.field, run.start, away) {
-                            out.push(row(
+                            out.push(Law::new(
                                 &format!(
                                     "{}: returns after {} R / k (s)",
                                     m.name,
@@ -84,7 +87,7 @@ pub fn laws(
                     let predicted = value(code) * r / k;
                     for run in runs {
                         if let Some(p) = measure::period(&run.field) {
-                            out.push(row(
+                            out.push(Law::new(
                                 &format!("{}: {} R / k (s)", m.name, law.text),
                                 run.id,
                                 predicted,
@@ -141,7 +144,7 @@ pub fn laws(
                 .map(|(_, t)| t)
                 .sum();
             if crossed > 0.0 && run.field.outcome == Outcome::LeftFrame {
-                out.push(row(
+                out.push(Law::new(
                     "deflection: each lens crossed turns by its law's angle (deg)",
                     run.id,
                     crossed.to_degrees(),
@@ -179,7 +182,7 @@ fn period_across_rows(
         // Brackets of R / 256 for the turning points, up to 64 R away.
         let r = only.size;
         if let Some(predicted) = profile_period::period(n, beta, k, r / 256.0, 64.0 * r) {
-            out.push(row(label, run.id, predicted, simulated));
+            out.push(Law::new(label, run.id, predicted, simulated));
         }
     }
 }
@@ -199,7 +202,7 @@ fn converges_rows(out: &mut Vec<Law>, name: &str, c: [f64; 2], r: f64, k: f64, r
         let cos_a0 = (run.start.heading - to_p).cos();
         if cos_a0 > 1e-3 && t.outcome == Outcome::Arrived {
             let d1 = (t.end.x - c[0]).hypot(t.end.y - c[1]);
-            out.push(row(
+            out.push(Law::new(
                 &format!("{name}: r(t) = r0 exp(-k t cos a0), arrival time (s)"),
                 run.id,
                 r * (d0 / d1).ln() / (k * cos_a0),
@@ -224,7 +227,7 @@ fn bouguer_rows(out: &mut Vec<Law>, model: &FieldModel, c: [f64; 2], runs: &[Rob
         let l0 = bouguer(model, c, run.start.x, run.start.y, run.start.heading);
         let l1 = bouguer(model, c, t.end.x, t.end.y, t.end.heading);
         if l0.abs() > 1e-9 {
-            out.push(row(
+            out.push(Law::new(
                 "Bouguer invariant n(r) r sin(psi) (um)",
                 run.id,
                 l0,

@@ -37,16 +37,6 @@ fn norm(a: [f64; 3]) -> f64 {
     dot(a, a).sqrt()
 }
 
-fn row(law: &str, robot: usize, predicted: f64, simulated: f64) -> Law {
-    Law {
-        law: law.to_string(),
-        robot,
-        predicted,
-        simulated,
-        rel_err: (simulated - predicted).abs() / predicted.abs().max(1e-300),
-    }
-}
-
 /// One robot's field run, numbered as the report lists robots (blocks in order).
 struct Run<'a> {
     id: usize,
@@ -98,7 +88,7 @@ pub fn laws(
                     );
                     for run in &runs {
                         if let Some(t) = return_time(&run.field.path, run.start, 0.1 * r) {
-                            out.push(row(&label, run.id, predicted, t));
+                            out.push(Law::new(&label, run.id, predicted, t));
                         }
                     }
                 }
@@ -205,7 +195,7 @@ fn converges_rows(
         let arrived = run.field.outcome == "arrived";
         if cos_a0 > 1e-3 && arrived {
             let d1 = norm(sub(run.field.end, c));
-            out.push(row(
+            out.push(Law::new(
                 &format!("{name}: r(t) = r0 exp(-k t cos a0), arrival time (s)"),
                 run.id,
                 r * (d0 / d1).ln() / (k * cos_a0),
@@ -261,7 +251,7 @@ fn turn_rows(out: &mut Vec<Law>, program: &Program, vol: &Volume, runs: &[Run]) 
         if let [turn] = crossed.as_slice()
             && run.field.outcome == "left volume"
         {
-            out.push(row(
+            out.push(Law::new(
                 "deflection: a lens crossed turns by its law's angle (deg)",
                 run.id,
                 turn.to_degrees(),
