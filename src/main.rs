@@ -544,11 +544,13 @@ fn build_all(
     maps: bool,
     timings: bool,
     run: Run,
-    mut each: impl FnMut(&std::path::Path, &stmc::resolve::program::Field, &stmc::build::Built),
+    // The last argument: whether the outputs were written (or none were asked for).
+    mut each: impl FnMut(&std::path::Path, &stmc::resolve::program::Field, &stmc::build::Built, bool),
     mut each_volume: impl FnMut(
         &std::path::Path,
         &stmc::resolve::volume::Volume,
         &stmc::build::volume::BuiltVolume,
+        bool,
     ),
 ) -> Summary {
     let search = SearchPath::from_env();
@@ -682,6 +684,7 @@ fn build_all(
                     }
                 );
             }
+            let wrote = written.is_ok();
             if let (Some(_), Err(e)) = (dir, written) {
                 eprintln!(
                     "error: cannot write the outputs of `{}` (none of them were written): {e}",
@@ -690,7 +693,7 @@ fn build_all(
                 summary.worst = 2;
                 summary.unwritten += 1;
             }
-            each(path, field, &built);
+            each(path, field, &built, wrote);
         }
         for vol in &out.program.volumes {
             let built = match stmc::build::volume::build_volume(&out.program, vol) {
@@ -714,6 +717,7 @@ fn build_all(
             };
             render(built.warnings.clone(), sources);
             // A volume has no samples, so a partition writes nothing for it.
+            let mut wrote = true;
             if let (Some(dir), None) = (dir, run.partition)
                 && let Err(e) = built.write(vol, dir)
             {
@@ -723,8 +727,9 @@ fn build_all(
                 );
                 summary.worst = 2;
                 summary.unwritten += 1;
+                wrote = false;
             }
-            each_volume(path, vol, &built);
+            each_volume(path, vol, &built, wrote);
         }
     }
     summary
@@ -750,7 +755,8 @@ fn build(
     let mut unwritten = false;
     let volume_line = |_: &std::path::Path,
                        vol: &stmc::resolve::volume::Volume,
-                       built: &stmc::build::volume::BuiltVolume| {
+                       built: &stmc::build::volume::BuiltVolume,
+                       wrote: bool| {
         let r = &built.report;
         let held = r.expectations.iter().filter(|e| e.passed).count();
         failed.set(failed.get() + r.expectations.len() - held);
@@ -764,7 +770,7 @@ fn build(
             stmc::units::show(r.intensity.min),
             stmc::units::show(r.intensity.max),
             r.expectations.len(),
-            dir.join(format!("{}.z", vol.name)).display()
+            written_to(wrote, &dir.join(format!("{}.z", vol.name)))
         );
     };
     let summary = build_all(
@@ -773,7 +779,7 @@ fn build(
         maps,
         timings,
         run,
-        |_, field, built| {
+        |_, field, built, wrote| {
             if sensitivity {
                 let s = stmc::verify::sensitivity::analyse(
                     field,
@@ -816,7 +822,7 @@ fn build(
                 stmc::units::percent(s.clipped_fraction),
                 v.robots.len(),
                 v.expectations.len(),
-                out.display()
+                written_to(wrote, &out)
             );
         },
         volume_line,
@@ -829,6 +835,16 @@ fn build(
         );
     }
     ExitCode::from(if unwritten { 2 } else { summary.worst })
+}
+
+/// Where a summary line says the outputs went: nowhere when writing them failed
+/// (the error above says why).
+fn written_to(wrote: bool, out: &std::path::Path) -> String {
+    if wrote {
+        out.display().to_string()
+    } else {
+        "nothing written".to_string()
+    }
 }
 
 /// The nearest existing ancestor of `dir` (itself included) when it is not a
@@ -897,7 +913,7 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Ru
         false,
         timings,
         run,
-        |path, field, built| {
+        |path, field, built, _| {
             for e in &built.verification.expectations {
                 if let Some([k, n]) = run.partition {
                     // Only a share of the samples: the verdicts are `stmc merge`'s.
@@ -915,7 +931,7 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Ru
                 line(path, &field.name, e);
             }
         },
-        |path, vol, built| {
+        |path, vol, built, _| {
             // A partition writes no volume verdicts: a volume has no samples to share.
             if run.partition.is_none() {
                 for e in &built.report.expectations {

@@ -131,6 +131,15 @@ fn build_into_a_file_refuses_before_building() {
     }
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
     std::fs::remove_file(&file).ok();
+    // A write that fails after building (a folder in the way of the report): the
+    // summary line says nothing was written rather than naming the image.
+    let dir = std::env::temp_dir().join(format!("stmc-in-the-way-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("rally.report.md")).unwrap();
+    let (code, stdout, err) = stmc(&["build", "-o", dir.to_str().unwrap(), "examples/rally.stm"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(stdout.contains("-> nothing written"), "{stdout}");
+    assert!(!dir.join("rally.png").exists());
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

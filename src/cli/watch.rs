@@ -91,7 +91,7 @@ pub fn run(file: &Path, out: &Path, serve: Option<u16>) -> ExitCode {
                 seed: 0,
                 partition: None,
             },
-            |_, field, b| {
+            |_, field, b, wrote| {
                 let held = b
                     .verification
                     .expectations
@@ -100,10 +100,12 @@ pub fn run(file: &Path, out: &Path, serve: Option<u16>) -> ExitCode {
                     .count();
                 passed += held;
                 failed += b.verification.expectations.len() - held;
-                built.push(field.name.clone());
+                if wrote {
+                    built.push(field.name.clone());
+                }
             },
             // Volumes are built and written and counted; the preview shows fields.
-            |_, _, v| {
+            |_, _, v, _| {
                 let held = v.report.expectations.iter().filter(|e| e.passed).count();
                 volume_passed += held;
                 volume_failed += v.report.expectations.len() - held;
