@@ -153,6 +153,9 @@ codes! {
     /// A metric parameter named like a lens coordinate (`r`, `x`, `y`, `phi`, `z`),
     /// which the body would read instead.
     ParamIsCoordinate => "stm::metric::parameter-is-coordinate",
+    /// A metric body reads a coordinate (`x`) while a `let` of that name is in
+    /// scope: the coordinate is read (warning).
+    LetIsCoordinate => "stm::metric::let-is-coordinate",
     /// A placement's words match no form of the behaviour.
     NoMatchingForm => "stm::behaviour",
     /// A law's time is not a plain number, or its turn not an angle.

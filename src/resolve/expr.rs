@@ -201,6 +201,19 @@ impl Lowering<'_> {
                 if env.locals
                     && let Some(&(_, l)) = LOCALS.iter().find(|(n, _)| *n == id.name)
                 {
+                    if env.lets.contains_key(&id.name) {
+                        self.diags.push(
+                            Diagnostic::warning(
+                                diagnostic::Code::LetIsCoordinate,
+                                format!("`{}` here is the lens coordinate, not the `let`", id.name),
+                            )
+                            .label(id.span, "the coordinate, in units of the radius")
+                            .help(format!(
+                                "inside a metric body `{}` is a lens coordinate; rename the `let` to use its value here",
+                                id.name
+                            )),
+                        );
+                    }
                     return Some((Code::Local(l), Ty::num(Dim::NONE)));
                 }
                 if let Some(i) = env.params.iter().position(|(n, _)| *n == id.name) {
