@@ -330,7 +330,13 @@ pub fn build(
         .enumerate()
         .map(|(k, frame)| {
             let frame = frame.unwrap_or_else(|| shared.frame(field, &models, k));
-            let coords = (k == 0).then(|| frame.virtual_coords.clone());
+            // Frames sampled on the shared coordinates do not carry them.
+            let coords = (k == 0).then(|| {
+                shared
+                    .coords
+                    .clone()
+                    .unwrap_or_else(|| frame.virtual_coords.clone())
+            });
             let (raster, img) = frame.images(field, &cal);
             spool.put(&names[k].0, &encode_fast(w, h, Pixels::Gray8(&img.gray8)));
             spool.put(&names[k].1, &encode_fast(w, h, Pixels::Gray16(&img.gray16)));

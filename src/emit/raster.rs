@@ -77,6 +77,7 @@ fn inverse_over_pixels(
 /// [`sample_model`] with each region's virtual coordinates given
 /// ([`region_coords`] of a model on the same maps, as every frame of a sequence
 /// is: the same bits as inverting them again), or `None` to invert them here.
+/// Given coordinates are not returned again (the third value is then empty).
 pub fn sample_model_on(
     field: &Field,
     model: &crate::place::FieldModel,
@@ -98,9 +99,12 @@ pub fn sample_model_on(
             .fading_from
             .as_ref()
             .and_then(|(f, a)| Some((f.regions.get(k)?, *a)));
-        let ws: Vec<Option<num_complex::Complex64>> = match coords {
-            Some(c) => c[k].clone(),
-            None => inverse_over_pixels(field, region),
+        // Given coordinates are read in place; only computed ones are returned.
+        let computed = coords.is_none().then(|| inverse_over_pixels(field, region));
+        let ws: &[Option<num_complex::Complex64>] = match (coords, &computed) {
+            (Some(c), _) => &c[k],
+            (None, Some(v)) => v,
+            (None, None) => &[],
         };
         values
             .par_iter_mut()
@@ -117,7 +121,7 @@ pub fn sample_model_on(
                     *ins = true;
                 }
             });
-        maps.push(ws);
+        maps.extend(computed);
     }
     (
         Raster {
