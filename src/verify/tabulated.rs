@@ -153,28 +153,35 @@ pub struct Table<'a> {
     refine: bool,
 }
 
-/// Cubic Hermite basis on `[0, 1]`: weights of the values and slopes at 0 and 1,
-/// and their derivatives.
-fn hermite(t: f64) -> ([f64; 4], [f64; 4]) {
+/// Cubic Hermite basis on `[0, 1]`: weights of the values and slopes at 0 and 1.
+fn hermite_weights(t: f64) -> [f64; 4] {
     let (t2, t3) = (t * t, t * t * t);
     if HERMITE {
-        (
-            [
-                2.0 * t3 - 3.0 * t2 + 1.0,
-                t3 - 2.0 * t2 + t,
-                3.0 * t2 - 2.0 * t3,
-                t3 - t2,
-            ],
-            [
-                6.0 * t2 - 6.0 * t,
-                3.0 * t2 - 4.0 * t + 1.0,
-                6.0 * t - 6.0 * t2,
-                3.0 * t2 - 2.0 * t,
-            ],
-        )
+        [
+            2.0 * t3 - 3.0 * t2 + 1.0,
+            t3 - 2.0 * t2 + t,
+            3.0 * t2 - 2.0 * t3,
+            t3 - t2,
+        ]
     } else {
-        ([1.0 - t, 0.0, t, 0.0], [-1.0, 0.0, 1.0, 0.0])
+        [1.0 - t, 0.0, t, 0.0]
     }
+}
+
+/// The weights ([`hermite_weights`]) and their derivatives.
+fn hermite(t: f64) -> ([f64; 4], [f64; 4]) {
+    let t2 = t * t;
+    let slopes = if HERMITE {
+        [
+            6.0 * t2 - 6.0 * t,
+            3.0 * t2 - 4.0 * t + 1.0,
+            6.0 * t - 6.0 * t2,
+            3.0 * t2 - 2.0 * t,
+        ]
+    } else {
+        [-1.0, 0.0, 1.0, 0.0]
+    };
+    (hermite_weights(t), slopes)
 }
 
 /// The interpolant on a cell with corner data `a` (0, 0), `b` (1, 0), `c` (0, 1),
@@ -196,6 +203,21 @@ fn bicubic(n: [&[f64; 4]; 4], tx: f64, ty: f64) -> (f64, f64, f64) {
         vy += f * wx[0] * ey[0] + fi * wx[1] * ey[0] + fj * wx[0] * ey[1] + fij * wx[1] * ey[1];
     }
     (v, vx, vy)
+}
+
+/// [`bicubic`]'s value alone, by the same operations in the same order (so the
+/// same bits) without the derivatives: a motor's cell mean reads values only.
+fn bicubic_value(n: [&[f64; 4]; 4], tx: f64, ty: f64) -> f64 {
+    let (hx, hy) = (hermite_weights(tx), hermite_weights(ty));
+    let mut v = 0.0;
+    for (k, node) in n.iter().enumerate() {
+        let (cx, cy) = (2 * (k & 1), 2 * (k >> 1));
+        let wx = [hx[cx], hx[cx + 1]];
+        let wy = [hy[cy], hy[cy + 1]];
+        let [f, fi, fj, fij] = **node;
+        v += f * wx[0] * wy[0] + fi * wx[1] * wy[0] + fj * wx[0] * wy[1] + fij * wx[1] * wy[1];
+    }
+    v
 }
 
 impl<'a> Table<'a> {
@@ -265,14 +287,28 @@ impl<'a> Table<'a> {
 
     /// Value and gradient (µm⁻¹) at `p` from the table, if its cell may be read.
     pub fn lookup(&self, p: [f64; 2]) -> Option<(f64, [f64; 2])> {
+        let (nodes, tx, ty, s) = self.cell(p)?;
+        let (v, vi, vj) = bicubic(nodes, tx, ty);
+        Some((v, [vi / s, -vj / s]))
+    }
+
+    /// [`Table::lookup`]'s value alone (the same bits).
+    pub fn value(&self, p: [f64; 2]) -> Option<f64> {
+        let (nodes, tx, ty, _) = self.cell(p)?;
+        Some(bicubic_value(nodes, tx, ty))
+    }
+
+    /// The Hermite cell holding `p`, if it may be read: its corner data, the
+    /// position in it and its side (µm), a tile's cell or a refined sub-cell.
+    #[allow(clippy::type_complexity)]
+    fn cell(&self, p: [f64; 2]) -> Option<([&[f64; 4]; 4], f64, f64, f64)> {
         let (tile, [ti, tj, ci, cj], fx, fy) = self.tile_at(p)?;
         let (i, j) = (ti * TILE + ci, tj * TILE + cj);
         let (tx, ty) = (fx - i as f64, fy - j as f64);
         let h = self.grid.pixel;
         if tile.cells & (1u64 << (cj * TILE + ci)) != 0 {
             let at = |a: usize, b: usize| &tile.nodes[(cj + b) * (TILE + 1) + ci + a];
-            let (v, vi, vj) = bicubic([at(0, 0), at(1, 0), at(0, 1), at(1, 1)], tx, ty);
-            return Some((v, [vi / h, -vj / h]));
+            return Some(([at(0, 0), at(1, 0), at(0, 1), at(1, 1)], tx, ty, h));
         }
         // A cell that failed: its sub-cells, where they pass.
         if !self.refine {
@@ -292,13 +328,12 @@ impl<'a> Table<'a> {
             return None;
         }
         let at = |a: usize, b: usize| &fine.nodes[(sj + b) * (FINE + 1) + si + a];
-        let (v, vi, vj) = bicubic(
+        Some((
             [at(0, 0), at(1, 0), at(0, 1), at(1, 1)],
             tx * f - si as f64,
             ty * f - sj as f64,
-        );
-        let s = h / f;
-        Some((v, [vi / s, -vj / s]))
+            h / f,
+        ))
     }
 
     /// Exact intensity and gradient at `z` in region `k`, by Newton from `guess`
@@ -504,16 +539,16 @@ impl<'a> Tabulated<'a> {
 
 impl Scene for Tabulated<'_> {
     fn intensity(&self, p: [f64; 2]) -> f64 {
-        match self.table.lookup(p) {
-            Some((v, _)) => v,
+        match self.table.value(p) {
+            Some(v) => v,
             None => self.exact.intensity(p),
         }
     }
 
     fn intensity_pair(&self, c: [f64; 2], o: [f64; 2]) -> (f64, f64) {
         let (a, b) = ([c[0] + o[0], c[1] + o[1]], [c[0] - o[0], c[1] - o[1]]);
-        match (self.table.lookup(a), self.table.lookup(b)) {
-            (Some(l), Some(r)) => (l.0, r.0),
+        match (self.table.value(a), self.table.value(b)) {
+            (Some(l), Some(r)) => (l, r),
             _ => self.exact.intensity_pair(c, o),
         }
     }
