@@ -468,3 +468,44 @@ field f {
     }
     assert_eq!(fades, 2);
 }
+
+/// The gradient figure of a sequence pools its distinct frames: a first phase of
+/// uniform light has no gradient to read, the lens phase after it has.
+#[test]
+fn the_gradient_figure_pools_the_frames_of_a_sequence() {
+    let src = "use lenses
+
+field seq {
+  frame 80 x 50 px
+  pixel 40 um
+  phase plain for 20 s {
+  }
+  phase lensed {
+    lens a: turn 90 deg in lens at (0, 0) radius 0.6 mm
+  }
+  verify {
+    robot at (-1.2 mm, 0.2 mm) heading 0 deg for 60 s
+    expect all leaves frame
+  }
+}
+";
+    let (program, _) = compile(src);
+    let field = &program.fields[0];
+    let built = build(&program, field);
+    let i = &built.report.intensity;
+    assert_eq!(i.gradient_frames, 2);
+    let design = i.gradient_rms.expect("points");
+    assert!(design > 0.05, "design gradient {design} white/mm");
+    // The lens phase alone, as a static field: its own figure is of the same scale.
+    let mut lensed = field.at(30.0).field;
+    lensed.projector.white = White::Value(built.sequence.as_ref().unwrap().index.white);
+    let alone = build(&program, &lensed);
+    let a = &alone.report.intensity;
+    assert_eq!(a.gradient_frames, 1);
+    let d1 = a.gradient_rms.unwrap();
+    // Half the points see the lens: the pooled RMS is about d1 / sqrt(2).
+    assert!(
+        (design / d1 - 0.5f64.sqrt()).abs() < 0.1,
+        "pooled {design}, lens alone {d1}"
+    );
+}

@@ -128,10 +128,14 @@ pub fn frame(r: &Report) -> [String; 2] {
     if let (Some(e), Some(g)) = (r.intensity.gradient_rms_error, r.intensity.gradient_rms) {
         let _ = writeln!(
             s,
-            "Gradient the image robots read: RMS error {} white/mm against the design's RMS {} white/mm ({} points).\n",
+            "Gradient the image robots read: RMS error {} white/mm against the design's RMS {} white/mm ({} points{}).\n",
             num(e),
             num(g),
-            r.intensity.gradient_samples
+            r.intensity.gradient_samples,
+            match r.intensity.gradient_frames {
+                0 | 1 => String::new(),
+                f => format!(" over {f} frames"),
+            }
         );
     }
     if !r.phases.is_empty() {

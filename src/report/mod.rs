@@ -152,6 +152,10 @@ pub struct ProjectorReport {
     pub blur_um: Option<f64>,
 }
 
+fn one_frame(n: &usize) -> bool {
+    *n <= 1
+}
+
 /// What the images cover, and how faithfully the image robots see the design's
 /// gradient (`verify::gradient`).
 #[derive(Clone, Debug, Serialize, JsonSchema)]
@@ -166,6 +170,10 @@ pub struct IntensityReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gradient_rms: Option<f64>,
     pub gradient_samples: usize,
+    /// Frames the gradient figures pool (a sequence's distinct images, up to 8,
+    /// spread over it); absent for a static field (one frame).
+    #[serde(default, skip_serializing_if = "one_frame")]
+    pub gradient_frames: usize,
 }
 
 #[derive(Clone, Debug, Serialize, JsonSchema)]
@@ -254,6 +262,7 @@ impl Report {
                 gradient_rms_error: v.gradient.rms_error_per_mm,
                 gradient_rms: v.gradient.rms_design_per_mm,
                 gradient_samples: v.gradient.samples,
+                gradient_frames: v.gradient.frames,
             },
             maps,
             adjacency,

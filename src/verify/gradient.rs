@@ -39,8 +39,11 @@ use crate::place::{FieldModel, Hints};
 use crate::projector::Calibration;
 use crate::resolve::program::{Field, Sensor, SensorShape};
 
-/// Most sample points.
+/// Most sample points (over all the frames of a sequence).
 const MAX_SAMPLES: usize = 4096;
+
+/// Most frames of a sequence the figure pools (spread over its distinct images).
+pub const MAX_FRAMES: usize = 8;
 
 /// Gauss–Legendre nodes and weights on [-1, 1], exact to degree 7.
 const GAUSS4: [(f64, f64); 4] = [
@@ -67,6 +70,16 @@ pub struct GradientError {
     /// RMS of the design's gradient, white per mm.
     pub rms_design_per_mm: Option<f64>,
     pub samples: usize,
+    /// Frames pooled: 1 for a static field.
+    pub frames: usize,
+}
+
+/// Squared errors, squared design gradients and points, summed.
+#[derive(Clone, Copy, Default)]
+struct Sums {
+    err: f64,
+    design: f64,
+    n: usize,
 }
 
 pub fn gradient_error(
@@ -75,18 +88,65 @@ pub fn gradient_error(
     image: &ImageField,
     cal: &Calibration,
 ) -> GradientError {
+    finish(sums(field, model, image, cal, MAX_SAMPLES), 1, cal.white)
+}
+
+/// The figure over a sequence: the points of `frames` frames pooled (each frame's
+/// model and image made by `frame(i)`, one at a time, on a coarser stride so the
+/// points number about as many as a static field's). A sequence's frames show
+/// different light; one frame's figure (a dark first phase has none) would speak
+/// for all.
+pub fn gradient_error_frames(
+    field: &Field,
+    frames: usize,
+    frame: impl Fn(usize) -> Option<(FieldModel, ImageField)>,
+    cal: &Calibration,
+) -> GradientError {
+    let budget = (MAX_SAMPLES / frames.max(1)).max(1);
+    let (mut all, mut pooled) = (Sums::default(), 0);
+    for i in 0..frames {
+        let Some((model, image)) = frame(i) else {
+            continue;
+        };
+        let s = sums(field, &model, &image, cal, budget);
+        all.err += s.err;
+        all.design += s.design;
+        all.n += s.n;
+        pooled += 1;
+    }
+    finish(all, pooled, cal.white)
+}
+
+fn finish(s: Sums, frames: usize, white: f64) -> GradientError {
+    // Intensity per µm over white, to white per mm.
+    let per_mm = |v: f64| (s.n > 0).then(|| (v / s.n as f64).sqrt() / white * 1e3);
+    GradientError {
+        rms_error_per_mm: per_mm(s.err),
+        rms_design_per_mm: per_mm(s.design),
+        samples: s.n,
+        frames,
+    }
+}
+
+fn sums(
+    field: &Field,
+    model: &FieldModel,
+    image: &ImageField,
+    cal: &Calibration,
+    max_samples: usize,
+) -> Sums {
     let white = cal.white;
     let floor = cal.response.floor();
     let (w, h) = (field.width_px as usize, field.height_px as usize);
     if w < 2 || h < 2 {
-        return GradientError::default();
+        return Sums::default();
     }
     let grid = field.pixel_grid();
     let p = field.pixel_um;
     let sensor = field.robot.sensor;
     let margin = sensor.map_or(0.0, |s| s.size_um) + 3.0 * field.projector.blur_um + 2.0 * p;
     let cells = (w - 1) * (h - 1);
-    let stride = ((cells as f64 / MAX_SAMPLES as f64).sqrt().ceil() as usize).max(1);
+    let stride = ((cells as f64 / max_samples as f64).sqrt().ceil() as usize).max(1);
     let [x0, x1, y0, y1] = field.extent_um;
     let regions = !model.regions.is_empty();
     let seen = |q: [f64; 2]| match sensor {
@@ -158,17 +218,11 @@ pub fn gradient_error(
             (err, design, n)
         })
         .collect();
-    let (mut err, mut design, mut n) = (0.0, 0.0, 0usize);
-    for (e, g, k) in sums {
-        err += e;
-        design += g;
-        n += k;
+    let mut all = Sums::default();
+    for (err, design, n) in sums {
+        all.err += err;
+        all.design += design;
+        all.n += n;
     }
-    // Intensity per µm over white, to white per mm.
-    let per_mm = |s: f64| (n > 0).then(|| (s / n as f64).sqrt() / white * 1e3);
-    GradientError {
-        rms_error_per_mm: per_mm(err),
-        rms_design_per_mm: per_mm(design),
-        samples: n,
-    }
+    all
 }

@@ -100,13 +100,17 @@ pub fn verify_timed(
     let tables = analytic.tables();
     let t = Timed::new(field, tl, &analytic, &tables, frames, end);
     let mut out = Verification::default();
-    if let (Some(f0), Some(g0)) = (frames.specs.first(), frames.gray8.first()) {
-        let shown = field.at(f0.sample_s);
-        if let Ok(m) = FieldModel::shown(program, &shown, base) {
-            let image = ImageField::new(field, g0, frames.cal);
-            out.gradient = super::gradient::gradient_error(field, &m, &image, frames.cal);
-        }
-    }
+    let pooled = gradient_frames(&frames.gray8);
+    out.gradient = super::gradient::gradient_error_frames(
+        field,
+        pooled.len(),
+        |i| {
+            let k = pooled[i];
+            let m = FieldModel::shown(program, &field.at(frames.specs[k].sample_s), base).ok()?;
+            Some((m, ImageField::new(field, frames.gray8[k], frames.cal)))
+        },
+        frames.cal,
+    );
     for (b, v) in field.verifies.iter().enumerate() {
         let first = out.robots.len();
         let runs = t.run_block(v, first, tick);
@@ -126,6 +130,27 @@ pub fn verify_timed(
         out.robots.extend(runs);
     }
     out
+}
+
+/// The frames the gradient figure pools: up to `gradient::MAX_FRAMES` of the
+/// distinct images (frames sharing an image count once), evenly spread from the
+/// first to the last.
+fn gradient_frames(gray8: &[&[u8]]) -> Vec<usize> {
+    let mut distinct: Vec<usize> = Vec::new();
+    for (k, g) in gray8.iter().enumerate() {
+        if !distinct.iter().any(|&d| std::ptr::eq(gray8[d], *g)) {
+            distinct.push(k);
+        }
+    }
+    let (n, most) = (distinct.len(), super::gradient::MAX_FRAMES);
+    if n <= most {
+        return distinct;
+    }
+    let mut picked: Vec<usize> = (0..most)
+        .map(|i| distinct[i * (n - 1) / (most - 1)])
+        .collect();
+    picked.dedup();
+    picked
 }
 
 /// Every expectation failed, saying why nothing could be simulated.
