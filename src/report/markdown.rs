@@ -199,10 +199,18 @@ pub fn frame(r: &Report) -> [String; 2] {
         );
         for e in visited.iter().take(2 * ROBOT_ROWS) {
             for v in &e.visits {
+                let mut missed = v.missed_by_um;
                 let at: Vec<String> = v
                     .at_s
                     .iter()
-                    .map(|t| t.map_or("never".into(), num))
+                    .map(|t| match (t, missed.take()) {
+                        (Some(t), m) => {
+                            missed = m;
+                            num(*t)
+                        }
+                        (None, Some(d)) => format!("never (closest {} µm)", num(d)),
+                        (None, None) => "never".into(),
+                    })
                     .collect();
                 let _ = writeln!(
                     s,

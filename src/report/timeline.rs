@@ -7,6 +7,7 @@ use serde::Serialize;
 
 use crate::resolve::program::{ExpectKind, Field};
 use crate::verify::expect::chain;
+use crate::verify::measure;
 use crate::verify::simulate::Trajectory;
 use crate::verify::visit::visit_times;
 
@@ -29,6 +30,10 @@ pub struct PhaseReport {
 pub struct VisitReport {
     pub expectation: String,
     pub at_s: Vec<Option<f64>>,
+    /// The closest the robot came (µm) to the first stop it did not meet, after
+    /// meeting the one before; absent when it met every stop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub missed_by_um: Option<f64>,
 }
 
 /// The field's phases; empty for a field without them.
@@ -57,10 +62,17 @@ pub fn visits(field: &Field, block: usize, t: &Trajectory) -> Vec<VisitReport> {
     v.expects
         .iter()
         .filter_map(|e| match &e.kind {
-            ExpectKind::Visit { stops } => Some(VisitReport {
-                expectation: e.text.clone(),
-                at_s: visit_times(t, &chain(stops)),
-            }),
+            ExpectKind::Visit { stops } => {
+                let stops = chain(stops);
+                let at_s = visit_times(t, &stops);
+                let missed_by_um = measure::measured_miss(t, &stops)
+                    .unwrap_or_else(|| measure::missed_by(t, &stops, &at_s));
+                Some(VisitReport {
+                    expectation: e.text.clone(),
+                    at_s,
+                    missed_by_um,
+                })
+            }
             _ => None,
         })
         .collect()

@@ -39,7 +39,7 @@ pub struct Measured {
     return_distance: Vec<(Pose, f64, Option<f64>)>,
     return_time: Vec<(Pose, f64, Option<f64>)>,
     period: Option<Option<f64>>,
-    visits: Vec<(Vec<super::visit::Stop>, Vec<Option<f64>>)>,
+    visits: Vec<(Vec<super::visit::Stop>, Vec<Option<f64>>, Option<f64>)>,
     track: Option<super::collision::Track>,
 }
 
@@ -48,8 +48,35 @@ pub fn measured_visits(t: &Trajectory, stops: &[super::visit::Stop]) -> Option<V
     t.measured
         .visits
         .iter()
-        .find(|(s, _)| s == stops)
-        .map(|(_, v)| v.clone())
+        .find(|(s, _, _)| s == stops)
+        .map(|(_, v, _)| v.clone())
+}
+
+/// [`missed_by`] measured before compaction for this chain, if any.
+pub fn measured_miss(t: &Trajectory, stops: &[super::visit::Stop]) -> Option<Option<f64>> {
+    t.measured
+        .visits
+        .iter()
+        .find(|(s, _, _)| s == stops)
+        .map(|(_, _, m)| *m)
+}
+
+/// How far the path stayed from the first stop of a chain it did not meet
+/// (`times` as [`super::visit::visit_times`] gives them), after meeting the stop
+/// before it: its closest approach there ([`super::visit::closest_after`]). `None`
+/// when every stop was met.
+pub fn missed_by(
+    t: &Trajectory,
+    stops: &[super::visit::Stop],
+    times: &[Option<f64>],
+) -> Option<f64> {
+    let i = times.iter().position(Option::is_none)?;
+    let after = if i == 0 {
+        f64::NEG_INFINITY
+    } else {
+        times[i - 1]?
+    };
+    Some(super::visit::closest_after(t, stops.get(i)?.0, after))
 }
 
 /// The collision track measured before compaction at this interval, if any.
@@ -99,8 +126,9 @@ fn compact_to(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64, max: usiz
         m.period = Some(period(t));
     }
     for stops in &q.visits {
-        m.visits
-            .push((stops.clone(), super::visit::visit_times(t, stops)));
+        let times = super::visit::visit_times(t, stops);
+        let miss = missed_by(t, stops, &times);
+        m.visits.push((stops.clone(), times, miss));
     }
     if let Some(dt) = q.track_dt {
         m.track = Some(super::collision::Track::new(t, dt));

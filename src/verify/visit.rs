@@ -86,6 +86,56 @@ pub fn first_within(t: &Trajectory, p: [f64; 2], d: f64, after: f64) -> Option<f
     None
 }
 
+/// The closest the path comes to `p` at or after `after`, on the dense output:
+/// a stretch whose ends are `da, db` from `p` over a path length `ds` comes no
+/// closer than `(da + db - ds) / 2`, so stretches that cannot beat the closest
+/// found are skipped and the others halved, to 1e-9 of the distance (or of 1 µm).
+pub fn closest_after(t: &Trajectory, p: [f64; 2], after: f64) -> f64 {
+    let dist = |y: &[f64; 4]| (y[0] - p[0]).hypot(y[1] - p[1]);
+    let mut best = (t.end.x - p[0]).hypot(t.end.y - p[1]);
+    let Some(sol) = t.solution.as_ref().filter(|s| !s.segments.is_empty()) else {
+        for w in t.path.windows(2).filter(|w| w[1].t >= after) {
+            let (q0, q1) = (w[0], w[1]);
+            let (vx, vy) = (q1.x - q0.x, q1.y - q0.y);
+            let l2 = vx * vx + vy * vy;
+            let u0 = if q1.t > q0.t {
+                ((after - q0.t) / (q1.t - q0.t)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let u = if l2 > 0.0 {
+                (((p[0] - q0.x) * vx + (p[1] - q0.y) * vy) / l2).clamp(u0, 1.0)
+            } else {
+                u0
+            };
+            best = best.min((q0.x + u * vx - p[0]).hypot(q0.y + u * vy - p[1]));
+        }
+        return best;
+    };
+    for seg in &sol.segments {
+        let (a, b) = (seg.t0.max(after), seg.t0 + seg.h);
+        if b < after || seg.h <= 0.0 {
+            continue;
+        }
+        let (ya, yb) = (seg.eval(a), seg.eval(b));
+        let mut stack = vec![(a, ya, b, yb, 0u32)];
+        while let Some((a, ya, b, yb, depth)) = stack.pop() {
+            let (da, db) = (dist(&ya), dist(&yb));
+            best = best.min(da).min(db);
+            let ds = (yb[3] - ya[3]).abs();
+            let tol = 1e-9 * best.max(1.0);
+            if 0.5 * (da + db - EVENT_LIPSCHITZ * ds) >= best - tol || depth >= DEPTH {
+                continue;
+            }
+            let m = 0.5 * (a + b);
+            let ym = seg.eval(m);
+            stack.push((m, ym, b, yb, depth + 1));
+            stack.push((a, ya, m, ym, depth + 1));
+        }
+    }
+    best
+}
+
 /// Bisect for the crossing of `d` between `a` (outside) and `b` (inside).
 fn entry(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, d: f64) -> f64 {
     for _ in 0..60 {
@@ -184,5 +234,23 @@ mod tests {
         assert!((v[0].unwrap() - 19.0).abs() < 1e-9 && (v[1].unwrap() - 79.0).abs() < 1e-9);
         let v = visit_times(&t, &[([80.0, 0.0], 1.0), ([20.0, 0.0], 1.0)]);
         assert!(v[0].is_some() && v[1].is_none(), "{v:?}");
+    }
+
+    #[test]
+    fn a_missed_stop_reports_the_closest_approach_after_the_stop_before() {
+        use super::super::measure::missed_by;
+        let t = line(100.0);
+        let chain = |stops: &[Stop]| missed_by(&t, stops, &visit_times(&t, stops));
+        // Every stop met: nothing missed.
+        assert_eq!(chain(&[([20.0, 0.0], 1.0)]), None);
+        // Passed 3 away.
+        let d = chain(&[([50.0, 3.0], 1.0)]).unwrap();
+        assert!((d - 3.0).abs() < 1e-9, "{d}");
+        // Met (80, 0) at 79: from then on (20, 0.5) is behind, closest at x = 79.
+        let d = chain(&[([80.0, 0.0], 1.0), ([20.0, 0.5], 1.0)]).unwrap();
+        assert!((d - 59f64.hypot(0.5)).abs() < 1e-9, "{d}");
+        // The first of two missed: the later stop is not measured.
+        let d = chain(&[([50.0, 3.0], 1.0), ([90.0, 0.0], 1.0)]).unwrap();
+        assert!((d - 3.0).abs() < 1e-9, "{d}");
     }
 }
