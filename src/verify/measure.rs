@@ -32,6 +32,9 @@ pub struct Queries {
     pub track_dt: Option<f64>,
 }
 
+/// A visit chain, when each stop was met, and how close the first missed one came.
+type MeasuredVisits = (Vec<super::visit::Stop>, Vec<Option<f64>>, Option<f64>);
+
 /// Answers measured on the full trajectory before it was compacted.
 #[derive(Clone, Debug, Default)]
 pub struct Measured {
@@ -39,7 +42,7 @@ pub struct Measured {
     return_distance: Vec<(Pose, f64, Option<f64>)>,
     return_time: Vec<(Pose, f64, Option<f64>)>,
     period: Option<Option<f64>>,
-    visits: Vec<(Vec<super::visit::Stop>, Vec<Option<f64>>, Option<f64>)>,
+    visits: Vec<MeasuredVisits>,
     track: Option<super::collision::Track>,
 }
 
