@@ -70,6 +70,41 @@ impl Resolver<'_> {
                         }
                         return Some((i, Vec::new()));
                     }
+                    Some((Def::Metric(i), _)) => {
+                        // A metric's name with a behaviour's words after it.
+                        let i = *i;
+                        let mut users: Vec<String> = self
+                            .behaviours
+                            .iter()
+                            .filter(|b| b.metric == i)
+                            .map(form)
+                            .collect();
+                        users.sort();
+                        users.dedup();
+                        let metric = &self.program.metrics[i];
+                        let alone = if metric.params.is_empty() {
+                            format!("`{}`", head.name)
+                        } else {
+                            format!("`{}(…)`", head.name)
+                        };
+                        let help = if users.is_empty() {
+                            format!("place the metric by its name alone: {alone} at …")
+                        } else {
+                            format!(
+                                "place the metric by its name alone ({alone} at …), or write a behaviour built on it: {}",
+                                users.join(", ")
+                            )
+                        };
+                        self.diags.push(
+                            Diagnostic::error(
+                                Code::UnknownBehaviour,
+                                format!("`{}` is a metric, not a behaviour", head.name),
+                            )
+                            .label(head.span, "a metric, followed by words")
+                            .help(help),
+                        );
+                        return None;
+                    }
                     _ => {
                         let names: Vec<String> = self.modules[m]
                             .scope
@@ -89,7 +124,11 @@ impl Resolver<'_> {
                             .filter(|(_, (d, _))| matches!(d, Def::Metric(_)))
                             .map(|(n, _)| n.clone())
                             .collect();
-                        let candidates = names.iter().chain(&metrics).map(String::as_str);
+                        let candidates = names
+                            .iter()
+                            .chain(&metrics)
+                            .map(String::as_str)
+                            .filter(|c| *c != head.name);
                         d = match did_you_mean(&head.name, candidates) {
                             Some(h) => d.help(h),
                             None if names.is_empty() => {
