@@ -336,3 +336,44 @@ fn no_collision_with_samples_counts_the_nominal_robots() {
     assert!(three.contains(&"stm::time::collision-nominal"), "{three:?}");
     assert!(!three.contains(&"stm::time::collision-alone"), "{three:?}");
 }
+
+/// A horizon far shorter than a frame still has its one frame (it had none, and
+/// the build panicked on the empty sequence).
+#[test]
+fn a_horizon_shorter_than_a_frame_has_one_frame() {
+    for horizon in ["1e-12 s", "0.1 s", "0.5 s"] {
+        let p = common::compile(&format!(
+            "use lenses
+field f {{
+  frame 1 mm x 1 mm
+  pixel 20 um
+  rally at (-0.2 mm + 1 um/s * t, 0)
+  frames 2 per s for {horizon}
+}}
+"
+        ));
+        let tl = timeline(&p.fields[0]);
+        let frames = tl.frames();
+        assert_eq!(frames.len(), 1, "{horizon}");
+        assert_eq!(frames[0].start_s, 0.0);
+        assert_eq!(frames[0].duration_s, Some(tl.horizon_s), "{horizon}");
+    }
+}
+
+/// A frame rate may be per minute: `frames 30 per min` is half a frame a second.
+#[test]
+fn a_frame_rate_per_minute_is_per_sixty_seconds() {
+    let p = common::compile(
+        "use lenses
+field f {
+  frame 1 mm x 1 mm
+  pixel 20 um
+  rally at (-0.2 mm + 1 um/s * t, 0)
+  frames 30 per min for 10 s
+}
+",
+    );
+    let tl = timeline(&p.fields[0]);
+    assert_eq!(tl.frames_per_s, Some(0.5));
+    assert_eq!(tl.frames().len(), 5);
+}

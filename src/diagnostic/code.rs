@@ -384,6 +384,8 @@ codes! {
     TimeInVolume => "stm::time::volume",
     /// A phase's duration, a fade, a frame rate or a sequence length that is not positive.
     TimeNotPositive => "stm::time::not-positive",
+    /// `frames N per U` with `U` not a time unit (`s`, `min`).
+    FrameRateUnit => "stm::time::rate-unit",
     /// A phase without `for` that is not the last, or inside a cycle.
     PhaseWithoutDuration => "stm::time::open-phase",
     /// Two phases of the same name (or a region giving one phase twice).

@@ -256,9 +256,10 @@ pub enum FieldStmt {
         items: Vec<FieldStmt>,
         span: Span,
     },
-    /// `frames RATE per s [for T]`.
+    /// `frames RATE per UNIT [for T]` (`UNIT` a time unit: `s`, `min`).
     Frames {
         rate: Expr,
+        per: Ident,
         until: Option<Expr>,
         span: Span,
     },

@@ -357,11 +357,17 @@ impl<'d> Builder<'d> {
             Rule::frames_stmt => {
                 let mut it = children(p);
                 let rate = self.expr(it.next()?);
+                let per = self.ident(it.next()?);
                 let until = it
                     .next()
                     .and_then(|f| children(f).next())
                     .map(|e| self.expr(e));
-                FieldStmt::Frames { rate, until, span }
+                FieldStmt::Frames {
+                    rate,
+                    per,
+                    until,
+                    span,
+                }
             }
             Rule::region_def => FieldStmt::Region(self.region(p, span)?),
             Rule::verify_def => FieldStmt::Verify(self.verify(p, span)?),

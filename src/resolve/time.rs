@@ -259,7 +259,9 @@ impl Timeline {
                 let mut k = 0u64;
                 loop {
                     let a = o.start_s + k as f64 * step;
-                    if a >= sampled_to - 1e-9 * step {
+                    // (the margin absorbs the rounding of `a`; a stretch shorter
+                    // than it still gets its one frame)
+                    if a >= sampled_to - 1e-9 * step && (k > 0 || a >= sampled_to) {
                         break;
                     }
                     let b = (o.start_s + (k + 1) as f64 * step).min(sampled_to);

@@ -149,9 +149,14 @@ impl Resolver<'_> {
                 FieldStmt::Phase(_) | FieldStmt::Fade { .. } | FieldStmt::Cycle { .. } => {
                     time.sequence.push(s)
                 }
-                FieldStmt::Frames { rate, until, span } => {
+                FieldStmt::Frames {
+                    rate,
+                    per,
+                    until,
+                    span,
+                } => {
                     self.once(&mut seen, "frames", *span);
-                    time.frames = Some((rate, until.as_ref(), *span));
+                    time.frames = Some((rate, per, until.as_ref(), *span));
                 }
                 FieldStmt::Frame { w, h, span } => {
                     self.once(&mut seen, "frame", *span);

@@ -25,7 +25,7 @@ pub(super) struct TimeStmts<'a> {
     /// `phase`, `fade` and `cycle`, in the order written.
     pub sequence: Vec<&'a FieldStmt>,
     /// `frames RATE per s [for T]`, the statement's span.
-    pub frames: Option<(&'a ast::Expr, Option<&'a ast::Expr>, Span)>,
+    pub frames: Option<(&'a ast::Expr, &'a ast::Ident, Option<&'a ast::Expr>, Span)>,
     /// The background as code, when it reads `t`, and its statement.
     pub background: Option<(ir::Code, Span)>,
     /// The regions' ASTs, in `Field::regions` order.
@@ -75,13 +75,34 @@ impl Resolver<'_> {
             fade_spans: Vec::new(),
             frames_per_s: None,
             until_s: None,
-            frames_span: ts.frames.map(|f| f.2),
+            frames_span: ts.frames.map(|f| f.3),
             varying_span: None,
             moves: Vec::new(),
             failed: false,
         };
-        if let Some((rate, until, _)) = ts.frames {
-            seq.frames_per_s = self.positive_value(cx, rate, Want::Number, "the frame rate");
+        if let Some((rate, per, until, _)) = ts.frames {
+            // Frames per second, or per any time unit.
+            let per_s = match crate::units::Unit::parse(&per.name) {
+                Some(u) if u.dim() == crate::units::Dim::TIME => u.factor(None),
+                _ => None,
+            };
+            if per_s.is_none() {
+                self.diags.push(
+                    Diagnostic::error(
+                        Code::FrameRateUnit,
+                        format!(
+                            "`per {}`: a frame rate is frames per unit of time",
+                            per.name
+                        ),
+                    )
+                    .label(per.span, "not a time unit")
+                    .help("write `frames N per s` (or `per min`)"),
+                );
+            }
+            seq.frames_per_s = self
+                .positive_value(cx, rate, Want::Number, "the frame rate")
+                .zip(per_s)
+                .map(|(n, s)| n / s);
             seq.until_s = until
                 .and_then(|u| self.positive_value(cx, u, Want::Time, "the length of the sequence"));
             seq.failed |= seq.frames_per_s.is_none() || (until.is_some() && seq.until_s.is_none());
