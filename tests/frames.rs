@@ -509,3 +509,43 @@ field seq {
         "pooled {design}, lens alone {d1}"
     );
 }
+
+/// A cycle repeats on the analytic field as the projector replays its frames: a
+/// rally moving during one phase of a cycle starts over each pass on both (the
+/// analytic field read `t` on, and its robots left the frame a minute later).
+#[test]
+fn a_cycle_repeats_on_the_field_as_on_the_images() {
+    let src = "use lenses
+
+field f {
+  frame 2 mm x 2 mm
+  pixel 20 um
+  cycle {
+    phase a for 20 s {
+      rally at (-0.6 mm + 10 um/s * t, 0)
+    }
+    phase b for 20 s {
+      rally at (0.6 mm, 0)
+    }
+  }
+  frames 1 per s
+  verify {
+    robot at (0, 0.5 mm) heading 0 deg for 300 s
+    expect all leaves frame
+  }
+}
+";
+    let (program, _) = compile(src);
+    let built = build(&program, &program.fields[0]);
+    let runs = &built.verification.robots;
+    let (field, image) = (&runs[0].field, &runs[0].image);
+    assert!(
+        (field.t_end - image.t_end).abs() < 5.0,
+        "the field's robot ends at {} s, the image's at {} s",
+        field.t_end,
+        image.t_end
+    );
+    // Past the first pass (40 s) the field replays it: the same as 40 s earlier.
+    let tl = program.fields[0].timeline.as_ref().unwrap();
+    assert_eq!(tl.shown_at(65.0), 25.0);
+}

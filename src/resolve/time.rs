@@ -135,6 +135,31 @@ impl Timeline {
         })
     }
 
+    /// How the sequence goes on past its end (the horizon): `Some((from, period))`
+    /// when a cycle's frames loop, replaying `[from, from + period)` again and
+    /// again from the horizon on; `None` when the last frame holds.
+    pub fn replay(&self) -> Option<(f64, f64)> {
+        let from = self.loop_start_s()?;
+        let period = self.cycle_period()?.min(self.horizon_s - from);
+        (period > 0.0).then_some((from, period))
+    }
+
+    /// The time whose field is shown at `t`: `t` itself within the sequence; past
+    /// its end what the projector plays then, the cycle's loop replayed
+    /// ([`Timeline::replay`]) or, without one, the field as it was at the end
+    /// (the last frame holds). A field's expressions of `t` are read at this time,
+    /// so a cycle repeats on the analytic field as on the images.
+    pub fn shown_at(&self, t: f64) -> f64 {
+        let h = self.horizon_s;
+        if !(t >= h && h.is_finite()) {
+            return t;
+        }
+        match self.replay() {
+            Some((from, period)) => from + (t - h).rem_euclid(period),
+            None => h,
+        }
+    }
+
     /// The phase occurrences that overlap `[0, end)`, in order.
     pub fn occurrences(&self, end: f64) -> Vec<Occurrence> {
         if self.phases.is_empty() {
@@ -412,6 +437,44 @@ mod tests {
             varies: false,
             horizon_s: h,
         }
+    }
+
+    #[test]
+    fn past_the_end_a_cycle_replays_and_a_sequence_holds() {
+        // a (10 s) once, then b (3 s), c (2 s) for ever: the sequence ends at 15 s.
+        let mut tl = timeline(
+            vec![
+                phase("a", 0.0, Some(10.0), 0.0, false),
+                phase("b", 10.0, Some(3.0), 0.0, false),
+                phase("c", 13.0, Some(2.0), 0.0, false),
+            ],
+            Some(1),
+            None,
+            15.0,
+        );
+        assert_eq!(tl.replay(), Some((10.0, 5.0)));
+        for (t, shown) in [
+            (3.0, 3.0),
+            (14.5, 14.5),
+            (15.0, 10.0),
+            (16.5, 11.5),
+            (27.0, 12.0),
+        ] {
+            assert!(
+                (tl.shown_at(t) - shown).abs() < 1e-12,
+                "{t}: {}",
+                tl.shown_at(t)
+            );
+        }
+        // A longer sequence (`for 25 s`, two passes) replays its first pass from its end.
+        tl.horizon_s = 20.0;
+        assert_eq!(tl.replay(), Some((10.0, 5.0)));
+        assert!((tl.shown_at(21.0) - 11.0).abs() < 1e-12);
+        // Without a cycle the field holds as it was at the end.
+        tl.cycle_from = None;
+        assert_eq!(tl.replay(), None);
+        assert_eq!(tl.shown_at(19.0), 19.0);
+        assert_eq!(tl.shown_at(30.0), 20.0);
     }
 
     #[test]

@@ -31,6 +31,8 @@ pub struct Snap<'a> {
     /// Regions rebuilt at each time: index, the region as written (placements
     /// cleared), and its placements during the phase.
     regions: Vec<(usize, Region, Vec<&'a Placed>)>,
+    /// The field's timeline: what is shown at a time past the sequence's end.
+    timeline: Option<&'a crate::resolve::time::Timeline>,
 }
 
 /// Whether a placement changes with time.
@@ -100,6 +102,7 @@ impl<'a> Snap<'a> {
             movers,
             background,
             regions,
+            timeline: tl,
         })
     }
 
@@ -111,6 +114,8 @@ impl<'a> Snap<'a> {
     /// Bring `m` (a copy of `self.model`) to time `t`; `false` if a region could not
     /// be placed then.
     fn update(&self, m: &mut FieldModel, t: f64) -> bool {
+        // Past the sequence's end: what the projector plays then.
+        let t = self.timeline.map_or(t, |tl| tl.shown_at(t));
         for &(i, p, tape) in &self.movers {
             m.layers[i].at(&self.program.metrics[p.metric], p, t, tape);
         }

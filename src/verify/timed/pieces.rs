@@ -66,20 +66,19 @@ pub fn schedule(tl: &Timeline, specs: &[FrameSpec], end: f64) -> Vec<(f64, f64, 
     if last_end >= end {
         return out;
     }
-    let looped = tl
-        .loop_start_s()
-        .zip(tl.cycle_period())
-        .filter(|(_, p)| *p > 0.0);
-    match looped {
-        Some((cycle_start, period)) => {
+    // Past the sequence's end the projector replays the cycle's loop from its
+    // start (`Timeline::replay`, what `Timeline::shown_at` reads the field at).
+    match tl.replay() {
+        Some((from, period)) => {
             let cycle: Vec<(f64, f64, usize)> = out
                 .iter()
                 .copied()
-                .filter(|f| f.0 >= cycle_start - 1e-9 * period)
+                .filter(|f| f.0 >= from - 1e-9 * period && f.0 < from + period * (1.0 - 1e-9))
+                .map(|(a, b, k)| (a, b.min(from + period), k))
                 .collect();
-            let mut n = 1u64;
+            let mut n = 0u64;
             'outer: loop {
-                let shift = n as f64 * period;
+                let shift = (last_end - from) + n as f64 * period;
                 for &(a, b, k) in &cycle {
                     if a + shift >= end {
                         break 'outer;
@@ -158,6 +157,8 @@ mod tests {
             sample_s: start_s,
         };
         let specs = [spec(0, 0.0, 5.0), spec(1, 5.0, 2.0), spec(2, 7.0, 3.0)];
+        let mut tl = tl;
+        tl.horizon_s = 10.0;
         let s = schedule(&tl, &specs, 16.0);
         assert_eq!(
             s,
@@ -171,7 +172,8 @@ mod tests {
             ]
         );
         // Without a cycle the last frame holds.
-        let tl = timeline(tl.phases.clone(), None);
+        let mut tl = timeline(tl.phases.clone(), None);
+        tl.horizon_s = 10.0;
         let s = schedule(&tl, &specs, 16.0);
         assert_eq!(s.last(), Some(&(7.0, f64::INFINITY, 2)));
     }
