@@ -76,6 +76,10 @@ fn main() {
         relay(n);
         return;
     }
+    if std::env::args().any(|a| a == "--image-steps") {
+        image_steps(n);
+        return;
+    }
     if std::env::args().any(|a| a == "--maze-only") {
         maze(args.get(2).and_then(|a| a.parse().ok()).unwrap_or(1000));
         return;
@@ -156,6 +160,39 @@ fn main() {
         "  8-bit image:    {:.3} s ({:.1} us per robot), end-point error vs rtol 1e-11: median {med:.3e} um, worst {worst:.3e} um",
         t_image,
         1e6 * t_image / n as f64
+    );
+    // As `stmc build` runs image robots: steps from kink to kink
+    // (`verify::run::image_options`), against Dormand–Prince with the same bound at
+    // rtol 1e-12 (the plain rtol 1e-11 run above is itself off by up to 10 um).
+    let oi = stmc::verify::run::image_options(field, &robot, &o);
+    let (t_kinks, on_kinks) = {
+        let mut times = Vec::new();
+        let mut last = Vec::new();
+        for _ in 0..5 {
+            let t = Instant::now();
+            last = run_all(&image, &robot, &starts, &oi);
+            times.push(t.elapsed().as_secs_f64());
+        }
+        (median(times), last)
+    };
+    let mut kink_ref = tight.clone();
+    kink_ref.ode.rtol = 1e-12;
+    kink_ref.ode.atol = 1e-12;
+    kink_ref.ode.step_bound = oi.ode.step_bound.clone();
+    let kink_ref = run_all(&image, &robot, &starts, &kink_ref);
+    let e: Vec<f64> = on_kinks
+        .iter()
+        .zip(&kink_ref)
+        .map(|(a, b)| (a.end.x - b.end.x).hypot(a.end.y - b.end.y))
+        .collect();
+    let (sk, ek) = per_robot(&on_kinks);
+    println!(
+        "  8-bit image as built (kink to kink, Bogacki-Shampine, rtol {:e}): {:.3} s ({:.1} us per robot), {sk:.0} steps, {ek:.0} evaluations per robot, end-point error vs the bounded rtol 1e-12: median {:.3e} um, worst {:.3e} um",
+        oi.ode.rtol,
+        t_kinks,
+        1e6 * t_kinks / n as f64,
+        median(e.clone()),
+        e.iter().copied().fold(0.0, f64::max)
     );
 
     // The bench model (PHYSICS.md §7): the image blurred by the optics (sigma 8 um)
@@ -357,6 +394,33 @@ fn relay(n: usize) {
         outcomes(&|r| &r.field),
         outcomes(&|r| &r.image),
     );
+    // EXPERIMENT: image end points to a file, or against one.
+    let ends: Vec<[f64; 3]> = v
+        .robots
+        .iter()
+        .map(|r| [r.image.end.x, r.image.end.y, r.image.t_end])
+        .collect();
+    if let Ok(p) = std::env::var("RELAY_DUMP") {
+        std::fs::write(p, serde_json::to_string(&ends).unwrap()).unwrap();
+    }
+    if let Ok(p) = std::env::var("RELAY_REF") {
+        let r: Vec<[f64; 3]> = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        let e: Vec<f64> = ends
+            .iter()
+            .zip(&r)
+            .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+            .collect();
+        let dt = ends
+            .iter()
+            .zip(&r)
+            .map(|(a, b)| (a[2] - b[2]).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "  image end points vs reference: worst {:.3e} um, median {:.3e} um; arrival times worst {dt:.3e} s",
+            e.iter().copied().fold(0.0, f64::max),
+            median(e.clone())
+        );
+    }
     for e in &v.expectations {
         println!(
             "  {} {}: {}",
@@ -744,5 +808,164 @@ fn samples(path: &str, n: usize) {
         "  + rotation noise 2.3e-5 rad^2/s: {t_noisy:.3} s, {:.3} ms CPU per sample ({:.2}x; other paths); holds for {ok_noisy}/{n}",
         per(t_noisy),
         t_noisy / t_nominal
+    );
+}
+
+/// Image step candidates (bench/README.md, "Image robots and kinks"): each
+/// `SPECS` entry (`;`-separated) is `adopted` (`verify::run::image_options`) or
+/// `plain|kinks,RTOL[,bs]`: Dormand–Prince (or with `bs` Bogacki–Shampine) at
+/// rtol = atol = RTOL, with steps ending at the image's kinks or not. Each is run
+/// on turn180's image (point motors, and blur 8 µm with 40 µm sensors) and on the
+/// maze's (`MAZE_N` robots, default 10), against `REF` (default `kinks,1e-12`):
+/// steps, evaluations, CPU time and median and worst end-point distance per robot.
+/// `cargo bench --bench robots -- N --image-steps`.
+fn image_steps(n: usize) {
+    use stmc::verify::image_field::kink_bound;
+    let specs: Vec<String> = std::env::var("SPECS")
+        .unwrap_or_else(|_| {
+            "plain,1e-8;plain,1e-10;plain,1e-8,bs;kinks,1e-8;kinks,1e-6;kinks,1e-6,bs;kinks,1e-4,bs;adopted".into()
+        })
+        .split(';')
+        .map(String::from)
+        .collect();
+    let reference = std::env::var("REF").unwrap_or_else(|_| "kinks,1e-12".into());
+    let candidate = |field: &stmc::resolve::program::Field,
+                     robot: &stmc::verify::robot::Model,
+                     o: &SimOptions,
+                     spec: &str| {
+        if spec == "adopted" {
+            return stmc::verify::run::image_options(field, robot, o);
+        }
+        let mut o = o.clone();
+        let mut it = spec.split(',');
+        if it.next() == Some("kinks") {
+            o.ode.step_bound = Some(kink_bound(&field.pixel_grid(), robot));
+        }
+        let r: f64 = it
+            .next()
+            .and_then(|r| r.parse().ok())
+            .expect("SPECS: an rtol");
+        o.ode.rtol = r;
+        o.ode.atol = r;
+        if it.next() == Some("bs") {
+            o.ode.method = ode::dopri::Method::BogackiShampine32;
+        }
+        o
+    };
+    let report = |name: &str,
+                  image: &ImageField,
+                  robot: &stmc::verify::robot::Model,
+                  field: &stmc::resolve::program::Field,
+                  starts: &[Pose],
+                  o: &SimOptions| {
+        let refs = run_all(
+            image,
+            robot,
+            starts,
+            &candidate(field, robot, o, &reference),
+        );
+        println!("{name}: {} robots, reference {reference}", starts.len());
+        for spec in &specs {
+            let so = candidate(field, robot, o, spec);
+            let cpu = cpu_seconds();
+            let runs = run_all(image, robot, starts, &so);
+            let cpu = cpu_seconds() - cpu;
+            let m = starts.len() as f64;
+            let steps = runs.iter().map(|t| t.steps).sum::<usize>() as f64 / m;
+            let nfev = runs.iter().map(|t| t.nfev).sum::<usize>() as f64 / m;
+            let e: Vec<f64> = runs
+                .iter()
+                .zip(&refs)
+                .map(|(a, b)| (a.end.x - b.end.x).hypot(a.end.y - b.end.y))
+                .collect();
+            let worst = e.iter().copied().fold(0.0, f64::max);
+            let same = runs
+                .iter()
+                .zip(&refs)
+                .filter(|(a, b)| a.outcome == b.outcome)
+                .count();
+            println!(
+                "  {spec:<16} {steps:6.0} steps {nfev:7.0} evaluations, CPU {:.2} ms per robot, end point median {:.2e} um, worst {worst:.2e} um, outcome as the reference's {same}/{}",
+                1e3 * cpu / m,
+                median(e.clone()),
+                starts.len()
+            );
+        }
+    };
+    let src =
+        std::fs::read_to_string("examples/turn180.stm").expect("run from the repository root");
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "turn180.stm",
+        None,
+        src.into_bytes(),
+        &SearchPath::default(),
+    );
+    let program = out.program;
+    let field = &program.fields[0];
+    let built = build_field(&program, field, &|| {}).expect("turn180 builds");
+    let cal = built.images.calibration.clone();
+    let image = ImageField::new(field, &built.images.gray8, &cal);
+    let robot = robot_model(field, &cal, ModelKind::Finite);
+    let starts = stmc::verify::turn180_robots::starts(n);
+    // The field's tolerance; each candidate sets its own.
+    let o = stmc::verify::turn180_robots::options(field, 1e-8);
+    report("turn180 image", &image, &robot, field, &starts, &o);
+    let mut bench_field = field.clone();
+    bench_field.projector.blur_um = 8.0;
+    let blurred = ImageField::new(&bench_field, &built.images.gray8, &cal);
+    let sensed = robot.with_sensor(stmc::resolve::program::Sensor {
+        shape: stmc::resolve::program::SensorShape::Square,
+        size_um: 40.0,
+    });
+    report(
+        "turn180 image, blur 8 um + sensor 40 um",
+        &blurred,
+        &sensed,
+        field,
+        &starts,
+        &o,
+    );
+    // The maze, its robots as the maze bench spreads them.
+    let src = std::fs::read_to_string("examples/maze.stm").expect("run from the repository root");
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "maze.stm",
+        None,
+        src.into_bytes(),
+        &SearchPath::default(),
+    );
+    let program = out.program;
+    let mut field = program.fields[0].clone();
+    field.verifies.truncate(1);
+    let field = &field;
+    let built = build_field(&program, field, &|| {}).expect("maze builds");
+    let cal = built.images.calibration.clone();
+    let image = ImageField::new(field, &built.images.gray8, &cal);
+    let robot = robot_model(field, &cal, ModelKind::Finite);
+    let o = stmc::verify::run::options(field, &field.verifies[0], 20000.0);
+    let k: usize = std::env::var("MAZE_N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    let starts: Vec<Pose> = (0..k)
+        .map(|i| {
+            let t = i as f64 / (k.max(2) - 1) as f64;
+            Pose {
+                x: -2000.0 + 1000.0 * t,
+                y: -1620.0 + 40.0 * t,
+                heading: 0.0,
+            }
+        })
+        .collect();
+    report(
+        "maze image (blur 8 um, sensor 40 um)",
+        &image,
+        &robot,
+        field,
+        &starts,
+        &o,
     );
 }

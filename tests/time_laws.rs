@@ -217,7 +217,13 @@ fn a_phase_change_is_a_clean_restart_from_the_state_at_the_switch() {
             ),
             (&r.image, &image_a, &image_b, 1e-2),
         ];
-        for (timed, first, second, tol) in on {
+        for (k, (timed, first, second, tol)) in on.into_iter().enumerate() {
+            // Image robots step as on any image (`run::image_options`).
+            let opts = if k == 1 {
+                stmc::verify::run::image_options(static_a, &robot, &opts)
+            } else {
+                opts.clone()
+            };
             let before = simulate(first, &robot, r.start, &opts);
             let n = timed.path.iter().filter(|q| q.t < t_switch).count();
             assert!(n > 3, "{n} steps before the switch");

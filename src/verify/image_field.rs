@@ -15,9 +15,11 @@
 //! the piecewise-bilinear interpolant, of the order of its own interpolation error
 //! `p^2/8 |I''|`, `p` the pixel).
 
+use super::robot::{Kind, Model};
 use super::scene::Scene;
 use crate::projector::Calibration;
 use crate::resolve::program::{Field, Sensor, SensorShape};
+use ode::dopri::StepBound;
 
 pub struct ImageField {
     grid: sc::Grid,
@@ -110,6 +112,11 @@ impl ImageField {
         }
     }
 
+    /// The pixel grid the image is read on.
+    pub fn grid(&self) -> &sc::Grid {
+        &self.grid
+    }
+
     /// The intensity the sample receives at pixel centre `(i, j)`.
     pub fn pixel(&self, i: usize, j: usize) -> f64 {
         self.nodes[j * self.width + i][3]
@@ -184,6 +191,83 @@ impl ImageField {
         let f = self.integral(x1, y1) - self.integral(x0, y1) - self.integral(x1, y0)
             + self.integral(x0, y0);
         f / (4.0 * a * a)
+    }
+}
+
+/// Steps of a robot on the image that end where its light's next kink is. The
+/// interpolant is bilinear inside each cell between pixel centres and only C0 across
+/// their grid lines, so a point motor's drive has a kink whenever the motor crosses one
+/// (a box-mean sensor's, C1, whenever an edge of its box does; the point robot's
+/// gradient jumps there). A step straddling a kink makes the error control reject and
+/// shrink steps until the kink falls into a sliver; a step that ends just past it
+/// sees a polynomial right-hand side and can be long and accurate. Each probe (motor,
+/// or its box's edges; the centre of a point robot) is followed along its velocity from
+/// the step's start, and the step ends [`KINK_PAST`] pixels past the first line one
+/// of them reaches; a line nearer than [`KINK_SKIP`] ahead is let through (a step
+/// that ended just short of it straddles it by no more). Larger margins merge more
+/// nearby kinks into one step but straddle them further from its ends: the
+/// end-point error grew about in proportion (0.02 px: 20 times the error of these,
+/// bench/README.md). The bound only shortens steps (`ode::dopri::StepBound`): a
+/// crossing predicted wrongly (the path curves) costs rejections, not accuracy.
+pub fn kink_bound(grid: &sc::Grid, model: &Model) -> StepBound {
+    let (x0, y1, px) = (grid.x0, grid.y1, grid.pixel);
+    let d = match model.kind {
+        Kind::FiniteWidth { half_width } => half_width,
+        Kind::Geodesic => 0.0,
+    };
+    // Offsets (pixels) of the kinks' carriers from each motor, along x and along y.
+    let edges: Vec<f64> = match (model.kind, model.sensor) {
+        (Kind::FiniteWidth { .. }, Some(c)) => {
+            let a = sensor_half(c) / px;
+            if a > 0.0 { vec![-a, a] } else { vec![0.0] }
+        }
+        _ => vec![0.0],
+    };
+    let motors: &[f64] = if d > 0.0 { &[1.0, -1.0] } else { &[0.0] };
+    let motors = motors.to_vec();
+    StepBound(std::sync::Arc::new(move |_t, y, f| {
+        let (sin, cos) = y[2].sin_cos();
+        let mut tau = f64::INFINITY;
+        for &side in &motors {
+            // Motor at p + side d (-sin, cos), moving at p' + side d theta' (-cos, -sin).
+            let mx = y[0] - side * d * sin;
+            let my = y[1] + side * d * cos;
+            let vx = f[0] - side * d * f[2] * cos;
+            let vy = f[1] - side * d * f[2] * sin;
+            // Continuous pixel coordinates (centres on whole numbers; rows downward).
+            let (u, v) = ((mx - x0) / px - 0.5, (y1 - my) / px - 0.5);
+            let (wu, wv) = (vx / px, -vy / px);
+            for &e in &edges {
+                tau = tau.min(next_line(u + e, wu)).min(next_line(v + e, wv));
+            }
+        }
+        tau
+    }))
+}
+
+/// Lines (whole numbers) nearer than this ahead of a probe (pixels) are let through.
+pub const KINK_SKIP: f64 = 2e-4;
+/// A step ends this far (pixels) past the line it is bounded by.
+pub const KINK_PAST: f64 = 5e-4;
+
+/// Time for a coordinate `u` moving at `w` to pass [`KINK_PAST`] beyond the next whole
+/// number more than [`KINK_SKIP`] ahead.
+fn next_line(u: f64, w: f64) -> f64 {
+    let dist = if w > 0.0 {
+        (u + KINK_SKIP).floor() + 1.0 - u
+    } else if w < 0.0 {
+        u - ((u - KINK_SKIP).ceil() - 1.0)
+    } else {
+        return f64::INFINITY;
+    };
+    (dist + KINK_PAST) / w.abs()
+}
+
+/// Half the side of the axis-aligned box a sensor is read as (module docs).
+fn sensor_half(sensor: Sensor) -> f64 {
+    match sensor.shape {
+        SensorShape::Square => 0.5 * sensor.size_um,
+        SensorShape::Disk => 0.25 * 3f64.sqrt() * sensor.size_um,
     }
 }
 
@@ -270,11 +354,7 @@ impl Scene for ImageField {
 
     /// The axis-aligned box with the cell's second moments (module docs).
     fn patch_mean(&self, p: [f64; 2], sensor: Sensor, _heading: f64) -> f64 {
-        let half = match sensor.shape {
-            SensorShape::Square => 0.5 * sensor.size_um,
-            SensorShape::Disk => 0.25 * 3f64.sqrt() * sensor.size_um,
-        };
-        self.box_mean(p, half)
+        self.box_mean(p, sensor_half(sensor))
     }
 
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {

@@ -110,6 +110,32 @@ pub fn options(field: &Field, v: &prog::Verify, duration: f64) -> SimOptions {
     o
 }
 
+/// The image's tolerance for robots whose drive is only C0 on it (see
+/// [`image_options`]): with every step ending at a kink, the error control only
+/// guards the inside of a cell, where the light is a polynomial.
+pub const KINKED_IMAGE_RTOL: f64 = 1e-6;
+
+/// The options of `robot` on the image of `field`, from `opts` (the field's). Point
+/// motors (and the point robot) read the bilinear interpolant, only C0 across the
+/// grid lines between pixel centres: their steps end where a motor next crosses one
+/// ([`super::image_field::kink_bound`]), integrated by Bogacki–Shampine 3(2) at
+/// [`KINKED_IMAGE_RTOL`] (bench/README.md, "Image robots and kinks": at a smaller
+/// worst end-point error than Dormand–Prince at the field's 1e-8 without the bound,
+/// 3 to 6 times fewer evaluations). Box-mean sensors read a C1 light, which the
+/// field's own step control integrates best as it is: their options are `opts`.
+pub fn image_options(field: &Field, robot: &Model, opts: &SimOptions) -> SimOptions {
+    let mut o = opts.clone();
+    let boxed = matches!(robot.kind, super::robot::Kind::FiniteWidth { .. })
+        && robot.sensor.is_some_and(|s| s.size_um > 0.0);
+    if !boxed {
+        o.ode.step_bound = Some(super::image_field::kink_bound(&field.pixel_grid(), robot));
+        o.ode.method = ode::dopri::Method::BogackiShampine32;
+        o.ode.rtol = KINKED_IMAGE_RTOL;
+        o.ode.atol = KINKED_IMAGE_RTOL;
+    }
+    o
+}
+
 /// The smallest length on which light can change unseen by the step control: lens
 /// radii, scales, the frame.
 pub(crate) fn lens_length(field: &Field) -> f64 {
@@ -312,7 +338,8 @@ pub fn run_block_with(
                 None => simulate(&Tracked::new(model), &robot, start, &opts),
             };
             measure::compact(&mut on_field, start, &queries, cell);
-            let mut on_image = simulate(image as &dyn Scene, &robot, start, &opts);
+            let io = image_options(field, &robot, &opts);
+            let mut on_image = simulate(image as &dyn Scene, &robot, start, &io);
             measure::compact(&mut on_image, start, &queries, cell);
             tick();
             RobotRun {

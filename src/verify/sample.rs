@@ -134,7 +134,8 @@ pub fn run_samples_observed(
             measure::compact(&mut on_field, start, &queries, cell);
             let field_result = judge(&on_field);
             let on_img = on_image.then(|| {
-                let mut t = simulate(image as &dyn Scene, &robot, start, &opts);
+                let io = run::image_options(field, &robot, &opts);
+                let mut t = simulate(image as &dyn Scene, &robot, start, &io);
                 measure::compact(&mut t, start, &queries, cell);
                 t
             });

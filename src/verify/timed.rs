@@ -398,7 +398,7 @@ impl<'a> Timed<'a> {
             let mut imgs: Vec<(Runner, Model, SimOptions)> = chunk
                 .iter()
                 .map(|&(start, duration)| {
-                    let o = self.options(v, duration);
+                    let o = run::image_options(self.field, &robot, &self.options(v, duration));
                     (Runner::new(start, &o), robot, o)
                 })
                 .collect();
@@ -460,7 +460,10 @@ impl<'a> Timed<'a> {
             let mut imgs: Vec<(Runner, Model, SimOptions)> = if on_image {
                 drawn
                     .iter()
-                    .map(|(robot, start, o)| (Runner::new(*start, o), *robot, o.clone()))
+                    .map(|(robot, start, o)| {
+                        let o = run::image_options(self.field, robot, o);
+                        (Runner::new(*start, &o), *robot, o)
+                    })
                     .collect()
             } else {
                 Vec::new()

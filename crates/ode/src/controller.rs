@@ -1,7 +1,9 @@
 //! PI step-size controller (Gustafsson; as in Hairer–Nørsett–Wanner, vol. I, II.4).
 //!
 //! New step `h_new = h * fac`, with
-//! `fac = safety * err^-(alpha) * err_old^beta`, `alpha = 1/5 - 0.75 beta`,
+//! `fac = safety * err^-(alpha) * err_old^beta`, `alpha = 1/(q+1) - 0.75 beta`
+//! (`q` the order of the error estimate: 4 for Dormand–Prince, 2 for
+//! Bogacki–Shampine),
 //! clamped to `[facmin, facmax]`. `err` is the scaled RMS error estimate of the
 //! step (accept iff `err <= 1`). The `err_old^beta` term damps the step-size
 //! oscillation that a plain I controller shows on mildly stiff stretches.
@@ -12,6 +14,8 @@ pub struct PiController {
     pub facmin: f64,
     pub facmax: f64,
     pub beta: f64,
+    /// `1/(q+1)`: the error's exponent in the step (`1/5` unless [`PiController::with_order`]).
+    pub expo: f64,
     err_old: f64,
     last_rejected: bool,
 }
@@ -23,14 +27,21 @@ impl PiController {
             facmin,
             facmax,
             beta,
+            expo: 0.2,
             err_old: 1e-4,
             last_rejected: false,
         }
     }
 
+    /// The controller for an error estimate of order `q` (local error `O(h^(q+1))`).
+    pub fn with_order(mut self, q: u32) -> Self {
+        self.expo = 1.0 / f64::from(q + 1);
+        self
+    }
+
     /// Factor for the next step after an accepted step with error `err`.
     pub fn accept(&mut self, err: f64) -> f64 {
-        let alpha = 0.2 - 0.75 * self.beta;
+        let alpha = self.expo - 0.75 * self.beta;
         let mut fac = if err > 0.0 {
             self.safety * err.powf(-alpha) * self.err_old.powf(self.beta)
         } else {
@@ -51,7 +62,7 @@ impl PiController {
         self.last_rejected = true;
         if err.is_finite() {
             // Plain I control here: the PI term is meaningless across a rejection.
-            (self.safety * err.powf(-0.2)).clamp(self.facmin, 1.0)
+            (self.safety * err.powf(-self.expo)).clamp(self.facmin, 1.0)
         } else {
             self.facmin
         }

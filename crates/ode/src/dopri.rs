@@ -7,6 +7,8 @@
 //! 4th-order one only estimates the error. Integration runs forward only
 //! (`t_end >= t0`).
 
+use std::sync::Arc;
+
 use super::controller::PiController;
 use super::events::{Direction, Event, EventHit, LIPSCHITZ_DEPTH, brent, crossed};
 
@@ -44,6 +46,15 @@ const E4: f64 = 71.0 / 1920.0;
 const E5: f64 = -17253.0 / 339200.0;
 const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
+// Bogacki–Shampine 3(2) (1989): nodes 1/2, 3/4, 1 (FSAL); weights of the 3rd-order
+// solution, and its minus the 2nd-order one's.
+const BS_B1: f64 = 2.0 / 9.0;
+const BS_B2: f64 = 1.0 / 3.0;
+const BS_B3: f64 = 4.0 / 9.0;
+const BS_E1: f64 = -5.0 / 72.0;
+const BS_E2: f64 = 1.0 / 12.0;
+const BS_E3: f64 = 1.0 / 9.0;
+const BS_E4: f64 = -1.0 / 8.0;
 // Dense output (Hairer's contd5 coefficients).
 const D1: f64 = -12715105075.0 / 11282082432.0;
 const D3: f64 = 87487479700.0 / 32700410799.0;
@@ -51,6 +62,36 @@ const D4: f64 = -10690763975.0 / 1880347072.0;
 const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
+
+/// A bound on the next step from where the integration is: `bound(t, y, f(t, y))`,
+/// applied before each attempt like [`Options::max_step`]. For right-hand sides with
+/// known kinks (a piecewise polynomial, e.g. an interpolated image), a step can end
+/// where the next kink is predicted rather than straddle it. It only shortens steps:
+/// the error control still accepts or rejects each one, so a mispredicted kink costs
+/// rejections, never accuracy.
+#[derive(Clone)]
+pub struct StepBound(pub Arc<BoundFn>);
+
+/// `(t, y, f(t, y)) -> ` the longest next step.
+pub type BoundFn = dyn Fn(f64, &[f64], &[f64]) -> f64 + Send + Sync;
+
+impl std::fmt::Debug for StepBound {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("StepBound(..)")
+    }
+}
+
+/// The Runge–Kutta pair.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Method {
+    /// Dormand–Prince 5(4), 6 evaluations a step, 4th-order dense output.
+    #[default]
+    DormandPrince54,
+    /// Bogacki–Shampine 3(2), 3 evaluations a step, cubic Hermite dense output
+    /// (3rd order): cheaper per step where steps are short anyway (a right-hand side
+    /// with many kinks, each a step end).
+    BogackiShampine32,
+}
 
 /// Integrator settings. `Default` gives rtol 1e-8, atol 1e-10.
 #[derive(Clone, Debug)]
@@ -75,6 +116,9 @@ pub struct Options {
     pub dense: bool,
     /// Event roots are refined to `event_tol * max(|t|, h)` in t.
     pub event_tol: f64,
+    /// A bound on each step from its start ([`StepBound`]); `None`: none.
+    pub step_bound: Option<StepBound>,
+    pub method: Method,
 }
 
 impl Default for Options {
@@ -92,6 +136,8 @@ impl Default for Options {
             fixed_step: None,
             dense: true,
             event_tol: 1e-12,
+            step_bound: None,
+            method: Method::DormandPrince54,
         }
     }
 }
@@ -342,6 +388,9 @@ where
         (None, None) => initial_step(&mut f, t0, &y0, &k1, opts, t_end - t0, &mut nfev),
     };
     let mut ctl = PiController::new(opts.safety, opts.facmin, opts.facmax, opts.beta);
+    if opts.method == Method::BogackiShampine32 {
+        ctl = ctl.with_order(2);
+    }
     let (mut t, mut y) = (t0, y0);
     let mut hits: Vec<EventHit<N>> = Vec::new();
 
@@ -355,6 +404,16 @@ where
             break;
         }
         h = h.min(opts.max_step);
+        // The controller's own choice, kept across a step the bound cut short: the
+        // short step's small error says nothing about the step after it.
+        let mut h_free = None;
+        if let (Some(b), None) = (&opts.step_bound, opts.fixed_step) {
+            let hb = (b.0)(t, &y, &k1);
+            if hb < h {
+                h_free = Some(h);
+                h = hb;
+            }
+        }
         // Stretch by up to 1% rather than leave a sliver of a last step.
         let last = t + 1.01 * h >= t_end;
         if last {
@@ -365,31 +424,66 @@ where
             break;
         }
 
-        let y2: [f64; N] = std::array::from_fn(|i| y[i] + h * (A21 * k1[i]));
-        let k2 = f(t + C2 * h, &y2);
-        let y3: [f64; N] = std::array::from_fn(|i| y[i] + h * (A31 * k1[i] + A32 * k2[i]));
-        let k3 = f(t + C3 * h, &y3);
-        let y4: [f64; N] =
-            std::array::from_fn(|i| y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]));
-        let k4 = f(t + C4 * h, &y4);
-        let y5: [f64; N] = std::array::from_fn(|i| {
-            y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-        });
-        let k5 = f(t + C5 * h, &y5);
-        let y6: [f64; N] = std::array::from_fn(|i| {
-            y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
-        });
         let t_new = if last { t_end } else { t + h };
-        let k6 = f(t_new, &y6);
-        let y_new: [f64; N] = std::array::from_fn(|i| {
-            y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
-        });
-        let k7 = f(t_new, &y_new);
-        nfev += 6;
+        // The new state, f there (the next step's first stage), the error estimate and
+        // the dense output's last coefficient (0: cubic Hermite).
+        let (y_new, k7, err_vec, d4) = match opts.method {
+            Method::DormandPrince54 => {
+                let y2: [f64; N] = std::array::from_fn(|i| y[i] + h * (A21 * k1[i]));
+                let k2 = f(t + C2 * h, &y2);
+                let y3: [f64; N] = std::array::from_fn(|i| y[i] + h * (A31 * k1[i] + A32 * k2[i]));
+                let k3 = f(t + C3 * h, &y3);
+                let y4: [f64; N] =
+                    std::array::from_fn(|i| y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]));
+                let k4 = f(t + C4 * h, &y4);
+                let y5: [f64; N] = std::array::from_fn(|i| {
+                    y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
+                });
+                let k5 = f(t + C5 * h, &y5);
+                let y6: [f64; N] = std::array::from_fn(|i| {
+                    y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])
+                });
+                let k6 = f(t_new, &y6);
+                let y_new: [f64; N] = std::array::from_fn(|i| {
+                    y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
+                });
+                let k7 = f(t_new, &y_new);
+                nfev += 6;
 
-        let err_vec: [f64; N] = std::array::from_fn(|i| {
-            h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i])
-        });
+                let err_vec: [f64; N] = std::array::from_fn(|i| {
+                    h * (E1 * k1[i]
+                        + E3 * k3[i]
+                        + E4 * k4[i]
+                        + E5 * k5[i]
+                        + E6 * k6[i]
+                        + E7 * k7[i])
+                });
+                let d4: [f64; N] = std::array::from_fn(|i| {
+                    h * (D1 * k1[i]
+                        + D3 * k3[i]
+                        + D4 * k4[i]
+                        + D5 * k5[i]
+                        + D6 * k6[i]
+                        + D7 * k7[i])
+                });
+                (y_new, k7, err_vec, d4)
+            }
+            Method::BogackiShampine32 => {
+                let y2: [f64; N] = std::array::from_fn(|i| y[i] + h * (0.5 * k1[i]));
+                let k2 = f(t + 0.5 * h, &y2);
+                let y3: [f64; N] = std::array::from_fn(|i| y[i] + h * (0.75 * k2[i]));
+                let k3 = f(t + 0.75 * h, &y3);
+                let y_new: [f64; N] = std::array::from_fn(|i| {
+                    y[i] + h * (BS_B1 * k1[i] + BS_B2 * k2[i] + BS_B3 * k3[i])
+                });
+                let k4 = f(t_new, &y_new);
+                nfev += 3;
+                let err_vec: [f64; N] = std::array::from_fn(|i| {
+                    h * (BS_E1 * k1[i] + BS_E2 * k2[i] + BS_E3 * k3[i] + BS_E4 * k4[i])
+                });
+                (y_new, k4, err_vec, [0.0; N])
+            }
+        };
         let sc: [f64; N] =
             std::array::from_fn(|i| opts.atol + opts.rtol * y[i].abs().max(y_new[i].abs()));
         let mut err = rms(&err_vec, &sc);
@@ -420,13 +514,7 @@ where
                     c[1][i] = dy;
                     c[2][i] = bspl;
                     c[3][i] = dy - h * k7[i] - bspl;
-                    c[4][i] = h
-                        * (D1 * k1[i]
-                            + D3 * k3[i]
-                            + D4 * k4[i]
-                            + D5 * k5[i]
-                            + D6 * k6[i]
-                            + D7 * k7[i]);
+                    c[4][i] = d4[i];
                 }
                 c
             },
@@ -506,6 +594,9 @@ where
         k1 = k7;
         if opts.fixed_step.is_none() {
             h *= ctl.accept(err);
+            if let Some(hf) = h_free {
+                h = h.max(hf);
+            }
         }
     }
     sol.stats.nfev = nfev;
@@ -789,6 +880,84 @@ mod tests {
         let mut evs = [Event::new(g, Direction::Falling, true).with_lipschitz(0, 1.0)];
         let s = integrate(|_, _: &[f64; 1]| [1.0], 0.0, [0.0], 10.0, &o, &mut evs);
         assert!((s.t_last() - 2.9).abs() < 1e-11, "{}", s.t_last());
+    }
+
+    #[test]
+    fn bogacki_shampine_is_third_order_at_three_evaluations_a_step() {
+        let hs = [0.2, 0.1, 0.05, 0.025];
+        let errs: Vec<f64> = hs
+            .iter()
+            .map(|&h| {
+                let o = Options {
+                    fixed_step: Some(h),
+                    method: Method::BogackiShampine32,
+                    ..Default::default()
+                };
+                let s = integrate(osc, 0.0, [1.0, 0.0], 10.0, &o, &mut []);
+                let n = (10.0 / h).round() as usize;
+                assert_eq!((s.stats.naccept, s.stats.nfev), (n, 3 * n + 1));
+                // the cubic Hermite dense output meets the steps
+                let tm = s.t[3];
+                assert!((s.sample(tm)[0] - s.y[3][0]).abs() < 1e-14);
+                let y = s.y_last();
+                ((y[0] - 10f64.cos()).powi(2) + (y[1] + 10f64.sin()).powi(2)).sqrt()
+            })
+            .collect();
+        let p = slope(&hs, &errs);
+        assert!((2.8..3.2).contains(&p), "order {p}, errors {errs:?}");
+        // Adaptive: the error follows the tolerance.
+        for tol in [1e-4, 1e-6, 1e-8] {
+            let o = Options {
+                rtol: tol,
+                atol: tol,
+                method: Method::BogackiShampine32,
+                ..Default::default()
+            };
+            let s = integrate(osc, 0.0, [1.0, 0.0], 20.0, &o, &mut []);
+            let y = s.y_last();
+            let e = (y[0] - 20f64.cos()).abs().max((y[1] + 20f64.sin()).abs());
+            assert!(e < 100.0 * tol && e > 1e-3 * tol, "tol {tol}: {e}");
+        }
+    }
+
+    #[test]
+    fn steps_end_at_the_bound_and_do_not_straddle_kinks() {
+        // y' = distance from t to the nearest multiple of 0.1: kinks every 0.05, a
+        // quadratic between them (integrated exactly by either pair), 0.025 over [0, 1].
+        let f = |t: f64, _: &[f64; 1]| [(t - 0.1 * (t / 0.1).round()).abs()];
+        let next_kink = |t: f64, _: &[f64], _: &[f64]| {
+            let b = ((t / 0.05 + 1e-9).floor() + 1.0) * 0.05 - t;
+            b + 1e-12
+        };
+        for method in [Method::DormandPrince54, Method::BogackiShampine32] {
+            let plain = Options {
+                rtol: 1e-6,
+                atol: 1e-12,
+                h0: Some(1.0),
+                method,
+                ..Default::default()
+            };
+            let bounded = Options {
+                step_bound: Some(StepBound(Arc::new(next_kink))),
+                ..plain.clone()
+            };
+            let a = integrate(f, 0.0, [0.0], 1.0, &plain, &mut []);
+            let b = integrate(f, 0.0, [0.0], 1.0, &bounded, &mut []);
+            let (ea, eb) = ((a.y_last()[0] - 0.025).abs(), (b.y_last()[0] - 0.025).abs());
+            // One step per piece, none rejected, exact to rounding.
+            assert_eq!((b.stats.naccept, b.stats.nreject), (20, 0), "{method:?}");
+            assert!(eb < 1e-13, "{method:?}: {eb}");
+            eprintln!(
+                "{method:?}: error {ea:e} in {:?} without the bound, {eb:e} with",
+                a.stats
+            );
+            // Without the bound, steps straddle kinks: rejections, and an error.
+            assert!(
+                a.stats.nreject > 0 && ea > 1e3 * eb.max(1e-18),
+                "{method:?}: {ea} {:?}",
+                a.stats
+            );
+        }
     }
 
     #[test]
