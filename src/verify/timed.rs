@@ -423,7 +423,7 @@ impl<'a> Timed<'a> {
             let mut imgs: Vec<(Runner, Model, SimOptions)> = chunk
                 .iter()
                 .map(|&(start, duration)| {
-                    let o = self.options(v, duration);
+                    let o = run::image_options(self.field, &robot, &self.options(v, duration));
                     (Runner::new(start, &o), robot, o)
                 })
                 .collect();
@@ -485,7 +485,10 @@ impl<'a> Timed<'a> {
             let mut imgs: Vec<(Runner, Model, SimOptions)> = if on_image {
                 drawn
                     .iter()
-                    .map(|(robot, start, o)| (Runner::new(*start, o), *robot, o.clone()))
+                    .map(|(robot, start, o)| {
+                        let o = run::image_options(self.field, robot, o);
+                        (Runner::new(*start, &o), *robot, o)
+                    })
                     .collect()
             } else {
                 Vec::new()
