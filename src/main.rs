@@ -368,6 +368,10 @@ impl Run {
             v.seed = self.seed;
             v.partition = self.partition;
         }
+        // A volume's samples are not partitioned: each job draws them all.
+        for v in program.volumes.iter_mut().flat_map(|f| &mut f.verifies) {
+            v.seed = self.seed;
+        }
     }
 }
 
@@ -716,7 +720,8 @@ fn build_all(
                 }
             };
             render(built.warnings.clone(), sources);
-            // A volume has no samples, so a partition writes nothing for it.
+            // A volume's samples are not partitioned (every job draws them all), so
+            // a partition writes nothing for it: the unpartitioned run reports it.
             let mut wrote = true;
             if let (Some(dir), None) = (dir, run.partition)
                 && let Err(e) = built.write(vol, dir)
@@ -932,7 +937,7 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Ru
             }
         },
         |path, vol, built, _| {
-            // A partition writes no volume verdicts: a volume has no samples to share.
+            // A partition writes no volume verdicts: a volume's samples are not shared out.
             if run.partition.is_none() {
                 for e in &built.report.expectations {
                     line(path, &vol.name, e);

@@ -1,7 +1,7 @@
 //! The resolved form of a `volume`: a 3D field (docs/language.md, "Volumes").
 //! Quantities are in internal units (µm, rad, s), like [`super::program::Field`].
 
-use super::program::{Footprint, Judged, Model, Quantifier, RobotSpec};
+use super::program::{Footprint, Judged, Model, Noise, Quantifier, RobotSpec, Variation};
 use crate::source::Span;
 
 /// Most voxels a volume may hold (512³).
@@ -86,6 +86,8 @@ pub struct Expect3 {
     pub on: Judged,
     pub quantifier: Quantifier,
     pub kind: ExpectKind3,
+    /// `with confidence C` (0 < C < 1), in a block with `samples`.
+    pub confidence: Option<f64>,
     pub span: Span,
 }
 
@@ -95,5 +97,15 @@ pub struct Verify3 {
     pub model: Model,
     pub groups: Vec<RobotGroup3>,
     pub expects: Vec<Expect3>,
+    /// The population, as a field's (`vary`, `noise`: the volume's robot's,
+    /// overridden by the block's); drawn only with `samples`.
+    pub variation: Variation,
+    pub noise: Noise,
+    /// `samples N`: each start drawn N times.
+    pub samples: Option<usize>,
+    /// The root of the block's random streams (program tokens, volume, block).
+    pub stream: u64,
+    /// `--seed N`.
+    pub seed: u64,
     pub span: Span,
 }

@@ -58,7 +58,7 @@ pub fn interval(longest: f64, length: f64, rotation: f64, position: f64) -> f64 
 /// The solution's points include both the state before and after each kick (at
 /// the same time); its dense segments cover the pieces.
 pub fn integrate<F>(
-    mut f: F,
+    f: F,
     y0: [f64; 4],
     t_end: f64,
     opts: &Options,
@@ -67,6 +67,30 @@ pub fn integrate<F>(
 ) -> Solution<4>
 where
     F: FnMut(f64, &[f64; 4]) -> [f64; 4],
+{
+    integrate_with(f, y0, t_end, opts, events, kicks, |y, sr, sp, rng| {
+        y[2] += sr * rng.normal();
+        y[0] += sp * rng.normal();
+        y[1] += sp * rng.normal();
+    })
+}
+
+/// [`integrate`] of any state, kicked by `kick(y, sr, sp, rng)`: `sr` and `sp` are
+/// the interval's heading and position standard deviations, `sqrt(2 D_r h)` and
+/// `sqrt(2 D h)` (a volume's robot turns its heading on the sphere,
+/// `verify::volume::population`).
+pub fn integrate_with<const N: usize, F, K>(
+    mut f: F,
+    y0: [f64; N],
+    t_end: f64,
+    opts: &Options,
+    events: &mut [Event<'_, N>],
+    kicks: &Kicks,
+    mut kick: K,
+) -> Solution<N>
+where
+    F: FnMut(f64, &[f64; N]) -> [f64; N],
+    K: FnMut(&mut [f64; N], f64, f64, &mut Rng),
 {
     let mut rng = Rng::new(kicks.seed);
     let mut out = Solution {
@@ -119,9 +143,7 @@ where
             (2.0 * kicks.rotation * covers).sqrt(),
             (2.0 * kicks.position * covers).sqrt(),
         );
-        y[2] += sr * rng.normal();
-        y[0] += sp * rng.normal();
-        y[1] += sp * rng.normal();
+        kick(&mut y, sr, sp, &mut rng);
         out.t.push(t);
         out.y.push(y);
         if let Some(i) = events

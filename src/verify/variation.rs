@@ -42,7 +42,8 @@ impl Draw {
     }
 }
 
-fn factor(sigma: Option<f64>, z: f64) -> f64 {
+/// The factor `1 + sigma z` of a positive quantity, clipped at [`MIN_FACTOR`].
+pub(crate) fn factor(sigma: Option<f64>, z: f64) -> f64 {
     (1.0 + sigma.unwrap_or(0.0) * z).max(MIN_FACTOR)
 }
 

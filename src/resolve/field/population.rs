@@ -8,7 +8,8 @@ use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::{ast, tokens};
 use crate::resolve::Resolver;
 use crate::resolve::expr::{Lowering, Want};
-use crate::resolve::program::{Noise, Variation};
+use crate::resolve::program::{Noise, Quantifier, Variation};
+use crate::source::Span;
 use crate::units::{Unit, show};
 
 /// Most samples one verify block may draw per start (the cost check bounds the
@@ -125,6 +126,96 @@ impl Resolver<'_> {
             *slot = Some(v);
         }
         out
+    }
+
+    /// `samples N`: 1 to [`MAX_SAMPLES`].
+    pub(super) fn samples_count(&mut self, count: (u64, Span)) -> Option<usize> {
+        if count.0 == 0 || count.0 > MAX_SAMPLES {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::SamplesOutOfRange,
+                    format!("a verify block draws 1 to {MAX_SAMPLES} samples per start"),
+                )
+                .label(count.1, if count.0 == 0 { "none" } else { "too many" })
+                .help("write e.g. `samples 200`; spread a larger sweep over jobs with `stmc test --partition K/N`"),
+            );
+            return None;
+        }
+        Some(count.0 as usize)
+    }
+
+    /// A block with its own population (`population`: where) must draw samples
+    /// (`sampled`: it wrote `samples`, `samples`: what it resolved to).
+    pub(super) fn population_checks(
+        &mut self,
+        population: Option<Span>,
+        sampled: bool,
+        samples: Option<usize>,
+        block: Span,
+    ) {
+        if let (Some(span), None, false) = (population, samples, sampled) {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::PopulationWithoutSamples,
+                    "this block varies its robots but draws no samples",
+                )
+                .label(span, "a population to draw from")
+                .secondary(block, "no `samples N` in this block")
+                .help("add `samples 200`: each start is then drawn 200 times and the expectations judge the fraction that succeeds"),
+            );
+        }
+    }
+
+    /// `with confidence` only with `at least P %` in a block with samples.
+    pub(super) fn confidence_check(
+        &mut self,
+        confidence: Option<f64>,
+        quantifier: Quantifier,
+        samples: Option<usize>,
+        span: Span,
+    ) {
+        if confidence.is_some()
+            && (samples.is_none() || !matches!(quantifier, Quantifier::AtLeastFraction(_)))
+        {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::ConfidenceWithoutFraction,
+                    "`with confidence` needs `at least P %` over samples",
+                )
+                .label(span, if samples.is_none() {
+                    "this block has no `samples`: its robots are not a sample of anything"
+                } else {
+                    "no `at least P %` to hold the interval's lower bound to"
+                })
+                .help("write `expect at least 90 % arrive … with confidence 95 %` in a block with `samples N`"),
+            );
+        }
+    }
+
+    /// `with confidence C %`: a percentage strictly between 0 and 100.
+    pub(super) fn confidence(&mut self, cx: &Cx, x: &ast::Expr, span: Span) -> Option<f64> {
+        if !written_as_percent(x) {
+            self.diags.push(not_percent(x, "a confidence"));
+            return None;
+        }
+        let c = Lowering {
+            diags: &mut self.diags,
+        }
+        .constant(&cx.env(), x, Want::Number, "the confidence")?;
+        if !(c > 0.0 && c < 1.0) {
+            self.diags.push(
+                Diagnostic::error(
+                    Code::ConfidenceOutOfRange,
+                    "a confidence lies strictly between 0 and 100 %",
+                )
+                .label(span, format!("{} %", show(c * 100.0)))
+                .help(
+                    "95 % is usual: the Wilson interval then misses the true fraction 1 time in 20",
+                ),
+            );
+            return None;
+        }
+        Some(c)
     }
 
     /// `noise rotation 3e-5 rad^2/s, position 0.05 um^2/s`.

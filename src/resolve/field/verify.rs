@@ -2,7 +2,6 @@
 
 use std::collections::HashMap;
 
-use super::population::{MAX_SAMPLES, not_percent, written_as_percent};
 use super::{Cx, EDGES, positive};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::ir;
@@ -58,18 +57,7 @@ impl Resolver<'_> {
                 }
                 VerifyStmt::Samples { count, span } => {
                     self.once(&mut seen, "samples", *span);
-                    if count.0 == 0 || count.0 > MAX_SAMPLES {
-                        self.diags.push(
-                            Diagnostic::error(
-                                Code::SamplesOutOfRange,
-                                format!("a verify block draws 1 to {MAX_SAMPLES} samples per start"),
-                            )
-                            .label(count.1, if count.0 == 0 { "none" } else { "too many" })
-                            .help("write e.g. `samples 200`; spread a larger sweep over jobs with `stmc test --partition K/N`"),
-                        );
-                    } else {
-                        out.samples = Some(count.0 as usize);
-                    }
+                    out.samples = self.samples_count(*count);
                 }
                 VerifyStmt::Model { name, span } => {
                     self.once(&mut seen, "model", *span);
@@ -91,40 +79,13 @@ impl Resolver<'_> {
                 }
             }
         }
-        if let (Some(span), None) = (population, out.samples)
-            && !v
-                .stmts
-                .iter()
-                .any(|s| matches!(s, VerifyStmt::Samples { .. }))
-        {
-            self.diags.push(
-                Diagnostic::error(
-                    Code::PopulationWithoutSamples,
-                    "this block varies its robots but draws no samples",
-                )
-                .label(span, "a population to draw from")
-                .secondary(v.span, "no `samples N` in this block")
-                .help("add `samples 200`: each start is then drawn 200 times and the expectations judge the fraction that succeeds"),
-            );
-        }
+        let sampled = v
+            .stmts
+            .iter()
+            .any(|s| matches!(s, VerifyStmt::Samples { .. }));
+        self.population_checks(population, sampled, out.samples, v.span);
         for e in &out.expects {
-            if e.confidence.is_some()
-                && (out.samples.is_none()
-                    || !matches!(e.quantifier, Quantifier::AtLeastFraction(_)))
-            {
-                self.diags.push(
-                    Diagnostic::error(
-                        Code::ConfidenceWithoutFraction,
-                        "`with confidence` needs `at least P %` over samples",
-                    )
-                    .label(e.span, if out.samples.is_none() {
-                        "this block has no `samples`: its robots are not a sample of anything"
-                    } else {
-                        "no `at least P %` to hold the interval's lower bound to"
-                    })
-                    .help("write `expect at least 90 % arrive … with confidence 95 %` in a block with `samples N`"),
-                );
-            }
+            self.confidence_check(e.confidence, e.quantifier, out.samples, e.span);
         }
         let written = v
             .stmts
@@ -492,28 +453,7 @@ impl Resolver<'_> {
         };
         let confidence = match &e.confidence {
             None => None,
-            Some((x, span)) => {
-                if !written_as_percent(x) {
-                    self.diags.push(not_percent(x, "a confidence"));
-                    return None;
-                }
-                let c = Lowering {
-                    diags: &mut self.diags,
-                }
-                .constant(&env, x, Want::Number, "the confidence")?;
-                if !(c > 0.0 && c < 1.0) {
-                    self.diags.push(
-                        Diagnostic::error(
-                            Code::ConfidenceOutOfRange,
-                            "a confidence lies strictly between 0 and 100 %",
-                        )
-                        .label(*span, format!("{} %", show(c * 100.0)))
-                        .help("95 % is usual: the Wilson interval then misses the true fraction 1 time in 20"),
-                    );
-                    return None;
-                }
-                Some(c)
-            }
+            Some((x, span)) => Some(self.confidence(cx, x, *span)?),
         };
         Some(Expect {
             confidence,

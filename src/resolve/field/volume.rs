@@ -178,13 +178,8 @@ impl Resolver<'_> {
                         .cloned()
                         .collect();
                     self.robot(&cx, &opts, &mut vol.robot);
-                    if !vary.is_empty() || !noise.is_empty() {
-                        self.diags.push(not_in_volume(
-                            *span,
-                            "robot populations (yet)",
-                            "remove `vary` and `noise`: a volume runs the nominal robots",
-                        ));
-                    }
+                    vol.robot.variation = self.vary3(&cx, vary);
+                    vol.robot.noise = self.noise(noise);
                 }
                 FieldStmt::Background { value, span } => {
                     self.once(&mut seen, "background", *span);
@@ -465,24 +460,57 @@ impl Resolver<'_> {
         })
     }
 
+    /// `vary …` in a volume: a field's, but a volume's robot has no sensor.
+    fn vary3(&mut self, cx: &Cx, items: &[ast::VaryItem]) -> Variation {
+        let (sensor, rest): (Vec<ast::VaryItem>, Vec<ast::VaryItem>) = items
+            .iter()
+            .cloned()
+            .partition(|it| it.key.name == "sensor");
+        for it in &sensor {
+            self.diags.push(not_in_volume(
+                it.span,
+                "robot sensor to vary",
+                "a volume's robot senses points: vary its `speed`, `width`, `heading`, `start` or `turn bias`",
+            ));
+        }
+        self.vary(cx, &rest)
+    }
+
     fn verify3(&mut self, cx: &Cx, v: &ast::VerifyDef, vol: &Volume) -> Option<Verify3> {
         let mut out = Verify3 {
             name: v.name.as_ref().map(|n| n.name.clone()),
             model: Model::Finite,
             groups: Vec::new(),
             expects: Vec::new(),
+            variation: vol.robot.variation,
+            noise: vol.robot.noise,
+            samples: None,
+            stream: super::population::stream(
+                self.sources.text(v.span.file),
+                &vol.name,
+                vol.verifies.len() as u64,
+            ),
+            seed: 0,
             span: v.span,
         };
         let mut seen = HashMap::new();
+        let mut population: Option<Span> = None;
         for s in &v.stmts {
             match s {
-                VerifyStmt::Vary { span, .. }
-                | VerifyStmt::Noise { span, .. }
-                | VerifyStmt::Samples { span, .. } => self.diags.push(not_in_volume(
-                    *span,
-                    "robot populations (yet)",
-                    "a volume's verify block runs the nominal robots",
-                )),
+                VerifyStmt::Vary { items, span } => {
+                    self.once(&mut seen, "vary", *span);
+                    population = population.or(Some(*span));
+                    out.variation = self.vary3(cx, items).over(out.variation);
+                }
+                VerifyStmt::Noise { items, span } => {
+                    self.once(&mut seen, "noise", *span);
+                    population = population.or(Some(*span));
+                    out.noise = self.noise(items).over(out.noise);
+                }
+                VerifyStmt::Samples { count, span } => {
+                    self.once(&mut seen, "samples", *span);
+                    out.samples = self.samples_count(*count);
+                }
                 VerifyStmt::Model { name, span } => {
                     self.once(&mut seen, "model", *span);
                     out.model = if name.name == "geodesic" {
@@ -509,6 +537,14 @@ impl Resolver<'_> {
                     .label(v.span, "no `robot` or `robots`")
                     .help("add `robot at (0, 0, 0) mm heading 0 deg elevation 0 deg for 60 s`"),
             );
+        }
+        let sampled = v
+            .stmts
+            .iter()
+            .any(|s| matches!(s, VerifyStmt::Samples { .. }));
+        self.population_checks(population, sampled, out.samples, v.span);
+        for e in &out.expects {
+            self.confidence_check(e.confidence, e.quantifier, out.samples, e.span);
         }
         let written = v
             .stmts
@@ -655,15 +691,11 @@ impl Resolver<'_> {
             Some("image") => Judged::Image,
             _ => Judged::Both,
         };
-        if let Some((_, span)) = &e.confidence {
-            self.diags.push(not_in_volume(
-                *span,
-                "confidence intervals (yet)",
-                "a volume has no samples; remove `with confidence …`",
-            ));
-            return None;
-        }
         let quantifier = self.quantifier(cx, e)?;
+        let confidence = match &e.confidence {
+            Some((x, span)) => Some(self.confidence(cx, x, *span)?),
+            None => None,
+        };
         let env = cx.env();
         let mut low = Lowering {
             diags: &mut self.diags,
@@ -743,13 +775,20 @@ impl Resolver<'_> {
             on,
             quantifier,
             kind,
+            confidence,
             span: e.span,
         })
     }
 
-    /// `at least N` of fewer robots, and `arrive` for robots that start arrived.
+    /// `at least N` of fewer robots (or samples), and `arrive` for robots that start arrived.
     fn trivial3(&mut self, v: &Verify3) {
-        let total: usize = v.groups.iter().map(|g| g.starts.len()).sum();
+        let total: usize =
+            v.groups.iter().map(|g| g.starts.len()).sum::<usize>() * v.samples.unwrap_or(1);
+        let what = if v.samples.is_some() {
+            "samples"
+        } else {
+            "robots"
+        };
         for e in &v.expects {
             if let Quantifier::AtLeastCount(n) = e.quantifier
                 && n > total as u64
@@ -757,10 +796,17 @@ impl Resolver<'_> {
                 self.diags.push(
                     Diagnostic::error(
                         Code::AtLeastTooMany,
-                        format!("`at least {n}` of {total} robots can never hold"),
+                        format!("`at least {n}` of {total} {what} can never hold"),
                     )
-                    .label(e.span, format!("asks for {n} robots"))
-                    .secondary(v.span, format!("this block starts {total}")),
+                    .label(e.span, format!("asks for {n} {what}"))
+                    .secondary(
+                        v.span,
+                        if v.samples.is_some() {
+                            format!("this block draws {total} samples")
+                        } else {
+                            format!("this block starts {total}")
+                        },
+                    ),
                 );
             }
             let ExpectKind3::Arrive { within_um, target } = e.kind else {

@@ -8,9 +8,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::robot::{Model3, unit};
+use super::sample;
 use super::simulate::{Outcome3, Trajectory3, simulate3};
 use super::voxels::VoxelField;
 use crate::place::volume::VolumeModel;
+use crate::report::samples::{Arrival, SampleStats};
 use crate::resolve::program::{Footprint, Judged, Model, Quantifier};
 use crate::resolve::volume::{Expect3, ExpectKind3, Start3, Verify3, Volume};
 use crate::verify::expect::ExpectResult;
@@ -30,6 +32,13 @@ pub struct VolumeRun {
     pub outcome: String,
     /// Angle between start and end headings, degrees.
     pub turned_deg: f64,
+    /// With `samples N`: each expectation over this start's samples here.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[schemars(default)]
+    pub samples: Vec<SampleStats>,
+    /// With `samples N` and `arrive`: when the samples that arrived did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arrival_s: Option<Arrival>,
     #[serde(skip)]
     pub path: Vec<(f64, [f64; 3])>,
 }
@@ -65,12 +74,15 @@ pub struct VolumeBlock {
     pub name: Option<String>,
     /// `geodesic` or `finite`.
     pub model: String,
+    /// `samples N`: each start drawn N times; the expectations count samples.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub samples_per_start: Option<usize>,
     pub robots: Vec<VolumeRobot>,
     pub expectations: Vec<ExpectResult>,
 }
 
 /// One robot simulated on both fields.
-struct Run3 {
+pub(super) struct Run3 {
     start: Start3,
     field: Trajectory3,
     image: Trajectory3,
@@ -100,20 +112,11 @@ pub fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// lens, nor over a target it could reach (a quarter of the smallest feature, or
 /// the arrival distance, at the robot's full speed).
 pub fn ode_options(vol: &Volume, v: &Verify3) -> ode::dopri::Options {
-    let side = vol
-        .extent_um
-        .iter()
-        .map(|e| e[1] - e[0])
-        .fold(f64::INFINITY, f64::min);
-    let features = vol.placements.iter().map(|p| match p.footprint {
-        Footprint::Disk(c) | Footprint::Band(c) => c * p.size,
-        Footprint::Whole => p.size,
-    });
     let arrive = v.expects.iter().filter_map(|e| match e.kind {
         ExpectKind3::Arrive { within_um, .. } => Some(4.0 * within_um),
         _ => None,
     });
-    let length = features.chain(arrive).fold(side, f64::min);
+    let length = arrive.fold(feature_length(vol), f64::min);
     ode::dopri::Options {
         rtol: 1e-9,
         atol: 1e-9,
@@ -121,6 +124,23 @@ pub fn ode_options(vol: &Volume, v: &Verify3) -> ode::dopri::Options {
         max_step: 0.25 * length / vol.robot.speed_um_per_s.max(1e-300),
         ..Default::default()
     }
+}
+
+/// The smallest length of the volume: its shortest side, or its smallest lens
+/// or scale.
+pub fn feature_length(vol: &Volume) -> f64 {
+    let side = vol
+        .extent_um
+        .iter()
+        .map(|e| e[1] - e[0])
+        .fold(f64::INFINITY, f64::min);
+    vol.placements
+        .iter()
+        .map(|p| match p.footprint {
+            Footprint::Disk(c) | Footprint::Band(c) => c * p.size,
+            Footprint::Whole => p.size,
+        })
+        .fold(side, f64::min)
 }
 
 /// The integrator's tolerance on the slices. Their light's gradient jumps at every
@@ -146,6 +166,87 @@ pub fn run_volume(
         .collect()
 }
 
+/// What every robot of a block is simulated with: its model, integrator
+/// settings, stop and what its expectations measure.
+pub struct Setup {
+    pub model: Model3,
+    pub opts: ode::dopri::Options,
+    pub image_opts: ode::dopri::Options,
+    /// The block's first `arrive` target and distance: a robot stops there.
+    pub stop: Option<([f64; 3], f64)>,
+    pub targets: Vec<[f64; 3]>,
+    pub aways: Vec<f64>,
+    /// Per expectation: its index among the targets and among the aways.
+    pub index: Vec<(usize, usize)>,
+    /// Every start of the block with its time limit, in order.
+    pub jobs: Vec<(Start3, f64)>,
+}
+
+impl Setup {
+    pub fn new(vol: &Volume, v: &Verify3, k: f64) -> Setup {
+        let model = match v.model {
+            Model::Geodesic => Model3::geodesic(k),
+            Model::Finite => Model3::finite(k, 0.5 * vol.robot.width_um),
+        };
+        let targets = v
+            .expects
+            .iter()
+            .filter_map(|e| match e.kind {
+                ExpectKind3::Arrive { target, .. } => Some(target),
+                _ => None,
+            })
+            .collect();
+        let aways = v
+            .expects
+            .iter()
+            .filter_map(|e| match e.kind {
+                ExpectKind3::Returns { tol_um } => Some(returns_away(tol_um, vol.robot.width_um)),
+                _ => None,
+            })
+            .collect();
+        let (mut ti, mut ai) = (0, 0);
+        let index = v
+            .expects
+            .iter()
+            .map(|e| {
+                let here = (ti, ai);
+                match e.kind {
+                    ExpectKind3::Arrive { .. } => ti += 1,
+                    ExpectKind3::Returns { .. } => ai += 1,
+                    _ => {}
+                }
+                here
+            })
+            .collect();
+        let jobs = v
+            .groups
+            .iter()
+            .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
+            .collect();
+        let opts = ode_options(vol, v);
+        let image_opts = ode::dopri::Options {
+            rtol: IMAGE_RTOL,
+            atol: IMAGE_RTOL,
+            ..opts.clone()
+        };
+        // As in a field, a robot stops when it reaches the block's first target.
+        let stop = v.expects.iter().find_map(|e| match e.kind {
+            ExpectKind3::Arrive { within_um, target } => Some((target, within_um)),
+            _ => None,
+        });
+        Setup {
+            model,
+            opts,
+            image_opts,
+            stop,
+            targets,
+            aways,
+            index,
+            jobs,
+        }
+    }
+}
+
 fn run_block(
     vol: &Volume,
     v: &Verify3,
@@ -153,83 +254,59 @@ fn run_block(
     image: &VoxelField,
     k: f64,
 ) -> VolumeBlock {
-    let model = match v.model {
-        Model::Geodesic => Model3::geodesic(k),
-        Model::Finite => Model3::finite(k, 0.5 * vol.robot.width_um),
-    };
-    let targets: Vec<[f64; 3]> = v
-        .expects
-        .iter()
-        .filter_map(|e| match e.kind {
-            ExpectKind3::Arrive { target, .. } => Some(target),
-            _ => None,
-        })
-        .collect();
-    let aways: Vec<f64> = v
-        .expects
-        .iter()
-        .filter_map(|e| match e.kind {
-            ExpectKind3::Returns { tol_um } => Some(returns_away(tol_um, vol.robot.width_um)),
-            _ => None,
-        })
-        .collect();
-    let jobs: Vec<(Start3, f64)> = v
-        .groups
-        .iter()
-        .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
-        .collect();
-    let opts = ode_options(vol, v);
-    let image_opts = ode::dopri::Options {
-        rtol: IMAGE_RTOL,
-        atol: IMAGE_RTOL,
-        ..opts.clone()
-    };
-    // As in a field, a robot stops when it reaches the block's first target.
-    let stop = v.expects.iter().find_map(|e| match e.kind {
-        ExpectKind3::Arrive { within_um, target } => Some((target, within_um)),
-        _ => None,
-    });
-    let runs: Vec<Run3> = jobs
+    let su = Setup::new(vol, v, k);
+    let (model, opts, image_opts) = (&su.model, &su.opts, &su.image_opts);
+    let (stop, targets, aways) = (su.stop, &su.targets, &su.aways);
+    let runs: Vec<Run3> = su
+        .jobs
         .par_iter()
         .map(|&(s, t)| Run3 {
             start: s,
-            field: simulate3(&model, field, s, t, &opts, stop, &targets, &aways),
-            image: simulate3(&model, image, s, t, &image_opts, stop, &targets, &aways),
+            field: simulate3(model, field, s, t, opts, stop, targets, aways),
+            image: simulate3(model, image, s, t, image_opts, stop, targets, aways),
         })
         .collect();
     let width = vol.robot.width_um;
+    // With samples the expectations count samples; the nominal robots are
+    // simulated and reported, not judged (as in a field).
+    let sampled = v
+        .samples
+        .map(|n| sample::run_samples3(vol, v, &su, field, image, n));
     let expectations = v
         .expects
         .iter()
-        .map(|e| {
-            let (mut ti, mut ai) = (0, 0);
-            for x in &v.expects {
-                if std::ptr::eq(x, e) {
-                    break;
-                }
-                match x.kind {
-                    ExpectKind3::Arrive { .. } => ti += 1,
-                    ExpectKind3::Returns { .. } => ai += 1,
-                    _ => {}
-                }
-            }
-            judge(e, &runs, width, ti, ai)
+        .enumerate()
+        .map(|(k, e)| match &sampled {
+            Some(s) => sample::judge_samples3(e, k, s),
+            None => judge(e, &runs, width, su.index[k].0, su.index[k].1),
         })
         .collect();
+    let texts: Vec<String> = v.expects.iter().map(|e| e.text.clone()).collect();
     VolumeBlock {
         name: v.name.clone(),
         model: match v.model {
             Model::Geodesic => "geodesic".into(),
             Model::Finite => "finite".into(),
         },
+        samples_per_start: v.samples,
         robots: runs
             .into_iter()
-            .map(|r| VolumeRobot {
-                start: r.start.pos,
-                heading: unit(r.start.heading),
-                differs: r.field.outcome != r.image.outcome,
-                field: report_run(r.start, r.field),
-                image: report_run(r.start, r.image),
+            .enumerate()
+            .map(|(i, r)| {
+                let differs = r.field.outcome != r.image.outcome;
+                let mut field = report_run(r.start, r.field);
+                let mut image = report_run(r.start, r.image);
+                if let Some(s) = &sampled {
+                    (field.samples, field.arrival_s) = s.stats(&texts, i, false);
+                    (image.samples, image.arrival_s) = s.stats(&texts, i, true);
+                }
+                VolumeRobot {
+                    start: r.start.pos,
+                    heading: unit(r.start.heading),
+                    differs,
+                    field,
+                    image,
+                }
             })
             .collect(),
         expectations,
@@ -248,6 +325,8 @@ fn report_run(s: Start3, t: Trajectory3) -> VolumeRun {
             Outcome3::Failed(s) => format!("failed: {s:?}"),
         },
         turned_deg: angle_between(unit(s.heading), t.end.heading).to_degrees(),
+        samples: Vec::new(),
+        arrival_s: None,
         path: t.path,
     }
 }
@@ -255,10 +334,45 @@ fn report_run(s: Start3, t: Trajectory3) -> VolumeRun {
 /// Whether a robot's outcome is unknown: its integration failed, or it never got
 /// a body width from its start (the verdict would hold at t = 0).
 fn unknown(t: &Trajectory3, width: f64) -> bool {
-    if matches!(t.outcome, Outcome3::Failed(_)) {
-        return true;
-    }
+    matches!(t.outcome, Outcome3::Failed(_)) || still(t, width)
+}
+
+/// It never got a body width from its start.
+pub(super) fn still(t: &Trajectory3, width: f64) -> bool {
     t.farthest.is_nan() || t.farthest < width
+}
+
+/// Whether expectation `e` holds for one robot started at `s` whose run on one
+/// field is `t` (`target`, `away`: the expectation's index among the block's
+/// targets and aways), and what was measured.
+pub(super) fn holds(
+    e: &Expect3,
+    s: &Start3,
+    t: &Trajectory3,
+    target: usize,
+    away: usize,
+) -> (bool, Option<f64>) {
+    match e.kind {
+        ExpectKind3::Arrive { within_um, .. } => {
+            // The stop event lands on the arrival distance itself.
+            let d = t.closest[target];
+            let d = if t.outcome == Outcome3::Arrived && target == 0 {
+                d.min(within_um)
+            } else {
+                d
+            };
+            (d <= within_um * (1.0 + 1e-9), Some(d))
+        }
+        ExpectKind3::Turned { angle, tol } => {
+            let a = angle_between(unit(s.heading), t.end.heading);
+            ((a - angle).abs() <= tol, Some(a.to_degrees()))
+        }
+        ExpectKind3::Returns { tol_um } => {
+            let d = t.returns[away];
+            (d.is_some_and(|d| d <= tol_um), d)
+        }
+        ExpectKind3::LeavesVolume => (t.outcome == Outcome3::LeftVolume, None),
+    }
 }
 
 /// Judge one expectation on the field and on the image; it passes when it holds
@@ -305,27 +419,7 @@ fn judge_on(
             unknowns += 1;
             continue;
         }
-        let (holds, value) = match e.kind {
-            ExpectKind3::Arrive { within_um, .. } => {
-                // The stop event lands on the arrival distance itself.
-                let d = t.closest[target];
-                let d = if t.outcome == Outcome3::Arrived && target == 0 {
-                    d.min(within_um)
-                } else {
-                    d
-                };
-                (d <= within_um * (1.0 + 1e-9), Some(d))
-            }
-            ExpectKind3::Turned { angle, tol } => {
-                let a = angle_between(unit(s.heading), t.end.heading);
-                ((a - angle).abs() <= tol, Some(a.to_degrees()))
-            }
-            ExpectKind3::Returns { tol_um } => {
-                let d = t.returns[away];
-                (d.is_some_and(|d| d <= tol_um), d)
-            }
-            ExpectKind3::LeavesVolume => (t.outcome == Outcome3::LeftVolume, None),
-        };
+        let (holds, value) = holds(e, s, t, target, away);
         ok += usize::from(holds);
         values.extend(value.filter(|v| v.is_finite()));
     }

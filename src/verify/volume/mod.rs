@@ -4,7 +4,9 @@
 
 pub mod judge;
 pub mod laws;
+pub mod population;
 pub mod robot;
+pub mod sample;
 pub mod scene;
 pub mod simulate;
 pub mod voxels;

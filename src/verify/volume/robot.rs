@@ -34,10 +34,14 @@ pub struct Model3 {
     pub kind: Kind3,
     /// Speed calibration, µm/s per unit intensity.
     pub k: f64,
+    /// A sampled robot's motor mismatch `(e, d)` (`vary turn bias`): it veers
+    /// towards `-e1` at `e k I / (2 d)` (`d` half its width), so a robot started
+    /// level turns clockwise seen from +z, as a field's robot veers right.
+    pub turn_bias: Option<(f64, f64)>,
 }
 
 #[inline]
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
@@ -72,6 +76,7 @@ impl Model3 {
         Model3 {
             kind: Kind3::Geodesic,
             k,
+            turn_bias: None,
         }
     }
 
@@ -79,6 +84,7 @@ impl Model3 {
         Model3 {
             kind: Kind3::Finite { delta },
             k,
+            turn_bias: None,
         }
     }
 
@@ -129,7 +135,15 @@ impl Model3 {
         let p = [y[0], y[1], y[2]];
         let c = unit([y[3], y[4], y[5]]);
         let e = [y[6], y[7], y[8]];
-        let (v, dc) = self.drive(f, p, c, e);
+        let (v, mut dc) = self.drive(f, p, c, e);
+        if let Some((bias, d)) = self.turn_bias {
+            let ec = dot(e, c);
+            let e1 = unit(std::array::from_fn(|j| e[j] - ec * c[j]));
+            let w = bias * v / (2.0 * d);
+            for j in 0..3 {
+                dc[j] -= w * e1[j];
+            }
+        }
         // Parallel transport of the body axis along the turning heading.
         let de = dot(e, dc);
         [

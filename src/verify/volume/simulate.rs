@@ -5,9 +5,11 @@
 use ode::dopri::{self, Status};
 use ode::events::{Direction, Event};
 
+use super::population::kick3;
 use super::robot::{Model3, unit};
 use super::scene::Scene3;
 use crate::resolve::volume::Start3;
+use crate::verify::noise::{self, Kicks};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Outcome3 {
@@ -67,6 +69,27 @@ pub fn simulate3<S: Scene3 + ?Sized>(
     targets: &[[f64; 3]],
     aways: &[f64],
 ) -> Trajectory3 {
+    simulate3_noisy(
+        model, field, start, t_max, ode_opts, stop, targets, aways, None,
+    )
+}
+
+/// [`simulate3`] with rotational and translational diffusion (`kicks`), as a
+/// field's robots get it: deterministic Dormand–Prince pieces between kicks
+/// (`noise::integrate_with`, the heading kicked on the sphere by
+/// [`kick3`]). Without kicks the integration is [`simulate3`]'s, bit for bit.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate3_noisy<S: Scene3 + ?Sized>(
+    model: &Model3,
+    field: &S,
+    start: Start3,
+    t_max: f64,
+    ode_opts: &dopri::Options,
+    stop: Option<([f64; 3], f64)>,
+    targets: &[[f64; 3]],
+    aways: &[f64],
+    kicks: Option<&Kicks>,
+) -> Trajectory3 {
     let y0 = Model3::state(start.pos, unit(start.heading));
     let ext = field.extent_um();
     let inside = move |y: &[f64; 9]| {
@@ -93,14 +116,11 @@ pub fn simulate3<S: Scene3 + ?Sized>(
     ];
     let mut opts = ode_opts.clone();
     opts.dense = true;
-    let sol = dopri::integrate(
-        |_, y| model.rhs(field, y),
-        0.0,
-        y0,
-        t_max,
-        &opts,
-        &mut events,
-    );
+    let rhs = |_: f64, y: &[f64; 9]| model.rhs(field, y);
+    let sol = match kicks {
+        None => dopri::integrate(rhs, 0.0, y0, t_max, &opts, &mut events),
+        Some(k) => noise::integrate_with(rhs, y0, t_max, &opts, &mut events, k, kick3),
+    };
     let outcome = match sol.status {
         Status::Finished => Outcome3::Timeout,
         Status::Terminated(0) => Outcome3::LeftVolume,
