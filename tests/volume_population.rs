@@ -12,7 +12,7 @@ use stmc::verify::noise::Kicks;
 use stmc::verify::rng::derive;
 use stmc::verify::volume::Scene3;
 use stmc::verify::volume::robot::Model3;
-use stmc::verify::volume::simulate::{Outcome3, simulate3_noisy};
+use stmc::verify::volume::simulate::{Outcome3, Queries3, simulate3_with};
 
 /// Uniform light in a box 2 mm on a side.
 struct Uniform(f64);
@@ -63,17 +63,8 @@ fn runs(model: &Model3, rotation: f64, position: f64, t: f64, n: u64) -> Vec<Sta
                 interval,
                 seed: derive(0x3d5e, &[s]),
             };
-            let tr = simulate3_noisy(
-                model,
-                &Uniform(1.0),
-                START,
-                t,
-                &opts(),
-                None,
-                &[],
-                &[],
-                Some(&kicks),
-            );
+            let q = Queries3::default();
+            let tr = simulate3_with(model, &Uniform(1.0), START, t, &opts(), &q, Some(&kicks));
             assert_eq!(tr.outcome, Outcome3::Timeout);
             assert!((dot(tr.end.heading, tr.end.heading) - 1.0).abs() < 1e-12);
             tr.end

@@ -74,6 +74,8 @@ pub enum ExpectKind3 {
     Turned { angle: f64, tol: f64 },
     /// Comes back within `tol_um` of its start, after going away.
     Returns { tol_um: f64 },
+    /// Its heading oscillates with period `period_s ± tol_s`.
+    Period { period_s: f64, tol_s: f64 },
     /// Crosses a face of the box.
     LeavesVolume,
 }

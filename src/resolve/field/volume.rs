@@ -752,18 +752,25 @@ impl Resolver<'_> {
             ast::Expectation::Returns { tol } => ExpectKind3::Returns {
                 tol_um: low.constant(&env, tol, Want::Length, "the tolerance")?,
             },
+            ast::Expectation::Period { period, tol } => {
+                let p = low.constant(&env, period, Want::Time, "the period");
+                let t = low.constant(&env, tol, Want::Time, "the tolerance");
+                ExpectKind3::Period {
+                    period_s: p?,
+                    tol_s: t?,
+                }
+            }
             ast::Expectation::LeavesVolume => ExpectKind3::LeavesVolume,
             ast::Expectation::NoWallContact
             | ast::Expectation::Arrive { by: Some(_), .. }
             | ast::Expectation::Visit(_)
             | ast::Expectation::NoCollision { .. }
-            | ast::Expectation::Period { .. }
             | ast::Expectation::LeavesFrame
             | ast::Expectation::LeavesBy(_) => {
                 let help = if matches!(e.what, ast::Expectation::LeavesFrame) {
                     "write `leaves volume`"
                 } else {
-                    "a volume judges `arrive` (without `by`), `turned`, `returns to start` and `leaves volume`"
+                    "a volume judges `arrive` (without `by`), `turned`, `returns to start`, `period` and `leaves volume`"
                 };
                 self.diags
                     .push(not_in_volume(e.span, "such expectation (yet)", help));

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use super::robot::{Model3, unit};
 use super::sample;
-use super::simulate::{Outcome3, Trajectory3, simulate3};
+use super::simulate::{Outcome3, Queries3, Trajectory3, simulate3_with};
 use super::voxels::VoxelField;
 use crate::place::volume::VolumeModel;
 use crate::report::samples::{Arrival, SampleStats};
@@ -172,10 +172,8 @@ pub struct Setup {
     pub model: Model3,
     pub opts: ode::dopri::Options,
     pub image_opts: ode::dopri::Options,
-    /// The block's first `arrive` target and distance: a robot stops there.
-    pub stop: Option<([f64; 3], f64)>,
-    pub targets: Vec<[f64; 3]>,
-    pub aways: Vec<f64>,
+    /// What the expectations ask of each run (it stops at the first `arrive`).
+    pub q: Queries3,
     /// Per expectation: its index among the targets and among the aways.
     pub index: Vec<(usize, usize)>,
     /// Every start of the block with its time limit, in order.
@@ -234,13 +232,20 @@ impl Setup {
             ExpectKind3::Arrive { within_um, target } => Some((target, within_um)),
             _ => None,
         });
+        let period = v
+            .expects
+            .iter()
+            .any(|e| matches!(e.kind, ExpectKind3::Period { .. }));
         Setup {
             model,
             opts,
             image_opts,
-            stop,
-            targets,
-            aways,
+            q: Queries3 {
+                stop,
+                targets,
+                aways,
+                period,
+            },
             index,
             jobs,
         }
@@ -255,15 +260,14 @@ fn run_block(
     k: f64,
 ) -> VolumeBlock {
     let su = Setup::new(vol, v, k);
-    let (model, opts, image_opts) = (&su.model, &su.opts, &su.image_opts);
-    let (stop, targets, aways) = (su.stop, &su.targets, &su.aways);
+    let (model, opts, image_opts, q) = (&su.model, &su.opts, &su.image_opts, &su.q);
     let runs: Vec<Run3> = su
         .jobs
         .par_iter()
         .map(|&(s, t)| Run3 {
             start: s,
-            field: simulate3(model, field, s, t, opts, stop, targets, aways),
-            image: simulate3(model, image, s, t, image_opts, stop, targets, aways),
+            field: simulate3_with(model, field, s, t, opts, q, None),
+            image: simulate3_with(model, image, s, t, image_opts, q, None),
         })
         .collect();
     let width = vol.robot.width_um;
@@ -371,6 +375,10 @@ pub(super) fn holds(
             let d = t.returns[away];
             (d.is_some_and(|d| d <= tol_um), d)
         }
+        ExpectKind3::Period { period_s, tol_s } => {
+            let p = t.period;
+            (p.is_some_and(|p| (p - period_s).abs() <= tol_s), p)
+        }
         ExpectKind3::LeavesVolume => (t.outcome == Outcome3::LeftVolume, None),
     }
 }
@@ -432,10 +440,10 @@ fn judge_on(
         Quantifier::AtMostCount(c) => (ok + unknowns) as u64 <= c,
         Quantifier::AtMostFraction(f) => (ok + unknowns) as f64 <= f * n as f64 + 1e-9,
     };
-    let unit = if matches!(e.kind, ExpectKind3::Turned { .. }) {
-        "deg"
-    } else {
-        "um"
+    let unit = match e.kind {
+        ExpectKind3::Turned { .. } => "deg",
+        ExpectKind3::Period { .. } => "s",
+        _ => "um",
     };
     let range = match (
         values.iter().copied().reduce(f64::min),

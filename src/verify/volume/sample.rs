@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use super::judge::{Setup, feature_length, holds, still};
 use super::population::{Draw3, apply3};
-use super::simulate::{Outcome3, Trajectory3, simulate3_noisy};
+use super::simulate::{Outcome3, Trajectory3, simulate3_with};
 use super::voxels::VoxelField;
 use crate::place::volume::VolumeModel;
 use crate::report::samples::{Arrival, SampleStats};
@@ -78,7 +78,7 @@ pub fn draw(
         v.noise.position.unwrap_or(0.0),
     );
     let kicks = (dr > 0.0 || dp > 0.0).then(|| {
-        let length = su.stop.map_or(feature_length(vol), |(_, within)| {
+        let length = su.q.stop.map_or(feature_length(vol), |(_, within)| {
             feature_length(vol).min(within)
         });
         Kicks {
@@ -121,31 +121,10 @@ pub fn run_samples3(
                     .collect(),
                 arrived_s: (t.outcome == Outcome3::Arrived).then_some(t.t_end),
             };
-            let (stop, targets, aways) = (su.stop, &su.targets, &su.aways);
-            let on_field = simulate3_noisy(
-                &robot,
-                field,
-                start,
-                t_max,
-                &su.opts,
-                stop,
-                targets,
-                aways,
-                kicks.as_ref(),
-            );
-            let on_img = on_image.then(|| {
-                simulate3_noisy(
-                    &robot,
-                    image,
-                    start,
-                    t_max,
-                    &su.image_opts,
-                    stop,
-                    targets,
-                    aways,
-                    kicks.as_ref(),
-                )
-            });
+            let k = kicks.as_ref();
+            let on_field = simulate3_with(&robot, field, start, t_max, &su.opts, &su.q, k);
+            let on_img = on_image
+                .then(|| simulate3_with(&robot, image, start, t_max, &su.image_opts, &su.q, k));
             Sample3 {
                 start: i,
                 field: judge(on_field),

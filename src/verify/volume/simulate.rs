@@ -39,6 +39,8 @@ pub struct Trajectory3 {
     pub returns: Vec<Option<f64>>,
     /// The farthest it got from its start, µm (over the finite points).
     pub farthest: f64,
+    /// When asked: the period of its heading's oscillation, s ([`heading_period`]).
+    pub period: Option<f64>,
 }
 
 /// Points of the interpolant checked per step for closest approaches.
@@ -69,27 +71,42 @@ pub fn simulate3<S: Scene3 + ?Sized>(
     targets: &[[f64; 3]],
     aways: &[f64],
 ) -> Trajectory3 {
-    simulate3_noisy(
-        model, field, start, t_max, ode_opts, stop, targets, aways, None,
-    )
+    let q = Queries3 {
+        stop,
+        targets: targets.to_vec(),
+        aways: aways.to_vec(),
+        period: false,
+    };
+    simulate3_with(model, field, start, t_max, ode_opts, &q, None)
 }
 
-/// [`simulate3`] with rotational and translational diffusion (`kicks`), as a
-/// field's robots get it: deterministic Dormand–Prince pieces between kicks
-/// (`noise::integrate_with`, the heading kicked on the sphere by
-/// [`kick3`]). Without kicks the integration is [`simulate3`]'s, bit for bit.
-#[allow(clippy::too_many_arguments)]
-pub fn simulate3_noisy<S: Scene3 + ?Sized>(
+/// What a block's expectations ask of a robot's run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Queries3 {
+    /// Stop within `.1` of the point `.0` (the block's first `arrive`).
+    pub stop: Option<([f64; 3], f64)>,
+    /// Closest approaches to these points.
+    pub targets: Vec<[f64; 3]>,
+    /// Closest returns to the start after first going farther than these.
+    pub aways: Vec<f64>,
+    /// The period of the heading's oscillation ([`heading_period`]).
+    pub period: bool,
+}
+
+/// [`simulate3`] for `q`, with rotational and translational diffusion (`kicks`)
+/// as a field's robots get it: deterministic Dormand–Prince pieces between kicks
+/// (`noise::integrate_with`, the heading kicked on the sphere by [`kick3`]).
+/// Without kicks the integration is [`simulate3`]'s, bit for bit.
+pub fn simulate3_with<S: Scene3 + ?Sized>(
     model: &Model3,
     field: &S,
     start: Start3,
     t_max: f64,
     ode_opts: &dopri::Options,
-    stop: Option<([f64; 3], f64)>,
-    targets: &[[f64; 3]],
-    aways: &[f64],
+    q: &Queries3,
     kicks: Option<&Kicks>,
 ) -> Trajectory3 {
+    let (stop, targets, aways) = (q.stop, q.targets.as_slice(), q.aways.as_slice());
     let y0 = Model3::state(start.pos, unit(start.heading));
     let ext = field.extent_um();
     let inside = move |y: &[f64; 9]| {
@@ -170,6 +187,11 @@ pub fn simulate3_noisy<S: Scene3 + ?Sized>(
     }
     let y = sol.y_last();
     visit(t_last, [y[0], y[1], y[2]], true);
+    let period = if q.period {
+        heading_period(&sol.segments, t_last)
+    } else {
+        None
+    };
     let closest = closest2.into_iter().map(f64::sqrt).collect();
     let returns = returns2.into_iter().map(|r| r.map(f64::sqrt)).collect();
     Trajectory3 {
@@ -183,5 +205,64 @@ pub fn simulate3_noisy<S: Scene3 + ?Sized>(
         closest,
         returns,
         farthest: far2.sqrt(),
+        period,
     }
+}
+
+/// Heading samples per run for the period, as a field's (`measure::period`).
+const PERIOD_SAMPLES: usize = 4000;
+
+/// The period of an oscillating heading, s: the heading read at 4001 even times
+/// over `[0, t_end]`, projected on its direction of largest variance (for a ray
+/// oscillating in a plane, across its axis; for a helix or an orbit, any
+/// direction of its plane), and the mean time between upward crossings of that
+/// projection through its mean, as a field's heading angle is timed. `None`
+/// with fewer than two crossings.
+pub fn heading_period(segments: &[dopri::Segment<9>], t_end: f64) -> Option<f64> {
+    let times: Vec<f64> = (0..=PERIOD_SAMPLES)
+        .map(|k| t_end * k as f64 / PERIOD_SAMPLES as f64)
+        .collect();
+    let mut chis = Vec::with_capacity(times.len());
+    let mut i = 0;
+    for &t in &times {
+        while i + 1 < segments.len() && segments[i].t0 + segments[i].h < t {
+            i += 1;
+        }
+        let y = segments.get(i)?.eval(t);
+        chis.push(unit([y[3], y[4], y[5]]));
+    }
+    let n = chis.len() as f64;
+    let mean: [f64; 3] = std::array::from_fn(|j| chis.iter().map(|c| c[j]).sum::<f64>() / n);
+    let dev: Vec<[f64; 3]> = chis
+        .iter()
+        .map(|c| std::array::from_fn(|j| c[j] - mean[j]))
+        .collect();
+    let cov: [[f64; 3]; 3] =
+        std::array::from_fn(|a| std::array::from_fn(|b| dev.iter().map(|d| d[a] * d[b]).sum()));
+    // Power iteration from the largest deviation (it has a share of the principal
+    // direction unless the heading does not move).
+    let mut p = *dev
+        .iter()
+        .max_by(|a, b| dot3(**a, **a).total_cmp(&dot3(**b, **b)))?;
+    for _ in 0..100 {
+        let q: [f64; 3] = std::array::from_fn(|a| dot3(cov[a], p));
+        let len = dot3(q, q).sqrt();
+        if len.is_nan() || len <= 0.0 {
+            return None;
+        }
+        p = q.map(|c| c / len);
+    }
+    let s: Vec<f64> = dev.iter().map(|d| dot3(*d, p)).collect();
+    let mut ups = Vec::new();
+    for k in 1..s.len() {
+        let (a, b) = (s[k - 1], s[k]);
+        if a < 0.0 && b >= 0.0 {
+            ups.push(times[k - 1] + (times[k] - times[k - 1]) * (-a) / (b - a));
+        }
+    }
+    (ups.len() >= 2).then(|| (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64)
+}
+
+fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
