@@ -100,7 +100,14 @@ fn the_volume_schema_is_the_derived_one_and_every_volume_report_validates() {
     );
     let validator = jsonschema::validator_for(&schema).expect("the schema compiles");
     let mut n = 0;
-    for name in ["fisheye3d", "rally3d", "luneburg3d", "lens3d"] {
+    for name in [
+        "fisheye3d",
+        "rally3d",
+        "luneburg3d",
+        "lens3d",
+        "swimmers3d",
+        "channel3d",
+    ] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/{name}.stm"));
         let p = common::compile_as(&std::fs::read_to_string(&path).unwrap(), &path);
         for v in &p.volumes {
@@ -118,7 +125,7 @@ fn the_volume_schema_is_the_derived_one_and_every_volume_report_validates() {
             n += 1;
         }
     }
-    assert_eq!(n, 4);
+    assert_eq!(n, 6);
 }
 
 #[test]
