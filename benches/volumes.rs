@@ -7,6 +7,9 @@
 //!   lens, whose index is a root solved per voxel) at its voxel centres, as the
 //!   build writes the slices: target under 1 s.
 //!
+//! - Samples: `examples/swimmers3d.stm` built whole (600 samples, half of them
+//!   noisy, each on the field and on the slices).
+//!
 //! Wall time is the median of 3 runs; CPU seconds (all threads, from
 //! `/proc/self/stat`) do not count other processes' load on a shared machine.
 //!
@@ -79,6 +82,28 @@ fn main() {
     println!("rayon threads: {}", rayon::current_num_threads());
     fisheye(n);
     slicing(side);
+    samples();
+}
+
+/// `examples/swimmers3d.stm` built as `stmc build` builds it: 6 starts drawn 100
+/// times each (300 of them with rotational noise), on the field and the slices.
+fn samples() {
+    let src =
+        std::fs::read_to_string("examples/swimmers3d.stm").expect("run from the repository root");
+    let program = compile("swimmers3d.stm", src);
+    let v = &program.volumes[0];
+    let (wall, cpu, _) = time(|| {
+        stmc::build::volume::build_volume(&program, v).unwrap_or_else(|_| panic!("builds"))
+    });
+    let drawn: usize = v
+        .verifies
+        .iter()
+        .map(|b| b.groups.iter().map(|g| g.starts.len()).sum::<usize>() * b.samples.unwrap_or(0))
+        .sum();
+    println!(
+        "swimmers3d: {drawn} samples (field and slices): {wall:.3} s wall, {cpu:.3} s CPU, {:.2} ms CPU per sample",
+        1e3 * cpu / drawn as f64
+    );
 }
 
 /// `n` robots of fisheye3d's first block for one period.
