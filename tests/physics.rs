@@ -927,7 +927,7 @@ fn every_law_row_of_every_example_holds_to_its_tolerance() {
         .filter(|p| p.extension().is_some_and(|x| x == "stm"))
         .collect();
     paths.sort();
-    assert_eq!(paths.len(), 19, "{paths:?}");
+    assert_eq!(paths.len(), 21, "{paths:?}");
     // Rows per example (as written and geodesic alike): none may go missing.
     let rows_expected = |ex: &str| match ex {
         "fisheye" => 8,

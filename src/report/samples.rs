@@ -1,53 +1,12 @@
 //! The report's sample statistics: per start and field, each expectation's
 //! success fraction with its 95 % Wilson interval, and the arrival times.
 
-use serde::Serialize;
-
 use super::RobotEntry;
 use crate::resolve::program::Field;
 use crate::verify::Verification;
-use crate::verify::sample::{Sampled, Tally, arrival_quantiles, has_arrival, tally};
-use crate::verify::wilson;
-
-/// One expectation over one start's samples on one field.
-#[derive(Clone, Debug, Serialize, PartialEq, schemars::JsonSchema)]
-pub struct SampleStats {
-    pub expectation: String,
-    pub n: u64,
-    pub succeeded: u64,
-    /// `succeeded / n`; `null` for no samples (a partition's empty share).
-    pub fraction: Option<f64>,
-    pub ci95: [f64; 2],
-    /// Samples whose integration failed (counted as not succeeding).
-    #[serde(skip_serializing_if = "is_zero")]
-    #[schemars(default)]
-    pub failed: u64,
-}
-
-fn is_zero(n: &u64) -> bool {
-    *n == 0
-}
-
-impl SampleStats {
-    pub fn new(expectation: &str, t: Tally) -> SampleStats {
-        SampleStats {
-            expectation: expectation.to_string(),
-            n: t.n,
-            succeeded: t.succeeded,
-            fraction: (t.n > 0).then(|| t.succeeded as f64 / t.n as f64),
-            ci95: wilson::interval(t.succeeded, t.n, 0.95),
-            failed: t.failed,
-        }
-    }
-}
-
-/// Arrival times of the samples that arrived, s.
-#[derive(Clone, Debug, Serialize, PartialEq, schemars::JsonSchema)]
-pub struct Arrival {
-    pub median: f64,
-    pub p10: f64,
-    pub p90: f64,
-}
+// The statistics are computed in `verify` (a volume's blocks carry them too).
+pub use crate::verify::sample::{Arrival, SampleStats};
+use crate::verify::sample::{Sampled, arrival_quantiles, has_arrival, tally};
 
 /// One entry's statistics: each expectation (by its text) over robot `id`'s
 /// samples on the field or the image; `None` where the samples did not run.

@@ -10,6 +10,7 @@
 //! is `K - 1` modulo `N`) draws exactly the samples the whole run draws.
 
 use rayon::prelude::*;
+use serde::Serialize;
 
 use super::expect;
 use super::image_field::ImageField;
@@ -329,4 +330,44 @@ pub fn has_arrival(v: &prog::Verify) -> bool {
     v.expects
         .iter()
         .any(|e| matches!(e.kind, ExpectKind::Arrive { .. }))
+}
+
+/// One expectation over one start's samples on one field.
+#[derive(Clone, Debug, Serialize, PartialEq, schemars::JsonSchema)]
+pub struct SampleStats {
+    pub expectation: String,
+    pub n: u64,
+    pub succeeded: u64,
+    /// `succeeded / n`; `null` for no samples (a partition's empty share).
+    pub fraction: Option<f64>,
+    pub ci95: [f64; 2],
+    /// Samples whose integration failed (counted as not succeeding).
+    #[serde(skip_serializing_if = "is_zero")]
+    #[schemars(default)]
+    pub failed: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
+}
+
+impl SampleStats {
+    pub fn new(expectation: &str, t: Tally) -> SampleStats {
+        SampleStats {
+            expectation: expectation.to_string(),
+            n: t.n,
+            succeeded: t.succeeded,
+            fraction: (t.n > 0).then(|| t.succeeded as f64 / t.n as f64),
+            ci95: super::wilson::interval(t.succeeded, t.n, 0.95),
+            failed: t.failed,
+        }
+    }
+}
+
+/// Arrival times of the samples that arrived, s.
+#[derive(Clone, Debug, Serialize, PartialEq, schemars::JsonSchema)]
+pub struct Arrival {
+    pub median: f64,
+    pub p10: f64,
+    pub p90: f64,
 }

@@ -12,12 +12,12 @@ use super::sample;
 use super::simulate::{Outcome3, Queries3, Trajectory3, simulate3_with};
 use super::voxels::VoxelField;
 use crate::place::volume::VolumeModel;
-use crate::report::samples::{Arrival, SampleStats};
 use crate::resolve::program::{Footprint, Judged, Model, Quantifier};
 use crate::resolve::volume::{Expect3, ExpectKind3, Start3, Verify3, Volume};
 use crate::verify::expect::ExpectResult;
 use crate::verify::measure::returns_away;
 use crate::verify::run::On;
+use crate::verify::sample::{Arrival, SampleStats};
 
 /// Where one robot ended, on one of the two fields.
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]

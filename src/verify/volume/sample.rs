@@ -17,13 +17,12 @@ use super::population::{Draw3, apply3};
 use super::simulate::{Outcome3, Trajectory3, simulate3_with};
 use super::voxels::VoxelField;
 use crate::place::volume::VolumeModel;
-use crate::report::samples::{Arrival, SampleStats};
 use crate::resolve::program::Judged;
 use crate::resolve::volume::{Expect3, Start3, Verify3, Volume};
 use crate::verify::expect::{ExpectResult, sample_verdict};
 use crate::verify::noise::{self, Kicks};
 use crate::verify::rng::{Rng, derive};
-use crate::verify::sample::{Tally, quantile};
+use crate::verify::sample::{Arrival, SampleStats, Tally, quantile};
 
 /// What one sample did on one field.
 #[derive(Clone, Debug, PartialEq)]
