@@ -1185,7 +1185,7 @@ fn law_rows_do_not_depend_on_what_the_block_expects() {
     for (example, expect, law) in [
         (
             "fisheye",
-            "expect all returns to start within 25 um",
+            "expect all returns to start within 20 um",
             "fisheye: returns",
         ),
         (
