@@ -3,7 +3,8 @@
 //! and write its outputs: time per frame (target < 10 ms on 2 cores), the
 //! stages of one frame on one thread, and peak memory.
 //!
-//! `cargo bench --bench frames [-- FRAMES [max|value]]` (default 2400 max).
+//! `cargo bench --bench frames [-- FRAMES [max|value]]` (default 2400 max; 0:
+//! only the stages of one frame).
 //!
 //! `cargo bench --bench frames -- pulse`: instead, `examples/pulse.stm`'s frames
 //! (the whole field modulated by its background) on one thread, each sampled
@@ -170,23 +171,47 @@ fn main() {
         .num_threads(1)
         .build()
         .unwrap();
-    // CPU time of each stage on the pool's one thread.
+    // CPU time of each stage on the pool's one thread, the mean of `REPS` runs
+    // (the thread's CPU time is read to a scheduler tick, 4 ms).
+    const REPS: usize = 8;
+    let per = |c: f64| (thread_cpu_s() - c) / REPS as f64;
     let (raster_s, white_s, quant_s, enc8_s, enc16_s, sizes) = pool.install(|| {
         let c = thread_cpu_s();
+        for _ in 1..REPS {
+            std::hint::black_box(Frame::sample(&field, &model));
+        }
         let frame = Frame::sample(&field, &model);
-        let raster_s = thread_cpu_s() - c;
+        let raster_s = per(c);
         let c = thread_cpu_s();
+        for _ in 1..REPS {
+            std::hint::black_box(frame.calibration(&field));
+        }
         let cal = frame.calibration(&field);
-        let white_s = thread_cpu_s() - c;
+        let white_s = per(c);
         let c = thread_cpu_s();
+        for _ in 1..REPS {
+            let copy = Frame {
+                raster: frame.raster.clone(),
+                inside: frame.inside.clone(),
+                virtual_coords: Vec::new(),
+            };
+            std::hint::black_box(copy.images(&field, &cal));
+        }
+        // (The copies above are part of the mean: a raster's clone is about 1 ms.)
         let (_, img) = frame.images(&field, &cal);
-        let quant_s = thread_cpu_s() - c;
+        let quant_s = per(c);
         let c = thread_cpu_s();
+        for _ in 1..REPS {
+            std::hint::black_box(encode_fast(1280, 800, Pixels::Gray8(&img.gray8)));
+        }
         let p8 = encode_fast(1280, 800, Pixels::Gray8(&img.gray8));
-        let enc8_s = thread_cpu_s() - c;
+        let enc8_s = per(c);
         let c = thread_cpu_s();
+        for _ in 1..REPS {
+            std::hint::black_box(encode_fast(1280, 800, Pixels::Gray16(&img.gray16)));
+        }
         let p16 = encode_fast(1280, 800, Pixels::Gray16(&img.gray16));
-        let enc16_s = thread_cpu_s() - c;
+        let enc16_s = per(c);
         (
             raster_s,
             white_s,
@@ -197,7 +222,7 @@ fn main() {
         )
     });
     println!(
-        "one frame on 1 thread, CPU: raster {:.1} ms, white {:.1} ms, quantise {:.1} ms, encode 8-bit {:.1} ms ({} kB), 16-bit {:.1} ms ({} kB)",
+        "one frame on 1 thread, CPU (mean of {REPS}): raster {:.1} ms, white {:.1} ms, quantise {:.1} ms, encode 8-bit {:.1} ms ({} kB), 16-bit {:.1} ms ({} kB)",
         raster_s * 1e3,
         white_s * 1e3,
         quant_s * 1e3,
@@ -207,6 +232,9 @@ fn main() {
         sizes.1 / 1000
     );
 
+    if frames == 0 {
+        return;
+    }
     let (c, cpu) = (Instant::now(), cpu_s());
     let built =
         stmc::build::build_field(&program, &field, &|| {}).unwrap_or_else(|e| panic!("{e:?}"));

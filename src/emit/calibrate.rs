@@ -95,8 +95,30 @@ impl Images {
     /// the 16-bit level, the plain 8-bit level (the image itself without
     /// dithering) and the stats, with one transfer per pixel.
     pub fn new(r: &Raster, inside: &[bool], cal: Calibration, dither: Dither) -> Images {
+        Images::quantise(r, inside, cal, dither, true)
+    }
+
+    /// [`Images::new`], without dithering through the branch-free
+    /// [`super::plain::pass`] when `plain` (the same bits), else through the
+    /// general pass.
+    fn quantise(
+        r: &Raster,
+        inside: &[bool],
+        cal: Calibration,
+        dither: Dither,
+        plain: bool,
+    ) -> Images {
+        if plain && dither == Dither::None && super::plain::applies(&cal.response) {
+            let p = super::plain::pass(&r.values, inside, &cal);
+            return Images::of(
+                p.gray8,
+                p.gray16,
+                [p.min, p.max],
+                [p.clipped, p.flat_clipped, p.below, p.dark, p.invalid],
+                cal,
+            );
+        }
         let len = r.values.len();
-        let n = len.max(1) as f64;
         let resp = &cal.response;
         let floor = resp.floor();
         let dithered = dither != Dither::None;
@@ -151,6 +173,25 @@ impl Images {
                 .collect();
             gray8 = dither::quantise(&want, &mask, r.width, r.height, resp, dither);
         }
+        Images::of(
+            gray8,
+            gray16,
+            [min, max],
+            [clipped, flat_clipped, below, dark, invalid],
+            cal,
+        )
+    }
+
+    /// The images with their stats from a pass's extremes and counts (clipped,
+    /// flat-clipped, below the floor, dark, invalid).
+    fn of(
+        gray8: Vec<u8>,
+        gray16: Vec<u16>,
+        [min, max]: [f64; 2],
+        [clipped, flat_clipped, below, dark, invalid]: [usize; 5],
+        cal: Calibration,
+    ) -> Images {
+        let n = gray8.len().max(1) as f64;
         let mut used = [false; 256];
         for &g in &gray8 {
             used[g as usize] = true;
@@ -339,6 +380,99 @@ mod tests {
                     assert_eq!(one.gray8, two.gray8, "{what}");
                     assert_eq!(one.gray16, two.gray16, "{what}");
                     assert_eq!(one.stats, two.stats, "{what}");
+                }
+            }
+        }
+    }
+
+    /// The branch-free pass without dithering gives the general pass's images
+    /// and stats, bit for bit: on each response, with and without a flat field
+    /// (one that is 0 somewhere: `t` infinite or NaN there), at white levels that
+    /// overflow `I / white`, on -0, subnormals, the clipping tolerance's
+    /// neighbours, every 16-bit half level and invalid pixels.
+    #[test]
+    fn plain_pass_is_the_general_pass() {
+        let mut values = vec![
+            -0.0,
+            0.0,
+            5e-324,
+            1e-310,
+            f64::MAX,
+            f64::NAN,
+            -f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -1e-300,
+            1.0 + 1e-12,
+            (1.0 + 1e-12f64).next_up(),
+            (1.0 + 1e-12f64).next_down(),
+            1.0,
+            0.02,
+            0.019999999999999997,
+        ];
+        for g in 0..=65535u32 {
+            let h = (f64::from(g) + 0.5) / 65535.0;
+            values.extend([h, h.next_down(), h.next_up()]);
+        }
+        values.extend((0..997).map(|k| 1.7 * ((k as f64 * 0.313).sin() * 0.5 + 0.5)));
+        let (w, h) = (values.len(), 1);
+        let r = Raster {
+            width: w,
+            height: h,
+            values,
+        };
+        let inside: Vec<bool> = (0..w).map(|k| k % 7 != 0).collect();
+        let mut table = [0.0; 256];
+        for (g, t) in table.iter_mut().enumerate() {
+            *t = (0.004f64).max((g as f64 / 255.0).powf(2.2));
+        }
+        // A flat field with a 0 (only for the power laws: a table's level is
+        // not defined at the NaN that `0 / 0` gives there, in either pass).
+        let flat = |zero: bool| -> Vec<f64> {
+            (0..w)
+                .map(|k| {
+                    if zero && k % 11 == 1 {
+                        0.0
+                    } else {
+                        0.6 + 0.4 * (k % 17) as f64 / 17.0
+                    }
+                })
+                .collect()
+        };
+        for response in [
+            Response::Power {
+                gamma: 1.0,
+                floor: 0.0,
+            },
+            Response::Power {
+                gamma: 1.0,
+                floor: 0.05,
+            },
+            Response::Power {
+                gamma: 2.2,
+                floor: 0.0,
+            },
+            Response::Table(Arc::new(table)),
+        ] {
+            let table = matches!(response, Response::Table(_));
+            for flat in [None, Some(Arc::new(flat(!table)))] {
+                for white in [1.1, 0.7, 1e-300] {
+                    let cal = Calibration {
+                        white,
+                        response: response.clone(),
+                        flat: flat.clone(),
+                    };
+                    let fast = Images::quantise(&r, &inside, cal.clone(), Dither::None, true);
+                    let slow = Images::quantise(&r, &inside, cal, Dither::None, false);
+                    let what = format!("{response:?} flat {} white {white}", flat.is_some());
+                    assert_eq!(fast.gray8, slow.gray8, "{what}");
+                    assert_eq!(fast.gray16, slow.gray16, "{what}");
+                    assert_eq!(fast.stats, slow.stats, "{what}");
+                    assert_eq!(
+                        (fast.stats.min.to_bits(), fast.stats.max.to_bits()),
+                        (slow.stats.min.to_bits(), slow.stats.max.to_bits()),
+                        "{what}"
+                    );
                 }
             }
         }

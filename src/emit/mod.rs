@@ -2,8 +2,10 @@
 //! quantised to 8-bit and 16-bit gray levels.
 
 pub mod calibrate;
+pub mod plain;
 pub mod preview;
 pub mod raster;
+pub mod rows;
 pub mod sequence;
 pub mod slices;
 

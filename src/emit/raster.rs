@@ -84,7 +84,12 @@ pub fn sample_model_on(
     coords: Option<&[Vec<Option<num_complex::Complex64>>]>,
 ) -> (Raster, Vec<bool>, Vec<Vec<Option<num_complex::Complex64>>>) {
     if model.regions.is_empty() {
-        let r = Raster::sample(field, |p| model.intensity(p));
+        // A row at a time on lanes, unless a field faded from has regions.
+        let r = if super::rows::applies(model) {
+            super::rows::intensity(field, model)
+        } else {
+            Raster::sample(field, |p| model.intensity(p))
+        };
         let n = r.values.len();
         return (r, vec![true; n], Vec::new());
     }

@@ -218,7 +218,7 @@ impl SharedIndex {
             for &k in &members {
                 group_of[k] = Some(index.len());
             }
-            index.push(Raster::sample(field, |p| m.index(p)).values);
+            index.push(super::rows::index(field, m).values);
         }
         let coords = (models.len() > 1 && !models[0].regions.is_empty())
             .then(|| super::raster::region_coords(field, &models[0]));

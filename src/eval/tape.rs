@@ -90,6 +90,20 @@ impl Tape {
         self.ops.contains(&Op::Local(l))
     }
 
+    /// Whether the tape can run on [`super::lanes::Lanes4`]: it never branches on
+    /// a value (no comparison, `min`, `max` or `clamp`), as
+    /// [`super::lanes::lanewise`] says of its body.
+    pub fn lanewise(&self) -> bool {
+        self.ops.iter().all(|op| match op {
+            Op::Bin(b) => matches!(
+                b,
+                BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div | BinOp::Pow
+            ),
+            Op::Call(f) => !matches!(f, Builtin::Min | Builtin::Max | Builtin::Clamp),
+            Op::Const(_) | Op::Local(_) | Op::Neg | Op::PowI(_) => true,
+        })
+    }
+
     /// Whether two tapes are the same program, constants bit for bit (so they give
     /// the same bits at every point; `0.0` and `-0.0` differ).
     pub fn same(&self, other: &Tape) -> bool {

@@ -93,6 +93,17 @@ impl Layer {
             && self.uses_phi == o.uses_phi
     }
 
+    /// `(cos, sin)` of the placement's rotation, as [`Layer::locals`] uses them
+    /// (for `emit::rows`, which evaluates a row of pixels on lanes).
+    pub fn rotation(&self) -> (f64, f64) {
+        (self.cos, self.sin)
+    }
+
+    /// Whether [`Layer::locals`] computes `phi` (the body reads it).
+    pub fn uses_phi(&self) -> bool {
+        self.uses_phi
+    }
+
     /// Lens-local `[r, x, y, phi]` of a frame point, in units of the size.
     pub fn locals<S: Scalar>(&self, p: [S; 2]) -> [S; 4] {
         let inv = 1.0 / self.size;
