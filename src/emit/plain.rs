@@ -145,7 +145,7 @@ fn linear_uniform(values: &[f64], white: f64) -> Pass {
     let tol = 1.0 + 1e-12;
     let mut one = |i: f64, g8: &mut u8, g16: &mut u16, lo: &mut f64, hi: &mut f64| {
         // `is_valid`, NaN failing both comparisons.
-        let valid = i >= 0.0 && i < f64::INFINITY;
+        let valid = (0.0..f64::INFINITY).contains(&i);
         let q = i / white;
         // `q.clamp(0, 1)` where valid (`q` is not below -0 there).
         let level = if !valid {

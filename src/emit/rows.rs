@@ -119,7 +119,9 @@ fn layer_row(l: &Layer, xs: &[f64], y: f64, n: &mut [f64], loc: &mut Locals) {
     // The pixels a disk's cheap reject keeps: `|dx| < reach` is a run of the
     // row (`dx` grows along it); its test is repeated per pixel below, so the
     // run only saves work.
-    let near = |x: f64, reach: f64| !((x - cx).abs() >= reach);
+    // (Not `< reach`: a NaN passes the reject, as it does there.)
+    let far = |x: f64, reach: f64| (x - cx).abs() >= reach;
+    let near = |x: f64, reach: f64| !far(x, reach);
     let (lo, hi, reach) = match l.footprint {
         Footprint::Disk(c) => {
             let reach = c * l.size;
