@@ -270,27 +270,39 @@ pub fn tally(s: &Sampled, k: usize, on_image: bool, robot: Option<usize>) -> Opt
     if on_image && !s.on_image {
         return None;
     }
-    let mut t = Tally::default();
-    for s in s
-        .samples
-        .iter()
-        .filter(|s| robot.is_none_or(|r| s.robot == r))
-    {
-        let r = if on_image {
-            s.image.as_ref()?
-        } else {
-            &s.field
-        };
-        t.n += 1;
-        if matches!(r.outcome, Outcome::Failed(_)) {
-            t.failed += 1;
-        } else if r.still {
-            t.still += 1;
-        } else if r.holds[k] {
-            t.succeeded += 1;
+    Tally::of(
+        s.samples
+            .iter()
+            .filter(|s| robot.is_none_or(|r| s.robot == r))
+            .map(|s| {
+                let r = if on_image {
+                    s.image.as_ref()?
+                } else {
+                    &s.field
+                };
+                Some((matches!(r.outcome, Outcome::Failed(_)), r.still, r.holds[k]))
+            }),
+    )
+}
+
+impl Tally {
+    /// The tally of samples given as `(failed, still, holds)`; `None` if any is
+    /// missing (did not run on that field).
+    pub fn of(samples: impl Iterator<Item = Option<(bool, bool, bool)>>) -> Option<Tally> {
+        let mut t = Tally::default();
+        for s in samples {
+            let (failed, still, holds) = s?;
+            t.n += 1;
+            if failed {
+                t.failed += 1;
+            } else if still {
+                t.still += 1;
+            } else if holds {
+                t.succeeded += 1;
+            }
         }
+        Some(t)
     }
-    Some(t)
 }
 
 /// Arrival times of the samples that arrived: `[median, p10, p90]` (linear

@@ -10,7 +10,7 @@
 //! step; the crossing is then refined by bisection.
 
 use super::measure;
-use super::simulate::{EVENT_LIPSCHITZ, Trajectory};
+use super::simulate::{EVENT_LIPSCHITZ, PathPoint, Trajectory};
 
 /// One stop: a point and the distance within which it counts as visited.
 pub type Stop = ([f64; 2], f64);
@@ -94,21 +94,17 @@ pub fn closest_after(t: &Trajectory, p: [f64; 2], after: f64) -> f64 {
     let dist = |y: &[f64; 4]| (y[0] - p[0]).hypot(y[1] - p[1]);
     let mut best = (t.end.x - p[0]).hypot(t.end.y - p[1]);
     let Some(sol) = t.solution.as_ref().filter(|s| !s.segments.is_empty()) else {
-        for w in t.path.windows(2).filter(|w| w[1].t >= after) {
+        let pts: Vec<_> = t.path.iter().filter(|q| !q.t.is_nan()).collect();
+        for w in pts.windows(2).filter(|w| w[1].t >= after) {
             let (q0, q1) = (w[0], w[1]);
-            let (vx, vy) = (q1.x - q0.x, q1.y - q0.y);
-            let l2 = vx * vx + vy * vy;
             let u0 = if q1.t > q0.t {
                 ((after - q0.t) / (q1.t - q0.t)).clamp(0.0, 1.0)
             } else {
                 0.0
             };
-            let u = if l2 > 0.0 {
-                (((p[0] - q0.x) * vx + (p[1] - q0.y) * vy) / l2).clamp(u0, 1.0)
-            } else {
-                u0
-            };
-            best = best.min((q0.x + u * vx - p[0]).hypot(q0.y + u * vy - p[1]));
+            let u = chord_closest(q0, q1, p, u0);
+            let (x, y) = (q0.x + u * (q1.x - q0.x), q0.y + u * (q1.y - q0.y));
+            best = best.min((x - p[0]).hypot(y - p[1]));
         }
         return best;
     };
@@ -134,6 +130,18 @@ pub fn closest_after(t: &Trajectory, p: [f64; 2], after: f64) -> f64 {
         }
     }
     best
+}
+
+/// Where on the chord from `q0` to `q1` (as a fraction, at least `u0`) it comes
+/// closest to `p`.
+fn chord_closest(q0: &PathPoint, q1: &PathPoint, p: [f64; 2], u0: f64) -> f64 {
+    let (vx, vy) = (q1.x - q0.x, q1.y - q0.y);
+    let l2 = vx * vx + vy * vy;
+    if l2 > 0.0 {
+        (((p[0] - q0.x) * vx + (p[1] - q0.y) * vy) / l2).clamp(u0, 1.0)
+    } else {
+        u0
+    }
 }
 
 /// Bisect for the crossing of `d` between `a` (outside) and `b` (inside).
@@ -172,14 +180,7 @@ fn chords(t: &Trajectory, p: [f64; 2], d: f64, after: f64) -> Option<f64> {
         if at(u0) <= d {
             return Some(q0.t + u0 * (q1.t - q0.t));
         }
-        // The chord's closest point to p.
-        let (vx, vy) = (q1.x - q0.x, q1.y - q0.y);
-        let l2 = vx * vx + vy * vy;
-        let u = if l2 > 0.0 {
-            (((p[0] - q0.x) * vx + (p[1] - q0.y) * vy) / l2).clamp(u0, 1.0)
-        } else {
-            u0
-        };
+        let u = chord_closest(q0, q1, p, u0);
         if at(u) <= d {
             let u = entry(at, u0, u, d);
             return Some(q0.t + u * (q1.t - q0.t));

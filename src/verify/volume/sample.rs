@@ -145,27 +145,19 @@ impl Sampled3 {
         if on_image && !self.on_image {
             return None;
         }
-        let mut t = Tally::default();
-        for s in self
-            .samples
-            .iter()
-            .filter(|s| start.is_none_or(|i| s.start == i))
-        {
-            let r = if on_image {
-                s.image.as_ref()?
-            } else {
-                &s.field
-            };
-            t.n += 1;
-            if r.failed {
-                t.failed += 1;
-            } else if r.still {
-                t.still += 1;
-            } else if r.holds[k] {
-                t.succeeded += 1;
-            }
-        }
-        Some(t)
+        Tally::of(
+            self.samples
+                .iter()
+                .filter(|s| start.is_none_or(|i| s.start == i))
+                .map(|s| {
+                    let r = if on_image {
+                        s.image.as_ref()?
+                    } else {
+                        &s.field
+                    };
+                    Some((r.failed, r.still, r.holds[k]))
+                }),
+        )
     }
 
     /// Start `start`'s statistics on the field or the slices, as a field's report
