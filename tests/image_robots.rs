@@ -8,6 +8,7 @@
 
 mod common;
 
+use std::cell::Cell;
 use stmc::place::FieldModel;
 use stmc::resolve::program::{Model as ModelKind, Sensor, SensorShape};
 use stmc::verify::image_field::{ImageField, kink_bound};
@@ -119,4 +120,79 @@ fn relay_image_robots_step_from_kink_to_kink() {
     let nfev = v.robots.iter().map(|r| r.image.nfev).sum::<usize>() as f64 / v.robots.len() as f64;
     eprintln!("relay image: {nfev:.0} evaluations per robot");
     assert!(nfev < 7_000.0, "{nfev} evaluations per robot");
+}
+
+/// A scene counting its light lookups (a motor pair, a point, a gradient or a box
+/// mean each count one): what the robot really asks of the light, which `nfev`
+/// (the integrator's right-hand-side evaluations) does not see on its own.
+struct Counted<'a> {
+    inner: &'a dyn Scene,
+    lookups: Cell<usize>,
+}
+
+impl Counted<'_> {
+    fn count(&self) {
+        self.lookups.set(self.lookups.get() + 1);
+    }
+}
+
+impl Scene for Counted<'_> {
+    fn at_time(&self, t: f64) {
+        self.inner.at_time(t)
+    }
+    fn intensity(&self, p: [f64; 2]) -> f64 {
+        self.count();
+        self.inner.intensity(p)
+    }
+    fn intensity_pair(&self, c: [f64; 2], o: [f64; 2]) -> (f64, f64) {
+        self.count();
+        self.inner.intensity_pair(c, o)
+    }
+    fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
+        self.count();
+        self.inner.intensity_grad(p)
+    }
+    fn clearance(&self, p: [f64; 2]) -> Option<f64> {
+        self.inner.clearance(p)
+    }
+    fn inside(&self, p: [f64; 2]) -> Option<f64> {
+        self.inner.inside(p)
+    }
+    fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
+        self.count();
+        self.inner.patch_mean(p, sensor, heading)
+    }
+}
+
+/// The stall event (speed below `stall_speed`) is checked at every step's end, where
+/// the integrator's last stage has just evaluated the right-hand side: it reads the
+/// speed kept from there (`simulate::LastSpeed`) and looks nothing up. So point
+/// motors on turn180's image ask the light exactly once per evaluation, plus once for
+/// the start's checks; before, once more per step (2140 of the relay's 6740 per
+/// robot, uncounted).
+#[test]
+fn the_stall_event_reads_the_last_stages_speed() {
+    let src = example("turn180.stm");
+    let built = common::build_first(&src);
+    let program = common::compile(&src);
+    let field = &program.fields[0];
+    let cal = built.images.calibration;
+    let image = ImageField::new(field, &built.images.gray8, &cal);
+    let robot = robot_model(field, &cal, ModelKind::Finite);
+    let mut o = image_options(field, &robot, &turn180_robots::options(field, 1e-8));
+    o.stall_speed = Some(1e-6 * field.robot.speed_um_per_s);
+    for s in turn180_robots::starts(4) {
+        let counted = Counted {
+            inner: &image,
+            lookups: Cell::new(0),
+        };
+        let t = simulate(&counted as &dyn Scene, &robot, s, &o);
+        let lookups = counted.lookups.get();
+        eprintln!(
+            "{:?}: {} steps, {} evaluations, {lookups} lookups",
+            t.outcome, t.steps, t.nfev
+        );
+        assert!(t.steps > 100, "{} steps: too short a run to tell", t.steps);
+        assert_eq!(lookups, t.nfev + 1, "{} steps", t.steps);
+    }
 }

@@ -149,6 +149,16 @@ impl Model {
 
     /// Right-hand side `[x', y', theta']`.
     pub fn rhs<F: Scene + ?Sized>(&self, field: &F, s: &[f64; 3]) -> [f64; 3] {
+        self.rhs_speed(field, s).0
+    }
+
+    /// [`Model::rhs`] and, where looking the speed up again would give the same
+    /// number and leave the scene as it was, the speed: an event on the speed then
+    /// reads it rather than looking the light up again. Point motors only: the
+    /// geodesic robot's `speed` reads `intensity` and its `rhs` `intensity_grad`, and
+    /// box sensors read the analytic field through its inverse maps' hints, which a
+    /// second lookup moves (the later steps would change in their last bits).
+    pub fn rhs_speed<F: Scene + ?Sized>(&self, field: &F, s: &[f64; 3]) -> ([f64; 3], Option<f64>) {
         let (v, mut w) = self.speed_turn(field, s);
         if let Some(rho) = self.rho_min {
             let wmax = v.abs() / rho;
@@ -161,7 +171,8 @@ impl Model {
             };
         }
         let (sin, cos) = s[2].sin_cos();
-        [v * cos, v * sin, w]
+        let same = matches!(self.kind, Kind::FiniteWidth { .. }) && self.sensor.is_none();
+        ([v * cos, v * sin, w], same.then_some(v))
     }
 
     /// Forward speed `k (IL + IR)/2` (finite) or `k I` (geodesic), µm/s.

@@ -5,6 +5,8 @@
 //! covers at no extra field evaluations (chord sums would be O(h^2) short on
 //! curved paths).
 
+use std::cell::Cell;
+
 use super::robot::Model;
 use super::scene::Scene;
 use ode::dopri::{self, Solution, Status};
@@ -193,6 +195,54 @@ pub(crate) fn min_clearance_along<F: Scene + ?Sized>(field: &F, ys: &[[f64; 4]])
     Some(best)
 }
 
+/// The speed the right-hand side computed last, keyed by its `(t, x, y, theta)`
+/// bits. The stall event is asked where a step ended, where the integrator's last
+/// stage (FSAL) has just evaluated the right-hand side: it reads the speed here
+/// instead of looking the light up again (a third of the image robots' lookups),
+/// the same number, so the same comparisons. (Not read from the stage's
+/// derivative: `s' = hypot(x', y')` is the speed only to rounding.)
+#[derive(Default)]
+pub(crate) struct LastSpeed(Cell<Option<([u64; 4], f64)>>);
+
+impl LastSpeed {
+    fn key(t: f64, y: &[f64; 4]) -> [u64; 4] {
+        [t.to_bits(), y[0].to_bits(), y[1].to_bits(), y[2].to_bits()]
+    }
+
+    /// The integrated right-hand side `[x', y', theta', s']` at `(t, y)`, keeping
+    /// the speed.
+    pub(crate) fn rhs<F: Scene + ?Sized>(
+        &self,
+        field: &F,
+        model: &Model,
+        t: f64,
+        y: &[f64; 4],
+    ) -> [f64; 4] {
+        field.at_time(t);
+        let (d, v) = model.rhs_speed(field, &[y[0], y[1], y[2]]);
+        self.0.set(v.map(|v| (Self::key(t, y), v)));
+        [d[0], d[1], d[2], d[0].hypot(d[1])]
+    }
+
+    /// The robot's speed at `(t, y)`: kept from the right-hand side if it was
+    /// evaluated there last, looked up otherwise.
+    pub(crate) fn speed<F: Scene + ?Sized>(
+        &self,
+        field: &F,
+        model: &Model,
+        t: f64,
+        y: &[f64; 4],
+    ) -> f64 {
+        if let Some((k, v)) = self.0.get()
+            && k == Self::key(t, y)
+        {
+            return v;
+        }
+        field.at_time(t);
+        model.speed(field, &[y[0], y[1], y[2]])
+    }
+}
+
 /// A terminal check of a run: its outcome, `g(t, y)` (the run ends where it falls
 /// to 0), and whether it is a distance (Lipschitz in the path length).
 pub(crate) type Check<'a> = (Outcome, Box<dyn Fn(f64, &[f64; 4]) -> f64 + 'a>, bool);
@@ -204,6 +254,7 @@ pub(crate) fn checks<'a, F: Scene + ?Sized>(
     model: &'a Model,
     opts: &SimOptions,
     p0: [f64; 2],
+    last: &'a LastSpeed,
 ) -> Vec<Check<'a>> {
     let has_walls = field.clearance(p0).is_some();
     let mut checks: Vec<Check<'a>> = Vec::with_capacity(4);
@@ -249,10 +300,7 @@ pub(crate) fn checks<'a, F: Scene + ?Sized>(
         // speed is smooth and the step control follows it: no interior samples
         checks.push((
             Outcome::Stalled,
-            Box::new(move |t, y| {
-                field.at_time(t);
-                model.speed(field, &[y[0], y[1], y[2]]) - v
-            }),
+            Box::new(move |t, y| last.speed(field, model, t, y) - v),
             false,
         ));
     }
@@ -285,18 +333,15 @@ pub fn simulate<F: Scene + ?Sized>(
     let p0 = [start.x, start.y];
     let y0 = [start.x, start.y, start.heading, 0.0];
     let has_walls = field.clearance(p0).is_some();
-    let checks = checks(field, model, opts, p0);
+    let last = LastSpeed::default();
+    let checks = checks(field, model, opts, p0, &last);
     let immediate = checks.iter().find(|c| (c.1)(0.0, &y0) <= 0.0).map(|c| c.0);
 
     let (sol_t, sol_y, outcome, nfev, steps, solution) = if let Some(o) = immediate {
         (vec![0.0], vec![y0], o, 0, 0, None)
     } else {
         let (outcomes, mut events) = events(checks);
-        let rhs = |t: f64, y: &[f64; 4]| {
-            field.at_time(t);
-            let d = model.rhs(field, &[y[0], y[1], y[2]]);
-            [d[0], d[1], d[2], d[0].hypot(d[1])]
-        };
+        let rhs = |t: f64, y: &[f64; 4]| last.rhs(field, model, t, y);
         let mut sol = match &opts.noise {
             None => dopri::integrate(rhs, 0.0, y0, opts.t_max, &opts.ode, &mut events),
             Some(k) => super::noise::integrate(rhs, y0, opts.t_max, &opts.ode, &mut events, k),

@@ -11,7 +11,8 @@ use super::super::noise::{self, KickClock};
 use super::super::robot::Model;
 use super::super::scene::Scene;
 use super::super::simulate::{
-    Outcome, PathPoint, Pose, SimOptions, Trajectory, checks, events, min_clearance_along,
+    LastSpeed, Outcome, PathPoint, Pose, SimOptions, Trajectory, checks, events,
+    min_clearance_along,
 };
 
 /// Looks at most, per piece, for a stalled robot's light coming back.
@@ -180,7 +181,8 @@ impl Runner {
     ) {
         let (t0, y0) = (self.t, self.y);
         field.at_time(t0);
-        let checks = checks(field, model, opts, [y0[0], y0[1]]);
+        let last = LastSpeed::default();
+        let checks = checks(field, model, opts, [y0[0], y0[1]], &last);
         let has_walls = field.clearance([y0[0], y0[1]]).is_some();
         // A start on an event ends the run there (at t = 0 exactly as `simulate`;
         // later, a switch may put a robot in the dark: it stalls), except a stall
@@ -193,11 +195,7 @@ impl Runner {
             return;
         }
         let (outcomes, mut evs) = events(checks);
-        let rhs = |t: f64, y: &[f64; 4]| {
-            field.at_time(t);
-            let d = model.rhs(field, &[y[0], y[1], y[2]]);
-            [d[0], d[1], d[2], d[0].hypot(d[1])]
-        };
+        let rhs = |t: f64, y: &[f64; 4]| last.rhs(field, model, t, y);
         let mut o = opts.ode.clone();
         let used = self.sol.stats.naccept + self.sol.stats.nreject;
         o.max_steps = opts.ode.max_steps.saturating_sub(used).max(1);
