@@ -7,6 +7,7 @@ use std::sync::Arc;
 use serde::Serialize;
 
 use super::Raster;
+use crate::projector::round::round;
 use crate::projector::{Calibration, Dither, dither};
 use crate::resolve::program::{Projector, White};
 
@@ -98,9 +99,10 @@ impl Images {
         Images::quantise(r, inside, cal, dither, true)
     }
 
-    /// [`Images::new`], without dithering through the branch-free
-    /// [`super::plain::pass`] when `plain` (the same bits), else through the
-    /// general pass.
+    /// [`Images::new`] through the branch-free [`super::plain::pass`] when
+    /// `plain` (the same bits), else through the general pass. With dithering
+    /// the plain pass's 8-bit image is what `dither::quantise` rounds first, so
+    /// `dither::refine` dithers it in place.
     fn quantise(
         r: &Raster,
         inside: &[bool],
@@ -108,8 +110,37 @@ impl Images {
         dither: Dither,
         plain: bool,
     ) -> Images {
-        if plain && dither == Dither::None && super::plain::applies(&cal.response) {
-            let p = super::plain::pass(&r.values, inside, &cal);
+        if plain && super::plain::applies(&cal.response) {
+            let mut p = super::plain::pass(&r.values, inside, &cal);
+            if dither != Dither::None {
+                // The light asked of each pixel, as the general pass has it.
+                let want: Vec<f64> = r
+                    .values
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &i)| {
+                        if is_valid(i) {
+                            i / cal.white / cal.flat_at(k)
+                        } else {
+                            f64::NAN
+                        }
+                    })
+                    .collect();
+                let mask: Vec<bool> = inside
+                    .iter()
+                    .zip(&want)
+                    .map(|(&m, w)| m && w.is_finite())
+                    .collect();
+                dither::refine(
+                    &mut p.gray8,
+                    &want,
+                    &mask,
+                    r.width,
+                    r.height,
+                    &cal.response,
+                    dither,
+                );
+            }
             return Images::of(
                 p.gray8,
                 p.gray16,
@@ -215,20 +246,6 @@ impl Images {
     }
 }
 
-/// `x.round()` (half away from zero) for the levels of one pixel, without a libm
-/// call: for `0 < x < 2^32` the integer part is exact and so is `x - t`.
-/// Anything else (zeros, whose sign `f64::round` keeps, and NaN) takes
-/// `f64::round`.
-fn round(x: f64) -> f64 {
-    if x > 0.0 && x < 4_294_967_296.0 {
-        let t = f64::from(x as u32);
-        // Without a branch: the fraction is as likely above a half as below.
-        t + f64::from(u8::from(x - t >= 0.5))
-    } else {
-        x.round()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -301,31 +318,6 @@ mod tests {
         }
     }
 
-    /// Every half level of both depths and its neighbours, and the values
-    /// outside the fast path, round as `f64::round` does.
-    #[test]
-    fn the_fast_round_is_f64_round() {
-        let mut xs = vec![
-            0.0,
-            -0.0,
-            -0.5,
-            0.49999999999999994,
-            1e-300,
-            4_294_967_295.5,
-            4_294_967_296.0,
-            1e20,
-            f64::NAN,
-            f64::INFINITY,
-        ];
-        for g in 0..=65536u32 {
-            let h = f64::from(g) + 0.5;
-            xs.extend([f64::from(g), h, h.next_down(), h.next_up()]);
-        }
-        for x in xs {
-            assert_eq!(round(x).to_bits(), x.round().to_bits(), "{x:e}");
-        }
-    }
-
     /// One pass gives the images and stats of quantising first and measuring after,
     /// for each response (linear, a power law with a floor, a measured table), with
     /// and without a flat field, every dithering, on light that spans the floor,
@@ -385,7 +377,7 @@ mod tests {
         }
     }
 
-    /// The branch-free pass without dithering gives the general pass's images
+    /// The branch-free pass, with each dithering after it, gives the general pass's images
     /// and stats, bit for bit: on each response, with and without a flat field
     /// (one that is 0 somewhere: `t` infinite or NaN there), at white levels that
     /// overflow `I / white`, on -0, subnormals, the clipping tolerance's
@@ -456,15 +448,20 @@ mod tests {
         ] {
             let table = matches!(response, Response::Table(_));
             for flat in [None, Some(Arc::new(flat(!table)))] {
-                for white in [1.1, 0.7, 1e-300] {
+                for (white, dither) in [1.1, 0.7, 1e-300].into_iter().flat_map(|w| {
+                    [Dither::None, Dither::Diffusion, Dither::Ordered].map(|d| (w, d))
+                }) {
                     let cal = Calibration {
                         white,
                         response: response.clone(),
                         flat: flat.clone(),
                     };
-                    let fast = Images::quantise(&r, &inside, cal.clone(), Dither::None, true);
-                    let slow = Images::quantise(&r, &inside, cal, Dither::None, false);
-                    let what = format!("{response:?} flat {} white {white}", flat.is_some());
+                    let fast = Images::quantise(&r, &inside, cal.clone(), dither, true);
+                    let slow = Images::quantise(&r, &inside, cal, dither, false);
+                    let what = format!(
+                        "{response:?} flat {} white {white} {dither:?}",
+                        flat.is_some()
+                    );
                     assert_eq!(fast.gray8, slow.gray8, "{what}");
                     assert_eq!(fast.gray16, slow.gray16, "{what}");
                     assert_eq!(fast.stats, slow.stats, "{what}");

@@ -15,6 +15,7 @@
 //! fraction of the way, also in light, against an 8 x 8 Bayer threshold.
 
 use super::response::Response;
+use super::round::round;
 
 /// How light between two gray levels is shown.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -78,22 +79,39 @@ pub fn quantise(
     dither: Dither,
 ) -> Vec<u8> {
     let lo = response.floor();
-    let show = |v: f64| v.clamp(lo, 1.0);
-    let round = |v: f64| response.level(show(v), 255.0).round() as u8;
     let mut out: Vec<u8> = want
         .iter()
         .map(|&v| {
             if v.is_finite() && v >= 0.0 {
-                round(v)
+                round(response.level(v.clamp(lo, 1.0), 255.0)) as u8
             } else {
                 0
             }
         })
         .collect();
+    refine(&mut out, want, mask, width, height, response, dither);
+    out
+}
+
+/// [`quantise`] for a caller that has already rounded every pixel plainly into
+/// `out` (as [`quantise`] does first): dither the pixels marked in `mask` with
+/// a valid `want`, in place; the others keep their level.
+pub fn refine(
+    out: &mut [u8],
+    want: &[f64],
+    mask: &[bool],
+    width: usize,
+    height: usize,
+    response: &Response,
+    dither: Dither,
+) {
+    let n = width * height;
+    assert!(want.len() == n && mask.len() == n && out.len() == n);
     let inside = |k: usize| mask[k] && want[k].is_finite() && want[k] >= 0.0;
     match dither {
         Dither::None => {}
         Dither::Ordered => {
+            let show = |v: f64| v.clamp(response.floor(), 1.0);
             let m = bayer8();
             for j in 0..height {
                 for i in 0..width {
@@ -114,52 +132,303 @@ pub fn quantise(
             }
         }
         Dither::Diffusion => {
-            let mut err = vec![0.0f64; want.len()];
-            for j in 0..height {
-                let forward = j % 2 == 0;
-                for step in 0..width {
-                    let i = if forward { step } else { width - 1 - step };
-                    let k = j * width + i;
-                    if !inside(k) {
-                        continue;
-                    }
-                    let v = show(want[k] + err[k]);
-                    let g = round(v);
-                    out[k] = g;
-                    let e = v - response.light(f64::from(g), 255.0);
-                    // Floyd–Steinberg: 7 ahead, 3 behind below, 5 below, 1 ahead below.
-                    let dir: isize = if forward { 1 } else { -1 };
-                    let mut targets = [(0usize, 0.0f64); 4];
-                    let mut n = 0;
-                    let mut total = 0.0;
-                    for (di, dj, w) in [(dir, 0, 7.0), (-dir, 1, 3.0), (0, 1, 5.0), (dir, 1, 1.0)] {
-                        let (ni, nj) = (i as isize + di, j + dj);
-                        if ni < 0 || ni >= width as isize || nj >= height {
-                            continue;
-                        }
-                        let nk = nj * width + ni as usize;
-                        if inside(nk) {
-                            targets[n] = (nk, w);
-                            n += 1;
-                            total += w;
-                        }
-                    }
-                    for &(nk, w) in &targets[..n] {
-                        err[nk] += e * w / total;
-                    }
+            Diffusion::new(response, &inside, width, height).run::<false>(out, want, &mut [])
+        }
+    }
+}
+
+/// Serpentine Floyd–Steinberg with the arithmetic of the plain loop it
+/// replaced (`quantise_reference` in the tests), in the same order: the same
+/// bits. The error lives in two padded rows (this one and the next), the light
+/// of each level is a table, and a pixel whose four neighbours all take error
+/// divides by 16 as a product by 1/16 (exact either way: a power of two).
+struct Diffusion<'a> {
+    response: &'a Response,
+    lo: f64,
+    light: [f64; 256],
+    width: usize,
+    pad: Vec<bool>,
+}
+
+impl<'a> Diffusion<'a> {
+    fn new(
+        response: &'a Response,
+        inside: &impl Fn(usize) -> bool,
+        width: usize,
+        height: usize,
+    ) -> Diffusion<'a> {
+        // The inside map padded by a column each side and a row below, all
+        // outside: a neighbour needs no test of the frame.
+        let pw = width + 2;
+        let mut pad = vec![false; pw * (height + 1)];
+        for j in 0..height {
+            for i in 0..width {
+                pad[j * pw + i + 1] = inside(j * width + i);
+            }
+        }
+        Diffusion {
+            response,
+            lo: response.floor(),
+            light: std::array::from_fn(|g| response.light(g as f64, 255.0)),
+            width,
+            pad,
+        }
+    }
+
+    /// Diffuse over the frame; with `TRACE`, `arrived` (one per pixel) gets the
+    /// error each inside pixel received, for the tests.
+    fn run<const TRACE: bool>(&self, out: &mut [u8], want: &[f64], arrived: &mut [f64]) {
+        let pw = self.width + 2;
+        let height = self.pad.len() / pw - 1;
+        let (mut here, mut below) = (vec![0.0f64; pw], vec![0.0f64; pw]);
+        for j in 0..height {
+            let rows = (j * self.width, j * pw);
+            if j % 2 == 0 {
+                self.row::<true, TRACE>(out, want, rows, &mut here, &mut below, arrived);
+            } else {
+                self.row::<false, TRACE>(out, want, rows, &mut here, &mut below, arrived);
+            }
+            std::mem::swap(&mut here, &mut below);
+            below.fill(0.0);
+        }
+    }
+
+    /// One row, left to right when `FORWARD`: `k0` and `p0` its first pixel in
+    /// the image and in the padded map.
+    #[inline(always)]
+    fn row<const FORWARD: bool, const TRACE: bool>(
+        &self,
+        out: &mut [u8],
+        want: &[f64],
+        (k0, p0): (usize, usize),
+        here: &mut [f64],
+        below: &mut [f64],
+        arrived: &mut [f64],
+    ) {
+        let w = self.width;
+        let (pin, pnext) = (
+            &self.pad[p0..p0 + w + 2],
+            &self.pad[p0 + w + 2..p0 + 2 * (w + 2)],
+        );
+        let (out, want) = (&mut out[k0..k0 + w], &want[k0..k0 + w]);
+        for step in 0..w {
+            let i = if FORWARD { step } else { w - 1 - step };
+            // Padded column, and the one ahead and behind.
+            let c = i + 1;
+            let (ahead, behind) = if FORWARD {
+                (c + 1, c - 1)
+            } else {
+                (c - 1, c + 1)
+            };
+            if !pin[c] {
+                continue;
+            }
+            if TRACE {
+                arrived[k0 + i] = here[c];
+            }
+            let v = (want[i] + here[c]).clamp(self.lo, 1.0);
+            let g = round(self.response.level(v, 255.0)) as u8;
+            out[i] = g;
+            let e = v - self.light[usize::from(g)];
+            // Floyd–Steinberg: 7 ahead, 3 behind below, 5 below, 1 ahead below.
+            let (a, bb, b, ba) = (pin[ahead], pnext[behind], pnext[c], pnext[ahead]);
+            let total =
+                f64::from(7 * u8::from(a) + 3 * u8::from(bb) + 5 * u8::from(b) + u8::from(ba));
+            let share = |wt: f64| {
+                if total == 16.0 {
+                    e * wt * 0.0625
+                } else {
+                    e * wt / total
                 }
+            };
+            if a {
+                here[ahead] += share(7.0);
+            }
+            if bb {
+                below[behind] += share(3.0);
+            }
+            if b {
+                below[c] += share(5.0);
+            }
+            if ba {
+                below[ahead] += share(1.0);
             }
         }
     }
-    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// `quantise` as it was before its diffusion loop was made tight (closures,
+    /// bounds tests and libm's round per pixel): the reference, bit for bit.
+    /// Also the error each pixel received (0 where it took none).
+    fn quantise_reference(
+        want: &[f64],
+        mask: &[bool],
+        width: usize,
+        height: usize,
+        response: &Response,
+        dither: Dither,
+    ) -> (Vec<u8>, Vec<f64>) {
+        let lo = response.floor();
+        let show = |v: f64| v.clamp(lo, 1.0);
+        let round = |v: f64| response.level(show(v), 255.0).round() as u8;
+        let mut out: Vec<u8> = want
+            .iter()
+            .map(|&v| {
+                if v.is_finite() && v >= 0.0 {
+                    round(v)
+                } else {
+                    0
+                }
+            })
+            .collect();
+        let inside = |k: usize| mask[k] && want[k].is_finite() && want[k] >= 0.0;
+        let mut err = vec![0.0f64; want.len()];
+        match dither {
+            Dither::None => {}
+            Dither::Ordered => {
+                let m = bayer8();
+                for j in 0..height {
+                    for i in 0..width {
+                        let k = j * width + i;
+                        if !inside(k) {
+                            continue;
+                        }
+                        let v = show(want[k]);
+                        let g0 = (response.level(v, 255.0).floor() as usize).min(254);
+                        let (a, b) = (
+                            response.light(g0 as f64, 255.0),
+                            response.light(g0 as f64 + 1.0, 255.0),
+                        );
+                        let frac = if b > a { (v - a) / (b - a) } else { 0.0 };
+                        let t = (f64::from(m[j % 8][i % 8]) + 0.5) / 64.0;
+                        out[k] = (g0 + usize::from(frac > t)) as u8;
+                    }
+                }
+            }
+            Dither::Diffusion => {
+                err = vec![0.0f64; want.len()];
+                for j in 0..height {
+                    let forward = j % 2 == 0;
+                    for step in 0..width {
+                        let i = if forward { step } else { width - 1 - step };
+                        let k = j * width + i;
+                        if !inside(k) {
+                            continue;
+                        }
+                        let v = show(want[k] + err[k]);
+                        let g = round(v);
+                        out[k] = g;
+                        let e = v - response.light(f64::from(g), 255.0);
+                        // Floyd–Steinberg: 7 ahead, 3 behind below, 5 below, 1 ahead below.
+                        let dir: isize = if forward { 1 } else { -1 };
+                        let mut targets = [(0usize, 0.0f64); 4];
+                        let mut n = 0;
+                        let mut total = 0.0;
+                        for (di, dj, w) in
+                            [(dir, 0, 7.0), (-dir, 1, 3.0), (0, 1, 5.0), (dir, 1, 1.0)]
+                        {
+                            let (ni, nj) = (i as isize + di, j + dj);
+                            if ni < 0 || ni >= width as isize || nj >= height {
+                                continue;
+                            }
+                            let nk = nj * width + ni as usize;
+                            if inside(nk) {
+                                targets[n] = (nk, w);
+                                n += 1;
+                                total += w;
+                            }
+                        }
+                        for &(nk, w) in &targets[..n] {
+                            err[nk] += e * w / total;
+                        }
+                    }
+                }
+            }
+        }
+        (out, err)
+    }
+
     fn mean_light(g: &[u8], r: &Response) -> f64 {
         g.iter().map(|&g| r.light(f64::from(g), 255.0)).sum::<f64>() / g.len() as f64
+    }
+
+    /// The tight loops give the reference's levels on every pixel: for each
+    /// response (linear, a power law with a floor, a measured table with a flat
+    /// stretch), frames from one pixel to odd sizes both ways, light that spans
+    /// black, the floor, white and beyond, invalid pixels (NaN, infinite,
+    /// negative) and a mask with holes, walls and lone pixels; and `refine` over
+    /// plainly rounded levels is `quantise`.
+    #[test]
+    fn tight_loops_are_the_reference_bit_for_bit() {
+        let mut table = [0.0; 256];
+        for (g, t) in table.iter_mut().enumerate() {
+            *t = (0.004f64).max((g as f64 / 255.0).powf(2.2));
+        }
+        let responses = [
+            Response::Power {
+                gamma: 1.0,
+                floor: 0.0,
+            },
+            Response::Power {
+                gamma: 2.2,
+                floor: 0.02,
+            },
+            Response::Power {
+                gamma: 0.8,
+                floor: 0.0,
+            },
+            Response::Table(std::sync::Arc::new(table)),
+        ];
+        let mut compared = 0usize;
+        for (w, h) in [(1, 1), (1, 9), (9, 1), (2, 2), (37, 23), (64, 48), (5, 31)] {
+            let n = w * h;
+            let want: Vec<f64> = (0..n)
+                .map(|k| match k % 53 {
+                    0 => f64::NAN,
+                    1 => -0.25,
+                    2 => f64::INFINITY,
+                    3 => 0.0,
+                    4 => 1.7,
+                    5 => 0.01,
+                    _ => ((k as f64 * 0.7371).sin() * 0.5 + 0.5).powi(2) * 1.05,
+                })
+                .collect();
+            // Holes, a wall down column 3 and lone pixels.
+            let mask: Vec<bool> = (0..n).map(|k| k % 11 != 0 && k % w != 3).collect();
+            for r in &responses {
+                for d in [Dither::None, Dither::Diffusion, Dither::Ordered] {
+                    let fast = quantise(&want, &mask, w, h, r, d);
+                    let (reference, err) = quantise_reference(&want, &mask, w, h, r, d);
+                    assert_eq!(fast, reference, "{w}x{h} {r:?} {d:?}");
+                    if d == Dither::Diffusion {
+                        // The levels hide most of a change in the error's last
+                        // bits: the error each pixel received, bit for bit too.
+                        let inside = |k: usize| mask[k] && want[k].is_finite() && want[k] >= 0.0;
+                        let mut out = vec![0; n];
+                        let mut arrived = vec![0.0; n];
+                        Diffusion::new(r, &inside, w, h).run::<true>(&mut out, &want, &mut arrived);
+                        let bits = |e: &[f64]| e.iter().map(|e| e.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(&arrived), bits(&err), "{w}x{h} {r:?} errors");
+                        let inside_levels = |g: &[u8]| {
+                            (0..n)
+                                .filter(|&k| inside(k))
+                                .map(|k| g[k])
+                                .collect::<Vec<_>>()
+                        };
+                        assert_eq!(inside_levels(&out), inside_levels(&fast));
+                    }
+                    let mut plain = quantise(&want, &mask, w, h, r, Dither::None);
+                    refine(&mut plain, &want, &mask, w, h, r, d);
+                    assert_eq!(plain, reference, "{w}x{h} {r:?} {d:?} refine");
+                    compared += n;
+                }
+            }
+        }
+        assert!(compared > 30_000);
     }
 
     #[test]

@@ -14,6 +14,7 @@
 pub mod dither;
 pub mod flatfield;
 pub mod response;
+pub mod round;
 
 use std::sync::Arc;
 
