@@ -20,16 +20,21 @@ use super::scene::Scene;
 use crate::projector::Calibration;
 use crate::resolve::program::{Field, Sensor, SensorShape};
 use ode::dopri::StepBound;
+use std::sync::OnceLock;
 
 pub struct ImageField {
     grid: sc::Grid,
     width: usize,
     height: usize,
-    /// Per pixel centre `(i, j)`, row-major from the top: `[S, C, R, v]` with `v` the
-    /// intensity the sample receives, `S = int_0^i int_0^j u`, `C = int_0^j u(i, y) dy`
+    /// Per pixel centre `(i, j)`, row-major from the top: the intensity `v` the
+    /// sample receives.
+    values: Vec<f64>,
+    /// Per pixel centre: `[S, C, R]`, `S = int_0^i int_0^j u`, `C = int_0^j u(i, y) dy`
     /// and `R = int_0^i u(x, j) dx`, `u` the bilinear interpolant, in pixel units
-    /// (pixel centres on whole numbers).
-    nodes: Vec<[f64; 4]>,
+    /// (pixel centres on whole numbers). Only box means read them: built on the
+    /// first, so the frames of a time field seen by point motors never pay for
+    /// them ([`prefix_tables`]).
+    prefix: OnceLock<Vec<[f64; 3]>>,
     /// Region boundaries and their open sides, as on the analytic field.
     walls: Vec<(Vec<[f64; 2]>, Vec<usize>)>,
 }
@@ -79,37 +84,20 @@ impl ImageField {
         if blur_px > 0.0 {
             gaussian_blur(&mut values, width, height, blur_px);
         }
-        let mut nodes = vec![[0.0; 4]; values.len()];
-        for j in 0..height {
-            for i in 0..width {
-                let k = j * width + i;
-                let v = values[k];
-                let c = if j == 0 {
-                    0.0
-                } else {
-                    nodes[k - width][1] + 0.5 * (nodes[k - width][3] + v)
-                };
-                let r = if i == 0 {
-                    0.0
-                } else {
-                    nodes[k - 1][2] + 0.5 * (nodes[k - 1][3] + v)
-                };
-                // S is the row prefix (trapezoid, exact: C is linear between columns) of C.
-                let s = if i == 0 {
-                    0.0
-                } else {
-                    nodes[k - 1][0] + 0.5 * (nodes[k - 1][1] + c)
-                };
-                nodes[k] = [s, c, r, v];
-            }
-        }
         ImageField {
             grid,
             width,
             height,
-            nodes,
+            values,
+            prefix: OnceLock::new(),
             walls,
         }
+    }
+
+    /// The prefix tables, built on first use.
+    fn prefix(&self) -> &[[f64; 3]] {
+        self.prefix
+            .get_or_init(|| prefix_tables(&self.values, self.width, self.height))
     }
 
     /// The pixel grid the image is read on.
@@ -119,7 +107,7 @@ impl ImageField {
 
     /// The intensity the sample receives at pixel centre `(i, j)`.
     pub fn pixel(&self, i: usize, j: usize) -> f64 {
-        self.nodes[j * self.width + i][3]
+        self.values[j * self.width + i]
     }
 
     /// Continuous pixel coordinates of `p`, clamped to the pixel centres.
@@ -131,13 +119,13 @@ impl ImageField {
         )
     }
 
-    /// The cell holding `(fx, fy)` (inside the centres): its four nodes, top-left
-    /// first, row by row, and the position in it.
-    fn cell_at(&self, fx: f64, fy: f64) -> ([&[f64; 4]; 4], f64, f64) {
+    /// The cell holding `(fx, fy)` (inside the centres): its four nodes' indices,
+    /// top-left first, row by row, and the position in it.
+    fn cell_at(&self, fx: f64, fy: f64) -> ([usize; 4], f64, f64) {
         let i = (fx.floor() as usize).min(self.width.saturating_sub(2));
         let j = (fy.floor() as usize).min(self.height.saturating_sub(2));
         let (i1, j1) = ((i + 1).min(self.width - 1), (j + 1).min(self.height - 1));
-        let n = |i: usize, j: usize| &self.nodes[j * self.width + i];
+        let n = |i: usize, j: usize| j * self.width + i;
         (
             [n(i, j), n(i1, j), n(i, j1), n(i1, j1)],
             fx - i as f64,
@@ -148,8 +136,8 @@ impl ImageField {
     /// The four neighbouring pixel centres and the position between them.
     fn cell(&self, p: [f64; 2]) -> ([f64; 4], f64, f64) {
         let (fx, fy) = self.clamped(p);
-        let ([a, b, c, d], tx, ty) = self.cell_at(fx, fy);
-        ([a[3], b[3], c[3], d[3]], tx, ty)
+        let (k, tx, ty) = self.cell_at(fx, fy);
+        (k.map(|k| self.values[k]), tx, ty)
     }
 
     /// `F(X, Y) = int_0^X int_0^Y u`, in pixel units, `u` the interpolant extended
@@ -157,7 +145,13 @@ impl ImageField {
     fn integral(&self, x: f64, y: f64) -> f64 {
         let xc = x.clamp(0.0, (self.width - 1) as f64);
         let yc = y.clamp(0.0, (self.height - 1) as f64);
-        let ([a, b, c, d], tx, ty) = self.cell_at(xc, yc);
+        let (k, tx, ty) = self.cell_at(xc, yc);
+        // `[S, C, R, v]` at each node.
+        let (prefix, values) = (self.prefix(), &self.values);
+        let [a, b, c, d] = k.map(|k| {
+            let [s, c, r] = prefix[k];
+            [s, c, r, values[k]]
+        });
         let (gx, hx, gy, hy) = (g(tx), h(tx), g(ty), h(ty));
         let f = a[0]
             + a[1] * gx
@@ -192,6 +186,36 @@ impl ImageField {
             + self.integral(x0, y0);
         f / (4.0 * a * a)
     }
+}
+
+/// `[S, C, R]` of [`ImageField`]'s prefix tables from the pixel values, row by
+/// row: C down each column, then R and S along the row (S is the row prefix of
+/// C: trapezoid, exact, as C is linear between columns). Each sum is the one
+/// the per-pixel loop before it made, in the same order (`old_tables` in the
+/// tests), without its tests of the first row and column per pixel.
+fn prefix_tables(values: &[f64], width: usize, height: usize) -> Vec<[f64; 3]> {
+    let mut t = vec![[0.0; 3]; values.len()];
+    for j in 0..height {
+        let (done, rest) = t.split_at_mut(j * width);
+        let row = &mut rest[..width];
+        let v = &values[j * width..(j + 1) * width];
+        if j > 0 {
+            let (up, vu) = (
+                &done[(j - 1) * width..],
+                &values[(j - 1) * width..j * width],
+            );
+            for i in 0..width {
+                row[i][1] = up[i][1] + 0.5 * (vu[i] + v[i]);
+            }
+        }
+        for i in 1..width {
+            let c = row[i][1];
+            let prev = row[i - 1];
+            row[i][2] = prev[2] + 0.5 * (v[i - 1] + v[i]);
+            row[i][0] = prev[0] + 0.5 * (prev[1] + c);
+        }
+    }
+    t
 }
 
 /// Steps of a robot on the image that end where its light's next kink is. The
@@ -403,6 +427,66 @@ mod tests {
             shape: SensorShape::Square,
             size_um: s,
         }
+    }
+
+    /// The prefix tables as the per-pixel loop built them before they were made
+    /// lazy and row-wise: `[S, C, R, v]` per pixel.
+    fn old_tables(values: &[f64], width: usize, height: usize) -> Vec<[f64; 4]> {
+        let mut nodes = vec![[0.0; 4]; values.len()];
+        for j in 0..height {
+            for i in 0..width {
+                let k = j * width + i;
+                let v = values[k];
+                let c = if j == 0 {
+                    0.0
+                } else {
+                    nodes[k - width][1] + 0.5 * (nodes[k - width][3] + v)
+                };
+                let r = if i == 0 {
+                    0.0
+                } else {
+                    nodes[k - 1][2] + 0.5 * (nodes[k - 1][3] + v)
+                };
+                let s = if i == 0 {
+                    0.0
+                } else {
+                    nodes[k - 1][0] + 0.5 * (nodes[k - 1][1] + c)
+                };
+                nodes[k] = [s, c, r, v];
+            }
+        }
+        nodes
+    }
+
+    /// The row-wise tables are the per-pixel loop's, bit for bit, on frames
+    /// from one pixel to odd sizes both ways (values spanning orders of
+    /// magnitude, so that the order of the sums shows); point reads leave
+    /// them unbuilt, a box mean builds them.
+    #[test]
+    fn prefix_tables_are_the_old_ones_and_built_only_for_box_means() {
+        for (w, h) in [(1, 1), (1, 7), (7, 1), (2, 3), (61, 37)] {
+            let values: Vec<f64> = (0..w * h)
+                .map(|k| ((k as f64 * 0.7371).sin() + 1.1) * 10f64.powi((k % 7) as i32 - 3))
+                .collect();
+            let bits = |t: Vec<[f64; 4]>| -> Vec<u64> {
+                t.iter().flatten().map(|x| x.to_bits()).collect()
+            };
+            let new: Vec<[f64; 4]> = prefix_tables(&values, w, h)
+                .iter()
+                .zip(&values)
+                .map(|(&[s, c, r], &v)| [s, c, r, v])
+                .collect();
+            assert_eq!(bits(new), bits(old_tables(&values, w, h)), "{w}x{h}");
+        }
+        let f = image(|x, y| 1.0 + 0.001 * x * y, 0.0);
+        let _ = (
+            f.intensity([3.0, 4.0]),
+            f.intensity_grad([-7.0, 2.0]),
+            f.pixel(3, 4),
+        );
+        assert!(f.prefix.get().is_none());
+        let m = f.box_mean([3.0, 4.0], 6.0);
+        assert!(f.prefix.get().is_some() && m.is_finite());
     }
 
     #[test]
