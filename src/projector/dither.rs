@@ -132,7 +132,7 @@ pub fn refine(
             }
         }
         Dither::Diffusion => {
-            Diffusion::new(response, &inside, width, height).run::<false>(out, want, &mut [])
+            Diffusion::new(response, mask, want, width, height).run::<false>(out, want, &mut [])
         }
     }
 }
@@ -153,17 +153,22 @@ struct Diffusion<'a> {
 impl<'a> Diffusion<'a> {
     fn new(
         response: &'a Response,
-        inside: &impl Fn(usize) -> bool,
+        mask: &[bool],
+        want: &[f64],
         width: usize,
         height: usize,
     ) -> Diffusion<'a> {
-        // The inside map padded by a column each side and a row below, all
-        // outside: a neighbour needs no test of the frame.
+        // The inside map (marked, with a valid light) padded by a column each
+        // side and a row below, all outside: a neighbour needs no test of the
+        // frame.
         let pw = width + 2;
         let mut pad = vec![false; pw * (height + 1)];
-        for j in 0..height {
-            for i in 0..width {
-                pad[j * pw + i + 1] = inside(j * width + i);
+        if width > 0 {
+            let rows = mask.chunks_exact(width).zip(want.chunks_exact(width));
+            for (p, (m, w)) in pad.chunks_exact_mut(pw).zip(rows) {
+                for ((p, &m), &w) in p[1..=width].iter_mut().zip(m).zip(w) {
+                    *p = m && w.is_finite() && w >= 0.0;
+                }
             }
         }
         Diffusion {
@@ -410,7 +415,11 @@ mod tests {
                         let inside = |k: usize| mask[k] && want[k].is_finite() && want[k] >= 0.0;
                         let mut out = vec![0; n];
                         let mut arrived = vec![0.0; n];
-                        Diffusion::new(r, &inside, w, h).run::<true>(&mut out, &want, &mut arrived);
+                        Diffusion::new(r, &mask, &want, w, h).run::<true>(
+                            &mut out,
+                            &want,
+                            &mut arrived,
+                        );
                         let bits = |e: &[f64]| e.iter().map(|e| e.to_bits()).collect::<Vec<_>>();
                         assert_eq!(bits(&arrived), bits(&err), "{w}x{h} {r:?} errors");
                         let inside_levels = |g: &[u8]| {
