@@ -89,6 +89,31 @@ pub struct Images {
     pub stats: IntensityStats,
 }
 
+/// The light asked of each pixel relative to gray 255 there (`i / white / flat`,
+/// NaN where the intensity is no light), as the dithering reads it.
+fn asked(r: &Raster, cal: &Calibration) -> Vec<f64> {
+    r.values
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| {
+            if is_valid(i) {
+                i / cal.white / cal.flat_at(k)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
+/// The pixels the dithering spreads error over: inside, with light asked.
+fn dither_mask(inside: &[bool], want: &[f64]) -> Vec<bool> {
+    inside
+        .iter()
+        .zip(want)
+        .map(|(&m, w)| m && w.is_finite())
+        .collect()
+}
+
 impl Images {
     /// Quantise a raster: `inside` marks the pixels within regions (all of them for
     /// a field without regions), the only ones dithering spreads error between.
@@ -113,24 +138,8 @@ impl Images {
         if plain && super::plain::applies(&cal.response) {
             let mut p = super::plain::pass(&r.values, inside, &cal);
             if dither != Dither::None {
-                // The light asked of each pixel, as the general pass has it.
-                let want: Vec<f64> = r
-                    .values
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &i)| {
-                        if is_valid(i) {
-                            i / cal.white / cal.flat_at(k)
-                        } else {
-                            f64::NAN
-                        }
-                    })
-                    .collect();
-                let mask: Vec<bool> = inside
-                    .iter()
-                    .zip(&want)
-                    .map(|(&m, w)| m && w.is_finite())
-                    .collect();
+                let want = asked(r, &cal);
+                let mask = dither_mask(inside, &want);
                 dither::refine(
                     &mut p.gray8,
                     &want,
@@ -197,11 +206,7 @@ impl Images {
             dark += usize::from(i > 0.0 && plain == 0.0 && t >= floor);
         }
         if dithered {
-            let mask: Vec<bool> = inside
-                .iter()
-                .zip(&want)
-                .map(|(&m, w)| m && w.is_finite())
-                .collect();
+            let mask = dither_mask(inside, &want);
             gray8 = dither::quantise(&want, &mask, r.width, r.height, resp, dither);
         }
         Images::of(
@@ -258,23 +263,8 @@ mod tests {
         let n = r.values.len().max(1) as f64;
         let resp = &cal.response;
         let floor = resp.floor();
-        let want: Vec<f64> = r
-            .values
-            .iter()
-            .enumerate()
-            .map(|(k, &i)| {
-                if is_valid(i) {
-                    i / cal.white / cal.flat_at(k)
-                } else {
-                    f64::NAN
-                }
-            })
-            .collect();
-        let mask: Vec<bool> = inside
-            .iter()
-            .zip(&want)
-            .map(|(&m, w)| m && w.is_finite())
-            .collect();
+        let want = asked(r, cal);
+        let mask = dither_mask(inside, &want);
         let gray8 = dither::quantise(&want, &mask, r.width, r.height, resp, dither);
         let mut gray16 = Vec::new();
         let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
