@@ -1218,3 +1218,40 @@ fn law_rows_do_not_depend_on_what_the_block_expects() {
         }
     }
 }
+
+/// A robot that never meets an `arrive … by` (or a `visit`) is reported with how near
+/// it came: here the rally law's `r(T) = r0 exp(-k T / R)` (heading at the target,
+/// geodesic robot, white 4 so k = 5 um/s), r0 = 1 mm, R = 1 mm, T = 100 s: 606.5 um.
+#[test]
+fn a_missed_arrival_reports_its_closest_approach() {
+    let b = common::build_first(
+        "use lenses
+field near {
+  rally at (0, 0) scale 1 mm
+  projector white 4
+  verify {
+    model geodesic
+    robot at (1 mm, 0) heading 180 deg for 100 s
+    expect arrive within 50 um by 90 s
+    expect visit (0.8 mm, 0) within 10 um then visit (0, 0) within 50 um
+  }
+}
+",
+    );
+    let exact = 1000.0 * (-0.5f64).exp();
+    for e in &b.verification.expectations {
+        assert!(!e.passed, "{}: {}", e.text, e.detail);
+        let field = e.detail.split(';').next().unwrap();
+        let near: f64 = field
+            .split("closest approach ")
+            .nth(1)
+            .and_then(|s| s.split(' ').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_else(|| panic!("{}: no closest approach in {}", e.text, e.detail));
+        assert!(
+            (near - exact).abs() < 0.1,
+            "{}: {near} um, exact {exact:.2}",
+            e.text
+        );
+    }
+}

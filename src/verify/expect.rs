@@ -80,6 +80,26 @@ pub(crate) fn holds(
     }
 }
 
+/// How near a robot that never met a timed expectation came: for `arrive … by`,
+/// its closest approach to the target; for `visit`, to the first stop it missed
+/// (after meeting the one before). `None` for the other expectations, whose
+/// measure already says it.
+fn missed_by(kind: &ExpectKind, t: &Trajectory) -> Option<f64> {
+    match *kind {
+        ExpectKind::Arrive {
+            target,
+            by_s: Some(_),
+            ..
+        } => Some(measure::closest(t, target)),
+        ExpectKind::Visit { ref stops } => {
+            let stops = chain(stops);
+            measure::measured_miss(t, &stops)
+                .unwrap_or_else(|| measure::missed_by(t, &stops, &visit::visit_times(t, &stops)))
+        }
+        _ => None,
+    }
+}
+
 /// A `visit … then …` chain as (point, distance) stops.
 pub fn chain(stops: &[Visit]) -> Vec<visit::Stop> {
     stops.iter().map(|s| (s.point, s.within_um)).collect()
@@ -188,6 +208,14 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &Field) -> ExpectResult {
             .filter_map(|r| r.1)
             .filter(|v| v.is_finite())
             .collect();
+        // Robots that failed with nothing measured (never arrived, a stop never
+        // visited): how near they came says whether the design is close.
+        let misses: Vec<f64> = runs
+            .iter()
+            .zip(&results)
+            .filter(|(_, r)| !r.0 && r.1.is_none())
+            .filter_map(|(run, _)| missed_by(&e.kind, run.on(on)))
+            .collect();
         let range = match (
             values.iter().copied().reduce(f64::min),
             values.iter().copied().reduce(f64::max),
@@ -204,6 +232,24 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &Field) -> ExpectResult {
             }
             (Some(a), Some(b)) => format!(", measured {a:.3} … {b:.3} {}", unit_of(&e.kind)),
             _ => String::new(),
+        };
+        let range = match (
+            misses.iter().copied().reduce(f64::min),
+            misses.iter().copied().reduce(f64::max),
+        ) {
+            (Some(a), Some(b)) => {
+                let who = if values.is_empty() {
+                    ""
+                } else {
+                    " the others'"
+                };
+                if (a - b).abs() < 1e-9 * a.abs().max(1.0) {
+                    format!("{range},{who} closest approach {a:.1} um")
+                } else {
+                    format!("{range},{who} closest approach {a:.1} … {b:.1} um")
+                }
+            }
+            _ => range,
         };
         let note = if judged { "" } else { " (not judged)" };
         parts.push(format!(
