@@ -377,3 +377,34 @@ field f {
     assert_eq!(tl.frames_per_s, Some(0.5));
     assert_eq!(tl.frames().len(), 5);
 }
+
+/// `for T` that ends the sequence inside a cycle's first pass: the last frame is
+/// shown only to the horizon, and the frame index loops the stretch the projector
+/// (and verification, `Timeline::shown_at`) replays, not the whole cycle.
+#[test]
+fn a_sequence_cut_inside_a_cycle_loops_what_it_shows() {
+    let p = common::compile(
+        "use lenses
+field blink {
+  frame 3 mm x 2 mm
+  frames 1 per s for 30 s
+  cycle {
+    phase on for 20 s { rally at (0, 0) }
+    phase off for 20 s { }
+  }
+}
+",
+    );
+    let f = &p.fields[0];
+    let tl = timeline(f);
+    assert_eq!(tl.horizon_s, 30.0);
+    let frames = tl.frames();
+    let shown: Vec<(f64, Option<f64>)> = frames.iter().map(|s| (s.start_s, s.duration_s)).collect();
+    assert_eq!(shown, [(0.0, Some(20.0)), (20.0, Some(10.0))]);
+    assert_eq!(tl.replay(), Some((0.0, 30.0)));
+    let index = stmc::emit::sequence::FramesIndex::new(f, tl, &frames, 1.0);
+    let lp = index.loop_from.expect("a cycle loops");
+    assert_eq!((lp.frame, lp.start_s, lp.period_s), (0, 0.0, 30.0));
+    // Past the end the projector replays from the start: t = 35 s shows t = 5 s.
+    assert_eq!(tl.shown_at(35.0), 5.0);
+}

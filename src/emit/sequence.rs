@@ -324,14 +324,17 @@ pub fn frame_files(index: usize) -> (String, String) {
 
 impl FramesIndex {
     pub fn new(field: &Field, tl: &Timeline, specs: &[FrameSpec], white: f64) -> FramesIndex {
-        let loop_from = tl.loop_start_s().and_then(|start| {
+        // What the projector replays past the end, as verification sees it
+        // (`Timeline::replay`): a `for T` that cuts the cycle short loops the
+        // shorter stretch.
+        let loop_from = tl.replay().and_then(|(start, period_s)| {
             let f = specs
                 .iter()
                 .find(|s| s.start_s >= start - 1e-9 * start.max(1.0))?;
             Some(LoopStart {
                 frame: f.index,
                 start_s: f.start_s,
-                period_s: tl.cycle_period()?,
+                period_s,
             })
         });
         FramesIndex {

@@ -301,8 +301,9 @@ impl Timeline {
                 }
             }
             if let Some(from) = rest_from {
-                let open = o.end_s.is_infinite();
-                let duration = (!open).then_some(o.end_s - from);
+                // Shown to the phase's end, or to the horizon where `for T` cuts it;
+                // an open last phase holds until the end.
+                let duration = o.end_s.is_finite().then_some(end - from);
                 out.push(FrameSpec {
                     index: out.len(),
                     start_s: from,
