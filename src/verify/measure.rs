@@ -44,6 +44,8 @@ pub struct Measured {
     period: Option<Option<f64>>,
     visits: Vec<MeasuredVisits>,
     track: Option<super::collision::Track>,
+    /// Whether [`measure_visits`] has run.
+    visits_measured: bool,
 }
 
 /// The visit times measured before compaction for this chain, if any.
@@ -128,11 +130,9 @@ fn compact_to(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64, max: usiz
     if q.period {
         m.period = Some(period(t));
     }
-    for stops in &q.visits {
-        let times = super::visit::visit_times(t, stops);
-        let miss = missed_by(t, stops, &times);
-        m.visits.push((stops.clone(), times, miss));
-    }
+    measure_visits(t, q);
+    m.visits = std::mem::take(&mut t.measured.visits);
+    m.visits_measured = true;
     if let Some(dt) = q.track_dt {
         m.track = Some(super::collision::Track::new(t, dt));
     }
@@ -146,6 +146,29 @@ fn compact_to(t: &mut Trajectory, start: Pose, q: &Queries, cell: f64, max: usiz
     t.path = path;
     t.solution = None;
     t.measured = m;
+}
+
+/// Measure `q`'s visit chains on the full trajectory into `t.measured` (once), where
+/// the expectations read them: the numbers they would compute when the block is
+/// judged (one thread), computed where the robot's run is (in parallel). Every
+/// visit and `arrive` expectation asks them; the other queries are measured only
+/// for compaction (a block's judging may not need them).
+pub fn measure_visits(t: &mut Trajectory, q: &Queries) {
+    if t.measured.visits_measured {
+        return;
+    }
+    let mut visits: Vec<MeasuredVisits> = Vec::with_capacity(q.visits.len());
+    for stops in &q.visits {
+        // Two expectations may ask one chain (`arrive … by` twice).
+        if visits.iter().any(|v| &v.0 == stops) {
+            continue;
+        }
+        let times = super::visit::visit_times(t, stops);
+        let miss = missed_by(t, stops, &times);
+        visits.push((stops.clone(), times, miss));
+    }
+    t.measured.visits = visits;
+    t.measured.visits_measured = true;
 }
 
 /// Path points with their times, `per_step` per step from the dense output if any.

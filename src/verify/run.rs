@@ -337,9 +337,12 @@ pub fn run_block_with(
                 Some(table) => simulate(&Tabulated::new(table, model), &robot, start, &opts),
                 None => simulate(&Tracked::new(model), &robot, start, &opts),
             };
+            // Measured here, in parallel, rather than when the block is judged.
+            measure::measure_visits(&mut on_field, &queries);
             measure::compact(&mut on_field, start, &queries, cell);
             let io = image_options(field, &robot, &opts);
             let mut on_image = simulate(image as &dyn Scene, &robot, start, &io);
+            measure::measure_visits(&mut on_image, &queries);
             measure::compact(&mut on_image, start, &queries, cell);
             tick();
             RobotRun {

@@ -416,6 +416,7 @@ impl<'a> Timed<'a> {
                 .map(|&(start, duration)| {
                     let o = self.options(v, duration);
                     let mut t = self.run_field(&robot, start, &o);
+                    measure::measure_visits(&mut t, &queries);
                     measure::compact(&mut t, start, &queries, cell);
                     t
                 })
@@ -428,11 +429,20 @@ impl<'a> Timed<'a> {
                 })
                 .collect();
             self.run_images(&mut imgs);
-            for (i, ((f, (r, _, o)), &(start, duration))) in
-                fields.into_iter().zip(imgs).zip(chunk).enumerate()
+            // Finished and measured in parallel: judging then only reads.
+            let images: Vec<Trajectory> = imgs
+                .into_par_iter()
+                .zip(chunk)
+                .map(|((r, _, o), &(start, _))| {
+                    let mut image = r.finish(&o);
+                    measure::measure_visits(&mut image, &queries);
+                    measure::compact(&mut image, start, &queries, cell);
+                    image
+                })
+                .collect();
+            for (i, ((f, image), &(start, duration))) in
+                fields.into_iter().zip(images).zip(chunk).enumerate()
             {
-                let mut image = r.finish(&o);
-                measure::compact(&mut image, start, &queries, cell);
                 tick();
                 out.push(RobotRun {
                     id: first_id + c * LOCKSTEP + i,

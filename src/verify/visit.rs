@@ -61,13 +61,23 @@ pub fn first_within(t: &Trajectory, p: [f64; 2], d: f64, after: f64) -> Option<f
         let a = a.max(after);
         let ya = seg.eval(a);
         let yb = seg.eval(b);
-        if dist(&ya) <= d {
+        // Most steps are far from `p`: skipped on a bound below `hypot` (the root
+        // of the squared distance, less its rounding) before `hypot` is paid for.
+        // The bound is below the distances, so it skips only steps the test on
+        // the distances below would skip: the same verdicts, bit for bit.
+        let ds = (yb[3] - ya[3]).abs();
+        let (la, lb) = (below(&ya, p), below(&yb, p));
+        if la > d && lb > d && 0.5 * (la + lb - EVENT_LIPSCHITZ * ds) > d {
+            continue;
+        }
+        let (da, db) = (dist(&ya), dist(&yb));
+        if da <= d {
             return Some(a);
         }
         // Depth first, left half first: the first stretch entered is the earliest.
-        let mut stack = vec![(a, ya, b, yb, 0u32)];
-        while let Some((a, ya, b, yb, depth)) = stack.pop() {
-            let (da, db) = (dist(&ya), dist(&yb));
+        // Each end's distance is carried with it (computed once).
+        let mut stack = vec![(a, ya, da, b, yb, db, 0u32)];
+        while let Some((a, ya, da, b, yb, db, depth)) = stack.pop() {
             // Inside at the right end: narrowed first (an earlier pass may hide in
             // the left part), then the crossing refined.
             if db <= d && depth >= NARROW {
@@ -79,11 +89,25 @@ pub fn first_within(t: &Trajectory, p: [f64; 2], d: f64, after: f64) -> Option<f
             }
             let m = 0.5 * (a + b);
             let ym = seg.eval(m);
-            stack.push((m, ym, b, yb, depth + 1));
-            stack.push((a, ya, m, ym, depth + 1));
+            let dm = dist(&ym);
+            stack.push((m, ym, dm, b, yb, db, depth + 1));
+            stack.push((a, ya, da, m, ym, dm, depth + 1));
         }
     }
     None
+}
+
+/// A lower bound on `hypot` of `y`'s offset from `p`: the square root of the
+/// squared distance (within 1.25 ulp of the exact distance, as `hypot` is within 1
+/// ulp), scaled down by far more than both roundings. 0 where the squares could
+/// underflow (the bound then skips nothing).
+fn below(y: &[f64; 4], p: [f64; 2]) -> f64 {
+    let (dx, dy) = (y[0] - p[0], y[1] - p[1]);
+    let q = dx * dx + dy * dy;
+    if q < 1e-200 {
+        return 0.0;
+    }
+    q.sqrt() * (1.0 - 1e-14)
 }
 
 /// The closest the path comes to `p` at or after `after`, on the dense output:
@@ -235,6 +259,28 @@ mod tests {
         assert!((v[0].unwrap() - 19.0).abs() < 1e-9 && (v[1].unwrap() - 79.0).abs() < 1e-9);
         let v = visit_times(&t, &[([80.0, 0.0], 1.0), ([20.0, 0.0], 1.0)]);
         assert!(v[0].is_some() && v[1].is_none(), "{v:?}");
+    }
+
+    #[test]
+    fn the_skipping_bound_is_below_hypot() {
+        // Offsets over 30 decades, both signs, near-equal legs and one tiny one.
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..200_000 {
+            let scale = 10f64.powf(30.0 * next() - 15.0);
+            let (dx, dy) = (scale * (2.0 * next() - 1.0), scale * (2.0 * next() - 1.0));
+            let dy = if next() < 0.1 { dy * 1e-9 } else { dy };
+            let y = [3.0 + dx, -2.0 + dy, 0.0, 0.0];
+            let b = below(&y, [3.0, -2.0]);
+            let h = (y[0] - 3.0).hypot(y[1] + 2.0);
+            assert!(b <= h, "{b} > {h} at ({dx}, {dy})");
+            assert!(b >= h * (1.0 - 1e-13) || h < 1e-99, "{b} far below {h}");
+        }
     }
 
     #[test]

@@ -214,7 +214,13 @@ impl<const N: usize> Solution<N> {
     /// been cut short to end on a given time), not a fresh starting step that would
     /// have to grow again. `None` before any step.
     pub fn next_step(&self) -> Option<f64> {
-        let t = &self.t;
+        self.next_step_from(0)
+    }
+
+    /// [`Solution::next_step`] of the steps from point `first` on (the last
+    /// integration pushed [`integrate_onto`] this solution, started at point `first`).
+    pub fn next_step_from(&self, first: usize) -> Option<f64> {
+        let t = &self.t[first.min(self.t.len())..];
         let n = t.len();
         if n < 2 {
             return None;
@@ -357,7 +363,7 @@ fn lipschitz_search<const N: usize>(
 }
 
 pub fn integrate<const N: usize, F>(
-    mut f: F,
+    f: F,
     t0: f64,
     y0: [f64; N],
     t_end: f64,
@@ -367,7 +373,6 @@ pub fn integrate<const N: usize, F>(
 where
     F: FnMut(f64, &[f64; N]) -> [f64; N],
 {
-    assert!(t_end >= t0, "integrate runs forward only");
     let mut sol = Solution {
         t: vec![t0],
         y: vec![y0],
@@ -376,9 +381,31 @@ where
         status: Status::Finished,
         stats: Stats::default(),
     };
+    integrate_onto(f, &mut sol, t_end, opts, events);
+    sol
+}
+
+/// [`integrate`] from where `sol` ends (`sol.t_last()`, `sol.y_last()`), its steps,
+/// dense output and events pushed onto `sol`'s own (no copy of a separate solution,
+/// as [`Solution::append`] makes), its counts added to `sol`'s and its status
+/// replacing it: the same numbers as `sol.append(integrate(..))`. `opts.max_steps`
+/// counts this integration's steps alone.
+pub fn integrate_onto<const N: usize, F>(
+    mut f: F,
+    sol: &mut Solution<N>,
+    t_end: f64,
+    opts: &Options,
+    events: &mut [Event<'_, N>],
+) where
+    F: FnMut(f64, &[f64; N]) -> [f64; N],
+{
+    let (t0, y0) = (sol.t_last(), sol.y_last());
+    assert!(t_end >= t0, "integrate runs forward only");
+    sol.status = Status::Finished;
     if t_end == t0 {
-        return sol;
+        return;
     }
+    let mut stats = Stats::default();
     let mut nfev = 0;
     let mut k1 = f(t0, &y0);
     nfev += 1;
@@ -399,7 +426,7 @@ where
             sol.status = Status::Finished;
             break;
         }
-        if sol.stats.naccept + sol.stats.nreject >= opts.max_steps {
+        if stats.naccept + stats.nreject >= opts.max_steps {
             sol.status = Status::MaxSteps;
             break;
         }
@@ -496,11 +523,11 @@ where
             None => err <= 1.0,
         };
         if !accept {
-            sol.stats.nreject += 1;
+            stats.nreject += 1;
             h *= ctl.reject(err);
             continue;
         }
-        sol.stats.naccept += 1;
+        stats.naccept += 1;
 
         let seg = Segment {
             t0: t,
@@ -599,8 +626,9 @@ where
             }
         }
     }
-    sol.stats.nfev = nfev;
-    sol
+    sol.stats.nfev += nfev;
+    sol.stats.naccept += stats.naccept;
+    sol.stats.nreject += stats.nreject;
 }
 
 #[cfg(test)]
@@ -648,6 +676,38 @@ mod tests {
             let t = 2.0 * k as f64 / 40.0;
             let e = (a.sample(t)[0] - t.exp()).abs() / t.exp();
             assert!(e < 1e-9, "t = {t}: relative error {e}");
+        }
+    }
+
+    #[test]
+    fn integrating_onto_a_solution_is_appending_bit_for_bit() {
+        // A terminal event in the second piece, both methods: the solution pushed
+        // onto is the appended one, every number, status and count alike.
+        for method in [Method::DormandPrince54, Method::BogackiShampine32] {
+            let o = Options {
+                method,
+                ..Default::default()
+            };
+            let g = |_t: f64, y: &[f64; 2]| y[0] + 0.5;
+            let mut appended = integrate(osc, 0.0, [1.0, 0.0], 1.5, &o, &mut []);
+            let mut onto = appended.clone();
+            let mut ev = [Event::new(g, Direction::Falling, true)];
+            let b = integrate(osc, 1.5, appended.y_last(), 9.0, &o, &mut ev);
+            let h = b.next_step();
+            appended.append(b);
+            let first = onto.t.len() - 1;
+            let mut ev = [Event::new(g, Direction::Falling, true)];
+            integrate_onto(osc, &mut onto, 9.0, &o, &mut ev);
+            assert_eq!(onto.status, Status::Terminated(0), "{method:?}");
+            assert_eq!(onto.next_step_from(first), h);
+            assert_eq!((onto.status, onto.stats), (appended.status, appended.stats));
+            assert_eq!((&onto.t, &onto.y), (&appended.t, &appended.y));
+            assert_eq!(onto.segments.len(), appended.segments.len());
+            for (a, b) in onto.segments.iter().zip(&appended.segments) {
+                assert_eq!((a.t0, a.h, a.c), (b.t0, b.h, b.c));
+            }
+            let hits = |s: &Solution<2>| s.events.iter().map(|e| (e.t, e.y)).collect::<Vec<_>>();
+            assert_eq!(hits(&onto), hits(&appended));
         }
     }
 

@@ -202,27 +202,29 @@ impl Runner {
         if self.h_next.is_some() {
             o.h0 = self.h_next;
         }
-        let piece = match self.clock.as_mut() {
-            None => dopri::integrate(rhs, t0, y0, t_end, &o, &mut evs),
-            Some(c) => noise::integrate_piece(rhs, t0, y0, t_end, opts.t_max, &o, &mut evs, c),
-        };
+        // The piece's steps go straight onto the run's (no copy of each piece's).
+        let first = self.sol.t.len() - 1;
+        match self.clock.as_mut() {
+            None => dopri::integrate_onto(rhs, &mut self.sol, t_end, &o, &mut evs),
+            Some(c) => {
+                let mut piece =
+                    noise::integrate_piece(rhs, t0, y0, t_end, opts.t_max, &o, &mut evs, c);
+                if !opts.ode.dense {
+                    // Steps only: events are located either way.
+                    piece.segments.clear();
+                }
+                self.sol.append(piece);
+            }
+        }
         // Next piece: the larger of the last two steps (the last one was cut to
         // end on the switch).
-        if let Some(h) = piece.next_step().filter(|&h| h > 0.0) {
+        if let Some(h) = self.sol.next_step_from(first).filter(|&h| h > 0.0) {
             self.h_next = Some(h);
         }
-        if has_walls && let Some(c) = min_clearance_along(field, &piece.y) {
+        if has_walls && let Some(c) = min_clearance_along(field, &self.sol.y[first..]) {
             self.min_clearance = Some(self.min_clearance.map_or(c, |m: f64| m.min(c)));
         }
-        let status = piece.status;
-        if !opts.ode.dense {
-            // Steps only: events are located either way.
-            let mut p = piece;
-            p.segments.clear();
-            self.sol.append(p);
-        } else {
-            self.sol.append(piece);
-        }
+        let status = self.sol.status;
         self.t = self.sol.t_last();
         self.y = self.sol.y_last();
         self.outcome = match status {
