@@ -122,8 +122,11 @@ impl ImageField {
     /// The cell holding `(fx, fy)` (inside the centres): its four nodes' indices,
     /// top-left first, row by row, and the position in it.
     fn cell_at(&self, fx: f64, fy: f64) -> ([usize; 4], f64, f64) {
-        let i = (fx.floor() as usize).min(self.width.saturating_sub(2));
-        let j = (fy.floor() as usize).min(self.height.saturating_sub(2));
+        // `as usize` truncates toward zero and saturates: for `fx >= 0` the floor,
+        // below 0 (or NaN) 0, as `floor` then `as` gave, without libm's call (the
+        // target has no rounding instruction).
+        let i = (fx as usize).min(self.width.saturating_sub(2));
+        let j = (fy as usize).min(self.height.saturating_sub(2));
         let (i1, j1) = ((i + 1).min(self.width - 1), (j + 1).min(self.height - 1));
         let n = |i: usize, j: usize| j * self.width + i;
         (
@@ -278,13 +281,36 @@ pub const KINK_PAST: f64 = 5e-4;
 /// number more than [`KINK_SKIP`] ahead.
 fn next_line(u: f64, w: f64) -> f64 {
     let dist = if w > 0.0 {
-        (u + KINK_SKIP).floor() + 1.0 - u
+        floor(u + KINK_SKIP) + 1.0 - u
     } else if w < 0.0 {
-        u - ((u - KINK_SKIP).ceil() - 1.0)
+        u - (ceil(u - KINK_SKIP) - 1.0)
     } else {
         return f64::INFINITY;
     };
     (dist + KINK_PAST) / w.abs()
+}
+
+/// `x.floor()` by truncation (`as i64`), without libm's call (the target has no
+/// rounding instruction): the same number for every `|x| < 2^52` but `-0.0`
+/// (`0.0` here), which `next_line` only adds 1 to; libm's beyond.
+fn floor(x: f64) -> f64 {
+    if x.abs() < 4.0e15 {
+        let t = x as i64 as f64;
+        if t > x { t - 1.0 } else { t }
+    } else {
+        x.floor()
+    }
+}
+
+/// `x.ceil()` as [`floor`] (`0.0` for `-1 < x <= -0.0`, where `ceil` gives
+/// `-0.0`; `next_line` only subtracts 1 from it).
+fn ceil(x: f64) -> f64 {
+    if x.abs() < 4.0e15 {
+        let t = x as i64 as f64;
+        if t < x { t + 1.0 } else { t }
+    } else {
+        x.ceil()
+    }
 }
 
 /// Half the side of the axis-aligned box a sensor is read as (module docs).
@@ -402,6 +428,31 @@ impl Scene for ImageField {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn truncating_floor_and_ceil_are_libms_where_next_line_reads_them() {
+        // Whole numbers, their neighbours to the last bit, halves, both signs, huge
+        // values and NaN: the same number (zero's sign aside, as documented), and the
+        // same `floor + 1` and `ceil - 1` that `next_line` computes.
+        let mut xs = vec![0.0, -0.0, 1e-300, -1e-300, 4.5e15, -4.5e15, 1e300, f64::NAN];
+        for k in -3000..3000 {
+            let w = k as f64;
+            for x in [w, w + 0.5, w + KINK_SKIP, w - KINK_SKIP] {
+                xs.extend([x, x.next_up(), x.next_down()]);
+            }
+        }
+        for x in xs {
+            let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+            assert!(same(floor(x), x.floor()), "floor {x}");
+            assert!(same(ceil(x), x.ceil()), "ceil {x}");
+            assert_eq!(
+                (floor(x) + 1.0).to_bits(),
+                (x.floor() + 1.0).to_bits(),
+                "{x}"
+            );
+            assert_eq!((ceil(x) - 1.0).to_bits(), (x.ceil() - 1.0).to_bits(), "{x}");
+        }
+    }
 
     /// A 60 x 50 image of `f(x, y)` (µm) with 5 µm pixels, centred on the origin.
     fn image(f: impl Fn(f64, f64) -> f64, blur_px: f64) -> ImageField {

@@ -104,7 +104,17 @@ impl Model {
 
     /// `(speed, theta')` before the turning-radius clamp.
     fn speed_turn<F: Scene + ?Sized>(&self, field: &F, s: &[f64; 3]) -> (f64, f64) {
-        let (sin, cos) = s[2].sin_cos();
+        self.speed_turn_at(field, s, s[2].sin_cos())
+    }
+
+    /// [`Model::speed_turn`] with the heading's `(sin, cos)` given (the right-hand
+    /// side needs them too: one `sin_cos` an evaluation, not two).
+    fn speed_turn_at<F: Scene + ?Sized>(
+        &self,
+        field: &F,
+        s: &[f64; 3],
+        (sin, cos): (f64, f64),
+    ) -> (f64, f64) {
         let perp = [-sin, cos];
         let (v, w) = match self.kind {
             Kind::FiniteWidth { half_width: d } => {
@@ -159,7 +169,8 @@ impl Model {
     /// box sensors read the analytic field through its inverse maps' hints, which a
     /// second lookup moves (the later steps would change in their last bits).
     pub fn rhs_speed<F: Scene + ?Sized>(&self, field: &F, s: &[f64; 3]) -> ([f64; 3], Option<f64>) {
-        let (v, mut w) = self.speed_turn(field, s);
+        let (sin, cos) = s[2].sin_cos();
+        let (v, mut w) = self.speed_turn_at(field, s, (sin, cos));
         if let Some(rho) = self.rho_min {
             let wmax = v.abs() / rho;
             // NaN (no light where the robot is) must reach the integrator, which
@@ -170,7 +181,6 @@ impl Model {
                 w.clamp(-wmax, wmax)
             };
         }
-        let (sin, cos) = s[2].sin_cos();
         let same = matches!(self.kind, Kind::FiniteWidth { .. }) && self.sensor.is_none();
         ([v * cos, v * sin, w], same.then_some(v))
     }
