@@ -202,20 +202,10 @@ impl Runner {
         if self.h_next.is_some() {
             o.h0 = self.h_next;
         }
-        // The piece's steps go straight onto the run's (no copy of each piece's), with
-        // room made for them at the run's rate so far (at most 4 times what it holds):
-        // vectors doubling step by step were a twentieth of a relay's time.
+        // The piece's steps go straight onto the run's (no copy of each piece's).
+        // (Room reserved at the run's rate before each piece saved nothing: the
+        // reservation copies what the run holds, as the vectors' doubling did.)
         let first = self.sol.t.len() - 1;
-        let done = t0 - self.sol.t[0];
-        if done > 0.0 {
-            let n = self.sol.t.len();
-            let more = (1.1 * n as f64 * (t_end - t0) / done).min(4.0 * n as f64) as usize;
-            self.sol.t.reserve_exact(more);
-            self.sol.y.reserve_exact(more);
-            if o.dense {
-                self.sol.segments.reserve_exact(more);
-            }
-        }
         match self.clock.as_mut() {
             None => dopri::integrate_onto(rhs, &mut self.sol, t_end, &o, &mut evs),
             Some(c) => {
