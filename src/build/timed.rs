@@ -234,17 +234,24 @@ const SHARED_INDEX: usize = 256 << 20;
 
 /// The white of the whole sequence, choosing each image's own by the policy and
 /// combining them (`emit::sequence::sequence_white`); `white I` needs no pass.
-/// Returns with it the frames kept for the render pass (see [`HELD_RASTERS`]).
+/// Returns with it the frames kept for the render pass (see [`HELD_RASTERS`]);
+/// under `white max` a frame the tile bound applies to (`emit::bound`) is not
+/// sampled here, only its brightest tiles.
 fn white(field: &Field, models: &[FieldModel], shared: &SharedIndex) -> (f64, Vec<Option<Frame>>) {
     if let White::Value(v) = field.projector.white {
         return (if v > 0.0 { v } else { 1.0 }, Vec::new());
     }
     let px = field.width_px as usize * field.height_px as usize;
     let per = px * (std::mem::size_of::<f64>() + 1);
+    let bounded = |k: usize| {
+        shared.group_of[k].is_none()
+            && matches!(field.projector.white, White::Max)
+            && crate::emit::bound::applies(&models[k])
+    };
     let mut held = 0usize;
     let keep: Vec<bool> = (0..models.len())
         .map(|k| {
-            let fits = shared.group_of[k].is_none() && held + per <= HELD_RASTERS;
+            let fits = !bounded(k) && shared.group_of[k].is_none() && held + per <= HELD_RASTERS;
             if fits {
                 held += per;
             }
@@ -254,6 +261,13 @@ fn white(field: &Field, models: &[FieldModel], shared: &SharedIndex) -> (f64, Ve
     let (whites, frames): (Vec<f64>, Vec<Option<Frame>>) = (0..models.len())
         .into_par_iter()
         .map(|k| {
+            // `white max` of a frame sampled directly: only the tiles that can
+            // hold its brightest pixel are sampled (`emit::bound`, the same
+            // bits), and the render pass samples the frame once.
+            if bounded(k) {
+                let m = crate::emit::bound::brightest(field, &models[k]).expect("it applies");
+                return (if m > 0.0 { m } else { 1.0 }, None);
+            }
             let mut frame = shared.frame(field, models, k);
             let w = frame.white(field);
             if k != 0 {

@@ -1,6 +1,7 @@
 //! Stage 5, emit: the field sampled at pixel centres, calibrated for the projector,
 //! quantised to 8-bit and 16-bit gray levels.
 
+pub mod bound;
 pub mod calibrate;
 pub mod plain;
 pub mod preview;

@@ -69,7 +69,13 @@ fn rows(field: &Field, row: impl Fn(&[f64], f64, &mut [f64], &mut Locals) + Sync
 }
 
 /// `background / n` along a row of a model without regions.
-fn intensity_row(model: &FieldModel, xs: &[f64], y: f64, out: &mut [f64], loc: &mut Locals) {
+pub(super) fn intensity_row(
+    model: &FieldModel,
+    xs: &[f64],
+    y: f64,
+    out: &mut [f64],
+    loc: &mut Locals,
+) {
     index_row(&model.layers, xs, y, out, loc);
     let b = model.background;
     for v in out.iter_mut() {
@@ -78,7 +84,7 @@ fn intensity_row(model: &FieldModel, xs: &[f64], y: f64, out: &mut [f64], loc: &
 }
 
 /// Lens-local coordinates of a row's pixels, for one layer at a time.
-struct Locals {
+pub(super) struct Locals {
     r: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
@@ -87,7 +93,7 @@ struct Locals {
 }
 
 impl Locals {
-    fn new(w: usize) -> Locals {
+    pub(super) fn new(w: usize) -> Locals {
         Locals {
             r: vec![0.0; w],
             x: vec![0.0; w],

@@ -4,11 +4,13 @@
 pub mod deflection;
 pub mod dual3;
 pub mod fold;
+pub mod interval;
 pub mod lanes;
 pub mod ops;
 pub mod scalar;
 pub mod tape;
 
 pub use dual3::Dual3;
+pub use interval::Interval;
 pub use scalar::{Dual, Scalar};
 pub use tape::Tape;

@@ -7,7 +7,7 @@ use super::scalar::Scalar;
 use crate::ir::{BinOp, Builtin, Code, Local};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Op {
+pub(super) enum Op {
     Const(f64),
     Local(Local),
     Neg,
@@ -24,8 +24,8 @@ const SHALLOW: usize = 6;
 
 #[derive(Clone, Debug)]
 pub struct Tape {
-    ops: Vec<Op>,
-    depth: usize,
+    pub(super) ops: Vec<Op>,
+    pub(super) depth: usize,
 }
 
 impl Tape {
