@@ -13,6 +13,7 @@
 
 use std::time::Instant;
 
+use stmc::emit::bound::brightest_counted;
 use stmc::emit::sequence::{Frame, SharedIndex};
 use stmc::ir::{BinOp, Code, Local};
 use stmc::place::FieldModel;
@@ -175,56 +176,70 @@ fn main() {
     // (the thread's CPU time is read to a scheduler tick, 4 ms).
     const REPS: usize = 8;
     let per = |c: f64| (thread_cpu_s() - c) / REPS as f64;
-    let (raster_s, white_s, quant_s, enc8_s, enc16_s, sizes) = pool.install(|| {
-        let c = thread_cpu_s();
-        for _ in 1..REPS {
-            std::hint::black_box(Frame::sample(&field, &model));
-        }
-        let frame = Frame::sample(&field, &model);
-        let raster_s = per(c);
-        let c = thread_cpu_s();
-        for _ in 1..REPS {
-            std::hint::black_box(frame.calibration(&field));
-        }
-        let cal = frame.calibration(&field);
-        let white_s = per(c);
-        let c = thread_cpu_s();
-        for _ in 1..REPS {
-            let copy = Frame {
-                raster: frame.raster.clone(),
-                inside: frame.inside.clone(),
-                virtual_coords: Vec::new(),
-            };
-            std::hint::black_box(copy.images(&field, &cal));
-        }
-        // (The copies above are part of the mean: a raster's clone is about 1 ms.)
-        let (_, img) = frame.images(&field, &cal);
-        let quant_s = per(c);
-        let c = thread_cpu_s();
-        for _ in 1..REPS {
-            std::hint::black_box(encode_fast(1280, 800, Pixels::Gray8(&img.gray8)));
-        }
-        let p8 = encode_fast(1280, 800, Pixels::Gray8(&img.gray8));
-        let enc8_s = per(c);
-        let c = thread_cpu_s();
-        for _ in 1..REPS {
-            std::hint::black_box(encode_fast(1280, 800, Pixels::Gray16(&img.gray16)));
-        }
-        let p16 = encode_fast(1280, 800, Pixels::Gray16(&img.gray16));
-        let enc16_s = per(c);
-        (
-            raster_s,
-            white_s,
-            quant_s,
-            enc8_s,
-            enc16_s,
-            (p8.len(), p16.len()),
-        )
-    });
+    let (raster_s, white_s, (bound_s, tiles), quant_s, enc8_s, enc16_s, sizes) =
+        pool.install(|| {
+            let c = thread_cpu_s();
+            for _ in 1..REPS {
+                std::hint::black_box(Frame::sample(&field, &model));
+            }
+            let frame = Frame::sample(&field, &model);
+            let raster_s = per(c);
+            let c = thread_cpu_s();
+            for _ in 1..REPS {
+                std::hint::black_box(frame.calibration(&field));
+            }
+            let cal = frame.calibration(&field);
+            let white_s = per(c);
+            // `white max` by branch and bound (the timed build's white pass): no
+            // raster, only the tiles that can hold the brightest pixel.
+            let c = thread_cpu_s();
+            for _ in 1..REPS {
+                std::hint::black_box(brightest_counted(&field, &model));
+            }
+            let (top, tiles) = brightest_counted(&field, &model).expect("the bound applies");
+            let bound_s = per(c);
+            assert_eq!(top.to_bits(), frame.white(&field).to_bits());
+            let c = thread_cpu_s();
+            for _ in 1..REPS {
+                let copy = Frame {
+                    raster: frame.raster.clone(),
+                    inside: frame.inside.clone(),
+                    virtual_coords: Vec::new(),
+                };
+                std::hint::black_box(copy.images(&field, &cal));
+            }
+            // (The copies above are part of the mean: a raster's clone is about 1 ms.)
+            let (_, img) = frame.images(&field, &cal);
+            let quant_s = per(c);
+            let c = thread_cpu_s();
+            for _ in 1..REPS {
+                std::hint::black_box(encode_fast(1280, 800, Pixels::Gray8(&img.gray8)));
+            }
+            let p8 = encode_fast(1280, 800, Pixels::Gray8(&img.gray8));
+            let enc8_s = per(c);
+            let c = thread_cpu_s();
+            for _ in 1..REPS {
+                std::hint::black_box(encode_fast(1280, 800, Pixels::Gray16(&img.gray16)));
+            }
+            let p16 = encode_fast(1280, 800, Pixels::Gray16(&img.gray16));
+            let enc16_s = per(c);
+            (
+                raster_s,
+                white_s,
+                (bound_s, tiles),
+                quant_s,
+                enc8_s,
+                enc16_s,
+                (p8.len(), p16.len()),
+            )
+        });
     println!(
-        "one frame on 1 thread, CPU (mean of {REPS}): raster {:.1} ms, white {:.1} ms, quantise {:.1} ms, encode 8-bit {:.1} ms ({} kB), 16-bit {:.1} ms ({} kB)",
+        "one frame on 1 thread, CPU (mean of {REPS}): raster {:.1} ms, white {:.1} ms (bounded, no raster: {:.2} ms, {} of {} tiles sampled), quantise {:.1} ms, encode 8-bit {:.1} ms ({} kB), 16-bit {:.1} ms ({} kB)",
         raster_s * 1e3,
         white_s * 1e3,
+        bound_s * 1e3,
+        tiles.0,
+        tiles.1,
         quant_s * 1e3,
         enc8_s * 1e3,
         sizes.0 / 1000,
@@ -256,7 +271,7 @@ fn main() {
     std::fs::remove_dir_all(&dir).ok();
     println!(
         "{n} frames of 1280 x 800 on {threads} threads, white {}: build {:.2} ms per frame wall, {:.2} ms CPU (check {:.2}, emit {:.2}), write {:.2} ms per frame; frames {:.0} MB on disk, preview {} kB; peak memory {:.0} MB",
-        if value { "value" } else { "max (two passes)" },
+        if value { "value (one pass)" } else { "max" },
         build_s * 1e3 / n as f64,
         build_cpu * 1e3 / n as f64,
         t.check * 1e3 / n as f64,

@@ -97,7 +97,7 @@ fn span(vs: &[f64]) -> Interval {
 pub fn index_bound(layers: &[Layer], bx: Interval, by: Interval) -> Interval {
     let mut n = Interval::point(1.0);
     for l in layers {
-        n = n.mul(factor_bound(l, bx, by));
+        n = n * factor_bound(l, bx, by);
     }
     n
 }
@@ -105,7 +105,7 @@ pub fn index_bound(layers: &[Layer], bx: Interval, by: Interval) -> Interval {
 /// `x * x` of every `x` in the interval (monotone in `|x|`).
 fn square(x: Interval) -> Interval {
     let a = x.abs();
-    a.mul(a)
+    a * a
 }
 
 /// Bounds on one layer's factor over the box, 1 included where a pixel may lie
@@ -115,12 +115,12 @@ fn factor_bound(l: &Layer, bx: Interval, by: Interval) -> Interval {
     let (cos, sin) = l.rotation();
     let inv = 1.0 / l.size;
     let [cx, cy] = l.centre;
-    let dy = by.sub(p(cy));
-    let (dy_sin, dy_cos) = (dy.mul(p(sin)), dy.mul(p(cos)));
-    let dx = bx.sub(p(cx));
-    let x = dx.mul(p(cos)).add(dy_sin).mul(p(inv));
-    let y = dy_cos.sub(dx.mul(p(sin))).mul(p(inv));
-    let r2 = square(x).add(square(y));
+    let dy = by - p(cy);
+    let (dy_sin, dy_cos) = (dy * p(sin), dy * p(cos));
+    let dx = bx - p(cx);
+    let x = (dx * p(cos) + dy_sin) * p(inv);
+    let y = (dy_cos - dx * p(sin)) * p(inv);
+    let r2 = square(x) + square(y);
     // `if r2 > 0 { sqrt(r2) } else { 0 }`: a NaN `r2` gives 0.
     let root = |v: f64| if v > 0.0 { v.sqrt() } else { 0.0 };
     let mut r = Interval::new(if r2.nan { 0.0 } else { root(r2.lo) }, root(r2.hi));
@@ -131,7 +131,7 @@ fn factor_bound(l: &Layer, bx: Interval, by: Interval) -> Interval {
         Footprint::Whole => false,
         Footprint::Disk(c) => {
             // Covered pixels have `r < c`.
-            if !(r.lo < c) {
+            if r.lo >= c {
                 return p(1.0);
             }
             r.hi = r.hi.min(c);
@@ -139,7 +139,7 @@ fn factor_bound(l: &Layer, bx: Interval, by: Interval) -> Interval {
         }
         Footprint::Band(c) => {
             // Covered pixels have `|y| < c` (a NaN `y` is not covered).
-            if !(y.abs().lo < c) {
+            if y.abs().lo >= c {
                 return p(1.0);
             }
             y = Interval::new(y.lo.max(-c), y.hi.min(c));
@@ -149,7 +149,7 @@ fn factor_bound(l: &Layer, bx: Interval, by: Interval) -> Interval {
     let v = l.tape.bound(&[r, x, y, phi]);
     let f = match l.kind {
         MetricKind::Index => v,
-        MetricKind::Intensity => p(1.0).div(v),
+        MetricKind::Intensity => p(1.0) / v,
     };
     if partial { f.hull(p(1.0)) } else { f }
 }

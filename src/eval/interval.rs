@@ -103,24 +103,36 @@ impl Interval {
         }
         Interval { lo, hi, ..self }
     }
+}
 
-    pub fn add(self, o: Interval) -> Interval {
+impl std::ops::Add for Interval {
+    type Output = Interval;
+    fn add(self, o: Interval) -> Interval {
         Interval::of(&[self.lo + o.lo, self.hi + o.hi], self.nan || o.nan)
     }
+}
 
-    pub fn sub(self, o: Interval) -> Interval {
+impl std::ops::Sub for Interval {
+    type Output = Interval;
+    fn sub(self, o: Interval) -> Interval {
         Interval::of(&[self.lo - o.hi, self.hi - o.lo], self.nan || o.nan)
     }
+}
 
-    pub fn mul(self, o: Interval) -> Interval {
+impl std::ops::Mul for Interval {
+    type Output = Interval;
+    fn mul(self, o: Interval) -> Interval {
         let (a, b) = (self, o);
         Interval::of(
             &[a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi],
             a.nan || b.nan,
         )
     }
+}
 
-    pub fn div(self, o: Interval) -> Interval {
+impl std::ops::Div for Interval {
+    type Output = Interval;
+    fn div(self, o: Interval) -> Interval {
         let (a, b) = (self, o);
         if !(b.lo > 0.0 || b.hi < 0.0) {
             return Interval::ENTIRE;
@@ -130,15 +142,20 @@ impl Interval {
             a.nan || b.nan,
         )
     }
+}
 
-    pub fn neg(self) -> Interval {
+impl std::ops::Neg for Interval {
+    type Output = Interval;
+    fn neg(self) -> Interval {
         Interval {
             lo: -self.hi,
             hi: -self.lo,
             nan: self.nan,
         }
     }
+}
 
+impl Interval {
     pub fn abs(self) -> Interval {
         let (lo, hi) = if self.lo >= 0.0 {
             (self.lo, self.hi)
@@ -165,11 +182,7 @@ impl Interval {
         } else {
             Interval::of(&[p(self.lo), p(self.hi)], self.nan)
         };
-        if n > 0 {
-            up
-        } else {
-            Interval::point(1.0).div(up)
-        }
+        if n > 0 { up } else { Interval::point(1.0) / up }
     }
 
     pub fn sqrt(self) -> Interval {
@@ -201,7 +214,7 @@ impl Interval {
     /// corners, so `b^e`'s are; otherwise every number. `pow(x, 0)` and
     /// `pow(1, y)` are 1 even for a NaN `x` or `y`.
     pub fn powf(self, e: Interval) -> Interval {
-        if !(self.lo > 0.0) {
+        if self.lo <= 0.0 {
             return Interval::ENTIRE;
         }
         let (b, e2) = (self, e);
@@ -292,10 +305,10 @@ impl Interval {
 /// A binary operator on intervals ([`super::ops::binary`]).
 fn binary(op: BinOp, a: Interval, b: Interval) -> Interval {
     match op {
-        BinOp::Add => a.add(b),
-        BinOp::Sub => a.sub(b),
-        BinOp::Mul => a.mul(b),
-        BinOp::Div => a.div(b),
+        BinOp::Add => a + b,
+        BinOp::Sub => a - b,
+        BinOp::Mul => a * b,
+        BinOp::Div => a / b,
         BinOp::Pow => a.powf(b),
         // A truth value, 0 or 1, whatever the operands.
         BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => {
@@ -336,7 +349,7 @@ impl Tape {
                 }
                 Op::Neg => {
                     let a = stack.pop().expect("a compiled tape");
-                    stack.push(a.neg());
+                    stack.push(-a);
                 }
                 Op::PowI(n) => {
                     let a = stack.pop().expect("a compiled tape");
@@ -517,6 +530,6 @@ mod tests {
         assert!(!b.nan);
         // The rally's `1 / r` over r in [2, 4]: [0.25, 0.5] exactly.
         let one = Interval::point(1.0);
-        assert_eq!(one.div(Interval::new(2.0, 4.0)), Interval::new(0.25, 0.5));
+        assert_eq!(one / Interval::new(2.0, 4.0), Interval::new(0.25, 0.5));
     }
 }
