@@ -21,7 +21,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use stmc::emit::slices;
 use stmc::place::volume::VolumeModel;
-use stmc::resolve::volume::Start3;
+use stmc::resolve::volume::{Start3, Vec3};
 use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
 use stmc::verify::volume::judge::{IMAGE_RTOL, ode_options};
@@ -127,8 +127,8 @@ fn fisheye(n: usize) {
             let r = scale * (0.625 + 0.375 * ((i * 7919) % n) as f64 / n as f64);
             let tilt = (80.0 * t).to_radians();
             Start3 {
-                pos: [r, 0.0, 0.0],
-                heading: [0.0, tilt.cos(), tilt.sin()],
+                pos: Vec3::new(r, 0.0, 0.0),
+                heading: Vec3::new(0.0, tilt.cos(), tilt.sin()),
             }
         })
         .collect();
@@ -144,12 +144,7 @@ fn fisheye(n: usize) {
     let miss = runs
         .iter()
         .zip(&starts)
-        .map(|(t, s)| {
-            (0..3)
-                .map(|i| (t.end.pos[i] - s.pos[i]).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        })
+        .map(|(t, s)| (t.end.pos - s.pos).norm())
         .fold(0.0, f64::max);
     println!(
         "fisheye3d, {n} robots for one period ({period:.0} s), field: {:.3} s wall, {:.3} s CPU; worst return {miss:.3} um",
@@ -188,12 +183,7 @@ fn fisheye(n: usize) {
             let d = runs
                 .iter()
                 .zip(&reference)
-                .map(|(a, b)| {
-                    (0..3)
-                        .map(|i| (a.end.pos[i] - b.end.pos[i]).powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                })
+                .map(|(a, b)| (a.end.pos - b.end.pos).norm())
                 .fold(0.0, f64::max);
             let pts: usize = runs.iter().map(|t| t.path.len()).sum();
             let pts0: usize = reference.iter().map(|t| t.path.len()).sum();

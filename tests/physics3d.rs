@@ -8,7 +8,9 @@ use std::f64::consts::PI;
 
 use ode::dopri::{self, Solution};
 use stmc::place::volume::VolumeModel;
+use stmc::resolve::volume::Vec3;
 use stmc::verify::volume::Model3;
+use stmc::verify::volume::robot::parts;
 
 /// A volume with one placement (scale or radius 1 mm), background 1.
 fn volume(placement: &str) -> VolumeModel {
@@ -27,11 +29,11 @@ fn opts(rtol: f64) -> dopri::Options {
     }
 }
 
-fn run(f: &VolumeModel, m: &Model3, p: [f64; 3], chi: [f64; 3], t: f64, rtol: f64) -> Solution<9> {
+fn run(f: &VolumeModel, m: &Model3, p: Vec3, chi: Vec3, t: f64, rtol: f64) -> Solution<9> {
     let s = dopri::integrate(
         |_, y| m.rhs(f, y),
         0.0,
-        Model3::state(p, unit(chi)),
+        Model3::state(p, chi.normalize()),
         t,
         &opts(rtol),
         &mut [],
@@ -40,45 +42,20 @@ fn run(f: &VolumeModel, m: &Model3, p: [f64; 3], chi: [f64; 3], t: f64, rtol: f6
     s
 }
 
-fn unit(a: [f64; 3]) -> [f64; 3] {
-    let n = dot(a, a).sqrt();
-    a.map(|c| c / n)
+fn pos(y: &[f64; 9]) -> Vec3 {
+    parts(y).0
 }
 
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn pos(y: &[f64; 9]) -> [f64; 3] {
-    [y[0], y[1], y[2]]
-}
-
-fn heading(y: &[f64; 9]) -> [f64; 3] {
-    unit([y[3], y[4], y[5]])
+fn heading(y: &[f64; 9]) -> Vec3 {
+    parts(y).1.normalize()
 }
 
 /// Starts off every coordinate plane, with headings out of every plane (µm).
-const STARTS: [([f64; 3], [f64; 3]); 4] = [
-    ([700.0, 300.0, 400.0], [-0.2, 1.0, 0.3]),
-    ([-500.0, 450.0, -350.0], [0.6, 0.4, 0.7]),
-    ([350.0, -600.0, 550.0], [0.1, -0.5, -0.9]),
-    ([-420.0, -380.0, -610.0], [0.9, -0.3, 0.2]),
+const STARTS: [(Vec3, Vec3); 4] = [
+    (Vec3::new(700.0, 300.0, 400.0), Vec3::new(-0.2, 1.0, 0.3)),
+    (Vec3::new(-500.0, 450.0, -350.0), Vec3::new(0.6, 0.4, 0.7)),
+    (Vec3::new(350.0, -600.0, 550.0), Vec3::new(0.1, -0.5, -0.9)),
+    (Vec3::new(-420.0, -380.0, -610.0), Vec3::new(0.9, -0.3, 0.2)),
 ];
 
 #[test]
@@ -109,22 +86,22 @@ fn n_r_cross_chi_is_conserved_in_spherically_symmetric_metrics() {
             );
             let l = |y: &[f64; 9]| {
                 let n = 1.0 / f.intensity(pos(y));
-                cross(pos(y), heading(y)).map(|c| n * c)
+                pos(y).cross(&heading(y)) * n
             };
             let l0 = l(&s.y[0]);
             let worst =
                 s.y.iter()
-                    .map(|y| norm(sub(l(y), l0)) / norm(l0))
+                    .map(|y| (l(y) - l0).norm() / l0.norm())
                     .fold(0.0, f64::max);
             assert!(
                 worst < 1e-10,
                 "{placement} from {p:?}: |dL|/|L| = {worst:e}"
             );
             // And so the path stays in its plane: its height over it is rounding.
-            let nrm = unit(l0);
+            let nrm = l0.normalize();
             let off =
                 s.y.iter()
-                    .map(|y| dot(pos(y), nrm).abs())
+                    .map(|y| pos(y).dot(&nrm).abs())
                     .fold(0.0, f64::max);
             assert!(off < 1e-7, "{placement}: {off} um out of the plane");
         }
@@ -138,19 +115,19 @@ fn rally_radius_decays_as_r0_exp_minus_k_t_cos_a0_in_3d() {
     let k = 10.0;
     let m = Model3::geodesic(k);
     for (p, tilt) in STARTS {
-        let rhat = unit(p);
+        let rhat = p.normalize();
         // A direction perpendicular to r: the plane of motion, tilted.
-        let u = unit(cross(rhat, unit(tilt)));
+        let u = rhat.cross(&tilt.normalize()).normalize();
         for a0_deg in [-80.0f64, -45.0, 0.0, 30.0, 70.0, 85.0] {
             let a0 = a0_deg.to_radians();
-            let chi: [f64; 3] = std::array::from_fn(|i| -a0.cos() * rhat[i] + a0.sin() * u[i]);
-            let r0 = norm(p);
+            let chi = rhat * -a0.cos() + u * a0.sin();
+            let r0 = p.norm();
             let rate = k / 1000.0 * a0.cos();
             let t_max = 10f64.ln() / rate; // down to r0 / 10
             let s = run(&f, &m, p, chi, t_max, 1e-12);
             for i in 1..=10 {
                 let t = t_max * f64::from(i) / 10.0;
-                let r = norm(pos(&s.sample(t)));
+                let r = pos(&s.sample(t)).norm();
                 let want = r0 * (-rate * t).exp();
                 assert!(
                     ((r - want) / want).abs() < 1e-6,
@@ -171,12 +148,12 @@ fn fisheye_returns_every_robot_to_its_start_pose_in_any_plane() {
     for (p, chi) in STARTS {
         let s = run(&f, &m, p, chi, period, 1e-12);
         let end = s.y_last();
-        let d = norm(sub(pos(&end), p));
+        let d = (pos(&end) - p).norm();
         assert!(d < 1e-6 * 1000.0, "from {p:?}: {d} um from the start");
-        let dh = norm(sub(heading(&end), unit(chi)));
+        let dh = (heading(&end) - chi.normalize()).norm();
         assert!(dh < 1e-6, "from {p:?}: heading off by {dh}");
         // Half a period is not a return: the law is not met trivially.
-        let half = norm(sub(pos(&s.sample(period / 2.0)), p));
+        let half = (pos(&s.sample(period / 2.0)) - p).norm();
         assert!(half > 100.0, "from {p:?}: {half}");
     }
 }
@@ -187,25 +164,25 @@ fn exact_deflection_lens_turns_by_theta_in_a_tilted_plane_of_incidence() {
     let m = Model3::geodesic(k);
     // The plane of incidence: spanned by the incoming direction d and the
     // impact offset u, both tilted out of every coordinate plane.
-    let d = unit([0.8, 0.35, -0.45]);
-    let u = unit(cross(d, unit([0.2, -0.4, 0.9])));
+    let d = Vec3::new(0.8, 0.35, -0.45).normalize();
+    let u = d.cross(&Vec3::new(0.2, -0.4, 0.9).normalize()).normalize();
     for theta_deg in [90.0f64, 60.0] {
         let f = volume(&format!(
             "lens l: turn {theta_deg} deg in lens at (0, 0, 0) mm radius 1 mm"
         ));
         for b in [0.1, 0.3, 0.5, 0.7, 0.9] {
-            let p: [f64; 3] = std::array::from_fn(|i| -3000.0 * d[i] + 1000.0 * b * u[i]);
+            let p = d * -3000.0 + u * (1000.0 * b);
             // Outside the lens the intensity is 1: k µm/s. Enough time to get out.
             let s = run(&f, &m, p, d, 9000.0 / k, 1e-11);
             let end = s.y_last();
-            assert!(norm(pos(&end)) > 2000.0, "b = {b}: still near the lens");
-            let turned = dot(heading(&end), d).clamp(-1.0, 1.0).acos().to_degrees();
+            assert!(pos(&end).norm() > 2000.0, "b = {b}: still near the lens");
+            let turned = heading(&end).dot(&d).clamp(-1.0, 1.0).acos().to_degrees();
             assert!(
                 (turned - theta_deg).abs() < 0.05,
                 "theta {theta_deg}, b = {b}: turned {turned} deg"
             );
             // In the plane of incidence.
-            let out = dot(heading(&end), cross(d, u)).abs();
+            let out = heading(&end).dot(&d.cross(&u)).abs();
             assert!(out < 1e-9, "b = {b}: {out} out of the plane");
         }
     }
@@ -230,7 +207,10 @@ fn a_field_independent_of_z_reproduces_the_2d_robot_at_zero_elevation() {
     ] {
         // The right-hand sides agree to rounding in the plane z = 0.
         let d2 = m2.rhs(&f2, &[x, y, th]);
-        let d3 = m3.rhs(&f3, &Model3::state([x, y, 0.0], [th.cos(), th.sin(), 0.0]));
+        let d3 = m3.rhs(
+            &f3,
+            &Model3::state(Vec3::new(x, y, 0.0), Vec3::new(th.cos(), th.sin(), 0.0)),
+        );
         let turn = [-th.sin() * d2[2], th.cos() * d2[2]];
         for (a, b) in [
             (d2[0], d3[0]),
@@ -255,8 +235,8 @@ fn a_field_independent_of_z_reproduces_the_2d_robot_at_zero_elevation() {
         let s3 = run(
             &f3,
             &m3,
-            [x, y, 0.0],
-            [th.cos(), th.sin(), 0.0],
+            Vec3::new(x, y, 0.0),
+            Vec3::new(th.cos(), th.sin(), 0.0),
             400.0,
             1e-12,
         );
@@ -283,7 +263,7 @@ fn the_finite_model_converges_on_the_geodesic_as_delta_squared() {
         .iter()
         .map(|&dl| {
             let e = run(&f, &Model3::finite(k, dl), p, chi, t, 1e-12).y_last();
-            norm(sub(pos(&e), pos(&g)))
+            (pos(&e) - pos(&g)).norm()
         })
         .collect();
     // Least-squares slope of log error against log delta.

@@ -6,9 +6,10 @@
 mod common;
 
 use stmc::place::volume::VolumeModel;
+use stmc::resolve::volume::Vec3;
 
 /// Points spread through the box and a little beyond it, deterministic.
-fn points(ext: [[f64; 2]; 3], n: usize) -> Vec<[f64; 3]> {
+fn points(ext: [[f64; 2]; 3], n: usize) -> Vec<Vec3> {
     let mut x = 0x2545_f491_4f6c_dd1du64;
     let mut next = move || {
         x ^= x << 13;
@@ -17,9 +18,7 @@ fn points(ext: [[f64; 2]; 3], n: usize) -> Vec<[f64; 3]> {
         (x >> 11) as f64 / (1u64 << 53) as f64
     };
     (0..n)
-        .map(|_| {
-            std::array::from_fn(|i| ext[i][0] - 50.0 + (ext[i][1] - ext[i][0] + 100.0) * next())
-        })
+        .map(|_| Vec3::from_fn(|i, _| ext[i][0] - 50.0 + (ext[i][1] - ext[i][0] + 100.0) * next()))
         .collect()
 }
 
@@ -29,7 +28,7 @@ fn check(src: &str) {
         let model = VolumeModel::new(&p, v);
         let pts = points(model.extent_um, 4000);
         for q in pts.chunks_exact(4) {
-            let q: [[f64; 3]; 4] = [q[0], q[1], q[2], q[3]];
+            let q: [Vec3; 4] = [q[0], q[1], q[2], q[3]];
             let got = model.intensity4(q);
             for j in 0..4 {
                 let want = model.intensity(q[j]);
@@ -42,12 +41,12 @@ fn check(src: &str) {
             }
         }
         // Four sensors around one point (a robot's, half a width apart), and the centre itself.
-        for c in [[0.0, 0.0, 0.0], [10.0, -3.0, 7.0]] {
+        for c in [Vec3::zeros(), Vec3::new(10.0, -3.0, 7.0)] {
             let q = [
-                [c[0] + 10.0, c[1], c[2]],
-                [c[0] - 10.0, c[1], c[2]],
+                c + Vec3::x() * 10.0,
+                c - Vec3::x() * 10.0,
                 c,
-                [c[0], c[1], c[2] - 10.0],
+                c - Vec3::z() * 10.0,
             ];
             let got = model.intensity4(q);
             for j in 0..4 {

@@ -7,6 +7,7 @@ mod common;
 
 use stmc::emit::slices;
 use stmc::place::volume::VolumeModel;
+use stmc::resolve::volume::Vec3;
 use stmc::verify::volume::{Scene3, VoxelField};
 
 /// A program with one volume (box 1.2 x 1 x 0.8 mm, voxels of 40 um) holding `body`.
@@ -29,7 +30,7 @@ fn image(p: &stmc::resolve::program::Program) -> (VolumeModel, VoxelField, f64) 
 }
 
 /// Points spread through the box (and a little beyond it), deterministic.
-fn points(ext: [[f64; 2]; 3], n: usize) -> Vec<[f64; 3]> {
+fn points(ext: [[f64; 2]; 3], n: usize) -> Vec<Vec3> {
     let mut x = 0x9e37_79b9_7f4a_7c15u64;
     let mut next = move || {
         x ^= x << 13;
@@ -38,7 +39,7 @@ fn points(ext: [[f64; 2]; 3], n: usize) -> Vec<[f64; 3]> {
         (x >> 11) as f64 / (1u64 << 53) as f64
     };
     (0..n)
-        .map(|_| std::array::from_fn(|i| ext[i][0] + (ext[i][1] - ext[i][0]) * next()))
+        .map(|_| Vec3::from_fn(|i, _| ext[i][0] + (ext[i][1] - ext[i][0]) * next()))
         .collect()
 }
 
@@ -103,8 +104,8 @@ fn beyond_the_outermost_centres_the_image_is_constant_across_the_face() {
     let (model, img, _) = image(&p);
     let e = model.extent_um;
     // 10 um from the top face (z), inside the box but beyond the last centre.
-    let q = [0.1 * e[0][1], 0.2 * e[1][0], e[2][1] - 10.0];
-    let below = [q[0], q[1], e[2][1] - 20.0];
+    let q = Vec3::new(0.1 * e[0][1], 0.2 * e[1][0], e[2][1] - 10.0);
+    let below = Vec3::new(q.x, q.y, e[2][1] - 20.0);
     let (i, g) = img.intensity_grad(q);
     assert_eq!(g[2], 0.0);
     assert!((i - img.intensity(below)).abs() < 1e-15);

@@ -8,7 +8,7 @@ mod common;
 use ode::dopri;
 use stmc::emit::slices;
 use stmc::place::volume::VolumeModel;
-use stmc::resolve::volume::Start3;
+use stmc::resolve::volume::{Start3, Vec3};
 use stmc::verify::profile_period::period;
 use stmc::verify::volume::Model3;
 use stmc::verify::volume::simulate::{Queries3, simulate3_with};
@@ -58,8 +58,8 @@ fn a_ray_in_a_grin_channel_has_the_exact_period_in_any_plane() {
         let t = tilt.to_radians();
         let (s, c) = theta.sin_cos();
         let start = Start3 {
-            pos: [-3900.0, 0.0, 0.0],
-            heading: [c, s * t.sin(), s * t.cos()],
+            pos: Vec3::new(-3900.0, 0.0, 0.0),
+            heading: Vec3::new(c, s * t.sin(), s * t.cos()),
         };
         let tr = simulate3_with(&Model3::geodesic(k), &model, start, 600.0, &o, &q, None);
         let got = tr.period.expect("oscillates");
@@ -70,8 +70,8 @@ fn a_ray_in_a_grin_channel_has_the_exact_period_in_any_plane() {
     }
     // A robot along the axis does not oscillate: no period.
     let along = Start3 {
-        pos: [-3900.0, 0.0, 0.0],
-        heading: [1.0, 0.0, 0.0],
+        pos: Vec3::new(-3900.0, 0.0, 0.0),
+        heading: Vec3::x(),
     };
     let tr = simulate3_with(&Model3::geodesic(k), &model, along, 300.0, &o, &q, None);
     assert_eq!(tr.period, None);

@@ -7,7 +7,7 @@
 mod common;
 
 use ode::dopri;
-use stmc::resolve::volume::Start3;
+use stmc::resolve::volume::{Start3, Vec3};
 use stmc::verify::noise::Kicks;
 use stmc::verify::rng::derive;
 use stmc::verify::volume::Scene3;
@@ -18,12 +18,12 @@ use stmc::verify::volume::simulate::{Outcome3, Queries3, simulate3_with};
 struct Uniform(f64);
 
 impl Scene3 for Uniform {
-    fn intensity(&self, _: [f64; 3]) -> f64 {
+    fn intensity(&self, _: Vec3) -> f64 {
         self.0
     }
 
-    fn intensity_grad(&self, _: [f64; 3]) -> (f64, [f64; 3]) {
-        (self.0, [0.0; 3])
+    fn intensity_grad(&self, _: Vec3) -> (f64, Vec3) {
+        (self.0, Vec3::zeros())
     }
 
     fn extent_um(&self) -> [[f64; 2]; 3] {
@@ -41,14 +41,10 @@ fn opts() -> dopri::Options {
     }
 }
 
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
 /// Start at the centre, heading (2, -1, 2) / 3: off every coordinate plane.
 const START: Start3 = Start3 {
-    pos: [0.0; 3],
-    heading: [2.0 / 3.0, -1.0 / 3.0, 2.0 / 3.0],
+    pos: Vec3::new(0.0, 0.0, 0.0),
+    heading: Vec3::new(2.0 / 3.0, -1.0 / 3.0, 2.0 / 3.0),
 };
 
 /// `n` noisy runs of `model` for `t` s in uniform light, as a volume's samples
@@ -66,7 +62,7 @@ fn runs(model: &Model3, rotation: f64, position: f64, t: f64, n: u64) -> Vec<Sta
             let q = Queries3::default();
             let tr = simulate3_with(model, &Uniform(1.0), START, t, &opts(), &q, Some(&kicks));
             assert_eq!(tr.outcome, Outcome3::Timeout);
-            assert!((dot(tr.end.heading, tr.end.heading) - 1.0).abs() < 1e-12);
+            assert!((tr.end.heading.norm_squared() - 1.0).abs() < 1e-12);
             tr.end
         })
         .collect()
@@ -85,7 +81,7 @@ fn a_heading_diffuses_on_the_sphere_at_the_stated_rate() {
     let (dr, t, n) = (0.01, 25.0, 6000);
     for model in [Model3::geodesic(1.0), Model3::finite(1.0, 10.0)] {
         let ends = runs(&model, dr, 0.0, t, n);
-        let c: Vec<f64> = ends.iter().map(|e| dot(e.heading, START.heading)).collect();
+        let c: Vec<f64> = ends.iter().map(|e| e.heading.dot(&START.heading)).collect();
         let mean = c.iter().sum::<f64>() / n as f64;
         let p2 = c.iter().map(|c| 1.5 * c * c - 0.5).sum::<f64>() / n as f64;
         let (want, want2) = ((-2.0 * dr * t).exp(), (-6.0 * dr * t).exp());
@@ -108,7 +104,7 @@ fn a_heading_diffuses_on_the_sphere_at_the_stated_rate() {
 fn a_still_robot_spreads_as_6_d_t() {
     let (d, t, n) = (0.5, 20.0, 4000);
     let ends = runs(&Model3::geodesic(0.0), 0.0, d, t, n);
-    let msd = ends.iter().map(|e| dot(e.pos, e.pos)).sum::<f64>() / n as f64;
+    let msd = ends.iter().map(|e| e.pos.norm_squared()).sum::<f64>() / n as f64;
     let exact = 6.0 * d * t;
     assert!((msd / exact - 1.0).abs() < 0.05, "{msd} vs {exact}");
     for axis in 0..3 {
@@ -130,8 +126,8 @@ fn a_turn_bias_veers_right_on_a_circle() {
             ..base
         };
         let start = Start3 {
-            pos: [0.0; 3],
-            heading: [1.0, 0.0, 0.0],
+            pos: Vec3::zeros(),
+            heading: Vec3::x(),
         };
         let tr = stmc::verify::volume::simulate3(
             &m,

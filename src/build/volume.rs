@@ -10,7 +10,7 @@ use crate::place::volume::VolumeModel;
 use crate::png::{Pixels, encode};
 use crate::report::volume::VolumeReport;
 use crate::resolve::program::Program;
-use crate::resolve::volume::{ExpectKind3, Volume};
+use crate::resolve::volume::{ExpectKind3, Vec3, Volume};
 use crate::units::{percent, show};
 use crate::verify::volume::{VoxelField, run_volume};
 
@@ -37,8 +37,8 @@ fn box_text(v: &Volume) -> String {
     )
 }
 
-fn point(p: [f64; 3]) -> String {
-    format!("({}, {}, {}) um", show(p[0]), show(p[1]), show(p[2]))
+fn point(p: Vec3) -> String {
+    format!("({}, {}, {}) um", show(p.x), show(p.y), show(p.z))
 }
 
 /// Robots and targets inside the box.
@@ -46,7 +46,7 @@ fn check(v: &Volume, model: &VolumeModel) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     for b in &v.verifies {
         for g in &b.groups {
-            let outside: Vec<[f64; 3]> = g
+            let outside: Vec<Vec3> = g
                 .starts
                 .iter()
                 .map(|s| s.pos)
@@ -162,7 +162,7 @@ pub fn build_volume(program: &Program, v: &Volume) -> Result<BuiltVolume, Vec<Di
 impl BuiltVolume {
     /// The slices' sidecar, `NAME.z.json`: what a user needs to place them.
     pub fn sidecar(&self, v: &Volume) -> String {
-        let first = slices::voxel_centre(v, 0, 0, 0);
+        let first: [f64; 3] = slices::voxel_centre(v, 0, 0, 0).into();
         let value = serde_json::json!({
             "volume": v.name,
             "slices": format!("{}.z", v.name),

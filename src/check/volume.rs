@@ -6,7 +6,7 @@ use super::adjacency::{Joint, TOLERANCE};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::place::volume::{Layer3, VolumeModel};
 use crate::resolve::program::Footprint;
-use crate::resolve::volume::Volume;
+use crate::resolve::volume::{Vec3, Volume};
 
 /// Rim samples per lens (about 1.6 degrees apart).
 const SAMPLES: usize = 16_000;
@@ -20,18 +20,18 @@ fn mismatch(n_a: f64, n_b: f64) -> f64 {
 }
 
 /// The factor at lens-local unit direction `u` on a rim of `c` radii.
-fn rim(l: &Layer3, c: f64, u: [f64; 3]) -> f64 {
-    let (x, y, z) = (c * u[0], c * u[1], c * u[2]);
+fn rim(l: &Layer3, c: f64, u: Vec3) -> f64 {
+    let [x, y, z]: [f64; 3] = (u * c).into();
     l.factor(&[c, x, y, y.atan2(x), z])
 }
 
 /// `k`-th of `n` points spread evenly over the unit sphere.
-fn fibonacci(k: usize, n: usize) -> [f64; 3] {
+fn fibonacci(k: usize, n: usize) -> Vec3 {
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
     let s = (1.0 - z * z).sqrt();
     let t = golden * k as f64;
-    [s * t.cos(), s * t.sin(), z]
+    Vec3::new(s * t.cos(), s * t.sin(), z)
 }
 
 fn fmt(v: f64) -> String {
@@ -102,8 +102,8 @@ pub fn check(v: &Volume, model: &VolumeModel) -> (Vec<Joint>, Vec<Diagnostic>) {
             let (Some(ra), Some(rb)) = (a.reach(), b.reach()) else {
                 continue;
             };
-            let dv: [f64; 3] = std::array::from_fn(|k| b.centre[k] - a.centre[k]);
-            let d = (dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]).sqrt();
+            let dv = b.centre - a.centre;
+            let d = dv.norm();
             let touch_tol = 1e-9 * (ra + rb);
             if d < ra + rb - touch_tol {
                 if !(a.compose || b.compose) {
@@ -118,18 +118,16 @@ pub fn check(v: &Volume, model: &VolumeModel) -> (Vec<Joint>, Vec<Diagnostic>) {
             }
             if d <= ra + rb + touch_tol {
                 // The touching point, on each rim, in each lens's own frame.
-                let on = |l: &Layer3, dir: [f64; 3]| {
+                let on = |l: &Layer3, dir: Vec3| {
                     let Footprint::Disk(c) = l.footprint else {
                         return 1.0;
                     };
-                    let u = l
-                        .frame
-                        .map(|axis| axis[0] * dir[0] + axis[1] * dir[1] + axis[2] * dir[2]);
-                    rim(l, c, u)
+                    let [ex, ey, ez] = l.frame;
+                    rim(l, c, Vec3::new(ex.dot(&dir), ey.dot(&dir), ez.dot(&dir)))
                 };
-                let unit = dv.map(|c| c / d);
+                let unit = dv / d;
                 let na = on(a, unit);
-                let nb = on(b, unit.map(|c| -c));
+                let nb = on(b, -unit);
                 let m = mismatch(na, nb);
                 joints.push(Joint {
                     a: a.name.clone(),

@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use crate::place::volume::VolumeModel;
-use crate::resolve::volume::Volume;
+use crate::resolve::volume::{Vec3, Volume};
 
 #[derive(Clone, Debug)]
 pub struct Slices {
@@ -23,14 +23,14 @@ pub struct Slices {
 }
 
 /// The centre of voxel `(i, j, k)` (`j` counts rows from the top), µm.
-pub fn voxel_centre(v: &Volume, i: usize, j: usize, k: usize) -> [f64; 3] {
+pub fn voxel_centre(v: &Volume, i: usize, j: usize, k: usize) -> Vec3 {
     let [ex, ey, ez] = v.extent_um;
     let h = v.voxel_um;
-    [
+    Vec3::new(
         ex[0] + (i as f64 + 0.5) * h,
         ey[1] - (j as f64 + 0.5) * h,
         ez[0] + (k as f64 + 0.5) * h,
-    ]
+    )
 }
 
 /// Sample every voxel centre (slices in parallel, the same values on any number
@@ -44,7 +44,8 @@ pub fn sample(model: &VolumeModel, v: &Volume) -> Slices {
             let mut out = Vec::with_capacity(nx * ny);
             let mut layers = Vec::with_capacity(model.layers.len());
             for j in 0..ny {
-                let [_, y, z] = voxel_centre(v, 0, j, k);
+                let c = voxel_centre(v, 0, j, k);
+                let (y, z) = (c.y, c.z);
                 layers.clear();
                 layers
                     .extend((0..model.layers.len()).filter(|&l| model.layers[l].reaches_row(y, z)));

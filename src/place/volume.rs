@@ -5,7 +5,7 @@ use crate::eval::lanes::{Lanes4, lanewise};
 use crate::eval::{Dual3, Scalar, Tape};
 use crate::ir::MetricKind;
 use crate::resolve::program::{Footprint, Local, Program};
-use crate::resolve::volume::{Placed3, Volume};
+use crate::resolve::volume::{Placed3, Vec3, Volume};
 
 /// One metric placed in a volume: its tape and the map to lens-local coordinates.
 #[derive(Clone, Debug)]
@@ -13,10 +13,10 @@ pub struct Layer3 {
     pub name: String,
     pub tape: Tape,
     pub kind: MetricKind,
-    pub centre: [f64; 3],
+    pub centre: Vec3,
     pub size: f64,
     /// Rows: local x, y, z axes in the volume.
-    pub frame: [[f64; 3]; 3],
+    pub frame: [Vec3; 3],
     pub footprint: Footprint,
     pub is_lens: bool,
     pub compose: bool,
@@ -73,7 +73,7 @@ impl Layer3 {
     pub fn locals<S: Scalar>(&self, p: [S; 3]) -> [S; 5] {
         let inv = S::constant(self.inv_size);
         let d: [S; 3] = std::array::from_fn(|i| p[i] - S::constant(self.centre[i]));
-        let along = |a: [f64; 3]| {
+        let along = |a: Vec3| {
             (d[0] * S::constant(a[0]) + d[1] * S::constant(a[1]) + d[2] * S::constant(a[2])) * inv
         };
         let (x, y, z) = (
@@ -124,12 +124,12 @@ impl Layer3 {
     /// `index` at four points, bit for bit, multiplied into `n` where inside:
     /// one walk of the tape on lanes when the body allows it, else one per point.
     #[inline]
-    fn index4_into(&self, p: &[[f64; 3]; 4], n: &mut [f64; 4]) {
+    fn index4_into(&self, p: &[Vec3; 4], n: &mut [f64; 4]) {
         let mut loc = [[0.0; 5]; 4];
         let mut inside = [false; 4];
         let mut first = None;
         for j in 0..4 {
-            loc[j] = self.locals(p[j]);
+            loc[j] = self.locals(p[j].into());
             inside[j] = self.inside(&loc[j]);
             if inside[j] && first.is_none() {
                 first = Some(j);
@@ -197,10 +197,10 @@ impl VolumeModel {
 
     /// `intensity` where only `layers` (indices) may reach `p`: the same bits
     /// when the others' footprints do not hold it.
-    pub fn intensity_among(&self, p: [f64; 3], layers: &[usize]) -> f64 {
+    pub fn intensity_among(&self, p: Vec3, layers: &[usize]) -> f64 {
         let mut n = 1.0;
         for &i in layers {
-            if let Some(f) = self.layers[i].index(p) {
+            if let Some(f) = self.layers[i].index(p.into()) {
                 n *= f;
             }
         }
@@ -208,12 +208,12 @@ impl VolumeModel {
     }
 
     /// The intensity robots see, `background / n`.
-    pub fn intensity(&self, p: [f64; 3]) -> f64 {
-        self.background / self.index(p)
+    pub fn intensity(&self, p: Vec3) -> f64 {
+        self.background / self.index(p.into())
     }
 
     /// `intensity` at four points (a finite robot's sensors), bit for bit.
-    pub fn intensity4(&self, p: [[f64; 3]; 4]) -> [f64; 4] {
+    pub fn intensity4(&self, p: [Vec3; 4]) -> [f64; 4] {
         let mut n = [1.0f64; 4];
         for l in &self.layers {
             l.index4_into(&p, &mut n);
@@ -223,18 +223,18 @@ impl VolumeModel {
     }
 
     /// The intensity and its exact gradient (µm⁻¹).
-    pub fn intensity_grad(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+    pub fn intensity_grad(&self, p: Vec3) -> (f64, Vec3) {
         let x: [Dual3; 3] = std::array::from_fn(|i| {
             let mut d = [0.0; 3];
             d[i] = 1.0;
             Dual3::new(p[i], d)
         });
         let i = Dual3::constant(self.background) / self.index(x);
-        (i.v, i.d)
+        (i.v, i.d.into())
     }
 
     /// Whether a point lies inside the box.
-    pub fn contains(&self, p: [f64; 3]) -> bool {
+    pub fn contains(&self, p: Vec3) -> bool {
         (0..3).all(|i| p[i] >= self.extent_um[i][0] && p[i] <= self.extent_um[i][1])
     }
 }

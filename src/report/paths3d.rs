@@ -11,7 +11,7 @@ use super::legend::{Legend, Swatch};
 use super::scale_bar::ScaleBar;
 use super::stroke_font::Lettering;
 use crate::place::volume::VolumeModel;
-use crate::resolve::volume::Volume;
+use crate::resolve::volume::{Vec3, Volume};
 use crate::verify::volume::VolumeBlock;
 use crate::verify::volume::judge::VolumeRun;
 
@@ -70,7 +70,7 @@ pub fn picture(v: &Volume, model: &VolumeModel, white: f64, blocks: &[VolumeBloc
     let band = (lh + 2.0 * legend_margin()).ceil() as usize;
     let height = TITLE + panels_h + band;
     let mut rgb = vec![[255u8; 3]; width * height];
-    let mid: [f64; 3] = std::array::from_fn(|i| 0.5 * (e[i][0] + e[i][1]));
+    let mid = Vec3::from_fn(|i, _| 0.5 * (e[i][0] + e[i][1]));
     for p in &panels {
         for row in 0..p.h {
             for col in 0..p.w {
@@ -95,7 +95,7 @@ pub fn picture(v: &Volume, model: &VolumeModel, white: f64, blocks: &[VolumeBloc
     }
     let robots: Vec<_> = blocks.iter().flat_map(|b| &b.robots).collect();
     for p in &panels {
-        let to_px = |q: [f64; 3]| {
+        let to_px = |q: Vec3| {
             (
                 (p.x0 as f64 + (q[p.axes[0]] - e[p.axes[0]][0]) * scale) as f32,
                 (TITLE as f64 + (e[p.axes[1]][1] - q[p.axes[1]]) * scale) as f32,
@@ -126,7 +126,7 @@ pub fn picture(v: &Volume, model: &VolumeModel, white: f64, blocks: &[VolumeBloc
             path(&r.field, FIELD_WIDTH, 1.0);
         }
         for r in &robots {
-            canvas.disk(to_px(r.start), 2.5, Ink::solid([0, 0, 0]));
+            canvas.disk(to_px(r.start.into()), 2.5, Ink::solid([0, 0, 0]));
         }
     }
     let m = legend_margin();

@@ -4,6 +4,10 @@
 use super::program::{Footprint, Judged, Model, Noise, Quantifier, RobotSpec, Variation};
 use crate::source::Span;
 
+/// A 3D vector (µm for points, unitless for directions): every volume's
+/// positions, headings and axes.
+pub type Vec3 = nalgebra::Vector3<f64>;
+
 /// Most voxels a volume may hold (512³).
 pub const MAX_VOXELS: u64 = 512 * 512 * 512;
 
@@ -32,12 +36,12 @@ pub struct Placed3 {
     pub metric: usize,
     pub args: Vec<f64>,
     pub text: String,
-    pub centre: [f64; 3],
+    pub centre: Vec3,
     /// Radius (lens) or scale, µm.
     pub size: f64,
     /// The lens-local axes in the volume: rows are local x, y, z (orthonormal,
     /// right-handed; local z is `axis`, local x turned by `rotate` about it).
-    pub frame: [[f64; 3]; 3],
+    pub frame: [Vec3; 3],
     pub compose: bool,
     pub footprint: Footprint,
     pub span: Span,
@@ -46,16 +50,16 @@ pub struct Placed3 {
 /// A robot's start: position (µm) and unit heading.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Start3 {
-    pub pos: [f64; 3],
-    pub heading: [f64; 3],
+    pub pos: Vec3,
+    pub heading: Vec3,
 }
 
 impl Start3 {
     /// The unit heading at azimuth `a` (from +x in the xy-plane) and elevation `b`.
-    pub fn direction(a: f64, b: f64) -> [f64; 3] {
+    pub fn direction(a: f64, b: f64) -> Vec3 {
         let (sa, ca) = a.sin_cos();
         let (sb, cb) = b.sin_cos();
-        [cb * ca, cb * sa, sb]
+        Vec3::new(cb * ca, cb * sa, sb)
     }
 }
 
@@ -69,7 +73,7 @@ pub struct RobotGroup3 {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExpectKind3 {
     /// Comes within `within_um` of the target.
-    Arrive { within_um: f64, target: [f64; 3] },
+    Arrive { within_um: f64, target: Vec3 },
     /// The angle between start and end headings is `angle` (≥ 0) within `tol`.
     Turned { angle: f64, tol: f64 },
     /// Comes back within `tol_um` of its start, after going away.

@@ -25,39 +25,20 @@ fn not_in_volume(span: Span, what: &str, help: &str) -> Diagnostic {
         .help(help.to_string())
 }
 
-fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
 /// Local axes for a placement: z along `axis`; x the volume's +x made
 /// perpendicular to it (+y if the axis is along x), then turned by `rotation`.
-pub fn local_frame(axis: [f64; 3], rotation: f64) -> [[f64; 3]; 3] {
-    let n = norm(axis);
-    let ez = axis.map(|c| c / n);
-    let seed = if ez[0].abs() > 0.9 {
-        [0.0, 1.0, 0.0]
+pub fn local_frame(axis: Vec3, rotation: f64) -> [Vec3; 3] {
+    let ez = axis.normalize();
+    let seed = if ez.x.abs() > 0.9 {
+        Vec3::y()
     } else {
-        [1.0, 0.0, 0.0]
+        Vec3::x()
     };
-    let d = seed[0] * ez[0] + seed[1] * ez[1] + seed[2] * ez[2];
-    let ex0 = [
-        seed[0] - d * ez[0],
-        seed[1] - d * ez[1],
-        seed[2] - d * ez[2],
-    ];
-    let ex0 = ex0.map(|c| c / norm(ex0));
-    let ey0 = cross(ez, ex0);
+    let ex0 = (seed - ez * seed.dot(&ez)).normalize();
+    let ey0 = ez.cross(&ex0);
     let (s, c) = rotation.sin_cos();
-    let ex = std::array::from_fn(|i| c * ex0[i] + s * ey0[i]);
-    let ey = cross(ez, ex);
+    let ex = ex0 * c + ey0 * s;
+    let ey = ez.cross(&ex);
     [ex, ey, ez]
 }
 
@@ -133,7 +114,7 @@ impl Resolver<'_> {
             verifies: Vec::new(),
             span: f.name.span,
         };
-        let mut origin: Option<[f64; 3]> = None;
+        let mut origin: Option<Vec3> = None;
         let mut lens_names: HashMap<String, Span> = HashMap::new();
         for s in &f.stmts {
             match s {
@@ -212,7 +193,7 @@ impl Resolver<'_> {
             }
         }
         let side = vol.size_vox.map(|n| f64::from(n) * voxel);
-        let o = origin.unwrap_or([side[0] / 2.0, side[1] / 2.0, side[2] / 2.0]);
+        let o = origin.unwrap_or(Vec3::new(side[0] / 2.0, side[1] / 2.0, side[2] / 2.0));
         vol.extent_um = std::array::from_fn(|i| [-o[i], side[i] - o[i]]);
         for s in &f.stmts {
             if let FieldStmt::Verify(v) = s
@@ -283,11 +264,11 @@ impl Resolver<'_> {
     }
 
     /// A point of the volume, µm: three coordinates.
-    fn point3(&mut self, cx: &Cx, p: &ast::Point, what: &str) -> Option<[f64; 3]> {
+    fn point3(&mut self, cx: &Cx, p: &ast::Point, what: &str) -> Option<Vec3> {
         self.coords3(cx, p, Want::Length, what)
     }
 
-    fn coords3(&mut self, cx: &Cx, p: &ast::Point, want: Want, what: &str) -> Option<[f64; 3]> {
+    fn coords3(&mut self, cx: &Cx, p: &ast::Point, want: Want, what: &str) -> Option<Vec3> {
         if p.is_virtual {
             self.diags.push(
                 Diagnostic::error(
@@ -311,7 +292,7 @@ impl Resolver<'_> {
             return None;
         };
         let c = self.coords_n(cx, p, &[&p.x, &p.y, z], want, what)?;
-        Some([c[0], c[1], c[2]])
+        Some(Vec3::new(c[0], c[1], c[2]))
     }
 
     fn placement3(
@@ -337,7 +318,7 @@ impl Resolver<'_> {
         let resolved = self.resolve_phrase(m, p, None, TimeScope::Volume);
         let mut seen = HashMap::new();
         let (mut at, mut size, mut rotation, mut compose) = (None, None, 0.0, false);
-        let mut axis = Some([0.0, 0.0, 1.0]);
+        let mut axis = Some(Vec3::z());
         for (opt, span) in &p.opts {
             let key = match opt {
                 PlaceOpt::At(_) => "at",
@@ -353,7 +334,7 @@ impl Resolver<'_> {
                 PlaceOpt::Axis(pt) => {
                     axis = self.coords3(cx, pt, Want::Number, "the axis");
                     if let Some(a) = axis
-                        && norm(a) == 0.0
+                        && a.norm() == 0.0
                     {
                         self.diags.push(
                             Diagnostic::error(Code::AxisZero, "the axis has no direction")
@@ -635,7 +616,7 @@ impl Resolver<'_> {
                 }
             }
         }
-        let points: Vec<[f64; 3]> = match &r.layout {
+        let points: Vec<Vec3> = match &r.layout {
             ast::Layout::At(p) => vec![self.point3(cx, p, "a robot's start")?; count],
             ast::Layout::Line(a, b) => {
                 let a = self.point3(cx, a, "the line's start");
@@ -648,7 +629,7 @@ impl Resolver<'_> {
                         } else {
                             i as f64 / (count - 1) as f64
                         };
-                        std::array::from_fn(|k| a[k] + t * (b[k] - a[k]))
+                        a + (b - a) * t
                     })
                     .collect()
             }
@@ -823,7 +804,7 @@ impl Resolver<'_> {
                 let near = g
                     .starts
                     .iter()
-                    .filter(|s| norm(std::array::from_fn(|i| s.pos[i] - target[i])) <= within_um)
+                    .filter(|s| (s.pos - target).norm() <= within_um)
                     .count();
                 if near > 0 {
                     self.diags.push(

@@ -7,19 +7,20 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::robot::{Model3, unit};
+use super::robot::Model3;
 use super::sample;
 use super::simulate::{Outcome3, Queries3, Trajectory3, simulate3_with};
 use super::voxels::VoxelField;
 use crate::place::volume::VolumeModel;
 use crate::resolve::program::{Footprint, Judged, Model, Quantifier};
-use crate::resolve::volume::{Expect3, ExpectKind3, Start3, Verify3, Volume};
+use crate::resolve::volume::{Expect3, ExpectKind3, Start3, Vec3, Verify3, Volume};
 use crate::verify::expect::ExpectResult;
 use crate::verify::measure::returns_away;
 use crate::verify::run::On;
 use crate::verify::sample::{Arrival, SampleStats};
 
-/// Where one robot ended, on one of the two fields.
+/// Where one robot ended, on one of the two fields. Points and headings are the
+/// report's JSON arrays (`[x, y, z]`).
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct VolumeRun {
     /// End position, µm.
@@ -40,7 +41,7 @@ pub struct VolumeRun {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub arrival_s: Option<Arrival>,
     #[serde(skip)]
-    pub path: Vec<(f64, [f64; 3])>,
+    pub path: Vec<(f64, Vec3)>,
 }
 
 /// One robot of a block, as the report shows it: its run on the analytic field
@@ -97,14 +98,9 @@ impl Run3 {
     }
 }
 
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
 /// The angle between two unit vectors, robust near 0 and pi.
-pub fn angle_between(a: [f64; 3], b: [f64; 3]) -> f64 {
-    let c = super::robot::cross(a, b);
-    dot(c, c).sqrt().atan2(dot(a, b))
+pub fn angle_between(a: Vec3, b: Vec3) -> f64 {
+    a.cross(&b).norm().atan2(a.dot(&b))
 }
 
 /// Integrator settings for the robots of a block. In uniform light the error
@@ -305,8 +301,8 @@ fn run_block(
                     (image.samples, image.arrival_s) = s.stats(&texts, i, true);
                 }
                 VolumeRobot {
-                    start: r.start.pos,
-                    heading: unit(r.start.heading),
+                    start: r.start.pos.into(),
+                    heading: r.start.heading.normalize().into(),
                     differs,
                     field,
                     image,
@@ -319,8 +315,8 @@ fn run_block(
 
 fn report_run(s: Start3, t: Trajectory3) -> VolumeRun {
     VolumeRun {
-        end: t.end.pos,
-        end_heading: t.end.heading,
+        end: t.end.pos.into(),
+        end_heading: t.end.heading.into(),
         t_end: t.t_end,
         outcome: match t.outcome {
             Outcome3::Timeout => "timeout".into(),
@@ -328,7 +324,7 @@ fn report_run(s: Start3, t: Trajectory3) -> VolumeRun {
             Outcome3::Arrived => "arrived".into(),
             Outcome3::Failed(s) => format!("failed: {s:?}"),
         },
-        turned_deg: angle_between(unit(s.heading), t.end.heading).to_degrees(),
+        turned_deg: angle_between(s.heading.normalize(), t.end.heading).to_degrees(),
         samples: Vec::new(),
         arrival_s: None,
         path: t.path,
@@ -368,7 +364,7 @@ pub(super) fn holds(
             (d <= within_um * (1.0 + 1e-9), Some(d))
         }
         ExpectKind3::Turned { angle, tol } => {
-            let a = angle_between(unit(s.heading), t.end.heading);
+            let a = angle_between(s.heading.normalize(), t.end.heading);
             ((a - angle).abs() <= tol, Some(a.to_degrees()))
         }
         ExpectKind3::Returns { tol_um } => {

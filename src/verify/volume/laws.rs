@@ -17,32 +17,19 @@
 //! about an axis has a closed form through its start there).
 
 use super::judge::{VolumeBlock, VolumeRun};
-use super::robot::cross;
 use crate::eval::fold;
 use crate::ir::{Code, Local};
 use crate::place::volume::VolumeModel;
 use crate::resolve::program::{Footprint, LawKind, Program};
-use crate::resolve::volume::{ExpectKind3, Volume};
+use crate::resolve::volume::{ExpectKind3, Vec3, Volume};
 use crate::verify::Law;
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
 
 /// One robot's field run, numbered as the report lists robots (blocks in order).
 struct Run<'a> {
     id: usize,
     block: usize,
-    start: [f64; 3],
-    heading: [f64; 3],
+    start: Vec3,
+    heading: Vec3,
     field: &'a VolumeRun,
 }
 
@@ -63,8 +50,8 @@ pub fn laws(
         .map(|(id, (block, r))| Run {
             id,
             block,
-            start: r.start,
-            heading: r.heading,
+            start: r.start.into(),
+            heading: r.heading.into(),
             field: &r.field,
         })
         .collect();
@@ -108,16 +95,16 @@ pub fn laws(
 }
 
 /// `L = n (p - c) × chi` at a pose.
-fn invariant(model: &VolumeModel, c: [f64; 3], p: [f64; 3], chi: [f64; 3]) -> [f64; 3] {
-    let n = model.index(p);
-    cross(sub(p, c), chi).map(|x| n * x)
+fn invariant(model: &VolumeModel, c: Vec3, p: Vec3, chi: Vec3) -> Vec3 {
+    let n = model.index(p.into());
+    (p - c).cross(&chi) * n
 }
 
-fn invariant_rows(out: &mut Vec<Law>, model: &VolumeModel, c: [f64; 3], r: f64, runs: &[Run]) {
+fn invariant_rows(out: &mut Vec<Law>, model: &VolumeModel, c: Vec3, r: f64, runs: &[Run]) {
     for run in runs {
         let l0 = invariant(model, c, run.start, run.heading);
-        let l1 = invariant(model, c, run.field.end, run.field.end_heading);
-        let m0 = norm(l0);
+        let l1 = invariant(model, c, run.field.end.into(), run.field.end_heading.into());
+        let m0 = l0.norm();
         // Through the centre, L is 0 and fixes no plane.
         if m0 > 1e-6 * r {
             out.push(Law {
@@ -125,8 +112,8 @@ fn invariant_rows(out: &mut Vec<Law>, model: &VolumeModel, c: [f64; 3], r: f64, 
                     .into(),
                 robot: run.id,
                 predicted: m0,
-                simulated: norm(l1),
-                rel_err: norm(sub(l1, l0)) / m0,
+                simulated: l1.norm(),
+                rel_err: (l1 - l0).norm() / m0,
             });
         }
     }
@@ -136,10 +123,10 @@ fn invariant_rows(out: &mut Vec<Law>, model: &VolumeModel, c: [f64; 3], r: f64, 
 /// first goes farther than `away`, the least distance before it leaves `away`
 /// again, refined by the parabola through that point and its neighbours (the
 /// squared distance is quadratic in t near a pass).
-pub fn return_time(path: &[(f64, [f64; 3])], start: [f64; 3], away: f64) -> Option<f64> {
+pub fn return_time(path: &[(f64, Vec3)], start: Vec3, away: f64) -> Option<f64> {
     let d2: Vec<f64> = path
         .iter()
-        .map(|(_, p)| dot(sub(*p, start), sub(*p, start)))
+        .map(|(_, p)| (p - start).norm_squared())
         .collect();
     let a2 = away * away;
     let left = d2.iter().position(|&x| x > a2)?;
@@ -173,7 +160,7 @@ fn converges_rows(
     out: &mut Vec<Law>,
     name: &str,
     vol: &Volume,
-    c: [f64; 3],
+    c: Vec3,
     r: f64,
     k: f64,
     runs: &[Run],
@@ -183,18 +170,18 @@ fn converges_rows(
             .expects
             .iter()
             .find_map(|e| match e.kind {
-                ExpectKind3::Arrive { target, .. } => Some(norm(sub(target, c)) <= 1e-9 * r),
+                ExpectKind3::Arrive { target, .. } => Some((target - c).norm() <= 1e-9 * r),
                 _ => None,
             });
         if stops_at_centre != Some(true) {
             continue;
         }
-        let to_c = sub(c, run.start);
-        let d0 = norm(to_c);
-        let cos_a0 = dot(run.heading, to_c) / (d0 * norm(run.heading));
+        let to_c = c - run.start;
+        let d0 = to_c.norm();
+        let cos_a0 = run.heading.dot(&to_c) / (d0 * run.heading.norm());
         let arrived = run.field.outcome == "arrived";
         if cos_a0 > 1e-3 && arrived {
-            let d1 = norm(sub(run.field.end, c));
+            let d1 = (Vec3::from(run.field.end) - c).norm();
             out.push(Law::new(
                 &format!("{name}: r(t) = r0 exp(-k t cos a0), arrival time (s)"),
                 run.id,
@@ -217,7 +204,7 @@ fn converges_rows(
 /// Lenses that each promise a turn, alone: a robot that crossed exactly one and
 /// left the volume turned by its angle.
 fn turn_rows(out: &mut Vec<Law>, program: &Program, vol: &Volume, runs: &[Run]) {
-    let turns: Option<Vec<(f64, [f64; 3], f64)>> = vol
+    let turns: Option<Vec<(f64, Vec3, f64)>> = vol
         .placements
         .iter()
         .map(|p| {
@@ -240,12 +227,7 @@ fn turn_rows(out: &mut Vec<Law>, program: &Program, vol: &Volume, runs: &[Run]) 
     for run in runs {
         let crossed: Vec<f64> = turns
             .iter()
-            .filter(|(_, c, reach)| {
-                run.field
-                    .path
-                    .iter()
-                    .any(|(_, q)| norm(sub(*q, *c)) < *reach)
-            })
+            .filter(|(_, c, reach)| run.field.path.iter().any(|(_, q)| (q - c).norm() < *reach))
             .map(|(t, _, _)| *t)
             .collect();
         if let [turn] = crossed.as_slice()
@@ -264,21 +246,22 @@ fn turn_rows(out: &mut Vec<Law>, program: &Program, vol: &Volume, runs: &[Run]) 
 #[cfg(test)]
 mod tests {
     use super::return_time;
+    use crate::resolve::volume::Vec3;
 
     /// A straight pass by the start at speed 3 µm/s, 0.5 µm off it, sampled
     /// unevenly: the parabola finds the time of closest approach exactly.
     #[test]
     fn a_return_time_is_the_closest_pass_between_samples() {
-        let mut path = vec![(0.0, [0.0, 0.0, 0.0])];
+        let mut path = vec![(0.0, Vec3::zeros())];
         // Out to 30 µm, then back past the start (closest at t = 25 s).
-        path.push((5.0, [30.0, 0.0, 0.0]));
+        path.push((5.0, Vec3::new(30.0, 0.0, 0.0)));
         for i in 0..40 {
             let t = 15.0 + 0.37 * i as f64;
-            path.push((t, [3.0 * (25.0 - t), 0.5, 0.0]));
+            path.push((t, Vec3::new(3.0 * (25.0 - t), 0.5, 0.0)));
         }
-        let t = return_time(&path, [0.0; 3], 10.0).expect("returns");
+        let t = return_time(&path, Vec3::zeros(), 10.0).expect("returns");
         assert!((t - 25.0).abs() < 1e-9, "{t}");
         // Never farther than `away`: no return.
-        assert_eq!(return_time(&path, [0.0; 3], 100.0), None);
+        assert_eq!(return_time(&path, Vec3::zeros(), 100.0), None);
     }
 }

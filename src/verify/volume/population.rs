@@ -15,9 +15,9 @@
 //! relative `sigma² / 6` of the exponent, `sigma <= 0.05` the kick's standard
 //! deviation; docs/physics.md, "Volumes").
 
-use super::robot::{Kind3, Model3, cross, dot, perpendicular, unit};
+use super::robot::{Kind3, Model3, across, parts, perpendicular};
 use crate::resolve::program::Variation;
-use crate::resolve::volume::Start3;
+use crate::resolve::volume::{Start3, Vec3};
 use crate::verify::rng::Rng;
 use crate::verify::variation::{Draw, factor};
 
@@ -44,32 +44,26 @@ impl Draw3 {
 }
 
 /// Rotate `v` about the unit axis `k` by `angle` (Rodrigues).
-fn rotate(v: [f64; 3], k: [f64; 3], angle: f64) -> [f64; 3] {
+fn rotate(v: Vec3, k: Vec3, angle: f64) -> Vec3 {
     let (s, c) = angle.sin_cos();
-    let kv = cross(k, v);
-    let kd = dot(k, v);
-    std::array::from_fn(|j| v[j] * c + kv[j] * s + k[j] * kd * (1.0 - c))
+    v * c + k.cross(&v) * s + k * k.dot(&v) * (1.0 - c)
 }
 
 /// Turn the unit heading `c` along the great circle of the tangent vector
 /// `a e1 + b e2` (`e1`, `e2` orthonormal, perpendicular to `c`) by its length;
 /// `carry` (a vector perpendicular to `c`, the body axis) turns with it. A turn
 /// of zero returns both unchanged, to the bit.
-pub fn turn(
-    c: [f64; 3],
-    e1: [f64; 3],
-    e2: [f64; 3],
-    a: f64,
-    b: f64,
-    carry: [f64; 3],
-) -> ([f64; 3], [f64; 3]) {
+pub fn turn(c: Vec3, e1: Vec3, e2: Vec3, a: f64, b: f64, carry: Vec3) -> (Vec3, Vec3) {
     let angle = a.hypot(b);
     if angle == 0.0 {
         return (c, carry);
     }
-    let u: [f64; 3] = std::array::from_fn(|j| (a * e1[j] + b * e2[j]) / angle);
-    let axis = unit(cross(c, u));
-    (unit(rotate(c, axis, angle)), rotate(carry, axis, angle))
+    let u = (e1 * a + e2 * b) / angle;
+    let axis = c.cross(&u).normalize();
+    (
+        rotate(c, axis, angle).normalize(),
+        rotate(carry, axis, angle),
+    )
 }
 
 /// The robot and start of one sample. `half_width_um` is half the volume's robot
@@ -94,14 +88,14 @@ pub fn apply3(
     }
     let s = v.start.unwrap_or(0.0);
     let p = start.pos;
-    let pos = [p[0] + s * d.plane.x, p[1] + s * d.plane.y, p[2] + s * d.z];
+    let pos = p + Vec3::new(d.plane.x, d.plane.y, d.z) * s;
     let h = v.heading.unwrap_or(0.0);
     let heading = if h * d.plane.heading == 0.0 && h * d.tilt == 0.0 {
         start.heading
     } else {
-        let c = unit(start.heading);
+        let c = start.heading.normalize();
         let e1 = perpendicular(c);
-        turn(c, e1, cross(c, e1), h * d.plane.heading, h * d.tilt, e1).0
+        turn(c, e1, c.cross(&e1), h * d.plane.heading, h * d.tilt, e1).0
     };
     (m, Start3 { pos, heading })
 }
@@ -112,14 +106,13 @@ pub fn apply3(
 /// then each coordinate moved by `N(0, sp²)`.
 pub fn kick3(y: &mut [f64; 9], sr: f64, sp: f64, rng: &mut Rng) {
     let (a, b) = (sr * rng.normal(), sr * rng.normal());
-    let c = unit([y[3], y[4], y[5]]);
-    let e = [y[6], y[7], y[8]];
-    let ec = dot(e, c);
-    let e1 = unit(std::array::from_fn(|j| e[j] - ec * c[j]));
-    let (c, e1) = turn(c, e1, cross(c, e1), a, b, e1);
+    let (_, c, e) = parts(y);
+    let c = c.normalize();
+    let e1 = across(e, c);
+    let (c, e1) = turn(c, e1, c.cross(&e1), a, b, e1);
     if a != 0.0 || b != 0.0 {
-        y[3..6].copy_from_slice(&c);
-        y[6..9].copy_from_slice(&e1);
+        y[3..6].copy_from_slice(c.as_slice());
+        y[6..9].copy_from_slice(e1.as_slice());
     }
     for q in y.iter_mut().take(3) {
         *q += sp * rng.normal();
@@ -133,8 +126,8 @@ mod tests {
     use crate::verify::rng::derive;
 
     const START: Start3 = Start3 {
-        pos: [10.0, -20.0, 5.0],
-        heading: [0.6, 0.0, 0.8],
+        pos: Vec3::new(10.0, -20.0, 5.0),
+        heading: Vec3::new(0.6, 0.0, 0.8),
     };
 
     #[test]
@@ -173,7 +166,7 @@ mod tests {
         };
         let nominal = Model3::finite(2.0, 10.0);
         let n = 20_000;
-        let (mut k2, mut w2, mut p2, mut a2) = (0.0, 0.0, [0.0; 3], 0.0);
+        let (mut k2, mut w2, mut p2, mut a2) = (0.0, 0.0, Vec3::zeros(), 0.0);
         let mut tilt = 0.0;
         for i in 0..n {
             let mut rng = Rng::new(derive(11, &[i]));
@@ -184,21 +177,18 @@ mod tests {
                 unreachable!()
             };
             w2 += (delta / 10.0 - 1.0).powi(2);
-            for (q, (a, b)) in p2.iter_mut().zip(s.pos.iter().zip(START.pos)) {
-                *q += (a - b).powi(2);
-            }
-            assert!((dot(s.heading, s.heading) - 1.0).abs() < 1e-15);
-            let angle = cross(s.heading, START.heading)
-                .map(|c| c * c)
-                .iter()
-                .sum::<f64>()
-                .sqrt()
-                .atan2(dot(s.heading, START.heading));
+            p2 += (s.pos - START.pos).map(|c| c * c);
+            assert!((s.heading.norm_squared() - 1.0).abs() < 1e-15);
+            let angle = s
+                .heading
+                .cross(&START.heading)
+                .norm()
+                .atan2(s.heading.dot(&START.heading));
             a2 += angle * angle;
             // The tilt draw moves the heading along e2 = chi x e1 (up, here).
             let e1 = perpendicular(START.heading);
-            let e2 = cross(START.heading, e1);
-            tilt += dot(s.heading, e2) * d.tilt;
+            let e2 = START.heading.cross(&e1);
+            tilt += s.heading.dot(&e2) * d.tilt;
         }
         let n = n as f64;
         let close = |got: f64, want: f64| (got / want - 1.0).abs() < 0.03;
@@ -220,15 +210,14 @@ mod tests {
     #[test]
     fn a_kick_keeps_the_frame_orthonormal() {
         let mut rng = Rng::new(9);
-        let mut y = Model3::state([0.0; 3], unit([1.0, 2.0, -0.5]));
+        let mut y = Model3::state(Vec3::zeros(), Vec3::new(1.0, 2.0, -0.5).normalize());
         for _ in 0..10_000 {
             kick3(&mut y, 0.05, 0.0, &mut rng);
         }
-        let c = [y[3], y[4], y[5]];
-        let e = [y[6], y[7], y[8]];
-        assert!((dot(c, c) - 1.0).abs() < 1e-12);
-        assert!((dot(e, e) - 1.0).abs() < 1e-12);
-        assert!(dot(c, e).abs() < 1e-12);
+        let (_, c, e) = parts(&y);
+        assert!((c.norm_squared() - 1.0).abs() < 1e-12);
+        assert!((e.norm_squared() - 1.0).abs() < 1e-12);
+        assert!(c.dot(&e).abs() < 1e-12);
         assert_eq!([y[0], y[1], y[2]], [0.0; 3]);
     }
 }

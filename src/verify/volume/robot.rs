@@ -19,6 +19,7 @@
 //! as the 2D finite model's motors are.
 
 use super::scene::Scene3;
+use crate::resolve::volume::Vec3;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Kind3 {
@@ -40,35 +41,31 @@ pub struct Model3 {
     pub turn_bias: Option<(f64, f64)>,
 }
 
-#[inline]
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline]
-pub fn unit(a: [f64; 3]) -> [f64; 3] {
-    let n = dot(a, a).sqrt();
-    a.map(|c| c / n)
-}
-
-#[inline]
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
 /// A unit vector perpendicular to `chi` (unit): the start of the body axis `e1`.
 #[inline]
-pub fn perpendicular(chi: [f64; 3]) -> [f64; 3] {
-    let seed = if chi[2].abs() < 0.9 {
-        [0.0, 0.0, 1.0]
+pub fn perpendicular(chi: Vec3) -> Vec3 {
+    let seed = if chi.z.abs() < 0.9 {
+        Vec3::z()
     } else {
-        [1.0, 0.0, 0.0]
+        Vec3::x()
     };
-    unit(cross(seed, chi))
+    seed.cross(&chi).normalize()
+}
+
+/// `e` made perpendicular to the unit `c`, unit: the body axis `e1`.
+#[inline]
+pub fn across(e: Vec3, c: Vec3) -> Vec3 {
+    (e - c * e.dot(&c)).normalize()
+}
+
+/// The position, heading and body axis of a state `[p, chi, e1]`.
+#[inline]
+pub fn parts(y: &[f64; 9]) -> (Vec3, Vec3, Vec3) {
+    (
+        Vec3::new(y[0], y[1], y[2]),
+        Vec3::new(y[3], y[4], y[5]),
+        Vec3::new(y[6], y[7], y[8]),
+    )
 }
 
 impl Model3 {
@@ -89,42 +86,29 @@ impl Model3 {
     }
 
     /// The state of a robot at `p` heading `chi` (unit).
-    pub fn state(p: [f64; 3], chi: [f64; 3]) -> [f64; 9] {
+    pub fn state(p: Vec3, chi: Vec3) -> [f64; 9] {
         let e = perpendicular(chi);
         [p[0], p[1], p[2], chi[0], chi[1], chi[2], e[0], e[1], e[2]]
     }
 
     /// `(speed, dchi/dt)` at position `p` with unit heading `c` and body axis `e`.
-    fn drive<S: Scene3 + ?Sized>(
-        &self,
-        f: &S,
-        p: [f64; 3],
-        c: [f64; 3],
-        e: [f64; 3],
-    ) -> (f64, [f64; 3]) {
+    fn drive<S: Scene3 + ?Sized>(&self, f: &S, p: Vec3, c: Vec3, e: Vec3) -> (f64, Vec3) {
         match self.kind {
             Kind3::Geodesic => {
                 let (i, g) = f.intensity_grad(p);
-                let gc = dot(g, c);
-                (
-                    self.k * i,
-                    std::array::from_fn(|j| -self.k * (g[j] - gc * c[j])),
-                )
+                (self.k * i, (g - c * g.dot(&c)) * -self.k)
             }
             Kind3::Finite { delta } => {
                 // Body axes: `e` made perpendicular to `c`, and `c x e`.
-                let ec = dot(e, c);
-                let e1 = unit(std::array::from_fn(|j| e[j] - ec * c[j]));
-                let e2 = cross(c, e1);
-                let at = |a: [f64; 3], s: f64| -> [f64; 3] {
-                    std::array::from_fn(|j| p[j] + s * delta * a[j])
-                };
+                let e1 = across(e, c);
+                let e2 = c.cross(&e1);
+                let at = |a: Vec3, s: f64| p + a * (s * delta);
                 let [a1, b1, a2, b2] =
                     f.intensity4([at(e1, 1.0), at(e1, -1.0), at(e2, 1.0), at(e2, -1.0)]);
                 let (d1, d2) = ((a1 - b1) / (2.0 * delta), (a2 - b2) / (2.0 * delta));
                 (
                     self.k * 0.25 * (a1 + b1 + a2 + b2),
-                    std::array::from_fn(|j| -self.k * (d1 * e1[j] + d2 * e2[j])),
+                    (e1 * d1 + e2 * d2) * -self.k,
                 )
             }
         }
@@ -132,20 +116,14 @@ impl Model3 {
 
     /// Right-hand side of `[p, chi, e1]`.
     pub fn rhs<S: Scene3 + ?Sized>(&self, f: &S, y: &[f64; 9]) -> [f64; 9] {
-        let p = [y[0], y[1], y[2]];
-        let c = unit([y[3], y[4], y[5]]);
-        let e = [y[6], y[7], y[8]];
+        let (p, c, e) = parts(y);
+        let c = c.normalize();
         let (v, mut dc) = self.drive(f, p, c, e);
         if let Some((bias, d)) = self.turn_bias {
-            let ec = dot(e, c);
-            let e1 = unit(std::array::from_fn(|j| e[j] - ec * c[j]));
-            let w = bias * v / (2.0 * d);
-            for j in 0..3 {
-                dc[j] -= w * e1[j];
-            }
+            dc -= across(e, c) * (bias * v / (2.0 * d));
         }
         // Parallel transport of the body axis along the turning heading.
-        let de = dot(e, dc);
+        let de = e.dot(&dc);
         [
             v * c[0],
             v * c[1],

@@ -2,30 +2,31 @@
 //! slices as emitted (`VoxelField`).
 
 use crate::place::volume::VolumeModel;
+use crate::resolve::volume::Vec3;
 
 /// A static intensity field in a box, as one robot senses it. Lengths in µm.
 pub trait Scene3: Sync {
-    fn intensity(&self, p: [f64; 3]) -> f64;
+    fn intensity(&self, p: Vec3) -> f64;
     /// `intensity` at four points at once (a finite robot's sensors), bit for bit.
-    fn intensity4(&self, p: [[f64; 3]; 4]) -> [f64; 4] {
+    fn intensity4(&self, p: [Vec3; 4]) -> [f64; 4] {
         p.map(|q| self.intensity(q))
     }
     /// Value and gradient (µm⁻¹).
-    fn intensity_grad(&self, p: [f64; 3]) -> (f64, [f64; 3]);
+    fn intensity_grad(&self, p: Vec3) -> (f64, Vec3);
     /// `[[x0, x1], [y0, y1], [z0, z1]]`, µm: a robot crossing a face has left.
     fn extent_um(&self) -> [[f64; 2]; 3];
 }
 
 impl Scene3 for VolumeModel {
-    fn intensity(&self, p: [f64; 3]) -> f64 {
+    fn intensity(&self, p: Vec3) -> f64 {
         VolumeModel::intensity(self, p)
     }
 
-    fn intensity4(&self, p: [[f64; 3]; 4]) -> [f64; 4] {
+    fn intensity4(&self, p: [Vec3; 4]) -> [f64; 4] {
         VolumeModel::intensity4(self, p)
     }
 
-    fn intensity_grad(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+    fn intensity_grad(&self, p: Vec3) -> (f64, Vec3) {
         VolumeModel::intensity_grad(self, p)
     }
 

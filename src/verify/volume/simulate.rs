@@ -6,9 +6,9 @@ use ode::dopri::{self, Status};
 use ode::events::{Direction, Event};
 
 use super::population::kick3;
-use super::robot::{Model3, unit};
+use super::robot::{Model3, parts};
 use super::scene::Scene3;
-use crate::resolve::volume::Start3;
+use crate::resolve::volume::{Start3, Vec3};
 use crate::verify::noise::{self, Kicks};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,7 +28,7 @@ pub enum Outcome3 {
 pub struct Trajectory3 {
     /// Points of the path, `(t, position)`: interpolated points at least a
     /// 2000th of the box apart, and the end.
-    pub path: Vec<(f64, [f64; 3])>,
+    pub path: Vec<(f64, Vec3)>,
     pub end: Start3,
     pub t_end: f64,
     pub outcome: Outcome3,
@@ -46,17 +46,6 @@ pub struct Trajectory3 {
 /// Points of the interpolant checked per step for closest approaches.
 const PER_STEP: usize = 32;
 
-#[inline]
-fn dist2(a: [f64; 3], b: [f64; 3]) -> f64 {
-    let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-}
-
-#[inline]
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    dist2(a, b).sqrt()
-}
-
 /// Simulate `start` for `t_max` seconds, stopping if it leaves the box or comes
 /// within `stop.1` of the point `stop.0`; `targets` and `aways` are what the
 /// expectations will ask (closest approaches, returns to the start).
@@ -67,8 +56,8 @@ pub fn simulate3<S: Scene3 + ?Sized>(
     start: Start3,
     t_max: f64,
     ode_opts: &dopri::Options,
-    stop: Option<([f64; 3], f64)>,
-    targets: &[[f64; 3]],
+    stop: Option<(Vec3, f64)>,
+    targets: &[Vec3],
     aways: &[f64],
 ) -> Trajectory3 {
     let q = Queries3 {
@@ -84,9 +73,9 @@ pub fn simulate3<S: Scene3 + ?Sized>(
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Queries3 {
     /// Stop within `.1` of the point `.0` (the block's first `arrive`).
-    pub stop: Option<([f64; 3], f64)>,
+    pub stop: Option<(Vec3, f64)>,
     /// Closest approaches to these points.
-    pub targets: Vec<[f64; 3]>,
+    pub targets: Vec<Vec3>,
     /// Closest returns to the start after first going farther than these.
     pub aways: Vec<f64>,
     /// The period of the heading's oscillation ([`heading_period`]).
@@ -107,23 +96,23 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
     kicks: Option<&Kicks>,
 ) -> Trajectory3 {
     let (stop, targets, aways) = (q.stop, q.targets.as_slice(), q.aways.as_slice());
-    let y0 = Model3::state(start.pos, unit(start.heading));
+    let y0 = Model3::state(start.pos, start.heading.normalize());
     let ext = field.extent_um();
     let inside = move |y: &[f64; 9]| {
         (0..3)
             .map(|i| (y[i] - ext[i][0]).min(ext[i][1] - y[i]))
             .fold(f64::INFINITY, f64::min)
     };
-    let (goal, within) = stop.unwrap_or(([f64::NAN; 3], 0.0));
+    let (goal, within) = stop.unwrap_or((Vec3::repeat(f64::NAN), 0.0));
     let mut events = [
         Event::new(move |_, y: &[f64; 9]| inside(y), Direction::Falling, true),
         // Crossings within a step are caught on interior points of the interpolant.
         Event::new(
             move |_, y: &[f64; 9]| {
-                if goal[0].is_nan() {
+                if goal.x.is_nan() {
                     1.0
                 } else {
-                    dist([y[0], y[1], y[2]], goal) - within
+                    (parts(y).0 - goal).norm() - within
                 }
             },
             Direction::Falling,
@@ -149,18 +138,18 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
     // longest side from the last point kept.
     let keep = (0..3).map(|i| ext[i][1] - ext[i][0]).fold(0.0, f64::max) / 2000.0;
     let keep2 = keep * keep;
-    let mut path: Vec<(f64, [f64; 3])> = Vec::new();
+    let mut path: Vec<(f64, Vec3)> = Vec::new();
     // Squared distances, rooted at the end (the root is monotone, so the least
     // root is the root of the least square, to the bit).
     let mut closest2 = vec![f64::INFINITY; targets.len()];
     // Per `away`: the closest return after first going farther (None: not yet).
     let mut returns2: Vec<Option<f64>> = vec![None; aways.len()];
     let mut far2 = 0.0f64;
-    let mut visit = |t: f64, p: [f64; 3], last: bool| {
-        for (c, &q) in closest2.iter_mut().zip(targets) {
-            *c = c.min(dist2(p, q));
+    let mut visit = |t: f64, p: Vec3, last: bool| {
+        for (c, q) in closest2.iter_mut().zip(targets) {
+            *c = c.min((p - q).norm_squared());
         }
-        let d2 = dist2(p, start.pos);
+        let d2 = (p - start.pos).norm_squared();
         far2 = far2.max(d2);
         for (r, &away) in returns2.iter_mut().zip(aways) {
             match r {
@@ -169,7 +158,11 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
                 None => {}
             }
         }
-        if last || path.last().is_none_or(|&(_, q)| dist2(p, q) >= keep2) {
+        if last
+            || path
+                .last()
+                .is_none_or(|(_, q)| (p - q).norm_squared() >= keep2)
+        {
             path.push((t, p));
         }
     };
@@ -181,12 +174,11 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
             if t >= t_last {
                 break;
             }
-            let y = seg.eval(t);
-            visit(t, [y[0], y[1], y[2]], false);
+            visit(t, parts(&seg.eval(t)).0, false);
         }
     }
-    let y = sol.y_last();
-    visit(t_last, [y[0], y[1], y[2]], true);
+    let (p, chi, _) = parts(&sol.y_last());
+    visit(t_last, p, true);
     let period = if q.period {
         heading_period(&sol.segments, t_last)
     } else {
@@ -197,8 +189,8 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
     Trajectory3 {
         path,
         end: Start3 {
-            pos: [y[0], y[1], y[2]],
-            heading: unit([y[3], y[4], y[5]]),
+            pos: p,
+            heading: chi.normalize(),
         },
         t_end: sol.t_last(),
         outcome,
@@ -228,31 +220,29 @@ pub fn heading_period(segments: &[dopri::Segment<9>], t_end: f64) -> Option<f64>
         while i + 1 < segments.len() && segments[i].t0 + segments[i].h < t {
             i += 1;
         }
-        let y = segments.get(i)?.eval(t);
-        chis.push(unit([y[3], y[4], y[5]]));
+        chis.push(parts(&segments.get(i)?.eval(t)).1.normalize());
     }
     let n = chis.len() as f64;
-    let mean: [f64; 3] = std::array::from_fn(|j| chis.iter().map(|c| c[j]).sum::<f64>() / n);
-    let dev: Vec<[f64; 3]> = chis
-        .iter()
-        .map(|c| std::array::from_fn(|j| c[j] - mean[j]))
-        .collect();
-    let cov: [[f64; 3]; 3] =
-        std::array::from_fn(|a| std::array::from_fn(|b| dev.iter().map(|d| d[a] * d[b]).sum()));
+    // Sums component by component, in time order, as `f64`'s `sum`.
+    let mean = Vec3::from_fn(|j, _| chis.iter().map(|c| c[j]).sum::<f64>() / n);
+    let dev: Vec<Vec3> = chis.iter().map(|c| c - mean).collect();
+    // Rows of the covariance.
+    let cov: [Vec3; 3] =
+        std::array::from_fn(|a| Vec3::from_fn(|b, _| dev.iter().map(|d| d[a] * d[b]).sum()));
     // Power iteration from the largest deviation (it has a share of the principal
     // direction unless the heading does not move).
     let mut p = *dev
         .iter()
-        .max_by(|a, b| dot3(**a, **a).total_cmp(&dot3(**b, **b)))?;
+        .max_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()))?;
     for _ in 0..100 {
-        let q: [f64; 3] = std::array::from_fn(|a| dot3(cov[a], p));
-        let len = dot3(q, q).sqrt();
+        let q = Vec3::new(cov[0].dot(&p), cov[1].dot(&p), cov[2].dot(&p));
+        let len = q.norm();
         if len.is_nan() || len <= 0.0 {
             return None;
         }
-        p = q.map(|c| c / len);
+        p = q / len;
     }
-    let s: Vec<f64> = dev.iter().map(|d| dot3(*d, p)).collect();
+    let s: Vec<f64> = dev.iter().map(|d| d.dot(&p)).collect();
     let mut ups = Vec::new();
     for k in 1..s.len() {
         let (a, b) = (s[k - 1], s[k]);
@@ -261,8 +251,4 @@ pub fn heading_period(segments: &[dopri::Segment<9>], t_end: f64) -> Option<f64>
         }
     }
     (ups.len() >= 2).then(|| (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64)
-}
-
-fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }

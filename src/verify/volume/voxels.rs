@@ -7,7 +7,7 @@
 //! the finite model reads it at its four sensors.
 
 use super::scene::Scene3;
-use crate::resolve::volume::Volume;
+use crate::resolve::volume::{Vec3, Volume};
 
 pub struct VoxelField {
     /// Voxels along x, y, z.
@@ -60,7 +60,7 @@ impl VoxelField {
 
     /// The eight nodes around `p` (bit `a` of the index: the upper node along
     /// axis `a`), the position in the cell, and which axes vary there.
-    fn cell(&self, p: [f64; 3]) -> ([f64; 8], [f64; 3], [bool; 3]) {
+    fn cell(&self, p: Vec3) -> ([f64; 8], [f64; 3], [bool; 3]) {
         let [ex, ey, ez] = self.extent_um;
         let inv = 1.0 / self.voxel_um;
         let [nx, ny, nz] = self.size;
@@ -105,18 +105,18 @@ fn trilinear(v: [f64; 8], t: [f64; 3]) -> (f64, [f64; 3]) {
 }
 
 impl Scene3 for VoxelField {
-    fn intensity(&self, p: [f64; 3]) -> f64 {
+    fn intensity(&self, p: Vec3) -> f64 {
         let (v, t, _) = self.cell(p);
         trilinear(v, t).0
     }
 
-    fn intensity_grad(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+    fn intensity_grad(&self, p: Vec3) -> (f64, Vec3) {
         let (v, t, inside) = self.cell(p);
         let (i, d) = trilinear(v, t);
         let h = self.voxel_um;
         let g = |a: usize| if inside[a] { d[a] / h } else { 0.0 };
         // Rows count downward, y upward.
-        (i, [g(0), -g(1), g(2)])
+        (i, Vec3::new(g(0), -g(1), g(2)))
     }
 
     fn extent_um(&self) -> [[f64; 2]; 3] {
