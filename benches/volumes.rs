@@ -13,7 +13,8 @@
 //! Wall time is the median of 3 runs; CPU seconds (all threads, from
 //! `/proc/self/stat`) do not count other processes' load on a shared machine.
 //!
-//! `cargo bench --bench volumes [-- ROBOTS SIDE] [--field-only]` (defaults 1000, 256); with
+//! `cargo bench --bench volumes [-- ROBOTS SIDE] [--field-only] [--fisheye-only]` (defaults
+//! 1000, 256; `--fisheye-only` stops after the robots); with
 //! `STMC_BENCH_RTOL=1` also the slices' robots at rtol 1e-8 … 1e-6 against 1e-9.
 
 use std::time::Instant;
@@ -81,6 +82,10 @@ fn main() {
     let side: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(256);
     println!("rayon threads: {}", rayon::current_num_threads());
     fisheye(n);
+    // Only the robots (e.g. under callgrind).
+    if std::env::args().any(|a| a == "--fisheye-only") {
+        return;
+    }
     slicing(side);
     samples();
 }
