@@ -19,8 +19,8 @@ use crate::verify::measure::returns_away;
 use crate::verify::run::On;
 use crate::verify::sample::{Arrival, SampleStats};
 
-/// Where one robot ended, on one of the two fields. Points and headings are the
-/// report's JSON arrays (`[x, y, z]`).
+// Points and headings of the report are JSON arrays `[x, y, z]` (not `Vec3`).
+/// Where one robot ended, on one of the two fields.
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct VolumeRun {
     /// End position, µm.
