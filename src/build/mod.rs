@@ -17,6 +17,7 @@ use crate::place::FieldModel;
 use crate::png::{Pixels, encode};
 use crate::report::{Report, markdown};
 use crate::resolve::program::{Field, Program};
+use crate::source::Span;
 use crate::verify::{self, Verification};
 
 /// A built field, ready to write.
@@ -279,33 +280,48 @@ fn cost_check(field: &Field) -> Option<Diagnostic> {
                 .total_cmp(&(b.starts.len() as f64 * b.duration_s))
         })
         .map_or(field.span, |g| g.span);
-    Some(
-        Diagnostic::error(
-            Code::VerifyTooCostly,
-            format!(
-                "simulating the {} robots of field `{}` would take about {:.1e} integration steps (~{:.0} min of CPU) and {:.0} MB of memory",
-                c.robots,
-                field.name,
-                c.steps,
-                c.cpu_seconds() / 60.0,
-                c.bytes / 1e6
-            ),
-        )
-        .label(span, "the most costly robots")
-        .help(if field.verifies.iter().any(|v| v.samples.is_some()) {
-            format!(
-                "the budget is {:.0e} steps and {:.0} MB per field, samples included: draw fewer samples, start fewer robots or give them less time (`for T`); a large sweep can be split over jobs with `stmc test --partition K/N`",
-                verify::run::STEP_BUDGET,
-                verify::run::MEMORY_BUDGET / 1e6
-            )
-        } else {
-            format!(
-                "the budget is {:.0e} steps and {:.0} MB per field: start fewer robots or give them less time (`for T`)",
-                verify::run::STEP_BUDGET,
-                verify::run::MEMORY_BUDGET / 1e6
-            )
-        }),
+    let sampled = field.verifies.iter().any(|v| v.samples.is_some());
+    Some(cost_diagnostic(&c, "field", &field.name, span, sampled))
+}
+
+/// `stm::verify::cost` for the robots of `kind` (`field` or `volume`) `name`,
+/// `span` its most costly robots. (A volume's samples are not partitioned.)
+pub(crate) fn cost_diagnostic(
+    c: &verify::run::Cost,
+    kind: &str,
+    name: &str,
+    span: Span,
+    sampled: bool,
+) -> Diagnostic {
+    Diagnostic::error(
+        Code::VerifyTooCostly,
+        format!(
+            "simulating the {} robots of {kind} `{name}` would take about {:.1e} integration steps (~{:.0} min of CPU) and {:.0} MB of memory",
+            c.robots,
+            c.steps,
+            c.cpu_seconds() / 60.0,
+            c.bytes / 1e6
+        ),
     )
+    .label(span, "the most costly robots")
+    .help(if sampled {
+        format!(
+            "the budget is {:.0e} steps and {:.0} MB per {kind}, samples included: draw fewer samples, start fewer robots or give them less time (`for T`){}",
+            verify::run::STEP_BUDGET,
+            verify::run::MEMORY_BUDGET / 1e6,
+            if kind == "field" {
+                "; a large sweep can be split over jobs with `stmc test --partition K/N`"
+            } else {
+                ""
+            }
+        )
+    } else {
+        format!(
+            "the budget is {:.0e} steps and {:.0} MB per {kind}: start fewer robots or give them less time (`for T`)",
+            verify::run::STEP_BUDGET,
+            verify::run::MEMORY_BUDGET / 1e6
+        )
+    })
 }
 
 /// A warning for each robot whose integration failed, naming it.

@@ -85,9 +85,31 @@ fn check(v: &Volume, model: &VolumeModel) -> Vec<Diagnostic> {
     out
 }
 
+/// Refuse up front a volume whose robots would cost out of proportion, as a field.
+fn cost_check(v: &Volume) -> Option<Diagnostic> {
+    let c = crate::verify::volume::cost::cost(v);
+    if c.within_budget() {
+        return None;
+    }
+    let weight = |b: &crate::resolve::volume::Verify3, g: &crate::resolve::volume::RobotGroup3| {
+        g.starts.len() as f64 * (1 + b.samples.unwrap_or(0)) as f64 * g.duration_s
+    };
+    let span = v
+        .verifies
+        .iter()
+        .flat_map(|b| b.groups.iter().map(move |g| (weight(b, g), g.span)))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map_or(v.span, |(_, s)| s);
+    let sampled = v.verifies.iter().any(|b| b.samples.is_some());
+    Some(super::cost_diagnostic(&c, "volume", &v.name, span, sampled))
+}
+
 /// Place and check a volume without sampling or simulating (`stmc check`): rims
 /// meet the background and each other, robots and targets lie in the box.
 pub fn check_volume(program: &Program, v: &Volume) -> Vec<Diagnostic> {
+    if let Some(d) = cost_check(v) {
+        return vec![d];
+    }
     let model = VolumeModel::new(program, v);
     let (_, mut errors) = crate::check::volume::check(v, &model);
     errors.extend(check(v, &model));
@@ -96,6 +118,9 @@ pub fn check_volume(program: &Program, v: &Volume) -> Vec<Diagnostic> {
 
 /// Build one volume. `Err` holds the errors that stop it.
 pub fn build_volume(program: &Program, v: &Volume) -> Result<BuiltVolume, Vec<Diagnostic>> {
+    if let Some(d) = cost_check(v) {
+        return Err(vec![d]);
+    }
     let model = VolumeModel::new(program, v);
     let (joints, mut errors) = crate::check::volume::check(v, &model);
     errors.extend(check(v, &model));

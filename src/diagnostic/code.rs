@@ -368,6 +368,8 @@ codes! {
     VolumeOnly => "stm::volume::volume-only",
     /// Something a volume does not have (yet) in a volume.
     NotInVolume => "stm::volume::not-in-volume",
+    /// A volume's two-count grid whose corners share no coordinate.
+    GridPlane => "stm::volume::grid-plane",
     /// A volume with more voxels than the limit, or a side of less than one voxel.
     VolumeSize => "stm::volume::size",
     /// A voxel size that is not positive.

@@ -370,6 +370,8 @@ pub enum Layout {
     Grid {
         nx: (u64, Span),
         ny: (u64, Span),
+        /// `grid NX x NY x NZ`: a volume's grid through its box.
+        nz: Option<(u64, Span)>,
         from: Point,
         to: Point,
     },

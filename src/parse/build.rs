@@ -577,9 +577,23 @@ impl<'d> Builder<'d> {
                             let mut li = children(l);
                             let nx = self.count(&li.next()?);
                             let ny = self.count(&li.next()?);
-                            let from = self.point(li.next()?)?;
+                            let mut next = li.next()?;
+                            let nz = if next.as_rule() == Rule::integer {
+                                let nz = self.count(&next);
+                                next = li.next()?;
+                                Some(nz)
+                            } else {
+                                None
+                            };
+                            let from = self.point(next)?;
                             let to = self.point(li.next()?)?;
-                            Layout::Grid { nx, ny, from, to }
+                            Layout::Grid {
+                                nx,
+                                ny,
+                                nz,
+                                from,
+                                to,
+                            }
                         }
                         _ => Layout::At(self.point(children(l).next()?)?),
                     };

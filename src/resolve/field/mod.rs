@@ -3,6 +3,7 @@
 //! (polygons, maps, exits) and `verify` (verify blocks, robots, expectations).
 
 mod calibration;
+mod grid;
 mod placement;
 mod points;
 mod population;

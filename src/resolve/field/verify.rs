@@ -2,6 +2,7 @@
 
 use std::collections::HashMap;
 
+use super::grid::grid_points;
 use super::{Cx, EDGES, positive};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::ir;
@@ -199,38 +200,31 @@ impl Resolver<'_> {
                     })
                     .collect()
             }
-            ast::Layout::Grid { nx, ny, from, to } => {
-                let a = self.point(cx, from, "the grid's corner");
-                let b = self.point(cx, to, "the grid's corner");
-                let (a, b) = (a?, b?);
-                if nx.0 == 0 || ny.0 == 0 || nx.0.saturating_mul(ny.0) != count as u64 {
+            ast::Layout::Grid {
+                nx,
+                ny,
+                nz,
+                from,
+                to,
+            } => {
+                if let Some((_, s)) = nz {
                     self.diags.push(
                         Diagnostic::error(
-                            Code::GridCount,
-                            format!(
-                                "a {} x {} grid holds {} robots, not {count}",
-                                nx.0,
-                                ny.0,
-                                nx.0.saturating_mul(ny.0)
-                            ),
+                            Code::VolumeOnly,
+                            "a grid of three counts fills a volume's box",
                         )
-                        .label(nx.1.to(ny.1), "grid size")
-                        .secondary(r.count.map_or(r.span, |c| c.1), "robot count"),
+                        .label(nx.1.to(*s), "in a 2D field")
+                        .help("a field's grid is `grid NX x NY`"),
                     );
                     return None;
                 }
-                let (nx, ny) = (nx.0 as usize, ny.0 as usize);
-                let lerp = |a: f64, b: f64, i: usize, n: usize| {
-                    if n == 1 {
-                        0.5 * (a + b)
-                    } else {
-                        a + (b - a) * i as f64 / (n - 1) as f64
-                    }
-                };
-                (0..ny)
-                    .flat_map(|j| {
-                        (0..nx).map(move |i| (lerp(a.0, b.0, i, nx), lerp(a.1, b.1, j, ny)))
-                    })
+                let a = self.point(cx, from, "the grid's corner");
+                let b = self.point(cx, to, "the grid's corner");
+                let (a, b) = (a?, b?);
+                let n = self.grid_counts(r, &[*nx, *ny], count)?;
+                grid_points([a.0, a.1], [b.0, b.1], &n, &[0, 1])
+                    .into_iter()
+                    .map(|[x, y]| (x, y))
                     .collect()
             }
         };

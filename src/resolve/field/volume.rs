@@ -3,6 +3,7 @@
 
 use std::collections::HashMap;
 
+use super::grid::{grid_points, plane_axes};
 use super::verify::{DEFAULT_DURATION_S, MAX_ROBOTS};
 use super::{Cx, positive};
 use crate::diagnostic::{Code, Diagnostic};
@@ -652,13 +653,37 @@ impl Resolver<'_> {
                     })
                     .collect()
             }
-            ast::Layout::Grid { nx, .. } => {
-                self.diags.push(not_in_volume(
-                    nx.1.to(r.span),
-                    "robot grids (yet)",
-                    "write `robots N from (x, y, z) to (x, y, z) mm`",
-                ));
-                return None;
+            ast::Layout::Grid {
+                nx,
+                ny,
+                nz,
+                from,
+                to,
+            } => {
+                let a = self.point3(cx, from, "the grid's corner");
+                let b = self.point3(cx, to, "the grid's corner");
+                let (a, b) = (a?, b?);
+                match nz {
+                    Some(nz) => {
+                        let n = self.grid_counts(r, &[*nx, *ny, *nz], count)?;
+                        grid_points(a, b, &n, &[0, 1, 2])
+                    }
+                    None => {
+                        let Some(axes) = plane_axes(a, b) else {
+                            self.diags.push(
+                                Diagnostic::error(
+                                    Code::GridPlane,
+                                    "a grid of two counts lies in a plane of constant x, y or z",
+                                )
+                                .label(from.span.to(to.span), "the corners differ in x, y and z")
+                                .help("give the corners one equal coordinate, or a third count to fill the box between them: `grid 2 x 2 x 2`"),
+                            );
+                            return None;
+                        };
+                        let n = self.grid_counts(r, &[*nx, *ny], count)?;
+                        grid_points(a, b, &n, &axes)
+                    }
+                }
             }
         };
         let (heading, elevation, duration) = (heading?, elevation?, duration?);

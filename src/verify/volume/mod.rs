@@ -2,6 +2,7 @@
 //! extension), their simulation on the `ode` integrator, on the analytic field
 //! and on the slices as emitted, and the judging of a volume's `verify` blocks.
 
+pub mod cost;
 pub mod judge;
 pub mod laws;
 pub mod population;
