@@ -3,7 +3,7 @@
 
 mod common;
 
-use stmc::resolve::volume::Start3;
+use stmc::resolve::volume::{Start3, Vec3};
 
 const HEAD: &str = "use lenses\nvolume v {\n box 4 mm x 3 mm x 3 mm\n voxel 50 um\n \
     robot width 20 um, speed 20 um/s\n lens l: focus in lens at (0, 0, 0) mm radius 1 mm\n";
@@ -15,7 +15,7 @@ fn starts(robots: &str) -> Vec<Start3> {
     p.volumes[0].verifies[0].groups[0].starts.clone()
 }
 
-fn close(a: [f64; 3], b: [f64; 3]) -> bool {
+fn close(a: Vec3, b: [f64; 3]) -> bool {
     (0..3).all(|i| (a[i] - b[i]).abs() < 1e-9)
 }
 

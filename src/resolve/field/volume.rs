@@ -643,8 +643,8 @@ impl Resolver<'_> {
             } => {
                 let a = self.point3(cx, from, "the grid's corner");
                 let b = self.point3(cx, to, "the grid's corner");
-                let (a, b) = (a?, b?);
-                match nz {
+                let (a, b): ([f64; 3], [f64; 3]) = (a?.into(), b?.into());
+                let grid = match nz {
                     Some(nz) => {
                         let n = self.grid_counts(r, &[*nx, *ny, *nz], count)?;
                         grid_points(a, b, &n, &[0, 1, 2])
@@ -664,7 +664,8 @@ impl Resolver<'_> {
                         let n = self.grid_counts(r, &[*nx, *ny], count)?;
                         grid_points(a, b, &n, &axes)
                     }
-                }
+                };
+                grid.into_iter().map(Vec3::from).collect()
             }
         };
         let (heading, elevation, duration) = (heading?, elevation?, duration?);
