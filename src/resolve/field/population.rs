@@ -8,13 +8,37 @@ use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::{ast, tokens};
 use crate::resolve::Resolver;
 use crate::resolve::expr::{Lowering, Want};
-use crate::resolve::program::{Noise, Quantifier, Variation};
+use crate::resolve::program::{Model, Noise, Quantifier, Variation};
 use crate::source::Span;
 use crate::units::{Unit, show};
 
 /// Most samples one verify block may draw per start (the cost check bounds the
 /// total; this bounds the arithmetic).
 pub const MAX_SAMPLES: u64 = 10_000_000;
+
+/// What a verify block's `model`, `vary`, `noise` and `samples` set, in a field
+/// and in a volume alike.
+pub(super) struct BlockSettings {
+    pub model: Model,
+    pub variation: Variation,
+    pub noise: Noise,
+    pub samples: Option<usize>,
+    /// The first `vary` or `noise`: the block sets its own population there.
+    pub population: Option<Span>,
+}
+
+impl BlockSettings {
+    /// A block's defaults: the finite model and its field's (or volume's) population.
+    pub fn new(variation: Variation, noise: Noise) -> BlockSettings {
+        BlockSettings {
+            model: Model::Finite,
+            variation,
+            noise,
+            samples: None,
+            population: None,
+        }
+    }
+}
 
 /// The root of a verify block's random streams: FNV-1a (64 bit) over the program's
 /// tokens (so layout and comments do not change the draws: `stmc fmt` and editing a
@@ -129,6 +153,49 @@ impl Resolver<'_> {
     }
 
     /// `samples N`: 1 to [`MAX_SAMPLES`].
+    /// Apply `s` to `b` if it is a setting (`model`, `vary`, `noise`, `samples`);
+    /// false for robots and expectations. A volume's `vary` has no `sensor`.
+    pub(super) fn block_setting(
+        &mut self,
+        cx: &Cx,
+        s: &ast::VerifyStmt,
+        seen: &mut HashMap<&'static str, Span>,
+        b: &mut BlockSettings,
+        in_volume: bool,
+    ) -> bool {
+        match s {
+            ast::VerifyStmt::Vary { items, span } => {
+                self.once(seen, "vary", *span);
+                b.population = b.population.or(Some(*span));
+                let v = if in_volume {
+                    self.vary3(cx, items)
+                } else {
+                    self.vary(cx, items)
+                };
+                b.variation = v.over(b.variation);
+            }
+            ast::VerifyStmt::Noise { items, span } => {
+                self.once(seen, "noise", *span);
+                b.population = b.population.or(Some(*span));
+                b.noise = self.noise(items).over(b.noise);
+            }
+            ast::VerifyStmt::Samples { count, span } => {
+                self.once(seen, "samples", *span);
+                b.samples = self.samples_count(*count);
+            }
+            ast::VerifyStmt::Model { name, span } => {
+                self.once(seen, "model", *span);
+                b.model = if name.name == "geodesic" {
+                    Model::Geodesic
+                } else {
+                    Model::Finite
+                };
+            }
+            ast::VerifyStmt::Robots(_) | ast::VerifyStmt::Expect(_) => return false,
+        }
+        true
+    }
+
     pub(super) fn samples_count(&mut self, count: (u64, Span)) -> Option<usize> {
         if count.0 == 0 || count.0 > MAX_SAMPLES {
             self.diags.push(

@@ -3,6 +3,7 @@
 use std::collections::HashMap;
 
 use super::grid::grid_points;
+use super::population::BlockSettings;
 use super::{Cx, EDGES, positive};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::ir;
@@ -43,31 +44,12 @@ impl Resolver<'_> {
             span: v.span,
         };
         let mut seen = HashMap::new();
-        let mut population: Option<Span> = None;
+        let mut set = BlockSettings::new(out.variation, out.noise);
         for s in &v.stmts {
+            if self.block_setting(cx, s, &mut seen, &mut set, false) {
+                continue;
+            }
             match s {
-                VerifyStmt::Vary { items, span } => {
-                    self.once(&mut seen, "vary", *span);
-                    population = population.or(Some(*span));
-                    out.variation = self.vary(cx, items).over(out.variation);
-                }
-                VerifyStmt::Noise { items, span } => {
-                    self.once(&mut seen, "noise", *span);
-                    population = population.or(Some(*span));
-                    out.noise = self.noise(items).over(out.noise);
-                }
-                VerifyStmt::Samples { count, span } => {
-                    self.once(&mut seen, "samples", *span);
-                    out.samples = self.samples_count(*count);
-                }
-                VerifyStmt::Model { name, span } => {
-                    self.once(&mut seen, "model", *span);
-                    out.model = if name.name == "geodesic" {
-                        Model::Geodesic
-                    } else {
-                        Model::Finite
-                    };
-                }
                 VerifyStmt::Robots(r) => {
                     if let Some(g) = self.robots(cx, r) {
                         out.groups.push(g);
@@ -78,8 +60,12 @@ impl Resolver<'_> {
                         out.expects.push(e);
                     }
                 }
+                _ => {}
             }
         }
+        (out.model, out.variation, out.noise, out.samples) =
+            (set.model, set.variation, set.noise, set.samples);
+        let population = set.population;
         let sampled = v
             .stmts
             .iter()

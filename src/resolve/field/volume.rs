@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 
 use super::grid::{grid_points, plane_axes};
+use super::population::BlockSettings;
 use super::verify::{DEFAULT_DURATION_S, MAX_ROBOTS};
 use super::{Cx, positive};
 use crate::diagnostic::{Code, Diagnostic};
@@ -443,7 +444,7 @@ impl Resolver<'_> {
     }
 
     /// `vary …` in a volume: a field's, but a volume's robot has no sensor.
-    fn vary3(&mut self, cx: &Cx, items: &[ast::VaryItem]) -> Variation {
+    pub(super) fn vary3(&mut self, cx: &Cx, items: &[ast::VaryItem]) -> Variation {
         let (sensor, rest): (Vec<ast::VaryItem>, Vec<ast::VaryItem>) = items
             .iter()
             .cloned()
@@ -476,31 +477,12 @@ impl Resolver<'_> {
             span: v.span,
         };
         let mut seen = HashMap::new();
-        let mut population: Option<Span> = None;
+        let mut set = BlockSettings::new(out.variation, out.noise);
         for s in &v.stmts {
+            if self.block_setting(cx, s, &mut seen, &mut set, true) {
+                continue;
+            }
             match s {
-                VerifyStmt::Vary { items, span } => {
-                    self.once(&mut seen, "vary", *span);
-                    population = population.or(Some(*span));
-                    out.variation = self.vary3(cx, items).over(out.variation);
-                }
-                VerifyStmt::Noise { items, span } => {
-                    self.once(&mut seen, "noise", *span);
-                    population = population.or(Some(*span));
-                    out.noise = self.noise(items).over(out.noise);
-                }
-                VerifyStmt::Samples { count, span } => {
-                    self.once(&mut seen, "samples", *span);
-                    out.samples = self.samples_count(*count);
-                }
-                VerifyStmt::Model { name, span } => {
-                    self.once(&mut seen, "model", *span);
-                    out.model = if name.name == "geodesic" {
-                        Model::Geodesic
-                    } else {
-                        Model::Finite
-                    };
-                }
                 VerifyStmt::Robots(r) => {
                     if let Some(g) = self.robots3(cx, r) {
                         out.groups.push(g);
@@ -511,8 +493,12 @@ impl Resolver<'_> {
                         out.expects.push(e);
                     }
                 }
+                _ => {}
             }
         }
+        (out.model, out.variation, out.noise, out.samples) =
+            (set.model, set.variation, set.noise, set.samples);
+        let population = set.population;
         if v.stmts.iter().all(|s| !matches!(s, VerifyStmt::Robots(_))) {
             self.diags.push(
                 Diagnostic::error(Code::VerifyWithoutRobots, "a verify block needs robots")
