@@ -92,8 +92,9 @@ impl Resolver<'_> {
         Some(out)
     }
 
-    fn robots(&mut self, cx: &Cx, r: &ast::RobotSet) -> Option<RobotGroup> {
-        let count = match r.count {
+    /// A `robots` statement's `N` (1 for `robot`): at least one, at most [`MAX_ROBOTS`].
+    pub(super) fn robot_count(&mut self, r: &ast::RobotSet) -> Option<usize> {
+        Some(match r.count {
             None => 1,
             Some((0, s)) => {
                 self.diags.push(
@@ -114,7 +115,11 @@ impl Resolver<'_> {
                 return None;
             }
             Some((n, _)) => n as usize,
-        };
+        })
+    }
+
+    fn robots(&mut self, cx: &Cx, r: &ast::RobotSet) -> Option<RobotGroup> {
+        let count = self.robot_count(r)?;
         let mut seen = HashMap::new();
         let (mut heading, mut spread, mut duration) = (Some(0.0), 0.0, Some(DEFAULT_DURATION_S));
         for (c, span) in &r.clauses {

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 
 use super::grid::{grid_points, plane_axes};
 use super::population::BlockSettings;
-use super::verify::{DEFAULT_DURATION_S, MAX_ROBOTS};
+use super::verify::DEFAULT_DURATION_S;
 use super::{Cx, positive};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{self, FieldStmt, PlaceOpt, VerifyStmt};
@@ -526,28 +526,7 @@ impl Resolver<'_> {
     }
 
     fn robots3(&mut self, cx: &Cx, r: &ast::RobotSet) -> Option<RobotGroup3> {
-        let count = match r.count {
-            None => 1,
-            Some((0, s)) => {
-                self.diags.push(
-                    Diagnostic::error(Code::ZeroRobots, "zero robots")
-                        .label(s, "0")
-                        .help("start at least one robot"),
-                );
-                return None;
-            }
-            Some((n, s)) if n > MAX_ROBOTS => {
-                self.diags.push(
-                    Diagnostic::error(
-                        Code::TooManyRobots,
-                        format!("more than {MAX_ROBOTS} robots in one statement"),
-                    )
-                    .label(s, "too many"),
-                );
-                return None;
-            }
-            Some((n, _)) => n as usize,
-        };
+        let count = self.robot_count(r)?;
         let mut seen = HashMap::new();
         let (mut heading, mut elevation, mut spread, mut duration) =
             (Some(0.0), Some(0.0), 0.0, Some(DEFAULT_DURATION_S));
