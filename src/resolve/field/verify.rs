@@ -2,6 +2,8 @@
 
 use std::collections::HashMap;
 
+use super::grid::grid_points;
+use super::population::BlockSettings;
 use super::{Cx, EDGES, positive};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::ir;
@@ -42,31 +44,12 @@ impl Resolver<'_> {
             span: v.span,
         };
         let mut seen = HashMap::new();
-        let mut population: Option<Span> = None;
+        let mut set = BlockSettings::new(out.variation, out.noise);
         for s in &v.stmts {
+            if self.block_setting(cx, s, &mut seen, &mut set, false) {
+                continue;
+            }
             match s {
-                VerifyStmt::Vary { items, span } => {
-                    self.once(&mut seen, "vary", *span);
-                    population = population.or(Some(*span));
-                    out.variation = self.vary(cx, items).over(out.variation);
-                }
-                VerifyStmt::Noise { items, span } => {
-                    self.once(&mut seen, "noise", *span);
-                    population = population.or(Some(*span));
-                    out.noise = self.noise(items).over(out.noise);
-                }
-                VerifyStmt::Samples { count, span } => {
-                    self.once(&mut seen, "samples", *span);
-                    out.samples = self.samples_count(*count);
-                }
-                VerifyStmt::Model { name, span } => {
-                    self.once(&mut seen, "model", *span);
-                    out.model = if name.name == "geodesic" {
-                        Model::Geodesic
-                    } else {
-                        Model::Finite
-                    };
-                }
                 VerifyStmt::Robots(r) => {
                     if let Some(g) = self.robots(cx, r) {
                         out.groups.push(g);
@@ -77,8 +60,12 @@ impl Resolver<'_> {
                         out.expects.push(e);
                     }
                 }
+                _ => {}
             }
         }
+        (out.model, out.variation, out.noise, out.samples) =
+            (set.model, set.variation, set.noise, set.samples);
+        let population = set.population;
         let sampled = v
             .stmts
             .iter()
@@ -105,8 +92,9 @@ impl Resolver<'_> {
         Some(out)
     }
 
-    fn robots(&mut self, cx: &Cx, r: &ast::RobotSet) -> Option<RobotGroup> {
-        let count = match r.count {
+    /// A `robots` statement's `N` (1 for `robot`): at least one, at most [`MAX_ROBOTS`].
+    pub(super) fn robot_count(&mut self, r: &ast::RobotSet) -> Option<usize> {
+        Some(match r.count {
             None => 1,
             Some((0, s)) => {
                 self.diags.push(
@@ -127,7 +115,11 @@ impl Resolver<'_> {
                 return None;
             }
             Some((n, _)) => n as usize,
-        };
+        })
+    }
+
+    fn robots(&mut self, cx: &Cx, r: &ast::RobotSet) -> Option<RobotGroup> {
+        let count = self.robot_count(r)?;
         let mut seen = HashMap::new();
         let (mut heading, mut spread, mut duration) = (Some(0.0), 0.0, Some(DEFAULT_DURATION_S));
         for (c, span) in &r.clauses {
@@ -199,38 +191,31 @@ impl Resolver<'_> {
                     })
                     .collect()
             }
-            ast::Layout::Grid { nx, ny, from, to } => {
-                let a = self.point(cx, from, "the grid's corner");
-                let b = self.point(cx, to, "the grid's corner");
-                let (a, b) = (a?, b?);
-                if nx.0 == 0 || ny.0 == 0 || nx.0.saturating_mul(ny.0) != count as u64 {
+            ast::Layout::Grid {
+                nx,
+                ny,
+                nz,
+                from,
+                to,
+            } => {
+                if let Some((_, s)) = nz {
                     self.diags.push(
                         Diagnostic::error(
-                            Code::GridCount,
-                            format!(
-                                "a {} x {} grid holds {} robots, not {count}",
-                                nx.0,
-                                ny.0,
-                                nx.0.saturating_mul(ny.0)
-                            ),
+                            Code::VolumeOnly,
+                            "a grid of three counts fills a volume's box",
                         )
-                        .label(nx.1.to(ny.1), "grid size")
-                        .secondary(r.count.map_or(r.span, |c| c.1), "robot count"),
+                        .label(nx.1.to(*s), "in a 2D field")
+                        .help("a field's grid is `grid NX x NY`"),
                     );
                     return None;
                 }
-                let (nx, ny) = (nx.0 as usize, ny.0 as usize);
-                let lerp = |a: f64, b: f64, i: usize, n: usize| {
-                    if n == 1 {
-                        0.5 * (a + b)
-                    } else {
-                        a + (b - a) * i as f64 / (n - 1) as f64
-                    }
-                };
-                (0..ny)
-                    .flat_map(|j| {
-                        (0..nx).map(move |i| (lerp(a.0, b.0, i, nx), lerp(a.1, b.1, j, ny)))
-                    })
+                let a = self.point(cx, from, "the grid's corner");
+                let b = self.point(cx, to, "the grid's corner");
+                let (a, b) = (a?, b?);
+                let n = self.grid_counts(r, &[*nx, *ny], count)?;
+                grid_points([a.0, a.1], [b.0, b.1], &n, &[0, 1])
+                    .into_iter()
+                    .map(|[x, y]| (x, y))
                     .collect()
             }
         };

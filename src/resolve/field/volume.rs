@@ -3,7 +3,9 @@
 
 use std::collections::HashMap;
 
-use super::verify::{DEFAULT_DURATION_S, MAX_ROBOTS};
+use super::grid::{grid_points, plane_axes};
+use super::population::BlockSettings;
+use super::verify::DEFAULT_DURATION_S;
 use super::{Cx, positive};
 use crate::diagnostic::{Code, Diagnostic};
 use crate::parse::ast::{self, FieldStmt, PlaceOpt, VerifyStmt};
@@ -442,7 +444,7 @@ impl Resolver<'_> {
     }
 
     /// `vary …` in a volume: a field's, but a volume's robot has no sensor.
-    fn vary3(&mut self, cx: &Cx, items: &[ast::VaryItem]) -> Variation {
+    pub(super) fn vary3(&mut self, cx: &Cx, items: &[ast::VaryItem]) -> Variation {
         let (sensor, rest): (Vec<ast::VaryItem>, Vec<ast::VaryItem>) = items
             .iter()
             .cloned()
@@ -475,31 +477,12 @@ impl Resolver<'_> {
             span: v.span,
         };
         let mut seen = HashMap::new();
-        let mut population: Option<Span> = None;
+        let mut set = BlockSettings::new(out.variation, out.noise);
         for s in &v.stmts {
+            if self.block_setting(cx, s, &mut seen, &mut set, true) {
+                continue;
+            }
             match s {
-                VerifyStmt::Vary { items, span } => {
-                    self.once(&mut seen, "vary", *span);
-                    population = population.or(Some(*span));
-                    out.variation = self.vary3(cx, items).over(out.variation);
-                }
-                VerifyStmt::Noise { items, span } => {
-                    self.once(&mut seen, "noise", *span);
-                    population = population.or(Some(*span));
-                    out.noise = self.noise(items).over(out.noise);
-                }
-                VerifyStmt::Samples { count, span } => {
-                    self.once(&mut seen, "samples", *span);
-                    out.samples = self.samples_count(*count);
-                }
-                VerifyStmt::Model { name, span } => {
-                    self.once(&mut seen, "model", *span);
-                    out.model = if name.name == "geodesic" {
-                        Model::Geodesic
-                    } else {
-                        Model::Finite
-                    };
-                }
                 VerifyStmt::Robots(r) => {
                     if let Some(g) = self.robots3(cx, r) {
                         out.groups.push(g);
@@ -510,8 +493,12 @@ impl Resolver<'_> {
                         out.expects.push(e);
                     }
                 }
+                _ => {}
             }
         }
+        (out.model, out.variation, out.noise, out.samples) =
+            (set.model, set.variation, set.noise, set.samples);
+        let population = set.population;
         if v.stmts.iter().all(|s| !matches!(s, VerifyStmt::Robots(_))) {
             self.diags.push(
                 Diagnostic::error(Code::VerifyWithoutRobots, "a verify block needs robots")
@@ -539,28 +526,7 @@ impl Resolver<'_> {
     }
 
     fn robots3(&mut self, cx: &Cx, r: &ast::RobotSet) -> Option<RobotGroup3> {
-        let count = match r.count {
-            None => 1,
-            Some((0, s)) => {
-                self.diags.push(
-                    Diagnostic::error(Code::ZeroRobots, "zero robots")
-                        .label(s, "0")
-                        .help("start at least one robot"),
-                );
-                return None;
-            }
-            Some((n, s)) if n > MAX_ROBOTS => {
-                self.diags.push(
-                    Diagnostic::error(
-                        Code::TooManyRobots,
-                        format!("more than {MAX_ROBOTS} robots in one statement"),
-                    )
-                    .label(s, "too many"),
-                );
-                return None;
-            }
-            Some((n, _)) => n as usize,
-        };
+        let count = self.robot_count(r)?;
         let mut seen = HashMap::new();
         let (mut heading, mut elevation, mut spread, mut duration) =
             (Some(0.0), Some(0.0), 0.0, Some(DEFAULT_DURATION_S));
@@ -633,13 +599,38 @@ impl Resolver<'_> {
                     })
                     .collect()
             }
-            ast::Layout::Grid { nx, .. } => {
-                self.diags.push(not_in_volume(
-                    nx.1.to(r.span),
-                    "robot grids (yet)",
-                    "write `robots N from (x, y, z) to (x, y, z) mm`",
-                ));
-                return None;
+            ast::Layout::Grid {
+                nx,
+                ny,
+                nz,
+                from,
+                to,
+            } => {
+                let a = self.point3(cx, from, "the grid's corner");
+                let b = self.point3(cx, to, "the grid's corner");
+                let (a, b): ([f64; 3], [f64; 3]) = (a?.into(), b?.into());
+                let grid = match nz {
+                    Some(nz) => {
+                        let n = self.grid_counts(r, &[*nx, *ny, *nz], count)?;
+                        grid_points(a, b, &n, &[0, 1, 2])
+                    }
+                    None => {
+                        let Some(axes) = plane_axes(a, b) else {
+                            self.diags.push(
+                                Diagnostic::error(
+                                    Code::GridPlane,
+                                    "a grid of two counts lies in a plane of constant x, y or z",
+                                )
+                                .label(from.span.to(to.span), "the corners differ in x, y and z")
+                                .help("give the corners one equal coordinate, or a third count to fill the box between them: `grid 2 x 2 x 2`"),
+                            );
+                            return None;
+                        };
+                        let n = self.grid_counts(r, &[*nx, *ny], count)?;
+                        grid_points(a, b, &n, &axes)
+                    }
+                };
+                grid.into_iter().map(Vec3::from).collect()
             }
         };
         let (heading, elevation, duration) = (heading?, elevation?, duration?);
