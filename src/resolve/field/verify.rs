@@ -585,8 +585,21 @@ impl Resolver<'_> {
                 _ => (p.centre, None),
             })
             .collect();
+        // A whole-field behaviour of this field that failed to resolve (already
+        // reported, e.g. an unknown `rally` without `use lenses`) was probably the
+        // target: asking for one again would only repeat that error.
+        let unresolved = || {
+            self.diags.iter().any(|d| {
+                d.code == Some(Code::UnknownBehaviour)
+                    && d.labels.first().is_some_and(|l| {
+                        // between the field's name and this expectation
+                        l.span.file == span.file && (field.span.hi..span.lo).contains(&l.span.lo)
+                    })
+            })
+        };
         match whole.as_slice() {
             [one] => Some(*one),
+            [] if unresolved() => None,
             _ => {
                 self.diags.push(
                     Diagnostic::error(Code::ArriveWithoutTarget, "`arrive` needs a target")
