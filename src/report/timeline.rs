@@ -65,8 +65,7 @@ pub fn visits(field: &Field, block: usize, t: &Trajectory) -> Vec<VisitReport> {
             ExpectKind::Visit { stops } => {
                 let stops = chain(stops);
                 let at_s = visit_times(t, &stops);
-                let missed_by_um = measure::measured_miss(t, &stops)
-                    .unwrap_or_else(|| measure::missed_by(t, &stops, &at_s));
+                let missed_by_um = measure::missed_by(t, &stops, &at_s);
                 Some(VisitReport {
                     expectation: e.text.clone(),
                     at_s,

@@ -93,8 +93,7 @@ fn missed_by(kind: &ExpectKind, t: &Trajectory) -> Option<f64> {
         } => Some(measure::closest(t, target)),
         ExpectKind::Visit { ref stops } => {
             let stops = chain(stops);
-            measure::measured_miss(t, &stops)
-                .unwrap_or_else(|| measure::missed_by(t, &stops, &visit::visit_times(t, &stops)))
+            measure::missed_by(t, &stops, &visit::visit_times(t, &stops))
         }
         _ => None,
     }

@@ -58,7 +58,7 @@ pub fn measured_visits(t: &Trajectory, stops: &[super::visit::Stop]) -> Option<V
 }
 
 /// [`missed_by`] measured before compaction for this chain, if any.
-pub fn measured_miss(t: &Trajectory, stops: &[super::visit::Stop]) -> Option<Option<f64>> {
+fn measured_miss(t: &Trajectory, stops: &[super::visit::Stop]) -> Option<Option<f64>> {
     t.measured
         .visits
         .iter()
@@ -69,12 +69,16 @@ pub fn measured_miss(t: &Trajectory, stops: &[super::visit::Stop]) -> Option<Opt
 /// How far the path stayed from the first stop of a chain it did not meet
 /// (`times` as [`super::visit::visit_times`] gives them), after meeting the stop
 /// before it: its closest approach there ([`super::visit::closest_after`]). `None`
-/// when every stop was met.
+/// when every stop was met. On a compacted trajectory, what was measured on the
+/// full one (as [`super::visit::visit_times`] reads its times).
 pub fn missed_by(
     t: &Trajectory,
     stops: &[super::visit::Stop],
     times: &[Option<f64>],
 ) -> Option<f64> {
+    if let Some(m) = measured_miss(t, stops) {
+        return m;
+    }
     let i = times.iter().position(Option::is_none)?;
     let after = if i == 0 {
         f64::NEG_INFINITY
