@@ -548,6 +548,19 @@ impl Resolver<'_> {
     /// In a field that varies in time the behaviour may be one of a phase (the
     /// only one of the whole sequence), but not a moving one: its position depends
     /// on when the robot is judged, so the target is asked for.
+    /// Whether a behaviour written between `from` (a field's or volume's name) and
+    /// `to` (one of its expectations) failed to resolve, already reported (e.g. an
+    /// unknown `rally` without `use lenses`): it was probably the target a default
+    /// `arrive` asks for, and asking for one again would only repeat that error.
+    pub(super) fn behaviour_unresolved_between(&self, from: Span, to: Span) -> bool {
+        self.diags.iter().any(|d| {
+            d.code == Some(Code::UnknownBehaviour)
+                && d.labels.first().is_some_and(|l| {
+                    l.span.file == to.file && (from.hi..to.lo).contains(&l.span.lo)
+                })
+        })
+    }
+
     fn default_target(&mut self, field: &Field, span: Span) -> Option<DefaultTarget> {
         let phases = field.timeline.iter().flat_map(|t| &t.phases);
         let frame = field
@@ -585,21 +598,9 @@ impl Resolver<'_> {
                 _ => (p.centre, None),
             })
             .collect();
-        // A whole-field behaviour of this field that failed to resolve (already
-        // reported, e.g. an unknown `rally` without `use lenses`) was probably the
-        // target: asking for one again would only repeat that error.
-        let unresolved = || {
-            self.diags.iter().any(|d| {
-                d.code == Some(Code::UnknownBehaviour)
-                    && d.labels.first().is_some_and(|l| {
-                        // between the field's name and this expectation
-                        l.span.file == span.file && (field.span.hi..span.lo).contains(&l.span.lo)
-                    })
-            })
-        };
         match whole.as_slice() {
             [one] => Some(*one),
-            [] if unresolved() => None,
+            [] if self.behaviour_unresolved_between(field.span, span) => None,
             _ => {
                 self.diags.push(
                     Diagnostic::error(Code::ArriveWithoutTarget, "`arrive` needs a target")

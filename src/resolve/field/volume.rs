@@ -689,6 +689,9 @@ impl Resolver<'_> {
                             vol.placements.iter().filter(|p| !p.is_lens).collect();
                         match whole.as_slice() {
                             [one] => one.centre,
+                            [] if self.behaviour_unresolved_between(vol.span, e.span) => {
+                                return None;
+                            }
                             _ => {
                                 self.diags.push(
                                     Diagnostic::error(Code::ArriveWithoutTarget, "`arrive` needs a target")
