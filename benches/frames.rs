@@ -14,6 +14,7 @@
 use std::time::Instant;
 
 use stmc::emit::bound::brightest_counted;
+use stmc::emit::held_layers::HeldLayers;
 use stmc::emit::sequence::{Frame, SharedIndex};
 use stmc::ir::{BinOp, Code, Local};
 use stmc::place::FieldModel;
@@ -176,7 +177,9 @@ fn main() {
     // (the thread's CPU time is read to a scheduler tick, 4 ms).
     const REPS: usize = 8;
     let per = |c: f64| (thread_cpu_s() - c) / REPS as f64;
-    let (raster_s, white_s, (bound_s, tiles), quant_s, enc8_s, enc16_s, sizes) =
+    // The next frame's model: the rally moved, the lens did not (`HeldLayers`).
+    let next = FieldModel::new(&program, &field.at(0.25).field).unwrap();
+    let (raster_s, (held_s, held_n), white_s, (bound_s, tiles), quant_s, enc8_s, enc16_s, sizes) =
         pool.install(|| {
             let c = thread_cpu_s();
             for _ in 1..REPS {
@@ -184,6 +187,20 @@ fn main() {
             }
             let frame = Frame::sample(&field, &model);
             let raster_s = per(c);
+            // The raster as the timed build samples it, the lens's factors held.
+            let held = HeldLayers::of(&field, &[&model, &next], usize::MAX);
+            let c = thread_cpu_s();
+            for _ in 1..REPS {
+                std::hint::black_box(Frame::sample_on(&field, &model, None, &held));
+            }
+            let again = Frame::sample_on(&field, &model, None, &held);
+            let held_s = per(c);
+            let bits =
+                |f: &Frame| -> Vec<u64> { f.raster.values.iter().map(|v| v.to_bits()).collect() };
+            assert!(
+                bits(&again) == bits(&frame),
+                "held factors changed the raster"
+            );
             let c = thread_cpu_s();
             for _ in 1..REPS {
                 std::hint::black_box(frame.calibration(&field));
@@ -225,6 +242,7 @@ fn main() {
             let enc16_s = per(c);
             (
                 raster_s,
+                (held_s, held.len()),
                 white_s,
                 (bound_s, tiles),
                 quant_s,
@@ -234,8 +252,10 @@ fn main() {
             )
         });
     println!(
-        "one frame on 1 thread, CPU (mean of {REPS}): raster {:.1} ms, white {:.1} ms (bounded, no raster: {:.2} ms, {} of {} tiles sampled), quantise {:.1} ms, encode 8-bit {:.1} ms ({} kB), 16-bit {:.1} ms ({} kB)",
+        "one frame on 1 thread, CPU (mean of {REPS}): raster {:.1} ms ({:.1} ms with {} layer's factors held), white {:.1} ms (bounded, no raster: {:.2} ms, {} of {} tiles sampled), quantise {:.1} ms, encode 8-bit {:.1} ms ({} kB), 16-bit {:.1} ms ({} kB)",
         raster_s * 1e3,
+        held_s * 1e3,
+        held_n,
         white_s * 1e3,
         bound_s * 1e3,
         tiles.0,

@@ -26,6 +26,7 @@ use stmc::resolve::volume::{Start3, Vec3};
 use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
 use stmc::verify::volume::judge::{IMAGE_RTOL, ode_options};
+use stmc::verify::volume::simulate::{Queries3, simulate3_with};
 use stmc::verify::volume::{Model3, Scene3, VoxelField, simulate3};
 
 fn cpu_seconds() -> f64 {
@@ -155,6 +156,20 @@ fn fisheye(n: usize) {
         "fisheye3d, {n} robots for one period ({period:.0} s), field: {:.3} s wall, {:.3} s CPU; worst return {miss:.3} um",
         wall, cpu
     );
+    // What the kept path (for the picture and the laws) costs: the same runs as
+    // a sampled robot's, judged but not drawn.
+    let undrawn = Queries3 {
+        aways: vec![1.0],
+        skip_path: true,
+        ..Default::default()
+    };
+    let (wall, cpu, _) = time(|| {
+        starts
+            .par_iter()
+            .map(|&s| simulate3_with(&robot, &model, s, period, &opts, &undrawn, None))
+            .collect::<Vec<_>>()
+    });
+    println!("  the same robots not drawn (no path kept): {wall:.3} s wall, {cpu:.3} s CPU");
     if std::env::args().any(|a| a == "--field-only") {
         return;
     }

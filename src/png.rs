@@ -47,10 +47,13 @@ pub fn encode_fast(width: usize, height: usize, pixels: Pixels<'_>) -> Vec<u8> {
         Pixels::Gray16(d) => {
             enc.set_color(png::ColorType::Grayscale);
             enc.set_depth(png::BitDepth::Sixteen);
-            d.iter()
-                .flat_map(|v| v.to_be_bytes())
-                .collect::<Vec<u8>>()
-                .into()
+            // PNG's byte order, in a straight loop (a `flat_map` collected
+            // grows its vector a byte at a time).
+            let mut be = vec![0u8; 2 * d.len()];
+            for (b, v) in be.chunks_exact_mut(2).zip(d) {
+                b.copy_from_slice(&v.to_be_bytes());
+            }
+            be.into()
         }
         Pixels::Rgb8(d) => {
             enc.set_color(png::ColorType::Rgb);

@@ -321,10 +321,9 @@ fn codes(src: &str) -> Vec<&'static str> {
 }
 
 #[test]
-fn no_collision_with_samples_counts_the_nominal_robots() {
-    // `no collision` is judged on a block's nominal robots (samples are drawn one at
-    // a time): one start with 100 samples has no pair to judge, and with several
-    // starts a warning says the samples are not judged against each other.
+fn no_collision_with_samples_needs_two_starts() {
+    // A sample set has one robot per start: one start with 100 samples has no
+    // pair to judge; with several starts the sets are judged without a warning.
     let block = |robots: &str| {
         format!(
             "use lenses\nfield f {{\n frame 3 mm x 2 mm\n rally at (1 mm, 0)\n verify {{\n  {robots} heading 0 deg for 100 s\n  vary heading 2 deg\n  samples 100\n  expect no collision within 20 um\n }}\n}}\n"
@@ -333,8 +332,7 @@ fn no_collision_with_samples_counts_the_nominal_robots() {
     let one = codes(&block("robot at (-1 mm, 0)"));
     assert!(one.contains(&"stm::time::collision-alone"), "{one:?}");
     let three = codes(&block("robots 3 from (-1 mm, -0.5 mm) to (-1 mm, 0.5 mm)"));
-    assert!(three.contains(&"stm::time::collision-nominal"), "{three:?}");
-    assert!(!three.contains(&"stm::time::collision-alone"), "{three:?}");
+    assert!(three.is_empty(), "{three:?}");
 }
 
 /// A horizon far shorter than a frame still has its one frame (it had none, and

@@ -153,6 +153,44 @@ fn a_turn_bias_veers_right_on_a_circle() {
     }
 }
 
+/// A robot that is not drawn (`skip_path`, as a sampled one) keeps no path and
+/// measures the same as a drawn one: on a biased circle (k = 2, I = 1.5,
+/// e = 0.1, half-width 10: 0.015 rad/s, radius 200 um) for 1.5 turns, its
+/// closest approach to the circle's centre is the radius and it returns to its
+/// start.
+#[test]
+fn a_robot_not_drawn_keeps_no_path_and_measures_the_same() {
+    let m = Model3 {
+        turn_bias: Some((0.1, 10.0)),
+        ..Model3::finite(2.0, 10.0)
+    };
+    let start = Start3 {
+        pos: Vec3::zeros(),
+        heading: Vec3::x(),
+    };
+    let t = 1.5 * 2.0 * std::f64::consts::PI / 0.015;
+    let drawn = Queries3 {
+        targets: vec![Vec3::new(0.0, -200.0, 0.0)],
+        aways: vec![20.0],
+        ..Default::default()
+    };
+    let undrawn = Queries3 {
+        skip_path: true,
+        ..drawn.clone()
+    };
+    let a = simulate3_with(&m, &Uniform(1.5), start, t, &opts(), &drawn, None);
+    let b = simulate3_with(&m, &Uniform(1.5), start, t, &opts(), &undrawn, None);
+    assert!(a.path.len() > 100 && b.path.is_empty(), "{}", a.path.len());
+    assert_eq!(
+        (a.end.pos, a.t_end, a.outcome, a.farthest),
+        (b.end.pos, b.t_end, b.outcome, b.farthest)
+    );
+    assert_eq!((&a.closest, &a.returns), (&b.closest, &b.returns));
+    assert!((a.closest[0] - 200.0).abs() < 1e-3, "{:?}", a.closest);
+    assert!(a.returns[0].is_some_and(|r| r < 0.5), "{:?}", a.returns);
+    assert!((a.farthest - 400.0).abs() < 1e-2, "{}", a.farthest);
+}
+
 const RALLY: &str = "use lenses\nvolume v {\n box 2 mm x 2 mm x 2 mm\n voxel 50 um\n \
     robot width 20 um, speed 20 um/s\n rally at (0, 0, 0) mm\n";
 

@@ -7,6 +7,7 @@ use serde::Serialize;
 use crate::diagnostic::{Code, Diagnostic};
 use crate::place::{FieldModel, Layer};
 use crate::resolve::program::{Field, Footprint};
+use crate::source::Span;
 
 /// Largest relative jump in intensity accepted at a joint.
 pub const TOLERANCE: f64 = 1e-6;
@@ -22,12 +23,86 @@ pub struct Joint {
 }
 
 /// Relative difference of two intensities (`n` is what the rim factor divides by).
-fn mismatch(n_a: f64, n_b: f64) -> f64 {
+pub(super) fn mismatch(n_a: f64, n_b: f64) -> f64 {
     let (ia, ib) = (1.0 / n_a, 1.0 / n_b);
     if !(ia.is_finite() && ib.is_finite()) {
         return f64::INFINITY;
     }
     (ia - ib).abs() / ia.abs().max(ib.abs())
+}
+
+/// A lens's joint with the background, recorded with its worst rim mismatch
+/// (`NaN`: none could be computed, infinite); over the tolerance, the error,
+/// labelled with the index `at` just inside the rim (the caller says where the
+/// background comes from).
+pub(super) fn rim_joint(
+    joints: &mut Vec<Joint>,
+    (name, span): (&str, Span),
+    worst: f64,
+    at: f64,
+    background: f64,
+) -> Option<Diagnostic> {
+    let worst = if worst.is_nan() { f64::INFINITY } else { worst };
+    joints.push(Joint {
+        a: name.to_string(),
+        b: "background".into(),
+        max_mismatch: worst,
+    });
+    (worst > TOLERANCE).then(|| {
+        Diagnostic::error(
+            Code::RimMismatch,
+            format!("lens `{name}` does not meet the background at its rim"),
+        )
+        .label(
+            span,
+            format!(
+                "intensity {} just inside the rim (index {})",
+                fmt(background / at),
+                fmt(at)
+            ),
+        )
+    })
+}
+
+/// Lenses `a` and `b` overlapping by `depth_um` without `compose`.
+pub(super) fn overlap((a, sa): (&str, Span), (b, sb): (&str, Span), depth_um: f64) -> Diagnostic {
+    Diagnostic::error(Code::Overlap, format!("lenses `{a}` and `{b}` overlap"))
+        .label(sb, format!("its rim reaches {depth_um:.1} um into `{a}`"))
+        .secondary(sa, "this lens")
+        .help("move them apart, or add `compose` to one of them to multiply their indices where they overlap")
+}
+
+/// Lenses `a` and `b` touching, with rim factors `na` and `nb` at the touching
+/// point: the joint recorded; the error if their intensities differ there.
+pub(super) fn touch(
+    joints: &mut Vec<Joint>,
+    (a, sa): (&str, Span),
+    (b, sb): (&str, Span),
+    na: f64,
+    nb: f64,
+    background: f64,
+) -> Option<Diagnostic> {
+    let m = mismatch(na, nb);
+    joints.push(Joint {
+        a: a.to_string(),
+        b: b.to_string(),
+        max_mismatch: m,
+    });
+    (m > TOLERANCE).then(|| {
+        Diagnostic::error(
+            Code::TouchMismatch,
+            format!("lenses `{a}` and `{b}` touch with different intensities"),
+        )
+        .label(
+            sa,
+            format!("intensity {} at the joint", fmt(background / na)),
+        )
+        .secondary(
+            sb,
+            format!("intensity {} at the joint", fmt(background / nb)),
+        )
+        .help("joined metrics must share the same value along their common boundary")
+    })
 }
 
 /// The index factor of a layer on its own rim, at polar angle `t` (lens frame).
@@ -68,27 +143,9 @@ pub fn check(field: &Field, model: &FieldModel) -> (Vec<Joint>, Vec<Diagnostic>)
                 }),
             Footprint::Whole => continue,
         };
-        let worst = if worst.is_nan() { f64::INFINITY } else { worst };
-        joints.push(Joint {
-            a: l.name.clone(),
-            b: "background".into(),
-            max_mismatch: worst,
-        });
-        if worst > TOLERANCE {
+        if let Some(d) = rim_joint(&mut joints, (&l.name, l.span), worst, at, field.background) {
             let bg = field.background;
-            let mut d = Diagnostic::error(
-                Code::RimMismatch,
-                format!("lens `{}` does not meet the background at its rim", l.name),
-            )
-            .label(
-                l.span,
-                format!(
-                    "intensity {} just inside the rim (index {})",
-                    fmt(bg / at),
-                    fmt(at)
-                ),
-            );
-            d = match field.background_span {
+            let d = match field.background_span {
                 Some(s) => d.secondary(s, format!("background intensity {}", fmt(bg))),
                 None => d.secondary(
                     field.span,
@@ -109,12 +166,7 @@ pub fn check(field: &Field, model: &FieldModel) -> (Vec<Joint>, Vec<Diagnostic>)
             let touch_tol = 1e-9 * (ra + rb);
             if d < ra + rb - touch_tol {
                 if !(a.compose || b.compose) {
-                    diags.push(
-                        Diagnostic::error(Code::Overlap, format!("lenses `{}` and `{}` overlap", a.name, b.name))
-                            .label(b.span, format!("its rim reaches {:.1} um into `{}`", ra + rb - d, a.name))
-                            .secondary(a.span, "this lens")
-                            .help("move them apart, or add `compose` to one of them to multiply their indices where they overlap"),
-                    );
+                    diags.push(overlap((&a.name, a.span), (&b.name, b.span), ra + rb - d));
                 }
                 continue;
             }
@@ -123,34 +175,8 @@ pub fn check(field: &Field, model: &FieldModel) -> (Vec<Joint>, Vec<Diagnostic>)
                 let t_ab = (b.centre[1] - a.centre[1]).atan2(b.centre[0] - a.centre[0]);
                 let na = rim_at(a, t_ab);
                 let nb = rim_at(b, t_ab + std::f64::consts::PI);
-                let m = mismatch(na, nb);
-                joints.push(Joint {
-                    a: a.name.clone(),
-                    b: b.name.clone(),
-                    max_mismatch: m,
-                });
-                if m > TOLERANCE {
-                    diags.push(
-                        Diagnostic::error(
-                            Code::TouchMismatch,
-                            format!(
-                                "lenses `{}` and `{}` touch with different intensities",
-                                a.name, b.name
-                            ),
-                        )
-                        .label(
-                            a.span,
-                            format!("intensity {} at the joint", fmt(field.background / na)),
-                        )
-                        .secondary(
-                            b.span,
-                            format!("intensity {} at the joint", fmt(field.background / nb)),
-                        )
-                        .help(
-                            "joined metrics must share the same value along their common boundary",
-                        ),
-                    );
-                }
+                let (a, b) = ((&a.name[..], a.span), (&b.name[..], b.span));
+                diags.extend(touch(&mut joints, a, b, na, nb, field.background));
             }
         }
     }
@@ -171,7 +197,7 @@ fn rim_at(l: &Layer, t: f64) -> f64 {
     l.factor(&[c, loc[1], loc[2], loc[3]])
 }
 
-fn fmt(v: f64) -> String {
+pub(super) fn fmt(v: f64) -> String {
     if v.is_finite() {
         format!("{}", (v * 1e6).round() / 1e6)
     } else {

@@ -21,7 +21,7 @@ pub fn check(field: &Field, model: &FieldModel) -> Vec<Diagnostic> {
     // start there would arrive at t = 0 (the resolver asks this of the others).
     for v in &field.verifies {
         for e in v.expects.iter().filter(|e| e.virtual_target.is_some()) {
-            out.extend(crate::resolve::arrived_at_start(v, e));
+            out.extend(crate::resolve::met_at_start(v, e));
         }
     }
     out

@@ -2,22 +2,14 @@
 //! meets the background with the same intensity; touching lenses agree where they
 //! touch; overlapping ones must compose. Rims are sampled on a Fibonacci sphere.
 
-use super::adjacency::{Joint, TOLERANCE};
-use crate::diagnostic::{Code, Diagnostic};
+use super::adjacency::{Joint, fmt, mismatch, overlap, rim_joint, touch};
+use crate::diagnostic::Diagnostic;
 use crate::place::volume::{Layer3, VolumeModel};
 use crate::resolve::program::Footprint;
 use crate::resolve::volume::{Vec3, Volume};
 
 /// Rim samples per lens (about 1.6 degrees apart).
 const SAMPLES: usize = 16_000;
-
-fn mismatch(n_a: f64, n_b: f64) -> f64 {
-    let (ia, ib) = (1.0 / n_a, 1.0 / n_b);
-    if !(ia.is_finite() && ib.is_finite()) {
-        return f64::INFINITY;
-    }
-    (ia - ib).abs() / ia.abs().max(ib.abs())
-}
 
 /// The factor at lens-local unit direction `u` on a rim of `c` radii.
 fn rim(l: &Layer3, c: f64, u: Vec3) -> f64 {
@@ -32,14 +24,6 @@ fn fibonacci(k: usize, n: usize) -> Vec3 {
     let s = (1.0 - z * z).sqrt();
     let t = golden * k as f64;
     Vec3::new(s * t.cos(), s * t.sin(), z)
-}
-
-fn fmt(v: f64) -> String {
-    if v.is_finite() {
-        format!("{}", (v * 1e6).round() / 1e6)
-    } else {
-        format!("{v}")
-    }
 }
 
 pub fn check(v: &Volume, model: &VolumeModel) -> (Vec<Joint>, Vec<Diagnostic>) {
@@ -72,28 +56,10 @@ pub fn check(v: &Volume, model: &VolumeModel) -> (Vec<Joint>, Vec<Diagnostic>) {
                 .fold((0.0f64, 1.0f64), |acc, m| {
                     if m.0 > acc.0 || m.0.is_nan() { m } else { acc }
                 });
-        let worst = if worst.is_nan() { f64::INFINITY } else { worst };
-        joints.push(Joint {
-            a: l.name.clone(),
-            b: "background".into(),
-            max_mismatch: worst,
-        });
-        if worst > TOLERANCE {
+        if let Some(d) = rim_joint(&mut joints, (&l.name, l.span), worst, at, v.background) {
             diags.push(
-                Diagnostic::error(
-                    Code::RimMismatch,
-                    format!("lens `{}` does not meet the background at its rim", l.name),
-                )
-                .label(
-                    l.span,
-                    format!(
-                        "intensity {} just inside the rim (index {})",
-                        fmt(v.background / at),
-                        fmt(at)
-                    ),
-                )
-                .secondary(v.span, format!("background intensity {}", fmt(v.background)))
-                .help("a lens must reach index 1 at its rim, a sphere in a volume; fix the metric, or declare its footprint where it does (`within r < R`)"),
+                d.secondary(v.span, format!("background intensity {}", fmt(v.background)))
+                    .help("a lens must reach index 1 at its rim, a sphere in a volume; fix the metric, or declare its footprint where it does (`within r < R`)"),
             );
         }
     }
@@ -107,12 +73,7 @@ pub fn check(v: &Volume, model: &VolumeModel) -> (Vec<Joint>, Vec<Diagnostic>) {
             let touch_tol = 1e-9 * (ra + rb);
             if d < ra + rb - touch_tol {
                 if !(a.compose || b.compose) {
-                    diags.push(
-                        Diagnostic::error(Code::Overlap, format!("lenses `{}` and `{}` overlap", a.name, b.name))
-                            .label(b.span, format!("its rim reaches {:.1} um into `{}`", ra + rb - d, a.name))
-                            .secondary(a.span, "this lens")
-                            .help("move them apart, or add `compose` to one of them to multiply their indices where they overlap"),
-                    );
+                    diags.push(overlap((&a.name, a.span), (&b.name, b.span), ra + rb - d));
                 }
                 continue;
             }
@@ -126,36 +87,9 @@ pub fn check(v: &Volume, model: &VolumeModel) -> (Vec<Joint>, Vec<Diagnostic>) {
                     rim(l, c, Vec3::new(ex.dot(&dir), ey.dot(&dir), ez.dot(&dir)))
                 };
                 let unit = dv / d;
-                let na = on(a, unit);
-                let nb = on(b, -unit);
-                let m = mismatch(na, nb);
-                joints.push(Joint {
-                    a: a.name.clone(),
-                    b: b.name.clone(),
-                    max_mismatch: m,
-                });
-                if m > TOLERANCE {
-                    diags.push(
-                        Diagnostic::error(
-                            Code::TouchMismatch,
-                            format!(
-                                "lenses `{}` and `{}` touch with different intensities",
-                                a.name, b.name
-                            ),
-                        )
-                        .label(
-                            a.span,
-                            format!("intensity {} at the joint", fmt(v.background / na)),
-                        )
-                        .secondary(
-                            b.span,
-                            format!("intensity {} at the joint", fmt(v.background / nb)),
-                        )
-                        .help(
-                            "joined metrics must share the same value along their common boundary",
-                        ),
-                    );
-                }
+                let (na, nb) = (on(a, unit), on(b, -unit));
+                let (a, b) = ((&a.name[..], a.span), (&b.name[..], b.span));
+                diags.extend(touch(&mut joints, a, b, na, nb, v.background));
             }
         }
     }

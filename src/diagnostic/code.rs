@@ -268,6 +268,8 @@ codes! {
     ArriveWithoutTarget => "stm::verify::target",
     /// Robots start within the arrival distance of their target: `arrive` holds at t = 0.
     ArrivedAtStart => "stm::verify::arrived-at-start",
+    /// A `visit` whose every stop holds a robot's start: met at t = 0.
+    VisitedAtStart => "stm::verify::visited-at-start",
 
     // Checks (after placing)
     /// A lens's rim does not meet the background.
@@ -418,8 +420,8 @@ codes! {
     TimeReserved => "stm::time::reserved",
     /// `no collision` in a block of one robot: no pair to judge.
     CollisionAlone => "stm::time::collision-alone",
-    /// `no collision` in a block with samples: judged on its nominal robots (warning).
-    CollisionNominal => "stm::time::collision-nominal",
+    /// `arrive … by T` with `T` after every robot of the block has stopped (warning).
+    DeadlineAfterRun => "stm::time::deadline-after-run",
     /// `frames … for T` ends the sequence before a phase starts.
     SequenceCut => "stm::time::sequence-cut",
 }

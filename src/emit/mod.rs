@@ -3,6 +3,7 @@
 
 pub mod bound;
 pub mod calibrate;
+pub mod held_layers;
 pub mod plain;
 pub mod preview;
 pub mod raster;

@@ -117,13 +117,6 @@ fn pixel(
 /// inputs a level gives: -0 (rounds to 0, as -0 does: both are gray 0 and
 /// equal 0) and NaN, only where `t` is NaN (0 here, NaN there: gray 0 either
 /// way, and a dark pixel needs `t >= floor`, false at NaN).
-/// [`round_level`] as an integer, for `x` in `[0, 65535]` (or -0).
-#[inline(always)]
-fn level_u32(x: f64) -> u32 {
-    let t = x as u32;
-    t + u32::from(x - f64::from(t) >= 0.5)
-}
-
 #[inline(always)]
 fn round_level(x: f64) -> f64 {
     let t = f64::from(x as i32);
@@ -134,81 +127,108 @@ fn round_level(x: f64) -> f64 {
 /// with what is then constant folded by hand: `t = q` (so no flat-field
 /// clipping, and `t < 0` never holds where valid: nothing below the floor),
 /// the level is `q` clamped to `[0, 1]`, and gray 8 is the plain level where
-/// `q` is finite.
+/// `q` is finite. Chunks of [`CHUNK`] pixels, each step a loop over the chunk
+/// with selects and no calls, so the compiler vectorises it.
 fn linear_uniform(values: &[f64], white: f64) -> Pass {
     let len = values.len();
     let mut gray8 = vec![0u8; len];
     let mut gray16 = vec![0u16; len];
-    let mut lo = [f64::INFINITY; LANES];
-    let mut hi = [f64::NEG_INFINITY; LANES];
-    let (mut clipped, mut dark, mut invalid) = (0usize, 0usize, 0usize);
+    let mut lo = [f64::INFINITY; CHUNK];
+    let mut hi = [f64::NEG_INFINITY; CHUNK];
+    let (mut clipped, mut dark, mut invalid) = ([0u64; CHUNK], [0u64; CHUNK], [0u64; CHUNK]);
     let tol = 1.0 + 1e-12;
-    let mut one = |i: f64, g8: &mut u8, g16: &mut u16, lo: &mut f64, hi: &mut f64| {
-        // `is_valid`, NaN failing both comparisons.
-        let valid = (0.0..f64::INFINITY).contains(&i);
-        let q = i / white;
-        // `q.clamp(0, 1)` where valid (`q` is not below -0 there).
-        let level = if !valid {
-            0.0
-        } else if q < 1.0 {
-            q
-        } else {
-            1.0
-        };
-        let plain = level_u32(255.0 * level);
-        *g16 = if valid {
-            level_u32(65535.0 * level) as u16
-        } else {
-            0
-        };
-        *g8 = if valid && q < f64::INFINITY {
-            plain as u8
-        } else {
-            0
-        };
-        extremes(lo, hi, i, valid);
-        clipped += usize::from(valid & (q > tol));
-        dark += usize::from(valid & (i > 0.0) & (plain == 0));
-        invalid += usize::from(!valid);
-    };
-    let whole = len - len % LANES;
-    for ((vs, g8), g16) in values[..whole]
-        .chunks_exact(LANES)
-        .zip(gray8[..whole].chunks_exact_mut(LANES))
-        .zip(gray16[..whole].chunks_exact_mut(LANES))
-    {
-        for j in 0..LANES {
-            one(vs[j], &mut g8[j], &mut g16[j], &mut lo[j], &mut hi[j]);
+    let whole = len - len % CHUNK;
+    let mut chunk = |vs: &[f64; CHUNK], g8: &mut [u8; CHUNK], g16: &mut [u16; CHUNK]| {
+        for j in 0..CHUNK {
+            let i = vs[j];
+            // `is_valid`, NaN failing both comparisons.
+            let valid = (0.0..f64::INFINITY).contains(&i);
+            let q = i / white;
+            // `q.clamp(0, 1)` where valid (`q` is not below -0 there), else 0.
+            let level = if !valid {
+                0.0
+            } else if q < 1.0 {
+                q
+            } else {
+                1.0
+            };
+            let plain = round_half_up(255.0 * level);
+            // An invalid pixel's level is 0: gray 0 at both depths.
+            g16[j] = round_half_up(65535.0 * level) as u16;
+            g8[j] = if q < f64::INFINITY { plain as u8 } else { 0 };
+            let (l, h) = if valid {
+                (i, i)
+            } else {
+                (f64::INFINITY, f64::NEG_INFINITY)
+            };
+            lo[j] = if l < lo[j] { l } else { lo[j] };
+            hi[j] = if h > hi[j] { h } else { hi[j] };
+            clipped[j] += u64::from(valid & (q > tol));
+            dark[j] += u64::from(valid & (i > 0.0) & (plain == 0));
+            invalid[j] += u64::from(!valid);
         }
-    }
-    for k in whole..len {
-        one(
-            values[k],
-            &mut gray8[k],
-            &mut gray16[k],
-            &mut lo[0],
-            &mut hi[0],
+    };
+    for ((vs, g8), g16) in values[..whole]
+        .chunks_exact(CHUNK)
+        .zip(gray8[..whole].chunks_exact_mut(CHUNK))
+        .zip(gray16[..whole].chunks_exact_mut(CHUNK))
+    {
+        chunk(
+            vs.try_into().expect("a chunk"),
+            g8.try_into().expect("a chunk"),
+            g16.try_into().expect("a chunk"),
         );
     }
+    if whole < len {
+        // The last pixels, padded with NaN (invalid: black, no stats), taken
+        // out of the counts below.
+        let rest = len - whole;
+        let mut vs = [f64::NAN; CHUNK];
+        vs[..rest].copy_from_slice(&values[whole..]);
+        let (mut g8, mut g16) = ([0u8; CHUNK], [0u16; CHUNK]);
+        chunk(&vs, &mut g8, &mut g16);
+        gray8[whole..].copy_from_slice(&g8[..rest]);
+        gray16[whole..].copy_from_slice(&g16[..rest]);
+    }
+    let pad = (CHUNK - len % CHUNK) % CHUNK;
+    let sum = |c: [u64; CHUNK]| c.iter().sum::<u64>() as usize;
     let (min, max) = settle(values, lo, hi);
     Pass {
         gray8,
         gray16,
         min,
         max,
-        clipped,
+        clipped: sum(clipped),
         flat_clipped: 0,
         below: 0,
-        dark,
-        invalid,
+        dark: sum(dark),
+        invalid: sum(invalid) - pad,
     }
+}
+
+/// Pixels per step of [`linear_uniform`].
+const CHUNK: usize = 8;
+
+/// [`round_level`] as an integer, for `x` in `[0, 65535]` (or -0), without a
+/// conversion (which saturates, and does not vectorise): `x + 2^52 - 2^52` is
+/// `x` rounded to an integer (exactly: the sum's unit is 1), one less where
+/// that rounded up is the integer part, and the fraction left (exact) against a
+/// half, as there (`round_half_up_is_round_level`).
+#[inline(always)]
+fn round_half_up(x: f64) -> u32 {
+    const SHIFT: f64 = 4_503_599_627_370_496.0;
+    let r = (x + SHIFT) - SHIFT;
+    let t = if r > x { r - 1.0 } else { r };
+    let up = if x - t >= 0.5 { 1.0 } else { 0.0 };
+    // `t + up` is an integer in `[0, 65536)`: its bits above `2^52` are it.
+    ((t + up + SHIFT).to_bits() - SHIFT.to_bits()) as u32
 }
 
 /// The extremes of the lanes' extremes: those of the pixels in order, as the
 /// general pass folds them. Lanes fold in another order: the same value unless
 /// it is a zero, whose sign the order may choose (-0 and +0 compare equal);
 /// then the pixels are folded in order.
-fn settle(values: &[f64], lo: [f64; LANES], hi: [f64; LANES]) -> (f64, f64) {
+fn settle<const N: usize>(values: &[f64], lo: [f64; N], hi: [f64; N]) -> (f64, f64) {
     let (mut min, mut max) = (
         lo.iter().copied().fold(f64::INFINITY, f64::min),
         hi.iter().copied().fold(f64::NEG_INFINITY, f64::max),
@@ -296,5 +316,24 @@ fn run(
         below,
         dark,
         invalid,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every half level of both depths, its neighbours, the ends and -0.
+    #[test]
+    fn round_half_up_is_round_level() {
+        let mut xs = vec![-0.0, 0.0, 255.0, 65535.0, f64::MIN_POSITIVE, 5e-324];
+        for k in 0..65535u32 {
+            let h = f64::from(k) + 0.5;
+            xs.extend([h, h.next_down(), h.next_up(), f64::from(k).next_up()]);
+            xs.push(f64::from(k + 1).next_down());
+        }
+        for x in xs {
+            assert_eq!(f64::from(round_half_up(x)), round_level(x), "{x:e}");
+        }
     }
 }

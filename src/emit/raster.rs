@@ -43,7 +43,7 @@ pub fn sample_model(
     field: &Field,
     model: &crate::place::FieldModel,
 ) -> (Raster, Vec<bool>, Vec<Vec<Option<num_complex::Complex64>>>) {
-    sample_model_on(field, model, None)
+    sample_model_on(field, model, None, &super::held_layers::HeldLayers::none())
 }
 
 /// Each region's virtual coordinate at every pixel centre (`None` outside it),
@@ -78,15 +78,17 @@ fn inverse_over_pixels(
 /// ([`region_coords`] of a model on the same maps, as every frame of a sequence
 /// is: the same bits as inverting them again), or `None` to invert them here.
 /// Given coordinates are not returned again (the third value is then empty).
+/// The factors of the layers `held` holds are read, not computed (`emit::rows`).
 pub fn sample_model_on(
     field: &Field,
     model: &crate::place::FieldModel,
     coords: Option<&[Vec<Option<num_complex::Complex64>>]>,
+    held: &super::held_layers::HeldLayers,
 ) -> (Raster, Vec<bool>, Vec<Vec<Option<num_complex::Complex64>>>) {
     if model.regions.is_empty() {
         // A row at a time on lanes, unless a field faded from has regions.
         let r = if super::rows::applies(model) {
-            super::rows::intensity(field, model)
+            super::rows::intensity_with(field, model, held)
         } else {
             Raster::sample(field, |p| model.intensity(p))
         };

@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::calibrate::{calibrate_with, white_of};
+use super::held_layers::HeldLayers;
 use super::{Images, IntensityStats, Raster};
 use crate::place::FieldModel;
 use crate::projector::Calibration;
@@ -84,17 +85,20 @@ pub struct Frame {
 
 impl Frame {
     pub fn sample(field: &Field, model: &FieldModel) -> Frame {
-        Frame::sample_on(field, model, None)
+        Frame::sample_on(field, model, None, &HeldLayers::none())
     }
 
     /// [`Frame::sample`] with the regions' virtual coordinates per pixel given
-    /// (`raster::sample_model_on`).
+    /// and the factors of layers that did not move read from `held`
+    /// (`raster::sample_model_on`): the same bits.
     pub fn sample_on(
         field: &Field,
         model: &FieldModel,
         coords: Option<&[Vec<Option<num_complex::Complex64>>]>,
+        held: &HeldLayers,
     ) -> Frame {
-        let (raster, inside, virtual_coords) = super::raster::sample_model_on(field, model, coords);
+        let (raster, inside, virtual_coords) =
+            super::raster::sample_model_on(field, model, coords, held);
         Frame {
             raster,
             inside,
@@ -166,7 +170,9 @@ impl Frame {
 /// is sampled once per group and each image is `background / n` per pixel
 /// ([`Frame::scaled`]), the same bits as sampling it directly since that division
 /// is the last operation either way. Only groups of two images or more are
-/// shared, while their index rasters fit in `budget` bytes.
+/// shared, while their index rasters fit in `budget` bytes. Images sampled
+/// directly read the factors of layers that recur unchanged between them from
+/// [`HeldLayers`] (as many bytes again at most).
 pub struct SharedIndex {
     /// Per image (`Distinct::first` order): its group, if shared.
     pub group_of: Vec<Option<usize>>,
@@ -176,6 +182,8 @@ pub struct SharedIndex {
     /// more than one image: every frame is on the base model's maps, so the
     /// inverse over the pixels is the same for all (computed once, the same bits).
     pub coords: Option<Vec<Vec<Option<num_complex::Complex64>>>>,
+    /// Factors of the layers that stay put between images sampled directly.
+    pub held: HeldLayers,
 }
 
 /// How many of the latest groups an image is compared with: frames that share
@@ -222,10 +230,17 @@ impl SharedIndex {
         }
         let coords = (models.len() > 1 && !models[0].regions.is_empty())
             .then(|| super::raster::region_coords(field, &models[0]));
+        let sampled: Vec<&FieldModel> = models
+            .iter()
+            .zip(&group_of)
+            .filter(|(m, g)| g.is_none() && m.regions.is_empty() && super::rows::applies(m))
+            .map(|(m, _)| m)
+            .collect();
         SharedIndex {
             group_of,
             index,
             coords,
+            held: HeldLayers::of(field, &sampled, budget),
         }
     }
 
@@ -233,7 +248,7 @@ impl SharedIndex {
     pub fn frame(&self, field: &Field, models: &[FieldModel], k: usize) -> Frame {
         match self.group_of[k] {
             Some(g) => Frame::scaled(field, &models[k], &self.index[g]),
-            None => Frame::sample_on(field, &models[k], self.coords.as_deref()),
+            None => Frame::sample_on(field, &models[k], self.coords.as_deref(), &self.held),
         }
     }
 }

@@ -114,6 +114,15 @@ impl Tape {
             })
     }
 
+    /// The coordinate the body is, when it is one alone (`intensity r`): its
+    /// value at a point is that coordinate's, as [`Tape::eval`] gives it.
+    pub fn coordinate(&self) -> Option<Local> {
+        match self.ops.as_slice() {
+            [Op::Local(l)] => Some(*l),
+            _ => None,
+        }
+    }
+
     /// True when the body does not depend on the point (a uniform metric).
     pub fn constant_value(&self) -> Option<f64> {
         match self.ops.as_slice() {

@@ -120,8 +120,9 @@ pub enum LawKind {
     Returns(Expr),
     /// `period T`: oscillates with period `T R / k`.
     Period(Expr),
-    /// `period across y`: oscillates across the local axis named (`x` or `y`) with
-    /// the exact period of a ray in the metric's profile along it.
+    /// `period across y`: oscillates across the local axis named (`x` or `y`; `rho`
+    /// across the local z axis) with the exact period of a ray in the metric's
+    /// profile along it.
     PeriodAcross(Ident),
     /// `turns A`: a lens of the metric turns every robot that crosses it by `A`.
     Turns(Expr),

@@ -2,7 +2,10 @@
 //! by side (xy, xz, yz), each over the dimmed intensity of the box's mid-plane in
 //! it, with every robot's path projected onto it, coloured by outcome (green
 //! arrived, blue left, purple out of time, magenta failed): bold on the analytic
-//! field, thin and faint on the slices as emitted. Below the panels, a legend
+//! field, thin and faint on the slices as emitted; under them, fainter still, the
+//! first paths of each start's samples (`samples N`, on the analytic field: the
+//! ones `verify::volume::sample` keeps, as a field's picture draws its samples).
+//! Below the panels, a legend
 //! card and a scale bar (the panels share one scale), drawn with the 2D
 //! picture's primitives.
 
@@ -12,8 +15,9 @@ use super::scale_bar::ScaleBar;
 use super::stroke_font::Lettering;
 use crate::place::volume::VolumeModel;
 use crate::resolve::volume::{Vec3, Volume};
-use crate::verify::volume::VolumeBlock;
 use crate::verify::volume::judge::VolumeRun;
+use crate::verify::volume::sample::Drawn3;
+use crate::verify::volume::{Outcome3, VolumeBlock};
 
 /// Pixels along the longer side of each panel.
 const PANEL: usize = 320;
@@ -40,8 +44,21 @@ fn colour(outcome: &str) -> [u8; 3] {
         .map_or(FAILED, |o| o.1)
 }
 
+/// The report's words for a sample's outcome (`judge::report_run`'s, failures
+/// as one).
+fn label(o: Outcome3) -> &'static str {
+    match o {
+        Outcome3::Timeout => "timeout",
+        Outcome3::LeftVolume => "left volume",
+        Outcome3::Arrived => "arrived",
+        Outcome3::Failed(_) => "failed",
+    }
+}
+
 const FIELD_WIDTH: f32 = 1.6;
 const IMAGE_WIDTH: f32 = 0.9;
+const SAMPLE_WIDTH: f32 = 0.7;
+const SAMPLE_ALPHA: f32 = 0.25;
 
 struct Panel {
     /// Which coordinates are across and up.
@@ -101,29 +118,33 @@ pub fn picture(v: &Volume, model: &VolumeModel, white: f64, blocks: &[VolumeBloc
                 (TITLE as f64 + (e[p.axes[1]][1] - q[p.axes[1]]) * scale) as f32,
             )
         };
-        let mut path = |run: &VolumeRun, width: f32, alpha: f32| {
-            if run.path.len() < 2 {
+        let mut path = |path: &[(f64, Vec3)], outcome: &str, width: f32, alpha: f32| {
+            if path.len() < 2 {
                 return;
             }
             let pen = Pen {
                 width,
-                ink: Ink::faint(colour(&run.outcome), alpha),
+                ink: Ink::faint(colour(outcome), alpha),
             };
             canvas.stroke(pen, |pb| {
-                let (x, y) = to_px(run.path[0].1);
+                let (x, y) = to_px(path[0].1);
                 pb.move_to(x, y);
-                for &(_, q) in &run.path[1..] {
+                for &(_, q) in &path[1..] {
                     let (x, y) = to_px(q);
                     pb.line_to(x, y);
                 }
             });
         };
+        for d in samples(blocks) {
+            path(&d.path, label(d.outcome), SAMPLE_WIDTH, SAMPLE_ALPHA);
+        }
         // The slices' robots under the field's, so both show where they agree.
+        let mut run = |r: &VolumeRun, width, alpha| path(&r.path, &r.outcome, width, alpha);
         for r in &robots {
-            path(&r.image, IMAGE_WIDTH, 0.6);
+            run(&r.image, IMAGE_WIDTH, 0.6);
         }
         for r in &robots {
-            path(&r.field, FIELD_WIDTH, 1.0);
+            run(&r.field, FIELD_WIDTH, 1.0);
         }
         for r in &robots {
             canvas.disk(to_px(r.start.into()), 2.5, Ink::solid([0, 0, 0]));
@@ -132,6 +153,13 @@ pub fn picture(v: &Volume, model: &VolumeModel, white: f64, blocks: &[VolumeBloc
     let m = legend_margin();
     legend.draw(&mut canvas, m, (TITLE + panels_h) as f32 + m);
     canvas.png()
+}
+
+/// The drawn samples of every block, in order.
+fn samples(blocks: &[VolumeBlock]) -> impl Iterator<Item = &Drawn3> {
+    blocks
+        .iter()
+        .flat_map(|b| b.sampled.iter().flat_map(|s| &s.drawn))
 }
 
 fn legend_margin() -> f32 {
@@ -155,12 +183,22 @@ fn legend(blocks: &[VolumeBlock], scale: f64) -> Legend {
             }),
             "robot on the slices".to_string(),
         ),
-        (Swatch::Dot(2.0, [0, 0, 0]), "start".to_string()),
     ];
+    if samples(blocks).next().is_some() {
+        entries.push((
+            Swatch::Line(Pen {
+                width: SAMPLE_WIDTH,
+                ink: Ink::faint(grey, SAMPLE_ALPHA),
+            }),
+            "sampled robot".to_string(),
+        ));
+    }
+    entries.push((Swatch::Dot(2.0, [0, 0, 0]), "start".to_string()));
     let outcomes: Vec<&str> = blocks
         .iter()
         .flat_map(|b| &b.robots)
         .flat_map(|r| [r.field.outcome.as_str(), r.image.outcome.as_str()])
+        .chain(samples(blocks).map(|d| label(d.outcome)))
         .collect();
     for (name, c, words) in OUTCOMES {
         if outcomes.contains(&name) {

@@ -65,8 +65,7 @@ impl Resolver<'_> {
             ast::LawKind::Converges => Some(LawKind::Converges),
             ast::LawKind::PeriodAcross(axis) => profile_axis(&self.program.metrics[metric], axis)
                 .map_err(|d| low.diags.push(d))
-                .ok()
-                .map(LawKind::PeriodAcross),
+                .ok(),
         };
         let Some(kind) = kind else {
             return;
@@ -79,18 +78,28 @@ impl Resolver<'_> {
     }
 }
 
-/// The local axis of a `period across` law, if the metric is a profile along it:
-/// a body of that coordinate alone, and no rim but a band along the other axis.
-fn profile_axis(m: &Metric, axis: &ast::Ident) -> Result<Local, Diagnostic> {
-    let (local, others) = match axis.name.as_str() {
+/// The law of a `period across` law, if the metric is a profile along its axis:
+/// a body of that coordinate alone, and no rim but a band along the other axis;
+/// for `rho` (the distance from the local z axis) a body of `x` and `y` alone and
+/// no rim.
+fn profile_axis(m: &Metric, axis: &ast::Ident) -> Result<LawKind, Diagnostic> {
+    let (law, others) = match axis.name.as_str() {
         "x" => (
-            Local::X,
-            [("r", Local::R), ("y", Local::Y), ("phi", Local::Phi)],
+            LawKind::PeriodAcross(Local::X),
+            vec![("r", Local::R), ("y", Local::Y), ("phi", Local::Phi)],
+        ),
+        "rho" => (
+            LawKind::PeriodAcrossAxis,
+            vec![("r", Local::R), ("phi", Local::Phi), ("z", Local::Z)],
         ),
         _ => (
-            Local::Y,
-            [("r", Local::R), ("x", Local::X), ("phi", Local::Phi)],
+            LawKind::PeriodAcross(Local::Y),
+            vec![("r", Local::R), ("x", Local::X), ("phi", Local::Phi)],
         ),
+    };
+    let local = match law {
+        LawKind::PeriodAcross(l) => Some(l),
+        _ => None,
     };
     let uses: Vec<&str> = others
         .iter()
@@ -99,12 +108,12 @@ fn profile_axis(m: &Metric, axis: &ast::Ident) -> Result<Local, Diagnostic> {
         .collect();
     let rim = match m.footprint {
         Footprint::Whole => None,
-        Footprint::Band(_) if local == Local::Y => None,
+        Footprint::Band(_) if local == Some(Local::Y) => None,
         Footprint::Band(_) => Some("a rim across `x` (a band in `y`)"),
         Footprint::Disk(_) => Some("a round rim (`within r < …`)"),
     };
     let why = match (uses.as_slice(), rim) {
-        ([], None) => return Ok(local),
+        ([], None) => return Ok(law),
         ([], Some(rim)) => format!("`{}` has {rim}", m.name),
         (uses, _) => format!(
             "`{}` depends on {}",
@@ -115,17 +124,24 @@ fn profile_axis(m: &Metric, axis: &ast::Ident) -> Result<Local, Diagnostic> {
                 .join(" and ")
         ),
     };
+    let (what, example) = match local {
+        Some(_) => (format!("`{}`", axis.name), format!("{}^2", axis.name)),
+        None => (
+            "the distance from the local z axis (`x` and `y`)".to_string(),
+            "(x^2 + y^2)".to_string(),
+        ),
+    };
     Err(Diagnostic::error(
         Code::LawProfile,
         format!(
-            "a `period across {}` law needs a metric of `{}` alone",
-            axis.name, axis.name
+            "a `period across {}` law needs a metric of {what} alone",
+            axis.name
         ),
     )
     .label(axis.span, why)
     .help(format!(
-        "the exact period is computed from the index along `{0}`, which must be all the \
-         field varies with (e.g. `metric m(A) = index 1 - A * {0}^2 / 2`); state another \
+        "the exact period is computed from the index along `{}`, which must be all the \
+         field varies with (e.g. `metric m(A) = index 1 - A * {example} / 2`); state another \
          metric's period as `period T`",
         axis.name
     )))

@@ -20,7 +20,7 @@ use crate::parse::ast::{self, Item, UseTarget};
 use crate::source::{FileId, Sources, Span};
 use crate::units::Dim;
 use expr::{Env, Lowering, TimeScope, Want};
-pub use field::arrived_at_start;
+pub use field::met_at_start;
 pub use modules::SearchPath;
 use program::{Footprint, Metric, Program};
 

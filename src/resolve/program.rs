@@ -48,6 +48,10 @@ pub enum LawKind {
     /// `period across y`: the exact period of rays in the metric's profile along the
     /// local axis (`Local::X` or `Local::Y`), which is all the metric depends on.
     PeriodAcross(Local),
+    /// `period across rho`: the exact period of meridional rays (in a plane
+    /// through the local z axis) in the metric's profile across that axis, the
+    /// metric being a function of the distance from it.
+    PeriodAcrossAxis,
     /// An angle in rad.
     Turns(Code),
     Converges,

@@ -16,6 +16,7 @@
 use std::collections::HashMap;
 
 use super::simulate::{EVENT_LIPSCHITZ, Trajectory};
+use crate::resolve::program::{Field, Verify};
 
 /// The grid interval is chosen so a robot at full speed moves this fraction of
 /// `D` in one.
@@ -29,6 +30,13 @@ pub const MAX_TRACK: f64 = 20_000.0;
 pub fn track_dt(within_um: f64, speed: f64, duration: f64) -> f64 {
     let dt = TRACK_TOL * within_um / speed.max(1e-300);
     dt.max(duration / MAX_TRACK).max(1e-9)
+}
+
+/// The grid interval of a verify block's `no collision within D`: [`track_dt`] at
+/// the field's robot speed over the block's longest run.
+pub fn block_dt(field: &Field, v: &Verify, within_um: f64) -> f64 {
+    let duration = v.groups.iter().map(|g| g.duration_s).fold(0.0, f64::max);
+    track_dt(within_um, field.robot.speed_um_per_s, duration)
 }
 
 /// A path sampled at `k dt` (`k = 0, 1, …` before its end) and at its end:
@@ -111,6 +119,13 @@ pub struct Approach {
     /// The closest distance to another robot found at a common grid time (among
     /// robots that came near at all).
     pub nearest: Option<f64>,
+}
+
+impl Approach {
+    /// Clear of every other robot: no collision, nor one left undecided.
+    pub fn clear(&self) -> bool {
+        !self.collided && !self.undecided
+    }
 }
 
 /// Each robot's approach to the others (tracks on one grid, same `dt`).

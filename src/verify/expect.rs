@@ -73,9 +73,8 @@ pub(crate) fn holds(
             let all = times.iter().all(Option::is_some);
             (all, times.last().copied().flatten())
         }
-        // A block-level judgement (`judge`, over every pair of robots); a sample
-        // alone cannot collide, and blocks with samples judge it on their nominal
-        // robots.
+        // A judgement of robots together: `judge` over every pair of a block's
+        // robots, `sample::judge_set` over a sample set's.
         ExpectKind::NoCollision { .. } => (true, None),
     }
 }
@@ -123,26 +122,11 @@ fn collisions(
 ) -> Vec<(bool, Option<f64>)> {
     let duration = runs.iter().map(|r| r.duration_s).fold(0.0, f64::max);
     let dt = collision::track_dt(within_um, field.robot.speed_um_per_s, duration);
-    let owned: Vec<Option<collision::Track>> = runs
-        .iter()
-        .map(|r| {
-            let t = r.on(on);
-            measure::measured_track(t, dt)
-                .is_none()
-                .then(|| collision::Track::new(t, dt))
-        })
-        .collect();
-    let tracks: Vec<&collision::Track> = runs
-        .iter()
-        .zip(&owned)
-        .map(|(r, o)| match o {
-            Some(k) => k,
-            None => measure::measured_track(r.on(on), dt).expect("measured"),
-        })
-        .collect();
+    let tracks: Vec<_> = runs.iter().map(|r| measure::track(r.on(on), dt)).collect();
+    let tracks: Vec<&collision::Track> = tracks.iter().map(|k| k.as_ref()).collect();
     collision::approaches(&tracks, within_um)
         .into_iter()
-        .map(|a| (!a.collided && !a.undecided, a.nearest))
+        .map(|a| (a.clear(), a.nearest))
         .collect()
 }
 
@@ -265,33 +249,11 @@ pub fn judge(e: &Expect, runs: &[RobotRun], field: &Field) -> ExpectResult {
     }
 }
 
-/// Judge expectation `k` of a block with `samples`: `no collision` on its nominal
-/// robots (`runs`; a collision is between robots of one run, and samples are drawn
-/// one at a time), anything else on the samples ([`judge_samples`]).
-pub fn judge_sampled_block(
-    e: &Expect,
-    k: usize,
-    s: &super::sample::Sampled,
-    runs: &[RobotRun],
-    field: &Field,
-) -> ExpectResult {
-    if matches!(e.kind, ExpectKind::NoCollision { .. }) {
-        let mut r = judge(e, runs, field);
-        r.detail = format!(
-            "{} (the nominal robots: samples are drawn one at a time)",
-            r.detail
-        );
-        return r;
-    }
-    judge_samples(e, k, s)
-}
-
 /// Judge expectation `k` of a block with `samples` on all its samples: the
 /// quantifier counts samples (`all`: every sample, `at least 90 %`: the fraction),
 /// and `with confidence C` asks the Wilson interval at level C to lie above the
 /// fraction. A sample whose integration failed counts against the expectation.
 pub fn judge_samples(e: &Expect, k: usize, s: &super::sample::Sampled) -> ExpectResult {
-    debug_assert!(!matches!(e.kind, ExpectKind::NoCollision { .. }));
     let tallies = [
         super::sample::tally(s, k, false, None),
         super::sample::tally(s, k, true, None),

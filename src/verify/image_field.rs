@@ -26,6 +26,12 @@ pub struct ImageField {
     grid: sc::Grid,
     width: usize,
     height: usize,
+    /// The last pixel centre's coordinates, `(width - 1, height - 1)` as `f64` (what
+    /// a position is clamped to), and the first index of the last cell
+    /// (`width - 2`, `height - 2`, at least 0), kept: converting them per lookup
+    /// was a fifth of its cost.
+    last: (f64, f64),
+    last_cell: (u32, u32),
     /// Per pixel centre `(i, j)`, row-major from the top: the intensity `v` the
     /// sample receives.
     values: Vec<f64>,
@@ -84,10 +90,20 @@ impl ImageField {
         if blur_px > 0.0 {
             gaussian_blur(&mut values, width, height, blur_px);
         }
+        // Cell indices are `u32` (cheaper to convert than `usize`).
+        assert!(
+            width < 1 << 31 && height < 1 << 31,
+            "an image of {width} x {height}"
+        );
         ImageField {
             grid,
             width,
             height,
+            last: ((width - 1) as f64, (height - 1) as f64),
+            last_cell: (
+                width.saturating_sub(2) as u32,
+                height.saturating_sub(2) as u32,
+            ),
             values,
             prefix: OnceLock::new(),
             walls,
@@ -110,29 +126,35 @@ impl ImageField {
         self.values[j * self.width + i]
     }
 
+    /// Continuous pixel coordinates of `p`: `sc::Grid::locate`'s, inline (the
+    /// call was not: another crate's), the same operations.
+    fn locate(&self, p: [f64; 2]) -> (f64, f64) {
+        let g = &self.grid;
+        ((p[0] - g.x0) / g.pixel - 0.5, (g.y1 - p[1]) / g.pixel - 0.5)
+    }
+
     /// Continuous pixel coordinates of `p`, clamped to the pixel centres.
     fn clamped(&self, p: [f64; 2]) -> (f64, f64) {
-        let (fx, fy) = self.grid.locate(sc::Complex64::new(p[0], p[1]));
-        (
-            fx.clamp(0.0, (self.width - 1) as f64),
-            fy.clamp(0.0, (self.height - 1) as f64),
-        )
+        let (fx, fy) = self.locate(p);
+        (fx.clamp(0.0, self.last.0), fy.clamp(0.0, self.last.1))
     }
 
     /// The cell holding `(fx, fy)` (inside the centres): its four nodes' indices,
     /// top-left first, row by row, and the position in it.
     fn cell_at(&self, fx: f64, fy: f64) -> ([usize; 4], f64, f64) {
-        // `as usize` truncates toward zero and saturates: for `fx >= 0` the floor,
+        // `as u32` truncates toward zero and saturates: for `fx >= 0` the floor,
         // below 0 (or NaN) 0, as `floor` then `as` gave, without libm's call (the
-        // target has no rounding instruction).
-        let i = (fx as usize).min(self.width.saturating_sub(2));
-        let j = (fy as usize).min(self.height.saturating_sub(2));
-        let (i1, j1) = ((i + 1).min(self.width - 1), (j + 1).min(self.height - 1));
-        let n = |i: usize, j: usize| j * self.width + i;
+        // target has no rounding instruction); every index fits (`from_intensity`).
+        let i = (fx as u32).min(self.last_cell.0);
+        let j = (fy as u32).min(self.last_cell.1);
+        // The next node right (below), or the same one on an image one pixel wide (high).
+        let di = usize::from(self.width > 1);
+        let dj = if self.height > 1 { self.width } else { 0 };
+        let k = j as usize * self.width + i as usize;
         (
-            [n(i, j), n(i1, j), n(i, j1), n(i1, j1)],
-            fx - i as f64,
-            fy - j as f64,
+            [k, k + di, k + dj, k + dj + di],
+            fx - f64::from(i),
+            fy - f64::from(j),
         )
     }
 
@@ -146,8 +168,8 @@ impl ImageField {
     /// `F(X, Y) = int_0^X int_0^Y u`, in pixel units, `u` the interpolant extended
     /// as it is read: constant beyond the outermost pixel centres.
     fn integral(&self, x: f64, y: f64) -> f64 {
-        let xc = x.clamp(0.0, (self.width - 1) as f64);
-        let yc = y.clamp(0.0, (self.height - 1) as f64);
+        let xc = x.clamp(0.0, self.last.0);
+        let yc = y.clamp(0.0, self.last.1);
         let (k, tx, ty) = self.cell_at(xc, yc);
         // `[S, C, R, v]` at each node.
         let (prefix, values) = (self.prefix(), &self.values);
@@ -183,7 +205,7 @@ impl ImageField {
         if a <= 0.0 {
             return self.intensity(p);
         }
-        let (fx, fy) = self.grid.locate(sc::Complex64::new(p[0], p[1]));
+        let (fx, fy) = self.locate(p);
         let (x0, x1, y0, y1) = (fx - a, fx + a, fy - a, fy + a);
         let f = self.integral(x1, y1) - self.integral(x0, y1) - self.integral(x1, y0)
             + self.integral(x0, y0);
@@ -253,7 +275,8 @@ pub fn kink_bound(grid: &sc::Grid, model: &Model) -> StepBound {
     let motors: &[f64] = if d > 0.0 { &[1.0, -1.0] } else { &[0.0] };
     let motors = motors.to_vec();
     StepBound(std::sync::Arc::new(move |_t, y, f| {
-        let (sin, cos) = y[2].sin_cos();
+        // At a step's start: the heading of the last stage's evaluation, remembered.
+        let (sin, cos) = super::robot::heading_sin_cos(y[2]);
         let mut tau = f64::INFINITY;
         for &side in &motors {
             // Motor at p + side d (-sin, cos), moving at p' + side d theta' (-cos, -sin).
@@ -451,6 +474,66 @@ mod tests {
                 "{x}"
             );
             assert_eq!((ceil(x) - 1.0).to_bits(), (x.ceil() - 1.0).to_bits(), "{x}");
+        }
+    }
+
+    /// The cell lookup as it was before `locate` was inlined and the bounds kept:
+    /// `sc::Grid::locate`, clamps and indices computed per lookup.
+    fn old_cell(f: &ImageField, p: [f64; 2]) -> ([f64; 4], f64, f64) {
+        let (fx, fy) = f.grid.locate(sc::Complex64::new(p[0], p[1]));
+        let (fx, fy) = (
+            fx.clamp(0.0, (f.width - 1) as f64),
+            fy.clamp(0.0, (f.height - 1) as f64),
+        );
+        let i = (fx.floor() as usize).min(f.width.saturating_sub(2));
+        let j = (fy.floor() as usize).min(f.height.saturating_sub(2));
+        let (i1, j1) = ((i + 1).min(f.width - 1), (j + 1).min(f.height - 1));
+        let n = |i: usize, j: usize| f.values[j * f.width + i];
+        (
+            [n(i, j), n(i1, j), n(i, j1), n(i1, j1)],
+            fx - i as f64,
+            fy - j as f64,
+        )
+    }
+
+    /// Every lookup reads the nodes and position the old one did, bit for bit:
+    /// inside, on centres and cell edges and their neighbours to the last bit,
+    /// beyond every side, NaN, on images one pixel wide or high.
+    #[test]
+    fn lookups_are_the_old_ones_bit_for_bit() {
+        for (w, h) in [(1, 1), (1, 7), (7, 1), (2, 2), (61, 37)] {
+            let grid = sc::Grid {
+                x0: -13.7,
+                y1: 21.1,
+                pixel: 3.3,
+                width: w,
+                height: h,
+            };
+            let v: Vec<f64> = (0..w * h).map(|k| (k as f64 * 0.917).sin() + 2.0).collect();
+            let f = ImageField::from_intensity(grid, v, 0.0, Vec::new());
+            let mut ps = vec![[f64::NAN, 0.0], [0.0, f64::NAN], [1e300, -1e300]];
+            for a in -40..(w as i32 + 40) {
+                for b in [-3.0, 0.5, 7.25, 1e9] {
+                    let c = grid.centre(0, 0);
+                    let x = c.re + 0.5 * f64::from(a) * grid.pixel;
+                    for x in [x, x.next_up(), x.next_down(), x + 0.3] {
+                        ps.push([x, b]);
+                        ps.push([b, x]);
+                        ps.push([x, c.im - 0.37 * f64::from(a) * grid.pixel]);
+                    }
+                }
+            }
+            let bits = |(n, tx, ty): ([f64; 4], f64, f64)| {
+                (n.map(f64::to_bits), tx.to_bits(), ty.to_bits())
+            };
+            for p in ps {
+                let (a, b) = (f.locate(p), f.grid.locate(sc::Complex64::new(p[0], p[1])));
+                assert_eq!(
+                    (a.0.to_bits(), a.1.to_bits()),
+                    (b.0.to_bits(), b.1.to_bits())
+                );
+                assert_eq!(bits(f.cell(p)), bits(old_cell(&f, p)), "{w}x{h} at {p:?}");
+            }
         }
     }
 

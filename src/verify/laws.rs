@@ -14,7 +14,7 @@ use crate::eval::fold;
 use crate::ir::{Code, Local};
 use crate::place::FieldModel;
 use crate::projector::Calibration;
-use crate::resolve::program::{Field, Footprint, LawKind, Placed, Program};
+use crate::resolve::program::{Field, Footprint, LawKind, Metric, Placed, Program};
 
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct Law {
@@ -67,19 +67,11 @@ pub fn laws(
                 LawKind::Converges => converges_rows(&mut out, &m.name, c, r, k, runs),
                 LawKind::Returns(code) => {
                     let predicted = value(code) * r / k;
+                    let label = returns_label(&m.name, &law.text);
                     for run in runs {
                         let away = 0.1 * r;
                         if let Some(ts) = measure::return_time(&run.field, run.start, away) {
-                            out.push(Law::new(
-                                &format!(
-                                    "{}: returns after {} R / k (s)",
-                                    m.name,
-                                    after(&law.text)
-                                ),
-                                run.id,
-                                predicted,
-                                ts,
-                            ));
+                            out.push(Law::new(&label, run.id, predicted, ts));
                         }
                     }
                 }
@@ -97,13 +89,12 @@ pub fn laws(
                     }
                 }
                 LawKind::PeriodAcross(axis) => {
-                    let label = format!(
-                        "{}: {}, exact at each robot's amplitude (s)",
-                        m.name, law.text
-                    );
+                    let label = profile_label(&m.name, &law.text);
                     period_across_rows(&mut out, &label, *axis, only, model, k, runs)
                 }
-                LawKind::Turns(_) => {}
+                // In a field `grin3` is radially symmetric: only rays through its
+                // centre are meridional, and the volume's table times them.
+                LawKind::PeriodAcrossAxis | LawKind::Turns(_) => {}
             }
         }
         // Any radially symmetric metric alone conserves Bouguer's invariant about its centre.
@@ -118,10 +109,7 @@ pub fn laws(
     let turns: Option<Vec<f64>> = (0..field.placements.len())
         .map(|i| {
             let p = &field.placements[i];
-            let turn = metric(i).laws.iter().find_map(|l| match &l.kind {
-                LawKind::Turns(code) => Some(fold::value(code, &[0.0; 4], &p.args)),
-                _ => None,
-            })?;
+            let turn = turn_law(metric(i), &p.args)?;
             (p.is_lens && matches!(p.footprint, Footprint::Disk(_))).then_some(turn)
         })
         .collect();
@@ -178,18 +166,78 @@ fn period_across_rows(
         };
         let p = run.start;
         let n = |d: f64| model.index([p.x + d * across[0], p.y + d * across[1]]);
-        let beta = n(0.0) * (p.heading.cos() * along[0] + p.heading.sin() * along[1]).abs();
-        // Brackets of R / 256 for the turning points, up to 64 R away.
-        let r = only.size;
-        if let Some(predicted) = profile_period::period(n, beta, k, r / 256.0, 64.0 * r) {
-            out.push(Law::new(label, run.id, predicted, simulated));
-        }
+        let cos = (p.heading.cos() * along[0] + p.heading.sin() * along[1]).abs();
+        out.extend(profile_row(label, run.id, n, cos, k, only.size, simulated));
     }
 }
 
-/// `returns after 2 * pi` → `2 * pi`.
-fn after(text: &str) -> &str {
-    text.strip_prefix("returns after ").unwrap_or(text)
+/// A `period across` row: the exact period of a ray starting at `s = 0` of the
+/// profile `n(s)` (the placed field's index along the line across the profile
+/// through the start), heading at `acos(cos)` to the profile's level lines, so
+/// that `beta = n(0) cos` is conserved; `None` where the ray does not turn.
+pub(crate) fn profile_row(
+    label: &str,
+    robot: usize,
+    n: impl Fn(f64) -> f64,
+    cos: f64,
+    k: f64,
+    r: f64,
+    simulated: f64,
+) -> Option<Law> {
+    let beta = n(0.0) * cos;
+    // Brackets of R / 256 for the turning points, up to 64 R away.
+    let predicted = profile_period::period(n, beta, k, r / 256.0, 64.0 * r)?;
+    Some(Law::new(label, robot, predicted, simulated))
+}
+
+/// The label of a `period across` law's rows.
+pub(crate) fn profile_label(metric: &str, text: &str) -> String {
+    format!("{metric}: {text}, exact at each robot's amplitude (s)")
+}
+
+/// The label of a `returns after T` law's rows: `returns after 2 * pi` → `2 * pi`.
+pub(crate) fn returns_label(metric: &str, text: &str) -> String {
+    let after = text.strip_prefix("returns after ").unwrap_or(text);
+    format!("{metric}: returns after {after} R / k (s)")
+}
+
+/// The turn (rad) a metric's `turns` law promises with these arguments.
+pub(crate) fn turn_law(m: &Metric, args: &[f64]) -> Option<f64> {
+    m.laws.iter().find_map(|l| match &l.kind {
+        LawKind::Turns(code) => Some(fold::value(code, &[0.0; 4], args)),
+        _ => None,
+    })
+}
+
+/// The rows of a `converges` law for one robot that started `d0` from the
+/// centre heading at `acos(cos_a0)` to it: if it arrived (`d1` from the centre,
+/// at `t_end`), its arrival time against `r(t) = r0 exp(-k t cos a0 / R)`; and
+/// whether it arrived against `|a0| < 90°`.
+pub(crate) fn converges_robot(
+    out: &mut Vec<Law>,
+    name: &str,
+    robot: usize,
+    (r, k): (f64, f64),
+    (d0, cos_a0): (f64, f64),
+    arrived: Option<(f64, f64)>,
+) {
+    if let Some((d1, t_end)) = arrived.filter(|_| cos_a0 > 1e-3) {
+        out.push(Law::new(
+            &format!("{name}: r(t) = r0 exp(-k t cos a0), arrival time (s)"),
+            robot,
+            r * (d0 / d1).ln() / (k * cos_a0),
+            t_end,
+        ));
+    }
+    let captured = f64::from(u8::from(cos_a0 > 0.0));
+    let arrived = f64::from(u8::from(arrived.is_some()));
+    out.push(Law {
+        law: format!("{name}: arrives iff |a0| < 90 deg (1 = arrives)"),
+        robot,
+        predicted: captured,
+        simulated: arrived,
+        rel_err: (captured - arrived).abs(),
+    });
 }
 
 /// A metric that `converges`: `r(t) = r0 exp(-k t cos a0 / R)` for robots heading
@@ -200,24 +248,9 @@ fn converges_rows(out: &mut Vec<Law>, name: &str, c: [f64; 2], r: f64, k: f64, r
         let d0 = (run.start.x - c[0]).hypot(run.start.y - c[1]);
         let to_p = (c[1] - run.start.y).atan2(c[0] - run.start.x);
         let cos_a0 = (run.start.heading - to_p).cos();
-        if cos_a0 > 1e-3 && t.outcome == Outcome::Arrived {
-            let d1 = (t.end.x - c[0]).hypot(t.end.y - c[1]);
-            out.push(Law::new(
-                &format!("{name}: r(t) = r0 exp(-k t cos a0), arrival time (s)"),
-                run.id,
-                r * (d0 / d1).ln() / (k * cos_a0),
-                t.t_end,
-            ));
-        }
-        let captured = f64::from(u8::from(cos_a0 > 0.0));
-        let arrived = f64::from(u8::from(t.outcome == Outcome::Arrived));
-        out.push(Law {
-            law: format!("{name}: arrives iff |a0| < 90 deg (1 = arrives)"),
-            robot: run.id,
-            predicted: captured,
-            simulated: arrived,
-            rel_err: (captured - arrived).abs(),
-        });
+        let arrived = (t.outcome == Outcome::Arrived)
+            .then(|| ((t.end.x - c[0]).hypot(t.end.y - c[1]), t.t_end));
+        converges_robot(out, name, run.id, (r, k), (d0, cos_a0), arrived);
     }
 }
 

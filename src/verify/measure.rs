@@ -93,6 +93,15 @@ pub fn measured_track(t: &Trajectory, dt: f64) -> Option<&super::collision::Trac
     t.measured.track.as_ref().filter(|k| k.dt == dt)
 }
 
+/// The collision track at this interval: measured before compaction if it was,
+/// else sampled from the trajectory now.
+pub fn track(t: &Trajectory, dt: f64) -> std::borrow::Cow<'_, super::collision::Track> {
+    match measured_track(t, dt) {
+        Some(k) => std::borrow::Cow::Borrowed(k),
+        None => std::borrow::Cow::Owned(super::collision::Track::new(t, dt)),
+    }
+}
+
 /// The `away` of `returns to start within TOL` (what `expect` asks `return_distance`).
 pub fn returns_away(tol_um: f64, robot_width_um: f64) -> f64 {
     (10.0 * tol_um).max(2.0 * robot_width_um)

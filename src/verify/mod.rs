@@ -145,7 +145,7 @@ pub(crate) fn judge_block(
             .expects
             .iter()
             .enumerate()
-            .map(|(k, e)| expect::judge_sampled_block(e, k, s, runs, field))
+            .map(|(k, e)| expect::judge_samples(e, k, s))
             .collect(),
         None => v
             .expects

@@ -22,7 +22,8 @@ use std::f64::consts::PI;
 /// the last bit. `None` if the ray does not turn on both sides within `reach`, has no
 /// width, or the quadrature has not converged (successive estimates within 1e-13, or
 /// within 1e-10 at 2¹⁸ nodes, where a profile with a kink (a band's rim) converges
-/// algebraically).
+/// algebraically, or within 1e-10 before they stop agreeing better: the
+/// profile's rounding).
 pub fn period(n: impl Fn(f64) -> f64, beta: f64, k: f64, step: f64, reach: f64) -> Option<f64> {
     let hi = turning_point(&n, beta, 1.0, step, reach)?;
     let lo = turning_point(&n, beta, -1.0, step, reach)?;
@@ -47,8 +48,16 @@ pub fn period(n: impl Fn(f64) -> f64, beta: f64, k: f64, step: f64, reach: f64) 
         }
         let t = sum * 2.0 * PI / nodes as f64 / k;
         if let Some(p) = last {
-            change = (t - p).abs() / t.abs();
+            let next = (t - p).abs() / t.abs();
+            // Agreeing to 1e-10 and then less: the estimates have reached the
+            // profile's rounding (a profile read off its axes, e.g. across a tilted
+            // channel, is noisy at 1e-16, and the turning points amplify it).
+            if next > change && change <= 1e-10 {
+                return Some(p);
+            }
+            change = next;
         }
+
         if change <= 1e-13 {
             return Some(t);
         }
@@ -145,6 +154,47 @@ mod tests {
         let want = half(a1) + half(a2);
         // A kink in n at s = 0: the midpoint rule converges algebraically there.
         assert!((got / want - 1.0).abs() < 1e-9, "{got} vs {want}");
+    }
+
+    /// Complete elliptic integrals `K(m)` and `E(m)` (parameter `m = k²`), by the
+    /// arithmetic-geometric mean: `K = π / (2 M)`, `E = K (1 − Σ 2ⁿ⁻¹ cₙ²)`.
+    fn elliptic_ke(m: f64) -> (f64, f64) {
+        let (mut a, mut b, mut c) = (1.0f64, (1.0 - m).sqrt(), m.sqrt());
+        let (mut sum, mut w) = (0.5 * c * c, 0.5);
+        // Quadratic convergence; a and b may end an ulp apart, so stop on c's size.
+        while c > 1e-15 * a {
+            (a, b, c) = (0.5 * (a + b), (a * b).sqrt(), 0.5 * (a - b));
+            w *= 2.0;
+            sum += w * c * c;
+        }
+        let k = PI / (2.0 * a);
+        (k, k * (1.0 - sum))
+    }
+
+    #[test]
+    fn a_grin_channel_has_its_elliptic_period() {
+        // n = 1 − a s² (`grin3` across its axis, a = A / 2): n ∓ β = a (s±² − s²)
+        // with s₋² = (1 − β) / a, s₊² = (1 + β) / a; s = s₋ sin φ turns the period
+        // into T = 4 / (k √(a (1 + β))) ∫₀^{π/2} (1 − q sin²φ)² / √(1 − m sin²φ) dφ,
+        // q = 1 − β, m = q / (1 + β), whose three terms are K, (K − E) / m and
+        // ((2 + m) K − 2 (1 + m) E) / (3 m²). Paraxially (β → 1) 2π / (k √A).
+        let k = 7.0;
+        for (big_a, beta) in [(1.0, 0.95), (1.0, 0.9), (0.3, 0.8), (2.0, 0.6)] {
+            let a: f64 = big_a / 2.0;
+            let (q, m) = (1.0 - beta, (1.0 - beta) / (1.0 + beta));
+            let (ke, ee) = elliptic_ke(m);
+            let i1 = (ke - ee) / m;
+            let i2 = ((2.0 + m) * ke - 2.0 * (1.0 + m) * ee) / (3.0 * m * m);
+            let want = 4.0 / (k * (a * (1.0 + beta)).sqrt()) * (ke - 2.0 * q * i1 + q * q * i2);
+            let got = period(|s| 1.0 - a * s * s, beta, k, 1.0 / 256.0, 64.0).unwrap();
+            assert!(
+                (got / want - 1.0).abs() < 1e-11,
+                "A {big_a}, beta {beta}: {got} vs {want}"
+            );
+        }
+        // The paraxial limit, as a check of the closed form itself.
+        let (ke, _) = elliptic_ke(0.0);
+        assert!((ke - PI / 2.0).abs() < 1e-15);
     }
 
     #[test]

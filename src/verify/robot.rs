@@ -8,8 +8,31 @@
 //! angle for free), and both models share the simulation and event code.
 //! (3D will need `chi` itself; that is a different model.)
 
+use std::cell::Cell;
+
 use super::scene::Scene;
 use crate::resolve::program::Sensor;
+
+thread_local! {
+    /// The heading whose sine and cosine this thread computed last, and them.
+    static LAST_SIN_COS: Cell<(u64, f64, f64)> = const { Cell::new((0, 0.0, 1.0)) };
+}
+
+/// `theta.sin_cos()`, the same numbers, remembered for the last heading asked on
+/// this thread: a step bound at a step's start (`image_field::kink_bound`) asks for
+/// the heading the right-hand side has just been evaluated at (the last stage,
+/// FSAL), and `sin_cos` was a twentieth of an image robot's instructions.
+pub fn heading_sin_cos(theta: f64) -> (f64, f64) {
+    LAST_SIN_COS.with(|c| {
+        let (k, s, co) = c.get();
+        if k == theta.to_bits() {
+            return (s, co);
+        }
+        let (s, co) = theta.sin_cos();
+        c.set((theta.to_bits(), s, co));
+        (s, co)
+    })
+}
 
 /// Which way robots turn. Only `AwayFromLight` reproduces the theory (rays in
 /// `n = 1/I`); `TowardLight` exists for the test that shows the other sign
@@ -169,7 +192,7 @@ impl Model {
     /// box sensors read the analytic field through its inverse maps' hints, which a
     /// second lookup moves (the later steps would change in their last bits).
     pub fn rhs_speed<F: Scene + ?Sized>(&self, field: &F, s: &[f64; 3]) -> ([f64; 3], Option<f64>) {
-        let (sin, cos) = s[2].sin_cos();
+        let (sin, cos) = heading_sin_cos(s[2]);
         let (v, mut w) = self.speed_turn_at(field, s, (sin, cos));
         if let Some(rho) = self.rho_min {
             let wmax = v.abs() / rho;
@@ -198,6 +221,17 @@ impl Model {
 mod tests {
     use super::super::fixtures::{LinearRamp, Uniform};
     use super::*;
+
+    #[test]
+    fn remembered_sines_are_sin_cos() {
+        // The initial entry (heading 0), repeats, a new heading, back to an old one,
+        // -0, NaN and huge headings: always `sin_cos`'s bits.
+        for th in [0.0, 0.0, 1.3, 1.3, 0.0, -0.0, 1e300, f64::NAN, 2.5, 1.3] {
+            let (a, b) = (heading_sin_cos(th), th.sin_cos());
+            let same = |x: f64, y: f64| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan());
+            assert!(same(a.0, b.0) && same(a.1, b.1), "{th}: {a:?} vs {b:?}");
+        }
+    }
 
     #[test]
     fn turns_away_from_light() {

@@ -188,12 +188,7 @@ pub(crate) fn queries(field: &Field, v: &prog::Verify) -> Queries {
             ExpectKind::Period { .. } => q.period = true,
             ExpectKind::Visit { ref stops } => q.visits.push(super::expect::chain(stops)),
             ExpectKind::NoCollision { within_um } => {
-                let duration = v.groups.iter().map(|g| g.duration_s).fold(0.0, f64::max);
-                q.track_dt = Some(super::collision::track_dt(
-                    within_um,
-                    field.robot.speed_um_per_s,
-                    duration,
-                ));
+                q.track_dt = Some(super::collision::block_dt(field, v, within_um));
             }
             _ => {}
         }

@@ -12,6 +12,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::collision::{self, Track};
 use super::expect;
 use super::image_field::ImageField;
 use super::measure;
@@ -114,60 +115,71 @@ pub fn run_samples_observed(
     let per_start = v.samples.unwrap_or(0);
     let nominal = robot_model(field, cal, v.model);
     let starts = starts(v);
-    let jobs = jobs(v, starts.len());
     let on_image = on_image(v);
     let queries = run::queries(field, v);
     let cell = field.pixel_um;
-    let results: Vec<(Sample, Option<Drawn>)> = jobs
-        .par_iter()
-        .map(|&(i, j)| {
-            let (robot, start, opts) = draw(field, v, &nominal, &starts, i, j, &|d| {
-                run::options(field, v, d)
-            });
-            let keep = j < DRAWN_PER_START;
-            let judge = |t: &Trajectory| judge_one(field, v, start, t);
-            // Through the field's table when the nominal robots use it: the same
-            // field, within its checked error (`tabulated.rs`).
-            let mut on_field = match table {
-                Some(table) => simulate(&Tabulated::new(table, model), &robot, start, &opts),
-                None => simulate(&Tracked::new(model), &robot, start, &opts),
-            };
-            measure::compact(&mut on_field, start, &queries, cell);
-            let field_result = judge(&on_field);
-            let on_img = on_image.then(|| {
-                let io = run::image_options(field, &robot, &opts);
-                let mut t = simulate(image as &dyn Scene, &robot, start, &io);
-                measure::compact(&mut t, start, &queries, cell);
-                t
-            });
-            let image_result = on_img.as_ref().map(judge);
-            tick(&field_result, image_result.as_ref());
-            let id = first_id + i;
-            (
-                Sample {
-                    robot: id,
-                    index: j,
-                    field: field_result,
-                    image: image_result,
-                },
-                keep.then(|| Drawn {
-                    robot: id,
-                    field: slim(on_field),
-                    image: on_img.map(slim),
-                }),
-            )
-        })
-        .collect();
+    let collide = collides(v);
     let mut out = Sampled {
         block,
         per_start,
         on_image,
         ..Default::default()
     };
-    for (s, d) in results {
-        out.samples.push(s);
-        out.drawn.extend(d);
+    for group in groups(v, starts.len()) {
+        let results: Vec<_> = group
+            .par_iter()
+            .map(|&(i, j)| {
+                let (robot, start, opts) = draw(field, v, &nominal, &starts, i, j, &|d| {
+                    run::options(field, v, d)
+                });
+                let keep = j < DRAWN_PER_START;
+                let judge = |t: &Trajectory| judge_one(field, v, start, t);
+                // Through the field's table when the nominal robots use it: the same
+                // field, within its checked error (`tabulated.rs`).
+                let mut on_field = match table {
+                    Some(table) => simulate(&Tabulated::new(table, model), &robot, start, &opts),
+                    None => simulate(&Tracked::new(model), &robot, start, &opts),
+                };
+                measure::compact(&mut on_field, start, &queries, cell);
+                let field_result = judge(&on_field);
+                let on_img = on_image.then(|| {
+                    let io = run::image_options(field, &robot, &opts);
+                    let mut t = simulate(image as &dyn Scene, &robot, start, &io);
+                    measure::compact(&mut t, start, &queries, cell);
+                    t
+                });
+                let image_result = on_img.as_ref().map(judge);
+                tick(&field_result, image_result.as_ref());
+                let tracks = collide.then(|| sample_tracks(field, v, &on_field, on_img.as_ref()));
+                let id = first_id + i;
+                (
+                    Sample {
+                        robot: id,
+                        index: j,
+                        field: field_result,
+                        image: image_result,
+                    },
+                    keep.then(|| Drawn {
+                        robot: id,
+                        field: slim(on_field),
+                        image: on_img.map(slim),
+                    }),
+                    tracks,
+                )
+            })
+            .collect();
+        let first = out.samples.len();
+        let mut set = Vec::new();
+        for (s, d, t) in results {
+            out.samples.push(s);
+            out.drawn.extend(d);
+            set.extend(t);
+        }
+        if collide {
+            judge_set(v, &mut out.samples[first..], &set);
+        }
     }
+    in_order(&mut out);
     out
 }
 
@@ -179,13 +191,111 @@ pub(crate) fn starts(v: &prog::Verify) -> Vec<(Pose, f64)> {
         .collect()
 }
 
-/// The (start, sample) pairs of this partition.
+/// The (start, sample) pairs of this partition. A block with `no collision`
+/// partitions whole sample sets (sample `j` of every start, [`groups`]), so each
+/// part can judge its sets.
 pub(crate) fn jobs(v: &prog::Verify, starts: usize) -> Vec<(usize, usize)> {
     let per_start = v.samples.unwrap_or(0);
+    let by_set = collides(v);
     (0..starts)
         .flat_map(|i| (0..per_start).map(move |j| (i, j)))
-        .filter(|&(i, j)| in_partition((i * per_start + j) as u64, v.partition))
+        .filter(|&(i, j)| {
+            let ordinal = if by_set { j } else { i * per_start + j };
+            in_partition(ordinal as u64, v.partition)
+        })
         .collect()
+}
+
+/// The jobs in the groups they are simulated in: all at once, or, in a block
+/// with `no collision`, one sample set at a time. Set `j` (the `j`-th sample of
+/// every start) is a block of robots on the field together, judged against each
+/// other ([`judge_set`]) as soon as it is done, so only one set's tracks are held.
+pub(crate) fn groups(v: &prog::Verify, starts: usize) -> Vec<Vec<(usize, usize)>> {
+    let jobs = jobs(v, starts);
+    if !collides(v) {
+        return vec![jobs];
+    }
+    let mut sets = vec![Vec::new(); v.samples.unwrap_or(0)];
+    for x in jobs {
+        sets[x.1].push(x);
+    }
+    sets.retain(|g| !g.is_empty());
+    sets
+}
+
+/// Whether the block has a `no collision` expectation (judged per sample set).
+pub(crate) fn collides(v: &prog::Verify) -> bool {
+    !collision_checks(v).is_empty()
+}
+
+/// The block's `no collision` expectations: (index, `D`).
+fn collision_checks(v: &prog::Verify) -> Vec<(usize, f64)> {
+    v.expects
+        .iter()
+        .enumerate()
+        .filter_map(|(k, e)| match e.kind {
+            ExpectKind::NoCollision { within_um } => Some((k, within_um)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A sample's collision tracks on the field and, if it ran there, on the image
+/// ([`judge_set`]).
+pub(crate) type SampleTracks = (Vec<Track>, Option<Vec<Track>>);
+
+/// What `no collision` needs of a sample's paths on the field and the image.
+pub(crate) fn sample_tracks(
+    field: &Field,
+    v: &prog::Verify,
+    on_field: &Trajectory,
+    on_image: Option<&Trajectory>,
+) -> SampleTracks {
+    (
+        tracks(field, v, on_field),
+        on_image.map(|t| tracks(field, v, t)),
+    )
+}
+
+/// What `no collision` needs of a sample's path, per check of the block: its
+/// track on the block's grid (measured before compaction when it was).
+fn tracks(field: &Field, v: &prog::Verify, t: &Trajectory) -> Vec<Track> {
+    collision_checks(v)
+        .into_iter()
+        .map(|(_, within)| {
+            let dt = collision::block_dt(field, v, within);
+            measure::track(t, dt).into_owned()
+        })
+        .collect()
+}
+
+/// `no collision` on one sample set: each sample holds when it stays clear of
+/// every other sample of the set on the same field (`tracks[i]`: sample `i`'s,
+/// from [`sample_tracks`]).
+pub(crate) fn judge_set(v: &prog::Verify, set: &mut [Sample], tracks: &[SampleTracks]) {
+    for (c, (k, within)) in collision_checks(v).into_iter().enumerate() {
+        let field: Vec<&Track> = tracks.iter().map(|t| &t.0[c]).collect();
+        for (s, a) in set.iter_mut().zip(collision::approaches(&field, within)) {
+            s.field.holds[k] = a.clear();
+        }
+        let image: Option<Vec<&Track>> =
+            tracks.iter().map(|t| t.1.as_ref().map(|i| &i[c])).collect();
+        if let Some(image) = image {
+            for (s, a) in set.iter_mut().zip(collision::approaches(&image, within)) {
+                if let Some(r) = s.image.as_mut() {
+                    r.holds[k] = a.clear();
+                }
+            }
+        }
+    }
+}
+
+/// Samples (and kept paths) in the order of their starts and indices, whatever
+/// order their groups ran in.
+pub(crate) fn in_order(out: &mut Sampled) {
+    out.samples.sort_by_key(|s| (s.robot, s.index));
+    // Stable: a start's kept paths were made in the order of their indices.
+    out.drawn.sort_by_key(|d| d.robot);
 }
 
 /// Whether the samples run on the image too (some expectation is judged there).

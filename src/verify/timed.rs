@@ -35,7 +35,7 @@ use super::image_field::ImageField;
 use super::robot::Model;
 use super::run::{self, RobotRun, robot_model};
 use super::sample::{self, Drawn, Sample, SampleResult, Sampled};
-use super::scene::{Scene, Tracked};
+use super::scene::Tracked;
 use super::simulate::{Pose, SimOptions, Trajectory};
 use super::tabulated::{self, Table, Tabulated};
 use super::{ExpectResult, Verification, measure};
@@ -55,6 +55,35 @@ const FRAMES_HELD: usize = 8;
 /// Robots advanced through the frames together (their runs are held until the
 /// last frame: this bounds that memory).
 const LOCKSTEP: usize = 256;
+
+/// The first chunk of a block's robots, shorter: its runs size the buffers of
+/// the rest ([`run_room`]).
+const FIRST_LOCKSTEP: usize = 32;
+
+/// `jobs` in the chunks advanced together: [`FIRST_LOCKSTEP`], then [`LOCKSTEP`]
+/// each. (Every robot's run depends on its own start alone: the cut changes no
+/// number.)
+fn lockstep_chunks<T>(jobs: &[T]) -> impl Iterator<Item = &[T]> {
+    let (first, rest) = jobs.split_at(FIRST_LOCKSTEP.min(jobs.len()));
+    std::iter::once(first)
+        .filter(|c| !c.is_empty())
+        .chain(rest.chunks(LOCKSTEP))
+}
+
+/// Room for the steps of the next image runs, from the accepted steps of the last
+/// ones: the 90th percentile, plus the start and a few held points. Most runs
+/// then never regrow their vectors (each regrowth copies all they hold); one
+/// robot that took far more steps than the others does not make every next one
+/// reserve as much.
+fn run_room(steps: impl Iterator<Item = usize>) -> usize {
+    let mut s: Vec<usize> = steps.collect();
+    if s.is_empty() {
+        return 1;
+    }
+    let k = (s.len() * 9 / 10).min(s.len() - 1);
+    let (_, q, _) = s.select_nth_unstable(k);
+    *q + 8
+}
 
 /// Run every verify block of a time-varying field. `base` is the field's model at
 /// `t = 0` with its maps solved and `outside` set to white (`FieldModel::shown`
@@ -391,9 +420,11 @@ impl<'a> Timed<'a> {
                 continue;
             }
             let img = self.cache.get(k);
+            // On the image itself, not `dyn Scene`: its lookups inline into the run.
+            let img: &ImageField = &img;
             jobs.par_iter_mut().for_each(|(r, m, o)| {
                 if !r.done() && r.t < b {
-                    r.advance(&*img as &dyn Scene, m, o, b);
+                    r.advance(img, m, o, b);
                 }
             });
         }
@@ -410,7 +441,11 @@ impl<'a> Timed<'a> {
         let queries = run::queries(self.field, v);
         let cell = self.field.pixel_um;
         let mut out = Vec::with_capacity(jobs.len());
-        for (c, chunk) in jobs.chunks(LOCKSTEP).enumerate() {
+        // Room for each image run's steps, from the robots before it (none for the
+        // first few, a short first chunk: `lockstep_chunks`).
+        let mut room = 1;
+        let mut done = 0;
+        for chunk in lockstep_chunks(&jobs) {
             let fields: Vec<Trajectory> = chunk
                 .par_iter()
                 .map(|&(start, duration)| {
@@ -425,7 +460,7 @@ impl<'a> Timed<'a> {
                 .iter()
                 .map(|&(start, duration)| {
                     let o = run::image_options(self.field, &robot, &self.options(v, duration));
-                    (Runner::new(start, &o), robot, o)
+                    (Runner::with_capacity(start, &o, room), robot, o)
                 })
                 .collect();
             self.run_images(&mut imgs);
@@ -440,18 +475,20 @@ impl<'a> Timed<'a> {
                     image
                 })
                 .collect();
+            room = run_room(images.iter().map(|t| t.steps));
             for (i, ((f, image), &(start, duration))) in
                 fields.into_iter().zip(images).zip(chunk).enumerate()
             {
                 tick();
                 out.push(RobotRun {
-                    id: first_id + c * LOCKSTEP + i,
+                    id: first_id + done + i,
                     start,
                     duration_s: duration,
                     field: f,
                     image,
                 });
             }
+            done += chunk.len();
         }
         out
     }
@@ -465,7 +502,6 @@ impl<'a> Timed<'a> {
     ) -> Sampled {
         let nominal = robot_model(self.field, self.cal, v.model);
         let starts = sample::starts(v);
-        let jobs = sample::jobs(v, starts.len());
         let on_image = sample::on_image(v);
         let queries = run::queries(self.field, v);
         let cell = self.field.pixel_um;
@@ -475,63 +511,75 @@ impl<'a> Timed<'a> {
             on_image,
             ..Default::default()
         };
-        for chunk in jobs.chunks(LOCKSTEP) {
-            let drawn: Vec<(Model, Pose, SimOptions)> = chunk
-                .iter()
-                .map(|&(i, j)| {
-                    sample::draw(self.field, v, &nominal, &starts, i, j, &|d| {
-                        self.options(v, d)
-                    })
-                })
-                .collect();
-            let fields: Vec<Trajectory> = drawn
-                .par_iter()
-                .map(|(robot, start, o)| {
-                    let mut t = self.run_field(robot, *start, o);
-                    measure::compact(&mut t, *start, &queries, cell);
-                    t
-                })
-                .collect();
-            let mut imgs: Vec<(Runner, Model, SimOptions)> = if on_image {
-                drawn
+        let collide = sample::collides(v);
+        for group in sample::groups(v, starts.len()) {
+            let first = out.samples.len();
+            let mut set = Vec::new();
+            for chunk in group.chunks(LOCKSTEP) {
+                let drawn: Vec<(Model, Pose, SimOptions)> = chunk
                     .iter()
-                    .map(|(robot, start, o)| {
-                        let o = run::image_options(self.field, robot, o);
-                        (Runner::new(*start, &o), *robot, o)
+                    .map(|&(i, j)| {
+                        sample::draw(self.field, v, &nominal, &starts, i, j, &|d| {
+                            self.options(v, d)
+                        })
                     })
-                    .collect()
-            } else {
-                Vec::new()
-            };
-            self.run_images(&mut imgs);
-            let mut imgs = imgs.into_iter();
-            for ((&(i, j), (_, start, _)), f) in chunk.iter().zip(&drawn).zip(fields) {
-                let image = imgs.next().map(|(r, _, o)| {
-                    let mut t = r.finish(&o);
-                    measure::compact(&mut t, *start, &queries, cell);
-                    t
-                });
-                let fr = sample::judge_one(self.field, v, *start, &f);
-                let ir = image
-                    .as_ref()
-                    .map(|t| sample::judge_one(self.field, v, *start, t));
-                tick(&fr, ir.as_ref());
-                let id = first_id + i;
-                out.samples.push(Sample {
-                    robot: id,
-                    index: j,
-                    field: fr,
-                    image: ir,
-                });
-                if j < sample::DRAWN_PER_START {
-                    out.drawn.push(Drawn {
-                        robot: id,
-                        field: sample::slim(f),
-                        image: image.map(sample::slim),
+                    .collect();
+                let fields: Vec<Trajectory> = drawn
+                    .par_iter()
+                    .map(|(robot, start, o)| {
+                        let mut t = self.run_field(robot, *start, o);
+                        measure::compact(&mut t, *start, &queries, cell);
+                        t
+                    })
+                    .collect();
+                let mut imgs: Vec<(Runner, Model, SimOptions)> = if on_image {
+                    drawn
+                        .iter()
+                        .map(|(robot, start, o)| {
+                            let o = run::image_options(self.field, robot, o);
+                            (Runner::new(*start, &o), *robot, o)
+                        })
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                self.run_images(&mut imgs);
+                let mut imgs = imgs.into_iter();
+                for ((&(i, j), (_, start, _)), f) in chunk.iter().zip(&drawn).zip(fields) {
+                    let image = imgs.next().map(|(r, _, o)| {
+                        let mut t = r.finish(&o);
+                        measure::compact(&mut t, *start, &queries, cell);
+                        t
                     });
+                    let fr = sample::judge_one(self.field, v, *start, &f);
+                    let ir = image
+                        .as_ref()
+                        .map(|t| sample::judge_one(self.field, v, *start, t));
+                    tick(&fr, ir.as_ref());
+                    if collide {
+                        set.push(sample::sample_tracks(self.field, v, &f, image.as_ref()));
+                    }
+                    let id = first_id + i;
+                    out.samples.push(Sample {
+                        robot: id,
+                        index: j,
+                        field: fr,
+                        image: ir,
+                    });
+                    if j < sample::DRAWN_PER_START {
+                        out.drawn.push(Drawn {
+                            robot: id,
+                            field: sample::slim(f),
+                            image: image.map(sample::slim),
+                        });
+                    }
                 }
             }
+            if collide {
+                sample::judge_set(v, &mut out.samples[first..], &set);
+            }
         }
+        sample::in_order(&mut out);
         out
     }
 }

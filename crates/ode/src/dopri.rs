@@ -315,7 +315,6 @@ fn initial_step<const N: usize, F: FnMut(f64, &[f64; N]) -> [f64; N]>(
     (100.0 * h0).min(h1).min(opts.max_step).min(span)
 }
 
-/// Integrate `y' = f(t, y)` from `(t0, y0)` to `t_end`, locating `events`.
 /// The earliest sub-interval of `[a, b]` (each `(t, g, y_i)`, `g` of one sign at
 /// both ends) where `g` of an `l`-Lipschitz event crosses in its direction, by
 /// bisection where the Lipschitz bound does not rule a zero out; an interval too
@@ -329,29 +328,21 @@ fn lipschitz_search<const N: usize>(
     a: (f64, f64, f64),
     b: (f64, f64, f64),
 ) -> Option<(f64, f64, f64, f64)> {
+    // Most intervals are decided at once (the bound rules a zero out): no stack for
+    // them (its allocation cost more than the check, two events at every step).
+    match lipschitz_verdict(ev.direction, l, a, b, 0) {
+        Verdict::Bracket => return Some((a.0, b.0, a.1, b.1)),
+        Verdict::None => return None,
+        Verdict::Split => {}
+    }
     // Depth-first, left half first: the first bracket found is the earliest.
-    let mut stack = vec![(a, b, 0u32)];
+    let mut stack = Vec::with_capacity(LIPSCHITZ_DEPTH as usize + 2);
+    stack.push((a, b, 0u32));
     while let Some((a, b, depth)) = stack.pop() {
-        if crossed(ev.direction, a.1, b.1) {
-            return Some((a.0, b.0, a.1, b.1));
-        }
-        if (a.1 > 0.0) != (b.1 > 0.0) {
-            // A crossing the event does not count (wrong direction).
-            continue;
-        }
-        if a.1.abs() + b.1.abs() > l * (b.2 - a.2).abs() {
-            continue;
-        }
-        let leaving = match ev.direction {
-            Direction::Falling => a.1 > 0.0,
-            Direction::Rising => a.1 < 0.0,
-            Direction::Any => true,
-        };
-        if depth >= LIPSCHITZ_DEPTH || b.0 - a.0 <= 4.0 * f64::EPSILON * b.0.abs() {
-            if leaving {
-                return Some((a.0, b.0, a.1, b.1));
-            }
-            continue;
+        match lipschitz_verdict(ev.direction, l, a, b, depth) {
+            Verdict::Bracket => return Some((a.0, b.0, a.1, b.1)),
+            Verdict::None => continue,
+            Verdict::Split => {}
         }
         let tm = 0.5 * (a.0 + b.0);
         let ym = seg.eval(tm);
@@ -362,6 +353,51 @@ fn lipschitz_search<const N: usize>(
     None
 }
 
+/// What [`lipschitz_search`] makes of one interval `[a, b]` (each `(t, g, y_i)`) at
+/// bisection `depth`.
+enum Verdict {
+    /// It holds a crossing, or is too short to decide with `g` on the side it
+    /// leaves from (a contact).
+    Bracket,
+    /// No crossing that counts can be in it.
+    None,
+    /// Undecided: bisect.
+    Split,
+}
+
+fn lipschitz_verdict(
+    direction: Direction,
+    l: f64,
+    a: (f64, f64, f64),
+    b: (f64, f64, f64),
+    depth: u32,
+) -> Verdict {
+    if crossed(direction, a.1, b.1) {
+        return Verdict::Bracket;
+    }
+    if (a.1 > 0.0) != (b.1 > 0.0) {
+        // A crossing the event does not count (wrong direction).
+        return Verdict::None;
+    }
+    if a.1.abs() + b.1.abs() > l * (b.2 - a.2).abs() {
+        return Verdict::None;
+    }
+    let leaving = match direction {
+        Direction::Falling => a.1 > 0.0,
+        Direction::Rising => a.1 < 0.0,
+        Direction::Any => true,
+    };
+    if depth >= LIPSCHITZ_DEPTH || b.0 - a.0 <= 4.0 * f64::EPSILON * b.0.abs() {
+        return if leaving {
+            Verdict::Bracket
+        } else {
+            Verdict::None
+        };
+    }
+    Verdict::Split
+}
+
+/// Integrate `y' = f(t, y)` from `(t0, y0)` to `t_end`, locating `events`.
 pub fn integrate<const N: usize, F>(
     f: F,
     t0: f64,
@@ -620,10 +656,17 @@ pub fn integrate_onto<const N: usize, F>(
         y = y_new;
         k1 = k7;
         if opts.fixed_step.is_none() {
-            h *= ctl.accept(err);
-            if let Some(hf) = h_free {
-                h = h.max(hf);
-            }
+            h = match h_free {
+                // The controller's factor is at most `facmax` (and `h * fac` rounds
+                // no higher than `h * facmax`): the free step is the longer, and the
+                // factor's two powers need not be computed.
+                Some(hf) if h * ctl.facmax <= hf => {
+                    ctl.accepted(err);
+                    hf
+                }
+                Some(hf) => (h * ctl.accept(err)).max(hf),
+                None => h * ctl.accept(err),
+            };
         }
     }
     sol.stats.nfev += nfev;

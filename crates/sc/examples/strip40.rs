@@ -31,7 +31,22 @@ fn main() {
         whole.push(t.elapsed().as_secs_f64() * 1e3);
         solve.push(map.accuracy().solve_seconds * 1e3);
         setup.push(map.accuracy().setup_seconds * 1e3);
-        last = Some(map);
+        let t = Instant::now();
+        drop(last.replace(map));
+        if std::env::var("DROP").is_ok() {
+            eprintln!("drop {:.3} ms", t.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    if let Ok(k) = std::env::var("LOOP") {
+        let k: usize = k.parse().expect("LOOP count");
+        let t = Instant::now();
+        for _ in 0..k {
+            std::hint::black_box(ScMap::new(&poly, kind, 1e-10).expect("maze maps"));
+        }
+        println!(
+            "loop of {k}: {:.2} ms per map",
+            t.elapsed().as_secs_f64() * 1e3 / k as f64
+        );
     }
     let map = last.expect("one run");
     let a = map.accuracy();
@@ -61,10 +76,13 @@ fn main() {
         v[v.len() / 2]
     };
     println!(
-        "40-vertex strip map, {runs} runs: whole {:.2} ms, parameter problem {:.2} ms, evaluator setup {:.2} ms (medians)",
+        "40-vertex strip map, {runs} runs: whole {:.2} ms, parameter problem {:.2} ms, evaluator setup {:.2} ms (medians; lowest {:.2}, {:.2}, {:.2})",
         median(&mut whole),
         median(&mut solve),
-        median(&mut setup)
+        median(&mut setup),
+        whole[0],
+        solve[0],
+        setup[0]
     );
     println!(
         "accuracy: side residual {:.1e}, boundary error {:.1e}, vertex error {:.1e} (relative to the diameter), {} iterations",

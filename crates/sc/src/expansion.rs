@@ -36,15 +36,42 @@ enum Kind {
     EndMinus { alpha: f64, x0: f64 },
 }
 
+/// A series: its kind, centre and constant; its `terms` f coefficients
+/// and then as many f' coefficients start at `at` in the evaluator's one
+/// coefficient array (one allocation for all, not two per series).
 #[derive(Debug, Clone)]
 struct Series {
     kind: Kind,
     c: C,
     z0: C,
+    at: usize,
+    terms: usize,
+}
+
+/// A series with its coefficients, for evaluation.
+#[derive(Clone, Copy)]
+struct View<'a> {
+    kind: Kind,
+    c: C,
+    z0: C,
     /// f coefficients.
-    a: Vec<C>,
+    a: &'a [C],
     /// f' coefficients.
-    e: Vec<C>,
+    e: &'a [C],
+}
+
+impl Series {
+    #[inline]
+    fn view<'a>(&self, coef: &'a [C]) -> View<'a> {
+        let (a, e) = coef[self.at..self.at + 2 * self.terms].split_at(self.terms);
+        View {
+            kind: self.kind,
+            c: self.c,
+            z0: self.z0,
+            a,
+            e,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -57,6 +84,8 @@ enum QNode {
 #[derive(Debug, Clone)]
 pub struct Evaluator {
     series: Vec<Series>,
+    /// Every series' coefficients (see `Series`).
+    coef: Vec<C>,
     nodes: Vec<QNode>,
     /// Roots: boxes of side `root_size` starting at `origin`, along x.
     origin: C,
@@ -289,7 +318,7 @@ impl<'a> Builder<'a> {
         }
     }
 
-    fn prevertex(&mut self, k: usize, z: C) -> Series {
+    fn prevertex(&mut self, k: usize, z: C, out: &mut [C]) -> Series {
         let ig = self.ig;
         let phi = match ig.shape {
             Shape::Disk => -ig.w[k].conj(),
@@ -309,42 +338,38 @@ impl<'a> Builder<'a> {
             s *= pinv;
             *lm *= s;
         }
-        let mut e = vec![C::new(0.0, 0.0); TERMS];
-        exp_series(&l, &mut e);
+        let (a, e) = out.split_at_mut(TERMS);
+        exp_series(&l, e);
         let alpha = ig.beta[k] + 1.0;
-        let a = e
-            .iter()
-            .enumerate()
-            .map(|(m, em)| em * pinv / (m as f64 + alpha))
-            .collect();
+        for (m, (am, em)) in a.iter_mut().zip(e.iter()).enumerate() {
+            *am = em * pinv / (m as f64 + alpha);
+        }
         Series {
             kind: Kind::Prevertex { alpha, phi },
             c: ig.w[k],
             z0: z,
-            a,
-            e,
+            at: 0,
+            terms: TERMS,
         }
     }
 
-    fn regular(&mut self, c: C, z: C, terms: usize) -> Series {
+    fn regular(&mut self, c: C, z: C, terms: usize, out: &mut [C]) -> Series {
         let l = self.log_series_at(c, None, terms);
-        let mut e = vec![C::new(0.0, 0.0); terms];
-        exp_series(&l, &mut e);
-        let a = e
-            .iter()
-            .enumerate()
-            .map(|(m, em)| em / (m as f64 + 1.0))
-            .collect();
+        let (a, e) = out.split_at_mut(terms);
+        exp_series(&l, e);
+        for (m, (am, em)) in a.iter_mut().zip(e.iter()).enumerate() {
+            *am = em / (m as f64 + 1.0);
+        }
         Series {
             kind: Kind::Regular,
             c,
             z0: z,
-            a,
-            e,
+            at: 0,
+            terms,
         }
     }
 
-    fn end(&mut self, plus: bool, z: C) -> Series {
+    fn end(&mut self, plus: bool, z: C, out: &mut [C]) -> Series {
         let ig = self.ig;
         let (am, ap) = match ig.shape {
             Shape::Strip {
@@ -378,15 +403,13 @@ impl<'a> Builder<'a> {
                 *lm -= b * pw / m as f64;
             }
         }
-        let mut e = vec![C::new(0.0, 0.0); TERMS];
-        exp_series(&l, &mut e);
+        let (a, e) = out.split_at_mut(TERMS);
+        exp_series(&l, e);
         let alpha = if plus { ap } else { am };
         let sgn = if plus { -1.0 / PI } else { 1.0 / PI };
-        let a = e
-            .iter()
-            .enumerate()
-            .map(|(m, em)| em * sgn / (m as f64 + alpha))
-            .collect();
+        for (m, (am, em)) in a.iter_mut().zip(e.iter()).enumerate() {
+            *am = em * sgn / (m as f64 + alpha);
+        }
         Series {
             kind: if plus {
                 Kind::EndPlus { alpha, x0 }
@@ -395,19 +418,19 @@ impl<'a> Builder<'a> {
             },
             c: C::new(x0, 0.5),
             z0: z,
-            a,
-            e,
+            at: 0,
+            terms: TERMS,
         }
     }
 }
 
-impl Series {
+impl View<'_> {
     #[inline]
     fn eval(&self, w: C) -> (C, C) {
         match self.kind {
             Kind::Prevertex { alpha, phi } => {
                 let v = (w - self.c) * phi;
-                let (sf, sd) = horner2(&self.a, &self.e, v);
+                let (sf, sd) = horner2(self.a, self.e, v);
                 if v == C::new(0.0, 0.0) {
                     return (
                         self.z0,
@@ -426,7 +449,7 @@ impl Series {
             }
             Kind::Regular => {
                 let t = w - self.c;
-                let (sf, sd) = horner2(&self.a, &self.e, t);
+                let (sf, sd) = horner2(self.a, self.e, t);
                 (self.z0 + t * sf, sd)
             }
             Kind::EndPlus { alpha, x0 } | Kind::EndMinus { alpha, x0 } => {
@@ -438,15 +461,15 @@ impl Series {
                 let arg = (w - x0) * s;
                 let sigma = arg.exp();
                 let pa = (arg * alpha).exp();
-                let (sf, sd) = horner2(&self.a, &self.e, sigma);
+                let (sf, sd) = horner2(self.a, self.e, sigma);
                 (self.z0 + pa * sf, pa * sd)
             }
         }
     }
 }
 
-impl Series {
-    /// `(f, f', f'')`: [`Series::eval`] and the derivative of its `f'` series.
+impl View<'_> {
+    /// `(f, f', f'')`: [`View::eval`] and the derivative of its `f'` series.
     fn eval2(&self, w: C) -> (C, C, C) {
         match self.kind {
             Kind::Prevertex { alpha, phi } => {
@@ -455,7 +478,7 @@ impl Series {
                     let (f, d) = self.eval(w);
                     return (f, d, C::new(f64::NAN, f64::NAN));
                 }
-                let (sf, sd, sdd) = horner3(&self.a, &self.e, v);
+                let (sf, sd, sdd) = horner3(self.a, self.e, v);
                 let pa = (cln(v) * alpha).exp();
                 let d = pa / v * sd;
                 // f' = v^(alpha-1) S(v): f'' = phi v^(alpha-2) ((alpha-1) S + v S').
@@ -464,7 +487,7 @@ impl Series {
             }
             Kind::Regular => {
                 let t = w - self.c;
-                let (sf, sd, sdd) = horner3(&self.a, &self.e, t);
+                let (sf, sd, sdd) = horner3(self.a, self.e, t);
                 (self.z0 + t * sf, sd, sdd)
             }
             Kind::EndPlus { alpha, x0 } | Kind::EndMinus { alpha, x0 } => {
@@ -476,7 +499,7 @@ impl Series {
                 let arg = (w - x0) * s;
                 let sigma = arg.exp();
                 let pa = (arg * alpha).exp();
-                let (sf, sd, sdd) = horner3(&self.a, &self.e, sigma);
+                let (sf, sd, sdd) = horner3(self.a, self.e, sigma);
                 // f' = e^(alpha arg) S(sigma), sigma = e^arg, arg' = s.
                 (
                     self.z0 + pa * sf,
@@ -615,13 +638,60 @@ enum Step {
 }
 
 impl Builder<'_> {
-    fn build(&mut self, spec: Spec, z_pv: &[C], z_ends: [C; 2]) -> Series {
+    /// The series of `spec`, its coefficients written to `out` (of
+    /// `2 spec.terms()`); `at` is left 0.
+    fn build(&mut self, spec: Spec, z_pv: &[C], z_ends: [C; 2], out: &mut [C]) -> Series {
         match spec {
-            Spec::Prevertex(k) => self.prevertex(k, z_pv[k]),
-            Spec::End(plus) => self.end(plus, z_ends[usize::from(plus)]),
-            Spec::Regular(c, terms) => self.regular(c, C::new(0.0, 0.0), terms),
+            Spec::Prevertex(k) => self.prevertex(k, z_pv[k], out),
+            Spec::End(plus) => self.end(plus, z_ends[usize::from(plus)], out),
+            Spec::Regular(c, terms) => self.regular(c, C::new(0.0, 0.0), terms, out),
         }
     }
+}
+
+impl Spec {
+    fn terms(self) -> usize {
+        match self {
+            Spec::Prevertex(_) | Spec::End(_) => TERMS,
+            Spec::Regular(_, t) => t,
+        }
+    }
+}
+
+/// Build the series of `specs` on rayon's threads (each alone, so the bits
+/// do not depend on the threads), their coefficients appended to `coef`.
+fn build_series(
+    ig: &Integrand,
+    logc: C,
+    lsinhc: &[C],
+    specs: &[Spec],
+    (z_pv, z_ends): (&[C], [C; 2]),
+    coef: &mut Vec<C>,
+) -> Vec<Series> {
+    let base = coef.len();
+    let total: usize = specs.iter().map(|s| 2 * s.terms()).sum();
+    coef.resize(base + total, C::new(0.0, 0.0));
+    let mut outs: Vec<&mut [C]> = Vec::with_capacity(specs.len());
+    let mut rest = &mut coef[base..];
+    for s in specs {
+        let (out, r) = rest.split_at_mut(2 * s.terms());
+        outs.push(out);
+        rest = r;
+    }
+    let mut series: Vec<Series> = specs
+        .par_iter()
+        .zip(outs)
+        .map_init(
+            || Builder::new(ig, logc, lsinhc),
+            |b, (&spec, out)| b.build(spec, z_pv, z_ends, out),
+        )
+        .collect();
+    let mut at = base;
+    for s in series.iter_mut() {
+        s.at = at;
+        at += 2 * s.terms;
+    }
+    series
 }
 
 /// f(c) from the known image za = f(a). A box centre outside the disk is
@@ -660,6 +730,239 @@ fn integrate(ig: &Integrand, z_pv: &[C], logc: C, nodes: &mut Vec<Node>, a: C, z
             za + ig.sum(nodes, logc)
         }
     }
+}
+
+/// What the tree walk decided: the quadtree, every series' spec
+/// (`specs` extended by the regular ones), the images pass's steps, where
+/// each root's steps, series and slots start (`groups`), and how many slots
+/// of known images the steps use (the roots' first, one per root).
+struct Walk {
+    tree: Vec<QNode>,
+    specs: Vec<Spec>,
+    steps: Vec<Step>,
+    groups: Vec<(usize, usize, usize)>,
+    slots: usize,
+}
+
+/// Pass 1 of `Evaluator::build`: the tree walk from the roots (centres
+/// `centres`, unclamped and clamped, of side `root_size`), given each
+/// prevertex series' radius of use.
+fn walk_tree(
+    ig: &Integrand,
+    mut specs: Vec<Spec>,
+    centres: &[(C, C)],
+    radius: &[f64],
+    root_size: f64,
+) -> Walk {
+    let n = ig.n();
+    let roots = centres.len();
+    let strip = matches!(ig.shape, Shape::Strip { .. });
+    let mut tree = vec![QNode::Empty; roots];
+    // Each box carries a nearby point with known image (its parent's
+    // centre); a leaf's (or split box's) centre image is integrated from
+    // there along a short segment, far cheaper than a path from a
+    // prevertex. Known images live in slots (the roots' first).
+    // Stack entries: node index, box centre, half side, depth, the
+    // parent's box centre (unclamped), its clamped point and the slot of
+    // its image.
+    type Entry = (usize, C, f64, usize, C, C, usize);
+    let mut nslots = roots;
+    let mut steps: Vec<Step> = Vec::new();
+    let mut stack: Vec<Entry> = centres
+        .iter()
+        .enumerate()
+        .map(|(i, &(bc, c))| (i, bc, 0.5 * root_size, 0, bc, c, i))
+        .collect();
+    // The first prevertex (by index) whose series' disk holds the box of
+    // centre bc and half-diagonal hd; for the strip only those within
+    // the largest radius in Re can.
+    let rmax = radius.iter().fold(0.0f64, |m, &r| m.max(r));
+    let inside_prevertex_disk = |bc: C, hd: f64| -> Option<usize> {
+        let holds = |k: usize| nrm(bc - ig.w[k]) + hd <= radius[k];
+        if !strip {
+            return (0..n).find(|&k| holds(k));
+        }
+        let (order, xs) = ig.by_re();
+        let lo = xs.partition_point(|&x| x < bc.re - rmax);
+        let hi = lo + xs[lo..].partition_point(|&x| x <= bc.re + rmax);
+        order[lo..hi].iter().copied().filter(|&k| holds(k)).min()
+    };
+    let disk = matches!(ig.shape, Shape::Disk);
+    // What a box becomes: nothing, a prevertex series' leaf, a regular
+    // series at its clamped centre, or four boxes (at that point).
+    enum Class {
+        Empty,
+        Prevertex(usize),
+        Regular(C, usize),
+        Split(C),
+    }
+    let classify = |bc: C, h: f64, depth: usize| -> Class {
+        let hd = h * std::f64::consts::SQRT_2;
+        if disk && bc.norm() - hd > 1.0 {
+            return Class::Empty;
+        }
+        if let Shape::Rect { len } = ig.shape
+            && bc.re - h > len
+        {
+            return Class::Empty;
+        }
+        if let Some(k) = inside_prevertex_disk(bc, hd) {
+            return Class::Prevertex(k);
+        }
+        let c = ig.clamp_virtual(bc);
+        let reach = nrm(bc - c) + hd;
+        let sd = singular_distance(ig, c);
+        if depth > 48 {
+            Class::Regular(c, TERMS)
+        } else if reach <= sd / RATIO {
+            Class::Regular(c, regular_terms(sd / reach))
+        } else {
+            Class::Split(c)
+        }
+    };
+    // A regular series at c whose constant comes from the known image
+    // (slot z) of a point ca of its box (within its accurate disk:
+    // |ca - c| <= half-diagonal, and clamping is 1-Lipschitz).
+    let regular =
+        |specs: &mut Vec<Spec>, steps: &mut Vec<Step>, (c, terms): (C, usize), ca: C, z: usize| {
+            specs.push(Spec::Regular(c, terms));
+            let s = specs.len() - 1;
+            steps.push(Step::Constant { s, ca, z });
+            s
+        };
+    // Pass 1: the tree walk. Each root's boxes are walked in one go, and
+    // their steps, regular series and slots are contiguous: `groups`
+    // holds where each root's start (steps, series, slots).
+    let mut groups: Vec<(usize, usize, usize)> = Vec::with_capacity(roots + 1);
+    while let Some((idx, bc, h, depth, pb, ca, za)) = stack.pop() {
+        if depth == 0 {
+            groups.push((steps.len(), specs.len(), nslots));
+        }
+        let c = match classify(bc, h, depth) {
+            Class::Empty => {
+                tree[idx] = QNode::Empty;
+                continue;
+            }
+            Class::Prevertex(k) => {
+                tree[idx] = QNode::Leaf(k as u32);
+                continue;
+            }
+            Class::Regular(c, t) => {
+                tree[idx] = QNode::Leaf(regular(&mut specs, &mut steps, (c, t), ca, za) as u32);
+                continue;
+            }
+            Class::Split(c) => c,
+        };
+        // The child towards the parent's centre pb (a corner of this
+        // box) has both pb and bc as corners: if it is a leaf, its
+        // series carries f from ca to c, no quadrature needed.
+        let toward = usize::from(pb.re >= bc.re) + 2 * usize::from(pb.im >= bc.im);
+        let child = |q: usize| {
+            let dx = if q & 1 == 1 { 0.5 * h } else { -0.5 * h };
+            let dy = if q & 2 == 2 { 0.5 * h } else { -0.5 * h };
+            bc + C::new(dx, dy)
+        };
+        let mut done = None;
+        let zc = if pb == bc {
+            za
+        } else {
+            nslots += 1;
+            let out = nslots - 1;
+            let step = match classify(child(toward), 0.5 * h, depth + 1) {
+                Class::Prevertex(k) => {
+                    done = Some(QNode::Leaf(k as u32));
+                    Step::FromSeries { s: k, c, out }
+                }
+                Class::Regular(cq, t) => {
+                    let s = regular(&mut specs, &mut steps, (cq, t), ca, za);
+                    done = Some(QNode::Leaf(s as u32));
+                    Step::FromSeries { s, c, out }
+                }
+                Class::Empty | Class::Split(_) => Step::Integrate {
+                    a: ca,
+                    z: za,
+                    c,
+                    out,
+                },
+            };
+            steps.push(step);
+            out
+        };
+        let first = tree.len();
+        tree[idx] = QNode::Split(first as u32);
+        for q in 0..4 {
+            tree.push(QNode::Empty);
+            match done {
+                Some(node) if q == toward => tree[first + q] = node,
+                _ => stack.push((first + q, child(q), 0.5 * h, depth + 1, bc, c, zc)),
+            }
+        }
+    }
+    Walk {
+        tree,
+        specs,
+        steps,
+        groups,
+        slots: nslots,
+    }
+}
+
+/// What a series is built from: the integrand, log C, the log(sinh x / x)
+/// series, the prevertices' and the strip ends' images.
+type SeriesInput<'a> = (&'a Integrand, C, &'a [C], &'a [C], [C; 2]);
+
+/// Pass 2 of `Evaluator::build`: the regular series of `specs` after the
+/// `series` built so far; with a progress callback in chunks between its
+/// reports (`Progress::Series` every `REPORT_EVERY` series), else all in
+/// one go.
+fn regular_series(
+    (ig, logc, lsinhc, z_pv, z_ends): SeriesInput,
+    specs: &[Spec],
+    series: &mut Vec<Series>,
+    coef: &mut Vec<C>,
+    options: &Options,
+) {
+    series.reserve(specs.len() - series.len());
+    while series.len() < specs.len() {
+        let start = series.len();
+        let end = if options.progress.is_some() {
+            ((start / REPORT_EVERY + 1) * REPORT_EVERY).min(specs.len())
+        } else {
+            specs.len()
+        };
+        let built = build_series(ig, logc, lsinhc, &specs[start..end], (z_pv, z_ends), coef);
+        series.extend(built);
+        if series.len().is_multiple_of(REPORT_EVERY) {
+            options.report(Progress::Series {
+                built: series.len(),
+            });
+        }
+    }
+}
+
+/// The roots' centre images: runs of `run` roots, each run one task, its
+/// first root by quadrature from the nearest prevertex and the others
+/// chained along the short segment from the one before.
+fn root_images(ig: &Integrand, z_pv: &[C], logc: C, centres: &[(C, C)], run: usize) -> Vec<C> {
+    centres
+        .par_chunks(run)
+        .flat_map_iter(|chunk| {
+            let mut nodes = Vec::new();
+            let mut zs = Vec::with_capacity(chunk.len());
+            for (i, &(_, c)) in chunk.iter().enumerate() {
+                let z = match zs.last() {
+                    Some(&zprev) => {
+                        nodes.clear();
+                        ig.nodes_segment(chunk[i - 1].1, c, &mut nodes);
+                        zprev + ig.sum(&nodes, logc)
+                    }
+                    None => ig.forward_quadrature(z_pv, c, logc),
+                };
+                zs.push(z);
+            }
+            zs
+        })
+        .collect()
 }
 
 impl Evaluator {
@@ -736,17 +1039,6 @@ impl Evaluator {
                 None,
             ),
         };
-        let mut tree = vec![QNode::Empty; roots];
-        // Each box carries a nearby point with known image (its parent's
-        // centre); a leaf's (or split box's) centre image is integrated from
-        // there along a short segment, far cheaper than a path from a
-        // prevertex. Known images live in `slots`.
-        // Stack entries: node index, box centre, half side, depth, the
-        // parent's box centre (unclamped), its clamped point and the slot of
-        // its image.
-        type Entry = (usize, C, f64, usize, C, C, usize);
-        let mut slots: Vec<C>;
-        let mut steps: Vec<Step> = Vec::new();
         // The strip's root centres lie on Im w = 1/2, at least 1/2 from every
         // prevertex: each is reached from the one before along that line (a
         // short segment of a few Legendre pieces), and every ROOT_ANCHOR-th by
@@ -761,179 +1053,47 @@ impl Evaluator {
                 (bc, ig.clamp_virtual(bc))
             })
             .collect();
-        slots = centres
-            .par_chunks(run)
-            .flat_map_iter(|chunk| {
-                let mut nodes = Vec::new();
-                let mut zs = Vec::with_capacity(chunk.len());
-                for (i, &(_, c)) in chunk.iter().enumerate() {
-                    let z = match zs.last() {
-                        Some(&zprev) => {
-                            nodes.clear();
-                            ig.nodes_segment(chunk[i - 1].1, c, &mut nodes);
-                            zprev + ig.sum(&nodes, logc)
-                        }
-                        None => ig.forward_quadrature(z_pv, c, logc),
-                    };
-                    zs.push(z);
-                }
-                zs
-            })
-            .collect();
-        let mut stack: Vec<Entry> = centres
-            .iter()
-            .enumerate()
-            .map(|(i, &(bc, c))| (i, bc, 0.5 * root_size, 0, bc, c, i))
-            .collect();
-        // The first prevertex (by index) whose series' disk holds the box of
-        // centre bc and half-diagonal hd; for the strip only those within
-        // the largest radius in Re can.
-        let rmax = radius.iter().fold(0.0f64, |m, &r| m.max(r));
-        let inside_prevertex_disk = |bc: C, hd: f64| -> Option<usize> {
-            let holds = |k: usize| nrm(bc - ig.w[k]) + hd <= radius[k];
-            if !strip {
-                return (0..n).find(|&k| holds(k));
-            }
-            let (order, xs) = ig.by_re();
-            let lo = xs.partition_point(|&x| x < bc.re - rmax);
-            let hi = lo + xs[lo..].partition_point(|&x| x <= bc.re + rmax);
-            order[lo..hi].iter().copied().filter(|&k| holds(k)).min()
+        // The tree walk (serial) needs neither the roots' images nor any
+        // series, only where they will be: it runs on this thread while
+        // another builds the series known before the walk (prevertices,
+        // strip ends); the regular series follow. The roots' images are
+        // needed only by pass 3: they are integrated beside all that (and
+        // without a progress callback, beside the regular series too). Each
+        // piece computes alone, so the bits do not depend on the threads.
+        let head = specs.clone();
+        let mut coef = Vec::new();
+        let first = |coef: &mut Vec<C>| {
+            rayon::join(
+                || walk_tree(ig, specs, &centres, &radius, root_size),
+                || build_series(ig, logc, &lsinhc, &head, (z_pv, z_ends), coef),
+            )
         };
-        let disk = matches!(ig.shape, Shape::Disk);
-        // What a box becomes: nothing, a prevertex series' leaf, a regular
-        // series at its clamped centre, or four boxes (at that point).
-        enum Class {
-            Empty,
-            Prevertex(usize),
-            Regular(C, usize),
-            Split(C),
-        }
-        let classify = |bc: C, h: f64, depth: usize| -> Class {
-            let hd = h * std::f64::consts::SQRT_2;
-            if disk && bc.norm() - hd > 1.0 {
-                return Class::Empty;
-            }
-            if let Shape::Rect { len } = ig.shape
-                && bc.re - h > len
-            {
-                return Class::Empty;
-            }
-            if let Some(k) = inside_prevertex_disk(bc, hd) {
-                return Class::Prevertex(k);
-            }
-            let c = ig.clamp_virtual(bc);
-            let reach = nrm(bc - c) + hd;
-            let sd = singular_distance(ig, c);
-            if depth > 48 {
-                Class::Regular(c, TERMS)
-            } else if reach <= sd / RATIO {
-                Class::Regular(c, regular_terms(sd / reach))
-            } else {
-                Class::Split(c)
-            }
+        let roots_images = || root_images(ig, z_pv, logc, &centres, run);
+        let ((walk, mut series), slots) = if options.progress.is_none() {
+            rayon::join(
+                || {
+                    let (walk, mut series) = first(&mut coef);
+                    let quiet = Options::default();
+                    let input = (ig, logc, lsinhc.as_slice(), z_pv, z_ends);
+                    regular_series(input, &walk.specs, &mut series, &mut coef, &quiet);
+                    (walk, series)
+                },
+                roots_images,
+            )
+        } else {
+            let ((walk, mut series), slots) = rayon::join(|| first(&mut coef), roots_images);
+            let input = (ig, logc, lsinhc.as_slice(), z_pv, z_ends);
+            regular_series(input, &walk.specs, &mut series, &mut coef, options);
+            ((walk, series), slots)
         };
-        // A regular series at c whose constant comes from the known image
-        // (slot z) of a point ca of its box (within its accurate disk:
-        // |ca - c| <= half-diagonal, and clamping is 1-Lipschitz).
-        let regular = |specs: &mut Vec<Spec>,
-                       steps: &mut Vec<Step>,
-                       (c, terms): (C, usize),
-                       ca: C,
-                       z: usize| {
-            specs.push(Spec::Regular(c, terms));
-            let s = specs.len() - 1;
-            steps.push(Step::Constant { s, ca, z });
-            s
-        };
-        // Pass 1: the tree walk. Each root's boxes are walked in one go, and
-        // their steps, regular series and slots are contiguous: `groups`
-        // holds where each root's start (steps, series, slots).
-        let mut groups: Vec<(usize, usize, usize)> = Vec::with_capacity(roots + 1);
-        while let Some((idx, bc, h, depth, pb, ca, za)) = stack.pop() {
-            if depth == 0 {
-                groups.push((steps.len(), specs.len(), slots.len()));
-            }
-            let c = match classify(bc, h, depth) {
-                Class::Empty => {
-                    tree[idx] = QNode::Empty;
-                    continue;
-                }
-                Class::Prevertex(k) => {
-                    tree[idx] = QNode::Leaf(k as u32);
-                    continue;
-                }
-                Class::Regular(c, t) => {
-                    tree[idx] = QNode::Leaf(regular(&mut specs, &mut steps, (c, t), ca, za) as u32);
-                    continue;
-                }
-                Class::Split(c) => c,
-            };
-            // The child towards the parent's centre pb (a corner of this
-            // box) has both pb and bc as corners: if it is a leaf, its
-            // series carries f from ca to c, no quadrature needed.
-            let toward = usize::from(pb.re >= bc.re) + 2 * usize::from(pb.im >= bc.im);
-            let child = |q: usize| {
-                let dx = if q & 1 == 1 { 0.5 * h } else { -0.5 * h };
-                let dy = if q & 2 == 2 { 0.5 * h } else { -0.5 * h };
-                bc + C::new(dx, dy)
-            };
-            let mut done = None;
-            let zc = if pb == bc {
-                za
-            } else {
-                slots.push(C::new(0.0, 0.0));
-                let out = slots.len() - 1;
-                let step = match classify(child(toward), 0.5 * h, depth + 1) {
-                    Class::Prevertex(k) => {
-                        done = Some(QNode::Leaf(k as u32));
-                        Step::FromSeries { s: k, c, out }
-                    }
-                    Class::Regular(cq, t) => {
-                        let s = regular(&mut specs, &mut steps, (cq, t), ca, za);
-                        done = Some(QNode::Leaf(s as u32));
-                        Step::FromSeries { s, c, out }
-                    }
-                    Class::Empty | Class::Split(_) => Step::Integrate {
-                        a: ca,
-                        z: za,
-                        c,
-                        out,
-                    },
-                };
-                steps.push(step);
-                out
-            };
-            let first = tree.len();
-            tree[idx] = QNode::Split(first as u32);
-            for q in 0..4 {
-                tree.push(QNode::Empty);
-                match done {
-                    Some(node) if q == toward => tree[first + q] = node,
-                    _ => stack.push((first + q, child(q), 0.5 * h, depth + 1, bc, c, zc)),
-                }
-            }
-        }
-        // Pass 2: the series, in chunks between progress reports (reported
-        // from this thread).
-        let mut series: Vec<Series> = Vec::with_capacity(specs.len());
-        while series.len() < specs.len() {
-            let start = series.len();
-            let end = ((start / REPORT_EVERY + 1) * REPORT_EVERY).min(specs.len());
-            let built: Vec<Series> = specs[start..end]
-                .par_iter()
-                .map_init(
-                    || Builder::new(ig, logc, &lsinhc),
-                    |b, &spec| b.build(spec, z_pv, z_ends),
-                )
-                .collect();
-            series.extend(built);
-            if series.len().is_multiple_of(REPORT_EVERY) {
-                options.report(Progress::Series {
-                    built: series.len(),
-                });
-            }
-        }
-        groups.push((steps.len(), specs.len(), slots.len()));
+        let Walk {
+            tree,
+            specs,
+            steps,
+            mut groups,
+            slots: nslots,
+        } = walk;
+        groups.push((steps.len(), specs.len(), nslots));
         // Pass 3: constants and centre images, one task per root: a root's
         // steps read only its own slots and series, the root's image and
         // the prevertex series. The regular series' constants are still 0
@@ -949,10 +1109,10 @@ impl Evaluator {
                 for step in &steps[st0..st1] {
                     match *step {
                         Step::Constant { s, ca, z } => {
-                            z0[s - se0] = slot(&own, z) - series[s].eval(ca).0;
+                            z0[s - se0] = slot(&own, z) - series[s].view(&coef).eval(ca).0;
                         }
                         Step::FromSeries { s, c, out } => {
-                            let f = series[s].eval(c).0;
+                            let f = series[s].view(&coef).eval(c).0;
                             own[out - sl0] = if s >= se0 { z0[s - se0] + f } else { f };
                         }
                         Step::Integrate { a, z, c, out } => {
@@ -969,6 +1129,7 @@ impl Evaluator {
             }
         }
         Evaluator {
+            coef,
             series,
             nodes: tree,
             origin,
@@ -980,13 +1141,15 @@ impl Evaluator {
 
     /// (f(w), f'(w), f''(w)), or None outside the covered region.
     pub fn eval2(&self, w: C) -> Option<(C, C, C)> {
-        self.series_at(w).map(|s| self.series[s].eval2(w))
+        self.series_at(w)
+            .map(|s| self.series[s].view(&self.coef).eval2(w))
     }
 
     /// (f(w), f'(w)), or None outside the covered region.
     #[inline]
     pub fn eval(&self, w: C) -> Option<(C, C)> {
-        self.series_at(w).map(|s| self.series[s].eval(w))
+        self.series_at(w)
+            .map(|s| self.series[s].view(&self.coef).eval(w))
     }
 
     /// The series that covers `w`.

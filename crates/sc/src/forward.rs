@@ -35,13 +35,19 @@ impl Forward {
     /// Precompute the local series of the fast evaluator (reporting
     /// `Progress::Series` to `options`).
     pub fn build_evaluator(&mut self, options: &Options) {
-        self.eval = Some(Evaluator::build(
-            &self.ig,
-            self.logc,
-            &self.z_pv,
-            self.z_ends,
-            options,
-        ));
+        let e = self.evaluator(options);
+        self.set_evaluator(e);
+    }
+
+    /// The fast evaluator's series, built but not yet installed (so that
+    /// other work may read this map meanwhile).
+    pub fn evaluator(&self, options: &Options) -> Evaluator {
+        Evaluator::build(&self.ig, self.logc, &self.z_pv, self.z_ends, options)
+    }
+
+    /// Install the evaluator `evaluator` built.
+    pub fn set_evaluator(&mut self, e: Evaluator) {
+        self.eval = Some(e);
     }
 
     /// f by quadrature from the nearest prevertex (internal w).

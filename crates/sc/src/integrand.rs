@@ -718,6 +718,23 @@ impl Integrand {
             .sum()
     }
 
+    /// `sum`, also keeping log F' at each node in `logs`.
+    pub fn sum_keeping_logs(&self, nodes: &[Node], logc: C, logs: &mut Vec<C>) -> C {
+        logs.clear();
+        logs.extend(nodes.iter().map(|nd| self.log_fp(nd.base, nd.t, nd.off)));
+        self.sum_logs(nodes, logs, logc)
+    }
+
+    /// `sum` from the nodes' log F' (as `sum_keeping_logs` kept them): the
+    /// same terms added in the same order, so the same bits.
+    pub fn sum_logs(&self, nodes: &[Node], logs: &[C], logc: C) -> C {
+        nodes
+            .iter()
+            .zip(logs)
+            .map(|(nd, &lf)| nd.weight * (lf + logc).exp())
+            .sum()
+    }
+
     /// The prevertex nearest to w (Euclidean).
     pub fn nearest(&self, w: C) -> usize {
         let mut best = 0;

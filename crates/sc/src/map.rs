@@ -129,6 +129,7 @@ impl ScMap {
         let poly = validate_polygon(vertices)?;
         let n = poly.len();
         let tol = tol.clamp(1e-14, 1e-3);
+        let mut side_logs = None;
         let mut map = match kind {
             MapKind::Disk => {
                 let d = solve_disk(&poly, tol, &mut watch).map_err(|e| match e {
@@ -179,7 +180,8 @@ impl ScMap {
                     .into());
                 }
                 let (em, ep) = (poly.internal_index(ends.0), poly.internal_index(ends.1));
-                let s = solve_strip(&poly, em, ep, tol, &mut watch)?;
+                let mut s = solve_strip(&poly, em, ep, tol, &mut watch)?;
+                side_logs = s.side_logs.take();
                 let z_pv = s.pv_vertex.iter().map(|&v| poly.vertices[v]).collect();
                 let z_ends = [poly.vertices[em], poly.vertices[ep]];
                 ScMap {
@@ -215,10 +217,27 @@ impl ScMap {
         map.pv_user = map.fwd.ig.w.iter().map(|&w| map.uw(w)).collect();
         map.accuracy.solve_seconds = start.elapsed().as_secs_f64();
         map.check_crowding()?;
-        map.fwd.build_evaluator(options);
-        options.report(Progress::Check);
-        map.anchors = inverse::anchors(&map.fwd);
-        map.measure_accuracy();
+        // The accuracy check's side integrals need only the integrand:
+        // without a progress callback (whose reports must come from this
+        // thread) they run beside the evaluator's build, filling the
+        // threads it leaves idle (its tree walk is serial). Same bits.
+        let ints = if options.progress.is_none() {
+            let (e, ints) = rayon::join(
+                || map.fwd.evaluator(&Options::default()),
+                || map.side_integrals(side_logs.as_deref()),
+            );
+            map.fwd.set_evaluator(e);
+            ints
+        } else {
+            map.fwd.build_evaluator(options);
+            options.report(Progress::Check);
+            map.side_integrals(side_logs.as_deref())
+        };
+        // The anchors and the accuracy figures both only read the map.
+        let (anchors, accuracy) =
+            rayon::join(|| inverse::anchors(&map.fwd), || map.measured(&ints));
+        map.anchors = anchors;
+        map.accuracy = accuracy;
         map.accuracy.setup_seconds = start.elapsed().as_secs_f64() - map.accuracy.solve_seconds;
         if map.accuracy.side_residual > 10.0 * tol.max(1e-12)
             || map.accuracy.boundary_error > 10.0 * tol.max(1e-12)
@@ -348,8 +367,10 @@ impl ScMap {
     }
 
     /// Side integrals C * I_k for every internal side k (one task per side,
-    /// so the bits do not depend on the threads).
-    fn side_integrals(&self) -> Vec<C> {
+    /// so the bits do not depend on the threads). Strip maps may pass the
+    /// solver's log F' at each side's nodes (`StripData::side_logs`): the
+    /// same terms, without evaluating F' again.
+    fn side_integrals(&self, side_logs: Option<&[Vec<C>]>) -> Vec<C> {
         let n = self.polygon.len();
         let ig = &self.fwd.ig;
         let logc = self.fwd.logc;
@@ -368,7 +389,12 @@ impl ScMap {
                     .into_par_iter()
                     .map_init(Vec::new, |nodes, i| {
                         side_nodes(ig, &lay, i, nodes);
-                        ig.sum(nodes, logc)
+                        match side_logs.map(|l| &l[i]) {
+                            Some(logs) if logs.len() == nodes.len() && !logs.is_empty() => {
+                                ig.sum_logs(nodes, logs, logc)
+                            }
+                            _ => ig.sum(nodes, logc),
+                        }
                     })
                     .collect();
                 let mut out = vec![C::new(0.0, 0.0); n];
@@ -476,8 +502,9 @@ impl ScMap {
         Ok(())
     }
 
-    fn measure_accuracy(&mut self) {
-        let ints = self.side_integrals();
+    /// The accuracy figures, given the side integrals `side_integrals`
+    /// (reads only the evaluator, so it may run beside the anchors).
+    fn measured(&self, ints: &[C]) -> Accuracy {
         let mut side = 0.0f64;
         for (k, i) in ints.iter().enumerate() {
             let l = self.polygon.side_length(k);
@@ -505,13 +532,16 @@ impl ScMap {
             lo = lo.min(d);
             hi = hi.max(d);
         }
-        self.accuracy.side_residual = side;
-        self.accuracy.boundary_error = be / self.polygon.diameter;
-        self.accuracy.min_spacing = match self.fwd.ig.shape {
-            Shape::Disk => min_sp / std::f64::consts::TAU,
-            Shape::Strip { .. } | Shape::Rect { .. } => min_sp,
-        };
-        self.accuracy.derivative_span = hi / lo;
+        Accuracy {
+            side_residual: side,
+            boundary_error: be / self.polygon.diameter,
+            min_spacing: match self.fwd.ig.shape {
+                Shape::Disk => min_sp / std::f64::consts::TAU,
+                Shape::Strip { .. } | Shape::Rect { .. } => min_sp,
+            },
+            derivative_span: hi / lo,
+            ..self.accuracy
+        }
     }
 
     /// The inverse map's view of this map (internal coordinates).

@@ -20,6 +20,11 @@ pub struct StripData {
     /// Internal polygon vertex of each prevertex.
     pub pv_vertex: Vec<usize>,
     pub report: SolveReport,
+    /// log F' at the nodes of each strip side (by position; empty for the
+    /// two sides at e+, which the solver does not integrate) at the final
+    /// prevertices, when the solver's last evaluation kept them: the map's
+    /// accuracy check then sums the same terms again with the constant.
+    pub side_logs: Option<Vec<Vec<C>>>,
 }
 
 /// Strip positions: ord[i] is the internal vertex at position i, ord[0] = e-.
@@ -156,6 +161,9 @@ struct Problem<'a> {
     reference: usize,
     ints: Vec<C>,
     derivs: Vec<Vec<C>>,
+    /// log F' at each side's nodes from the last `residual`, and its y.
+    logs: Vec<Vec<C>>,
+    logs_at: Vec<f64>,
 }
 
 impl Problem<'_> {
@@ -210,10 +218,13 @@ impl System for Problem<'_> {
         self.sides
             .par_iter()
             .zip(self.ints.par_iter_mut())
-            .for_each_init(Vec::new, |nodes, (&side, int)| {
+            .zip(self.logs.par_iter_mut())
+            .for_each_init(Vec::new, |nodes, ((&side, int), logs)| {
                 side_nodes(ig, lay, side, nodes);
-                *int = ig.sum(nodes, C::new(0.0, 0.0));
+                *int = ig.sum_keeping_logs(nodes, C::new(0.0, 0.0), logs);
             });
+        self.logs_at.clear();
+        self.logs_at.extend_from_slice(y);
         self.fill_residual(r);
         Ok(())
     }
@@ -393,6 +404,8 @@ pub fn solve_strip(
         reference,
         ints: vec![C::new(0.0, 0.0); ns],
         derivs: vec![Vec::new(); ns],
+        logs: vec![Vec::new(); ns],
+        logs_at: Vec::new(),
     };
     let max_iter = iteration_cap(n);
     // Coarse solve with few nodes, then polish with the full rule.
@@ -412,6 +425,8 @@ pub fn solve_strip(
         coarse.iterations += it;
     }
     prob.ig = strip_integrand(poly, &prob.lay, nq);
+    // Logs of the coarse rule's nodes are not the polished map's.
+    prob.logs_at.clear();
     let mut report = levenberg_marquardt(&mut prob, coarse.x, np, tol * 0.1, max_iter, 3.0, watch)?;
     report.iterations += coarse.iterations;
     if !report.converged {
@@ -429,10 +444,66 @@ pub fn solve_strip(
         .filter(|&i| i != prob.lay.p)
         .map(|i| prob.lay.ord[i])
         .collect();
+    // The logs stand if the last residual was at the final point
+    // (`logs_at` was cleared when the polishing pass changed the rule).
+    let side_logs = (prob.logs_at == report.x).then(|| {
+        let mut by_pos = vec![Vec::new(); n];
+        for (s, logs) in prob.sides.iter().zip(prob.logs) {
+            by_pos[*s] = logs;
+        }
+        by_pos
+    });
     Ok(StripData {
         integrand: prob.ig,
         logc,
         pv_vertex,
         report,
+        side_logs,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::options::Options;
+    use crate::polygon::validate_polygon;
+
+    /// The logs the solver hands to the accuracy check are those of the
+    /// final map's side nodes: summed with the constant they give the same
+    /// bits as integrating F' afresh.
+    #[test]
+    fn kept_side_logs_give_the_side_integrals_bits() {
+        // A corridor with two bends (the maze's shape in small).
+        let v = [
+            (0.0, 0.0),
+            (3.0, 0.0),
+            (3.0, 3.0),
+            (6.0, 3.0),
+            (6.0, 4.0),
+            (2.0, 4.0),
+            (2.0, 1.0),
+            (0.0, 1.0),
+        ]
+        .map(|(x, y)| C::new(x, y));
+        let poly = validate_polygon(&v).unwrap();
+        let (em, ep) = (poly.internal_index(0), poly.internal_index(4));
+        let mut watch = Watch::new(Options::default());
+        let s = solve_strip(&poly, em, ep, 1e-10, &mut watch).unwrap();
+        let logs = s.side_logs.expect("the last evaluation was a residual");
+        let lay = Layout::new(poly.len(), em, ep);
+        let mut nodes = Vec::new();
+        let mut kept = 0;
+        for (i, l) in logs.iter().enumerate() {
+            side_nodes(&s.integrand, &lay, i, &mut nodes);
+            if l.is_empty() {
+                continue;
+            }
+            assert_eq!(l.len(), nodes.len(), "side {i}");
+            let afresh = s.integrand.sum(&nodes, s.logc);
+            assert_eq!(s.integrand.sum_logs(&nodes, l, s.logc), afresh, "side {i}");
+            kept += 1;
+        }
+        // Every side but the two at e+.
+        assert_eq!(kept, poly.len() - 2);
+    }
 }

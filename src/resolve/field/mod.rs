@@ -13,7 +13,7 @@ mod timeline;
 mod verify;
 mod volume;
 
-pub use verify::arrived_at_start;
+pub use verify::met_at_start;
 
 use std::collections::HashMap;
 

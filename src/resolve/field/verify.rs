@@ -509,9 +509,8 @@ impl Resolver<'_> {
                     ),
                 );
             }
-            // With one robot there is no pair: `no collision` would hold trivially. It
-            // is judged on the nominal robots (samples are drawn one at a time, not
-            // as sets), so those are what count, samples or not.
+            // With one robot there is no pair: `no collision` would hold trivially. A
+            // sample set has one robot per start too, so the starts are what count.
             let nominal: usize = v.groups.iter().map(|g| g.starts.len()).sum();
             if matches!(e.kind, ExpectKind::NoCollision { .. }) && nominal < 2 {
                 self.diags.push(
@@ -521,22 +520,32 @@ impl Resolver<'_> {
                     )
                     .label(e.span, "no pair of robots to judge")
                     .secondary(v.groups.first().map_or(v.span, |g| g.span), "the block's only robot")
-                    .help("start several robots in the block (`robots 5 from … to …`): `no collision` judges every pair of them (a block's samples are not judged against each other)"),
+                    .help("start several robots in the block (`robots 5 from … to …`): `no collision` judges every pair of them (with `samples`, the k-th samples of every start are judged together)"),
                 );
-            } else if matches!(e.kind, ExpectKind::NoCollision { .. }) && v.samples.is_some() {
+            }
+            // A deadline after every robot has stopped binds nothing: the block's
+            // runs end first, so `by T` is plain `arrive` there.
+            let longest = v
+                .groups
+                .iter()
+                .max_by(|a, b| a.duration_s.total_cmp(&b.duration_s));
+            if let (ExpectKind::Arrive { by_s: Some(by), .. }, Some(g)) = (&e.kind, longest)
+                && *by > g.duration_s * (1.0 + 1e-12)
+            {
+                let (by, run) = (crate::units::show(*by), crate::units::show(g.duration_s));
                 self.diags.push(
                     Diagnostic::warning(
-                        Code::CollisionNominal,
-                        format!("`no collision` in a block with samples is judged on its {nominal} nominal robots, not on the samples"),
+                        Code::DeadlineAfterRun,
+                        format!("`by {by} s` is after every robot of the block has stopped (at {run} s at the latest)"),
                     )
-                    .label(e.span, "judged on the nominal robots")
-                    .secondary(v.span, "this block draws samples one at a time")
-                    .help("to judge the design's spacing, put `no collision` in a block of its own without `samples`"),
+                    .label(e.span, format!("a deadline at {by} s"))
+                    .secondary(g.span, format!("the block's longest run, {run} s"))
+                    .help(format!("run the robots past the deadline (`for {by} s` or more), or ask for an earlier one: as written it is `arrive` within the run")),
                 );
             }
             // A virtual target is known only once mapped: the check stage asks then.
             if e.virtual_target.is_none() {
-                self.diags.extend(arrived_at_start(v, e));
+                self.diags.extend(met_at_start(v, e));
             }
         }
     }
@@ -620,16 +629,61 @@ impl Resolver<'_> {
     }
 }
 
-/// Robots that start within the arrival distance of an `arrive` target: the
-/// expectation holds at t = 0 and tests nothing (`stm::verify::arrived-at-start`).
-pub fn arrived_at_start(v: &Verify, e: &Expect) -> Vec<Diagnostic> {
+/// A `visit` chain whose every stop holds the start is met at t = 0 (each stop's
+/// first entry is the start), so it tests nothing: an error, as for `arrive`.
+fn visited_at_start(v: &Verify, e: &Expect, stops: &[Visit]) -> Vec<Diagnostic> {
+    let dist = |s: &Pose, p: &Visit| (s.x - p.point[0]).hypot(s.y - p.point[1]);
+    v.groups
+        .iter()
+        .filter_map(|g| {
+            let met: Vec<&Pose> = g
+                .starts
+                .iter()
+                .filter(|s| stops.iter().all(|p| dist(s, p) <= p.within_um))
+                .collect();
+            let (stop, d) = (&stops[0], dist(met.first()?, &stops[0]));
+            let what = if stops.len() == 1 {
+                "the visit's distance of its point"
+            } else {
+                "every stop of the visit"
+            };
+            Some(
+                Diagnostic::error(
+                    Code::VisitedAtStart,
+                    format!("{} of {} robots start within {what}", met.len(), g.starts.len()),
+                )
+                .label(
+                    e.span,
+                    format!(
+                        "visits within {} um of ({}, {}) um",
+                        show(stop.within_um),
+                        show(stop.point[0]),
+                        show(stop.point[1])
+                    ),
+                )
+                .secondary(g.span, format!("starts {} um from it", show(d)))
+                .help("these robots have made the visit at t = 0, so the expectation tests nothing: give a smaller `within`, start them farther away, or add a stop they must reach after it (`then visit …`)"),
+            )
+        })
+        .collect()
+}
+
+/// Robots for which expectation `e` holds at t = 0, so it tests nothing: an
+/// `arrive` or a `visit` met where they start.
+pub fn met_at_start(v: &Verify, e: &Expect) -> Vec<Diagnostic> {
+    match &e.kind {
+        ExpectKind::Arrive {
+            within_um, target, ..
+        } => arrived_at_start(v, e, *within_um, *target),
+        ExpectKind::Visit { stops } => visited_at_start(v, e, stops),
+        _ => Vec::new(),
+    }
+}
+
+/// Robots that start within the arrival distance of an `arrive` target
+/// (`stm::verify::arrived-at-start`).
+fn arrived_at_start(v: &Verify, e: &Expect, within_um: f64, target: [f64; 2]) -> Vec<Diagnostic> {
     let mut out = Vec::new();
-    let ExpectKind::Arrive {
-        within_um, target, ..
-    } = e.kind
-    else {
-        return out;
-    };
     for g in &v.groups {
         let near: Vec<f64> = g
             .starts

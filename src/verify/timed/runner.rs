@@ -36,15 +36,31 @@ pub struct Runner {
 
 impl Runner {
     pub fn new(start: Pose, opts: &SimOptions) -> Runner {
+        Runner::with_capacity(start, opts, 1)
+    }
+
+    /// [`Runner::new`] with room for `points` accepted steps (the points of the
+    /// path, and their dense output if kept): a run that needs no more moves no
+    /// memory as it grows.
+    pub fn with_capacity(start: Pose, opts: &SimOptions, points: usize) -> Runner {
         let y0 = [start.x, start.y, start.heading, 0.0];
+        let mut t = Vec::with_capacity(points.max(1));
+        let mut y = Vec::with_capacity(points.max(1));
+        t.push(0.0);
+        y.push(y0);
+        let segments = if opts.ode.dense {
+            Vec::with_capacity(points)
+        } else {
+            Vec::new()
+        };
         Runner {
             start,
             t: 0.0,
             y: y0,
             sol: Solution {
-                t: vec![0.0],
-                y: vec![y0],
-                segments: Vec::new(),
+                t,
+                y,
+                segments,
                 events: Vec::new(),
                 status: Status::Finished,
                 stats: Default::default(),

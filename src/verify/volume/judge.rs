@@ -80,6 +80,10 @@ pub struct VolumeBlock {
     pub samples_per_start: Option<usize>,
     pub robots: Vec<VolumeRobot>,
     pub expectations: Vec<ExpectResult>,
+    /// With `samples N`: every sample's outcome and the drawn paths (not in the
+    /// report itself: its statistics are, per robot).
+    #[serde(skip)]
+    pub sampled: Option<sample::Sampled3>,
 }
 
 /// One robot simulated on both fields.
@@ -168,7 +172,8 @@ pub struct Setup {
     pub model: Model3,
     pub opts: ode::dopri::Options,
     pub image_opts: ode::dopri::Options,
-    /// What the expectations ask of each run (it stops at the first `arrive`).
+    /// What the expectations ask of each run (it stops at the first `arrive`),
+    /// as a sampled robot's: without its path.
     pub q: Queries3,
     /// Per expectation: its index among the targets and among the aways.
     pub index: Vec<(usize, usize)>,
@@ -236,11 +241,14 @@ impl Setup {
             model,
             opts,
             image_opts,
+            // Sampled robots are judged; only the first few of each start are
+            // drawn (`sample::run_samples3` keeps their field paths).
             q: Queries3 {
                 stop,
                 targets,
                 aways,
                 period,
+                skip_path: true,
             },
             index,
             jobs,
@@ -256,7 +264,13 @@ fn run_block(
     k: f64,
 ) -> VolumeBlock {
     let su = Setup::new(vol, v, k);
-    let (model, opts, image_opts, q) = (&su.model, &su.opts, &su.image_opts, &su.q);
+    let (model, opts, image_opts) = (&su.model, &su.opts, &su.image_opts);
+    // The block's own robots are drawn (the paths picture) and their paths read
+    // by the laws.
+    let q = &Queries3 {
+        skip_path: false,
+        ..su.q.clone()
+    };
     let runs: Vec<Run3> = su
         .jobs
         .par_iter()
@@ -310,6 +324,7 @@ fn run_block(
             })
             .collect(),
         expectations,
+        sampled,
     }
 }
 

@@ -11,18 +11,23 @@
 //!   iff `a0 < 90°` (blocks whose robots stop at the centre);
 //! - `turns theta`: lenses that each promise a turn, alone: a robot that crossed
 //!   one and left the volume turned by it (turns in different planes do not add,
-//!   so a robot that crossed several is not compared).
+//!   so a robot that crossed several is not compared);
+//! - `period across rho` (a channel about the placement's local z axis, e.g.
+//!   `grin3`): a meridional robot (in a plane through the axis, so no angular
+//!   momentum about it) sees the 1D profile `n(s)` across the axis in its plane,
+//!   keeps `n cos θ` (θ from the axis) and oscillates with that profile's exact
+//!   period (`verify::profile_period`), timed by its upward crossings of the axis.
 //!
-//! `period` laws are not computed in a volume (no field of robots oscillating
-//! about an axis has a closed form through its start there).
+//! `period T` and `period across x | y` laws are not computed in a volume.
 
 use super::judge::{VolumeBlock, VolumeRun};
 use crate::eval::fold;
 use crate::ir::{Code, Local};
 use crate::place::volume::VolumeModel;
 use crate::resolve::program::{Footprint, LawKind, Program};
-use crate::resolve::volume::{ExpectKind3, Vec3, Volume};
+use crate::resolve::volume::{ExpectKind3, Placed3, Vec3, Volume};
 use crate::verify::Law;
+use crate::verify::laws::{converges_robot, profile_label, profile_row, returns_label, turn_law};
 
 /// One robot's field run, numbered as the report lists robots (blocks in order).
 struct Run<'a> {
@@ -68,11 +73,7 @@ pub fn laws(
             match &law.kind {
                 LawKind::Returns(code) => {
                     let predicted = value(code) * r / k;
-                    let label = format!(
-                        "{}: returns after {} R / k (s)",
-                        m.name,
-                        law.text.strip_prefix("returns after ").unwrap_or(&law.text)
-                    );
+                    let label = returns_label(&m.name, &law.text);
                     for run in &runs {
                         if let Some(t) = return_time(&run.field.path, run.start, 0.1 * r) {
                             out.push(Law::new(&label, run.id, predicted, t));
@@ -80,6 +81,10 @@ pub fn laws(
                     }
                 }
                 LawKind::Converges => converges_rows(&mut out, &m.name, vol, c, r, k, &runs),
+                LawKind::PeriodAcrossAxis => {
+                    let label = profile_label(&m.name, &law.text);
+                    axis_period_rows(&mut out, &label, only, model, k, &runs)
+                }
                 LawKind::Period(_) | LawKind::PeriodAcross(_) | LawKind::Turns(_) => {}
             }
         }
@@ -179,26 +184,72 @@ fn converges_rows(
         let to_c = c - run.start;
         let d0 = to_c.norm();
         let cos_a0 = run.heading.dot(&to_c) / (d0 * run.heading.norm());
-        let arrived = run.field.outcome == "arrived";
-        if cos_a0 > 1e-3 && arrived {
-            let d1 = (Vec3::from(run.field.end) - c).norm();
-            out.push(Law::new(
-                &format!("{name}: r(t) = r0 exp(-k t cos a0), arrival time (s)"),
-                run.id,
-                r * (d0 / d1).ln() / (k * cos_a0),
-                run.field.t_end,
-            ));
-        }
-        let captured = f64::from(u8::from(cos_a0 > 0.0));
-        let arrived = f64::from(u8::from(arrived));
-        out.push(Law {
-            law: format!("{name}: arrives iff |a0| < 90 deg (1 = arrives)"),
-            robot: run.id,
-            predicted: captured,
-            simulated: arrived,
-            rel_err: (captured - arrived).abs(),
-        });
+        let arrived = (run.field.outcome == "arrived")
+            .then(|| ((Vec3::from(run.field.end) - c).norm(), run.field.t_end));
+        converges_robot(out, name, run.id, (r, k), (d0, cos_a0), arrived);
     }
+}
+
+/// `period across rho` about `only`'s local z axis: each meridional robot's
+/// period against the exact one of the profile across the axis in its plane.
+fn axis_period_rows(
+    out: &mut Vec<Law>,
+    label: &str,
+    only: &Placed3,
+    model: &VolumeModel,
+    k: f64,
+    runs: &[Run],
+) {
+    let (c, a, r) = (only.centre, only.frame[2], only.size);
+    for run in runs {
+        let chi = run.heading.normalize();
+        let d = run.start - c;
+        let rho = d - a * d.dot(&a);
+        // A skew ray (angular momentum about the axis) winds about it: another law.
+        if rho.cross(&chi).dot(&a).abs() > 1e-9 * r {
+            continue;
+        }
+        // Across the axis in the robot's plane: from the axis through the start,
+        // or, on the axis, along the heading's part across it.
+        let across = chi - a * chi.dot(&a);
+        let u = if rho.norm() > 1e-9 * r {
+            rho.normalize()
+        } else if across.norm() > 1e-12 {
+            across.normalize()
+        } else {
+            continue;
+        };
+        let Some(simulated) = crossing_period(&run.field.path, c, u) else {
+            continue;
+        };
+        let n = |s: f64| model.index::<f64>((run.start + u * s).into());
+        out.extend(profile_row(
+            label,
+            run.id,
+            n,
+            chi.dot(&a).abs(),
+            k,
+            r,
+            simulated,
+        ));
+    }
+}
+
+/// The mean time between upward crossings of the axis through `c` (the path's
+/// offset along `u`, across the axis, through 0), interpolated linearly between
+/// kept points (the offset is straight there: the index is flat on the axis);
+/// `None` with fewer than two crossings.
+fn crossing_period(path: &[(f64, Vec3)], c: Vec3, u: Vec3) -> Option<f64> {
+    let s = |i: usize| (path[i].1 - c).dot(&u);
+    let ups: Vec<f64> = (1..path.len())
+        .filter_map(|i| {
+            let (a, b) = (s(i - 1), s(i));
+            let (t0, t1) = (path[i - 1].0, path[i].0);
+            (a < 0.0 && b >= 0.0).then(|| t0 + (t1 - t0) * (-a) / (b - a))
+        })
+        .collect();
+    let (first, last) = (ups.first()?, ups.last()?);
+    (ups.len() >= 2).then(|| (last - first) / (ups.len() - 1) as f64)
 }
 
 /// Lenses that each promise a turn, alone: a robot that crossed exactly one and
@@ -208,13 +259,7 @@ fn turn_rows(out: &mut Vec<Law>, program: &Program, vol: &Volume, runs: &[Run]) 
         .placements
         .iter()
         .map(|p| {
-            let turn = program.metrics[p.metric]
-                .laws
-                .iter()
-                .find_map(|l| match &l.kind {
-                    LawKind::Turns(code) => Some(fold::value(code, &[0.0; 4], &p.args)),
-                    _ => None,
-                })?;
+            let turn = turn_law(&program.metrics[p.metric], &p.args)?;
             match p.footprint {
                 Footprint::Disk(c) if p.is_lens => Some((turn, p.centre, c * p.size)),
                 _ => None,

@@ -14,15 +14,16 @@ use rayon::prelude::*;
 
 use super::judge::{Setup, feature_length, holds, still};
 use super::population::{Draw3, apply3};
-use super::simulate::{Outcome3, Trajectory3, simulate3_with};
+use super::simulate::{Outcome3, Queries3, Trajectory3, simulate3_with};
 use super::voxels::VoxelField;
 use crate::place::volume::VolumeModel;
 use crate::resolve::program::Judged;
+use crate::resolve::volume::Vec3;
 use crate::resolve::volume::{Expect3, Start3, Verify3, Volume};
 use crate::verify::expect::{ExpectResult, sample_verdict};
 use crate::verify::noise::{self, Kicks};
 use crate::verify::rng::{Rng, derive};
-use crate::verify::sample::{Arrival, SampleStats, Tally, quantile};
+use crate::verify::sample::{Arrival, DRAWN_PER_START, SampleStats, Tally, quantile};
 
 /// What one sample did on one field.
 #[derive(Clone, Debug, PartialEq)]
@@ -46,12 +47,23 @@ pub struct Sample3 {
     pub image: Option<Outcome>,
 }
 
+/// A sample's path on the analytic field, kept for the paths picture (the
+/// first [`DRAWN_PER_START`] of each start, as in a field).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drawn3 {
+    pub start: usize,
+    pub outcome: Outcome3,
+    pub path: Vec<(f64, Vec3)>,
+}
+
 /// One block's samples.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sampled3 {
     pub per_start: usize,
     pub on_image: bool,
     pub samples: Vec<Sample3>,
+    /// In start order, then sample order.
+    pub drawn: Vec<Drawn3>,
 }
 
 /// Sample `j` of start `i`: its robot, start and noise, from its own stream.
@@ -104,37 +116,51 @@ pub fn run_samples3(
         .flat_map(|i| (0..per_start).map(move |j| (i, j)))
         .collect();
     let width = vol.robot.width_um;
-    let samples = jobs
+    // The first samples of each start are drawn: they keep their paths.
+    let drawn_q = Queries3 {
+        skip_path: false,
+        ..su.q.clone()
+    };
+    let results: Vec<(Sample3, Option<Drawn3>)> = jobs
         .par_iter()
         .map(|&(i, j)| {
             let (robot, start, kicks) = draw(vol, v, su, i, j);
             let t_max = su.jobs[i].1;
-            let judge = |t: Trajectory3| Outcome {
+            let judge = |t: &Trajectory3| Outcome {
                 failed: matches!(t.outcome, Outcome3::Failed(_)),
-                still: still(&t, width),
+                still: still(t, width),
                 holds: v
                     .expects
                     .iter()
                     .zip(&su.index)
-                    .map(|(e, &(ti, ai))| holds(e, &start, &t, ti, ai).0)
+                    .map(|(e, &(ti, ai))| holds(e, &start, t, ti, ai).0)
                     .collect(),
                 arrived_s: (t.outcome == Outcome3::Arrived).then_some(t.t_end),
             };
             let k = kicks.as_ref();
-            let on_field = simulate3_with(&robot, field, start, t_max, &su.opts, &su.q, k);
+            let q = if j < DRAWN_PER_START { &drawn_q } else { &su.q };
+            let on_field = simulate3_with(&robot, field, start, t_max, &su.opts, q, k);
             let on_img = on_image
                 .then(|| simulate3_with(&robot, image, start, t_max, &su.image_opts, &su.q, k));
-            Sample3 {
+            let sample = Sample3 {
                 start: i,
-                field: judge(on_field),
-                image: on_img.map(judge),
-            }
+                field: judge(&on_field),
+                image: on_img.as_ref().map(judge),
+            };
+            let drawn = (j < DRAWN_PER_START).then_some(Drawn3 {
+                start: i,
+                outcome: on_field.outcome,
+                path: on_field.path,
+            });
+            (sample, drawn)
         })
         .collect();
+    let (samples, drawn): (Vec<_>, Vec<_>) = results.into_iter().unzip();
     Sampled3 {
         per_start,
         on_image,
         samples,
+        drawn: drawn.into_iter().flatten().collect(),
     }
 }
 

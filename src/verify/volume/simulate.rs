@@ -2,7 +2,7 @@
 //! until it leaves the box; what its expectations ask is measured on the dense
 //! output.
 
-use ode::dopri::{self, Status};
+use ode::dopri::{self, Solution, Status};
 use ode::events::{Direction, Event};
 
 use super::population::kick3;
@@ -64,7 +64,7 @@ pub fn simulate3<S: Scene3 + ?Sized>(
         stop,
         targets: targets.to_vec(),
         aways: aways.to_vec(),
-        period: false,
+        ..Default::default()
     };
     simulate3_with(model, field, start, t_max, ode_opts, &q, None)
 }
@@ -80,6 +80,8 @@ pub struct Queries3 {
     pub aways: Vec<f64>,
     /// The period of the heading's oscillation ([`heading_period`]).
     pub period: bool,
+    /// The run is not drawn (a sampled robot): keep no path (only its end).
+    pub skip_path: bool,
 }
 
 /// [`simulate3`] for `q`, with rotational and translational diffusion (`kicks`)
@@ -103,28 +105,45 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
             .map(|i| (y[i] - ext[i][0]).min(ext[i][1] - y[i]))
             .fold(f64::INFINITY, f64::min)
     };
-    let (goal, within) = stop.unwrap_or((Vec3::repeat(f64::NAN), 0.0));
-    let mut events = [
-        Event::new(move |_, y: &[f64; 9]| inside(y), Direction::Falling, true),
+    let mut events = vec![Event::new(
+        move |_, y: &[f64; 9]| inside(y),
+        Direction::Falling,
+        true,
+    )];
+    // Without a stop there is no second event (one that never fires would still
+    // cost its interior points at every step).
+    if let Some((goal, within)) = stop {
         // Crossings within a step are caught on interior points of the interpolant.
-        Event::new(
-            move |_, y: &[f64; 9]| {
-                if goal.x.is_nan() {
-                    1.0
-                } else {
-                    (parts(y).0 - goal).norm() - within
-                }
-            },
-            Direction::Falling,
-            true,
-        )
-        .with_samples(8),
-    ];
+        events.push(
+            Event::new(
+                move |_, y: &[f64; 9]| (parts(y).0 - goal).norm() - within,
+                Direction::Falling,
+                true,
+            )
+            .with_samples(8),
+        );
+    }
     let mut opts = ode_opts.clone();
     opts.dense = true;
     let rhs = |_: f64, y: &[f64; 9]| model.rhs(field, y);
     let sol = match kicks {
-        None => dopri::integrate(rhs, 0.0, y0, t_max, &opts, &mut events),
+        None => {
+            // Room for the steps the largest step allows (the solution's vectors
+            // would otherwise be copied as they double); capped, as an estimate.
+            let steps = (t_max / opts.max_step).ceil().clamp(0.0, 65536.0) as usize + 8;
+            let mut sol = Solution {
+                t: Vec::with_capacity(steps),
+                y: Vec::with_capacity(steps),
+                segments: Vec::with_capacity(steps),
+                events: Vec::new(),
+                status: Status::Finished,
+                stats: Default::default(),
+            };
+            sol.t.push(0.0);
+            sol.y.push(y0);
+            dopri::integrate_onto(rhs, &mut sol, t_max, &opts, &mut events);
+            sol
+        }
         Some(k) => noise::integrate_with(rhs, y0, t_max, &opts, &mut events, k, kick3),
     };
     let outcome = match sol.status {
@@ -138,30 +157,44 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
     // longest side from the last point kept.
     let keep = (0..3).map(|i| ext[i][1] - ext[i][0]).fold(0.0, f64::max) / 2000.0;
     let keep2 = keep * keep;
+    // Room for the kept points: the path's length over `keep`, from the steps'
+    // chords (an estimate: the points between them curve a little farther).
     let mut path: Vec<(f64, Vec3)> = Vec::new();
+    if !q.skip_path {
+        let chords: f64 = sol
+            .y
+            .windows(2)
+            .map(|w| (parts(&w[1]).0 - parts(&w[0]).0).norm())
+            .sum();
+        path.reserve((chords / keep).clamp(0.0, 1e7) as usize + 16);
+    }
     // Squared distances, rooted at the end (the root is monotone, so the least
     // root is the root of the least square, to the bit).
     let mut closest2 = vec![f64::INFINITY; targets.len()];
-    // Per `away`: the closest return after first going farther (None: not yet).
+    // Per `away`: the closest return after first going farther (None: not yet),
+    // and the squares beyond which the distance exceeds it ([`beyond_root`]).
     let mut returns2: Vec<Option<f64>> = vec![None; aways.len()];
+    let beyond: Vec<f64> = aways.iter().map(|&a| beyond_root(a)).collect();
     let mut far2 = 0.0f64;
+    let keep_path = !q.skip_path;
     let mut visit = |t: f64, p: Vec3, last: bool| {
         for (c, q) in closest2.iter_mut().zip(targets) {
             *c = c.min((p - q).norm_squared());
         }
         let d2 = (p - start.pos).norm_squared();
         far2 = far2.max(d2);
-        for (r, &away) in returns2.iter_mut().zip(aways) {
+        for (r, &b) in returns2.iter_mut().zip(&beyond) {
             match r {
                 Some(best) => *best = best.min(d2),
-                None if d2.sqrt() > away => *r = Some(d2),
+                None if d2 > b => *r = Some(d2),
                 None => {}
             }
         }
-        if last
-            || path
-                .last()
-                .is_none_or(|(_, q)| (p - q).norm_squared() >= keep2)
+        if keep_path
+            && (last
+                || path
+                    .last()
+                    .is_none_or(|(_, q)| (p - q).norm_squared() >= keep2))
         {
             path.push((t, p));
         }
@@ -199,6 +232,28 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
         farthest: far2.sqrt(),
         period,
     }
+}
+
+/// The largest `x` with `x.sqrt() <= a`: for every `x`, `x.sqrt() > a` exactly
+/// when `x >` it (the root is correctly rounded, so monotone), so a distance is
+/// compared with `a` on its square, unrooted, with the same answers.
+pub fn beyond_root(a: f64) -> f64 {
+    if a.is_nan() || a == f64::INFINITY {
+        // Nothing is farther than NaN or infinity.
+        return a;
+    }
+    if a < 0.0 {
+        // Every root (of a square, never negative) is farther.
+        return f64::NEG_INFINITY;
+    }
+    let mut x = a * a;
+    while x.sqrt() > a {
+        x = x.next_down();
+    }
+    while x.next_up().sqrt() <= a {
+        x = x.next_up();
+    }
+    x
 }
 
 /// Heading samples per run for the period, as a field's (`measure::period`).
@@ -251,4 +306,40 @@ pub fn heading_period(segments: &[dopri::Segment<9>], t_end: f64) -> Option<f64>
         }
     }
     (ups.len() >= 2).then(|| (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::beyond_root;
+
+    /// `x > beyond_root(a)` answers `x.sqrt() > a` for the squares next to the
+    /// threshold, over distances of every size; the plain square `a * a` does not
+    /// always (the check is not vacuous).
+    #[test]
+    fn a_distance_compares_as_its_square_beyond_the_threshold() {
+        let mut naive_wrong = 0;
+        let mut a = 1e-300f64;
+        while a < 1e300 {
+            for a in [a, a * 1.000_000_1, a * 0.6123, a * 3.3] {
+                let b = beyond_root(a);
+                let mut x = b;
+                for _ in 0..4 {
+                    x = x.next_down();
+                }
+                for _ in 0..9 {
+                    assert_eq!(x > b, x.sqrt() > a, "a {a:e}, x {x:e}");
+                    naive_wrong += usize::from((x > a * a) != (x.sqrt() > a));
+                    x = x.next_up();
+                }
+            }
+            a *= 1.37;
+        }
+        assert!(naive_wrong > 0, "a * a is the threshold for every a tried");
+        for a in [0.0, -0.0, -1.0, f64::INFINITY, f64::NAN] {
+            let b = beyond_root(a);
+            for x in [0.0, 1e-320, 1.0, 4.0, f64::MAX, f64::INFINITY, f64::NAN] {
+                assert_eq!(x > b, x.sqrt() > a, "a {a}, x {x}");
+            }
+        }
+    }
 }
