@@ -110,12 +110,9 @@ fn below(y: &[f64; 4], p: [f64; 2]) -> f64 {
     q.sqrt() * (1.0 - 1e-14)
 }
 
-/// The closest the path comes to `p` at or after `after`, on the dense output:
-/// a stretch whose ends are `da, db` from `p` over a path length `ds` comes no
-/// closer than `(da + db - ds) / 2`, so stretches that cannot beat the closest
-/// found are skipped and the others halved, to 1e-9 of the distance (or of 1 µm).
+/// The closest the path comes to `p` at or after `after`, on the dense output
+/// (what a missed stop's detail and the report's `missed_by_um` say).
 pub fn closest_after(t: &Trajectory, p: [f64; 2], after: f64) -> f64 {
-    let dist = |y: &[f64; 4]| (y[0] - p[0]).hypot(y[1] - p[1]);
     let mut best = (t.end.x - p[0]).hypot(t.end.y - p[1]);
     let Some(sol) = t.solution.as_ref().filter(|s| !s.segments.is_empty()) else {
         let pts: Vec<_> = t.path.iter().filter(|q| !q.t.is_nan()).collect();
@@ -137,21 +134,65 @@ pub fn closest_after(t: &Trajectory, p: [f64; 2], after: f64) -> f64 {
         if b < after || seg.h <= 0.0 {
             continue;
         }
-        let (ya, yb) = (seg.eval(a), seg.eval(b));
-        let mut stack = vec![(a, ya, b, yb, 0u32)];
-        while let Some((a, ya, b, yb, depth)) = stack.pop() {
-            let (da, db) = (dist(&ya), dist(&yb));
-            best = best.min(da).min(db);
-            let ds = (yb[3] - ya[3]).abs();
-            let tol = 1e-9 * best.max(1.0);
-            if 0.5 * (da + db - EVENT_LIPSCHITZ * ds) >= best - tol || depth >= DEPTH {
-                continue;
-            }
-            let m = 0.5 * (a + b);
-            let ym = seg.eval(m);
-            stack.push((m, ym, b, yb, depth + 1));
-            stack.push((a, ya, m, ym, depth + 1));
+        best = closest_in(|s| seg.eval(s), p, a, b, best);
+    }
+    best
+}
+
+/// Halvings of a step on the Lipschitz bound before a stretch that may still come
+/// closer is searched as one smooth dip ([`dip`]).
+const COARSE: u32 = 4;
+
+/// The smaller of `best` and the closest `y` comes to `p` on `[a, b]`. A stretch
+/// whose ends are `da, db` from `p` over a path length `ds` comes no closer than
+/// `(da + db - ds) / 2`: stretches that cannot beat the closest found are skipped,
+/// the others halved, and one of a sixteenth of the step is searched by golden
+/// section. Halving alone cannot end where the distance is flat (a pass's bottom,
+/// a robot circling `p`): its bound is below the distances by half the length, so
+/// it would halve down to the tolerance, millions of times over one step.
+fn closest_in(y: impl Fn(f64) -> [f64; 4], p: [f64; 2], a: f64, b: f64, best: f64) -> f64 {
+    let dist = |y: &[f64; 4]| (y[0] - p[0]).hypot(y[1] - p[1]);
+    let mut best = best;
+    let mut stack = vec![(a, y(a), b, y(b), 0u32)];
+    while let Some((a, ya, b, yb, depth)) = stack.pop() {
+        let (da, db) = (dist(&ya), dist(&yb));
+        best = best.min(da).min(db);
+        let ds = (yb[3] - ya[3]).abs();
+        let tol = 1e-9 * best.max(1.0);
+        if 0.5 * (da + db - EVENT_LIPSCHITZ * ds) >= best - tol {
+            continue;
         }
+        if depth >= COARSE {
+            best = best.min(dip(|s| dist(&y(s)), a, b));
+            continue;
+        }
+        let m = 0.5 * (a + b);
+        let ym = y(m);
+        stack.push((m, ym, b, yb, depth + 1));
+        stack.push((a, ya, m, ym, depth + 1));
+    }
+    best
+}
+
+/// The least value golden-section search finds for `f` on `[a, b]`: the minimum
+/// where `f` has one dip there (a sixteenth of a step of a smooth path), to
+/// 10^-10 of the stretch.
+fn dip(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    const R: f64 = 0.618_033_988_749_894_8;
+    let (mut c, mut d) = (b - R * (b - a), a + R * (b - a));
+    let (mut fc, mut fd) = (f(c), f(d));
+    let mut best = fc.min(fd);
+    for _ in 0..48 {
+        if fc < fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - R * (b - a);
+            fc = f(c);
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + R * (b - a);
+            fd = f(d);
+        }
+        best = best.min(fc).min(fd);
     }
     best
 }
@@ -281,6 +322,29 @@ mod tests {
             assert!(b <= h, "{b} > {h} at ({dx}, {dy})");
             assert!(b >= h * (1.0 - 1e-13) || h < 1e-99, "{b} far below {h}");
         }
+    }
+
+    #[test]
+    fn the_closest_approach_costs_few_evaluations_where_the_distance_is_flat() {
+        // A pass 3 from p at unit speed (d = sqrt(9 + s^2): flat at its bottom), and
+        // a circle of radius 2 about p (d constant): halving on the Lipschitz bound
+        // alone would evaluate each about 10^5 times or more.
+        let n = std::cell::Cell::new(0usize);
+        let pass = |s: f64| {
+            n.set(n.get() + 1);
+            [s, 3.0, 0.0, s]
+        };
+        let d = closest_in(pass, [1.0, 0.0], -10.0, 10.0, f64::INFINITY);
+        assert!((d - 3.0).abs() < 1e-12, "{d}");
+        assert!(n.get() < 1000, "{} evaluations", n.get());
+        n.set(0);
+        let circle = |s: f64| {
+            n.set(n.get() + 1);
+            [2.0 * (s / 2.0).cos(), 2.0 * (s / 2.0).sin(), 0.0, s]
+        };
+        let d = closest_in(circle, [0.0, 0.0], 0.0, 3.0, f64::INFINITY);
+        assert!((d - 2.0).abs() < 1e-12, "{d}");
+        assert!(n.get() < 2000, "{} evaluations", n.get());
     }
 
     #[test]
