@@ -704,6 +704,18 @@ fn every_example_checks_clean() {
 }
 
 #[test]
+fn check_warns_about_an_exit_outside_the_frame() {
+    // The far door (x = 0.8 mm) lies beyond the frame's edge at 0.5 mm; the near
+    // one, on x = 0, inside it, is not warned about.
+    let (code, out, err) = stmc(&["check", "tests/check/exit_outside.stm"]);
+    assert_eq!(code, 0, "a warning does not fail the check: {err}");
+    assert!(out.is_empty(), "{out}");
+    assert_eq!(err.matches("stm::outside-frame::exit").count(), 1, "{err}");
+    assert!(err.contains("exit `far` of region `room`"), "{err}");
+    insta::assert_snapshot!(err);
+}
+
+#[test]
 fn check_warns_about_a_lens_partly_outside_the_frame() {
     // The warning `build` reports from the check stage, without sampling or simulating.
     let (code, out, err) = stmc(&["check", "tests/check/lens_partly_outside.stm"]);

@@ -271,7 +271,56 @@ pub fn partly_outside(field: &Field) -> Vec<Diagnostic> {
             );
         }
     }
+    for r in &field.regions {
+        for e in &r.exits {
+            let n = r.polygon.len();
+            let (a, b) = (r.polygon[e.side % n], r.polygon[(e.side + 1) % n]);
+            if !segment_meets_frame(field, a, b) {
+                out.push(
+                    Diagnostic::warning(
+                        Code::ExitOutsideFrame,
+                        format!(
+                            "exit `{}` of region `{}` lies outside the frame",
+                            e.name, r.name
+                        ),
+                    )
+                    .label(e.span, "no robot reaches it")
+                    .help(format!(
+                        "{}; a robot leaves the frame before it comes to this side, so `leaves by {}` cannot hold",
+                        frame_text(field),
+                        e.name
+                    )),
+                );
+            }
+        }
+    }
     out
+}
+
+/// Whether the segment from `a` to `b` has a point in the (closed) frame: the
+/// segment clipped to the frame's four half-planes is not empty.
+fn segment_meets_frame(field: &Field, a: [f64; 2], b: [f64; 2]) -> bool {
+    let [x0, x1, y0, y1] = field.extent_um;
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    // Each side: p u <= q for the part of the segment on the frame's side.
+    for (p, q) in [
+        (-dx, a[0] - x0),
+        (dx, x1 - a[0]),
+        (-dy, a[1] - y0),
+        (dy, y1 - a[1]),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return false;
+            }
+        } else if p < 0.0 {
+            lo = lo.max(q / p);
+        } else {
+            hi = hi.min(q / p);
+        }
+    }
+    lo <= hi
 }
 
 /// Whether a side of one polygon properly crosses a side of the other.

@@ -294,6 +294,8 @@ codes! {
     OutsideFrame => "stm::outside-frame::placement",
     /// A lens lies partly outside the frame (warning).
     PartlyOutsideFrame => "stm::outside-frame::partly",
+    /// A region's exit lies wholly outside the frame (warning).
+    ExitOutsideFrame => "stm::outside-frame::exit",
     /// Robots start where the field shows no light (intensity zero, or index not positive).
     StartInDark => "stm::dark::start",
     /// No pixel of the frame shows light: the image is black.
