@@ -604,6 +604,34 @@ fn maze(n: usize) {
             .iter()
             .filter(|t| t.outcome == stmc::verify::simulate::Outcome::Arrived)
             .count();
+        // `MAZE_DUMP=PREFIX`: every robot's outcome, end and counts to
+        // `PREFIX.table` / `.exact` / `.image`, every number to its last bit (for
+        // checking a change that means to keep them).
+        if let Ok(prefix) = std::env::var("MAZE_DUMP") {
+            let lines: Vec<String> = runs
+                .iter()
+                .map(|t| {
+                    format!(
+                        "{:?} {:?} {:?} {:?} {:?} {:?} {:?} {} {}",
+                        t.outcome,
+                        t.t_end,
+                        t.end.x,
+                        t.end.y,
+                        t.end.heading,
+                        t.path_length,
+                        t.min_clearance,
+                        t.steps,
+                        t.nfev
+                    )
+                })
+                .collect();
+            let tag = match on {
+                On::Table => "table",
+                On::Exact => "exact",
+                On::Image => "image",
+            };
+            std::fs::write(format!("{prefix}.{tag}"), lines.join("\n")).expect("MAZE_DUMP");
+        }
         let (_, sub) = if on == On::Exact {
             ((0.0, 0.0), runs.clone())
         } else {

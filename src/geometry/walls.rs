@@ -11,11 +11,31 @@ fn side_distance(poly: &[[f64; 2]], k: usize, p: [f64; 2]) -> f64 {
     sc::segment_distance(z(p), z(poly[k]), z(poly[(k + 1) % poly.len()]))
 }
 
+/// The least squared distance from `p` to the sides `k` of `poly` with `keep(k)`.
+/// Its root is the least of their distances bit for bit (the root is monotone and
+/// correctly rounded), at one root instead of one per side.
+fn nearest_sqr(poly: &[[f64; 2]], keep: impl Fn(usize) -> bool, p: [f64; 2]) -> f64 {
+    let (n, zp) = (poly.len(), z(p));
+    let mut best = f64::INFINITY;
+    let Some(&last) = poly.last() else {
+        return best;
+    };
+    let mut a = z(last);
+    for (k, &v) in poly.iter().enumerate() {
+        // side n - 1 first (from the last vertex to the first), then 0, 1, ...
+        let side = if k == 0 { n - 1 } else { k - 1 };
+        let b = z(v);
+        if keep(side) {
+            best = best.min(sc::segment_distance_sqr(zp, a, b));
+        }
+        a = b;
+    }
+    best
+}
+
 /// Signed distance from a point to a polygon's boundary: positive inside.
 pub fn signed_distance(poly: &[[f64; 2]], p: [f64; 2]) -> f64 {
-    let d = (0..poly.len())
-        .map(|k| side_distance(poly, k, p))
-        .fold(f64::INFINITY, f64::min);
+    let d = nearest_sqr(poly, |_| true, p).sqrt();
     // (no copy of the vertices: this is on every robot's event checks)
     if sc::crossing_inside_by(poly.len(), |k| z(poly[k]), z(p)) {
         d
@@ -31,15 +51,8 @@ pub fn wall_clearance(poly: &[[f64; 2]], is_exit: impl Fn(usize) -> bool, p: [f6
     if !(0..poly.len()).any(&is_exit) {
         return signed_distance(poly, p);
     }
-    let (mut wall, mut open) = (f64::INFINITY, f64::INFINITY);
-    for k in 0..poly.len() {
-        let d = side_distance(poly, k, p);
-        if is_exit(k) {
-            open = open.min(d);
-        } else {
-            wall = wall.min(d);
-        }
-    }
+    let wall = nearest_sqr(poly, |k| !is_exit(k), p).sqrt();
+    let open = nearest_sqr(poly, &is_exit, p).sqrt();
     if signed_distance(poly, p) >= 0.0 || open < wall {
         wall
     } else {

@@ -48,13 +48,23 @@ pub trait Scene {
 
 /// The four-node patch rule ([`patch_nodes`]) on the light `intensity`.
 pub(crate) fn node_mean(
-    mut intensity: impl FnMut([f64; 2]) -> f64,
+    intensity: impl FnMut([f64; 2]) -> f64,
     p: [f64; 2],
     sensor: Sensor,
     heading: f64,
 ) -> f64 {
+    node_mean_turned(intensity, p, sensor, heading.sin_cos())
+}
+
+/// [`node_mean`] given the heading's `(sin, cos)` (the same bits).
+pub(crate) fn node_mean_turned(
+    mut intensity: impl FnMut([f64; 2]) -> f64,
+    p: [f64; 2],
+    sensor: Sensor,
+    sin_cos: (f64, f64),
+) -> f64 {
     let mut sum = 0.0;
-    for q in patch_nodes(p, sensor, heading) {
+    for q in patch_nodes_turned(p, sensor, sin_cos) {
         sum += intensity(q);
     }
     0.25 * sum
@@ -106,7 +116,12 @@ pub fn field_patch_mean(
 ///   `r^2` averages to `r0^2 + s^2/8`; the first error is quartic (`r^4` averages to
 ///   `s^4/64` instead of `s^4/48`).
 pub fn patch_nodes(p: [f64; 2], sensor: Sensor, heading: f64) -> [[f64; 2]; 4] {
-    let (sin, cos) = heading.sin_cos();
+    patch_nodes_turned(p, sensor, heading.sin_cos())
+}
+
+/// [`patch_nodes`] given the heading's `(sin, cos)`.
+#[inline]
+pub fn patch_nodes_turned(p: [f64; 2], sensor: Sensor, (sin, cos): (f64, f64)) -> [[f64; 2]; 4] {
     let (a, b) = match sensor.shape {
         // (along, across) offsets of the node in the first quadrant
         SensorShape::Square => {

@@ -30,12 +30,13 @@
 //! Every other point (and every point of a field without regions) is evaluated
 //! exactly, through [`Tracked`].
 
+use std::cell::Cell;
 use std::sync::OnceLock;
 
 use num_complex::Complex64 as C;
 
 use super::clipped_cell::wholly_inside;
-use super::scene::{Scene, Tracked, field_patch_mean, node_mean};
+use super::scene::{Scene, Tracked, field_patch_mean, node_mean_turned};
 use crate::place::FieldModel;
 use crate::resolve::program::Sensor;
 
@@ -251,6 +252,7 @@ impl<'a> Table<'a> {
     /// The tile holding `p` (built if it was not), the tile's and the cell's
     /// position, and the pixel coordinates of `p`.
     #[allow(clippy::type_complexity)]
+    #[inline]
     fn tile_at(&self, p: [f64; 2]) -> Option<(&Tile, [usize; 4], f64, f64)> {
         if self.tiles.is_empty() {
             return None;
@@ -275,6 +277,7 @@ impl<'a> Table<'a> {
     /// known from the distance measured at its cell's centre (distance is
     /// 1-Lipschitz: `p` is within half a cell's diagonal of it). `false`: not
     /// known, measure.
+    #[inline]
     pub fn clear_by(&self, p: [f64; 2], side: f64) -> bool {
         let Some((tile, [_, _, ci, cj], _, _)) = self.tile_at(p) else {
             return false;
@@ -293,6 +296,7 @@ impl<'a> Table<'a> {
     }
 
     /// [`Table::lookup`]'s value alone (the same bits).
+    #[inline]
     pub fn value(&self, p: [f64; 2]) -> Option<f64> {
         let (nodes, tx, ty, _) = self.cell(p)?;
         Some(bicubic_value(nodes, tx, ty))
@@ -301,6 +305,7 @@ impl<'a> Table<'a> {
     /// The Hermite cell holding `p`, if it may be read: its corner data, the
     /// position in it and its side (µm), a tile's cell or a refined sub-cell.
     #[allow(clippy::type_complexity)]
+    #[inline]
     fn cell(&self, p: [f64; 2]) -> Option<([&[f64; 4]; 4], f64, f64, f64)> {
         let (tile, [ti, tj, ci, cj], fx, fy) = self.tile_at(p)?;
         let (i, j) = (ti * TILE + ci, tj * TILE + cj);
@@ -437,17 +442,20 @@ impl<'a> Table<'a> {
                 let Some([v, vi, vj]) = at(a, b) else {
                     continue;
                 };
-                let mut twist = Vec::with_capacity(2);
+                // (on the stack: a node's one or two estimates)
+                let (mut twist, mut count) = ([0.0; 2], 0);
                 if let (Some(u), Some(d)) = (at(a, b - 1), at(a, b + 1)) {
-                    twist.push(0.5 * (d[1] - u[1]));
+                    twist[count] = 0.5 * (d[1] - u[1]);
+                    count += 1;
                 }
                 if let (Some(l), Some(r)) = (at(a - 1, b), at(a + 1, b)) {
-                    twist.push(0.5 * (r[2] - l[2]));
+                    twist[count] = 0.5 * (r[2] - l[2]);
+                    count += 1;
                 }
-                let vij = if twist.is_empty() {
+                let vij = if count == 0 {
                     0.0
                 } else {
-                    twist.iter().sum::<f64>() / twist.len() as f64
+                    twist[..count].iter().sum::<f64>() / count as f64
                 };
                 let q = (b - 1) * m + a - 1;
                 nodes[q] = [v, vi, vj, vij];
@@ -525,6 +533,9 @@ pub struct Tabulated<'a> {
     table: &'a Table<'a>,
     exact: Tracked<'a>,
     model: &'a FieldModel,
+    /// The last heading's bits and its `(sin, cos)`: a robot's two motors read
+    /// their cells at one heading.
+    turned: Cell<Option<(u64, (f64, f64))>>,
 }
 
 impl<'a> Tabulated<'a> {
@@ -533,7 +544,21 @@ impl<'a> Tabulated<'a> {
             table,
             exact: Tracked::new(model),
             model,
+            turned: Cell::new(None),
         }
+    }
+
+    /// `heading.sin_cos()`, kept for the next motor.
+    fn sin_cos(&self, heading: f64) -> (f64, f64) {
+        let key = heading.to_bits();
+        if let Some((k, sc)) = self.turned.get()
+            && k == key
+        {
+            return sc;
+        }
+        let sc = heading.sin_cos();
+        self.turned.set(Some((key, sc)));
+        sc
     }
 }
 
@@ -571,7 +596,7 @@ impl Scene for Tabulated<'_> {
         // Mid-corridor the table knows the cell is clear of the walls: the same
         // four-node rule `field_patch_mean` would choose, without measuring.
         if self.table.clear_by(p, sensor.size_um) {
-            return node_mean(|q| self.intensity(q), p, sensor, heading);
+            return node_mean_turned(|q| self.intensity(q), p, sensor, self.sin_cos(heading));
         }
         field_patch_mean(self.model, |q| self.intensity(q), p, sensor, heading)
     }

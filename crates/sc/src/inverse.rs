@@ -22,6 +22,7 @@ pub struct Grid {
 }
 
 impl Grid {
+    #[inline]
     pub fn centre(&self, i: usize, j: usize) -> C {
         C::new(
             self.x0 + (i as f64 + 0.5) * self.pixel,
@@ -30,7 +31,9 @@ impl Grid {
     }
 
     /// Continuous pixel coordinates `(i, j)` of a point: the inverse of `centre`,
-    /// so pixel centres fall on whole numbers.
+    /// so pixel centres fall on whole numbers. (Inlined: every table lookup of a
+    /// robot's sensors starts here.)
+    #[inline]
     pub fn locate(&self, z: C) -> (f64, f64) {
         (
             (z.re - self.x0) / self.pixel - 0.5,
@@ -46,12 +49,107 @@ impl Grid {
 pub struct Inverse<'a> {
     pub fwd: &'a Forward,
     pub polygon: &'a Polygon,
-    pub anchors: &'a [(C, C)],
+    pub anchors: &'a Anchors,
     pub tol: f64,
 }
 
+/// Interior points `(w, z)` with known images, and their order by `Re z`, so the
+/// nearest to a point are found by scanning outwards from it instead of measuring
+/// all of them.
+#[derive(Debug, Clone, Default)]
+pub struct Anchors {
+    pub points: Vec<(C, C)>,
+    /// Indices of the points with a finite `z`, by `Re z` (then index).
+    by_re: Vec<u32>,
+    /// Indices of the others (always measured: a NaN sorts anywhere).
+    odd: Vec<u32>,
+}
+
+impl Anchors {
+    pub fn new(points: Vec<(C, C)>) -> Anchors {
+        let (mut by_re, odd): (Vec<u32>, Vec<u32>) =
+            (0..points.len() as u32).partition(|&i| points[i as usize].1.is_finite());
+        by_re.sort_by(|&a, &b| {
+            let (x, y) = (points[a as usize].1.re, points[b as usize].1.re);
+            x.total_cmp(&y).then(a.cmp(&b))
+        });
+        Anchors { points, by_re, odd }
+    }
+
+    /// The key ordering anchor `i` by its distance from `z` (`f64::total_cmp`'s
+    /// order), then by index, as one integer: the distance's order bits above the
+    /// index.
+    fn key(&self, i: usize, z: C) -> i128 {
+        let d = nrm(self.points[i].1 - z).to_bits() as i64;
+        // `f64::total_cmp`'s key: flip the magnitude bits of negative values.
+        let d = d ^ (((d >> 63) as u64) >> 1) as i64;
+        ((d as i128) << 64) | i as i128
+    }
+
+    /// The `near` least keys from `z` ([`Anchors::key`]), in order: the same list
+    /// as sorting every anchor's key and keeping the first `near`. Points are
+    /// taken outwards from `Re z` in `Re z` order, nearer side first, and the scan
+    /// stops once both sides are farther in `Re` alone than the `near`-th distance
+    /// (with a margin for the rounding of the distances): no point beyond can
+    /// come before it.
+    fn nearest(&self, z: C, near: usize) -> Vec<i128> {
+        let mut best: Vec<i128> = Vec::with_capacity(near + 1);
+        let take = |best: &mut Vec<i128>, key: i128| {
+            if best.len() == near && best.last().is_none_or(|&l| key > l) {
+                return;
+            }
+            let at = best.partition_point(|&k| k < key);
+            best.insert(at, key);
+            best.truncate(near);
+        };
+        for &i in &self.odd {
+            take(&mut best, self.key(i as usize, z));
+        }
+        let re = |k: usize| self.points[self.by_re[k] as usize].1.re;
+        let mut hi = self
+            .by_re
+            .partition_point(|&i| self.points[i as usize].1.re < z.re);
+        let mut lo = hi;
+        loop {
+            let gap_lo = if lo > 0 {
+                z.re - re(lo - 1)
+            } else {
+                f64::INFINITY
+            };
+            let gap_hi = if hi < self.by_re.len() {
+                re(hi) - z.re
+            } else {
+                f64::INFINITY
+            };
+            let gap = gap_lo.min(gap_hi);
+            if gap == f64::INFINITY {
+                break;
+            }
+            if best.len() == near {
+                // (the near-th distance, back from its key's top half)
+                let d = best.last().map_or(f64::INFINITY, |&k| {
+                    let d = (k >> 64) as i64;
+                    f64::from_bits((d ^ (((d >> 63) as u64) >> 1) as i64) as u64)
+                });
+                if gap > d * (1.0 + 1e-12) {
+                    break;
+                }
+            }
+            let k = if gap_lo <= gap_hi {
+                lo -= 1;
+                lo
+            } else {
+                hi += 1;
+                hi - 1
+            };
+            take(&mut best, self.key(self.by_re[k] as usize, z));
+        }
+        best
+    }
+}
+
 /// Interior sample points with known images, to start inverse maps.
-pub fn anchors(fwd: &Forward) -> Vec<(C, C)> {
+pub fn anchors(fwd: &Forward) -> Anchors {
     let ig = &fwd.ig;
     let mut anchors = Vec::new();
     match ig.shape {
@@ -85,7 +183,7 @@ pub fn anchors(fwd: &Forward) -> Vec<(C, C)> {
         }
     }
     // Independent evaluations: on rayon's threads, collected in order.
-    anchors.into_par_iter().map(|w| (w, fwd.eval(w))).collect()
+    Anchors::new(anchors.into_par_iter().map(|w| (w, fwd.eval(w))).collect())
 }
 
 /// Anchors ordered first by `Inverse::lone` (the rest follow, in order, if every one
@@ -136,30 +234,26 @@ impl Inverse<'_> {
         if !self.polygon.contains(z) {
             return Err(ScError::Outside);
         }
-        // Nearest anchors first; each distance computed once (a sort that computes
-        // them in its comparisons cost more than the integration below).
-        let mut order: Vec<(f64, usize)> = self
-            .anchors
-            .iter()
-            .enumerate()
-            .map(|(i, a)| (nrm(a.1 - z), i))
-            .collect();
-        // Only the nearest few are ever tried: select them, then order those (a
-        // full sort of thousands of anchors per call was most of its cost).
-        let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-        let near = NEAREST_ANCHORS.min(order.len());
-        if near < order.len() {
-            order.select_nth_unstable_by(near, by);
-        }
-        order[..near].sort_by(by);
+        // Nearest anchors first: by distance, then index (`Anchors::key`). Only the
+        // nearest few are ever tried: found by a scan outwards from `z` (a
+        // selection from every anchor's distance was most of this call's cost).
+        let all = self.anchors.points.len();
+        let near = NEAREST_ANCHORS.min(all);
+        let mut order = self.anchors.nearest(z, near);
         let mut tried = 0;
-        for k in 0..order.len() {
+        for k in 0..all {
             if k == near {
                 // Every near one failed: the rest, in order.
-                order[near..].sort_by(by);
+                let last = order[near - 1];
+                let mut rest: Vec<i128> = (0..all)
+                    .map(|i| self.anchors.key(i, z))
+                    .filter(|&key| key > last)
+                    .collect();
+                rest.sort_unstable();
+                order.extend(rest);
             }
-            let ai = order[k].1;
-            let (wa, za) = self.anchors[ai];
+            let ai = order[k] as u64 as usize;
+            let (wa, za) = self.anchors.points[ai];
             if !self.polygon.segment_inside(za, z) {
                 continue;
             }
@@ -224,5 +318,54 @@ impl Inverse<'_> {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scan outwards from `Re z` finds the same nearest anchors, in the same
+    /// order, as sorting every anchor's key: on a lattice (many equal `Re z` and
+    /// equal distances, so the index decides), with a NaN and an infinite image,
+    /// for points inside, on and beyond the anchors, and every count.
+    #[test]
+    fn the_scan_finds_the_nearest_anchors_as_a_full_sort_does() {
+        let mut points: Vec<(C, C)> = Vec::new();
+        for i in 0..40 {
+            for j in 0..5 {
+                let z = C::new(0.25 * i as f64, 0.5 * j as f64);
+                points.push((z, z));
+            }
+        }
+        // a repeated point, a NaN and an infinite one
+        points.push((C::new(0.0, 0.0), C::new(2.0, 1.0)));
+        points.insert(17, (C::new(0.0, 0.0), C::new(f64::NAN, 0.0)));
+        points.insert(60, (C::new(0.0, 0.0), C::new(-f64::NAN, 1.0)));
+        points.push((C::new(0.0, 0.0), C::new(f64::INFINITY, 1.0)));
+        let anchors = Anchors::new(points);
+        let n = anchors.points.len();
+        let mut tried = 0;
+        for (x, y) in [
+            (2.0, 1.0),
+            (3.1, 0.7),
+            (-5.0, 0.2),
+            (40.0, 3.0),
+            (9.75, 1.0),
+            (0.125, 0.25),
+        ] {
+            let z = C::new(x, y);
+            let mut all: Vec<i128> = (0..n).map(|i| anchors.key(i, z)).collect();
+            all.sort_unstable();
+            for near in [0, 1, 2, 5, 7, 48, n - 1, n] {
+                assert_eq!(
+                    anchors.nearest(z, near),
+                    all[..near],
+                    "z = {z}, {near} nearest"
+                );
+                tried += 1;
+            }
+        }
+        assert_eq!(tried, 48);
     }
 }

@@ -28,5 +28,6 @@ pub use map::{Accuracy, ScMap};
 pub use num_complex::Complex64;
 pub use options::{Options, Progress};
 pub use polygon::{
-    Polygon, crossing_inside, crossing_inside_by, segment_distance, validate_polygon,
+    Polygon, crossing_inside, crossing_inside_by, segment_distance, segment_distance_sqr,
+    validate_polygon,
 };

@@ -63,7 +63,7 @@ pub struct ScMap {
     accuracy: Accuracy,
     tol: f64,
     /// Known interior points (w, z) used to start the inverse map.
-    anchors: Vec<(C, C)>,
+    anchors: inverse::Anchors,
     /// Rectangle maps with L < 1 work in a rotated rectangle: internal
     /// w = a w_user + b.
     to_int: Option<(C, C)>,
@@ -152,7 +152,7 @@ impl ScMap {
                     strip_layout: None,
                     accuracy: Accuracy::pending(d.report.iterations),
                     tol,
-                    anchors: Vec::new(),
+                    anchors: Default::default(),
                     to_int: None,
                     pv_user: Vec::new(),
                 }
@@ -191,7 +191,7 @@ impl ScMap {
                     strip_layout: Some((em, ep)),
                     accuracy: Accuracy::pending(s.report.iterations),
                     tol,
-                    anchors: Vec::new(),
+                    anchors: Default::default(),
                     to_int: None,
                     pv_user: Vec::new(),
                 }
@@ -208,7 +208,7 @@ impl ScMap {
                     strip_layout: None,
                     accuracy: Accuracy::pending(r.report.iterations),
                     tol,
-                    anchors: Vec::new(),
+                    anchors: Default::default(),
                     to_int: r.to_int,
                     pv_user: Vec::new(),
                 }

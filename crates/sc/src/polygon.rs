@@ -2,7 +2,6 @@
 
 use num_complex::Complex64 as C;
 
-use super::complex::nrm;
 use super::error::PolygonError;
 
 /// A validated simple polygon, stored counter-clockwise.
@@ -59,12 +58,15 @@ impl Polygon {
 
     /// Distance from z to the boundary.
     pub fn boundary_distance(&self, z: C) -> f64 {
+        // One square root for the nearest side (the root is monotone and correctly
+        // rounded: the same bits as the least of the sides' distances).
         (0..self.len())
             .map(|k| {
                 let (a, b) = self.side(k);
-                segment_distance(z, a, b)
+                segment_distance_sqr(z, a, b)
             })
             .fold(f64::INFINITY, f64::min)
+            .sqrt()
     }
 
     /// Sorted x coordinates where the horizontal line Im z = y crosses the boundary.
@@ -98,8 +100,15 @@ pub fn crossing_inside(vertices: &[C], z: C) -> bool {
 /// their vertices in another layout need not copy them.
 pub fn crossing_inside_by(n: usize, vertex: impl Fn(usize) -> C, z: C) -> bool {
     let mut inside = false;
+    if n == 0 {
+        return inside;
+    }
+    // Side k runs from vertex k to k + 1; the last closes the loop (taken first:
+    // the parity does not depend on the order, and no `%` per side).
+    let mut prev = vertex(n - 1);
     for k in 0..n {
-        let (a, b) = (vertex(k), vertex((k + 1) % n));
+        let (a, b) = (prev, vertex(k));
+        prev = b;
         if (a.im > z.im) != (b.im > z.im) {
             let x = a.re + (z.im - a.im) * (b.re - a.re) / (b.im - a.im);
             if x > z.re {
@@ -112,10 +121,16 @@ pub fn crossing_inside_by(n: usize, vertex: impl Fn(usize) -> C, z: C) -> bool {
 
 /// Distance from z to the segment a–b.
 pub fn segment_distance(z: C, a: C, b: C) -> f64 {
+    segment_distance_sqr(z, a, b).sqrt()
+}
+
+/// The square of [`segment_distance`] (whose root it is, bit for bit): the nearest
+/// of many sides needs one root.
+pub fn segment_distance_sqr(z: C, a: C, b: C) -> f64 {
     let d = b - a;
     let t = ((z - a) * d.conj()).re / d.norm_sqr();
     let t = t.clamp(0.0, 1.0);
-    nrm(z - (a + d * t))
+    (z - (a + d * t)).norm_sqr()
 }
 
 fn cross(a: C, b: C) -> f64 {
