@@ -159,6 +159,9 @@ impl ImageField {
     }
 
     /// The four neighbouring pixel centres and the position between them.
+    /// (Inline: a call per lookup, two lookups an evaluation, returning its six
+    /// numbers through memory, was a tenth of an image robot's instructions.)
+    #[inline(always)]
     fn cell(&self, p: [f64; 2]) -> ([f64; 4], f64, f64) {
         let (fx, fy) = self.clamped(p);
         let (k, tx, ty) = self.cell_at(fx, fy);
@@ -265,20 +268,33 @@ pub fn kink_bound(grid: &sc::Grid, model: &Model) -> StepBound {
         Kind::Geodesic => 0.0,
     };
     // Offsets (pixels) of the kinks' carriers from each motor, along x and along y.
-    let edges: Vec<f64> = match (model.kind, model.sensor) {
-        (Kind::FiniteWidth { .. }, Some(c)) => {
-            let a = sensor_half(c) / px;
-            if a > 0.0 { vec![-a, a] } else { vec![0.0] }
-        }
-        _ => vec![0.0],
+    let half = match (model.kind, model.sensor) {
+        (Kind::FiniteWidth { .. }, Some(c)) => sensor_half(c) / px,
+        _ => 0.0,
     };
-    let motors: &[f64] = if d > 0.0 { &[1.0, -1.0] } else { &[0.0] };
-    let motors = motors.to_vec();
+    let at = (x0, y1, px, d);
+    // Fixed-length offsets, so each bound's loops unroll (over heap vectors they
+    // were a tenth of an image step): the same operations in the same order.
+    match (d > 0.0, half > 0.0) {
+        (true, true) => bound_over(at, [1.0, -1.0], [-half, half]),
+        (true, false) => bound_over(at, [1.0, -1.0], [0.0]),
+        (false, true) => bound_over(at, [0.0], [-half, half]),
+        (false, false) => bound_over(at, [0.0], [0.0]),
+    }
+}
+
+/// [`kink_bound`] for motors at `sides` (times the half-width `at.3`) and kink
+/// carriers at `edges` pixels from each, on the grid `at` = `(x0, y1, pixel, d)`.
+fn bound_over<const M: usize, const E: usize>(
+    (x0, y1, px, d): (f64, f64, f64, f64),
+    motors: [f64; M],
+    edges: [f64; E],
+) -> StepBound {
     StepBound(std::sync::Arc::new(move |_t, y, f| {
         // At a step's start: the heading of the last stage's evaluation, remembered.
         let (sin, cos) = super::robot::heading_sin_cos(y[2]);
         let mut tau = f64::INFINITY;
-        for &side in &motors {
+        for side in motors {
             // Motor at p + side d (-sin, cos), moving at p' + side d theta' (-cos, -sin).
             let mx = y[0] - side * d * sin;
             let my = y[1] + side * d * cos;
@@ -287,7 +303,7 @@ pub fn kink_bound(grid: &sc::Grid, model: &Model) -> StepBound {
             // Continuous pixel coordinates (centres on whole numbers; rows downward).
             let (u, v) = ((mx - x0) / px - 0.5, (y1 - my) / px - 0.5);
             let (wu, wv) = (vx / px, -vy / px);
-            for &e in &edges {
+            for e in edges {
                 tau = tau.min(next_line(u + e, wu)).min(next_line(v + e, wv));
             }
         }
@@ -475,6 +491,81 @@ mod tests {
             );
             assert_eq!((ceil(x) - 1.0).to_bits(), (x.ceil() - 1.0).to_bits(), "{x}");
         }
+    }
+
+    /// The kink bound as it was before its offsets were fixed-length arrays: the
+    /// motors' and edges' offsets in heap vectors.
+    fn old_kink_bound(grid: &sc::Grid, model: &Model) -> StepBound {
+        let (x0, y1, px) = (grid.x0, grid.y1, grid.pixel);
+        let d = match model.kind {
+            Kind::FiniteWidth { half_width } => half_width,
+            Kind::Geodesic => 0.0,
+        };
+        let edges: Vec<f64> = match (model.kind, model.sensor) {
+            (Kind::FiniteWidth { .. }, Some(c)) => {
+                let a = sensor_half(c) / px;
+                if a > 0.0 { vec![-a, a] } else { vec![0.0] }
+            }
+            _ => vec![0.0],
+        };
+        let motors: Vec<f64> = if d > 0.0 { vec![1.0, -1.0] } else { vec![0.0] };
+        StepBound(std::sync::Arc::new(move |_t, y, f| {
+            let (sin, cos) = y[2].sin_cos();
+            let mut tau = f64::INFINITY;
+            for &side in &motors {
+                let mx = y[0] - side * d * sin;
+                let my = y[1] + side * d * cos;
+                let vx = f[0] - side * d * f[2] * cos;
+                let vy = f[1] - side * d * f[2] * sin;
+                let (u, v) = ((mx - x0) / px - 0.5, (y1 - my) / px - 0.5);
+                let (wu, wv) = (vx / px, -vy / px);
+                for &e in &edges {
+                    tau = tau.min(next_line(u + e, wu)).min(next_line(v + e, wv));
+                }
+            }
+            tau
+        }))
+    }
+
+    #[test]
+    fn kink_bounds_are_the_old_ones_bit_for_bit() {
+        // Point and finite robots, without a sensor, with a square and a disk cell
+        // and with one of size 0; states and velocities over every direction,
+        // on and beside grid lines, at rest and turning.
+        let grid = sc::Grid {
+            x0: -13.7,
+            y1: 21.1,
+            pixel: 3.3,
+            width: 61,
+            height: 37,
+        };
+        let sensor = |shape, size_um| Sensor { shape, size_um };
+        let mut models = vec![Model::geodesic(2.0), Model::finite(2.0, 5.0)];
+        for c in [
+            sensor(SensorShape::Square, 4.0),
+            sensor(SensorShape::Disk, 4.0),
+            sensor(SensorShape::Square, 0.0),
+        ] {
+            models.push(Model::finite(2.0, 5.0).with_sensor(c));
+            models.push(Model::geodesic(2.0).with_sensor(c));
+        }
+        let mut n = 0;
+        for m in &models {
+            let (new, old) = (kink_bound(&grid, m), old_kink_bound(&grid, m));
+            for k in 0..400 {
+                let a = k as f64 * 0.37;
+                let x = grid.x0 + 3.3 * (k % 23) as f64 + [0.0, 1e-12, 1.65][k % 3];
+                let y = grid.y1 - 3.3 * (k % 17) as f64 - [0.0, 2e-12, 0.8][k % 3];
+                let state = [x, y, a, 0.0];
+                let speed = [0.0, 1.3, 20.0][k % 3];
+                let turn = [0.0, 0.05, -0.4][(k / 3) % 3];
+                let f = [speed * a.cos(), speed * a.sin(), turn, speed];
+                let (b, c) = ((new.0)(0.0, &state, &f), (old.0)(0.0, &state, &f));
+                assert_eq!(b.to_bits(), c.to_bits(), "{m:?} {state:?} {f:?}");
+                n += usize::from(b.is_finite());
+            }
+        }
+        assert!(n > 2000, "{n} finite bounds");
     }
 
     /// The cell lookup as it was before `locate` was inlined and the bounds kept:

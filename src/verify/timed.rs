@@ -512,6 +512,8 @@ impl<'a> Timed<'a> {
             ..Default::default()
         };
         let collide = sample::collides(v);
+        // Room for the image runs' steps, from the chunk before (`run_room`).
+        let mut room = 1;
         for group in sample::groups(v, starts.len()) {
             let first = out.samples.len();
             let mut set = Vec::new();
@@ -537,42 +539,61 @@ impl<'a> Timed<'a> {
                         .iter()
                         .map(|(robot, start, o)| {
                             let o = run::image_options(self.field, robot, o);
-                            (Runner::new(*start, &o), *robot, o)
+                            (Runner::with_capacity(*start, &o, room), *robot, o)
                         })
                         .collect()
                 } else {
                     Vec::new()
                 };
                 self.run_images(&mut imgs);
-                let mut imgs = imgs.into_iter();
-                for ((&(i, j), (_, start, _)), f) in chunk.iter().zip(&drawn).zip(fields) {
-                    let image = imgs.next().map(|(r, _, o)| {
-                        let mut t = r.finish(&o);
-                        measure::compact(&mut t, *start, &queries, cell);
-                        t
-                    });
-                    let fr = sample::judge_one(self.field, v, *start, &f);
-                    let ir = image
-                        .as_ref()
-                        .map(|t| sample::judge_one(self.field, v, *start, t));
-                    tick(&fr, ir.as_ref());
-                    if collide {
-                        set.push(sample::sample_tracks(self.field, v, &f, image.as_ref()));
-                    }
-                    let id = first_id + i;
-                    out.samples.push(Sample {
-                        robot: id,
-                        index: j,
-                        field: fr,
-                        image: ir,
-                    });
-                    if j < sample::DRAWN_PER_START {
-                        out.drawn.push(Drawn {
+                // Finished, compacted and judged in parallel, as the static samples
+                // are (`sample::run_samples_observed`); kept in the chunk's order.
+                let imgs: Vec<Option<(Runner, Model, SimOptions)>> = if on_image {
+                    imgs.into_iter().map(Some).collect()
+                } else {
+                    chunk.iter().map(|_| None).collect()
+                };
+                let judged: Vec<_> = fields
+                    .into_par_iter()
+                    .zip(imgs)
+                    .zip(&drawn)
+                    .zip(chunk)
+                    .map(|(((f, img), (_, start, _)), &(i, j))| {
+                        let image = img.map(|(r, _, o)| {
+                            let mut t = r.finish(&o);
+                            measure::compact(&mut t, *start, &queries, cell);
+                            t
+                        });
+                        let steps = image.as_ref().map(|t| t.steps);
+                        let fr = sample::judge_one(self.field, v, *start, &f);
+                        let ir = image
+                            .as_ref()
+                            .map(|t| sample::judge_one(self.field, v, *start, t));
+                        tick(&fr, ir.as_ref());
+                        let tracks = collide
+                            .then(|| sample::sample_tracks(self.field, v, &f, image.as_ref()));
+                        let id = first_id + i;
+                        let kept = (j < sample::DRAWN_PER_START).then(|| Drawn {
                             robot: id,
                             field: sample::slim(f),
                             image: image.map(sample::slim),
                         });
-                    }
+                        let s = Sample {
+                            robot: id,
+                            index: j,
+                            field: fr,
+                            image: ir,
+                        };
+                        (s, kept, tracks, steps)
+                    })
+                    .collect();
+                if on_image {
+                    room = run_room(judged.iter().filter_map(|x| x.3));
+                }
+                for (s, kept, tracks, _) in judged {
+                    out.samples.push(s);
+                    out.drawn.extend(kept);
+                    set.extend(tracks);
                 }
             }
             if collide {

@@ -45,6 +45,9 @@ impl PiController {
     }
 
     /// Factor for the next step after an accepted step with error `err`.
+    // (`#[inline]` here and below: the integrator is generic, compiled in its
+    // caller's crate, and these were calls across to this one at every step.)
+    #[inline]
     pub fn accept(&mut self, err: f64) -> f64 {
         let alpha = self.expo - 0.75 * self.beta;
         let mut fac = if err > 0.0 {
@@ -64,12 +67,14 @@ impl PiController {
     /// What [`PiController::accept`] remembers of an accepted step, without its
     /// factor: for a caller that knows the factor cannot matter (it is at most
     /// `facmax`, and a longer step is taken anyway).
+    #[inline]
     pub fn accepted(&mut self, err: f64) {
         self.err_old = err.max(1e-4);
         self.last_rejected = false;
     }
 
     /// `err_old^beta`, the same number `powf` gives, computed once per value.
+    #[inline]
     fn err_old_pow(&mut self) -> f64 {
         let key = (self.err_old.to_bits(), self.beta.to_bits());
         if (self.pow_memo.0, self.pow_memo.1) != key {
@@ -79,6 +84,7 @@ impl PiController {
     }
 
     /// Factor (< 1) for retrying a rejected step with error `err` (may be NaN/inf).
+    #[inline]
     pub fn reject(&mut self, err: f64) -> f64 {
         self.last_rejected = true;
         if err.is_finite() {

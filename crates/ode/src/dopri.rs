@@ -185,7 +185,8 @@ impl<const N: usize> Segment<N> {
 /// Result of one integration.
 #[derive(Clone, Debug)]
 pub struct Solution<const N: usize> {
-    /// Accepted step times, starting with `t0`, ending at `t_end` or at a terminal root.
+    /// Accepted step times, starting with `t0`, ending at `t_end` or at a terminal root
+    /// (after [`Solution::take_steps`], the first and the last alone; `y` likewise).
     pub t: Vec<f64>,
     pub y: Vec<[f64; N]>,
     /// Dense output per accepted step (empty unless `Options::dense`).
@@ -228,6 +229,25 @@ impl<const N: usize> Solution<N> {
         let last = t[n - 1] - t[n - 2];
         let before = if n >= 3 { t[n - 2] - t[n - 3] } else { 0.0 };
         Some(last.max(before))
+    }
+
+    /// Move the step points out (for a caller that keeps them as its own, e.g. a
+    /// path), leaving the first and the last: all that sampling the dense output
+    /// reads besides the segments (`sample`, `t_last`, `y_last` answer as before).
+    /// Segments, events, status and counts stay.
+    pub fn take_steps(&mut self) -> (Vec<f64>, Vec<[f64; N]>) {
+        fn ends<T: Copy>(v: &[T]) -> Vec<T> {
+            match v {
+                [] => Vec::new(),
+                [a] => vec![*a],
+                [a, .., b] => vec![*a, *b],
+            }
+        }
+        let (t, y) = (ends(&self.t), ends(&self.y));
+        (
+            std::mem::replace(&mut self.t, t),
+            std::mem::replace(&mut self.y, y),
+        )
     }
 
     /// The state held where it is from the last time to `t` (something at rest
@@ -365,6 +385,9 @@ enum Verdict {
     Split,
 }
 
+// Inline: a call from `dopri` at every step and event (it is not generic, so
+// without the hint it stays in this crate and is called across).
+#[inline]
 fn lipschitz_verdict(
     direction: Direction,
     l: f64,
@@ -752,6 +775,30 @@ mod tests {
             let hits = |s: &Solution<2>| s.events.iter().map(|e| (e.t, e.y)).collect::<Vec<_>>();
             assert_eq!(hits(&onto), hits(&appended));
         }
+    }
+
+    #[test]
+    fn taken_steps_leave_the_ends_sampling_reads() {
+        // The steps moved out are the solution's; what is left samples, and
+        // answers `t_last`/`y_last`, bit for bit as the whole solution did.
+        let o = Options::default();
+        let whole = integrate(osc, 0.0, [1.0, 0.0], 7.5, &o, &mut []);
+        let mut taken = whole.clone();
+        let (t, y) = taken.take_steps();
+        assert_eq!((&t, &y), (&whole.t, &whole.y));
+        assert_eq!(taken.t, vec![whole.t[0], whole.t_last()]);
+        assert_eq!(taken.y, vec![whole.y[0], whole.y_last()]);
+        for k in -2..=80 {
+            let s = 7.5 * k as f64 / 77.0;
+            assert_eq!(taken.sample(s), whole.sample(s), "t = {s}");
+        }
+        assert_eq!((taken.t_last(), taken.y_last()), (7.5, whole.y_last()));
+        let mut one = integrate(osc, 0.0, [1.0, 0.0], 0.0, &o, &mut []);
+        let (t, _) = one.take_steps();
+        assert_eq!(
+            (t, one.t.len(), one.sample(3.0)),
+            (vec![0.0], 1, [1.0, 0.0])
+        );
     }
 
     #[test]

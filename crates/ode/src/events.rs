@@ -89,6 +89,7 @@ pub struct EventHit<const N: usize> {
 /// Did `g` cross zero from `g0` (start of step) to `g1` (end) in `dir`?
 /// A start exactly on zero does not count, so a root found at a step's end is
 /// not reported again from the next step.
+#[inline]
 pub fn crossed(dir: Direction, g0: f64, g1: f64) -> bool {
     let rising = g0 < 0.0 && g1 >= 0.0;
     let falling = g0 > 0.0 && g1 <= 0.0;

@@ -271,13 +271,17 @@ impl Runner {
     /// is not over counts as timed out there).
     pub fn finish(self, opts: &SimOptions) -> Trajectory {
         let outcome = self.outcome.unwrap_or(Outcome::Timeout);
-        let sol = self.sol;
+        let mut sol = self.sol;
         let last = sol.y_last();
         let path = if opts.record_path {
-            sol.t
-                .iter()
-                .zip(&sol.y)
-                .map(|(&t, y)| PathPoint {
+            // The steps become the path, collected in place (a state is a path
+            // point's size): no second copy of a run's points is ever allocated;
+            // the solution keeps the ends, all its sampling reads besides the
+            // segments.
+            let (t, y) = sol.take_steps();
+            y.into_iter()
+                .zip(t)
+                .map(|(y, t)| PathPoint {
                     t,
                     x: y[0],
                     y: y[1],
