@@ -159,9 +159,6 @@ impl ImageField {
     }
 
     /// The four neighbouring pixel centres and the position between them.
-    /// (Inline: a call per lookup, two lookups an evaluation, returning its six
-    /// numbers through memory, was a tenth of an image robot's instructions.)
-    #[inline(always)]
     fn cell(&self, p: [f64; 2]) -> ([f64; 4], f64, f64) {
         let (fx, fy) = self.clamped(p);
         let (k, tx, ty) = self.cell_at(fx, fy);
