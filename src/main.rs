@@ -368,9 +368,10 @@ impl Run {
             v.seed = self.seed;
             v.partition = self.partition;
         }
-        // A volume's samples are not partitioned: each job draws them all.
+        // A volume's samples are shared out by the same rule as a field's.
         for v in program.volumes.iter_mut().flat_map(|f| &mut f.verifies) {
             v.seed = self.seed;
+            v.partition = self.partition;
         }
     }
 }
@@ -720,12 +721,20 @@ fn build_all(
                 }
             };
             render(built.warnings.clone(), sources);
-            // A volume's samples are not partitioned (every job draws them all), so
-            // a partition writes nothing for it: the unpartitioned run reports it.
+            let written = match (dir, run.partition) {
+                (None, _) => Ok(Vec::new()),
+                (Some(dir), None) => built.write(vol, dir),
+                // A share of the samples: only its partial report, for `stmc merge`.
+                (Some(dir), Some([k, n])) => stmc::build::files::write_set(
+                    dir,
+                    &[(
+                        format!("{}.report.part-{k}-of-{n}.json", vol.name),
+                        built.report.to_json().into_bytes(),
+                    )],
+                ),
+            };
             let mut wrote = true;
-            if let (Some(dir), None) = (dir, run.partition)
-                && let Err(e) = built.write(vol, dir)
-            {
+            if let (Some(_), Err(e)) = (dir, written) {
                 eprintln!(
                     "error: cannot write the outputs of `{}` (none of them were written): {e}",
                     vol.name,
@@ -912,6 +921,19 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Ru
         let c = if e.passed { &passed } else { &failed };
         c.set(c.get() + 1);
     };
+    // Under `--partition`, only a share of the samples: the verdicts are `stmc merge`'s.
+    let part_or_whole = |path: &std::path::Path, name: &str, e: &stmc::verify::ExpectResult| {
+        let Some([k, n]) = run.partition else {
+            return line(path, name, e);
+        };
+        let mark = if e.passed { "pass" } else { "fail" };
+        println!(
+            "PART {k}/{n} {mark} {}: {name}: {} ({})",
+            path.display(),
+            e.text,
+            e.detail
+        );
+    };
     let summary = build_all(
         &files,
         dir,
@@ -920,28 +942,12 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Ru
         run,
         |path, field, built, _| {
             for e in &built.verification.expectations {
-                if let Some([k, n]) = run.partition {
-                    // Only a share of the samples: the verdicts are `stmc merge`'s.
-                    let mark = if e.passed { "pass" } else { "fail" };
-                    println!(
-                        "PART {k}/{n} {} {}: {}: {} ({})",
-                        mark,
-                        path.display(),
-                        field.name,
-                        e.text,
-                        e.detail
-                    );
-                    continue;
-                }
-                line(path, &field.name, e);
+                part_or_whole(path, &field.name, e);
             }
         },
         |path, vol, built, _| {
-            // A partition writes no volume verdicts: a volume's samples are not shared out.
-            if run.partition.is_none() {
-                for e in &built.report.expectations {
-                    line(path, &vol.name, e);
-                }
+            for e in &built.report.expectations {
+                part_or_whole(path, &vol.name, e);
             }
         },
     );

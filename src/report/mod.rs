@@ -16,6 +16,7 @@ pub mod step_curve;
 pub mod stroke_font;
 pub mod timeline;
 pub mod volume;
+pub mod volume_partial;
 
 use schemars::JsonSchema;
 use serde::Serialize;

@@ -77,7 +77,7 @@ pub struct PartialResult {
     pub still: bool,
 }
 
-fn quantifier_text(q: Quantifier) -> String {
+pub(super) fn quantifier_text(q: Quantifier) -> String {
     match q {
         Quantifier::All => "all".into(),
         Quantifier::None => "none".into(),
@@ -88,7 +88,7 @@ fn quantifier_text(q: Quantifier) -> String {
     }
 }
 
-fn quantifier_of(s: &str) -> Option<Quantifier> {
+pub(super) fn quantifier_of(s: &str) -> Option<Quantifier> {
     Some(match s.split_once(' ') {
         None if s == "all" => Quantifier::All,
         None if s == "none" => Quantifier::None,
@@ -100,7 +100,7 @@ fn quantifier_of(s: &str) -> Option<Quantifier> {
     })
 }
 
-fn judged_text(j: Judged) -> &'static str {
+pub(super) fn judged_text(j: Judged) -> &'static str {
     match j {
         Judged::Both => "both",
         Judged::Field => "field",
@@ -108,7 +108,7 @@ fn judged_text(j: Judged) -> &'static str {
     }
 }
 
-fn judged_of(s: &str) -> Option<Judged> {
+pub(super) fn judged_of(s: &str) -> Option<Judged> {
     Some(match s {
         "both" => Judged::Both,
         "field" => Judged::Field,
@@ -214,58 +214,173 @@ pub struct Merged {
     pub expectations: Vec<(String, bool, String)>,
 }
 
-/// Merge the partial reports of one field (`(name, text)` each, any order).
-pub fn merge(parts: &[(String, String)]) -> Result<Merged, String> {
-    let mut parsed = Vec::new();
-    for (name, text) in parts {
-        let j: Json =
-            serde_json::from_str(text).map_err(|e| format!("{name}: not a report: {e}"))?;
-        let p = j
-            .get("partition")
-            .ok_or_else(|| format!("{name}: not a partial report (no `partition`; write one with `stmc test --partition K/N -o DIR`)"))?;
-        let p: Partition = serde_json::from_str(&serde_json::to_string(p).expect("serialises"))
-            .map_err(|e| format!("{name}: bad `partition` section: {e}"))?;
-        let field = j
-            .get("field")
-            .and_then(Json::as_str)
-            .unwrap_or_default()
-            .to_string();
-        parsed.push((name.clone(), j, p, field));
+/// One partial report as read: its name, its JSON, and its `partition` section's
+/// part, number of parts and Markdown frame.
+pub(super) struct Part<'a, P> {
+    pub name: &'a str,
+    pub json: Json,
+    pub section: P,
+    pub field: String,
+}
+
+/// What every partial report's section tells the checks.
+pub(super) trait Section {
+    fn k(&self) -> u64;
+    fn n(&self) -> u64;
+    fn markdown(&self) -> &[String; 2];
+}
+
+impl Section for Partition {
+    fn k(&self) -> u64 {
+        self.k
     }
-    let Some((_, _, p0, field0)) = parsed.first() else {
+    fn n(&self) -> u64 {
+        self.n
+    }
+    fn markdown(&self) -> &[String; 2] {
+        &self.markdown
+    }
+}
+
+/// Whether a report is a volume's (`$schema` says so).
+fn is_volume(j: &Json) -> bool {
+    j.get("$schema").and_then(Json::as_str) == Some(super::volume::VOLUME_REPORT_SCHEMA)
+}
+
+/// Read the `partition` section of each report as a `P`.
+pub(super) fn read<'a, P: serde::de::DeserializeOwned>(
+    parsed: Vec<(&'a str, Json)>,
+) -> Result<Vec<Part<'a, P>>, String> {
+    parsed
+        .into_iter()
+        .map(|(name, j)| {
+            let p = j
+                .get("partition")
+                .ok_or_else(|| format!("{name}: not a partial report (no `partition`; write one with `stmc test --partition K/N -o DIR`)"))?;
+            let section: P = serde_json::from_str(&serde_json::to_string(p).expect("serialises"))
+                .map_err(|e| format!("{name}: bad `partition` section: {e}"))?;
+            let field = j
+                .get("field")
+                .and_then(Json::as_str)
+                .unwrap_or_default()
+                .to_string();
+            Ok(Part {
+                name,
+                json: j,
+                section,
+                field,
+            })
+        })
+        .collect()
+}
+
+/// Check that `parts` are the N distinct parts of one run of one field (or
+/// volume): the same name and N, each K once, the same Markdown frame, and the
+/// same JSON once `strip` has taken away what the samples decide. Returns part 1.
+pub(super) fn check_set<'p, P: Section>(
+    parts: &'p [Part<'_, P>],
+    strip: impl Fn(&Json) -> Json,
+) -> Result<&'p Part<'p, P>, String> {
+    let Some(p0) = parts.first() else {
         return Err("no partial reports given".into());
     };
-    let (n, field0) = (p0.n, field0.clone());
+    let n = p0.section.n();
     let mut seen = vec![None; n as usize];
-    for (name, _, p, field) in &parsed {
-        if *field != field0 {
+    for p in parts {
+        let (k, name) = (p.section.k(), p.name);
+        if p.field != p0.field {
             return Err(format!(
-                "{name} is of field `{field}`, the first of `{field0}`"
+                "{name} is of field `{}`, the first of `{}`",
+                p.field, p0.field
             ));
         }
-        if p.n != n {
+        if p.section.n() != n {
             return Err(format!(
-                "{name} is part {}/{}, but {} is of {n} parts",
-                p.k, p.n, parsed[0].0
+                "{name} is part {k}/{}, but {} is of {n} parts",
+                p.section.n(),
+                p0.name
             ));
         }
-        if p.k == 0 || p.k > n {
-            return Err(format!("{name}: part {} of {n}", p.k));
+        if k == 0 || k > n {
+            return Err(format!("{name}: part {k} of {n}"));
         }
-        if let Some(other) = seen[(p.k - 1) as usize].replace(name.clone()) {
-            return Err(format!("{other} and {name} are both part {}/{n}", p.k));
+        if let Some(other) = seen[(k - 1) as usize].replace(name) {
+            return Err(format!("{other} and {name} are both part {k}/{n}"));
         }
     }
     if let Some(missing) = seen.iter().position(Option::is_none) {
         return Err(format!("part {}/{n} is missing", missing + 1));
     }
-    if let Some((name, ..)) = parsed.iter().find(|p| p.2.markdown != p0.markdown) {
+    if let Some(p) = parts
+        .iter()
+        .find(|p| p.section.markdown() != p0.section.markdown())
+    {
         return Err(format!(
-            "{name} differs from {} in its Markdown report: were they built from the same program and seed?",
-            parsed[0].0
+            "{} differs from {} in its Markdown report: were they built from the same program and seed?",
+            p.name, p0.name
         ));
     }
     // Everything but the samples is the same in every part.
+    let base = strip(&p0.json);
+    for p in &parts[1..] {
+        if strip(&p.json) != base {
+            return Err(format!(
+                "{} differs from {} in more than its samples: were they built from the same program and seed?",
+                p.name, p0.name
+            ));
+        }
+    }
+    Ok(parts.iter().find(|p| p.section.k() == 1).expect("part 1"))
+}
+
+/// The expectations of a merged report: (text, passed, detail) each.
+pub(super) fn verdicts(out: &Json) -> Vec<(String, bool, String)> {
+    match out.get("expectations") {
+        Some(Json::Arr(es)) => es
+            .iter()
+            .map(|e| {
+                (
+                    e.get("text")
+                        .and_then(Json::as_str)
+                        .unwrap_or_default()
+                        .to_string(),
+                    e.get("passed") == Some(&Json::Bool(true)),
+                    e.get("detail")
+                        .and_then(Json::as_str)
+                        .unwrap_or_default()
+                        .to_string(),
+                )
+            })
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// Merge the partial reports of one field or volume (`(name, text)` each, any
+/// order).
+pub fn merge(parts: &[(String, String)]) -> Result<Merged, String> {
+    let mut parsed = Vec::new();
+    for (name, text) in parts {
+        let j: Json =
+            serde_json::from_str(text).map_err(|e| format!("{name}: not a report: {e}"))?;
+        parsed.push((name.as_str(), j));
+    }
+    let volumes = parsed.iter().filter(|(_, j)| is_volume(j)).count();
+    if volumes == parsed.len() && volumes > 0 {
+        return super::volume_partial::merge(read(parsed)?);
+    }
+    if volumes > 0 {
+        let (v, _) = parsed.iter().find(|(_, j)| is_volume(j)).expect("one");
+        let (f, _) = parsed.iter().find(|(_, j)| !is_volume(j)).expect("one");
+        return Err(format!(
+            "{v} is a volume's partial report and {f} a field's: merge the parts of one field at a time"
+        ));
+    }
+    merge_field(read(parsed)?)
+}
+
+/// Merge the partial reports of one field.
+fn merge_field(parsed: Vec<Part<'_, Partition>>) -> Result<Merged, String> {
     let strip = |j: &Json| {
         let mut j = j.clone();
         j.remove("partition");
@@ -278,25 +393,14 @@ pub fn merge(parts: &[(String, String)]) -> Result<Merged, String> {
         j.remove("expectations");
         j
     };
-    let base = strip(&parsed[0].1);
-    for (name, j, _, _) in &parsed[1..] {
-        if strip(j) != base {
-            return Err(format!(
-                "{name} differs from {} in more than its samples: were they built from the same program and seed?",
-                parsed[0].0
-            ));
-        }
-    }
-    let mut out = parsed
-        .iter()
-        .find(|p| p.2.k == 1)
-        .expect("part 1")
-        .1
-        .clone();
+    let first = check_set(&parsed, strip)?;
+    let (p0, field0) = (&parsed[0].section, parsed[0].field.clone());
+    let mut out = first.json.clone();
     out.remove("partition");
     for (bi, b0) in p0.blocks.iter().enumerate() {
         let mut samples: Vec<Sample> = Vec::new();
-        for (name, _, p, _) in &parsed {
+        for part in &parsed {
+            let (name, p) = (part.name, &part.section);
             let b = p
                 .blocks
                 .get(bi)
@@ -305,7 +409,7 @@ pub fn merge(parts: &[(String, String)]) -> Result<Merged, String> {
             if (b.stream, b.seed) != (b0.stream, b0.seed) {
                 return Err(format!(
                     "{name} and {} were drawn from different streams: another program text or `--seed`",
-                    parsed[0].0
+                    parsed[0].name
                 ));
             }
             for s in &b.samples {
@@ -373,25 +477,7 @@ pub fn merge(parts: &[(String, String)]) -> Result<Merged, String> {
             }
         }
     }
-    let expectations = match out.get("expectations") {
-        Some(Json::Arr(es)) => es
-            .iter()
-            .map(|e| {
-                (
-                    e.get("text")
-                        .and_then(Json::as_str)
-                        .unwrap_or_default()
-                        .to_string(),
-                    e.get("passed") == Some(&Json::Bool(true)),
-                    e.get("detail")
-                        .and_then(Json::as_str)
-                        .unwrap_or_default()
-                        .to_string(),
-                )
-            })
-            .collect(),
-        _ => Vec::new(),
-    };
+    let expectations = verdicts(&out);
     let rows: Vec<(&str, bool, &str)> = expectations
         .iter()
         .map(|(t, p, d)| (t.as_str(), *p, d.as_str()))

@@ -17,6 +17,8 @@ use crate::verify::expect::ExpectResult;
 use crate::verify::run::On;
 use crate::verify::volume::VolumeBlock;
 
+use super::volume_partial::VolumePartition;
+
 /// The volume report format and its version.
 pub const VOLUME_REPORT_SCHEMA: &str = "urn:stmc:volume-report:1";
 
@@ -93,6 +95,25 @@ pub struct VolumeReport {
     /// (`robot`: its place among the blocks' robots, in order, from 0).
     pub laws: Vec<Law>,
     pub warnings: Vec<String>,
+    /// `--partition K/N`: this run's share of the samples, record by record, for
+    /// `stmc merge` (`volume_partial.rs`); absent from a whole run's report, so not
+    /// in its schema.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(skip)]
+    pub partition: Option<VolumePartition>,
+}
+
+/// The Markdown expectations section of a volume's report: `(text, passed,
+/// detail)` per expectation (the merge renders it from the merged verdicts).
+pub fn expectations_markdown(rows: &[(&str, bool, &str)]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "## Expectations\n");
+    let _ = writeln!(s, "| | expectation | detail |\n|---|---|---|");
+    for (text, passed, detail) in rows {
+        let mark = if *passed { "pass" } else { "**FAIL**" };
+        let _ = writeln!(s, "| {mark} | `{text}` | {detail} |");
+    }
+    s
 }
 
 impl VolumeReport {
@@ -105,7 +126,8 @@ impl VolumeReport {
         warnings: Vec<String>,
     ) -> VolumeReport {
         let n = slices.values.len().max(1);
-        VolumeReport {
+        let partition = super::volume_partial::section(v, &blocks);
+        let mut report = VolumeReport {
             schema: VolumeSchemaId,
             field: v.name.clone(),
             volume: VolumeBoxReport {
@@ -132,7 +154,16 @@ impl VolumeReport {
             blocks,
             laws,
             warnings,
+            partition,
+        };
+        // A partial report carries the Markdown around what the samples decide.
+        if report.partition.is_some() {
+            let frame = report.markdown_frame();
+            if let Some(p) = report.partition.as_mut() {
+                p.markdown = frame;
+            }
         }
+        report
     }
 
     pub fn to_json(&self) -> String {
@@ -141,6 +172,17 @@ impl VolumeReport {
 
     /// `NAME.report.md`.
     pub fn markdown(&self) -> String {
+        let [head, tail] = self.markdown_frame();
+        let rows: Vec<(&str, bool, &str)> = self
+            .expectations
+            .iter()
+            .map(|e| (e.text.as_str(), e.passed, e.detail.as_str()))
+            .collect();
+        format!("{head}{}{tail}", expectations_markdown(&rows))
+    }
+
+    /// The Markdown report before and after its expectations section.
+    pub fn markdown_frame(&self) -> [String; 2] {
         let mut s = String::new();
         let b = &self.volume;
         let side = |i: usize| (b.extent_um[i][1] - b.extent_um[i][0]) / 1000.0;
@@ -159,12 +201,7 @@ impl VolumeReport {
             self.robot.speed_um_per_s,
             self.intensity.white
         );
-        let _ = writeln!(s, "## Expectations\n");
-        let _ = writeln!(s, "| | expectation | detail |\n|---|---|---|");
-        for e in &self.expectations {
-            let mark = if e.passed { "pass" } else { "**FAIL**" };
-            let _ = writeln!(s, "| {mark} | `{}` | {} |", e.text, e.detail);
-        }
+        let head = std::mem::take(&mut s);
         if !self.laws.is_empty() {
             s.push('\n');
             super::markdown::laws_table(&mut s, &self.laws);
@@ -206,7 +243,7 @@ impl VolumeReport {
                 let _ = writeln!(s, "- {w}");
             }
         }
-        s
+        [head, s]
     }
 }
 

@@ -113,5 +113,8 @@ pub struct Verify3 {
     pub stream: u64,
     /// `--seed N`.
     pub seed: u64,
+    /// `--partition K/N`: this run draws the samples whose ordinal (start, then
+    /// sample) is `K - 1` modulo `N`, as a field's block (`verify::sample::shares`).
+    pub partition: Option<[u64; 2]>,
     pub span: Span,
 }

@@ -195,13 +195,24 @@ pub(crate) fn starts(v: &prog::Verify) -> Vec<(Pose, f64)> {
 /// partitions whole sample sets (sample `j` of every start, [`groups`]), so each
 /// part can judge its sets.
 pub(crate) fn jobs(v: &prog::Verify, starts: usize) -> Vec<(usize, usize)> {
-    let per_start = v.samples.unwrap_or(0);
-    let by_set = collides(v);
+    shares(starts, v.samples.unwrap_or(0), collides(v), v.partition)
+}
+
+/// The (start, sample) pairs of `starts` starts of `per_start` samples each that
+/// partition `partition` runs, in order: those whose ordinal (`i per_start + j`, or
+/// with `by_set` the set `j`) is `K - 1` modulo `N`. The one rule for fields and
+/// volumes.
+pub fn shares(
+    starts: usize,
+    per_start: usize,
+    by_set: bool,
+    partition: Option<[u64; 2]>,
+) -> Vec<(usize, usize)> {
     (0..starts)
         .flat_map(|i| (0..per_start).map(move |j| (i, j)))
         .filter(|&(i, j)| {
             let ordinal = if by_set { j } else { i * per_start + j };
-            in_partition(ordinal as u64, v.partition)
+            in_partition(ordinal as u64, partition)
         })
         .collect()
 }

@@ -474,6 +474,7 @@ impl Resolver<'_> {
                 vol.verifies.len() as u64,
             ),
             seed: 0,
+            partition: None,
             span: v.span,
         };
         let mut seen = HashMap::new();

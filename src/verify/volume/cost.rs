@@ -9,10 +9,11 @@ use crate::verify::run::Cost;
 /// Bytes a finished run holds besides its path (its record, closest approaches).
 const PER_RUN: f64 = 1024.0;
 
-/// The cost of `vol`'s robots: every nominal robot and every sample runs on the
-/// field and on the slices, each at least its time limit over the longest step
-/// allowed (`judge::ode_options`), at most the step limit; the nominal robots keep
-/// their paths (a point per 2000th of the box's longest side), a sample its outcome.
+/// The cost of `vol`'s robots: every nominal robot and every sample (of this
+/// partition) runs on the field and on the slices, each at least its time limit
+/// over the longest step allowed (`judge::ode_options`), at most the step limit;
+/// the nominal robots keep their paths (a point per 2000th of the box's longest
+/// side), a sample its outcome.
 pub fn cost(vol: &Volume) -> Cost {
     let mut c = Cost {
         robots: 0,
@@ -31,7 +32,9 @@ pub fn cost(vol: &Volume) -> Cost {
                 .ceil()
                 .clamp(1.0, opts.max_steps as f64);
             let n = g.starts.len() as f64;
-            let share = v.samples.unwrap_or(0) as f64;
+            // `--partition K/N`: this job's share of the samples, as in a field.
+            let n_parts = v.partition.map_or(1, |p| p[1]).max(1) as f64;
+            let share = v.samples.unwrap_or(0) as f64 / n_parts;
             c.robots += g.starts.len() + (n * share).ceil() as usize;
             c.steps += 2.0 * n * (1.0 + share) * steps;
             // Points of a path: as many as it moved 2000ths of the box, at most

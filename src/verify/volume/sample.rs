@@ -23,7 +23,7 @@ use crate::resolve::volume::{Expect3, Start3, Verify3, Volume};
 use crate::verify::expect::{ExpectResult, sample_verdict};
 use crate::verify::noise::{self, Kicks};
 use crate::verify::rng::{Rng, derive};
-use crate::verify::sample::{Arrival, DRAWN_PER_START, SampleStats, Tally, quantile};
+use crate::verify::sample::{Arrival, DRAWN_PER_START, SampleStats, Tally, quantile, shares};
 
 /// What one sample did on one field.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,6 +42,8 @@ pub struct Outcome {
 pub struct Sample3 {
     /// The start it was drawn around (its place among the block's robots).
     pub start: usize,
+    /// Its index among that start's samples.
+    pub index: usize,
     pub field: Outcome,
     /// `None` when no expectation of the block is judged on the slices.
     pub image: Option<Outcome>,
@@ -59,8 +61,11 @@ pub struct Drawn3 {
 /// One block's samples.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sampled3 {
+    /// Samples per start (the whole run's, not this partition's share).
     pub per_start: usize,
     pub on_image: bool,
+    /// This partition's share (all of them in a whole run), in start order,
+    /// then sample order.
     pub samples: Vec<Sample3>,
     /// In start order, then sample order.
     pub drawn: Vec<Drawn3>,
@@ -102,7 +107,9 @@ pub fn draw(
     (robot, start, kicks)
 }
 
-/// Draw, simulate and judge the `per_start` samples of every start of block `v`.
+/// Draw, simulate and judge the `per_start` samples of every start of block `v`
+/// (those of its partition, `--partition K/N`: the rule of a field's block,
+/// `verify::sample::shares`).
 pub fn run_samples3(
     vol: &Volume,
     v: &Verify3,
@@ -112,9 +119,8 @@ pub fn run_samples3(
     per_start: usize,
 ) -> Sampled3 {
     let on_image = v.expects.is_empty() || v.expects.iter().any(|e| e.on != Judged::Field);
-    let jobs: Vec<(usize, usize)> = (0..su.jobs.len())
-        .flat_map(|i| (0..per_start).map(move |j| (i, j)))
-        .collect();
+    // A volume has no `no collision`: samples are shared out one by one.
+    let jobs = shares(su.jobs.len(), per_start, false, v.partition);
     let width = vol.robot.width_um;
     // The first samples of each start are drawn: they keep their paths.
     let drawn_q = Queries3 {
@@ -144,6 +150,7 @@ pub fn run_samples3(
                 .then(|| simulate3_with(&robot, image, start, t_max, &su.image_opts, &su.q, k));
             let sample = Sample3 {
                 start: i,
+                index: j,
                 field: judge(&on_field),
                 image: on_img.as_ref().map(judge),
             };
