@@ -77,9 +77,10 @@ enum Command {
         /// Draw other samples: mixed into every sample's random stream (`samples N`)
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// For each expectation of a block with `samples`: the success fraction with
-        /// only one quantity varied, and each quantity's tolerance (the largest spread
-        /// that still holds); printed and written to NAME.sensitivity.json. Costly:
+        /// For each expectation of a block with `samples` (fields and volumes): the
+        /// success fraction with only one quantity varied, and each quantity's
+        /// tolerance (the largest spread that still holds); printed and written to
+        /// NAME.sensitivity.json. Costly:
         /// reruns the samples about ten times per quantity and expectation.
         #[arg(long)]
         sensitivity: bool,
@@ -102,15 +103,16 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Run the K-th of N shares of every program's samples (`K/N` or `count:K/N`)
-        /// and write partial reports NAME.report.part-K-of-N.json into -o (required);
-        /// `stmc merge` combines them. Verdicts printed are of the share only.
+        /// and write partial reports NAME.report.part-K-of-N.json (one per field and
+        /// per volume) into -o (required); `stmc merge` combines them. Verdicts
+        /// printed are of the share only.
         #[arg(long, value_name = "K/N", requires = "out")]
         partition: Option<String>,
     },
-    /// Combine the partial reports of one field (`stmc test --partition K/N`, all N
-    /// of them) into the JSON and Markdown reports the unsharded run writes, byte
-    /// for byte (not the paths picture: partial reports carry no paths); judge its
-    /// expectations like `stmc test` (exit 1 if any failed).
+    /// Combine the partial reports of one field or volume (`stmc test --partition
+    /// K/N`, all N of them) into the JSON and Markdown reports the unsharded run
+    /// writes, byte for byte (not the paths picture: partial reports carry no
+    /// paths); judge its expectations like `stmc test` (exit 1 if any failed).
     Merge {
         /// The report to write (e.g. out/NAME.report.json; the Markdown goes next to
         /// it, out/NAME.report.md)
@@ -766,11 +768,23 @@ fn build(
         return ExitCode::from(2);
     }
     let failed = std::cell::Cell::new(0usize);
-    let mut unwritten = false;
+    let unwritten = std::cell::Cell::new(false);
+    // `--sensitivity`: the table on stdout, `NAME.sensitivity.json` beside the outputs.
+    let sensitivity_out = |name: &str, s: stmc::verify::sensitivity::Sensitivity| {
+        print!("{}", s.table());
+        let file = format!("{name}.sensitivity.json");
+        if let Err(e) = stmc::build::files::write_set(dir, &[(file, s.to_json().into_bytes())]) {
+            eprintln!("error: cannot write the sensitivity of `{name}`: {e}");
+            unwritten.set(true);
+        }
+    };
     let volume_line = |_: &std::path::Path,
                        vol: &stmc::resolve::volume::Volume,
                        built: &stmc::build::volume::BuiltVolume,
                        wrote: bool| {
+        if sensitivity {
+            sensitivity_out(&vol.name, built.sensitivity(vol));
+        }
         let r = &built.report;
         let held = r.expectations.iter().filter(|e| e.passed).count();
         failed.set(failed.get() + r.expectations.len() - held);
@@ -801,17 +815,7 @@ fn build(
                     &built.images.gray8,
                     &built.images.calibration,
                 );
-                print!("{}", s.table());
-                let name = format!("{}.sensitivity.json", field.name);
-                if let Err(e) =
-                    stmc::build::files::write_set(dir, &[(name, s.to_json().into_bytes())])
-                {
-                    eprintln!(
-                        "error: cannot write the sensitivity of `{}`: {e}",
-                        field.name
-                    );
-                    unwritten = true;
-                }
+                sensitivity_out(&field.name, s);
             }
             let s = &built.images.stats;
             let v = &built.verification;
@@ -848,7 +852,7 @@ fn build(
             if failed == 1 { "" } else { "s" }
         );
     }
-    ExitCode::from(if unwritten { 2 } else { summary.worst })
+    ExitCode::from(if unwritten.get() { 2 } else { summary.worst })
 }
 
 /// Where a summary line says the outputs went: nowhere when writing them failed

@@ -285,7 +285,7 @@ fn cost_check(field: &Field) -> Option<Diagnostic> {
 }
 
 /// `stm::verify::cost` for the robots of `kind` (`field` or `volume`) `name`,
-/// `span` its most costly robots. (A volume's samples are not partitioned.)
+/// `span` its most costly robots.
 pub(crate) fn cost_diagnostic(
     c: &verify::run::Cost,
     kind: &str,
@@ -306,14 +306,9 @@ pub(crate) fn cost_diagnostic(
     .label(span, "the most costly robots")
     .help(if sampled {
         format!(
-            "the budget is {:.0e} steps and {:.0} MB per {kind}, samples included: draw fewer samples, start fewer robots or give them less time (`for T`){}",
+            "the budget is {:.0e} steps and {:.0} MB per {kind}, samples included: draw fewer samples, start fewer robots or give them less time (`for T`); a large sweep can be split over jobs with `stmc test --partition K/N`",
             verify::run::STEP_BUDGET,
             verify::run::MEMORY_BUDGET / 1e6,
-            if kind == "field" {
-                "; a large sweep can be split over jobs with `stmc test --partition K/N`"
-            } else {
-                ""
-            }
         )
     } else {
         format!(

@@ -185,6 +185,18 @@ pub fn build_volume(program: &Program, v: &Volume) -> Result<BuiltVolume, Vec<Di
 }
 
 impl BuiltVolume {
+    /// `--sensitivity`: each sampled block's expectations with one quantity
+    /// varied at a time, on the field and the slices as built.
+    pub fn sensitivity(&self, v: &Volume) -> crate::verify::sensitivity::Sensitivity {
+        let image = VoxelField::new(v, self.slices.gray16_all(), self.slices.white);
+        crate::verify::volume::sensitivity::analyse_volume(
+            v,
+            &self.model,
+            &image,
+            self.slices.white,
+        )
+    }
+
     /// The slices' sidecar, `NAME.z.json`: what a user needs to place them.
     pub fn sidecar(&self, v: &Volume) -> String {
         let first: [f64; 3] = slices::voxel_centre(v, 0, 0, 0).into();

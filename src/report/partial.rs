@@ -4,7 +4,9 @@
 //! the unsharded run writes, byte for byte. Everything but the samples (images,
 //! nominal robots, laws) is the same in every part, so the merge takes part 1's and
 //! recomputes only what the samples decide: the expectations of sampled blocks and
-//! each sampled entry's `samples` and `arrival_s`.
+//! each sampled entry's `samples` and `arrival_s`. The checks that parts are one
+//! run's (`check_set`) serve a volume's parts too (`volume_partial.rs`); `merge`
+//! takes either.
 
 use serde::{Deserialize, Serialize};
 

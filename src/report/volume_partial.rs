@@ -96,7 +96,7 @@ fn record(o: &Outcome) -> PartialOutcome3 {
 fn outcome(r: &PartialOutcome3, expects: usize) -> Option<Outcome> {
     let holds: Vec<bool> = r.holds.chars().map(|c| c == '1').collect();
     let well_formed = holds.len() == expects && r.holds.chars().all(|c| c == '0' || c == '1');
-    well_formed.then(|| Outcome {
+    well_formed.then_some(Outcome {
         failed: r.failed,
         still: r.still,
         holds,

@@ -16,11 +16,11 @@ use serde::Serialize;
 
 use super::expect::sample_verdict;
 use super::image_field::ImageField;
-use super::sample::{Sampled, run_samples, tally};
+use super::sample::{Tally, run_samples, tally};
 use super::tabulated::Table;
 use crate::place::FieldModel;
 use crate::projector::Calibration;
-use crate::resolve::program::{Field, Noise, Variation, Verify};
+use crate::resolve::program::{Field, Judged, Noise, Quantifier, Variation, Verify};
 
 /// The quantities, in the order of the report: name, unit of the spread as reported.
 pub const QUANTITIES: [(&str, &str); 8] = [
@@ -34,36 +34,34 @@ pub const QUANTITIES: [(&str, &str); 8] = [
     ("position noise", "um^2/s"),
 ];
 
-fn get(v: &Verify, q: usize) -> Option<f64> {
+fn get(variation: &Variation, noise: &Noise, q: usize) -> Option<f64> {
     match q {
-        0 => v.variation.speed,
-        1 => v.variation.width,
-        2 => v.variation.sensor,
-        3 => v.variation.heading,
-        4 => v.variation.start,
-        5 => v.variation.turn_bias,
-        6 => v.noise.rotation,
-        _ => v.noise.position,
+        0 => variation.speed,
+        1 => variation.width,
+        2 => variation.sensor,
+        3 => variation.heading,
+        4 => variation.start,
+        5 => variation.turn_bias,
+        6 => noise.rotation,
+        _ => noise.position,
     }
 }
 
-/// The block with only quantity `q` varied, at `sigma` (internal units).
-fn only(v: &Verify, q: usize, sigma: f64) -> Verify {
-    let mut w = v.clone();
-    w.variation = Variation::default();
-    w.noise = Noise::default();
+/// The population with only quantity `q` varied, at `sigma` (internal units).
+fn only(q: usize, sigma: f64) -> (Variation, Noise) {
+    let (mut variation, mut noise) = (Variation::default(), Noise::default());
     let slot = match q {
-        0 => &mut w.variation.speed,
-        1 => &mut w.variation.width,
-        2 => &mut w.variation.sensor,
-        3 => &mut w.variation.heading,
-        4 => &mut w.variation.start,
-        5 => &mut w.variation.turn_bias,
-        6 => &mut w.noise.rotation,
-        _ => &mut w.noise.position,
+        0 => &mut variation.speed,
+        1 => &mut variation.width,
+        2 => &mut variation.sensor,
+        3 => &mut variation.heading,
+        4 => &mut variation.start,
+        5 => &mut variation.turn_bias,
+        6 => &mut noise.rotation,
+        _ => &mut noise.position,
     };
     *slot = Some(sigma);
-    w
+    (variation, noise)
 }
 
 /// A spread in the unit it is reported in.
@@ -117,15 +115,26 @@ pub struct BlockSensitivity {
     pub expectations: Vec<ExpectSensitivity>,
 }
 
-/// (holds, lowest judged fraction) of expectation `k` over `s`.
-fn judge(v: &Verify, k: usize, s: &Sampled) -> (bool, f64) {
-    let e = &v.expects[k];
-    let tallies = [tally(s, k, false, None), tally(s, k, true, None)];
+/// What the analysis needs of one expectation: its text, quantifier, confidence
+/// and where it is judged.
+pub(crate) struct Judging {
+    pub text: String,
+    pub quantifier: Quantifier,
+    pub confidence: Option<f64>,
+    pub on: Judged,
+}
+
+/// Each expectation's tallies on the field and the image (`None` where the
+/// samples did not run) over a block's samples drawn from one population.
+pub(crate) type Tallies = Vec<[Option<Tally>; 2]>;
+
+/// (holds, lowest judged fraction) of expectation `e` with tallies `tallies`.
+fn judge(e: &Judging, tallies: [Option<Tally>; 2]) -> (bool, f64) {
     let (holds, _) = sample_verdict(e.quantifier, e.confidence, e.on, tallies);
     let judged = |image: bool| match e.on {
-        crate::resolve::program::Judged::Both => true,
-        crate::resolve::program::Judged::Field => !image,
-        crate::resolve::program::Judged::Image => image,
+        Judged::Both => true,
+        Judged::Field => !image,
+        Judged::Image => image,
     };
     let fraction = tallies
         .iter()
@@ -139,10 +148,9 @@ fn judge(v: &Verify, k: usize, s: &Sampled) -> (bool, f64) {
                 t.succeeded as f64 / t.n as f64
             };
             // `none`: a sample succeeds when the clause does not hold for it.
-            use crate::resolve::program::Quantifier as Q;
             if matches!(
                 e.quantifier,
-                Q::None | Q::AtMostCount(_) | Q::AtMostFraction(_)
+                Quantifier::None | Quantifier::AtMostCount(_) | Quantifier::AtMostFraction(_)
             ) {
                 1.0 - f
             } else {
@@ -151,6 +159,90 @@ fn judge(v: &Verify, k: usize, s: &Sampled) -> (bool, f64) {
         })
         .fold(1.0, f64::min);
     (holds, fraction)
+}
+
+/// One sampled block's analysis, field or volume alike: `run` draws and judges
+/// the block's samples from a population (the same draws whatever it is).
+pub(crate) fn analyse_block(
+    variation: &Variation,
+    noise: &Noise,
+    expects: &[Judging],
+    run: &dyn Fn(Variation, Noise) -> Tallies,
+) -> Vec<ExpectSensitivity> {
+    let full = run(*variation, *noise);
+    let mut rows: Vec<Vec<QuantityRow>> = vec![Vec::new(); expects.len()];
+    for (q, &(quantity, unit)) in QUANTITIES.iter().enumerate() {
+        let Some(sigma) = get(variation, noise, q).filter(|&s| s > 0.0) else {
+            continue;
+        };
+        let with = |s: f64| {
+            let (v, n) = only(q, s);
+            run(v, n)
+        };
+        let alone = with(sigma);
+        for (k, row) in rows.iter_mut().enumerate() {
+            let e = &expects[k];
+            let (holds, fraction_alone) = judge(e, alone[k]);
+            let holds_at = |s: f64| judge(e, with(s)[k]).0;
+            // Bracket [lo holds, hi fails].
+            let (mut lo, mut hi, mut at_least) = (0.0, sigma, false);
+            if holds {
+                lo = sigma;
+                hi = 2.0 * sigma;
+                while holds_at(hi) {
+                    lo = hi;
+                    if hi >= 16.0 * sigma {
+                        at_least = true;
+                        break;
+                    }
+                    hi *= 2.0;
+                }
+            } else if !holds_at(0.0) {
+                row.push(QuantityRow {
+                    quantity,
+                    unit,
+                    given: shown(q, sigma),
+                    fraction_alone,
+                    tolerance: None,
+                    tolerance_at_least: false,
+                });
+                continue;
+            }
+            if !at_least {
+                let width = hi - lo;
+                while hi - lo > width / 64.0 {
+                    let mid = 0.5 * (lo + hi);
+                    if holds_at(mid) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+            }
+            row.push(QuantityRow {
+                quantity,
+                unit,
+                given: shown(q, sigma),
+                fraction_alone,
+                tolerance: Some(shown(q, lo)),
+                tolerance_at_least: at_least,
+            });
+        }
+    }
+    expects
+        .iter()
+        .enumerate()
+        .zip(rows)
+        .map(|((k, e), quantities)| ExpectSensitivity {
+            expectation: e.text.clone(),
+            fraction: judge(e, full[k]).1,
+            hurts_most: quantities
+                .iter()
+                .min_by(|a, b| a.fraction_alone.total_cmp(&b.fraction_alone))
+                .map(|r| r.quantity),
+            quantities,
+        })
+        .collect()
 }
 
 /// Analyse every sampled block of a field.
@@ -166,82 +258,32 @@ pub fn analyse(field: &Field, model: &FieldModel, gray8: &[u8], cal: &Calibratio
             continue;
         }
         let t = table.as_ref();
-        let run = |w: &Verify| run_samples(field, model, t, &image, cal, w, b, 0, &|| {});
-        let full = run(v);
-        let mut rows: Vec<Vec<QuantityRow>> = vec![Vec::new(); v.expects.len()];
-        for (q, &(quantity, unit)) in QUANTITIES.iter().enumerate() {
-            let Some(sigma) = get(v, q).filter(|&s| s > 0.0) else {
-                continue;
+        let run = |variation: Variation, noise: Noise| {
+            let w = Verify {
+                variation,
+                noise,
+                ..v.clone()
             };
-            let alone = run(&only(v, q, sigma));
-            for (k, row) in rows.iter_mut().enumerate() {
-                let (holds, fraction_alone) = judge(v, k, &alone);
-                let holds_at = |s: f64| judge(v, k, &run(&only(v, q, s))).0;
-                // Bracket [lo holds, hi fails].
-                let (mut lo, mut hi, mut at_least) = (0.0, sigma, false);
-                if holds {
-                    lo = sigma;
-                    hi = 2.0 * sigma;
-                    while holds_at(hi) {
-                        lo = hi;
-                        if hi >= 16.0 * sigma {
-                            at_least = true;
-                            break;
-                        }
-                        hi *= 2.0;
-                    }
-                } else if !holds_at(0.0) {
-                    row.push(QuantityRow {
-                        quantity,
-                        unit,
-                        given: shown(q, sigma),
-                        fraction_alone,
-                        tolerance: None,
-                        tolerance_at_least: false,
-                    });
-                    continue;
-                }
-                if !at_least {
-                    let width = hi - lo;
-                    while hi - lo > width / 64.0 {
-                        let mid = 0.5 * (lo + hi);
-                        if holds_at(mid) {
-                            lo = mid;
-                        } else {
-                            hi = mid;
-                        }
-                    }
-                }
-                row.push(QuantityRow {
-                    quantity,
-                    unit,
-                    given: shown(q, sigma),
-                    fraction_alone,
-                    tolerance: Some(shown(q, lo)),
-                    tolerance_at_least: at_least,
-                });
-            }
-        }
-        let expectations = v
+            let s = run_samples(field, model, t, &image, cal, &w, b, 0, &|| {});
+            (0..v.expects.len())
+                .map(|k| [tally(&s, k, false, None), tally(&s, k, true, None)])
+                .collect()
+        };
+        let expects: Vec<Judging> = v
             .expects
             .iter()
-            .enumerate()
-            .zip(rows)
-            .map(|((k, e), quantities)| ExpectSensitivity {
-                expectation: e.text.clone(),
-                fraction: judge(v, k, &full).1,
-                hurts_most: quantities
-                    .iter()
-                    .min_by(|a, b| a.fraction_alone.total_cmp(&b.fraction_alone))
-                    .map(|r| r.quantity),
-                quantities,
+            .map(|e| Judging {
+                text: e.text.clone(),
+                quantifier: e.quantifier,
+                confidence: e.confidence,
+                on: e.on,
             })
             .collect();
         blocks.push(BlockSensitivity {
             block: b,
             name: v.name.clone(),
             samples: v.samples.unwrap_or(0),
-            expectations,
+            expectations: analyse_block(&v.variation, &v.noise, &expects, &run),
         });
     }
     Sensitivity {

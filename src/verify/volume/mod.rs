@@ -9,6 +9,7 @@ pub mod population;
 pub mod robot;
 pub mod sample;
 pub mod scene;
+pub mod sensitivity;
 pub mod simulate;
 pub mod voxels;
 
