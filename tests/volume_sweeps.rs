@@ -329,3 +329,33 @@ volume vs {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_partitioned_volume_is_costed_for_its_share_of_the_samples() {
+    // 1000 starts drawn 10 000 times, each an hour: far beyond one job's budget,
+    // and the cost of part K of N counts the samples it runs, N times fewer.
+    let src = "use lenses
+volume v {
+  box 2 mm x 2 mm x 2 mm
+  voxel 100 um
+  rally at (0, 0, 0) mm
+  verify {
+    robots 1000 from (0.5, 0.5, 0.2) mm to (0.5, 0.5, 0.8) mm heading 180 deg for 3600 s
+    vary speed 10 %
+    samples 10000
+    expect at least 90 % arrive within 50 um
+  }
+}
+";
+    let mut p = common::compile(src);
+    let whole = stmc::verify::volume::cost::cost(&p.volumes[0]);
+    assert!(!whole.within_budget());
+    p.volumes[0].verifies[0].partition = Some([3, 400]);
+    let part = stmc::verify::volume::cost::cost(&p.volumes[0]);
+    // Every job runs the 1000 nominal robots and 10 000 / 400 = 25 samples of each.
+    assert_eq!(whole.robots, 1000 + 10_000_000);
+    assert_eq!(part.robots, 1000 + 25_000);
+    let ratio = part.steps / whole.steps;
+    let want = (1.0 + 25.0) / (1.0 + 10_000.0);
+    assert!((ratio / want - 1.0).abs() < 1e-12, "{ratio} vs {want}");
+}

@@ -6,9 +6,11 @@
 //! As in a field (`verify::sample`), sample `j` of the block's robot `i` has its
 //! own random stream, from the block's stream root (program tokens, volume,
 //! block), `--seed`, `i` and `j`: what a sample does depends on nothing else, so
-//! results do not depend on the thread count. The verdicts are a field's
-//! (`expect::sample_verdict`: the quantifier counts samples, `with confidence`
-//! asks the Wilson interval's lower bound to clear the fraction).
+//! results do not depend on the thread count, nor on which job of a
+//! `--partition K/N` runs it (a field's rule, `verify::sample::shares`). The
+//! verdicts are a field's (`expect::sample_verdict`: the quantifier counts
+//! samples, `with confidence` asks the Wilson interval's lower bound to clear the
+//! fraction).
 
 use rayon::prelude::*;
 
