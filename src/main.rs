@@ -80,8 +80,8 @@ enum Command {
         /// For each expectation of a block with `samples` (fields and volumes): the
         /// success fraction with only one quantity varied, and each quantity's
         /// tolerance (the largest spread that still holds); printed and written to
-        /// NAME.sensitivity.json. Costly:
-        /// reruns the samples about ten times per quantity and expectation.
+        /// NAME.sensitivity.json. Costly: reruns the samples about ten times per
+        /// quantity and expectation.
         #[arg(long)]
         sensitivity: bool,
     },
