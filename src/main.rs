@@ -77,10 +77,11 @@ enum Command {
         /// Draw other samples: mixed into every sample's random stream (`samples N`)
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// For each expectation of a block with `samples`: the success fraction with
-        /// only one quantity varied, and each quantity's tolerance (the largest spread
-        /// that still holds); printed and written to NAME.sensitivity.json. Costly:
-        /// reruns the samples about ten times per quantity and expectation.
+        /// For each expectation of a block with `samples` (fields and volumes): the
+        /// success fraction with only one quantity varied, and each quantity's
+        /// tolerance (the largest spread that still holds); printed and written to
+        /// NAME.sensitivity.json. Costly: reruns the samples about ten times per
+        /// quantity and expectation.
         #[arg(long)]
         sensitivity: bool,
     },
@@ -102,15 +103,16 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Run the K-th of N shares of every program's samples (`K/N` or `count:K/N`)
-        /// and write partial reports NAME.report.part-K-of-N.json into -o (required);
-        /// `stmc merge` combines them. Verdicts printed are of the share only.
+        /// and write partial reports NAME.report.part-K-of-N.json (one per field and
+        /// per volume) into -o (required); `stmc merge` combines them. Verdicts
+        /// printed are of the share only.
         #[arg(long, value_name = "K/N", requires = "out")]
         partition: Option<String>,
     },
-    /// Combine the partial reports of one field (`stmc test --partition K/N`, all N
-    /// of them) into the JSON and Markdown reports the unsharded run writes, byte
-    /// for byte (not the paths picture: partial reports carry no paths); judge its
-    /// expectations like `stmc test` (exit 1 if any failed).
+    /// Combine the partial reports of one field or volume (`stmc test --partition
+    /// K/N`, all N of them) into the JSON and Markdown reports the unsharded run
+    /// writes, byte for byte (not the paths picture: partial reports carry no
+    /// paths); judge its expectations like `stmc test` (exit 1 if any failed).
     Merge {
         /// The report to write (e.g. out/NAME.report.json; the Markdown goes next to
         /// it, out/NAME.report.md)
@@ -368,9 +370,10 @@ impl Run {
             v.seed = self.seed;
             v.partition = self.partition;
         }
-        // A volume's samples are not partitioned: each job draws them all.
+        // A volume's samples are shared out by the same rule as a field's.
         for v in program.volumes.iter_mut().flat_map(|f| &mut f.verifies) {
             v.seed = self.seed;
+            v.partition = self.partition;
         }
     }
 }
@@ -720,12 +723,20 @@ fn build_all(
                 }
             };
             render(built.warnings.clone(), sources);
-            // A volume's samples are not partitioned (every job draws them all), so
-            // a partition writes nothing for it: the unpartitioned run reports it.
+            let written = match (dir, run.partition) {
+                (None, _) => Ok(Vec::new()),
+                (Some(dir), None) => built.write(vol, dir),
+                // A share of the samples: only its partial report, for `stmc merge`.
+                (Some(dir), Some([k, n])) => stmc::build::files::write_set(
+                    dir,
+                    &[(
+                        format!("{}.report.part-{k}-of-{n}.json", vol.name),
+                        built.report.to_json().into_bytes(),
+                    )],
+                ),
+            };
             let mut wrote = true;
-            if let (Some(dir), None) = (dir, run.partition)
-                && let Err(e) = built.write(vol, dir)
-            {
+            if let (Some(_), Err(e)) = (dir, written) {
                 eprintln!(
                     "error: cannot write the outputs of `{}` (none of them were written): {e}",
                     vol.name,
@@ -757,11 +768,23 @@ fn build(
         return ExitCode::from(2);
     }
     let failed = std::cell::Cell::new(0usize);
-    let mut unwritten = false;
+    let unwritten = std::cell::Cell::new(false);
+    // `--sensitivity`: the table on stdout, `NAME.sensitivity.json` beside the outputs.
+    let sensitivity_out = |name: &str, s: stmc::verify::sensitivity::Sensitivity| {
+        print!("{}", s.table());
+        let file = format!("{name}.sensitivity.json");
+        if let Err(e) = stmc::build::files::write_set(dir, &[(file, s.to_json().into_bytes())]) {
+            eprintln!("error: cannot write the sensitivity of `{name}`: {e}");
+            unwritten.set(true);
+        }
+    };
     let volume_line = |_: &std::path::Path,
                        vol: &stmc::resolve::volume::Volume,
                        built: &stmc::build::volume::BuiltVolume,
                        wrote: bool| {
+        if sensitivity {
+            sensitivity_out(&vol.name, built.sensitivity(vol));
+        }
         let r = &built.report;
         let held = r.expectations.iter().filter(|e| e.passed).count();
         failed.set(failed.get() + r.expectations.len() - held);
@@ -792,17 +815,7 @@ fn build(
                     &built.images.gray8,
                     &built.images.calibration,
                 );
-                print!("{}", s.table());
-                let name = format!("{}.sensitivity.json", field.name);
-                if let Err(e) =
-                    stmc::build::files::write_set(dir, &[(name, s.to_json().into_bytes())])
-                {
-                    eprintln!(
-                        "error: cannot write the sensitivity of `{}`: {e}",
-                        field.name
-                    );
-                    unwritten = true;
-                }
+                sensitivity_out(&field.name, s);
             }
             let s = &built.images.stats;
             let v = &built.verification;
@@ -839,7 +852,7 @@ fn build(
             if failed == 1 { "" } else { "s" }
         );
     }
-    ExitCode::from(if unwritten { 2 } else { summary.worst })
+    ExitCode::from(if unwritten.get() { 2 } else { summary.worst })
 }
 
 /// Where a summary line says the outputs went: nowhere when writing them failed
@@ -912,6 +925,19 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Ru
         let c = if e.passed { &passed } else { &failed };
         c.set(c.get() + 1);
     };
+    // Under `--partition`, only a share of the samples: the verdicts are `stmc merge`'s.
+    let part_or_whole = |path: &std::path::Path, name: &str, e: &stmc::verify::ExpectResult| {
+        let Some([k, n]) = run.partition else {
+            return line(path, name, e);
+        };
+        let mark = if e.passed { "pass" } else { "fail" };
+        println!(
+            "PART {k}/{n} {mark} {}: {name}: {} ({})",
+            path.display(),
+            e.text,
+            e.detail
+        );
+    };
     let summary = build_all(
         &files,
         dir,
@@ -920,28 +946,12 @@ fn test(paths: &[PathBuf], dir: Option<&std::path::Path>, timings: bool, run: Ru
         run,
         |path, field, built, _| {
             for e in &built.verification.expectations {
-                if let Some([k, n]) = run.partition {
-                    // Only a share of the samples: the verdicts are `stmc merge`'s.
-                    let mark = if e.passed { "pass" } else { "fail" };
-                    println!(
-                        "PART {k}/{n} {} {}: {}: {} ({})",
-                        mark,
-                        path.display(),
-                        field.name,
-                        e.text,
-                        e.detail
-                    );
-                    continue;
-                }
-                line(path, &field.name, e);
+                part_or_whole(path, &field.name, e);
             }
         },
         |path, vol, built, _| {
-            // A partition writes no volume verdicts: a volume's samples are not shared out.
-            if run.partition.is_none() {
-                for e in &built.report.expectations {
-                    line(path, &vol.name, e);
-                }
+            for e in &built.report.expectations {
+                part_or_whole(path, &vol.name, e);
             }
         },
     );
