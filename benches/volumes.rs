@@ -25,7 +25,9 @@ use stmc::place::volume::VolumeModel;
 use stmc::resolve::volume::{Start3, Vec3};
 use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
-use stmc::verify::volume::judge::{IMAGE_RTOL, ode_options};
+use stmc::verify::measure::returns_away;
+use stmc::verify::volume::judge::ode_options;
+use stmc::verify::volume::kinks::{self, SLICES_RTOL};
 use stmc::verify::volume::simulate::{Queries3, simulate3_with};
 use stmc::verify::volume::{Model3, Scene3, VoxelField, simulate3};
 
@@ -139,10 +141,12 @@ fn fisheye(n: usize) {
         })
         .collect();
     let opts = ode_options(v, &v.verifies[0]);
+    // The tilted block's `returns to start within 20 um`.
+    let away = returns_away(20.0, v.robot.width_um);
     let run = |f: &(dyn Scene3 + Sync)| {
         starts
             .par_iter()
-            .map(|&s| simulate3(&robot, f, s, period, &opts, None, &[], &[1.0]))
+            .map(|&s| simulate3(&robot, f, s, period, &opts, None, &[], &[away]))
             .collect::<Vec<_>>()
     };
     let (wall, cpu, runs) = time(|| run(&model));
@@ -159,7 +163,7 @@ fn fisheye(n: usize) {
     // What the kept path (for the picture and the laws) costs: the same runs as
     // a sampled robot's, judged but not drawn.
     let undrawn = Queries3 {
-        aways: vec![1.0],
+        aways: vec![away],
         skip_path: true,
         ..Default::default()
     };
@@ -173,18 +177,22 @@ fn fisheye(n: usize) {
     if std::env::args().any(|a| a == "--field-only") {
         return;
     }
-    let mut image_opts = opts.clone();
-    (image_opts.rtol, image_opts.atol) = (IMAGE_RTOL, IMAGE_RTOL);
-    let (wall, cpu, _) = time(|| {
+    let image_opts = kinks::image_options(v, &robot, &opts);
+    let (wall, cpu, built) = time(|| {
         starts
             .par_iter()
-            .map(|&s| simulate3(&robot, &image, s, period, &image_opts, None, &[], &[1.0]))
+            .map(|&s| simulate3(&robot, &image, s, period, &image_opts, None, &[], &[away]))
             .collect::<Vec<_>>()
     });
     println!(
-        "fisheye3d, {n} robots for one period, slices (rtol {IMAGE_RTOL:e}, as built): {:.3} s wall, {:.3} s CPU",
+        "fisheye3d, {n} robots for one period, slices (kink to kink, Bogacki-Shampine at rtol {SLICES_RTOL:e}, as built): {:.3} s wall, {:.3} s CPU",
         wall, cpu
     );
+    println!("  per robot on the field: {}", counts(&runs));
+    println!("  per robot on the slices: {}", counts(&built));
+    if std::env::args().any(|a| a == "--slices-steps") {
+        slices_steps(&robot, &image, v, &starts, (period, away), &opts);
+    }
     if std::env::var("STMC_BENCH_RTOL").is_err() {
         return;
     }
@@ -197,7 +205,7 @@ fn fisheye(n: usize) {
             let (wall, cpu, runs) = time(|| {
                 starts
                     .par_iter()
-                    .map(|&s| simulate3(&robot, &image, s, period, &o, None, &[], &[1.0]))
+                    .map(|&s| simulate3(&robot, &image, s, period, &o, None, &[], &[away]))
                     .collect::<Vec<_>>()
             });
             let d = runs
@@ -212,6 +220,91 @@ fn fisheye(n: usize) {
             );
         }
     }
+}
+
+/// Step candidates for the slices' robots against a tight reference (the same
+/// slices, steps ending at the kinks, Dormand–Prince at rtol 1e-12): per robot
+/// steps, evaluations and CPU, and the worst end point and measured return.
+fn slices_steps(
+    robot: &Model3,
+    image: &VoxelField,
+    v: &stmc::resolve::volume::Volume,
+    starts: &[Start3],
+    (period, away): (f64, f64),
+    opts: &ode::dopri::Options,
+) {
+    use ode::dopri::Method::{BogackiShampine32 as Bs, DormandPrince54 as Dp};
+    let bound = stmc::verify::volume::kinks::kink_bound(v, robot);
+    let with = |kinks: bool, m: ode::dopri::Method, tol: f64| {
+        let mut o = opts.clone();
+        (o.rtol, o.atol, o.method) = (tol, tol, m);
+        o.step_bound = kinks.then(|| bound.clone());
+        o
+    };
+    let run = |o: &ode::dopri::Options| {
+        starts
+            .par_iter()
+            .map(|&s| simulate3(robot, image, s, period, o, None, &[], &[away]))
+            .collect::<Vec<_>>()
+    };
+    let reference = run(&with(true, Dp, 1e-12));
+    println!(
+        "  slices' step candidates, {} robots; reference (kinks, DP, rtol 1e-12): {}",
+        starts.len(),
+        counts(&reference)
+    );
+    let candidates = [
+        ("plain DP 1e-8 (before)", with(false, Dp, 1e-8)),
+        ("plain DP 1e-11", with(false, Dp, 1e-11)),
+        ("kinks DP 1e-11", with(true, Dp, 1e-11)),
+        ("plain DP 1e-7", with(false, Dp, 1e-7)),
+        ("plain DP 1e-6", with(false, Dp, 1e-6)),
+        ("kinks DP 1e-8", with(true, Dp, 1e-8)),
+        ("kinks DP 1e-6", with(true, Dp, 1e-6)),
+        ("kinks BS 1e-8", with(true, Bs, 1e-8)),
+        ("kinks BS 1e-7", with(true, Bs, 1e-7)),
+        ("kinks BS 1e-6 (as built)", with(true, Bs, 1e-6)),
+        ("kinks BS 1e-5", with(true, Bs, 1e-5)),
+    ];
+    for (name, o) in candidates {
+        let (_, cpu, runs) = time(|| run(&o));
+        let end = runs
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a.end.pos - b.end.pos).norm())
+            .fold(0.0, f64::max);
+        let back = runs
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| match (a.returns[0], b.returns[0]) {
+                (Some(x), Some(y)) => (x - y).abs(),
+                _ => f64::INFINITY,
+            })
+            .fold(0.0, f64::max);
+        println!(
+            "    {name}: {:.3} ms CPU per robot, {}; worst end {end:.2e} um, worst return {back:.2e} um from the reference's",
+            1e3 * cpu / starts.len() as f64,
+            counts(&runs)
+        );
+    }
+}
+
+/// Steps accepted / rejected and evaluations per robot, and the worst return.
+fn counts(runs: &[stmc::verify::volume::Trajectory3]) -> String {
+    let n = runs.len().max(1) as f64;
+    let sum = |f: fn(&ode::dopri::Stats) -> usize| {
+        runs.iter().map(|t| f(&t.stats)).sum::<usize>() as f64 / n
+    };
+    let back = runs
+        .iter()
+        .map(|t| t.returns.first().copied().flatten().unwrap_or(f64::NAN))
+        .fold(0.0, f64::max);
+    format!(
+        "{:.0} accepted / {:.0} rejected steps, {:.0} evaluations; worst measured return {back:.4} um",
+        sum(|s| s.naccept),
+        sum(|s| s.nreject),
+        sum(|s| s.nfev)
+    )
 }
 
 /// A `side`³ volume of 10 um voxels with two lenses, sampled at voxel centres.

@@ -143,13 +143,6 @@ pub fn feature_length(vol: &Volume) -> f64 {
         .fold(side, f64::min)
 }
 
-/// The integrator's tolerance on the slices. Their light's gradient jumps at every
-/// voxel face, and at the field's 1e-9 Dormand–Prince spends most of its steps on
-/// the kinks; at 1e-8 (what a field's robots run at, in 2D) fisheye3d's robots end
-/// within 0.03 µm of where 1e-9 puts them, at half the cost, far below what the
-/// slices themselves change (micrometres; `benches/volumes.rs`).
-pub const IMAGE_RTOL: f64 = 1e-8;
-
 /// Simulate and judge every verify block of `vol`, each robot on the analytic
 /// `field` and on `image` (the slices as emitted); `white` is the intensity that
 /// drives a robot at its full `speed` (the brightest voxel centre).
@@ -223,11 +216,7 @@ impl Setup {
             .flat_map(|g| g.starts.iter().map(move |s| (*s, g.duration_s)))
             .collect();
         let opts = ode_options(vol, v);
-        let image_opts = ode::dopri::Options {
-            rtol: IMAGE_RTOL,
-            atol: IMAGE_RTOL,
-            ..opts.clone()
-        };
+        let image_opts = super::kinks::image_options(vol, &model, &opts);
         // As in a field, a robot stops when it reaches the block's first target.
         let stop = v.expects.iter().find_map(|e| match e.kind {
             ExpectKind3::Arrive { within_um, target } => Some((target, within_um)),

@@ -4,6 +4,7 @@
 
 pub mod cost;
 pub mod judge;
+pub mod kinks;
 pub mod laws;
 pub mod population;
 pub mod robot;

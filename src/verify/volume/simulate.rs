@@ -41,6 +41,8 @@ pub struct Trajectory3 {
     pub farthest: f64,
     /// When asked: the period of its heading's oscillation, s ([`heading_period`]).
     pub period: Option<f64>,
+    /// The integrator's counts: steps accepted and rejected, evaluations.
+    pub stats: dopri::Stats,
 }
 
 /// Points of the interpolant checked per step for closest approaches.
@@ -231,6 +233,7 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
         returns,
         farthest: far2.sqrt(),
         period,
+        stats: sol.stats,
     }
 }
 

@@ -18,6 +18,8 @@ pub struct VoxelField {
     /// Intensity of one gray level (`white / 65535`).
     step: f64,
     voxel_um: f64,
+    /// `1 / voxel_um`, once (the same number every read computed).
+    inv_voxel: f64,
     extent_um: [[f64; 2]; 3],
 }
 
@@ -32,6 +34,7 @@ impl VoxelField {
             gray,
             step: white / 65535.0,
             voxel_um: v.voxel_um,
+            inv_voxel: 1.0 / v.voxel_um,
             extent_um: v.extent_um,
         }
     }
@@ -60,9 +63,10 @@ impl VoxelField {
 
     /// The eight nodes around `p` (bit `a` of the index: the upper node along
     /// axis `a`), the position in the cell, and which axes vary there.
+    #[inline]
     fn cell(&self, p: Vec3) -> ([f64; 8], [f64; 3], [bool; 3]) {
         let [ex, ey, ez] = self.extent_um;
-        let inv = 1.0 / self.voxel_um;
+        let inv = self.inv_voxel;
         let [nx, ny, nz] = self.size;
         let (i, di, tx, ix) = Self::axis((p[0] - ex[0]) * inv - 0.5, nx);
         let (j, dj, ty, iy) = Self::axis((ey[1] - p[1]) * inv - 0.5, ny);
@@ -82,6 +86,18 @@ impl VoxelField {
         ];
         (v, [tx, ty, tz], [ix, iy, iz])
     }
+}
+
+/// A voxel centre of `v` (µm) and the voxel's side: the planes of centres, where
+/// the slices' interpolant has its kinks, lie at whole multiples of the side from
+/// it along each axis.
+pub fn lattice(v: &Volume) -> (Vec3, f64) {
+    let h = v.voxel_um;
+    let [ex, ey, ez] = v.extent_um;
+    (
+        Vec3::new(ex[0] + 0.5 * h, ey[1] - 0.5 * h, ez[0] + 0.5 * h),
+        h,
+    )
 }
 
 /// Trilinear interpolation of the corners `v` (bit `a` of the index: the upper
