@@ -13,9 +13,11 @@
 //! Wall time is the median of 3 runs; CPU seconds (all threads, from
 //! `/proc/self/stat`) do not count other processes' load on a shared machine.
 //!
-//! `cargo bench --bench volumes [-- ROBOTS SIDE] [--field-only] [--fisheye-only]` (defaults
+//! `cargo bench --bench volumes [-- ROBOTS SIDE] [--field-only] [--fisheye-only] [--slices-steps]` (defaults
 //! 1000, 256; `--fisheye-only` stops after the robots); with
-//! `STMC_BENCH_RTOL=1` also the slices' robots at rtol 1e-8 … 1e-6 against 1e-9.
+//! `STMC_BENCH_RTOL=1` also the slices' robots at rtol 1e-8 … 1e-6 against 1e-9;
+//! with `--slices-steps` the slices' step candidates against a tight reference
+//! (steps, evaluations, CPU per robot, worst end point and return).
 
 use std::time::Instant;
 
