@@ -371,7 +371,7 @@ mod tests {
     /// and stats, bit for bit: on each response, with and without a flat field
     /// (one that is 0 somewhere: `t` infinite or NaN there), at white levels that
     /// overflow `I / white`, on -0, subnormals, the clipping tolerance's
-    /// neighbours, every 16-bit half level and invalid pixels.
+    /// neighbours, every 16-bit half level and invalid pixels, and on the valid ones alone.
     #[test]
     fn plain_pass_is_the_general_pass() {
         let mut values = vec![
@@ -397,69 +397,75 @@ mod tests {
             values.extend([h, h.next_down(), h.next_up()]);
         }
         values.extend((0..997).map(|k| 1.7 * ((k as f64 * 0.313).sin() * 0.5 + 0.5)));
-        let (w, h) = (values.len(), 1);
-        let r = Raster {
-            width: w,
-            height: h,
-            values,
-        };
-        let inside: Vec<bool> = (0..w).map(|k| k % 7 != 0).collect();
-        let mut table = [0.0; 256];
-        for (g, t) in table.iter_mut().enumerate() {
-            *t = (0.004f64).max((g as f64 / 255.0).powf(2.2));
-        }
-        // A flat field with a 0 (only for the power laws: a table's level is
-        // not defined at the NaN that `0 / 0` gives there, in either pass).
-        let flat = |zero: bool| -> Vec<f64> {
-            (0..w)
-                .map(|k| {
-                    if zero && k % 11 == 1 {
-                        0.0
-                    } else {
-                        0.6 + 0.4 * (k % 17) as f64 / 17.0
+        // Also with only valid pixels: the default projector's pass then takes
+        // its stats on lanes (a length that is not a multiple of its chunk).
+        let mut valid: Vec<f64> = values.iter().copied().filter(|&v| is_valid(v)).collect();
+        valid.truncate(valid.len() / 4 * 4 - 1);
+        for values in [values, valid] {
+            let (w, h) = (values.len(), 1);
+            let r = Raster {
+                width: w,
+                height: h,
+                values,
+            };
+            let inside: Vec<bool> = (0..w).map(|k| k % 7 != 0).collect();
+            let mut table = [0.0; 256];
+            for (g, t) in table.iter_mut().enumerate() {
+                *t = (0.004f64).max((g as f64 / 255.0).powf(2.2));
+            }
+            // A flat field with a 0 (only for the power laws: a table's level is
+            // not defined at the NaN that `0 / 0` gives there, in either pass).
+            let flat = |zero: bool| -> Vec<f64> {
+                (0..w)
+                    .map(|k| {
+                        if zero && k % 11 == 1 {
+                            0.0
+                        } else {
+                            0.6 + 0.4 * (k % 17) as f64 / 17.0
+                        }
+                    })
+                    .collect()
+            };
+            for response in [
+                Response::Power {
+                    gamma: 1.0,
+                    floor: 0.0,
+                },
+                Response::Power {
+                    gamma: 1.0,
+                    floor: 0.05,
+                },
+                Response::Power {
+                    gamma: 2.2,
+                    floor: 0.0,
+                },
+                Response::Table(Arc::new(table)),
+            ] {
+                let table = matches!(response, Response::Table(_));
+                for flat in [None, Some(Arc::new(flat(!table)))] {
+                    for (white, dither) in [1.0, 1.1, 0.7, 1e-300].into_iter().flat_map(|w| {
+                        [Dither::None, Dither::Diffusion, Dither::Ordered].map(|d| (w, d))
+                    }) {
+                        let cal = Calibration {
+                            white,
+                            response: response.clone(),
+                            flat: flat.clone(),
+                        };
+                        let fast = Images::quantise(&r, &inside, cal.clone(), dither, true);
+                        let slow = Images::quantise(&r, &inside, cal, dither, false);
+                        let what = format!(
+                            "{response:?} flat {} white {white} {dither:?}",
+                            flat.is_some()
+                        );
+                        assert_eq!(fast.gray8, slow.gray8, "{what}");
+                        assert_eq!(fast.gray16, slow.gray16, "{what}");
+                        assert_eq!(fast.stats, slow.stats, "{what}");
+                        assert_eq!(
+                            (fast.stats.min.to_bits(), fast.stats.max.to_bits()),
+                            (slow.stats.min.to_bits(), slow.stats.max.to_bits()),
+                            "{what}"
+                        );
                     }
-                })
-                .collect()
-        };
-        for response in [
-            Response::Power {
-                gamma: 1.0,
-                floor: 0.0,
-            },
-            Response::Power {
-                gamma: 1.0,
-                floor: 0.05,
-            },
-            Response::Power {
-                gamma: 2.2,
-                floor: 0.0,
-            },
-            Response::Table(Arc::new(table)),
-        ] {
-            let table = matches!(response, Response::Table(_));
-            for flat in [None, Some(Arc::new(flat(!table)))] {
-                for (white, dither) in [1.1, 0.7, 1e-300].into_iter().flat_map(|w| {
-                    [Dither::None, Dither::Diffusion, Dither::Ordered].map(|d| (w, d))
-                }) {
-                    let cal = Calibration {
-                        white,
-                        response: response.clone(),
-                        flat: flat.clone(),
-                    };
-                    let fast = Images::quantise(&r, &inside, cal.clone(), dither, true);
-                    let slow = Images::quantise(&r, &inside, cal, dither, false);
-                    let what = format!(
-                        "{response:?} flat {} white {white} {dither:?}",
-                        flat.is_some()
-                    );
-                    assert_eq!(fast.gray8, slow.gray8, "{what}");
-                    assert_eq!(fast.gray16, slow.gray16, "{what}");
-                    assert_eq!(fast.stats, slow.stats, "{what}");
-                    assert_eq!(
-                        (fast.stats.min.to_bits(), fast.stats.max.to_bits()),
-                        (slow.stats.min.to_bits(), slow.stats.max.to_bits()),
-                        "{what}"
-                    );
                 }
             }
         }

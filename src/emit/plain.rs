@@ -128,100 +128,152 @@ fn round_level(x: f64) -> f64 {
 /// clipping, and `t < 0` never holds where valid: nothing below the floor),
 /// the level is `q` clamped to `[0, 1]`, and gray 8 is the plain level where
 /// `q` is finite. Chunks of [`CHUNK`] pixels, each step a loop over the chunk
-/// with selects and no calls, so the compiler vectorises it.
+/// with selects and no calls, so the compiler vectorises it. The stats assume
+/// every pixel valid (an intensity is a lane's extreme as it is, NaN failing
+/// both comparisons; `q > tol` and `dark` unmasked): with any invalid pixel
+/// they are taken again in order ([`stats_in_order`]); the images mask the
+/// level either way.
 fn linear_uniform(values: &[f64], white: f64) -> Pass {
     let len = values.len();
     let mut gray8 = vec![0u8; len];
     let mut gray16 = vec![0u16; len];
-    let mut lo = [f64::INFINITY; CHUNK];
-    let mut hi = [f64::NEG_INFINITY; CHUNK];
-    let (mut clipped, mut dark, mut invalid) = ([0u64; CHUNK], [0u64; CHUNK], [0u64; CHUNK]);
-    let tol = 1.0 + 1e-12;
-    let whole = len - len % CHUNK;
-    let mut chunk = |vs: &[f64; CHUNK], g8: &mut [u8; CHUNK], g16: &mut [u16; CHUNK]| {
-        for j in 0..CHUNK {
-            let i = vs[j];
-            // `is_valid`, NaN failing both comparisons.
-            let valid = (0.0..f64::INFINITY).contains(&i);
-            let q = i / white;
-            // `q.clamp(0, 1)` where valid (`q` is not below -0 there), else 0.
-            let level = if !valid {
-                0.0
-            } else if q < 1.0 {
-                q
-            } else {
-                1.0
-            };
-            let plain = round_half_up(255.0 * level);
-            // An invalid pixel's level is 0: gray 0 at both depths.
-            g16[j] = round_half_up(65535.0 * level) as u16;
-            g8[j] = if q < f64::INFINITY { plain as u8 } else { 0 };
-            let (l, h) = if valid {
-                (i, i)
-            } else {
-                (f64::INFINITY, f64::NEG_INFINITY)
-            };
-            lo[j] = if l < lo[j] { l } else { lo[j] };
-            hi[j] = if h > hi[j] { h } else { hi[j] };
-            clipped[j] += u64::from(valid & (q > tol));
-            dark[j] += u64::from(valid & (i > 0.0) & (plain == 0));
-            invalid[j] += u64::from(!valid);
-        }
+    let mut acc = Lanes {
+        lo: [f64::INFINITY; CHUNK],
+        hi: [f64::NEG_INFINITY; CHUNK],
+        clipped: [0; CHUNK],
+        dark: [0; CHUNK],
+        valid: [0; CHUNK],
     };
+    let whole = len - len % CHUNK;
     for ((vs, g8), g16) in values[..whole]
         .chunks_exact(CHUNK)
         .zip(gray8[..whole].chunks_exact_mut(CHUNK))
         .zip(gray16[..whole].chunks_exact_mut(CHUNK))
     {
-        chunk(
+        linear_step(
             vs.try_into().expect("a chunk"),
+            white,
             g8.try_into().expect("a chunk"),
             g16.try_into().expect("a chunk"),
+            &mut acc,
         );
     }
     if whole < len {
-        // The last pixels, padded with NaN (invalid: black, no stats), taken
-        // out of the counts below.
+        // The last pixels, padded with NaN (invalid: black, no stats, not
+        // counted valid).
         let rest = len - whole;
         let mut vs = [f64::NAN; CHUNK];
         vs[..rest].copy_from_slice(&values[whole..]);
         let (mut g8, mut g16) = ([0u8; CHUNK], [0u16; CHUNK]);
-        chunk(&vs, &mut g8, &mut g16);
+        linear_step(&vs, white, &mut g8, &mut g16, &mut acc);
         gray8[whole..].copy_from_slice(&g8[..rest]);
         gray16[whole..].copy_from_slice(&g16[..rest]);
     }
-    let pad = (CHUNK - len % CHUNK) % CHUNK;
+    let Lanes {
+        lo,
+        hi,
+        clipped,
+        dark,
+        valid,
+    } = acc;
     let sum = |c: [u64; CHUNK]| c.iter().sum::<u64>() as usize;
-    let (min, max) = settle(values, lo, hi);
+    let invalid = len - sum(valid);
+    let (min, max, clipped, dark) = if invalid == 0 {
+        let (min, max) = settle(values, lo, hi);
+        (min, max, sum(clipped), sum(dark))
+    } else {
+        stats_in_order(values, white)
+    };
     Pass {
         gray8,
         gray16,
         min,
         max,
-        clipped: sum(clipped),
+        clipped,
         flat_clipped: 0,
         below: 0,
-        dark: sum(dark),
-        invalid: sum(invalid) - pad,
+        dark,
+        invalid,
     }
 }
 
+/// [`linear_uniform`]'s extremes and counts per lane.
+struct Lanes {
+    lo: [f64; CHUNK],
+    hi: [f64; CHUNK],
+    clipped: [u64; CHUNK],
+    dark: [u64; CHUNK],
+    valid: [u64; CHUNK],
+}
+
+/// One chunk of [`linear_uniform`]: each step a loop over the chunk, every
+/// choice a select, so the steps run on vector lanes.
+#[inline(always)]
+fn linear_step(
+    vs: &[f64; CHUNK],
+    white: f64,
+    g8: &mut [u8; CHUNK],
+    g16: &mut [u16; CHUNK],
+    acc: &mut Lanes,
+) {
+    let tol = 1.0 + 1e-12;
+    for j in 0..CHUNK {
+        let i = vs[j];
+        let q = i / white;
+        // `is_valid`: `i - i` is 0 exactly where `i` is finite, NaN failing
+        // both comparisons (written so, not as `i < inf`, which the compiler
+        // turns into a test of the bits, one pixel at a time).
+        let ok = (i >= 0.0) & (i - i == 0.0);
+        // `q.clamp(0, 1)` where valid (`q` is not below -0 there), else 0: an
+        // invalid pixel is gray 0 at both depths.
+        let m = if q < 1.0 { q } else { 1.0 };
+        let level = if ok { m } else { 0.0 };
+        let x8 = 255.0 * level;
+        g16[j] = round_half_up(65535.0 * level) as u16;
+        // Light the projector cannot show (`q` infinite) is black.
+        let keep = u32::from(q < f64::INFINITY).wrapping_neg();
+        g8[j] = (round_half_up(x8) & keep) as u8;
+        acc.lo[j] = if i < acc.lo[j] { i } else { acc.lo[j] };
+        acc.hi[j] = if i > acc.hi[j] { i } else { acc.hi[j] };
+        acc.clipped[j] += u64::from(q > tol);
+        // The plain level is 0 exactly below a half.
+        acc.dark[j] += u64::from((i > 0.0) & (x8 < 0.5));
+        acc.valid[j] += u64::from(ok);
+    }
+}
+
+/// [`linear_uniform`]'s extremes and clipped and dark counts pixel by pixel,
+/// as the general pass takes them, for a raster with invalid pixels.
+fn stats_in_order(values: &[f64], white: f64) -> (f64, f64, usize, usize) {
+    let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut clipped, mut dark) = (0, 0);
+    for &i in values {
+        if i.is_finite() && i >= 0.0 {
+            let q = i / white;
+            min = min.min(i);
+            max = max.max(i);
+            clipped += usize::from(q > 1.0 + 1e-12);
+            dark += usize::from(i > 0.0 && round_level(255.0 * q.clamp(0.0, 1.0)) == 0.0);
+        }
+    }
+    (min, max, clipped, dark)
+}
+
 /// Pixels per step of [`linear_uniform`].
-const CHUNK: usize = 8;
+const CHUNK: usize = 4;
 
 /// [`round_level`] as an integer, for `x` in `[0, 65535]` (or -0), without a
-/// conversion (which saturates, and does not vectorise): `x + 2^52 - 2^52` is
-/// `x` rounded to an integer (exactly: the sum's unit is 1), one less where
-/// that rounded up is the integer part, and the fraction left (exact) against a
-/// half, as there (`round_half_up_is_round_level`).
+/// conversion (which saturates, and does not vectorise): `x + 2^52` rounds `x`
+/// to the nearest integer, ties to even, in its low bits (the sum's unit is 1,
+/// and 2^52's own mantissa bits are 0); less 2^52 again that integer (exactly),
+/// whose difference from `x` is exact and a half only at a tie rounded down,
+/// which a half up rounds up (`round_half_up_is_round_level`).
 #[inline(always)]
 fn round_half_up(x: f64) -> u32 {
     const SHIFT: f64 = 4_503_599_627_370_496.0;
-    let r = (x + SHIFT) - SHIFT;
-    let t = if r > x { r - 1.0 } else { r };
-    let up = if x - t >= 0.5 { 1.0 } else { 0.0 };
-    // `t + up` is an integer in `[0, 65536)`: its bits above `2^52` are it.
-    ((t + up + SHIFT).to_bits() - SHIFT.to_bits()) as u32
+    let y = x + SHIFT;
+    let up = x - (y - SHIFT) == 0.5;
+    (y.to_bits() as u32) + u32::from(up)
 }
 
 /// The extremes of the lanes' extremes: those of the pixels in order, as the

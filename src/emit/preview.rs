@@ -57,16 +57,20 @@ pub fn downscale(gray8: &[u8], width: usize, height: usize) -> Vec<u8> {
     if f == 1 {
         return gray8.to_vec();
     }
+    // Per row of boxes: the sums of each box's columns over its rows, a row
+    // of pixels at a time (a box's `f` pixels of a row are one chunk).
     let mut out = Vec::with_capacity(w * h);
-    for j in 0..h {
-        for i in 0..w {
-            let (mut sum, mut n) = (0u32, 0u32);
-            for y in j * f..((j + 1) * f).min(height) {
-                for x in i * f..((i + 1) * f).min(width) {
-                    sum += gray8[y * width + x] as u32;
-                    n += 1;
-                }
+    let mut sums = vec![0u32; w];
+    for rows in gray8.chunks(f * width) {
+        sums.fill(0);
+        for row in rows.chunks(width) {
+            for (s, px) in sums.iter_mut().zip(row.chunks(f)) {
+                *s += px.iter().map(|&g| u32::from(g)).sum::<u32>();
             }
+        }
+        let n_rows = (rows.len() / width) as u32;
+        for (i, &sum) in sums.iter().enumerate() {
+            let n = n_rows * (width.min((i + 1) * f) - i * f) as u32;
             out.push(((sum + n / 2) / n) as u8);
         }
     }
@@ -127,5 +131,31 @@ mod tests {
         let small = downscale(&big, 640, 2);
         assert_eq!(small.len(), 320);
         assert!(small.iter().all(|&v| v == 128));
+    }
+
+    /// Each preview pixel is the rounded mean of its box, edge boxes over the
+    /// pixels they hold (1283 x 805 by 5: a partial column and row of boxes).
+    #[test]
+    fn edge_boxes_average_the_pixels_they_hold() {
+        let (width, height) = (1283, 805);
+        let img: Vec<u8> = (0..width * height)
+            .map(|k| ((k * 7919) % 251) as u8)
+            .collect();
+        let (w, h, f) = size(width, height);
+        assert_eq!((w, h, f), (257, 161, 5));
+        let small = downscale(&img, width, height);
+        assert_eq!(small.len(), w * h);
+        for j in 0..h {
+            for i in 0..w {
+                let (mut sum, mut n) = (0u32, 0u32);
+                for y in j * f..((j + 1) * f).min(height) {
+                    for x in i * f..((i + 1) * f).min(width) {
+                        sum += u32::from(img[y * width + x]);
+                        n += 1;
+                    }
+                }
+                assert_eq!(small[j * w + i], ((sum + n / 2) / n) as u8, "({i}, {j})");
+            }
+        }
     }
 }
