@@ -223,6 +223,7 @@ fn linear_step(
         // `is_valid`: `i - i` is 0 exactly where `i` is finite, NaN failing
         // both comparisons (written so, not as `i < inf`, which the compiler
         // turns into a test of the bits, one pixel at a time).
+        #[allow(clippy::eq_op)] // `i - i` on purpose, as said
         let ok = (i >= 0.0) & (i - i == 0.0);
         // `q.clamp(0, 1)` where valid (`q` is not below -0 there), else 0: an
         // invalid pixel is gray 0 at both depths.
