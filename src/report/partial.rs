@@ -60,6 +60,25 @@ pub struct PartialExpect {
     pub on: String,
 }
 
+impl PartialExpect {
+    /// Expectation `index` of the report, as a part records it.
+    pub fn new(
+        index: usize,
+        text: &str,
+        quantifier: Quantifier,
+        confidence: Option<f64>,
+        on: Judged,
+    ) -> Self {
+        PartialExpect {
+            index,
+            text: text.to_owned(),
+            quantifier: quantifier_text(quantifier),
+            confidence,
+            on: judged_text(on).into(),
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct PartialSample {
     pub robot: usize,
@@ -178,12 +197,9 @@ pub fn section(field: &Field, v: &Verification) -> Option<Partition> {
                     .expects
                     .iter()
                     .enumerate()
-                    .map(|(i, x)| PartialExpect {
-                        index: first_expect[s.block] + i,
-                        text: x.text.clone(),
-                        quantifier: quantifier_text(x.quantifier),
-                        confidence: x.confidence,
-                        on: judged_text(x.on).into(),
+                    .map(|(i, x)| {
+                        let index = first_expect[s.block] + i;
+                        PartialExpect::new(index, &x.text, x.quantifier, x.confidence, x.on)
                     })
                     .collect(),
                 samples: s

@@ -14,8 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use super::json::Json;
 use super::partial::{
-    Merged, Part, PartialExpect, Section, check_set, judged_of, judged_text, quantifier_of,
-    quantifier_text, verdicts,
+    Merged, Part, PartialExpect, Section, check_set, judged_of, quantifier_of, verdicts,
 };
 use crate::resolve::volume::Volume;
 use crate::verify::expect::sample_verdict;
@@ -124,12 +123,8 @@ pub fn section(v: &Volume, blocks: &[VolumeBlock]) -> Option<VolumePartition> {
                 .expects
                 .iter()
                 .enumerate()
-                .map(|(i, x)| PartialExpect {
-                    index: first + i,
-                    text: x.text.clone(),
-                    quantifier: quantifier_text(x.quantifier),
-                    confidence: x.confidence,
-                    on: judged_text(x.on).into(),
+                .map(|(i, x)| {
+                    PartialExpect::new(first + i, &x.text, x.quantifier, x.confidence, x.on)
                 })
                 .collect(),
             samples: s

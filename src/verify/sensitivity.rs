@@ -124,6 +124,17 @@ pub(crate) struct Judging {
     pub on: Judged,
 }
 
+impl Judging {
+    pub fn new(text: &str, quantifier: Quantifier, confidence: Option<f64>, on: Judged) -> Self {
+        Judging {
+            text: text.to_owned(),
+            quantifier,
+            confidence,
+            on,
+        }
+    }
+}
+
 /// Each expectation's tallies on the field and the image (`None` where the
 /// samples did not run) over a block's samples drawn from one population.
 pub(crate) type Tallies = Vec<[Option<Tally>; 2]>;
@@ -272,12 +283,7 @@ pub fn analyse(field: &Field, model: &FieldModel, gray8: &[u8], cal: &Calibratio
         let expects: Vec<Judging> = v
             .expects
             .iter()
-            .map(|e| Judging {
-                text: e.text.clone(),
-                quantifier: e.quantifier,
-                confidence: e.confidence,
-                on: e.on,
-            })
+            .map(|e| Judging::new(&e.text, e.quantifier, e.confidence, e.on))
             .collect();
         blocks.push(BlockSensitivity {
             block: b,

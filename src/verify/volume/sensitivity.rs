@@ -39,12 +39,7 @@ pub fn analyse_volume(
         let expects: Vec<Judging> = v
             .expects
             .iter()
-            .map(|e| Judging {
-                text: e.text.clone(),
-                quantifier: e.quantifier,
-                confidence: e.confidence,
-                on: e.on,
-            })
+            .map(|e| Judging::new(&e.text, e.quantifier, e.confidence, e.on))
             .collect();
         blocks.push(BlockSensitivity {
             block: b,
