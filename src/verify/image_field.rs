@@ -308,14 +308,16 @@ fn bound_over<const M: usize, const E: usize>(
     }))
 }
 
-/// Lines (whole numbers) nearer than this ahead of a probe (pixels) are let through.
+/// Lines (whole numbers) nearer than this ahead of a probe (in grid cells: pixels,
+/// or a volume's voxels) are let through.
 pub const KINK_SKIP: f64 = 2e-4;
-/// A step ends this far (pixels) past the line it is bounded by.
+/// A step ends this far (grid cells) past the line it is bounded by.
 pub const KINK_PAST: f64 = 5e-4;
 
 /// Time for a coordinate `u` moving at `w` to pass [`KINK_PAST`] beyond the next whole
-/// number more than [`KINK_SKIP`] ahead.
-fn next_line(u: f64, w: f64) -> f64 {
+/// number more than [`KINK_SKIP`] ahead: the kink bound of the image's robots, and
+/// of the slices' (`verify::volume::kinks`, one plane per coordinate).
+pub(crate) fn next_line(u: f64, w: f64) -> f64 {
     let dist = if w > 0.0 {
         floor(u + KINK_SKIP) + 1.0 - u
     } else if w < 0.0 {

@@ -15,12 +15,7 @@ use ode::dopri::{Method, Options, StepBound};
 use super::robot::{Kind3, Model3, across};
 use super::voxels::lattice;
 use crate::resolve::volume::{Vec3, Volume};
-
-/// Planes nearer than this ahead of a sensor (voxels) are let through: a step that
-/// ended just short of one straddles it by no more.
-pub const KINK_SKIP: f64 = 2e-4;
-/// A step ends this far (voxels) past the plane it is bounded by.
-pub const KINK_PAST: f64 = 5e-4;
+use crate::verify::image_field::next_line;
 
 /// The tolerance of the slices' finite robots, stepping from kink to kink with
 /// Bogacki–Shampine 3(2), as the 2D image's point motors do
@@ -77,7 +72,7 @@ pub fn kink_bound(vol: &Volume, model: &Model3) -> StepBound {
                 // Continuous voxel coordinate (centres on whole numbers); its sign
                 // does not matter for the planes' spacing.
                 let u = (q[a] - origin[a]) / voxel;
-                tau = tau.min(next_plane(u, w[a] / voxel));
+                tau = tau.min(next_line(u, w[a] / voxel));
             }
         };
         match delta {
@@ -99,28 +94,4 @@ pub fn kink_bound(vol: &Volume, model: &Model3) -> StepBound {
         }
         tau
     }))
-}
-
-/// Time for a coordinate `u` moving at `w` to pass [`KINK_PAST`] beyond the next
-/// whole number more than [`KINK_SKIP`] ahead.
-fn next_plane(u: f64, w: f64) -> f64 {
-    let dist = if w > 0.0 {
-        floor(u + KINK_SKIP) + 1.0 - u
-    } else if w < 0.0 {
-        u - (-floor(-(u - KINK_SKIP)) - 1.0)
-    } else {
-        return f64::INFINITY;
-    };
-    (dist + KINK_PAST) / w.abs()
-}
-
-/// `x.floor()` by truncation, without libm's call where the target has no
-/// rounding instruction (every `|x| < 2^52`; libm beyond).
-fn floor(x: f64) -> f64 {
-    if x.abs() < 4.0e15 {
-        let t = x as i64 as f64;
-        if t > x { t - 1.0 } else { t }
-    } else {
-        x.floor()
-    }
 }
