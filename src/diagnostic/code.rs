@@ -200,6 +200,8 @@ codes! {
     TooManyRobots => "stm::range::too-many-robots",
     /// A grid does not hold the stated number of robots.
     GridCount => "stm::range::grid",
+    /// A grid puts several robots along an axis the corners share: they coincide.
+    GridFlat => "stm::range::grid-flat",
     /// A robot's duration is not positive.
     DurationNotPositive => "stm::range::duration",
     /// A fraction of robots is outside 0 … 100 %.

@@ -78,4 +78,46 @@ impl Resolver<'_> {
         }
         Some(counts.iter().map(|&(n, _)| n as usize).collect())
     }
+
+    /// A count above one along an axis the corners share would start that many
+    /// robots at one point, judged as if they were different (`stm::range::grid-flat`).
+    pub(super) fn grid_spans<const D: usize>(
+        &mut self,
+        counts: &[(u64, Span)],
+        axes: &[usize],
+        a: [f64; D],
+        b: [f64; D],
+        corners: Span,
+    ) -> Option<()> {
+        const NAMES: [&str; 3] = ["x", "y", "z"];
+        let flat = counts
+            .iter()
+            .zip(axes)
+            .find(|&(&(n, _), &ax)| n > 1 && a[ax] == b[ax]);
+        let Some((&(n, span), &ax)) = flat else {
+            return Some(());
+        };
+        // In a field, `grid 5 x 1` along a shared x means `grid 1 x 5`.
+        let swap = match counts {
+            [(m, _), (1, _)] | [(1, _), (m, _)] if D == 2 && *m == n => {
+                let other = if ax == 0 { "1 x " } else { "" };
+                let other = format!("{other}{n}{}", if ax == 0 { "" } else { " x 1" });
+                format!(", or `grid {other}`")
+            }
+            _ => String::new(),
+        };
+        self.diags.push(
+            Diagnostic::error(
+                Code::GridFlat,
+                format!("{n} robots along {} where the corners have the same {}: they would start on top of one another", NAMES[ax], NAMES[ax]),
+            )
+            .label(span, format!("{n} along {}", NAMES[ax]))
+            .secondary(corners, format!("equal {}", NAMES[ax]))
+            .help(format!(
+                "give the corners different {} coordinates; for a line of robots write `robots {n} from … to …`{swap}",
+                NAMES[ax]
+            )),
+        );
+        None
+    }
 }

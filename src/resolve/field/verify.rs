@@ -213,7 +213,9 @@ impl Resolver<'_> {
                 let b = self.point(cx, to, "the grid's corner");
                 let (a, b) = (a?, b?);
                 let n = self.grid_counts(r, &[*nx, *ny], count)?;
-                grid_points([a.0, a.1], [b.0, b.1], &n, &[0, 1])
+                let (a, b) = ([a.0, a.1], [b.0, b.1]);
+                self.grid_spans(&[*nx, *ny], &[0, 1], a, b, from.span.to(to.span))?;
+                grid_points(a, b, &n, &[0, 1])
                     .into_iter()
                     .map(|[x, y]| (x, y))
                     .collect()

@@ -613,6 +613,8 @@ impl Resolver<'_> {
                 let grid = match nz {
                     Some(nz) => {
                         let n = self.grid_counts(r, &[*nx, *ny, *nz], count)?;
+                        let corners = from.span.to(to.span);
+                        self.grid_spans(&[*nx, *ny, *nz], &[0, 1, 2], a, b, corners)?;
                         grid_points(a, b, &n, &[0, 1, 2])
                     }
                     None => {
@@ -628,6 +630,7 @@ impl Resolver<'_> {
                             return None;
                         };
                         let n = self.grid_counts(r, &[*nx, *ny], count)?;
+                        self.grid_spans(&[*nx, *ny], &axes, a, b, from.span.to(to.span))?;
                         grid_points(a, b, &n, &axes)
                     }
                 };
