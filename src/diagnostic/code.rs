@@ -396,6 +396,8 @@ codes! {
     FrameRateUnit => "stm::time::rate-unit",
     /// A phase without `for` that is not the last, or inside a cycle.
     PhaseWithoutDuration => "stm::time::open-phase",
+    /// A region's phase with `for`: its timing is the field's phase's.
+    RegionPhaseFor => "stm::time::region-phase-for",
     /// Two phases of the same name (or a region giving one phase twice).
     DuplicatePhase => "stm::time::duplicate-phase",
     /// A region's `phase NAME` names no phase of the field.

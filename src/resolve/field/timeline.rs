@@ -477,7 +477,23 @@ impl Resolver<'_> {
                     seq.failed = true;
                     continue;
                 }
-                let Some(k) = seq.phases.iter().position(|p| p.name == def.name.name) else {
+                let known = seq.phases.iter().position(|p| p.name == def.name.name);
+                if let Some(d) = &def.duration {
+                    let mut e = Diagnostic::error(
+                        Code::RegionPhaseFor,
+                        "a region's phase has no duration of its own",
+                    )
+                    .label(d.span, "in a region");
+                    if let Some(k) = known {
+                        e = e.secondary(seq.phases[k].span, "the field's phase sets when it plays");
+                    }
+                    self.diags.push(e.help(format!(
+                        "timing is declared once, at the field level: give `for` to the field's `phase {} …` and write `phase {} {{ … }}` here",
+                        def.name.name, def.name.name
+                    )));
+                    seq.failed = true;
+                }
+                let Some(k) = known else {
                     let names: Vec<&str> = seq.phases.iter().map(|p| p.name.as_str()).collect();
                     let mut d = Diagnostic::error(
                         Code::UnknownPhase,
