@@ -242,6 +242,7 @@ pub fn build_field_observed(
     timings.verify = clock.elapsed().as_secs_f64();
     let mut warnings = warnings;
     warnings.extend(integration_warnings(field, &verification));
+    warnings.extend(law_warnings(field.span, "field", &verification.laws));
     let report = Report::new(
         field,
         images.stats.clone(),
@@ -320,6 +321,33 @@ pub(crate) fn cost_diagnostic(
 }
 
 /// A warning for each robot whose integration failed, naming it.
+/// Stated laws the simulated robots break (`stm::law::broken`): the law or the
+/// design is wrong, or the robot model departs from the law's ideal robot.
+pub(crate) fn law_warnings(span: Span, what: &str, laws: &[verify::Law]) -> Vec<Diagnostic> {
+    verify::laws::broken(laws)
+        .into_iter()
+        .map(|b| {
+            Diagnostic::warning(
+                Code::LawBroken,
+                format!(
+                    "robots break the law `{}`: {} of {} rows off by more than {} % (up to {})",
+                    b.law,
+                    b.off,
+                    b.rows,
+                    verify::laws::BROKEN * 100.0,
+                    if b.worst.is_finite() {
+                        format!("{:.1} %", b.worst * 100.0)
+                    } else {
+                        "not a number".into()
+                    }
+                ),
+            )
+            .label(span, format!("the laws table of this {what}"))
+            .help("the table compares robots on the analytic field with the metric's `law`; if the law is right, the design or the robot departs from it (finite-width robots differ from a law of rays as (width / R)^2: `model geodesic` tests the law itself)")
+        })
+        .collect()
+}
+
 fn integration_warnings(field: &Field, v: &Verification) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     for r in &v.robots {

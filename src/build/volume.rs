@@ -171,9 +171,10 @@ pub fn build_volume(program: &Program, v: &Volume) -> Result<BuiltVolume, Vec<Di
             );
         }
     }
-    let texts = warnings.iter().map(|d| d.message.clone()).collect();
     let k = v.robot.speed_um_per_s / slices.white;
     let laws = crate::verify::volume::laws::laws(program, v, &model, &blocks, k);
+    warnings.extend(super::law_warnings(v.span, "volume", &laws));
+    let texts = warnings.iter().map(|d| d.message.clone()).collect();
     let report = VolumeReport::new(v, &slices, joints, blocks, laws, texts);
     Ok(BuiltVolume {
         name: v.name.clone(),

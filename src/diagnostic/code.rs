@@ -162,6 +162,8 @@ codes! {
     LawDimension => "stm::law::dimension",
     /// A `period across` law about a metric that is not a profile along that axis.
     LawProfile => "stm::law::profile",
+    /// Simulated robots depart from a stated law by more than 10 %.
+    LawBroken => "stm::law::broken",
 
     // Ranges
     /// A frame side is less than 1 pixel.

@@ -38,6 +38,50 @@ impl Law {
     }
 }
 
+/// How far a row may depart from its law before the build warns: well above what
+/// finite-width robots and the integrator give in the examples (at most 3 %),
+/// far below a law that does not hold (a wrong `converges` is off by 100 %).
+pub const BROKEN: f64 = 0.1;
+
+/// A stated law that robots break: its rows, and how many are off by more than
+/// [`BROKEN`], the worst relative error.
+pub struct Broken {
+    pub law: String,
+    pub rows: usize,
+    pub off: usize,
+    pub worst: f64,
+}
+
+/// The laws of `law` items (not Bouguer's invariant, which no program states and
+/// which is near zero for robots aimed at the centre) that some robot breaks, in
+/// the table's order.
+pub fn broken(laws: &[Law]) -> Vec<Broken> {
+    let mut out: Vec<Broken> = Vec::new();
+    for l in laws.iter().filter(|l| !l.law.contains("Bouguer")) {
+        let i = match out.iter().position(|b| b.law == l.law) {
+            Some(i) => i,
+            None => {
+                out.push(Broken {
+                    law: l.law.clone(),
+                    rows: 0,
+                    off: 0,
+                    worst: 0.0,
+                });
+                out.len() - 1
+            }
+        };
+        let b = &mut out[i];
+        b.rows += 1;
+        // NaN is off too.
+        if l.rel_err.is_nan() || l.rel_err > BROKEN {
+            b.off += 1;
+            b.worst = b.worst.max(l.rel_err);
+        }
+    }
+    out.retain(|b| b.off > 0);
+    out
+}
+
 /// Bouguer's invariant `n(r) r sin(psi)` about `c` at a pose.
 fn bouguer(model: &FieldModel, c: [f64; 2], x: f64, y: f64, heading: f64) -> f64 {
     let n = model.index([x, y]);
