@@ -12,6 +12,8 @@ use stmc::diagnostic::Diagnostic;
 use stmc::resolve::{self, SearchPath};
 use stmc::source::Sources;
 
+#[path = "cli/merge.rs"]
+mod merge;
 #[path = "cli/watch.rs"]
 mod watch;
 
@@ -109,15 +111,21 @@ enum Command {
         #[arg(long, value_name = "K/N", requires = "out")]
         partition: Option<String>,
     },
-    /// Combine the partial reports of one field or volume (`stmc test --partition
-    /// K/N`, all N of them) into the JSON and Markdown reports the unsharded run
+    /// Combine partial reports (`stmc test --partition K/N`, all N parts of each
+    /// field or volume) into the JSON and Markdown reports the unsharded run
     /// writes, byte for byte (not the paths picture: partial reports carry no
-    /// paths); judge its expectations like `stmc test` (exit 1 if any failed).
+    /// paths); judge their expectations like `stmc test` (exit 1 if any failed).
+    #[command(
+        after_help = "Examples:\n  stmc merge out parts/                        every field's parts in parts/ into out/NAME.report.json\n  stmc merge out/maze.report.json parts/maze.report.part-*-of-8.json   one field's parts into one file"
+    )]
     Merge {
-        /// The report to write (e.g. out/NAME.report.json; the Markdown goes next to
-        /// it, out/NAME.report.md)
+        /// Where to write: a report file (ending in .json; the Markdown goes next to
+        /// it, e.g. out/NAME.report.md) for one field's parts, or a folder (anything
+        /// else), which gets NAME.report.json and NAME.report.md for each field
+        /// or volume, grouped by the NAME in the parts' file names
         out: PathBuf,
-        /// The partial reports, in any order
+        /// The partial reports, in any order, or folders holding them (every
+        /// NAME.report.part-K-of-N.json in a folder)
         #[arg(required = true)]
         parts: Vec<PathBuf>,
     },
@@ -206,7 +214,7 @@ fn main() -> ExitCode {
             };
             test(&paths, out.as_deref(), timings, Run { seed, partition })
         }
-        Command::Merge { out, parts } => merge(&out, &parts),
+        Command::Merge { out, parts } => merge::merge(&out, &parts),
         Command::Fmt { paths, check } => fmt(&paths, check),
         Command::Lsp => match stmc::lsp::serve_stdio() {
             Ok(()) => ExitCode::SUCCESS,
@@ -398,70 +406,6 @@ fn parse_partition(text: &str) -> Result<[u64; 2], Diagnostic> {
         return Err(bad(&format!("part {k} of {n} does not exist")));
     }
     Ok([k, n])
-}
-
-/// The Markdown report next to the JSON report `name`: `NAME.report.md` for
-/// `NAME.report.json` (as a build names them), else `.json` replaced by (or `.md`
-/// added to) the name.
-fn markdown_name(name: &str) -> String {
-    match name.strip_suffix(".json") {
-        Some(stem) => format!("{stem}.md"),
-        None => format!("{name}.md"),
-    }
-}
-
-/// `stmc merge OUT PARTS…`: the JSON report at OUT and the Markdown report next to
-/// it. Not the paths picture: partial reports carry each sample's outcome, not its
-/// path.
-fn merge(out: &std::path::Path, parts: &[PathBuf]) -> ExitCode {
-    let mut texts = Vec::new();
-    for p in parts {
-        match std::fs::read_to_string(p) {
-            Ok(t) => texts.push((p.display().to_string(), t)),
-            Err(e) => {
-                eprintln!("error: cannot read {}: {e}", p.display());
-                return ExitCode::from(2);
-            }
-        }
-    }
-    let merged = match stmc::report::partial::merge(&texts) {
-        Ok(m) => m,
-        Err(e) => {
-            eprintln!("error: cannot merge: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let dir = out
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(std::path::Path::new("."));
-    let Some(name) = out.file_name() else {
-        eprintln!("error: {} is not a file name", out.display());
-        return ExitCode::from(2);
-    };
-    let name = name.to_string_lossy().into_owned();
-    let set = [
-        (markdown_name(&name), merged.markdown.into_bytes()),
-        (name, merged.json.into_bytes()),
-    ];
-    if let Err(e) = stmc::build::files::write_set(dir, &set) {
-        eprintln!("error: cannot write {}: {e}", out.display());
-        return ExitCode::from(2);
-    }
-    let mut failed = 0;
-    for (text, passed, detail) in &merged.expectations {
-        println!(
-            "{} {}: {text} ({detail})",
-            if *passed { "PASS" } else { "FAIL" },
-            merged.field
-        );
-        failed += usize::from(!passed);
-    }
-    println!(
-        "{} passed, {failed} failed",
-        merged.expectations.len() - failed
-    );
-    ExitCode::from(u8::from(failed > 0))
 }
 
 /// What did not build: the program, the field (if it got that far), and how many errors.

@@ -128,3 +128,93 @@ fn partial_reports_merge_into_the_whole_run_and_seeds_change_the_draws() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_folder_of_parts_merges_into_a_folder_of_reports() {
+    // Two fields and a volume, 2 parts each, merged from their folder in one call.
+    let dir = scratch("merge-folder");
+    let prog = dir.join("sweep.stm");
+    let two = PROGRAM.to_string()
+        + &PROGRAM.replace("field sweep", "field other")
+        + "volume ball {
+  box 2 mm x 2 mm x 2 mm
+  voxel 50 um
+  robot width 20 um, speed 20 um/s
+  rally at (0, 0, 0) mm
+  verify {
+    robot at (0.5, 0.2, 0.1) mm heading 200 deg for 400 s
+    vary heading 10 deg
+    samples 5
+    expect at least 50 % arrive within 50 um
+  }
+}
+";
+    std::fs::write(&prog, two).unwrap();
+    let (p, whole) = (dir.join("parts"), dir.join("whole"));
+    for k in ["1/2", "2/2"] {
+        let (code, _, err) = stmc(&[
+            "test",
+            "--partition",
+            k,
+            "-o",
+            p.to_str().unwrap(),
+            prog.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+    }
+    let (code, out, err) = stmc(&[
+        "test",
+        "-o",
+        whole.to_str().unwrap(),
+        prog.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let merged = dir.join("merged");
+    let (code, mout, err) = stmc(&["merge", merged.to_str().unwrap(), p.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    for name in ["sweep", "other", "ball"] {
+        for ext in ["report.json", "report.md"] {
+            let f = format!("{name}.{ext}");
+            assert_eq!(
+                std::fs::read(merged.join(&f)).unwrap(),
+                std::fs::read(whole.join(&f)).unwrap(),
+                "{f}"
+            );
+        }
+    }
+    // Every verdict line of the whole run, and the same total.
+    for line in out
+        .lines()
+        .filter(|l| l.starts_with("PASS") || l.starts_with("FAIL"))
+    {
+        let (_, rest) = line.split_once(' ').unwrap();
+        let rest = rest.split_once(": ").unwrap().1;
+        assert!(mout.contains(rest), "{mout}\n{line}");
+    }
+    assert!(mout.ends_with("3 passed, 0 failed\n"), "{mout}");
+    // Several fields' parts into one file: refused, nothing written.
+    let one = dir.join("one.report.json");
+    let (code, _, err) = stmc(&["merge", one.to_str().unwrap(), p.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("the parts are of 3 fields or volumes (`ball`, `other`, `sweep`)"),
+        "{err}"
+    );
+    assert!(!one.exists());
+    // A folder without parts, and a group that cannot merge: nothing is written.
+    std::fs::create_dir_all(dir.join("empty")).unwrap();
+    let m2 = dir.join("m2");
+    let (code, _, err) = stmc(&[
+        "merge",
+        m2.to_str().unwrap(),
+        dir.join("empty").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("holds no partial reports"), "{err}");
+    std::fs::remove_file(p.join("other.report.part-2-of-2.json")).unwrap();
+    let (code, _, err) = stmc(&["merge", m2.to_str().unwrap(), p.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("part 2/2 is missing"), "{err}");
+    assert!(!m2.exists(), "no report of the other fields either");
+    std::fs::remove_dir_all(&dir).ok();
+}
