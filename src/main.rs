@@ -79,7 +79,8 @@ enum Command {
         /// Draw other samples: mixed into every sample's random stream (`samples N`)
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// For each expectation of a block with `samples` (fields and volumes): the
+        /// For each expectation of a block with `samples` (static fields and volumes; not
+        /// yet fields that vary in time, which are skipped with a warning): the
         /// success fraction with only one quantity varied, and each quantity's
         /// tolerance (the largest spread that still holds); printed and written to
         /// NAME.sensitivity.json. Costly: reruns the samples about ten times per
@@ -752,7 +753,15 @@ fn build(
         timings,
         run,
         |_, field, built, wrote| {
-            if sensitivity {
+            // The analysis reruns samples on one static image: a field in time
+            // would be judged on its first frame alone, so it is not analysed.
+            let sampled = field.verifies.iter().any(|v| v.samples.is_some());
+            if sensitivity && built.sequence.is_some() && sampled {
+                eprintln!(
+                    "warning: --sensitivity does not analyse fields that vary in time yet: `{}` skipped (no {}.sensitivity.json)",
+                    field.name, field.name
+                );
+            } else if sensitivity {
                 let s = stmc::verify::sensitivity::analyse(
                     field,
                     &built.model,

@@ -218,3 +218,48 @@ fn a_folder_of_parts_merges_into_a_folder_of_reports() {
     assert!(!m2.exists(), "no report of the other fields either");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn sensitivity_skips_a_field_in_time_rather_than_judging_its_first_frame() {
+    // The analysis reruns samples on one static image; a relay judged on its first
+    // phase alone would say every sample fails.
+    let dir = scratch("sensitivity-time");
+    let prog = dir.join("relay.stm");
+    std::fs::write(
+        &prog,
+        "use lenses
+field relay {
+  frame 3 mm x 2 mm
+  robot width 20 um, speed 20 um/s
+  phase gather for 300 s { rally at (-1 mm, 0) }
+  phase deliver { rally at (1 mm, 0) }
+  verify {
+    robot at (-1.4 mm, 0.1 mm) heading 0 deg for 1200 s
+    vary heading 5 deg
+    samples 4
+    expect at least 50 % visit (-1 mm, 0) within 50 um then visit (1 mm, 0) within 50 um
+  }
+}
+",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, stdout, err) = stmc(&[
+        "build",
+        "--sensitivity",
+        "-o",
+        out.to_str().unwrap(),
+        prog.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains(
+            "--sensitivity does not analyse fields that vary in time yet: `relay` skipped"
+        ),
+        "{err}"
+    );
+    assert!(!stdout.contains("fails even without spread"), "{stdout}");
+    assert!(!out.join("relay.sensitivity.json").exists());
+    assert!(out.join("relay.report.json").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
