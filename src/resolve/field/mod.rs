@@ -227,8 +227,11 @@ impl Resolver<'_> {
                     }
                 }
                 FieldStmt::Verify(_) => {}
-                // The grammar admits these only in volumes.
-                FieldStmt::Box { .. } | FieldStmt::Voxel { .. } => {}
+                FieldStmt::Box { span, .. } | FieldStmt::Voxel { span, .. } => self.diags.push(
+                    Diagnostic::error(Code::VolumeOnly, "a field has no box or voxels")
+                        .label(*span, "a volume's statement")
+                        .help("a field's size is `frame W x H px` of `pixel Q`; for a 3D field write `volume NAME { box … voxel … }`"),
+                ),
             }
         }
         let sequence = self.timeline(m, &cx, &time, &lens_names, &mut field);

@@ -27,6 +27,13 @@ fn not_in_volume(span: Span, what: &str, help: &str) -> Diagnostic {
         .help(help.to_string())
 }
 
+/// A phase, fade, cycle or frame rate in a volume.
+fn in_time(span: Span) -> Diagnostic {
+    Diagnostic::error(Code::TimeInVolume, "a volume does not vary in time")
+        .label(span, "in a volume")
+        .help("phases, fades and frames are for 2D fields; a volume is one static field")
+}
+
 /// Local axes for a placement: z along `axis`; x the volume's +x made
 /// perpendicular to it (+y if the axis is along x), then turned by `rotation`.
 pub fn local_frame(axis: Vec3, rotation: f64) -> [Vec3; 3] {
@@ -175,23 +182,36 @@ impl Resolver<'_> {
                         vol.placements.push(pl);
                     }
                 }
-                FieldStmt::Frame { span, .. }
-                | FieldStmt::Pixel { span, .. }
-                | FieldStmt::Projector { span, .. }
-                | FieldStmt::Region(ast::RegionDef { span, .. }) => self.diags.push(not_in_volume(
+                FieldStmt::Frame { span, .. } => self.diags.push(not_in_volume(
                     *span,
-                    "frame, pixel, projector or region",
-                    "see `box` and `voxel`",
+                    "`frame`",
+                    "a volume's size is `box W x D x H` (lengths along x, y, z)",
                 )),
-                // The grammar admits these only in fields.
-                FieldStmt::Phase(ast::PhaseDef { span, .. })
-                | FieldStmt::Fade { span, .. }
-                | FieldStmt::Cycle { span, .. }
-                | FieldStmt::Frames { span, .. } => self.diags.push(
-                    Diagnostic::error(Code::TimeInVolume, "a volume does not vary in time")
-                        .label(*span, "in a volume")
-                        .help("phases, fades and frames are for 2D fields"),
-                ),
+                FieldStmt::Pixel { span, .. } => self.diags.push(not_in_volume(
+                    *span,
+                    "`pixel`",
+                    "a volume's grid is `voxel SIZE`, the edge of a cubic voxel",
+                )),
+                FieldStmt::Projector { span, .. } => self.diags.push(not_in_volume(
+                    *span,
+                    "`projector`",
+                    "a volume is written as 16-bit slices of its intensity, for whatever realises it; a projector's calibration is a field's",
+                )),
+                FieldStmt::Region(r) => self.diags.push(not_in_volume(
+                    r.name.span,
+                    "regions",
+                    "a region's conformal map is 2D: in a volume place lenses and whole-volume behaviours",
+                )),
+                FieldStmt::Phase(ast::PhaseDef { name, .. }) => self.diags.push(in_time(name.span)),
+                FieldStmt::Fade { span, .. } | FieldStmt::Frames { span, .. } => {
+                    self.diags.push(in_time(*span))
+                }
+                // The keyword: a cycle's span runs over its phases.
+                FieldStmt::Cycle { span, .. } => self.diags.push(in_time(Span::new(
+                    span.file,
+                    span.lo as usize,
+                    (span.lo as usize + "cycle".len()).min(span.hi as usize),
+                ))),
             }
         }
         let side = vol.size_vox.map(|n| f64::from(n) * voxel);
