@@ -146,7 +146,8 @@ fn partitioned_volumes_merge_into_the_whole_run_and_their_failures_surface() {
         let got: Vec<&str> = mout.lines().filter(|l| !l.contains("passed")).collect();
         assert_eq!(got, want, "{name}");
     }
-    // A volume's parts and a field's do not mix.
+    // A volume's parts and a field's do not mix: by their file names they are two
+    // groups, which one report file cannot hold ...
     let (code, _, err) = stmc(&[
         "merge",
         s(&dir.join("mix.json")),
@@ -154,7 +155,15 @@ fn partitioned_volumes_merge_into_the_whole_run_and_their_failures_surface() {
         s(&parts.join("sweep.report.part-2-of-3.json")),
     ]);
     assert_eq!(code, 2);
+    assert!(err.contains("the parts are of 2 fields or volumes"), "{err}");
+    // ... and renamed into one group, the merge itself refuses them.
+    let (a, b) = (dir.join("a.json"), dir.join("b.json"));
+    std::fs::copy(parts.join("vpass.report.part-1-of-3.json"), &a).unwrap();
+    std::fs::copy(parts.join("sweep.report.part-2-of-3.json"), &b).unwrap();
+    let (code, _, err) = stmc(&["merge", s(&dir.join("mix.json")), s(&a), s(&b)]);
+    assert_eq!(code, 2);
     assert!(err.contains("a volume's partial report"), "{err}");
+    assert!(!dir.join("mix.json").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
 
