@@ -2,14 +2,15 @@
 //! compute, from the 40-vertex maze (in units and in mm) to a 300-gon:
 //! prevertices, accuracy figures, f, f' and f'' over a grid of the virtual
 //! domain and some inverses; each map built by `ScMap::new` and by
-//! `ScMap::with_progress`. A change meant to keep the maps' bits must keep
+//! `ScMap::with_progress`; then the inverse over a pixel grid on the polygon's
+//! bounding box (continuation, as a raster is sampled). A change meant to keep the maps' bits must keep
 //! every line: `cargo run --release -p sc --example fingerprint`, before and
 //! after (and with `RAYON_NUM_THREADS=1` and `4`).
 
 #[path = "../tests/common/polygons.rs"]
 mod polygons;
 
-use sc::{Complex64 as C, MapKind, ScMap};
+use sc::{Complex64 as C, Grid, MapKind, ScMap};
 
 /// FNV-1a over the bits of complex values.
 struct Fnv(u64);
@@ -59,6 +60,33 @@ fn fingerprint(map: &ScMap, lo: C, hi: C) -> u64 {
     h.0
 }
 
+/// The inverse by continuation over a 240-pixel-wide grid on the polygon's
+/// bounding box, in bands of 16 rows (as `emit::raster` samples a frame).
+fn grid_fingerprint(map: &ScMap, poly: &[C]) -> u64 {
+    let (mut lo, mut hi) = (poly[0], poly[0]);
+    for z in poly {
+        lo = C::new(lo.re.min(z.re), lo.im.min(z.im));
+        hi = C::new(hi.re.max(z.re), hi.im.max(z.im));
+    }
+    let width = 240;
+    let pixel = (hi.re - lo.re) / width as f64;
+    let height = ((hi.im - lo.im) / pixel).ceil() as usize;
+    let grid = Grid {
+        x0: lo.re,
+        y1: hi.im,
+        pixel,
+        width,
+        height,
+    };
+    let mut h = Fnv(0xcbf2_9ce4_8422_2325);
+    for j0 in (0..height).step_by(16) {
+        for w in map.inverse_grid_rows(&grid, j0..(j0 + 16).min(height)) {
+            h.push(w.unwrap_or(C::new(f64::NAN, 0.0)));
+        }
+    }
+    h.0
+}
+
 fn main() {
     let (maze, nr) = polygons::serpentine(19, 9.0);
     let maze_mm: Vec<C> = maze.iter().map(|z| z * 1000.0).collect();
@@ -93,10 +121,11 @@ fn main() {
         let map = ScMap::new(poly, kind, 1e-10).expect("maps");
         let with = ScMap::with_progress(poly, kind, 1e-10, &|_| {}).expect("maps");
         println!(
-            "{} vertices, {kind}: {:016x} {:016x}",
+            "{} vertices, {kind}: {:016x} {:016x}, grid {:016x}",
             poly.len(),
             fingerprint(&map, lo, hi),
-            fingerprint(&with, lo, hi)
+            fingerprint(&with, lo, hi),
+            grid_fingerprint(&map, poly)
         );
     }
 }
