@@ -55,23 +55,34 @@ pub fn region_coords(
     model
         .regions
         .iter()
-        .map(|region| inverse_over_pixels(field, region))
+        .map(|region| coords_only(&inverse_over_pixels(field, region)))
         .collect()
 }
 
-/// One region's map inverted at every pixel centre, in bands of rows on all cores.
-fn inverse_over_pixels(
-    field: &Field,
-    region: &crate::place::RegionModel,
-) -> Vec<Option<num_complex::Complex64>> {
+/// A pixel's virtual coordinate and the map's derivative there.
+type WithDerivative = Option<(num_complex::Complex64, num_complex::Complex64)>;
+
+/// One region's map inverted at every pixel centre, in bands of rows on all
+/// cores, with `f'(w)` (the bits of `map.derivative(w)`, mostly from Newton's
+/// last evaluation: one evaluation of the map per pixel fewer).
+fn inverse_over_pixels(field: &Field, region: &crate::place::RegionModel) -> Vec<WithDerivative> {
     let h = field.height_px as usize;
     let grid = field.pixel_grid();
     let bands: Vec<usize> = (0..h).step_by(BAND).collect();
     bands
         .par_iter()
-        .map(|&j0| region.map.inverse_grid_rows(&grid, j0..(j0 + BAND).min(h)))
+        .map(|&j0| {
+            region
+                .map
+                .inverse_grid_rows_with_derivative(&grid, j0..(j0 + BAND).min(h))
+        })
         .collect::<Vec<_>>()
         .concat()
+}
+
+/// The coordinates of [`inverse_over_pixels`] alone.
+fn coords_only(v: &[WithDerivative]) -> Vec<Option<num_complex::Complex64>> {
+    v.iter().map(|p| p.map(|(w, _)| w)).collect()
 }
 
 /// [`sample_model`] with each region's virtual coordinates given
@@ -107,28 +118,35 @@ pub fn sample_model_on(
             .as_ref()
             .and_then(|(f, a)| Some((f.regions.get(k)?, *a)));
         // Given coordinates are read in place; only computed ones are returned.
-        let computed = coords.is_none().then(|| inverse_over_pixels(field, region));
-        let ws: &[Option<num_complex::Complex64>] = match (coords, &computed) {
-            (Some(c), _) => &c[k],
-            (None, Some(v)) => v,
-            (None, None) => &[],
+        // Computed ones come with f' (`intensity_with`: the bits of `intensity_at`).
+        let put = |(v, ins): (&mut f64, &mut bool), wz: num_complex::Complex64, fp| {
+            let own = match fp {
+                Some(fp) => region.intensity_with(wz, fp),
+                None => region.intensity_at(wz),
+            };
+            *v = match from {
+                Some((f, a)) => (1.0 - a) * f.intensity_at(wz) + a * own,
+                None => own,
+            };
+            *ins = true;
         };
-        values
-            .par_iter_mut()
-            .zip(inside.par_iter_mut())
-            .zip(ws.par_iter())
-            .for_each(|((v, ins), wz)| {
+        let pixels = values.par_iter_mut().zip(inside.par_iter_mut());
+        match coords {
+            Some(c) => pixels.zip(c[k].par_iter()).for_each(|(px, wz)| {
                 if let Some(wz) = wz {
-                    *v = match from {
-                        Some((f, a)) => {
-                            (1.0 - a) * f.intensity_at(*wz) + a * region.intensity_at(*wz)
-                        }
-                        None => region.intensity_at(*wz),
-                    };
-                    *ins = true;
+                    put(px, *wz, None);
                 }
-            });
-        maps.extend(computed);
+            }),
+            None => {
+                let computed = inverse_over_pixels(field, region);
+                pixels.zip(computed.par_iter()).for_each(|(px, wd)| {
+                    if let Some((wz, fp)) = wd {
+                        put(px, *wz, Some(*fp));
+                    }
+                });
+                maps.push(coords_only(&computed));
+            }
+        }
     }
     (
         Raster {

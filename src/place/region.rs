@@ -126,7 +126,12 @@ impl RegionModel {
 
     /// Physical intensity at a point whose virtual image is `w`.
     pub fn intensity_at(&self, w: C) -> f64 {
-        self.virtual_intensity([w.re, w.im]) * self.map.derivative(w).norm()
+        self.intensity_with(w, self.map.derivative(w))
+    }
+
+    /// [`RegionModel::intensity_at`] given `f'(w)` (as a grid inverse returns it).
+    pub fn intensity_with(&self, w: C, fp: C) -> f64 {
+        self.virtual_intensity([w.re, w.im]) * fp.norm()
     }
 
     /// Physical intensity and its gradient at `p` (inside), through `w(z)`.

@@ -186,6 +186,83 @@ pub fn anchors(fwd: &Forward) -> Anchors {
     Anchors::new(anchors.into_par_iter().map(|w| (w, fwd.eval(w))).collect())
 }
 
+/// A length scale in w below which the map is nearly linear at w, from w's
+/// distance to the nearest prevertex.
+#[inline]
+fn scale_of(r: f64) -> f64 {
+    r.max(1e-3 * r.min(1.0)).clamp(1e-12, 1.0)
+}
+
+/// What a run of Newton solves over neighbouring points carries from one to
+/// the next, to skip work whose result is already known, never to change it.
+/// A pixel's solve starts where its neighbour's ended, at the point whose f and
+/// f' that solve's convergence test evaluated: they are kept, and read again
+/// for the same `w` (same bits; the evaluation is a pure function). And the
+/// distance to the nearest prevertex from the last point it was measured at
+/// bounds it below nearby (triangle inequality), so a step surely shorter than
+/// the local limit needs no measurement.
+#[derive(Debug, Clone, Copy, Default)]
+struct Newton {
+    /// The last `(w, f(w), f'(w))` evaluated.
+    last: Option<(C, C, C)>,
+    /// A point and its distance to the nearest prevertex.
+    measured: Option<(C, f64)>,
+}
+
+impl Newton {
+    #[inline]
+    fn eval_der(&mut self, fwd: &Forward, w: C) -> (C, C) {
+        if let Some((lw, f, d)) = self.last
+            && lw.re.to_bits() == w.re.to_bits()
+            && lw.im.to_bits() == w.im.to_bits()
+        {
+            return (f, d);
+        }
+        let (f, d) = fwd.eval_der(w);
+        self.last = Some((w, f, d));
+        (f, d)
+    }
+
+    /// f'(w): the last evaluation's if it was at `w` (a solve that converged
+    /// there ended with it), else `Forward::der` (the same bits either way).
+    #[inline]
+    fn der(&self, fwd: &Forward, w: C) -> C {
+        match self.last {
+            Some((lw, _, d))
+                if lw.re.to_bits() == w.re.to_bits() && lw.im.to_bits() == w.im.to_bits() =>
+            {
+                d
+            }
+            _ => fwd.der(w),
+        }
+    }
+
+    /// Whether a step of length `len` from `w` is surely shorter than
+    /// `0.25 scale_of(r(w))`, from the last measured distance alone: by
+    /// `r(w) >= r(m) - |w - m|`, less 1e-12 of both terms (far more than their
+    /// roundings, so this lower bound holds for the computed distances too),
+    /// and the step shorter by a relative 1e-9 than the limit that bound gives.
+    /// `true` means the exact test would not limit the step.
+    #[inline]
+    fn surely_within(&self, w: C, len: f64) -> bool {
+        match self.measured {
+            Some((m, r)) => {
+                let d = nrm(w - m);
+                let lower = r - d - 1e-12 * (r + d);
+                lower > 1e-12 && len < 0.25 * lower.min(1.0) * (1.0 - 1e-9)
+            }
+            None => false,
+        }
+    }
+
+    /// [`scale_of`] at `w`, remembering the distance measured.
+    fn step_scale(&mut self, inv: &Inverse, w: C) -> f64 {
+        let r = inv.prevertex_distance(w);
+        self.measured = Some((w, r));
+        scale_of(r)
+    }
+}
+
 /// Anchors ordered first by `Inverse::lone` (the rest follow, in order, if every one
 /// of these fails).
 const NEAREST_ANCHORS: usize = 48;
@@ -197,10 +274,16 @@ impl Inverse<'_> {
 
     /// Newton from a guess (internal coordinates).
     pub fn near(&self, z: C, w_guess: C) -> Option<C> {
+        self.near_with(z, w_guess, &mut Newton::default())
+    }
+
+    /// [`Inverse::near`] with state carried between solves (see [`Newton`]): the
+    /// same iterates, bit for bit, with fewer evaluations.
+    fn near_with(&self, z: C, w_guess: C, state: &mut Newton) -> Option<C> {
         let tol = self.inverse_tol();
         let mut w = self.fwd.ig.clamp_virtual(w_guess);
         for _ in 0..30 {
-            let (f, d) = self.fwd.eval_der(w);
+            let (f, d) = state.eval_der(self.fwd, w);
             let r = z - f;
             if nrm(r) <= tol {
                 return Some(w);
@@ -210,23 +293,25 @@ impl Inverse<'_> {
             }
             let mut step = r / d;
             // Keep steps local: the series are local and Newton overshoots near corners.
-            let lim = 0.25 * self.step_scale(w);
-            if nrm(step) > lim {
-                step *= lim / nrm(step);
+            if !state.surely_within(w, nrm(step)) {
+                let lim = 0.25 * state.step_scale(self, w);
+                if nrm(step) > lim {
+                    step *= lim / nrm(step);
+                }
             }
             w = self.fwd.ig.clamp_virtual(w + step);
         }
-        let (f, _) = self.fwd.eval_der(w);
+        let (f, _) = state.eval_der(self.fwd, w);
         (nrm(z - f) <= 100.0 * tol).then_some(w)
     }
 
-    /// A length scale in w below which the map is nearly linear at w.
-    fn step_scale(&self, w: C) -> f64 {
+    /// The distance from w to the nearest prevertex.
+    fn prevertex_distance(&self, w: C) -> f64 {
         let mut r = f64::INFINITY;
         for wj in &self.fwd.ig.w {
             r = r.min(nrm(w - wj));
         }
-        r.max(1e-3 * r.min(1.0)).clamp(1e-12, 1.0)
+        r
     }
 
     /// Lone-point inverse (internal coordinates).
@@ -289,10 +374,25 @@ impl Inverse<'_> {
     /// neighbour, else the pixel above (in the band), else the lone-point
     /// inverse.
     pub fn grid_rows(&self, grid: &Grid, rows: std::ops::Range<usize>) -> Vec<Option<C>> {
+        self.grid_rows_with_derivative(grid, rows)
+            .into_iter()
+            .map(|v| v.map(|(w, _)| w))
+            .collect()
+    }
+
+    /// [`Inverse::grid_rows`] with `f'(w)` at each pixel's `w`: the same bits as
+    /// `Forward::der(w)`, read from the evaluation Newton's convergence test
+    /// made there (one evaluation per pixel fewer for a caller that needs f').
+    pub fn grid_rows_with_derivative(
+        &self,
+        grid: &Grid,
+        rows: std::ops::Range<usize>,
+    ) -> Vec<Option<(C, C)>> {
         let w = grid.width;
         let (j0, j1) = (rows.start, rows.end.min(grid.height));
-        let mut out: Vec<Option<C>> = vec![None; w * j1.saturating_sub(j0)];
+        let mut out: Vec<Option<(C, C)>> = vec![None; w * j1.saturating_sub(j0)];
         let mut cross = Vec::new();
+        let mut state = Newton::default();
         for j in j0..j1 {
             let r = j - j0;
             let y = grid.centre(0, j).im;
@@ -308,12 +408,16 @@ impl Inverse<'_> {
                 if ci % 2 == 0 {
                     continue;
                 }
-                let above = if r > 0 { out[(r - 1) * w + i] } else { None };
+                let above = if r > 0 {
+                    out[(r - 1) * w + i].map(|(w, _)| w)
+                } else {
+                    None
+                };
                 let wz = prev
-                    .and_then(|g| self.near(z, g))
-                    .or_else(|| above.and_then(|g| self.near(z, g)))
+                    .and_then(|g| self.near_with(z, g, &mut state))
+                    .or_else(|| above.and_then(|g| self.near_with(z, g, &mut state)))
                     .or_else(|| self.lone(z).ok());
-                out[r * w + i] = wz;
+                out[r * w + i] = wz.map(|wz| (wz, state.der(self.fwd, wz)));
                 prev = wz;
             }
         }

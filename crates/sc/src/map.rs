@@ -588,6 +588,25 @@ impl ScMap {
         }
         out
     }
+
+    /// [`ScMap::inverse_grid_rows`] with `f'(w)` at each pixel's `w`: the same
+    /// bits as [`ScMap::derivative`] there, mostly without evaluating it again
+    /// (Newton's last evaluation at each pixel had it).
+    pub fn inverse_grid_rows_with_derivative(
+        &self,
+        grid: &Grid,
+        rows: std::ops::Range<usize>,
+    ) -> Vec<Option<(C, C)>> {
+        let mut out = self.inverter().grid_rows_with_derivative(grid, rows);
+        if self.to_int.is_some() {
+            // Internal f' is to a rescaled w: ask `derivative` itself at the user w.
+            for v in out.iter_mut().flatten() {
+                let w = self.uw(v.0);
+                *v = (w, self.derivative(w));
+            }
+        }
+        out
+    }
 }
 
 /// What to suggest when a map of `kind` crowds: always another kind. For

@@ -472,3 +472,64 @@ fn strip_solves_a_family_of_mazes() {
         }
     }
 }
+
+/// The grid inverse with derivatives gives `inverse_grid_rows`' points and, at
+/// each, `derivative(w)` to the bit (read from Newton's last evaluation, or
+/// evaluated again for the rectangle's rescaled coordinates), on each map kind,
+/// band by band as a raster is sampled.
+#[test]
+fn the_grid_inverse_with_derivative_is_the_grid_inverse_and_derivative_bit_for_bit() {
+    let bits = |z: C| (z.re.to_bits(), z.im.to_bits());
+    let lshape = polygons::lshape();
+    let (serp, ends) = maze(7, 5.0);
+    let cases = [
+        (lshape.clone(), MapKind::Disk),
+        (lshape.clone(), MapKind::Strip { ends: (0, 3) }),
+        (
+            lshape,
+            MapKind::Rectangle {
+                corners: [0, 1, 3, 5],
+            },
+        ),
+        (serp, MapKind::Strip { ends }),
+    ];
+    for (poly, kind) in cases {
+        let map = ScMap::new(&poly, kind, 1e-10).expect("maps");
+        let (mut lo, mut hi) = (poly[0], poly[0]);
+        for z in &poly {
+            lo = c(lo.re.min(z.re), lo.im.min(z.im));
+            hi = c(hi.re.max(z.re), hi.im.max(z.im));
+        }
+        let pixel = (hi.re - lo.re) / 150.0;
+        let grid = sc::Grid {
+            x0: lo.re - 0.0013,
+            y1: hi.im + 0.0007,
+            pixel,
+            width: 151,
+            height: ((hi.im - lo.im) / pixel).ceil() as usize + 1,
+        };
+        let mut inside = 0;
+        for j0 in (0..grid.height).step_by(16) {
+            let rows = j0..(j0 + 16).min(grid.height);
+            let plain = map.inverse_grid_rows(&grid, rows.clone());
+            let with = map.inverse_grid_rows_with_derivative(&grid, rows);
+            assert_eq!(plain.len(), with.len());
+            for (p, q) in plain.iter().zip(&with) {
+                match (p, q) {
+                    (None, None) => {}
+                    (Some(w), Some((v, d))) => {
+                        assert_eq!(bits(*w), bits(*v), "{kind}: the same w");
+                        assert_eq!(bits(map.derivative(*w)), bits(*d), "{kind}: f' at {w}");
+                        inside += 1;
+                    }
+                    _ => panic!("{kind}: one inverse found a point the other did not"),
+                }
+            }
+        }
+        // Most of the bounding box is inside each polygon.
+        assert!(
+            inside > grid.width * grid.height / 3,
+            "{kind}: {inside} inside"
+        );
+    }
+}
