@@ -137,6 +137,56 @@ pub fn refine(
     }
 }
 
+/// [`Response::level`] at 255 for the light of a pixel, by the cheapest way that
+/// gives its bits (the diffusion's every pixel waits for the level before it).
+#[derive(Clone, Copy)]
+enum Level<'a> {
+    /// `gamma 1, floor 0`: `255 ((q - 0) / (1 - 0)).clamp(0, 1)^1` is
+    /// `255 q.clamp(0, 1)` exactly (no division on the chain).
+    Linear,
+    /// A table: the first level at least `q` searched from the last pixel's
+    /// (neighbours' lights are close), then the same interpolation.
+    Table(&'a [f64; 256]),
+    /// Anything else: `Response::level` itself.
+    General,
+}
+
+impl Level<'_> {
+    fn of(response: &Response) -> Level<'_> {
+        match response {
+            Response::Power { gamma, floor } if *floor == 0.0 && 1.0 / gamma == 1.0 => {
+                Level::Linear
+            }
+            Response::Table(t) => Level::Table(t),
+            Response::Power { .. } => Level::General,
+        }
+    }
+}
+
+/// `Response::Table(t).level(q, 255.0)`, the first level at least `q` walked to
+/// from `hint` (the last one found, kept there).
+#[inline(always)]
+fn table_level(t: &[f64; 256], q: f64, hint: &mut usize) -> f64 {
+    if q <= t[0] {
+        return 0.0;
+    }
+    if q >= t[255] {
+        return 255.0;
+    }
+    // The first k with t[k] >= q (the table does not decrease, so it is
+    // `partition_point`'s): in 1..=255, since t[0] < q < t[255].
+    let mut k = (*hint).clamp(1, 255);
+    while k < 255 && t[k] < q {
+        k += 1;
+    }
+    while t[k - 1] >= q {
+        k -= 1;
+    }
+    *hint = k;
+    let x = (k - 1) as f64 + (q - t[k - 1]) / (t[k] - t[k - 1]);
+    x / 255.0 * 255.0
+}
+
 /// Serpentine Floyd–Steinberg with the arithmetic of the plain loop it
 /// replaced (`quantise_reference` in the tests), in the same order: the same
 /// bits. The error lives in two padded rows (this one and the next), the light
@@ -144,6 +194,9 @@ pub fn refine(
 /// divides by 16 as a product by 1/16 (exact either way: a power of two).
 struct Diffusion<'a> {
     response: &'a Response,
+    /// How a light becomes a continuous level (the same bits as
+    /// `response.level(v, 255)` by each way).
+    level: Level<'a>,
     lo: f64,
     light: [f64; 256],
     width: usize,
@@ -173,6 +226,7 @@ impl<'a> Diffusion<'a> {
         }
         Diffusion {
             response,
+            level: Level::of(response),
             lo: response.floor(),
             light: std::array::from_fn(|g| response.light(g as f64, 255.0)),
             width,
@@ -183,15 +237,38 @@ impl<'a> Diffusion<'a> {
     /// Diffuse over the frame; with `TRACE`, `arrived` (one per pixel) gets the
     /// error each inside pixel received, for the tests.
     fn run<const TRACE: bool>(&self, out: &mut [u8], want: &[f64], arrived: &mut [f64]) {
+        match self.level {
+            Level::Linear => {
+                self.run_with::<TRACE>(out, want, arrived, |q| 255.0 * q.clamp(0.0, 1.0))
+            }
+            Level::Table(t) => {
+                let mut hint = 128;
+                self.run_with::<TRACE>(out, want, arrived, |q| table_level(t, q, &mut hint))
+            }
+            Level::General => {
+                self.run_with::<TRACE>(out, want, arrived, |q| self.response.level(q, 255.0))
+            }
+        }
+    }
+
+    /// [`Diffusion::run`] with `level` for `response.level(_, 255)`.
+    fn run_with<const TRACE: bool>(
+        &self,
+        out: &mut [u8],
+        want: &[f64],
+        arrived: &mut [f64],
+        mut level: impl FnMut(f64) -> f64,
+    ) {
         let pw = self.width + 2;
         let height = self.pad.len() / pw - 1;
         let (mut here, mut below) = (vec![0.0f64; pw], vec![0.0f64; pw]);
         for j in 0..height {
             let rows = (j * self.width, j * pw);
+            let (h, b) = (&mut here[..], &mut below[..]);
             if j % 2 == 0 {
-                self.row::<true, TRACE>(out, want, rows, &mut here, &mut below, arrived);
+                self.row::<true, TRACE>(out, want, rows, h, b, arrived, &mut level);
             } else {
-                self.row::<false, TRACE>(out, want, rows, &mut here, &mut below, arrived);
+                self.row::<false, TRACE>(out, want, rows, h, b, arrived, &mut level);
             }
             std::mem::swap(&mut here, &mut below);
             below.fill(0.0);
@@ -209,6 +286,7 @@ impl<'a> Diffusion<'a> {
         here: &mut [f64],
         below: &mut [f64],
         arrived: &mut [f64],
+        level: &mut impl FnMut(f64) -> f64,
     ) {
         let w = self.width;
         let (pin, pnext) = (
@@ -216,6 +294,10 @@ impl<'a> Diffusion<'a> {
             &self.pad[p0 + w + 2..p0 + 2 * (w + 2)],
         );
         let (out, want) = (&mut out[k0..k0 + w], &want[k0..k0 + w]);
+        // The error the next pixel along the row holds, when this one just gave
+        // it its share: kept in a register, not read back from `here` (the
+        // same value; the row's every pixel waits for it).
+        let mut carried: Option<f64> = None;
         for step in 0..w {
             let i = if FORWARD { step } else { w - 1 - step };
             // Padded column, and the one ahead and behind.
@@ -225,14 +307,16 @@ impl<'a> Diffusion<'a> {
             } else {
                 (c - 1, c + 1)
             };
+            let held = carried.take();
             if !pin[c] {
                 continue;
             }
+            let err = held.unwrap_or(here[c]);
             if TRACE {
-                arrived[k0 + i] = here[c];
+                arrived[k0 + i] = err;
             }
-            let v = (want[i] + here[c]).clamp(self.lo, 1.0);
-            let g = round(self.response.level(v, 255.0)) as u8;
+            let v = (want[i] + err).clamp(self.lo, 1.0);
+            let g = round(level(v)) as u8;
             out[i] = g;
             let e = v - self.light[usize::from(g)];
             // Floyd–Steinberg: 7 ahead, 3 behind below, 5 below, 1 ahead below.
@@ -247,7 +331,8 @@ impl<'a> Diffusion<'a> {
                 }
             };
             if a {
-                here[ahead] += share(7.0);
+                // (`here[ahead]` is not read again: the next pixel takes this.)
+                carried = Some(here[ahead] + share(7.0));
             }
             if bb {
                 below[behind] += share(3.0);
