@@ -66,18 +66,15 @@ type WithDerivative = Option<(num_complex::Complex64, num_complex::Complex64)>;
 /// cores, with `f'(w)` (the bits of `map.derivative(w)`, mostly from Newton's
 /// last evaluation: one evaluation of the map per pixel fewer).
 fn inverse_over_pixels(field: &Field, region: &crate::place::RegionModel) -> Vec<WithDerivative> {
-    let h = field.height_px as usize;
+    let (w, h) = (field.width_px as usize, field.height_px as usize);
     let grid = field.pixel_grid();
-    let bands: Vec<usize> = (0..h).step_by(BAND).collect();
-    bands
-        .par_iter()
-        .map(|&j0| {
-            region
-                .map
-                .inverse_grid_rows_with_derivative(&grid, j0..(j0 + BAND).min(h))
-        })
-        .collect::<Vec<_>>()
-        .concat()
+    let mut out = vec![None; w * h];
+    if w > 0 {
+        out.par_chunks_mut(BAND * w)
+            .enumerate()
+            .for_each(|(b, band)| region.map.inverse_grid_rows_into(&grid, b * BAND, band));
+    }
+    out
 }
 
 /// The coordinates of [`inverse_over_pixels`] alone.

@@ -388,9 +388,21 @@ impl Inverse<'_> {
         grid: &Grid,
         rows: std::ops::Range<usize>,
     ) -> Vec<Option<(C, C)>> {
-        let w = grid.width;
         let (j0, j1) = (rows.start, rows.end.min(grid.height));
-        let mut out: Vec<Option<(C, C)>> = vec![None; w * j1.saturating_sub(j0)];
+        let mut out: Vec<Option<(C, C)>> = vec![None; grid.width * j1.saturating_sub(j0)];
+        self.grid_rows_into(grid, j0, &mut out);
+        out
+    }
+
+    /// [`Inverse::grid_rows_with_derivative`] for the rows from `j0` that `out`
+    /// holds (whole rows), written in place (`None` outside the polygon).
+    pub fn grid_rows_into(&self, grid: &Grid, j0: usize, out: &mut [Option<(C, C)>]) {
+        out.fill(None);
+        let w = grid.width;
+        if w == 0 {
+            return;
+        }
+        let j1 = (j0 + out.len() / w).min(grid.height);
         let mut cross = Vec::new();
         let mut state = Newton::default();
         for j in j0..j1 {
@@ -421,7 +433,6 @@ impl Inverse<'_> {
                 prev = wz;
             }
         }
-        out
     }
 }
 

@@ -597,7 +597,17 @@ impl ScMap {
         grid: &Grid,
         rows: std::ops::Range<usize>,
     ) -> Vec<Option<(C, C)>> {
-        let mut out = self.inverter().grid_rows_with_derivative(grid, rows);
+        let (j0, j1) = (rows.start, rows.end.min(grid.height));
+        let mut out = vec![None; grid.width * j1.saturating_sub(j0)];
+        self.inverse_grid_rows_into(grid, j0, &mut out);
+        out
+    }
+
+    /// [`ScMap::inverse_grid_rows_with_derivative`] written into `out`: the
+    /// whole rows from `j0` that it holds (`None` where outside; `out` may start
+    /// with anything), so that callers fill one frame-sized buffer band by band.
+    pub fn inverse_grid_rows_into(&self, grid: &Grid, j0: usize, out: &mut [Option<(C, C)>]) {
+        self.inverter().grid_rows_into(grid, j0, out);
         if self.to_int.is_some() {
             // Internal f' is to a rescaled w: ask `derivative` itself at the user w.
             for v in out.iter_mut().flatten() {
@@ -605,7 +615,6 @@ impl ScMap {
                 *v = (w, self.derivative(w));
             }
         }
-        out
     }
 }
 
