@@ -86,17 +86,23 @@ impl FlatField {
             let i1 = (i0 + 1).min(m - 1);
             (i0, i1, x - i0 as f64)
         };
+        use rayon::prelude::*;
         let v = |i: usize, j: usize| self.values[j * self.width + i];
-        let mut out = Vec::with_capacity(w * h);
-        for j in 0..h {
+        // Every row reads the same columns: found once (the same values).
+        let columns: Vec<(usize, usize, f64)> = (0..w).map(|i| at(i, w, self.width)).collect();
+        let mut out = vec![0.0; w * h];
+        if w == 0 {
+            return out;
+        }
+        // Rows are independent: on rayon's threads, each pixel computed alone.
+        out.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
             let (j0, j1, ty) = at(j, h, self.height);
-            for i in 0..w {
-                let (i0, i1, tx) = at(i, w, self.width);
+            for (o, &(i0, i1, tx)) in row.iter_mut().zip(&columns) {
                 let top = v(i0, j0) * (1.0 - tx) + v(i1, j0) * tx;
                 let bottom = v(i0, j1) * (1.0 - tx) + v(i1, j1) * tx;
-                out.push(top * (1.0 - ty) + bottom * ty);
+                *o = top * (1.0 - ty) + bottom * ty;
             }
-        }
+        });
         out
     }
 }
