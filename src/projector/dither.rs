@@ -266,9 +266,9 @@ impl<'a> Diffusion<'a> {
             let rows = (j * self.width, j * pw);
             let (h, b) = (&mut here[..], &mut below[..]);
             if j % 2 == 0 {
-                self.row::<true, TRACE>(out, want, rows, h, b, arrived, &mut level);
+                self.row::<true, TRACE>(out, want, rows, (h, b), arrived, &mut level);
             } else {
-                self.row::<false, TRACE>(out, want, rows, h, b, arrived, &mut level);
+                self.row::<false, TRACE>(out, want, rows, (h, b), arrived, &mut level);
             }
             std::mem::swap(&mut here, &mut below);
             below.fill(0.0);
@@ -283,8 +283,7 @@ impl<'a> Diffusion<'a> {
         out: &mut [u8],
         want: &[f64],
         (k0, p0): (usize, usize),
-        here: &mut [f64],
-        below: &mut [f64],
+        (here, below): (&mut [f64], &mut [f64]),
         arrived: &mut [f64],
         level: &mut impl FnMut(f64) -> f64,
     ) {
