@@ -588,6 +588,34 @@ impl ScMap {
         }
         out
     }
+
+    /// [`ScMap::inverse_grid_rows`] with `f'(w)` at each pixel's `w`: the same
+    /// bits as [`ScMap::derivative`] there, mostly without evaluating it again
+    /// (Newton's last evaluation at each pixel had it).
+    pub fn inverse_grid_rows_with_derivative(
+        &self,
+        grid: &Grid,
+        rows: std::ops::Range<usize>,
+    ) -> Vec<Option<(C, C)>> {
+        let (j0, j1) = (rows.start, rows.end.min(grid.height));
+        let mut out = vec![None; grid.width * j1.saturating_sub(j0)];
+        self.inverse_grid_rows_into(grid, j0, &mut out);
+        out
+    }
+
+    /// [`ScMap::inverse_grid_rows_with_derivative`] written into `out`: the
+    /// whole rows from `j0` that it holds (`None` where outside; `out` may start
+    /// with anything), so that callers fill one frame-sized buffer band by band.
+    pub fn inverse_grid_rows_into(&self, grid: &Grid, j0: usize, out: &mut [Option<(C, C)>]) {
+        self.inverter().grid_rows_into(grid, j0, out);
+        if self.to_int.is_some() {
+            // Internal f' is to a rescaled w: ask `derivative` itself at the user w.
+            for v in out.iter_mut().flatten() {
+                let w = self.uw(v.0);
+                *v = (w, self.derivative(w));
+            }
+        }
+    }
 }
 
 /// What to suggest when a map of `kind` crowds: always another kind. For
