@@ -180,6 +180,25 @@ impl<const N: usize> Segment<N> {
             c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * (c[3][i] + s1 * c[4][i])))
         })
     }
+
+    /// The interpolant's coefficients `c`: at `s = (t - t0) / h` it is
+    /// `c0 + s (c1 + (1 - s) (c2 + s (c3 + (1 - s) c4)))`, component by component
+    /// (for bounds on a step's reach; [`Segment::eval`] evaluates it).
+    pub fn coefficients(&self) -> &[[f64; N]; 5] {
+        &self.c
+    }
+
+    /// The first `M` components of [`Segment::eval`] (a position out of a longer
+    /// state), the same bits, without computing the rest.
+    pub fn eval_head<const M: usize>(&self, t: f64) -> [f64; M] {
+        const { assert!(M <= N) };
+        let s = (t - self.t0) / self.h;
+        let s1 = 1.0 - s;
+        let c = &self.c;
+        std::array::from_fn(|i| {
+            c[0][i] + s * (c[1][i] + s1 * (c[2][i] + s * (c[3][i] + s1 * c[4][i])))
+        })
+    }
 }
 
 /// Result of one integration.
@@ -717,6 +736,22 @@ mod tests {
         let num: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
         let den: f64 = lx.iter().map(|x| (x - mx) * (x - mx)).sum();
         num / den
+    }
+
+    #[test]
+    fn the_head_of_a_segment_is_its_first_components_to_the_bit() {
+        let o = Options::default();
+        let sol = integrate(osc, 0.0, [1.0, 0.0], 2.0 * PI, &o, &mut []);
+        let mut points = 0;
+        for seg in &sol.segments {
+            for j in 0..=16 {
+                let t = seg.t0 + seg.h * j as f64 / 16.0;
+                let (all, head) = (seg.eval(t), seg.eval_head::<1>(t));
+                assert_eq!(head[0].to_bits(), all[0].to_bits(), "t = {t}");
+                points += 1;
+            }
+        }
+        assert!(points > 100, "{points} points");
     }
 
     #[test]

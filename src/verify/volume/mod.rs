@@ -6,6 +6,7 @@ pub mod cost;
 pub mod judge;
 pub mod kinks;
 pub mod laws;
+pub mod measure;
 pub mod population;
 pub mod robot;
 pub mod sample;

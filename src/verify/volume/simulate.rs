@@ -2,9 +2,12 @@
 //! until it leaves the box; what its expectations ask is measured on the dense
 //! output.
 
+use std::cell::RefCell;
+
 use ode::dopri::{self, Solution, Status};
 use ode::events::{Direction, Event};
 
+use super::measure::{Queries, measure};
 use super::population::kick3;
 use super::robot::{Model3, parts};
 use super::scene::Scene3;
@@ -45,8 +48,16 @@ pub struct Trajectory3 {
     pub stats: dopri::Stats,
 }
 
-/// Points of the interpolant checked per step for closest approaches.
-const PER_STEP: usize = 32;
+thread_local! {
+    /// A finished run's vectors (steps, dense output), cleared and refilled by the
+    /// next run on this thread: their room grows once per thread, not per robot
+    /// (the slices' robots take five times the steps the estimate below allows).
+    static SPARE: RefCell<Option<Solution<9>>> = const { RefCell::new(None) };
+}
+
+/// Runs of more steps than this give their vectors back (a spare of this many
+/// segments holds about 6 MB).
+const SPARE_STEPS: usize = 16384;
 
 /// Simulate `start` for `t_max` seconds, stopping if it leaves the box or comes
 /// within `stop.1` of the point `stop.0`; `targets` and `aways` are what the
@@ -133,14 +144,24 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
             // Room for the steps the largest step allows (the solution's vectors
             // would otherwise be copied as they double); capped, as an estimate.
             let steps = (t_max / opts.max_step).ceil().clamp(0.0, 65536.0) as usize + 8;
-            let mut sol = Solution {
-                t: Vec::with_capacity(steps),
-                y: Vec::with_capacity(steps),
-                segments: Vec::with_capacity(steps),
-                events: Vec::new(),
-                status: Status::Finished,
-                stats: Default::default(),
-            };
+            let mut sol = SPARE
+                .with(|s| s.borrow_mut().take())
+                .unwrap_or_else(|| Solution {
+                    t: Vec::new(),
+                    y: Vec::new(),
+                    segments: Vec::new(),
+                    events: Vec::new(),
+                    status: Status::Finished,
+                    stats: Default::default(),
+                });
+            sol.t.clear();
+            sol.y.clear();
+            sol.segments.clear();
+            sol.events.clear();
+            (sol.status, sol.stats) = (Status::Finished, Default::default());
+            sol.t.reserve(steps);
+            sol.y.reserve(steps);
+            sol.segments.reserve(steps);
             sol.t.push(0.0);
             sol.y.push(y0);
             dopri::integrate_onto(rhs, &mut sol, t_max, &opts, &mut events);
@@ -154,86 +175,60 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
         Status::Terminated(_) => Outcome3::Arrived,
         s => Outcome3::Failed(s),
     };
-    // What the expectations ask is measured on every interpolated point; the
-    // path kept (for the picture) only where it moved a 2000th of the box's
-    // longest side from the last point kept.
+    // What the expectations ask is measured on the interpolated points (those
+    // that can change it, `measure`); the path kept (for the picture) only where
+    // it moved a 2000th of the box's longest side from the last point kept.
     let keep = (0..3).map(|i| ext[i][1] - ext[i][0]).fold(0.0, f64::max) / 2000.0;
-    let keep2 = keep * keep;
     // Room for the kept points: the path's length over `keep`, from the steps'
     // chords (an estimate: the points between them curve a little farther).
-    let mut path: Vec<(f64, Vec3)> = Vec::new();
-    if !q.skip_path {
+    let room = if q.skip_path {
+        0
+    } else {
         let chords: f64 = sol
             .y
             .windows(2)
             .map(|w| (parts(&w[1]).0 - parts(&w[0]).0).norm())
             .sum();
-        path.reserve((chords / keep).clamp(0.0, 1e7) as usize + 16);
-    }
+        (chords / keep).clamp(0.0, 1e7) as usize + 16
+    };
     // Squared distances, rooted at the end (the root is monotone, so the least
-    // root is the root of the least square, to the bit).
-    let mut closest2 = vec![f64::INFINITY; targets.len()];
-    // Per `away`: the closest return after first going farther (None: not yet),
-    // and the squares beyond which the distance exceeds it ([`beyond_root`]).
-    let mut returns2: Vec<Option<f64>> = vec![None; aways.len()];
+    // root is the root of the least square, to the bit); returns compared on
+    // their squares ([`beyond_root`]).
     let beyond: Vec<f64> = aways.iter().map(|&a| beyond_root(a)).collect();
-    let mut far2 = 0.0f64;
-    let keep_path = !q.skip_path;
-    let mut visit = |t: f64, p: Vec3, last: bool| {
-        for (c, q) in closest2.iter_mut().zip(targets) {
-            *c = c.min((p - q).norm_squared());
-        }
-        let d2 = (p - start.pos).norm_squared();
-        far2 = far2.max(d2);
-        for (r, &b) in returns2.iter_mut().zip(&beyond) {
-            match r {
-                Some(best) => *best = best.min(d2),
-                None if d2 > b => *r = Some(d2),
-                None => {}
-            }
-        }
-        if keep_path
-            && (last
-                || path
-                    .last()
-                    .is_none_or(|(_, q)| (p - q).norm_squared() >= keep2))
-        {
-            path.push((t, p));
-        }
+    let queries = Queries {
+        start: start.pos,
+        targets,
+        beyond: &beyond,
+        keep: (!q.skip_path).then_some(keep),
     };
     let t_last = sol.t_last();
-    for seg in &sol.segments {
-        for j in 0..PER_STEP {
-            let t = seg.t0 + seg.h * j as f64 / PER_STEP as f64;
-            // The last step runs past a terminal event: not the robot's path.
-            if t >= t_last {
-                break;
-            }
-            visit(t, parts(&seg.eval(t)).0, false);
-        }
-    }
     let (p, chi, _) = parts(&sol.y_last());
-    visit(t_last, p, true);
+    let m = measure(&sol.segments, t_last, p, &queries, room);
     let period = if q.period {
         heading_period(&sol.segments, t_last)
     } else {
         None
     };
-    let closest = closest2.into_iter().map(f64::sqrt).collect();
-    let returns = returns2.into_iter().map(|r| r.map(f64::sqrt)).collect();
+    let closest = m.closest2.into_iter().map(f64::sqrt).collect();
+    let returns = m.returns2.into_iter().map(|r| r.map(f64::sqrt)).collect();
+    // The vectors, not too large, for this thread's next run.
+    let (t_end, stats) = (sol.t_last(), sol.stats);
+    if sol.segments.capacity() <= SPARE_STEPS {
+        SPARE.with(|s| *s.borrow_mut() = Some(sol));
+    }
     Trajectory3 {
-        path,
+        path: m.path,
         end: Start3 {
             pos: p,
             heading: chi.normalize(),
         },
-        t_end: sol.t_last(),
+        t_end,
         outcome,
         closest,
         returns,
-        farthest: far2.sqrt(),
+        farthest: m.far2.sqrt(),
         period,
-        stats: sol.stats,
+        stats,
     }
 }
 

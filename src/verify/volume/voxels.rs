@@ -21,6 +21,13 @@ pub struct VoxelField {
     /// `1 / voxel_um`, once (the same number every read computed).
     inv_voxel: f64,
     extent_um: [[f64; 2]; 3],
+    /// Per axis, the outermost centre's voxel coordinate `n - 1` (0: a single
+    /// layer, where nothing varies) and the last cell's lower node `n - 2`.
+    top: [f64; 3],
+    last: [i64; 3],
+    /// Index offsets of a cell's eight nodes from its lowest (bit `a` of the
+    /// node's number: the upper node along axis `a`; no step on a single layer).
+    corners: [usize; 8],
 }
 
 impl VoxelField {
@@ -29,6 +36,15 @@ impl VoxelField {
     pub fn new(v: &Volume, gray: Vec<u16>, white: f64) -> VoxelField {
         let size = v.size_vox.map(|n| n as usize);
         assert_eq!(gray.len(), size[0] * size[1] * size[2]);
+        let [nx, ny, _] = size;
+        let varies = size.map(|n| n >= 2);
+        let stride = [1, nx, nx * ny];
+        let corners = std::array::from_fn(|m| {
+            (0..3)
+                .filter(|&a| m >> a & 1 == 1 && varies[a])
+                .map(|a| stride[a])
+                .sum()
+        });
         VoxelField {
             size,
             gray,
@@ -36,6 +52,9 @@ impl VoxelField {
             voxel_um: v.voxel_um,
             inv_voxel: 1.0 / v.voxel_um,
             extent_um: v.extent_um,
+            top: size.map(|n| if n >= 2 { (n - 1) as f64 } else { 0.0 }),
+            last: size.map(|n| n as i64 - 2),
+            corners,
         }
     }
 
@@ -45,20 +64,22 @@ impl VoxelField {
         f64::from(self.gray[(k * ny + j) * nx + i]) * self.step
     }
 
-    /// Along one axis: the lower node of the cell holding continuous voxel
-    /// coordinate `f` (centres on whole numbers), the step to the upper node (0 on
-    /// a single layer), the position in the cell, and whether `f` lies between the
-    /// outermost centres (else the interpolant is constant across that face).
-    fn axis(f: f64, n: usize) -> (usize, usize, f64, bool) {
-        if n < 2 {
-            return (0, 0, 0.0, false);
+    /// Along axis `a`: the lower node of the cell holding continuous voxel
+    /// coordinate `f` (centres on whole numbers), the position in the cell, and
+    /// whether `f` lies between the outermost centres (else the interpolant is
+    /// constant across that face).
+    #[inline]
+    fn axis(&self, f: f64, a: usize) -> (usize, f64, bool) {
+        let top = self.top[a];
+        if top == 0.0 {
+            return (0, 0.0, false);
         }
-        let top = (n - 1) as f64;
-        let inside = (0.0..=top).contains(&f);
+        let inside = 0.0 <= f && f <= top;
         let c = f.clamp(0.0, top);
-        // `c` is not negative: truncation is its floor.
-        let i = (c as usize).min(n - 2);
-        (i, 1, c - i as f64, inside)
+        // `c` is not negative (or NaN, which truncates to 0): truncation is its
+        // floor; through `i64`, one instruction each way.
+        let i = (c as i64).min(self.last[a]);
+        (i as usize, c - i as f64, inside)
     }
 
     /// The eight nodes around `p` (bit `a` of the index: the upper node along
@@ -67,23 +88,13 @@ impl VoxelField {
     fn cell(&self, p: Vec3) -> ([f64; 8], [f64; 3], [bool; 3]) {
         let [ex, ey, ez] = self.extent_um;
         let inv = self.inv_voxel;
-        let [nx, ny, nz] = self.size;
-        let (i, di, tx, ix) = Self::axis((p[0] - ex[0]) * inv - 0.5, nx);
-        let (j, dj, ty, iy) = Self::axis((ey[1] - p[1]) * inv - 0.5, ny);
-        let (k, dk, tz, iz) = Self::axis((p[2] - ez[0]) * inv - 0.5, nz);
+        let [nx, ny, _] = self.size;
+        let (i, tx, ix) = self.axis((p[0] - ex[0]) * inv - 0.5, 0);
+        let (j, ty, iy) = self.axis((ey[1] - p[1]) * inv - 0.5, 1);
+        let (k, tz, iz) = self.axis((p[2] - ez[0]) * inv - 0.5, 2);
         let base = (k * ny + j) * nx + i;
-        let (sy, sz) = (dj * nx, dk * nx * ny);
-        let g = |o: usize| f64::from(self.gray[base + o]) * self.step;
-        let v = [
-            g(0),
-            g(di),
-            g(sy),
-            g(sy + di),
-            g(sz),
-            g(sz + di),
-            g(sz + sy),
-            g(sz + sy + di),
-        ];
+        let g = |m: usize| f64::from(self.gray[base + self.corners[m]]) * self.step;
+        let v = [g(0), g(1), g(2), g(3), g(4), g(5), g(6), g(7)];
         (v, [tx, ty, tz], [ix, iy, iz])
     }
 }
