@@ -214,12 +214,13 @@ pub fn measure(
             st.visit(q, time(seg, j), p, false);
             let mut next = n;
             if st.keep_path {
-                // The next point, unless the points are closer than `keep`: then
-                // past the last of them provably within `keep` of the last kept,
-                // `ceil(room / step)` on (by truncation: `floor` and `ceil` are
-                // calls on this target).
+                // The next point, unless the points are much closer than `keep`
+                // (else the root and division below, one chain from point to
+                // point, cost more than the points they pass): then past the last
+                // of them provably within `keep` of the last kept, `ceil(room /
+                // step)` on (by truncation: `floor` and `ceil` are calls here).
                 next = j + 1;
-                if step < keep {
+                if 4.0 * step < keep {
                     let d = st.m.path.last().map_or(0.0, |(_, k)| (p - k).norm());
                     let room = keep - eps - d;
                     if room > step {
@@ -316,7 +317,7 @@ mod tests {
     /// evaluating fewer points.
     #[test]
     fn measuring_only_the_points_that_matter_gives_every_points_result() {
-        let (mut cases, mut fast, mut all) = (0, 0, 0);
+        let (mut cases, mut fast, mut all) = (0, [0, 0], [0, 0]);
         for (m, model) in [
             (Method::DormandPrince54, Model3::finite(25.0, 10.0)),
             (Method::BogackiShampine32, Model3::finite(25.0, 10.0)),
@@ -355,9 +356,9 @@ mod tests {
                             };
                             EVALS.with(|e| e.set(0));
                             let a = measure(&sol.segments, t_last, end, &q, 0);
-                            fast += EVALS.with(|e| e.get());
+                            fast[usize::from(keep.is_some())] += EVALS.with(|e| e.get());
                             let b = measure_every_point(&sol.segments, t_last, end, &q, 0);
-                            all += (ends - 1) * PER_STEP;
+                            all[usize::from(keep.is_some())] += (ends - 1) * PER_STEP;
                             assert_eq!(
                                 bits(&a),
                                 bits(&b),
@@ -371,7 +372,14 @@ mod tests {
             }
         }
         assert_eq!(cases, 3 * 6 * 3 * 4 * 3);
-        // Not vacuous: most points are passed.
-        assert!(2 * fast < all, "{fast} points evaluated of about {all}");
+        // Not vacuous: without a path most points are passed, with one some.
+        assert!(
+            2 * fast[0] < all[0],
+            "{fast:?} points evaluated of about {all:?}"
+        );
+        assert!(
+            fast[1] < all[1],
+            "{fast:?} points evaluated of about {all:?}"
+        );
     }
 }
