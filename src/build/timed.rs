@@ -339,32 +339,62 @@ pub fn build(
     let names: Vec<(String, String)> = (0..models.len())
         .map(|k| (format!("{k:05}.png"), format!("{k:05}.16.png")))
         .collect();
-    let rendered: Vec<Rendered> = held
-        .into_par_iter()
-        .enumerate()
-        .map(|(k, frame)| {
-            let frame = frame.unwrap_or_else(|| shared.frame(field, &models, k));
-            // Frames sampled on the shared coordinates do not carry them.
-            let coords = (k == 0).then(|| {
-                shared
-                    .coords
-                    .clone()
-                    .unwrap_or_else(|| frame.virtual_coords.clone())
+    // Spooled files are synced to disk as they are written: that waiting is
+    // done on a thread of its own, a few frames behind, so the render threads
+    // never idle on the disk (a write the thread cannot take is done in place).
+    let rendered: Vec<Rendered> = std::thread::scope(|scope| {
+        let (put, written) = std::sync::mpsc::sync_channel::<(usize, Vec<u8>, Vec<u8>)>(4);
+        let (spool, names) = (&spool, &names);
+        // Without a thread (none could be made) the channel is closed.
+        let writer = std::thread::Builder::new()
+            .name("stmc-spool".into())
+            .spawn_scoped(scope, move || {
+                for (k, png8, png16) in written {
+                    spool.put(&names[k].0, &png8);
+                    spool.put(&names[k].1, &png16);
+                }
             });
-            let (raster, img) = frame.images(field, &cal);
-            spool.put(&names[k].0, &encode_fast(w, h, Pixels::Gray8(&img.gray8)));
-            spool.put(&names[k].1, &encode_fast(w, h, Pixels::Gray16(&img.gray16)));
-            Rendered {
-                small: plan
-                    .iter()
-                    .any(|&(i, _)| i == k)
-                    .then(|| preview::downscale(&img.gray8, w, h)),
-                stats: img.stats,
-                first: coords.map(|c| (img.gray16, raster, c)),
-                gray8: (keep8 || k == 0).then_some(img.gray8),
-            }
-        })
-        .collect();
+        let rendered = held
+            .into_par_iter()
+            .enumerate()
+            .map(|(k, frame)| {
+                let frame = frame.unwrap_or_else(|| shared.frame(field, &models, k));
+                // Frames sampled on the shared coordinates do not carry them.
+                let coords = (k == 0).then(|| {
+                    shared
+                        .coords
+                        .clone()
+                        .unwrap_or_else(|| frame.virtual_coords.clone())
+                });
+                let (raster, img) = frame.images(field, &cal);
+                let (png8, png16) = rayon::join(
+                    || encode_fast(w, h, Pixels::Gray8(&img.gray8)),
+                    || encode_fast(w, h, Pixels::Gray16(&img.gray16)),
+                );
+                if let Err(e) = put.send((k, png8, png16)) {
+                    let (k, png8, png16) = e.0;
+                    spool.put(&names[k].0, &png8);
+                    spool.put(&names[k].1, &png16);
+                }
+                Rendered {
+                    small: plan
+                        .iter()
+                        .any(|&(i, _)| i == k)
+                        .then(|| preview::downscale(&img.gray8, w, h)),
+                    stats: img.stats,
+                    first: coords.map(|c| (img.gray16, raster, c)),
+                    gray8: (keep8 || k == 0).then_some(img.gray8),
+                }
+            })
+            .collect();
+        drop(put);
+        // A writer that stopped (it cannot: `put` keeps errors) left its
+        // files to the render threads.
+        if let Ok(writer) = writer {
+            let _ = writer.join();
+        }
+        rendered
+    });
     let stats = worst_stats(&rendered.iter().map(|r| r.stats.clone()).collect::<Vec<_>>())
         .expect("a sequence has a frame");
     let preview = preview::encode(w, h, &plan, &|i| {
