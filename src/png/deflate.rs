@@ -274,7 +274,7 @@ mod tests {
     fn streams_inflate_to_their_data() {
         let skewed: Vec<u8> = (0..100_003u32)
             .map(|k| match k % 7 {
-                0 | 1 | 2 => 0,
+                0..=2 => 0,
                 3 => 255,
                 4 => (k % 5) as u8,
                 _ => (k.wrapping_mul(2_654_435_761) >> 24) as u8,
