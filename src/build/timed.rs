@@ -229,6 +229,9 @@ struct Rendered {
 /// and never kept.
 const HELD_RASTERS: usize = 256 << 20;
 
+/// Threads that write the spool (see `build`): each mostly waits on the disk.
+const SPOOL_WRITERS: usize = 4;
+
 /// Bytes of shared index rasters (`SharedIndex`) held through the build.
 const SHARED_INDEX: usize = 256 << 20;
 
@@ -340,20 +343,29 @@ pub fn build(
         .map(|k| (format!("{k:05}.png"), format!("{k:05}.16.png")))
         .collect();
     // Spooled files are synced to disk as they are written: that waiting is
-    // done on a thread of its own, a few frames behind, so the render threads
-    // never idle on the disk (a write the thread cannot take is done in place).
+    // done by threads of their own (a disk takes several syncs at once), a few
+    // frames behind, so the render threads never idle on the disk. A write no
+    // such thread takes is done in place.
+    let (put, written) = std::sync::mpsc::sync_channel::<(usize, Vec<u8>, Vec<u8>)>(4);
+    let written = std::sync::Mutex::new(written);
     let rendered: Vec<Rendered> = std::thread::scope(|scope| {
-        let (put, written) = std::sync::mpsc::sync_channel::<(usize, Vec<u8>, Vec<u8>)>(4);
-        let (spool, names) = (&spool, &names);
-        // Without a thread (none could be made) the channel is closed.
-        let writer = std::thread::Builder::new()
-            .name("stmc-spool".into())
-            .spawn_scoped(scope, move || {
-                for (k, png8, png16) in written {
-                    spool.put(&names[k].0, &png8);
-                    spool.put(&names[k].1, &png16);
-                }
-            });
+        let (spool, names, written) = (&spool, &names, &written);
+        let writers: Vec<_> = (0..SPOOL_WRITERS)
+            .filter_map(|_| {
+                std::thread::Builder::new()
+                    .name("stmc-spool".into())
+                    .spawn_scoped(scope, move || {
+                        loop {
+                            let next = written.lock().unwrap_or_else(|e| e.into_inner()).recv();
+                            let Ok((k, png8, png16)) = next else { break };
+                            spool.put(&names[k].0, &png8);
+                            spool.put(&names[k].1, &png16);
+                        }
+                    })
+                    .ok()
+            })
+            .collect();
+        let inline = writers.is_empty();
         let rendered = held
             .into_par_iter()
             .enumerate()
@@ -371,8 +383,13 @@ pub fn build(
                     || encode_fast(w, h, Pixels::Gray8(&img.gray8)),
                     || encode_fast(w, h, Pixels::Gray16(&img.gray16)),
                 );
-                if let Err(e) = put.send((k, png8, png16)) {
-                    let (k, png8, png16) = e.0;
+                let item = (k, png8, png16);
+                let left = if inline {
+                    Some(item)
+                } else {
+                    put.send(item).err().map(|e| e.0)
+                };
+                if let Some((k, png8, png16)) = left {
                     spool.put(&names[k].0, &png8);
                     spool.put(&names[k].1, &png16);
                 }
@@ -388,9 +405,7 @@ pub fn build(
             })
             .collect();
         drop(put);
-        // A writer that stopped (it cannot: `put` keeps errors) left its
-        // files to the render threads.
-        if let Ok(writer) = writer {
+        for writer in writers {
             let _ = writer.join();
         }
         rendered
