@@ -229,6 +229,9 @@ struct Rendered {
 /// and never kept.
 const HELD_RASTERS: usize = 256 << 20;
 
+/// Threads that write the spool (see `build`): each mostly waits on the disk.
+const SPOOL_WRITERS: usize = 4;
+
 /// Bytes of shared index rasters (`SharedIndex`) held through the build.
 const SHARED_INDEX: usize = 256 << 20;
 
@@ -339,32 +342,74 @@ pub fn build(
     let names: Vec<(String, String)> = (0..models.len())
         .map(|k| (format!("{k:05}.png"), format!("{k:05}.16.png")))
         .collect();
-    let rendered: Vec<Rendered> = held
-        .into_par_iter()
-        .enumerate()
-        .map(|(k, frame)| {
-            let frame = frame.unwrap_or_else(|| shared.frame(field, &models, k));
-            // Frames sampled on the shared coordinates do not carry them.
-            let coords = (k == 0).then(|| {
-                shared
-                    .coords
-                    .clone()
-                    .unwrap_or_else(|| frame.virtual_coords.clone())
-            });
-            let (raster, img) = frame.images(field, &cal);
-            spool.put(&names[k].0, &encode_fast(w, h, Pixels::Gray8(&img.gray8)));
-            spool.put(&names[k].1, &encode_fast(w, h, Pixels::Gray16(&img.gray16)));
-            Rendered {
-                small: plan
-                    .iter()
-                    .any(|&(i, _)| i == k)
-                    .then(|| preview::downscale(&img.gray8, w, h)),
-                stats: img.stats,
-                first: coords.map(|c| (img.gray16, raster, c)),
-                gray8: (keep8 || k == 0).then_some(img.gray8),
-            }
-        })
-        .collect();
+    // Spooled files are synced to disk as they are written: that waiting is
+    // done by threads of their own (a disk takes several syncs at once), a few
+    // frames behind, so the render threads never idle on the disk. A write no
+    // such thread takes is done in place.
+    let (put, written) = std::sync::mpsc::sync_channel::<(usize, Vec<u8>, Vec<u8>)>(4);
+    let written = std::sync::Mutex::new(written);
+    let rendered: Vec<Rendered> = std::thread::scope(|scope| {
+        let (spool, names, written) = (&spool, &names, &written);
+        let writers: Vec<_> = (0..SPOOL_WRITERS)
+            .filter_map(|_| {
+                std::thread::Builder::new()
+                    .name("stmc-spool".into())
+                    .spawn_scoped(scope, move || {
+                        loop {
+                            let next = written.lock().unwrap_or_else(|e| e.into_inner()).recv();
+                            let Ok((k, png8, png16)) = next else { break };
+                            spool.put(&names[k].0, &png8);
+                            spool.put(&names[k].1, &png16);
+                        }
+                    })
+                    .ok()
+            })
+            .collect();
+        let inline = writers.is_empty();
+        let rendered = held
+            .into_par_iter()
+            .enumerate()
+            .map(|(k, frame)| {
+                let frame = frame.unwrap_or_else(|| shared.frame(field, &models, k));
+                // Frames sampled on the shared coordinates do not carry them.
+                let coords = (k == 0).then(|| {
+                    shared
+                        .coords
+                        .clone()
+                        .unwrap_or_else(|| frame.virtual_coords.clone())
+                });
+                let (raster, img) = frame.images(field, &cal);
+                let (png8, png16) = rayon::join(
+                    || encode_fast(w, h, Pixels::Gray8(&img.gray8)),
+                    || encode_fast(w, h, Pixels::Gray16(&img.gray16)),
+                );
+                let item = (k, png8, png16);
+                let left = if inline {
+                    Some(item)
+                } else {
+                    put.send(item).err().map(|e| e.0)
+                };
+                if let Some((k, png8, png16)) = left {
+                    spool.put(&names[k].0, &png8);
+                    spool.put(&names[k].1, &png16);
+                }
+                Rendered {
+                    small: plan
+                        .iter()
+                        .any(|&(i, _)| i == k)
+                        .then(|| preview::downscale(&img.gray8, w, h)),
+                    stats: img.stats,
+                    first: coords.map(|c| (img.gray16, raster, c)),
+                    gray8: (keep8 || k == 0).then_some(img.gray8),
+                }
+            })
+            .collect();
+        drop(put);
+        for writer in writers {
+            let _ = writer.join();
+        }
+        rendered
+    });
     let stats = worst_stats(&rendered.iter().map(|r| r.stats.clone()).collect::<Vec<_>>())
         .expect("a sequence has a frame");
     let preview = preview::encode(w, h, &plan, &|i| {
