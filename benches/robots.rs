@@ -324,7 +324,7 @@ fn main() {
 /// each field, the robots' outcomes, and every verdict.
 fn relay(n: usize) {
     use stmc::place::FieldModel;
-    use stmc::verify::timed::{Frames, render_frames, verify_timed};
+    use stmc::verify::timed::{Frames, Held, render_frames, verify_timed};
     let src = std::fs::read_to_string("examples/relay.stm").expect("run from the repository root");
     let line = src
         .lines()
@@ -352,11 +352,8 @@ fn relay(n: usize) {
     let (specs, gray8, cal) = render_frames(&program, field, &base).expect("frames");
     base.outside = cal.white;
     let draw = clock.elapsed().as_secs_f64();
-    let frames = Frames {
-        specs: &specs,
-        gray8: gray8.iter().map(Vec::as_slice).collect(),
-        cal: &cal,
-    };
+    let held = Held(gray8.iter().map(Vec::as_slice).collect());
+    let frames = Frames::each(&specs, &held, &cal);
     let threads = rayon::current_num_threads();
     let (t, cpu) = (Instant::now(), cpu_seconds());
     let v = verify_timed(&program, field, &base, &frames, &|| {}, &|_| {});

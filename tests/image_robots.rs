@@ -15,7 +15,7 @@ use stmc::verify::image_field::{ImageField, kink_bound};
 use stmc::verify::run::{image_options, robot_model};
 use stmc::verify::scene::Scene;
 use stmc::verify::simulate::{Trajectory, simulate};
-use stmc::verify::timed::{Frames, render_frames, verify_timed};
+use stmc::verify::timed::{Frames, Held, render_frames, verify_timed};
 use stmc::verify::turn180_robots;
 
 fn example(name: &str) -> String {
@@ -106,11 +106,8 @@ fn relay_image_robots_step_from_kink_to_kink() {
     let mut base = FieldModel::new(&program, &field.at(0.0).field).unwrap();
     let (specs, gray8, cal) = render_frames(&program, field, &base).unwrap();
     base.outside = cal.white;
-    let frames = Frames {
-        specs: &specs,
-        gray8: gray8.iter().map(Vec::as_slice).collect(),
-        cal: &cal,
-    };
+    let held = Held(gray8.iter().map(Vec::as_slice).collect());
+    let frames = Frames::each(&specs, &held, &cal);
     let v = verify_timed(&program, field, &base, &frames, &|| {}, &|_| {});
     assert!(
         v.expectations.iter().all(|e| e.passed),

@@ -16,7 +16,7 @@ use stmc::verify::robot::Model;
 use stmc::verify::run::RobotRun;
 use stmc::verify::scene::{Scene, Tracked};
 use stmc::verify::simulate::{Outcome, Pose, SimOptions, Trajectory, simulate};
-use stmc::verify::timed::{Frames, TimedField, render_frames, verify_timed};
+use stmc::verify::timed::{Frames, Held, TimedField, render_frames, verify_timed};
 use stmc::verify::{ExpectResult, Verification};
 
 fn c(v: f64) -> Code {
@@ -84,11 +84,8 @@ fn verify(program: &Program, field: &Field) -> Verification {
     let mut base = FieldModel::new(program, field).expect("places");
     let (specs, gray8, cal) = render_frames(program, field, &base).expect("frames");
     base.outside = cal.white;
-    let frames = Frames {
-        specs: &specs,
-        gray8: gray8.iter().map(Vec::as_slice).collect(),
-        cal: &cal,
-    };
+    let held = Held(gray8.iter().map(Vec::as_slice).collect());
+    let frames = Frames::each(&specs, &held, &cal);
     verify_timed(program, field, &base, &frames, &|| {}, &|_| {})
 }
 
@@ -187,11 +184,8 @@ fn a_phase_change_is_a_clean_restart_from_the_state_at_the_switch() {
     let (specs, gray8, cal) = render_frames(&a, &field, &base).unwrap();
     assert_eq!(specs.len(), 2);
     base.outside = cal.white;
-    let frames = Frames {
-        specs: &specs,
-        gray8: gray8.iter().map(Vec::as_slice).collect(),
-        cal: &cal,
-    };
+    let held = Held(gray8.iter().map(Vec::as_slice).collect());
+    let frames = Frames::each(&specs, &held, &cal);
     let v = verify_timed(&a, &field, &base, &frames, &|| {}, &|_| {});
     assert_eq!(v.robots.len(), 2);
     // The static first-phase field and its image (the sequence's frame 0, the

@@ -7,7 +7,7 @@ mod common;
 
 use stmc::place::FieldModel;
 use stmc::verify::Verification;
-use stmc::verify::timed::{Frames, render_frames, verify_timed};
+use stmc::verify::timed::{Frames, Held, render_frames, verify_timed};
 
 /// A relay on a 4 mm field: rally at A for 500 s, then at B (robots at 20 um/s
 /// at white, 3.3 mm from A: r shrinks as exp(-t / 164 s), so they come within
@@ -52,11 +52,8 @@ fn verify_on(src: &str, threads: usize) -> Verification {
     let mut base = FieldModel::new(&program, &field.at(0.0).field).unwrap();
     let (specs, gray8, cal) = render_frames(&program, field, &base).unwrap();
     base.outside = cal.white;
-    let frames = Frames {
-        specs: &specs,
-        gray8: gray8.iter().map(Vec::as_slice).collect(),
-        cal: &cal,
-    };
+    let held = Held(gray8.iter().map(Vec::as_slice).collect());
+    let frames = Frames::each(&specs, &held, &cal);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

@@ -3,7 +3,11 @@
 //! of `Timeline::frames` checked as a static field is, each distinct image
 //! rendered twice at most (once for the white when the policy needs it, once to
 //! quantise and encode, so no sequence of full rasters is ever held), one
-//! calibration for all, then the timed verification.
+//! calibration for all, then the timed verification, which reads the images
+//! back from the spool beyond the first few ([`spooled`]), so no sequence of
+//! 8-bit images is held either.
+
+mod spooled;
 
 use std::path::Path;
 use std::time::Instant;
@@ -26,6 +30,7 @@ use crate::resolve::program::{Field, Program, White};
 use crate::resolve::time::{FrameSpec, Timeline};
 use crate::units::show;
 use crate::verify::timed::{Frames, verify_timed};
+use spooled::{HELD_GRAY8, Spooled, held_count};
 
 /// The frames of a built sequence, encoded, ready to write.
 pub struct Sequence {
@@ -215,7 +220,8 @@ type First = (Vec<u16>, Raster, Vec<Vec<Option<num_complex::Complex64>>>);
 /// One distinct image, rendered with the sequence's calibration (its PNGs
 /// already spooled).
 struct Rendered {
-    /// The 8-bit image, kept when robots are verified on it (or it is the first).
+    /// The 8-bit image, kept for the first image and, when robots are verified
+    /// on the images, for the first few ([`HELD_GRAY8`]; the rest are read back).
     gray8: Option<Vec<u8>>,
     /// The first image's 16-bit image and raster (for `Built`).
     first: Option<First>,
@@ -291,6 +297,20 @@ pub fn build(
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
     near: &Path,
 ) -> Result<Built, Vec<Diagnostic>> {
+    build_holding(program, field, tick, samples, maps, near, HELD_GRAY8)
+}
+
+/// [`build`], holding up to `held_gray8` bytes of 8-bit images for the
+/// verification (at least the first image).
+fn build_holding(
+    program: &Program,
+    field: &Field,
+    tick: &(dyn Fn() + Sync),
+    samples: &(dyn Fn(bool) + Sync),
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
+    near: &Path,
+    held_gray8: usize,
+) -> Result<Built, Vec<Diagnostic>> {
     let tl = field.timeline.as_ref().expect("a field with a timeline");
     let mut timings = Timings::default();
     let clock = Instant::now();
@@ -334,7 +354,11 @@ pub fn build(
         m.outside = cal.white;
     }
     let plan = preview::plan(&specs, &distinct.image_of, tl.horizon_s);
-    let keep8 = !field.verifies.is_empty();
+    let keep8 = if field.verifies.is_empty() {
+        1
+    } else {
+        held_count(w, h, held_gray8)
+    };
     let spool = Spool::new(near);
     let names: Vec<(String, String)> = (0..models.len())
         .map(|k| (format!("{k:05}.png"), format!("{k:05}.16.png")))
@@ -361,7 +385,7 @@ pub fn build(
                     .then(|| preview::downscale(&img.gray8, w, h)),
                 stats: img.stats,
                 first: coords.map(|c| (img.gray16, raster, c)),
-                gray8: (keep8 || k == 0).then_some(img.gray8),
+                gray8: (k < keep8).then_some(img.gray8),
             }
         })
         .collect();
@@ -373,27 +397,35 @@ pub fn build(
     timings.emit = clock.elapsed().as_secs_f64();
 
     let clock = Instant::now();
-    let gray8: Vec<&[u8]> = if keep8 {
-        distinct
-            .image_of
-            .iter()
-            .map(|&i| rendered[i].gray8.as_deref().unwrap_or_default())
-            .collect()
-    } else {
-        Vec::new()
+    // An image neither held nor readable from the spool is rendered again.
+    let again = |k: usize| shared.frame(field, &models, k).images(field, &cal).1.gray8;
+    let images = Spooled {
+        held: rendered.iter().map(|r| r.gray8.as_deref()).collect(),
+        spool: &spool,
+        names: names.iter().map(|n| n.0.as_str()).collect(),
+        width: w,
+        height: h,
+        again: &again,
     };
-    let verification = verify_timed(
-        program,
-        field,
-        &base,
-        &Frames {
-            specs: &specs,
-            gray8,
-            cal: &cal,
-        },
-        tick,
-        samples,
-    );
+    // Nothing to verify: nothing read (and no gradient figure, as before).
+    let verification = if field.verifies.is_empty() {
+        crate::verify::Verification::default()
+    } else {
+        verify_timed(
+            program,
+            field,
+            &base,
+            &Frames {
+                specs: &specs,
+                image_of: distinct.image_of.clone(),
+                images: &images,
+                cal: &cal,
+            },
+            tick,
+            samples,
+        )
+    };
+    drop(images);
     timings.verify = clock.elapsed().as_secs_f64();
 
     let mut rendered = rendered;
@@ -452,5 +484,99 @@ pub fn check_only(
     match check(program, &field, &base) {
         Ok(c) => c.warnings,
         Err(e) => e,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::resolve::{SearchPath, resolve_bytes};
+    use crate::source::Sources;
+
+    /// A moving rally in a cycle (frames that repeat an image, a phase that holds
+    /// one), robots with sensors (box means), a sampled block.
+    const MOVING: &str = "use lenses
+field f {
+  frame 160 x 100 px
+  pixel 20 um
+  robot width 20 um, speed 40 um/s, sensor 40 um
+  frames 2 per s for 14 s
+  cycle {
+    phase a for 4 s {
+      rally at (-1 mm + 100 um/s * t, 0)
+    }
+    phase b for 2 s {
+      rally at (1 mm, 0.3 mm)
+    }
+  }
+  verify {
+    robots 3 from (-1.2 mm, -0.2 mm) to (-1.2 mm, 0.2 mm) heading 0 deg for 20 s
+    expect all visit (0, 0) within 500 um
+  }
+  verify sampled {
+    robot at (1.2 mm, -0.5 mm) heading 90 deg for 15 s
+    vary heading 10 deg
+    samples 6
+    expect at least 50 % visit (1 mm, 0.3 mm) within 200 um
+  }
+}
+";
+
+    fn built(near: &Path, held: usize) -> Built {
+        let out = resolve_bytes(
+            &mut Sources::new(),
+            "moving.stm",
+            None,
+            MOVING.into(),
+            &SearchPath::default(),
+        );
+        assert!(!out.has_errors(), "{:?}", out.diagnostics);
+        let field = &out.program.fields[0];
+        build_holding(&out.program, field, &|| {}, &|_| {}, &|_, _| {}, near, held)
+            .unwrap_or_else(|e| panic!("{e:?}"))
+    }
+
+    /// Robots read the same images whether the render pass held them, the spool
+    /// gave them back, or (the spool failed) they were rendered again: the same
+    /// report, byte for byte.
+    #[test]
+    fn verifying_from_the_spool_changes_no_byte() {
+        let near = std::env::temp_dir().join(format!("stmc-timed-held-{}", std::process::id()));
+        let all = built(&near, usize::MAX);
+        let seq = all.sequence.as_ref().unwrap();
+        assert!(seq.frames.len() > 4, "{} images", seq.frames.len());
+        assert!(
+            seq.specs.len() > seq.frames.len(),
+            "some frames share an image"
+        );
+        assert!(all.verification.robots.iter().all(|r| r.image.steps > 0));
+        let spooled = built(&near, 0);
+        assert!(
+            spooled
+                .sequence
+                .as_ref()
+                .unwrap()
+                .frames
+                .spool
+                .check()
+                .is_ok()
+        );
+        // A spool in a folder that cannot be made: nothing reads back.
+        let failed = built(Path::new("/dev/null/stmc-no-folder"), 0);
+        assert!(
+            failed
+                .sequence
+                .as_ref()
+                .unwrap()
+                .frames
+                .spool
+                .check()
+                .is_err()
+        );
+        for other in [&spooled, &failed] {
+            assert_eq!(other.report.to_json(), all.report.to_json());
+            assert_eq!(other.images.gray8, all.images.gray8);
+        }
+        let _ = std::fs::remove_dir_all(&near);
     }
 }

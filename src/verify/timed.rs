@@ -12,11 +12,13 @@
 //! path depends on nothing but its own start and stream, whatever the threads.
 
 mod frames;
+mod images;
 mod live;
 mod pieces;
 mod runner;
 
 pub use frames::render_frames;
+pub use images::{FrameImages, Frames, Held};
 pub use live::{Snap, snapshot};
 pub use pieces::{Piece, pieces, schedule};
 pub use runner::Runner;
@@ -29,7 +31,7 @@ use crate::eval::fold::value_at;
 use crate::place::FieldModel;
 use crate::projector::Calibration;
 use crate::resolve::program::{self as prog, Field, Placed, Program};
-use crate::resolve::time::{FrameSpec, Timeline};
+use crate::resolve::time::Timeline;
 
 use super::image_field::ImageField;
 use super::robot::Model;
@@ -40,16 +42,7 @@ use super::simulate::{Pose, SimOptions, Trajectory};
 use super::tabulated::{self, Table, Tabulated};
 use super::{ExpectResult, Verification, measure};
 
-/// The frame sequence as the projector plays it.
-pub struct Frames<'a> {
-    pub specs: &'a [FrameSpec],
-    /// Each frame's 8-bit image, in `specs` order; one grid and one calibration
-    /// (white chosen over all frames) for all.
-    pub gray8: Vec<&'a [u8]>,
-    pub cal: &'a Calibration,
-}
-
-/// Frames' `ImageField`s held at once (built again when needed later).
+/// Images' `ImageField`s held at once (built again when needed later).
 const FRAMES_HELD: usize = 8;
 
 /// Robots advanced through the frames together (their runs are held until the
@@ -98,21 +91,25 @@ pub fn verify_timed(
 ) -> Verification {
     let Some(tl) = field.timeline.as_ref() else {
         // A static field: verified as always, on its one image.
+        if frames.images.count() == 0 {
+            return unverified(field, "no image");
+        }
         return super::verify_observed(
             program,
             field,
             base,
-            frames.gray8[0],
+            &frames.images.gray8(0),
             frames.cal,
             tick,
             sample,
         );
     };
-    if frames.gray8.len() != frames.specs.len() || frames.specs.is_empty() {
+    if !frames.complete() {
         let why = format!(
-            "{} frame images for {} frames",
-            frames.gray8.len(),
-            frames.specs.len()
+            "{} frames naming {} images, of {}",
+            frames.specs.len(),
+            frames.image_of.len(),
+            frames.images.count()
         );
         return unverified(field, &why);
     }
@@ -129,14 +126,15 @@ pub fn verify_timed(
     let tables = analytic.tables();
     let t = Timed::new(field, tl, &analytic, &tables, frames, end);
     let mut out = Verification::default();
-    let pooled = gradient_frames(&frames.gray8);
+    let pooled = gradient_frames(&frames.image_of);
     out.gradient = super::gradient::gradient_error_frames(
         field,
         pooled.len(),
         |i| {
             let k = pooled[i];
             let m = FieldModel::shown(program, &field.at(frames.specs[k].sample_s), base).ok()?;
-            Some((m, ImageField::new(field, frames.gray8[k], frames.cal)))
+            let gray8 = frames.images.gray8(frames.image_of[k]);
+            Some((m, ImageField::new(field, &gray8, frames.cal)))
         },
         frames.cal,
     );
@@ -162,12 +160,12 @@ pub fn verify_timed(
 }
 
 /// The frames the gradient figure pools: up to `gradient::MAX_FRAMES` of the
-/// distinct images (frames sharing an image count once), evenly spread from the
-/// first to the last.
-fn gradient_frames(gray8: &[&[u8]]) -> Vec<usize> {
+/// distinct images (frames sharing an image count once: `image_of`, each frame's
+/// image), evenly spread from the first to the last.
+fn gradient_frames(image_of: &[usize]) -> Vec<usize> {
     let mut distinct: Vec<usize> = Vec::new();
-    for (k, g) in gray8.iter().enumerate() {
-        if !distinct.iter().any(|&d| std::ptr::eq(gray8[d], *g)) {
+    for (k, i) in image_of.iter().enumerate() {
+        if !distinct.iter().any(|&d| image_of[d] == *i) {
             distinct.push(k);
         }
     }
@@ -200,7 +198,8 @@ fn unverified(field: &Field, why: &str) -> Verification {
     }
 }
 
-/// Frames' image fields, built when first needed, a few held.
+/// Images' fields, built when first needed (each from its 8-bit image, asked of
+/// the sequence's `FrameImages` then and dropped), a few held.
 struct FrameCache<'a> {
     field: &'a Field,
     frames: &'a Frames<'a>,
@@ -208,19 +207,21 @@ struct FrameCache<'a> {
 }
 
 impl FrameCache<'_> {
+    /// The field of the image frame `k` shows.
     fn get(&self, k: usize) -> Arc<ImageField> {
+        let image = self.frames.image_of[k];
         let mut held = self.held.lock().expect("frame cache");
-        if let Some(i) = held.iter().position(|h| h.0 == k) {
+        if let Some(i) = held.iter().position(|h| h.0 == image) {
             let h = held.remove(i);
             held.push(h.clone());
             return h.1;
         }
         let img = Arc::new(ImageField::new(
             self.field,
-            self.frames.gray8[k],
+            &self.frames.images.gray8(image),
             self.frames.cal,
         ));
-        held.push((k, img.clone()));
+        held.push((image, img.clone()));
         if held.len() > FRAMES_HELD {
             held.remove(0);
         }
