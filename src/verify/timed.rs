@@ -42,8 +42,21 @@ use super::simulate::{Pose, SimOptions, Trajectory};
 use super::tabulated::{self, Table, Tabulated};
 use super::{ExpectResult, Verification, measure};
 
-/// Images' `ImageField`s held at once (built again when needed later).
+/// Images' `ImageField`s held at once (built again when needed later): at most
+/// this many, and no more than [`FIELDS_HELD_BYTES`] of them ([`fields_held`]).
 const FRAMES_HELD: usize = 8;
+
+/// Bytes of held `ImageField`s: 8 a pixel, 32 with the sensors' prefix tables
+/// (two fields of 1280 x 800, or eight without sensors).
+const FIELDS_HELD_BYTES: usize = 96 << 20;
+
+/// How many images' fields are held: at least two (the frame shown and the
+/// next), at most [`FRAMES_HELD`].
+fn fields_held(field: &Field) -> usize {
+    let px = field.width_px as usize * field.height_px as usize;
+    let per = if field.robot.sensor.is_some() { 32 } else { 8 };
+    (FIELDS_HELD_BYTES / (per * px).max(1)).clamp(2, FRAMES_HELD)
+}
 
 /// Robots advanced through the frames together (their runs are held until the
 /// last frame: this bounds that memory).
@@ -204,6 +217,8 @@ struct FrameCache<'a> {
     field: &'a Field,
     frames: &'a Frames<'a>,
     held: Mutex<Vec<(usize, Arc<ImageField>)>>,
+    /// How many fields `held` keeps ([`fields_held`]).
+    most: usize,
 }
 
 impl FrameCache<'_> {
@@ -222,7 +237,7 @@ impl FrameCache<'_> {
             self.frames.cal,
         ));
         held.push((image, img.clone()));
-        if held.len() > FRAMES_HELD {
+        if held.len() > self.most {
             held.remove(0);
         }
         img
@@ -396,6 +411,7 @@ impl<'a> Timed<'a> {
                 field,
                 frames,
                 held: Mutex::new(Vec::new()),
+                most: fields_held(field),
             },
         }
     }
