@@ -17,6 +17,7 @@
 
 use super::robot::{Kind, Model};
 use super::scene::Scene;
+use crate::geometry::WallIndex;
 use crate::projector::Calibration;
 use crate::resolve::program::{Field, Sensor, SensorShape};
 use ode::dopri::StepBound;
@@ -41,8 +42,10 @@ pub struct ImageField {
     /// first, so the frames of a time field seen by point motors never pay for
     /// them ([`prefix_tables`]).
     prefix: OnceLock<Vec<[f64; 3]>>,
-    /// Region boundaries and their open sides, as on the analytic field.
+    /// Region boundaries and their open sides, as on the analytic field, each
+    /// boundary indexed for its distance where that helps.
     walls: Vec<(Vec<[f64; 2]>, Vec<usize>)>,
+    indexed: Vec<Option<WallIndex>>,
 }
 
 /// `int_0^t (1 - s) ds` and `int_0^t s ds`: a linear interpolant's weights, integrated.
@@ -106,6 +109,7 @@ impl ImageField {
             ),
             values,
             prefix: OnceLock::new(),
+            indexed: walls.iter().map(|(w, _)| WallIndex::new(w)).collect(),
             walls,
         }
     }
@@ -165,19 +169,42 @@ impl ImageField {
         (k.map(|k| self.values[k]), tx, ty)
     }
 
-    /// `F(X, Y) = int_0^X int_0^Y u`, in pixel units, `u` the interpolant extended
-    /// as it is read: constant beyond the outermost pixel centres.
-    fn integral(&self, x: f64, y: f64) -> f64 {
-        let xc = x.clamp(0.0, self.last.0);
-        let yc = y.clamp(0.0, self.last.1);
-        let (k, tx, ty) = self.cell_at(xc, yc);
+    /// One coordinate of a corner of a box (pixel units) as [`ImageField::corner`]
+    /// reads it: clamped to the centres, its cell and the position in it, the
+    /// integrated weights there, and the excess beyond the centres. A box's four
+    /// corners share two of each.
+    #[inline(always)]
+    fn axis(v: f64, last: f64, last_cell: u32) -> Axis {
+        let c = v.clamp(0.0, last);
+        // (as `cell_at`: truncation is the floor here, every index fits)
+        let i = (c as u32).min(last_cell);
+        let t = c - f64::from(i);
+        Axis {
+            i,
+            t,
+            g: g(t),
+            h: h(t),
+            e: v - c,
+        }
+    }
+
+    /// `F(X, Y) = int_0^X int_0^Y u` at the corner `(X, Y)` (pixel units), its
+    /// coordinates read by [`ImageField::axis`]; `u` the interpolant extended as it
+    /// is read: constant beyond the outermost pixel centres.
+    #[inline(always)]
+    fn corner(&self, prefix: &[[f64; 3]], x: &Axis, y: &Axis) -> f64 {
+        // The next node right (below), or the same one on an image one pixel wide (high).
+        let di = usize::from(self.width > 1);
+        let dj = if self.height > 1 { self.width } else { 0 };
+        let k = y.i as usize * self.width + x.i as usize;
+        let values = &self.values;
         // `[S, C, R, v]` at each node.
-        let (prefix, values) = (self.prefix(), &self.values);
-        let [a, b, c, d] = k.map(|k| {
+        let [a, b, c, d] = [k, k + di, k + dj, k + dj + di].map(|k| {
             let [s, c, r] = prefix[k];
             [s, c, r, values[k]]
         });
-        let (gx, hx, gy, hy) = (g(tx), h(tx), g(ty), h(ty));
+        let (tx, ty) = (x.t, y.t);
+        let (gx, hx, gy, hy) = (x.g, x.h, y.g, y.h);
         let f = a[0]
             + a[1] * gx
             + b[1] * hx
@@ -187,7 +214,7 @@ impl ImageField {
             + b[3] * hx * gy
             + c[3] * gx * hy
             + d[3] * hx * hy;
-        let (ex, ey) = (x - xc, y - yc);
+        let (ex, ey) = (x.e, y.e);
         if ex == 0.0 && ey == 0.0 {
             return f;
         }
@@ -199,18 +226,34 @@ impl ImageField {
     }
 
     /// The exact mean of the interpolant over the axis-aligned square of half-side
-    /// `half` (µm) centred on `p`.
+    /// `half` (µm) centred on `p`: `F` at its four corners, whose two `x` and two
+    /// `y` are each read once.
     pub fn box_mean(&self, p: [f64; 2], half: f64) -> f64 {
         let a = half / self.grid.pixel;
         if a <= 0.0 {
             return self.intensity(p);
         }
         let (fx, fy) = self.locate(p);
-        let (x0, x1, y0, y1) = (fx - a, fx + a, fy - a, fy + a);
-        let f = self.integral(x1, y1) - self.integral(x0, y1) - self.integral(x1, y0)
-            + self.integral(x0, y0);
+        let (lx, ly) = self.last;
+        let (cx, cy) = self.last_cell;
+        let (x0, x1) = (Self::axis(fx - a, lx, cx), Self::axis(fx + a, lx, cx));
+        let (y0, y1) = (Self::axis(fy - a, ly, cy), Self::axis(fy + a, ly, cy));
+        let prefix = self.prefix();
+        let f = self.corner(prefix, &x1, &y1)
+            - self.corner(prefix, &x0, &y1)
+            - self.corner(prefix, &x1, &y0)
+            + self.corner(prefix, &x0, &y0);
         f / (4.0 * a * a)
     }
+}
+
+/// A corner's coordinate as the prefix integrals read it ([`ImageField::axis`]).
+struct Axis {
+    i: u32,
+    t: f64,
+    g: f64,
+    h: f64,
+    e: f64,
 }
 
 /// `[S, C, R]` of [`ImageField`]'s prefix tables from the pixel values, row by
@@ -448,7 +491,11 @@ impl Scene for ImageField {
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
         self.walls
             .iter()
-            .map(|(w, x)| crate::geometry::wall_clearance(w, |k| x.contains(&k), p))
+            .zip(&self.indexed)
+            .map(|((w, x), ix)| match ix {
+                Some(ix) => ix.wall_clearance(|k| x.contains(&k), p),
+                None => crate::geometry::wall_clearance(w, |k| x.contains(&k), p),
+            })
             .reduce(f64::max)
     }
 
@@ -458,7 +505,11 @@ impl Scene for ImageField {
         }
         self.walls
             .iter()
-            .map(|(w, _)| crate::geometry::signed_distance(w, p))
+            .zip(&self.indexed)
+            .map(|((w, _), ix)| match ix {
+                Some(ix) => ix.signed_distance(p),
+                None => crate::geometry::signed_distance(w, p),
+            })
             .reduce(f64::max)
     }
 }
@@ -625,6 +676,87 @@ mod tests {
                 assert_eq!(bits(f.cell(p)), bits(old_cell(&f, p)), "{w}x{h} at {p:?}");
             }
         }
+    }
+
+    /// The box mean as it was before a box's corners shared their coordinates:
+    /// `F` from scratch at each corner.
+    fn old_box_mean(f: &ImageField, p: [f64; 2], half: f64) -> f64 {
+        let integral = |x: f64, y: f64| -> f64 {
+            let xc = x.clamp(0.0, f.last.0);
+            let yc = y.clamp(0.0, f.last.1);
+            let (k, tx, ty) = f.cell_at(xc, yc);
+            let (prefix, values) = (f.prefix(), &f.values);
+            let [a, b, c, d] = k.map(|k| {
+                let [s, c, r] = prefix[k];
+                [s, c, r, values[k]]
+            });
+            let (gx, hx, gy, hy) = (g(tx), h(tx), g(ty), h(ty));
+            let s = a[0]
+                + a[1] * gx
+                + b[1] * hx
+                + a[2] * gy
+                + c[2] * hy
+                + a[3] * gx * gy
+                + b[3] * hx * gy
+                + c[3] * gx * hy
+                + d[3] * hx * hy;
+            let (ex, ey) = (x - xc, y - yc);
+            if ex == 0.0 && ey == 0.0 {
+                return s;
+            }
+            let col =
+                (1.0 - tx) * (a[1] + a[3] * gy + c[3] * hy) + tx * (b[1] + b[3] * gy + d[3] * hy);
+            let row =
+                (1.0 - ty) * (a[2] + a[3] * gx + b[3] * hx) + ty * (c[2] + c[3] * gx + d[3] * hx);
+            let u =
+                (a[3] * (1.0 - tx) + b[3] * tx) * (1.0 - ty) + (c[3] * (1.0 - tx) + d[3] * tx) * ty;
+            s + ex * col + ey * row + ex * ey * u
+        };
+        let a = half / f.grid.pixel;
+        if a <= 0.0 {
+            return f.intensity(p);
+        }
+        let (fx, fy) = f.locate(p);
+        let (x0, x1, y0, y1) = (fx - a, fx + a, fy - a, fy + a);
+        let s = integral(x1, y1) - integral(x0, y1) - integral(x1, y0) + integral(x0, y0);
+        s / (4.0 * a * a)
+    }
+
+    /// Every box mean is the old one bit for bit: boxes inside, across every
+    /// side and corner, wholly beyond, on cell edges and their neighbours to the
+    /// last bit, of several sizes (0 and NaN among them), on images one pixel wide
+    /// or high.
+    #[test]
+    fn box_means_are_the_old_ones_bit_for_bit() {
+        let mut n = 0;
+        for (w, h) in [(1, 1), (1, 7), (7, 1), (2, 2), (61, 37)] {
+            let grid = sc::Grid {
+                x0: -13.7,
+                y1: 21.1,
+                pixel: 3.3,
+                width: w,
+                height: h,
+            };
+            let v: Vec<f64> = (0..w * h).map(|k| (k as f64 * 0.917).sin() + 2.0).collect();
+            let f = ImageField::from_intensity(grid, v, 0.0, Vec::new());
+            let c = grid.centre(0, 0);
+            for a in -20..(w as i32 + 20) {
+                for b in -20..(h as i32 + 20) {
+                    let x = c.re + 0.5 * f64::from(a) * grid.pixel;
+                    let y = c.im - 0.5 * f64::from(b) * grid.pixel;
+                    for p in [[x, y], [x.next_up(), y.next_down()], [x + 0.31, y - 1.17]] {
+                        for half in [0.0, 1.0, 3.3, 6.6, 13.2, 20.0, f64::NAN] {
+                            let (new, old) = (f.box_mean(p, half), old_box_mean(&f, p, half));
+                            let same =
+                                new.to_bits() == old.to_bits() || (new.is_nan() && old.is_nan());
+                            assert!(same, "{w}x{h} at {p:?}, {half}: {new} vs {old}");
+                            n += usize::from(new.is_finite());
+                        }
+                    }
+                }
+            }
+        }
+        assert!(n > 50_000, "{n} finite means");
     }
 
     /// A 60 x 50 image of `f(x, y)` (µm) with 5 µm pixels, centred on the origin.

@@ -37,6 +37,7 @@ use num_complex::Complex64 as C;
 
 use super::clipped_cell::wholly_inside;
 use super::scene::{Scene, Tracked, field_patch_mean, node_mean_turned};
+use crate::geometry::WallIndex;
 use crate::place::FieldModel;
 use crate::resolve::program::Sensor;
 
@@ -152,6 +153,8 @@ pub struct Table<'a> {
     tiles: Vec<OnceLock<Option<Box<Tile>>>>,
     /// Whether failed cells are refined (else read exactly).
     refine: bool,
+    /// Each region's boundary indexed for its distance, where that helps.
+    walls: Vec<Option<WallIndex>>,
 }
 
 /// Cubic Hermite basis on `[0, 1]`: weights of the values and slopes at 0 and 1.
@@ -208,6 +211,7 @@ fn bicubic(n: [&[f64; 4]; 4], tx: f64, ty: f64) -> (f64, f64, f64) {
 
 /// [`bicubic`]'s value alone, by the same operations in the same order (so the
 /// same bits) without the derivatives: a motor's cell mean reads values only.
+#[inline]
 fn bicubic_value(n: [&[f64; 4]; 4], tx: f64, ty: f64) -> f64 {
     let (hx, hy) = (hermite_weights(tx), hermite_weights(ty));
     let mut v = 0.0;
@@ -246,6 +250,11 @@ impl<'a> Table<'a> {
             tiles_y,
             tiles: (0..tiles_x * tiles_y).map(|_| OnceLock::new()).collect(),
             refine: true,
+            walls: model
+                .regions
+                .iter()
+                .map(|r| WallIndex::new(&r.polygon))
+                .collect(),
         }
     }
 
@@ -288,6 +297,47 @@ impl<'a> Table<'a> {
         wholly_inside(d, side)
     }
 
+    /// `model.clearance(p)` (`FieldModel::clearance`), bit for bit, through the
+    /// regions' wall indices.
+    pub fn clearance(&self, p: [f64; 2]) -> Option<f64> {
+        self.model
+            .regions
+            .iter()
+            .zip(&self.walls)
+            .map(|(r, ix)| match ix {
+                Some(ix) => ix.wall_clearance(|k| r.exits.iter().any(|e| e.1 == k), p),
+                None => r.clearance(p),
+            })
+            .reduce(f64::max)
+    }
+
+    /// `model.inside(p)` (`FieldModel::inside`), bit for bit, through the
+    /// regions' wall indices.
+    pub fn inside(&self, p: [f64; 2]) -> Option<f64> {
+        let regions = &self.model.regions;
+        if regions.iter().all(|r| r.exits.is_empty()) {
+            return None;
+        }
+        regions
+            .iter()
+            .zip(&self.walls)
+            .map(|(r, ix)| self.signed_distance(r, ix.as_ref(), p))
+            .reduce(f64::max)
+    }
+
+    /// A region's signed distance at `p`, through its index if it has one.
+    fn signed_distance(
+        &self,
+        r: &crate::place::RegionModel,
+        ix: Option<&WallIndex>,
+        p: [f64; 2],
+    ) -> f64 {
+        match ix {
+            Some(ix) => ix.signed_distance(p),
+            None => crate::geometry::signed_distance(&r.polygon, p),
+        }
+    }
+
     /// Value and gradient (µm⁻¹) at `p` from the table, if its cell may be read.
     pub fn lookup(&self, p: [f64; 2]) -> Option<(f64, [f64; 2])> {
         let (nodes, tx, ty, s) = self.cell(p)?;
@@ -295,9 +345,29 @@ impl<'a> Table<'a> {
         Some((v, [vi / s, -vj / s]))
     }
 
-    /// [`Table::lookup`]'s value alone (the same bits).
+    /// [`Table::lookup`]'s value alone (the same bits). A tile's cell, the motors'
+    /// usual case, is read here without [`Table::cell`]'s general return: the same
+    /// position and corners by the same operations, one bounds check for the four.
     #[inline]
     pub fn value(&self, p: [f64; 2]) -> Option<f64> {
+        let (tile, [ti, tj, ci, cj], fx, fy) = self.tile_at(p)?;
+        if tile.cells & (1u64 << (cj * TILE + ci)) == 0 {
+            return self.fine_value(p);
+        }
+        let (i, j) = (ti * TILE + ci, tj * TILE + cj);
+        let (tx, ty) = (fx - i as f64, fy - j as f64);
+        let q = cj * (TILE + 1) + ci;
+        let n = &tile.nodes[q..q + TILE + 3];
+        Some(bicubic_value(
+            [&n[0], &n[1], &n[TILE + 1], &n[TILE + 2]],
+            tx,
+            ty,
+        ))
+    }
+
+    /// [`Table::value`] where the tile's cell failed its check: its refinement's.
+    #[inline(never)]
+    fn fine_value(&self, p: [f64; 2]) -> Option<f64> {
         let (nodes, tx, ty, _) = self.cell(p)?;
         Some(bicubic_value(nodes, tx, ty))
     }
@@ -490,7 +560,7 @@ impl<'a> Table<'a> {
                 }
                 let zc = z00 + C::new((ci as f64 + 0.5) * s, -(cj as f64 + 0.5) * s);
                 let p = [zc.re, zc.im];
-                let d = crate::geometry::signed_distance(&region.polygon, p);
+                let d = self.signed_distance(region, self.walls[k].as_ref(), p);
                 clearance[cj * n + ci] = d;
                 if d <= std::f64::consts::FRAC_1_SQRT_2 * s {
                     continue;
@@ -585,11 +655,11 @@ impl Scene for Tabulated<'_> {
     }
 
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
-        self.model.clearance(p)
+        self.table.clearance(p)
     }
 
     fn inside(&self, p: [f64; 2]) -> Option<f64> {
-        self.model.inside(p)
+        self.table.inside(p)
     }
 
     fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
