@@ -40,8 +40,9 @@ pub struct ImageField {
     /// and `R = int_0^i u(x, j) dx`, `u` the bilinear interpolant, in pixel units
     /// (pixel centres on whole numbers). Only box means read them: built on the
     /// first, so the frames of a time field seen by point motors never pay for
-    /// them ([`prefix_tables`]).
-    prefix: OnceLock<Vec<[f64; 3]>>,
+    /// them ([`prefix_tables`]). Kept with the pixel's value, `[S, C, R, v]`: a
+    /// box corner reads two adjacent pairs of nodes.
+    prefix: OnceLock<Vec<[f64; 4]>>,
     /// Region boundaries and their open sides, as on the analytic field, each
     /// boundary indexed for its distance where that helps.
     walls: Vec<(Vec<[f64; 2]>, Vec<usize>)>,
@@ -115,9 +116,14 @@ impl ImageField {
     }
 
     /// The prefix tables, built on first use.
-    fn prefix(&self) -> &[[f64; 3]] {
-        self.prefix
-            .get_or_init(|| prefix_tables(&self.values, self.width, self.height))
+    fn prefix(&self) -> &[[f64; 4]] {
+        self.prefix.get_or_init(|| {
+            prefix_tables(&self.values, self.width, self.height)
+                .into_iter()
+                .zip(&self.values)
+                .map(|([s, c, r], &v)| [s, c, r, v])
+                .collect()
+        })
     }
 
     /// The pixel grid the image is read on.
@@ -192,17 +198,14 @@ impl ImageField {
     /// coordinates read by [`ImageField::axis`]; `u` the interpolant extended as it
     /// is read: constant beyond the outermost pixel centres.
     #[inline(always)]
-    fn corner(&self, prefix: &[[f64; 3]], x: &Axis, y: &Axis) -> f64 {
+    fn corner(&self, prefix: &[[f64; 4]], x: &Axis, y: &Axis) -> f64 {
         // The next node right (below), or the same one on an image one pixel wide (high).
         let di = usize::from(self.width > 1);
         let dj = if self.height > 1 { self.width } else { 0 };
         let k = y.i as usize * self.width + x.i as usize;
-        let values = &self.values;
-        // `[S, C, R, v]` at each node.
-        let [a, b, c, d] = [k, k + di, k + dj, k + dj + di].map(|k| {
-            let [s, c, r] = prefix[k];
-            [s, c, r, values[k]]
-        });
+        // `[S, C, R, v]` at each node, a row's two at once.
+        let (top, bottom) = (&prefix[k..=k + di], &prefix[k + dj..=k + dj + di]);
+        let (a, b, c, d) = (top[0], top[di], bottom[0], bottom[di]);
         let (tx, ty) = (x.t, y.t);
         let (gx, hx, gy, hy) = (x.g, x.h, y.g, y.h);
         let f = a[0]
@@ -483,6 +486,10 @@ impl Scene for ImageField {
         (v, [dx, dy])
     }
 
+    fn pure_lookups(&self) -> bool {
+        true
+    }
+
     /// The axis-aligned box with the cell's second moments (module docs).
     fn patch_mean(&self, p: [f64; 2], sensor: Sensor, _heading: f64) -> f64 {
         self.box_mean(p, sensor_half(sensor))
@@ -678,14 +685,15 @@ mod tests {
         }
     }
 
-    /// The box mean as it was before a box's corners shared their coordinates:
-    /// `F` from scratch at each corner.
-    fn old_box_mean(f: &ImageField, p: [f64; 2], half: f64) -> f64 {
+    /// The box mean as it was before a box's corners shared their coordinates and
+    /// the tables held the values: `F` from scratch at each corner, from the
+    /// tables `prefix` and the values apart.
+    fn old_box_mean(f: &ImageField, prefix: &[[f64; 3]], p: [f64; 2], half: f64) -> f64 {
         let integral = |x: f64, y: f64| -> f64 {
             let xc = x.clamp(0.0, f.last.0);
             let yc = y.clamp(0.0, f.last.1);
             let (k, tx, ty) = f.cell_at(xc, yc);
-            let (prefix, values) = (f.prefix(), &f.values);
+            let values = &f.values;
             let [a, b, c, d] = k.map(|k| {
                 let [s, c, r] = prefix[k];
                 [s, c, r, values[k]]
@@ -739,6 +747,7 @@ mod tests {
             };
             let v: Vec<f64> = (0..w * h).map(|k| (k as f64 * 0.917).sin() + 2.0).collect();
             let f = ImageField::from_intensity(grid, v, 0.0, Vec::new());
+            let tables = prefix_tables(&f.values, w, h);
             let c = grid.centre(0, 0);
             for a in -20..(w as i32 + 20) {
                 for b in -20..(h as i32 + 20) {
@@ -746,7 +755,8 @@ mod tests {
                     let y = c.im - 0.5 * f64::from(b) * grid.pixel;
                     for p in [[x, y], [x.next_up(), y.next_down()], [x + 0.31, y - 1.17]] {
                         for half in [0.0, 1.0, 3.3, 6.6, 13.2, 20.0, f64::NAN] {
-                            let (new, old) = (f.box_mean(p, half), old_box_mean(&f, p, half));
+                            let (new, old) =
+                                (f.box_mean(p, half), old_box_mean(&f, &tables, p, half));
                             let same =
                                 new.to_bits() == old.to_bits() || (new.is_nan() && old.is_nan());
                             assert!(same, "{w}x{h} at {p:?}, {half}: {new} vs {old}");

@@ -190,7 +190,9 @@ impl Model {
     /// reads it rather than looking the light up again. Point motors only: the
     /// geodesic robot's `speed` reads `intensity` and its `rhs` `intensity_grad`, and
     /// box sensors read the analytic field through its inverse maps' hints, which a
-    /// second lookup moves (the later steps would change in their last bits).
+    /// second lookup moves (the later steps would change in their last bits); on a
+    /// scene whose lookups move nothing ([`Scene::pure_lookups`], the image) they
+    /// give the same number again.
     pub fn rhs_speed<F: Scene + ?Sized>(&self, field: &F, s: &[f64; 3]) -> ([f64; 3], Option<f64>) {
         let (sin, cos) = heading_sin_cos(s[2]);
         let (v, mut w) = self.speed_turn_at(field, s, (sin, cos));
@@ -204,7 +206,8 @@ impl Model {
                 w.clamp(-wmax, wmax)
             };
         }
-        let same = matches!(self.kind, Kind::FiniteWidth { .. }) && self.sensor.is_none();
+        let same = matches!(self.kind, Kind::FiniteWidth { .. })
+            && (self.sensor.is_none() || field.pure_lookups());
         ([v * cos, v * sin, w], same.then_some(v))
     }
 

@@ -44,6 +44,13 @@ pub trait Scene {
     fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
         node_mean(|q| self.intensity(q), p, sensor, heading)
     }
+    /// Whether every lookup is a function of its arguments alone and leaves the
+    /// scene as it was (no inverse-map hints that move): asked again, it gives the
+    /// same number, so a robot's speed need not be looked up twice
+    /// (`Model::rhs_speed`).
+    fn pure_lookups(&self) -> bool {
+        false
+    }
 }
 
 /// The four-node patch rule ([`patch_nodes`]) on the light `intensity`.
