@@ -6,7 +6,7 @@ tight reference.
 
     pip install numpy scipy
     python3 bench/compare_scipy.py [--robots 1000] [--python-robots 100] [--rtol 1e-6]
-    python3 bench/compare_scipy.py --maze [--robots 100]
+    python3 bench/compare_scipy.py --maze [--robots 100] [--stmc-rtol 1e-9]
 
 It runs `cargo bench --bench robots` first (which writes target/bench/robots.json).
 With `--maze`: the maze as `stmc build` runs it (blurred image, 40 um sensors read as
@@ -17,6 +17,7 @@ both sides' end points against stmc at rtol 1e-11 (target/bench/maze.json).
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -110,8 +111,13 @@ def main():
 
 def maze(a):
     if not a.no_build:
+        # `--stmc-rtol R`: stmc's image robots at R (scipy stays at the build's rtol),
+        # for a comparison at equal or better worst-case error.
+        env = dict(os.environ)
+        if a.stmc_rtol is not None:
+            env["MAZE_IMAGE_RTOL"] = repr(a.stmc_rtol)
         subprocess.run(["cargo", "bench", "--bench", "robots", "--", "2", "1e-6", str(a.robots), "--maze-only"],
-                       check=True)
+                       check=True, env=env)
     with open("target/bench/maze.json") as f:
         d = json.load(f)
     w, h, p = d["width_px"], d["height_px"], d["pixel_um"]
@@ -215,7 +221,8 @@ def maze(a):
     per_py = t_py / m
     threads = d["threads"]
     print()
-    print(f"maze, {m} robots (of the bench's spread), blurred 8-bit image, 40 um sensors, rtol = atol = {d['rtol']:g}")
+    print(f"maze, {m} robots (of the bench's spread), blurred 8-bit image, 40 um sensors, rtol = atol = {d['rtol']:g}"
+          f" (stmc {d.get('stmc_rtol', d['rtol']):g})")
     print(f"  scipy solve_ivp RK45 + Python box means: {1e3 * per_py:.1f} ms per robot (1 thread), {nfev / m:.0f} evaluations;"
           f" end point vs stmc at rtol 1e-11: median {np.median(e_py):.3g} um, worst {max(e_py):.3g} um")
     print(f"  stmc: {1e3 * d['stmc_wall_per_robot']:.2f} ms per robot wall clock ({threads} threads),"

@@ -581,6 +581,12 @@ fn maze(n: usize) {
         );
         return;
     }
+    // `MAZE_IMAGE_RTOL=R`: the image's robots at rtol = atol = R instead of the
+    // build's (for a comparison with scipy at equal error; scipy keeps the build's).
+    let image_rtol: f64 = std::env::var("MAZE_IMAGE_RTOL")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(rtol);
     let (_, ref_field) = run(On::Exact, &subset, 1e-11);
     let (_, ref_image) = run(On::Image, &subset, 1e-11);
     let worst = |runs: &[Trajectory], reference: &[Trajectory]| {
@@ -596,6 +602,7 @@ fn maze(n: usize) {
     ] {
         // The exact map alone is slow: time it on the subset.
         let these = if on == On::Exact { &subset } else { &starts };
+        let rtol = if on == On::Image { image_rtol } else { rtol };
         let ((secs, cpu), runs) = run(on, these, rtol);
         let m = these.len().max(1) as f64;
         let steps = runs.iter().map(|t| t.steps).sum::<usize>() as f64 / m;
@@ -651,8 +658,7 @@ fn maze(n: usize) {
                 &subset,
                 &sub,
                 reference,
-                cpu / m,
-                secs / m,
+                (cpu / m, secs / m, rtol),
             );
         }
         if std::env::var_os("MAZE_DETAIL").is_some() {
@@ -682,7 +688,8 @@ fn maze(n: usize) {
 
 /// What `bench/compare_scipy.py --maze` needs: the blurred image's intensities
 /// (`target/bench/maze.f64`, row-major from the top), the walls, the robot and the
-/// options, and stmc's end points on the subset with their rtol 1e-11 reference.
+/// options (`rtol` the build's, scipy's; `stmc_rtol` the image robots' here), and
+/// stmc's end points on the subset with their rtol 1e-11 reference.
 #[allow(clippy::too_many_arguments)]
 fn maze_json(
     field: &stmc::resolve::program::Field,
@@ -692,8 +699,7 @@ fn maze_json(
     starts: &[Pose],
     ends: &[Trajectory],
     reference: &[Trajectory],
-    cpu_per_robot: f64,
-    wall_per_robot: f64,
+    (cpu_per_robot, wall_per_robot, stmc_rtol): (f64, f64, f64),
 ) {
     let (w, h) = (field.width_px as usize, field.height_px as usize);
     let mut raw = Vec::with_capacity(8 * w * h);
@@ -719,7 +725,7 @@ fn maze_json(
         "sensor_half_um": robot.sensor.map_or(0.0, |s| 0.5 * s.size_um),
         "target": target.p, "target_radius_um": target.radius,
         "stall_speed": o.stall_speed,
-        "t_max": o.t_max, "rtol": o.ode.rtol, "max_step": o.ode.max_step,
+        "t_max": o.t_max, "rtol": o.ode.rtol, "stmc_rtol": stmc_rtol, "max_step": o.ode.max_step,
         "threads": rayon::current_num_threads(),
         "starts": starts.iter().map(|s| [s.x, s.y, s.heading]).collect::<Vec<_>>(),
         "stmc_cpu_per_robot": cpu_per_robot,

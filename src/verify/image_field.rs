@@ -41,7 +41,7 @@ pub struct ImageField {
     /// (pixel centres on whole numbers). Only box means read them: built on the
     /// first, so the frames of a time field seen by point motors never pay for
     /// them ([`prefix_tables`]). Kept with the pixel's value, `[S, C, R, v]`: a
-    /// box corner reads two adjacent pairs of nodes.
+    /// box corner reads its four nodes from one table.
     prefix: OnceLock<Vec<[f64; 4]>>,
     /// Region boundaries and their open sides, as on the analytic field, each
     /// boundary indexed for its distance where that helps.
@@ -203,9 +203,13 @@ impl ImageField {
         let di = usize::from(self.width > 1);
         let dj = if self.height > 1 { self.width } else { 0 };
         let k = y.i as usize * self.width + x.i as usize;
-        // `[S, C, R, v]` at each node, a row's two at once.
-        let (top, bottom) = (&prefix[k..=k + di], &prefix[k + dj..=k + dj + di]);
-        let (a, b, c, d) = (top[0], top[di], bottom[0], bottom[di]);
+        // `[S, C, R, v]` at each node.
+        let (a, b, c, d) = (
+            prefix[k],
+            prefix[k + di],
+            prefix[k + dj],
+            prefix[k + dj + di],
+        );
         let (tx, ty) = (x.t, y.t);
         let (gx, hx, gy, hy) = (x.g, x.h, y.g, y.h);
         let f = a[0]
