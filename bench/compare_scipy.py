@@ -207,14 +207,14 @@ def maze(a):
 
     starts = d["starts"]
     ref = d["reference_end"]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ends, nfev = [], 0
     for s0 in starts:
         sol = solve_ivp(rhs, (0.0, d["t_max"]), [*s0, 0.0], method="RK45", rtol=d["rtol"], atol=d["rtol"],
                         events=events, max_step=d["max_step"])
         ends.append(sol.y[:, -1])
         nfev += sol.nfev
-    t_py = time.perf_counter() - t0
+    t_py, c_py = time.perf_counter() - t0, time.process_time() - c0
     m = len(starts)
     e_py = [math.hypot(e[0] - r[0], e[1] - r[1]) for e, r in zip(ends, ref)]
     e_st = [math.hypot(e[0] - r[0], e[1] - r[1]) for e, r in zip(d["stmc_end"], ref)]
@@ -223,12 +223,16 @@ def maze(a):
     print()
     print(f"maze, {m} robots (of the bench's spread), blurred 8-bit image, 40 um sensors, rtol = atol = {d['rtol']:g}"
           f" (stmc {d.get('stmc_rtol', d['rtol']):g})")
-    print(f"  scipy solve_ivp RK45 + Python box means: {1e3 * per_py:.1f} ms per robot (1 thread), {nfev / m:.0f} evaluations;"
+    # Per core: CPU time on both sides (scipy's wall clock on a loaded machine
+    # includes time it waited for a core).
+    cpu_py = c_py / m
+    print(f"  scipy solve_ivp RK45 + Python box means: {1e3 * per_py:.1f} ms per robot (1 thread),"
+          f" {1e3 * cpu_py:.1f} ms CPU, {nfev / m:.0f} evaluations;"
           f" end point vs stmc at rtol 1e-11: median {np.median(e_py):.3g} um, worst {max(e_py):.3g} um")
     print(f"  stmc: {1e3 * d['stmc_wall_per_robot']:.2f} ms per robot wall clock ({threads} threads),"
           f" {1e3 * d['stmc_cpu_per_robot']:.2f} ms CPU per robot; median {np.median(e_st):.3g} um, worst {max(e_st):.3g} um")
     print(f"  ratio per robot (wall clock): {per_py / d['stmc_wall_per_robot']:.0f}x;"
-          f" per core (CPU time): {per_py / d['stmc_cpu_per_robot']:.0f}x")
+          f" per core (CPU time): {cpu_py / d['stmc_cpu_per_robot']:.0f}x")
     return 0
 
 
