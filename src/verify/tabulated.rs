@@ -211,7 +211,6 @@ fn bicubic(n: [&[f64; 4]; 4], tx: f64, ty: f64) -> (f64, f64, f64) {
 
 /// [`bicubic`]'s value alone, by the same operations in the same order (so the
 /// same bits) without the derivatives: a motor's cell mean reads values only.
-#[inline]
 fn bicubic_value(n: [&[f64; 4]; 4], tx: f64, ty: f64) -> f64 {
     let (hx, hy) = (hermite_weights(tx), hermite_weights(ty));
     let mut v = 0.0;
@@ -345,29 +344,9 @@ impl<'a> Table<'a> {
         Some((v, [vi / s, -vj / s]))
     }
 
-    /// [`Table::lookup`]'s value alone (the same bits). A tile's cell, the motors'
-    /// usual case, is read here without [`Table::cell`]'s general return: the same
-    /// position and corners by the same operations, one bounds check for the four.
+    /// [`Table::lookup`]'s value alone (the same bits).
     #[inline]
     pub fn value(&self, p: [f64; 2]) -> Option<f64> {
-        let (tile, [ti, tj, ci, cj], fx, fy) = self.tile_at(p)?;
-        if tile.cells & (1u64 << (cj * TILE + ci)) == 0 {
-            return self.fine_value(p);
-        }
-        let (i, j) = (ti * TILE + ci, tj * TILE + cj);
-        let (tx, ty) = (fx - i as f64, fy - j as f64);
-        let q = cj * (TILE + 1) + ci;
-        let n = &tile.nodes[q..q + TILE + 3];
-        Some(bicubic_value(
-            [&n[0], &n[1], &n[TILE + 1], &n[TILE + 2]],
-            tx,
-            ty,
-        ))
-    }
-
-    /// [`Table::value`] where the tile's cell failed its check: its refinement's.
-    #[inline(never)]
-    fn fine_value(&self, p: [f64; 2]) -> Option<f64> {
         let (nodes, tx, ty, _) = self.cell(p)?;
         Some(bicubic_value(nodes, tx, ty))
     }
