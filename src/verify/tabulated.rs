@@ -37,6 +37,7 @@ use num_complex::Complex64 as C;
 
 use super::clipped_cell::wholly_inside;
 use super::scene::{Scene, Tracked, field_patch_mean, node_mean_turned};
+use crate::geometry::WallIndex;
 use crate::place::FieldModel;
 use crate::resolve::program::Sensor;
 
@@ -152,6 +153,8 @@ pub struct Table<'a> {
     tiles: Vec<OnceLock<Option<Box<Tile>>>>,
     /// Whether failed cells are refined (else read exactly).
     refine: bool,
+    /// Each region's boundary indexed for its distance, where that helps.
+    walls: Vec<Option<WallIndex>>,
 }
 
 /// Cubic Hermite basis on `[0, 1]`: weights of the values and slopes at 0 and 1.
@@ -246,6 +249,11 @@ impl<'a> Table<'a> {
             tiles_y,
             tiles: (0..tiles_x * tiles_y).map(|_| OnceLock::new()).collect(),
             refine: true,
+            walls: model
+                .regions
+                .iter()
+                .map(|r| WallIndex::new(&r.polygon))
+                .collect(),
         }
     }
 
@@ -286,6 +294,47 @@ impl<'a> Table<'a> {
         // (the margin covers the rounding of the bound itself)
         let d = tile.clearance[cj * TILE + ci] - half_diagonal * (1.0 + 1e-9);
         wholly_inside(d, side)
+    }
+
+    /// `model.clearance(p)` (`FieldModel::clearance`), bit for bit, through the
+    /// regions' wall indices.
+    pub fn clearance(&self, p: [f64; 2]) -> Option<f64> {
+        self.model
+            .regions
+            .iter()
+            .zip(&self.walls)
+            .map(|(r, ix)| match ix {
+                Some(ix) => ix.wall_clearance(|k| r.exits.iter().any(|e| e.1 == k), p),
+                None => r.clearance(p),
+            })
+            .reduce(f64::max)
+    }
+
+    /// `model.inside(p)` (`FieldModel::inside`), bit for bit, through the
+    /// regions' wall indices.
+    pub fn inside(&self, p: [f64; 2]) -> Option<f64> {
+        let regions = &self.model.regions;
+        if regions.iter().all(|r| r.exits.is_empty()) {
+            return None;
+        }
+        regions
+            .iter()
+            .zip(&self.walls)
+            .map(|(r, ix)| self.signed_distance(r, ix.as_ref(), p))
+            .reduce(f64::max)
+    }
+
+    /// A region's signed distance at `p`, through its index if it has one.
+    fn signed_distance(
+        &self,
+        r: &crate::place::RegionModel,
+        ix: Option<&WallIndex>,
+        p: [f64; 2],
+    ) -> f64 {
+        match ix {
+            Some(ix) => ix.signed_distance(p),
+            None => crate::geometry::signed_distance(&r.polygon, p),
+        }
     }
 
     /// Value and gradient (µm⁻¹) at `p` from the table, if its cell may be read.
@@ -490,7 +539,7 @@ impl<'a> Table<'a> {
                 }
                 let zc = z00 + C::new((ci as f64 + 0.5) * s, -(cj as f64 + 0.5) * s);
                 let p = [zc.re, zc.im];
-                let d = crate::geometry::signed_distance(&region.polygon, p);
+                let d = self.signed_distance(region, self.walls[k].as_ref(), p);
                 clearance[cj * n + ci] = d;
                 if d <= std::f64::consts::FRAC_1_SQRT_2 * s {
                     continue;
@@ -585,11 +634,11 @@ impl Scene for Tabulated<'_> {
     }
 
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
-        self.model.clearance(p)
+        self.table.clearance(p)
     }
 
     fn inside(&self, p: [f64; 2]) -> Option<f64> {
-        self.model.inside(p)
+        self.table.inside(p)
     }
 
     fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
