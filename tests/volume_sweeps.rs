@@ -155,7 +155,10 @@ fn partitioned_volumes_merge_into_the_whole_run_and_their_failures_surface() {
         s(&parts.join("sweep.report.part-2-of-3.json")),
     ]);
     assert_eq!(code, 2);
-    assert!(err.contains("the parts are of 2 fields or volumes"), "{err}");
+    assert!(
+        err.contains("the parts are of 2 fields or volumes"),
+        "{err}"
+    );
     // ... and renamed into one group, the merge itself refuses them.
     let (a, b) = (dir.join("a.json"), dir.join("b.json"));
     std::fs::copy(parts.join("vpass.report.part-1-of-3.json"), &a).unwrap();
