@@ -40,11 +40,13 @@ pub fn white_of(p: &Projector, values: impl Iterator<Item = f64>) -> f64 {
         White::Max => lit.fold(0.0, f64::max),
         White::Percentile(q) => {
             let mut valid: Vec<f64> = lit.collect();
-            valid.sort_by(f64::total_cmp);
-            valid
-                .get(((valid.len().max(1) - 1) as f64 * q).round() as usize)
-                .copied()
-                .unwrap_or(0.0)
+            let k = ((valid.len().max(1) - 1) as f64 * q).round() as usize;
+            if k >= valid.len() {
+                return 0.0;
+            }
+            // The k-th in a total order is one value: selecting it is sorting's
+            // answer without the sort (a frame's million pixels).
+            *valid.select_nth_unstable_by(k, f64::total_cmp).1
         }
     }
 }
@@ -501,5 +503,57 @@ mod tests {
         assert_eq!(img.stats.invalid_fraction, 3.0 / 5.0);
         assert_eq!(img.stats.clipped_fraction, 0.0);
         assert_eq!((img.stats.min, img.stats.max), (0.5, 1.0));
+    }
+
+    /// `white percentile` selects the value a full sort would put at its rank:
+    /// the same bits, with the dark, invalid and repeated values of a real frame.
+    #[test]
+    fn the_percentile_white_is_the_sorted_one() {
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut values = Vec::new();
+        for i in 0..5000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = (x >> 11) as f64 / (1u64 << 53) as f64 * 7.0;
+            values.push(match i % 11 {
+                0 => f64::NAN,
+                1 => -v,
+                2 => 0.0,
+                3 => f64::INFINITY,
+                4 => 3.5,
+                _ => v,
+            });
+        }
+        let sorted_white = |q: f64, vals: &[f64]| {
+            let mut lit: Vec<f64> = vals
+                .iter()
+                .copied()
+                .filter(|&v| is_valid(v) && v > 0.0)
+                .collect();
+            lit.sort_by(f64::total_cmp);
+            lit.get(((lit.len().max(1) - 1) as f64 * q).round() as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
+        for q in [0.0, 0.001, 0.5, 0.99, 0.995, 1.0] {
+            let p = Projector {
+                gamma: 1.0,
+                floor: 0.0,
+                white: White::Percentile(q),
+                blur_um: 0.0,
+                response: None,
+                flatfield: None,
+                dither: Dither::None,
+            };
+            for n in [0, 1, 2, 13, values.len()] {
+                let got = white_of(&p, values[..n].iter().copied());
+                assert_eq!(
+                    got.to_bits(),
+                    sorted_white(q, &values[..n]).to_bits(),
+                    "q {q}, n {n}"
+                );
+            }
+        }
     }
 }
