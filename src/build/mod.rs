@@ -320,7 +320,6 @@ pub(crate) fn cost_diagnostic(
     })
 }
 
-/// A warning for each robot whose integration failed, naming it.
 /// Stated laws the simulated robots break (`stm::law::broken`): the law or the
 /// design is wrong, or the robot model departs from the law's ideal robot.
 pub(crate) fn law_warnings(span: Span, what: &str, laws: &[verify::Law]) -> Vec<Diagnostic> {
@@ -335,10 +334,10 @@ pub(crate) fn law_warnings(span: Span, what: &str, laws: &[verify::Law]) -> Vec<
                     b.off,
                     b.rows,
                     verify::laws::BROKEN * 100.0,
-                    if b.worst.is_finite() {
-                        format!("{:.1} %", b.worst * 100.0)
-                    } else {
+                    if b.worst.is_nan() {
                         "not a number".into()
+                    } else {
+                        format!("{:.1} %", b.worst * 100.0)
                     }
                 ),
             )
@@ -348,6 +347,7 @@ pub(crate) fn law_warnings(span: Span, what: &str, laws: &[verify::Law]) -> Vec<
         .collect()
 }
 
+/// A warning for each robot whose integration failed, naming it.
 fn integration_warnings(field: &Field, v: &Verification) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     for r in &v.robots {

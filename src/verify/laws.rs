@@ -44,7 +44,7 @@ impl Law {
 pub const BROKEN: f64 = 0.1;
 
 /// A stated law that robots break: its rows, and how many are off by more than
-/// [`BROKEN`], the worst relative error.
+/// [`BROKEN`], the worst relative error (NaN if a row's is).
 pub struct Broken {
     pub law: String,
     pub rows: usize,
@@ -72,10 +72,14 @@ pub fn broken(laws: &[Law]) -> Vec<Broken> {
         };
         let b = &mut out[i];
         b.rows += 1;
-        // NaN is off too.
+        // NaN is off too, and the worst (`f64::max` would drop it).
         if l.rel_err.is_nan() || l.rel_err > BROKEN {
             b.off += 1;
-            b.worst = b.worst.max(l.rel_err);
+            if b.worst.is_nan() || l.rel_err.is_nan() {
+                b.worst = f64::NAN;
+            } else {
+                b.worst = b.worst.max(l.rel_err);
+            }
         }
     }
     out.retain(|b| b.off > 0);
@@ -311,5 +315,36 @@ fn bouguer_rows(out: &mut Vec<Law>, model: &FieldModel, c: [f64; 2], runs: &[Rob
                 l1,
             ));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rows more than 10 % off count, per law in the table's order; Bouguer's do
+    /// not; a NaN row is off and makes the worst NaN, whatever its neighbours.
+    #[test]
+    fn broken_laws_count_their_rows_and_keep_a_nan() {
+        let rows = [
+            Law::new("a: returns", 0, 10.0, 10.5),
+            Law::new("a: returns", 1, 10.0, 13.0),
+            Law::new("Bouguer invariant n(r) r sin(psi) (um)", 0, 1.0, 5.0),
+            Law::new("b: turns", 0, 90.0, 90.1),
+            Law::new("c: period", 0, 2.0, f64::NAN),
+            Law::new("c: period", 1, 2.0, 4.0),
+        ];
+        let b = broken(&rows);
+        assert_eq!(b.len(), 2);
+        assert_eq!(
+            (b[0].law.as_str(), b[0].rows, b[0].off),
+            ("a: returns", 2, 1)
+        );
+        assert!((b[0].worst - 0.3).abs() < 1e-12);
+        assert_eq!(
+            (b[1].law.as_str(), b[1].rows, b[1].off),
+            ("c: period", 2, 2)
+        );
+        assert!(b[1].worst.is_nan());
     }
 }
