@@ -4,7 +4,7 @@ mod common;
 
 use std::process::Command;
 
-use common::stmc;
+use common::{scratch, stmc};
 
 #[test]
 fn clean_check_is_silent_and_succeeds() {
@@ -210,14 +210,6 @@ fn temporaries(dir: &std::path::Path) -> Vec<String> {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .filter(|n| n.starts_with(".stmc-tmp-") || (n.starts_with('.') && n.contains(".tmp")))
         .collect()
-}
-
-/// A fresh scratch folder for one test.
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("stmc-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 const OUTPUTS: [&str; 5] = ["png", "16.png", "report.json", "report.md", "paths.png"];

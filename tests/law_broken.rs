@@ -6,15 +6,9 @@ mod common;
 
 use common::stmc;
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("stmc-law-broken-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 /// Build `program` and return stderr and the report's warnings.
 fn build(name: &str, program: &str, report: &str) -> (String, Vec<String>) {
-    let dir = scratch(name);
+    let dir = common::scratch(&format!("law-broken-{name}"));
     let prog = dir.join("p.stm");
     std::fs::write(&prog, program).unwrap();
     let out = dir.join("out");

@@ -20,9 +20,7 @@ field sweep {
 ";
 
 fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("stmc-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch(name);
     std::fs::write(dir.join("sweep.stm"), PROGRAM).unwrap();
     dir
 }

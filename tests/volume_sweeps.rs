@@ -58,9 +58,7 @@ volume vfail {
 ";
 
 fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("stmc-vol-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch(&format!("vol-{name}"));
     std::fs::write(dir.join("mixed.stm"), PROGRAM).unwrap();
     dir
 }

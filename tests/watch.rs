@@ -31,10 +31,7 @@ field small {
 ";
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("stmc-watch-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch(&format!("watch-{name}"))
 }
 
 /// Save as editors do: a new file renamed over the old one.

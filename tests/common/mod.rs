@@ -8,6 +8,14 @@ use stmc::diagnostic::Diagnostic;
 use stmc::resolve::{self, Output, SearchPath};
 use stmc::source::Sources;
 
+/// A fresh, empty folder `stmc-NAME-PID` in the temporary directory.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("stmc-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 /// Resolve a file as the CLI does (without `STM_PATH`).
 pub fn resolve(path: &Path) -> (Output, Sources) {
     let mut sources = Sources::new();
