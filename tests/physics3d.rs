@@ -221,15 +221,17 @@ fn a_field_independent_of_z_reproduces_the_2d_robot_at_zero_elevation() {
             assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0), "{a} vs {b}");
         }
         assert_eq!((d3[2], d3[5]), (0.0, 0.0));
-        // And the paths, integrated separately (different states, steps), agree
-        // to the integrators' accuracy.
+        // And the paths, integrated separately (different states: an angle in
+        // 2D, a vector in 3D; so different steps), agree to 1e-12 of the path's
+        // scale once both integrations are that accurate: at rtol 1e-14 they are
+        // 2e-14 apart (7e-11 um at 3 mm), at rtol 1e-12 2e-12 (5e-9 um).
         let mut o = SimOptions {
             t_max: 400.0,
             frame: None,
             ..SimOptions::default()
         };
-        o.ode.rtol = 1e-12;
-        o.ode.atol = 1e-12;
+        o.ode.rtol = 1e-14;
+        o.ode.atol = 1e-14;
         o.ode.dense = true;
         let t2 = simulate(&f2, &m2, Pose { x, y, heading: th }, &o);
         let s3 = run(
@@ -238,16 +240,72 @@ fn a_field_independent_of_z_reproduces_the_2d_robot_at_zero_elevation() {
             Vec3::new(x, y, 0.0),
             Vec3::new(th.cos(), th.sin(), 0.0),
             400.0,
-            1e-12,
+            1e-14,
         );
         for i in 1..=8 {
             let t = 50.0 * f64::from(i);
             let p2 = t2.sample(t).unwrap();
             let p3 = s3.sample(t);
             let dev = (p2.x - p3[0]).hypot(p2.y - p3[1]);
-            assert!(dev < 1e-6, "t = {t}: {dev} um apart");
+            let scale = p2.x.hypot(p2.y).max(1000.0);
+            assert!(dev <= 1e-12 * scale, "t = {t}: {dev} um apart");
             assert_eq!(p3[2], 0.0, "left the plane");
         }
+    }
+}
+
+/// The finite model in a field that does not depend on z, started level: one body
+/// axis lies along z, where the two sensors read the centre's light, and the other
+/// across the heading in the plane, where they read the 2D robot's motors. So it
+/// turns exactly as the 2D finite robot of width `2 delta` does, and never leaves
+/// the plane; but it moves at the mean of four sensors, `k (a + b + 2 I) / 4`, the
+/// mean of the 2D robot's speed `k (a + b) / 2` and the point speed `k I`. The
+/// difference is `k (a + b - 2 I) / 4 = k delta^2 I'' / 4 + O(delta^4)`: it
+/// reproduces the 2D finite robot only to O(delta^2), by design (docs/physics.md).
+#[test]
+fn the_finite_model_in_a_field_independent_of_z_is_the_2d_finite_robot_but_for_speed() {
+    use stmc::verify::robot::Model;
+    let f2 = common::field_model(
+        "use lenses\nfield f {\n frame 1000 x 1000 px\n pixel 10 um\n oscillate with gradient 0.5 at (0, 0) mm scale 1 mm\n}\n",
+    );
+    let f3 = volume("oscillate with gradient 0.5 at (0, 0, 0) mm scale 1 mm");
+    let (k, delta) = (10.0, 40.0);
+    let (m2, m3) = (Model::finite(k, delta), Model3::finite(k, delta));
+    for (x, y, th) in [
+        (-2000.0, 300.0, 0.2f64),
+        (-1000.0, -450.0, -0.4),
+        (0.0, 100.0, 1.0),
+    ] {
+        let (s, c) = th.sin_cos();
+        let d2 = m2.rhs(&f2, &[x, y, th]);
+        let d3 = m3.rhs(
+            &f3,
+            &Model3::state(Vec3::new(x, y, 0.0), Vec3::new(c, s, 0.0)),
+        );
+        // Turning: d(chi)/dt = dtheta/dt times the in-plane normal.
+        for (a, b) in [(-s * d2[2], d3[3]), (c * d2[2], d3[4])] {
+            assert!((a - b).abs() <= 1e-12 * a.abs().max(1e-9), "{a} vs {b}");
+        }
+        assert_eq!((d3[2], d3[5]), (0.0, 0.0), "left the plane");
+        // Speed: the mean of the 2D finite robot's and the point robot's.
+        let v2 = d2[0].hypot(d2[1]);
+        let v3 = d3[0].hypot(d3[1]);
+        let want = 0.5 * (v2 + k * f2.intensity([x, y]));
+        assert!((v3 - want).abs() <= 1e-12 * want, "{v3} vs {want}");
+        // The O(delta^2) difference is real where the field curves (I'' != 0).
+        assert!((v3 - v2).abs() > 1e-9 * v2, "speeds {v3} and {v2} agree");
+    }
+    // Integrated, the path stays in the plane z = 0 exactly.
+    let s3 = run(
+        &f3,
+        &m3,
+        Vec3::new(-2000.0, 300.0, 0.0),
+        Vec3::new(0.2f64.cos(), 0.2f64.sin(), 0.0),
+        400.0,
+        1e-10,
+    );
+    for y in &s3.y {
+        assert_eq!((y[2], y[5]), (0.0, 0.0), "left the plane");
     }
 }
 
