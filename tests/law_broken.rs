@@ -1,6 +1,7 @@
 //! `stm::law::broken`: a build warns when the simulated robots break a stated
 //! `law` (here laws that are false for their metric), and stays quiet for laws
-//! that hold, in a field and in a volume.
+//! that hold, in a field and in a volume; and a `converges` law is judged only
+//! where it decides the run (not on a robot still on its way).
 
 mod common;
 
@@ -118,4 +119,63 @@ volume v {
             .count(),
         1
     );
+}
+
+/// The `arrives iff` rows of a report's laws table: `(robot, predicted, simulated)`.
+fn arrives_rows(json: &serde_json::Value) -> Vec<(u64, f64, f64)> {
+    json["laws"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|l| l["law"].as_str().unwrap().contains("arrives iff"))
+        .map(|l| {
+            (
+                l["robot"].as_u64().unwrap(),
+                l["predicted"].as_f64().unwrap(),
+                l["simulated"].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_robot_still_on_its_way_breaks_no_converges_law() {
+    // A rally of scale 1 mm, robots 1 mm out: robot 0 heads in at a0 = 60 deg but runs 20 s, far short of the law's
+    // arrival time; robot 1 starts on the tangent (a0 = 90 deg: the law's time is
+    // infinite); robot 2 heads in and has the time; robot 3 heads out. Only robots
+    // 2 and 3 decide the law, and both keep it. A block without a target at the
+    // centre decides only for robots heading out.
+    let program = "use lenses
+field f {
+  frame 800 x 800 px
+  robot width 20 um, speed 20 um/s
+  rally at (0, 0) scale 1 mm
+  verify {
+    robot at (1 mm, 0) heading 120 deg for 20 s
+    robot at (1 mm, 0) heading 90 deg for 600 s
+    robot at (1 mm, 0) heading 180 deg for 3000 s
+    robot at (1 mm, 0) heading 0 deg for 600 s
+    expect at least 1 arrive within 50 um
+  }
+  verify elsewhere {
+    robot at (1 mm, 0) heading 120 deg for 20 s
+    robot at (1 mm, 0) heading 0 deg for 600 s
+    expect none arrive within 50 um of (2 mm, 2 mm)
+  }
+}
+";
+    let dir = common::scratch("law-broken-on-its-way");
+    let prog = dir.join("p.stm");
+    std::fs::write(&prog, program).unwrap();
+    let out = dir.join("out");
+    let (code, _, err) = stmc(&["build", "-o", out.to_str().unwrap(), prog.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("stm::law::broken"), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("f.report.json")).unwrap()).unwrap();
+    assert_eq!(
+        arrives_rows(&json),
+        vec![(2, 1.0, 1.0), (3, 0.0, 0.0), (5, 0.0, 0.0)]
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -14,7 +14,9 @@ use crate::eval::fold;
 use crate::ir::{Code, Local};
 use crate::place::FieldModel;
 use crate::projector::Calibration;
-use crate::resolve::program::{Field, Footprint, LawKind, Metric, Placed, Program};
+use crate::resolve::program::{
+    ExpectKind, Field, Footprint, LawKind, Metric, Placed, Program, Verify,
+};
 
 #[derive(Clone, Debug, Serialize, schemars::JsonSchema)]
 pub struct Law {
@@ -97,6 +99,7 @@ pub fn laws(
     field: &Field,
     model: &FieldModel,
     cal: &Calibration,
+    v: &Verify,
     runs: &[RobotRun],
 ) -> Vec<Law> {
     let k = field.robot.speed_um_per_s / cal.white * field.background;
@@ -112,7 +115,7 @@ pub fn laws(
         let value = |code: &Code| fold::value(code, &[0.0; 4], &only.args);
         for law in &m.laws {
             match &law.kind {
-                LawKind::Converges => converges_rows(&mut out, &m.name, c, r, k, runs),
+                LawKind::Converges => converges_rows(&mut out, &m.name, (c, r, k), v, runs),
                 LawKind::Returns(code) => {
                     let predicted = value(code) * r / k;
                     let label = returns_label(&m.name, &law.text);
@@ -257,19 +260,41 @@ pub(crate) fn turn_law(m: &Metric, args: &[f64]) -> Option<f64> {
     })
 }
 
+/// How a robot's run ended, for a `converges` law: arrived at the centre (`d1`
+/// from it, at `t_end`), ran to its time limit `t_max` without arriving, or
+/// stopped for another reason (a wall, the frame, another target, a failed
+/// integration); `d_end` is its last distance from the centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Converged {
+    Arrived { d1: f64, t_end: f64 },
+    RanOut { t_max: f64, d_end: f64 },
+    Stopped { d_end: f64 },
+}
+
 /// The rows of a `converges` law for one robot that started `d0` from the
-/// centre heading at `acos(cos_a0)` to it: if it arrived (`d1` from the centre,
-/// at `t_end`), its arrival time against `r(t) = r0 exp(-k t cos a0 / R)`; and
-/// whether it arrived against `|a0| < 90°`.
+/// centre heading at `acos(cos_a0)` to it, in a block whose robots arrive within
+/// `within` of the centre (`None`: the block has no target there): if it arrived,
+/// its arrival time against `r(t) = r0 exp(-k t cos a0 / R)`; and whether it
+/// arrived against `|a0| < 90°`, where the law decides it within the run. Heading
+/// away (`r` only grows) it never arrives, however the run ended. Heading in, `r`
+/// only shrinks: a robot that ended farther out than it started broke the law; one
+/// that ran to its time limit without arriving breaks it only if the law has it
+/// arrive by half that limit (the law's time is the geodesic's; a finite robot's
+/// differs by O((width / R)²)); one that a wall or the frame stopped first, nearer
+/// the centre, decides nothing. A start within 0.06° of the tangent
+/// (`|cos a0| < 1e-3`) decides nothing either: there the law's arrival time goes
+/// to infinity.
 pub(crate) fn converges_robot(
     out: &mut Vec<Law>,
     name: &str,
     robot: usize,
     (r, k): (f64, f64),
-    (d0, cos_a0): (f64, f64),
-    arrived: Option<(f64, f64)>,
+    (d0, cos_a0, within): (f64, f64, Option<f64>),
+    end: Converged,
 ) {
-    if let Some((d1, t_end)) = arrived.filter(|_| cos_a0 > 1e-3) {
+    if let Converged::Arrived { d1, t_end } = end
+        && cos_a0 > 1e-3
+    {
         out.push(Law::new(
             &format!("{name}: r(t) = r0 exp(-k t cos a0), arrival time (s)"),
             robot,
@@ -277,8 +302,21 @@ pub(crate) fn converges_robot(
             t_end,
         ));
     }
+    let decided = match end {
+        _ if cos_a0.abs() < 1e-3 => false,
+        _ if cos_a0 < 0.0 => true,
+        Converged::Arrived { .. } => true,
+        Converged::Stopped { d_end } => d_end > d0,
+        Converged::RanOut { t_max, d_end } => {
+            d_end > d0
+                || within.is_some_and(|w| r * (d0 / w).max(1.0).ln() / (k * cos_a0) <= 0.5 * t_max)
+        }
+    };
+    if !decided {
+        return;
+    }
     let captured = f64::from(u8::from(cos_a0 > 0.0));
-    let arrived = f64::from(u8::from(arrived.is_some()));
+    let arrived = f64::from(u8::from(matches!(end, Converged::Arrived { .. })));
     out.push(Law {
         law: format!("{name}: arrives iff |a0| < 90 deg (1 = arrives)"),
         robot,
@@ -288,17 +326,50 @@ pub(crate) fn converges_robot(
     });
 }
 
+/// A block's arrival distance at `c` for a `converges` law: its first `arrive`
+/// target's, if that target is `c` (a robot stops at its first target only).
+pub(crate) fn within_of<T>(
+    targets: impl IntoIterator<Item = (T, f64)>,
+    at_c: impl Fn(&T) -> bool,
+) -> Option<f64> {
+    let (t, within) = targets.into_iter().next()?;
+    at_c(&t).then_some(within)
+}
+
 /// A metric that `converges`: `r(t) = r0 exp(-k t cos a0 / R)` for robots heading
 /// within 90 degrees of the centre; the others never arrive.
-fn converges_rows(out: &mut Vec<Law>, name: &str, c: [f64; 2], r: f64, k: f64, runs: &[RobotRun]) {
+fn converges_rows(
+    out: &mut Vec<Law>,
+    name: &str,
+    (c, r, k): ([f64; 2], f64, f64),
+    v: &Verify,
+    runs: &[RobotRun],
+) {
+    let targets = v.expects.iter().filter_map(|e| match e.kind {
+        ExpectKind::Arrive {
+            within_um, target, ..
+        } => Some((target, within_um)),
+        _ => None,
+    });
+    let within = within_of(targets, |t| (t[0] - c[0]).hypot(t[1] - c[1]) <= 1e-9 * r);
     for run in runs {
         let t = &run.field;
         let d0 = (run.start.x - c[0]).hypot(run.start.y - c[1]);
         let to_p = (c[1] - run.start.y).atan2(c[0] - run.start.x);
         let cos_a0 = (run.start.heading - to_p).cos();
-        let arrived = (t.outcome == Outcome::Arrived)
-            .then(|| ((t.end.x - c[0]).hypot(t.end.y - c[1]), t.t_end));
-        converges_robot(out, name, run.id, (r, k), (d0, cos_a0), arrived);
+        let d_end = (t.end.x - c[0]).hypot(t.end.y - c[1]);
+        let end = match t.outcome {
+            Outcome::Arrived if within.is_some() => Converged::Arrived {
+                d1: d_end,
+                t_end: t.t_end,
+            },
+            Outcome::Timeout => Converged::RanOut {
+                t_max: t.t_end,
+                d_end,
+            },
+            _ => Converged::Stopped { d_end },
+        };
+        converges_robot(out, name, run.id, (r, k), (d0, cos_a0, within), end);
     }
 }
 

@@ -126,7 +126,7 @@ pub fn verify_observed(
             out.expectations.extend(judge_block(v, None, &runs, field));
         }
         out.laws
-            .extend(laws::laws(program, field, model, cal, &runs));
+            .extend(laws::laws(program, field, model, cal, v, &runs));
         out.robots.extend(runs);
     }
     out

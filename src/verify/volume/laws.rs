@@ -27,7 +27,9 @@ use crate::place::volume::VolumeModel;
 use crate::resolve::program::{Footprint, LawKind, Program};
 use crate::resolve::volume::{ExpectKind3, Placed3, Vec3, Volume};
 use crate::verify::Law;
-use crate::verify::laws::{converges_robot, profile_label, profile_row, returns_label, turn_law};
+use crate::verify::laws::{
+    Converged, converges_robot, profile_label, profile_row, returns_label, turn_law, within_of,
+};
 
 /// One robot's field run, numbered as the report lists robots (blocks in order).
 struct Run<'a> {
@@ -158,9 +160,9 @@ pub fn return_time(path: &[(f64, Vec3)], start: Vec3, away: f64) -> Option<f64> 
     Some(vertex.clamp(t0, t2))
 }
 
-/// `converges` about `c`: for blocks whose robots stop at the centre (their first
-/// arrival target is `c`), the arrival time from `r(t) = r0 exp(-k t cos a0 / R)`
-/// and whether each arrives.
+/// `converges` about `c`: the arrival time from `r(t) = r0 exp(-k t cos a0 / R)`
+/// of robots that stop at the centre (their block's first arrival target is `c`),
+/// and whether each arrives where the law decides it ([`converges_robot`]).
 fn converges_rows(
     out: &mut Vec<Law>,
     name: &str,
@@ -171,22 +173,31 @@ fn converges_rows(
     runs: &[Run],
 ) {
     for run in runs {
-        let stops_at_centre = vol.verifies[run.block]
+        let targets = vol.verifies[run.block]
             .expects
             .iter()
-            .find_map(|e| match e.kind {
-                ExpectKind3::Arrive { target, .. } => Some((target - c).norm() <= 1e-9 * r),
+            .filter_map(|e| match e.kind {
+                ExpectKind3::Arrive { target, within_um } => Some((target, within_um)),
                 _ => None,
             });
-        if stops_at_centre != Some(true) {
-            continue;
-        }
+        let within = within_of(targets, |t| (t - c).norm() <= 1e-9 * r);
         let to_c = c - run.start;
         let d0 = to_c.norm();
         let cos_a0 = run.heading.dot(&to_c) / (d0 * run.heading.norm());
-        let arrived = (run.field.outcome == "arrived")
-            .then(|| ((Vec3::from(run.field.end) - c).norm(), run.field.t_end));
-        converges_robot(out, name, run.id, (r, k), (d0, cos_a0), arrived);
+        let f = run.field;
+        let d_end = (Vec3::from(f.end) - c).norm();
+        let end = match f.outcome.as_str() {
+            "arrived" if within.is_some() => Converged::Arrived {
+                d1: d_end,
+                t_end: f.t_end,
+            },
+            "timeout" => Converged::RanOut {
+                t_max: f.t_end,
+                d_end,
+            },
+            _ => Converged::Stopped { d_end },
+        };
+        converges_robot(out, name, run.id, (r, k), (d0, cos_a0, within), end);
     }
 }
 
