@@ -708,6 +708,15 @@ fn check_warns_about_an_exit_outside_the_frame() {
 }
 
 #[test]
+fn check_warns_about_no_wall_contact_without_walls() {
+    let (code, out, err) = stmc(&["check", "tests/check/no_walls.stm"]);
+    assert_eq!(code, 0, "a warning does not fail the check: {err}");
+    assert!(out.is_empty(), "{out}");
+    assert_eq!(err.matches("stm::verify::no-walls").count(), 1, "{err}");
+    insta::assert_snapshot!(err);
+}
+
+#[test]
 fn check_warns_about_a_lens_partly_outside_the_frame() {
     // The warning `build` reports from the check stage, without sampling or simulating.
     let (code, out, err) = stmc(&["check", "tests/check/lens_partly_outside.stm"]);

@@ -274,6 +274,8 @@ codes! {
     ArrivedAtStart => "stm::verify::arrived-at-start",
     /// A `visit` whose every stop holds a robot's start: met at t = 0.
     VisitedAtStart => "stm::verify::visited-at-start",
+    /// `no wall contact` in a field without regions: nothing to touch (warning).
+    NoWalls => "stm::verify::no-walls",
 
     // Checks (after placing)
     /// A lens's rim does not meet the background.

@@ -80,7 +80,7 @@ impl Resolver<'_> {
             .filter(|s| matches!(s, VerifyStmt::Robots(_)))
             .count();
         if written > 0 && written == out.groups.len() {
-            self.trivial_expectations(&out);
+            self.trivial_expectations(&out, field);
         }
         if out.groups.is_empty() && v.stmts.iter().all(|s| !matches!(s, VerifyStmt::Robots(_))) {
             self.diags.push(
@@ -479,7 +479,7 @@ impl Resolver<'_> {
     /// Expectations that cannot mean anything for these robots: `at least N` with
     /// fewer than `N` robots (never holds), `arrive` for robots that start within
     /// the arrival distance (holds at t = 0).
-    fn trivial_expectations(&mut self, v: &Verify) {
+    fn trivial_expectations(&mut self, v: &Verify, field: &Field) {
         // With samples, counts are of samples: every start is drawn `samples` times.
         let total: usize =
             v.groups.iter().map(|g| g.starts.len()).sum::<usize>() * v.samples.unwrap_or(1);
@@ -543,6 +543,19 @@ impl Resolver<'_> {
                     .label(e.span, format!("a deadline at {by} s"))
                     .secondary(g.span, format!("the block's longest run, {run} s"))
                     .help(format!("run the robots past the deadline (`for {by} s` or more), or ask for an earlier one: as written it is `arrive` within the run")),
+                );
+            }
+            // Walls are region boundaries: without a region there is nothing to
+            // touch, and the expectation would hold for every robot at every time.
+            if matches!(e.kind, ExpectKind::NoWallContact) && field.regions.is_empty() {
+                self.diags.push(
+                    Diagnostic::warning(
+                        Code::NoWalls,
+                        "`no wall contact` in a field without walls holds for every robot",
+                    )
+                    .label(e.span, "tests nothing here")
+                    .secondary(field.span, "this field has no `region`, whose boundaries are walls")
+                    .help("a field's frame is not a wall (`none leaves frame` asks that robots stay in it); put the arena's walls in a `region` with a `boundary`, or drop this expectation"),
                 );
             }
             // A virtual target is known only once mapped: the check stage asks then.
