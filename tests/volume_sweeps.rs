@@ -324,7 +324,7 @@ volume vs {
     assert_eq!(code, 0, "{err}");
     assert!(
         stdout.starts_with(
-            "vs: verify (unnamed): `expect at least 50 % arrive within 30 um`: 100.0 % of 6 samples; hurts most: heading\n  heading         10 deg: 100.0 % alone; tolerance "
+            "vs: verify (unnamed): `expect at least 50 % arrive within 30 um`: 100.0 % of 6 samples per start; hurts most: -\n  heading         10 deg: 100.0 % alone; tolerance "
         ),
         "{stdout}"
     );

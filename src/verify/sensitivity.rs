@@ -95,7 +95,7 @@ pub struct ExpectSensitivity {
     pub expectation: String,
     /// The full population's fraction (lowest over the judged fields).
     pub fraction: f64,
-    /// The quantity that alone loses the most samples.
+    /// The quantity that alone loses the most samples (`None`: none loses any).
     pub hurts_most: Option<&'static str>,
     pub quantities: Vec<QuantityRow>,
 }
@@ -247,13 +247,19 @@ pub(crate) fn analyse_block(
         .map(|((k, e), quantities)| ExpectSensitivity {
             expectation: e.text.clone(),
             fraction: judge(e, full[k]).1,
-            hurts_most: quantities
-                .iter()
-                .min_by(|a, b| a.fraction_alone.total_cmp(&b.fraction_alone))
-                .map(|r| r.quantity),
+            hurts_most: hurts_most(&quantities),
             quantities,
         })
         .collect()
+}
+
+/// The quantity that alone loses the most samples (the first of those with the
+/// lowest success fraction), and none when no quantity alone loses any.
+fn hurts_most(rows: &[QuantityRow]) -> Option<&'static str> {
+    rows.iter()
+        .min_by(|a, b| a.fraction_alone.total_cmp(&b.fraction_alone))
+        .filter(|r| r.fraction_alone < 1.0)
+        .map(|r| r.quantity)
 }
 
 /// Analyse every sampled block of a field.
@@ -305,7 +311,7 @@ impl Sensitivity {
         for b in &self.blocks {
             for e in &b.expectations {
                 s += &format!(
-                    "{}: verify {}: `{}`: {:.1} % of {} samples; hurts most: {}\n",
+                    "{}: verify {}: `{}`: {:.1} % of {} samples per start; hurts most: {}\n",
                     self.field,
                     b.name.as_deref().unwrap_or("(unnamed)"),
                     e.expectation,
