@@ -717,6 +717,19 @@ fn check_warns_about_no_wall_contact_without_walls() {
 }
 
 #[test]
+fn check_warns_about_robots_that_collide_at_the_start() {
+    let (code, out, err) = stmc(&["check", "tests/check/collided_at_start.stm"]);
+    assert_eq!(code, 0, "a warning does not fail the check: {err}");
+    assert!(out.is_empty(), "{out}");
+    assert_eq!(
+        err.matches("stm::time::collided-at-start").count(),
+        1,
+        "{err}"
+    );
+    insta::assert_snapshot!(err);
+}
+
+#[test]
 fn check_warns_about_a_lens_partly_outside_the_frame() {
     // The warning `build` reports from the check stage, without sampling or simulating.
     let (code, out, err) = stmc(&["check", "tests/check/lens_partly_outside.stm"]);

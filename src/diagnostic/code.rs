@@ -430,6 +430,8 @@ codes! {
     TimeReserved => "stm::time::reserved",
     /// `no collision` in a block of one robot: no pair to judge.
     CollisionAlone => "stm::time::collision-alone",
+    /// Two robots of a `no collision` block start within its distance (warning).
+    CollidedAtStart => "stm::time::collided-at-start",
     /// `arrive … by T` with `T` after every robot of the block has stopped (warning).
     DeadlineAfterRun => "stm::time::deadline-after-run",
     /// `frames … for T` ends the sequence before a phase starts.

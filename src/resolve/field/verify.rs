@@ -525,6 +525,24 @@ impl Resolver<'_> {
                     .help("start several robots in the block (`robots 5 from … to …`): `no collision` judges every pair of them (with `samples`, the k-th samples of every start are judged together)"),
                 );
             }
+            // Robots that start within the collision distance of each other have
+            // collided at t = 0 (every sample too, unless the starts vary): the
+            // expectation fails whatever the field does.
+            if let ExpectKind::NoCollision { within_um } = e.kind
+                && v.variation.start.is_none_or(|s| s == 0.0)
+                && let Some((g, d)) = closest_starts(v)
+                && d <= within_um
+            {
+                self.diags.push(
+                    Diagnostic::warning(
+                        Code::CollidedAtStart,
+                        format!("two robots start {} um apart: `no collision within {} um` fails at t = 0", show(d), show(within_um)),
+                    )
+                    .label(e.span, "judged from t = 0")
+                    .secondary(g.span, "these robots start this close")
+                    .help("start the robots farther apart than the collision distance (`robots N from … to …` spaces them; `robots N at P spread S` starts them all at P), or vary their starts (`vary start …`)"),
+                );
+            }
             // A deadline after every robot has stopped binds nothing: the block's
             // runs end first, so `by T` is plain `arrive` there.
             let longest = v
@@ -681,6 +699,30 @@ fn visited_at_start(v: &Verify, e: &Expect, stops: &[Visit]) -> Vec<Diagnostic> 
             )
         })
         .collect()
+}
+
+/// The closest two starts of a block (any groups), with the group of one of them:
+/// a sweep along x, which stops comparing once x alone is farther than the best.
+fn closest_starts(v: &Verify) -> Option<(&RobotGroup, f64)> {
+    let mut starts: Vec<(&RobotGroup, &Pose)> = v
+        .groups
+        .iter()
+        .flat_map(|g| g.starts.iter().map(move |s| (g, s)))
+        .collect();
+    starts.sort_by(|a, b| a.1.x.total_cmp(&b.1.x));
+    let mut best: Option<(&RobotGroup, f64)> = None;
+    for (i, (g, a)) in starts.iter().enumerate() {
+        for (_, b) in &starts[i + 1..] {
+            if best.is_some_and(|(_, e)| b.x - a.x > e) {
+                break;
+            }
+            let d = (a.x - b.x).hypot(a.y - b.y);
+            if best.is_none_or(|(_, e)| d < e) {
+                best = Some((g, d));
+            }
+        }
+    }
+    best
 }
 
 /// Robots for which expectation `e` holds at t = 0, so it tests nothing: an
