@@ -1152,9 +1152,25 @@ impl Evaluator {
             .map(|s| self.series[s].view(&self.coef).eval(w))
     }
 
+    /// [`Evaluator::eval`] for a run of nearby points: `hint` remembers the
+    /// last point's leaf, and a point in the same leaf skips the tree's
+    /// descent. The same series, so the same bits as `eval`.
+    #[inline]
+    pub fn eval_near(&self, w: C, hint: &mut Hint) -> Option<(C, C)> {
+        self.series_near(w, hint)
+            .map(|s| self.series[s].view(&self.coef).eval(w))
+    }
+
     /// The series that covers `w`.
     #[inline]
     fn series_at(&self, w: C) -> Option<usize> {
+        self.series_near(w, &mut Hint::default())
+    }
+
+    /// [`Evaluator::series_at`] through `hint` (see [`Hint`]), which it
+    /// updates to `w`'s leaf.
+    #[inline]
+    fn series_near(&self, w: C, hint: &mut Hint) -> Option<usize> {
         if let Some((ip, im, lo, hi)) = self.ends {
             if w.re >= hi {
                 return Some(ip);
@@ -1174,21 +1190,220 @@ impl Evaluator {
             }
             i = self.roots - 1;
         }
+        if let Some(s) = hint.leaf(i, w) {
+            return Some(s);
+        }
         let mut node = self.nodes[i];
         let mut bc = self.origin + C::new(self.root_size * (i as f64 + 0.5), 0.5 * self.root_size);
         let mut h = 0.5 * self.root_size;
+        let mut bounds = Bounds::ALL;
         loop {
             match node {
-                QNode::Leaf(s) => return Some(s as usize),
+                QNode::Leaf(s) => {
+                    *hint = Hint {
+                        cached: Some((i, s as usize, bounds)),
+                    };
+                    return Some(s as usize);
+                }
                 QNode::Empty => return None,
                 QNode::Split(first) => {
                     let qx = usize::from(w.re >= bc.re);
                     let qy = usize::from(w.im >= bc.im);
+                    bounds.narrow(bc, qx == 1, qy == 1);
                     h *= 0.5;
                     bc += C::new(if qx == 1 { h } else { -h }, if qy == 1 { h } else { -h });
                     node = self.nodes[first as usize + qx + 2 * qy];
                 }
             }
         }
+    }
+}
+
+/// The points of a root box that the tree's descent sends to one leaf,
+/// exactly: each split sends `w` right iff `w.re >= c.re` (up iff `w.im >=
+/// c.im`) for its centre `c`, so the leaf's points are those with `x0 <=
+/// w.re < x1` and `y0 <= w.im < y1`, the bounds being the centres of the
+/// splits passed (infinite where none bounds a side).
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl Bounds {
+    const ALL: Bounds = Bounds {
+        x0: f64::NEG_INFINITY,
+        x1: f64::INFINITY,
+        y0: f64::NEG_INFINITY,
+        y1: f64::INFINITY,
+    };
+
+    /// The split at centre `c` sent the point right (`right`) and up (`up`).
+    #[inline]
+    fn narrow(&mut self, c: C, right: bool, up: bool) {
+        // max / min: the conjunction of the splits' tests whatever the
+        // roundings of deep centres.
+        if right {
+            self.x0 = self.x0.max(c.re);
+        } else {
+            self.x1 = self.x1.min(c.re);
+        }
+        if up {
+            self.y0 = self.y0.max(c.im);
+        } else {
+            self.y1 = self.y1.min(c.im);
+        }
+    }
+
+    #[inline]
+    fn holds(&self, w: C) -> bool {
+        self.x0 <= w.re && w.re < self.x1 && self.y0 <= w.im && w.im < self.y1
+    }
+}
+
+/// The leaf of the last point looked up (`Evaluator::eval_near`): its root,
+/// its series and its [`Bounds`]. A point in that root within those bounds
+/// would be sent to the same leaf by the descent, so it is not descended.
+/// Neighbouring pixels of a grid inverse mostly share leaves.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Hint {
+    cached: Option<(usize, usize, Bounds)>,
+}
+
+impl Hint {
+    /// The cached leaf's series.
+    #[cfg(test)]
+    fn leaf_for_tests(&self) -> Option<usize> {
+        self.cached.map(|(_, s, _)| s)
+    }
+
+    /// The series of `w` in root `root`, if the cached leaf holds it.
+    #[inline]
+    fn leaf(&self, root: usize, w: C) -> Option<usize> {
+        match self.cached {
+            Some((r, s, b)) if r == root && b.holds(w) => Some(s),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{MapKind, ScMap};
+
+    /// Every split's centre in the tree (where the descent's tests flip).
+    fn split_centres(e: &Evaluator) -> Vec<C> {
+        let mut out = Vec::new();
+        let mut stack: Vec<(QNode, C, f64)> = (0..e.roots)
+            .map(|i| {
+                let bc = e.origin + C::new(e.root_size * (i as f64 + 0.5), 0.5 * e.root_size);
+                (e.nodes[i], bc, 0.5 * e.root_size)
+            })
+            .collect();
+        while let Some((node, bc, h)) = stack.pop() {
+            if let QNode::Split(first) = node {
+                out.push(bc);
+                let h = 0.5 * h;
+                for q in 0..4 {
+                    let (qx, qy) = (q & 1 == 1, q & 2 == 2);
+                    let c = bc + C::new(if qx { h } else { -h }, if qy { h } else { -h });
+                    stack.push((e.nodes[first as usize + q], c, h));
+                }
+            }
+        }
+        out
+    }
+
+    /// A hinted lookup picks the series the descent picks, at and beside
+    /// every split line (the point just below a centre, then the centre,
+    /// with the hint of the one before: a hint that took a leaf's upper
+    /// bound as inside, or missed a bound, picks another leaf there), and
+    /// over a row-major walk of the virtual domain; so `eval_near` is
+    /// `eval`, bit for bit.
+    #[test]
+    fn hinted_lookups_pick_the_descents_series() {
+        let l = [
+            (0.0, 0.0),
+            (2.0, 0.0),
+            (2.0, 1.0),
+            (1.0, 1.0),
+            (1.0, 2.0),
+            (0.0, 2.0),
+        ]
+        .map(|(x, y)| C::new(x, y));
+        let maps = [
+            ScMap::new(&l, MapKind::Disk, 1e-10).unwrap(),
+            ScMap::new(&l, MapKind::Strip { ends: (0, 3) }, 1e-10).unwrap(),
+            ScMap::new(
+                &l,
+                MapKind::Rectangle {
+                    corners: [0, 1, 3, 5],
+                },
+                1e-10,
+            )
+            .unwrap(),
+        ];
+        let mut checked = 0;
+        let mut hits = 0;
+        for map in &maps {
+            let e = map.forward_map().installed().expect("evaluator built");
+            let mut hint = Hint::default();
+            let mut check = |w: C, hint: &mut Hint| {
+                let before = hint.leaf_for_tests();
+                let s = e.series_near(w, hint);
+                assert_eq!(s, e.series_at(w), "series at {w}");
+                let fresh = e
+                    .eval(w)
+                    .map(|(f, d)| [f.re, f.im, d.re, d.im].map(f64::to_bits));
+                let near = e.eval_near(w, hint);
+                let near = near.map(|(f, d)| [f.re, f.im, d.re, d.im].map(f64::to_bits));
+                assert_eq!(near, fresh, "bits at {w}");
+                checked += 1;
+                hits += usize::from(before.is_some() && before == s);
+            };
+            let centres = split_centres(e);
+            assert!(centres.len() > 10, "{} splits", centres.len());
+            for c in centres {
+                let (xd, yd) = (c.re.next_down(), c.im.next_down());
+                for w in [
+                    C::new(xd, yd),
+                    C::new(c.re, yd),
+                    C::new(xd, c.im),
+                    c,
+                    C::new(xd, yd),
+                ] {
+                    check(w, &mut hint);
+                }
+                for w in [
+                    C::new(c.re, yd),
+                    C::new(xd, yd),
+                    C::new(xd, c.im),
+                    C::new(xd, yd),
+                ] {
+                    check(w, &mut hint);
+                }
+            }
+            let (x0, y0) = (e.origin.re - 0.3, e.origin.im - 0.1);
+            let (x1, y1) = (
+                x0 + e.roots as f64 * e.root_size + 0.6,
+                y0 + e.root_size + 0.2,
+            );
+            for j in 0..=97 {
+                for i in 0..=211 {
+                    let w = C::new(
+                        x0 + (x1 - x0) * i as f64 / 211.0,
+                        y0 + (y1 - y0) * j as f64 / 97.0,
+                    );
+                    check(w, &mut hint);
+                }
+            }
+        }
+        assert!(
+            checked > 60_000 && hits > checked / 4,
+            "{hits} hits of {checked}"
+        );
     }
 }

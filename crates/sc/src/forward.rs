@@ -5,7 +5,7 @@
 
 use num_complex::Complex64 as C;
 
-use super::expansion::Evaluator;
+use super::expansion::{Evaluator, Hint};
 use super::integrand::Integrand;
 use super::options::Options;
 
@@ -45,6 +45,12 @@ impl Forward {
         Evaluator::build(&self.ig, self.logc, &self.z_pv, self.z_ends, options)
     }
 
+    /// The installed fast evaluator, for the crate's unit tests.
+    #[cfg(test)]
+    pub fn installed(&self) -> Option<&Evaluator> {
+        self.eval.as_ref()
+    }
+
     /// Install the evaluator `evaluator` built.
     pub fn set_evaluator(&mut self, e: Evaluator) {
         self.eval = Some(e);
@@ -59,6 +65,16 @@ impl Forward {
     #[inline]
     pub fn eval_der(&self, w: C) -> (C, C) {
         match self.eval.as_ref().and_then(|e| e.eval(w)) {
+            Some(v) => v,
+            None => (self.quadrature(w), self.ig.fprime(w, self.logc)),
+        }
+    }
+
+    /// [`Forward::eval_der`] for a run of nearby points (the same bits; see
+    /// `expansion::Hint`).
+    #[inline]
+    pub fn eval_der_near(&self, w: C, hint: &mut Hint) -> (C, C) {
+        match self.eval.as_ref().and_then(|e| e.eval_near(w, hint)) {
             Some(v) => v,
             None => (self.quadrature(w), self.ig.fprime(w, self.logc)),
         }

@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use super::complex::nrm;
 use super::error::ScError;
+use super::expansion::Hint;
 use super::forward::Forward;
 use super::integrand::Shape;
 use super::polygon::Polygon;
@@ -207,6 +208,8 @@ struct Newton {
     last: Option<(C, C, C)>,
     /// A point and its distance to the nearest prevertex.
     measured: Option<(C, f64)>,
+    /// The evaluator's leaf of the last point evaluated.
+    hint: Hint,
 }
 
 impl Newton {
@@ -218,7 +221,7 @@ impl Newton {
         {
             return (f, d);
         }
-        let (f, d) = fwd.eval_der(w);
+        let (f, d) = fwd.eval_der_near(w, &mut self.hint);
         self.last = Some((w, f, d));
         (f, d)
     }

@@ -263,6 +263,12 @@ impl ScMap {
         self.kind
     }
 
+    /// The forward map (internal w), for the crate's unit tests.
+    #[cfg(test)]
+    pub(crate) fn forward_map(&self) -> &Forward {
+        &self.fwd
+    }
+
     pub fn polygon(&self) -> &Polygon {
         &self.polygon
     }
