@@ -18,7 +18,8 @@
 //! (`relay`; `-- N --relay-only` runs it alone).
 //!
 //! `cargo bench --bench robots [-- ROBOTS RTOL MAZE_ROBOTS SAMPLES MAZE_SAMPLES]`; `-- 2 1e-6 N --maze-only`
-//! runs the maze alone.
+//! runs the maze alone; `-- N --noise-pieces` the noise scheme's own cost on N maze
+//! robots (`noise_pieces`).
 
 use std::time::Instant;
 
@@ -78,6 +79,10 @@ fn main() {
     }
     if std::env::args().any(|a| a == "--image-steps") {
         image_steps(n);
+        return;
+    }
+    if std::env::args().any(|a| a == "--noise-pieces") {
+        noise_pieces(n);
         return;
     }
     if std::env::args().any(|a| a == "--maze-only") {
@@ -840,6 +845,119 @@ fn samples(path: &str, n: usize) {
         per(t_noisy),
         t_noisy / t_nominal
     );
+}
+
+/// The noise scheme's own cost: N maze robots (the starts of [`maze`]) on the table
+/// and on the image, deterministic, and cut into the pieces of the maze's
+/// `noise rotation 2.3e-5 rad^2/s` (a kick every 54 s) with kicks of zero size, so
+/// that both run the same robot: the extra steps and evaluations are the pieces'
+/// (each a restart), and the end points may differ by the integrator's tolerance
+/// alone. Then the same robots with the real kicks (other paths), for scale.
+fn noise_pieces(n: usize) {
+    use stmc::verify::noise::{self, Kicks};
+    use stmc::verify::tabulated::{Table, Tabulated};
+    let src = std::fs::read_to_string("examples/maze.stm").expect("run from the repository root");
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "maze.stm",
+        None,
+        src.into_bytes(),
+        &SearchPath::default(),
+    );
+    let program = out.program;
+    let mut field = program.fields[0].clone();
+    field.verifies.truncate(1);
+    let field = &field;
+    let built = build_field(&program, field, &|| {}).expect("maze builds");
+    let cal = built.images.calibration.clone();
+    let image = ImageField::new(field, &built.images.gray8, &cal);
+    let robot = robot_model(field, &cal, ModelKind::Finite);
+    let o = stmc::verify::run::options(field, &field.verifies[0], 20000.0);
+    let oi = stmc::verify::run::image_options(field, &robot, &o);
+    let table = Table::new(&built.model, field.pixel_grid());
+    let starts: Vec<Pose> = (0..n)
+        .map(|i| {
+            let t = i as f64 / (n.max(2) - 1) as f64;
+            Pose {
+                x: -2000.0 + 1000.0 * t,
+                y: -1620.0 + 40.0 * t,
+                heading: 0.0,
+            }
+        })
+        .collect();
+    let dr = 2.3e-5;
+    let interval = noise::interval(20000.0, 1.0e3, dr, 0.0);
+    let kicked = |o: &SimOptions, rotation: f64, i: usize| {
+        let mut o = o.clone();
+        o.noise = Some(Kicks {
+            rotation,
+            position: 0.0,
+            interval,
+            seed: 0x5eed + i as u64,
+        });
+        o
+    };
+    println!(
+        "stmc: noise pieces, {n} maze robots, kick interval {interval:.1} s, {} threads",
+        rayon::current_num_threads()
+    );
+    for (name, on_image, o) in [("field (table)", false, &o), ("image", true, &oi)] {
+        let run = |make: &(dyn Fn(usize) -> SimOptions + Sync)| {
+            let cpu = cpu_seconds();
+            let runs: Vec<Trajectory> = starts
+                .par_iter()
+                .enumerate()
+                .map(|(i, &s)| {
+                    // A tabulated view per robot (it keeps a robot's lookup hints).
+                    if on_image {
+                        simulate(&image as &dyn Scene, &robot, s, &make(i))
+                    } else {
+                        simulate(&Tabulated::new(&table, &built.model), &robot, s, &make(i))
+                    }
+                })
+                .collect();
+            (cpu_seconds() - cpu, runs)
+        };
+        let per = |runs: &[Trajectory]| {
+            let m = runs.len().max(1) as f64;
+            (
+                runs.iter().map(|t| t.steps).sum::<usize>() as f64 / m,
+                runs.iter().map(|t| t.nfev).sum::<usize>() as f64 / m,
+            )
+        };
+        let (c0, plain) = run(&|_| o.clone());
+        let (c1, pieces) = run(&|i| kicked(o, 0.0, i));
+        let (c2, noisy) = run(&|i| kicked(o, dr, i));
+        let (s0, e0) = per(&plain);
+        let (s1, e1) = per(&pieces);
+        let (s2, e2) = per(&noisy);
+        let worst = plain
+            .iter()
+            .zip(&pieces)
+            .map(|(a, b)| (a.end.x - b.end.x).hypot(a.end.y - b.end.y))
+            .fold(0.0, f64::max);
+        let same = plain
+            .iter()
+            .zip(&pieces)
+            .filter(|(a, b)| a.outcome == b.outcome)
+            .count();
+        let ms = |c: f64| 1e3 * c / n.max(1) as f64;
+        println!("  {name}:");
+        println!(
+            "    deterministic: {s0:.1} steps, {e0:.1} evaluations, {:.2} ms CPU per robot",
+            ms(c0)
+        );
+        println!(
+            "    in kick pieces, zero kicks: {s1:.1} steps, {e1:.1} evaluations ({:.3}x), {:.2} ms CPU per robot; same outcome {same}/{n}, end points within {worst:.2e} um",
+            e1 / e0,
+            ms(c1)
+        );
+        println!(
+            "    kicks of 2.3e-5 rad^2/s (other paths): {s2:.1} steps, {e2:.1} evaluations, {:.2} ms CPU per robot",
+            ms(c2)
+        );
+    }
 }
 
 /// Image step candidates (bench/README.md, "Image robots and kinks"): each
