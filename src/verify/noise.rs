@@ -101,7 +101,7 @@ where
         status: Status::Finished,
         stats: Default::default(),
     };
-    let (mut t, mut y) = (0.0, y0);
+    let mut t = 0.0;
     let mut o = opts.clone();
     let dt = kicks.interval.max(1e-12 * t_end);
     // Kick k stands for the interval [k dt, (k + 1) dt] (cut at t_end) and lands at
@@ -118,23 +118,17 @@ where
         k += 1;
         let used = out.stats.naccept + out.stats.nreject;
         o.max_steps = opts.max_steps.saturating_sub(used).max(1);
-        let piece = dopri::integrate(&mut f, t, y, t1, &o, events);
-        out.stats.nfev += piece.stats.nfev;
-        out.stats.naccept += piece.stats.naccept;
-        out.stats.nreject += piece.stats.nreject;
-        out.t.extend_from_slice(&piece.t[1..]);
-        out.y.extend_from_slice(&piece.y[1..]);
-        out.segments.extend_from_slice(&piece.segments);
-        out.events.extend_from_slice(&piece.events);
-        if piece.status != Status::Finished {
-            out.status = piece.status;
+        // The piece's steps go onto the run's own (no solution per piece to copy).
+        let first = out.t.len() - 1;
+        dopri::integrate_onto(&mut f, &mut out, t1, &o, events);
+        if out.status != Status::Finished {
             return out;
         }
         // The next piece starts with the step this one was taking.
-        if let Some(h) = piece.next_step() {
+        if let Some(h) = out.next_step_from(first) {
             o.h0 = Some(h);
         }
-        y = piece.y_last();
+        let mut y = out.y_last();
         t = t1;
         if covers == 0.0 {
             continue;
@@ -230,7 +224,7 @@ where
         status: Status::Finished,
         stats: Default::default(),
     };
-    let (mut t, mut y) = (t0, y0);
+    let mut t = t0;
     let mut o = opts.clone();
     let dt = clock.dt(t_max);
     while t < t1 {
@@ -241,12 +235,12 @@ where
         let te = if kick_here { mid.max(t) } else { t1 };
         let used = out.stats.naccept + out.stats.nreject;
         o.max_steps = opts.max_steps.saturating_sub(used).max(1);
-        let piece = dopri::integrate(&mut f, t, y, te, &o, events);
-        if let Some(h) = piece.next_step() {
+        let first = out.t.len() - 1;
+        dopri::integrate_onto(&mut f, &mut out, te, &o, events);
+        if let Some(h) = out.next_step_from(first) {
             o.h0 = Some(h);
         }
-        y = piece.y_last();
-        out.append(piece);
+        let mut y = out.y_last();
         if out.status != Status::Finished {
             return out;
         }
