@@ -578,7 +578,8 @@ fn build_all(
                     &map_progress,
                     dir,
                 ),
-                _ => stmc::build::build_field_observed(
+                // Only verdicts or a report: a sequence's frames are not encoded.
+                _ => stmc::build::build_field_unwritten(
                     &out.program,
                     field,
                     &tick,

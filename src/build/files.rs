@@ -238,6 +238,20 @@ impl Spool {
         }
     }
 
+    /// A spool that takes no files and fails its [`Spool::check`] with `why`
+    /// (a sequence built to be verified, never written).
+    pub fn refused(why: &str) -> Spool {
+        Spool {
+            dir: PathBuf::new(),
+            created: None,
+            error: Mutex::new(Some(WriteError {
+                path: PathBuf::new(),
+                reason: why.to_string(),
+            })),
+            lent: Mutex::default(),
+        }
+    }
+
     /// Stage the spooled file `name` at `path`: a hard link the first time (no
     /// bytes move), a copy for each further name of it (so no two outputs share
     /// an inode) or where links do not work (another file system).
@@ -287,6 +301,9 @@ impl Spool {
 
 impl Drop for Spool {
     fn drop(&mut self) {
+        if self.dir.as_os_str().is_empty() {
+            return; // refused: nothing was made
+        }
         let mut open = staging();
         let _ = std::fs::remove_dir_all(&self.dir);
         open.retain(|d| d != &self.dir);

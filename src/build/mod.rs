@@ -185,6 +185,26 @@ pub fn build_field_beside(
     build_field_observed(program, field, tick, samples, maps)
 }
 
+/// [`build_field_observed`] for a caller that writes none of a sequence's
+/// frames (`stmc test`): they are not encoded and no preview is made
+/// (`timed::Outputs::Unwritten`), the same verification and report; writing
+/// such a sequence fails. A static field builds as by [`build_field_observed`].
+pub fn build_field_unwritten(
+    program: &Program,
+    field: &Field,
+    tick: &(dyn Fn() + Sync),
+    samples: &(dyn Fn(bool) + Sync),
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
+) -> Result<Built, Vec<Diagnostic>> {
+    if let Some(d) = cost_check(field) {
+        return Err(vec![d]);
+    }
+    if field.timeline.is_some() {
+        return timed::build_unwritten(program, field, tick, samples, maps);
+    }
+    build_field_observed(program, field, tick, samples, maps)
+}
+
 /// [`build_field`], with `tick` once per nominal robot, `samples` once per sample
 /// (with whether it met its block's expectations, `verify::ticks::sample_ok`), and
 /// `maps` told (region name, report) how each region's conformal map solve goes,

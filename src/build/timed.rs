@@ -235,6 +235,9 @@ struct Rendered {
 /// and never kept.
 const HELD_RASTERS: usize = 256 << 20;
 
+/// Why an unwritten sequence ([`Outputs::Unwritten`]) cannot be written.
+const UNWRITTEN: &str = "the sequence was built for its verification alone: no frames were encoded";
+
 /// Threads that write the spool (see `build`): each mostly waits on the disk.
 const SPOOL_WRITERS: usize = 4;
 
@@ -289,6 +292,19 @@ fn white(field: &Field, models: &[FieldModel], shared: &SharedIndex) -> (f64, Ve
     (sequence_white(field, &whites), frames)
 }
 
+/// What a sequence's build makes beside its verification and report.
+#[derive(Clone, Copy)]
+pub enum Outputs<'a> {
+    /// Every image's 8- and 16-bit PNG, spooled in this folder (where the
+    /// outputs will go, so staging them there moves no bytes), and the preview.
+    Spooled(&'a Path),
+    /// Nothing that will be written (`stmc test`): no 16-bit PNG and no
+    /// preview; an 8-bit image the verification cannot hold in memory is
+    /// spooled in the temporary folder to be read back. The same verification
+    /// and report; the sequence refuses to be written (`Encoded::spool`).
+    Unwritten,
+}
+
 /// Build a time-varying field (see the module's comment), spooling the encoded
 /// frames in the folder `near` (where the outputs will go, so staging them there
 /// moves no bytes).
@@ -300,7 +316,34 @@ pub fn build(
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
     near: &Path,
 ) -> Result<Built, Vec<Diagnostic>> {
-    build_holding(program, field, tick, samples, maps, near, HELD_GRAY8)
+    build_holding(
+        program,
+        field,
+        tick,
+        samples,
+        maps,
+        Outputs::Spooled(near),
+        HELD_GRAY8,
+    )
+}
+
+/// [`build`] for a caller that writes none of the sequence ([`Outputs::Unwritten`]).
+pub fn build_unwritten(
+    program: &Program,
+    field: &Field,
+    tick: &(dyn Fn() + Sync),
+    samples: &(dyn Fn(bool) + Sync),
+    maps: &(dyn Fn(&str, sc::Progress) + Sync),
+) -> Result<Built, Vec<Diagnostic>> {
+    build_holding(
+        program,
+        field,
+        tick,
+        samples,
+        maps,
+        Outputs::Unwritten,
+        HELD_GRAY8,
+    )
 }
 
 /// [`build`], holding up to `held_gray8` bytes of 8-bit images for the
@@ -311,7 +354,7 @@ fn build_holding(
     tick: &(dyn Fn() + Sync),
     samples: &(dyn Fn(bool) + Sync),
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
-    near: &Path,
+    outputs: Outputs,
     held_gray8: usize,
 ) -> Result<Built, Vec<Diagnostic>> {
     let tl = field.timeline.as_ref().expect("a field with a timeline");
@@ -356,13 +399,25 @@ fn build_holding(
     for m in &mut models {
         m.outside = cal.white;
     }
-    let plan = preview::plan(&specs, &distinct.image_of, tl.horizon_s);
     let keep8 = if field.verifies.is_empty() {
         1
     } else {
         held_count(w, h, held_gray8)
     };
-    let spool = Spool::new(near);
+    let for_writing = matches!(outputs, Outputs::Spooled(_));
+    let plan = if for_writing {
+        preview::plan(&specs, &distinct.image_of, tl.horizon_s)
+    } else {
+        Vec::new()
+    };
+    // Unwritten, only the images the verification reads back are spooled.
+    let spool = match outputs {
+        Outputs::Spooled(near) => Spool::new(near),
+        Outputs::Unwritten if !field.verifies.is_empty() && models.len() > keep8 => {
+            Spool::new(&std::env::temp_dir())
+        }
+        Outputs::Unwritten => Spool::refused(UNWRITTEN),
+    };
     let names: Vec<(String, String)> = (0..models.len())
         .map(|k| (format!("{k:05}.png"), format!("{k:05}.16.png")))
         .collect();
@@ -374,7 +429,8 @@ fn build_holding(
     let written = std::sync::Mutex::new(written);
     let rendered: Vec<Rendered> = std::thread::scope(|scope| {
         let (spool, names, written) = (&spool, &names, &written);
-        let writers: Vec<_> = (0..SPOOL_WRITERS)
+        let spooling = for_writing || (!field.verifies.is_empty() && models.len() > keep8);
+        let writers: Vec<_> = (0..if spooling { SPOOL_WRITERS } else { 0 })
             .filter_map(|_| {
                 std::thread::Builder::new()
                     .name("stmc-spool".into())
@@ -383,7 +439,9 @@ fn build_holding(
                             let next = written.lock().unwrap_or_else(|e| e.into_inner()).recv();
                             let Ok((k, png8, png16)) = next else { break };
                             spool.put(&names[k].0, &png8);
-                            spool.put(&names[k].1, &png16);
+                            if for_writing {
+                                spool.put(&names[k].1, &png16);
+                            }
                         }
                     })
                     .ok()
@@ -403,19 +461,31 @@ fn build_holding(
                         .unwrap_or_else(|| frame.virtual_coords.clone())
                 });
                 let (raster, img) = frame.images(field, &cal);
-                let (png8, png16) = rayon::join(
-                    || encode_fast(w, h, Pixels::Gray8(&img.gray8)),
-                    || encode_fast(w, h, Pixels::Gray16(&img.gray16)),
-                );
-                let item = (k, png8, png16);
-                let left = if inline {
-                    Some(item)
-                } else {
-                    put.send(item).err().map(|e| e.0)
-                };
-                if let Some((k, png8, png16)) = left {
-                    spool.put(&names[k].0, &png8);
-                    spool.put(&names[k].1, &png16);
+                // Unwritten, an image is encoded only to be read back.
+                let encode = for_writing || k >= keep8;
+                if encode {
+                    let (png8, png16) = rayon::join(
+                        || encode_fast(w, h, Pixels::Gray8(&img.gray8)),
+                        || {
+                            if for_writing {
+                                encode_fast(w, h, Pixels::Gray16(&img.gray16))
+                            } else {
+                                Vec::new()
+                            }
+                        },
+                    );
+                    let item = (k, png8, png16);
+                    let left = if inline {
+                        Some(item)
+                    } else {
+                        put.send(item).err().map(|e| e.0)
+                    };
+                    if let Some((k, png8, png16)) = left {
+                        spool.put(&names[k].0, &png8);
+                        if for_writing {
+                            spool.put(&names[k].1, &png16);
+                        }
+                    }
                 }
                 Rendered {
                     small: plan
@@ -436,9 +506,13 @@ fn build_holding(
     });
     let stats = worst_stats(&rendered.iter().map(|r| r.stats.clone()).collect::<Vec<_>>())
         .expect("a sequence has a frame");
-    let preview = preview::encode(w, h, &plan, &|i| {
-        rendered[i].small.clone().unwrap_or_default()
-    });
+    let preview = if for_writing {
+        preview::encode(w, h, &plan, &|i| {
+            rendered[i].small.clone().unwrap_or_default()
+        })
+    } else {
+        Vec::new()
+    };
     timings.emit = clock.elapsed().as_secs_f64();
 
     let clock = Instant::now();
@@ -472,6 +546,13 @@ fn build_holding(
     };
     drop(images);
     timings.verify = clock.elapsed().as_secs_f64();
+    // Unwritten, what was spooled was only for reading back: the sequence holds
+    // a spool that refuses to be written.
+    let (spool, names) = if for_writing {
+        (spool, names)
+    } else {
+        (Spool::refused(UNWRITTEN), Vec::new())
+    };
 
     let mut rendered = rendered;
     let (gray16, raster, virtual_coords) = rendered[0].first.take().expect("the first image");
@@ -568,6 +649,10 @@ field f {
 ";
 
     fn built(near: &Path, held: usize) -> Built {
+        built_for(Outputs::Spooled(near), held)
+    }
+
+    fn built_for(outputs: Outputs, held: usize) -> Built {
         let out = resolve_bytes(
             &mut Sources::new(),
             "moving.stm",
@@ -577,8 +662,50 @@ field f {
         );
         assert!(!out.has_errors(), "{:?}", out.diagnostics);
         let field = &out.program.fields[0];
-        build_holding(&out.program, field, &|| {}, &|_| {}, &|_, _| {}, near, held)
-            .unwrap_or_else(|e| panic!("{e:?}"))
+        build_holding(
+            &out.program,
+            field,
+            &|| {},
+            &|_| {},
+            &|_, _| {},
+            outputs,
+            held,
+        )
+        .unwrap_or_else(|e| panic!("{e:?}"))
+    }
+
+    /// A sequence built to be verified alone, holding all its images or
+    /// reading all but the first back: the report and first image of the
+    /// written build, byte for byte, and a sequence that refuses to be written.
+    #[test]
+    fn an_unwritten_sequence_verifies_as_a_written_one() {
+        let near =
+            std::env::temp_dir().join(format!("stmc-timed-unwritten-{}", std::process::id()));
+        let all = built(&near, usize::MAX);
+        for held in [usize::MAX, 0] {
+            let b = built_for(Outputs::Unwritten, held);
+            assert_eq!(b.report.to_json(), all.report.to_json(), "held {held}");
+            assert_eq!(b.images.gray8, all.images.gray8);
+            assert_eq!(b.images.gray16, all.images.gray16);
+            let seq = b.sequence.as_ref().unwrap();
+            assert!(seq.frames.is_empty() && seq.preview.is_empty());
+            let e = seq.frames.spool.check().unwrap_err();
+            assert_eq!(e.reason, UNWRITTEN);
+            let out = near.join(format!("unwritten-{held}"));
+            let field = resolve_bytes(
+                &mut Sources::new(),
+                "moving.stm",
+                None,
+                MOVING.into(),
+                &SearchPath::default(),
+            )
+            .program
+            .fields
+            .remove(0);
+            assert!(b.write_timed(&field, &out, false).0.is_err());
+            assert!(!out.join("f.report.json").exists());
+        }
+        let _ = std::fs::remove_dir_all(&near);
     }
 
     /// Robots read the same images whether the render pass held them, the spool

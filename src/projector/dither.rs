@@ -201,6 +201,9 @@ struct Diffusion<'a> {
     light: [f64; 256],
     width: usize,
     pad: Vec<bool>,
+    /// Per padded row: whether all its pixels are inside (the row below the
+    /// frame never is).
+    full: Vec<bool>,
 }
 
 impl<'a> Diffusion<'a> {
@@ -224,6 +227,10 @@ impl<'a> Diffusion<'a> {
                 }
             }
         }
+        let full = pad
+            .chunks_exact(pw)
+            .map(|p| p[1..=width].iter().all(|&x| x))
+            .collect();
         Diffusion {
             response,
             level: Level::of(response),
@@ -231,6 +238,7 @@ impl<'a> Diffusion<'a> {
             light: std::array::from_fn(|g| response.light(g as f64, 255.0)),
             width,
             pad,
+            full,
         }
     }
 
@@ -276,7 +284,10 @@ impl<'a> Diffusion<'a> {
     }
 
     /// One row, left to right when `FORWARD`: `k0` and `p0` its first pixel in
-    /// the image and in the padded map.
+    /// the image and in the padded map. Where this row and the next are inside
+    /// throughout ([`Diffusion::full`]), every pixel but the two at the ends has
+    /// all four neighbours inside: those take [`Diffusion::interior`], the same
+    /// arithmetic without the tests.
     #[inline(always)]
     fn row<const FORWARD: bool, const TRACE: bool>(
         &self,
@@ -288,60 +299,153 @@ impl<'a> Diffusion<'a> {
         level: &mut impl FnMut(f64) -> f64,
     ) {
         let w = self.width;
-        let (pin, pnext) = (
-            &self.pad[p0..p0 + w + 2],
-            &self.pad[p0 + w + 2..p0 + 2 * (w + 2)],
-        );
+        let pw = w + 2;
+        let (pin, pnext) = (&self.pad[p0..p0 + pw], &self.pad[p0 + pw..p0 + 2 * pw]);
         let (out, want) = (&mut out[k0..k0 + w], &want[k0..k0 + w]);
+        let j = p0 / pw;
         // The error the next pixel along the row holds, when this one just gave
         // it its share: kept in a register, not read back from `here` (the
         // same value; the row's every pixel waits for it).
         let mut carried: Option<f64> = None;
-        for step in 0..w {
-            let i = if FORWARD { step } else { w - 1 - step };
-            // Padded column, and the one ahead and behind.
-            let c = i + 1;
-            let (ahead, behind) = if FORWARD {
-                (c + 1, c - 1)
+        let rows = (pin, pnext);
+        let mut any =
+            |step: usize, carried: &mut Option<f64>, out: &mut [u8], below: &mut [f64]| {
+                let arrived = &mut *arrived;
+                self.pixel::<FORWARD, TRACE>(
+                    step,
+                    rows,
+                    (out, want),
+                    (here, below),
+                    arrived,
+                    k0,
+                    carried,
+                    level,
+                )
+            };
+        if w < 3 || !self.full[j] || !self.full[j + 1] {
+            for step in 0..w {
+                any(step, &mut carried, out, below);
+            }
+            return;
+        }
+        any(0, &mut carried, out, below);
+        let last = w - 1;
+        // (The first pixel handed on its share: the fallback, the general
+        // one's, is not taken.)
+        let second = if FORWARD { 2 } else { w - 1 };
+        let mut carry = carried.take().unwrap_or(here[second]);
+        for step in 1..last {
+            let i = if FORWARD { step } else { last - step };
+            carry = self
+                .interior::<FORWARD, TRACE>(i, carry, out, want, here, below, arrived, k0, level);
+        }
+        carried = Some(carry);
+        self.pixel::<FORWARD, TRACE>(
+            last,
+            rows,
+            (out, want),
+            (here, below),
+            arrived,
+            k0,
+            &mut carried,
+            level,
+        );
+    }
+
+    /// Pixel `i` of a row (padded column `i + 1`) whose four neighbours all
+    /// take error: `err` arrived, the error the next pixel holds returned.
+    /// The arithmetic of [`Diffusion::pixel`] with `total == 16`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn interior<const FORWARD: bool, const TRACE: bool>(
+        &self,
+        i: usize,
+        err: f64,
+        out: &mut [u8],
+        want: &[f64],
+        here: &[f64],
+        below: &mut [f64],
+        arrived: &mut [f64],
+        k0: usize,
+        level: &mut impl FnMut(f64) -> f64,
+    ) -> f64 {
+        let c = i + 1;
+        let (ahead, behind) = if FORWARD {
+            (c + 1, c - 1)
+        } else {
+            (c - 1, c + 1)
+        };
+        if TRACE {
+            arrived[k0 + i] = err;
+        }
+        let v = (want[i] + err).clamp(self.lo, 1.0);
+        let g = round(level(v)) as u8;
+        out[i] = g;
+        let e = v - self.light[usize::from(g)];
+        below[behind] += e * 3.0 * 0.0625;
+        below[c] += e * 5.0 * 0.0625;
+        below[ahead] += e * 1.0 * 0.0625;
+        here[ahead] + e * 7.0 * 0.0625
+    }
+
+    /// Pixel `step` along a row, whatever its neighbours: `carried` the error
+    /// the last pixel handed it (if it did), replaced by what this one hands on.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn pixel<const FORWARD: bool, const TRACE: bool>(
+        &self,
+        step: usize,
+        (pin, pnext): (&[bool], &[bool]),
+        (out, want): (&mut [u8], &[f64]),
+        (here, below): (&[f64], &mut [f64]),
+        arrived: &mut [f64],
+        k0: usize,
+        carried: &mut Option<f64>,
+        level: &mut impl FnMut(f64) -> f64,
+    ) {
+        let w = self.width;
+        let i = if FORWARD { step } else { w - 1 - step };
+        // Padded column, and the one ahead and behind.
+        let c = i + 1;
+        let (ahead, behind) = if FORWARD {
+            (c + 1, c - 1)
+        } else {
+            (c - 1, c + 1)
+        };
+        let held = carried.take();
+        if !pin[c] {
+            return;
+        }
+        let err = held.unwrap_or(here[c]);
+        if TRACE {
+            arrived[k0 + i] = err;
+        }
+        let v = (want[i] + err).clamp(self.lo, 1.0);
+        let g = round(level(v)) as u8;
+        out[i] = g;
+        let e = v - self.light[usize::from(g)];
+        // Floyd–Steinberg: 7 ahead, 3 behind below, 5 below, 1 ahead below.
+        let (a, bb, b, ba) = (pin[ahead], pnext[behind], pnext[c], pnext[ahead]);
+        let total = f64::from(7 * u8::from(a) + 3 * u8::from(bb) + 5 * u8::from(b) + u8::from(ba));
+        let share = |wt: f64| {
+            if total == 16.0 {
+                e * wt * 0.0625
             } else {
-                (c - 1, c + 1)
-            };
-            let held = carried.take();
-            if !pin[c] {
-                continue;
+                e * wt / total
             }
-            let err = held.unwrap_or(here[c]);
-            if TRACE {
-                arrived[k0 + i] = err;
-            }
-            let v = (want[i] + err).clamp(self.lo, 1.0);
-            let g = round(level(v)) as u8;
-            out[i] = g;
-            let e = v - self.light[usize::from(g)];
-            // Floyd–Steinberg: 7 ahead, 3 behind below, 5 below, 1 ahead below.
-            let (a, bb, b, ba) = (pin[ahead], pnext[behind], pnext[c], pnext[ahead]);
-            let total =
-                f64::from(7 * u8::from(a) + 3 * u8::from(bb) + 5 * u8::from(b) + u8::from(ba));
-            let share = |wt: f64| {
-                if total == 16.0 {
-                    e * wt * 0.0625
-                } else {
-                    e * wt / total
-                }
-            };
-            if a {
-                // (`here[ahead]` is not read again: the next pixel takes this.)
-                carried = Some(here[ahead] + share(7.0));
-            }
-            if bb {
-                below[behind] += share(3.0);
-            }
-            if b {
-                below[c] += share(5.0);
-            }
-            if ba {
-                below[ahead] += share(1.0);
-            }
+        };
+        if a {
+            // (`here[ahead]` is not read again: the next pixel takes this.)
+            *carried = Some(here[ahead] + share(7.0));
+        }
+        if bb {
+            below[behind] += share(3.0);
+        }
+        if b {
+            below[c] += share(5.0);
+        }
+        if ba {
+            below[ahead] += share(1.0);
         }
     }
 }
@@ -473,21 +577,51 @@ mod tests {
             Response::Table(std::sync::Arc::new(table)),
         ];
         let mut compared = 0usize;
-        for (w, h) in [(1, 1), (1, 9), (9, 1), (2, 2), (37, 23), (64, 48), (5, 31)] {
+        let mut full_rows = 0usize;
+        let sizes = [
+            (1, 1),
+            (1, 9),
+            (9, 1),
+            (2, 2),
+            (3, 4),
+            (4, 3),
+            (37, 23),
+            (64, 48),
+            (5, 31),
+        ];
+        for ((w, h), holes) in sizes.into_iter().flat_map(|s| [(s, true), (s, false)]) {
             let n = w * h;
-            let want: Vec<f64> = (0..n)
-                .map(|k| match k % 53 {
-                    0 => f64::NAN,
-                    1 => -0.25,
-                    2 => f64::INFINITY,
-                    3 => 0.0,
-                    4 => 1.7,
-                    5 => 0.01,
-                    _ => ((k as f64 * 0.7371).sin() * 0.5 + 0.5).powi(2) * 1.05,
-                })
-                .collect();
-            // Holes, a wall down column 3 and lone pixels.
-            let mask: Vec<bool> = (0..n).map(|k| k % 11 != 0 && k % w != 3).collect();
+            let smooth = |k: usize| ((k as f64 * 0.7371).sin() * 0.5 + 0.5).powi(2) * 1.05;
+            let (want, mask): (Vec<f64>, Vec<bool>) = if holes {
+                // Holes, a wall down column 3 and lone pixels.
+                (0..n)
+                    .map(|k| {
+                        let v = match k % 53 {
+                            0 => f64::NAN,
+                            1 => -0.25,
+                            2 => f64::INFINITY,
+                            3 => 0.0,
+                            4 => 1.7,
+                            5 => 0.01,
+                            _ => smooth(k),
+                        };
+                        (v, k % 11 != 0 && k % w != 3)
+                    })
+                    .unzip()
+            } else {
+                // Inside but for one pixel of every fifth row and a dark
+                // pixel: whole rows (the interior path) beside rows that are not.
+                (0..n)
+                    .map(|k| {
+                        let v = if k % 41 == 7 { 1.7 } else { smooth(k) };
+                        (v, !(k / w % 5 == 2 && k % w == w / 2) && k != 13)
+                    })
+                    .unzip()
+            };
+            let d = Diffusion::new(&responses[0], &mask, &want, w, h);
+            full_rows += (0..h)
+                .filter(|&j| w >= 3 && d.full[j] && d.full[j + 1])
+                .count();
             for r in &responses {
                 for d in [Dither::None, Dither::Diffusion, Dither::Ordered] {
                     let fast = quantise(&want, &mask, w, h, r, d);
@@ -522,6 +656,8 @@ mod tests {
             }
         }
         assert!(compared > 30_000);
+        // The interior path ran on many rows.
+        assert!(full_rows > 50, "{full_rows} rows");
     }
 
     #[test]
