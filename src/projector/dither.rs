@@ -219,18 +219,20 @@ impl<'a> Diffusion<'a> {
         // frame.
         let pw = width + 2;
         let mut pad = vec![false; pw * (height + 1)];
+        // Per padded row, whether all its pixels are inside (the row below the
+        // frame never is), found as the map is made.
+        let mut full = vec![false; height + 1];
         if width > 0 {
             let rows = mask.chunks_exact(width).zip(want.chunks_exact(width));
-            for (p, (m, w)) in pad.chunks_exact_mut(pw).zip(rows) {
+            for ((p, (m, w)), f) in pad.chunks_exact_mut(pw).zip(rows).zip(&mut full) {
+                let mut all = true;
                 for ((p, &m), &w) in p[1..=width].iter_mut().zip(m).zip(w) {
                     *p = m && w.is_finite() && w >= 0.0;
+                    all &= *p;
                 }
+                *f = all;
             }
         }
-        let full = pad
-            .chunks_exact(pw)
-            .map(|p| p[1..=width].iter().all(|&x| x))
-            .collect();
         Diffusion {
             response,
             level: Level::of(response),
