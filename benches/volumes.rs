@@ -13,8 +13,10 @@
 //! Wall time is the median of 3 runs; CPU seconds (all threads, from
 //! `/proc/self/stat`) do not count other processes' load on a shared machine.
 //!
-//! `cargo bench --bench volumes [-- ROBOTS SIDE] [--field-only] [--fisheye-only] [--slices-steps]` (defaults
-//! 1000, 256; `--fisheye-only` stops after the robots); with
+//! `cargo bench --bench volumes [-- ROBOTS SIDE] [--field-only] [--fisheye-only] [--slices-only] [--slices-steps]` (defaults
+//! 1000, 256; `--fisheye-only` stops after the robots, `--slices-only` runs
+//! them on the slices alone); the fingerprints hash every bit of the robots'
+//! results; with
 //! `STMC_BENCH_RTOL=1` also the slices' robots at rtol 1e-8 … 1e-6 against 1e-9;
 //! with `--slices-steps` the slices' step candidates against a tight reference
 //! (steps, evaluations, CPU per robot, worst end point and return).
@@ -151,7 +153,12 @@ fn fisheye(n: usize) {
             .map(|&s| simulate3(&robot, f, s, period, &opts, None, &[], &[away]))
             .collect::<Vec<_>>()
     };
-    let (wall, cpu, runs) = time(|| run(&model));
+    let slices_only = std::env::args().any(|a| a == "--slices-only");
+    let (wall, cpu, runs) = if slices_only {
+        (0.0, 0.0, Vec::new())
+    } else {
+        time(|| run(&model))
+    };
     // The orbit closes after one period: how far from the start each ends.
     let miss = runs
         .iter()
@@ -169,13 +176,15 @@ fn fisheye(n: usize) {
         skip_path: true,
         ..Default::default()
     };
-    let (wall, cpu, _) = time(|| {
-        starts
-            .par_iter()
-            .map(|&s| simulate3_with(&robot, &model, s, period, &opts, &undrawn, None))
-            .collect::<Vec<_>>()
-    });
-    println!("  the same robots not drawn (no path kept): {wall:.3} s wall, {cpu:.3} s CPU");
+    if !slices_only {
+        let (wall, cpu, _) = time(|| {
+            starts
+                .par_iter()
+                .map(|&s| simulate3_with(&robot, &model, s, period, &opts, &undrawn, None))
+                .collect::<Vec<_>>()
+        });
+        println!("  the same robots not drawn (no path kept): {wall:.3} s wall, {cpu:.3} s CPU");
+    }
     if std::env::args().any(|a| a == "--field-only") {
         return;
     }
@@ -192,6 +201,11 @@ fn fisheye(n: usize) {
     );
     println!("  per robot on the field: {}", counts(&runs));
     println!("  per robot on the slices: {}", counts(&built));
+    println!(
+        "  fingerprints: field {:016x}, slices {:016x}",
+        fingerprint(&runs),
+        fingerprint(&built)
+    );
     if std::env::args().any(|a| a == "--slices-steps") {
         slices_steps(&robot, &image, v, &starts, (period, away), &opts);
     }
@@ -289,6 +303,37 @@ fn slices_steps(
             counts(&runs)
         );
     }
+}
+
+/// A hash (FNV-1a) of every bit of the runs' results: end states and times,
+/// outcomes, returns, closest approaches, counts and kept paths. Equal
+/// fingerprints before and after a change: the same results, to the bit.
+fn fingerprint(runs: &[stmc::verify::volume::Trajectory3]) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut eat = |x: u64| {
+        for b in x.to_le_bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for t in runs {
+        let v3 = |v: Vec3| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>();
+        let mut words = v3(t.end.pos);
+        words.extend(v3(t.end.heading));
+        words.push(t.t_end.to_bits());
+        words.push(t.farthest.to_bits());
+        words.extend(t.closest.iter().map(|c| c.to_bits()));
+        words.extend(t.returns.iter().map(|r| r.map_or(u64::MAX, f64::to_bits)));
+        words.extend([t.stats.naccept, t.stats.nreject, t.stats.nfev].map(|n| n as u64));
+        words.push(format!("{:?}", t.outcome).len() as u64);
+        for (s, p) in &t.path {
+            words.push(s.to_bits());
+            words.extend(v3(*p));
+        }
+        for w in words {
+            eat(w);
+        }
+    }
+    h
 }
 
 /// Steps accepted / rejected and evaluations per robot, and the worst return.

@@ -9,7 +9,8 @@
 //! and not farther than the farthest point yet is passed whole, and within a
 //! step the points too near the last kept one to be kept are skipped. Where the
 //! distance from the start provably grows over a step, only its last point can
-//! be the farthest. Every bound has a margin far above the rounding of the
+//! be the farthest, and where it provably shrinks (every return begun), only
+//! its last point can be the closest return. Every bound has a margin far above the rounding of the
 //! points, so the results are those of visiting every point, to the bit
 //! (`tests` below, against [`measure_every_point`]).
 
@@ -65,9 +66,10 @@ impl State {
         }
     }
 
-    /// One point of the path, in time order (`last`: the end, always kept).
-    #[inline]
-    fn visit(&mut self, q: &Queries, t: f64, p: Vec3, last: bool) {
+    /// One point of the path, in time order (`last`: the end, always kept);
+    /// whether it was kept.
+    #[inline(always)]
+    fn visit(&mut self, q: &Queries, t: f64, p: Vec3, last: bool) -> bool {
         let m = &mut self.m;
         for (c, q) in m.closest2.iter_mut().zip(q.targets) {
             *c = c.min((p - q).norm_squared());
@@ -88,7 +90,9 @@ impl State {
                     .is_none_or(|(_, k)| (p - k).norm_squared() >= self.keep2))
         {
             m.path.push((t, p));
+            return true;
         }
+        false
     }
 }
 
@@ -136,6 +140,17 @@ impl Reach {
         let [a, b, c, d] = self.c.map(|c| u.dot(&c));
         let lower = a - b.abs() - c.abs() - 0.2 * d.abs() - self.r * self.v;
         2.0 * lower / PER_STEP as f64 > margin
+    }
+
+    /// Whether the squared distance from `o` provably shrinks over the whole
+    /// step, by more than `margin` from each point to the next: the derivative
+    /// of [`Reach::grows_from`] is at most `2 U` with `U = u . c1 + |u . c2| +
+    /// |u . c3| + 0.2 |u . c4| + r v`.
+    fn shrinks_from(&self, o: Vec3, margin: f64) -> bool {
+        let u = self.c0 - o;
+        let [a, b, c, d] = self.c.map(|c| u.dot(&c));
+        let upper = a + b.abs() + c.abs() + 0.2 * d.abs() + self.r * self.v;
+        2.0 * upper / (PER_STEP as f64) < -margin
     }
 }
 
@@ -191,7 +206,18 @@ pub fn measure(
         let far_pass = from_start + reach < st.m.far2.sqrt();
         // Only the last point can be the farthest of this step.
         let far_last = !far_pass && rch.grows_from(q.start, 1e-9 * size * size);
-        let whole = !(targets_pass && returns_pass && (far_pass || far_last) && rch.v.is_finite());
+        // Only the last point can be the closest return of this step, when every
+        // return has begun (a robot heading home: each step nearer than the last).
+        let returns_last = !returns_pass
+            && st.m.returns2.iter().all(Option::is_some)
+            && rch.shrinks_from(q.start, 1e-9 * size * size);
+        #[cfg(test)]
+        tests::HOMING.with(|e| e.set(e.get() + usize::from(returns_last)));
+        let last_only = far_last || returns_last;
+        let whole = !(targets_pass
+            && (returns_pass || returns_last)
+            && (far_pass || far_last)
+            && rch.v.is_finite());
         if whole {
             for j in 0..n {
                 st.visit(q, time(seg, j), at(j), false);
@@ -202,18 +228,32 @@ pub fn measure(
         // are nearer it than `d + m v / PER_STEP` (and rounding): not kept while
         // that is under `keep`.
         let step = rch.v * (1.0 + 1e-9) / PER_STEP as f64;
+        // After a point just kept (`d = 0`, no root), how far on the next can
+        // be: `ceil((keep - eps) / step)`, once a step.
+        let after_kept = {
+            let room = keep - eps;
+            if room > step {
+                let m = (room / step).min(PER_STEP as f64);
+                let k = m as usize;
+                k + usize::from((k as f64) < m)
+            } else {
+                1
+            }
+        };
         let mut j = if st.keep_path {
             0
-        } else if far_last {
+        } else if last_only {
             n - 1
         } else {
             n
         };
         while j < n {
             let p = at(j);
-            st.visit(q, time(seg, j), p, false);
+            let kept = st.visit(q, time(seg, j), p, false);
             let mut next = n;
-            if st.keep_path {
+            if kept {
+                next = j + after_kept;
+            } else if st.keep_path {
                 // The next point, unless the points are much closer than `keep`
                 // (else the root and division below, one chain from point to
                 // point, cost more than the points they pass): then past the last
@@ -230,7 +270,7 @@ pub fn measure(
                     }
                 }
             }
-            if far_last && j < n - 1 {
+            if last_only && j < n - 1 {
                 next = next.min(n - 1);
             }
             j = next;
@@ -276,6 +316,8 @@ mod tests {
     thread_local! {
         /// Points [`measure`] evaluated.
         pub static EVALS: Cell<usize> = const { Cell::new(0) };
+        /// Steps where only the last point could be the closest return.
+        pub static HOMING: Cell<usize> = const { Cell::new(0) };
     }
 
     /// A Maxwell fisheye's light, `I = (1 + r² / R²) / 2` about the origin
@@ -372,6 +414,11 @@ mod tests {
             }
         }
         assert_eq!(cases, 3 * 6 * 3 * 4 * 3);
+        // Not vacuous: robots heading home had steps read at their last point.
+        assert!(
+            HOMING.with(|e| e.get()) > 0,
+            "no step shrank towards the start"
+        );
         // Not vacuous: without a path most points are passed, with one some.
         assert!(
             2 * fast[0] < all[0],

@@ -18,7 +18,7 @@
 //! error), which `tests/physics3d.rs` measures. `delta` is half the robot's width,
 //! as the 2D finite model's motors are.
 
-use super::scene::Scene3;
+use super::scene::{Reads3, Scene3};
 use crate::resolve::volume::Vec3;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,7 +92,7 @@ impl Model3 {
     }
 
     /// `(speed, dchi/dt)` at position `p` with unit heading `c` and body axis `e`.
-    fn drive<S: Scene3 + ?Sized>(&self, f: &S, p: Vec3, c: Vec3, e: Vec3) -> (f64, Vec3) {
+    fn drive<R: Reads3>(&self, f: &mut R, p: Vec3, c: Vec3, e: Vec3) -> (f64, Vec3) {
         match self.kind {
             Kind3::Geodesic => {
                 let (i, g) = f.intensity_grad(p);
@@ -116,6 +116,11 @@ impl Model3 {
 
     /// Right-hand side of `[p, chi, e1]`.
     pub fn rhs<S: Scene3 + ?Sized>(&self, f: &S, y: &[f64; 9]) -> [f64; 9] {
+        self.rhs_reading(&mut &*f, y)
+    }
+
+    /// [`Model3::rhs`] reading through `f` (a robot's own reader of the slices).
+    pub fn rhs_reading<R: Reads3>(&self, f: &mut R, y: &[f64; 9]) -> [f64; 9] {
         let (p, c, e) = parts(y);
         let c = c.normalize();
         let (v, mut dc) = self.drive(f, p, c, e);

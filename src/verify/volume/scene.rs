@@ -1,6 +1,8 @@
 //! What a robot in a volume senses: the analytic field (`VolumeModel`) or the
-//! slices as emitted (`VoxelField`).
+//! slices as emitted (`VoxelField`), and how its right-hand side reads them
+//! (`Reads3`).
 
+use super::voxels::VoxelField;
 use crate::place::volume::VolumeModel;
 use crate::resolve::volume::Vec3;
 
@@ -15,6 +17,30 @@ pub trait Scene3: Sync {
     fn intensity_grad(&self, p: Vec3) -> (f64, Vec3);
     /// `[[x0, x1], [y0, y1], [z0, z1]]`, µm: a robot crossing a face has left.
     fn extent_um(&self) -> [[f64; 2]; 3];
+    /// The slices, when this scene is them: a robot's run reads them through a
+    /// [`VoxelReader`](super::voxels::VoxelReader) of its own.
+    fn voxels(&self) -> Option<&VoxelField> {
+        None
+    }
+}
+
+/// What one robot's right-hand side reads: a scene as it is, or a reader that
+/// remembers what it read (`VoxelReader`); the same numbers either way.
+pub trait Reads3 {
+    fn intensity4(&mut self, p: [Vec3; 4]) -> [f64; 4];
+    fn intensity_grad(&mut self, p: Vec3) -> (f64, Vec3);
+}
+
+impl<S: Scene3 + ?Sized> Reads3 for &S {
+    #[inline]
+    fn intensity4(&mut self, p: [Vec3; 4]) -> [f64; 4] {
+        Scene3::intensity4(*self, p)
+    }
+
+    #[inline]
+    fn intensity_grad(&mut self, p: Vec3) -> (f64, Vec3) {
+        Scene3::intensity_grad(*self, p)
+    }
 }
 
 impl Scene3 for VolumeModel {

@@ -11,6 +11,7 @@ use super::measure::{Queries, measure};
 use super::population::kick3;
 use super::robot::{Model3, parts};
 use super::scene::Scene3;
+use super::voxels::VoxelReader;
 use crate::resolve::volume::{Start3, Vec3};
 use crate::verify::noise::{self, Kicks};
 
@@ -138,36 +139,18 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
     }
     let mut opts = ode_opts.clone();
     opts.dense = true;
-    let rhs = |_: f64, y: &[f64; 9]| model.rhs(field, y);
-    let sol = match kicks {
-        None => {
-            // Room for the steps the largest step allows (the solution's vectors
-            // would otherwise be copied as they double); capped, as an estimate.
-            let steps = (t_max / opts.max_step).ceil().clamp(0.0, 65536.0) as usize + 8;
-            let mut sol = SPARE
-                .with(|s| s.borrow_mut().take())
-                .unwrap_or_else(|| Solution {
-                    t: Vec::new(),
-                    y: Vec::new(),
-                    segments: Vec::new(),
-                    events: Vec::new(),
-                    status: Status::Finished,
-                    stats: Default::default(),
-                });
-            sol.t.clear();
-            sol.y.clear();
-            sol.segments.clear();
-            sol.events.clear();
-            (sol.status, sol.stats) = (Status::Finished, Default::default());
-            sol.t.reserve(steps);
-            sol.y.reserve(steps);
-            sol.segments.reserve(steps);
-            sol.t.push(0.0);
-            sol.y.push(y0);
-            dopri::integrate_onto(rhs, &mut sol, t_max, &opts, &mut events);
-            sol
+    // The slices are read through this robot's own reader (its sensors' cells
+    // kept between reads), the same numbers as the field's reads.
+    let sol = match field.voxels() {
+        Some(v) => {
+            let mut r = VoxelReader::new(v);
+            let rhs = |_: f64, y: &[f64; 9]| model.rhs_reading(&mut r, y);
+            solve(rhs, y0, t_max, &opts, &mut events, kicks)
         }
-        Some(k) => noise::integrate_with(rhs, y0, t_max, &opts, &mut events, k, kick3),
+        None => {
+            let rhs = |_: f64, y: &[f64; 9]| model.rhs(field, y);
+            solve(rhs, y0, t_max, &opts, &mut events, kicks)
+        }
     };
     let outcome = match sol.status {
         Status::Finished => Outcome3::Timeout,
@@ -229,6 +212,51 @@ pub fn simulate3_with<S: Scene3 + ?Sized>(
         farthest: m.far2.sqrt(),
         period,
         stats,
+    }
+}
+
+/// Integrate `rhs` from `y0` for `t_max` (dense), with `kicks` between
+/// Dormand–Prince pieces if any.
+fn solve<F>(
+    rhs: F,
+    y0: [f64; 9],
+    t_max: f64,
+    opts: &dopri::Options,
+    events: &mut [Event<'_, 9>],
+    kicks: Option<&Kicks>,
+) -> Solution<9>
+where
+    F: FnMut(f64, &[f64; 9]) -> [f64; 9],
+{
+    match kicks {
+        None => {
+            // Room for the steps the largest step allows (the solution's vectors
+            // would otherwise be copied as they double); capped, as an estimate.
+            let steps = (t_max / opts.max_step).ceil().clamp(0.0, 65536.0) as usize + 8;
+            let mut sol = SPARE
+                .with(|s| s.borrow_mut().take())
+                .unwrap_or_else(|| Solution {
+                    t: Vec::new(),
+                    y: Vec::new(),
+                    segments: Vec::new(),
+                    events: Vec::new(),
+                    status: Status::Finished,
+                    stats: Default::default(),
+                });
+            sol.t.clear();
+            sol.y.clear();
+            sol.segments.clear();
+            sol.events.clear();
+            (sol.status, sol.stats) = (Status::Finished, Default::default());
+            sol.t.reserve(steps);
+            sol.y.reserve(steps);
+            sol.segments.reserve(steps);
+            sol.t.push(0.0);
+            sol.y.push(y0);
+            dopri::integrate_onto(rhs, &mut sol, t_max, opts, events);
+            sol
+        }
+        Some(k) => noise::integrate_with(rhs, y0, t_max, opts, events, k, kick3),
     }
 }
 

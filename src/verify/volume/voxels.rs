@@ -6,7 +6,7 @@
 //! gradient of this interpolant (piecewise linear along each axis within a cell);
 //! the finite model reads it at its four sensors.
 
-use super::scene::Scene3;
+use super::scene::{Reads3, Scene3};
 use crate::resolve::volume::{Vec3, Volume};
 
 pub struct VoxelField {
@@ -75,27 +75,105 @@ impl VoxelField {
             return (0, 0.0, false);
         }
         let inside = 0.0 <= f && f <= top;
-        let c = f.clamp(0.0, top);
+        // `f.clamp(0.0, top)` (NaN stays NaN), without its check of the bounds'
+        // order (`0 < top` here), a branch to a panic in every read.
+        let c = if f < 0.0 {
+            0.0
+        } else if f > top {
+            top
+        } else {
+            f
+        };
         // `c` is not negative (or NaN, which truncates to 0): truncation is its
         // floor; through `i64`, one instruction each way.
         let i = (c as i64).min(self.last[a]);
         (i as usize, c - i as f64, inside)
     }
 
-    /// The eight nodes around `p` (bit `a` of the index: the upper node along
-    /// axis `a`), the position in the cell, and which axes vary there.
-    #[inline]
-    fn cell(&self, p: Vec3) -> ([f64; 8], [f64; 3], [bool; 3]) {
+    /// The cell around `p`: the index of its lowest node, the position in the
+    /// cell, and which axes vary there.
+    #[inline(always)]
+    fn locate(&self, p: Vec3) -> (usize, [f64; 3], [bool; 3]) {
         let [ex, ey, ez] = self.extent_um;
         let inv = self.inv_voxel;
         let [nx, ny, _] = self.size;
         let (i, tx, ix) = self.axis((p[0] - ex[0]) * inv - 0.5, 0);
         let (j, ty, iy) = self.axis((ey[1] - p[1]) * inv - 0.5, 1);
         let (k, tz, iz) = self.axis((p[2] - ez[0]) * inv - 0.5, 2);
-        let base = (k * ny + j) * nx + i;
+        ((k * ny + j) * nx + i, [tx, ty, tz], [ix, iy, iz])
+    }
+
+    /// The intensities of the eight nodes of the cell whose lowest node is
+    /// `base` (bit `a` of the index: the upper node along axis `a`).
+    #[inline]
+    fn nodes(&self, base: usize) -> [f64; 8] {
         let g = |m: usize| f64::from(self.gray[base + self.corners[m]]) * self.step;
-        let v = [g(0), g(1), g(2), g(3), g(4), g(5), g(6), g(7)];
-        (v, [tx, ty, tz], [ix, iy, iz])
+        [g(0), g(1), g(2), g(3), g(4), g(5), g(6), g(7)]
+    }
+
+    /// The eight nodes around `p`, the position in the cell, and which axes vary
+    /// there.
+    #[inline]
+    fn cell(&self, p: Vec3) -> ([f64; 8], [f64; 3], [bool; 3]) {
+        let (base, t, inside) = self.locate(p);
+        (self.nodes(base), t, inside)
+    }
+
+    /// Value and gradient from a cell's nodes `v`, position `t` and varying axes.
+    #[inline]
+    fn value_grad(&self, v: [f64; 8], t: [f64; 3], inside: [bool; 3]) -> (f64, Vec3) {
+        let (i, d) = trilinear(v, t);
+        let h = self.voxel_um;
+        let g = |a: usize| if inside[a] { d[a] / h } else { 0.0 };
+        // Rows count downward, y upward.
+        (i, Vec3::new(g(0), -g(1), g(2)))
+    }
+}
+
+/// One robot's reads of the slices, each of its four sensors (the point robot:
+/// the first) keeping its last cell's nodes: a sensor crosses into another cell
+/// every few steps, so most reads skip fetching and scaling the eight nodes.
+/// The nodes are a function of the cell alone, so every read is
+/// [`VoxelField`]'s, to the bit.
+pub struct VoxelReader<'a> {
+    field: &'a VoxelField,
+    /// Per sensor: the lowest node's index of the cell kept (`usize::MAX`: none
+    /// yet) and its nodes.
+    memo: [(usize, [f64; 8]); 4],
+}
+
+impl<'a> VoxelReader<'a> {
+    pub fn new(field: &'a VoxelField) -> VoxelReader<'a> {
+        VoxelReader {
+            field,
+            memo: [(usize::MAX, [0.0; 8]); 4],
+        }
+    }
+
+    /// Sensor `s`'s cell around `p`: its nodes (kept or fetched), the position
+    /// in it, and which axes vary there.
+    #[inline(always)]
+    fn cell(&mut self, s: usize, p: Vec3) -> ([f64; 8], [f64; 3], [bool; 3]) {
+        let (base, t, inside) = self.field.locate(p);
+        let m = &mut self.memo[s];
+        if m.0 != base {
+            *m = (base, self.field.nodes(base));
+        }
+        (m.1, t, inside)
+    }
+}
+
+impl Reads3 for VoxelReader<'_> {
+    fn intensity4(&mut self, p: [Vec3; 4]) -> [f64; 4] {
+        std::array::from_fn(|s| {
+            let (v, t, _) = self.cell(s, p[s]);
+            trilinear(v, t).0
+        })
+    }
+
+    fn intensity_grad(&mut self, p: Vec3) -> (f64, Vec3) {
+        let (v, t, inside) = self.cell(0, p);
+        self.field.value_grad(v, t, inside)
     }
 }
 
@@ -113,6 +191,7 @@ pub fn lattice(v: &Volume) -> (Vec3, f64) {
 
 /// Trilinear interpolation of the corners `v` (bit `a` of the index: the upper
 /// node along axis `a`) at `t`, and its partial derivatives in cell units.
+#[inline(always)]
 fn trilinear(v: [f64; 8], t: [f64; 3]) -> (f64, [f64; 3]) {
     let lerp = |a: f64, b: f64, s: f64| a + (b - a) * s;
     // Along x, then y, then z.
@@ -139,14 +218,14 @@ impl Scene3 for VoxelField {
 
     fn intensity_grad(&self, p: Vec3) -> (f64, Vec3) {
         let (v, t, inside) = self.cell(p);
-        let (i, d) = trilinear(v, t);
-        let h = self.voxel_um;
-        let g = |a: usize| if inside[a] { d[a] / h } else { 0.0 };
-        // Rows count downward, y upward.
-        (i, Vec3::new(g(0), -g(1), g(2)))
+        self.value_grad(v, t, inside)
     }
 
     fn extent_um(&self) -> [[f64; 2]; 3] {
         self.extent_um
+    }
+
+    fn voxels(&self) -> Option<&VoxelField> {
+        Some(self)
     }
 }
