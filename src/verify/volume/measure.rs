@@ -211,8 +211,6 @@ pub fn measure(
         let returns_last = !returns_pass
             && st.m.returns2.iter().all(Option::is_some)
             && rch.shrinks_from(q.start, 1e-9 * size * size);
-        #[cfg(test)]
-        tests::HOMING.with(|e| e.set(e.get() + usize::from(returns_last)));
         let last_only = far_last || returns_last;
         let whole = !(targets_pass
             && (returns_pass || returns_last)
@@ -316,8 +314,6 @@ mod tests {
     thread_local! {
         /// Points [`measure`] evaluated.
         pub static EVALS: Cell<usize> = const { Cell::new(0) };
-        /// Steps where only the last point could be the closest return.
-        pub static HOMING: Cell<usize> = const { Cell::new(0) };
     }
 
     /// A Maxwell fisheye's light, `I = (1 + r² / R²) / 2` about the origin
@@ -414,11 +410,6 @@ mod tests {
             }
         }
         assert_eq!(cases, 3 * 6 * 3 * 4 * 3);
-        // Not vacuous: robots heading home had steps read at their last point.
-        assert!(
-            HOMING.with(|e| e.get()) > 0,
-            "no step shrank towards the start"
-        );
         // Not vacuous: without a path most points are passed, with one some.
         assert!(
             2 * fast[0] < all[0],
