@@ -219,6 +219,53 @@ fn the_tabulated_field_is_the_exact_map_along_a_robot_path() {
     );
 }
 
+/// A robot reading the table keeps the speed its right-hand side found for the
+/// stall event only when every lookup was a table read (`Scene::pure_lookups`): then
+/// reading the cells again gives the same number to the last bit. A lookup that fell
+/// back to the exact map (its hints move) makes the next answer `false`, once.
+#[test]
+fn table_reads_keep_the_speed_only_when_no_lookup_was_exact() {
+    use stmc::resolve::program::{Sensor, SensorShape};
+    use stmc::verify::scene::Scene;
+    use stmc::verify::tabulated::{Table, Tabulated};
+    let src =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/maze.stm")).unwrap();
+    let program = common::compile(&src);
+    let field = &program.fields[0];
+    let model = common::build_first(&src).model;
+    let mut robot = Model::finite(20.0 / 61899.8, 10.0);
+    robot.sensor = Some(Sensor {
+        shape: SensorShape::Square,
+        size_um: 40.0,
+    });
+    let table = Table::new(&model, field.pixel_grid());
+    let tab = Tabulated::new(&table, &model);
+    // Along the first leg, mid-corridor (table reads) and into the corner at its
+    // east end, where cells near the corner are read exactly.
+    let (mut kept, mut not) = (0, 0);
+    for k in 0..400 {
+        let s = [
+            -2000.0 + 12.5 * k as f64,
+            -1600.0,
+            0.1 * (k as f64 * 0.37).sin(),
+        ];
+        let (_, v) = robot.rhs_speed(&tab, &s);
+        match v {
+            Some(v) => {
+                kept += 1;
+                assert_eq!(v.to_bits(), robot.speed(&tab, &s).to_bits(), "at {s:?}");
+            }
+            None => not += 1,
+        }
+    }
+    assert!(kept > 300, "{kept} kept, {not} not");
+    // An exact lookup (outside every tile: beyond the frame) answers `false` once.
+    assert!(tab.pure_lookups());
+    let _ = tab.intensity([1e6, 1e6]);
+    assert!(!tab.pure_lookups());
+    assert!(tab.pure_lookups());
+}
+
 #[test]
 fn a_sensor_cell_crossing_a_wall_sees_the_white_beyond_it_continuously() {
     // The maze's first leg: its south wall is y = -1800 um. A 40 um square cell

@@ -165,6 +165,21 @@ impl WallIndex {
         self.signed_distance(p)
     }
 
+    /// Whether `p` is inside the polygon, if its cell alone tells (no side within
+    /// the margin of the cell): then `sc::Polygon::contains` of the same vertices,
+    /// in either orientation, says the same, as `p` is at least `MARGIN` cells
+    /// (far more than the crossing test's rounding, or `contains`'s boundary
+    /// tolerance of 1e-14 diameters) from every side's bounding box. `None`: ask
+    /// the polygon.
+    #[inline]
+    pub fn known_inside(&self, p: [f64; 2]) -> Option<bool> {
+        match self.side[self.cell_of(p)?] {
+            Side::Inside => Some(true),
+            Side::Outside => Some(false),
+            Side::Unknown => None,
+        }
+    }
+
     /// [`super::signed_distance`] of the polygon at `p`, bit for bit.
     pub fn signed_distance(&self, p: [f64; 2]) -> f64 {
         let Some(k) = self.cell_of(p) else {
@@ -258,7 +273,7 @@ mod tests {
                 }
             }
             let (mut inside, mut outside) = (0, 0);
-            for p in ps {
+            for &p in &ps {
                 let (got, want) = (
                     index.signed_distance(p),
                     super::super::signed_distance(&poly, p),
@@ -272,6 +287,21 @@ mod tests {
                 inside > 1000 && outside > 1000,
                 "{inside} inside, {outside} outside"
             );
+            // Where a cell knows its side, so does the map's polygon test (the
+            // vertices validated, counter-clockwise as the map keeps them).
+            let verts: Vec<C> = poly.iter().map(|v| C::new(v[0], v[1])).collect();
+            let reversed: Vec<C> = verts.iter().rev().copied().collect();
+            let polygons = [&verts, &reversed].map(|v| sc::validate_polygon(v).expect("simple"));
+            let mut told = 0;
+            for p in &ps {
+                if let Some(known) = index.known_inside(*p) {
+                    told += 1;
+                    for polygon in &polygons {
+                        assert_eq!(known, polygon.contains(C::new(p[0], p[1])), "at {p:?}");
+                    }
+                }
+            }
+            assert!(told > ps.len() / 2, "{told} of {} told", ps.len());
             // And it reads few sides where it knows the side.
             let known = index.side.iter().filter(|s| **s != Side::Unknown).count();
             assert!(

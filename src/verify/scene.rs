@@ -44,10 +44,11 @@ pub trait Scene {
     fn patch_mean(&self, p: [f64; 2], sensor: Sensor, heading: f64) -> f64 {
         node_mean(|q| self.intensity(q), p, sensor, heading)
     }
-    /// Whether every lookup is a function of its arguments alone and leaves the
-    /// scene as it was (no inverse-map hints that move): asked again, it gives the
-    /// same number, so a robot's speed need not be looked up twice
-    /// (`Model::rhs_speed`).
+    /// Whether every lookup since this was last asked (`Model::rhs_speed` asks
+    /// after a right-hand side's) was a function of its arguments alone and left
+    /// the scene as it was (no inverse-map hints that moved): asked again, it
+    /// gives the same number, so a robot's speed need not be looked up twice.
+    /// The image's always are; the table's when none fell back to the exact map.
     fn pure_lookups(&self) -> bool {
         false
     }
@@ -83,6 +84,20 @@ pub(crate) fn node_mean_turned(
 /// wall; any other cell is read at the four nodes.
 pub fn field_patch_mean(
     model: &FieldModel,
+    intensity: impl FnMut([f64; 2]) -> f64,
+    p: [f64; 2],
+    sensor: Sensor,
+    heading: f64,
+) -> f64 {
+    let distance = |k: usize, p| crate::geometry::signed_distance(&model.regions[k].polygon, p);
+    field_patch_mean_by(model, distance, intensity, p, sensor, heading)
+}
+
+/// [`field_patch_mean`] with region `k`'s signed distance at a point given by
+/// `distance(k, p)` (the table's through its wall indices, the same bits).
+pub(crate) fn field_patch_mean_by(
+    model: &FieldModel,
+    distance: impl Fn(usize, [f64; 2]) -> f64,
     mut intensity: impl FnMut([f64; 2]) -> f64,
     p: [f64; 2],
     sensor: Sensor,
@@ -90,12 +105,7 @@ pub fn field_patch_mean(
 ) -> f64 {
     let near_wall = matches!(sensor.shape, SensorShape::Square)
         && !model.regions.is_empty()
-        && !model.regions.iter().any(|r| {
-            wholly_inside(
-                crate::geometry::signed_distance(&r.polygon, p),
-                sensor.size_um,
-            )
-        });
+        && !(0..model.regions.len()).any(|k| wholly_inside(distance(k, p), sensor.size_um));
     if !near_wall {
         return node_mean(intensity, p, sensor, heading);
     }

@@ -36,7 +36,7 @@ use std::sync::OnceLock;
 use num_complex::Complex64 as C;
 
 use super::clipped_cell::wholly_inside;
-use super::scene::{Scene, Tracked, field_patch_mean, node_mean_turned};
+use super::scene::{Scene, Tracked, field_patch_mean_by, node_mean_turned};
 use crate::geometry::WallIndex;
 use crate::place::FieldModel;
 use crate::resolve::program::Sensor;
@@ -324,6 +324,12 @@ impl<'a> Table<'a> {
             .reduce(f64::max)
     }
 
+    /// Region `k`'s signed distance at `p` (`geometry::signed_distance` of its
+    /// polygon, bit for bit), through its index if it has one.
+    pub fn region_distance(&self, k: usize, p: [f64; 2]) -> f64 {
+        self.signed_distance(&self.model.regions[k], self.walls[k].as_ref(), p)
+    }
+
     /// A region's signed distance at `p`, through its index if it has one.
     fn signed_distance(
         &self,
@@ -395,7 +401,13 @@ impl<'a> Table<'a> {
     /// `guess` becomes this point's.
     fn exact(&self, k: usize, z: C, guess: &mut Option<(C, C, C)>) -> Option<(f64, [f64; 2])> {
         let r = &self.model.regions[k];
-        if !r.contains([z.re, z.im]) {
+        // (the index's cell answers most points as the polygon would)
+        let p = [z.re, z.im];
+        let inside = match self.walls[k].as_ref().and_then(|ix| ix.known_inside(p)) {
+            Some(known) => known,
+            None => r.contains(p),
+        };
+        if !inside {
             return None;
         }
         let start = guess.map(|(z0, w0, d0)| w0 + (z - z0) / d0);
@@ -582,9 +594,10 @@ pub struct Tabulated<'a> {
     table: &'a Table<'a>,
     exact: Tracked<'a>,
     model: &'a FieldModel,
-    /// The last heading's bits and its `(sin, cos)`: a robot's two motors read
-    /// their cells at one heading.
-    turned: Cell<Option<(u64, (f64, f64))>>,
+    /// Whether a lookup fell back to the exact map (whose hints move) since
+    /// [`Scene::pure_lookups`] was last asked: until one does, the lookups are
+    /// table reads, the same numbers when asked again.
+    moved: Cell<bool>,
 }
 
 impl<'a> Tabulated<'a> {
@@ -593,21 +606,8 @@ impl<'a> Tabulated<'a> {
             table,
             exact: Tracked::new(model),
             model,
-            turned: Cell::new(None),
+            moved: Cell::new(false),
         }
-    }
-
-    /// `heading.sin_cos()`, kept for the next motor.
-    fn sin_cos(&self, heading: f64) -> (f64, f64) {
-        let key = heading.to_bits();
-        if let Some((k, sc)) = self.turned.get()
-            && k == key
-        {
-            return sc;
-        }
-        let sc = heading.sin_cos();
-        self.turned.set(Some((key, sc)));
-        sc
     }
 }
 
@@ -615,7 +615,10 @@ impl Scene for Tabulated<'_> {
     fn intensity(&self, p: [f64; 2]) -> f64 {
         match self.table.value(p) {
             Some(v) => v,
-            None => self.exact.intensity(p),
+            None => {
+                self.moved.set(true);
+                self.exact.intensity(p)
+            }
         }
     }
 
@@ -623,14 +626,26 @@ impl Scene for Tabulated<'_> {
         let (a, b) = ([c[0] + o[0], c[1] + o[1]], [c[0] - o[0], c[1] - o[1]]);
         match (self.table.value(a), self.table.value(b)) {
             (Some(l), Some(r)) => (l, r),
-            _ => self.exact.intensity_pair(c, o),
+            _ => {
+                self.moved.set(true);
+                self.exact.intensity_pair(c, o)
+            }
         }
     }
 
     fn intensity_grad(&self, p: [f64; 2]) -> (f64, [f64; 2]) {
-        self.table
-            .lookup(p)
-            .unwrap_or_else(|| self.exact.intensity_grad(p))
+        self.table.lookup(p).unwrap_or_else(|| {
+            self.moved.set(true);
+            self.exact.intensity_grad(p)
+        })
+    }
+
+    /// True when every lookup since the last asking was read from the table (a
+    /// function of the point alone; the table's lazily built tiles are functions
+    /// of their position): the stall event then reads the speed the right-hand
+    /// side found instead of reading the motors' cells again, the same number.
+    fn pure_lookups(&self) -> bool {
+        !self.moved.replace(false)
     }
 
     fn clearance(&self, p: [f64; 2]) -> Option<f64> {
@@ -645,8 +660,18 @@ impl Scene for Tabulated<'_> {
         // Mid-corridor the table knows the cell is clear of the walls: the same
         // four-node rule `field_patch_mean` would choose, without measuring.
         if self.table.clear_by(p, sensor.size_um) {
-            return node_mean_turned(|q| self.intensity(q), p, sensor, self.sin_cos(heading));
+            // (the heading's sine and cosine as the right-hand side just found them)
+            let turned = super::robot::heading_sin_cos(heading);
+            return node_mean_turned(|q| self.intensity(q), p, sensor, turned);
         }
-        field_patch_mean(self.model, |q| self.intensity(q), p, sensor, heading)
+        let distance = |k: usize, q| self.table.region_distance(k, q);
+        field_patch_mean_by(
+            self.model,
+            distance,
+            |q| self.intensity(q),
+            p,
+            sensor,
+            heading,
+        )
     }
 }
