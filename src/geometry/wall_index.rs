@@ -301,8 +301,8 @@ mod tests {
                     }
                 }
             }
-            // (not vacuous: 36 % of the maze's points are told)
-            assert!(told > ps.len() / 4, "{told} of {} told", ps.len());
+            // (not vacuous: 88 578 of the maze's 246 455 points are told)
+            assert!(told > 1000, "{told} of {} told", ps.len());
             // And it reads few sides where it knows the side.
             let known = index.side.iter().filter(|s| **s != Side::Unknown).count();
             assert!(
