@@ -281,9 +281,9 @@ pub(crate) enum Converged {
 /// that ran to its time limit without arriving breaks it only if the law has it
 /// arrive by half that limit (the law's time is the geodesic's; a finite robot's
 /// differs by O((width / R)²)); one that a wall or the frame stopped first, nearer
-/// the centre, decides nothing. A start within 0.06° of the tangent
-/// (`|cos a0| < 1e-3`) decides nothing either: there the law's arrival time goes
-/// to infinity.
+/// the centre, decides nothing; nor does one that did not arrive having started
+/// heading in within 0.06° of the tangent (`0 < cos a0 < 1e-3`): there the law's
+/// arrival time goes to infinity and `r` barely changes.
 pub(crate) fn converges_robot(
     out: &mut Vec<Law>,
     name: &str,
@@ -303,9 +303,9 @@ pub(crate) fn converges_robot(
         ));
     }
     let decided = match end {
-        _ if cos_a0.abs() < 1e-3 => false,
-        _ if cos_a0 < 0.0 => true,
+        _ if cos_a0 <= 0.0 => true,
         Converged::Arrived { .. } => true,
+        _ if cos_a0 < 1e-3 => false,
         Converged::Stopped { d_end } => d_end > d0,
         Converged::RanOut { t_max, d_end } => {
             d_end > d0
