@@ -196,13 +196,7 @@ pub fn build_field_unwritten(
     samples: &(dyn Fn(bool) + Sync),
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
-    if let Some(d) = cost_check(field) {
-        return Err(vec![d]);
-    }
-    if field.timeline.is_some() {
-        return timed::build_unwritten(program, field, tick, samples, maps);
-    }
-    build_field_observed(program, field, tick, samples, maps)
+    build_field_as(program, field, (tick, samples, maps), false)
 }
 
 /// [`build_field`], with `tick` once per nominal robot, `samples` once per sample
@@ -216,11 +210,32 @@ pub fn build_field_observed(
     samples: &(dyn Fn(bool) + Sync),
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
+    build_field_as(program, field, (tick, samples, maps), true)
+}
+
+/// What a build tells its caller as it goes: robots, samples, map solves.
+type Observers<'a> = (
+    &'a (dyn Fn() + Sync),
+    &'a (dyn Fn(bool) + Sync),
+    &'a (dyn Fn(&str, sc::Progress) + Sync),
+);
+
+/// One field, a sequence's frames encoded for writing (`written`) or not.
+fn build_field_as(
+    program: &Program,
+    field: &Field,
+    (tick, samples, maps): Observers,
+    written: bool,
+) -> Result<Built, Vec<Diagnostic>> {
     if let Some(d) = cost_check(field) {
         return Err(vec![d]);
     }
     if field.timeline.is_some() {
-        return timed::build(program, field, tick, samples, maps, &std::env::temp_dir());
+        return if written {
+            timed::build(program, field, tick, samples, maps, &std::env::temp_dir())
+        } else {
+            timed::build_unwritten(program, field, tick, samples, maps)
+        };
     }
     let mut timings = Timings::default();
     let (mut model, joints, field) = place_and_check(program, field, &mut timings, maps)?;
