@@ -433,6 +433,23 @@ fn relay(n: usize) {
     }
 }
 
+/// `examples/maze.stm`'s field with only its first verify block, built.
+fn maze_built() -> (stmc::resolve::program::Field, stmc::build::Built) {
+    let src = std::fs::read_to_string("examples/maze.stm").expect("run from the repository root");
+    let mut sources = Sources::new();
+    let out = resolve::resolve_bytes(
+        &mut sources,
+        "maze.stm",
+        None,
+        src.into_bytes(),
+        &SearchPath::default(),
+    );
+    let mut field = out.program.fields[0].clone();
+    field.verifies.truncate(1);
+    let built = build_field(&out.program, &field, &|| {}).expect("maze builds");
+    (field, built)
+}
+
 /// `robots N from (-2.0 mm, -1.62 mm) to (-1.0 mm, -1.58 mm) heading 0 deg for 20000 s`
 /// on `examples/maze.stm`'s field, simulated and compacted as `stmc build` does: on
 /// the analytic field as the build reads it (the checked table, built during the
@@ -444,21 +461,9 @@ fn maze(n: usize) {
     use stmc::verify::measure;
     use stmc::verify::scene::Tracked;
     use stmc::verify::tabulated::{Table, Tabulated};
-    let src = std::fs::read_to_string("examples/maze.stm").expect("run from the repository root");
-    let mut sources = Sources::new();
-    let out = resolve::resolve_bytes(
-        &mut sources,
-        "maze.stm",
-        None,
-        src.into_bytes(),
-        &SearchPath::default(),
-    );
-    let program = out.program;
     // The images and the map, without the example's own robots.
-    let mut field = program.fields[0].clone();
-    field.verifies.truncate(1);
+    let (field, built) = maze_built();
     let field = &field;
-    let built = build_field(&program, field, &|| {}).expect("maze builds");
     let cal = built.images.calibration.clone();
     let image = ImageField::new(field, &built.images.gray8, &cal);
     let robot = robot_model(field, &cal, ModelKind::Finite);
@@ -856,20 +861,9 @@ fn samples(path: &str, n: usize) {
 fn noise_pieces(n: usize) {
     use stmc::verify::noise::{self, Kicks};
     use stmc::verify::tabulated::{Table, Tabulated};
-    let src = std::fs::read_to_string("examples/maze.stm").expect("run from the repository root");
-    let mut sources = Sources::new();
-    let out = resolve::resolve_bytes(
-        &mut sources,
-        "maze.stm",
-        None,
-        src.into_bytes(),
-        &SearchPath::default(),
-    );
-    let program = out.program;
-    let mut field = program.fields[0].clone();
-    field.verifies.truncate(1);
+    // The images and the map, without the example's own robots.
+    let (field, built) = maze_built();
     let field = &field;
-    let built = build_field(&program, field, &|| {}).expect("maze builds");
     let cal = built.images.calibration.clone();
     let image = ImageField::new(field, &built.images.gray8, &cal);
     let robot = robot_model(field, &cal, ModelKind::Finite);
@@ -1077,20 +1071,9 @@ fn image_steps(n: usize) {
         &o,
     );
     // The maze, its robots as the maze bench spreads them.
-    let src = std::fs::read_to_string("examples/maze.stm").expect("run from the repository root");
-    let mut sources = Sources::new();
-    let out = resolve::resolve_bytes(
-        &mut sources,
-        "maze.stm",
-        None,
-        src.into_bytes(),
-        &SearchPath::default(),
-    );
-    let program = out.program;
-    let mut field = program.fields[0].clone();
-    field.verifies.truncate(1);
+    // The images and the map, without the example's own robots.
+    let (field, built) = maze_built();
     let field = &field;
-    let built = build_field(&program, field, &|| {}).expect("maze builds");
     let cal = built.images.calibration.clone();
     let image = ImageField::new(field, &built.images.gray8, &cal);
     let robot = robot_model(field, &cal, ModelKind::Finite);
