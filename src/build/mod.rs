@@ -176,13 +176,12 @@ pub fn build_field_beside(
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
     out: &Path,
 ) -> Result<Built, Vec<Diagnostic>> {
-    if let Some(d) = cost_check(field) {
-        return Err(vec![d]);
-    }
-    if field.timeline.is_some() {
-        return timed::build(program, field, tick, samples, maps, out);
-    }
-    build_field_observed(program, field, tick, samples, maps)
+    build_field_as(
+        program,
+        field,
+        (tick, samples, maps),
+        timed::Outputs::Spooled(out),
+    )
 }
 
 /// [`build_field_observed`] for a caller that writes none of a sequence's
@@ -196,7 +195,12 @@ pub fn build_field_unwritten(
     samples: &(dyn Fn(bool) + Sync),
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
-    build_field_as(program, field, (tick, samples, maps), false)
+    build_field_as(
+        program,
+        field,
+        (tick, samples, maps),
+        timed::Outputs::Unwritten,
+    )
 }
 
 /// [`build_field`], with `tick` once per nominal robot, `samples` once per sample
@@ -210,7 +214,13 @@ pub fn build_field_observed(
     samples: &(dyn Fn(bool) + Sync),
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
 ) -> Result<Built, Vec<Diagnostic>> {
-    build_field_as(program, field, (tick, samples, maps), true)
+    let tmp = std::env::temp_dir();
+    build_field_as(
+        program,
+        field,
+        (tick, samples, maps),
+        timed::Outputs::Spooled(&tmp),
+    )
 }
 
 /// What a build tells its caller as it goes: robots, samples, map solves.
@@ -220,22 +230,19 @@ type Observers<'a> = (
     &'a (dyn Fn(&str, sc::Progress) + Sync),
 );
 
-/// One field, a sequence's frames encoded for writing (`written`) or not.
+/// One field; a sequence's frames made as `outputs` says (a static field has
+/// none).
 fn build_field_as(
     program: &Program,
     field: &Field,
     (tick, samples, maps): Observers,
-    written: bool,
+    outputs: timed::Outputs,
 ) -> Result<Built, Vec<Diagnostic>> {
     if let Some(d) = cost_check(field) {
         return Err(vec![d]);
     }
     if field.timeline.is_some() {
-        return if written {
-            timed::build(program, field, tick, samples, maps, &std::env::temp_dir())
-        } else {
-            timed::build_unwritten(program, field, tick, samples, maps)
-        };
+        return timed::build(program, field, tick, samples, maps, outputs);
     }
     let mut timings = Timings::default();
     let (mut model, joints, field) = place_and_check(program, field, &mut timings, maps)?;

@@ -305,45 +305,18 @@ pub enum Outputs<'a> {
     Unwritten,
 }
 
-/// Build a time-varying field (see the module's comment), spooling the encoded
-/// frames in the folder `near` (where the outputs will go, so staging them there
-/// moves no bytes).
+/// Build a time-varying field (see the module's comment), making `outputs`:
+/// its encoded frames spooled in a folder (where the outputs will go, so
+/// staging them there moves no bytes), or nothing that will be written.
 pub fn build(
     program: &Program,
     field: &Field,
     tick: &(dyn Fn() + Sync),
     samples: &(dyn Fn(bool) + Sync),
     maps: &(dyn Fn(&str, sc::Progress) + Sync),
-    near: &Path,
+    outputs: Outputs,
 ) -> Result<Built, Vec<Diagnostic>> {
-    build_holding(
-        program,
-        field,
-        tick,
-        samples,
-        maps,
-        Outputs::Spooled(near),
-        HELD_GRAY8,
-    )
-}
-
-/// [`build`] for a caller that writes none of the sequence ([`Outputs::Unwritten`]).
-pub fn build_unwritten(
-    program: &Program,
-    field: &Field,
-    tick: &(dyn Fn() + Sync),
-    samples: &(dyn Fn(bool) + Sync),
-    maps: &(dyn Fn(&str, sc::Progress) + Sync),
-) -> Result<Built, Vec<Diagnostic>> {
-    build_holding(
-        program,
-        field,
-        tick,
-        samples,
-        maps,
-        Outputs::Unwritten,
-        HELD_GRAY8,
-    )
+    build_holding(program, field, tick, samples, maps, outputs, HELD_GRAY8)
 }
 
 /// [`build`], holding up to `held_gray8` bytes of 8-bit images for the
