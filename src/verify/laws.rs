@@ -262,13 +262,15 @@ pub(crate) fn turn_law(m: &Metric, args: &[f64]) -> Option<f64> {
 
 /// How a robot's run ended, for a `converges` law: arrived at the centre (`d1`
 /// from it, at `t_end`), ran to its time limit `t_max` without arriving, or
-/// stopped for another reason (a wall, the frame, another target, a failed
-/// integration); `d_end` is its last distance from the centre.
+/// stopped for another reason (a wall, the frame, another target); `d_end` is
+/// its last distance from the centre. A run whose integration gave up shows
+/// nothing about the law.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Converged {
     Arrived { d1: f64, t_end: f64 },
     RanOut { t_max: f64, d_end: f64 },
     Stopped { d_end: f64 },
+    Failed,
 }
 
 /// The rows of a `converges` law for one robot that started `d0` from the
@@ -303,6 +305,7 @@ pub(crate) fn converges_robot(
         ));
     }
     let decided = match end {
+        Converged::Failed => false,
         _ if cos_a0 <= 0.0 => true,
         Converged::Arrived { .. } => true,
         _ if cos_a0 < 1e-3 => false,
@@ -367,6 +370,7 @@ fn converges_rows(
                 t_max: t.t_end,
                 d_end,
             },
+            Outcome::Failed(_) => Converged::Failed,
             _ => Converged::Stopped { d_end },
         };
         converges_robot(out, name, run.id, (r, k), (d0, cos_a0, within), end);
@@ -392,6 +396,62 @@ fn bouguer_rows(out: &mut Vec<Law>, model: &FieldModel, c: [f64; 2], runs: &[Rob
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rows `converges_robot` makes for a robot 1000 um from the centre of
+    /// a rally (R = 1000 um, k = 1), arriving within 50 um.
+    fn converges(cos_a0: f64, end: Converged) -> Vec<(f64, f64)> {
+        let mut out = Vec::new();
+        converges_robot(
+            &mut out,
+            "m",
+            0,
+            (1000.0, 1.0),
+            (1000.0, cos_a0, Some(50.0)),
+            end,
+        );
+        out.iter()
+            .filter(|l| l.law.contains("arrives iff"))
+            .map(|l| (l.predicted, l.simulated))
+            .collect()
+    }
+
+    /// Which runs decide "arrives iff": heading away always; heading in, an
+    /// arrival, a run that ended farther out, or one that ran out of time the
+    /// law gives it enough of; never a failed integration, nor a heading-in
+    /// tangent run that did not arrive.
+    #[test]
+    fn only_runs_that_decide_the_converges_law_make_a_row() {
+        // The law's arrival time from 1000 um to 50 um at cos a0 = 0.5: 5991 s.
+        let ran_out = |t_max| Converged::RanOut {
+            t_max,
+            d_end: 900.0,
+        };
+        assert_eq!(
+            converges(-0.5, Converged::Stopped { d_end: 2000.0 }),
+            [(0.0, 0.0)]
+        );
+        assert_eq!(converges(-1e-9, ran_out(100.0)), [(0.0, 0.0)]);
+        assert_eq!(
+            converges(
+                0.5,
+                Converged::Arrived {
+                    d1: 50.0,
+                    t_end: 5991.0
+                }
+            ),
+            [(1.0, 1.0)]
+        );
+        assert_eq!(
+            converges(0.5, Converged::Stopped { d_end: 1100.0 }),
+            [(1.0, 0.0)]
+        );
+        assert_eq!(converges(0.5, ran_out(12_000.0)), [(1.0, 0.0)]);
+        assert!(converges(0.5, ran_out(11_000.0)).is_empty());
+        assert!(converges(0.5, Converged::Stopped { d_end: 900.0 }).is_empty());
+        assert!(converges(1e-4, ran_out(1e9)).is_empty());
+        assert!(converges(0.5, Converged::Failed).is_empty());
+        assert!(converges(-0.5, Converged::Failed).is_empty());
+    }
 
     /// Rows more than 10 % off count, per law in the table's order; Bouguer's do
     /// not; a NaN row is off and makes the worst NaN, whatever its neighbours.

@@ -195,6 +195,7 @@ fn converges_rows(
                 t_max: f.t_end,
                 d_end,
             },
+            o if o.starts_with("failed") => Converged::Failed,
             _ => Converged::Stopped { d_end },
         };
         converges_robot(out, name, run.id, (r, k), (d0, cos_a0, within), end);
